@@ -1,0 +1,3 @@
+from toonstudio.cli import main
+
+raise SystemExit(main())
