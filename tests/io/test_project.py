@@ -1,0 +1,83 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from toonstudio.io.project import ProjectError, load_project, save_project
+
+
+def write_case(tmp_path, views=None, **top):
+    (tmp_path / "views").mkdir(exist_ok=True)
+    for name in ("a.png", "b.png"):
+        (tmp_path / "views" / name).write_bytes(b"not checked here")
+    doc = {"format": "toonstudio-project", "version": 1, "name": "t",
+           "views": views if views is not None else [
+               {"image": "views/a.png", "angle_deg": 0, "axis_x": 10, "baseline_y": 20, "scale": 2.5},
+               {"image": "views/b.png", "angle_deg": 90.0, "axis_x": 11.5, "baseline_y": 21}]}
+    doc.update(top)
+    path = tmp_path / "project.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_load_reads_fields_and_defaults_scale(tmp_path):
+    p = load_project(write_case(tmp_path))
+    assert [v.angle_deg for v in p.views] == [0.0, 90.0]
+    assert p.views[0].scale == 2.5 and p.views[1].scale == 1.0
+    assert p.image_path(1) == (tmp_path / "views" / "b.png").resolve()
+
+
+def test_unknown_fields_survive_round_trip(tmp_path):
+    path = write_case(tmp_path, settings={"gap_px": 3}, future={"x": [1, 2]})
+    doc = json.loads(path.read_text())
+    doc["views"][0]["parts"] = {"head": "views/a.png"}
+    path.write_text(json.dumps(doc))
+    p = load_project(path)
+    out = tmp_path / "again.json"
+    save_project(p, out)
+    again = json.loads(out.read_text())
+    assert again["future"] == {"x": [1, 2]} and again["settings"] == {"gap_px": 3}
+    assert again["views"][0]["parts"] == {"head": "views/a.png"}
+    assert load_project(out) == p
+
+
+@pytest.mark.parametrize("mutate, field", [
+    (lambda d: d["views"][1].update(angle_deg="ninety"), "views[1].angle_deg"),
+    (lambda d: d["views"][1].update(angle_deg=360.0), "views[1].angle_deg"),
+    (lambda d: d["views"][0].update(image="views/missing.png"), "views[0].image"),
+    (lambda d: d["views"][0].pop("axis_x"), "views[0].axis_x"),
+    (lambda d: d["views"][0].update(scale=0), "views[0].scale"),
+    (lambda d: d["views"][0].update(baseline_y=float("nan")), "views[0].baseline_y"),
+    (lambda d: d.update(format="something-else"), "format"),
+    (lambda d: d.update(version=2), "version"),
+    (lambda d: d.update(views=[]), "views"),
+])
+def test_validation_errors_name_file_and_field(tmp_path, mutate, field):
+    path = write_case(tmp_path)
+    doc = json.loads(path.read_text())
+    mutate(doc)
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ProjectError) as err:
+        load_project(path)
+    assert str(path) in str(err.value) and f"{field}:" in str(err.value)
+
+
+def test_malformed_json_names_the_line(tmp_path):
+    path = tmp_path / "project.json"
+    path.write_text('{"format": "toonstudio-project",\n "version": 1,,}')
+    with pytest.raises(ProjectError, match=r"project.json: line 2"):
+        load_project(path)
+
+
+def test_cli_info_prints_views_and_fails_cleanly(tmp_path):
+    path = write_case(tmp_path)
+    ok = subprocess.run([sys.executable, "-m", "toonstudio", "info", str(path)], capture_output=True, text=True)
+    assert ok.returncode == 0 and "views/b.png" in ok.stdout and "11.5" in ok.stdout
+    doc = json.loads(path.read_text())
+    doc["views"][0]["angle_deg"] = None
+    path.write_text(json.dumps(doc))
+    bad = subprocess.run([sys.executable, "-m", "toonstudio", "info", str(path)], capture_output=True, text=True)
+    assert bad.returncode == 2
+    assert bad.stderr.count("\n") == 1 and "views[0].angle_deg" in bad.stderr and "Traceback" not in bad.stderr

@@ -1,0 +1,164 @@
+"""The project file, format version 1 (docs/project-format.md).
+
+A project is an immutable value: edits make a new one with `dataclasses.replace`, so the GUI can
+hand a snapshot to a background worker while the artist keeps editing. Fields a reader does not
+know are kept in `extra` and written back unchanged.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from toonstudio.core.atomic import write_text_atomic
+
+FORMAT = "toonstudio-project"
+VERSION = 1
+
+_VIEW_FIELDS = ("image", "angle_deg", "axis_x", "baseline_y", "scale")
+_PROJECT_FIELDS = ("format", "version", "name", "views")
+
+
+class ProjectError(ValueError):
+    """A project file that cannot be used. The message names the file and the field."""
+
+    def __init__(self, path: str | os.PathLike, where: str, reason: str):
+        self.path, self.where, self.reason = str(path), where, reason
+        super().__init__(f"{self.path}: {where}: {reason}" if where else f"{self.path}: {reason}")
+
+
+@dataclass(frozen=True)
+class View:
+    """One turn-around drawing and its calibration.
+
+    `image` is relative to the project's folder (or absolute). Pixel mapping, for a world point
+    (x, y, z) and t = angle_deg: column = axis_x + scale (x cos t + y sin t), row = baseline_y - scale z.
+    """
+
+    image: str
+    angle_deg: float
+    axis_x: float
+    baseline_y: float
+    scale: float = 1.0
+    extra: Mapping[str, Any] = field(default_factory=dict, compare=False)
+
+    def to_dict(self) -> dict:
+        d = dict(self.extra)
+        d.update(image=self.image, angle_deg=self.angle_deg, axis_x=self.axis_x,
+                 baseline_y=self.baseline_y, scale=self.scale)
+        return d
+
+
+@dataclass(frozen=True)
+class Project:
+    """A turn-around project. `folder` is where relative image paths are resolved."""
+
+    name: str
+    views: tuple[View, ...]
+    folder: Path = Path(".")
+    extra: Mapping[str, Any] = field(default_factory=dict, compare=False)
+
+    def image_path(self, index: int) -> Path:
+        return (self.folder / self.views[index].image).resolve()
+
+    def with_view(self, index: int, **changes) -> "Project":
+        views = list(self.views)
+        views[index] = replace(views[index], **changes)
+        return replace(self, views=tuple(views))
+
+    def to_dict(self) -> dict:
+        d = dict(self.extra)
+        d.update(format=FORMAT, version=VERSION, name=self.name,
+                 views=[v.to_dict() for v in self.views])
+        return d
+
+
+def _number(path, where: str, value, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProjectError(path, where, f"expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ProjectError(path, where, f"expected a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise ProjectError(path, where, f"must be greater than 0, got {value!r}")
+    return float(value)
+
+
+def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
+    where = f"views[{i}]"
+    if not isinstance(raw, dict):
+        raise ProjectError(path, where, "expected an object")
+    for key in ("image", "angle_deg", "axis_x", "baseline_y"):
+        if key not in raw:
+            raise ProjectError(path, f"{where}.{key}", "missing")
+    image = raw["image"]
+    if not isinstance(image, str) or not image.strip():
+        raise ProjectError(path, f"{where}.image", f"expected a file path, got {image!r}")
+    if check_images and not (folder / image).is_file():
+        raise ProjectError(path, f"{where}.image", f"file not found: {folder / image}")
+    return View(
+        image=image,
+        angle_deg=_number(path, f"{where}.angle_deg", raw["angle_deg"]),
+        axis_x=_number(path, f"{where}.axis_x", raw["axis_x"]),
+        baseline_y=_number(path, f"{where}.baseline_y", raw["baseline_y"]),
+        scale=_number(path, f"{where}.scale", raw.get("scale", 1.0), positive=True),
+        extra={k: v for k, v in raw.items() if k not in _VIEW_FIELDS},
+    )
+
+
+def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | None = None,
+                  check_images: bool = True) -> Project:
+    """Validate a decoded project document. Raises ProjectError naming `path` and the field."""
+    folder = Path(path).parent if folder is None else folder
+    if not isinstance(data, dict):
+        raise ProjectError(path, "", "expected a JSON object at the top level")
+    if data.get("format") != FORMAT:
+        raise ProjectError(path, "format", f"expected {FORMAT!r}, got {data.get('format')!r}")
+    version = data.get("version")
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise ProjectError(path, "version", f"expected a whole number, got {version!r}")
+    if version > VERSION:
+        raise ProjectError(path, "version", f"version {version} is newer than this toonstudio "
+                                             f"reads (up to {VERSION}); please upgrade")
+    if version < 1:
+        raise ProjectError(path, "version", f"unknown version {version}")
+    name = data.get("name", Path(path).stem)
+    if not isinstance(name, str):
+        raise ProjectError(path, "name", f"expected text, got {name!r}")
+    raw_views = data.get("views")
+    if not isinstance(raw_views, list) or not raw_views:
+        raise ProjectError(path, "views", "expected a non-empty list of views")
+    views = tuple(_parse_view(path, folder, i, raw, check_images) for i, raw in enumerate(raw_views))
+    seen: dict[float, int] = {}
+    for i, v in enumerate(views):
+        key = round(v.angle_deg % 360.0, 6) % 360.0
+        if key in seen:
+            raise ProjectError(path, f"views[{i}].angle_deg",
+                               f"{v.angle_deg:g} is the same angle as views[{seen[key]}]")
+        seen[key] = i
+    extra = {k: v for k, v in data.items() if k not in _PROJECT_FIELDS}
+    return Project(name=name, views=views, folder=folder, extra=extra)
+
+
+def load_project(path: str | os.PathLike, check_images: bool = True) -> Project:
+    """Read and validate a project file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ProjectError(path, "", "file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProjectError(path, "", f"cannot read: {exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ProjectError(path, f"line {exc.lineno} column {exc.colno}",
+                           f"not valid JSON ({exc.msg})") from None
+    return parse_project(data, path, path.parent.resolve(), check_images)
+
+
+def save_project(project: Project, path: str | os.PathLike) -> None:
+    """Write the project atomically. Image paths are written as they are in the project."""
+    write_text_atomic(path, json.dumps(project.to_dict(), indent=2) + "\n")
