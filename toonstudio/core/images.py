@@ -1,0 +1,198 @@
+"""Reading turn-around drawings from disk.
+
+``load_image(path)`` returns a uint8 array in OpenCV channel order:
+(H, W) gray, (H, W, 3) BGR or (H, W, 4) BGRA. PNG, JPEG, TIFF and BMP go through OpenCV
+(``IMREAD_UNCHANGED``, deeper images reduced to 8 bits), PSD through psd-tools' composite,
+and OpenRaster (.ora, a zip) through its ``mergedimage.png``.
+Every failure raises ``ImageError`` naming the file and the reason.
+"""
+from __future__ import annotations
+
+import io
+import os
+import warnings
+import zipfile
+
+import cv2
+import numpy as np
+
+__all__ = ["ImageError", "load_image", "MAX_SIDE", "MAX_PIXELS", "SUPPORTED_EXTENSIONS"]
+
+#: the largest accepted image side, pixels
+MAX_SIDE = 16384
+#: the largest accepted pixel count
+MAX_PIXELS = 100_000_000
+
+_CV2_EXT = {".png", ".jpg", ".jpeg", ".jpe", ".tif", ".tiff", ".bmp", ".dib"}
+SUPPORTED_EXTENSIONS = tuple(sorted(_CV2_EXT | {".psd", ".ora"}))
+
+
+class ImageError(ValueError):
+    """An image could not be read; the message names the file and the reason."""
+
+    def __init__(self, path, reason: str):
+        self.path = os.fspath(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+def _check_size(path, w: int, h: int) -> None:
+    if w <= 0 or h <= 0:
+        raise ImageError(path, f"empty image ({w}x{h} pixels)")
+    if w > MAX_SIDE or h > MAX_SIDE or w * h > MAX_PIXELS:
+        raise ImageError(path, f"image too large ({w}x{h} pixels; the limit is {MAX_SIDE} px a side "
+                               f"and {MAX_PIXELS // 1_000_000} Mpx)")
+
+
+def _header_size(data: bytes):
+    """(w, h) from the file header without decoding the pixels, or None if unknown."""
+    try:
+        from PIL import Image
+    except ImportError:  # pragma: no cover - pillow comes with psd-tools
+        return None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Image.open(io.BytesIO(data)) as im:
+                return im.size
+    except Exception as exc:  # noqa: BLE001 - any header failure: let the decoder decide
+        if type(exc).__name__ == "DecompressionBombError":
+            return (MAX_SIDE + 1, MAX_SIDE + 1)
+        return None
+
+
+def _to_uint8(path, img: np.ndarray) -> np.ndarray:
+    """Any decoded array -> uint8 (H, W), (H, W, 3) or (H, W, 4)."""
+    if img.dtype == np.uint8:
+        out = img
+    elif img.dtype == np.uint16:
+        out = ((img.astype(np.uint32) + 128) // 257).astype(np.uint8)
+    elif img.dtype == np.bool_:
+        out = img.astype(np.uint8) * 255
+    elif np.issubdtype(img.dtype, np.floating):
+        f = np.nan_to_num(img.astype(np.float64))
+        if f.size and f.max() > 1.0:  # not a 0..1 image: assume 0..255
+            f = f / 255.0
+        out = np.clip(np.rint(f * 255.0), 0, 255).astype(np.uint8)
+    elif np.issubdtype(img.dtype, np.integer):
+        info = np.iinfo(img.dtype)
+        f = (img.astype(np.float64) - info.min) / (info.max - info.min)
+        out = np.clip(np.rint(f * 255.0), 0, 255).astype(np.uint8)
+    else:
+        raise ImageError(path, f"unsupported pixel type {img.dtype}")
+    if out.ndim == 3:
+        n = out.shape[2]
+        if n == 1:
+            out = out[..., 0]
+        elif n == 2:  # gray + alpha
+            bgr = cv2.cvtColor(np.ascontiguousarray(out[..., 0]), cv2.COLOR_GRAY2BGR)
+            out = np.dstack([bgr, out[..., 1]])
+        elif n > 4:
+            out = out[..., :4]
+        elif n not in (3, 4):
+            raise ImageError(path, f"unsupported channel count {n}")
+    elif out.ndim != 2:
+        raise ImageError(path, f"unsupported image shape {img.shape}")
+    _check_size(path, out.shape[1], out.shape[0])
+    return np.ascontiguousarray(out)
+
+
+def _decode_cv2(path, data: bytes) -> np.ndarray:
+    size = _header_size(data)
+    if size is not None:
+        _check_size(path, *size)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    try:
+        img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:
+        raise ImageError(path, f"corrupt or undecodable image data ({exc.msg.strip() if hasattr(exc, 'msg') else exc})")
+    if img is None:
+        raise ImageError(path, "corrupt or undecodable image data")
+    return _to_uint8(path, img)
+
+
+def _load_psd(path) -> np.ndarray:
+    try:
+        from psd_tools import PSDImage
+    except ImportError as exc:  # pragma: no cover
+        raise ImageError(path, f"reading PSD needs psd-tools ({exc})")
+    try:
+        psd = PSDImage.open(path)
+    except Exception as exc:  # noqa: BLE001 - psd-tools raises many kinds
+        raise ImageError(path, f"corrupt or undecodable PSD data ({type(exc).__name__}: {exc})")
+    _check_size(path, int(psd.width), int(psd.height))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            pil = psd.composite()
+    except Exception as exc:  # noqa: BLE001
+        raise ImageError(path, f"could not composite the PSD layers ({type(exc).__name__}: {exc})")
+    if pil is None:
+        raise ImageError(path, "empty image (the PSD has no composite)")
+    return _from_pil(path, pil)
+
+
+def _from_pil(path, pil) -> np.ndarray:
+    mode = pil.mode
+    if mode in ("1", "L", "I;16", "I", "F"):
+        a = np.asarray(pil)
+        if mode == "I":
+            a = np.clip(a, 0, 65535).astype(np.uint16)
+        return _to_uint8(path, a)
+    if mode == "LA":
+        pil = pil.convert("RGBA")
+    elif mode not in ("RGB", "RGBA"):
+        pil = pil.convert("RGBA" if "A" in mode or "transparency" in pil.info else "RGB")
+    a = np.asarray(pil)
+    code = cv2.COLOR_RGBA2BGRA if a.shape[2] == 4 else cv2.COLOR_RGB2BGR
+    return _to_uint8(path, cv2.cvtColor(np.ascontiguousarray(a), code))
+
+
+def _load_ora(path) -> np.ndarray:
+    try:
+        with zipfile.ZipFile(path) as z:
+            try:
+                info = z.getinfo("mergedimage.png")
+            except KeyError:
+                raise ImageError(path, "not a valid OpenRaster file (no mergedimage.png in the archive)")
+            if info.file_size > 4 * MAX_PIXELS + (1 << 20):
+                raise ImageError(path, f"image too large (mergedimage.png is {info.file_size} bytes)")
+            data = z.read(info)
+    except ImageError:
+        raise
+    except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, zipfile.LargeZipFile) as exc:
+        raise ImageError(path, f"corrupt OpenRaster file (not a readable zip archive: {exc})")
+    try:
+        return _decode_cv2(path, data)
+    except ImageError as exc:
+        raise ImageError(path, f"{exc.reason} (in mergedimage.png)")
+
+
+def load_image(path) -> np.ndarray:
+    """Read a drawing. Returns uint8 (H, W) gray, (H, W, 3) BGR or (H, W, 4) BGRA.
+
+    Raises ImageError (a ValueError) naming the file for: a missing file, an unsupported
+    extension, corrupt or undecodable data, an absurd size (> MAX_SIDE px a side or
+    > MAX_PIXELS pixels) and an empty (zero-size) image.
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise ImageError(path, "file not found")
+    if os.path.isdir(path):
+        raise ImageError(path, "is a directory, not an image file")
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in SUPPORTED_EXTENSIONS:
+        raise ImageError(path, f"unsupported image type {ext or '(no extension)'!r}; "
+                               f"supported: {', '.join(SUPPORTED_EXTENSIONS)}")
+    if os.path.getsize(path) == 0:
+        raise ImageError(path, "empty file (0 bytes)")
+    if ext == ".psd":
+        return _load_psd(path)
+    if ext == ".ora":
+        return _load_ora(path)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise ImageError(path, f"cannot read the file ({exc.strerror or exc})")
+    return _decode_cv2(path, data)
