@@ -1,0 +1,464 @@
+"""The visual hull of turn-around silhouettes, exact in the horizontal plane (paper §2).
+
+Each silhouette, extruded along its view direction, is a generalised cylinder; the visual
+hull is their intersection (Triki et al., paper §2: visual hull by silhouette extrusion and
+intersection). Views are orthographic about the vertical world axis, so the hull decomposes
+into horizontal slices: at height z, view t contributes its silhouette row
+floor(baseline_y - scale * z), a set of runs [c0, c1) of pixels (pixel edges), and each run
+extrudes to a strip {p in R^2 : u0 <= p . e_t <= u1}, u = (c - axis_x) / scale,
+e_t = (cos t, sin t). The slice is the intersection over views of the union of that view's
+strips.
+
+Runs in one row are disjoint with gaps between them, so the strips of one view are disjoint
+and every connected component of a slice is the intersection of exactly ONE strip per view:
+a convex polygon. We compute each slice exactly as a list of convex polygons by clipping:
+start from a big box, and for every view replace each polygon by its clips against the
+strips its projection interval overlaps (found by binary search on the run edges), dropping
+polygons that vanish. All slices are processed at once, as one batch of padded polygons,
+so the cost is a few numpy operations per view.
+
+Views 180 degrees apart carry the same information: their strips coincide (the image of one
+is the mirror image of the other, u -> -u, so a run [u0, u1] becomes [-u1, -u0] along
+e_{t+180} = -e_t, the same strip). They add nothing to the hull except a consistency check.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from toonstudio.core.frame import ViewFrame
+
+__all__ = ["Hull", "HullError", "ViewFrame", "compute_hull", "hull_mask", "silhouette_runs",
+           "polygon_area"]
+
+
+class HullError(ValueError):
+    """The visual hull is empty (the views' silhouettes do not intersect), or the input is unusable."""
+
+
+def polygon_area(poly) -> float:
+    """Signed area of a polygon (k, 2): positive when counter-clockwise."""
+    p = np.asarray(poly, float)
+    if len(p) < 3:
+        return 0.0
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+@dataclass
+class Hull:
+    """A visual hull as horizontal slices.
+
+    heights: (S,) world heights z of the slices.
+    slices: S lists of convex polygons, each (k, 2) float world (x, y), counter-clockwise.
+    The packed arrays (``verts`` (P, K, 2), padded with each polygon's first vertex,
+    ``counts`` (P,), ``slice_of`` (P,)) hold the same polygons for vectorised use.
+    """
+
+    heights: np.ndarray
+    slices: list
+    verts: np.ndarray = field(repr=False, default=None)
+    counts: np.ndarray = field(repr=False, default=None)
+    slice_of: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def n_polygons(self) -> int:
+        return int(sum(len(s) for s in self.slices))
+
+    def areas(self) -> np.ndarray:
+        """(S,) total area of each slice, world units squared."""
+        return np.array([sum(polygon_area(p) for p in s) for s in self.slices], float)
+
+    def volume(self) -> float:
+        """Sum of slice area x slice spacing (midpoint rule on the slice heights)."""
+        h = np.asarray(self.heights, float)
+        if len(h) == 0:
+            return 0.0
+        if len(h) == 1:
+            return 0.0
+        order = np.argsort(h)
+        hs = h[order]
+        edges = np.concatenate([[hs[0] - (hs[1] - hs[0]) / 2], (hs[1:] + hs[:-1]) / 2,
+                                [hs[-1] + (hs[-1] - hs[-2]) / 2]])
+        return float(np.dot(self.areas()[order], np.diff(edges)))
+
+
+# ----------------------------------------------------------------------------- runs
+
+@dataclass(frozen=True)
+class _Runs:
+    """All silhouette runs of one view, sorted by (row, column). Runs are [c0, c1) in pixels."""
+
+    row: np.ndarray     # (M,) int64
+    c0: np.ndarray      # (M,) int64
+    c1: np.ndarray      # (M,) int64
+    ptr: np.ndarray     # (H + 1,) int64: runs of row r are ptr[r]:ptr[r+1]
+    width: int
+
+    @property
+    def height(self) -> int:
+        return len(self.ptr) - 1
+
+    def key0(self, stride):
+        return self.row * float(stride) + self.c0
+
+    def key1(self, stride):
+        return self.row * float(stride) + self.c1
+
+
+def silhouette_runs(sil: np.ndarray):
+    """Runs of a silhouette, every row at once. sil: (H, W) bool.
+
+    Returns (row, c0, c1, ptr): (M,) int arrays of the runs [c0, c1) (pixel edges) sorted by
+    row then column, and ptr (H + 1,) so row r's runs are ptr[r]:ptr[r+1].
+    """
+    r = _runs(sil)
+    return r.row, r.c0, r.c1, r.ptr
+
+
+def _runs(sil: np.ndarray) -> _Runs:
+    s = np.asarray(sil)
+    if s.ndim != 2:
+        raise HullError(f"a silhouette must be a 2-D (H, W) mask, got shape {s.shape}")
+    h, w = s.shape
+    p = np.zeros((h, w + 2), np.int8)
+    p[:, 1:-1] = s.astype(bool)
+    d = np.diff(p, axis=1)  # +1 at a run's first pixel, -1 one past its last
+    rs, c0 = np.nonzero(d == 1)
+    _, c1 = np.nonzero(d == -1)
+    ptr = np.zeros(h + 1, np.int64)
+    np.cumsum(np.bincount(rs, minlength=h), out=ptr[1:])
+    return _Runs(rs.astype(np.int64), c0.astype(np.int64), c1.astype(np.int64), ptr, w)
+
+
+# ----------------------------------------------------------------------------- clipping
+
+def _clip(V, n, a, b):
+    """Clip a batch of convex polygons by the half-planes a . p <= b.
+
+    V: (P, K, 2) vertices (counter-clockwise, padded past n with the first vertex),
+    n: (P,) vertex counts, a: (P, 2), b: (P,). Returns (V', n') in the same layout;
+    polygons clipped away get n' < 3. A vertex on the line is kept and makes no new vertex,
+    so no duplicates appear and a convex polygon keeps at most one vertex per line.
+    """
+    P, K, _ = V.shape
+    if P == 0:
+        return V, n
+    d = V[:, :, 0] * a[:, 0, None] + V[:, :, 1] * a[:, 1, None] - b[:, None]
+    ar = np.arange(K)
+    valid = ar[None, :] < n[:, None]
+    nxt = ar[None, :] + 1
+    nxt = np.where(nxt < n[:, None], nxt, 0)
+    dn = np.take_along_axis(d, nxt, axis=1)
+    keep = (d <= 0) & valid
+    cross = valid & (((d < 0) & (dn > 0)) | ((d > 0) & (dn < 0)))
+    if not cross.any():  # nothing cut: each polygon is wholly in or wholly out
+        outside = ((d > 0) & valid).any(axis=1)  # convex and uncut: wholly on one side
+        return V, np.where(outside, 0, n)
+    emit = keep.astype(np.int64) + cross
+    pos = np.cumsum(emit, axis=1) - emit
+    n2 = emit.sum(axis=1)
+    K2 = max(int(n2.max()), 1)
+    out = np.empty((P, K2, 2))
+    base = (np.arange(P) * K2)[:, None]
+    flat = out.reshape(-1, 2)
+    kp, ki = np.nonzero(keep)
+    flat[(base + pos)[kp, ki]] = V[kp, ki]
+    cp, ci = np.nonzero(cross)
+    cj = nxt[cp, ci]
+    di, dj = d[cp, ci], d[cp, cj]
+    t = (di / (di - dj))[:, None]
+    vi = V[cp, ci]
+    flat[(base + pos)[cp, ci] + keep[cp, ci]] = vi + t * (V[cp, cj] - vi)
+    ar2 = np.arange(K2)
+    pad = ar2[None, :] >= n2[:, None]
+    if pad.any():
+        out = np.where(pad[:, :, None], out[:, :1, :], out)
+    return out, n2
+
+
+def _areas(V):
+    """Areas (P,) of padded counter-clockwise polygons (the padding repeats the first vertex)."""
+    x, y = V[:, :, 0], V[:, :, 1]
+    xn, yn = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
+    return 0.5 * (x * yn - xn * y).sum(axis=1)
+
+
+def _compact(V, n, sid, keep):
+    V, n, sid = V[keep], n[keep], sid[keep]
+    if len(n):
+        K = int(n.max())
+        if K < V.shape[1]:
+            V = V[:, :K]
+    return V, n, sid
+
+
+# ----------------------------------------------------------------------------- hull
+
+def _check_inputs(silhouettes, frames):
+    if len(silhouettes) == 0:
+        raise HullError("no views: the visual hull needs at least one silhouette")
+    if len(silhouettes) != len(frames):
+        raise HullError(f"{len(silhouettes)} silhouettes but {len(frames)} view frames")
+    for i, (s, f) in enumerate(zip(silhouettes, frames)):
+        if not isinstance(f, ViewFrame):
+            raise TypeError(f"frames[{i}] must be a ViewFrame, got {type(f).__name__}")
+        if np.ndim(s) != 2:
+            raise HullError(f"silhouette {i} must be a 2-D (H, W) mask, got shape {np.shape(s)}")
+
+
+def _common_height_range(runs, frames):
+    """[z_lo, z_hi] where every view has silhouette rows, from the rows' continuous extents."""
+    lo, hi = -math.inf, math.inf
+    for r, f in zip(runs, frames):
+        rows = np.nonzero(np.diff(r.ptr) > 0)[0]
+        if len(rows) == 0:
+            return None
+        # row r covers rows [r, r+1): heights ((baseline - r - 1) / s, (baseline - r) / s]
+        lo = max(lo, (f.baseline_y - rows.max() - 1) / f.scale)
+        hi = min(hi, (f.baseline_y - rows.min()) / f.scale)
+    return (lo, hi) if lo < hi else None
+
+
+def _default_heights(runs, frames):
+    f0 = frames[0]
+    z = f0.height_of_row(np.arange(runs[0].height))
+    ok = np.ones(len(z), bool)
+    for r, f in zip(runs, frames):
+        rr = f.row_of_height(z)
+        inside = (rr >= 0) & (rr < r.height)
+        nonempty = np.zeros(len(z), bool)
+        nonempty[inside] = np.diff(r.ptr)[rr[inside]] > 0
+        ok &= nonempty
+    return z[ok]
+
+
+def compute_hull(silhouettes, frames, heights=None) -> Hull:
+    """The exact visual hull of the views, as horizontal slices of convex polygons (paper §2).
+
+    silhouettes: list of (H_i, W_i) bool masks, one per view.
+    frames: list of ViewFrame, one per view (orthographic about the vertical axis).
+    heights: None (default) for the centres of view 0's image rows where every view has a
+        nonempty row, z = frames[0].height_of_row(r); a positive number for slices that far
+        apart over the height range every view covers; or an array (S,) of heights.
+    Returns a Hull: heights (S,) and slices, S lists of counter-clockwise (k, 2) polygons.
+    A slice at a height where some view has no silhouette row is empty.
+    Raises HullError when the hull is empty (the views do not intersect).
+    """
+    _check_inputs(silhouettes, frames)
+    runs = [_runs(s) for s in silhouettes]
+    if heights is None:
+        z = _default_heights(runs, frames)
+        if len(z) == 0:
+            raise HullError("the visual hull is empty: no image row of view 0 has silhouette pixels "
+                            "in every view (check the views' baseline_y and scale)")
+    elif np.ndim(heights) == 0:
+        step = float(heights)
+        if not step > 0:
+            raise ValueError(f"a height step must be > 0, got {heights!r}")
+        rng = _common_height_range(runs, frames)
+        if rng is None:
+            raise HullError("the visual hull is empty: the views' silhouettes share no height range "
+                            "(check the views' baseline_y and scale)")
+        z = np.arange(rng[0] + step / 2, rng[1], step)
+    else:
+        z = np.asarray(heights, float).ravel()
+    z = np.asarray(z, float)
+    S = len(z)
+
+    # rows of every view at every height (-1: none)
+    rows = []
+    alive = np.ones(S, bool)
+    for r, f in zip(runs, frames):
+        rr = f.row_of_height(z) if S else np.zeros(0, np.int64)
+        rr = np.atleast_1d(rr)
+        ok = (rr >= 0) & (rr < r.height)
+        cnt = np.zeros(S, np.int64)
+        cnt[ok] = np.diff(r.ptr)[rr[ok]]
+        alive &= cnt > 0
+        rows.append(np.where(ok, rr, -1))
+
+    # the start box: bigger than anything the views can see
+    big = 10.0 * max(max(np.shape(s)) / f.scale + abs(f.axis_x) / f.scale + abs(f.baseline_y) / f.scale
+                     for s, f in zip(silhouettes, frames))
+    sid = np.nonzero(alive)[0]
+    P = len(sid)
+    box = np.array([[-big, -big], [big, -big], [big, big], [-big, big]])
+    V = np.broadcast_to(box, (P, 4, 2)).copy()
+    n = np.full(P, 4, np.int64)
+    min_area = 1e-10 / max(f.scale for f in frames) ** 2
+
+    order = _view_order(frames)
+    for vi in order:
+        if len(n) == 0:
+            break
+        r, f = runs[vi], frames[vi]
+        e = f.direction
+        stride = r.width + 4
+        k0, k1 = r.key0(stride), r.key1(stride)
+        prow = rows[vi][sid]
+        proj = V[:, :, 0] * e[0] + V[:, :, 1] * e[1]  # padding repeats vertex 0: min/max unaffected
+        cmin = f.axis_x + f.scale * proj.min(axis=1)
+        cmax = f.axis_x + f.scale * proj.max(axis=1)
+        lim_lo, lim_hi = -1.0, r.width + 1.0
+        qlo = prow * float(stride) + np.clip(cmin, lim_lo, lim_hi)
+        qhi = prow * float(stride) + np.clip(cmax, lim_lo, lim_hi)
+        i0 = np.searchsorted(k1, qlo, side="right")  # first run ending after the interval starts
+        i1 = np.searchsorted(k0, qhi, side="left")   # first run starting at/after it ends
+        cnt = np.maximum(i1 - i0, 0)
+        total = int(cnt.sum())
+        if total == 0:
+            V, n, sid = V[:0], n[:0], sid[:0]
+            break
+        rep = np.repeat(np.arange(len(n)), cnt)
+        first = np.cumsum(cnt) - cnt
+        run = i0[rep] + (np.arange(total) - first[rep])
+        c0, c1 = r.c0[run], r.c1[run]
+        Vr, nr, sr = V[rep], n[rep], sid[rep]
+        # clip only where the strip edge cuts the polygon's interval
+        lo_cut = c0 > cmin[rep]
+        hi_cut = c1 < cmax[rep]
+        u0 = (c0 - f.axis_x) / f.scale
+        u1 = (c1 - f.axis_x) / f.scale
+        Vr, nr = _clip_subset(Vr, nr, lo_cut, -e, -u0)
+        Vr, nr = _clip_subset(Vr, nr, hi_cut, e, u1)
+        keep = nr >= 3
+        if keep.any():
+            cut = lo_cut | hi_cut
+            area_ok = np.ones(len(nr), bool)
+            idx = np.nonzero(cut & keep)[0]
+            if len(idx):
+                area_ok[idx] = _areas(Vr[idx]) > min_area
+            keep &= area_ok
+        V, n, sid = _compact(Vr, nr, sr, keep)
+
+    if len(n) == 0:
+        raise HullError("the visual hull is empty: the views' silhouettes do not intersect "
+                        "(check the views' angles, axis_x, baseline_y and scale)")
+    return _pack(z, V, n, sid)
+
+
+def _clip_subset(V, n, which, e, off):
+    """Clip the polygons selected by `which` (P,) bool by the half-planes a . p <= b."""
+    idx = np.nonzero(which)[0]
+    if len(idx) == 0:
+        return V, n
+    a = np.broadcast_to(e, (len(idx), 2))
+    b = off[idx] if np.ndim(off) else np.full(len(idx), off)
+    Vs, ns = _clip(V[idx], n[idx], a, b)
+    K = max(V.shape[1], Vs.shape[1])
+    if K > V.shape[1]:
+        V = np.concatenate([V, np.broadcast_to(V[:, :1], (len(V), K - V.shape[1], 2))], axis=1)
+    if Vs.shape[1] < K:
+        Vs = np.concatenate([Vs, np.broadcast_to(Vs[:, :1], (len(Vs), K - Vs.shape[1], 2))], axis=1)
+    n = n.copy()
+    V[idx] = Vs
+    n[idx] = ns
+    return V, n
+
+
+def _view_order(frames):
+    """Clip first by view 0, then by the view most nearly perpendicular to it (so polygons get
+    bounded at once), then the rest; the result does not depend on the order."""
+    m = len(frames)
+    if m <= 2:
+        return list(range(m))
+    e0 = frames[0].direction
+    rest = sorted(range(1, m), key=lambda i: abs(float(np.dot(frames[i].direction, e0))))
+    return [0] + rest
+
+
+def _pack(z, V, n, sid) -> Hull:
+    # sort by slice, then drop (numerically) repeated consecutive vertices
+    o = np.argsort(sid, kind="stable")
+    V, n, sid = V[o], n[o], sid[o]
+    P, K, _ = V.shape
+    ar = np.arange(K)
+    valid = ar[None, :] < n[:, None]
+    nxt = np.where(ar[None, :] + 1 < n[:, None], ar[None, :] + 1, 0)
+    step = np.take_along_axis(V, nxt[:, :, None], axis=1) - V
+    scale_len = max(1.0, float(np.abs(V).max()) if V.size else 1.0)
+    dup = valid & (np.hypot(step[:, :, 0], step[:, :, 1]) <= 1e-12 * scale_len)
+    if dup.any():
+        keepv = valid & ~dup
+        n = keepv.sum(axis=1)
+        pos = np.cumsum(keepv, axis=1) - 1
+        K2 = int(n.max())
+        out = np.empty((P, K2, 2))
+        pp, kk = np.nonzero(keepv)
+        out[pp, pos[pp, kk]] = V[pp, kk]
+        pad = np.arange(K2)[None, :] >= n[:, None]
+        V = np.where(pad[:, :, None], out[:, :1], out)
+        good = n >= 3
+        V, n, sid = V[good], n[good], sid[good]
+    S = len(z)
+    slices = [[] for _ in range(S)]
+    for p in range(len(n)):
+        slices[sid[p]].append(V[p, :n[p]].copy())
+    return Hull(heights=np.asarray(z, float), slices=slices, verts=V, counts=n, slice_of=sid)
+
+
+# ----------------------------------------------------------------------------- raster
+
+def hull_mask(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height: int) -> np.ndarray:
+    """Rasterise the hull as seen at angle_deg in `frame`'s pixel frame: (height, width) uint8, 255 inside.
+
+    Row r shows the slice nearest its centre height frame.height_of_row(r) (none if that is
+    more than half a slice spacing away). Each convex polygon fills the pixels whose centres
+    fall inside its projection interval onto e = (cos a, sin a): columns
+    ceil(axis_x + scale * u_min - 0.5) .. floor(axis_x + scale * u_max - 0.5).
+    With the default hull heights and view 0's frame this is exactly the exact visual hull
+    render of the benchmark.
+    """
+    width, height = int(width), int(height)
+    out = np.zeros((height, width), np.uint8)
+    hz = np.asarray(hull.heights, float)
+    if hull.verts is None or len(hull.counts) == 0 or len(hz) == 0 or width <= 0 or height <= 0:
+        return out
+    V, sid = hull.verts, hull.slice_of
+    t = math.radians(angle_deg)
+    e = np.array([math.cos(t), math.sin(t)])
+    u = V[:, :, 0] * e[0] + V[:, :, 1] * e[1]
+    eps = 1e-7  # a pixel centre exactly on a polygon's edge is inside (the strips are closed)
+    lo = np.ceil(frame.axis_x + frame.scale * u.min(axis=1) - 0.5 - eps).astype(np.int64)
+    hi = np.floor(frame.axis_x + frame.scale * u.max(axis=1) - 0.5 + eps).astype(np.int64)
+
+    # rows -> nearest slice
+    order = np.argsort(hz)
+    hs = hz[order]
+    zr = frame.height_of_row(np.arange(height))
+    j = np.clip(np.searchsorted(hs, zr), 1, max(len(hs) - 1, 1))
+    if len(hs) == 1:
+        near = np.zeros(height, np.int64)
+        tol = 0.5 / frame.scale
+    else:
+        left, right = hs[j - 1], hs[j]
+        near = np.where(np.abs(zr - left) <= np.abs(zr - right), j - 1, j)
+        tol = 0.5 * float(np.median(np.diff(hs)))
+    ok = np.abs(zr - hs[near]) <= tol * (1 + 1e-9)
+    rows = np.nonzero(ok)[0]
+    if len(rows) == 0:
+        return out
+    slice_of_row = order[near[rows]]
+
+    # polygons of each slice: sid is sorted in the packed hull
+    S = len(hz)
+    start = np.searchsorted(sid, np.arange(S), side="left")
+    stop = np.searchsorted(sid, np.arange(S), side="right")
+    cnt = stop[slice_of_row] - start[slice_of_row]
+    total = int(cnt.sum())
+    if total == 0:
+        return out
+    rr = np.repeat(rows, cnt)
+    first = np.cumsum(cnt) - cnt
+    poly = np.repeat(start[slice_of_row], cnt) + (np.arange(total) - np.repeat(first, cnt))
+    a, b = np.maximum(lo[poly], 0), np.minimum(hi[poly], width - 1)
+    good = b >= a
+    rr, a, b = rr[good], a[good], b[good]
+    acc = np.zeros((height, width + 1), np.int32)
+    np.add.at(acc, (rr, a), 1)
+    np.add.at(acc, (rr, b + 1), -1)
+    out[np.cumsum(acc[:, :width], axis=1) > 0] = 255
+    return out
