@@ -1,0 +1,144 @@
+"""B-spline basis functions, vectorised over many parameters.
+
+All functions take a knot vector ``knots`` (see :mod:`toonstudio.nurbs.knots`
+for the clamped and periodic conventions), a degree ``p`` and parameters
+``u`` of shape ``(m,)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .knots import domain
+
+__all__ = ["find_span", "basis_funs", "ders_basis_funs", "basis_matrices", "basis_matrix", "prepare_params"]
+
+
+def prepare_params(knots: np.ndarray, degree: int, u, periodic: bool) -> np.ndarray:
+    """Parameters as a float array (m,): wrapped into ``[u0, u1)`` for periodic
+    knots, clamped into ``[u0, u1]`` otherwise."""
+    u0, u1 = domain(knots, degree)
+    u = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
+    if not periodic:
+        return np.clip(u, u0, u1)
+    w = u0 + np.mod(u - u0, u1 - u0)
+    return np.where(w >= u1, u0, w)          # mod can round up to exactly one period
+
+
+def find_span(knots: np.ndarray, degree: int, u: np.ndarray, n_ctrl: int) -> np.ndarray:
+    """Knot span index ``i`` with ``U[i] <= u < U[i+1]`` (NURBS Book A2.1).
+
+    ``n_ctrl`` is the number of basis functions (for periodic knots: unique
+    control points + degree).  ``u`` (m,) must lie in the domain; ``u == U[n]``
+    maps to the last non-empty span.  Returns int array (m,).
+    """
+    span = np.searchsorted(knots, u, side="right") - 1
+    return np.clip(span, degree, n_ctrl - 1)
+
+
+def _ndu_table(knots: np.ndarray, degree: int, span: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The triangular table of A2.3 (first part, the A2.2 recurrence), (m, p+1, p+1).
+
+    Upper triangle ``ndu[:, r, j]`` holds the degree-``j`` basis functions
+    ``N_{span-j+r, j}(u)``; the lower triangle holds the knot differences.
+    """
+    m, p = u.size, degree
+    ndu = np.zeros((m, p + 1, p + 1))
+    ndu[:, 0, 0] = 1.0
+    left = np.zeros((m, p + 1))
+    right = np.zeros((m, p + 1))
+    for j in range(1, p + 1):
+        left[:, j] = u - knots[span + 1 - j]
+        right[:, j] = knots[span + j] - u
+        den = right[:, 1:j + 1] + left[:, j:0:-1]          # r = 0 .. j-1
+        ndu[:, j, :j] = den
+        temp = ndu[:, :j, j - 1] / den
+        ndu[:, :j, j] = right[:, 1:j + 1] * temp
+        ndu[:, 1:j + 1, j] += left[:, j:0:-1] * temp      # the "saved" terms of A2.2
+    return ndu
+
+
+def basis_funs(knots: np.ndarray, degree: int, span: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Non-zero basis functions ``N_{span-p .. span, p}(u)`` (NURBS Book A2.2), (m, p+1)."""
+    return _ndu_table(knots, degree, span, u)[:, :, degree]
+
+
+def ders_basis_funs(knots: np.ndarray, degree: int, span: np.ndarray, u: np.ndarray, order: int) -> np.ndarray:
+    """Basis functions and their derivatives up to ``order`` (NURBS Book A2.3).
+
+    Returns (order+1, m, p+1): ``ders[k, :, r]`` is the k-th derivative of
+    ``N_{span-p+r, p}``.  Derivatives beyond ``p`` are zero.
+    """
+    p = degree
+    ndu = _ndu_table(knots, degree, span, u)
+    m = u.size
+    ders = np.zeros((order + 1, m, p + 1))
+    ders[0] = ndu[:, :, p]
+    for r in range(p + 1):
+        a_prev = np.zeros((m, p + 1))
+        a_prev[:, 0] = 1.0
+        for k in range(1, min(order, p) + 1):
+            a = np.zeros((m, p + 1))
+            d = np.zeros(m)
+            rk, pk = r - k, p - k
+            if r >= k:
+                a[:, 0] = a_prev[:, 0] / ndu[:, pk + 1, rk]
+                d += a[:, 0] * ndu[:, rk, pk]
+            j1 = 1 if rk >= -1 else -rk
+            j2 = k - 1 if r - 1 <= pk else p - r
+            if j2 >= j1:
+                js = np.arange(j1, j2 + 1)
+                a[:, js] = (a_prev[:, js] - a_prev[:, js - 1]) / ndu[:, pk + 1, rk + js]
+                d += np.einsum("mj,mj->m", a[:, js], ndu[:, rk + js, pk])
+            if r <= pk:
+                a[:, k] = -a_prev[:, k - 1] / ndu[:, pk + 1, r]
+                d += a[:, k] * ndu[:, r, pk]
+            ders[k, :, r] = d
+            a_prev = a
+    factor = 1.0
+    for k in range(1, min(order, p) + 1):
+        factor *= p - k + 1
+        ders[k] *= factor
+    return ders
+
+
+def basis_matrices(knots, degree: int, params, n_ctrl: int, order: int = 0,
+                   periodic: bool = False, sparse: bool = False):
+    """Basis matrices of all derivative orders ``0 .. order``.
+
+    ``n_ctrl`` counts the unique control points.  For ``periodic=True`` the
+    knots are the periodic vector of length ``n_ctrl + 2p + 1`` and column
+    ``(span - p + r) mod n_ctrl`` receives each basis function, i.e. the
+    matrices act directly on the ``n_ctrl`` unique control points.  Parameters
+    are wrapped (periodic) or clamped into the domain.
+
+    Returns a dense array (order+1, m, n_ctrl), or a list of ``order + 1``
+    ``scipy.sparse.csr_matrix`` when ``sparse=True``.
+    """
+    knots = np.asarray(knots, dtype=float)
+    u = prepare_params(knots, degree, params, periodic)
+    n_funcs = n_ctrl + degree if periodic else n_ctrl
+    span = find_span(knots, degree, u, n_funcs)
+    vals = ders_basis_funs(knots, degree, span, u, order)
+    cols = span[:, None] - degree + np.arange(degree + 1)
+    if periodic:
+        cols %= n_ctrl
+    rows = np.broadcast_to(np.arange(u.size)[:, None], cols.shape)
+    if sparse:
+        shape = (u.size, n_ctrl)
+        return [sp.csr_matrix((v.ravel(), (rows.ravel(), cols.ravel())), shape=shape) for v in vals]
+    out = np.zeros((order + 1, u.size, n_ctrl))
+    out[:, rows, cols] = vals
+    return out
+
+
+def basis_matrix(knots, degree: int, params, n_ctrl: int, deriv: int = 0,
+                 periodic: bool = False, sparse: bool = False):
+    """Matrix ``B`` (m, n_ctrl) with ``C^(deriv)(params) = B @ P`` for a
+    non-rational curve (or ``B @ Pw`` in homogeneous coordinates).
+
+    Rows are sample points, columns control points (periodic columns already
+    wrapped onto the unique control points).  See :func:`basis_matrices`.
+    """
+    return basis_matrices(knots, degree, params, n_ctrl, deriv, periodic, sparse)[deriv]

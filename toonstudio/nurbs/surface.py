@@ -1,0 +1,339 @@
+"""Tensor-product NURBS surfaces with cached basis matrices."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from . import knots as kn
+from . import ops
+from .basis import basis_matrices, ders_basis_funs, find_span, prepare_params
+from .rational import from_homogeneous, rational_derivatives, to_homogeneous
+
+__all__ = ["NurbsSurface"]
+
+SCHEMA = "toonstudio-nurbs-surface"
+_NAMES = {(0, 0): "S", (1, 0): "Su", (0, 1): "Sv", (2, 0): "Suu", (1, 1): "Suv", (0, 2): "Svv"}
+_CACHE_SIZE = 16
+
+
+class NurbsSurface:
+    """A NURBS surface ``S(u, v)`` in 3-D.
+
+    Parameters
+    ----------
+    degree_u, degree_v : int
+    knots_u, knots_v : knot vectors, clamped or periodic per direction
+        (conventions in :mod:`toonstudio.nurbs.knots`).
+    control_points : (nu, nv, 3); along a periodic direction only the unique
+        control points are stored and the net wraps (as for ``NurbsCurve``).
+    weights : (nu, nv) positive, default ones.
+    periodic_u, periodic_v : bool
+
+    Grid evaluation uses dense basis matrices ``Bu`` (len(us), nu) and ``Bv``
+    (len(vs), nv), cached per parameter array (keyed on its bytes), so that
+    ``S = Bu @ P @ Bv^T`` is two matrix products on homogeneous points (or on
+    Cartesian points when all weights are one).  Replacing the control points
+    through the ``control_points``/``weights`` setters keeps the cache.
+    """
+
+    def __init__(self, degree_u, degree_v, knots_u, knots_v, control_points, weights=None,
+                 periodic_u=False, periodic_v=False):
+        pts = np.asarray(control_points, dtype=float)
+        if pts.ndim != 3 or pts.shape[2] != 3:
+            raise ValueError(f"control_points must have shape (nu, nv, 3), got {pts.shape}")
+        self._degrees = (int(degree_u), int(degree_v))
+        self._periodic = (bool(periodic_u), bool(periodic_v))
+        self._knots = tuple(
+            kn.validate(k, d, n, per).copy()
+            for k, d, n, per in zip((knots_u, knots_v), self._degrees, pts.shape[:2], self._periodic))
+        for k in self._knots:
+            k.flags.writeable = False
+        self._cache: OrderedDict = OrderedDict()
+        self._set_net(pts, weights)
+
+    @classmethod
+    def _from_cw(cls, degrees, knots, cw, periodic) -> "NurbsSurface":
+        pts, w = from_homogeneous(cw)
+        return cls(degrees[0], degrees[1], knots[0], knots[1], pts, w, periodic[0], periodic[1])
+
+    def _set_net(self, pts, weights):
+        w = np.ones(pts.shape[:2]) if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != pts.shape[:2]:
+            raise ValueError(f"weights must have shape {pts.shape[:2]}, got {w.shape}")
+        if not np.all(np.isfinite(pts)) or not np.all(np.isfinite(w)):
+            raise ValueError("control points and weights must be finite")
+        if np.any(w <= 0):
+            raise ValueError("weights must be positive")
+        self._pts, self._w = pts.copy(), w.copy()
+        self._cw = to_homogeneous(pts, w)
+        self._rational = bool(np.any(w != 1.0))
+
+    # -------------------------------------------------------------- properties
+    degree_u = property(lambda self: self._degrees[0])
+    degree_v = property(lambda self: self._degrees[1])
+    knots_u = property(lambda self: self._knots[0])
+    knots_v = property(lambda self: self._knots[1])
+    periodic_u = property(lambda self: self._periodic[0])
+    periodic_v = property(lambda self: self._periodic[1])
+    shape = property(lambda self: self._pts.shape[:2], doc="(nu, nv) control net size")
+    domain_u = property(lambda self: kn.domain(self._knots[0], self._degrees[0]))
+    domain_v = property(lambda self: kn.domain(self._knots[1], self._degrees[1]))
+    rational = property(lambda self: self._rational, doc="False when all weights are one")
+
+    @property
+    def control_points(self) -> np.ndarray:
+        """(nu, nv, 3) copy of the control net."""
+        return self._pts.copy()
+
+    @control_points.setter
+    def control_points(self, pts):
+        pts = np.asarray(pts, dtype=float)
+        if pts.shape != self._pts.shape:
+            raise ValueError(f"control_points must keep shape {self._pts.shape}")
+        self._set_net(pts, self._w)
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self._w.copy()
+
+    @weights.setter
+    def weights(self, w):
+        self._set_net(self._pts, w)
+
+    # ------------------------------------------------------------ basis cache
+    def basis(self, direction: int, params, order: int = 0) -> np.ndarray:
+        """Cached dense basis matrices (order+1, m, n) of direction 0 (u) or 1 (v)."""
+        t = np.ascontiguousarray(params, dtype=float)
+        key = (direction, order, t.shape, t.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        mats = basis_matrices(self._knots[direction], self._degrees[direction], t,
+                              self._pts.shape[direction], order, self._periodic[direction])
+        mats.flags.writeable = False
+        self._cache[key] = mats
+        if len(self._cache) > _CACHE_SIZE:
+            self._cache.popitem(last=False)
+        return mats
+
+    def _grid(self, bu: np.ndarray, bv: np.ndarray, net: np.ndarray) -> np.ndarray:
+        """``Bu @ net @ Bv^T`` for a (nu, nv, c) net -> (mu, mv, c)."""
+        nu, nv, c = net.shape
+        t = (bu @ net.reshape(nu, nv * c)).reshape(bu.shape[0], nv, c)
+        return np.matmul(bv, t)
+
+    # -------------------------------------------------------------- evaluation
+    def evaluate_grid(self, us, vs) -> np.ndarray:
+        """Points on the grid ``us x vs``, shape (len(us), len(vs), 3)."""
+        bu, bv = self.basis(0, us)[0], self.basis(1, vs)[0]
+        if not self._rational:
+            return self._grid(bu, bv, self._pts)
+        h = self._grid(bu, bv, self._cw)
+        return h[..., :3] / h[..., 3:]
+
+    def derivatives_grid(self, us, vs, order: int = 1) -> dict[str, np.ndarray]:
+        """Rational partial derivatives on the grid (A4.4 with matrix products).
+
+        Returns a dict with keys ``S, Su, Sv`` (order >= 1) and ``Suu, Suv, Svv``
+        (order 2), each (len(us), len(vs), 3).
+        """
+        if not 0 <= order <= 2:
+            raise ValueError("order must be 0, 1 or 2")
+        bu, bv = self.basis(0, us, order), self.basis(1, vs, order)
+        net = self._cw if self._rational else self._pts
+        table = np.zeros((order + 1, order + 1, bu.shape[1], bv.shape[1], net.shape[2]))
+        for k in range(order + 1):
+            for l in range(order + 1 - k):
+                table[k, l] = self._grid(bu[k], bv[l], net)
+        return self._named(table, order)
+
+    def _named(self, table: np.ndarray, order: int) -> dict[str, np.ndarray]:
+        s = rational_derivatives(table, order) if self._rational else table
+        return {name: s[k, l] for (k, l), name in _NAMES.items() if k + l <= order}
+
+    def derivatives(self, u, v, order: int = 1) -> dict[str, np.ndarray]:
+        """Like :meth:`derivatives_grid` for paired parameters ``u, v`` (m,);
+        each entry (m, 3).  Uses spans and local basis functions (A2.3, A3.6)."""
+        params = []
+        for t, d in zip((u, v), range(2)):
+            p, kv, n = self._degrees[d], self._knots[d], self._pts.shape[d]
+            t = prepare_params(kv, p, t, self._periodic[d])
+            span = find_span(kv, p, t, n + p if self._periodic[d] else n)
+            params.append((ders_basis_funs(kv, p, span, t, order),
+                           (span[:, None] - p + np.arange(p + 1)) % n))
+        (du, iu), (dv, iv) = params
+        if iu.shape[0] != iv.shape[0]:
+            raise ValueError("u and v must have the same length")
+        net = self._cw if self._rational else self._pts
+        local = net[iu[:, :, None], iv[:, None, :]]                       # (m, p+1, q+1, c)
+        table = np.einsum("kmi,lmj,mijc->klmc", du, dv, local)
+        return self._named(table, order)
+
+    def evaluate(self, u, v) -> np.ndarray:
+        """Points at paired parameters ``u, v`` (m,) (scalars allowed), shape (m, 3)."""
+        return self.derivatives(u, v, 0)["S"]
+
+    # ----------------------------------------------------------------- normals
+    def _reference_speeds(self) -> tuple[float, float]:
+        diag = float(np.linalg.norm(np.ptp(self._pts.reshape(-1, 3), axis=0))) or 1.0
+        (u0, u1), (v0, v1) = self.domain_u, self.domain_v
+        return diag / (u1 - u0), diag / (v1 - v0)
+
+    def _unit_normals(self, su: np.ndarray, sv: np.ndarray):
+        """Normalised ``Su x Sv`` and a mask of its degenerate entries."""
+        n, length = _normalize(np.cross(su, sv))
+        ru, rv = self._reference_speeds()
+        return n, length <= 1e-9 * ru * rv
+
+    def normals_grid(self, us, vs) -> np.ndarray:
+        """Unit normals ``Su x Sv / |Su x Sv|`` on the grid, (len(us), len(vs), 3).
+
+        Where ``Su x Sv`` vanishes (e.g. a pole: a collapsed row of control
+        points makes ``Su = 0``) the normal is taken from the cross product with
+        the mixed derivative (``Suv x Sv`` resp. ``Su x Suv``, the limit
+        direction), oriented like ``Su x Sv`` at a parameter nudged into the
+        domain; if that is degenerate too, the nudged normal itself is used and,
+        failing everything, +z.  Never NaN.
+        """
+        d = self.derivatives_grid(us, vs, 1)
+        n, bad = self._unit_normals(d["Su"], d["Sv"])
+        if bad.any():
+            iu, iv = np.nonzero(bad)
+            n[iu, iv] = self._fallback_normals(np.asarray(us, float)[iu], np.asarray(vs, float)[iv])
+        return n
+
+    def _fallback_normals(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Normals at parameters (k,) where ``Su x Sv`` is degenerate, (k, 3)."""
+        d = self.derivatives(u, v, 2)
+        ru, rv = self._reference_speeds()
+        su_bad = np.linalg.norm(d["Su"], axis=-1) <= 1e-9 * ru
+        limit, length = _normalize(np.where(su_bad[:, None], np.cross(d["Suv"], d["Sv"]),
+                                            np.cross(d["Su"], d["Suv"])))
+        limit_bad = length <= 1e-9 * ru * rv
+        nudged = np.tile([0.0, 0.0, 1.0], (u.size, 1))
+        todo = np.ones(u.size, dtype=bool)
+        (u0, u1), (v0, v1) = self.domain_u, self.domain_v
+        for frac in (1e-6, 1e-4, 1e-2):
+            du = frac * (u1 - u0) * np.where(u > 0.5 * (u0 + u1), -1.0, 1.0)
+            dv = frac * (v1 - v0) * np.where(v > 0.5 * (v0 + v1), -1.0, 1.0)
+            dn = self.derivatives(u[todo] + du[todo], v[todo] + dv[todo], 1)
+            nn, nbad = self._unit_normals(dn["Su"], dn["Sv"])
+            ids = np.flatnonzero(todo)[~nbad]
+            nudged[ids] = nn[~nbad]
+            todo[ids] = False
+            if not todo.any():
+                break
+        sign = np.where((limit * nudged).sum(-1) < 0, -1.0, 1.0)
+        return np.where(limit_bad[:, None], nudged, limit * sign[:, None])
+
+    # ------------------------------------------------------- knot operations
+    def _knot_op(self, direction: int, fn, *args) -> "NurbsSurface":
+        cw = np.moveaxis(self._cw, direction, 0)
+        k, cw = fn(self._knots[direction], self._degrees[direction], cw, *args, periodic=self._periodic[direction])
+        knots = list(self._knots)
+        knots[direction] = k
+        return self._from_cw(self._degrees, knots, np.moveaxis(cw, 0, direction), self._periodic)
+
+    def insert_knot_u(self, u: float, times: int = 1) -> "NurbsSurface":
+        """New surface with ``u`` inserted ``times`` times in u (A5.3 = A5.1 on every column)."""
+        return self._knot_op(0, ops.insert_knot, u, times)
+
+    def insert_knot_v(self, v: float, times: int = 1) -> "NurbsSurface":
+        """New surface with ``v`` inserted ``times`` times in v."""
+        return self._knot_op(1, ops.insert_knot, v, times)
+
+    def refine_knots_u(self, new_knots) -> "NurbsSurface":
+        """New surface with ``new_knots`` inserted in u (A5.5 = A5.4 on every column)."""
+        return self._knot_op(0, ops.refine_knots, new_knots)
+
+    def refine_knots_v(self, new_knots) -> "NurbsSurface":
+        """New surface with ``new_knots`` inserted in v."""
+        return self._knot_op(1, ops.refine_knots, new_knots)
+
+    # ------------------------------------------------------------ tessellation
+    def _pole_rows(self) -> list[int]:
+        """Clamped v-ends whose control row collapses to one point (poles)."""
+        if self._periodic[1]:
+            return []
+        diag = float(np.linalg.norm(np.ptp(self._pts.reshape(-1, 3), axis=0))) or 1.0
+        return [j for j in (0, -1) if np.ptp(self._pts[:, j], axis=0).max() <= 1e-12 * diag]
+
+    def tessellate(self, nu: int, nv: int):
+        """Triangle mesh from an ``nu x nv`` parameter grid.
+
+        A periodic direction gets ``n`` distinct samples (no duplicated seam
+        column: the last quads reuse the first column, so the seam is closed),
+        a clamped one ``n`` samples including both ends.  A clamped v-end whose
+        control row is collapsed (a pole, e.g. a skin cap) becomes ONE vertex
+        with a triangle fan; its normal is the mean of the pole normals, its
+        uv ``(u0, v_end)``.  Triangles ``(i,j) (i+1,j) (i+1,j+1)`` and
+        ``(i,j) (i+1,j+1) (i,j+1)`` are counter-clockwise around ``Su x Sv``,
+        i.e. seen from outside for u counter-clockwise about +z and v upward.
+
+        Returns ``vertices (N, 3), normals (N, 3), triangles (T, 3) int64, uv (N, 2)``.
+        """
+        grids = []
+        for d, n in enumerate((nu, nv)):
+            a, b = (self.domain_u, self.domain_v)[d]
+            if n < (3 if self._periodic[d] else 2):
+                raise ValueError("too few tessellation samples")
+            grids.append(a + (b - a) * np.arange(n) / n if self._periodic[d] else np.linspace(a, b, n))
+        us, vs = grids
+        pos = self.evaluate_grid(us, vs)
+        nrm = self.normals_grid(us, vs)
+        uv = np.stack(np.meshgrid(us, vs, indexing="ij"), axis=-1)
+        keep = np.ones((nu, nv), dtype=bool)
+        for j in self._pole_rows():
+            keep[1:, j] = False
+            nrm[:, j] = _normalize(nrm[:, j].sum(axis=0))[0]
+        ids = np.cumsum(keep.ravel()).reshape(nu, nv) - 1
+        for j in self._pole_rows():
+            ids[:, j] = ids[0, j]
+        i = np.arange(nu if self._periodic[0] else nu - 1)
+        j = np.arange(nv if self._periodic[1] else nv - 1)
+        i0, j0 = np.meshgrid(i, j, indexing="ij")
+        i1, j1 = (i0 + 1) % nu, (j0 + 1) % nv
+        a, b, c, e = ids[i0, j0], ids[i1, j0], ids[i1, j1], ids[i0, j1]
+        tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, e], -1).reshape(-1, 3)])
+        degenerate = (tris[:, 0] == tris[:, 1]) | (tris[:, 1] == tris[:, 2]) | (tris[:, 0] == tris[:, 2])
+        flat = keep.ravel()
+        return (pos.reshape(-1, 3)[flat], nrm.reshape(-1, 3)[flat],
+                tris[~degenerate].astype(np.int64), uv.reshape(-1, 2)[flat])
+
+    # --------------------------------------------------------------- JSON I/O
+    def to_dict(self) -> dict:
+        """Plain-JSON representation (lists and scalars only)."""
+        return {
+            "schema": SCHEMA,
+            "version": 1,
+            "degree_u": self._degrees[0],
+            "degree_v": self._degrees[1],
+            "periodic_u": self._periodic[0],
+            "periodic_v": self._periodic[1],
+            "knots_u": self._knots[0].tolist(),
+            "knots_v": self._knots[1].tolist(),
+            "control_points": self._pts.tolist(),
+            "weights": self._w.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "NurbsSurface":
+        if data.get("schema") != SCHEMA or data.get("version") != 1:
+            raise ValueError(f"not a {SCHEMA} version 1 document")
+        return cls(data["degree_u"], data["degree_v"], data["knots_u"], data["knots_v"],
+                   data["control_points"], data["weights"], data["periodic_u"], data["periodic_v"])
+
+    def __repr__(self) -> str:
+        nu, nv = self.shape
+        per = "".join(d for d, flag in zip("uv", self._periodic) if flag) or "none"
+        return (f"NurbsSurface(degrees={self._degrees}, net={nu}x{nv}, periodic={per}, "
+                f"rational={self._rational})")
+
+
+def _normalize(v: np.ndarray):
+    """Unit vectors along the last axis (zero stays zero) and the lengths."""
+    length = np.linalg.norm(v, axis=-1)
+    return v / np.where(length > 0, length, 1.0)[..., None], length
