@@ -244,7 +244,9 @@ def compute_hull(silhouettes, frames, heights=None) -> Hull:
         nonempty row, z = frames[0].height_of_row(r); a positive number for slices that far
         apart over the height range every view covers; or an array (S,) of heights.
     Returns a Hull: heights (S,) and slices, S lists of counter-clockwise (k, 2) polygons.
-    A slice at a height where some view has no silhouette row is empty.
+    A slice at a height where some view has no silhouette row is empty. With parallel views
+    only (one view, or views 180 degrees apart) the hull is unbounded along the view
+    direction; it is then cut by a box ten times the images' extent.
     Raises HullError when the hull is empty (the views do not intersect).
     """
     _check_inputs(silhouettes, frames)

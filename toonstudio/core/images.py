@@ -46,6 +46,8 @@ def _check_size(path, w: int, h: int) -> None:
 
 def _header_size(data: bytes):
     """(w, h) from the file header without decoding the pixels, or None if unknown."""
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and len(data) >= 24:
+        return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
     try:
         from PIL import Image
     except ImportError:  # pragma: no cover - pillow comes with psd-tools
