@@ -19,7 +19,7 @@ import math
 import cv2
 import numpy as np
 
-__all__ = ["SilhouetteError", "silhouette_mask", "ink_mask", "disk"]
+__all__ = ["SilhouetteError", "silhouette_mask", "ink_mask", "disk", "gap_radius"]
 
 INK_THRESHOLD = 128
 ALPHA_THRESHOLD = 128
@@ -29,14 +29,21 @@ class SilhouetteError(ValueError):
     """No usable silhouette: empty, or touching all four image borders. The caller adds the view name."""
 
 
-def disk(radius: int) -> np.ndarray:
-    """A digital disk of the given integer radius, (2r+1, 2r+1) uint8: offsets with |d| <= r + 0.5.
+def disk(radius: float) -> np.ndarray:
+    """A digital disk: the pixel offsets d with |d| <= radius, (2k+1, 2k+1) uint8, k = floor(radius)."""
+    k = int(math.floor(radius))
+    y, x = np.mgrid[-k:k + 1, -k:k + 1]
+    return ((x * x + y * y) <= radius * radius + 1e-9).astype(np.uint8)
 
-    radius 1 is the full 3x3 square, so a gap of 2 pixels (straight or diagonal) is bridged.
+
+def gap_radius(gap_px: float) -> float:
+    """The closing radius that bridges a gap of gap_px pixels in a stroke, 0 for no closing.
+
+    The two stroke ends' pixel centres are gap_px + 1 apart across a straight gap and up to
+    about gap_px + 1.5 across a diagonal one (a staircase line); a disk of radius
+    (gap_px + 1.5) / 2 round each end makes them meet. gap_px = 2 gives the full 3x3 square.
     """
-    r = int(radius)
-    y, x = np.mgrid[-r:r + 1, -r:r + 1]
-    return ((x * x + y * y) <= (r + 0.5) ** 2).astype(np.uint8)
+    return 0.0 if gap_px <= 0 else (gap_px + 1.5) / 2
 
 
 def _gray(image: np.ndarray) -> np.ndarray:
@@ -77,8 +84,8 @@ def _flood_border(free: np.ndarray) -> np.ndarray:
 def _outside(ink: np.ndarray, gap_px: int) -> np.ndarray:
     """Pixels reachable from the border through non-ink pixels, with gaps up to gap_px blocked.
 
-    The ink is closed with a disk of radius ceil(gap_px / 2) (a 2 px gap, straight or diagonal,
-    needs radius 1), and the closing only blocks the fill: we flood the free space eroded by
+    The ink is closed with a disk of radius gap_radius(gap_px) (for a 2 px gap, straight or
+    diagonal, the 3x3 square), and the closing only blocks the fill: we flood the free space eroded by
     that disk (the complement of the dilated ink) from the border, then dilate the flooded
     region back by the same disk. That is the part of the free space's opening (the complement
     of the ink's closing) connected to the border, so the figure's concave corners come back.
@@ -87,8 +94,8 @@ def _outside(ink: np.ndarray, gap_px: int) -> np.ndarray:
     outline) are given back to the outside too.
     """
     h, w = ink.shape
-    rad = int(math.ceil(max(gap_px, 0) / 2))
-    pad = rad + 1
+    rad = gap_radius(gap_px)
+    pad = int(math.floor(rad)) + 1
     free = np.ones((h + 2 * pad, w + 2 * pad), np.uint8)  # paper around the image: the fill starts there
     free[pad:pad + h, pad:pad + w] = ~ink
     if rad == 0:
@@ -153,7 +160,7 @@ def _ink_silhouette(ink: np.ndarray, gap_px: int) -> np.ndarray:
     if len(rows) == 0:
         return np.zeros((h, w), bool)
     cols = np.flatnonzero(ink.any(axis=0))
-    m = int(math.ceil(max(gap_px, 0) / 2)) + 2
+    m = int(math.floor(gap_radius(gap_px))) + 2
     r0, r1 = max(rows[0] - m, 0), min(rows[-1] + 1 + m, h)
     c0, c1 = max(cols[0] - m, 0), min(cols[-1] + 1 + m, w)
     sub = np.ascontiguousarray(ink[r0:r1, c0:c1])
@@ -177,8 +184,8 @@ def silhouette_mask(image: np.ndarray, gap_px: int = 2) -> np.ndarray:
     Raises SilhouetteError when the silhouette is empty or touches all four image borders.
     """
     image = _check_image(image)
-    gap_px = int(gap_px)
-    if gap_px < 0:
+    gap_px = float(gap_px)
+    if not gap_px >= 0:
         raise ValueError(f"gap_px must be >= 0, got {gap_px}")
     if image.dtype == np.bool_:
         if image.ndim != 2:
@@ -191,7 +198,7 @@ def silhouette_mask(image: np.ndarray, gap_px: int = 2) -> np.ndarray:
         ink = _gray(image) < INK_THRESHOLD
         sil = _ink_silhouette(ink, gap_px)
         how = (f"dark ink (gray < 128): no ink encloses a region (is the outline open by more "
-               f"than gap_px={gap_px} pixels?)" if ink.any()
+               f"than gap_px={gap_px:g} pixels?)" if ink.any()
                else "dark ink (gray < 128): the image has no dark pixels")
     if not sil.any():
         raise SilhouetteError(f"empty silhouette from {how}")
