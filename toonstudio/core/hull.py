@@ -123,11 +123,17 @@ def _runs(sil: np.ndarray) -> _Runs:
     if s.ndim != 2:
         raise HullError(f"a silhouette must be a 2-D (H, W) mask, got shape {s.shape}")
     h, w = s.shape
-    p = np.zeros((h, w + 2), np.int8)
-    p[:, 1:-1] = s.astype(bool)
-    d = np.diff(p, axis=1)  # +1 at a run's first pixel, -1 one past its last
-    rs, c0 = np.nonzero(d == 1)
-    _, c1 = np.nonzero(d == -1)
+    # rows laid end to end with a False column between them, so runs never cross rows
+    p = np.zeros((h, w + 1), bool)
+    p[:, :w] = s
+    flat = p.ravel()
+    edges = np.flatnonzero(flat[1:] != flat[:-1]) + 1  # starts and ends, alternating
+    if flat[0]:
+        edges = np.concatenate([[0], edges])
+    starts, ends = edges[0::2], edges[1::2]
+    rs = starts // (w + 1)
+    c0 = starts - rs * (w + 1)
+    c1 = ends - rs * (w + 1)
     ptr = np.zeros(h + 1, np.int64)
     np.cumsum(np.bincount(rs, minlength=h), out=ptr[1:])
     return _Runs(rs.astype(np.int64), c0.astype(np.int64), c1.astype(np.int64), ptr, w)
@@ -459,8 +465,10 @@ def hull_mask(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height
     a, b = np.maximum(lo[poly], 0), np.minimum(hi[poly], width - 1)
     good = b >= a
     rr, a, b = rr[good], a[good], b[good]
-    acc = np.zeros((height, width + 1), np.int32)
-    np.add.at(acc, (rr, a), 1)
-    np.add.at(acc, (rr, b + 1), -1)
-    out[np.cumsum(acc[:, :width], axis=1) > 0] = 255
+    # every pixel of every interval, as flat indices (overlaps are simply written twice)
+    length = b - a + 1
+    first_px = rr * width + a
+    off = np.cumsum(length) - length
+    idx = np.arange(int(length.sum())) + np.repeat(first_px - off, length)
+    out.reshape(-1)[idx] = 255
     return out

@@ -137,7 +137,9 @@ def _peel_outline(sil: np.ndarray, ink: np.ndarray, outside: np.ndarray) -> np.n
     touching = touching[touching > 0]
     if touching.size == 0:
         return sil
-    band = np.isin(lab, touching) & sil
+    lut = np.zeros(n, bool)
+    lut[touching] = True
+    band = lut[lab] & sil
     band_area = int(band.sum())
     interior = sil & ~band
     if band_area == 0 or int(interior.sum()) <= band_area:  # a filled figure
