@@ -274,6 +274,8 @@ def compute_hull(silhouettes, frames, heights=None) -> Hull:
     else:
         z = np.asarray(heights, float).ravel()
     z = np.asarray(z, float)
+    if not np.all(np.isfinite(z)):
+        raise ValueError("slice heights must be finite")
     S = len(z)
 
     # rows of every view at every height (-1: none)
