@@ -1,0 +1,374 @@
+"""Offscreen OpenGL renderer for triangle meshes in project view frames.
+
+All images are numpy arrays with row 0 at the top, as in the drawings.
+"""
+from __future__ import annotations
+
+import threading
+import weakref
+
+import cv2
+import moderngl
+import numpy as np
+
+from .camera import ViewCamera
+from .context import create_context
+from .mesh import Mesh, bounding_sphere
+
+#: Default part colours (RGB 0..1), cycled by mesh index.
+PALETTE = [(0.95, 0.75, 0.55), (0.45, 0.65, 0.90), (0.90, 0.45, 0.45), (0.55, 0.80, 0.50),
+           (0.85, 0.70, 0.95), (0.95, 0.85, 0.40), (0.50, 0.80, 0.80), (0.80, 0.60, 0.45)]
+
+#: Key light direction in view space (right, up, toward viewer): upper left, in front.
+LIGHT_VIEW = np.array([-0.45, 0.55, 0.70]) / np.linalg.norm([-0.45, 0.55, 0.70])
+
+_VERTEX = """
+#version 330
+uniform mat4 mvp;
+uniform mat3 to_view;          // world -> view space (right, up, toward viewer)
+in vec3 in_pos;
+in vec3 in_normal;
+out vec3 v_pos;
+out vec3 v_normal;
+void main() {
+    gl_Position = mvp * vec4(in_pos, 1.0);
+    v_pos = to_view * in_pos;
+    v_normal = to_view * in_normal;
+}
+"""
+
+_FRAGMENT = """
+#version 330
+uniform vec3 light;            // view space, unit, toward the light
+uniform vec4 color;
+uniform int part_id;
+uniform int tones;             // 0: smooth Lambert + ambient + rim; 2 or 3: flat toon tones
+uniform float depth_scale;     // f_depth units per world unit
+in vec3 v_pos;
+in vec3 v_normal;
+layout(location = 0) out vec4 f_color;
+layout(location = 1) out vec4 f_geometry;    // view normal x, y; view depth; part id + 1
+void main() {
+    // Double-sided and winding-independent: flip the given normal if it points away
+    // from the viewer relative to the triangle's own plane (robust at silhouettes).
+    vec3 g = cross(dFdx(v_pos), dFdy(v_pos));
+    if (g.z < 0.0) g = -g;
+    vec3 n = normalize(v_normal);
+    if (dot(n, g) < 0.0) n = -n;
+    float lambert = max(dot(n, light), 0.0);
+    vec3 rgb;
+    if (tones == 0) {
+        float rim = pow(1.0 - clamp(n.z, 0.0, 1.0), 3.0);
+        rgb = color.rgb * (0.35 + 0.65 * lambert) + 0.25 * rim;
+    } else {
+        rgb = lambert < 0.3 ? color.rgb * 0.6 : color.rgb;
+        if (tones >= 3 && lambert > 0.93) rgb = mix(color.rgb, vec3(1.0), 0.4);
+    }
+    f_color = vec4(clamp(rgb, 0.0, 1.0), color.a);
+    f_geometry = vec4(n.xy, -v_pos.z * depth_scale, float(part_id + 1));
+}
+"""
+
+_MASK_VERTEX = """
+#version 330
+uniform mat4 mvp;
+in vec3 in_pos;
+void main() { gl_Position = mvp * vec4(in_pos, 1.0); }
+"""
+
+_MASK_FRAGMENT = """
+#version 330
+out float f_mask;
+void main() { f_mask = 1.0; }
+"""
+
+
+_FULLSCREEN_VERTEX = """
+#version 330
+void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
+"""
+
+_EDGE_FRAGMENT = """
+#version 330
+uniform sampler2D geometry;    // view normal x, y (right, up); view depth in pixels; part id + 1
+uniform float cos_crease;
+out float f_edge;
+
+vec3 normal(vec4 g) { return vec3(g.xy, sqrt(max(1.0 - dot(g.xy, g.xy), 0.0))); }
+
+bool discontinuous(vec4 a, vec4 b, int axis) {
+    if (a.w != b.w) return true;                       // part id changes (incl. background)
+    if (a.w == 0.0) return false;
+    vec3 na = normal(a), nb = normal(b);
+    // a depth jump well beyond the step the surface slope predicts = self-occlusion
+    float slope = max(abs(na[axis]) / max(na.z, 0.05), abs(nb[axis]) / max(nb.z, 0.05));
+    return dot(na, nb) < cos_crease || abs(a.z - b.z) > 2.0 + 1.5 * slope;
+}
+
+void main() {
+    ivec2 p = ivec2(gl_FragCoord.xy), top = textureSize(geometry, 0) - 1;
+    vec4 c = texelFetch(geometry, p, 0);
+    bool e = discontinuous(c, texelFetch(geometry, ivec2(max(p.x - 1, 0), p.y), 0), 0)
+          || discontinuous(c, texelFetch(geometry, ivec2(min(p.x + 1, top.x), p.y), 0), 0)
+          || discontinuous(c, texelFetch(geometry, ivec2(p.x, max(p.y - 1, 0)), 0), 1)
+          || discontinuous(c, texelFetch(geometry, ivec2(p.x, min(p.y + 1, top.y)), 0), 1);
+    f_edge = e ? 1.0 : 0.0;
+}
+"""
+
+
+def light_direction(camera: ViewCamera) -> np.ndarray:
+    """(3,) world-space unit vector toward the key light used for `camera`."""
+    b = camera.basis
+    return LIGHT_VIEW[0] * b[0] + LIGHT_VIEW[1] * b[1] - LIGHT_VIEW[2] * b[2]
+
+
+def _rgba(c) -> tuple[float, float, float, float]:
+    c = [float(x) for x in c]
+    if max(c) > 1.0:                       # 0..255 given
+        c = [x / 255.0 for x in c]
+    return tuple(c + [1.0] * (4 - len(c)))
+
+
+def _part_colors(meshes, colors):
+    """Per-mesh RGBA from None (palette), a sequence, or a dict name -> colour."""
+    out = []
+    for i, m in enumerate(meshes):
+        c = None
+        if isinstance(colors, dict):
+            c = colors.get(m.name)
+        elif colors is not None:
+            c = colors[i]
+        out.append(_rgba(PALETTE[i % len(PALETTE)] if c is None else c))
+    return out
+
+
+class Renderer:
+    """Owns one GL context, its framebuffers and the uploaded mesh buffers.
+
+    Use it only from the thread that created it (GL contexts are thread-bound).
+    Mesh buffers are cached per Mesh object and freed once the Mesh is gone.
+    """
+
+    def __init__(self, ctx: moderngl.Context | None = None):
+        self._owner = threading.get_ident()
+        self.ctx = ctx or create_context()
+        self.info = dict(self.ctx.info)
+        self.max_samples = self.ctx.max_samples
+        with self.ctx:
+            self._prog = self.ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
+            self._mask_prog = self.ctx.program(vertex_shader=_MASK_VERTEX, fragment_shader=_MASK_FRAGMENT)
+            self._edge_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_EDGE_FRAGMENT)
+            self._edge_vao = self.ctx.vertex_array(self._edge_prog, [])
+        self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
+        self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
+
+    # ---- housekeeping -------------------------------------------------------------------
+    def _check_thread(self):
+        if threading.get_ident() != self._owner:
+            raise RuntimeError("Renderer used from a thread other than the one that created it; "
+                               "GL contexts are bound to their creating thread: create one Renderer per thread")
+        if self.ctx is None:
+            raise RuntimeError("Renderer is closed")
+
+    def close(self):
+        """Release all GL objects and the context (owner thread only)."""
+        if self.ctx is None:
+            return
+        self._check_thread()
+        with self.ctx:
+            for _, bufs, vaos in self._meshes.values():
+                for o in (*vaos.values(), *bufs):
+                    o.release()
+            for _, fbo in self._fbos.values():
+                self._release_fbo(fbo)
+        self._meshes, self._fbos = {}, {}
+        self.ctx.release()
+        self.ctx = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @staticmethod
+    def _release_fbo(fbo):
+        for a in (*fbo.color_attachments, fbo.depth_attachment):
+            if a is not None:
+                a.release()
+        fbo.release()
+
+    def _vao(self, mesh: Mesh, prog) -> moderngl.VertexArray:
+        for key in [k for k, (ref, _, _) in self._meshes.items() if ref() is None]:
+            _, bufs, vaos = self._meshes.pop(key)
+            for o in (*vaos.values(), *bufs):
+                o.release()
+        entry = self._meshes.get(id(mesh))
+        if entry is None or entry[0]() is not mesh:
+            bufs = (self.ctx.buffer(mesh.vertices), self.ctx.buffer(mesh.normals), self.ctx.buffer(mesh.triangles))
+            entry = self._meshes[id(mesh)] = (weakref.ref(mesh), bufs, {})
+        _, (pos, nrm, ibo), vaos = entry
+        if prog.glo not in vaos:
+            content = [(pos, "3f", "in_pos")] + ([(nrm, "3f", "in_normal")] if prog is self._prog else [])
+            vaos[prog.glo] = self.ctx.vertex_array(prog, content, ibo, index_element_size=4)
+        return vaos[prog.glo]
+
+    def _fbo(self, kind: str, w: int, h: int, samples: int = 0) -> moderngl.Framebuffer:
+        key = (w, h, samples)
+        if kind in self._fbos and self._fbos[kind][0] == key:
+            return self._fbos[kind][1]
+        if kind in self._fbos:
+            self._release_fbo(self._fbos.pop(kind)[1])
+        rb = self.ctx.renderbuffer
+        if kind in ("mask", "edge"):
+            fbo = self.ctx.framebuffer([rb((w, h), 1)])
+        elif kind in ("msaa", "color"):
+            fbo = self.ctx.framebuffer([rb((w, h), 4, samples=samples)],
+                                       self.ctx.depth_renderbuffer((w, h), samples=samples))
+        else:  # "gbuffer" textures: colour, geometry (view normal x, y; view depth; part id + 1)
+            tex = [self.ctx.texture((w, h), 4, dtype=d) for d in ("f1", "f4")]
+            for t in tex:
+                t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            fbo = self.ctx.framebuffer(tex, self.ctx.depth_renderbuffer((w, h)))
+        self._fbos[kind] = (key, fbo)
+        return fbo
+
+    @staticmethod
+    def _read(fbo, attachment, components, dtype, np_dtype) -> np.ndarray:
+        w, h = fbo.size
+        raw = fbo.read(components=components, attachment=attachment, dtype=dtype)
+        a = np.frombuffer(raw, np_dtype).reshape(h, w, components)[::-1]   # GL row 0 is the bottom
+        return np.array(a[..., 0] if components == 1 else a)               # writable copy
+
+    def _draw(self, fbo, meshes, camera, colors, background, tones, depth_scale=1.0):
+        """Draw meshes into fbo; background is the clear RGBA (the G-buffer must get zeros:
+        clearing integer attachments with float values stores the float's bit pattern)."""
+        meshes = [m for m in meshes if len(m.triangles)]
+        mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes)))
+        b = camera.basis
+        to_view = np.stack([b[0], b[1], -b[2]])
+        fbo.use()
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.BLEND)
+        fbo.clear(*background, depth=1.0)
+        p = self._prog
+        p["mvp"].write(mvp.T.astype("f4").tobytes())
+        p["to_view"].write(to_view.T.astype("f4").tobytes())
+        p["light"].value = tuple(LIGHT_VIEW)
+        p["tones"].value = tones
+        p["depth_scale"].value = depth_scale
+        for i, (m, c) in enumerate(zip(meshes, _part_colors(meshes, colors))):
+            p["color"].value, p["part_id"].value = c, i
+            # culling hidden back faces halves llvmpipe's (expensive, MSAA) triangle setup
+            (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
+            self._vao(m, p).render(moderngl.TRIANGLES)
+
+    # ---- public API -------------------------------------------------------------------------
+    def render_mask(self, meshes, camera: ViewCamera) -> np.ndarray:
+        """(H,W) uint8 silhouette: 255 iff the pixel centre is covered by a triangle (no MSAA)."""
+        self._check_thread()
+        with self.ctx:
+            fbo = self._fbo("mask", camera.width, camera.height)
+            fbo.use()
+            self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+            fbo.clear(0.0, 0.0, 0.0, 0.0)
+            meshes = [m for m in meshes if len(m.triangles)]
+            mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes)))
+            self._mask_prog["mvp"].write(mvp.T.astype("f4").tobytes())
+            for m in meshes:
+                self._vao(m, self._mask_prog).render(moderngl.TRIANGLES)
+            return self._read(fbo, 0, 1, "f1", np.uint8)
+
+    def render_shaded(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), msaa=4,
+                      return_part_ids=False, return_depth=False):
+        """Lambert + ambient + rim shading -> (H,W,4) uint8 RGBA (straight alpha).
+
+        colors: None (PALETTE), per-mesh sequence or {mesh.name: colour}; RGB(A) in 0..1 or 0..255.
+        background: RGBA, or None for transparent. msaa: samples (0 = off, clamped to max_samples).
+        return_part_ids adds (H,W) int32 mesh index (-1 = background); return_depth adds (H,W)
+        float32 view depth in world units (inf = background); both sampled at pixel centres.
+        Returns the image, or a tuple (image, [part_ids], [depth]) when extras are requested.
+        """
+        self._check_thread()
+        w, h = camera.width, camera.height
+        bg = (0.0, 0.0, 0.0, 0.0) if background is None else _rgba(background)
+        samples = min(int(msaa), self.max_samples)
+        extras = return_part_ids or return_depth
+        with self.ctx:
+            if samples > 1 or not extras:
+                color = self._fbo("color", w, h)
+                target = self._fbo("msaa", w, h, samples) if samples > 1 else color
+                self._draw(target, meshes, camera, colors, bg, tones=0)
+                if target is not color:
+                    self.ctx.copy_framebuffer(color, target)     # MSAA resolve
+                image = self._read(color, 0, 4, "f1", np.uint8)
+            if extras:
+                g = self._fbo("gbuffer", w, h)
+                self._draw(g, meshes, camera, colors, (0, 0, 0, 0), tones=0)
+                geometry = self._read(g, 1, 4, "f4", np.float32)
+                ids = geometry[..., 3].astype(np.int32) - 1
+                depth = np.where(ids < 0, np.float32(np.inf), geometry[..., 2])
+                if samples <= 1:
+                    image = self._read(g, 0, 4, "f1", np.uint8)
+                    image[ids < 0] = np.round(np.array(bg) * 255).astype(np.uint8)
+        if background is None:
+            image = _unpremultiply(image)
+        if not extras:
+            return image
+        out = [image]
+        if return_part_ids:
+            out.append(ids)
+        if return_depth:
+            out.append(depth)
+        return tuple(out)
+
+    def render_toon(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), tones=3,
+                    line_width=2.0, outline_color=(0, 0, 0), crease_deg=60.0, supersample=2) -> np.ndarray:
+        """Flat-toned drawing with outlines -> (H,W,4) uint8 RGBA.
+
+        tones: 2 (shadow, base) or 3 (+ highlight). Outlines (line_width output px) are drawn
+        where the part ID changes (silhouettes, part borders), where depth jumps within a part
+        (self-occlusion) and at creases sharper than crease_deg, found in a screen-space pass
+        on a supersample-times larger G-buffer, then box-downsampled (anti-aliased).
+        """
+        self._check_thread()
+        if tones not in (2, 3):
+            raise ValueError("tones must be 2 or 3")
+        ss = max(1, int(supersample))
+        cam = ViewCamera(camera.width * ss, camera.height * ss, camera.axis_x * ss, camera.baseline_y * ss,
+                         camera.scale * ss, camera.angle_deg, camera.elevation_deg)
+        bg = np.array((0.0, 0.0, 0.0, 0.0) if background is None else _rgba(background), np.float32)
+        with self.ctx:
+            g = self._fbo("gbuffer", cam.width, cam.height)
+            self._draw(g, meshes, cam, colors, (0, 0, 0, 0), tones=tones, depth_scale=cam.scale)
+            color = self._read(g, 0, 4, "f1", np.uint8)          # background = 0: premultiplied
+            e = self._fbo("edge", cam.width, cam.height)
+            e.use()
+            self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+            g.color_attachments[1].use(location=0)
+            self._edge_prog["geometry"].value = 0
+            self._edge_prog["cos_crease"].value = float(np.cos(np.radians(crease_deg)))
+            self._edge_vao.render(moderngl.TRIANGLES, vertices=3)
+            edge = self._read(e, 0, 1, "f1", np.uint8)
+        # ink coverage: 1 within line_width/2 of the discontinuities (edge pixels straddle them)
+        dist = cv2.distanceTransform((edge == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        ink = np.clip(line_width * ss / 2 - dist, 0.0, 1.0)
+        size = (camera.width, camera.height)
+        if ss > 1:      # box-downsample, then composite at output resolution
+            color = cv2.resize(color, size, interpolation=cv2.INTER_AREA)
+            ink = cv2.resize(ink, size, interpolation=cv2.INTER_AREA)
+        c = color.astype(np.float32) / 255
+        c += (1 - c[..., 3:4]) * np.array([*(bg[:3] * bg[3]), bg[3]], np.float32)   # over background
+        ink = ink[..., None]
+        out = ink * np.array([*_rgba(outline_color)[:3], 1.0], np.float32) + (1 - ink) * c
+        a = out[..., 3:4]
+        out[..., :3] = np.where(a > 0, out[..., :3] / np.maximum(a, 1e-6), 0.0)
+        return (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
+
+
+def _unpremultiply(image: np.ndarray) -> np.ndarray:
+    """MSAA-resolved RGBA on a transparent background is premultiplied; make it straight alpha."""
+    a = image[..., 3:4].astype(np.float32)
+    rgb = np.where(a > 0, image[..., :3] * (255.0 / np.maximum(a, 1)), 0)
+    return np.concatenate([np.clip(rgb + 0.5, 0, 255).astype(np.uint8), image[..., 3:4]], -1)
