@@ -2,7 +2,6 @@
 import importlib.util
 import json
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,7 +12,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.hull import (Hull, HullError, compute_hull, hull_mask, polygon_area,
+from toonstudio.core.hull import (HullError, compute_hull, hull_mask, polygon_area,
                                   silhouette_runs)
 
 REPO = Path(__file__).resolve().parents[2]

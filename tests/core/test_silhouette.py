@@ -1,6 +1,5 @@
 """Reading drawings and extracting silhouettes, against toonbench's reference rule and by construction."""
 import importlib.util
-import io
 import math
 import struct
 import subprocess
