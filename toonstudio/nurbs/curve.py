@@ -149,54 +149,75 @@ class NurbsCurve:
         return self._from_cw(self._degree, k, cw, self._periodic)
 
     # --------------------------------------------------------- closest point
-    def closest_point(self, points, samples_per_span: int = 16, iterations: int = 30):
+    def closest_point(self, points, samples_per_span: int = 16, starts: int = 3, iterations: int = 30):
         """Closest curve point to each of ``points`` (k, d).
 
-        Robust start: the nearest of a dense sampling (``samples_per_span`` per
-        knot span).  Then safeguarded Newton on ``f(u) = C'(u)·(C(u) - P)``
-        (NURBS Book §6.1): steps are limited to one sample spacing, a step that
-        increases the distance is halved, and ``u`` is clamped (open) or
-        wrapped (periodic).  Returns ``(u (k,), point (k, d), distance (k,))``.
+        Robust start: a dense sampling (``samples_per_span`` per non-empty knot
+        span); the ``starts`` best local minima of the sampled distance are all
+        refined and the best result kept.  Refinement is safeguarded Newton on
+        ``f(u) = C'(u)·(C(u) - P)`` (NURBS Book §6.1): steps are limited to the
+        local sample spacing, a step that increases the distance (beyond
+        rounding) is halved, and ``u`` is clamped (open) or wrapped (periodic).
+        Returns ``(u (k,), point (k, d), distance (k,))``.
         """
         P = np.asarray(points, dtype=float).reshape(-1, self.dimension)
-        u0, u1 = self.domain
-        n_spans = np.count_nonzero(np.diff(self._knots[self._degree:-self._degree]) > 0)
-        m = max(2, n_spans * samples_per_span)
-        h = (u1 - u0) / m
-        grid = u0 + h * np.arange(m) if self._periodic else np.linspace(u0, u1, m + 1)
+        breaks = np.unique(self._knots[self._degree:-self._degree])
+        widths = np.repeat(np.diff(breaks) / samples_per_span, samples_per_span)
+        grid = np.repeat(breaks[:-1], samples_per_span) + widths * np.tile(np.arange(samples_per_span), breaks.size - 1)
+        if not self._periodic:
+            grid, widths = np.append(grid, breaks[-1]), np.append(widths, widths[-1])
         pts = self.evaluate(grid)
-        best = np.empty(P.shape[0], dtype=int)
+        starts = min(starts, grid.size)
+        first = np.empty((P.shape[0], starts), dtype=int)
         chunk = max(1, 2_000_000 // grid.size)
         for s in range(0, P.shape[0], chunk):
             d2 = ((P[s:s + chunk, None, :] - pts[None]) ** 2).sum(-1)
-            best[s:s + chunk] = np.argmin(d2, axis=1)
-        u = grid[best]
-        c = pts[best]
+            prev, nxt = np.roll(d2, 1, axis=1), np.roll(d2, -1, axis=1)
+            if not self._periodic:
+                prev[:, 0] = nxt[:, -1] = np.inf
+            score = np.where((d2 <= prev) & (d2 <= nxt), d2, np.inf)
+            idx = np.argpartition(score, starts - 1, axis=1)[:, :starts]
+            missing = np.isinf(np.take_along_axis(score, idx, axis=1))
+            first[s:s + chunk] = np.where(missing, np.argmin(d2, axis=1)[:, None], idx)
+        u, c, dist2 = self._newton_closest(np.repeat(P, starts, axis=0), grid[first].ravel(),
+                                           pts[first].reshape(-1, self.dimension), grid, widths, iterations)
+        pick = np.arange(P.shape[0]) * starts + np.argmin(dist2.reshape(-1, starts), axis=1)
+        return u[pick], c[pick], np.sqrt(dist2[pick])
+
+    def _newton_closest(self, P, u, c, grid, widths, iterations):
+        """Safeguarded Newton iterations for :meth:`closest_point` from starts ``u``;
+        the step limit is the sample spacing ``widths`` of the ``grid`` cell at ``u``."""
         dist2 = ((c - P) ** 2).sum(-1)
         active = np.ones(u.size, dtype=bool)
         for _ in range(iterations):
             if not active.any():
                 break
-            ua = u[active]
+            ua, Pa = u[active], P[active]
+            ha = widths[np.clip(np.searchsorted(grid, ua, side="right") - 1, 0, grid.size - 1)]
             d = self.derivatives(ua, 2)
-            diff = d[0] - P[active]
+            diff = d[0] - Pa
             f = (d[1] * diff).sum(-1)
             df = (d[2] * diff).sum(-1) + (d[1] ** 2).sum(-1)
-            newton = np.where(df > 0, -f / np.where(df > 0, df, 1.0), -np.sign(f) * h)
-            step = np.clip(newton, -h, h)
-            for _ in range(8):                       # halve steps that do not descend
-                cand = prepare_params(self._knots, self._degree, ua + step, self._periodic)
-                cp = self.evaluate(cand)
-                cd2 = ((cp - P[active]) ** 2).sum(-1)
-                worse = cd2 > dist2[active]
+            newton = np.where(df > 0, -f / np.where(df > 0, df, 1.0), -np.sign(f) * ha)
+            step = np.clip(newton, -ha, ha)
+            cand = np.empty_like(ua)
+            cp = np.empty_like(Pa)
+            cd2 = np.empty_like(ua)
+            worse = np.ones(ua.size, dtype=bool)
+            for _ in range(24):                      # halve the steps that do not descend
+                cand[worse] = prepare_params(self._knots, self._degree, ua[worse] + step[worse], self._periodic)
+                cp[worse] = self.evaluate(cand[worse])
+                cd2[worse] = ((cp[worse] - Pa[worse]) ** 2).sum(-1)
+                worse &= cd2 > dist2[active] * (1.0 + 1e-12)    # tolerate rounding near the minimum
                 if not worse.any():
                     break
-                step = np.where(worse, 0.5 * step, step)
-            good = ~worse
+                step[worse] *= 0.5
             ids = np.flatnonzero(active)
+            good = ~worse
             u[ids[good]], c[ids[good]], dist2[ids[good]] = cand[good], cp[good], cd2[good]
-            active[ids[~good | (np.abs(step) <= 1e-15 * max(1.0, u1 - u0))]] = False
-        return u, c, np.sqrt(dist2)
+            moved = np.abs(cand - ua) > 1e-15 * (1.0 + np.abs(ua))
+            active[ids[~(good & moved)]] = False
+        return u, c, dist2
 
     # --------------------------------------------------------------- JSON I/O
     def to_dict(self) -> dict:

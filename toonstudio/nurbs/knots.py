@@ -50,7 +50,9 @@ def clamped_from_params(params, n_ctrl: int, degree: int) -> np.ndarray:
     _check_counts(n_ctrl, degree)
     if n_ctrl > m:
         raise ValueError(f"n_ctrl={n_ctrl} exceeds the number of parameters {m}")
-    if n_ctrl == m:
+    if n_ctrl == m == degree + 1:
+        interior = np.empty(0)                        # a Bezier segment: no interior knots
+    elif n_ctrl == m:
         interior = np.lib.stride_tricks.sliding_window_view(t[1:-1], degree).mean(axis=1)  # eq. 9.8
     else:
         d = m / (n_ctrl - degree)                     # eq. 9.68
@@ -125,7 +127,10 @@ def validate(knots, degree: int, n_ctrl: int, periodic: bool = False) -> np.ndar
         shifted = k[n_ctrl:] - k[:-n_ctrl]
         if not np.allclose(shifted, u1 - u0, rtol=0.0, atol=1e-12 * max(1.0, abs(u1) + abs(u0))):
             raise ValueError("periodic knot vector must satisfy U[i + n] - U[i] == period for all i")
-        if np.unique(k[degree + 1:n_ctrl + degree + 1], return_counts=True)[1].max() > degree:
+        period = k[degree + 1:n_ctrl + degree + 1]                 # one period, (u0, u1]
+        inner = period[(period > u0) & (period < u1)]
+        seam = period.size - inner.size                             # u0 and u1 are one knot
+        if max(seam, np.unique(inner, return_counts=True)[1].max(initial=0)) > degree:
             raise ValueError(f"periodic knot multiplicity must not exceed degree = {degree}")
     elif np.unique(k[degree + 1:-degree - 1], return_counts=True)[1].max(initial=0) > degree:
         raise ValueError(f"interior knot multiplicity exceeds degree = {degree}")
