@@ -290,9 +290,7 @@ def compute_hull(silhouettes, frames, heights=None) -> Hull:
         alive &= cnt > 0
         rows.append(np.where(ok, rr, -1))
 
-    # the start box: bigger than anything the views can see
-    big = 10.0 * max(max(np.shape(s)) / f.scale + abs(f.axis_x) / f.scale + abs(f.baseline_y) / f.scale
-                     for s, f in zip(silhouettes, frames))
+    big = _box_half_size(silhouettes, frames)
     sid = np.nonzero(alive)[0]
     P = len(sid)
     box = np.array([[-big, -big], [big, -big], [big, big], [-big, big]])
@@ -348,6 +346,25 @@ def compute_hull(silhouettes, frames, heights=None) -> Hull:
         raise HullError("the visual hull is empty: the views' silhouettes do not intersect "
                         "(check the views' angles, axis_x, baseline_y and scale)")
     return _pack(z, V, n, sid)
+
+
+def _box_half_size(silhouettes, frames) -> float:
+    """Half-size of a start box that holds the whole hull.
+
+    View i sees |p . e_i| <= U_i (its image's column range), so two views at an angle d to
+    each other confine the hull to a parallelogram within (U_i + U_j) / |sin d| of the axis.
+    With parallel views only the hull is unbounded: then ten times the images' extent.
+    """
+    U = np.array([max(abs(f.axis_x), abs(np.shape(s)[1] - f.axis_x)) / f.scale
+                  for s, f in zip(silhouettes, frames)])
+    t = np.radians([f.angle_deg for f in frames])
+    sin = np.abs(np.sin(t[:, None] - t[None, :]))
+    ok = sin > 1e-6
+    if ok.any():
+        bound = ((U[:, None] + U[None, :])[ok] / sin[ok]).min()
+        return 1.5 * float(bound) + 1.0
+    return 10.0 * max(max(np.shape(s)) / f.scale + abs(f.axis_x) / f.scale + abs(f.baseline_y) / f.scale
+                      for s, f in zip(silhouettes, frames))
 
 
 def _clip_subset(V, n, which, e, off):
