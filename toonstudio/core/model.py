@@ -1,0 +1,78 @@
+"""The reconstructed character: one NURBS surface per part, plus the frames of the input views."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from toonstudio.core.frame import ViewFrame
+from toonstudio.nurbs import NurbsSurface
+
+
+@dataclass(frozen=True)
+class Part:
+    """A body part: a surface closed in u (around) whose v runs bottom to top.
+
+    `z_range` (lo, hi) are the heights of its pole caps; `below` and `above` index the parts it
+    touches at its ends (the coarse segmentation's graph).
+    """
+
+    name: str
+    surface: NurbsSurface
+    z_range: tuple[float, float]
+    below: tuple[int, ...] = ()
+    above: tuple[int, ...] = ()
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "z_range": list(self.z_range), "below": list(self.below),
+                "above": list(self.above), "surface": self.surface.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "Part":
+        return cls(str(d["name"]), NurbsSurface.from_dict(d["surface"]),
+                   (float(d["z_range"][0]), float(d["z_range"][1])),
+                   tuple(int(i) for i in d.get("below", ())), tuple(int(i) for i in d.get("above", ())))
+
+
+@dataclass(frozen=True)
+class ModelView:
+    """An input view as the model remembers it: its frame, image size and file identity."""
+
+    frame: ViewFrame
+    width: int
+    height: int
+    image: str = ""
+    sha256: str = ""
+
+    def to_dict(self) -> dict:
+        f = self.frame
+        return {"image": self.image, "sha256": self.sha256, "width": self.width, "height": self.height,
+                "angle_deg": f.angle_deg, "axis_x": f.axis_x, "baseline_y": f.baseline_y, "scale": f.scale}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "ModelView":
+        return cls(ViewFrame.from_view(d), int(d["width"]), int(d["height"]),
+                   str(d.get("image", "")), str(d.get("sha256", "")))
+
+
+@dataclass(frozen=True)
+class Model:
+    name: str
+    parts: tuple[Part, ...]
+    views: tuple[ModelView, ...]
+    provenance: Mapping[str, Any] = field(default_factory=dict, compare=False)
+
+    @property
+    def control_point_count(self) -> int:
+        return sum(int(np.prod(p.surface.control_points.shape[:2])) for p in self.parts)
+
+    def to_dict(self) -> dict:
+        return {"format": "toonstudio-model", "version": 1, "name": self.name,
+                "views": [v.to_dict() for v in self.views], "parts": [p.to_dict() for p in self.parts],
+                "provenance": dict(self.provenance)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "Model":
+        return cls(str(d.get("name", "")), tuple(Part.from_dict(p) for p in d["parts"]),
+                   tuple(ModelView.from_dict(v) for v in d["views"]), dict(d.get("provenance", {})))

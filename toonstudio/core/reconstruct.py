@@ -1,0 +1,92 @@
+"""Silhouettes to NURBS parts (paper §2, Figs. 3 to 6): hull slices, section curves, skinned parts."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from toonstudio.core.frame import ViewFrame
+from toonstudio.core.hull import HullError, compute_hull
+from toonstudio.core.model import Part
+from toonstudio.core.parts import track_parts
+from toonstudio.core.polyline import polygon_area, resample_closed
+from toonstudio.nurbs import NurbsCurve, fit_closed_curves_uniform, skin
+
+
+@dataclass(frozen=True)
+class ReconstructionSettings:
+    """What the artist can set. Defaults follow the paper and the drawings' resolution."""
+
+    gap_px: float = 2.0            # outline gaps up to this wide are closed before the fill
+    slice_step_px: float = 1.0     # slice spacing, in view 0's pixel rows
+    section_ctrl: int = 100        # control points per section curve (the paper's 100)
+    section_samples: int = 400     # points a section polygon is resampled to before the fit
+    smoothing: float = 0.0         # weight of the section fit's bending penalty
+    min_area_px: float = 2.0       # slice components smaller than this (view-0 px^2) are noise
+
+    def __post_init__(self):
+        checks = {"gap_px": self.gap_px >= 0, "slice_step_px": 0.25 <= self.slice_step_px <= 64,
+                  "section_ctrl": 8 <= self.section_ctrl <= 1000,
+                  "section_samples": self.section_samples >= 2 * self.section_ctrl,
+                  "smoothing": self.smoothing >= 0, "min_area_px": self.min_area_px >= 0}
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f"settings.{name}: {getattr(self, name)!r} is out of range")
+
+
+def slice_heights(frame: ViewFrame, image_height: int, step_px: float) -> np.ndarray:
+    """Heights (S,) bottom to top at `step_px` spacing, through view 0's row centres when step is 1."""
+    rows = np.arange(image_height - 1, -1, -step_px)
+    return frame.height_of_row(rows)
+
+
+def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
+                stage: Callable[[str, float], None]) -> tuple[list[Part], dict[str, float]]:
+    """Reconstruct the parts from silhouettes (H_i, W_i) bool and their frames.
+
+    Returns the parts and the time per stage in seconds. Raises HullError when the views'
+    extrusions do not intersect.
+    """
+    timings = {}
+    stage("visual hull", 0.0)
+    t = time.perf_counter()
+    step = settings.slice_step_px
+    heights = slice_heights(frames[0], silhouettes[0].shape[0], step)
+    hull = compute_hull(silhouettes, frames, heights=heights)
+    timings["hull"] = time.perf_counter() - t
+
+    stage("sections", 0.0)
+    t = time.perf_counter()
+    min_area = settings.min_area_px / frames[0].scale ** 2
+    slices = [[p for p in comps if polygon_area(p) >= min_area] for comps in hull.slices]
+    flat = [(s, k) for s, comps in enumerate(slices) for k in range(len(comps))]
+    if not flat:
+        raise HullError("the visual hull has no slice larger than the noise threshold")
+    loops = np.stack([resample_closed(slices[s][k], settings.section_samples) for s, k in flat])
+    ctrl = fit_closed_curves_uniform(loops, settings.section_ctrl, 3, settings.smoothing)
+    index = {sk: i for i, sk in enumerate(flat)}
+    timings["sections"] = time.perf_counter() - t
+
+    stage("parts", 0.0)
+    t = time.perf_counter()
+    tracks = track_parts(slices)
+    dz = step / frames[0].scale
+    parts = []
+    for n, track in enumerate(tracks):
+        stage("parts", n / len(tracks))
+        zs = np.array([hull.heights[s] for s, _ in track.members])
+        lo, hi = zs[0] - dz / 2, zs[-1] + dz / 2
+        rings = [ctrl[index[sk]] for sk in track.members]
+        # Pole caps half a slice beyond the end sections, as degenerate sections: with v
+        # proportional to z, the part's height is linear in v and its slice at z is S(u, v(z)).
+        rings = [rings[0].mean(0, keepdims=True).repeat(len(rings[0]), 0), *rings,
+                 rings[-1].mean(0, keepdims=True).repeat(len(rings[-1]), 0)]
+        ring_z = np.concatenate([[lo], zs, [hi]])
+        curves = [NurbsCurve.closed_uniform(np.column_stack([xy, np.full(len(xy), z)]), 3)
+                  for xy, z in zip(rings, ring_z)]
+        surface = skin(curves, degree_v=3, v_params=(ring_z - lo) / (hi - lo))
+        parts.append(Part(f"part_{n:02d}", surface, (float(lo), float(hi)), track.below, track.above))
+    timings["parts"] = time.perf_counter() - t
+    return parts, timings

@@ -1,0 +1,130 @@
+"""The reconstruction pipeline as the CLI and the GUI's worker run it: project in, model and report out.
+
+`run(request)` works from an immutable `RebuildRequest` (a project snapshot plus settings), reports
+each stage through `progress(stage, fraction)`, and stops early with `Cancelled` when `cancelled()`
+turns true, so a newer edit in the GUI can supersede an older job.
+"""
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import asdict, dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from toonstudio import __version__
+from toonstudio.core.frame import ViewFrame
+from toonstudio.core.images import load_image
+from toonstudio.core.model import Model, ModelView
+from toonstudio.core.raster import model_mask, iou
+from toonstudio.core.reconstruct import ReconstructionSettings, build_parts
+from toonstudio.core.silhouette import silhouette_mask
+from toonstudio.io.project import Project
+
+Progress = Callable[[str, float], None]
+
+
+class Cancelled(Exception):
+    """The job was superseded; its result would be stale."""
+
+
+class ViewError(ValueError):
+    """A view's drawing cannot be used. The message names the view and its file."""
+
+
+@dataclass(frozen=True)
+class RebuildRequest:
+    project: Project
+    settings: ReconstructionSettings = field(default_factory=ReconstructionSettings)
+
+
+@dataclass(frozen=True)
+class Reconstruction:
+    model: Model
+    report: dict
+    silhouettes: tuple[np.ndarray, ...]
+
+
+@lru_cache(maxsize=64)
+def _cached_silhouette(path: str, mtime_ns: int, size: int, gap_px: float) -> tuple[np.ndarray, str]:
+    data = Path(path).read_bytes()
+    mask = silhouette_mask(load_image(path), gap_px=gap_px)
+    mask.setflags(write=False)
+    return mask, hashlib.sha256(data).hexdigest()
+
+
+def view_silhouette(project: Project, index: int, gap_px: float) -> tuple[np.ndarray, str]:
+    """(silhouette (H, W) bool, sha256 of the file) of view `index`; cached while the file is unchanged."""
+    path = project.image_path(index)
+    label = f"views[{index}] ({project.views[index].image})"
+    try:
+        stat = path.stat()
+    except OSError:
+        raise ViewError(f"{label}: image file not found: {path}") from None
+    try:
+        return _cached_silhouette(str(path), stat.st_mtime_ns, stat.st_size, float(gap_px))
+    except ValueError as exc:
+        raise ViewError(f"{label}: {exc}") from None
+
+
+def frames_of(project: Project) -> list[ViewFrame]:
+    return [ViewFrame(v.angle_deg, v.axis_x, v.baseline_y, v.scale) for v in project.views]
+
+
+def run(request: RebuildRequest, progress: Progress | None = None,
+        cancelled: Callable[[], bool] | None = None) -> Reconstruction:
+    """Reconstruct the project's character. Raises ViewError, HullError or Cancelled."""
+    project, settings = request.project, request.settings
+    report_progress = progress or (lambda stage, fraction: None)
+    timings: dict[str, float] = {}
+
+    def stage(name: str, fraction: float) -> None:
+        if cancelled is not None and cancelled():
+            raise Cancelled()
+        report_progress(name, fraction)
+
+    if len(project.views) < 2:
+        raise ViewError(f"{project.name}: views: at least 2 views are needed, the project has "
+                        f"{len(project.views)}")
+    t0 = time.perf_counter()
+    silhouettes, hashes = [], []
+    for i in range(len(project.views)):
+        stage("silhouettes", i / len(project.views))
+        mask, digest = view_silhouette(project, i, settings.gap_px)
+        silhouettes.append(mask)
+        hashes.append(digest)
+    timings["silhouettes"] = time.perf_counter() - t0
+
+    frames = frames_of(project)
+    parts, part_timings = build_parts(silhouettes, frames, settings, stage)
+    timings.update(part_timings)
+
+    stage("report", 0.0)
+    t1 = time.perf_counter()
+    views = tuple(ModelView(f, m.shape[1], m.shape[0], v.image, h)
+                  for f, m, v, h in zip(frames, silhouettes, project.views, hashes))
+    provenance = {"toonstudio": __version__, "settings": asdict(settings),
+                  "inputs": [{"image": v.image, "sha256": h} for v, h in zip(project.views, hashes)]}
+    model = Model(project.name, tuple(parts), views, provenance)
+    view_iou = []
+    for i, (f, m) in enumerate(zip(frames, silhouettes)):
+        rendered = model_mask(model, f, m.shape[1], m.shape[0])
+        view_iou.append({"view": i, "image": project.views[i].image, "angle_deg": f.angle_deg,
+                         "iou": round(iou(rendered, m), 5)})
+    timings["report"] = time.perf_counter() - t1
+    report = {
+        "toonstudio": __version__,
+        "project": project.name,
+        "timings_s": {k: round(v, 4) for k, v in timings.items()},
+        "total_s": round(sum(timings.values()), 4),
+        "views": view_iou,
+        "parts": len(parts),
+        "surfaces": len(parts),
+        "control_points": model.control_point_count,
+        "notes": ["Views 180 degrees apart carry the same silhouette information (mirrored), "
+                  "so they narrow the hull no further than one of them."],
+    }
+    return Reconstruction(model, report, tuple(silhouettes))
