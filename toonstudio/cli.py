@@ -22,6 +22,105 @@ def _cmd_info(args) -> int:
     return 0
 
 
+def _progress(stage: str, fraction: float, _last=[None]) -> None:
+    if stage != _last[0]:  # one line per stage
+        print(f"toonstudio: {stage}...", file=sys.stderr, flush=True)
+        _last[0] = stage
+
+
+def _print_summary(result, paths) -> None:
+    r = result.report
+    print(f"{r['project']}: {r['parts']} parts, {r['control_points']} control points, "
+          f"{r['total_s']:.2f} s")
+    print("view  angle  IoU      image")
+    for v in r["views"]:
+        print(f"{v['view']:<4}  {v['angle_deg']:5g}  {v['iou']:.4f}   {v['image']}")
+    for name, path in paths.items():
+        print(f"wrote {path}")
+
+
+def _reconstruct(project_path: str, out_dir: str):
+    from toonstudio import pipeline
+    from toonstudio.io.project import load_project
+
+    project = load_project(project_path)
+    result = pipeline.run(pipeline.RebuildRequest(project, pipeline.settings_of(project)), _progress)
+    paths = pipeline.save_reconstruction(result, out_dir)
+    return result, paths
+
+
+def _cmd_reconstruct(args) -> int:
+    result, paths = _reconstruct(args.project, args.out)
+    _print_summary(result, paths)
+    return 0
+
+
+def _parse_angles(text: str) -> list[float]:
+    try:
+        angles = [float(a) for a in text.split(",") if a.strip()]
+    except ValueError:
+        raise ValueError(f"--angles: expected numbers separated by commas, got {text!r}") from None
+    if not angles:
+        raise ValueError("--angles: give at least one angle")
+    return angles
+
+
+def _parse_size(text: str | None):
+    if text is None:
+        return None
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size: expected WIDTHxHEIGHT, e.g. 512x512, got {text!r}") from None
+    if not (8 <= w <= 8192 and 8 <= h <= 8192):
+        raise ValueError(f"--size: {w}x{h} is out of range (8 to 8192 pixels a side)")
+    return w, h
+
+
+def _cmd_render(args) -> int:
+    from pathlib import Path
+
+    from toonstudio.io.model_json import load_model
+    from toonstudio.render.images import write_png
+    from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for
+
+    angles = _parse_angles(args.angles)
+    size = _parse_size(args.size)
+    model = load_model(args.model)
+    cameras = [camera_for(model, a, args.frame_of_view, size) for a in angles]
+    renderer = ModelRenderer()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for a, camera in zip(angles, cameras):
+        path = out / f"{args.mode}_{angle_label(a)}.png"
+        write_png(path, renderer.render(model, camera, args.mode, args.transparent))
+        print(f"wrote {path}")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from pathlib import Path
+
+    from toonstudio.render.images import write_png
+    from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet
+    from toonstudio.resources import sample_project
+
+    result, paths = _reconstruct(str(sample_project()), args.out)
+    _print_summary(result, paths)
+    model = result.model
+    inputs = {round(v.frame.angle_deg % 360, 3) for v in model.views}
+    renderer = ModelRenderer()
+    tiles = []
+    for a in range(0, 360, 45):
+        image = renderer.render(model, camera_for(model, a), "shaded")
+        tiles.append((f"{angle_label(a)} deg", image, round(float(a), 3) in inputs))
+    sheet = Path(args.out) / "contact_sheet.png"
+    write_png(sheet, contact_sheet(tiles))
+    print(f"wrote {sheet}")
+    print(f"Open {paths['model.glb']} in any 3D viewer, or look at {sheet}.")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="toonstudio",
@@ -33,6 +132,25 @@ def build_parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="validate a project file and list its views")
     info.add_argument("project", help="path to project.json")
     info.set_defaults(run=_cmd_info)
+
+    rec = sub.add_parser("reconstruct", help="build the NURBS model from a project's drawings")
+    rec.add_argument("project", help="path to project.json")
+    rec.add_argument("--out", required=True, help="output folder for model.json, model.glb, model.obj, report.json")
+    rec.set_defaults(run=_cmd_reconstruct)
+
+    ren = sub.add_parser("render", help="render a model at any angles in a view's pixel frame")
+    ren.add_argument("model", help="path to model.json")
+    ren.add_argument("--angles", required=True, help="comma-separated angles in degrees, e.g. 0,22.5,90")
+    ren.add_argument("--mode", default="shaded", choices=["mask", "shaded", "toon"])
+    ren.add_argument("--out", required=True, help="output folder; writes <mode>_<angle>.png")
+    ren.add_argument("--frame-of-view", type=int, default=0, help="render in this input view's frame (default 0)")
+    ren.add_argument("--size", help="image size WIDTHxHEIGHT (default: the view's image size)")
+    ren.add_argument("--transparent", action="store_true", help="transparent background (not for masks)")
+    ren.set_defaults(run=_cmd_render)
+
+    demo = sub.add_parser("demo", help="reconstruct the bundled sample and write a contact sheet")
+    demo.add_argument("--out", default="toonstudio-demo", help="output folder (default ./toonstudio-demo)")
+    demo.set_defaults(run=_cmd_demo)
     return parser
 
 

@@ -7,6 +7,7 @@ turns true, so a newer edit in the GUI can supersede an older job.
 from __future__ import annotations
 
 import hashlib
+import json
 import time
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -16,12 +17,17 @@ from typing import Callable
 import numpy as np
 
 from toonstudio import __version__
+from toonstudio.core.atomic import write_bytes_atomic
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.images import load_image
+from toonstudio.core.mesh import model_meshes
 from toonstudio.core.model import Model, ModelView
 from toonstudio.core.raster import model_mask, iou
 from toonstudio.core.reconstruct import ReconstructionSettings, build_parts
 from toonstudio.core.silhouette import silhouette_mask
+from toonstudio.io.gltf import glb_bytes
+from toonstudio.io.model_json import model_json
+from toonstudio.io.obj import obj_text
 from toonstudio.io.project import Project
 
 Progress = Callable[[str, float], None]
@@ -128,3 +134,34 @@ def run(request: RebuildRequest, progress: Progress | None = None,
                   "so they narrow the hull no further than one of them."],
     }
     return Reconstruction(model, report, tuple(silhouettes))
+
+
+
+def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str, Path]:
+    """Write model.json, model.glb, model.obj and report.json into out_dir.
+
+    Everything is encoded before the first write and each file is replaced atomically, so an
+    error never leaves a half-written model behind.
+    """
+    meshes = model_meshes(result.model, result.model.views[0].frame.scale)
+    contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes).encode(),
+                "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
+                "model.json": model_json(result.model).encode()}
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, data in contents.items():  # model.json last: once it is there, the set is complete
+        write_bytes_atomic(out / name, data)
+    return {name: out / name for name in contents}
+
+
+def settings_of(project: Project) -> ReconstructionSettings:
+    """The project's saved settings (its `settings` field), over the defaults."""
+    raw = project.extra.get("settings", {})
+    known = {f for f in ReconstructionSettings.__dataclass_fields__}
+    if not isinstance(raw, dict):
+        raise ValueError(f"{project.name}: settings: expected an object, got {raw!r}")
+    values = {k: v for k, v in raw.items() if k in known}
+    for key, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{project.name}: settings.{key}: expected a number, got {value!r}")
+    return ReconstructionSettings(**values)

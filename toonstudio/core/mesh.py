@@ -76,3 +76,23 @@ def bounding_sphere(meshes) -> tuple[np.ndarray, float]:
     hi = np.max([c + r for c, r in spheres], axis=0)
     c = 0.5 * (lo + hi)
     return c, max(float(np.linalg.norm(sc - c)) + r for sc, r in spheres)
+
+
+def part_mesh(part, px_per_unit: float, max_chord_px: float = 1.5) -> Mesh:
+    """Tessellate a model part so that no edge around it is longer than about max_chord_px pixels.
+
+    Around (u): enough samples for the widest section's control polygon; along (v): two rows per
+    section, so the mesh follows the sections that the hull gave.
+    """
+    surface = part.surface
+    ctrl = surface.control_points
+    perimeter = np.linalg.norm(np.diff(ctrl, axis=0, append=ctrl[:1]), axis=2).sum(0).max()
+    nu = int(np.clip(np.ceil(perimeter * px_per_unit / max_chord_px), 24, 720))
+    nv = max(2 * surface.shape[1], 4)
+    vertices, normals, triangles, _ = surface.tessellate(nu, nv)
+    return Mesh(part.name, vertices, normals, triangles)
+
+
+def model_meshes(model, px_per_unit: float) -> list[Mesh]:
+    """One mesh per part, tessellated for a render at px_per_unit pixels per world unit."""
+    return [part_mesh(p, px_per_unit) for p in model.parts]

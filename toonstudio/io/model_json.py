@@ -16,8 +16,12 @@ class ModelFileError(ValueError):
     """A model file that cannot be read; the message names the file and what is wrong."""
 
 
+def model_json(model: Model) -> str:
+    return json.dumps(model.to_dict(), separators=(",", ":")) + "\n"
+
+
 def save_model(model: Model, path: str | os.PathLike) -> None:
-    write_text_atomic(path, json.dumps(model.to_dict(), separators=(",", ":")) + "\n")
+    write_text_atomic(path, model_json(model))
 
 
 def load_model(path: str | os.PathLike) -> Model:

@@ -9,8 +9,8 @@ import numpy as np
 from toonstudio.core.atomic import write_text_atomic
 
 
-def write_obj(path: str | os.PathLike, meshes) -> None:
-    """Write meshes (each with .name, .vertices (N,3), .normals (N,3), .triangles (T,3)) atomically."""
+def obj_text(meshes) -> str:
+    """OBJ text for meshes (each with .name, .vertices (N,3), .normals (N,3), .triangles (T,3))."""
     out = io.StringIO()
     out.write("# toonstudio model\n")
     base = 1  # OBJ indices are 1-based and global across objects
@@ -22,4 +22,8 @@ def write_obj(path: str | os.PathLike, meshes) -> None:
         faces = np.repeat(idx, 2, axis=1)  # "v//vn": the normal index equals the vertex index
         np.savetxt(out, faces, fmt="f %d//%d %d//%d %d//%d")
         base += len(mesh.vertices)
-    write_text_atomic(path, out.getvalue())
+    return out.getvalue()
+
+
+def write_obj(path: str | os.PathLike, meshes) -> None:
+    write_text_atomic(path, obj_text(meshes))

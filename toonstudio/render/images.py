@@ -1,17 +1,16 @@
 """Image output shared by all render code."""
 from __future__ import annotations
 
-import os
-import tempfile
-
 import cv2
 import numpy as np
+
+from toonstudio.core.atomic import write_bytes_atomic
 
 
 def write_png(path, array) -> None:
     """Write (H,W) gray, (H,W,3) RGB or (H,W,4) RGBA uint8/uint16 (bool -> 0/255) as PNG.
 
-    Atomic: encodes in memory, writes a temp file in the target folder, then os.replace.
+    Atomic: encoded in memory, then written beside the target and renamed over it.
     """
     a = np.asarray(array)
     if a.dtype == bool:
@@ -23,14 +22,4 @@ def write_png(path, array) -> None:
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(a))
     if not ok:
         raise OSError(f"PNG encoding failed for {path}")
-    path = os.fspath(path)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=os.path.dirname(os.path.abspath(path)))
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(buf.tobytes())
-        os.chmod(tmp, 0o644)                # mkstemp makes 0600 files
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_bytes_atomic(path, buf.tobytes())
