@@ -178,9 +178,8 @@ class NurbsSurface:
 
     # ----------------------------------------------------------------- normals
     def _reference_speeds(self) -> tuple[float, float]:
-        diag = float(np.linalg.norm(np.ptp(self._pts.reshape(-1, 3), axis=0))) or 1.0
         (u0, u1), (v0, v1) = self.domain_u, self.domain_v
-        return diag / (u1 - u0), diag / (v1 - v0)
+        return self._extent() / (u1 - u0), self._extent() / (v1 - v0)
 
     def _unit_normals(self, su: np.ndarray, sv: np.ndarray):
         """Normalised ``Su x Sv`` and a mask of its degenerate entries."""
@@ -254,33 +253,45 @@ class NurbsSurface:
         return self._knot_op(1, ops.refine_knots, new_knots)
 
     # ------------------------------------------------------------ tessellation
+    def _extent(self) -> float:
+        """Diagonal of the control net's bounding box (1 if the net is a point)."""
+        return float(np.linalg.norm(np.ptp(self._pts.reshape(-1, 3), axis=0))) or 1.0
+
+    def _closed(self, direction: int) -> bool:
+        """Periodic, or clamped with coinciding first and last control rows."""
+        if self._periodic[direction]:
+            return True
+        first, last = np.take(self._cw, 0, axis=direction), np.take(self._cw, -1, axis=direction)
+        return bool(np.allclose(first, last, rtol=0, atol=1e-12 * self._extent()))
+
     def _pole_rows(self) -> list[int]:
-        """Clamped v-ends whose control row collapses to one point (poles)."""
-        if self._periodic[1]:
+        """Open v-ends whose control row collapses to one point (poles)."""
+        if self._closed(1):
             return []
-        diag = float(np.linalg.norm(np.ptp(self._pts.reshape(-1, 3), axis=0))) or 1.0
-        return [j for j in (0, -1) if np.ptp(self._pts[:, j], axis=0).max() <= 1e-12 * diag]
+        return [j for j in (0, -1) if np.ptp(self._pts[:, j], axis=0).max() <= 1e-12 * self._extent()]
 
     def tessellate(self, nu: int, nv: int):
         """Triangle mesh from an ``nu x nv`` parameter grid.
 
-        A periodic direction gets ``n`` distinct samples (no duplicated seam
-        column: the last quads reuse the first column, so the seam is closed),
-        a clamped one ``n`` samples including both ends.  A clamped v-end whose
-        control row is collapsed (a pole, e.g. a skin cap) becomes ONE vertex
-        with a triangle fan; its normal is the mean of the pole normals, its
-        uv ``(u0, v_end)``.  Triangles ``(i,j) (i+1,j) (i+1,j+1)`` and
+        A closed direction (periodic, or clamped with equal first and last
+        control rows) gets ``n`` distinct samples: no duplicated seam column,
+        the last quads reuse the first column, so the seam is watertight.  An
+        open direction gets ``n`` samples including both ends.  An open v-end
+        whose control row is collapsed (a pole, e.g. a skin cap) becomes ONE
+        vertex with a triangle fan; its normal is the mean of the pole normals,
+        its uv ``(u0, v_end)``.  Triangles ``(i,j) (i+1,j) (i+1,j+1)`` and
         ``(i,j) (i+1,j+1) (i,j+1)`` are counter-clockwise around ``Su x Sv``,
         i.e. seen from outside for u counter-clockwise about +z and v upward.
 
         Returns ``vertices (N, 3), normals (N, 3), triangles (T, 3) int64, uv (N, 2)``.
         """
+        closed = (self._closed(0), self._closed(1))
         grids = []
         for d, n in enumerate((nu, nv)):
             a, b = (self.domain_u, self.domain_v)[d]
-            if n < (3 if self._periodic[d] else 2):
+            if n < (3 if closed[d] else 2):
                 raise ValueError("too few tessellation samples")
-            grids.append(a + (b - a) * np.arange(n) / n if self._periodic[d] else np.linspace(a, b, n))
+            grids.append(a + (b - a) * np.arange(n) / n if closed[d] else np.linspace(a, b, n))
         us, vs = grids
         pos = self.evaluate_grid(us, vs)
         nrm = self.normals_grid(us, vs)
@@ -292,8 +303,8 @@ class NurbsSurface:
         ids = np.cumsum(keep.ravel()).reshape(nu, nv) - 1
         for j in self._pole_rows():
             ids[:, j] = ids[0, j]
-        i = np.arange(nu if self._periodic[0] else nu - 1)
-        j = np.arange(nv if self._periodic[1] else nv - 1)
+        i = np.arange(nu if closed[0] else nu - 1)
+        j = np.arange(nv if closed[1] else nv - 1)
         i0, j0 = np.meshgrid(i, j, indexing="ij")
         i1, j1 = (i0 + 1) % nu, (j0 + 1) % nv
         a, b, c, e = ids[i0, j0], ids[i1, j0], ids[i1, j1], ids[i0, j1]
