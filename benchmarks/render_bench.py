@@ -48,6 +48,8 @@ def main(argv=None):
     for name, fn in cases:
         med, lo, hi = time_ms(fn, args.frames)
         print(f"{name:36s} {med:8.1f} {lo:8.1f} {hi:8.1f}")
+        if name == "shaded msaa=4":
+            print(f"{'  target <= 40 ms':36s} {'met' if med <= 40 else 'MISSED'}")
 
 
 if __name__ == "__main__":

@@ -244,7 +244,7 @@ class Renderer:
     def _draw(self, fbo, meshes, camera, colors, background, tones, depth_scale=1.0):
         """Draw meshes into fbo; background is the clear RGBA (the G-buffer must get zeros:
         clearing integer attachments with float values stores the float's bit pattern)."""
-        meshes = [m for m in meshes if len(m.triangles)]
+        meshes = list(meshes)
         mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes)))
         b = camera.basis
         to_view = np.stack([b[0], b[1], -b[2]])
@@ -259,6 +259,8 @@ class Renderer:
         p["tones"].value = tones
         p["depth_scale"].value = depth_scale
         for i, (m, c) in enumerate(zip(meshes, _part_colors(meshes, colors))):
+            if len(m.triangles) == 0:
+                continue
             p["color"].value, p["part_id"].value = c, i
             # culling hidden back faces halves llvmpipe's (expensive, MSAA) triangle setup
             (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
@@ -277,7 +279,7 @@ class Renderer:
             mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes)))
             self._mask_prog["mvp"].write(mvp.T.astype("f4").tobytes())
             for m in meshes:
-                self._vao(m, self._mask_prog).render(moderngl.TRIANGLES)
+                self._vao(m, self._mask_prog).render(moderngl.TRIANGLES)   # no culling: any winding
             return self._read(fbo, 0, 1, "f1", np.uint8)
 
     def render_shaded(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), msaa=4,
