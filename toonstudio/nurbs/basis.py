@@ -124,12 +124,11 @@ def basis_matrices(knots, degree: int, params, n_ctrl: int, order: int = 0,
     cols = span[:, None] - degree + np.arange(degree + 1)
     if periodic:
         cols %= n_ctrl
-    rows = np.broadcast_to(np.arange(u.size)[:, None], cols.shape)
-    if sparse:
-        shape = (u.size, n_ctrl)
-        return [sp.csr_matrix((v.ravel(), (rows.ravel(), cols.ravel())), shape=shape) for v in vals]
+    if sparse:          # CSR built directly, p+1 entries per row (unsorted where a period wraps)
+        indptr = np.arange(0, cols.size + 1, degree + 1)
+        return [sp.csr_matrix((v.ravel(), cols.ravel(), indptr), shape=(u.size, n_ctrl)) for v in vals]
     out = np.zeros((order + 1, u.size, n_ctrl))
-    out[:, rows, cols] = vals
+    out[:, np.arange(u.size)[:, None], cols] = vals
     return out
 
 

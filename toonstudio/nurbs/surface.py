@@ -31,10 +31,10 @@ class NurbsSurface:
     weights : (nu, nv) positive, default ones.
     periodic_u, periodic_v : bool
 
-    Grid evaluation uses dense basis matrices ``Bu`` (len(us), nu) and ``Bv``
+    Grid evaluation uses basis matrices ``Bu`` (len(us), nu) and ``Bv``
     (len(vs), nv), cached per parameter array (keyed on its bytes), so that
-    ``S = Bu @ P @ Bv^T`` is two matrix products on homogeneous points (or on
-    Cartesian points when all weights are one).  Replacing the control points
+    ``S = Bu @ P @ Bv^T`` is two (sparse) matrix products on homogeneous points
+    (or on Cartesian points when all weights are one).  Replacing the control points
     through the ``control_points``/``weights`` setters keeps the cache.
     """
 
@@ -69,6 +69,9 @@ class NurbsSurface:
         self._pts, self._w = pts.copy(), w.copy()
         self._cw = to_homogeneous(pts, w)
         self._rational = bool(np.any(w != 1.0))
+        net = self._cw if self._rational else self._pts
+        self._net_shape = net.shape
+        self._net_vt = np.ascontiguousarray(net.transpose(1, 0, 2)).reshape(net.shape[1], -1)
 
     # -------------------------------------------------------------- properties
     degree_u = property(lambda self: self._degrees[0])
@@ -103,36 +106,49 @@ class NurbsSurface:
         self._set_net(self._pts, w)
 
     # ------------------------------------------------------------ basis cache
-    def basis(self, direction: int, params, order: int = 0) -> np.ndarray:
-        """Cached dense basis matrices (order+1, m, n) of direction 0 (u) or 1 (v)."""
+    def basis(self, direction: int, params, order: int = 0, sparse: bool = False):
+        """Cached basis matrices of direction 0 (u) or 1 (v) for ``params`` (m,).
+
+        Dense: read-only array (order+1, m, n).  ``sparse=True``: tuple of
+        ``order + 1`` CSR matrices (what the grid products use).  The cache is
+        keyed on the parameter bytes and survives control point updates.
+        """
         t = np.ascontiguousarray(params, dtype=float)
-        key = (direction, order, t.shape, t.tobytes())
+        key = (direction, order, sparse, t.shape, t.tobytes())
         hit = self._cache.get(key)
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
         mats = basis_matrices(self._knots[direction], self._degrees[direction], t,
-                              self._pts.shape[direction], order, self._periodic[direction])
-        mats.flags.writeable = False
+                              self._pts.shape[direction], order, self._periodic[direction], sparse)
+        if sparse:
+            mats = tuple(mats)
+        else:
+            mats.flags.writeable = False
         self._cache[key] = mats
         if len(self._cache) > _CACHE_SIZE:
             self._cache.popitem(last=False)
         return mats
 
-    def _grid(self, bu: np.ndarray, bv: np.ndarray, net: np.ndarray) -> np.ndarray:
-        """``Bu @ net @ Bv^T`` for a (nu, nv, c) net -> (mu, mv, c)."""
-        nu, nv, c = net.shape
-        t = (bu @ net.reshape(nu, nv * c)).reshape(bu.shape[0], nv, c)
-        return np.matmul(bv, t)
+    def _grid(self, bu, bv) -> np.ndarray:
+        """``Bu @ net @ Bv^T`` -> (mu, mv, c) for sparse ``bu`` (mu, nu), ``bv`` (mv, nv).
+
+        The net is pre-transposed to (nv, nu*c), so the v-product comes first
+        and the u-product writes the (mu, mv, c) result without a final copy.
+        """
+        nu, nv, c = self._net_shape
+        t = (bv @ self._net_vt).reshape(-1, nu, c)                       # (mv, nu, c)
+        t = np.ascontiguousarray(t.transpose(1, 0, 2)).reshape(nu, -1)   # (nu, mv*c)
+        return (bu @ t).reshape(bu.shape[0], -1, c)
 
     # -------------------------------------------------------------- evaluation
     def evaluate_grid(self, us, vs) -> np.ndarray:
-        """Points on the grid ``us x vs``, shape (len(us), len(vs), 3)."""
-        bu, bv = self.basis(0, us)[0], self.basis(1, vs)[0]
-        if not self._rational:
-            return self._grid(bu, bv, self._pts)
-        h = self._grid(bu, bv, self._cw)
-        return h[..., :3] / h[..., 3:]
+        """Points on the grid ``us x vs``, shape (len(us), len(vs), 3).
+
+        Two sparse matrix products on the cached basis matrices, on homogeneous
+        points (Cartesian ones when all weights are one)."""
+        h = self._grid(self.basis(0, us, sparse=True)[0], self.basis(1, vs, sparse=True)[0])
+        return h[..., :3] / h[..., 3:] if self._rational else h
 
     def derivatives_grid(self, us, vs, order: int = 1) -> dict[str, np.ndarray]:
         """Rational partial derivatives on the grid (A4.4 with matrix products).
@@ -142,12 +158,12 @@ class NurbsSurface:
         """
         if not 0 <= order <= 2:
             raise ValueError("order must be 0, 1 or 2")
-        bu, bv = self.basis(0, us, order), self.basis(1, vs, order)
-        net = self._cw if self._rational else self._pts
-        table = np.zeros((order + 1, order + 1, bu.shape[1], bv.shape[1], net.shape[2]))
+        bu, bv = self.basis(0, us, order, sparse=True), self.basis(1, vs, order, sparse=True)
+        c = self._net_shape[2]
+        table = np.zeros((order + 1, order + 1, bu[0].shape[0], bv[0].shape[0], c))
         for k in range(order + 1):
             for l in range(order + 1 - k):
-                table[k, l] = self._grid(bu[k], bv[l], net)
+                table[k, l] = self._grid(bu[k], bv[l])
         return self._named(table, order)
 
     def _named(self, table: np.ndarray, order: int) -> dict[str, np.ndarray]:
