@@ -1,0 +1,117 @@
+"""Reconstruction from silhouettes to NURBS parts, against analytic shapes and the exact hull."""
+import numpy as np
+import pytest
+
+from toonstudio.core.frame import ViewFrame
+from toonstudio.core.hull import HullError, compute_hull, hull_mask
+from toonstudio.core.model import Model, ModelView
+from toonstudio.core.raster import iou, model_mask
+from toonstudio.core.reconstruct import ReconstructionSettings, build_parts, slice_heights
+
+SIZE, SCALE = 240, 80.0
+
+
+def ellipsoid_silhouette(frame, centre, axes, size=SIZE):
+    """Exact silhouette of an axis-aligned ellipsoid: its shadow is an ellipse."""
+    t = np.radians(frame.angle_deg)
+    half_width = np.sqrt((axes[0] * np.cos(t)) ** 2 + (axes[1] * np.sin(t)) ** 2)
+    cx = frame.axis_x + frame.scale * (centre[0] * np.cos(t) + centre[1] * np.sin(t))
+    cy = frame.baseline_y - frame.scale * centre[2]
+    c = np.arange(size) + 0.5
+    dx = (c[None, :] - cx) / (frame.scale * half_width)
+    dy = (c[:, None] - cy) / (frame.scale * axes[2])
+    return dx ** 2 + dy ** 2 <= 1.0
+
+
+def build(frames, sils, **settings):
+    parts, _ = build_parts(sils, frames, ReconstructionSettings(**settings), lambda *a: None)
+    views = tuple(ModelView(f, s.shape[1], s.shape[0]) for f, s in zip(frames, sils))
+    return Model("test", tuple(parts), views)
+
+
+@pytest.fixture(scope="module")
+def egg():
+    frames = [ViewFrame(a, SIZE / 2 + 3 * i, 0.9 * SIZE, SCALE * (1 - 0.02 * i))
+              for i, a in enumerate([0, 45, 90, 150])]
+    centre, axes = (0.1, -0.05, 1.2), (0.8, 0.55, 1.0)
+    sils = [ellipsoid_silhouette(f, centre, axes) for f in frames]
+    return frames, sils, build(frames, sils)
+
+
+def test_one_convex_blob_gives_one_part(egg):
+    _, _, model = egg
+    assert len(model.parts) == 1
+    assert model.parts[0].surface.periodic_u and model.parts[0].surface.shape[0] == 100
+
+
+def test_sections_stay_within_half_a_pixel_of_the_hull(egg):
+    frames, sils, model = egg
+    surface = model.parts[0].surface
+    hull = compute_hull(sils, frames, heights=slice_heights(frames[0], SIZE, 1.0))
+    lo, hi = model.parts[0].z_range
+    worst = 0.0
+    for z, polys in zip(hull.heights, hull.slices):
+        if not polys or not lo + 0.02 < z < hi - 0.02:  # skip the pole caps' last rows
+            continue
+        (poly,) = polys
+        v = (z - lo) / (hi - lo)
+        pts = surface.evaluate_grid(np.linspace(0, 1, 400, endpoint=False), np.array([v]))[:, 0]
+        assert np.allclose(pts[:, 2], z, atol=1e-9)  # sections are horizontal: slices are exact
+        worst = max(worst, _distance_to_polygon(pts[:, :2], poly).max() * frames[0].scale)
+    assert worst < 0.5
+
+
+def _distance_to_polygon(points, poly):
+    a, b = poly, np.roll(poly, -1, axis=0)
+    ab = b - a
+    t = np.clip(((points[:, None] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0, 1)
+    closest = a + t[..., None] * ab
+    return np.linalg.norm(points[:, None] - closest, axis=-1).min(1)
+
+
+def test_model_reprojects_onto_every_input_view(egg):
+    frames, sils, model = egg
+    for f, s in zip(frames, sils):
+        assert iou(model_mask(model, f, SIZE, SIZE), s) >= 0.99
+
+
+def test_held_out_angles_match_the_exact_hull_and_the_truth(egg):
+    frames, sils, model = egg
+    hull = compute_hull(sils, frames)
+    for angle in (22.5, 67.5, 120.0, 200.0):
+        f = ViewFrame(angle, frames[0].axis_x, frames[0].baseline_y, frames[0].scale)
+        ours = model_mask(model, f, SIZE, SIZE)
+        exact_hull = hull_mask(hull, frames[0], angle, SIZE, SIZE)
+        assert iou(ours, exact_hull) >= 0.98
+        truth = ellipsoid_silhouette(f, (0.1, -0.05, 1.2), (0.8, 0.55, 1.0))
+        assert iou(ours, truth) >= iou(exact_hull, truth) - 0.01  # the benchmark's criterion
+
+
+def test_two_blobs_give_two_parts_and_a_merge_gives_three():
+    frames = [ViewFrame(a, SIZE / 2, 0.9 * SIZE, SCALE) for a in (0, 90)]
+    legs = [((-0.6, 0, 0.6), (0.3, 0.3, 0.6)), ((0.6, 0, 0.6), (0.3, 0.3, 0.6))]
+    sils = [np.any([ellipsoid_silhouette(f, c, a) for c, a in legs], axis=0) for f in frames]
+    assert len(build(frames, sils).parts) == 2
+    body = ((0.0, 0.0, 1.6), (0.95, 0.4, 0.6))
+    sils = [s | ellipsoid_silhouette(f, *body) for f, s in zip(frames, sils)]
+    model = build(frames, sils)
+    big = [p for p in model.parts if p.z_range[1] - p.z_range[0] > 0.3]
+    assert len(big) == 3
+    torso = max(big, key=lambda p: p.z_range[1])
+    legs_idx = {model.parts.index(p) for p in big if p is not torso}
+    assert set(torso.below) >= legs_idx
+
+
+def test_views_that_do_not_intersect_fail_clearly():
+    frames = [ViewFrame(a, SIZE / 2, 200, SCALE) for a in (0, 60, 120)]
+    sils = [ellipsoid_silhouette(f, (0, 0, 1), (0.3, 0.3, 0.5)) for f in frames]
+    sils[1] = np.roll(sils[1], 90, axis=1)  # one view drawn far off its marked axis
+    with pytest.raises(HullError, match="empty|intersect"):
+        build(frames, sils)
+
+
+def test_settings_are_validated():
+    with pytest.raises(ValueError, match="settings.section_ctrl"):
+        ReconstructionSettings(section_ctrl=2)
+    with pytest.raises(ValueError, match="settings.slice_step_px"):
+        ReconstructionSettings(slice_step_px=0)
