@@ -90,3 +90,15 @@ def test_periodic_basis_matrix_wraps_columns():
                                np.roll(B[:5], 1, axis=1), atol=1e-14)
     Bs = basis_matrix(U, p, u, n, periodic=True, sparse=True)
     np.testing.assert_allclose(Bs.toarray(), B)
+
+
+def test_basis_funs_is_the_zeroth_derivative_row():
+    from toonstudio.nurbs.basis import basis_funs
+
+    U = np.array([0, 0, 0, 1, 2, 3, 4, 4, 5, 5, 5], float) / 5
+    u = np.linspace(0, 1, 17)
+    span = find_span(U, 2, u, 8)
+    np.testing.assert_allclose(basis_funs(U, 2, span, u), ders_basis_funs(U, 2, span, u, 2)[0])
+    # NURBS Book Ex. 2.3: u = 5/2 (here 0.5) gives N_{2,2} = 1/8, N_{3,2} = 6/8, N_{4,2} = 1/8
+    np.testing.assert_allclose(basis_funs(U, 2, find_span(U, 2, np.array([0.5]), 8), np.array([0.5]))[0],
+                               [1 / 8, 6 / 8, 1 / 8])

@@ -25,7 +25,8 @@ class NurbsCurve:
     control_points : (n, d), d = 2 or 3.  For ``periodic=True`` these are the
         ``n`` UNIQUE control points; the curve is the B-spline over the
         wrapped points ``P_0 .. P_{n-1}, P_0 .. P_{p-1}`` and is C^{p-1}
-        across the seam.  Parameters are wrapped modulo the domain.
+        across the seam.  Parameters are wrapped modulo the domain (periodic)
+        or clipped into it (clamped).
     weights : (n,) positive, default all ones.
     periodic : bool
 
