@@ -130,12 +130,16 @@ def test_skinned_cylinder_normals_point_outward():
 
 
 def test_cap_parameters_with_given_v():
-    curves = [NurbsCurve.closed_uniform(ring(1.0, z, 12)) for z in (0.0, 1.0, 2.0)]
-    S, v = skin(curves, v_params=[0.0, 1.0, 2.0], cap_end=[0, 0, 2.5], return_params=True)
-    # the cap gap, converted with the rate of the first span (1 per unit chord), is the mean pole distance
-    gap = np.linalg.norm(ring(1.0, 2.0, 12) - [0, 0, 2.5], axis=1).mean()
-    np.testing.assert_allclose(v, np.array([0.0, 1.0, 2.0]) / (2.0 + gap))
-    np.testing.assert_allclose(S.evaluate([0.3], [1.0]), [[0, 0, 2.5]], atol=1e-12)
+    curves = [NurbsCurve.closed_uniform(ring(1.0, z, 12)) for z in (0.0, 1.0, 3.0)]
+    S, v = skin(curves, v_params=[0.0, 1.0, 4.0], cap_start=[0, 0, -0.5], cap_end=[0, 0, 3.5], return_params=True)
+    # each cap gap is the mean pole distance times the rate (dv per unit chord) of the adjacent curve pair
+    gap_start = 1.0 * np.linalg.norm(ring(1.0, 0.0, 12) - [0, 0, -0.5], axis=1).mean()
+    gap_end = 1.5 * np.linalg.norm(ring(1.0, 3.0, 12) - [0, 0, 3.5], axis=1).mean()
+    np.testing.assert_allclose(v, (np.array([0.0, 1.0, 4.0]) + gap_start) / (4.0 + gap_start + gap_end))
+    np.testing.assert_allclose(S.evaluate([0.3, 0.8], [1.0, 0.0]), [[0, 0, 3.5], [0, 0, -0.5]], atol=1e-12)
+    for c, vk in zip(curves, v):
+        np.testing.assert_allclose(S.evaluate(np.linspace(0, 1, 7), np.full(7, vk)), c.evaluate(np.linspace(0, 1, 7)),
+                                   atol=1e-12)
 
 
 def test_many_sections_skin_fast():

@@ -119,8 +119,8 @@ def skin(curves, degree_v: int = 3, v_params=None, cap_start=None, cap_end=None,
        chord length.  A cap's parameter gap is the mean distance from the pole
        to the adjacent section's control points, measured in the same way: by
        averaged chord length when ``v_params`` is None, otherwise converted
-       with the rate ``(v_1 - v_0) / mean chord(section 0, section 1)`` of
-       the adjacent curve pair.  All parameters are then mapped to [0, 1], so
+       with the rate ``Δv / mean chord`` of the adjacent curve pair (the
+       first two resp. last two curves; 1 per unit length for a single curve).  All parameters are then mapped to [0, 1], so
        the caps sit exactly at ``v = 0`` and ``v = 1``.
     5. Every control-point column is interpolated across the sections (A9.1,
        degree ``min(degree_v, K - 1)``, knots by averaging eq. 9.8) in
@@ -170,9 +170,12 @@ def _user_params(v: np.ndarray, pts: np.ndarray, caps) -> np.ndarray:
     """Curve parameters plus cap parameters (see :func:`skin`), mapped to [0, 1]."""
     if v.shape != (pts.shape[0],) or np.any(np.diff(v) <= 0):
         raise ValueError("v_params must be strictly increasing, one per curve")
-    rate = (v[1] - v[0]) / _mean_chord(pts[1], pts[0]) if v.size > 1 else 1.0
+    def rate(a, b):                      # parameter per unit of averaged chord between curves a, b
+        return (v[b] - v[a]) / _mean_chord(pts[b], pts[a]) if v.size > 1 else 1.0
+    ends = []
     if caps[0] is not None:
-        v = np.concatenate([[v[0] - rate * _mean_chord(pts[0], caps[0])], v])
+        ends.append(v[0] - rate(0, 1) * _mean_chord(pts[0], caps[0]))
     if caps[1] is not None:
-        v = np.concatenate([v, [v[-1] + rate * _mean_chord(pts[-1], caps[1])]])
+        ends.append(v[-1] + rate(-2, -1) * _mean_chord(pts[-1], caps[1]))
+    v = np.sort(np.concatenate([ends, v]))
     return (v - v[0]) / (v[-1] - v[0])
