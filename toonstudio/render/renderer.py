@@ -360,13 +360,14 @@ class Renderer:
         if ss > 1:      # box-downsample, then composite at output resolution
             color = cv2.resize(color, size, interpolation=cv2.INTER_AREA)
             ink = cv2.resize(ink, size, interpolation=cv2.INTER_AREA)
-        c = color.astype(np.float32) / 255
-        c += (1 - c[..., 3:4]) * np.array([*(bg[:3] * bg[3]), bg[3]], np.float32)   # over background
+        out = color.astype(np.float32) * np.float32(1 / 255)
+        out += (1 - out[..., 3:4]) * np.array([*(bg[:3] * bg[3]), bg[3]], np.float32)  # over background
         ink = ink[..., None]
-        out = ink * np.array([*_rgba(outline_color)[:3], 1.0], np.float32) + (1 - ink) * c
-        a = out[..., 3:4]
-        out[..., :3] = np.where(a > 0, out[..., :3] / np.maximum(a, 1e-6), 0.0)
-        return (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
+        out *= 1 - ink
+        out += ink * np.array([*_rgba(outline_color)[:3], 1.0], np.float32)              # ink on top
+        if bg[3] < 1:                                   # premultiplied -> straight alpha
+            np.divide(out[..., :3], out[..., 3:4], out=out[..., :3], where=out[..., 3:4] > 0)
+        return cv2.convertScaleAbs(out, alpha=255)      # rounds and saturates to uint8
 
 
 def _unpremultiply(image: np.ndarray) -> np.ndarray:
