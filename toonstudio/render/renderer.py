@@ -242,8 +242,8 @@ class Renderer:
         return np.array(a[..., 0] if components == 1 else a)               # writable copy
 
     def _draw(self, fbo, meshes, camera, colors, background, tones, depth_scale=1.0):
-        """Draw meshes into fbo; background is the clear RGBA (the G-buffer must get zeros:
-        clearing integer attachments with float values stores the float's bit pattern)."""
+        """Draw meshes into fbo, cleared to RGBA background (the G-buffer to zeros: part id 0 =
+        background; fbo.clear writes the same floats to every attachment)."""
         meshes = list(meshes)
         mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes)))
         b = camera.basis
