@@ -5,8 +5,10 @@ import pytest
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.hull import HullError, compute_hull, hull_mask
 from toonstudio.core.model import Model, ModelView
-from toonstudio.core.raster import iou, model_mask
-from toonstudio.core.reconstruct import ReconstructionSettings, build_parts, slice_heights
+from toonstudio.core.raster import iou, model_mask, part_height_table
+from toonstudio.core.reconstruct import (ReconstructionSettings, build_parts, fit_sections,
+                                         slice_heights)
+from toonstudio.nurbs import NurbsCurve
 
 SIZE, SCALE = 240, 80.0
 
@@ -44,21 +46,34 @@ def test_one_convex_blob_gives_one_part(egg):
     assert model.parts[0].surface.periodic_u and model.parts[0].surface.shape[0] == 100
 
 
-def test_sections_stay_within_half_a_pixel_of_the_hull(egg):
+def test_section_curves_stay_within_half_a_pixel_of_the_hull(egg):
+    frames, sils, _ = egg
+    hull = compute_hull(sils, frames, heights=slice_heights(frames[0], SIZE, 1.0))
+    polys = [p for comps in hull.slices for p in comps]
+    ctrl = fit_sections(polys, ReconstructionSettings())
+    worst = 0.0
+    for poly, c in zip(polys, ctrl):
+        pts = NurbsCurve.closed_uniform(c, 3).evaluate(np.linspace(0, 1, 600, endpoint=False))
+        worst = max(worst, _distance_to_polygon(pts, poly).max() * frames[0].scale)
+    assert worst < 0.5
+
+
+def test_surface_slices_are_horizontal_and_follow_the_hull(egg):
     frames, sils, model = egg
     surface = model.parts[0].surface
     hull = compute_hull(sils, frames, heights=slice_heights(frames[0], SIZE, 1.0))
+    vs, zs = part_height_table(surface)
     lo, hi = model.parts[0].z_range
     worst = 0.0
     for z, polys in zip(hull.heights, hull.slices):
-        if not polys or not lo + 0.02 < z < hi - 0.02:  # skip the pole caps' last rows
+        if not polys or not lo + 0.05 < z < hi - 0.05:  # the pole caps round the ends off
             continue
         (poly,) = polys
-        v = (z - lo) / (hi - lo)
+        v = np.interp(z, zs, vs)
         pts = surface.evaluate_grid(np.linspace(0, 1, 400, endpoint=False), np.array([v]))[:, 0]
-        assert np.allclose(pts[:, 2], z, atol=1e-9)  # sections are horizontal: slices are exact
+        assert np.allclose(pts[:, 2], z, atol=1e-9)  # control rows are horizontal
         worst = max(worst, _distance_to_polygon(pts[:, :2], poly).max() * frames[0].scale)
-    assert worst < 0.5
+    assert worst < 1.0
 
 
 def _distance_to_polygon(points, poly):

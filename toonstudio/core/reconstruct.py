@@ -24,13 +24,16 @@ class ReconstructionSettings:
     section_ctrl: int = 100        # control points per section curve (the paper's 100)
     section_samples: int = 400     # points a section polygon is resampled to before the fit
     smoothing: float = 0.0         # weight of the section fit's bending penalty
+    row_spacing_px: float = 2.0    # height between the surfaces' control rows, in view 0's pixels
     min_area_px: float = 2.0       # slice components smaller than this (view-0 px^2) are noise
 
     def __post_init__(self):
         checks = {"gap_px": self.gap_px >= 0, "slice_step_px": 0.25 <= self.slice_step_px <= 64,
                   "section_ctrl": 8 <= self.section_ctrl <= 1000,
                   "section_samples": self.section_samples >= 2 * self.section_ctrl,
-                  "smoothing": self.smoothing >= 0, "min_area_px": self.min_area_px >= 0}
+                  "smoothing": self.smoothing >= 0,
+                  "row_spacing_px": 1 <= self.row_spacing_px <= 64,
+                  "min_area_px": self.min_area_px >= 0}
         for name, ok in checks.items():
             if not ok:
                 raise ValueError(f"settings.{name}: {getattr(self, name)!r} is out of range")
@@ -40,6 +43,16 @@ def slice_heights(frame: ViewFrame, image_height: int, step_px: float) -> np.nda
     """Heights (S,) bottom to top at `step_px` spacing, through view 0's row centres when step is 1."""
     rows = np.arange(image_height - 1, -1, -step_px)
     return frame.height_of_row(rows)
+
+
+def fit_sections(polygons: list[np.ndarray], settings: ReconstructionSettings) -> np.ndarray:
+    """Closed cubic section curves (paper §2, Fig. 4) for hull slice components.
+
+    polygons: convex (k, 2) CCW outlines. Returns the control points (P, section_ctrl, 2) of
+    periodic uniform cubic curves (`NurbsCurve.closed_uniform`), all fitted in one product.
+    """
+    loops = np.stack([resample_closed(p, settings.section_samples) for p in polygons])
+    return fit_closed_curves_uniform(loops, settings.section_ctrl, 3, settings.smoothing)
 
 
 def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
@@ -64,8 +77,7 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     flat = [(s, k) for s, comps in enumerate(slices) for k in range(len(comps))]
     if not flat:
         raise HullError("the visual hull has no slice larger than the noise threshold")
-    loops = np.stack([resample_closed(slices[s][k], settings.section_samples) for s, k in flat])
-    ctrl = fit_closed_curves_uniform(loops, settings.section_ctrl, 3, settings.smoothing)
+    ctrl = fit_sections([slices[s][k] for s, k in flat], settings)
     index = {sk: i for i, sk in enumerate(flat)}
     timings["sections"] = time.perf_counter() - t
 
@@ -86,7 +98,8 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
         ring_z = np.concatenate([[lo], zs, [hi]])
         curves = [NurbsCurve.closed_uniform(np.column_stack([xy, np.full(len(xy), z)]), 3)
                   for xy, z in zip(rings, ring_z)]
-        surface = skin(curves, degree_v=3, v_params=(ring_z - lo) / (hi - lo))
+        n_rows = max(4, int(np.ceil(len(curves) * step / settings.row_spacing_px)))
+        surface = skin(curves, degree_v=3, v_params=(ring_z - lo) / (hi - lo), n_rows=n_rows)
         parts.append(Part(f"part_{n:02d}", surface, (float(lo), float(hi)), track.below, track.above))
     timings["parts"] = time.perf_counter() - t
     return parts, timings

@@ -28,6 +28,7 @@ __all__ = [
     "fit_closed_curve",
     "fit_closed_curves_uniform",
     "fit_open_curve",
+    "approximate_fixed_ends",
     "interpolate_curve",
     "interpolate_closed_curve",
     "solve_banded_system",
@@ -149,13 +150,24 @@ def fit_open_curve(points, n_ctrl: int, degree: int = 3, parametrization: str = 
     Knots by eqs. 9.68-9.69 (``knots.clamped_from_params``).
     """
     Q = _points(points, closed=False)
-    t = parametrize(Q, False, parametrization)
+    knots, ctrl = approximate_fixed_ends(parametrize(Q, False, parametrization), Q, n_ctrl, degree, smoothing)
+    return NurbsCurve(degree, knots, ctrl)
+
+
+def approximate_fixed_ends(params, data, n_ctrl: int, degree: int = 3, smoothing: float = 0.0):
+    """The least-squares core of :func:`fit_open_curve` for data of any width.
+
+    params (m,) increasing, data (m, D): rows to approximate (D may be, e.g., a whole row of
+    a control net). Returns (knots (n_ctrl+degree+1,), control points (n_ctrl, D)); the first
+    and last control points equal the first and last data rows (NURBS Book §9.4.1).
+    """
+    t, Q = np.asarray(params, dtype=float), np.asarray(data, dtype=float)
     knots = kn.clamped_from_params(t, n_ctrl, degree)
     B = basis_matrix(knots, degree, t, n_ctrl)
     ends = Q[[0, -1]]
     D = _second_difference(n_ctrl, False, 1.0 / (n_ctrl - degree))
     inner = _penalised_solve(B[:, 1:-1], Q - B[:, [0, -1]] @ ends, D[:, 1:-1], -D[:, [0, -1]] @ ends, smoothing)
-    return NurbsCurve(degree, knots, np.vstack([Q[:1], inner, Q[-1:]]))
+    return knots, np.vstack([Q[:1], inner, Q[-1:]])
 
 
 def solve_banded_system(A: np.ndarray, rhs: np.ndarray) -> np.ndarray:

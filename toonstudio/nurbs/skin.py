@@ -7,7 +7,7 @@ import numpy as np
 from . import knots as kn
 from .basis import basis_matrix
 from .curve import NurbsCurve
-from .fit import solve_banded_system
+from .fit import approximate_fixed_ends, solve_banded_system
 from .surface import NurbsSurface
 
 __all__ = ["skin", "align_sections", "alignment_indices"]
@@ -104,7 +104,8 @@ def _mean_chord(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def skin(curves, degree_v: int = 3, v_params=None, cap_start=None, cap_end=None,
-         align: bool = True, return_params: bool = False):
+         align: bool = True, return_params: bool = False, n_rows: int | None = None,
+         smoothing: float = 0.0):
     """Skinned surface through section ``curves`` (NURBS Book §10.3).
 
     1. Compatibility: sections must share degree and periodicity; their
@@ -125,6 +126,12 @@ def skin(curves, degree_v: int = 3, v_params=None, cap_start=None, cap_end=None,
     5. Every control-point column is interpolated across the sections (A9.1,
        degree ``min(degree_v, K - 1)``, knots by averaging eq. 9.8) in
        homogeneous coordinates, with one banded LU shared by all columns.
+       With ``n_rows`` fewer than the sections (caps included), every column is
+       instead approximated by least squares with ``n_rows`` control rows, the
+       end rows kept exactly, and an optional second-difference ``smoothing``
+       (NURBS Book §9.4.1; :func:`approximate_fixed_ends`): the surface then
+       passes near, not through, the sections, and dense noisy stacks of
+       sections (a hull sliced every pixel) give a smooth surface.
 
     The surface's u is the section direction (periodic for closed sections),
     v runs across sections.  With ``return_params=True`` returns
@@ -156,10 +163,15 @@ def skin(curves, degree_v: int = 3, v_params=None, cap_start=None, cap_end=None,
     v = _section_params(all_pts) if v_params is None else _user_params(np.asarray(v_params, float), pts, caps)
     first = len(cap_rows[0])
     q = min(int(degree_v), K - 1)
-    knots_v = kn.clamped_from_params(v, K, q)
-    B = basis_matrix(knots_v, q, v, K)
     rational = not np.all(rows[..., 3] == 1.0)
-    net = solve_banded_system(B, rows if rational else all_pts).transpose(1, 0, 2)   # (n, K, c)
+    data = rows if rational else all_pts
+    if n_rows is None or n_rows >= K:
+        knots_v = kn.clamped_from_params(v, K, q)
+        net = solve_banded_system(basis_matrix(knots_v, q, v, K), data)
+    else:  # approximate across the sections instead: fewer control rows, ends kept exactly
+        knots_v, net = approximate_fixed_ends(v, data.reshape(K, -1), max(int(n_rows), q + 1), q, smoothing)
+        net = net.reshape(-1, *data.shape[1:])
+    net = net.transpose(1, 0, 2)                                            # (n, rows, c)
     weights = net[..., 3] if rational else None
     ctrl = net[..., :3] / net[..., 3:] if rational else net
     surface = NurbsSurface(ref.degree, q, ref.knots, knots_v, ctrl, weights, periodic_u=ref.periodic)
