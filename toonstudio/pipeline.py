@@ -143,7 +143,8 @@ def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str
     Everything is encoded before the first write and each file is replaced atomically, so an
     error never leaves a half-written model behind.
     """
-    meshes = model_meshes(result.model, result.model.views[0].frame.scale)
+    # Exported meshes at a quarter of the drawings' resolution: fine to look at, quick to open.
+    meshes = model_meshes(result.model, result.model.views[0].frame.scale / 4)
     contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model).encode()}

@@ -12,7 +12,7 @@ from toonstudio.core.hull import HullError, compute_hull
 from toonstudio.core.model import Part
 from toonstudio.core.parts import track_parts
 from toonstudio.core.polyline import polygon_area, resample_closed
-from toonstudio.nurbs import NurbsCurve, fit_closed_curves_uniform, skin
+from toonstudio.nurbs import align_sections, fit_closed_curves_uniform, knots, loft
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,7 @@ def fit_sections(polygons: list[np.ndarray], settings: ReconstructionSettings) -
 
     polygons: convex (k, 2) CCW outlines. Returns the control points (P, section_ctrl, 2) of
     periodic uniform cubic curves (`NurbsCurve.closed_uniform`), all fitted in one product.
+    Sections are skinned by lofting their aligned control points (NURBS Book §10.3).
     """
     loops = np.stack([resample_closed(p, settings.section_samples) for p in polygons])
     return fit_closed_curves_uniform(loops, settings.section_ctrl, 3, settings.smoothing)
@@ -85,21 +86,21 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     t = time.perf_counter()
     tracks = track_parts(slices)
     dz = step / frames[0].scale
+    knots_u = knots.periodic_uniform(settings.section_ctrl, 3)
     parts = []
     for n, track in enumerate(tracks):
         stage("parts", n / len(tracks))
         zs = np.array([hull.heights[s] for s, _ in track.members])
         lo, hi = zs[0] - dz / 2, zs[-1] + dz / 2
-        rings = [ctrl[index[sk]] for sk in track.members]
+        rings = align_sections(ctrl[[index[sk] for sk in track.members]])
         # Pole caps half a slice beyond the end sections, as degenerate sections: with v
         # proportional to z, the part's height is linear in v and its slice at z is S(u, v(z)).
-        rings = [rings[0].mean(0, keepdims=True).repeat(len(rings[0]), 0), *rings,
-                 rings[-1].mean(0, keepdims=True).repeat(len(rings[-1]), 0)]
+        rings = np.concatenate([rings[:1].mean(1, keepdims=True).repeat(rings.shape[1], 1), rings,
+                                rings[-1:].mean(1, keepdims=True).repeat(rings.shape[1], 1)])
         ring_z = np.concatenate([[lo], zs, [hi]])
-        curves = [NurbsCurve.closed_uniform(np.column_stack([xy, np.full(len(xy), z)]), 3)
-                  for xy, z in zip(rings, ring_z)]
-        n_rows = max(4, int(np.ceil(len(curves) * step / settings.row_spacing_px)))
-        surface = skin(curves, degree_v=3, v_params=(ring_z - lo) / (hi - lo), n_rows=n_rows)
+        sections = np.concatenate([rings, np.broadcast_to(ring_z[:, None, None], rings.shape[:2] + (1,))], 2)
+        n_rows = max(4, int(np.ceil(len(sections) * step / settings.row_spacing_px)))
+        surface = loft(sections, 3, knots_u, True, (ring_z - lo) / (hi - lo), 3, n_rows)
         parts.append(Part(f"part_{n:02d}", surface, (float(lo), float(hi)), track.below, track.above))
     timings["parts"] = time.perf_counter() - t
     return parts, timings

@@ -15,7 +15,7 @@ from .fit import (
     interpolate_curve,
     parametrize,
 )
-from .skin import align_sections, alignment_indices, skin
+from .skin import align_sections, alignment_indices, loft, skin
 from .surface import NurbsSurface
 
 __all__ = [
@@ -31,6 +31,7 @@ __all__ = [
     "interpolate_curve",
     "interpolate_closed_curve",
     "skin",
+    "loft",
     "align_sections",
     "alignment_indices",
 ]

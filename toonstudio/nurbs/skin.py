@@ -10,7 +10,7 @@ from .curve import NurbsCurve
 from .fit import approximate_fixed_ends, solve_banded_system
 from .surface import NurbsSurface
 
-__all__ = ["skin", "align_sections", "alignment_indices"]
+__all__ = ["skin", "loft", "align_sections", "alignment_indices"]
 
 _KNOT_TOL = 1e-12
 
@@ -162,9 +162,27 @@ def skin(curves, degree_v: int = 3, v_params=None, cap_start=None, cap_end=None,
     all_pts = rows[..., :3] / rows[..., 3:]
     v = _section_params(all_pts) if v_params is None else _user_params(np.asarray(v_params, float), pts, caps)
     first = len(cap_rows[0])
+    surface = loft(rows, ref.degree, ref.knots, ref.periodic, v, degree_v, n_rows, smoothing)
+    return (surface, v[first:first + len(curves)]) if return_params else surface
+
+
+def loft(rows, degree_u: int, knots_u, periodic_u: bool, v, degree_v: int = 3,
+         n_rows: int | None = None, smoothing: float = 0.0) -> NurbsSurface:
+    """The last step of :func:`skin`, on arrays: a surface through compatible, aligned sections.
+
+    rows (K, n, 3) Cartesian or (K, n, 4) homogeneous control points of K sections sharing
+    ``degree_u``, ``knots_u`` and ``periodic_u``; v (K,) increasing parameters on [0, 1].
+    Interpolates every control-point column (A9.1), or approximates it with ``n_rows`` control
+    rows (see :func:`skin`). For callers that already hold many sections as one array (the
+    reconstruction), this skips building a NurbsCurve per section.
+    """
+    rows = np.asarray(rows, dtype=float)
+    if rows.shape[-1] == 3:
+        rows = np.concatenate([rows, np.ones(rows.shape[:-1] + (1,))], -1)
+    K = rows.shape[0]
     q = min(int(degree_v), K - 1)
     rational = not np.all(rows[..., 3] == 1.0)
-    data = rows if rational else all_pts
+    data = rows if rational else rows[..., :3]
     if n_rows is None or n_rows >= K:
         knots_v = kn.clamped_from_params(v, K, q)
         net = solve_banded_system(basis_matrix(knots_v, q, v, K), data)
@@ -174,8 +192,7 @@ def skin(curves, degree_v: int = 3, v_params=None, cap_start=None, cap_end=None,
     net = net.transpose(1, 0, 2)                                            # (n, rows, c)
     weights = net[..., 3] if rational else None
     ctrl = net[..., :3] / net[..., 3:] if rational else net
-    surface = NurbsSurface(ref.degree, q, ref.knots, knots_v, ctrl, weights, periodic_u=ref.periodic)
-    return (surface, v[first:first + len(curves)]) if return_params else surface
+    return NurbsSurface(degree_u, q, knots_u, knots_v, ctrl, weights, periodic_u=periodic_u)
 
 
 def _user_params(v: np.ndarray, pts: np.ndarray, caps) -> np.ndarray:
