@@ -44,7 +44,7 @@ def _reconstruct(project_path: str, out_dir: str):
     from toonstudio.io.project import load_project
 
     project = load_project(project_path)
-    result = pipeline.run(pipeline.RebuildRequest(project, pipeline.settings_of(project)), _progress)
+    result = pipeline.run(pipeline.RebuildRequest(project, project.settings), _progress)
     paths = pipeline.save_reconstruction(result, out_dir)
     return result, paths
 

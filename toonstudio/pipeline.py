@@ -19,7 +19,7 @@ import numpy as np
 from toonstudio import __version__
 from toonstudio.core.atomic import write_bytes_atomic
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.images import load_image
+from toonstudio.core.images import ImageError, load_image
 from toonstudio.core.mesh import model_meshes
 from toonstudio.core.model import Model, ModelView
 from toonstudio.core.raster import model_mask, iou
@@ -65,13 +65,15 @@ def _cached_silhouette(path: str, mtime_ns: int, size: int, gap_px: float) -> tu
 def view_silhouette(project: Project, index: int, gap_px: float) -> tuple[np.ndarray, str]:
     """(silhouette (H, W) bool, sha256 of the file) of view `index`; cached while the file is unchanged."""
     path = project.image_path(index)
-    label = f"views[{index}] ({project.views[index].image})"
+    label = f"views[{index}] ({path})"
     try:
         stat = path.stat()
     except OSError:
         raise ViewError(f"{label}: image file not found: {path}") from None
     try:
         return _cached_silhouette(str(path), stat.st_mtime_ns, stat.st_size, float(gap_px))
+    except ImageError as exc:
+        raise ViewError(f"{label}: {exc.reason}") from None
     except ValueError as exc:
         raise ViewError(f"{label}: {exc}") from None
 
@@ -154,15 +156,3 @@ def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str
         write_bytes_atomic(out / name, data)
     return {name: out / name for name in contents}
 
-
-def settings_of(project: Project) -> ReconstructionSettings:
-    """The project's saved settings (its `settings` field), over the defaults."""
-    raw = project.extra.get("settings", {})
-    known = {f for f in ReconstructionSettings.__dataclass_fields__}
-    if not isinstance(raw, dict):
-        raise ValueError(f"{project.name}: settings: expected an object, got {raw!r}")
-    values = {k: v for k, v in raw.items() if k in known}
-    for key, value in values.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{project.name}: settings.{key}: expected a number, got {value!r}")
-    return ReconstructionSettings(**values)

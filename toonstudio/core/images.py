@@ -16,6 +16,9 @@ import zipfile
 import cv2
 import numpy as np
 
+# decoders report to us through ImageError, not by printing to stderr
+cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+
 __all__ = ["ImageError", "load_image", "MAX_SIDE", "MAX_PIXELS", "SUPPORTED_EXTENSIONS"]
 
 #: the largest accepted image side, pixels

@@ -36,7 +36,26 @@ class ReconstructionSettings:
                   "min_area_px": self.min_area_px >= 0}
         for name, ok in checks.items():
             if not ok:
-                raise ValueError(f"settings.{name}: {getattr(self, name)!r} is out of range")
+                raise SettingsError(name, f"{getattr(self, name)!r} is out of range")
+
+    @classmethod
+    def from_mapping(cls, values) -> "ReconstructionSettings":
+        """Settings from a project's `settings` object; keys it does not know are ignored."""
+        if not isinstance(values, dict):
+            raise SettingsError("", f"expected an object, got {values!r}")
+        known = {k: v for k, v in values.items() if k in cls.__dataclass_fields__}
+        for key, value in known.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise SettingsError(key, f"expected a number, got {value!r}")
+        return cls(**known)
+
+
+class SettingsError(ValueError):
+    """A setting out of range; `field` names it (empty for the settings object itself)."""
+
+    def __init__(self, field: str, reason: str):
+        self.field, self.reason = field, reason
+        super().__init__(f"settings.{field}: {reason}" if field else f"settings: {reason}")
 
 
 def slice_heights(frame: ViewFrame, image_height: int, step_px: float) -> np.ndarray:

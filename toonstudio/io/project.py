@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from toonstudio.core.atomic import write_text_atomic
+from toonstudio.core.reconstruct import ReconstructionSettings, SettingsError
 
 FORMAT = "toonstudio-project"
 VERSION = 1
@@ -68,6 +69,11 @@ class Project:
         views = list(self.views)
         views[index] = replace(views[index], **changes)
         return replace(self, views=tuple(views))
+
+    @property
+    def settings(self) -> ReconstructionSettings:
+        """The reconstruction settings saved in the project (validated on load), over the defaults."""
+        return ReconstructionSettings.from_mapping(self.extra.get("settings", {}))
 
     def to_dict(self) -> dict:
         d = dict(self.extra)
@@ -138,6 +144,11 @@ def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | No
             raise ProjectError(path, f"views[{i}].angle_deg",
                                f"{v.angle_deg:g} is the same angle as views[{seen[key]}]")
         seen[key] = i
+    if "settings" in data:
+        try:
+            ReconstructionSettings.from_mapping(data["settings"])
+        except SettingsError as exc:
+            raise ProjectError(path, f"settings.{exc.field}" if exc.field else "settings", exc.reason) from None
     extra = {k: v for k, v in data.items() if k not in _PROJECT_FIELDS}
     return Project(name=name, views=views, folder=folder, extra=extra)
 

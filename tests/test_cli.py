@@ -1,0 +1,143 @@
+"""The command line end to end: the main job on the bundled sample, and every kind of bad input."""
+import json
+import shutil
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from toonstudio.core.raster import iou
+from toonstudio.resources import sample_project
+
+SAMPLE = sample_project().parent
+
+
+def toonstudio(*args):
+    return subprocess.run([sys.executable, "-m", "toonstudio", *map(str, args)],
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def reconstructed(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sample") / "out"
+    run = toonstudio("reconstruct", SAMPLE / "project.json", "--out", out)
+    assert run.returncode == 0, run.stderr
+    return out, run
+
+
+def test_reconstruct_writes_model_meshes_and_report(reconstructed):
+    trimesh = pytest.importorskip("trimesh")
+    out, run = reconstructed
+    report = json.loads((out / "report.json").read_text())
+    model = json.loads((out / "model.json").read_text())
+    assert model["format"] == "toonstudio-model" and len(model["parts"]) == report["parts"] > 1
+    assert len(model["provenance"]["inputs"]) == 6 and all(len(i["sha256"]) == 64 for i in model["provenance"]["inputs"])
+    assert all(v["iou"] >= 0.99 for v in report["views"])
+    assert set(report["timings_s"]) >= {"silhouettes", "hull", "sections", "parts"}
+    for stage in ("silhouettes", "visual hull", "sections", "parts"):
+        assert f"{stage}..." in run.stderr
+    scene = trimesh.load(out / "model.glb")
+    names = sorted(g for g in scene.geometry)
+    assert names == sorted(p["name"] for p in model["parts"])
+    obj = trimesh.load(out / "model.obj", force="mesh", process=False)
+    assert len(obj.faces) == sum(len(g.faces) for g in scene.geometry.values())
+    objects = [line[2:] for line in (out / "model.obj").read_text().splitlines() if line.startswith("o ")]
+    assert sorted(objects) == names
+    # the GLB's root node turns z-up into glTF's y-up: the character stands along +y
+    lo, hi = scene.bounds
+    assert hi[1] - lo[1] > 1.5 * max(hi[0] - lo[0], hi[2] - lo[2]) * 0.5
+
+
+def test_mask_render_lines_up_with_the_drawings(reconstructed, tmp_path):
+    from toonstudio.core.images import load_image
+    from toonstudio.core.silhouette import silhouette_mask
+
+    out, _ = reconstructed
+    run = toonstudio("render", out / "model.json", "--angles", "0,22.5", "--mode", "mask", "--out", tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mask_0.0.png", "mask_22.5.png"]
+    mask = cv2.imread(str(tmp_path / "mask_0.0.png"), cv2.IMREAD_GRAYSCALE)
+    sil = silhouette_mask(load_image(SAMPLE / "views" / "view_00.png"))
+    assert iou(mask, sil) >= 0.99
+    truth = cv2.imread(str(SAMPLE / "gt" / "mask_22.5.png"), cv2.IMREAD_GRAYSCALE)
+    assert iou(cv2.imread(str(tmp_path / "mask_22.5.png"), cv2.IMREAD_GRAYSCALE), truth) >= 0.9
+
+
+@pytest.fixture
+def sample_copy(tmp_path):
+    dst = tmp_path / "bruno"
+    shutil.copytree(SAMPLE, dst)
+    return dst
+
+
+def edit_project(folder, change):
+    path = folder / "project.json"
+    doc = json.loads(path.read_text())
+    change(doc)
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def expect_clean_failure(folder, *fragments):
+    out = folder / "out"
+    out.mkdir(exist_ok=True)
+    (out / "model.json").write_text("previous good model")
+    run = toonstudio("reconstruct", folder / "project.json", "--out", out)
+    assert run.returncode == 2
+    lines = [line for line in run.stderr.splitlines() if not line.endswith("...")]
+    assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+    assert (out / "model.json").read_text() == "previous good model"  # nothing half-written
+    assert sorted(p.name for p in out.iterdir()) == ["model.json"]
+
+
+def test_corrupt_image_names_the_view_and_file(sample_copy):
+    (sample_copy / "views" / "view_02.png").write_bytes(b"\x89PNG\r\n\x1a\n this is not a picture")
+    expect_clean_failure(sample_copy, "views[2]", "view_02.png")
+
+
+def test_unsupported_image_format(sample_copy):
+    (sample_copy / "views" / "view_01.gif").write_bytes(b"GIF89a")
+    edit_project(sample_copy, lambda d: d["views"][1].update(image="views/view_01.gif"))
+    expect_clean_failure(sample_copy, "views[1]", "view_01.gif")
+
+
+def test_empty_silhouette(sample_copy):
+    cv2.imwrite(str(sample_copy / "views" / "view_03.png"), np.full((512, 512), 255, np.uint8))
+    expect_clean_failure(sample_copy, "views[3]", "empty")
+
+
+def test_absurd_image_size(sample_copy):
+    # a valid PNG header claiming 100000 x 100000 pixels
+    import struct
+    import zlib
+    ihdr = struct.pack(">IIBBBBB", 100000, 100000, 8, 0, 0, 0, 0)
+    chunk = b"IHDR" + ihdr
+    png = b"\x89PNG\r\n\x1a\n" + struct.pack(">I", len(ihdr)) + chunk + struct.pack(">I", zlib.crc32(chunk))
+    (sample_copy / "views" / "view_04.png").write_bytes(png)
+    expect_clean_failure(sample_copy, "views[4]", "too large")
+
+
+def test_views_that_do_not_intersect(sample_copy):
+    edit_project(sample_copy, lambda d: d["views"][2].update(axis_x=d["views"][2]["axis_x"] + 300))
+    expect_clean_failure(sample_copy, "hull is empty")
+
+
+def test_bad_settings_and_malformed_project(sample_copy):
+    edit_project(sample_copy, lambda d: d.update(settings={"section_ctrl": 2}))
+    expect_clean_failure(sample_copy, "project.json", "settings.section_ctrl")
+    (sample_copy / "project.json").write_text("{ not json")
+    expect_clean_failure(sample_copy, "project.json", "not valid JSON")
+
+
+def test_render_rejects_bad_arguments(reconstructed, tmp_path):
+    out, _ = reconstructed
+    for args, fragment in [(("--angles", "a,b"), "--angles"), (("--angles", "0", "--size", "9x"), "--size"),
+                           (("--angles", "0", "--frame-of-view", "9"), "--frame-of-view")]:
+        run = toonstudio("render", out / "model.json", "--out", tmp_path / "r", *args)
+        assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr
+    run = toonstudio("render", tmp_path / "missing.json", "--angles", "0", "--out", tmp_path / "r")
+    assert run.returncode == 2 and "missing.json" in run.stderr
