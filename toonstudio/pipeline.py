@@ -22,7 +22,7 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.core.images import ImageError, load_image
 from toonstudio.core.mesh import model_meshes
 from toonstudio.core.model import Model, ModelView
-from toonstudio.core.raster import model_mask, iou
+from toonstudio.core.raster import ModelRaster, iou
 from toonstudio.core.reconstruct import ReconstructionSettings, build_parts
 from toonstudio.core.silhouette import silhouette_mask
 from toonstudio.io.gltf import glb_bytes
@@ -118,8 +118,9 @@ def run(request: RebuildRequest, progress: Progress | None = None,
                   "inputs": [{"image": v.image, "sha256": h} for v, h in zip(project.views, hashes)]}
     model = Model(project.name, tuple(parts), views, provenance)
     view_iou = []
+    raster = ModelRaster(model)
     for i, (f, m) in enumerate(zip(frames, silhouettes)):
-        rendered = model_mask(model, f, m.shape[1], m.shape[0])
+        rendered = raster.mask(f, m.shape[1], m.shape[0])
         view_iou.append({"view": i, "image": project.views[i].image, "angle_deg": f.angle_deg,
                          "iou": round(iou(rendered, m), 5)})
     timings["report"] = time.perf_counter() - t1
@@ -145,8 +146,9 @@ def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str
     Everything is encoded before the first write and each file is replaced atomically, so an
     error never leaves a half-written model behind.
     """
-    # Exported meshes at a quarter of the drawings' resolution: fine to look at, quick to open.
-    meshes = model_meshes(result.model, result.model.views[0].frame.scale / 4)
+    # Exported meshes are coarser than renders (edges of about 12 px of the drawings around each
+    # section): fine to look at, quick to write and to open.
+    meshes = model_meshes(result.model, result.model.views[0].frame.scale / 8)
     contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model).encode()}

@@ -8,7 +8,6 @@ for the clamped and periodic conventions), a degree ``p`` and parameters
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from .knots import domain
 
@@ -125,6 +124,7 @@ def basis_matrices(knots, degree: int, params, n_ctrl: int, order: int = 0,
     if periodic:
         cols %= n_ctrl
     if sparse:          # CSR built directly, p+1 entries per row (unsorted where a period wraps)
+        import scipy.sparse as sp  # here, not at the top: it costs 0.3 s of start-up
         indptr = np.arange(0, cols.size + 1, degree + 1)
         return [sp.csr_matrix((v.ravel(), cols.ravel(), indptr), shape=(u.size, n_ctrl)) for v in vals]
     out = np.zeros((order + 1, u.size, n_ctrl))

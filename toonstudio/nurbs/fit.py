@@ -17,7 +17,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import solve_banded
 
 from . import knots as kn
 from .basis import basis_matrix
@@ -87,9 +86,15 @@ def _penalised_system(B: np.ndarray, D: np.ndarray, smoothing: float) -> tuple[n
 
 
 def _penalised_solve(B, rhs, D, d_rhs, smoothing: float) -> np.ndarray:
-    """argmin_P mean|B P - rhs|² + smoothing * mean|D P - d_rhs|²."""
+    """argmin_P mean|B P - rhs|² + smoothing * mean|D P - d_rhs|².
+
+    Solved by the normal equations: B-spline bases are well conditioned (every data point has
+    p+1 non-zero basis functions summing to one), and this is several times faster than an
+    orthogonal factorisation when a whole control net's columns are fitted at once.
+    """
     A, a, b = _penalised_system(B, D, smoothing)
-    return np.linalg.lstsq(A, np.vstack([a * rhs, b * d_rhs]), rcond=None)[0]
+    normal = A.T @ A
+    return np.linalg.solve(normal, A.T @ np.vstack([a * rhs, b * d_rhs]))
 
 
 def fit_closed_curve(points, n_ctrl: int = 100, degree: int = 3, parametrization: str = "chord",
@@ -172,7 +177,14 @@ def approximate_fixed_ends(params, data, n_ctrl: int, degree: int = 3, smoothing
 
 def solve_banded_system(A: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve a square banded system given densely (band found from the non-zeros)
-    with LAPACK gbsv; ``rhs`` (m, ...) may carry many right-hand sides."""
+    with LAPACK gbsv; ``rhs`` (m, ...) may carry many right-hand sides.
+
+    Small systems are solved densely: as fast, and it spares importing scipy.linalg (0.3 s).
+    """
+    if A.shape[0] <= 64:
+        return np.linalg.solve(A, rhs.reshape(A.shape[0], -1)).reshape(rhs.shape)
+    from scipy.linalg import solve_banded
+
     rows, cols = np.nonzero(A)
     lower, upper = int(max(0, (rows - cols).max())), int(max(0, (cols - rows).max()))
     m = A.shape[0]

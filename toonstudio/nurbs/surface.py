@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 
 import numpy as np
@@ -15,7 +16,9 @@ __all__ = ["NurbsSurface"]
 
 SCHEMA = "toonstudio-nurbs-surface"
 _NAMES = {(0, 0): "S", (1, 0): "Su", (0, 1): "Sv", (2, 0): "Suu", (1, 1): "Suv", (0, 2): "Svv"}
-_CACHE_SIZE = 16
+_CACHE_SIZE = 256
+_BASIS_CACHE: OrderedDict = OrderedDict()   # shared by all surfaces; see NurbsSurface.basis
+_BASIS_LOCK = threading.Lock()
 
 
 class NurbsSurface:
@@ -50,7 +53,6 @@ class NurbsSurface:
             for k, d, n, per in zip((knots_u, knots_v), self._degrees, pts.shape[:2], self._periodic))
         for k in self._knots:
             k.flags.writeable = False
-        self._cache: OrderedDict = OrderedDict()
         self._set_net(pts, weights)
 
     @classmethod
@@ -111,23 +113,28 @@ class NurbsSurface:
 
         Dense: read-only array (order+1, m, n).  ``sparse=True``: tuple of
         ``order + 1`` CSR matrices (what the grid products use).  The cache is
-        keyed on the parameter bytes and survives control point updates.
+        shared by all surfaces and keyed on the knots and the parameter bytes, so
+        it survives control point updates, and the parts of a model, which share
+        their knots around, share their bases too.
         """
         t = np.ascontiguousarray(params, dtype=float)
-        key = (direction, order, sparse, t.shape, t.tobytes())
-        hit = self._cache.get(key)
-        if hit is not None:
-            self._cache.move_to_end(key)
-            return hit
-        mats = basis_matrices(self._knots[direction], self._degrees[direction], t,
-                              self._pts.shape[direction], order, self._periodic[direction], sparse)
+        knots, degree = self._knots[direction], self._degrees[direction]
+        n, periodic = self._pts.shape[direction], self._periodic[direction]
+        key = (knots.tobytes(), degree, n, periodic, order, sparse, t.shape, t.tobytes())
+        with _BASIS_LOCK:
+            hit = _BASIS_CACHE.get(key)
+            if hit is not None:
+                _BASIS_CACHE.move_to_end(key)
+                return hit
+        mats = basis_matrices(knots, degree, t, n, order, periodic, sparse)
         if sparse:
             mats = tuple(mats)
         else:
             mats.flags.writeable = False
-        self._cache[key] = mats
-        if len(self._cache) > _CACHE_SIZE:
-            self._cache.popitem(last=False)
+        with _BASIS_LOCK:
+            _BASIS_CACHE[key] = mats
+            while len(_BASIS_CACHE) > _CACHE_SIZE:
+                _BASIS_CACHE.popitem(last=False)
         return mats
 
     def _grid(self, bu, bv) -> np.ndarray:

@@ -1,0 +1,90 @@
+"""Speed and memory of `toonstudio reconstruct` on 8-view 768 x 768 cases of the shared benchmark.
+
+Runs the real command in a fresh process per repeat and reports wall time (process start to exit,
+imports included), the pipeline's own stage times from report.json, and peak resident memory.
+Targets: <= 2 s wall, <= 1.5 GB peak, hull stage <= 0.3 s.
+
+    python benchmarks/reconstruct_bench.py [--repeats 5] [--write-docs]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import date
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+BENCH = REPO.parent / "shared" / "bench"
+SECTION = "## Reconstruction (`toonstudio reconstruct`)"
+
+
+def make_case(root: Path, style: str) -> Path:
+    case = root / f"spot-{style}"
+    if not (case / "case.json").is_file():
+        subprocess.run([sys.executable, BENCH / "toonbench.py", "make-case", BENCH / "meshes" / "spot.obj",
+                        case, "--style", style, "--jitter"], check=True, capture_output=True)
+    return case
+
+
+def one_run(case: Path, out: Path) -> tuple[float, dict, float]:
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "toonstudio", "reconstruct", case / "project.json", "--out", out],
+                   check=True, capture_output=True)
+    wall = time.perf_counter() - t
+    peak_mb = max(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, before) / 1024
+    return wall, json.loads((out / "report.json").read_text()), peak_mb
+
+
+def replace_section(doc: Path, heading: str, body: str) -> None:
+    text = doc.read_text() if doc.exists() else "# Performance\n"
+    start = text.find(heading)
+    if start < 0:
+        text = text.rstrip("\n") + "\n\n" + heading + "\n" + body
+    else:
+        end = text.find("\n## ", start + len(heading))
+        text = text[:start] + heading + "\n" + body + (text[end:] if end >= 0 else "")
+    doc.write_text(text)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--write-docs", action="store_true")
+    a = p.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for style in ("fill", "lines"):
+            case = make_case(Path(tmp), style)
+            runs = [one_run(case, Path(tmp) / f"out-{style}") for _ in range(a.repeats)]
+            walls = [w for w, _, _ in runs]
+            stages = {k: statistics.median(r["timings_s"][k] for _, r, _ in runs) for k in runs[0][1]["timings_s"]}
+            peak = max(m for _, _, m in runs)
+            rows.append((style, statistics.median(walls), min(walls), stages, peak))
+            print(f"{style}: wall median {rows[-1][1]:.2f} s (min {rows[-1][2]:.2f}), peak {peak:.0f} MB, "
+                  f"stages {json.dumps({k: round(v, 3) for k, v in stages.items()})}", flush=True)
+    if a.write_docs:
+        cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if "model name" in l), "?")
+        stage_names = list(rows[0][3])
+        table = ("| case | wall median (min) | peak memory | " + " | ".join(stage_names) + " |\n"
+                 + "|---" * (3 + len(stage_names)) + "|\n"
+                 + "".join(f"| spot {s}, 8 x 768^2, jitter | {w:.2f} s ({m:.2f}) | {pk:.0f} MB | "
+                           + " | ".join(f"{st[k]:.3f}" for k in stage_names) + " |\n"
+                           for s, w, m, st, pk in rows))
+        body = (f"\nMeasured {date.today().isoformat()} on {cpu} (2 cores, shared), with "
+                f"`python benchmarks/reconstruct_bench.py --repeats {a.repeats}`. Wall time is the whole command in "
+                "a fresh process (imports, silhouettes, hull, sections, parts, report, and writing model.json, "
+                "model.glb, model.obj, report.json); stage columns are the pipeline's own seconds. "
+                "Targets: <= 2 s wall, <= 1.5 GB, hull <= 0.3 s.\n\n" + table)
+        replace_section(REPO / "docs" / "performance.md", SECTION, body)
+        print("updated docs/performance.md")
+
+
+if __name__ == "__main__":
+    main()
