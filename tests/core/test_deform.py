@@ -1,0 +1,127 @@
+"""§3.1 minimal displacement under point constraints, against closed forms and dense least squares."""
+import numpy as np
+import pytest
+
+from toonstudio.core.deform import Energy, SurfaceDeformer, closest_points, move_points
+from toonstudio.nurbs import NurbsSurface
+from toonstudio.nurbs import knots as kn
+
+
+def cylinder(nu=40, nv=30, radius=1.0, height=2.0, pole=False):
+    th = np.arange(nu) / nu * 2 * np.pi
+    z = np.linspace(0, height, nv)
+    r = np.full(nv, radius)
+    if pole:
+        r[-1] = 0.0
+    P = np.stack([np.cos(th)[:, None] * r, np.sin(th)[:, None] * r, np.broadcast_to(z, (nu, nv))], -1)
+    return NurbsSurface(3, 3, kn.periodic_uniform(nu, 3), kn.clamped_uniform(nv, 3), P, periodic_u=True)
+
+
+def dense_rows(surface, u, v):
+    """R (m, nu*nv) from the kernel's dense basis matrices (a different code path from deform)."""
+    bu = surface.basis(0, np.asarray(u, float))[0]
+    bv = surface.basis(1, np.asarray(v, float))[0]
+    return np.einsum("mi,mj->mij", bu, bv).reshape(len(u), -1)
+
+
+def test_single_point_is_met_and_equals_the_closed_form():
+    s = cylinder()
+    u, v = 0.3141, 0.4321
+    target = s.evaluate([u], [v])[0] + [0.07, -0.03, 0.05]
+    moved, sol = move_points(s, [u], [v], [target])
+    assert np.abs(moved.evaluate([u], [v])[0] - target).max() < 1e-9
+    R = dense_rows(s, [u], [v])[0]
+    delta = target - s.evaluate([u], [v])[0]
+    closed = (R[:, None] * delta[None, :] / np.sum(R ** 2)).reshape(s.shape + (3,))
+    assert np.abs(sol.displacement - closed).max() < 1e-12
+    assert np.abs(moved.control_points - s.control_points - closed).max() < 1e-12
+    assert sol.moved == 16
+
+
+def test_many_points_equal_the_dense_minimum_norm_solution():
+    s = cylinder(nu=12, nv=9)
+    rng = np.random.default_rng(1)
+    u, v = rng.random(15), rng.random(15)
+    targets = s.evaluate(u, v) + 0.02 * rng.normal(size=(15, 3))
+    moved, sol = move_points(s, u, v, targets)
+    assert np.abs(moved.evaluate(u, v) - targets).max() < 1e-9
+    R = dense_rows(s, u, v)
+    D = np.linalg.lstsq(R, targets - s.evaluate(u, v), rcond=None)[0]   # minimum norm
+    assert np.abs(sol.displacement.reshape(-1, 3) - D).max() < 1e-9
+
+
+def test_projected_constraints_move_only_within_the_view_plane():
+    s = cylinder()
+    t = np.radians(30)
+    right, down = np.array([np.cos(t), np.sin(t), 0.0]), np.array([0.0, 0.0, -1.0])
+    u, v = np.array([0.1, 0.12]), np.array([0.5, 0.55])
+    rhs = np.array([0.05, 0.0, 0.04, 0.01])
+    sol = SurfaceDeformer(s).solve(u, v, [0, 0, 1, 1], [right, down, right, down], rhs)
+    assert np.abs(sol.residual).max() < 1e-12
+    depth = np.array([-np.sin(t), np.cos(t), 0.0])
+    assert np.abs(sol.displacement @ depth).max() < 1e-12
+
+
+def test_a_pole_stays_closed():
+    s = cylinder(pole=True)
+    u, v = 0.2, 0.97
+    target = s.evaluate([u], [v])[0] + [0.0, 0.0, 0.1]
+    moved, sol = move_points(s, [u], [v], [target])
+    assert np.abs(moved.evaluate([u], [v])[0] - target).max() < 1e-9
+    top = moved.control_points[:, -1]
+    assert np.ptp(top, axis=0).max() == 0.0
+    assert np.abs(top[0] - s.control_points[0, -1]).max() > 1e-6      # the pole moved, as one
+
+
+@pytest.mark.parametrize("kind", ["membrane", "thin_plate"])
+def test_smooth_variants_meet_the_constraints_with_a_smoother_net(kind):
+    s = cylinder()
+    u, v = np.array([0.25, 0.26]), np.array([0.5, 0.52])
+    targets = s.evaluate(u, v) + [[0.1, 0.0, 0.0], [0.1, 0.0, 0.0]]
+    minimal, sol0 = move_points(s, u, v, targets)
+    smooth, sol1 = move_points(s, u, v, targets, Energy(kind, alpha=10.0, ring=8))
+    assert np.abs(smooth.evaluate(u, v) - targets).max() < 1e-9
+    assert sol1.moved > sol0.moved
+
+    def bending(d):
+        d = d.reshape(s.shape + (3,))
+        return (np.diff(d, 2, axis=0) ** 2).sum() + (np.diff(d, 2, axis=1) ** 2).sum()
+
+    assert bending(sol1.displacement) < 0.5 * bending(sol0.displacement)
+
+
+def test_conflicting_and_duplicate_constraints_compromise_without_nan():
+    s = cylinder()
+    u, v = [0.4, 0.4, 0.4], [0.3, 0.3, 0.3]
+    p = s.evaluate([0.4], [0.3])[0]
+    targets = [p + [0.1, 0, 0], p + [0.1, 0, 0], p + [-0.1, 0, 0]]   # a duplicate and a conflict
+    moved, sol = move_points(s, u, v, targets)
+    assert np.all(np.isfinite(moved.control_points))
+    got = moved.evaluate([0.4], [0.3])[0]
+    assert np.allclose(got, p + [0.1 / 3, 0, 0], atol=1e-6)            # the least-squares mean
+    assert np.abs(sol.residual).max() > 0.05
+
+
+def test_rational_surface():
+    rng = np.random.default_rng(3)
+    s0 = cylinder(nu=10, nv=8)
+    s = NurbsSurface(3, 3, s0.knots_u, s0.knots_v, s0.control_points, 0.5 + rng.random(s0.shape), True, False)
+    u, v = [0.3, 0.7], [0.4, 0.6]
+    targets = s.evaluate(u, v) + 0.05
+    moved, _ = move_points(s, u, v, targets)
+    assert np.abs(moved.evaluate(u, v) - targets).max() < 1e-9
+
+
+def test_closest_points_lie_on_the_surface_normal():
+    s = cylinder()
+    rng = np.random.default_rng(4)
+    th, z = rng.random(20) * 2 * np.pi, 0.3 + 1.4 * rng.random(20)
+    r = 1.0 + 0.3 * rng.normal(size=20)
+    pts = np.stack([r * np.cos(th), r * np.sin(th), z], 1)
+    u, v, xyz, dist = closest_points(s, pts)
+    d = s.derivatives(u, v, 1)
+    diff = pts - xyz
+    assert np.abs((diff * d["Su"]).sum(1)).max() < 1e-9
+    assert np.abs((diff * d["Sv"]).sum(1)).max() < 1e-9
+    # the control polygon of a uniform periodic cubic circle has a slightly smaller radius
+    assert np.allclose(dist, np.abs(np.hypot(pts[:, 0], pts[:, 1]) - np.hypot(*xyz[:, :2].T)), atol=1e-9)

@@ -1,0 +1,454 @@
+"""Minimal-displacement deformation of NURBS surfaces under linear point constraints (paper §3.1).
+
+A surface point is linear in the control points, S(u, v) = sum_ij R_ij(u, v) P_ij, so moving the
+net by D changes it by sum_ij R_ij D_ij. Every constraint here is one scalar equation on that
+change, seen along a direction c:
+
+    c_e . sum_ij R_ij(u_e, v_e) D_ij = r_e
+
+A 3D point constraint is three of them (c = x, y, z); a projected constraint in a view is two
+(c = the view's image right and image down, scaled to pixels). Stacking them gives J d = r over
+the control points that the constraints touch (only those move), and the solution minimises
+sum |D_ij|^2 (the paper's minimal displacement):
+
+    d = W^-1 J^T mu,   (J W^-1 J^T + lambda I) mu = r
+
+W counts how many control points an unknown stands for: a pole row (a collapsed end row, as the
+reconstruction's caps are) is one unknown, so poles stay closed. The Tikhonov term lambda (a small
+fraction of the mean diagonal) keeps duplicate or conflicting constraints from making the system
+singular; for consistent constraints a few steps of iterative refinement remove its bias, so
+constraints are met to rounding. For conflicting ones the solution is the damped least-squares
+compromise, never NaN.
+
+The smooth variants (in the manner of Hu, Ding, Yang and Tai 2001) minimise
+|D|^2 + alpha E(D), E a discrete membrane (first differences) or thin-plate (second differences)
+energy of the displacement on the control net, over the touched control points grown by `ring`
+more in each direction; the rest of the net stays fixed. They are solved as one sparse KKT system.
+
+Everything works on a `SurfaceDeformer`, which keeps what does not change between solves (pole
+rows, the surface's shape); basis rows come from the kernel's span and basis routines.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.spatial import cKDTree
+
+from toonstudio.nurbs import NurbsSurface
+from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
+
+__all__ = ["Energy", "Solution", "SurfaceDeformer", "move_points", "closest_points",
+           "min_norm_single_point", "MINIMAL"]
+
+ENERGIES = ("minimal", "membrane", "thin_plate")
+_DENSE_LIMIT = 700          # equations up to this count are solved with a dense Cholesky
+
+
+@dataclass(frozen=True)
+class Energy:
+    """What a deformation minimises.
+
+    kind: "minimal" (sum of squared control-point displacements, the paper's §3.1), "membrane" or
+    "thin_plate" (plus `alpha` times that energy of the displacement, Hu et al. 2001).
+    ring: for the smooth kinds, how many control points beyond the touched ones may move.
+    damping: Tikhonov weight, relative to the mean diagonal of the constraint system.
+    """
+
+    kind: str = "minimal"
+    alpha: float = 10.0
+    ring: int = 6
+    damping: float = 1e-9
+
+    def __post_init__(self):
+        if self.kind not in ENERGIES:
+            raise ValueError(f"energy: expected one of {', '.join(ENERGIES)}, got {self.kind!r}")
+        if not (self.alpha >= 0 and self.ring >= 0 and self.damping > 0):
+            raise ValueError("energy: alpha and ring must be >= 0, damping > 0")
+
+
+MINIMAL = Energy()
+
+
+@dataclass
+class Solution:
+    """A solve's result: the displacement of the whole net and how well the constraints are met."""
+
+    displacement: np.ndarray            # (nu, nv, 3)
+    residual: np.ndarray                # (E,) J d - r after the solve, in the constraints' units
+    moved: int                          # control points that moved
+    warnings: list[str] = field(default_factory=list)
+
+
+def _pole_rows(surface: NurbsSurface) -> tuple[int, ...]:
+    """Open v-ends whose control row is collapsed to one point."""
+    if surface.periodic_v:
+        return ()
+    pts = surface.control_points
+    extent = float(np.linalg.norm(np.ptp(pts.reshape(-1, 3), axis=0))) or 1.0
+    nv = pts.shape[1]
+    return tuple(j for j in (0, nv - 1) if np.ptp(pts[:, j], axis=0).max() <= 1e-12 * extent)
+
+
+class SurfaceDeformer:
+    """Solves constrained displacements of one surface's control net.
+
+    Build one per surface; `solve` does not modify the surface, `apply` returns a new one.
+    """
+
+    def __init__(self, surface: NurbsSurface):
+        self.surface = surface
+        self.shape = surface.shape
+        self.pole_rows = _pole_rows(surface)
+        self._weights = surface.weights.ravel() if surface.rational else None
+
+    # ------------------------------------------------------------ basis rows
+    def rows(self, u, v) -> tuple[np.ndarray, np.ndarray]:
+        """Local basis rows at paired parameters: (flat control indices (m, K), values (m, K)).
+
+        S(u_k, v_k) = sum_j values[k, j] * P.reshape(-1, 3)[indices[k, j]], K = (p+1)(q+1).
+        """
+        s = self.surface
+        nu, nv = self.shape
+        out = []
+        for d, t in enumerate((u, v)):
+            knots = (s.knots_u, s.knots_v)[d]
+            p = (s.degree_u, s.degree_v)[d]
+            n = (nu, nv)[d]
+            per = (s.periodic_u, s.periodic_v)[d]
+            t = prepare_params(knots, p, t, per)
+            span = find_span(knots, p, t, n + p if per else n)
+            vals = ders_basis_funs(knots, p, span, t, 0)[0]
+            out.append(((span[:, None] - p + np.arange(p + 1)) % n, vals))
+        (iu, bu), (iv, bv) = out
+        if iu.shape[0] != iv.shape[0]:
+            raise ValueError("u and v must have the same length")
+        idx = (iu[:, :, None] * nv + iv[:, None, :]).reshape(iu.shape[0], -1)
+        vals = (bu[:, :, None] * bv[:, None, :]).reshape(iu.shape[0], -1)
+        if self._weights is not None:
+            vals = vals * self._weights[idx]
+            vals /= vals.sum(1, keepdims=True)
+        return idx, vals
+
+    # -------------------------------------------------------------- unknowns
+    def _unknowns(self, nodes: np.ndarray):
+        """Unknowns for flat control indices: sorted keys (N,) and how many nodes each stands for."""
+        nu, nv = self.shape
+        uniq = np.unique(self._key_of(nodes))
+        return uniq, np.where(uniq >= nu * nv, nu, 1).astype(float)
+
+    def _key_of(self, nodes: np.ndarray) -> np.ndarray:
+        nu, nv = self.shape
+        keys = nodes.copy()
+        for j in self.pole_rows:
+            keys[nodes % nv == j] = nu * nv + j
+        return keys
+
+    def _region(self, nodes: np.ndarray, ring: int) -> np.ndarray:
+        """Flat control indices of `nodes` grown by `ring` in u (wrapping if periodic) and v."""
+        nu, nv = self.shape
+        mask = np.zeros((nu, nv), bool)
+        mask.ravel()[nodes] = True
+        if ring <= 0:
+            return np.flatnonzero(mask)
+        grown = mask.copy()
+        for k in range(1, ring + 1):
+            if self.surface.periodic_u:
+                grown |= np.roll(mask, k, 0) | np.roll(mask, -k, 0)
+            else:
+                grown[k:] |= mask[:-k]
+                grown[:-k] |= mask[k:]
+        mask = grown.copy()
+        for k in range(1, ring + 1):
+            mask[:, k:] |= grown[:, :-k]
+            mask[:, :-k] |= grown[:, k:]
+        return np.flatnonzero(mask)
+
+    # ----------------------------------------------------------------- solve
+    def solve(self, u, v, point_of_eq, directions, rhs, energy: Energy = MINIMAL) -> Solution:
+        """Displacement meeting  directions[e] . dS(u[p], v[p]) = rhs[e]  with p = point_of_eq[e].
+
+        u, v (m,) paired parameters; point_of_eq (E,) ints into them; directions (E, 3); rhs (E,).
+        """
+        nu, nv = self.shape
+        directions = np.asarray(directions, float).reshape(-1, 3)
+        rhs = np.asarray(rhs, float).ravel()
+        point_of_eq = np.asarray(point_of_eq, int).ravel()
+        E = rhs.size
+        zero = np.zeros((nu, nv, 3))
+        if E == 0:
+            return Solution(zero, rhs.copy(), 0)
+        if not (np.all(np.isfinite(rhs)) and np.all(np.isfinite(directions))):
+            raise ValueError("constraints must be finite")
+        idx, vals = self.rows(u, v)
+        idx, vals = idx[point_of_eq], vals[point_of_eq]                 # (E, K)
+        touched = np.unique(idx)
+        nodes = touched if energy.kind == "minimal" else self._region(touched, energy.ring)
+        keys, counts = self._unknowns(nodes)
+        N = keys.size
+        col = np.searchsorted(keys, self._key_of(idx))                   # (E, K)
+        # A: scalar basis rows over the unknowns (duplicates, i.e. pole nodes, summed)
+        A = sp.csr_matrix((vals.ravel(), (np.repeat(np.arange(E), idx.shape[1]), col.ravel())),
+                          shape=(E, N))
+        A.sum_duplicates()
+        warnings: list[str] = []
+        winv = 1.0 / counts
+        classes = _orthogonal_classes(directions) if energy.kind == "minimal" else None
+        if classes is not None:
+            d = self._min_norm_classes(A, winv, directions, rhs, classes, energy.damping)
+        else:
+            # J[e, c*N + k] = A[e, k] * directions[e, c]  (coordinate-major unknowns)
+            J = sp.hstack([A.multiply(directions[:, c:c + 1]) for c in range(3)], format="csr")
+            if energy.kind == "minimal":
+                d = self._min_norm(J, np.tile(winv, 3), rhs, energy.damping)
+            else:
+                d = self._smooth(J, keys, counts, nodes, rhs, energy)
+        dxyz = d.reshape(3, N).T
+        residual = ((A @ dxyz) * directions).sum(1) - rhs
+        full = np.zeros((nu * nv + nv, 3))                               # pole keys past nu*nv
+        full[keys] = dxyz
+        disp = full[:nu * nv].reshape(nu, nv, 3)
+        for j in self.pole_rows:
+            disp[:, j] = full[nu * nv + j]
+        if not np.all(np.isfinite(disp)):                                # never hand out NaN
+            warnings.append("the constraint system was degenerate; nothing was moved")
+            return Solution(zero, -rhs, 0, warnings)
+        return Solution(disp, residual, int(np.count_nonzero(np.abs(disp).sum(-1))), warnings)
+
+    def _min_norm_classes(self, A, winv, directions, rhs, classes, damping) -> np.ndarray:
+        """Minimal displacement when the constraint directions fall into mutually orthogonal
+        classes (x/y/z for 3D points; image right/down for one view): the system splits into one
+        scalar system per class, G_a = |c_a|^2 A_a W^-1 A_a^T, and classes that constrain the same
+        points share one factorisation."""
+        labels, dirs = classes
+        N = A.shape[1]
+        d = np.zeros((N, 3))
+        factors: dict[bytes, tuple] = {}
+        for a, c in enumerate(dirs):
+            eqs = np.flatnonzero(labels == a)
+            Aa = A[eqs]
+            key = Aa.indptr.tobytes() + Aa.indices.tobytes() + Aa.data.tobytes()
+            if key not in factors:
+                factors[key] = _factor((Aa.multiply(winv[None, :]).tocsr() @ Aa.T).tocsc(), damping)
+            solve, apply = factors[key]
+            c2 = float(c @ c)
+            mu = _refined(solve, apply, rhs[eqs] / c2)
+            d += (winv * (Aa.T @ mu))[:, None] * c[None, :]
+        return d.T.ravel()
+
+    @staticmethod
+    def _min_norm(J, winv, rhs, damping) -> np.ndarray:
+        G = (J.multiply(winv[None, :]).tocsr() @ J.T).tocsc()
+        solve, apply = _factor(G, damping)
+        return winv * (J.T @ _refined(solve, apply, rhs))
+
+    def _smooth(self, J, keys, counts, nodes, rhs, energy: Energy) -> np.ndarray:
+        nu, nv = self.shape
+        N = keys.size
+        Q = self._energy_matrix(energy.kind, nodes, keys)
+        M = sp.diags(counts) + energy.alpha * Q
+        M3 = sp.block_diag([M, M, M], format="csc")
+        E = rhs.size
+        lam = energy.damping * max(float((J.multiply(J)).sum() / E), 1e-300)
+        K = sp.bmat([[M3, J.T], [J, -lam * sp.identity(E)]], format="csc")
+        rhs_full = np.concatenate([np.zeros(3 * N), rhs])
+        K0 = sp.bmat([[M3, J.T], [J, None]], format="csc")        # undamped, for refinement
+        lu = spla.splu(K)
+        x = lu.solve(rhs_full)
+        norm = float(np.linalg.norm(rhs_full - K0 @ x))
+        for _ in range(4):
+            trial = x + lu.solve(rhs_full - K0 @ x)
+            tnorm = float(np.linalg.norm(rhs_full - K0 @ trial))
+            if not tnorm < 0.5 * norm:
+                break
+            x, norm = trial, tnorm
+        return x[:3 * N]
+
+    def _energy_matrix(self, kind: str, nodes: np.ndarray, keys: np.ndarray) -> sp.csr_matrix:
+        """Q (N, N) over the unknowns: D^T D of difference operators on the whole net, with the
+        nodes outside the region held at zero. Differences are scaled by the net's mean spacing in
+        u and in v, so the energy does not depend on how finely each direction is sampled."""
+        nu, nv = self.shape
+        pts = self.surface.control_points
+        hu = float(np.linalg.norm(np.diff(pts, axis=0), axis=-1).mean()) or 1.0
+        hv = float(np.linalg.norm(np.diff(pts, axis=1), axis=-1).mean()) or 1.0
+        h = np.sqrt(hu * hv)
+        Du = _difference(nu, self.surface.periodic_u)
+        Dv = _difference(nv, self.surface.periodic_v)
+        Iu, Iv = sp.identity(nu), sp.identity(nv)
+        if kind == "membrane":
+            ops = [sp.kron(Du, Iv) * (h / hu), sp.kron(Iu, Dv) * (h / hv)]
+        else:
+            Duu, Dvv = _difference2(nu, self.surface.periodic_u), _difference2(nv, self.surface.periodic_v)
+            ops = [sp.kron(Duu, Iv) * (h / hu) ** 2, sp.kron(Du, Dv) * (np.sqrt(2) * h * h / (hu * hv)),
+                   sp.kron(Iu, Dvv) * (h / hv) ** 2]
+        D = sp.vstack(ops).tocsr()
+        # T maps unknowns to nodes: a node's own unknown, or a pole unknown to its whole row.
+        own = np.flatnonzero(keys < nu * nv)
+        rows, cols = [keys[own]], [own]
+        for k in np.flatnonzero(keys >= nu * nv):
+            rows.append(np.arange(nu) * nv + (keys[k] - nu * nv))
+            cols.append(np.full(nu, k))
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        T = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(nu * nv, keys.size))
+        DT = (D @ T).tocsr()
+        return (DT.T @ DT).tocsr()
+
+    # ----------------------------------------------------------------- apply
+    def apply(self, displacement: np.ndarray) -> NurbsSurface:
+        """A new surface with the net moved by displacement (nu, nv, 3)."""
+        s = self.surface
+        return NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v,
+                            s.control_points + displacement, s.weights if s.rational else None,
+                            s.periodic_u, s.periodic_v)
+
+
+def _factor(G: sp.csc_matrix, damping: float):
+    """(solve, apply) for the damped system G + lambda I, lambda = damping * mean diag(G)."""
+    lam = damping * max(float(G.diagonal().mean()), 1e-300)
+    E = G.shape[0]
+    if E <= _DENSE_LIMIT and G.nnz > 0.1 * E * E:     # dense enough for LAPACK
+        Gd = G.toarray()
+        factor = sla.cho_factor(Gd + lam * np.eye(E), check_finite=False)
+        return (lambda b: sla.cho_solve(factor, b, check_finite=False)), (lambda x: Gd @ x)
+    lu = spla.splu((G + lam * sp.identity(E, format="csc")).tocsc(), permc_spec="MMD_AT_PLUS_A")
+    return lu.solve, (lambda x: G @ x)
+
+
+def _refined(solve, apply, rhs: np.ndarray) -> np.ndarray:
+    """Solve the damped system, then refine against the undamped one while that converges:
+    consistent constraints end up met to rounding, inconsistent ones keep the damped answer."""
+    mu = solve(rhs)
+    err = rhs - apply(mu)
+    norm = float(np.linalg.norm(err))
+    scale = float(np.linalg.norm(rhs)) + 1e-300
+    for _ in range(4):
+        if norm <= 1e-15 * scale:
+            break
+        trial = mu + solve(err)
+        terr = rhs - apply(trial)
+        tnorm = float(np.linalg.norm(terr))
+        if not tnorm < 0.5 * norm:
+            break
+        mu, err, norm = trial, terr, tnorm
+    return mu
+
+
+def _orthogonal_classes(directions: np.ndarray):
+    """(labels (E,), class directions (k, 3)) when the distinct directions are mutually
+    orthogonal (k <= 3), else None."""
+    dirs, labels = np.unique(np.round(directions, 12), axis=0, return_inverse=True)
+    if len(dirs) > 3:
+        return None
+    gram = dirs @ dirs.T
+    off = gram - np.diag(np.diag(gram))
+    if np.any(np.abs(off) > 1e-12 * np.max(np.diag(gram))) or np.any(np.diag(gram) <= 0):
+        return None
+    return labels.ravel(), dirs
+
+
+def _difference(n: int, periodic: bool) -> sp.csr_matrix:
+    rows = n if periodic else n - 1
+    r = np.arange(rows)
+    return sp.csr_matrix((np.concatenate([-np.ones(rows), np.ones(rows)]),
+                          (np.concatenate([r, r]), np.concatenate([r, (r + 1) % n]))), shape=(rows, n))
+
+
+def _difference2(n: int, periodic: bool) -> sp.csr_matrix:
+    rows = n if periodic else n - 2
+    r = np.arange(rows)
+    off = 0 if not periodic else -1
+    return sp.csr_matrix((np.concatenate([np.ones(rows), -2 * np.ones(rows), np.ones(rows)]),
+                          (np.tile(r, 3), np.concatenate([(r + off) % n, (r + off + 1) % n, (r + off + 2) % n]))),
+                         shape=(rows, n))
+
+
+def move_points(surface: NurbsSurface, u, v, targets, energy: Energy = MINIMAL,
+                deformer: SurfaceDeformer | None = None) -> tuple[NurbsSurface, Solution]:
+    """§3.1: the least-moved surface through targets (m, 3) at parameters (u, v) (m,)."""
+    deformer = deformer or SurfaceDeformer(surface)
+    u = np.atleast_1d(np.asarray(u, float))
+    v = np.atleast_1d(np.asarray(v, float))
+    targets = np.asarray(targets, float).reshape(-1, 3)
+    current = surface.evaluate(u, v)
+    m = u.size
+    point_of_eq = np.repeat(np.arange(m), 3)
+    directions = np.tile(np.eye(3), (m, 1))
+    sol = deformer.solve(u, v, point_of_eq, directions, (targets - current).ravel(), energy)
+    return deformer.apply(sol.displacement), sol
+
+
+def min_norm_single_point(surface: NurbsSurface, u: float, v: float, target) -> np.ndarray:
+    """The closed form for one point constraint on a net without poles (Piegl and Tiller §11.5):
+    D_ij = R_ij (T - S(u, v)) / sum_kl R_kl^2. Returns the displacement (nu, nv, 3)."""
+    idx, vals = SurfaceDeformer(surface).rows([u], [v])
+    delta = np.asarray(target, float) - surface.evaluate([u], [v])[0]
+    disp = np.zeros((surface.shape[0] * surface.shape[1], 3))
+    np.add.at(disp, idx[0], vals[0][:, None] * delta[None, :] / np.sum(vals[0] ** 2))
+    return disp.reshape(surface.shape + (3,))
+
+
+# ------------------------------------------------------------------ closest points
+def _param_grid(surface: NurbsSurface, per_span: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
+    nu, nv = surface.shape
+    mu = max(8, per_span * nu)
+    us = u0 + (u1 - u0) * (np.arange(mu) + 0.5) / mu
+    mv = max(8, per_span * nv)
+    vs = np.linspace(v0, v1, mv)
+    return us, vs
+
+
+def closest_points(surface: NurbsSurface, points, iterations: int = 12):
+    """Closest surface point to each of points (k, 3): (u (k,), v (k,), xyz (k, 3), distance (k,)).
+
+    A grid of two samples per control span in each direction gives the start (nearest sample),
+    then Newton steps on the foot-point conditions (S - p).Su = (S - p).Sv = 0, with u
+    wrapped (periodic) or clamped and v clamped; a step that does not descend is halved.
+    """
+    P = np.asarray(points, float).reshape(-1, 3)
+    us, vs = _param_grid(surface)
+    grid = surface.evaluate_grid(us, vs).reshape(-1, 3)
+    _, nearest = cKDTree(grid).query(P)
+    iu, iv = np.divmod(nearest, vs.size)
+    u, v = us[iu].copy(), vs[iv].copy()
+    (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
+
+    def wrap(u, v):
+        u = u0 + np.mod(u - u0, u1 - u0) if surface.periodic_u else np.clip(u, u0, u1)
+        return u, np.clip(v, v0, v1)
+
+    S = surface.evaluate(u, v)
+    dist2 = ((S - P) ** 2).sum(-1)
+    for _ in range(iterations):
+        d = surface.derivatives(u, v, 2)
+        Su, Sv, r = d["Su"], d["Sv"], P - d["S"]
+        a, b, c = (Su * Su).sum(-1), (Su * Sv).sum(-1), (Sv * Sv).sum(-1)
+        # Newton on the foot-point conditions; Gauss-Newton where the Hessian is not positive
+        ha, hb, hc = a - (r * d["Suu"]).sum(-1), b - (r * d["Suv"]).sum(-1), c - (r * d["Svv"]).sum(-1)
+        newton = (ha > 0) & (ha * hc - hb * hb > 1e-12 * a * c)
+        a, b, c = np.where(newton, ha, a), np.where(newton, hb, b), np.where(newton, hc, c)
+        gu, gv = (Su * r).sum(-1), (Sv * r).sum(-1)
+        det = a * c - b * b
+        ok = det > 1e-300
+        safe = np.where(ok, det, 1.0)
+        du = np.where(ok, (c * gu - b * gv) / safe, 0.0)
+        dv = np.where(ok, (a * gv - b * gu) / safe, 0.0)
+        step = np.ones_like(u)
+        improved = np.zeros(u.size, bool)
+        for _ in range(8):
+            nu_, nv_ = wrap(u + step * du, v + step * dv)
+            S2 = surface.evaluate(nu_, nv_)
+            d2 = ((S2 - P) ** 2).sum(-1)
+            better = (d2 <= dist2 * (1 + 1e-12)) & ~improved
+            u[better], v[better], S[better], dist2[better] = nu_[better], nv_[better], S2[better], d2[better]
+            improved |= better
+            if improved.all():
+                break
+            step = np.where(improved, step, step * 0.5)
+        if np.max(np.abs(du) + np.abs(dv)) < 1e-15:
+            break
+    return u, v, S, np.sqrt(dist2)
