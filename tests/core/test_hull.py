@@ -317,3 +317,37 @@ def test_hull_mask_in_another_frame():
     width = m[r_eq].sum() / f2.scale
     assert width == pytest.approx(2 * math.sqrt(2), abs=2 / f2.scale)
     assert not m[: f2.row_of_height(ZC + 1.01)].any() and not m[f2.row_of_height(ZC - 1.01):].any()
+
+
+# ----------------------------------------------------------------------------- sub-pixel runs
+
+def _square_half_widths(hull):
+    """Half-widths of axis-aligned square slices (two orthogonal views of a sphere)."""
+    return np.array([np.abs(polys[0]).max(0).mean() if polys else np.nan for polys in hull.slices])
+
+
+def test_subpixel_runs_follow_a_round_outline_more_closely():
+    scale, size = 60.0, 200
+    frames = [ViewFrame(a, 100.0, 170.0, scale) for a in (0.0, 90.0)]
+    c = np.arange(size) + 0.5
+    sil = (c[None, :] - 100.0) ** 2 + (c[:, None] - (170.0 - scale * 1.2)) ** 2 <= scale ** 2
+    z = 1.2 + np.linspace(-0.8, 0.8, 97)  # away from the poles, between row centres too
+    truth = np.sqrt(1.0 - (z - 1.2) ** 2)
+    err = {}
+    for sigma in (0.0, 3.0):
+        hull = compute_hull([sil, sil], frames, heights=z, subpixel_sigma=sigma)
+        err[sigma] = np.abs(_square_half_widths(hull) - truth) * scale  # px
+    assert err[0.0].max() < 1.5 and err[3.0].max() < 0.6, (err[0.0].max(), err[3.0].max())
+    assert err[3.0].mean() < 0.5 * err[0.0].mean()
+
+
+def test_subpixel_runs_keep_vertical_edges_and_own_rows_exact():
+    sil = np.zeros((100, 120), bool)
+    sil[20:80, 30:90] = True
+    frames = [ViewFrame(0.0, 60.0, 90.0, 10.0), ViewFrame(90.0, 60.0, 90.0, 10.0)]
+    z = frames[0].height_of_row(np.arange(30, 70))  # rows well inside the box
+    exact = compute_hull([sil, sil], frames, heights=z)
+    smooth = compute_hull([sil, sil], frames, heights=z, subpixel_sigma=3.0)
+    for a, b in zip(exact.slices, smooth.slices):
+        assert len(a) == len(b) == 1
+        assert np.allclose(np.sort(a[0], axis=0), np.sort(b[0], axis=0), atol=1e-6)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from toonstudio.core.frame import ViewFrame
@@ -139,6 +140,39 @@ def _runs(sil: np.ndarray) -> _Runs:
     return _Runs(rs.astype(np.int64), c0.astype(np.int64), c1.astype(np.int64), ptr, w)
 
 
+def _runs_at_heights(sil: np.ndarray, frame: ViewFrame, z: np.ndarray, sigma: float) -> _Runs:
+    """Runs with sub-pixel ends at heights z (S,): "row" s of the result is height z[s].
+
+    A drawn outline is a smooth curve, but a silhouette's rows end on whole pixels, and a view
+    drawn at another scale than view 0 sees each slice through the nearest of its rows; both
+    make slice outlines step from slice to slice, and the skinned surface shows terraces. Here
+    the mask is blurred across rows only (sigma px), sampled at each height by linear
+    interpolation between rows, and each run ends where that profile crosses 0.5 (linear
+    interpolation between pixel centres). A straight vertical edge stays exactly on its pixel
+    edge, a view's own row centres give its own rows, and the gaps within a row never close.
+    """
+    s = np.asarray(sil, np.float32)
+    h, w = s.shape
+    k = 2 * int(np.ceil(3 * sigma)) + 1
+    kernel = cv2.getGaussianKernel(k, sigma).astype(np.float32)
+    blur = cv2.sepFilter2D(s, -1, np.ones((1, 1), np.float32), kernel, borderType=cv2.BORDER_CONSTANT)
+    padded = np.zeros((h + 2, w + 2), np.float32)  # a zero row above and below, a zero column each side
+    padded[1:-1, 1:-1] = blur
+    y = np.clip(frame.baseline_y - frame.scale * np.asarray(z, float) - 0.5, -1.0, float(h))  # row-centre units
+    r0 = np.floor(y).astype(np.int64)
+    f = (y - r0).astype(np.float32)[:, None]
+    profile = (1 - f) * padded[r0 + 1] + f * padded[np.minimum(r0 + 2, h + 1)]  # (S, w + 2)
+    inside = profile >= 0.5
+    rs, js = np.nonzero(inside[:, 1:] != inside[:, :-1])  # between padded columns j and j + 1
+    a, b = profile[rs, js], profile[rs, js + 1]
+    x = js - 0.5 + (a - 0.5) / (a - b)  # the centre of padded column j sits at j - 0.5
+    starts = inside[rs, js + 1]
+    row = rs[starts]
+    ptr = np.zeros(len(z) + 1, np.int64)
+    np.cumsum(np.bincount(row, minlength=len(z)), out=ptr[1:])
+    return _Runs(row.astype(np.int64), x[starts].astype(float), x[~starts].astype(float), ptr, w)
+
+
 # ----------------------------------------------------------------------------- clipping
 
 def _clip(V, n, a, b):
@@ -241,7 +275,7 @@ def _default_heights(runs, frames):
     return z[ok]
 
 
-def compute_hull(silhouettes, frames, heights=None) -> Hull:
+def compute_hull(silhouettes, frames, heights=None, subpixel_sigma: float = 0.0) -> Hull:
     """The exact visual hull of the views, as horizontal slices of convex polygons (paper §2).
 
     silhouettes: list of (H_i, W_i) bool masks, one per view.
@@ -253,6 +287,9 @@ def compute_hull(silhouettes, frames, heights=None) -> Hull:
     A slice at a height where some view has no silhouette row is empty. With parallel views
     only (one view, or views 180 degrees apart) the hull is unbounded along the view
     direction; it is then cut by a box ten times the images' extent.
+    subpixel_sigma > 0 samples every view at each slice height with sub-pixel run ends, from a
+    vertical blur of that many pixels (see `_runs_at_heights`), for smooth rather than stepped
+    slices; 0 gives the exact hull of the pixel silhouettes.
     Raises HullError when the hull is empty (the views do not intersect).
     """
     _check_inputs(silhouettes, frames)
@@ -277,12 +314,17 @@ def compute_hull(silhouettes, frames, heights=None) -> Hull:
     if not np.all(np.isfinite(z)):
         raise ValueError("slice heights must be finite")
     S = len(z)
+    if subpixel_sigma > 0:
+        runs = [_runs_at_heights(s, f, z, subpixel_sigma) for s, f in zip(silhouettes, frames)]
 
     # rows of every view at every height (-1: none)
     rows = []
     alive = np.ones(S, bool)
     for r, f in zip(runs, frames):
-        rr = f.row_of_height(z) if S else np.zeros(0, np.int64)
+        if subpixel_sigma > 0:
+            rr = np.arange(S)
+        else:
+            rr = f.row_of_height(z) if S else np.zeros(0, np.int64)
         rr = np.atleast_1d(rr)
         ok = (rr >= 0) & (rr < r.height)
         cnt = np.zeros(S, np.int64)

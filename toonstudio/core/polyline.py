@@ -13,15 +13,19 @@ def polygon_area(poly: np.ndarray) -> float:
 def resample_closed(poly: np.ndarray, m: int) -> np.ndarray:
     """m points (m, 2) at equal arc length around the closed polygon (k, 2).
 
-    The loop starts where the polygon meets the ray from its vertex mean towards +x, so that
-    sections of one part start at about the same place and a seam alignment has little to do.
+    The loop starts where the polygon crosses the ray from its vertex mean towards +x (a point
+    that moves continuously as the polygon changes), so that neighbouring sections of a part are
+    sampled in phase and their fits round the corners alike.
     """
     centre = poly.mean(0)
-    rel = poly - centre
-    start = int(np.argmin(np.abs(np.arctan2(rel[:, 1], rel[:, 0]))))
-    ring = np.roll(poly, -start, axis=0)
-    ring = np.vstack([ring, ring[:1]])
+    ring = np.vstack([poly, poly[:1]]) - centre
     seg = np.linalg.norm(np.diff(ring, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
-    s = np.arange(m) * (cum[-1] / m)
-    return np.stack([np.interp(s, cum, ring[:, 0]), np.interp(s, cum, ring[:, 1])], axis=1)
+    # the edge that crosses the +x ray: y changes sign upwards, at x > 0
+    y0, y1 = ring[:-1, 1], ring[1:, 1]
+    t = np.where(y1 != y0, -y0 / np.where(y1 != y0, y1 - y0, 1.0), -1.0)
+    x = ring[:-1, 0] + t * (ring[1:, 0] - ring[:-1, 0])
+    hit = np.nonzero((y0 <= 0) & (y1 > 0) & (x > 0))[0]
+    offset = cum[hit[0]] + t[hit[0]] * seg[hit[0]] if len(hit) else 0.0
+    s = (offset + np.arange(m) * (cum[-1] / m)) % cum[-1]
+    return centre + np.stack([np.interp(s, cum, ring[:, 0]), np.interp(s, cum, ring[:, 1])], axis=1)

@@ -21,6 +21,7 @@ class ReconstructionSettings:
 
     gap_px: float = 2.0            # outline gaps up to this wide are closed before the fill
     slice_step_px: float = 1.0     # slice spacing, in view 0's pixel rows
+    subpixel_sigma: float = 3.0    # vertical blur (px) giving silhouette rows sub-pixel ends; 0: off
     section_ctrl: int = 100        # control points per section curve (the paper's 100)
     section_samples: int = 400     # points a section polygon is resampled to before the fit
     smoothing: float = 0.0         # weight of the section fit's bending penalty
@@ -28,7 +29,8 @@ class ReconstructionSettings:
     min_area_px: float = 2.0       # slice components smaller than this (view-0 px^2) are noise
 
     def __post_init__(self):
-        checks = {"gap_px": self.gap_px >= 0, "slice_step_px": 0.25 <= self.slice_step_px <= 64,
+        checks = {"gap_px": self.gap_px >= 0, "subpixel_sigma": 0 <= self.subpixel_sigma <= 8,
+                  "slice_step_px": 0.25 <= self.slice_step_px <= 64,
                   "section_ctrl": 8 <= self.section_ctrl <= 1000,
                   "section_samples": self.section_samples >= 2 * self.section_ctrl,
                   "smoothing": self.smoothing >= 0,
@@ -87,7 +89,7 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     t = time.perf_counter()
     step = settings.slice_step_px
     heights = slice_heights(frames[0], silhouettes[0].shape[0], step)
-    hull = compute_hull(silhouettes, frames, heights=heights)
+    hull = compute_hull(silhouettes, frames, heights=heights, subpixel_sigma=settings.subpixel_sigma)
     timings["hull"] = time.perf_counter() - t
 
     stage("sections", 0.0)

@@ -1,0 +1,518 @@
+"""Contour generators of NURBS surfaces: where the surface normal is perpendicular to the view.
+
+For an orthographic view along the unit direction d, the contour generator (rim) of a surface
+S(u, v) is the set of surface points where the unit normal n = Su x Sv / |Su x Sv| satisfies
+n . d = 0; its projection is the apparent contour: the silhouette and the interior fold lines a
+draughtsman draws. Following the paper's §3.3 (the apparent contour is computed section by
+section), every section S(., v_j) at fixed v is scanned along u for the knot spans where
+g(u) = n . d changes sign, and each root is refined by a safeguarded Newton iteration (bisection
+whenever a step leaves the bracket) on h(u) = (Su x Sv) . d, which has the same roots and no
+square root:
+
+    h'(u) = (Suu x Sv + Su x Suv) . d.
+
+Derivatives are the rational surface derivatives of the NURBS Book (eq. 4.20 on the homogeneous
+derivatives of §3.4 / A3.6), evaluated from the section curves' control points (the net
+contracted with the v basis at each section), so each Newton step costs one u basis evaluation
+(A2.3) per point. Convergence is tested on the unit normal: |n . d| <= 1e-9 (TOL = 1e-13 in
+practice).
+
+`contour_curves` chains the generator into polylines with marching squares on the grid
+(u samples x sections) of the sign of g: a cell between two sections connects the roots on its
+section edges, or a root to a crossing of a constant-u edge (refined by Newton along v), so
+that folds (where the generator runs along a section) turn around properly.
+
+The model's parts are closed surfaces (periodic u, a pole at each v end; `outward_sign` tells
+whether Su x Sv points out). At a pole end, the chains that stop on the last section are joined
+across the cap, through the pole when the pole's normal is itself perpendicular to d.
+
+Surfaces from a visual hull have flat facets exactly parallel to the input view directions; at
+those angles g is ~0 with noise over whole facets, so its sign flips many times. `flat_tol` > 0
+ignores such nearly edge-on stretches: `contour_points` then keeps one exact root per sign change
+between |g| > flat_tol samples, and `contour_curves` chains the level set n . d = -flat_tol (the
+boundary of the clearly front-facing region), which in projection lies within about
+R flat_tol^2 / 2 of the outline for a radius of curvature R.
+
+Pure numpy: no GL, no Qt. Shapes: (k,) for k points, (k, 3) for 3-D points.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
+
+__all__ = ["ContourPoints", "ContourCurve", "contour_points", "contour_curves", "default_sections",
+           "sample_params_u", "outward_sign", "ACCEPT"]
+
+#: Newton stops when |n . d| (or |n . d + flat_tol|) is below this.
+TOL = 1e-13
+#: The contract: converged points satisfy |n . d| <= ACCEPT.
+ACCEPT = 1e-9
+_MAX_ITER = 30
+
+
+@dataclass(frozen=True)
+class ContourPoints:
+    """Roots of g = n . d on sections at fixed v.
+
+    u, v (k,): surface parameters; xyz (k, 3): surface points; normal (k, 3): unit normals
+    Su x Sv / |Su x Sv| (outward when `outward_sign(surface)` is +1); residual (k,): |n . d| at
+    the root (<= ACCEPT = 1e-9 when converged); section (k,) int: index into vs (Nv,), the
+    section parameters used.
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    xyz: np.ndarray
+    normal: np.ndarray
+    residual: np.ndarray
+    section: np.ndarray
+    vs: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.u.shape[0])
+
+
+@dataclass(frozen=True)
+class ContourCurve:
+    """One chained piece of the contour generator: a polyline on the surface.
+
+    u, v (m,): parameters; xyz (m, 3): points; normal (m, 3): unit normals (Su x Sv direction);
+    residual (m,): |n . d + flat_tol| (<= 1e-9 but at an inserted pole point); closed: the last
+    point connects back to the first.
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    xyz: np.ndarray
+    normal: np.ndarray
+    residual: np.ndarray
+    closed: bool = False
+
+    def __len__(self) -> int:
+        return int(self.u.shape[0])
+
+
+def _unit(d) -> np.ndarray:
+    d = np.asarray(d, dtype=float).reshape(3)
+    n = float(np.linalg.norm(d))
+    if not np.isfinite(n) or n == 0:
+        raise ValueError(f"view_dir must be a non-zero finite 3-vector, got {d}")
+    return d / n
+
+
+def default_sections(surface, per_row: int = 2, count: int | None = None) -> np.ndarray:
+    """Section parameters (Nv,): `per_row` per control row (or `count`) evenly over the v-domain.
+
+    For an open v the ends are pulled in by 1e-4 of the domain: at a pole row Su = 0 and the
+    normal is only a limit, so the first and last sections sit just inside the surface.
+    """
+    v0, v1 = surface.domain_v
+    n = max(int(count) if count is not None else int(per_row) * int(surface.shape[1]), 4)
+    if surface.periodic_v:
+        return v0 + (v1 - v0) * np.arange(n) / n
+    vs = np.linspace(v0, v1, n)
+    eps = 1e-4 * (v1 - v0)
+    vs[0], vs[-1] = v0 + eps, v1 - eps
+    return vs
+
+
+def sample_params_u(surface, per_span: int = 4) -> np.ndarray:
+    """u samples (Nu,): `per_span` equally spaced samples in every non-empty knot span of the domain.
+
+    For a periodic u they cover [u0, u1) once (the grid wraps); otherwise u1 is included. The
+    sign of n . d is compared between consecutive samples, so several samples per span find both
+    roots of a span that the contour crosses twice.
+    """
+    k = np.asarray(surface.knots_u, float)
+    u0, u1 = surface.domain_u
+    brk = np.unique(k[(k >= u0) & (k <= u1)])
+    t = np.arange(max(int(per_span), 1)) / max(int(per_span), 1)
+    us = (brk[:-1, None] + np.diff(brk)[:, None] * t[None, :]).ravel()
+    return us if surface.periodic_u else np.append(us, u1)
+
+
+class _Evaluator:
+    """Surface derivatives along sections (fixed v = vs[j]) or along constant-u lines (u = us[i]).
+
+    Homogeneous section nets Q0[j] = sum_k N_k(v_j) Pw[:, k] and Q1[j] (with N_k') turn each
+    evaluation into one basis evaluation in the free direction (A2.3) and small contractions;
+    rational derivatives follow NURBS Book eq. 4.20.
+    """
+
+    def __init__(self, surface, us, vs):
+        self.s = surface
+        pts, w = surface.control_points, surface.weights
+        self.pw = np.concatenate([pts * w[..., None], w[..., None]], -1)     # (nu, nv, 4)
+        self.us, self.vs = us, vs
+        self._q = self._r = None
+
+    def _basis(self, direction, t, order):
+        s = self.s
+        kv = (s.knots_u, s.knots_v)[direction]
+        p = (s.degree_u, s.degree_v)[direction]
+        n = s.shape[direction]
+        per = (s.periodic_u, s.periodic_v)[direction]
+        t = prepare_params(kv, p, t, per)
+        span = find_span(kv, p, t, n + p if per else n)
+        cols = span[:, None] - p + np.arange(p + 1)
+        return ders_basis_funs(kv, p, span, t, order), (cols % n if per else cols)
+
+    def _nets(self, direction):
+        """(2, N, n_other, 4): the net contracted with the basis (and its derivative) of the
+        fixed direction at every section (direction 1: vs) or u sample (direction 0: us)."""
+        params = self.vs if direction == 1 else self.us
+        b = self.s.basis(direction, params, 1)                               # dense (2, N, n)
+        if direction == 1:
+            return np.einsum("knj,ijc->knic", b, self.pw)
+        return np.einsum("kni,ijc->knjc", b, self.pw)
+
+    def along_u(self, j, t):
+        """Derivatives at (t (m,), vs[j] (m,)): dict S, Su, Sv, Suu, Suv (m, 3)."""
+        if self._q is None:
+            self._q = self._nets(1)
+        n, cols = self._basis(0, t, 2)
+        q0, q1 = self._q[0][j[:, None], cols], self._q[1][j[:, None], cols]       # (m, p+1, 4)
+        a = np.einsum("mi,mic->mc", n[0], q0)
+        au = np.einsum("mi,mic->mc", n[1], q0)
+        auu = np.einsum("mi,mic->mc", n[2], q0)
+        av = np.einsum("mi,mic->mc", n[0], q1)
+        auv = np.einsum("mi,mic->mc", n[1], q1)
+        return _rational(a, au, av, auu, auv, None)
+
+    def along_v(self, i, t):
+        """Derivatives at (us[i] (m,), t (m,)): dict S, Su, Sv, Svv, Suv (m, 3)."""
+        if self._r is None:
+            self._r = self._nets(0)
+        n, cols = self._basis(1, t, 2)
+        r0, r1 = self._r[0][i[:, None], cols], self._r[1][i[:, None], cols]
+        a = np.einsum("mj,mjc->mc", n[0], r0)
+        av = np.einsum("mj,mjc->mc", n[1], r0)
+        avv = np.einsum("mj,mjc->mc", n[2], r0)
+        au = np.einsum("mj,mjc->mc", n[0], r1)
+        auv = np.einsum("mj,mjc->mc", n[1], r1)
+        return _rational(a, au, av, None, auv, avv)
+
+
+def _rational(a, au, av, auu, auv, avv) -> dict:
+    """Cartesian derivatives from homogeneous ones (NURBS Book eq. 4.20), each (m, 3)."""
+    w = a[:, 3:]
+    s = a[:, :3] / w
+    su = (au[:, :3] - au[:, 3:] * s) / w
+    sv = (av[:, :3] - av[:, 3:] * s) / w
+    out = {"S": s, "Su": su, "Sv": sv,
+           "Suv": (auv[:, :3] - au[:, 3:] * sv - av[:, 3:] * su - auv[:, 3:] * s) / w}
+    if auu is not None:
+        out["Suu"] = (auu[:, :3] - 2 * au[:, 3:] * su - auu[:, 3:] * s) / w
+    if avv is not None:
+        out["Svv"] = (avv[:, :3] - 2 * av[:, 3:] * sv - avv[:, 3:] * s) / w
+    return out
+
+
+def _g_grid(surface, us, vs, d):
+    """Unit g = n . d on the grid (Nu, Nv); NaN where Su x Sv vanishes."""
+    der = surface.derivatives_grid(us, vs, 1)
+    c = np.cross(der["Su"], der["Sv"])
+    length = np.linalg.norm(c, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = (c @ d) / length
+    return np.where(length > 0, g, np.nan)
+
+
+def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0):
+    """Safeguarded Newton for n . d = -level on brackets [lo, hi] (k,) of line indices `line` (k,).
+
+    along = 0: t is u on section vs[line]; along = 1: t is v on the u-line us[line]. The root
+    function is F = (Su x Sv) . (d + level n) = |Su x Sv| (n . d + level). The brackets must
+    have opposite signs of F at their ends. Returns t (k,), normals (k, 3), points (k, 3) and
+    residuals |n . d + level| (k,).
+    """
+    lo, hi = np.array(lo, float), np.array(hi, float)
+    k = lo.size
+    t = np.empty(k)
+    res, nrm, pts = np.full(k, np.inf), np.zeros((k, 3)), np.zeros((k, 3))
+    evaluate = ev.along_u if along == 0 else ev.along_v
+    key = "Suu" if along == 0 else "Svv"
+
+    def f_and_df(idx, tt):
+        der = evaluate(line[idx], tt)
+        su, sv = der["Su"], der["Sv"]
+        c = np.cross(su, sv)
+        cl = np.linalg.norm(c, axis=1)
+        n = c / np.where(cl > 0, cl, 1.0)[:, None]
+        dc = np.cross(der[key], sv) + np.cross(su, der["Suv"]) if along == 0 else \
+            np.cross(der["Suv"], sv) + np.cross(su, der[key])
+        f = c @ d + level * cl
+        df = dc @ d + level * np.einsum("ij,ij->i", n, dc)
+        return f, df, n, cl, der["S"]
+
+    if k == 0:
+        return t, nrm, pts, res
+    flo = f_and_df(np.arange(k), lo)[0]
+    fhi = f_and_df(np.arange(k), hi)[0]
+    with np.errstate(invalid="ignore", divide="ignore"):       # regula falsi start
+        t[:] = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), 0.5 * (lo + hi))
+    bad = ~np.isfinite(t) | ((t - lo) * (t - hi) > 0)
+    t[bad] = 0.5 * (lo[bad] + hi[bad])
+    width = np.abs(hi - lo)
+    active = np.arange(k)
+    for _ in range(_MAX_ITER):
+        if active.size == 0:
+            break
+        ta = t[active]
+        f, df, n, cl, s = f_and_df(active, ta)
+        r = np.abs(f) / np.where(cl > 0, cl, np.inf)
+        res[active], nrm[active], pts[active] = r, n, s
+        same = np.sign(f) == np.sign(flo[active])
+        lo[active] = np.where(same, ta, lo[active])
+        flo[active] = np.where(same, f, flo[active])
+        hi[active] = np.where(same, hi[active], ta)
+        a, b = lo[active], hi[active]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = ta - f / df
+        inside = np.isfinite(step) & ((step - a) * (step - b) < 0)
+        done = (r <= TOL) | (np.abs(b - a) <= 1e-14 * width[active]) | (f == 0)
+        t[active] = np.where(done, ta, np.where(inside, step, 0.5 * (a + b)))
+        active = active[~done]
+    return t, nrm, pts, res
+
+
+def _wrap_u(surface, t):
+    if not surface.periodic_u:
+        return t
+    u0, u1 = surface.domain_u
+    w = u0 + np.mod(t - u0, u1 - u0)
+    return np.where(w >= u1, u0, w)
+
+
+def _next_u(surface, us):
+    """Index of the next u sample (wrapping when periodic) and its parameter, unwrapped."""
+    if surface.periodic_u:
+        nxt = np.roll(np.arange(us.size), -1)
+        hi = np.roll(us, -1)
+        hi[-1] += surface.domain_u[1] - surface.domain_u[0]
+    else:
+        nxt = np.minimum(np.arange(us.size) + 1, us.size - 1)
+        hi = us[nxt]
+    return nxt, hi
+
+
+def _prepare(surface, view_dir, vs, per_span):
+    d = _unit(view_dir)
+    vs = default_sections(surface) if vs is None else np.asarray(vs, float).ravel()
+    us = sample_params_u(surface, per_span)
+    return d, us, vs, _g_grid(surface, us, vs, d)
+
+
+def contour_points(surface, view_dir, vs=None, per_span: int = 4, flat_tol: float = 0.0) -> ContourPoints:
+    """The contour generator of `surface` for the view direction `view_dir` (3,), on sections.
+
+    vs (Nv,): section parameters (default `default_sections`: 2 per control row). Along every
+    section, u is sampled `per_span` times per knot span; where g = n . d changes sign between
+    samples (ignoring samples with |g| <= flat_tol, see the module notes), the root is refined
+    by safeguarded Newton (paper §3.3; NURBS Book eq. 4.20 derivatives). Returns ContourPoints
+    with k roots sorted by section, then u: u, v (k,), xyz (k, 3), normal (k, 3), residual (k,)
+    = |n . d| (<= 1e-9 at convergence), section (k,).
+    """
+    d, us, vs, g = _prepare(surface, view_dir, vs, per_span)
+    nu, nv = g.shape
+    period = surface.domain_u[1] - surface.domain_u[0]
+    lo_l, hi_l, sec_l = [], [], []
+    sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0))        # NaN -> 0
+    for j in range(nv):
+        idx = np.flatnonzero(sgn[:, j])
+        if idx.size < 2:
+            continue
+        s = sgn[idx, j]
+        if surface.periodic_u:
+            nxt = np.roll(np.arange(idx.size), -1)
+            ch = np.flatnonzero(s != s[nxt])
+            a, b = us[idx[ch]], us[idx[nxt[ch]]]
+            b = np.where(b <= a, b + period, b)
+        else:
+            ch = np.flatnonzero(s[:-1] != s[1:])
+            a, b = us[idx[ch]], us[idx[ch + 1]]
+        lo_l.append(a), hi_l.append(b), sec_l.append(np.full(a.size, j))
+    if not lo_l:
+        e = np.empty(0)
+        return ContourPoints(e, e, np.empty((0, 3)), np.empty((0, 3)), e, np.empty(0, np.int64), vs)
+    lo, hi, sec = np.concatenate(lo_l), np.concatenate(hi_l), np.concatenate(sec_l)
+    ev = _Evaluator(surface, us, vs)
+    t, nrm, pts, res = _newton(ev, 0, sec, lo, hi, d)
+    return ContourPoints(_wrap_u(surface, t), vs[sec].copy(), pts, nrm, res, sec.astype(np.int64), vs)
+
+
+def _pole_rows(surface) -> list[int]:
+    """Open v-ends (0 = start, -1 = end) whose control row collapses to one point."""
+    if surface.periodic_v:
+        return []
+    p = surface.control_points
+    ext = float(np.linalg.norm(np.ptp(p.reshape(-1, 3), axis=0))) or 1.0
+    return [j for j in (0, -1) if np.ptp(p[:, j], axis=0).max() <= 1e-12 * ext]
+
+
+def _pole_normal(surface, v_near: float, k: int = 16) -> np.ndarray:
+    """(3,) unit normal at a pole: the mean unit normal around the section at v_near next to it."""
+    u0, u1 = surface.domain_u
+    der = surface.derivatives(u0 + (u1 - u0) * np.arange(k) / k, np.full(k, v_near), 1)
+    c = np.cross(der["Su"], der["Sv"])
+    m = (c / np.maximum(np.linalg.norm(c, axis=1), 1e-300)[:, None]).mean(0)
+    return m / (np.linalg.norm(m) or 1.0)
+
+
+def contour_curves(surface, view_dir, vs=None, per_span: int = 4, flat_tol: float = 0.0,
+                   refine: bool = True) -> list[ContourCurve]:
+    """The contour generator as chained polylines on the surface.
+
+    Marching squares on the grid (u samples x sections vs) of the sign of g + flat_tol
+    (g = n . d): crossings of section edges are roots along u, crossings of constant-u edges
+    between two sections are roots along v, both refined by safeguarded Newton; a saddle cell is
+    split by the sign at its centre. Chains stopping on the first or last section of a pole end
+    are joined in pairs across the cap (through the pole point when |n_pole . d| <= 1e-6).
+    Returns a list of ContourCurve: u, v (m,), xyz, normal (m, 3), residual (m,), closed.
+
+    refine=False places every crossing by linear interpolation of g along its grid edge instead
+    of Newton (one surface evaluation in all). The points are then off the generator by a
+    fraction of a sample step along the surface, but since the projection of a surface curve
+    crossing the rim is stationary there, their image is off the outline by only about
+    step^2 / (2 R) (R the radius of curvature): what a renderer needs, at a fraction of the cost.
+    """
+    d, us, vs, g = _prepare(surface, view_dir, vs, per_span)
+    nu, nv = g.shape
+    f = np.nan_to_num(g, nan=0.0) + flat_tol
+    pos = f >= 0
+    nxt, hi_u = _next_u(surface, us)
+    hcross = pos != pos[nxt]
+    if not surface.periodic_u:
+        hcross[-1] = False
+    hj, hi = np.nonzero(hcross.T)                        # section crossings sorted by section, u
+    vi, vj = np.nonzero(pos[:, :-1] != pos[:, 1:])       # constant-u crossings
+    nh = hi.size
+    if nh + vi.size == 0:
+        return []
+    if refine:
+        ev = _Evaluator(surface, us, vs)
+        tu, nu_n, nu_p, nu_r = _newton(ev, 0, hj, us[hi], hi_u[hi], d, flat_tol)
+        tv, nv_n, nv_p, nv_r = _newton(ev, 1, vi, vs[vj], vs[vj + 1], d, flat_tol)
+        node_u = np.concatenate([_wrap_u(surface, tu), us[vi]])
+        node_v = np.concatenate([vs[hj], tv])
+        node_x = np.concatenate([nu_p, nv_p])
+        node_n = np.concatenate([nu_n, nv_n])
+        node_r = np.concatenate([nu_r, nv_r])
+    else:
+        fa, fb = f[hi, hj], f[nxt[hi], hj]
+        tu = us[hi] + (hi_u[hi] - us[hi]) * (fa / (fa - fb))
+        fa, fb = f[vi, vj], f[vi, vj + 1]
+        tv = vs[vj] + (vs[vj + 1] - vs[vj]) * (fa / (fa - fb))
+        node_u = np.concatenate([_wrap_u(surface, tu), us[vi]])
+        node_v = np.concatenate([vs[hj], tv])
+        der = surface.derivatives(node_u, node_v, 1)
+        c = np.cross(der["Su"], der["Sv"])
+        cl = np.linalg.norm(c, axis=1)
+        node_n = c / np.where(cl > 0, cl, 1.0)[:, None]
+        node_x = der["S"]
+        node_r = np.abs(node_n @ d + flat_tol)
+    hid = np.full((nu, nv), -1, np.int64)
+    hid[hi, hj] = np.arange(nh)
+    vid = np.full((nu, max(nv - 1, 0)), -1, np.int64)
+    vid[vi, vj] = nh + np.arange(vi.size)
+    # cells (i, j): corners a (i,j), b (i+1,j), c (i+1,j+1), e (i,j+1); edges bottom right top left
+    ci = np.arange(nu if surface.periodic_u else nu - 1)
+    I, J = np.meshgrid(ci, np.arange(nv - 1), indexing="ij")
+    I1 = (I + 1) % nu
+    edges = np.stack([hid[I, J], vid[I1, J], hid[I, J + 1], vid[I, J]], -1).reshape(-1, 4)
+    count = (edges >= 0).sum(1)
+    segs = [-np.sort(-edges[count == 2], axis=1)[:, :2]]
+    four = np.flatnonzero(count == 4)
+    if four.size:
+        fi, fj = I.ravel()[four], J.ravel()[four]
+        corner = np.stack([f[fi, fj], f[(fi + 1) % nu, fj], f[(fi + 1) % nu, fj + 1], f[fi, fj + 1]], -1)
+        like_a = ((corner.mean(1) >= 0) == (corner[:, 0] >= 0))[:, None]
+        e = edges[four]
+        # a and c joined through the centre: cut off b (bottom + right) and e (top + left)
+        segs += [np.where(like_a, e[:, [0, 1]], e[:, [0, 3]]), np.where(like_a, e[:, [2, 3]], e[:, [2, 1]])]
+    segs = np.concatenate(segs)
+    extra = []
+    for end in _pole_rows(surface):
+        j = 0 if end == 0 else nv - 1
+        ends = np.flatnonzero(hj == j)                    # already sorted by u
+        if ends.size < 2:
+            continue
+        vpole = surface.domain_v[0 if end == 0 else 1]
+        pole_n = _pole_normal(surface, vs[j])
+        g_pole = float(pole_n @ d) + flat_tol
+        if abs(g_pole) <= 1e-6:
+            if ends.size == 2:
+                pid = nh + vi.size + len(extra)
+                extra.append((surface.domain_u[0], vpole, surface.control_points[0, end], pole_n, abs(g_pole)))
+                segs = np.concatenate([segs, [[ends[0], pid], [pid, ends[1]]]])
+            continue
+        # the cap has the sign of g at the pole: join the ends that bound arcs of the other sign
+        after = pos[nxt[hi[ends]], j]                      # sign just after each crossing
+        other = np.flatnonzero(after != (g_pole >= 0))
+        start = int(other[0]) if other.size else 0
+        k = ends.size - ends.size % 2
+        segs = np.concatenate([segs, np.roll(ends, -start)[:k].reshape(-1, 2)])
+    if extra:
+        node_u = np.concatenate([node_u, [e[0] for e in extra]])
+        node_v = np.concatenate([node_v, [e[1] for e in extra]])
+        node_x = np.concatenate([node_x, [e[2] for e in extra]])
+        node_n = np.concatenate([node_n, [e[3] for e in extra]])
+        node_r = np.concatenate([node_r, [e[4] for e in extra]])
+    return [ContourCurve(node_u[c], node_v[c], node_x[c], node_n[c], node_r[c], closed)
+            for c, closed in _chains(segs, node_u.size)]
+
+
+def _chains(segs: np.ndarray, n: int) -> list[tuple[np.ndarray, bool]]:
+    """Walk a graph of degree <= 2 given by edges (E, 2) into chains: [(node ids, closed)]."""
+    nbr = np.full((n, 2), -1, np.int64)
+    if len(segs):
+        a, b = segs.ravel(), segs[:, ::-1].ravel()
+        order = np.argsort(a, kind="stable")
+        a, b = a[order], b[order]
+        first = np.r_[True, a[1:] != a[:-1]]
+        slot = np.arange(a.size) - np.maximum.accumulate(np.where(first, np.arange(a.size), 0))
+        ok = slot < 2
+        nbr[a[ok], slot[ok]] = b[ok]
+    deg = (nbr >= 0).sum(1)
+    nb = nbr.tolist()
+    seen = bytearray(n)
+    out = []
+
+    def walk(start):
+        path, prev, cur = [start], -1, start
+        seen[start] = 1
+        while True:
+            x, y = nb[cur]
+            nxt = y if x == prev else x
+            if nxt < 0 or seen[nxt]:
+                return path, nxt == start
+            prev, cur = cur, nxt
+            seen[cur] = 1
+            path.append(cur)
+
+    for s in np.flatnonzero(deg == 1).tolist():
+        if not seen[s]:
+            out.append((np.array(walk(s)[0]), False))
+    for s in np.flatnonzero(deg == 2).tolist():
+        if not seen[s]:
+            p, closed = walk(s)
+            out.append((np.array(p), closed and len(p) > 2))
+    return out
+
+
+def outward_sign(surface, n: int = 48) -> float:
+    """+1 if Su x Sv points out of the closed surface (positive enclosed volume), else -1.
+
+    Volume = (1/3) ∫∫ (S - c) . (Su x Sv) du dv (divergence theorem), midpoint rule on an n x n
+    grid. The model's parts are closed surfaces (periodic u, poles at both v ends).
+    """
+    (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
+    us = u0 + (u1 - u0) * (np.arange(n) + 0.5) / n
+    vs = v0 + (v1 - v0) * (np.arange(n) + 0.5) / n
+    der = surface.derivatives_grid(us, vs, 1)
+    centre = der["S"].reshape(-1, 3).mean(0)
+    vol = np.einsum("ijk,ijk->", der["S"] - centre, np.cross(der["Su"], der["Sv"]))
+    return 1.0 if vol >= 0 else -1.0
