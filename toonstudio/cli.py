@@ -121,6 +121,12 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+def _cmd_gui(args) -> int:
+    from toonstudio.ui.app import run  # Qt is imported only here: the other commands never load it
+
+    return run(args.project, args.screenshot, args.angle, args.mode, args.size)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="toonstudio",
@@ -151,15 +157,23 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="reconstruct the bundled sample and write a contact sheet")
     demo.add_argument("--out", default="toonstudio-demo", help="output folder (default ./toonstudio-demo)")
     demo.set_defaults(run=_cmd_demo)
+
+    gui = sub.add_parser("gui", help="open the desktop app (the default when no command is given)")
+    gui.add_argument("project", nargs="?", help="a project.json to open")
+    gui.add_argument("--screenshot", metavar="PNG", help="QA: open offscreen, wait for the model, save a "
+                                                         "screenshot of the window and exit")
+    gui.add_argument("--angle", type=float, help="show the reprojected view at this angle (degrees)")
+    gui.add_argument("--mode", help="render mode of the reprojected view: lines, toon, shaded or mask")
+    gui.add_argument("--size", help="window size WIDTHxHEIGHT (default: the saved size)")
+    gui.set_defaults(run=_cmd_gui)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "run", None):
-        parser.print_help()
-        return 0
+    if not getattr(args, "run", None):  # plain `toonstudio` opens the desktop app
+        args = parser.parse_args([*(["--debug"] if args.debug else []), "gui"])
     try:
         return args.run(args)
     except KeyboardInterrupt:

@@ -1,0 +1,75 @@
+"""UI tests drive the real widgets offscreen with real mouse and key events (pytest-qt)."""
+import os
+import shutil
+
+os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+import pytest  # noqa: E402
+
+from toonstudio.resources import sample_project  # noqa: E402
+
+MODEL_TIMEOUT_MS = 60_000
+
+
+@pytest.fixture
+def ui_env(tmp_path, monkeypatch):
+    """Settings and recovery files in the test's own folders."""
+    monkeypatch.setenv("TOONSTUDIO_CONFIG_DIR", str(tmp_path / "config"))
+    monkeypatch.setenv("TOONSTUDIO_DATA_DIR", str(tmp_path / "data"))
+    return tmp_path
+
+
+@pytest.fixture
+def sample_copy(tmp_path):
+    """The bundled sample copied into tmp_path, so saves never touch the repository."""
+    src = sample_project().parent
+    dst = tmp_path / "bruno"
+    shutil.copytree(src / "views", dst / "views")
+    shutil.copy2(src / "project.json", dst / "project.json")
+    return dst / "project.json"
+
+
+def close_window(w):
+    w._close_confirmed = True
+    w.close()
+    w.shutdown()
+
+
+@pytest.fixture
+def make_window(qtbot, ui_env):
+    from toonstudio.ui.app import create_window
+
+    made = []
+
+    def make(**kwargs):
+        w = create_window(**kwargs)
+        qtbot.addWidget(w, before_close_func=lambda w: setattr(w, "_close_confirmed", True))
+        w.resize(1200, 800)
+        w.show()
+        qtbot.waitExposed(w)
+        made.append(w)
+        return w
+
+    yield make
+    for w in made:
+        close_window(w)
+
+
+@pytest.fixture
+def window(make_window):
+    return make_window()
+
+
+def wait_settled(qtbot, w, timeout=MODEL_TIMEOUT_MS):
+    """Until the newest edit has its model (or its error) on screen and every render is done."""
+    qtbot.waitUntil(lambda: (w.result is not None or w.error is not None) and not w.rebuilding
+                    and w.renderer.idle(), timeout=timeout)
+    qtbot.wait(30)          # deliver the last queued render result
+
+
+@pytest.fixture
+def opened(window, sample_copy, qtbot):
+    assert window.open_project(sample_copy)
+    wait_settled(qtbot, window)
+    assert window.result is not None, window.error
+    return window

@@ -1,0 +1,116 @@
+"""The edit cycle with real events: open, drag an axis, rebuild, undo, save, reopen."""
+import json
+
+import numpy as np
+from PySide6.QtCore import QPoint, QPointF, Qt
+
+from toonstudio import pipeline
+from toonstudio.io.project import load_project
+from tests.ui.conftest import wait_settled
+
+
+def arrays(model):
+    return [p.surface.control_points for p in model.parts]
+
+
+def same_model(a, b) -> bool:
+    return len(a.parts) == len(b.parts) and all(np.array_equal(x, y) for x, y in zip(arrays(a), arrays(b)))
+
+
+def canvas_point(w, x, y) -> QPoint:
+    return w.canvas.to_widget(QPointF(x, y)).toPoint()
+
+
+def drag(qtbot, widget, start: QPoint, end: QPoint, steps: int = 8, button=Qt.MouseButton.LeftButton):
+    qtbot.mousePress(widget, button, pos=start)
+    for k in range(1, steps + 1):
+        qtbot.mouseMove(widget, start + (end - start) * (k / steps))
+        qtbot.wait(5)
+    qtbot.mouseRelease(widget, button, pos=end)
+
+
+def test_open_sample_from_help_menu_builds_the_first_model(window, qtbot):
+    window.act_sample.trigger()
+    wait_settled(qtbot, window)
+    assert window.result is not None and window.error is None
+    assert len(window.result.model.parts) > 0
+    assert "parts" in window.stage_label.text()
+    assert window.viewbar.tabs.count() == len(window.doc.project.views) + 1
+    assert window.canvas.contours, "the canvas shows the model's apparent contours"
+    assert not window.doc.dirty
+
+
+def test_axis_drag_rebuilds_and_undo_restores_the_model_exactly(opened, qtbot):
+    w = opened
+    m0 = w.result.model
+    qtbot.keyClick(w.canvas, Qt.Key.Key_2)                  # view 2
+    assert w.current_view == 1 and not w.showing_model
+    v = w.doc.project.views[1]
+    start = canvas_point(w, v.axis_x, 250)
+    assert w.canvas.handle_at(QPointF(start)) == "axis"
+    drag(qtbot, w.canvas, start, canvas_point(w, v.axis_x + 14, 250))
+    assert w.doc.undo_stack.count() == 1, "one drag is one undo step"
+    moved = w.doc.project.views[1].axis_x
+    assert abs(moved - (v.axis_x + 14)) < 1.0
+    assert w.isWindowModified()
+    with qtbot.waitSignal(w.resultShown, timeout=60_000):
+        pass
+    wait_settled(qtbot, w)
+    m1 = w.result.model
+    assert not same_model(m0, m1), "the drag changed the model"
+    assert m1.views[1].frame.axis_x == moved
+
+    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.doc.project.views[1].axis_x == v.axis_x
+    wait_settled(qtbot, w)
+    assert w.result.model is m0                            # the earlier result itself
+    fresh = pipeline.run(pipeline.RebuildRequest(w.doc.project, w.doc.project.settings)).model
+    assert same_model(fresh, m0), "and a fresh rebuild of the undone project is that model, bit for bit"
+    assert not w.doc.dirty and not w.isWindowModified()
+
+    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)
+    assert w.doc.project.views[1].axis_x == moved
+    wait_settled(qtbot, w)
+    assert w.result.model is m1
+
+
+def test_save_and_reopen_gives_the_same_project(opened, qtbot, sample_copy, make_window):
+    w = opened
+    qtbot.keyClick(w.canvas, Qt.Key.Key_3)
+    spin = w.calibration.scale
+    spin.setFocus()
+    spin.selectAll()
+    qtbot.keyClicks(spin, "210")
+    qtbot.keyClick(spin, Qt.Key.Key_Return)
+    assert w.doc.project.views[2].scale == 210.0
+    w.canvas.setFocus()
+    qtbot.keyClick(w.canvas, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)
+    assert not w.doc.dirty
+    on_disk = json.loads(sample_copy.read_text())
+    assert on_disk["views"][2]["scale"] == 210.0
+    assert on_disk["license"].startswith("CC0"), "fields toonstudio does not know survive"
+
+    w2 = make_window()
+    assert w2.open_project(sample_copy)
+    assert w2.doc.project.to_dict() == w.doc.project.to_dict()
+    assert str(sample_copy) in w2.recent_files()[0]
+
+
+def test_save_as_copies_the_drawings_so_the_project_is_portable(opened, qtbot, tmp_path):
+    w = opened
+    target = tmp_path / "elsewhere" / "bear.json"
+    target.parent.mkdir()
+    w.act_save_as.trigger()
+    dlg = w.file_dialog
+    assert dlg.isVisible()
+    dlg.selectFile(str(target))
+    dlg.accept()
+    assert target.is_file()
+    saved = load_project(target)
+    for i, v in enumerate(saved.views):
+        assert not v.image.startswith("/")
+        assert saved.image_path(i).is_relative_to(target.parent), v.image
+        assert saved.image_path(i).is_file()
+    assert w.doc.path == target.resolve() and not w.doc.dirty
+    assert "bear.json" in w.windowTitle()
+    assert not w.rebuilding, "the same drawings, copied: no rebuild needed"

@@ -1,0 +1,156 @@
+"""Starting the desktop app: `toonstudio gui [PROJECT]`, and the QA screenshot hook.
+
+    toonstudio gui PROJECT --screenshot out.png [--angle A] [--mode lines] [--size 1280x800]
+
+opens the window offscreen, waits for the rebuild and the render, saves a screenshot and exits
+(status 0 with a model, 2 when the project or the rebuild failed; the screenshot is saved anyway
+once the window is up, so the failure can be seen).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+APP_NAME = "toonstudio"
+
+
+def _needs_display_check() -> bool:
+    return (sys.platform.startswith("linux") and not os.environ.get("QT_QPA_PLATFORM")
+            and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"))
+
+
+def config_dir() -> Path | None:
+    env = os.environ.get("TOONSTUDIO_CONFIG_DIR")
+    return Path(env) if env else None
+
+
+def data_dir() -> Path:
+    """Where recovery files and cut model sheets go ($TOONSTUDIO_DATA_DIR overrides)."""
+    env = os.environ.get("TOONSTUDIO_DATA_DIR")
+    if env:
+        return Path(env)
+    from PySide6.QtCore import QStandardPaths
+    return Path(QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppLocalDataLocation))
+
+
+def make_settings():
+    """QSettings for recent files and the window geometry ($TOONSTUDIO_CONFIG_DIR overrides)."""
+    from PySide6.QtCore import QSettings
+    folder = config_dir()
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        return QSettings(str(folder / "toonstudio.ini"), QSettings.Format.IniFormat)
+    return QSettings(APP_NAME, APP_NAME)
+
+
+def application():
+    """The QApplication (created once), named and styled for toonstudio."""
+    from PySide6.QtWidgets import QApplication
+    app = QApplication.instance()
+    if app is None:
+        app = QApplication([sys.argv[0] if sys.argv else APP_NAME])
+    app.setOrganizationName(APP_NAME)
+    app.setApplicationName(APP_NAME)
+    app.setApplicationDisplayName("toonstudio")
+    app.setStyle("Fusion")          # the Fusion palette follows the system's light or dark scheme
+    return app
+
+
+def create_window(autosave: bool = True, remember_geometry: bool = True):
+    from toonstudio.ui.main_window import MainWindow
+    application()
+    return MainWindow(make_settings(), data_dir(), autosave=autosave, remember_geometry=remember_geometry)
+
+
+def wait_until_settled(window, timeout_s: float = 120.0) -> bool:
+    """Process events until the window has a model (or an error) and every render is done."""
+    from PySide6.QtCore import QCoreApplication, QEventLoop
+    deadline = time.monotonic() + timeout_s
+    quiet_since = None
+    while time.monotonic() < deadline:
+        QCoreApplication.processEvents(QEventLoop.ProcessEventsFlag.AllEvents, 20)
+        settled = (window.doc.project is None or
+                   ((window.result is not None or window.error is not None) and not window.rebuilding
+                    and window.renderer.idle()))
+        if settled:
+            quiet_since = quiet_since or time.monotonic()
+            if time.monotonic() - quiet_since > 0.15:    # let the last queued results arrive
+                return True
+        else:
+            quiet_since = None
+        time.sleep(0.005)
+    return False
+
+
+def save_screenshot(window, path) -> None:
+    """Grab the window and write a PNG atomically (QSaveFile)."""
+    from PySide6.QtCore import QIODevice, QSaveFile
+    pixmap = window.grab()
+    f = QSaveFile(str(path))
+    if not f.open(QIODevice.OpenModeFlag.WriteOnly) or not pixmap.save(f, "PNG") or not f.commit():
+        raise OSError(f"{path}: cannot write the screenshot ({f.errorString()})")
+
+
+def _parse_size(text: str | None):
+    if not text:
+        return None
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size: expected WIDTHxHEIGHT, e.g. 1280x800, got {text!r}") from None
+    if not (200 <= w <= 8192 and 150 <= h <= 8192):
+        raise ValueError(f"--size: {w}x{h} is out of range")
+    return w, h
+
+
+def run(project: str | None = None, screenshot: str | None = None, angle: float | None = None,
+        mode: str | None = None, size: str | None = None, timeout_s: float = 180.0) -> int:
+    """The `gui` command. Returns the exit status."""
+    window_size = _parse_size(size)
+    if screenshot:
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    elif _needs_display_check():
+        raise RuntimeError("no display for the desktop app (DISPLAY and WAYLAND_DISPLAY are unset); "
+                           "run it in a desktop session, or use --screenshot / QT_QPA_PLATFORM=offscreen")
+    try:
+        import PySide6  # noqa: F401
+    except ImportError as exc:
+        raise RuntimeError(f"the desktop app needs PySide6 ({exc}); pip install PySide6-Essentials") from None
+    from toonstudio.ui.render_jobs import available_modes
+    if mode is not None and mode not in available_modes():
+        raise ValueError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(available_modes())}")
+    app = application()
+    window = create_window(autosave=not screenshot, remember_geometry=not screenshot)
+    if window_size:
+        window.resize(*window_size)
+    window.show()
+    status = 0
+    if project:
+        if not window.open_project(project):
+            status = 2
+            if screenshot:
+                print(f"toonstudio: error: {window.error_dialog.text()}", file=sys.stderr)
+    if mode:
+        window.set_mode(mode)
+    if angle is not None:
+        window.set_model_angle(float(angle))
+    if screenshot:
+        if status == 0:
+            window.error_dialog = None
+        ok = wait_until_settled(window, timeout_s)
+        save_screenshot(window, screenshot)
+        if not ok:
+            print(f"toonstudio: error: the rebuild did not finish within {timeout_s:g} s", file=sys.stderr)
+            status = 2
+        elif window.error is not None:
+            print(f"toonstudio: error: {window.error}", file=sys.stderr)
+            status = 2
+        print(f"wrote {screenshot}")
+        window._close_confirmed = True
+        window.close()
+        return status
+    from PySide6.QtCore import QTimer
+    QTimer.singleShot(0, window.offer_recovery)
+    return app.exec()

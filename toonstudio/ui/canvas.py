@@ -1,0 +1,468 @@
+"""The drawing canvas: one view's pixel frame, zoomable and pannable, with the calibration handles,
+the model's apparent contours and the strokes drawn on top.
+
+Coordinates are the project's continuous pixel coordinates: pixel (c, r) covers [c, c+1) x [r, r+1).
+The widget maps them with one transform (zoom, offset). Wheel zooms at the cursor, middle-drag or
+space + drag pans, `fit()` frames the whole image. Mouse and pen (QTabletEvent) go through the same
+press / move / release code.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from PySide6.QtCore import QPointF, QRectF, QSize, Qt, Signal
+from PySide6.QtGui import (QColor, QImage, QPainter, QPainterPath, QPalette, QPen, QPolygonF,
+                           QTransform)
+from PySide6.QtWidgets import QSizePolicy, QWidget
+
+TOOLS = ("calibrate", "contour", "curve", "point", "rect")
+
+AXIS_COLOR = QColor(220, 50, 50)
+BASELINE_COLOR = QColor(40, 160, 70)
+HEIGHT_COLOR = QColor(170, 60, 200)
+CONTOUR_COLOR = QColor(255, 128, 0)
+STROKE_COLOR = QColor(20, 110, 255)
+SELECTED_COLOR = QColor(0, 200, 230)
+HANDLE_TOLERANCE = 7.0      # screen pixels
+
+
+@dataclass(frozen=True)
+class CanvasStroke:
+    """A stroke as the canvas draws it: points (N, 2) in this canvas's image frame."""
+
+    id: str
+    kind: str
+    points: tuple
+    selected: bool = False
+    enabled: bool = True
+    arrow: bool = False      # a point stroke: from -> to
+
+
+def _polyline(points, closed: bool = False) -> QPainterPath:
+    path = QPainterPath()
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) == 0:
+        return path
+    path.addPolygon(QPolygonF([QPointF(float(x), float(y)) for x, y in pts]))
+    if closed:
+        path.closeSubpath()
+    return path
+
+
+class Canvas(QWidget):
+    #: which handle ('axis', 'baseline', 'height'), its new image coordinate, drag serial
+    handleDragged = Signal(str, float, int)
+    #: which handle, drag serial
+    handleReleased = Signal(str, int)
+    #: kind ('contour', 'curve', 'point'), payload: [[x, y], ...] or ([x, y], [x, y]) for 'point'
+    strokeDrawn = Signal(str, object)
+    #: a rectangle in image pixels (the model-sheet cutter)
+    rectDrawn = Signal(QRectF)
+    #: image position under the cursor
+    hovered = Signal(float, float)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.setObjectName("canvas")
+        self.setMouseTracking(True)
+        self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+        self.setAttribute(Qt.WidgetAttribute.WA_TabletTracking, True)
+        self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
+        self.setMinimumSize(160, 120)
+        self._picture = QImage()
+        self._frame = (512, 512)
+        self._overlay: tuple[QImage, QTransform, float] | None = None
+        self._silhouette: QImage | None = None
+        self._contours = QPainterPath()
+        self._contour_list: list[np.ndarray] = []
+        self._strokes: list[CanvasStroke] = []
+        self._rects: list[QRectF] = []
+        self._calibration: tuple[float, float, float | None] | None = None
+        self._message = ""
+        self.tool = "calibrate"
+        self.zoom = 1.0
+        self.offset = QPointF(0, 0)
+        self._fitted = True
+        self._space = False
+        self._pan_from: QPointF | None = None
+        self._drag: tuple[str, float, int] | None = None   # handle, grab offset, serial
+        self._drag_serial = 0
+        self._live: list[QPointF] = []                      # stroke in progress (image coordinates)
+        self._point_from: QPointF | None = None
+        self._rect_from: QPointF | None = None
+
+    # ---- content ---------------------------------------------------------------------------
+    def sizeHint(self) -> QSize:  # noqa: N802
+        return QSize(640, 560)
+
+    def set_frame(self, width: int, height: int) -> None:
+        """The image frame (pixels) the canvas shows; refits when it changes and the view was fitted."""
+        if (width, height) != self._frame:
+            self._frame = (int(width), int(height))
+            if self._fitted:
+                self.fit()
+        self.update()
+
+    def set_picture(self, image: QImage | None) -> None:
+        self._picture = image if image is not None else QImage()
+        if not self._picture.isNull():
+            self.set_frame(self._picture.width(), self._picture.height())
+        self.update()
+
+    def set_overlay(self, image: QImage | None, transform: QTransform | None = None, opacity: float = 0.35) -> None:
+        self._overlay = None if image is None or image.isNull() else (image, transform or QTransform(), opacity)
+        self.update()
+
+    def set_silhouette(self, image: QImage | None) -> None:
+        self._silhouette = image
+        self.update()
+
+    def set_contours(self, contours) -> None:
+        self._contour_list = list(contours)
+        path = QPainterPath()
+        for c in self._contour_list:
+            path.addPath(_polyline(c, closed=True))
+        self._contours = path
+        self.update()
+
+    @property
+    def contours(self) -> list[np.ndarray]:
+        return self._contour_list
+
+    def set_strokes(self, strokes: list[CanvasStroke]) -> None:
+        self._strokes = list(strokes)
+        self.update()
+
+    def set_rects(self, rects: list[QRectF]) -> None:
+        self._rects = list(rects)
+        self.update()
+
+    def set_calibration(self, axis_x: float | None, baseline_y: float | None = None,
+                        height_row: float | None = None) -> None:
+        """Show the axis, the baseline and the height handle (None hides them)."""
+        self._calibration = None if axis_x is None else (float(axis_x), float(baseline_y),
+                                                         None if height_row is None else float(height_row))
+        self.update()
+
+    def set_message(self, text: str) -> None:
+        self._message = text
+        self.update()
+
+    def set_tool(self, tool: str) -> None:
+        if tool not in TOOLS:
+            raise ValueError(f"unknown tool {tool!r}")
+        self.tool = tool
+        self._live, self._point_from, self._rect_from = [], None, None
+        self.setCursor(Qt.CursorShape.ArrowCursor if tool == "calibrate" else Qt.CursorShape.CrossCursor)
+        self.update()
+
+    # ---- view transform --------------------------------------------------------------------
+    def transform(self) -> QTransform:
+        return QTransform(self.zoom, 0, 0, self.zoom, self.offset.x(), self.offset.y())
+
+    def to_image(self, p: QPointF) -> QPointF:
+        return QPointF((p.x() - self.offset.x()) / self.zoom, (p.y() - self.offset.y()) / self.zoom)
+
+    def to_widget(self, p: QPointF) -> QPointF:
+        return QPointF(p.x() * self.zoom + self.offset.x(), p.y() * self.zoom + self.offset.y())
+
+    def fit(self) -> None:
+        w, h = self._frame
+        margin = 12
+        avail_w, avail_h = max(1, self.width() - 2 * margin), max(1, self.height() - 2 * margin)
+        self.zoom = max(1e-3, min(avail_w / w, avail_h / h))
+        self.offset = QPointF((self.width() - w * self.zoom) / 2, (self.height() - h * self.zoom) / 2)
+        self._fitted = True
+        self.update()
+
+    def zoom_at(self, widget_pos: QPointF, factor: float) -> None:
+        anchor = self.to_image(widget_pos)
+        self.zoom = float(np.clip(self.zoom * factor, 0.05, 40.0))
+        self.offset = QPointF(widget_pos.x() - anchor.x() * self.zoom, widget_pos.y() - anchor.y() * self.zoom)
+        self._fitted = False
+        self.update()
+
+    def resizeEvent(self, event) -> None:  # noqa: N802
+        if self._fitted:
+            self.fit()
+        super().resizeEvent(event)
+
+    def wheelEvent(self, event) -> None:  # noqa: N802
+        dy = event.angleDelta().y()
+        if dy:
+            self.zoom_at(event.position(), 2.0 ** (dy / 480.0))
+        event.accept()
+
+    # ---- painting --------------------------------------------------------------------------
+    def paintEvent(self, event) -> None:  # noqa: N802
+        p = QPainter(self)
+        pal = self.palette()
+        p.fillRect(self.rect(), pal.color(QPalette.ColorRole.Window).darker(115))
+        p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
+        p.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform, self.zoom < 2.0)
+        p.setTransform(self.transform())
+        w, h = self._frame
+        p.fillRect(QRectF(0, 0, w, h), QColor(255, 255, 255))
+        if not self._picture.isNull():
+            p.drawImage(QRectF(0, 0, w, h), self._picture)
+        if self._overlay is not None:
+            image, transform, opacity = self._overlay
+            p.save()
+            p.setOpacity(opacity)
+            p.setTransform(transform * self.transform())
+            p.drawImage(0, 0, image)
+            p.restore()
+        if self._silhouette is not None and not self._silhouette.isNull():
+            p.drawImage(QRectF(0, 0, w, h), self._silhouette)
+        self._paint_contours(p)
+        self._paint_strokes(p)
+        self._paint_calibration(p)
+        self._paint_rects(p)
+        p.resetTransform()
+        if self._message:
+            p.setPen(pal.color(QPalette.ColorRole.WindowText))
+            r = self.rect().adjusted(8, 8, -8, -8)
+            p.drawText(r, Qt.AlignmentFlag.AlignHCenter | Qt.AlignmentFlag.AlignBottom | Qt.TextFlag.TextWordWrap,
+                       self._message)
+        p.end()
+
+    @staticmethod
+    def _pen(color: QColor, width: float, style=Qt.PenStyle.SolidLine) -> QPen:
+        pen = QPen(color, width, style, Qt.PenCapStyle.RoundCap, Qt.PenJoinStyle.RoundJoin)
+        pen.setCosmetic(True)        # widths in screen pixels at any zoom
+        return pen
+
+    def _paint_contours(self, p: QPainter) -> None:
+        if not self._contours.isEmpty():
+            p.setPen(self._pen(CONTOUR_COLOR, 1.6))
+            p.setBrush(Qt.BrushStyle.NoBrush)
+            p.drawPath(self._contours)
+
+    def _paint_strokes(self, p: QPainter) -> None:
+        p.setBrush(Qt.BrushStyle.NoBrush)
+        for s in self._strokes:
+            color = SELECTED_COLOR if s.selected else STROKE_COLOR
+            style = Qt.PenStyle.SolidLine if s.enabled else Qt.PenStyle.DashLine
+            p.setPen(self._pen(color, 3.5 if s.selected else 2.5, style))
+            if s.arrow and len(s.points) == 2:
+                self._arrow(p, QPointF(*s.points[0]), QPointF(*s.points[1]))
+            else:
+                p.drawPath(_polyline(s.points))
+        if len(self._live) > 1:
+            p.setPen(self._pen(STROKE_COLOR, 2.5))
+            p.drawPolyline(QPolygonF(self._live))
+        if self._point_from is not None and self._live:
+            p.setPen(self._pen(STROKE_COLOR, 2.5))
+            self._arrow(p, self._point_from, self._live[-1])
+
+    def _arrow(self, p: QPainter, a: QPointF, b: QPointF) -> None:
+        p.drawLine(a, b)
+        r = 4.0 / self.zoom
+        p.drawEllipse(a, r, r)
+        d = np.array([b.x() - a.x(), b.y() - a.y()])
+        n = float(np.hypot(*d))
+        if n > 1e-9:
+            d = d / n * (9.0 / self.zoom)
+            for ang in (0.45, -0.45):
+                c, s = np.cos(ang), np.sin(ang)
+                q = QPointF(b.x() - (c * d[0] - s * d[1]), b.y() - (s * d[0] + c * d[1]))
+                p.drawLine(b, q)
+
+    def _paint_calibration(self, p: QPainter) -> None:
+        if self._calibration is None:
+            return
+        axis, base, height = self._calibration
+        w, h = self._frame
+        span = 4000.0
+        p.setPen(self._pen(AXIS_COLOR, 1.5))
+        p.drawLine(QPointF(axis, -span), QPointF(axis, h + span))
+        p.setPen(self._pen(BASELINE_COLOR, 1.5))
+        p.drawLine(QPointF(-span, base), QPointF(w + span, base))
+        if height is not None:
+            p.setPen(self._pen(HEIGHT_COLOR, 1.2, Qt.PenStyle.DashLine))
+            p.drawLine(QPointF(-span, height), QPointF(w + span, height))
+            p.setPen(self._pen(HEIGHT_COLOR, 1.5))
+            p.setBrush(HEIGHT_COLOR.lighter(150))
+            r = 5.0 / self.zoom
+            p.drawRect(QRectF(axis - r, height - r, 2 * r, 2 * r))
+            p.setBrush(Qt.BrushStyle.NoBrush)
+
+    def _paint_rects(self, p: QPainter) -> None:
+        rects = list(self._rects)
+        if self._rect_from is not None and self._live:
+            rects.append(QRectF(self._rect_from, self._live[-1]).normalized())
+        for k, r in enumerate(rects):
+            p.setPen(self._pen(STROKE_COLOR, 2))
+            p.setBrush(QColor(20, 110, 255, 30))
+            p.drawRect(r)
+            p.drawText(r.topLeft() + QPointF(4 / self.zoom, 14 / self.zoom), str(k + 1))
+        p.setBrush(Qt.BrushStyle.NoBrush)
+
+    # ---- input -----------------------------------------------------------------------------
+    def handle_at(self, widget_pos: QPointF) -> str | None:
+        """Which calibration handle is under a widget position, if any."""
+        if self._calibration is None or self.tool != "calibrate":
+            return None
+        axis, base, height = self._calibration
+        x, y = widget_pos.x(), widget_pos.y()
+        wa, wb = self.to_widget(QPointF(axis, base)), None
+        if height is not None:
+            wb = self.to_widget(QPointF(axis, height))
+            if abs(x - wb.x()) <= HANDLE_TOLERANCE + 3 and abs(y - wb.y()) <= HANDLE_TOLERANCE + 3:
+                return "height"
+        if abs(y - wa.y()) <= HANDLE_TOLERANCE:
+            return "baseline"
+        if abs(x - wa.x()) <= HANDLE_TOLERANCE:
+            return "axis"
+        if wb is not None and abs(y - wb.y()) <= HANDLE_TOLERANCE:
+            return "height"
+        return None
+
+    def _handle_value(self, which: str) -> float:
+        axis, base, height = self._calibration
+        return {"axis": axis, "baseline": base, "height": height}[which]
+
+    @staticmethod
+    def _coordinate(which: str, image_pos: QPointF) -> float:
+        return image_pos.x() if which == "axis" else image_pos.y()
+
+    def _press(self, pos: QPointF, button, modifiers) -> bool:
+        self.setFocus(Qt.FocusReason.MouseFocusReason)
+        if button == Qt.MouseButton.MiddleButton or (button == Qt.MouseButton.LeftButton and self._space):
+            self._pan_from = pos
+            self.setCursor(Qt.CursorShape.ClosedHandCursor)
+            return True
+        if button != Qt.MouseButton.LeftButton:
+            return False
+        ip = self.to_image(pos)
+        if self.tool == "calibrate":
+            which = self.handle_at(pos)
+            if which is None:                 # empty paper: drag it around
+                self._pan_from = pos
+                self.setCursor(Qt.CursorShape.ClosedHandCursor)
+                return True
+            self._drag_serial += 1
+            self._drag = (which, self._handle_value(which) - self._coordinate(which, ip), self._drag_serial)
+            return True
+        if self.tool in ("contour", "curve"):
+            self._live = [ip]
+        elif self.tool == "point":
+            self._point_from, self._live = ip, [ip]
+        elif self.tool == "rect":
+            self._rect_from, self._live = ip, [ip]
+        self.update()
+        return True
+
+    def _move(self, pos: QPointF) -> None:
+        if self._pan_from is not None:
+            d = pos - self._pan_from
+            self.offset += d
+            self._pan_from = pos
+            self._fitted = False
+            self.update()
+            return
+        ip = self.to_image(pos)
+        self.hovered.emit(ip.x(), ip.y())
+        if self._drag is not None:
+            which, grab, serial = self._drag
+            self.handleDragged.emit(which, self._coordinate(which, ip) + grab, serial)
+            return
+        if self._live:
+            if self.tool in ("point", "rect"):
+                self._live = [self._live[0], ip]
+            else:
+                last = self._live[-1]
+                if (abs(ip.x() - last.x()) + abs(ip.y() - last.y())) * self.zoom >= 1.0:
+                    self._live.append(ip)
+            self.update()
+            return
+        if self.tool == "calibrate":
+            which = self.handle_at(pos)
+            shape = {"axis": Qt.CursorShape.SplitHCursor, "baseline": Qt.CursorShape.SplitVCursor,
+                     "height": Qt.CursorShape.SizeVerCursor}.get(which, Qt.CursorShape.ArrowCursor)
+            if not self._space:
+                self.setCursor(shape)
+
+    def _release(self, pos: QPointF, button) -> None:
+        if self._pan_from is not None and button in (Qt.MouseButton.MiddleButton, Qt.MouseButton.LeftButton):
+            self._pan_from = None
+            self.setCursor(Qt.CursorShape.OpenHandCursor if self._space else
+                           (Qt.CursorShape.ArrowCursor if self.tool == "calibrate" else Qt.CursorShape.CrossCursor))
+            return
+        if button != Qt.MouseButton.LeftButton:
+            return
+        if self._drag is not None:
+            which, _, serial = self._drag
+            self._drag = None
+            self.handleReleased.emit(which, serial)
+            return
+        if not self._live:
+            return
+        ip = self.to_image(pos)
+        if self.tool in ("contour", "curve"):
+            if (abs(ip.x() - self._live[-1].x()) + abs(ip.y() - self._live[-1].y())) > 1e-9:
+                self._live.append(ip)
+            points = [[round(q.x(), 2), round(q.y(), 2)] for q in self._live]
+            self._live = []
+            self.update()
+            if len(points) >= 2:
+                self.strokeDrawn.emit(self.tool, points)
+        elif self.tool == "point":
+            a = self._point_from
+            self._point_from, self._live = None, []
+            self.update()
+            if (abs(ip.x() - a.x()) + abs(ip.y() - a.y())) * self.zoom >= 2:
+                self.strokeDrawn.emit("point", ([round(a.x(), 2), round(a.y(), 2)],
+                                                [round(ip.x(), 2), round(ip.y(), 2)]))
+        elif self.tool == "rect":
+            a = self._rect_from
+            self._rect_from, self._live = None, []
+            r = QRectF(a, ip).normalized()
+            self.update()
+            if r.width() * self.zoom >= 4 and r.height() * self.zoom >= 4:
+                self.rectDrawn.emit(r)
+
+    def cancel_live(self) -> None:
+        self._live, self._point_from, self._rect_from = [], None, None
+        self.update()
+
+    def mousePressEvent(self, event) -> None:  # noqa: N802
+        if not self._press(event.position(), event.button(), event.modifiers()):
+            super().mousePressEvent(event)
+
+    def mouseMoveEvent(self, event) -> None:  # noqa: N802
+        self._move(event.position())
+
+    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+        self._release(event.position(), event.button())
+
+    def tabletEvent(self, event) -> None:  # noqa: N802
+        t = event.type()
+        if t == event.Type.TabletPress:
+            self._press(event.position(), event.button(), event.modifiers())
+        elif t == event.Type.TabletMove:
+            self._move(event.position())
+        elif t == event.Type.TabletRelease:
+            self._release(event.position(), event.button())
+        event.accept()          # no synthesized mouse events: the pen is handled once
+
+    def keyPressEvent(self, event) -> None:  # noqa: N802
+        if event.key() == Qt.Key.Key_Space and not event.isAutoRepeat():
+            self._space = True
+            self.setCursor(Qt.CursorShape.OpenHandCursor)
+            event.accept()
+            return
+        if event.key() == Qt.Key.Key_Escape and (self._live or self._drag):
+            self.cancel_live()
+            event.accept()
+            return
+        super().keyPressEvent(event)
+
+    def keyReleaseEvent(self, event) -> None:  # noqa: N802
+        if event.key() == Qt.Key.Key_Space and not event.isAutoRepeat():
+            self._space = False
+            self.setCursor(Qt.CursorShape.ArrowCursor if self.tool == "calibrate" else Qt.CursorShape.CrossCursor)
+            event.accept()
+            return
+        super().keyReleaseEvent(event)

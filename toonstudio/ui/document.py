@@ -1,0 +1,127 @@
+"""The open project: the current immutable snapshot, its file, its undo stack and dirty state."""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from PySide6.QtCore import QObject, Signal
+from PySide6.QtGui import QUndoStack
+
+from toonstudio.io.project import Project, load_project, save_project
+from toonstudio.ui.commands import ProjectCommand
+from toonstudio.ui.project_files import portable_copy
+
+
+def same_project(a: Project | None, b: Project | None) -> bool:
+    """Equal as files (the dataclass equality ignores `extra`, where strokes and settings live)."""
+    if a is None or b is None:
+        return a is b
+    return a.folder == b.folder and a.to_dict() == b.to_dict()
+
+
+def snapshot_key(project: Project) -> str:
+    """A key that changes whenever the pipeline's input does: the document plus each image's
+    identity on disk (a drawing edited outside toonstudio gets a new key)."""
+    stats = []
+    for i in range(len(project.views)):
+        try:
+            st = project.image_path(i).stat()
+            stats.append([st.st_mtime_ns, st.st_size])
+        except OSError:
+            stats.append(None)
+    return json.dumps([str(project.folder), project.to_dict(), stats], sort_keys=True, default=str)
+
+
+class Document(QObject):
+    #: the new Project (or None)
+    changed = Signal(object)
+    #: dirty (True when there are unsaved changes)
+    dirtyChanged = Signal(bool)
+    #: the file path, or None for an untitled project
+    pathChanged = Signal(object)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.undo_stack = QUndoStack(self)
+        self.project: Project | None = None
+        self.path: Path | None = None
+        self._unsaved_new = False
+        self.undo_stack.cleanChanged.connect(self._clean_changed)
+
+    def _clean_changed(self, clean: bool) -> None:
+        # computed from `clean`: the stack may be on its way out when it says so
+        self.dirtyChanged.emit(self.project is not None and (self._unsaved_new or not clean))
+
+    @property
+    def dirty(self) -> bool:
+        return self.project is not None and (self._unsaved_new or not self.undo_stack.isClean())
+
+    # ---- edits -----------------------------------------------------------------------------
+    def edit(self, after: Project, text: str, merge_key=None) -> bool:
+        """Push an undoable change to `after`. Returns False (and does nothing) for a no-op."""
+        if self.project is None or same_project(after, self.project):
+            return False
+        self.undo_stack.push(ProjectCommand(self, self.project, after, text, merge_key))
+        return True
+
+    def apply(self, project: Project) -> None:
+        """Replace the snapshot (commands call this). Emits `changed`."""
+        self.project = project
+        self.changed.emit(project)
+
+    # ---- files -----------------------------------------------------------------------------
+    def reset(self, project: Project | None, path: Path | None, dirty: bool = False) -> None:
+        """A newly opened, created or restored project: a fresh undo history."""
+        was = self.dirty
+        self.undo_stack.clear()
+        self.path = Path(path) if path else None
+        self._unsaved_new = bool(dirty)
+        self.apply(project)
+        self.pathChanged.emit(self.path)
+        if was != self.dirty:
+            self.dirtyChanged.emit(self.dirty)
+
+    def open(self, path) -> Project:
+        """Load a project file (raises ProjectError, leaving the current project as it is)."""
+        project = load_project(path)
+        self.reset(project, Path(path).resolve())
+        return project
+
+    def save(self, path=None) -> Path:
+        """Save atomically (to `path` for Save As). Drawings outside the project's folder are copied
+        into it first, so the folder is portable; the snapshot and its undo history are then
+        rebased onto the copies (not an undo step)."""
+        target = Path(path).resolve() if path else self.path
+        if target is None:
+            raise ValueError("save: the project has no file yet; use Save As")
+        project = portable_copy(self.project, target)
+        save_project(project, target)
+        if not same_project(project, self.project):
+            # Same content, new folder/paths: swap it into the history so undo stays coherent.
+            self._rebase(self.project, project)
+        self.path = target
+        self._unsaved_new = False
+        self.undo_stack.setClean()
+        self.pathChanged.emit(self.path)
+        self.dirtyChanged.emit(self.dirty)
+        return target
+
+    def _rebase(self, old: Project, new: Project) -> None:
+        """After Save As moved the drawings, point every snapshot in the history at the copies."""
+        mapping = {str(old.image_path(i)): (new.views[i].image) for i in range(len(old.views))}
+
+        def moved(p: Project) -> Project:
+            views = []
+            for i, v in enumerate(p.views):
+                key = str(p.image_path(i))
+                views.append(replace(v, image=mapping[key]) if key in mapping else
+                             replace(v, image=str(p.image_path(i))))
+            return replace(p, views=tuple(views), folder=new.folder)
+
+        for i in range(self.undo_stack.count()):
+            cmd = self.undo_stack.command(i)
+            if isinstance(cmd, ProjectCommand):
+                cmd.before, cmd.after = moved(cmd.before), moved(cmd.after)
+        self.project = new
+        self.changed.emit(new)

@@ -1,0 +1,1257 @@
+"""The main window: canvas, panels, menus, and the wiring of edits -> rebuild -> render.
+
+Data flow. Every edit goes through `Document.edit` (an undo command) and ends in
+`_project_changed`, which updates the widgets at once and schedules a rebuild (debounced). The
+rebuild runs `pipeline.run` on the snapshot in `RebuildWorker`; its result is shown only if it is
+still the newest, and it is cached by snapshot, so undo brings back the previous model itself.
+Renders go to `RenderService`, the one thread with a GL context. The GUI thread only paints.
+"""
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QSettings, QSize, Qt, QTimer, Signal
+from PySide6.QtGui import QAction, QActionGroup, QCloseEvent, QImage, QKeySequence, QTransform
+from PySide6.QtWidgets import (QDockWidget, QFileDialog, QLabel, QMainWindow, QMenu, QMessageBox,
+                               QProgressBar, QVBoxLayout, QWidget)
+
+from toonstudio import pipeline
+from toonstudio.core.images import load_image
+from toonstudio.io.project import Project, ProjectError
+from toonstudio.render.model_views import camera_for
+from toonstudio.ui import strokes as stroke_data
+from toonstudio.ui.autosave import Autosave, find_recoveries
+from toonstudio.ui.canvas import Canvas, CanvasStroke
+from toonstudio.ui.document import Document, snapshot_key
+from toonstudio.ui.panels import CalibrationPanel, ViewBar, nearest_angle, snap
+from toonstudio.ui.render_jobs import (OrbitRender, ViewRender, available_modes, tinted_mask,
+                                       to_qimage)
+from toonstudio.ui.render_service import RenderService
+from toonstudio.ui.strokes_panel import StrokesPanel
+from toonstudio.ui.widgets import OrbitPreview
+from toonstudio.ui.worker import RebuildWorker, describe_error
+
+DEBOUNCE_MS = 150
+CACHE_SIZE = 12
+MAX_RECENT = 8
+IMAGE_FILTER = "Drawings (*.png *.jpg *.jpeg *.tif *.tiff *.bmp *.psd *.ora)"
+PROJECT_FILTER = "toonstudio projects (*.json)"
+
+#: rough share of the whole rebuild each pipeline stage takes, for the progress bar
+STAGES = {"silhouettes": (0, 10), "visual hull": (10, 18), "sections": (18, 35), "parts": (35, 85),
+          "report": (85, 100)}
+
+
+def project_settings(project: Project):
+    """The project's reconstruction settings (raises ValueError naming the bad field)."""
+    s = getattr(type(project), "settings", None)
+    if s is not None:
+        return project.settings
+    return pipeline.settings_of(project)  # pragma: no cover - older pipeline API
+
+
+def with_setting(project: Project, name: str, value) -> Project:
+    extra = dict(project.extra)
+    settings = dict(extra.get("settings") or {})
+    settings[name] = value
+    extra["settings"] = settings
+    return replace(project, extra=extra)
+
+
+class MainWindow(QMainWindow):
+    #: a rebuild's result is now on screen (the Reconstruction)
+    resultShown = Signal(object)
+    #: a rebuild failed; the message
+    rebuildFailed = Signal(str)
+    #: the canvas got a fresh render (RenderedView)
+    canvasRendered = Signal(object)
+    #: an export finished (the path)
+    exported = Signal(object)
+
+    def __init__(self, settings: QSettings, data_dir: Path, autosave: bool = True,
+                 remember_geometry: bool = True):
+        super().__init__()
+        self.setObjectName("mainWindow")
+        self.settings = settings
+        self.data_dir = Path(data_dir)
+        self.setAcceptDrops(True)
+        self.doc = Document(self)
+        self.worker = RebuildWorker(self)
+        self.renderer = RenderService(self)
+        self.result: pipeline.Reconstruction | None = None
+        self.error: str | None = None
+        self._result_key: str | None = None
+        self._cache: OrderedDict[str, pipeline.Reconstruction] = OrderedDict()
+        self._jobs: dict[int, str] = {}
+        self._tickets: dict[str, int] = {}
+        self._drawings: dict[tuple, QImage] = {}
+        self._silhouette_images: dict[tuple, QImage] = {}
+        self.current_view = 0
+        self.showing_model = False
+        self.model_angle = 0.0
+        self.mode = available_modes()[0]
+        self.show_silhouette = False
+        self.show_contours = True
+        self.overlay = (False, 0.35)
+        self.hidden_strokes: set[str] = set()
+        self.selected_strokes: set[str] = set()
+        self.pending_curve: list[dict] = []
+        self.reference_height: float | None = None
+        self.error_dialog: QMessageBox | None = None
+        self.recovery_prompt: QMessageBox | None = None
+        self._close_confirmed = False
+        self._remember_geometry = remember_geometry
+        self._last_canvas: object = None
+
+        self._debounce = QTimer(self)
+        self._debounce.setSingleShot(True)
+        self._debounce.timeout.connect(self._start_rebuild)
+
+        self._build_widgets()
+        self._build_actions()
+        self._connect()
+        self.autosave = Autosave(self.doc, self.data_dir) if autosave else None
+        self.worker.start()
+        self.renderer.start()
+        self._restore_geometry()
+        self._update_title()
+        self._project_changed(None)
+
+    # ---- construction ----------------------------------------------------------------------
+    def _build_widgets(self) -> None:
+        self.canvas = Canvas()
+        self.viewbar = ViewBar(available_modes())
+        central = QWidget()
+        lay = QVBoxLayout(central)
+        lay.setContentsMargins(0, 0, 0, 0)
+        lay.setSpacing(0)
+        lay.addWidget(self.viewbar)
+        lay.addWidget(self.canvas, 1)
+        self.setCentralWidget(central)
+
+        self.calibration = CalibrationPanel()
+        self.orbit = OrbitPreview()
+        self.strokes_panel = StrokesPanel()
+        for title, name, widget, area in (
+                ("View", "calibrationDock", self.calibration, Qt.DockWidgetArea.LeftDockWidgetArea),
+                ("Model", "orbitDock", self.orbit, Qt.DockWidgetArea.RightDockWidgetArea),
+                ("Strokes", "strokesDock", self.strokes_panel, Qt.DockWidgetArea.RightDockWidgetArea)):
+            dock = QDockWidget(title, self)
+            dock.setObjectName(name)
+            dock.setWidget(widget)
+            dock.setFeatures(QDockWidget.DockWidgetFeature.DockWidgetMovable |
+                             QDockWidget.DockWidgetFeature.DockWidgetFloatable)
+            self.addDockWidget(area, dock)
+
+        self.stage_label = QLabel("")
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 100)
+        self.progress.setMaximumWidth(160)
+        self.progress.setTextVisible(False)
+        self.progress.hide()
+        self.error_label = QLabel("")
+        self.error_label.setObjectName("errorLabel")
+        self.error_label.setStyleSheet("color: #d33;")
+        self.error_label.setWordWrap(False)
+        sb = self.statusBar()        # messages on the left; rebuild state on the right, always shown
+        sb.addPermanentWidget(self.error_label, 1)
+        sb.addPermanentWidget(self.stage_label)
+        sb.addPermanentWidget(self.progress)
+
+    def _action(self, text, slot, shortcut=None, tip=None, checkable=False, name=None) -> QAction:
+        a = QAction(text, self)
+        if shortcut is not None:
+            if isinstance(shortcut, (list, tuple)):
+                a.setShortcuts([QKeySequence(s) for s in shortcut])
+            else:
+                a.setShortcut(QKeySequence(shortcut))
+        if tip:
+            a.setToolTip(tip)
+            a.setStatusTip(tip)
+        a.setCheckable(checkable)
+        if name:
+            a.setObjectName(name)
+        if slot is not None:
+            (a.toggled if checkable else a.triggered).connect(slot)
+        self.addAction(a)         # shortcuts work even when the menu bar is hidden
+        return a
+
+    def _build_actions(self) -> None:
+        K = QKeySequence.StandardKey
+        mb = self.menuBar()
+        f = mb.addMenu("&File")
+        self.act_new = self._action("&New from Drawings…", self.new_from_drawings_dialog, K.New,
+                                    "Start a project from one drawing per view")
+        self.act_sheet = self._action("New from Model &Sheet…", self.new_from_sheet_dialog, None,
+                                      "Cut one model-sheet image into views")
+        self.act_open = self._action("&Open…", self.open_dialog, K.Open, "Open a project file")
+        self.recent_menu = QMenu("Open &Recent", self)
+        self.act_save = self._action("&Save", self.save, K.Save, "Save the project")
+        self.act_save_as = self._action("Save &As…", self.save_as_dialog, K.SaveAs,
+                                        "Save under a new name; the drawings are copied beside it")
+        self.act_add = self._action("&Add Drawing…", self.add_drawing_dialog, None, "Add a view from a drawing")
+        self.act_replace = self._action("Re&place Drawing…", self.replace_drawing_dialog, None,
+                                        "Use another drawing for the current view")
+        self.act_remove = self._action("Remove View", self.remove_view, None, "Remove the current view")
+        self.act_export = self._action("&Export…", self.export_dialog, "Ctrl+E",
+                                       "GLB, OBJ, SVG, PNG, turntable or contact sheet")
+        self.act_quit = self._action("&Quit", self.close, K.Quit)
+        for a in (self.act_new, self.act_sheet, self.act_open):
+            f.addAction(a)
+        f.addMenu(self.recent_menu)
+        for a in (None, self.act_save, self.act_save_as, None, self.act_add, self.act_replace,
+                  self.act_remove, None, self.act_export, None, self.act_quit):
+            f.addSeparator() if a is None else f.addAction(a)
+
+        e = mb.addMenu("&Edit")
+        self.act_undo = self.doc.undo_stack.createUndoAction(self, "&Undo")
+        self.act_undo.setShortcut(QKeySequence(K.Undo))
+        self.act_redo = self.doc.undo_stack.createRedoAction(self, "&Redo")
+        self.act_redo.setShortcuts([QKeySequence("Ctrl+Shift+Z"), QKeySequence("Ctrl+Y")])
+        self.addAction(self.act_undo)
+        self.addAction(self.act_redo)
+        self.act_delete = self._action("&Delete Stroke", self.delete_selected_strokes, K.Delete,
+                                       "Delete the selected strokes")
+        for a in (self.act_undo, self.act_redo, None, self.act_delete):
+            e.addSeparator() if a is None else e.addAction(a)
+
+        v = mb.addMenu("&View")
+        self.act_fit = self._action("&Fit to Window", self.canvas.fit, "F", "Show the whole image")
+        self.act_zoom_in = self._action("Zoom &In", lambda: self._zoom(1.25), K.ZoomIn)
+        self.act_zoom_out = self._action("Zoom &Out", lambda: self._zoom(0.8), K.ZoomOut)
+        self.act_model = self._action("&Model View", self.show_model_view, "0", "The reprojected model")
+        self.act_prev = self._action("Previous Angle", lambda: self.step_angle(-1), "Left",
+                                     "Turn the reprojected view back (Shift: previous input view)")
+        self.act_next = self._action("Next Angle", lambda: self.step_angle(1), "Right",
+                                     "Turn the reprojected view on (Shift: next input view)")
+        self.act_prev_view = self._action("Previous Input Angle", lambda: self.jump_angle(-1), "Shift+Left")
+        self.act_next_view = self._action("Next Input Angle", lambda: self.jump_angle(1), "Shift+Right")
+        for a in (self.act_fit, self.act_zoom_in, self.act_zoom_out, None, self.act_model,
+                  self.act_prev, self.act_next, self.act_prev_view, self.act_next_view):
+            v.addSeparator() if a is None else v.addAction(a)
+        self.views_menu = v.addMenu("Input &Views")
+        self.view_actions = []
+        for i in range(8):
+            a = self._action(f"View {i + 1}", lambda _=False, k=i: self.show_input_view(k), str(i + 1))
+            self.views_menu.addAction(a)
+            self.view_actions.append(a)
+
+        t = mb.addMenu("&Tools")
+        self.tool_group = QActionGroup(self)
+        self.tool_actions = {}
+        for tool, text, key, tip in (
+                ("calibrate", "&Calibrate", "V", "Drag the axis, the baseline and the height handle"),
+                ("contour", "C&ontour Stroke", "C", "Draw where the outline should be; the nearest contour follows"),
+                ("curve", "Multiview C&urve", "U", "Draw one curve in two or more views, then press Enter"),
+                ("point", "&Point Stroke", "P", "Drag a surface point from where it is to where it should be")):
+            a = self._action(text, None, key, tip, checkable=True, name=f"tool_{tool}")
+            a.triggered.connect(lambda _=False, name=tool: self.set_tool(name))
+            self.tool_group.addAction(a)
+            t.addAction(a)
+            self.tool_actions[tool] = a
+        self.tool_actions["calibrate"].setChecked(True)
+        t.addSeparator()
+        self.act_finish_curve = self._action("&Finish Curve", self.finish_curve, ["Return", "Enter"],
+                                             "Make the multiview curve from its drawings")
+        self.act_cancel = self._action("Cancel Stroke", self.cancel_stroke, "Escape")
+        for a in (self.act_finish_curve, self.act_cancel):      # Enter in a spin box stays the spin box's
+            self.removeAction(a)
+            self.canvas.addAction(a)
+            a.setShortcutContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
+        t.addAction(self.act_finish_curve)
+        t.addAction(self.act_cancel)
+        tb = self.addToolBar("Tools")
+        tb.setObjectName("toolsToolbar")
+        for a in self.tool_actions.values():
+            tb.addAction(a)
+
+        h = mb.addMenu("&Help")
+        self.act_sample = self._action("Open &Sample Project", self.open_sample, None,
+                                       "Open the bundled turn-around of Bruno the bear")
+        self.act_about = self._action("&About toonstudio", self.about)
+        h.addAction(self.act_sample)
+        h.addAction(self.act_about)
+        self._refresh_recent_menu()
+
+    def _connect(self) -> None:
+        self.doc.changed.connect(self._project_changed)
+        self.doc.dirtyChanged.connect(self._update_title)
+        self.doc.pathChanged.connect(self._update_title)
+        self.worker.progressed.connect(self._rebuild_progress)
+        self.worker.succeeded.connect(self._rebuild_done)
+        self.worker.failed.connect(self._rebuild_failed)
+        self.worker.cancelled.connect(self._rebuild_cancelled)
+        self.renderer.done.connect(self._render_done)
+        self.renderer.failed.connect(self._render_failed)
+        self.canvas.handleDragged.connect(self._handle_dragged)
+        self.canvas.strokeDrawn.connect(self._stroke_drawn)
+        self.viewbar.tabChosen.connect(self._tab_chosen)
+        self.viewbar.angleChosen.connect(self.set_model_angle)
+        self.viewbar.modeChosen.connect(self.set_mode)
+        self.viewbar.overlayChanged.connect(self._overlay_changed)
+        self.calibration.fieldEdited.connect(self._field_edited)
+        self.calibration.gapEdited.connect(self._gap_edited)
+        self.calibration.silhouetteToggled.connect(self._silhouette_toggled)
+        self.calibration.contoursToggled.connect(self._contours_toggled)
+        self.calibration.dial.angleDragged.connect(
+            lambda a, serial: self._edit_view(self.current_view, "angle_deg", a, ("dial", self.current_view, serial)))
+        self.orbit.orbitChanged.connect(lambda *_: self._request_orbit())
+        self.strokes_panel.enabledToggled.connect(self._stroke_enabled)
+        self.strokes_panel.visibilityToggled.connect(self._stroke_visibility)
+        self.strokes_panel.deleteRequested.connect(self.delete_strokes)
+        self.strokes_panel.selectionChangedIds.connect(self._stroke_selection)
+        self.strokes_panel.activated.connect(self._stroke_activated)
+
+    # ---- title, geometry, recent files -----------------------------------------------------
+    def _update_title(self, *_unused) -> None:
+        p = self.doc.project
+        name = "no project" if p is None else (self.doc.path.name if self.doc.path else f"{p.name} (unsaved)")
+        self.setWindowTitle(f"{name}[*] — toonstudio")
+        self.setWindowModified(self.doc.dirty)
+        has = p is not None
+        for a in (self.act_save, self.act_save_as, self.act_add, self.act_replace, self.act_remove, self.act_export):
+            a.setEnabled(has)
+
+    def _restore_geometry(self) -> None:
+        geometry = self.settings.value("window/geometry") if self._remember_geometry else None
+        if geometry is not None:
+            self.restoreGeometry(geometry)
+        else:
+            self.resize(1280, 820)
+        state = self.settings.value("window/state") if self._remember_geometry else None
+        if state is not None:
+            self.restoreState(state)
+
+    def _save_geometry(self) -> None:
+        if not self._remember_geometry:
+            return
+        self.settings.setValue("window/geometry", self.saveGeometry())
+        self.settings.setValue("window/state", self.saveState())
+        self.settings.sync()
+
+    def recent_files(self) -> list[str]:
+        value = self.settings.value("recent", [])
+        if isinstance(value, str):
+            value = [value]
+        return [str(v) for v in (value or [])]
+
+    def _add_recent(self, path: Path) -> None:
+        items = [str(path)] + [p for p in self.recent_files() if p != str(path)]
+        self.settings.setValue("recent", items[:MAX_RECENT])
+        self._refresh_recent_menu()
+
+    def _refresh_recent_menu(self) -> None:
+        self.recent_menu.clear()
+        items = self.recent_files()
+        for i, p in enumerate(items):
+            a = self.recent_menu.addAction(f"&{i + 1} {p}")
+            a.triggered.connect(lambda _=False, path=p: self._confirm_discard(lambda: self.open_project(path)))
+        self.recent_menu.setEnabled(bool(items))
+
+    # ---- messages --------------------------------------------------------------------------
+    def show_error(self, title: str, text: str) -> QMessageBox:
+        """A non-blocking error dialog (window-modal); kept in `error_dialog`."""
+        box = QMessageBox(QMessageBox.Icon.Critical, title, text, QMessageBox.StandardButton.Ok, self)
+        box.setObjectName("errorDialog")
+        box.setWindowModality(Qt.WindowModality.WindowModal)
+        box.open()
+        self.error_dialog = box
+        return box
+
+    def _status(self, text: str, timeout: int = 5000) -> None:
+        self.statusBar().showMessage(text, timeout)
+
+    def _confirm_discard(self, then) -> None:
+        """Run `then` once unsaved changes are saved or discarded (asks first when dirty)."""
+        if not self.doc.dirty:
+            then()
+            return
+        box = QMessageBox(QMessageBox.Icon.Question, "Unsaved changes",
+                          f"Save the changes to {self.doc.path.name if self.doc.path else 'the project'}?",
+                          QMessageBox.StandardButton.Save | QMessageBox.StandardButton.Discard |
+                          QMessageBox.StandardButton.Cancel, self)
+        box.setObjectName("unsavedDialog")
+        box.setWindowModality(Qt.WindowModality.WindowModal)
+
+        def done(button) -> None:
+            role = box.standardButton(button)
+            if role == QMessageBox.StandardButton.Save:
+                if self.doc.path is None:
+                    self.save_as_dialog(after=then)
+                elif self.save():
+                    then()
+            elif role == QMessageBox.StandardButton.Discard:
+                then()
+
+        box.buttonClicked.connect(done)
+        box.open()
+        self.unsaved_prompt = box
+
+    # ---- files -----------------------------------------------------------------------------
+    def _file_dialog(self, title: str, accept_save: bool, name_filter: str, on_file, many: bool = False,
+                     directory: str | None = None) -> QFileDialog:
+        dlg = QFileDialog(self, title, directory or str(self.doc.project.folder if self.doc.project else Path.home()))
+        dlg.setObjectName("fileDialog")
+        dlg.setOption(QFileDialog.Option.DontUseNativeDialog, os.environ.get("QT_QPA_PLATFORM") == "offscreen")
+        dlg.setNameFilter(name_filter)
+        if accept_save:
+            dlg.setAcceptMode(QFileDialog.AcceptMode.AcceptSave)
+            dlg.setDefaultSuffix("json")
+        else:
+            dlg.setFileMode(QFileDialog.FileMode.ExistingFiles if many else QFileDialog.FileMode.ExistingFile)
+        if many:
+            dlg.filesSelected.connect(on_file)
+        else:
+            dlg.fileSelected.connect(on_file)
+        dlg.open()
+        self.file_dialog = dlg
+        return dlg
+
+    def open_dialog(self) -> None:
+        self._confirm_discard(lambda: self._file_dialog("Open project", False, PROJECT_FILTER, self.open_project))
+
+    def open_sample(self) -> None:
+        from toonstudio.resources import sample_project
+        self._confirm_discard(lambda: self.open_project(sample_project()))
+
+    def open_project(self, path) -> bool:
+        """Open a project file. On error: a dialog, and the current project stays as it was."""
+        try:
+            self.doc.open(path)
+        except (ProjectError, OSError, ValueError) as exc:
+            self.show_error("Cannot open project", str(exc))
+            return False
+        self._new_session_state()
+        self._add_recent(Path(path).resolve())
+        self._status(f"Opened {path}")
+        return True
+
+    def _new_session_state(self) -> None:
+        self.reference_height = None
+        self.hidden_strokes.clear()
+        self.selected_strokes.clear()
+        self.pending_curve = []
+        self.current_view = 0
+        self.showing_model = False
+        self.viewbar.set_tab(0)
+        self.canvas.fit()
+        self._project_changed(self.doc.project)
+
+    def save(self) -> bool:
+        if self.doc.project is None:
+            return False
+        if self.doc.path is None:
+            self.save_as_dialog()
+            return False
+        return self.save_to(self.doc.path)
+
+    def save_as_dialog(self, *_checked, after=None) -> None:
+        def chosen(path: str) -> None:
+            if self.save_to(path) and after is not None:
+                after()
+        start = str(self.doc.path.parent if self.doc.path else Path.home())
+        self._file_dialog("Save project as", True, PROJECT_FILTER, chosen, directory=start)
+
+    def save_to(self, path) -> bool:
+        """Save (atomically) to `path`; drawings outside its folder are copied in."""
+        before = self.doc.project
+        old_key = self._result_key
+        try:
+            target = self.doc.save(path)
+        except (OSError, ValueError) as exc:
+            self.show_error("Cannot save", str(exc))
+            return False
+        if self.result is not None and old_key == snapshot_key(before) and self.doc.project is not before:
+            # the same drawings, copied: the current model is this snapshot's model too
+            self._remember(snapshot_key(self.doc.project), self.result)
+            self._result_key = snapshot_key(self.doc.project)
+            self._schedule_rebuild()        # finds the model in place: the queued rebuild is dropped
+        if self.autosave is not None:
+            self.autosave.discard()
+        self._add_recent(target)
+        self._status(f"Saved {target}")
+        return True
+
+    def new_from_drawings_dialog(self) -> None:
+        self._confirm_discard(lambda: self._file_dialog("Drawings, one per view", False, IMAGE_FILTER,
+                                                        self.new_from_drawings, many=True))
+
+    def new_from_drawings(self, paths) -> bool:
+        from toonstudio.ui.project_files import project_from_drawings
+        try:
+            project = project_from_drawings(paths)
+        except (OSError, ValueError) as exc:
+            self.show_error("Cannot use these drawings", describe_error(exc))
+            return False
+        self.doc.reset(project, None, dirty=True)
+        self._new_session_state()
+        self._status(f"New project from {len(paths)} drawings: calibrate each view")
+        return True
+
+    def new_from_sheet_dialog(self) -> None:
+        self._confirm_discard(lambda: self._file_dialog("Model sheet", False, IMAGE_FILTER, self.cut_sheet))
+
+    def cut_sheet(self, path) -> None:
+        from toonstudio.ui.sheet_cut import SheetCutDialog
+        try:
+            image = load_image(path)
+        except (OSError, ValueError) as exc:
+            self.show_error("Cannot read the model sheet", describe_error(exc))
+            return
+        dlg = SheetCutDialog(Path(path), to_qimage(_rgb(image)), self)
+        dlg.cropsChosen.connect(lambda rects: self.new_from_sheet(path, rects))
+        dlg.open()
+        self.sheet_dialog = dlg
+
+    def new_from_sheet(self, sheet_path, rects) -> bool:
+        from toonstudio.ui.project_files import crop_sheet, project_from_drawings, staging_folder
+        try:
+            out = staging_folder(self.data_dir / "sheets")
+            crops = crop_sheet(sheet_path, rects, out / "views")
+            project = replace(project_from_drawings(crops, name=Path(sheet_path).stem), folder=out)
+            project = replace(project, views=tuple(replace(v, image=f"views/{Path(v.image).name}")
+                                                   for v in project.views))
+        except (OSError, ValueError) as exc:
+            self.show_error("Cannot cut the model sheet", describe_error(exc))
+            return False
+        self.doc.reset(project, None, dirty=True)
+        self._new_session_state()
+        self._status(f"{len(crops)} views cut from {Path(sheet_path).name}: calibrate each view")
+        return True
+
+    def add_drawing_dialog(self) -> None:
+        self._file_dialog("Add drawings", False, IMAGE_FILTER, self.add_drawings, many=True)
+
+    def _check_drawing(self, path) -> bool:
+        try:
+            load_image(path)
+        except (OSError, ValueError) as exc:
+            self.show_error("Cannot read the drawing", describe_error(exc))
+            return False
+        return True
+
+    def add_drawings(self, paths) -> bool:
+        """Add one view per drawing. A drawing that cannot be read shows an error; nothing changes."""
+        from toonstudio.ui.project_files import free_angle, guess_view
+        p = self.doc.project
+        if p is None:
+            return self.new_from_drawings(paths)
+        views = list(p.views)
+        for path in paths:
+            try:
+                image = load_image(path)
+            except (OSError, ValueError) as exc:
+                self.show_error("Cannot read the drawing", describe_error(exc))
+                return False
+            views.append(guess_view(str(Path(path).resolve()), image, free_angle(v.angle_deg for v in views)))
+        self.doc.edit(replace(p, views=tuple(views)), f"Add {len(paths)} view(s)")
+        self.show_input_view(len(views) - 1)
+        return True
+
+    def replace_drawing_dialog(self) -> None:
+        self._file_dialog("Replace drawing", False, IMAGE_FILTER, self.replace_drawing)
+
+    def replace_drawing(self, path) -> bool:
+        p = self.doc.project
+        if p is None or not self._check_drawing(path):
+            return False
+        self.doc.edit(p.with_view(self.current_view, image=str(Path(path).resolve())),
+                      f"Replace drawing of view {self.current_view + 1}")
+        return True
+
+    def remove_view(self) -> None:
+        p = self.doc.project
+        if p is None or len(p.views) <= 1:
+            return
+        views = list(p.views)
+        del views[self.current_view]
+        strokes = [s for s in stroke_data.get_strokes(p)
+                   if all(d.get("frame_of_view", 0) != self.current_view for d in stroke_data.drawings_of(s))]
+        self.current_view = min(self.current_view, len(views) - 1)
+        self.doc.edit(stroke_data.with_strokes(replace(p, views=tuple(views)), strokes),
+                      "Remove view")
+
+    # ---- recovery --------------------------------------------------------------------------
+    def offer_recovery(self) -> QMessageBox | None:
+        """If a crashed session left a recovery file, ask whether to restore it (non-blocking)."""
+        found = find_recoveries(self.data_dir)
+        if not found:
+            return None
+        rec = found[0]
+        box = QMessageBox(QMessageBox.Icon.Question, "Restore unsaved work?",
+                          f"toonstudio did not close properly last time.\nRestore {rec.title}?",
+                          QMessageBox.StandardButton.NoButton, self)
+        box.setObjectName("recoveryDialog")
+        restore = box.addButton("Restore", QMessageBox.ButtonRole.AcceptRole)
+        box.addButton("Discard", QMessageBox.ButtonRole.DestructiveRole)
+        box.addButton("Not now", QMessageBox.ButtonRole.RejectRole)
+        box.setWindowModality(Qt.WindowModality.WindowModal)
+
+        def done(button) -> None:
+            if button is restore:
+                self.doc.reset(rec.project, rec.original, dirty=True)
+                self._new_session_state()
+                self._status("Restored the autosaved project: save it to keep it")
+                rec.file.unlink(missing_ok=True)
+            elif box.buttonRole(button) == QMessageBox.ButtonRole.DestructiveRole:
+                rec.file.unlink(missing_ok=True)
+
+        box.buttonClicked.connect(done)
+        box.open()
+        self.recovery_prompt = box
+        self.recovery = rec
+        return box
+
+    # ---- drag and drop ---------------------------------------------------------------------
+    def dragEnterEvent(self, event) -> None:  # noqa: N802
+        from toonstudio.ui.project_files import is_drawing
+        paths = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
+        if paths and all(is_drawing(p) or p.lower().endswith(".json") for p in paths):
+            event.acceptProposedAction()
+
+    def dropEvent(self, event) -> None:  # noqa: N802
+        paths = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
+        event.acceptProposedAction()
+        self.open_paths(paths)
+
+    def open_paths(self, paths) -> None:
+        """What a drop does: a .json opens, one image is a model sheet to cut, several are views."""
+        if not paths:
+            return
+        if len(paths) == 1 and paths[0].lower().endswith(".json"):
+            self._confirm_discard(lambda: self.open_project(paths[0]))
+        elif len(paths) == 1:
+            self._confirm_discard(lambda: self.cut_sheet(paths[0]))
+        else:
+            self._confirm_discard(lambda: self.new_from_drawings(paths))
+
+    # ---- project -> widgets ----------------------------------------------------------------
+    def _project_changed(self, project: Project | None) -> None:
+        n = 0 if project is None else len(project.views)
+        if project is not None:
+            self.current_view = min(self.current_view, n - 1)
+        self.viewbar.set_views(project.views if project else [])
+        self.viewbar.set_tab(n if self.showing_model else self.current_view)
+        for i, a in enumerate(self.view_actions):
+            a.setEnabled(i < n)
+        self._refresh_calibration()
+        self._refresh_strokes()
+        self._refresh_canvas()
+        self._update_title()
+        if project is None:
+            self.canvas.set_message("Open a project (Ctrl+O), drop drawings here, or open the sample "
+                                    "from the Help menu.")
+            return
+        self._schedule_rebuild()
+
+    def _gap(self) -> float:
+        try:
+            return project_settings(self.doc.project).gap_px
+        except (ValueError, AttributeError):
+            return 2.0
+
+    def _refresh_calibration(self) -> None:
+        p = self.doc.project
+        view = p.views[self.current_view] if p is not None else None
+        self.calibration.show_view(self.current_view, view, self._gap() if p else 2.0)
+        self.calibration.dial.set_state([v.angle_deg for v in p.views] if p else [], self.current_view,
+                                        self.model_angle if self.showing_model else None)
+
+    def _refresh_strokes(self) -> None:
+        strokes = stroke_data.get_strokes(self.doc.project)
+        self.strokes_panel.set_strokes(strokes, self.hidden_strokes, self.result.report if self.result else None)
+
+    def canvas_frame(self) -> tuple[int, float]:
+        """(frame_of_view, angle) of what the canvas shows: strokes drawn now get these."""
+        p = self.doc.project
+        if self.showing_model or p is None:
+            return 0, self.model_angle
+        return self.current_view, p.views[self.current_view].angle_deg
+
+    def _drawing(self, index: int) -> QImage | None:
+        p = self.doc.project
+        path = p.image_path(index)
+        try:
+            st = path.stat()
+        except OSError:
+            return None
+        key = (str(path), st.st_mtime_ns, st.st_size)
+        if key not in self._drawings:
+            try:
+                self._drawings[key] = to_qimage(_rgb(load_image(path)))
+            except (OSError, ValueError):
+                return None
+            if len(self._drawings) > 24:
+                self._drawings.pop(next(iter(self._drawings)))
+        return self._drawings[key]
+
+    def _refresh_canvas(self) -> None:
+        p = self.doc.project
+        c = self.canvas
+        if p is None:
+            c.set_picture(None)
+            c.set_calibration(None)
+            c.set_contours([])
+            c.set_strokes([])
+            c.set_overlay(None)
+            c.set_silhouette(None)
+            return
+        model = self.result.model if self.result else None
+        if self.showing_model:
+            c.set_calibration(None)
+            c.set_silhouette(None)
+            v0 = model.views[0] if model else None
+            if v0 is not None:
+                c.set_frame(v0.width, v0.height)
+            if self._last_canvas is not None and getattr(self._last_canvas, "model", None) is model \
+                    and self._last_canvas.camera.angle_deg == self.model_angle and self._last_canvas.mode == self.mode:
+                c.set_picture(self._last_canvas.image)
+            self._refresh_overlay()
+            c.set_message("" if model else (self.error or "Building the model…"))
+        else:
+            i = self.current_view
+            v = p.views[i]
+            image = self._drawing(i)
+            c.set_picture(image)
+            c.set_overlay(None)
+            c.set_message("" if image is not None else f"Cannot show {v.image}")
+            height = None
+            if self.reference_height:
+                height = v.baseline_y - v.scale * self.reference_height
+            c.set_calibration(v.axis_x, v.baseline_y, height)
+            c.set_silhouette(self._silhouette_layer(i) if self.show_silhouette else None)
+        c.set_strokes(self._canvas_strokes())
+        self._request_canvas()
+
+    def _silhouette_layer(self, i: int) -> QImage | None:
+        r = self.result
+        if r is None or i >= len(r.silhouettes) or r.model.views[i].image != self.doc.project.views[i].image:
+            return None
+        key = (id(r), i)
+        if key not in self._silhouette_images:
+            self._silhouette_images = {k: v for k, v in self._silhouette_images.items() if k[0] == id(r)}
+            self._silhouette_images[key] = tinted_mask(r.silhouettes[i])
+        return self._silhouette_images[key]
+
+    def _refresh_overlay(self) -> None:
+        model = self.result.model if self.result else None
+        on, opacity = self.overlay
+        if not (self.showing_model and on and model is not None):
+            self.canvas.set_overlay(None)
+            return
+        j, _ = nearest_angle(self.model_angle, [v.frame.angle_deg for v in model.views])
+        if j < 0 or j >= len(self.doc.project.views):
+            self.canvas.set_overlay(None)
+            return
+        image = self._drawing(j)
+        f0, fj = model.views[0].frame, model.views[j].frame
+        k = f0.scale / fj.scale       # view j's pixels -> view 0's frame (the model view's frame)
+        self.canvas.set_overlay(image, QTransform(k, 0, 0, k, f0.axis_x - k * fj.axis_x,
+                                                  f0.baseline_y - k * fj.baseline_y), opacity)
+
+    def _canvas_strokes(self) -> list[CanvasStroke]:
+        frame, angle = self.canvas_frame()
+        out = []
+        for s in stroke_data.get_strokes(self.doc.project):
+            sid = str(s.get("id"))
+            if sid in self.hidden_strokes:
+                continue
+            for d in stroke_data.drawings_of(s):
+                if d.get("frame_of_view", 0) == frame and stroke_data.same_angle(float(d["angle_deg"]), angle):
+                    out.append(CanvasStroke(sid, s["kind"], tuple(map(tuple, d["points"])),
+                                            sid in self.selected_strokes, bool(s.get("enabled", True)),
+                                            arrow=s["kind"] == "point"))
+        for d in self.pending_curve:
+            if d["frame_of_view"] == frame and stroke_data.same_angle(d["angle_deg"], angle):
+                out.append(CanvasStroke("pending", "curve", tuple(map(tuple, d["points"])), True))
+        return out
+
+    # ---- rebuild ---------------------------------------------------------------------------
+    def _remember(self, key: str, result) -> None:
+        self._cache[key] = result
+        self._cache.move_to_end(key)
+        while len(self._cache) > CACHE_SIZE:
+            self._cache.popitem(last=False)
+
+    def _schedule_rebuild(self, delay_ms: int = DEBOUNCE_MS) -> None:
+        p = self.doc.project
+        if p is None:
+            return
+        key = snapshot_key(p)
+        if key == self._result_key and self.error is None:
+            self._debounce.stop()
+            self.worker.cancel_all()
+            self._idle()
+            return
+        cached = self._cache.get(key)
+        if cached is not None:          # e.g. undo: the earlier model comes back as it was
+            self._debounce.stop()
+            self.worker.cancel_all()
+            self._show_result(cached, key)
+            return
+        self._debounce.start(delay_ms)
+        self.stage_label.setText("Edit queued…")
+
+    def rebuild_now(self) -> None:
+        self._debounce.stop()
+        self._start_rebuild()
+
+    def _start_rebuild(self) -> None:
+        p = self.doc.project
+        if p is None:
+            return
+        try:
+            request = pipeline.RebuildRequest(p, project_settings(p))
+        except ValueError as exc:
+            self._rebuild_failed(self.worker.generation, str(exc), own=True)
+            return
+        gen = self.worker.submit(request)
+        self._jobs = {g: k for g, k in self._jobs.items() if g >= gen - 4}
+        self._jobs[gen] = snapshot_key(p)
+        self.progress.setValue(0)
+        self.progress.show()
+        self.stage_label.setText("Rebuilding…")
+
+    @property
+    def rebuilding(self) -> bool:
+        """True while an edit waits for its model (debounce, queue or worker)."""
+        return self._debounce.isActive() or self.worker.busy
+
+    def _rebuild_progress(self, gen: int, stage: str, fraction: float) -> None:
+        if not self.worker.is_current(gen):
+            return
+        lo, hi = STAGES.get(stage, (self.progress.value(), self.progress.value()))
+        self.progress.setValue(int(lo + (hi - lo) * max(0.0, min(1.0, fraction))))
+        self.stage_label.setText(f"Rebuilding: {stage}…")
+
+    def _rebuild_done(self, gen: int, result, seconds: float) -> None:
+        key = self._jobs.pop(gen, None)
+        if key is not None:
+            self._remember(key, result)
+        if not self.worker.is_current(gen) or key is None:
+            return                                  # stale: a newer edit is on its way
+        self._show_result(result, key, seconds)
+
+    def _rebuild_failed(self, gen: int, message: str, own: bool = False) -> None:
+        self._jobs.pop(gen, None)
+        if not own and not self.worker.is_current(gen):
+            return
+        self.error = message
+        self._result_key = None
+        self.progress.hide()
+        self.stage_label.setText("Rebuild failed:")
+        self.error_label.setText(message)
+        self.error_label.setToolTip(message)
+        if self.showing_model and self.result is None:
+            self.canvas.set_message(message)
+        self.rebuildFailed.emit(message)
+
+    def _rebuild_cancelled(self, gen: int) -> None:
+        self._jobs.pop(gen, None)
+
+    def _idle(self) -> None:
+        self.progress.hide()
+        if self.error is None:
+            self.stage_label.setText(self._summary())
+
+    def _summary(self) -> str:
+        if self.result is None:
+            return ""
+        r = self.result.report
+        ious = [v["iou"] for v in r.get("views", [])]
+        worst = f", worst view IoU {min(ious):.3f}" if ious else ""
+        return f"Model: {r.get('parts', '?')} parts{worst}"
+
+    def _show_result(self, result, key: str, seconds: float | None = None) -> None:
+        first = self.result is None
+        self.result, self._result_key, self.error = result, key, None
+        self.error_label.setText("")
+        self.error_label.setToolTip("")
+        if self.reference_height is None:
+            self.reference_height = _figure_height(result)
+        self._idle()
+        if seconds is not None:
+            self.stage_label.setText(f"{self._summary()} ({seconds:.2f} s)")
+        self._refresh_calibration()
+        self._refresh_strokes()
+        self._refresh_canvas()
+        self._request_orbit()
+        if first:
+            self.canvas.fit()
+        self.resultShown.emit(result)
+
+    # ---- rendering -------------------------------------------------------------------------
+    def _request(self, slot: str, job) -> int:
+        ticket = self.renderer.request(slot, job)
+        self._tickets[slot] = ticket
+        return ticket
+
+    def _request_canvas(self) -> None:
+        r = self.result
+        if r is None:
+            return
+        model = r.model
+        if self.showing_model:
+            cam = camera_for(model, self.model_angle, 0)
+            self._request("canvas", ViewRender(model, cam, self.mode, contours=self._want_contours()))
+        elif self.current_view < len(model.views) and self._want_contours():
+            cam = camera_for(model, model.views[self.current_view].frame.angle_deg, self.current_view)
+            self._request("canvas", ViewRender(model, cam, "mask", contours=True, image=False))
+        else:
+            self.canvas.set_contours([])
+
+    def _want_contours(self) -> bool:
+        return self.show_contours or self.canvas.tool in ("contour", "point")
+
+    def _request_orbit(self) -> None:
+        if self.result is None or not self.orbit.isVisible():
+            return
+        w, h = self.orbit.render_size()
+        self._request("orbit", OrbitRender(self.result.model, self.orbit.yaw, self.orbit.elevation, w, h))
+
+    def _render_done(self, slot: str, ticket: int, out) -> None:
+        if not self.renderer.is_current(slot, ticket):
+            return
+        if slot == "canvas":
+            if self.result is None or out.model is not self.result.model:
+                return
+            self._last_canvas = out
+            if self.showing_model:
+                if out.camera.angle_deg != self.model_angle or out.mode != self.mode:
+                    return
+                self.canvas.set_picture(out.image)
+            self.canvas.set_contours(out.contours if self._want_contours() else [])
+            self.canvasRendered.emit(out)
+        elif slot == "orbit":
+            self.orbit.set_image(out)
+        elif slot == "export":
+            self._status(f"Exported {out}", 8000)
+            self.exported.emit(out)
+
+    def _render_failed(self, slot: str, ticket: int, message: str) -> None:
+        if slot == "export":
+            self.show_error("Export failed", message)
+        elif self.renderer.is_current(slot, ticket):
+            self.error_label.setText(f"Render failed: {message}")
+            self.orbit.message = "Rendering is unavailable"
+            self.orbit.update()
+
+    # ---- navigation ------------------------------------------------------------------------
+    def _tab_chosen(self, index: int) -> None:
+        p = self.doc.project
+        if p is None:
+            return
+        if index >= len(p.views):
+            self.show_model_view()
+        else:
+            self.show_input_view(index)
+
+    def show_input_view(self, index: int) -> None:
+        p = self.doc.project
+        if p is None or not 0 <= index < len(p.views):
+            return
+        self.current_view, self.showing_model = index, False
+        self.viewbar.set_tab(index)
+        self.canvas.set_frame(*self._view_size(index))
+        self._refresh_calibration()
+        self._refresh_canvas()
+
+    def _view_size(self, index: int) -> tuple[int, int]:
+        image = self._drawing(index)
+        return (image.width(), image.height()) if image is not None else (512, 512)
+
+    def show_model_view(self) -> None:
+        p = self.doc.project
+        if p is None:
+            return
+        self.showing_model = True
+        self.viewbar.set_tab(len(p.views))
+        self.viewbar.set_angle(self.model_angle, emit=False)
+        self._refresh_calibration()
+        self._refresh_canvas()
+
+    def set_model_angle(self, angle: float) -> None:
+        self.model_angle = float(angle) % 360.0
+        self.viewbar.set_angle(self.model_angle, emit=False)
+        if not self.showing_model:
+            self.show_model_view()
+        else:
+            self._refresh_calibration()
+            self._refresh_canvas()
+
+    def _input_angles(self) -> list[float]:
+        return [v.angle_deg % 360.0 for v in self.doc.project.views] if self.doc.project else []
+
+    def step_angle(self, direction: int, step: float = 5.0) -> None:
+        target = (self.model_angle + direction * step) % 360.0
+        self.set_model_angle(snap(target, self._input_angles()))
+
+    def jump_angle(self, direction: int) -> None:
+        angles = sorted(set(self._input_angles()))
+        if not angles:
+            return
+        a = self.model_angle
+        if direction > 0:
+            nxt = [x for x in angles if x > a + 1e-6]
+            self.set_model_angle(nxt[0] if nxt else angles[0])
+        else:
+            prv = [x for x in angles if x < a - 1e-6]
+            self.set_model_angle(prv[-1] if prv else angles[-1])
+
+    def set_mode(self, mode: str) -> None:
+        self.mode = mode
+        i = self.viewbar.mode.findText(mode)
+        if i >= 0 and self.viewbar.mode.currentIndex() != i:
+            self.viewbar.mode.setCurrentIndex(i)
+        if self.showing_model:
+            self._refresh_canvas()
+
+    def _overlay_changed(self, on: bool, opacity: float) -> None:
+        self.overlay = (on, opacity)
+        self._refresh_overlay()
+
+    def _zoom(self, factor: float) -> None:
+        c = self.canvas
+        c.zoom_at(c.rect().center().toPointF(), factor)
+
+    def set_tool(self, tool: str) -> None:
+        self.tool_actions[tool].setChecked(True)
+        if tool != "curve" and self.pending_curve:
+            self.cancel_stroke()
+        self.canvas.set_tool(tool)
+        self._refresh_canvas()
+
+    # ---- edits -----------------------------------------------------------------------------
+    def _edit_view(self, index: int, name: str, value: float, merge_key=None) -> bool:
+        p = self.doc.project
+        if p is None or not 0 <= index < len(p.views):
+            return False
+        if name == "angle_deg":
+            value = float(value) % 360.0
+            for j, v in enumerate(p.views):
+                if j != index and abs((v.angle_deg - value + 180) % 360 - 180) < 1e-6:
+                    self._status(f"View {j + 1} is already at {value:g}°; two views cannot share an angle")
+                    self._refresh_calibration()
+                    return False
+        if name == "scale" and not value > 0:
+            return False
+        label = {"angle_deg": "angle", "axis_x": "axis", "baseline_y": "baseline", "scale": "scale"}[name]
+        return self.doc.edit(p.with_view(index, **{name: float(value)}),
+                             f"Change {label} of view {index + 1}", merge_key)
+
+    def _field_edited(self, name: str, value: float) -> None:
+        self._edit_view(self.current_view, name, value, ("spin", name, self.current_view))
+
+    def _handle_dragged(self, which: str, value: float, serial: int) -> None:
+        p = self.doc.project
+        if p is None or self.showing_model:
+            return
+        i = self.current_view
+        key = (which, i, serial)
+        if which == "axis":
+            self._edit_view(i, "axis_x", value, key)
+        elif which == "baseline":
+            self._edit_view(i, "baseline_y", value, key)
+        elif which == "height" and self.reference_height:
+            scale = (p.views[i].baseline_y - value) / self.reference_height
+            if scale > 1e-3:
+                self._edit_view(i, "scale", scale, key)
+
+    def _gap_edited(self, value: float) -> None:
+        p = self.doc.project
+        if p is not None:
+            self.doc.edit(with_setting(p, "gap_px", float(value)), "Change gap", ("gap",))
+
+    def _silhouette_toggled(self, on: bool) -> None:
+        self.show_silhouette = on
+        self._refresh_canvas()
+
+    def _contours_toggled(self, on: bool) -> None:
+        self.show_contours = on
+        self._refresh_canvas()
+
+    # ---- strokes ---------------------------------------------------------------------------
+    def _stroke_drawn(self, kind: str, payload) -> None:
+        p = self.doc.project
+        if p is None:
+            return
+        frame, angle = self.canvas_frame()
+        angle = round(float(angle), 6)
+        if kind == "curve":
+            self.pending_curve = [d for d in self.pending_curve
+                                  if not (d["frame_of_view"] == frame and stroke_data.same_angle(d["angle_deg"], angle))]
+            self.pending_curve.append({"angle_deg": angle, "frame_of_view": frame, "points": payload})
+            n = len(self.pending_curve)
+            self._status(f"Multiview curve: drawn in {n} view{'s' if n > 1 else ''}. "
+                         + ("Press Enter to finish, or draw it in another view." if n > 1 else
+                            "Draw the same curve in another view, then press Enter."), 0)
+            self.canvas.set_strokes(self._canvas_strokes())
+            return
+        strokes = stroke_data.get_strokes(p)
+        sid = stroke_data.next_id(strokes)
+        if kind == "contour":
+            stroke = {"id": sid, "kind": "contour", "angle_deg": angle, "frame_of_view": frame,
+                      "points": payload, "enabled": True}
+        else:
+            a, b = payload
+            stroke = {"id": sid, "kind": "point", "angle_deg": angle, "frame_of_view": frame,
+                      "from": a, "to": b, "enabled": True}
+        self._add_stroke(stroke)
+
+    def _add_stroke(self, stroke: dict) -> None:
+        p = self.doc.project
+        strokes = stroke_data.get_strokes(p) + [stroke]
+        self.doc.edit(stroke_data.with_strokes(p, strokes), f"Add {stroke['kind']} stroke {stroke['id']}")
+        self._schedule_rebuild(0)       # one discrete edit: no need to wait for more
+
+    def finish_curve(self) -> None:
+        if len(self.pending_curve) < 2:
+            if self.pending_curve:
+                self._status("A multiview curve needs drawings in at least two views")
+            return
+        strokes = stroke_data.get_strokes(self.doc.project)
+        stroke = {"id": stroke_data.next_id(strokes), "kind": "curve", "drawings": self.pending_curve,
+                  "enabled": True}
+        self.pending_curve = []
+        self.statusBar().clearMessage()
+        self._add_stroke(stroke)
+
+    def cancel_stroke(self) -> None:
+        self.canvas.cancel_live()
+        if self.pending_curve:
+            self.pending_curve = []
+            self.statusBar().clearMessage()
+            self.canvas.set_strokes(self._canvas_strokes())
+
+    def _stroke_enabled(self, sid: str, on: bool) -> None:
+        p = self.doc.project
+        strokes = stroke_data.get_strokes(p)
+        for s in strokes:
+            if str(s.get("id")) == sid:
+                s["enabled"] = on
+        self.doc.edit(stroke_data.with_strokes(p, strokes), f"{'Enable' if on else 'Disable'} stroke {sid}")
+        self._schedule_rebuild(0)
+
+    def _stroke_visibility(self, sid: str, shown: bool) -> None:
+        (self.hidden_strokes.discard if shown else self.hidden_strokes.add)(sid)
+        self.canvas.set_strokes(self._canvas_strokes())
+
+    def _stroke_selection(self, ids) -> None:
+        self.selected_strokes = set(ids)
+        self.canvas.set_strokes(self._canvas_strokes())
+
+    def _stroke_activated(self, sid: str) -> None:
+        for s in stroke_data.get_strokes(self.doc.project):
+            if str(s.get("id")) == sid:
+                d = stroke_data.drawings_of(s)[0]
+                frame, angle = d.get("frame_of_view", 0), float(d["angle_deg"])
+                views = self.doc.project.views
+                if frame < len(views) and stroke_data.same_angle(views[frame].angle_deg, angle) and frame != 0:
+                    self.show_input_view(frame)
+                else:
+                    self.set_model_angle(angle)
+                return
+
+    def delete_selected_strokes(self) -> None:
+        self.delete_strokes(self.strokes_panel.selected_ids())
+
+    def delete_strokes(self, ids) -> None:
+        p = self.doc.project
+        if p is None or not ids:
+            return
+        ids = set(ids)
+        strokes = [s for s in stroke_data.get_strokes(p) if str(s.get("id")) not in ids]
+        self.selected_strokes -= ids
+        self.doc.edit(stroke_data.with_strokes(p, strokes), f"Delete {len(ids)} stroke(s)")
+        self._schedule_rebuild(0)
+
+    # ---- export ----------------------------------------------------------------------------
+    def export_dialog(self) -> None:
+        if self.result is None:
+            self.show_error("Nothing to export", self.error or "The model is not built yet.")
+            return
+        from toonstudio.ui.export_dialog import ExportDialog
+        dlg = ExportDialog(self, available_modes(), self.mode,
+                           str(self.doc.path.parent if self.doc.path else Path.home()))
+        dlg.exportChosen.connect(self.export)
+        dlg.open()
+        self.export_window = dlg
+
+    def current_camera(self, size=None):
+        """The camera of what the canvas shows (the reprojected view, or the current input view)."""
+        model = self.result.model
+        if self.showing_model or self.current_view >= len(model.views):
+            return camera_for(model, self.model_angle, 0, size)
+        return camera_for(model, model.views[self.current_view].frame.angle_deg, self.current_view, size)
+
+    def export(self, kind: str, path, mode: str | None = None, transparent: bool = False, frames: int = 36,
+               size=None) -> int:
+        from toonstudio.ui.render_jobs import Export
+        model = self.result.model
+        job = Export(kind, model, Path(path), self.current_camera(size), mode or self.mode, transparent,
+                     frames, 0, size, tuple(v.frame.angle_deg for v in model.views))
+        self._status(f"Exporting {Path(path).name}…", 0)
+        return self._request("export", job)
+
+    # ---- help ------------------------------------------------------------------------------
+    def about(self) -> None:
+        from toonstudio import __version__
+        box = QMessageBox(QMessageBox.Icon.Information, "About toonstudio",
+                          f"toonstudio {__version__}\n\nTurn-around drawings in, an editable NURBS "
+                          "character out, refined by drawing in 2D.", QMessageBox.StandardButton.Ok, self)
+        box.open()
+        self.about_box = box
+
+    # ---- closing ---------------------------------------------------------------------------
+    def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802
+        if self.doc.dirty and not self._close_confirmed:
+            event.ignore()
+
+            def go() -> None:
+                self._close_confirmed = True
+                self.close()
+            self._confirm_discard(go)
+            return
+        self._save_geometry()
+        self.shutdown()
+        if self.autosave is not None:
+            self.autosave.discard()
+        event.accept()
+
+    def shutdown(self) -> None:
+        """Stop the threads (idempotent). The worker stops at its next stage."""
+        self._debounce.stop()
+        if self.autosave is not None:
+            self.autosave.timer.stop()
+        if self.worker.isRunning():
+            self.worker.stop()
+        if self.renderer.isRunning():
+            self.renderer.stop()
+
+    def sizeHint(self) -> QSize:  # noqa: N802
+        return QSize(1280, 820)
+
+
+def _rgb(image: np.ndarray) -> np.ndarray:
+    """An OpenCV-order image (gray, BGR or BGRA) as gray, RGB or RGBA for QImage."""
+    if image.ndim == 2:
+        return image
+    if image.shape[2] == 4:
+        return image[..., [2, 1, 0, 3]]
+    return image[..., ::-1]
+
+
+def _figure_height(result) -> float | None:
+    """View 0's figure height in world units (the height handle's reference), from its silhouette."""
+    mask = result.silhouettes[0]
+    rows = np.flatnonzero(mask.any(1))
+    if len(rows) == 0:
+        return None
+    f = result.model.views[0].frame
+    h = (f.baseline_y - rows[0]) / f.scale
+    return float(h) if h > 0 else None
+

@@ -1,0 +1,213 @@
+"""The side panel for one view's calibration and the bar under the canvas (views, angle, mode)."""
+from __future__ import annotations
+
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QHBoxLayout,
+                               QLabel, QSlider, QTabBar, QVBoxLayout, QWidget)
+
+from toonstudio.ui.widgets import AngleDial
+
+SNAP_DEG = 3.0
+
+
+def nearest_angle(angle: float, angles) -> tuple[int, float]:
+    """(index, circular distance in degrees) of the input angle nearest to `angle`."""
+    best = (-1, 360.0)
+    for i, a in enumerate(angles):
+        d = abs((angle - a + 180.0) % 360.0 - 180.0)
+        if d < best[1]:
+            best = (i, d)
+    return best
+
+
+def snap(angle: float, angles, within: float = SNAP_DEG) -> float:
+    i, d = nearest_angle(angle, angles)
+    return float(angles[i]) % 360.0 if i >= 0 and d <= within else angle % 360.0
+
+
+def _spin(minimum, maximum, decimals, step, suffix, tip) -> QDoubleSpinBox:
+    s = QDoubleSpinBox()
+    s.setRange(minimum, maximum)
+    s.setDecimals(decimals)
+    s.setSingleStep(step)
+    s.setSuffix(suffix)
+    s.setToolTip(tip)
+    s.setKeyboardTracking(False)
+    s.setAccelerated(True)
+    return s
+
+
+class CalibrationPanel(QWidget):
+    #: field ('angle_deg', 'axis_x', 'baseline_y', 'scale'), value
+    fieldEdited = Signal(str, float)
+    #: gap setting in pixels
+    gapEdited = Signal(float)
+    silhouetteToggled = Signal(bool)
+    contoursToggled = Signal(bool)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.title = QLabel("No project")
+        self.title.setWordWrap(True)
+        self.title.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.angle = _spin(0.0, 360.0, 2, 1.0, "°", "The view's rotation about the vertical axis")
+        self.angle.setWrapping(True)
+        self.dial = AngleDial()
+        self.axis = _spin(-1e5, 1e5, 2, 1.0, " px", "Image column of the rotation axis (drag the red line)")
+        self.baseline = _spin(-1e5, 1e5, 2, 1.0, " px", "Image row of the ground, height 0 (drag the green line)")
+        self.scale = _spin(1e-3, 1e6, 3, 1.0, " px/unit",
+                           "Pixels per world unit. Drag the purple height handle so that the views line up")
+        self.silhouette = QCheckBox("Silhouette")
+        self.silhouette.setToolTip("Tint the silhouette the model is built from")
+        self.gap = _spin(0.0, 50.0, 1, 0.5, " px", "Close outline gaps up to this wide before filling")
+        self.contours = QCheckBox("Contours")
+        self.contours.setChecked(True)
+        self.contours.setToolTip("Draw the model's apparent contours: what a contour stroke pulls on")
+
+        form = QFormLayout()
+        form.addRow("Angle", self.angle)
+        form.addRow(self.dial)
+        form.addRow("Axis", self.axis)
+        form.addRow("Baseline", self.baseline)
+        form.addRow("Scale", self.scale)
+        row = QHBoxLayout()
+        row.addWidget(self.silhouette)
+        row.addWidget(QLabel("Gap"))
+        row.addWidget(self.gap, 1)
+        layout = QVBoxLayout(self)
+        layout.addWidget(self.title)
+        layout.addLayout(form)
+        layout.addLayout(row)
+        layout.addWidget(self.contours)
+        layout.addStretch(1)
+
+        for name, spin in (("angle_deg", self.angle), ("axis_x", self.axis), ("baseline_y", self.baseline),
+                           ("scale", self.scale)):
+            spin.valueChanged.connect(lambda value, n=name: self.fieldEdited.emit(n, float(value)))
+        self.gap.valueChanged.connect(lambda v: self.gapEdited.emit(float(v)))
+        self.silhouette.toggled.connect(self.silhouetteToggled)
+        self.contours.toggled.connect(self.contoursToggled)
+
+    def show_view(self, index: int, view, gap_px: float, enabled: bool = True) -> None:
+        """Show a view's values without emitting edits."""
+        spins = (self.angle, self.axis, self.baseline, self.scale, self.gap)
+        for s in spins:
+            s.blockSignals(True)
+        try:
+            if view is None:
+                self.title.setText("No project")
+            else:
+                self.title.setText(f"<b>View {index + 1}</b> · {view.image}")
+                self.angle.setValue(view.angle_deg % 360.0)
+                self.axis.setValue(view.axis_x)
+                self.baseline.setValue(view.baseline_y)
+                self.scale.setValue(view.scale)
+            self.gap.setValue(gap_px)
+        finally:
+            for s in spins:
+                s.blockSignals(False)
+        for s in (self.angle, self.axis, self.baseline, self.scale, self.dial):
+            s.setEnabled(enabled and view is not None)
+
+
+class ViewBar(QWidget):
+    """Tabs for the input views and the model, the reprojection angle and the render mode."""
+
+    #: tab index (views 0..n-1, n = the model)
+    tabChosen = Signal(int)
+    #: reprojection angle, degrees
+    angleChosen = Signal(float)
+    modeChosen = Signal(str)
+    overlayChanged = Signal(bool, float)
+
+    def __init__(self, modes, parent=None):
+        super().__init__(parent)
+        self.tabs = QTabBar()
+        self.tabs.setObjectName("viewTabs")
+        self.tabs.setExpanding(False)
+        self.tabs.setDocumentMode(True)
+        self.tabs.setToolTip("Input views (keys 1 to 8) and the reprojected model (key 0)")
+        self.slider = QSlider(Qt.Orientation.Horizontal)
+        self.slider.setObjectName("angleSlider")
+        self.slider.setRange(0, 3600)
+        self.slider.setPageStep(225)
+        self.slider.setToolTip("Reprojection angle; snaps to the input views' angles (Left/Right step)")
+        self.angle_label = QLabel("0.0°")
+        self.angle_label.setMinimumWidth(48)
+        self.mode = QComboBox()
+        self.mode.setObjectName("modeCombo")
+        self.mode.addItems(list(modes))
+        self.mode.setToolTip("How the reprojected view is drawn")
+        self.overlay = QCheckBox("Drawing")
+        self.overlay.setToolTip("Overlay the nearest input drawing, semi-transparent")
+        self.opacity = QSlider(Qt.Orientation.Horizontal)
+        self.opacity.setRange(5, 95)
+        self.opacity.setValue(35)
+        self.opacity.setMaximumWidth(80)
+        self.opacity.setToolTip("Opacity of the overlaid drawing")
+        self.angles: list[float] = []
+
+        bottom = QHBoxLayout()
+        bottom.setContentsMargins(6, 0, 6, 0)
+        bottom.addWidget(QLabel("Angle"))
+        bottom.addWidget(self.slider, 1)
+        bottom.addWidget(self.angle_label)
+        bottom.addWidget(self.mode)
+        bottom.addWidget(self.overlay)
+        bottom.addWidget(self.opacity)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.setSpacing(2)
+        layout.addWidget(self.tabs)
+        layout.addLayout(bottom)
+
+        self.tabs.currentChanged.connect(self.tabChosen)
+        self.slider.valueChanged.connect(self._slider_moved)
+        self.mode.currentTextChanged.connect(self.modeChosen)
+        self.overlay.toggled.connect(lambda on: self.overlayChanged.emit(on, self.opacity.value() / 100))
+        self.opacity.valueChanged.connect(lambda v: self.overlayChanged.emit(self.overlay.isChecked(), v / 100))
+
+    @property
+    def angle(self) -> float:
+        return self.slider.value() / 10.0
+
+    def set_views(self, views) -> None:
+        """One tab per view ('1 · 45°') and a last one for the model."""
+        self.angles = [v.angle_deg % 360.0 for v in views]
+        labels = [f"{i + 1} · {v.angle_deg % 360:g}°" for i, v in enumerate(views)] + ["Model"]
+        self.tabs.blockSignals(True)
+        try:
+            while self.tabs.count() > len(labels):
+                self.tabs.removeTab(self.tabs.count() - 1)
+            for i, text in enumerate(labels):
+                if i < self.tabs.count():
+                    self.tabs.setTabText(i, text)
+                else:
+                    self.tabs.addTab(text)
+                self.tabs.setTabToolTip(i, "The reprojected model (0)" if i == len(views) else
+                                        f"{views[i].image} (key {i + 1})" if i < 8 else views[i].image)
+        finally:
+            self.tabs.blockSignals(False)
+
+    def set_tab(self, index: int) -> None:
+        self.tabs.blockSignals(True)
+        self.tabs.setCurrentIndex(index)
+        self.tabs.blockSignals(False)
+
+    def set_angle(self, angle: float, emit: bool = True) -> None:
+        value = int(round((angle % 360.0) * 10))
+        if not emit:
+            self.slider.blockSignals(True)
+        self.slider.setValue(value)
+        self.slider.blockSignals(False)
+        self.angle_label.setText(f"{self.angle:.1f}°")
+
+    def _slider_moved(self, value: int) -> None:
+        a = snap(value / 10.0, self.angles)
+        snapped = int(round(a * 10)) % 3600
+        if snapped != value:
+            self.slider.blockSignals(True)
+            self.slider.setValue(snapped)
+            self.slider.blockSignals(False)
+        self.angle_label.setText(f"{self.angle:.1f}°")
+        self.angleChosen.emit(self.angle)

@@ -1,0 +1,203 @@
+"""Jobs for the render thread (`RenderService`): canvas and orbit frames, and every export.
+
+Each job is a small frozen dataclass called with a `RenderContext` in the render thread. It returns
+plain values: QImage copies (QImage is not tied to a thread) and numpy arrays.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+from PySide6.QtGui import QImage
+
+from toonstudio.core.atomic import write_bytes_atomic, write_text_atomic
+from toonstudio.render import model_views
+from toonstudio.render.camera import ViewCamera
+from toonstudio.render.model_views import angle_label, camera_for, contact_sheet
+
+
+def available_modes() -> tuple[str, ...]:
+    """The renderer's modes in the order the UI offers them (lines first when the renderer has it)."""
+    order = ("lines", "toon", "shaded", "mask")
+    have = set(model_views.MODES)
+    return tuple(m for m in order if m in have) + tuple(m for m in model_views.MODES if m not in order)
+
+
+def to_qimage(a: np.ndarray) -> QImage:
+    """(H, W) gray, (H, W, 3) RGB or (H, W, 4) RGBA uint8 -> a QImage that owns its pixels."""
+    a = np.ascontiguousarray(a)
+    h, w = a.shape[:2]
+    if a.ndim == 2:
+        fmt = QImage.Format.Format_Grayscale8
+    elif a.shape[2] == 4:
+        fmt = QImage.Format.Format_RGBA8888
+    elif a.shape[2] == 3:
+        fmt = QImage.Format.Format_RGB888
+    else:
+        raise ValueError(f"to_qimage: unsupported array {a.shape}")
+    return QImage(a.data, w, h, a.strides[0], fmt).copy()
+
+
+def tinted_mask(mask: np.ndarray, rgba=(40, 140, 255, 90)) -> QImage:
+    """A bool mask as a translucent colour layer."""
+    out = np.zeros(mask.shape + (4,), np.uint8)
+    out[mask] = rgba
+    return to_qimage(out)
+
+
+def mask_contours(mask: np.ndarray, min_hole_fraction: float = 1e-3) -> list[np.ndarray]:
+    """Boundaries of a (H, W) uint8/bool mask as closed (N, 2) polylines in continuous pixel
+    coordinates (pixel centres at +0.5): outer outlines, and holes larger than min_hole_fraction
+    of the frame (the hairline slits where two parts meet are not contours anyone would draw)."""
+    m = (np.asarray(mask) > 0).astype(np.uint8)
+    found, hierarchy = cv2.findContours(m, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    if hierarchy is None:
+        return []
+    min_hole = min_hole_fraction * m.size
+    out = []
+    for c, (_, _, _, parent) in zip(found, hierarchy[0]):
+        if len(c) < 3 or (parent >= 0 and cv2.contourArea(c) < min_hole):
+            continue
+        out.append(c[:, 0, :].astype(np.float64) + 0.5)
+    return out
+
+
+def apparent_contours(mr, model, camera: ViewCamera) -> list[np.ndarray]:
+    """The model's outline in `camera` as polylines: what a contour stroke pulls on."""
+    return mask_contours(mr.render(model, camera, "mask"))
+
+
+@dataclass(frozen=True)
+class RenderedView:
+    image: QImage
+    contours: list
+    camera: ViewCamera
+    mode: str
+    model: object
+    seconds: float
+
+
+@dataclass(frozen=True)
+class ViewRender:
+    """The model seen by `camera` in `mode`, plus its apparent contours when asked."""
+
+    model: object
+    camera: ViewCamera
+    mode: str
+    contours: bool = True
+    image: bool = True
+
+    def __call__(self, ctx) -> RenderedView:
+        t0 = time.perf_counter()
+        mr = ctx.model_renderer(self.model)
+        picture = to_qimage(mr.render(self.model, self.camera, self.mode)) if self.image else QImage()
+        lines = apparent_contours(mr, self.model, self.camera) if self.contours else []
+        return RenderedView(picture, lines, self.camera, self.mode, self.model, time.perf_counter() - t0)
+
+
+def orbit_camera(model, yaw_deg: float, elevation_deg: float, width: int, height: int) -> ViewCamera:
+    """A camera that frames the whole model, turning about the world's vertical axis."""
+    pts = np.concatenate([p.surface.control_points[..., :3].reshape(-1, 3) for p in model.parts])
+    z_lo, z_hi = float(pts[:, 2].min()), float(pts[:, 2].max())
+    radius = max(float(np.hypot(pts[:, 0], pts[:, 1]).max()), (z_hi - z_lo) / 2, 1e-6)
+    half = math.hypot(radius, (z_hi - z_lo) / 2)
+    scale = 0.45 * min(width, height) / max(radius, (z_hi - z_lo) / 2 + 0.15 * half)
+    return ViewCamera(width, height, width / 2, height / 2 + scale * (z_lo + z_hi) / 2, scale,
+                      yaw_deg, elevation_deg)
+
+
+@dataclass(frozen=True)
+class OrbitRender:
+    model: object
+    yaw_deg: float
+    elevation_deg: float
+    width: int
+    height: int
+
+    def __call__(self, ctx) -> QImage:
+        mr = ctx.model_renderer(self.model)
+        cam = orbit_camera(self.model, self.yaw_deg, self.elevation_deg, self.width, self.height)
+        return to_qimage(mr.render(self.model, cam, "shaded", transparent=True))
+
+
+# ---- exports ------------------------------------------------------------------------------
+
+def _over_white(img: np.ndarray) -> np.ndarray:
+    if img.ndim == 2:
+        return np.dstack([img] * 3)
+    rgb, a = img[..., :3].astype(np.float32), img[..., 3:4].astype(np.float32) / 255
+    return (rgb * a + 255 * (1 - a) + 0.5).astype(np.uint8)
+
+
+def svg_text(lines: list[np.ndarray], width: int, height: int, stroke_px: float = 2.0) -> str:
+    """Closed polylines as an SVG line drawing in the view's pixel frame."""
+    paths = []
+    for c in lines:
+        pts = " L ".join(f"{x:.2f} {y:.2f}" for x, y in c)
+        paths.append(f'  <path d="M {pts} Z"/>')
+    return (f'<?xml version="1.0" encoding="UTF-8"?>\n'
+            f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+            f'viewBox="0 0 {width} {height}">\n'
+            f'<g fill="none" stroke="black" stroke-width="{stroke_px:g}" stroke-linejoin="round">\n'
+            + "\n".join(paths) + "\n</g>\n</svg>\n")
+
+
+@dataclass(frozen=True)
+class Export:
+    """One export. kind: glb, obj, png, svg, turntable, contact_sheet."""
+
+    kind: str
+    model: object
+    path: Path
+    camera: ViewCamera | None = None
+    mode: str = "shaded"
+    transparent: bool = False
+    frames: int = 36
+    frame_of_view: int = 0
+    size: tuple[int, int] | None = None
+    input_angles: tuple[float, ...] = field(default_factory=tuple)
+
+    def __call__(self, ctx) -> Path:
+        path = Path(self.path)
+        if self.kind in ("glb", "obj"):
+            from toonstudio.core.mesh import model_meshes
+            meshes = model_meshes(self.model, self.model.views[0].frame.scale)
+            if self.kind == "glb":
+                from toonstudio.io.gltf import glb_bytes
+                write_bytes_atomic(path, glb_bytes(meshes))
+            else:
+                from toonstudio.io.obj import obj_text
+                write_text_atomic(path, obj_text(meshes))
+            return path
+        mr = ctx.model_renderer(self.model)
+        if self.kind == "png":
+            from toonstudio.render.images import write_png
+            write_png(path, mr.render(self.model, self.camera, self.mode, self.transparent))
+        elif self.kind == "svg":
+            cam = self.camera
+            write_text_atomic(path, svg_text(apparent_contours(mr, self.model, cam), cam.width, cam.height))
+        elif self.kind == "turntable":
+            import imageio.v3 as iio
+            frames = [_over_white(mr.render(self.model, camera_for(self.model, 360.0 * k / self.frames,
+                                                                   self.frame_of_view, self.size), self.mode))
+                      for k in range(self.frames)]
+            data = iio.imwrite("<bytes>", np.stack(frames), extension=path.suffix or ".gif",
+                               duration=int(4000 / self.frames), loop=0)
+            write_bytes_atomic(path, data)
+        elif self.kind == "contact_sheet":
+            from toonstudio.render.images import write_png
+            inputs = {round(a % 360, 3) for a in self.input_angles}
+            tiles = []
+            for k in range(8):
+                a = 45.0 * k
+                img = mr.render(self.model, camera_for(self.model, a, self.frame_of_view), self.mode)
+                tiles.append((f"{angle_label(a)} deg", img, round(a, 3) in inputs))
+            write_png(path, contact_sheet(tiles))
+        else:
+            raise ValueError(f"unknown export kind {self.kind!r}")
+        return path
+

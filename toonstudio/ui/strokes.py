@@ -1,0 +1,89 @@
+"""The project's strokes as the GUI edits them: plain dicts in the project file's JSON form
+(issue 5's format), read from and written to the project's top-level `strokes` list.
+
+    {"id": "s1", "kind": "contour", "angle_deg": 22.5, "frame_of_view": 0, "points": [[x, y], ...], "enabled": true}
+    {"id": "s2", "kind": "curve", "drawings": [{"angle_deg": 0, "frame_of_view": 0, "points": [...]}, ...], "enabled": true}
+    {"id": "s3", "kind": "point", "angle_deg": 30, "frame_of_view": 0, "from": [x, y], "to": [x, y], "enabled": true}
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import replace
+
+from toonstudio.io.project import Project
+
+KINDS = ("contour", "curve", "point")
+
+
+def get_strokes(project: Project | None) -> list[dict]:
+    """A deep copy of the project's strokes (JSON form)."""
+    if project is None:
+        return []
+    typed = getattr(project, "strokes", None)
+    if typed is not None and not isinstance(typed, (list, tuple)):
+        typed = None
+    raw = typed if typed is not None else project.extra.get("strokes", [])
+    out = []
+    for s in raw or []:
+        out.append(copy.deepcopy(s.to_dict() if hasattr(s, "to_dict") else dict(s)))
+    return out
+
+
+def with_strokes(project: Project, strokes: list[dict]) -> Project:
+    """The project with its stroke list replaced (an empty list removes the field)."""
+    extra = dict(project.extra)
+    if strokes:
+        extra["strokes"] = copy.deepcopy(list(strokes))
+    else:
+        extra.pop("strokes", None)
+    return replace(project, extra=extra)
+
+
+def next_id(strokes: list[dict]) -> str:
+    n = 0
+    for s in strokes:
+        sid = str(s.get("id", ""))
+        if sid.startswith("s") and sid[1:].isdigit():
+            n = max(n, int(sid[1:]))
+    return f"s{n + 1}"
+
+
+def same_angle(a: float, b: float, tol: float = 1e-6) -> bool:
+    return abs((a - b + 180.0) % 360.0 - 180.0) <= tol
+
+
+def drawings_of(stroke: dict) -> list[dict]:
+    """Every 2-D drawing of a stroke: [{'angle_deg', 'frame_of_view', 'points'}]. A point stroke's
+    points are [from, to]."""
+    kind = stroke.get("kind")
+    if kind == "curve":
+        return [d for d in stroke.get("drawings", [])]
+    if kind == "point":
+        return [{"angle_deg": stroke["angle_deg"], "frame_of_view": stroke.get("frame_of_view", 0),
+                 "points": [stroke["from"], stroke["to"]]}]
+    return [{"angle_deg": stroke["angle_deg"], "frame_of_view": stroke.get("frame_of_view", 0),
+             "points": stroke["points"]}]
+
+
+def describe(stroke: dict) -> str:
+    """Where a stroke was drawn, for the stroke list: '22.5° (frame 1)' or '2 views'."""
+    if stroke.get("kind") == "curve":
+        return f"{len(stroke.get('drawings', []))} views"
+    return f"{float(stroke['angle_deg']):g}° (frame {stroke.get('frame_of_view', 0) + 1})"
+
+
+def residual_of(report: dict | None, stroke_id: str) -> float | None:
+    """The pipeline's residual for a stroke (pixels) if its report has one."""
+    if not report:
+        return None
+    entries = report.get("strokes")
+    if isinstance(entries, dict):
+        entries = [dict(v, id=k) for k, v in entries.items() if isinstance(v, dict)]
+    for e in entries or []:
+        if isinstance(e, dict) and str(e.get("id")) == stroke_id:
+            for key in ("residual_px", "residual", "rms_px", "error_px"):
+                value = e.get(key)
+                if isinstance(value, (int, float)) and math.isfinite(value):
+                    return float(value)
+    return None

@@ -1,0 +1,120 @@
+"""The background rebuild: one QThread that runs `pipeline.run` on immutable project snapshots.
+
+The GUI thread only calls `submit` (which never blocks) and receives queued signals. Every job gets
+a generation number; a newer `submit` makes the running job's `cancelled()` true, so it stops at its
+next stage, and results of any generation but the latest are dropped by the receiver
+(`is_current`). The worker never touches widgets or GL.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+from PySide6.QtCore import QThread, Signal
+
+from toonstudio import pipeline
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line for the status bar and dialogs."""
+    if isinstance(exc, (ValueError, OSError, RuntimeError)):
+        return str(exc)
+    return f"internal error ({type(exc).__name__}): {exc}"
+
+
+class RebuildWorker(QThread):
+    """Runs the latest submitted `RebuildRequest`; older ones are skipped or cancelled."""
+
+    #: generation, stage name, fraction of that stage (0..1)
+    progressed = Signal(int, str, float)
+    #: generation, Reconstruction, seconds spent in the pipeline
+    succeeded = Signal(int, object, float)
+    #: generation, one-line message
+    failed = Signal(int, str)
+    #: generation (a superseded job stopped early)
+    cancelled = Signal(int)
+
+    def __init__(self, parent=None, run_pipeline=None):
+        super().__init__(parent)
+        self._run = run_pipeline or pipeline.run
+        self._lock = threading.Condition()
+        self._generation = 0
+        self._pending: tuple[int, object] | None = None
+        self._stopping = False
+        self._busy = False
+
+    # ---- GUI thread ------------------------------------------------------------------------
+    def submit(self, request: pipeline.RebuildRequest) -> int:
+        """Queue `request` (superseding anything older) and return its generation. Never blocks
+        on a running job."""
+        with self._lock:
+            self._generation += 1
+            self._pending = (self._generation, request)
+            self._lock.notify()
+            return self._generation
+
+    def cancel_all(self) -> None:
+        """Drop the pending job and stop the running one at its next stage."""
+        with self._lock:
+            self._generation += 1
+            self._pending = None
+
+    def is_current(self, generation: int) -> bool:
+        return generation == self._generation
+
+    @property
+    def generation(self) -> int:
+        return self._generation
+
+    @property
+    def busy(self) -> bool:
+        """True while a job is queued or running."""
+        with self._lock:
+            return self._busy or self._pending is not None
+
+    def stop(self, timeout_ms: int = 10000) -> None:
+        """Ask the thread to finish and wait for it (application exit only)."""
+        with self._lock:
+            self._stopping = True
+            self._generation += 1
+            self._pending = None
+            self._lock.notify()
+        self.wait(timeout_ms)
+
+    # ---- worker thread ---------------------------------------------------------------------
+    def run(self) -> None:  # noqa: D102 - QThread entry point
+        while True:
+            with self._lock:
+                while self._pending is None and not self._stopping:
+                    self._lock.wait()
+                if self._stopping:
+                    return
+                generation, request = self._pending
+                self._pending = None
+                self._busy = True
+            try:
+                self._run_one(generation, request)
+            finally:
+                with self._lock:
+                    self._busy = False
+
+    def _run_one(self, generation: int, request) -> None:
+        def stale() -> bool:
+            return self._stopping or generation != self._generation
+
+        def progress(stage: str, fraction: float) -> None:
+            self.progressed.emit(generation, stage, float(fraction))
+
+        t0 = time.perf_counter()
+        try:
+            result = self._run(request, progress, stale)
+        except pipeline.Cancelled:
+            self.cancelled.emit(generation)
+            return
+        except Exception as exc:  # noqa: BLE001 - every failure becomes a message in the UI
+            self.failed.emit(generation, describe_error(exc))
+            return
+        if stale():
+            self.cancelled.emit(generation)
+            return
+        self.succeeded.emit(generation, result, time.perf_counter() - t0)
