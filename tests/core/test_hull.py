@@ -1,5 +1,4 @@
 """The exact visual hull (paper §2) against independent truth: analytic solids, shapely, toonbench."""
-import importlib.util
 import json
 import math
 import subprocess
@@ -15,9 +14,7 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.core.hull import (HullError, compute_hull, hull_mask, polygon_area,
                                   silhouette_runs)
 
-REPO = Path(__file__).resolve().parents[2]
-BENCH = REPO.parent / "shared" / "bench"
-TOONBENCH = BENCH / "toonbench.py"
+from conftest import BENCH, TOONBENCH
 
 # A unit sphere seen by every view: scale 400 px/unit, so the equator row's run is exactly
 # [axis - 400, axis + 400) in pixel edges, i.e. u in [-1, 1]; the sphere's centre sits on the
@@ -261,18 +258,6 @@ def test_hull_mask_reproduces_the_input_views():
     rows = b.any(axis=1) & a.any(axis=1)
     assert np.array_equal(m[rows], a[rows] & m[rows])
     assert m[rows].sum() >= 0.9 * a[rows].sum()
-
-
-@pytest.fixture(scope="module")
-def toonbench():
-    if not TOONBENCH.exists():
-        pytest.skip(f"benchmark not found at {TOONBENCH}")
-    pytest.importorskip("trimesh")
-    pytest.importorskip("shapely")
-    spec = importlib.util.spec_from_file_location("toonbench", TOONBENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture(scope="module")

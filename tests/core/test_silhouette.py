@@ -1,5 +1,4 @@
 """Reading drawings and extracting silhouettes, against toonbench's reference rule and by construction."""
-import importlib.util
 import math
 import struct
 import subprocess
@@ -15,9 +14,7 @@ import pytest
 from toonstudio.core.images import ImageError, load_image
 from toonstudio.core.silhouette import SilhouetteError, silhouette_mask
 
-REPO = Path(__file__).resolve().parents[2]
-BENCH = REPO.parent / "shared" / "bench"
-TOONBENCH = BENCH / "toonbench.py"
+from conftest import BENCH, TOONBENCH
 
 
 def iou(a, b):
@@ -25,17 +22,6 @@ def iou(a, b):
 
 
 # ----------------------------------------------------------------------------- benchmark cases
-
-@pytest.fixture(scope="module")
-def toonbench():
-    if not TOONBENCH.exists():
-        pytest.skip(f"benchmark not found at {TOONBENCH}")
-    pytest.importorskip("trimesh")
-    spec = importlib.util.spec_from_file_location("toonbench", TOONBENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
 
 @pytest.fixture(scope="module")
 def cases(tmp_path_factory, toonbench):
