@@ -36,6 +36,7 @@ def test_reconstruct_writes_model_meshes_and_report(reconstructed):
     assert len(model["provenance"]["inputs"]) == 6 and all(len(i["sha256"]) == 64 for i in model["provenance"]["inputs"])
     assert all(v["iou"] >= 0.99 for v in report["views"])
     assert set(report["timings_s"]) >= {"silhouettes", "hull", "sections", "parts"}
+    assert any("views[0]" in n and "views[4]" in n for n in report["notes"])  # 0 and 180 degrees
     for stage in ("silhouettes", "visual hull", "sections", "parts"):
         assert f"{stage}..." in run.stderr
     scene = trimesh.load(out / "model.glb")

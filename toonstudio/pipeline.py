@@ -82,6 +82,19 @@ def frames_of(project: Project) -> list[ViewFrame]:
     return [ViewFrame(v.angle_deg, v.axis_x, v.baseline_y, v.scale) for v in project.views]
 
 
+def opposite_view_notes(frames: list[ViewFrame]) -> list[str]:
+    """Notes on views 180 degrees apart: their silhouettes are mirror images, so the second
+    narrows the hull no further (it only checks the drawings against each other)."""
+    notes = []
+    for i, a in enumerate(frames):
+        for j in range(i + 1, len(frames)):
+            gap = (frames[j].angle_deg - a.angle_deg) % 360.0
+            if abs(gap - 180.0) < 0.5:
+                notes.append(f"views[{i}] ({a.angle_deg:g} deg) and views[{j}] ({frames[j].angle_deg:g} deg) "
+                             "are 180 degrees apart: they carry the same silhouette information, mirrored.")
+    return notes
+
+
 def run(request: RebuildRequest, progress: Progress | None = None,
         cancelled: Callable[[], bool] | None = None) -> Reconstruction:
     """Reconstruct the project's character. Raises ViewError, HullError or Cancelled."""
@@ -133,8 +146,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         "parts": len(parts),
         "surfaces": len(parts),
         "control_points": model.control_point_count,
-        "notes": ["Views 180 degrees apart carry the same silhouette information (mirrored), "
-                  "so they narrow the hull no further than one of them."],
+        "notes": opposite_view_notes(frames),
     }
     return Reconstruction(model, report, tuple(silhouettes))
 
