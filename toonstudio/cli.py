@@ -35,6 +35,8 @@ def _print_summary(result, paths) -> None:
     print("view  angle  IoU      image")
     for v in r["views"]:
         print(f"{v['view']:<4}  {v['angle_deg']:5g}  {v['iou']:.4f}   {v['image']}")
+    for note in r["notes"]:
+        print(f"note: {note}")
     for name, path in paths.items():
         print(f"wrote {path}")
 
