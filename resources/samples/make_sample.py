@@ -1,6 +1,7 @@
 """Make the bundled sample turn-around: "Bruno", a bear built from ellipsoids, drawn as line art.
 
-Run `python resources/samples/make_sample.py` to rebuild `resources/samples/bruno/` byte for byte.
+Run `python resources/samples/make_sample.py [OUT]` to rebuild `resources/samples/bruno/` (or OUT)
+pixel for pixel.
 The character is procedural, so the drawings are free to redistribute (CC0), and its true
 silhouette at any angle is known exactly: an ellipsoid's orthographic shadow is an ellipse.
 Besides the drawings, the script writes the true silhouettes at held-out angles (`gt/`) and a
@@ -90,29 +91,31 @@ def line_drawing(mask, angle_deg, axis_x, baseline_y, scale) -> np.ndarray:
     return img
 
 
-def main() -> None:
-    (OUT / "views").mkdir(parents=True, exist_ok=True)
-    (OUT / "gt").mkdir(exist_ok=True)
+def main(out: Path = OUT) -> None:
+    (out / "views").mkdir(parents=True, exist_ok=True)
+    (out / "gt").mkdir(exist_ok=True)
     views = []
     for i, (angle, (dx, dy, ds)) in enumerate(zip(INPUT_ANGLES, PLACEMENT)):
         axis_x, baseline_y, scale = SIZE / 2 + dx, 0.93 * SIZE + dy, SCALE * ds
         drawing = line_drawing(silhouette(angle, axis_x, baseline_y, scale), angle, axis_x, baseline_y, scale)
         name = f"views/view_{i:02d}.png"
-        cv2.imwrite(str(OUT / name), drawing)
+        cv2.imwrite(str(out / name), drawing)
         views.append({"image": name, "angle_deg": angle, "axis_x": axis_x,
                       "baseline_y": baseline_y, "scale": scale})
     frame0 = views[0]
     for angle in HELDOUT_ANGLES + INPUT_ANGLES:
         gt = silhouette(angle, frame0["axis_x"], frame0["baseline_y"], frame0["scale"])
-        cv2.imwrite(str(OUT / "gt" / f"mask_{angle:.1f}.png"), gt)
+        cv2.imwrite(str(out / "gt" / f"mask_{angle:.1f}.png"), gt)
     project = {"format": "toonstudio-project", "version": 1, "name": "Bruno", "views": views,
                "license": "CC0-1.0, made by resources/samples/make_sample.py"}
-    (OUT / "project.json").write_text(json.dumps(project, indent=2) + "\n")
+    (out / "project.json").write_text(json.dumps(project, indent=2) + "\n")
     case = {"mesh": "procedural ellipsoids", "size": SIZE, "train": INPUT_ANGLES,
             "heldout": HELDOUT_ANGLES, "style": "lines", "jitter": True}
-    (OUT / "case.json").write_text(json.dumps(case, indent=2) + "\n")
-    print(OUT)
+    (out / "case.json").write_text(json.dumps(case, indent=2) + "\n")
+    print(out)
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else OUT)
