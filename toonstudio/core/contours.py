@@ -43,7 +43,7 @@ import numpy as np
 
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
-__all__ = ["ContourPoints", "ContourCurve", "contour_points", "contour_curves", "default_sections",
+__all__ = ["ContourPoints", "ContourCurve", "ContourGrid", "contour_points", "contour_curves", "default_sections",
            "sample_params_u", "outward_sign", "ACCEPT"]
 
 #: Newton stops when |n . d| (or |n . d + flat_tol|) is below this.
@@ -106,7 +106,7 @@ def _unit(d) -> np.ndarray:
 def default_sections(surface, per_row: int = 2, count: int | None = None) -> np.ndarray:
     """Section parameters (Nv,): `per_row` per control row (or `count`) evenly over the v-domain.
 
-    For an open v the ends are pulled in by 1e-4 of the domain: at a pole row Su = 0 and the
+    For an open v the ends are pulled in by 2e-3 of the domain: at a pole row Su = 0 and the
     normal is only a limit, so the first and last sections sit just inside the surface.
     """
     v0, v1 = surface.domain_v
@@ -114,7 +114,7 @@ def default_sections(surface, per_row: int = 2, count: int | None = None) -> np.
     if surface.periodic_v:
         return v0 + (v1 - v0) * np.arange(n) / n
     vs = np.linspace(v0, v1, n)
-    eps = 1e-4 * (v1 - v0)
+    eps = 2e-3 * (v1 - v0)
     vs[0], vs[-1] = v0 + eps, v1 - eps
     return vs
 
@@ -145,7 +145,10 @@ class _Evaluator:
     def __init__(self, surface, us, vs):
         self.s = surface
         pts, w = surface.control_points, surface.weights
-        self.pw = np.concatenate([pts * w[..., None], w[..., None]], -1)     # (nu, nv, 4)
+        # centred coordinates: derivatives are sums of large basis derivatives times points, so
+        # small sections far from the origin (near a pole) lose digits without this
+        self.origin = pts.reshape(-1, 3).mean(0)
+        self.pw = np.concatenate([(pts - self.origin) * w[..., None], w[..., None]], -1)   # (nu, nv, 4)
         self.us, self.vs = us, vs
         self._q = self._r = None
 
@@ -211,16 +214,6 @@ def _rational(a, au, av, auu, auv, avv) -> dict:
     return out
 
 
-def _g_grid(surface, us, vs, d):
-    """Unit g = n . d on the grid (Nu, Nv); NaN where Su x Sv vanishes."""
-    der = surface.derivatives_grid(us, vs, 1)
-    c = np.cross(der["Su"], der["Sv"])
-    length = np.linalg.norm(c, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        g = (c @ d) / length
-    return np.where(length > 0, g, np.nan)
-
-
 def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0):
     """Safeguarded Newton for n . d = -level on brackets [lo, hi] (k,) of line indices `line` (k,).
 
@@ -246,18 +239,28 @@ def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0):
             np.cross(der["Suv"], sv) + np.cross(su, der[key])
         f = c @ d + level * cl
         df = dc @ d + level * np.einsum("ij,ij->i", n, dc)
-        return f, df, n, cl, der["S"]
+        return f, df, n, cl, der["S"] + ev.origin
 
     if k == 0:
         return t, nrm, pts, res
-    flo = f_and_df(np.arange(k), lo)[0]
-    fhi = f_and_df(np.arange(k), hi)[0]
+    everything = np.arange(k)
+    flo, _, nlo, clo, slo = f_and_df(everything, lo)
+    fhi, _, nhi, chi, shi = f_and_df(everything, hi)
     with np.errstate(invalid="ignore", divide="ignore"):       # regula falsi start
         t[:] = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), 0.5 * (lo + hi))
     bad = ~np.isfinite(t) | ((t - lo) * (t - hi) > 0)
     t[bad] = 0.5 * (lo[bad] + hi[bad])
     width = np.abs(hi - lo)
-    active = np.arange(k)
+    # a root at a bracket end can leave both ends with one sign after rounding: take that end
+    at_end = (np.sign(flo) == np.sign(fhi)) | (flo == 0) | (fhi == 0)
+    if at_end.any():
+        with np.errstate(invalid="ignore", divide="ignore"):
+            use_lo = np.abs(flo) / clo <= np.abs(fhi) / chi
+        for arr, a, b in ((t, lo, hi), (nrm, nlo, nhi), (pts, slo, shi)):
+            pick = np.where(use_lo[:, None], a, b) if arr.ndim == 2 else np.where(use_lo, a, b)
+            arr[at_end] = pick[at_end]
+        res[at_end] = np.where(use_lo, np.abs(flo) / clo, np.abs(fhi) / chi)[at_end]
+    active = np.flatnonzero(~at_end)
     for _ in range(_MAX_ITER):
         if active.size == 0:
             break
@@ -299,11 +302,165 @@ def _next_u(surface, us):
     return nxt, hi
 
 
-def _prepare(surface, view_dir, vs, per_span):
-    d = _unit(view_dir)
-    vs = default_sections(surface) if vs is None else np.asarray(vs, float).ravel()
-    us = sample_params_u(surface, per_span)
-    return d, us, vs, _g_grid(surface, us, vs, d)
+class ContourGrid:
+    """A surface sampled once for repeated contour searches (one per view direction).
+
+    us (Nu,) from `sample_params_u(surface, per_span)`, vs (Nv,) (default `default_sections`),
+    S (Nu, Nv, 3) points and N (Nu, Nv, 3) unit normals on the grid (zero where Su x Sv
+    vanishes). The grid is a snapshot: build a new one after changing the surface's control
+    points. A view then costs g = N . d and array work only (plus Newton when refining).
+    """
+
+    def __init__(self, surface, vs=None, per_span: int = 4):
+        self.surface = surface
+        self.us = sample_params_u(surface, per_span)
+        self.vs = default_sections(surface) if vs is None else np.asarray(vs, float).ravel()
+        der = surface.derivatives_grid(self.us, self.vs, 1)
+        c = np.cross(der["Su"], der["Sv"])
+        length = np.linalg.norm(c, axis=-1)
+        self.S = der["S"]
+        vol = np.einsum("ijk,ijk->", der["S"] - der["S"].reshape(-1, 3).mean(0), c)
+        #: +1 if Su x Sv points out of the (closed) surface, else -1; see `outward_sign`
+        self.outward = 1.0 if vol >= 0 else -1.0
+        self.N = c / np.where(length > 0, length, 1.0)[..., None]
+        self.N[length <= 0] = 0.0
+        self._ev = None
+        self._nxt, self._hi_u = _next_u(surface, self.us)
+        # pole ends: (section index, v at the pole, pole point, pole normal)
+        self.poles = []
+        pts = surface.control_points
+        for end in _pole_rows(surface):
+            j = 0 if end == 0 else self.vs.size - 1
+            m = self.N[:, j].mean(0)
+            self.poles.append((j, surface.domain_v[0 if end == 0 else 1], pts[0, end],
+                               m / (np.linalg.norm(m) or 1.0)))
+
+    @property
+    def evaluator(self) -> "_Evaluator":
+        if self._ev is None:
+            self._ev = _Evaluator(self.surface, self.us, self.vs)
+        return self._ev
+
+    def g(self, view_dir) -> np.ndarray:
+        """n . d on the grid, (Nu, Nv)."""
+        return self.N @ _unit(view_dir)
+
+    def points(self, view_dir, flat_tol: float = 0.0) -> ContourPoints:
+        """See `contour_points`."""
+        surface, us, vs = self.surface, self.us, self.vs
+        d = _unit(view_dir)
+        g = self.N @ d
+        period = surface.domain_u[1] - surface.domain_u[0]
+        lo_l, hi_l, sec_l = [], [], []
+        sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0))
+        sgn[np.all(self.N == 0, axis=-1)] = 0
+        for j in range(g.shape[1]):
+            idx = np.flatnonzero(sgn[:, j])
+            if idx.size < 2:
+                continue
+            sj = sgn[idx, j]
+            if surface.periodic_u:
+                nxt = np.roll(np.arange(idx.size), -1)
+                ch = np.flatnonzero(sj != sj[nxt])
+                a, b = us[idx[ch]], us[idx[nxt[ch]]]
+                b = np.where(b <= a, b + period, b)
+            else:
+                ch = np.flatnonzero(sj[:-1] != sj[1:])
+                a, b = us[idx[ch]], us[idx[ch + 1]]
+            lo_l.append(a), hi_l.append(b), sec_l.append(np.full(a.size, j))
+        if not lo_l:
+            e = np.empty(0)
+            return ContourPoints(e, e, np.empty((0, 3)), np.empty((0, 3)), e, np.empty(0, np.int64), vs)
+        lo, hi, sec = np.concatenate(lo_l), np.concatenate(hi_l), np.concatenate(sec_l)
+        t, nrm, pts, res = _newton(self.evaluator, 0, sec, lo, hi, d)
+        return ContourPoints(_wrap_u(surface, t), vs[sec].copy(), pts, nrm, res, sec.astype(np.int64), vs)
+
+    def curves(self, view_dir, flat_tol: float = 0.0, refine: bool = True) -> list[ContourCurve]:
+        """See `contour_curves`."""
+        surface, us, vs = self.surface, self.us, self.vs
+        d = _unit(view_dir)
+        f = self.N @ d + flat_tol
+        nu, nv = f.shape
+        pos = f >= 0
+        nxt, hi_u = self._nxt, self._hi_u
+        hcross = pos != pos[nxt]
+        if not surface.periodic_u:
+            hcross[-1] = False
+        hj, hi = np.nonzero(hcross.T)                    # section crossings sorted by section, u
+        vi, vj = np.nonzero(pos[:, :-1] != pos[:, 1:])   # constant-u crossings
+        nh = hi.size
+        if nh + vi.size == 0:
+            return []
+        fa, fb = f[hi, hj], f[nxt[hi], hj]
+        wu = fa / (fa - fb)                              # linear interpolation along each edge
+        fa2, fb2 = f[vi, vj], f[vi, vj + 1]
+        wv = fa2 / (fa2 - fb2)
+        if refine:
+            ev = self.evaluator
+            tu, nu_n, nu_p, nu_r = _newton(ev, 0, hj, us[hi], hi_u[hi], d, flat_tol)
+            tv, nv_n, nv_p, nv_r = _newton(ev, 1, vi, vs[vj], vs[vj + 1], d, flat_tol)
+            node_u = np.concatenate([_wrap_u(surface, tu), us[vi]])
+            node_v = np.concatenate([vs[hj], tv])
+            node_x = np.concatenate([nu_p, nv_p])
+            node_n = np.concatenate([nu_n, nv_n])
+            node_r = np.concatenate([nu_r, nv_r])
+        else:
+            node_u = np.concatenate([_wrap_u(surface, us[hi] + (hi_u[hi] - us[hi]) * wu), us[vi]])
+            node_v = np.concatenate([vs[hj], vs[vj] + (vs[vj + 1] - vs[vj]) * wv])
+            S, N = self.S, self.N
+            x = np.concatenate([S[hi, hj] + wu[:, None] * (S[nxt[hi], hj] - S[hi, hj]),
+                                S[vi, vj] + wv[:, None] * (S[vi, vj + 1] - S[vi, vj])])
+            n = np.concatenate([N[hi, hj] + wu[:, None] * (N[nxt[hi], hj] - N[hi, hj]),
+                                N[vi, vj] + wv[:, None] * (N[vi, vj + 1] - N[vi, vj])])
+            n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+            node_x, node_n = x, n
+            node_r = np.abs(node_n @ d + flat_tol)
+        hid = np.full((nu, nv), -1, np.int64)
+        hid[hi, hj] = np.arange(nh)
+        vid = np.full((nu, max(nv - 1, 0)), -1, np.int64)
+        vid[vi, vj] = nh + np.arange(vi.size)
+        # cells (i, j): corners a (i,j), b (i+1,j), c (i+1,j+1), e (i,j+1); edges bottom right top left
+        ci = np.arange(nu if surface.periodic_u else nu - 1)
+        I, J = np.meshgrid(ci, np.arange(nv - 1), indexing="ij")
+        I1 = nxt[I]
+        edges = np.stack([hid[I, J], vid[I1, J], hid[I, J + 1], vid[I, J]], -1).reshape(-1, 4)
+        count = (edges >= 0).sum(1)
+        segs = [-np.sort(-edges[count == 2], axis=1)[:, :2]]
+        four = np.flatnonzero(count == 4)
+        if four.size:
+            fi, fj = I.ravel()[four], J.ravel()[four]
+            corner = np.stack([f[fi, fj], f[nxt[fi], fj], f[nxt[fi], fj + 1], f[fi, fj + 1]], -1)
+            like_a = ((corner.mean(1) >= 0) == (corner[:, 0] >= 0))[:, None]
+            e = edges[four]
+            # a and c joined through the centre: cut off b (bottom + right) and e (top + left)
+            segs += [np.where(like_a, e[:, [0, 1]], e[:, [0, 3]]), np.where(like_a, e[:, [2, 3]], e[:, [2, 1]])]
+        segs = np.concatenate(segs)
+        extra = []
+        for j, vpole, pole_xyz, pole_n in self.poles:
+            ends = np.flatnonzero(hj == j)                # already sorted by u
+            if ends.size < 2:
+                continue
+            g_pole = float(pole_n @ d) + flat_tol
+            if abs(g_pole) <= 1e-6:
+                if ends.size == 2:
+                    pid = nh + vi.size + len(extra)
+                    extra.append((surface.domain_u[0], vpole, pole_xyz, pole_n, abs(g_pole)))
+                    segs = np.concatenate([segs, [[ends[0], pid], [pid, ends[1]]]])
+                continue
+            # the cap has the sign of g at the pole: join the ends that bound arcs of the other sign
+            after = pos[nxt[hi[ends]], j]                 # sign just after each crossing
+            other = np.flatnonzero(after != (g_pole >= 0))
+            start = int(other[0]) if other.size else 0
+            k = ends.size - ends.size % 2
+            segs = np.concatenate([segs, np.roll(ends, -start)[:k].reshape(-1, 2)])
+        if extra:
+            node_u = np.concatenate([node_u, [e[0] for e in extra]])
+            node_v = np.concatenate([node_v, [e[1] for e in extra]])
+            node_x = np.concatenate([node_x, [e[2] for e in extra]])
+            node_n = np.concatenate([node_n, [e[3] for e in extra]])
+            node_r = np.concatenate([node_r, [e[4] for e in extra]])
+        return [ContourCurve(node_u[c], node_v[c], node_x[c], node_n[c], node_r[c], closed)
+                for c, closed in _chains(segs, node_u.size)]
 
 
 def contour_points(surface, view_dir, vs=None, per_span: int = 4, flat_tol: float = 0.0) -> ContourPoints:
@@ -316,32 +473,7 @@ def contour_points(surface, view_dir, vs=None, per_span: int = 4, flat_tol: floa
     with k roots sorted by section, then u: u, v (k,), xyz (k, 3), normal (k, 3), residual (k,)
     = |n . d| (<= 1e-9 at convergence), section (k,).
     """
-    d, us, vs, g = _prepare(surface, view_dir, vs, per_span)
-    nu, nv = g.shape
-    period = surface.domain_u[1] - surface.domain_u[0]
-    lo_l, hi_l, sec_l = [], [], []
-    sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0))        # NaN -> 0
-    for j in range(nv):
-        idx = np.flatnonzero(sgn[:, j])
-        if idx.size < 2:
-            continue
-        s = sgn[idx, j]
-        if surface.periodic_u:
-            nxt = np.roll(np.arange(idx.size), -1)
-            ch = np.flatnonzero(s != s[nxt])
-            a, b = us[idx[ch]], us[idx[nxt[ch]]]
-            b = np.where(b <= a, b + period, b)
-        else:
-            ch = np.flatnonzero(s[:-1] != s[1:])
-            a, b = us[idx[ch]], us[idx[ch + 1]]
-        lo_l.append(a), hi_l.append(b), sec_l.append(np.full(a.size, j))
-    if not lo_l:
-        e = np.empty(0)
-        return ContourPoints(e, e, np.empty((0, 3)), np.empty((0, 3)), e, np.empty(0, np.int64), vs)
-    lo, hi, sec = np.concatenate(lo_l), np.concatenate(hi_l), np.concatenate(sec_l)
-    ev = _Evaluator(surface, us, vs)
-    t, nrm, pts, res = _newton(ev, 0, sec, lo, hi, d)
-    return ContourPoints(_wrap_u(surface, t), vs[sec].copy(), pts, nrm, res, sec.astype(np.int64), vs)
+    return ContourGrid(surface, vs, per_span).points(view_dir, flat_tol)
 
 
 def _pole_rows(surface) -> list[int]:
@@ -351,15 +483,6 @@ def _pole_rows(surface) -> list[int]:
     p = surface.control_points
     ext = float(np.linalg.norm(np.ptp(p.reshape(-1, 3), axis=0))) or 1.0
     return [j for j in (0, -1) if np.ptp(p[:, j], axis=0).max() <= 1e-12 * ext]
-
-
-def _pole_normal(surface, v_near: float, k: int = 16) -> np.ndarray:
-    """(3,) unit normal at a pole: the mean unit normal around the section at v_near next to it."""
-    u0, u1 = surface.domain_u
-    der = surface.derivatives(u0 + (u1 - u0) * np.arange(k) / k, np.full(k, v_near), 1)
-    c = np.cross(der["Su"], der["Sv"])
-    m = (c / np.maximum(np.linalg.norm(c, axis=1), 1e-300)[:, None]).mean(0)
-    return m / (np.linalg.norm(m) or 1.0)
 
 
 def contour_curves(surface, view_dir, vs=None, per_span: int = 4, flat_tol: float = 0.0,
@@ -373,96 +496,14 @@ def contour_curves(surface, view_dir, vs=None, per_span: int = 4, flat_tol: floa
     are joined in pairs across the cap (through the pole point when |n_pole . d| <= 1e-6).
     Returns a list of ContourCurve: u, v (m,), xyz, normal (m, 3), residual (m,), closed.
 
-    refine=False places every crossing by linear interpolation of g along its grid edge instead
-    of Newton (one surface evaluation in all). The points are then off the generator by a
-    fraction of a sample step along the surface, but since the projection of a surface curve
-    crossing the rim is stationary there, their image is off the outline by only about
-    step^2 / (2 R) (R the radius of curvature): what a renderer needs, at a fraction of the cost.
+    refine=False places every crossing by linear interpolation along its grid edge (of g, and
+    of the sampled points and normals) instead of Newton: no surface evaluation at all. The
+    points are then off the generator by a fraction of a sample step along the surface, but as
+    the projection of a surface curve crossing the rim is stationary there, their image is off
+    the outline by only about step^2 / (2 R) for a radius of curvature R: what a renderer needs.
+    Use `ContourGrid` to search one surface in many views.
     """
-    d, us, vs, g = _prepare(surface, view_dir, vs, per_span)
-    nu, nv = g.shape
-    f = np.nan_to_num(g, nan=0.0) + flat_tol
-    pos = f >= 0
-    nxt, hi_u = _next_u(surface, us)
-    hcross = pos != pos[nxt]
-    if not surface.periodic_u:
-        hcross[-1] = False
-    hj, hi = np.nonzero(hcross.T)                        # section crossings sorted by section, u
-    vi, vj = np.nonzero(pos[:, :-1] != pos[:, 1:])       # constant-u crossings
-    nh = hi.size
-    if nh + vi.size == 0:
-        return []
-    if refine:
-        ev = _Evaluator(surface, us, vs)
-        tu, nu_n, nu_p, nu_r = _newton(ev, 0, hj, us[hi], hi_u[hi], d, flat_tol)
-        tv, nv_n, nv_p, nv_r = _newton(ev, 1, vi, vs[vj], vs[vj + 1], d, flat_tol)
-        node_u = np.concatenate([_wrap_u(surface, tu), us[vi]])
-        node_v = np.concatenate([vs[hj], tv])
-        node_x = np.concatenate([nu_p, nv_p])
-        node_n = np.concatenate([nu_n, nv_n])
-        node_r = np.concatenate([nu_r, nv_r])
-    else:
-        fa, fb = f[hi, hj], f[nxt[hi], hj]
-        tu = us[hi] + (hi_u[hi] - us[hi]) * (fa / (fa - fb))
-        fa, fb = f[vi, vj], f[vi, vj + 1]
-        tv = vs[vj] + (vs[vj + 1] - vs[vj]) * (fa / (fa - fb))
-        node_u = np.concatenate([_wrap_u(surface, tu), us[vi]])
-        node_v = np.concatenate([vs[hj], tv])
-        der = surface.derivatives(node_u, node_v, 1)
-        c = np.cross(der["Su"], der["Sv"])
-        cl = np.linalg.norm(c, axis=1)
-        node_n = c / np.where(cl > 0, cl, 1.0)[:, None]
-        node_x = der["S"]
-        node_r = np.abs(node_n @ d + flat_tol)
-    hid = np.full((nu, nv), -1, np.int64)
-    hid[hi, hj] = np.arange(nh)
-    vid = np.full((nu, max(nv - 1, 0)), -1, np.int64)
-    vid[vi, vj] = nh + np.arange(vi.size)
-    # cells (i, j): corners a (i,j), b (i+1,j), c (i+1,j+1), e (i,j+1); edges bottom right top left
-    ci = np.arange(nu if surface.periodic_u else nu - 1)
-    I, J = np.meshgrid(ci, np.arange(nv - 1), indexing="ij")
-    I1 = (I + 1) % nu
-    edges = np.stack([hid[I, J], vid[I1, J], hid[I, J + 1], vid[I, J]], -1).reshape(-1, 4)
-    count = (edges >= 0).sum(1)
-    segs = [-np.sort(-edges[count == 2], axis=1)[:, :2]]
-    four = np.flatnonzero(count == 4)
-    if four.size:
-        fi, fj = I.ravel()[four], J.ravel()[four]
-        corner = np.stack([f[fi, fj], f[(fi + 1) % nu, fj], f[(fi + 1) % nu, fj + 1], f[fi, fj + 1]], -1)
-        like_a = ((corner.mean(1) >= 0) == (corner[:, 0] >= 0))[:, None]
-        e = edges[four]
-        # a and c joined through the centre: cut off b (bottom + right) and e (top + left)
-        segs += [np.where(like_a, e[:, [0, 1]], e[:, [0, 3]]), np.where(like_a, e[:, [2, 3]], e[:, [2, 1]])]
-    segs = np.concatenate(segs)
-    extra = []
-    for end in _pole_rows(surface):
-        j = 0 if end == 0 else nv - 1
-        ends = np.flatnonzero(hj == j)                    # already sorted by u
-        if ends.size < 2:
-            continue
-        vpole = surface.domain_v[0 if end == 0 else 1]
-        pole_n = _pole_normal(surface, vs[j])
-        g_pole = float(pole_n @ d) + flat_tol
-        if abs(g_pole) <= 1e-6:
-            if ends.size == 2:
-                pid = nh + vi.size + len(extra)
-                extra.append((surface.domain_u[0], vpole, surface.control_points[0, end], pole_n, abs(g_pole)))
-                segs = np.concatenate([segs, [[ends[0], pid], [pid, ends[1]]]])
-            continue
-        # the cap has the sign of g at the pole: join the ends that bound arcs of the other sign
-        after = pos[nxt[hi[ends]], j]                      # sign just after each crossing
-        other = np.flatnonzero(after != (g_pole >= 0))
-        start = int(other[0]) if other.size else 0
-        k = ends.size - ends.size % 2
-        segs = np.concatenate([segs, np.roll(ends, -start)[:k].reshape(-1, 2)])
-    if extra:
-        node_u = np.concatenate([node_u, [e[0] for e in extra]])
-        node_v = np.concatenate([node_v, [e[1] for e in extra]])
-        node_x = np.concatenate([node_x, [e[2] for e in extra]])
-        node_n = np.concatenate([node_n, [e[3] for e in extra]])
-        node_r = np.concatenate([node_r, [e[4] for e in extra]])
-    return [ContourCurve(node_u[c], node_v[c], node_x[c], node_n[c], node_r[c], closed)
-            for c, closed in _chains(segs, node_u.size)]
+    return ContourGrid(surface, vs, per_span).curves(view_dir, flat_tol, refine)
 
 
 def _chains(segs: np.ndarray, n: int) -> list[tuple[np.ndarray, bool]]:

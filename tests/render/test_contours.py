@@ -1,0 +1,143 @@
+"""The contour generator (toonstudio.core.contours) against analytic and independent references."""
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from toonstudio.core.contours import ContourGrid, contour_curves, contour_points, outward_sign
+
+from render_shapes import cubic_blob, nurbs_sphere
+
+directions = st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)).filter(
+    lambda v: np.linalg.norm(v) > 0.1)
+
+
+def unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def independent_residual(surface, u, v, d):
+    """|n . d| from the kernel's own unit normals (A3.6 derivatives), not the contour code's."""
+    der = surface.derivatives(u, v, 1)
+    n = np.cross(der["Su"], der["Sv"])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return np.abs(n @ d)
+
+
+@settings(max_examples=40, deadline=None)
+@given(directions)
+def test_sphere_contour_points_are_on_the_great_circle(d):
+    """Sphere: the rim for direction d is the great circle x . d = 0; |n . d| <= 1e-9."""
+    d = unit(d)
+    s = nurbs_sphere(2.0, (0.5, -0.25, 1.0))
+    cp = contour_points(s, d)
+    assert len(cp) > 0 or abs(d[2]) > 0.99             # seen from a pole, the rim is a section
+    assert cp.residual.max(initial=0) <= 1e-9
+    assert independent_residual(s, cp.u, cp.v, d).max(initial=0) <= 1e-9
+    x = cp.xyz - (0.5, -0.25, 1.0)
+    assert np.abs(np.linalg.norm(x, axis=1) - 2.0).max(initial=0) <= 1e-12
+    assert np.abs(x @ d).max(initial=0) <= 2e-9
+    assert np.all(np.diff(cp.section) >= 0)              # sorted by section
+
+
+@settings(max_examples=25, deadline=None)
+@given(directions, st.tuples(st.floats(0.3, 2), st.floats(0.3, 2), st.floats(0.3, 2)))
+def test_ellipsoid_rim_is_the_conjugate_plane(d, axes):
+    """Ellipsoid x^2/a^2 + ...: its rim for d lies in the plane sum x_i d_i / a_i^2 = 0."""
+    d = unit(d)
+    a = np.asarray(axes)
+    s = nurbs_sphere(1.0, (0, 0, 0), a)
+    cp = contour_points(s, d)
+    assert (len(cp) > 0 or abs(d[2]) > 0.99) and cp.residual.max(initial=0) <= 1e-9
+    plane = d / a ** 2
+    assert np.abs(cp.xyz @ (plane / np.linalg.norm(plane))).max(initial=0) <= 1e-8
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_blob_roots_match_a_dense_independent_scan(seed):
+    """Non-rational bicubic part: every sign change of n . d along each section (dense scan with
+    the kernel's normals) is found once, and every root is converged."""
+    s = cubic_blob(seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        d = unit(rng.normal(size=3))
+        vs = np.linspace(0.05, 0.95, 13)
+        cp = contour_points(s, d, vs, per_span=6)
+        assert cp.residual.max() <= 1e-9
+        assert independent_residual(s, cp.u, cp.v, d).max() <= 1e-9
+        us = np.linspace(0, 1, 4001)[:-1]
+        g = s.normals_grid(us, vs) @ d
+        flips = (np.sign(g) != np.sign(np.roll(g, -1, axis=0))).sum(0)
+        found = np.bincount(cp.section, minlength=vs.size)
+        assert np.array_equal(found, flips), (found, flips)
+
+
+def test_curves_close_through_the_poles_and_stay_on_the_rim():
+    s = nurbs_sphere(1.0)
+    for d, n_expected in (((0, 1, 0), 1), (unit((1, 2, 0.7)), 1), ((0, 0, 1), 1)):
+        curves = contour_curves(s, d)
+        assert len(curves) == n_expected
+        c = curves[0]
+        assert c.closed
+        assert np.abs(np.linalg.norm(c.xyz, axis=1) - 1).max() <= 1e-12
+        assert np.abs(c.xyz @ unit(d)).max() <= 1e-9
+        # consecutive points are close: the chain follows the circle
+        gaps = np.linalg.norm(np.diff(np.vstack([c.xyz, c.xyz[:1]]), axis=0), axis=1)
+        assert gaps.max() < 0.5
+    # seen from the side, the rim passes through both poles
+    c = contour_curves(s, (0, 1, 0))[0]
+    assert np.isclose(c.xyz[:, 2].max(), 1) and np.isclose(c.xyz[:, 2].min(), -1)
+
+
+def test_unrefined_curves_are_close_to_the_rim():
+    s = cubic_blob(1)
+    d = unit((0.3, 1.0, -0.2))
+    grid = ContourGrid(s, np.linspace(0.002, 0.998, 200), per_span=8)
+    refined = grid.curves(d, refine=True)
+    rough = grid.curves(d, refine=False)
+    assert sum(len(c) for c in refined) == sum(len(c) for c in rough)
+    assert max(c.residual.max() for c in refined) <= 1e-9
+    for a, b in zip(refined, rough):
+        assert np.linalg.norm(a.xyz - b.xyz, axis=1).max() < 0.02
+
+
+def test_flat_tol_ignores_noisy_edge_on_facets():
+    """A section with a straight side parallel to d (as a visual hull gives at an input angle)
+    has many noisy sign changes; flat_tol keeps one root per genuine crossing."""
+    n_u, n_v = 40, 8
+    t = np.linspace(0, 1, n_u, endpoint=False)
+    # a square-ish section: straight sides x = +-1 and y = +-1
+    side = np.clip(np.stack([np.cos(2 * np.pi * t), np.sin(2 * np.pi * t)], 1) * 1.6, -1, 1)
+    rng = np.random.default_rng(3)
+    z = np.linspace(-1, 1, n_v)
+    p = np.zeros((n_u, n_v, 3))
+    p[..., :2] = side[:, None, :] * np.sqrt(np.clip(1 - z ** 2, 0.05, 1))[None, :, None]
+    p[..., :2] += rng.normal(scale=1e-4, size=(n_u, n_v, 2))
+    p[..., 2] = z
+    p[:, 0], p[:, -1] = p[:, 0].mean(0), p[:, -1].mean(0)
+    from toonstudio.nurbs import NurbsSurface
+    from toonstudio.nurbs import knots as kn
+    s = NurbsSurface(3, 3, kn.periodic_uniform(n_u, 3), kn.clamped_uniform(n_v, 3), p, periodic_u=True)
+    vs = np.linspace(0.3, 0.7, 5)
+    noisy = contour_points(s, (0, 1, 0), vs, per_span=8)
+    clean = contour_points(s, (0, 1, 0), vs, per_span=8, flat_tol=0.02)
+    assert np.bincount(noisy.section).max() > 4
+    assert np.array_equal(np.bincount(clean.section, minlength=5), [2] * 5)
+    assert clean.residual.max() <= 1e-9
+    # the two roots are on the two edge-on sides: x = -1 and x = +1, times the section scale
+    assert np.all(np.abs(np.abs(clean.xyz[:, 0]) - np.abs(p[:, 2:6, 0]).max()) < 0.05)
+
+
+def test_outward_sign():
+    s = nurbs_sphere(1.0)
+    assert outward_sign(s) == 1.0 and ContourGrid(s).outward == 1.0
+    from toonstudio.nurbs import NurbsSurface
+    flipped = NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v, s.control_points[::-1], s.weights[::-1],
+                           periodic_u=True)
+    assert outward_sign(flipped) == -1.0
+
+
+def test_bad_view_direction():
+    with pytest.raises(ValueError, match="view_dir"):
+        contour_points(nurbs_sphere(), (0, 0, 0))
