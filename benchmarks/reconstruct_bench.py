@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -77,7 +78,9 @@ def main() -> None:
                  + "".join(f"| spot {s}, 8 x 768^2, jitter | {w:.2f} s ({m:.2f}) | {pk:.0f} MB | "
                            + " | ".join(f"{st[k]:.3f}" for k in stage_names) + " |\n"
                            for s, w, m, st, pk in rows))
-        body = (f"\nMeasured {date.today().isoformat()} on {cpu} (2 cores, shared), with "
+        load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+        body = (f"\nMeasured {date.today().isoformat()} on {cpu} (2 cores, shared; load average {load} "
+                f"at the end of the run), with "
                 f"`python benchmarks/reconstruct_bench.py --repeats {a.repeats}`. Wall time is the whole command in "
                 "a fresh process (imports, silhouettes, hull, sections, parts, report, and writing model.json, "
                 "model.glb, model.obj, report.json); stage columns are the pipeline's own seconds. "
