@@ -2,8 +2,8 @@
 
 A part is a run of components over consecutive slices. A component continues the part of the
 component below it when they overlap only each other, or when each is the other's largest
-overlapping neighbour, their areas are alike, and whatever else touches them is small: so a torso goes on past the small hull fragments that
-appear beside it, but where it splits into two legs, or an arm joins it, new parts begin. The
+overlapping neighbour, their areas are alike, and whatever else touches them is small: so a
+torso goes on past the small hull fragments that appear beside it, but where it splits into two legs, or an arm joins it, new parts begin. The
 parts that met there are recorded as neighbours.
 """
 from __future__ import annotations
@@ -28,30 +28,64 @@ class PartTrack:
     above: tuple[int, ...]
 
 
-def convex_overlap(a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether convex polygons a (n, 2) and b (m, 2), counter-clockwise, share interior points.
+def _padded(polys: list[np.ndarray], k: int) -> np.ndarray:
+    """Polygons as one (P, k, 2) array, each padded by repeating its first vertex."""
+    out = np.empty((len(polys), k, 2))
+    for i, p in enumerate(polys):
+        out[i, :len(p)], out[i, len(p):] = p, p[0]
+    return out
 
-    Separating-axis test: they are disjoint iff some edge normal of either separates them.
+
+def _convex_overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """For pairs of padded convex CCW polygons a, b (m, k, 2): whether each pair shares interior.
+
+    Separating-axis test: two convex polygons are disjoint iff some edge normal of either
+    separates their projections. Padding adds zero-length edges, which separate nothing.
     """
-    axes = np.concatenate([np.roll(p, -1, axis=0) - p for p in (a, b)])
-    axes = np.stack([axes[:, 1], -axes[:, 0]], axis=1)  # outward normals of CCW edges
-    pa, pb = a @ axes.T, b @ axes.T
-    gap = np.minimum(pb.max(0) - pa.min(0), pa.max(0) - pb.min(0))
-    length = np.linalg.norm(axes, axis=1)
-    return bool(np.all(gap > 1e-9 * np.maximum(length, 1e-300)))
+    both = np.concatenate([a, b], axis=1)                                  # (m, 2k, 2)
+    edges = np.concatenate([np.roll(a, -1, axis=1) - a, np.roll(b, -1, axis=1) - b], axis=1)
+    normals = np.stack([edges[..., 1], -edges[..., 0]], axis=-1)           # outward for CCW edges
+    proj = np.einsum("mvd,mad->mav", both, normals)                        # (m, axes, vertices)
+    k = a.shape[1]
+    pa, pb = proj[..., :k], proj[..., k:]
+    gap = np.minimum(pb.max(-1) - pa.min(-1), pa.max(-1) - pb.min(-1))
+    length = np.linalg.norm(normals, axis=-1)
+    return np.all((gap > 1e-9 * length) | (length == 0), axis=1)
 
 
-def _overlaps(lower: list[np.ndarray], upper: list[np.ndarray]) -> np.ndarray:
-    """(len(lower), len(upper)) bool: which components of two consecutive slices overlap."""
-    out = np.zeros((len(lower), len(upper)), bool)
-    if not lower or not upper:
+def convex_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether convex polygons a (n, 2) and b (m, 2), counter-clockwise, share interior points."""
+    k = max(len(a), len(b))
+    return bool(_convex_overlaps(_padded([a], k), _padded([b], k))[0])
+
+
+def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
+    """For each slice s > 0, the (len(slices[s-1]), len(slices[s])) bool matrix of overlaps.
+
+    Boxes pick the candidate pairs of every consecutive slice pair; one batched separating-axis
+    test settles them all.
+    """
+    flat = [p for comps in slices for p in comps]
+    first = np.cumsum([0] + [len(c) for c in slices])
+    out = [np.zeros((len(slices[s - 1]), len(slices[s])), bool) for s in range(1, len(slices))]
+    if not flat:
         return out
-    box_lo = np.array([[p.min(0), p.max(0)] for p in lower])
-    box_up = np.array([[p.min(0), p.max(0)] for p in upper])
-    for i, j in zip(*np.nonzero(
-            np.all(box_lo[:, None, 0] <= box_up[None, :, 1], axis=2)
-            & np.all(box_up[None, :, 0] <= box_lo[:, None, 1], axis=2))):
-        out[i, j] = convex_overlap(lower[i], upper[j])
+    lo = np.array([p.min(0) for p in flat])
+    hi = np.array([p.max(0) for p in flat])
+    pairs = []
+    for s in range(1, len(slices)):
+        a, b = np.arange(first[s - 1], first[s]), np.arange(first[s], first[s + 1])
+        if len(a) and len(b):
+            box = np.all(lo[a][:, None] <= hi[b][None], axis=2) & np.all(lo[b][None] <= hi[a][:, None], axis=2)
+            i, j = np.nonzero(box)
+            pairs.append(np.stack([np.full(len(i), s), a[i], b[j]], axis=1))
+    if not pairs:
+        return out
+    pairs = np.concatenate(pairs)
+    padded = _padded(flat, max(len(p) for p in flat))
+    hit = _convex_overlaps(padded[pairs[:, 1]], padded[pairs[:, 2]])
+    for (s, i, j) in pairs[hit]:
+        out[s - 1][i - first[s - 1], j - first[s]] = True
     return out
 
 
@@ -83,8 +117,9 @@ def track_parts(slices: list[list[np.ndarray]]) -> list[PartTrack]:
     above: list[set[int]] = []
     part_of_prev: list[int] = []
     area_prev = np.zeros(0)
+    overlaps = [np.zeros((0, len(slices[0])), bool)] + _slice_overlaps(slices) if slices else []
     for s, comps in enumerate(slices):
-        overlap = _overlaps(slices[s - 1], comps) if s else np.zeros((0, len(comps)), bool)
+        overlap = overlaps[s]
         area = np.array([polygon_area(p) for p in comps])
         part_of_this = []
         for k in range(len(comps)):
