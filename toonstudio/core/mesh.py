@@ -1,6 +1,10 @@
 """Triangle meshes: what the renderer draws and the OBJ and glTF writers export."""
 from __future__ import annotations
 
+import threading
+import weakref
+import zlib
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -78,21 +82,124 @@ def bounding_sphere(meshes) -> tuple[np.ndarray, float]:
     return c, max(float(np.linalg.norm(sc - c)) + r for sc, r in spheres)
 
 
-def part_mesh(part, px_per_unit: float, max_chord_px: float = 1.5) -> Mesh:
-    """Tessellate a model part so that no edge around it is longer than about max_chord_px pixels.
+def surface_fingerprint(surface) -> bytes:
+    """A digest (CRC-32 of the bytes) of a surface's control net and weights."""
+    crc = zlib.crc32(repr((surface.shape, surface.degree_u, surface.degree_v)).encode())
+    for a in (surface.control_points, surface.weights):
+        crc = zlib.crc32(memoryview(np.ascontiguousarray(a)), crc)
+    return crc.to_bytes(4, "little")
 
-    Around (u): enough samples for the widest section's control polygon; along (v): two rows per
-    section, so the mesh follows the sections that the hull gave.
+
+class SurfaceToken:
+    """What a cache remembers of a surface, to tell later whether it has been edited since.
+
+    NurbsSurface replaces its control-net arrays whenever its points or weights are set (it
+    hands out copies only), so holding weak references to those arrays is an exact O(1) test.
+    For surface types without them, a fingerprint of the net is compared instead.
+    """
+
+    __slots__ = ("_refs", "_fp")
+
+    def __init__(self, surface):
+        arrays = [getattr(surface, name, None) for name in ("_pts", "_w")]
+        if all(isinstance(a, np.ndarray) for a in arrays):
+            self._refs, self._fp = tuple(weakref.ref(a) for a in arrays), None
+        else:
+            self._refs, self._fp = None, surface_fingerprint(surface)
+
+    def matches(self, surface) -> bool:
+        if self._refs is not None:
+            return all(r() is getattr(surface, name, None) for r, name in zip(self._refs, ("_pts", "_w")))
+        return self._fp == surface_fingerprint(surface)
+
+
+def tessellation_level(px_per_unit: float) -> float:
+    """px_per_unit rounded up to the next power of 2^(1/4), so that nearby zooms share meshes."""
+    return float(2.0 ** (np.ceil(np.log2(max(float(px_per_unit), 1e-9)) * 4 - 1e-9) / 4))
+
+
+def surface_extent(surface, n: int = 64) -> tuple[float, float]:
+    """(longest section ring, longest line along v) of a surface, world units.
+
+    Measured on an n x n/2 grid of surface points (not on the control net, which a noisy fit
+    makes much longer than the surface)."""
+    (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
+    us = np.linspace(u0, u1, n + 1)
+    vs = np.linspace(v0, v1, n // 2 + 1)
+    p = surface.evaluate_grid(us, vs)
+    ring = np.linalg.norm(np.diff(p, axis=0), axis=2).sum(0).max()
+    column = np.linalg.norm(np.diff(p, axis=1), axis=2).sum(1).max()
+    return float(ring), float(column)
+
+
+def part_mesh(part, px_per_unit: float, max_chord_px: float = 2.0) -> Mesh:
+    """Tessellate a model part so that its edges are about max_chord_px pixels long.
+
+    Around (u): the longest section's length over max_chord_px (24 to 720 samples). Along (v):
+    the longest line across the sections over max_chord_px (4 to 2 rows per control row). A
+    chord of 2 px on a radius of 20 px is 0.025 px off the surface; the normals are the
+    surface's, interpolated.
     """
     surface = part.surface
-    ctrl = surface.control_points
-    perimeter = np.linalg.norm(np.diff(ctrl, axis=0, append=ctrl[:1]), axis=2).sum(0).max()
-    nu = int(np.clip(np.ceil(perimeter * px_per_unit / max_chord_px), 24, 720))
-    nv = max(2 * surface.shape[1], 4)
+    ring, column = surface_extent(surface)
+    nu = int(np.clip(np.ceil(ring * px_per_unit / max_chord_px), 24, 720))
+    nv = int(np.clip(np.ceil(column * px_per_unit / max_chord_px) + 1, 4, max(2 * surface.shape[1], 4)))
     vertices, normals, triangles, _ = surface.tessellate(nu, nv)
     return Mesh(part.name, vertices, normals, triangles)
 
 
-def model_meshes(model, px_per_unit: float) -> list[Mesh]:
-    """One mesh per part, tessellated for a render at px_per_unit pixels per world unit."""
-    return [part_mesh(p, px_per_unit) for p in model.parts]
+class MeshCache:
+    """Part meshes per (surface, tessellation level), reused while the surface is unchanged.
+
+    Keyed by surface identity (held weakly) and checked with a `SurfaceToken`, so an edited
+    surface is tessellated again. Least recently used meshes are dropped beyond
+    `max_vertices` vertices in all. Thread-safe.
+    """
+
+    def __init__(self, max_vertices: int = 6_000_000):
+        self.max_vertices = int(max_vertices)
+        self._items: OrderedDict = OrderedDict()
+        self._vertices = 0
+        self._lock = threading.Lock()
+
+    def part_mesh(self, part, px_per_unit: float) -> Mesh:
+        level = tessellation_level(px_per_unit)
+        key = (id(part.surface), level, part.name)
+        with self._lock:
+            hit = self._items.get(key)
+            if hit is not None and hit[0]() is part.surface and hit[1].matches(part.surface):
+                self._items.move_to_end(key)
+                return hit[2]
+        token = SurfaceToken(part.surface)
+        mesh = part_mesh(part, level)
+        with self._lock:
+            old = self._items.pop(key, None)
+            if old is not None:
+                self._vertices -= len(old[2].vertices)
+            self._items[key] = (weakref.ref(part.surface), token, mesh)
+            self._vertices += len(mesh.vertices)
+            while self._vertices > self.max_vertices and len(self._items) > 1:
+                _, (_, _, m) = self._items.popitem(last=False)
+                self._vertices -= len(m.vertices)
+        return mesh
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+            self._vertices = 0
+
+
+#: The process-wide cache behind `model_meshes`.
+MESH_CACHE = MeshCache()
+
+
+def model_meshes(model, px_per_unit: float, cache: MeshCache | None = MESH_CACHE) -> list[Mesh]:
+    """One mesh per part, tessellated for a render at px_per_unit pixels per world unit.
+
+    Meshes come from `cache` (default: the process-wide MESH_CACHE; None tessellates afresh) at
+    the tessellation level at or just above px_per_unit, so repeated renders of a model, at any
+    angle and nearby zooms, reuse both the tessellation and the renderer's uploaded buffers.
+    """
+    if cache is None:
+        return [part_mesh(p, px_per_unit) for p in model.parts]
+    return [cache.part_mesh(p, px_per_unit) for p in model.parts]

@@ -83,6 +83,27 @@ void main() { f_mask = 1.0; }
 """
 
 
+_GEOMETRY_VERTEX = """
+#version 330
+uniform mat4 mvp;
+uniform vec3 view_dir;         // world, unit: view depth = view_dir . p
+in vec3 in_pos;
+out float v_depth;
+void main() {
+    gl_Position = mvp * vec4(in_pos, 1.0);
+    v_depth = dot(view_dir, in_pos);
+}
+"""
+
+_GEOMETRY_FRAGMENT = """
+#version 330
+uniform int part_id;
+in float v_depth;
+out vec2 f_geometry;           // view depth (world units), part id + 1
+void main() { f_geometry = vec2(v_depth, float(part_id + 1)); }
+"""
+
+
 _FULLSCREEN_VERTEX = """
 #version 330
 void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
@@ -160,6 +181,7 @@ class Renderer:
             self._mask_prog = self.ctx.program(vertex_shader=_MASK_VERTEX, fragment_shader=_MASK_FRAGMENT)
             self._edge_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_EDGE_FRAGMENT)
             self._edge_vao = self.ctx.vertex_array(self._edge_prog, [])
+            self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
         self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
         self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
 
@@ -223,6 +245,8 @@ class Renderer:
         rb = self.ctx.renderbuffer
         if kind in ("mask", "edge"):
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
+        elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
+            fbo = self.ctx.framebuffer([rb((w, h), 2, dtype="f4")], self.ctx.depth_renderbuffer((w, h)))
         elif kind in ("msaa", "color"):
             fbo = self.ctx.framebuffer([rb((w, h), 4, samples=samples)],
                                        self.ctx.depth_renderbuffer((w, h), samples=samples))
@@ -281,6 +305,38 @@ class Renderer:
             for m in meshes:
                 self._vao(m, self._mask_prog).render(moderngl.TRIANGLES)   # no culling: any winding
             return self._read(fbo, 0, 1, "f1", np.uint8)
+
+    def render_geometry(self, meshes, camera: ViewCamera) -> tuple[np.ndarray, np.ndarray]:
+        """Part IDs and view depth at pixel centres, without shading: what hidden-line tests need.
+
+        Returns (ids (H,W) int32 mesh index, -1 = background; depth (H,W) float32 view depth in
+        world units, inf = background). One single-sampled pass into a two-channel float target
+        (8 bytes a pixel to read back, half of render_shaded's G-buffer, and no colour).
+        """
+        self._check_thread()
+        meshes = list(meshes)
+        with self.ctx:
+            fbo = self._fbo("geometry", camera.width, camera.height)
+            fbo.use()
+            self.ctx.enable(moderngl.DEPTH_TEST)
+            self.ctx.disable(moderngl.BLEND)
+            fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            live = [m for m in meshes if len(m.triangles)]
+            mvp = camera.mvp(camera.depth_range(*bounding_sphere(live)))
+            p = self._geo_prog
+            p["mvp"].write(mvp.T.astype("f4").tobytes())
+            p["view_dir"].value = tuple(float(x) for x in camera.view_direction)
+            for i, m in enumerate(meshes):
+                if len(m.triangles) == 0:
+                    continue
+                p["part_id"].value = i
+                (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
+                self._vao(m, p).render(moderngl.TRIANGLES)
+            g = self._read(fbo, 0, 2, "f4", np.float32)
+        ids = g[..., 1].astype(np.int32) - 1
+        depth = g[..., 0]
+        depth[ids < 0] = np.inf
+        return ids, depth
 
     def render_shaded(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), msaa=4,
                       return_part_ids=False, return_depth=False):
