@@ -4,11 +4,12 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from toonstudio.core.mesh import model_meshes
+from toonstudio.core.mesh import MESH_CACHE, MeshCache, model_meshes
 from toonstudio.render.camera import ViewCamera
+from toonstudio.render.lines import ContourCache, LineDrawing, LineStyle, draw_lines
 from toonstudio.render.renderer import Renderer
 
-MODES = ("mask", "shaded", "toon")
+MODES = ("mask", "shaded", "toon", "lines")
 
 
 def angle_label(angle_deg: float) -> str:
@@ -37,30 +38,42 @@ def camera_for(model, angle_deg: float, frame_of_view: int = 0, size: tuple[int,
 
 
 class ModelRenderer:
-    """A Renderer plus the tessellation of one model at a time. Use from one thread only."""
+    """A Renderer plus cached tessellations and contour grids of the models it draws.
 
-    def __init__(self, renderer: Renderer | None = None):
+    The CLI, the GUI and the QA tests render through this class. Use it from one thread only
+    (it owns a thread-bound Renderer unless given one).
+    """
+
+    def __init__(self, renderer: Renderer | None = None, mesh_cache: MeshCache | None = MESH_CACHE):
         self.renderer = renderer or Renderer()
-        self._key = None
-        self._meshes = []
+        self.mesh_cache = mesh_cache
+        self.contour_cache = ContourCache()
+        self.line_style = LineStyle()
 
     def meshes(self, model, px_per_unit: float):
-        key = (id(model), round(px_per_unit, 3))
-        if key != self._key:
-            self._meshes, self._key = model_meshes(model, px_per_unit), key
-        return self._meshes
+        """One mesh per part, tessellated for px_per_unit (cached per surface and zoom level)."""
+        return model_meshes(model, px_per_unit, self.mesh_cache)
 
     def render(self, model, camera: ViewCamera, mode: str = "shaded", transparent: bool = False) -> np.ndarray:
         """(H, W) uint8 for mode 'mask', else (H, W, 4) RGBA uint8."""
+        if mode not in MODES:
+            raise ValueError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+        if mode == "lines":
+            return self.render_lines(model, camera, transparent=transparent).image
         meshes = self.meshes(model, camera.scale)
         background = None if transparent else (1, 1, 1, 1)
         if mode == "mask":
             return self.renderer.render_mask(meshes, camera)
         if mode == "shaded":
             return self.renderer.render_shaded(meshes, camera, background=background)
-        if mode == "toon":
-            return self.renderer.render_toon(meshes, camera, background=background)
-        raise ValueError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+        return self.renderer.render_toon(meshes, camera, background=background)
+
+    def render_lines(self, model, camera: ViewCamera, style: LineStyle | None = None,
+                     transparent: bool = False) -> LineDrawing:
+        """The line drawing (image and visible contour strokes) of the model in `camera`."""
+        return draw_lines(self.renderer, model, self.meshes(model, camera.scale), camera,
+                          style or self.line_style, None if transparent else (1, 1, 1, 1),
+                          self.contour_cache)
 
 
 def contact_sheet(tiles: list[tuple[str, np.ndarray, bool]], columns: int = 4, tile_px: int = 256) -> np.ndarray:

@@ -1,0 +1,291 @@
+"""Line drawings of a model: visible apparent contours and part boundaries, black on white.
+
+The contours come from the NURBS parts themselves (`toonstudio.core.contours`, paper §3.3): the
+contour generator of every part for the camera's view direction, chained into curves and
+projected to the view's pixel frame. Hidden lines are removed against the depth buffer of the
+tessellated model: a contour point is visible when the depth buffer, sampled a little outside
+the fold (along the outward normal, which at a contour point lies in the image plane), is not
+nearer than the point by more than a small tolerance. Sampling beside the fold rather than on
+it avoids comparing against the grazing surface itself, whose depth changes without bound
+across the contour. Fold points where the surface is concave along the view direction are
+hidden by the surface itself, and the test finds them hidden too (the sample lands on the near
+sheet of the fold).
+
+Part boundaries are drawn where, in the part-ID buffer, one part's visible region meets another
+part's at about the same depth (where they touch or cross); a depth jump there is an occluding
+contour, which the NURBS contours draw already. Hull fragments (parts only a few pixels of the
+input drawings tall: one to three slices of the visual hull) are left out of the drawing, and
+contour pieces shorter than a few pixels (terracing, slivers) are dropped, so that the drawing
+reads cleanly.
+"""
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from toonstudio.core.contours import ContourGrid, default_sections
+from toonstudio.core.mesh import SurfaceToken
+from toonstudio.render.camera import ViewCamera
+
+
+@dataclass(frozen=True)
+class Stroke:
+    """A visible polyline in continuous pixel coordinates (column, row) of the output frame."""
+
+    part: int
+    xy: np.ndarray          # (m, 2) float64
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(np.diff(self.xy, axis=0), axis=1).sum())
+
+
+@dataclass
+class LineDrawing:
+    """What `draw_lines` returns: the image and the visible contour strokes drawn in it."""
+
+    image: np.ndarray                       # (H, W, 4) uint8 RGBA, straight alpha
+    strokes: list[Stroke]                   # visible apparent contours (what the SVG holds)
+    width: int
+    height: int
+    line_width: float
+    timings: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LineStyle:
+    """line_width: stroke width, output pixels. min_stroke_px: visible contour pieces shorter
+    than this are dropped. fragment_px: parts less tall than this many pixels of the input
+    drawings are hull fragments and left out. boundaries: draw part boundaries.
+    supersample: resolution factor of the ID/depth buffers and of the line canvas.
+    flat_tol: |n . d| below which a surface counts as edge-on (see core.contours)."""
+
+    line_width: float = 2.0
+    min_stroke_px: float = 6.0
+    fragment_px: float = 3.5
+    boundaries: bool = True
+    supersample: int = 2
+    flat_tol: float = 0.02
+    color: tuple = (0, 0, 0)
+
+
+def scaled_camera(camera: ViewCamera, k: int) -> ViewCamera:
+    """The same view with k times the pixels (same world framing)."""
+    if k == 1:
+        return camera
+    return ViewCamera(camera.width * k, camera.height * k, camera.axis_x * k, camera.baseline_y * k,
+                      camera.scale * k, camera.angle_deg, camera.elevation_deg)
+
+
+def contour_density(surface, px_per_unit: float, px_step: float = 1.5) -> tuple[np.ndarray, int]:
+    """Sections vs and u samples per knot span for a contour search at this pixel size.
+
+    About one section per `px_step` pixels of the part's height (8 to 2 per control row) and one
+    u sample per `px_step` pixels around its widest section (2 to 6 per knot span).
+    """
+    ctrl = surface.control_points
+    nv = surface.shape[1]
+    height_px = np.linalg.norm(np.diff(ctrl, axis=1), axis=2).sum(1).max() * px_per_unit
+    n_sections = int(np.clip(np.ceil(height_px / px_step), 8, max(8, 2 * nv)))
+    ring = np.linalg.norm(np.diff(ctrl, axis=0, append=ctrl[:1]), axis=2).sum(0).max() * px_per_unit
+    ku = np.asarray(surface.knots_u)
+    u0, u1 = surface.domain_u
+    spans = max(1, len(np.unique(ku[(ku >= u0) & (ku <= u1)])) - 1)
+    per_span = int(np.clip(np.ceil(ring / spans / px_step), 2, 6))
+    return default_sections(surface, count=n_sections), per_span
+
+
+def fragment_parts(model, fragment_px: float = 3.5) -> np.ndarray:
+    """(n_parts,) bool: parts less tall than `fragment_px` pixels of the input drawings."""
+    if not model.parts:
+        return np.zeros(0, bool)
+    scale = float(np.median([v.frame.scale for v in model.views])) if model.views else 1.0
+    return np.array([(p.z_range[1] - p.z_range[0]) * scale < fragment_px for p in model.parts])
+
+
+class ContourCache:
+    """ContourGrids per part surface and density level, reused while the surface is unchanged.
+
+    Keyed by surface identity (weakly held) and checked with a `SurfaceToken`, so an edited
+    surface gets a new grid. Bounded LRU. One per ModelRenderer (not thread-safe).
+    """
+
+    def __init__(self, max_items: int = 256):
+        self._items: dict = {}
+        self.max_items = max_items
+
+    def grid(self, surface, px_per_unit: float) -> ContourGrid:
+        level = int(np.floor(np.log2(max(px_per_unit, 1e-9)) * 4))     # 2^(1/4) steps
+        key = (id(surface), level)
+        hit = self._items.pop(key, None)
+        if hit is not None and hit[0]() is surface and hit[1].matches(surface):
+            self._items[key] = hit
+            return hit[2]
+        token = SurfaceToken(surface)
+        vs, per_span = contour_density(surface, 2 ** ((level + 1) / 4))
+        g = ContourGrid(surface, vs, per_span)
+        self._items[key] = (weakref.ref(surface), token, g)
+        while len(self._items) > self.max_items:
+            self._items.pop(next(iter(self._items)))
+        return g
+
+
+_DEFAULT_CACHE = ContourCache()
+
+
+def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, style: LineStyle = LineStyle(),
+                    parts=None, cache: ContourCache | None = None, offset_px: float = 1.5,
+                    tol_px: float = 2.0) -> list[Stroke]:
+    """Visible pieces of the apparent contours of `parts` (indices; default all), output pixels.
+
+    depth (H*k, W*k): view depth buffer (world units, inf = background) of what occludes, seen
+    by the camera scaled k times. Returns strokes of at least style.min_stroke_px pixels.
+    """
+    cache = cache or _DEFAULT_CACHE
+    d = camera.view_direction
+    b = camera.basis
+    hk, wk = depth.shape
+    tol = tol_px / camera.scale
+    strokes = []
+    for pi in range(len(model.parts)) if parts is None else parts:
+        grid = cache.grid(model.parts[pi].surface, camera.scale)
+        for c in grid.curves(d, style.flat_tol, refine=False):
+            if len(c) < 2:
+                continue
+            xy = camera.project(c.xyz)
+            ring = np.vstack([xy, xy[:1]]) if c.closed else xy
+            if np.linalg.norm(np.diff(ring, axis=0), axis=1).sum() < style.min_stroke_px:
+                continue
+            # outward normal in image coordinates (column right, row down); in-plane at the rim
+            n = c.normal * grid.outward
+            ns = np.stack([n @ b[0], -(n @ b[1])], 1)
+            ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
+            probe = (xy + ns * (offset_px / k)) * k
+            col, row = np.floor(probe[:, 0]).astype(np.int64), np.floor(probe[:, 1]).astype(np.int64)
+            inside = (col >= 0) & (col < wk) & (row >= 0) & (row < hk)
+            dz = np.full(len(xy), np.inf)
+            dz[inside] = depth[row[inside], col[inside]]
+            vis = dz >= camera.depth(c.xyz) - tol
+            strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
+                             style.min_stroke_px)
+    return strokes
+
+
+def _clean(vis: np.ndarray, closed: bool) -> np.ndarray:
+    """Flip isolated single samples (visibility flicker along a curve)."""
+    if len(vis) < 3:
+        return vis
+    v = vis.astype(np.int8)
+    prev, nxt = (np.roll(v, 1), np.roll(v, -1)) if closed else (np.r_[v[1], v[:-1]], np.r_[v[1:], v[-2]])
+    return np.where((prev == nxt) & (v != prev), prev, v).astype(bool)
+
+
+def _runs(part: int, xy: np.ndarray, vis: np.ndarray, closed: bool, min_px: float) -> list[Stroke]:
+    """Visible runs of a polyline (m, 2) with visibility (m,), at least min_px long.
+
+    For a closed curve, xy and vis repeat the first point at the end.
+    """
+    vis = _clean(vis, False)
+    if not vis.any():
+        return []
+    if closed and not vis.all():                    # start at a hidden point so runs do not wrap
+        s = int(np.argmin(vis[:-1]))
+        xy = np.vstack([np.roll(xy[:-1], -s, axis=0), np.roll(xy[:-1], -s, axis=0)[:1]])
+        vis = np.r_[np.roll(vis[:-1], -s), vis[s]]
+    edges = np.flatnonzero(np.diff(np.r_[0, vis.astype(np.int8), 0]))
+    out = []
+    for a, e in zip(edges[::2], edges[1::2]):
+        r = xy[a:e]
+        if len(r) >= 2 and np.linalg.norm(np.diff(r, axis=0), axis=1).sum() >= min_px:
+            out.append(Stroke(part, r))
+    return out
+
+
+def boundary_mask(ids: np.ndarray, depth: np.ndarray, tol: float) -> np.ndarray:
+    """(H, W) bool: pixels where one part meets another at about the same depth (4-neighbours)."""
+    out = np.zeros(ids.shape, bool)
+    with np.errstate(invalid="ignore"):
+        for a, c, za, zc, o in ((ids[:-1], ids[1:], depth[:-1], depth[1:], out[:-1]),
+                                (ids[:, :-1], ids[:, 1:], depth[:, :-1], depth[:, 1:], out[:, :-1])):
+            o |= (a != c) & (a >= 0) & (c >= 0) & (np.abs(za - zc) <= tol)
+    return out
+
+
+def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = LineStyle(),
+               background=(1, 1, 1, 1), cache: ContourCache | None = None) -> LineDrawing:
+    """The model's line drawing in `camera`: visible contours plus part boundaries.
+
+    renderer: a `Renderer`, for the ID and depth buffers of `meshes` (the model's tessellation,
+    one mesh per part). background: RGBA in 0..1 (or 0..255), or None for transparent (ink
+    only, alpha = coverage).
+    """
+    t0 = time.perf_counter()
+    k = max(1, int(style.supersample))
+    cam_k = scaled_camera(camera, k)
+    keep = np.flatnonzero(~fragment_parts(model, style.fragment_px))
+    ids, depth = renderer.render_geometry([meshes[i] for i in keep], cam_k)
+    t1 = time.perf_counter()
+    strokes = visible_strokes(model, camera, depth, k, style, keep, cache)
+    t2 = time.perf_counter()
+    ink = np.zeros((cam_k.height, cam_k.width), np.uint8)
+    shift = 4
+    pts = [np.round(s.xy * (k << shift)).astype(np.int32) for s in strokes]
+    if pts:
+        cv2.polylines(ink, pts, False, 255, max(1, int(round(style.line_width * k))), cv2.LINE_AA, shift)
+    if style.boundaries and len(keep) > 1:
+        edge = boundary_mask(ids, depth, 2.0 / camera.scale)
+        if edge.any():                 # drop specks: boundary pieces shorter than a stroke
+            n, lab, stats, _ = cv2.connectedComponentsWithStats(edge.view(np.uint8), connectivity=8)
+            big = stats[:, cv2.CC_STAT_AREA] >= style.min_stroke_px * k
+            big[0] = False
+            edge = big[lab]
+        if edge.any():
+            r = int(np.ceil(style.line_width * k / 2 + 1))
+            ys, xs = np.nonzero(edge)
+            y0, y1 = max(ys.min() - r, 0), min(ys.max() + r + 1, edge.shape[0])
+            x0, x1 = max(xs.min() - r, 0), min(xs.max() + r + 1, edge.shape[1])
+            dist = cv2.distanceTransform((~edge[y0:y1, x0:x1]).astype(np.uint8), cv2.DIST_L2,
+                                         cv2.DIST_MASK_PRECISE)
+            cov = np.clip(style.line_width * k / 2 - dist, 0.0, 1.0)
+            np.maximum(ink[y0:y1, x0:x1], (cov * 255 + 0.5).astype(np.uint8), out=ink[y0:y1, x0:x1])
+    if k > 1:
+        ink = cv2.resize(ink, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
+    image = _compose(ink, style.color, background)
+    t3 = time.perf_counter()
+    return LineDrawing(image, strokes, camera.width, camera.height, style.line_width,
+                       {"buffers_ms": 1e3 * (t1 - t0), "contours_ms": 1e3 * (t2 - t1),
+                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)})
+
+
+def _unit_rgba(c) -> np.ndarray:
+    c = np.asarray([float(x) for x in c], np.float32)
+    if c.max(initial=0) > 1:
+        c = c / 255
+    return np.r_[c, np.ones(4 - len(c), np.float32)] if len(c) < 4 else c
+
+
+def _compose(ink: np.ndarray, color, background) -> np.ndarray:
+    """(H, W) uint8 ink coverage -> (H, W, 4) uint8 RGBA over the background (None: transparent)."""
+    c = (_unit_rgba(color)[:3] * 255).round().astype(np.uint8)
+    h, w = ink.shape
+    out = np.empty((h, w, 4), np.uint8)
+    if background is None:
+        out[..., :3] = c
+        out[..., 3] = ink
+        return out
+    bg = _unit_rgba(background)
+    if bg[3] >= 1:                                   # opaque: lerp in uint8 with cv2 (fast)
+        a = ink.astype(np.float32) * np.float32(1 / 255)
+        for ch in range(3):
+            out[..., ch] = cv2.convertScaleAbs(a, alpha=float(c[ch]) - 255 * float(bg[ch]),
+                                               beta=255 * float(bg[ch]))
+        out[..., 3] = 255
+        return out
+    a = ink.astype(np.float32)[..., None] / 255
+    alpha = bg[3] * (1 - a) + a
+    rgb = (bg[:3] * bg[3] * (1 - a) + c / 255 * a) / np.maximum(alpha, 1e-6)
+    return cv2.convertScaleAbs(np.dstack([rgb, alpha]), alpha=255)
