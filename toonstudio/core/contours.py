@@ -415,20 +415,30 @@ class ContourGrid:
             n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
             node_x, node_n = x, n
             node_r = np.abs(node_n @ d + flat_tol)
-        hid = np.full((nu, nv), -1, np.int64)
+        hid = np.full((nu, nv), -1, np.int32)
         hid[hi, hj] = np.arange(nh)
-        vid = np.full((nu, max(nv - 1, 0)), -1, np.int64)
+        vid = np.full((nu, max(nv - 1, 0)), -1, np.int32)
         vid[vi, vj] = nh + np.arange(vi.size)
-        # cells (i, j): corners a (i,j), b (i+1,j), c (i+1,j+1), e (i,j+1); edges bottom right top left
-        ci = np.arange(nu if surface.periodic_u else nu - 1)
-        I, J = np.meshgrid(ci, np.arange(nv - 1), indexing="ij")
+        # cells (i, j): corners a (i,j), b (i+1,j), c (i+1,j+1), e (i,j+1); edges bottom right top
+        # left. Only the cells next to a crossing matter.
+        cell = np.zeros((nu, max(nv - 1, 0)), bool)
+        low = hj < nv - 1
+        cell[hi[low], hj[low]] = True
+        cell[hi[hj > 0], hj[hj > 0] - 1] = True
+        cell[vi, vj] = True
+        prev = np.roll(np.arange(nu), 1)
+        ok = vi > 0 if not surface.periodic_u else np.ones(vi.size, bool)
+        cell[prev[vi[ok]], vj[ok]] = True
+        if not surface.periodic_u:
+            cell[-1] = False
+        I, J = np.nonzero(cell)
         I1 = nxt[I]
-        edges = np.stack([hid[I, J], vid[I1, J], hid[I, J + 1], vid[I, J]], -1).reshape(-1, 4)
+        edges = np.stack([hid[I, J], vid[I1, J], hid[I, J + 1], vid[I, J]], -1).astype(np.int64)
         count = (edges >= 0).sum(1)
         segs = [-np.sort(-edges[count == 2], axis=1)[:, :2]]
         four = np.flatnonzero(count == 4)
         if four.size:
-            fi, fj = I.ravel()[four], J.ravel()[four]
+            fi, fj = I[four], J[four]
             corner = np.stack([f[fi, fj], f[nxt[fi], fj], f[nxt[fi], fj + 1], f[fi, fj + 1]], -1)
             like_a = ((corner.mean(1) >= 0) == (corner[:, 0] >= 0))[:, None]
             e = edges[four]
