@@ -19,14 +19,25 @@ def ui_env(tmp_path, monkeypatch):
     return tmp_path
 
 
-@pytest.fixture
-def sample_copy(tmp_path):
-    """The bundled sample copied into tmp_path, so saves never touch the repository."""
+def _copy_sample(folder):
     src = sample_project().parent
-    dst = tmp_path / "bruno"
+    dst = folder / "bruno"
     shutil.copytree(src / "views", dst / "views")
     shutil.copy2(src / "project.json", dst / "project.json")
     return dst / "project.json"
+
+
+@pytest.fixture
+def sample_copy(tmp_path):
+    """The bundled sample copied into tmp_path: a test may change or save it."""
+    return _copy_sample(tmp_path)
+
+
+@pytest.fixture(scope="session")
+def shared_sample(tmp_path_factory):
+    """One copy for the tests that never write files. The app's result cache is shared by its
+    windows, so after the first of them the model is there at once."""
+    return _copy_sample(tmp_path_factory.mktemp("shared"))
 
 
 def close_window(w):
@@ -67,9 +78,20 @@ def wait_settled(qtbot, w, timeout=MODEL_TIMEOUT_MS):
     qtbot.wait(30)          # deliver the last queued render result
 
 
-@pytest.fixture
-def opened(window, sample_copy, qtbot):
-    assert window.open_project(sample_copy)
+def _open(window, path, qtbot):
+    assert window.open_project(path)
     wait_settled(qtbot, window)
     assert window.result is not None, window.error
     return window
+
+
+@pytest.fixture
+def opened(window, shared_sample, qtbot):
+    """A window with the sample open and its model built (the sample's files are read-only)."""
+    return _open(window, shared_sample, qtbot)
+
+
+@pytest.fixture
+def opened_private(window, sample_copy, qtbot):
+    """A window with a private copy of the sample open: the test may change its files."""
+    return _open(window, sample_copy, qtbot)

@@ -74,8 +74,8 @@ def test_axis_drag_rebuilds_and_undo_restores_the_model_exactly(opened, qtbot):
     assert w.result.model is m1
 
 
-def test_save_and_reopen_gives_the_same_project(opened, qtbot, sample_copy, make_window):
-    w = opened
+def test_save_and_reopen_gives_the_same_project(opened_private, qtbot, sample_copy, make_window):
+    w = opened_private
     qtbot.keyClick(w.canvas, Qt.Key.Key_3)
     spin = w.calibration.scale
     spin.setFocus()

@@ -122,7 +122,7 @@ class Canvas(QWidget):
         self._contour_list = list(contours)
         path = QPainterPath()
         for c in self._contour_list:
-            path.addPath(_polyline(c, closed=True))
+            path.addPath(_polyline(c))
         self._contours = path
         self.update()
 
@@ -357,7 +357,7 @@ class Canvas(QWidget):
     def _move(self, pos: QPointF) -> None:
         if self._pan_from is not None:
             d = pos - self._pan_from
-            self.offset += d
+            self.offset = self.offset + d
             self._pan_from = pos
             self._fitted = False
             self.update()

@@ -28,8 +28,8 @@ from toonstudio.ui.autosave import Autosave, find_recoveries
 from toonstudio.ui.canvas import Canvas, CanvasStroke
 from toonstudio.ui.document import Document, snapshot_key
 from toonstudio.ui.panels import CalibrationPanel, ViewBar, nearest_angle, snap
-from toonstudio.ui.render_jobs import (OrbitRender, ViewRender, available_modes, tinted_mask,
-                                       to_qimage)
+from toonstudio.ui.qimages import rgb_of, tinted_mask, to_qimage
+from toonstudio.ui.render_jobs import OrbitRender, ViewRender, available_modes
 from toonstudio.ui.render_service import RenderService
 from toonstudio.ui.strokes_panel import StrokesPanel
 from toonstudio.ui.widgets import OrbitPreview
@@ -37,6 +37,10 @@ from toonstudio.ui.worker import RebuildWorker, describe_error
 
 DEBOUNCE_MS = 150
 CACHE_SIZE = 12
+
+#: Rebuild results by snapshot (`snapshot_key`), shared by the application's windows: undo, or
+#: a second window on the same files, gets the very model it had, without a rebuild.
+RESULTS: OrderedDict[str, pipeline.Reconstruction] = OrderedDict()
 MAX_RECENT = 8
 IMAGE_FILTER = "Drawings (*.png *.jpg *.jpeg *.tif *.tiff *.bmp *.psd *.ora)"
 PROJECT_FILTER = "toonstudio projects (*.json)"
@@ -85,7 +89,7 @@ class MainWindow(QMainWindow):
         self.result: pipeline.Reconstruction | None = None
         self.error: str | None = None
         self._result_key: str | None = None
-        self._cache: OrderedDict[str, pipeline.Reconstruction] = OrderedDict()
+        self._cache = RESULTS
         self._jobs: dict[int, str] = {}
         self._tickets: dict[str, int] = {}
         self._drawings: dict[tuple, QImage] = {}
@@ -502,7 +506,7 @@ class MainWindow(QMainWindow):
         except (OSError, ValueError) as exc:
             self.show_error("Cannot read the model sheet", describe_error(exc))
             return
-        dlg = SheetCutDialog(Path(path), to_qimage(_rgb(image)), self)
+        dlg = SheetCutDialog(Path(path), to_qimage(rgb_of(image)), self)
         dlg.cropsChosen.connect(lambda rects: self.new_from_sheet(path, rects))
         dlg.open()
         self.sheet_dialog = dlg
@@ -682,7 +686,7 @@ class MainWindow(QMainWindow):
         key = (str(path), st.st_mtime_ns, st.st_size)
         if key not in self._drawings:
             try:
-                self._drawings[key] = to_qimage(_rgb(load_image(path)))
+                self._drawings[key] = to_qimage(rgb_of(load_image(path)))
             except (OSError, ValueError):
                 return None
             if len(self._drawings) > 24:
@@ -692,6 +696,8 @@ class MainWindow(QMainWindow):
     def _refresh_canvas(self) -> None:
         p = self.doc.project
         c = self.canvas
+        if self.reference_height is None and self.result is not None:
+            self.reference_height = _figure_height(self.result)
         if p is None:
             c.set_picture(None)
             c.set_calibration(None)
@@ -871,8 +877,6 @@ class MainWindow(QMainWindow):
         self.result, self._result_key, self.error = result, key, None
         self.error_label.setText("")
         self.error_label.setToolTip("")
-        if self.reference_height is None:
-            self.reference_height = _figure_height(result)
         self._idle()
         if seconds is not None:
             self.stage_label.setText(f"{self._summary()} ({seconds:.2f} s)")
@@ -919,6 +923,8 @@ class MainWindow(QMainWindow):
         if slot == "canvas":
             if self.result is None or out.model is not self.result.model:
                 return
+            if out.image is not None:
+                out = replace(out, image=to_qimage(out.image))
             self._last_canvas = out
             if self.showing_model:
                 if out.camera.angle_deg != self.model_angle or out.mode != self.mode:
@@ -927,7 +933,7 @@ class MainWindow(QMainWindow):
             self.canvas.set_contours(out.contours if self._want_contours() else [])
             self.canvasRendered.emit(out)
         elif slot == "orbit":
-            self.orbit.set_image(out)
+            self.orbit.set_image(to_qimage(out))
         elif slot == "export":
             self._status(f"Exported {out}", 8000)
             self.exported.emit(out)
@@ -1234,15 +1240,6 @@ class MainWindow(QMainWindow):
 
     def sizeHint(self) -> QSize:  # noqa: N802
         return QSize(1280, 820)
-
-
-def _rgb(image: np.ndarray) -> np.ndarray:
-    """An OpenCV-order image (gray, BGR or BGRA) as gray, RGB or RGBA for QImage."""
-    if image.ndim == 2:
-        return image
-    if image.shape[2] == 4:
-        return image[..., [2, 1, 0, 3]]
-    return image[..., ::-1]
 
 
 def _figure_height(result) -> float | None:

@@ -1,7 +1,8 @@
-"""Jobs for the render thread (`RenderService`): canvas and orbit frames, and every export.
+"""Render jobs: canvas and orbit frames, and every export. No Qt here.
 
-Each job is a small frozen dataclass called with a `RenderContext` in the render thread. It returns
-plain values: QImage copies (QImage is not tied to a thread) and numpy arrays.
+Each job is a small frozen, picklable dataclass, called with a `RenderContext` where the GL context
+lives (the render process, see `render_process`). It returns plain values: numpy images and
+polylines; `RenderedView.model` is re-attached on the GUI side.
 """
 from __future__ import annotations
 
@@ -12,7 +13,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from PySide6.QtGui import QImage
 
 from toonstudio.core.atomic import write_bytes_atomic, write_text_atomic
 from toonstudio.render import model_views
@@ -27,30 +27,8 @@ def available_modes() -> tuple[str, ...]:
     return tuple(m for m in order if m in have) + tuple(m for m in model_views.MODES if m not in order)
 
 
-def to_qimage(a: np.ndarray) -> QImage:
-    """(H, W) gray, (H, W, 3) RGB or (H, W, 4) RGBA uint8 -> a QImage that owns its pixels."""
-    a = np.ascontiguousarray(a)
-    h, w = a.shape[:2]
-    if a.ndim == 2:
-        fmt = QImage.Format.Format_Grayscale8
-    elif a.shape[2] == 4:
-        fmt = QImage.Format.Format_RGBA8888
-    elif a.shape[2] == 3:
-        fmt = QImage.Format.Format_RGB888
-    else:
-        raise ValueError(f"to_qimage: unsupported array {a.shape}")
-    return QImage(a.data, w, h, a.strides[0], fmt).copy()
-
-
-def tinted_mask(mask: np.ndarray, rgba=(40, 140, 255, 90)) -> QImage:
-    """A bool mask as a translucent colour layer."""
-    out = np.zeros(mask.shape + (4,), np.uint8)
-    out[mask] = rgba
-    return to_qimage(out)
-
-
 def mask_contours(mask: np.ndarray, min_hole_fraction: float = 1e-3) -> list[np.ndarray]:
-    """Boundaries of a (H, W) uint8/bool mask as closed (N, 2) polylines in continuous pixel
+    """Boundaries of a (H, W) uint8/bool mask as closed (N, 2) polylines (last point = first) in continuous pixel
     coordinates (pixel centres at +0.5): outer outlines, and holes larger than min_hole_fraction
     of the frame (the hairline slits where two parts meet are not contours anyone would draw)."""
     m = (np.asarray(mask) > 0).astype(np.uint8)
@@ -62,18 +40,52 @@ def mask_contours(mask: np.ndarray, min_hole_fraction: float = 1e-3) -> list[np.
     for c, (_, _, _, parent) in zip(found, hierarchy[0]):
         if len(c) < 3 or (parent >= 0 and cv2.contourArea(c) < min_hole):
             continue
-        out.append(c[:, 0, :].astype(np.float64) + 0.5)
+        xy = c[:, 0, :].astype(np.float64) + 0.5
+        out.append(np.vstack([xy, xy[:1]]))           # closed: back to the first point
     return out
 
 
-def apparent_contours(mr, model, camera: ViewCamera) -> list[np.ndarray]:
-    """The model's outline in `camera` as polylines: what a contour stroke pulls on."""
+def apparent_contours(mr, model, camera: ViewCamera, drawing=None) -> list[np.ndarray]:
+    """The model's visible apparent contours in `camera` as polylines: what a contour stroke pulls
+    on. They come from the renderer's line drawing (the NURBS contour generators, hidden parts
+    removed) when it has one, else from the outline of the mask render."""
+    if drawing is None and hasattr(mr, "render_lines"):
+        drawing = mr.render_lines(model, camera)
+    if drawing is not None:
+        return [np.asarray(s.xy, dtype=np.float64) for s in drawing.strokes if len(s.xy) >= 2]
     return mask_contours(mr.render(model, camera, "mask"))
+
+
+class RenderContext:
+    """What a job gets: one ModelRenderer per slot, all sharing one Renderer (one GL context), so
+    the canvas and the orbit preview keep their own contour caches."""
+
+    def __init__(self):
+        self._renderer = None
+        self._per_slot: dict[str, model_views.ModelRenderer] = {}
+        self.slot = ""
+
+    def model_renderer(self, model=None) -> model_views.ModelRenderer:
+        if self._renderer is None:
+            from toonstudio.render.renderer import Renderer
+            self._renderer = Renderer()
+        mr = self._per_slot.get(self.slot)
+        if mr is None:
+            mr = self._per_slot[self.slot] = model_views.ModelRenderer(self._renderer)
+        return mr
+
+    def close(self) -> None:
+        self._per_slot.clear()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
 
 @dataclass(frozen=True)
 class RenderedView:
-    image: QImage
+    """A canvas frame: the picture ((H, W) or (H, W, 4) uint8, or None) and the apparent contours."""
+
+    image: np.ndarray | None
     contours: list
     camera: ViewCamera
     mode: str
@@ -94,9 +106,14 @@ class ViewRender:
     def __call__(self, ctx) -> RenderedView:
         t0 = time.perf_counter()
         mr = ctx.model_renderer(self.model)
-        picture = to_qimage(mr.render(self.model, self.camera, self.mode)) if self.image else QImage()
-        lines = apparent_contours(mr, self.model, self.camera) if self.contours else []
-        return RenderedView(picture, lines, self.camera, self.mode, self.model, time.perf_counter() - t0)
+        drawing = None
+        if self.mode == "lines" and hasattr(mr, "render_lines") and (self.image or self.contours):
+            drawing = mr.render_lines(self.model, self.camera)          # the image and its contours at once
+            picture = drawing.image if self.image else None
+        else:
+            picture = mr.render(self.model, self.camera, self.mode) if self.image else None
+        lines = apparent_contours(mr, self.model, self.camera, drawing) if self.contours else []
+        return RenderedView(picture, lines, self.camera, self.mode, None, time.perf_counter() - t0)
 
 
 def orbit_camera(model, yaw_deg: float, elevation_deg: float, width: int, height: int) -> ViewCamera:
@@ -118,10 +135,10 @@ class OrbitRender:
     width: int
     height: int
 
-    def __call__(self, ctx) -> QImage:
+    def __call__(self, ctx) -> np.ndarray:
         mr = ctx.model_renderer(self.model)
         cam = orbit_camera(self.model, self.yaw_deg, self.elevation_deg, self.width, self.height)
-        return to_qimage(mr.render(self.model, cam, "shaded", transparent=True))
+        return mr.render(self.model, cam, "shaded", transparent=True)
 
 
 # ---- exports ------------------------------------------------------------------------------
@@ -133,12 +150,13 @@ def _over_white(img: np.ndarray) -> np.ndarray:
     return (rgb * a + 255 * (1 - a) + 0.5).astype(np.uint8)
 
 
-def svg_text(lines: list[np.ndarray], width: int, height: int, stroke_px: float = 2.0) -> str:
-    """Closed polylines as an SVG line drawing in the view's pixel frame."""
+def svg_text(lines: list[np.ndarray], width: int, height: int, stroke_px: float = 2.0,
+             closed: bool = False) -> str:
+    """Polylines as an SVG line drawing in the view's pixel frame."""
     paths = []
     for c in lines:
         pts = " L ".join(f"{x:.2f} {y:.2f}" for x, y in c)
-        paths.append(f'  <path d="M {pts} Z"/>')
+        paths.append(f'  <path d="M {pts}{" Z" if closed else ""}"/>')
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n'
             f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
             f'viewBox="0 0 {width} {height}">\n'
@@ -179,7 +197,8 @@ class Export:
             write_png(path, mr.render(self.model, self.camera, self.mode, self.transparent))
         elif self.kind == "svg":
             cam = self.camera
-            write_text_atomic(path, svg_text(apparent_contours(mr, self.model, cam), cam.width, cam.height))
+            write_text_atomic(path, svg_text(apparent_contours(mr, self.model, cam), cam.width, cam.height,
+                                             closed=not hasattr(mr, "render_lines")))
         elif self.kind == "turntable":
             import imageio.v3 as iio
             frames = [_over_white(mr.render(self.model, camera_for(self.model, 360.0 * k / self.frames,

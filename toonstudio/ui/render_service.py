@@ -1,8 +1,9 @@
-"""The one thread that owns the GL context. Every render and every export runs here.
+"""The render queue: one QThread that hands render jobs, newest first per slot, to the render backend.
 
 Requests go into named slots ("canvas", "orbit", "export", ...). Each slot keeps only its newest
-request, so a burst of edits renders once; results come back as queued signals carrying plain
-values (QImage copies and numpy arrays), never GL objects. The GUI thread never waits on it.
+request, so a burst of edits renders once. The thread passes each job to the backend (by default
+the render process that owns the GL context, see `render_process`) and returns the result as a
+queued signal carrying plain values. The GUI thread never waits on it and never runs GL.
 """
 from __future__ import annotations
 
@@ -12,39 +13,7 @@ from typing import Callable
 
 from PySide6.QtCore import QThread, Signal
 
-from toonstudio.render.model_views import ModelRenderer
-
-Job = Callable[["RenderContext"], object]
-
-
-class RenderContext:
-    """What a job gets: one ModelRenderer per slot, all sharing this thread's Renderer, so the
-    canvas and the orbit preview do not evict each other's tessellation."""
-
-    def __init__(self):
-        self._renderer = None
-        self._per_slot: dict[str, ModelRenderer] = {}
-        self._models: dict[str, object] = {}
-        self.slot = ""
-
-    def model_renderer(self, model=None) -> ModelRenderer:
-        if self._renderer is None:
-            from toonstudio.render.renderer import Renderer
-            self._renderer = Renderer()
-        mr = self._per_slot.get(self.slot)
-        if mr is None:
-            mr = self._per_slot[self.slot] = ModelRenderer(self._renderer)
-        if model is not None:
-            # ModelRenderer caches by id(model): keep the model alive so its id is not reused
-            self._models[self.slot] = model
-        return mr
-
-    def close(self):
-        self._per_slot.clear()
-        self._models.clear()
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+Job = Callable[[object], object]
 
 
 class RenderService(QThread):
@@ -53,8 +22,10 @@ class RenderService(QThread):
     #: slot, ticket, one-line message
     failed = Signal(str, int, str)
 
-    def __init__(self, parent=None):
+    def __init__(self, parent=None, backend_factory=None):
         super().__init__(parent)
+        from toonstudio.ui.render_process import make_backend
+        self._factory = backend_factory or make_backend
         self._lock = threading.Condition()
         self._pending: dict[str, tuple[int, Job]] = {}
         self._ticket = 0
@@ -87,9 +58,9 @@ class RenderService(QThread):
             self._lock.notify()
         self.wait(timeout_ms)
 
-    # ---- render thread ---------------------------------------------------------------------
+    # ---- render queue thread ---------------------------------------------------------------
     def run(self) -> None:  # noqa: D102 - QThread entry point
-        context = RenderContext()
+        backend = self._factory()
         try:
             while True:
                 with self._lock:
@@ -97,14 +68,14 @@ class RenderService(QThread):
                         self._lock.wait()
                     if self._stopping:
                         return
-                    slot = next(iter(self._pending))
+                    # canvas first: it is what the artist looks at
+                    slot = "canvas" if "canvas" in self._pending else next(iter(self._pending))
                     ticket, job = self._pending.pop(slot)
                     self._running_slot = slot
-                context.slot = slot
                 t0 = time.perf_counter()
                 try:
-                    result = job(context)
-                except Exception as exc:  # noqa: BLE001 - reported to the UI, the thread lives on
+                    result = backend.run(slot, job)
+                except Exception as exc:  # noqa: BLE001 - reported to the UI, the queue lives on
                     from toonstudio.ui.worker import describe_error
                     self.failed.emit(slot, ticket, describe_error(exc))
                 else:
@@ -114,4 +85,4 @@ class RenderService(QThread):
                     with self._lock:
                         self._running_slot = None
         finally:
-            context.close()
+            backend.close()

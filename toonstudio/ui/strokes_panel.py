@@ -1,7 +1,7 @@
 """The stroke list: select, hide, enable or delete strokes; each row shows the stroke's residual."""
 from __future__ import annotations
 
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import (QAbstractItemView, QHBoxLayout, QPushButton, QTreeWidget,
                                QTreeWidgetItem, QVBoxLayout, QWidget)
 
@@ -85,10 +85,12 @@ class StrokesPanel(QWidget):
             return
         sid = item.data(COL_ID, Qt.ItemDataRole.UserRole)
         on = item.checkState(column) == Qt.CheckState.Checked
+        # Emitted after this handler returns: the receivers refill the tree, which must not
+        # delete the item Qt is still notifying about.
         if column == COL_ENABLED:
-            self.enabledToggled.emit(sid, on)
+            QTimer.singleShot(0, lambda: self.enabledToggled.emit(sid, on))
         elif column == COL_SHOWN:
-            self.visibilityToggled.emit(sid, on)
+            QTimer.singleShot(0, lambda: self.visibilityToggled.emit(sid, on))
 
     def _selection_changed(self) -> None:
         ids = self.selected_ids()

@@ -1,0 +1,93 @@
+"""The rebuild worker: newer jobs supersede older ones, stale results never reach the UI."""
+import threading
+import time
+
+from toonstudio import pipeline
+from toonstudio.ui.render_service import RenderService
+from toonstudio.ui.worker import RebuildWorker
+
+
+class FakePipeline:
+    """Stands in for pipeline.run: each job takes `seconds`, checking cancelled() as the real one does."""
+
+    def __init__(self, seconds=0.3):
+        self.seconds = seconds
+        self.started = []
+        self.thread_ids = set()
+
+    def __call__(self, request, progress, cancelled):
+        self.started.append(request)
+        self.thread_ids.add(threading.get_ident())
+        t_end = time.perf_counter() + self.seconds
+        k = 0
+        while time.perf_counter() < t_end:
+            if cancelled():
+                raise pipeline.Cancelled()
+            progress("parts", k / 10)
+            k += 1
+            time.sleep(0.01)
+        if request == "bad":
+            raise ValueError("views[1]: broken")
+        return f"result of {request}"
+
+
+def test_a_newer_submit_cancels_the_running_job_and_only_the_newest_result_arrives(qtbot):
+    fake = FakePipeline()
+    w = RebuildWorker(run_pipeline=fake)
+    done, cancelled = [], []
+    w.succeeded.connect(lambda gen, result, s: done.append((gen, result)))
+    w.cancelled.connect(cancelled.append)
+    w.start()
+    try:
+        g1 = w.submit("one")
+        qtbot.waitUntil(lambda: len(fake.started) == 1, timeout=5000)
+        t0 = time.perf_counter()
+        g2 = w.submit("two")
+        g3 = w.submit("three")            # "two" is superseded before it ever starts
+        assert time.perf_counter() - t0 < 0.02, "submit never waits on the running job"
+        qtbot.waitUntil(lambda: bool(done), timeout=5000)
+        qtbot.wait(50)
+        assert done == [(g3, "result of three")]
+        assert g1 in cancelled
+        assert fake.started == ["one", "three"]
+        assert threading.get_ident() not in fake.thread_ids, "the pipeline ran off the GUI thread"
+        assert w.is_current(g3) and not w.is_current(g2)
+    finally:
+        w.stop()
+
+
+def test_errors_come_back_as_one_line(qtbot):
+    w = RebuildWorker(run_pipeline=FakePipeline(0.05))
+    w.start()
+    try:
+        with qtbot.waitSignal(w.failed, timeout=5000) as sig:
+            w.submit("bad")
+        assert sig.args[1] == "views[1]: broken"
+    finally:
+        w.stop()
+
+
+def test_render_service_runs_jobs_in_its_own_thread_latest_per_slot(qtbot):
+    from toonstudio.ui.render_process import InProcessBackend
+    service = RenderService(backend_factory=InProcessBackend)
+    seen = []
+    service.done.connect(lambda slot, ticket, out: seen.append((slot, out)))
+    gate = threading.Event()
+
+    def slow(ctx):
+        gate.wait(5)
+        return ("slow", threading.get_ident())
+
+    service.start()
+    try:
+        service.request("export", slow)
+        qtbot.waitUntil(lambda: not service.idle() and service._running_slot == "export", timeout=5000)
+        for k in range(5):
+            service.request("canvas", lambda ctx, k=k: (k, threading.get_ident()))
+        gate.set()
+        qtbot.waitUntil(lambda: len(seen) == 2, timeout=5000)
+        assert [s for s, _ in seen] == ["export", "canvas"]
+        assert seen[1][1][0] == 4, "only the newest canvas request ran"
+        assert seen[0][1][1] == seen[1][1][1] != threading.get_ident(), "one thread, not the GUI's"
+    finally:
+        service.stop()

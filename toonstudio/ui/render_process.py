@@ -1,0 +1,196 @@
+"""Where GL actually runs: a render process with its own interpreter, its context made in its one thread.
+
+Why a process and not only a thread: moderngl holds the GIL inside every GL call, and on llvmpipe a
+single draw of a fine tessellation takes 100 to 300 ms. In a thread of the GUI process that stalls
+the UI thread for as long. In a child process it stalls nothing: the GUI side (`ProcessBackend`,
+driven by `RenderService`'s thread) only pickles the request and blocks on the pipe with the GIL
+released. The context still belongs to exactly one thread, the child's main thread.
+
+Protocol over a duplex multiprocessing pipe, one request in flight at a time:
+    ("model", key, model)      keep a model (the child keeps the last MODELS_KEPT)
+    ("job", slot, key, job)    run job (its `model` field stripped) -> ("ok", result) | ("error", message)
+                               | ("missing", key) when it no longer has that model
+    None                       exit
+`InProcessBackend` runs the same jobs in the calling thread (TOONSTUDIO_RENDER_INPROCESS=1, tests).
+"""
+from __future__ import annotations
+
+import atexit
+import dataclasses
+import multiprocessing as mp
+import os
+import threading
+import weakref
+from collections import OrderedDict
+
+MODELS_KEPT = 4
+
+
+class RenderProcessDied(RuntimeError):
+    """The render process exited (a GL crash); the next job starts a new one."""
+
+
+def _describe(exc: BaseException) -> str:
+    if isinstance(exc, (ValueError, OSError, RuntimeError)):
+        return str(exc)
+    return f"internal error ({type(exc).__name__}): {exc}"
+
+
+def serve(conn) -> None:
+    """The render process's main loop."""
+    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    from toonstudio.ui.render_jobs import RenderContext
+    context = RenderContext()
+    models: OrderedDict = OrderedDict()
+    try:
+        while True:
+            try:
+                msg = conn.recv()
+            except (EOFError, OSError):
+                return
+            if msg is None:
+                return
+            if msg[0] == "model":
+                _, key, model = msg
+                models[key] = model
+                models.move_to_end(key)
+                while len(models) > MODELS_KEPT:
+                    models.popitem(last=False)
+                continue
+            _, slot, key, job = msg
+            if key is not None and key not in models:
+                conn.send(("missing", key))
+                continue
+            try:
+                if key is not None:
+                    models.move_to_end(key)          # the same recency order as the GUI side's
+                    job = dataclasses.replace(job, model=models[key])
+                context.slot = slot
+                conn.send(("ok", job(context)))
+            except Exception as exc:  # noqa: BLE001 - sent back as a message
+                conn.send(("error", _describe(exc)))
+    finally:
+        context.close()
+
+
+def _has_model(job) -> bool:
+    return dataclasses.is_dataclass(job) and getattr(job, "model", None) is not None
+
+
+def _reattach(result, model):
+    if dataclasses.is_dataclass(result) and hasattr(result, "model") and result.model is None:
+        return dataclasses.replace(result, model=model)
+    return result
+
+
+class InProcessBackend:
+    def __init__(self):
+        from toonstudio.ui.render_jobs import RenderContext
+        self.context = RenderContext()
+
+    def run(self, slot: str, job):
+        self.context.slot = slot
+        result = job(self.context)
+        return _reattach(result, getattr(job, "model", None))
+
+    def close(self) -> None:
+        self.context.close()
+
+
+class ProcessBackend:
+    """The GUI side of the render process. Use from one thread (RenderService's)."""
+
+    def __init__(self):
+        self._ctx = mp.get_context("spawn")      # never fork a process that runs Qt threads
+        self.proc = None
+        self.conn = None
+        self._sent: OrderedDict = OrderedDict()  # key -> weakref to the model the child holds
+        self._start()
+
+    def _start(self) -> None:
+        parent, child = self._ctx.Pipe(duplex=True)
+        self.proc = self._ctx.Process(target=serve, args=(child,), name="toonstudio-render", daemon=True)
+        self.proc.start()
+        child.close()
+        self.conn = parent
+        self._sent.clear()
+
+    def _send_model(self, model) -> object:
+        key = id(model)
+        ref = self._sent.get(key)
+        if ref is None or ref() is not model:
+            self.conn.send(("model", key, model))
+            self._sent[key] = weakref.ref(model)
+        self._sent.move_to_end(key)
+        while len(self._sent) > MODELS_KEPT:
+            self._sent.popitem(last=False)
+        return key
+
+    def run(self, slot: str, job):
+        if self.proc is None or not self.proc.is_alive():
+            self._start()
+        model = getattr(job, "model", None) if _has_model(job) else None
+        try:
+            key = self._send_model(model) if model is not None else None
+            stripped = dataclasses.replace(job, model=None) if key is not None else job
+            self.conn.send(("job", slot, key, stripped))
+            status, value = self.conn.recv()
+            if status == "missing":                  # the child let it go: send it again
+                self._sent.pop(key, None)
+                self._send_model(model)
+                self.conn.send(("job", slot, key, stripped))
+                status, value = self.conn.recv()
+        except (EOFError, OSError, BrokenPipeError):
+            code = self.proc.exitcode if self.proc is not None else None
+            self.proc = None
+            raise RenderProcessDied(f"the render process stopped (exit code {code}); it restarts with "
+                                    "the next render") from None
+        if status == "error":
+            raise RuntimeError(value)
+        return _reattach(value, model)
+
+    def close(self) -> None:
+        if self.proc is None:
+            return
+        try:
+            self.conn.send(None)
+        except OSError:
+            pass
+        self.proc.join(5)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(2)
+        self.conn.close()
+        self.proc = None
+
+
+class SharedBackend:
+    """One render process for the whole application: every window's RenderService uses it, one
+    job at a time, so a model already sent (and its tessellation) serves every window. The
+    process lives until the application exits."""
+
+    _lock = threading.Lock()
+    _backend: ProcessBackend | None = None
+
+    def run(self, slot: str, job):
+        with SharedBackend._lock:
+            if SharedBackend._backend is None:
+                SharedBackend._backend = ProcessBackend()
+                atexit.register(SharedBackend.shutdown)
+            return SharedBackend._backend.run(slot, job)
+
+    def close(self) -> None:
+        """Nothing to do: the shared process outlives any one window."""
+
+    @classmethod
+    def shutdown(cls) -> None:
+        with cls._lock:
+            if cls._backend is not None:
+                cls._backend.close()
+                cls._backend = None
+
+
+def make_backend():
+    if os.environ.get("TOONSTUDIO_RENDER_INPROCESS") == "1":
+        return InProcessBackend()
+    return SharedBackend()
