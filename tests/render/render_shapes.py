@@ -50,3 +50,16 @@ def cubic_blob(seed=0, n_u=24, n_v=12, radius=1.0, wobble=0.15) -> NurbsSurface:
     p[:, 0] = p[:, 0].mean(0)
     p[:, -1] = p[:, -1].mean(0)
     return NurbsSurface(3, 3, kn.periodic_uniform(n_u, 3), kn.clamped_uniform(n_v, 3), p, periodic_u=True)
+
+
+def one_part_model(surfaces, width=256, height=256, axis_x=128.0, baseline_y=228.0, scale=80.0, names=None):
+    """A Model of the given closed surfaces (one part each) with a single view frame at 0 degrees."""
+    from toonstudio.core.frame import ViewFrame
+    from toonstudio.core.model import Model, ModelView, Part
+
+    parts = []
+    for i, s in enumerate(surfaces):
+        z = s.evaluate_grid(np.linspace(*s.domain_u, 9), np.linspace(*s.domain_v, 9))[..., 2]
+        parts.append(Part(names[i] if names else f"part_{i:02d}", s, (float(z.min()), float(z.max()))))
+    view = ModelView(ViewFrame(0.0, axis_x, baseline_y, scale), width, height)
+    return Model("test", tuple(parts), (view,))

@@ -135,15 +135,14 @@ def surface_extent(surface, n: int = 64) -> tuple[float, float]:
 def part_mesh(part, px_per_unit: float, max_chord_px: float = 2.0) -> Mesh:
     """Tessellate a model part so that its edges are about max_chord_px pixels long.
 
-    Around (u): the longest section's length over max_chord_px (24 to 720 samples). Along (v):
-    the longest line across the sections over max_chord_px (4 to 2 rows per control row). A
-    chord of 2 px on a radius of 20 px is 0.025 px off the surface; the normals are the
-    surface's, interpolated.
+    Around (u): the longest section's length over max_chord_px; along (v): the longest line
+    across the sections over max_chord_px (each 24 to 1024 samples). A chord of 2 px on a
+    radius of 20 px is 0.025 px off the surface; the normals are the surface's, interpolated.
     """
     surface = part.surface
     ring, column = surface_extent(surface)
-    nu = int(np.clip(np.ceil(ring * px_per_unit / max_chord_px), 24, 720))
-    nv = int(np.clip(np.ceil(column * px_per_unit / max_chord_px) + 1, 4, max(2 * surface.shape[1], 4)))
+    nu = int(np.clip(np.ceil(ring * px_per_unit / max_chord_px), 24, 1024))
+    nv = int(np.clip(np.ceil(column * px_per_unit / max_chord_px) + 1, 24, 1024))
     vertices, normals, triangles, _ = surface.tessellate(nu, nv)
     return Mesh(part.name, vertices, normals, triangles)
 

@@ -5,7 +5,9 @@ contour generator of every part for the camera's view direction, chained into cu
 projected to the view's pixel frame. Hidden lines are removed against the depth buffer of the
 tessellated model: a contour point is visible when the depth buffer, sampled a little outside
 the fold (along the outward normal, which at a contour point lies in the image plane), is not
-nearer than the point by more than a small tolerance. Sampling beside the fold rather than on
+nearer than the point by more than a small tolerance, and the model covers the pixel a little
+inside the fold (edge-on sheets of no area, like a flat cap seen from the side, have a
+contour generator but no silhouette). Sampling beside the fold rather than on
 it avoids comparing against the grazing surface itself, whose depth changes without bound
 across the contour. Fold points where the surface is concave along the view direction are
 hidden by the surface itself, and the test finds them hidden too (the sample lands on the near
@@ -28,7 +30,7 @@ import cv2
 import numpy as np
 
 from toonstudio.core.contours import ContourGrid, default_sections
-from toonstudio.core.mesh import SurfaceToken
+from toonstudio.core.mesh import SurfaceToken, surface_extent
 from toonstudio.render.camera import ViewCamera
 
 
@@ -61,7 +63,7 @@ class LineStyle:
     """line_width: stroke width, output pixels. min_stroke_px: visible contour pieces shorter
     than this are dropped. fragment_px: parts less tall than this many pixels of the input
     drawings are hull fragments and left out. boundaries: draw part boundaries.
-    supersample: resolution factor of the ID/depth buffers and of the line canvas.
+    supersample: resolution factor of the ID/depth buffers (hidden lines, part boundaries).
     flat_tol: |n . d| below which a surface counts as edge-on (see core.contours)."""
 
     line_width: float = 2.0
@@ -84,18 +86,15 @@ def scaled_camera(camera: ViewCamera, k: int) -> ViewCamera:
 def contour_density(surface, px_per_unit: float, px_step: float = 1.5) -> tuple[np.ndarray, int]:
     """Sections vs and u samples per knot span for a contour search at this pixel size.
 
-    About one section per `px_step` pixels of the part's height (8 to 2 per control row) and one
-    u sample per `px_step` pixels around its widest section (2 to 6 per knot span).
+    About one section per `px_step` pixels of the part's height and one u sample per `px_step`
+    pixels around its longest section (at least 8 sections and 2 samples per knot span).
     """
-    ctrl = surface.control_points
-    nv = surface.shape[1]
-    height_px = np.linalg.norm(np.diff(ctrl, axis=1), axis=2).sum(1).max() * px_per_unit
-    n_sections = int(np.clip(np.ceil(height_px / px_step), 8, max(8, 2 * nv)))
-    ring = np.linalg.norm(np.diff(ctrl, axis=0, append=ctrl[:1]), axis=2).sum(0).max() * px_per_unit
+    ring, column = surface_extent(surface)
+    n_sections = int(np.clip(np.ceil(column * px_per_unit / px_step), 8, 2048))
     ku = np.asarray(surface.knots_u)
     u0, u1 = surface.domain_u
     spans = max(1, len(np.unique(ku[(ku >= u0) & (ku <= u1)])) - 1)
-    per_span = int(np.clip(np.ceil(ring / spans / px_step), 2, 6))
+    per_span = int(np.clip(np.ceil(ring * px_per_unit / spans / px_step), 2, 512))
     return default_sections(surface, count=n_sections), per_span
 
 
@@ -148,7 +147,6 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
     cache = cache or _DEFAULT_CACHE
     d = camera.view_direction
     b = camera.basis
-    hk, wk = depth.shape
     tol = tol_px / camera.scale
     strokes = []
     for pi in range(len(model.parts)) if parts is None else parts:
@@ -164,15 +162,24 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             n = c.normal * grid.outward
             ns = np.stack([n @ b[0], -(n @ b[1])], 1)
             ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
-            probe = (xy + ns * (offset_px / k)) * k
-            col, row = np.floor(probe[:, 0]).astype(np.int64), np.floor(probe[:, 1]).astype(np.int64)
-            inside = (col >= 0) & (col < wk) & (row >= 0) & (row < hk)
-            dz = np.full(len(xy), np.inf)
-            dz[inside] = depth[row[inside], col[inside]]
-            vis = dz >= camera.depth(c.xyz) - tol
+            dz_out = _sample(depth, (xy + ns * (offset_px / k)) * k)
+            # the filled model must be there just inside the fold: edge-on sheets of no area
+            # (flat caps seen side-on) have a contour but no silhouette, and are left out
+            dz_in = _sample(depth, (xy - ns * (offset_px / k)) * k)
+            vis = (dz_out >= camera.depth(c.xyz) - tol) & np.isfinite(dz_in)
             strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
                              style.min_stroke_px)
     return strokes
+
+
+def _sample(buffer: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """buffer values (n,) at the pixels containing points xy (n, 2) (column, row); inf outside."""
+    h, w = buffer.shape
+    col, row = np.floor(xy[:, 0]).astype(np.int64), np.floor(xy[:, 1]).astype(np.int64)
+    inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    out = np.full(len(xy), np.inf)
+    out[inside] = buffer[row[inside], col[inside]]
+    return out
 
 
 def _clean(vis: np.ndarray, closed: bool) -> np.ndarray:
@@ -208,11 +215,50 @@ def _runs(part: int, xy: np.ndarray, vis: np.ndarray, closed: bool, min_px: floa
 def boundary_mask(ids: np.ndarray, depth: np.ndarray, tol: float) -> np.ndarray:
     """(H, W) bool: pixels where one part meets another at about the same depth (4-neighbours)."""
     out = np.zeros(ids.shape, bool)
-    with np.errstate(invalid="ignore"):
-        for a, c, za, zc, o in ((ids[:-1], ids[1:], depth[:-1], depth[1:], out[:-1]),
-                                (ids[:, :-1], ids[:, 1:], depth[:, :-1], depth[:, 1:], out[:, :-1])):
-            o |= (a != c) & (a >= 0) & (c >= 0) & (np.abs(za - zc) <= tol)
+    for a, c in _boundary_cracks(ids, depth, tol):
+        out[a] = True
     return out
+
+
+def _boundary_cracks(ids, depth, tol):
+    """Per direction (down, right): ((rows, cols) of the first pixel of every pixel pair across
+    which the part changes at about the same depth, (rows, cols) of the second)."""
+    out = []
+    with np.errstate(invalid="ignore"):
+        for dy, dx in ((1, 0), (0, 1)):
+            h, w = ids.shape[0] - dy, ids.shape[1] - dx
+            a, c = ids[:h, :w], ids[dy:, dx:]
+            za, zc = depth[:h, :w], depth[dy:, dx:]
+            r, q = np.nonzero((a != c) & (a >= 0) & (c >= 0) & (np.abs(za - zc) <= tol))
+            out.append(((r, q), (r + dy, q + dx)))
+    return out
+
+
+def boundary_dots(ids: np.ndarray, depth: np.ndarray, tol: float, min_px: float) -> np.ndarray:
+    """(n, 2) points (column, row, in the buffers' pixels) on the part boundaries: the midpoints
+    between the pixel centres of every crack, without boundary pieces shorter than min_px."""
+    cracks = _boundary_cracks(ids, depth, tol)
+    mask = np.zeros(ids.shape, np.uint8)
+    for (r, q), _ in cracks:
+        mask[r, q] = 1
+    if not mask.any():
+        return np.zeros((0, 2))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    big = stats[:, cv2.CC_STAT_AREA] >= min_px
+    big[0] = False
+    pts = []
+    for (r, q), (r2, q2) in cracks:
+        keep = big[lab[r, q]]
+        pts.append(np.stack([(q[keep] + q2[keep]) / 2 + 0.5, (r[keep] + r2[keep]) / 2 + 0.5], 1))
+    return np.concatenate(pts)
+
+
+def _segments(strokes, tol: float = 0.1) -> np.ndarray:
+    """(S, 4) segments of the strokes' polylines, simplified within tol pixels."""
+    from toonstudio.render.svg import simplify
+
+    segs = [np.hstack([xy[:-1], xy[1:]]) for xy in (simplify(s.xy, tol) for s in strokes) if len(xy) >= 2]
+    return np.concatenate(segs) if segs else np.zeros((0, 4))
 
 
 def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = LineStyle(),
@@ -220,8 +266,8 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     """The model's line drawing in `camera`: visible contours plus part boundaries.
 
     renderer: a `Renderer`, for the ID and depth buffers of `meshes` (the model's tessellation,
-    one mesh per part). background: RGBA in 0..1 (or 0..255), or None for transparent (ink
-    only, alpha = coverage).
+    one mesh per part) and the strokes. background: RGBA in 0..1 (or 0..255), or None for
+    transparent (ink only, alpha = coverage).
     """
     t0 = time.perf_counter()
     k = max(1, int(style.supersample))
@@ -231,29 +277,11 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     t1 = time.perf_counter()
     strokes = visible_strokes(model, camera, depth, k, style, keep, cache)
     t2 = time.perf_counter()
-    ink = np.zeros((cam_k.height, cam_k.width), np.uint8)
-    shift = 4
-    pts = [np.round(s.xy * (k << shift)).astype(np.int32) for s in strokes]
-    if pts:
-        cv2.polylines(ink, pts, False, 255, max(1, int(round(style.line_width * k))), cv2.LINE_AA, shift)
+    segs = [_segments(strokes)]
     if style.boundaries and len(keep) > 1:
-        edge = boundary_mask(ids, depth, 2.0 / camera.scale)
-        if edge.any():                 # drop specks: boundary pieces shorter than a stroke
-            n, lab, stats, _ = cv2.connectedComponentsWithStats(edge.view(np.uint8), connectivity=8)
-            big = stats[:, cv2.CC_STAT_AREA] >= style.min_stroke_px * k
-            big[0] = False
-            edge = big[lab]
-        if edge.any():
-            r = int(np.ceil(style.line_width * k / 2 + 1))
-            ys, xs = np.nonzero(edge)
-            y0, y1 = max(ys.min() - r, 0), min(ys.max() + r + 1, edge.shape[0])
-            x0, x1 = max(xs.min() - r, 0), min(xs.max() + r + 1, edge.shape[1])
-            dist = cv2.distanceTransform((~edge[y0:y1, x0:x1]).astype(np.uint8), cv2.DIST_L2,
-                                         cv2.DIST_MASK_PRECISE)
-            cov = np.clip(style.line_width * k / 2 - dist, 0.0, 1.0)
-            np.maximum(ink[y0:y1, x0:x1], (cov * 255 + 0.5).astype(np.uint8), out=ink[y0:y1, x0:x1])
-    if k > 1:
-        ink = cv2.resize(ink, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
+        dots = boundary_dots(ids, depth, 2.0 / camera.scale, style.min_stroke_px * k) / k
+        segs.append(np.hstack([dots, dots]))
+    ink = renderer.render_strokes(np.concatenate(segs), camera.width, camera.height, style.line_width)
     image = _compose(ink, style.color, background)
     t3 = time.perf_counter()
     return LineDrawing(image, strokes, camera.width, camera.height, style.line_width,

@@ -104,6 +104,44 @@ void main() { f_geometry = vec2(v_depth, float(part_id + 1)); }
 """
 
 
+_STROKE_VERTEX = """
+#version 330
+uniform vec2 size;             // framebuffer width, height (pixels)
+uniform float reach;           // half width + 1 px of feather: how far a quad extends
+in vec4 in_seg;                // per instance: a (column, row), b (column, row), image pixels
+flat out vec2 v_a;
+flat out vec2 v_b;
+void main() {
+    // image (column, row) -> window (x, y up)
+    vec2 a = vec2(in_seg.x, size.y - in_seg.y), b = vec2(in_seg.z, size.y - in_seg.w);
+    vec2 t = b - a;
+    float len = length(t);
+    t = len > 1e-6 ? t / len : vec2(1.0, 0.0);
+    vec2 n = vec2(-t.y, t.x);
+    int i = gl_VertexID;       // triangle strip: (a - t) +- n, (b + t) +- n
+    vec2 p = ((i & 2) == 0 ? a - reach * t : b + reach * t) + ((i & 1) == 0 ? -reach : reach) * n;
+    v_a = a;
+    v_b = b;
+    gl_Position = vec4(2.0 * p / size - 1.0, 0.0, 1.0);
+}
+"""
+
+_STROKE_FRAGMENT = """
+#version 330
+uniform float half_width;
+flat in vec2 v_a;
+flat in vec2 v_b;
+out float f_ink;
+void main() {
+    // coverage of a round-capped stroke (a capsule): distance from the pixel centre to the segment
+    vec2 p = gl_FragCoord.xy, t = v_b - v_a;
+    float h = clamp(dot(p - v_a, t) / max(dot(t, t), 1e-12), 0.0, 1.0);
+    float d = length(p - v_a - h * t);
+    f_ink = clamp(half_width + 0.5 - d, 0.0, 1.0);
+}
+"""
+
+
 _FULLSCREEN_VERTEX = """
 #version 330
 void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
@@ -182,6 +220,7 @@ class Renderer:
             self._edge_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_EDGE_FRAGMENT)
             self._edge_vao = self.ctx.vertex_array(self._edge_prog, [])
             self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
+            self._stroke_prog = self.ctx.program(vertex_shader=_STROKE_VERTEX, fragment_shader=_STROKE_FRAGMENT)
         self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
         self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
 
@@ -243,7 +282,7 @@ class Renderer:
         if kind in self._fbos:
             self._release_fbo(self._fbos.pop(kind)[1])
         rb = self.ctx.renderbuffer
-        if kind in ("mask", "edge"):
+        if kind in ("mask", "edge", "ink"):
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
         elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
             fbo = self.ctx.framebuffer([rb((w, h), 2, dtype="f4")], self.ctx.depth_renderbuffer((w, h)))
@@ -304,6 +343,42 @@ class Renderer:
             self._mask_prog["mvp"].write(mvp.T.astype("f4").tobytes())
             for m in meshes:
                 self._vao(m, self._mask_prog).render(moderngl.TRIANGLES)   # no culling: any winding
+            return self._read(fbo, 0, 1, "f1", np.uint8)
+
+    def render_strokes(self, segments, width: int, height: int, line_width: float = 2.0) -> np.ndarray:
+        """Anti-aliased round-capped strokes -> (H, W) uint8 ink coverage (255 = full).
+
+        segments (S, 4) float: a column, a row, b column, b row in continuous image pixels
+        (a = b gives a round dot). Each segment is drawn as one instanced quad whose fragments
+        take the coverage clamp(line_width / 2 + 0.5 - distance to the segment, 0, 1), merged
+        with MAX blending: exact stroke widths (any float), round joins and caps, no
+        supersampling needed.
+        """
+        self._check_thread()
+        seg = np.ascontiguousarray(np.asarray(segments, dtype=np.float32).reshape(-1, 4))
+        with self.ctx:
+            fbo = self._fbo("ink", int(width), int(height))
+            fbo.use()
+            fbo.clear(0.0, 0.0, 0.0, 0.0)
+            if len(seg):
+                self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+                self.ctx.enable(moderngl.BLEND)
+                self.ctx.blend_equation = moderngl.MAX
+                self.ctx.blend_func = moderngl.ONE, moderngl.ONE
+                p = self._stroke_prog
+                p["size"].value = (float(width), float(height))
+                p["half_width"].value = float(line_width) / 2
+                p["reach"].value = float(line_width) / 2 + 1.0
+                buf = self.ctx.buffer(seg.tobytes())
+                try:
+                    vao = self.ctx.vertex_array(p, [(buf, "4f/i", "in_seg")])
+                    vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=len(seg))
+                    vao.release()
+                finally:
+                    buf.release()
+                    self.ctx.blend_equation = moderngl.FUNC_ADD
+                    self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+                    self.ctx.disable(moderngl.BLEND)
             return self._read(fbo, 0, 1, "f1", np.uint8)
 
     def render_geometry(self, meshes, camera: ViewCamera) -> tuple[np.ndarray, np.ndarray]:

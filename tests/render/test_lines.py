@@ -1,0 +1,182 @@
+"""Lines mode: NURBS apparent contours drawn with hidden lines removed, against analytic truth."""
+from dataclasses import replace
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from render_shapes import nurbs_sphere, one_part_model
+
+from toonstudio.render.lines import LineStyle, Stroke, boundary_mask, fragment_parts
+from toonstudio.render.model_views import camera_for
+from toonstudio.render.svg import lines_svg, read_svg_paths
+
+C = np.array([0.0, 0.0, 1.4])
+R = 1.0
+SCALE = 80.0
+
+
+def ink_of(img):
+    """(H, W) ink coverage in [0, 1] of a black-on-white RGBA drawing."""
+    return 1.0 - img[..., :3].astype(float).mean(-1) / 255
+
+
+def densify(xy, step=0.25):
+    """Points every `step` px along a polyline (m, 2), so that segments are checked, not only vertices."""
+    out = [xy[:1]]
+    for a, b in zip(xy[:-1], xy[1:]):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.vstack(out)
+
+
+def centre_px(cam, c=C):
+    return cam.project(np.asarray(c)[None])[0]
+
+
+def polar(img, cam, c=C):
+    h, w = img.shape[:2]
+    cy, cx = np.mgrid[0:h, 0:w] + 0.5
+    cc = centre_px(cam, c)
+    return np.hypot(cx - cc[0], cy - cc[1]), np.arctan2(cy - cc[1], cx - cc[0])
+
+
+@pytest.mark.parametrize("angle,elevation", [(0, 0), (37, 0), (120, 25), (250, -40), (10, 89)])
+def test_sphere_outline_lies_on_its_circle(model_renderer, angle, elevation):
+    """The sphere's drawn outline: stroke centre within 1 px of the analytic circle, all ink in a
+    band of the stroke's width around it, no gaps, no other ink."""
+    model = one_part_model([nurbs_sphere(R, C)], height=400, baseline_y=300, scale=SCALE)
+    cam = camera_for(model, angle, 0, None, elevation)
+    img = model_renderer.render(model, cam, "lines")
+    assert img.shape == (400, 256, 4) and img.dtype == np.uint8
+    ink = ink_of(img)
+    rad, th = polar(img, cam)
+    r_px = R * SCALE
+    assert ink[np.abs(rad - r_px) > 3].max() < 0.02              # line_width 2: half 1 + AA
+    bins = ((th + np.pi) / (2 * np.pi) * 180).astype(int) % 180
+    ring = np.abs(rad - r_px) < 3
+    for b in range(180):
+        sel = ring & (bins == b)
+        assert ink[sel].sum() > 0.8, f"gap in the outline at bin {b}"
+        centre = (ink[sel] * rad[sel]).sum() / ink[sel].sum()
+        assert abs(centre - r_px) <= 1.0, (b, centre)
+
+
+@pytest.mark.parametrize("width", [1.0, 2.0, 4.0])
+def test_line_width_is_settable(model_renderer, width):
+    model = one_part_model([nurbs_sphere(R, C)], scale=SCALE)
+    cam = camera_for(model, 30)
+    drawing = model_renderer.render_lines(model, cam, replace(LineStyle(), line_width=width))
+    ink = ink_of(drawing.image)
+    measured = ink.sum() / (2 * np.pi * R * SCALE)               # ink area per unit length
+    assert abs(measured - width) <= 0.2 * width + 0.15, measured
+
+
+def test_transparent_background(model_renderer):
+    model = one_part_model([nurbs_sphere(R, C)], scale=SCALE)
+    img = model_renderer.render(model, camera_for(model, 0), "lines", transparent=True)
+    assert img[0, 0, 3] == 0
+    drawn = img[..., 3] > 0
+    assert drawn.sum() > 500 and np.all(img[drawn][:, :3] == 0)
+
+
+def test_hidden_lines_are_removed(model_renderer):
+    """A small sphere in front of a big one: the big outline behind the small disc is not drawn;
+    the small sphere's outline is drawn all round, also where it lies over the big sphere."""
+    front_c = np.array([0.9, -1.5, 1.2])                         # viewer at 0 deg looks along +y
+    model = one_part_model([nurbs_sphere(R, C), nurbs_sphere(0.6, front_c)], scale=SCALE)
+    cam = camera_for(model, 0)
+    ink = ink_of(model_renderer.render(model, cam, "lines"))
+    rad_f, th_f = polar(ink[..., None], cam, front_c)
+    rad_b, _ = polar(ink[..., None], cam, C)
+    inside_front = rad_f < 0.6 * SCALE - 3
+    assert ink[inside_front].max() < 0.02                      # no hidden line shows through
+    ring_f = np.abs(rad_f - 0.6 * SCALE) < 2.5
+    bins = ((th_f + np.pi) / (2 * np.pi) * 90).astype(int) % 90
+    assert all(ink[ring_f & (bins == b)].sum() > 0.8 for b in range(90))
+    back_visible = (np.abs(rad_b - SCALE) < 2.5) & (rad_f > 0.6 * SCALE + 3)
+    assert ink[back_visible].sum() > 0.8 * 2 * (2 * np.pi * SCALE) * 0.7
+
+
+def test_part_boundary_where_parts_meet(model_renderer):
+    """Two spheres crossing at the same depth: their visible intersection curve is drawn."""
+    model = one_part_model([nurbs_sphere(R, C), nurbs_sphere(0.7, C + (0.9, 0, 0))], scale=SCALE)
+    cam = camera_for(model, 0)
+    ink = ink_of(model_renderer.render(model, cam, "lines"))
+    x0 = (1 - 0.49 + 0.81) / 1.8                                # plane of the intersection circle
+    col = cam.project(np.array([[x0, 0, 0]]))[0, 0]
+    half = np.sqrt(1 - x0 ** 2) * SCALE
+    row_c = centre_px(cam)[1]
+    rows = np.arange(int(row_c - 0.8 * half), int(row_c + 0.8 * half))
+    band = ink[rows][:, int(col) - 3:int(col) + 4]
+    assert np.all(band.sum(1) > 0.8)
+    without = model_renderer.render_lines(model, cam, replace(LineStyle(), boundaries=False)).image
+    assert ink_of(without)[rows][:, int(col) - 3:int(col) + 4].sum(1).max() < 0.1
+
+
+def test_edited_surface_is_drawn_anew(model_renderer):
+    s = nurbs_sphere(R, C)
+    model = one_part_model([s], scale=SCALE)
+    cam = camera_for(model, 0)
+    a = model_renderer.render(model, cam, "lines")
+    s.control_points = (s.control_points - C) * 0.5 + C                 # edited in place
+    b = model_renderer.render(model, cam, "lines")
+    rad, _ = polar(b, cam)
+    assert np.abs(a.astype(int) - b).max() > 100
+    assert ink_of(b)[np.abs(rad - 0.5 * SCALE) < 2].sum() > 0.8 * 2 * np.pi * 0.5 * SCALE
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.floats(0, 360), st.floats(-60, 60), st.booleans())
+def test_sphere_svg_is_a_circle(model_renderer, angle, elevation, bezier):
+    """The SVG of a sphere at any angle: every path point within 0.5 px of the right circle,
+    and the paths go all the way round."""
+    model = one_part_model([nurbs_sphere(R, C)], height=400, baseline_y=300, scale=SCALE)
+    cam = camera_for(model, angle, 0, None, elevation)
+    drawing = model_renderer.render_lines(model, cam)
+    text = lines_svg(drawing.strokes, drawing.width, drawing.height, drawing.line_width, bezier=bezier)
+    assert 'viewBox="0 0 256 400"' in text
+    pts = np.vstack([densify(p) for p in read_svg_paths(text)])
+    cc = centre_px(cam)
+    rad = np.hypot(pts[:, 0] - cc[0], pts[:, 1] - cc[1])
+    assert np.abs(rad - R * SCALE).max() <= 0.5
+    th = np.sort(np.arctan2(pts[:, 1] - cc[1], pts[:, 0] - cc[0]))
+    gaps = np.diff(np.r_[th, th[0] + 2 * np.pi])
+    assert gaps.max() < np.radians(1)
+
+
+def test_sample_reads_cleanly(model_renderer, bruno):
+    """The bundled sample in lines mode: an outline close to the mask's, no specks, white paper."""
+    model = bruno.model
+    for angle, elevation in [(0, 0), (22.5, 0), (90, 0), (200, 15)]:
+        cam = camera_for(model, angle, 0, None, elevation)
+        img = model_renderer.render(model, cam, "lines")
+        ink = ink_of(img) > 0.5
+        n, _, stats, _ = cv2.connectedComponentsWithStats(ink.astype(np.uint8), connectivity=8)
+        areas = stats[1:, cv2.CC_STAT_AREA]
+        assert n > 1 and areas.min() >= 6, sorted(areas)[:8]        # no specks
+        mask = (model_renderer.render(model, cam, "mask") > 0).astype(np.uint8)
+        edge = mask > cv2.erode(mask, np.ones((3, 3), np.uint8))
+        near_ink = cv2.dilate(ink.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+        assert near_ink[edge].mean() > 0.97, near_ink[edge].mean()  # the outline is drawn...
+        far = ~(cv2.dilate(mask.astype(np.uint8), np.ones((9, 9), np.uint8)) > 0)
+        assert np.all(img[far][:, :3] == 255)                       # ...and nothing off the figure
+
+
+def test_fragments_and_boundary_mask():
+    ids = np.array([[0, 0, 1, 1], [0, 0, 1, 1], [-1, -1, -1, -1]])
+    depth = np.array([[1.0, 1, 1, 5], [1, 1, 1, 1], [np.inf] * 4])
+    b = boundary_mask(ids, depth, 0.5)
+    assert b.tolist() == [[False, True, False, False], [False, True, False, False], [False] * 4]
+    s = Stroke(0, np.array([[0, 0], [3, 4]], float))
+    assert s.length == 5
+
+
+def test_sample_fragments_are_slivers(bruno):
+    frag = fragment_parts(bruno.model)
+    model = bruno.model
+    scale = model.views[0].frame.scale
+    tall = np.array([(p.z_range[1] - p.z_range[0]) * scale for p in model.parts])
+    assert np.all(tall[frag] < 3.5) and np.all(tall[~frag] >= 3.5)
+    assert (~frag).sum() >= 3                                       # legs, body and more remain
