@@ -1,0 +1,119 @@
+"""SVG output of line drawings: the visible apparent contours as vector paths.
+
+Coordinates are the view's continuous pixel frame (column, row): the SVG's user unit is one
+pixel, x to the right and y down, viewBox "0 0 width height", so the file lies exactly over the
+PNG of the same render (and over the drawing whose frame it uses) in Inkscape, Krita or
+Illustrator. One group per part (named after it) holds that part's strokes, as polylines or,
+with `bezier=True`, as cubic Béziers through the same points (Catmull-Rom tangents).
+"""
+from __future__ import annotations
+
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+
+from toonstudio.core.atomic import write_text_atomic
+
+
+def simplify(xy: np.ndarray, tol: float = 0.05) -> np.ndarray:
+    """Ramer-Douglas-Peucker: points (m, 2) -> a subset within tol pixels of the polyline."""
+    xy = np.asarray(xy, float)
+    if len(xy) <= 2:
+        return xy
+    keep = np.zeros(len(xy), bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(xy) - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b <= a + 1:
+            continue
+        seg = xy[b] - xy[a]
+        rel = xy[a + 1:b] - xy[a]
+        n = np.hypot(*seg)
+        dist = np.abs(rel[:, 0] * seg[1] - rel[:, 1] * seg[0]) / n if n > 0 else np.hypot(rel[:, 0], rel[:, 1])
+        i = int(np.argmax(dist))
+        if dist[i] > tol:
+            k = a + 1 + i
+            keep[k] = True
+            stack += [(a, k), (k, b)]
+    return xy[keep]
+
+
+def _num(x: float) -> str:
+    s = f"{x:.2f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
+
+
+def path_data(xy: np.ndarray, bezier: bool = False) -> str:
+    """SVG path data for a polyline (m, 2): 'M x,y L ...', or cubic Béziers ('C') through it."""
+    pts = [f"{_num(x)},{_num(y)}" for x, y in xy]
+    if not bezier or len(xy) < 3:
+        return f"M{pts[0]} L" + " ".join(pts[1:])
+    p = np.asarray(xy, float)
+    ext = np.vstack([2 * p[0] - p[1], p, 2 * p[-1] - p[-2]])
+    tangent = (ext[2:] - ext[:-2]) / 6.0                      # Catmull-Rom, as Bézier handles
+    out = [f"M{pts[0]}"]
+    for i in range(len(p) - 1):
+        c1, c2 = p[i] + tangent[i], p[i + 1] - tangent[i + 1]
+        out.append(f"C{_num(c1[0])},{_num(c1[1])} {_num(c2[0])},{_num(c2[1])} {pts[i + 1]}")
+    return " ".join(out)
+
+
+def lines_svg(strokes, width: int, height: int, line_width: float = 2.0, part_names=None,
+              bezier: bool = False, tol: float = 0.05, title: str = "") -> str:
+    """An SVG document of `strokes` (objects with .part and .xy (m, 2) pixel coordinates).
+
+    part_names: names for the part groups (default part_NN). tol: simplification tolerance, px.
+    """
+    by_part: dict[int, list[str]] = {}
+    for s in strokes:
+        xy = simplify(s.xy, tol) if tol > 0 else np.asarray(s.xy, float)
+        if len(xy) >= 2:
+            by_part.setdefault(int(s.part), []).append(path_data(xy, bezier))
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+           f'viewBox="0 0 {width} {height}">']
+    if title:
+        out.append(f"  <title>{escape(title)}</title>")
+    out.append(f'  <g fill="none" stroke="#000000" stroke-width="{_num(line_width)}" '
+               'stroke-linecap="round" stroke-linejoin="round">')
+    for part in sorted(by_part):
+        name = part_names[part] if part_names is not None and part < len(part_names) else f"part_{part:02d}"
+        out.append(f"    <g id={quoteattr(str(name))}>")
+        out += [f'      <path d="{d}"/>' for d in by_part[part]]
+        out.append("    </g>")
+    out += ["  </g>", "</svg>", ""]
+    return "\n".join(out)
+
+
+def write_svg(path, drawing, part_names=None, bezier: bool = False, title: str = "") -> None:
+    """Write a `LineDrawing`'s visible contours as an SVG file (atomically)."""
+    write_text_atomic(path, lines_svg(drawing.strokes, drawing.width, drawing.height, drawing.line_width,
+                                      part_names, bezier, title=title))
+
+
+def read_svg_paths(text: str) -> list[np.ndarray]:
+    """The points of every path in an SVG written by `lines_svg` (for tests): [(m, 2)], including
+    Bézier control points sampled at t = 0, 1/8, ..., 1."""
+    import re
+
+    out = []
+    for d in re.findall(r'<path d="([^"]+)"', text):
+        tokens = re.findall(r"[MLC]|-?\d+(?:\.\d+)?,-?\d+(?:\.\d+)?", d)
+        pts, cmd, buf = [], None, []
+        for t in tokens:
+            if t in "MLC":
+                cmd = t
+                continue
+            p = np.array([float(x) for x in t.split(",")])
+            if cmd in "ML":
+                pts.append(p)
+            else:
+                buf.append(p)
+                if len(buf) == 3:
+                    p0, (c1, c2, p3) = pts[-1], buf
+                    for s in np.linspace(0, 1, 9)[1:]:
+                        pts.append((1 - s) ** 3 * p0 + 3 * (1 - s) ** 2 * s * c1 + 3 * (1 - s) * s ** 2 * c2 + s ** 3 * p3)
+                    buf = []
+        out.append(np.array(pts))
+    return out
