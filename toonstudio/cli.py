@@ -80,23 +80,63 @@ def _parse_size(text: str | None):
 
 
 def _cmd_render(args) -> int:
+    from dataclasses import replace
     from pathlib import Path
 
     from toonstudio.io.model_json import load_model
     from toonstudio.render.images import write_png
-    from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for
+    from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet
 
-    angles = _parse_angles(args.angles)
+    if args.angles is None and not args.turntable:
+        raise ValueError("--angles: give the angles to render (or --turntable N)")
+    angles = _parse_angles(args.angles) if args.angles is not None else []
     size = _parse_size(args.size)
+    if args.line_width is not None and not 0.25 <= args.line_width <= 64:
+        raise ValueError(f"--line-width: {args.line_width:g} is out of range (0.25 to 64 pixels)")
+    if args.svg and args.mode != "lines":
+        raise ValueError("--svg: SVG contours come with --mode lines")
+    if not -90 <= args.elevation <= 90:
+        raise ValueError(f"--elevation: {args.elevation:g} is out of range (-90 to 90 degrees)")
     model = load_model(args.model)
-    cameras = [camera_for(model, a, args.frame_of_view, size) for a in angles]
+    cameras = [camera_for(model, a, args.frame_of_view, size, args.elevation) for a in angles]
     renderer = ModelRenderer()
+    if args.line_width is not None:
+        renderer.line_style = replace(renderer.line_style, line_width=float(args.line_width))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    suffix = f"_e{angle_label(args.elevation)}" if args.elevation else ""
+    tiles = []
+    inputs = {round(v.frame.angle_deg % 360, 3) for v in model.views}
     for a, camera in zip(angles, cameras):
-        path = out / f"{args.mode}_{angle_label(a)}.png"
-        write_png(path, renderer.render(model, camera, args.mode, args.transparent))
+        stem = f"{args.mode}_{angle_label(a)}{suffix}"
+        if args.mode == "lines":
+            drawing = renderer.render_lines(model, camera, transparent=args.transparent)
+            image = drawing.image
+            if args.svg:
+                from toonstudio.render.svg import write_svg
+                svg = out / f"{stem}.svg"
+                write_svg(svg, drawing, [p.name for p in model.parts],
+                          title=f"{model.name} at {angle_label(a)} deg")
+                print(f"wrote {svg}")
+        else:
+            image = renderer.render(model, camera, args.mode, args.transparent)
+        path = out / f"{stem}.png"
+        write_png(path, image)
         print(f"wrote {path}")
+        tiles.append((f"{angle_label(a)} deg", image, round(float(a) % 360, 3) in inputs))
+    if args.contact_sheet and tiles:
+        sheet = out / f"{args.mode}_contact_sheet{suffix}.png"
+        write_png(sheet, contact_sheet(tiles, columns=min(4, len(tiles))))
+        print(f"wrote {sheet}")
+    if args.turntable:
+        from toonstudio.render.turntable import render_turntable
+
+        result = render_turntable(renderer, model, args.turntable, out, args.mode, args.frame_of_view, size,
+                                  args.elevation, angles[0] if angles else 0.0, args.transparent,
+                                  args.turntable_video)
+        print(f"wrote {len(result['frames'])} frames {result['frames'][0]} ... {result['frames'][-1]}")
+        if result["video"] is not None:
+            print(f"wrote {result['video']}")
     return 0
 
 
@@ -148,12 +188,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     ren = sub.add_parser("render", help="render a model at any angles in a view's pixel frame")
     ren.add_argument("model", help="path to model.json")
-    ren.add_argument("--angles", required=True, help="comma-separated angles in degrees, e.g. 0,22.5,90")
-    ren.add_argument("--mode", default="shaded", choices=["mask", "shaded", "toon"])
+    ren.add_argument("--angles", help="comma-separated angles in degrees, e.g. 0,22.5,90")
+    ren.add_argument("--mode", default="shaded", choices=["mask", "shaded", "toon", "lines"],
+                     help="mask, shaded, toon (flat tones and outlines) or lines (a line drawing)")
     ren.add_argument("--out", required=True, help="output folder; writes <mode>_<angle>.png")
     ren.add_argument("--frame-of-view", type=int, default=0, help="render in this input view's frame (default 0)")
     ren.add_argument("--size", help="image size WIDTHxHEIGHT (default: the view's image size)")
+    ren.add_argument("--elevation", type=float, default=0.0,
+                     help="degrees above (positive) or below the turn-around's horizontal view (default 0)")
     ren.add_argument("--transparent", action="store_true", help="transparent background (not for masks)")
+    ren.add_argument("--line-width", type=float, help="lines mode: stroke width in pixels (default 2)")
+    ren.add_argument("--svg", action="store_true",
+                     help="lines mode: also write the visible contours as <mode>_<angle>.svg in the view's pixel frame")
+    ren.add_argument("--contact-sheet", action="store_true",
+                     help="also write <mode>_contact_sheet.png: the angles in a labelled grid, input angles marked")
+    ren.add_argument("--turntable", type=int, metavar="N",
+                     help="also render N frames over 360 degrees (from the first angle, or 0): "
+                          "<mode>_turntable_NNN.png and an animation")
+    ren.add_argument("--turntable-video", default="gif", choices=["gif", "mp4", "none"],
+                     help="animation format for --turntable (default gif; mp4 needs imageio-ffmpeg)")
     ren.set_defaults(run=_cmd_render)
 
     demo = sub.add_parser("demo", help="reconstruct the bundled sample and write a contact sheet")
