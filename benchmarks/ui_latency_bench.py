@@ -119,7 +119,8 @@ def bench_axis(w, repeats: int) -> list[dict]:
         gaps = probe.stop()
         out.append({"worst_gap_ms": 1000 * max(gaps), "p99_gap_ms": 1000 * sorted(gaps)[int(0.99 * len(gaps))],
                     "drag_ms": 1000 * (t_release - t0), "edit_to_view_ms": 1000 * (time.perf_counter() - t_release),
-                    "ticks": len(gaps)})
+                    "pipeline_ms": 1000 * (w.last_rebuild_seconds or float("nan")),
+                    "render_ms": 1000 * w.renderer.last_seconds.get("canvas", float("nan")), "ticks": len(gaps)})
     return out
 
 
@@ -155,6 +156,8 @@ def bench_strokes(w, n: int) -> list[dict]:
         gaps = probe.stop()
         w.canvasRendered.disconnect()
         out.append({"stroke_to_view_ms": 1000 * (shown[0] - t_release) if ok and shown else float("nan"),
+                    "pipeline_ms": 1000 * (w.last_rebuild_seconds or float("nan")),
+                    "render_ms": 1000 * w.renderer.last_seconds.get("canvas", float("nan")),
                     "worst_gap_ms": 1000 * max(gaps), "points": len(points), "error": w.error})
     return out
 
@@ -195,12 +198,18 @@ def main() -> None:
     worst = max(r["worst_gap_ms"] for r in axis)
     print("axis drags: worst UI-thread gap per edit (ms):", " ".join(f"{r['worst_gap_ms']:.0f}" for r in axis))
     print("  edit -> new model on the canvas (ms):", " ".join(f"{r['edit_to_view_ms']:.0f}" for r in axis))
+    print("  of which pipeline (ms):", " ".join(f"{r['pipeline_ms']:.0f}" for r in axis),
+          "; last canvas render (ms):", " ".join(f"{r['render_ms']:.0f}" for r in axis))
     print(f"  worst gap {worst:.0f} ms (target <= 100)")
 
+    if a.strokes <= 0:
+        return
     strokes = bench_strokes(w, a.strokes)
     lat = [r["stroke_to_view_ms"] for r in strokes]
     med = statistics.median(lat)
     print("contour strokes: release -> updated view (ms):", " ".join(f"{x:.0f}" for x in lat))
+    print("  of which pipeline (ms):", " ".join(f"{r['pipeline_ms']:.0f}" for r in strokes),
+          "; canvas render (ms):", " ".join(f"{r['render_ms']:.0f}" for r in strokes))
     print(f"  median {med:.0f} ms (target <= 300); worst UI gap during strokes "
           f"{max(r['worst_gap_ms'] for r in strokes):.0f} ms; errors: {[r['error'] for r in strokes if r['error']]}")
     if a.json:

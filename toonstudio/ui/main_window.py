@@ -110,6 +110,7 @@ class MainWindow(QMainWindow):
         self._close_confirmed = False
         self._remember_geometry = remember_geometry
         self._last_canvas: object = None
+        self._canvas_job: ViewRender | None = None
 
         self._debounce = QTimer(self)
         self._debounce.setSingleShot(True)
@@ -874,6 +875,7 @@ class MainWindow(QMainWindow):
 
     def _show_result(self, result, key: str, seconds: float | None = None) -> None:
         first = self.result is None
+        self.last_rebuild_seconds = seconds
         self.result, self._result_key, self.error = result, key, None
         self.error_label.setText("")
         self.error_label.setToolTip("")
@@ -895,18 +897,30 @@ class MainWindow(QMainWindow):
         return ticket
 
     def _request_canvas(self) -> None:
+        """Ask for the canvas's render, unless exactly that one was asked for last (a drag that
+        moves only a handle must not re-render an unchanged model)."""
         r = self.result
         if r is None:
             return
         model = r.model
         if self.showing_model:
-            cam = camera_for(model, self.model_angle, 0)
-            self._request("canvas", ViewRender(model, cam, self.mode, contours=self._want_contours()))
+            job = ViewRender(model, camera_for(model, self.model_angle, 0), self.mode,
+                             contours=self._want_contours())
         elif self.current_view < len(model.views) and self._want_contours():
             cam = camera_for(model, model.views[self.current_view].frame.angle_deg, self.current_view)
-            self._request("canvas", ViewRender(model, cam, "mask", contours=True, image=False))
+            job = ViewRender(model, cam, "mask", contours=True, image=False)
         else:
+            self._canvas_job = None
             self.canvas.set_contours([])
+            return
+        last = self._canvas_job
+        if last is not None and last.model is model and (last.camera, last.mode, last.contours, last.image) == \
+                (job.camera, job.mode, job.contours, job.image):
+            return
+        if last is not None and (last.camera, last.image) != (job.camera, job.image):
+            self.canvas.set_contours([])       # another frame: the old outline would be misplaced
+        self._canvas_job = job
+        self._request("canvas", job)
 
     def _want_contours(self) -> bool:
         return self.show_contours or self.canvas.tool in ("contour", "point")
@@ -939,6 +953,8 @@ class MainWindow(QMainWindow):
             self.exported.emit(out)
 
     def _render_failed(self, slot: str, ticket: int, message: str) -> None:
+        if slot == "canvas":
+            self._canvas_job = None            # ask again next time
         if slot == "export":
             self.show_error("Export failed", message)
         elif self.renderer.is_current(slot, ticket):

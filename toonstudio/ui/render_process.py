@@ -17,11 +17,14 @@ from __future__ import annotations
 
 import atexit
 import dataclasses
+import hashlib
 import multiprocessing as mp
 import os
 import threading
 import weakref
 from collections import OrderedDict
+
+import numpy as np
 
 MODELS_KEPT = 4
 
@@ -36,12 +39,41 @@ def _describe(exc: BaseException) -> str:
     return f"internal error ({type(exc).__name__}): {exc}"
 
 
+def surface_key(surface) -> bytes:
+    """A digest of everything that defines a NURBS surface."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(repr((surface.degree_u, surface.degree_v, surface.periodic_u, surface.periodic_v,
+                   surface.shape)).encode())
+    for a in (surface.knots_u, surface.knots_v, surface.control_points, surface.weights):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.digest()
+
+
+def intern_surfaces(model, table: dict):
+    """The model with each part's surface replaced by an equal one seen before, if any.
+
+    Every model arrives here as a fresh unpickled copy, and the renderer's tessellation and
+    contour caches are keyed by surface identity: without this, a stroke that changes one part
+    would have every part tessellated again."""
+    parts = []
+    for part in model.parts:
+        key = surface_key(part.surface)
+        known = table.get(key)
+        if known is None:
+            table[key] = part.surface
+        elif known is not part.surface:
+            part = dataclasses.replace(part, surface=known)
+        parts.append(part)
+    return dataclasses.replace(model, parts=tuple(parts))
+
+
 def serve(conn) -> None:
     """The render process's main loop."""
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     from toonstudio.ui.render_jobs import RenderContext
     context = RenderContext()
     models: OrderedDict = OrderedDict()
+    surfaces: dict = {}
     try:
         while True:
             try:
@@ -52,10 +84,13 @@ def serve(conn) -> None:
                 return
             if msg[0] == "model":
                 _, key, model = msg
-                models[key] = model
+                models[key] = intern_surfaces(model, surfaces)
                 models.move_to_end(key)
                 while len(models) > MODELS_KEPT:
                     models.popitem(last=False)
+                live = {id(p.surface) for m in models.values() for p in m.parts}
+                for k in [k for k, srf in surfaces.items() if id(srf) not in live]:
+                    del surfaces[k]
                 continue
             _, slot, key, job = msg
             if key is not None and key not in models:
