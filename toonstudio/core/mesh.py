@@ -51,6 +51,14 @@ class Mesh:
         return c, float(np.sqrt(((v - c) ** 2).sum(1).max()))
 
     @cached_property
+    def normal_sign(self) -> int:
+        """+1 if the vertex normals follow the winding (99 % agree), -1 if they are reversed,
+        0 if they are mixed. With closed_outward, a renderer culling back faces may then light
+        front faces with sign * normal, without a per-pixel side test."""
+        a = normal_agreement(self)
+        return 1 if a >= 0.99 else (-1 if a <= 0.01 else 0)
+
+    @cached_property
     def closed_outward(self) -> bool:
         """True if the surface (vertices welded by position) is closed, consistently wound
         and encloses positive volume, i.e. CCW seen from outside. Back faces of such a
@@ -69,6 +77,22 @@ class Mesh:
             return False      # an edge used twice the same way, or an open / non-manifold edge
         v = self.vertices.astype(np.float64)[self.triangles]
         return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum()) > 0
+
+
+def normal_agreement(mesh) -> float:
+    """Share (0..1) of vertex normals on the same side as the area-weighted normals of the faces
+    around them: 1 when the given normals follow the winding, 0 when they are all reversed."""
+    if len(mesh.triangles) == 0:
+        return 1.0
+    v = mesh.vertices.astype(np.float64)
+    t = mesh.triangles.astype(np.int64)
+    fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    idx = t.reshape(-1)
+    acc = np.stack([np.bincount(idx, np.repeat(fn[:, c], 3), minlength=len(v)) for c in range(3)], 1)
+    used = np.linalg.norm(acc, axis=1) > 0
+    if not used.any():
+        return 1.0
+    return float(((acc[used] * mesh.normals[used]).sum(1) > 0).mean())
 
 
 def bounding_sphere(meshes) -> tuple[np.ndarray, float]:

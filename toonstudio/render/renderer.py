@@ -44,17 +44,21 @@ uniform vec4 color;
 uniform int part_id;
 uniform int tones;             // 0: smooth Lambert + ambient + rim; 2 or 3: flat toon tones
 uniform float depth_scale;     // f_depth units per world unit
+uniform bool two_sided;        // false for closed, outward-wound meshes drawn with culling
+uniform float normal_sign;     // their normals' orientation: +1 outward, -1 reversed
 in vec3 v_pos;
 in vec3 v_normal;
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out vec4 f_geometry;    // view normal x, y; view depth; part id + 1
 void main() {
-    // Double-sided and winding-independent: flip the given normal if it points away
-    // from the viewer relative to the triangle's own plane (robust at silhouettes).
-    vec3 g = cross(dFdx(v_pos), dFdy(v_pos));
-    if (g.z < 0.0) g = -g;
-    vec3 n = normalize(v_normal);
-    if (dot(n, g) < 0.0) n = -n;
+    vec3 n = normal_sign * normalize(v_normal);
+    if (two_sided) {
+        // Double-sided and winding-independent: flip the given normal if it points away
+        // from the viewer relative to the triangle's own plane (robust at silhouettes).
+        vec3 g = cross(dFdx(v_pos), dFdy(v_pos));
+        if (g.z < 0.0) g = -g;
+        if (dot(n, g) < 0.0) n = -n;
+    }
     float lambert = max(dot(n, light), 0.0);
     vec3 rgb;
     if (tones == 0) {
@@ -142,6 +146,14 @@ void main() {
 """
 
 
+_DOWNSAMPLE_FRAGMENT = """
+#version 330
+uniform sampler2D src;         // 2x the output size, LINEAR: a fetch at a 2x2 block's centre is its mean
+out vec4 f_color;
+void main() { f_color = texture(src, gl_FragCoord.xy / vec2(textureSize(src, 0) / 2)); }
+"""
+
+
 _FULLSCREEN_VERTEX = """
 #version 330
 void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
@@ -221,6 +233,11 @@ class Renderer:
             self._edge_vao = self.ctx.vertex_array(self._edge_prog, [])
             self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
             self._stroke_prog = self.ctx.program(vertex_shader=_STROKE_VERTEX, fragment_shader=_STROKE_FRAGMENT)
+            self._down_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_DOWNSAMPLE_FRAGMENT)
+            self._down_vao = self.ctx.vertex_array(self._down_prog, [])
+        #: how render_shaded anti-aliases with 4 samples: "ssaa" (2x2 supersampling) on llvmpipe,
+        #: whose MSAA triangle setup costs twice the single-sampled one, else "msaa"
+        self.aa_method = "ssaa" if "llvmpipe" in self.info.get("GL_RENDERER", "").lower() else "msaa"
         self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
         self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
 
@@ -286,6 +303,11 @@ class Renderer:
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
         elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
             fbo = self.ctx.framebuffer([rb((w, h), 2, dtype="f4")], self.ctx.depth_renderbuffer((w, h)))
+        elif kind == "ssaa":          # colour texture (LINEAR, for the 2x2 box downsample) + depth
+            tex = self.ctx.texture((w, h), 4)
+            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            tex.repeat_x = tex.repeat_y = False
+            fbo = self.ctx.framebuffer([tex], self.ctx.depth_renderbuffer((w, h)))
         elif kind in ("msaa", "color"):
             fbo = self.ctx.framebuffer([rb((w, h), 4, samples=samples)],
                                        self.ctx.depth_renderbuffer((w, h), samples=samples))
@@ -325,8 +347,12 @@ class Renderer:
             if len(m.triangles) == 0:
                 continue
             p["color"].value, p["part_id"].value = c, i
-            # culling hidden back faces halves llvmpipe's (expensive, MSAA) triangle setup
+            # culling hidden back faces halves llvmpipe's (expensive, MSAA) triangle setup; the
+            # front faces of a closed outward mesh with consistent normals need no per-pixel flip
             (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
+            one_sided = m.closed_outward and m.normal_sign != 0
+            p["two_sided"].value = not one_sided
+            p["normal_sign"].value = float(m.normal_sign if one_sided else 1)
             self._vao(m, p).render(moderngl.TRIANGLES)
 
     # ---- public API -------------------------------------------------------------------------
@@ -418,7 +444,10 @@ class Renderer:
         """Lambert + ambient + rim shading -> (H,W,4) uint8 RGBA (straight alpha).
 
         colors: None (PALETTE), per-mesh sequence or {mesh.name: colour}; RGB(A) in 0..1 or 0..255.
-        background: RGBA, or None for transparent. msaa: samples (0 = off, clamped to max_samples).
+        background: RGBA, or None for transparent. msaa: samples per pixel (0 = off, clamped to
+        max_samples); with 4 or more, `aa_method` "ssaa" draws at 2x2 the size and box-filters
+        (4 samples, also shaded per sample: on llvmpipe this costs about half of 4x MSAA,
+        whose per-sample triangle setup dominates), "msaa" uses a multisampled framebuffer.
         return_part_ids adds (H,W) int32 mesh index (-1 = background); return_depth adds (H,W)
         float32 view depth in world units (inf = background); both sampled at pixel centres.
         Returns the image, or a tuple (image, [part_ids], [depth]) when extras are requested.
@@ -431,10 +460,19 @@ class Renderer:
         with self.ctx:
             if samples > 1 or not extras:
                 color = self._fbo("color", w, h)
-                target = self._fbo("msaa", w, h, samples) if samples > 1 else color
-                self._draw(target, meshes, camera, colors, bg, tones=0)
-                if target is not color:
-                    self.ctx.copy_framebuffer(color, target)     # MSAA resolve
+                if samples >= 4 and self.aa_method == "ssaa":   # 2x2 supersampling, box filter
+                    big = self._fbo("ssaa", 2 * w, 2 * h)
+                    self._draw(big, meshes, camera, colors, bg, tones=0)
+                    color.use()
+                    self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+                    big.color_attachments[0].use(location=0)
+                    self._down_prog["src"].value = 0
+                    self._down_vao.render(moderngl.TRIANGLES, vertices=3)
+                else:
+                    target = self._fbo("msaa", w, h, samples) if samples > 1 else color
+                    self._draw(target, meshes, camera, colors, bg, tones=0)
+                    if target is not color:
+                        self.ctx.copy_framebuffer(color, target)     # MSAA resolve
                 image = self._read(color, 0, 4, "f1", np.uint8)
             if extras:
                 g = self._fbo("gbuffer", w, h)
