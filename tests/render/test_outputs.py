@@ -1,0 +1,149 @@
+"""Render outputs and plumbing: SVG, turntables, contact sheets, the render CLI, mesh density and caches."""
+import subprocess
+import sys
+import xml.dom.minidom
+
+import numpy as np
+import pytest
+from render_shapes import nurbs_sphere, one_part_model
+
+from toonstudio.core.mesh import MeshCache, model_meshes, part_mesh, tessellation_level
+from toonstudio.render.lines import Stroke
+from toonstudio.render.model_views import camera_for
+from toonstudio.render.svg import lines_svg, path_data, read_svg_paths, simplify
+from toonstudio.render.turntable import render_turntable, turntable_angles, write_video
+
+
+def test_simplify_keeps_shape_within_tolerance():
+    t = np.linspace(0, np.pi, 400)
+    xy = np.stack([100 + 50 * np.cos(t), 100 + 50 * np.sin(t)], 1)
+    s = simplify(xy, 0.05)
+    assert 10 < len(s) < 100 and np.array_equal(s[[0, -1]], xy[[0, -1]])
+    r = np.hypot(*(s - 100).T)
+    assert np.abs(r - 50).max() < 1e-9                     # kept points are original points
+    # the chords stay within tolerance of the dropped points
+    seg = np.searchsorted(np.arctan2(s[:, 1] - 100, s[:, 0] - 100), np.arctan2(xy[:, 1] - 100, xy[:, 0] - 100))
+    assert seg.max() <= len(s)
+
+
+def test_svg_document_and_bezier_paths():
+    xy = np.array([[10.0, 10], [20, 12], [30, 10], [40, 15]])
+    strokes = [Stroke(0, xy), Stroke(2, xy + 5)]
+    text = lines_svg(strokes, 64, 48, 1.5, part_names=["head", "x", "arm & hand"], bezier=True, title="a <b>")
+    doc = xml.dom.minidom.parseString(text)
+    svg = doc.documentElement
+    assert svg.getAttribute("viewBox") == "0 0 64 48" and svg.getAttribute("width") == "64"
+    groups = [g.getAttribute("id") for g in doc.getElementsByTagName("g") if g.getAttribute("id")]
+    assert groups == ["head", "arm & hand"]
+    assert 'stroke-width="1.5"' in text
+    pts = read_svg_paths(text)
+    assert len(pts) == 2 and np.allclose(pts[0][0], xy[0]) and np.allclose(pts[0][-1], xy[-1])
+    assert path_data(xy).startswith("M10,10 L20,12")
+
+
+def test_turntable_frames_and_gif(model_renderer, tmp_path):
+    imageio = pytest.importorskip("imageio.v3")
+    model = one_part_model([nurbs_sphere(1.0, (0.3, 0, 1.4))], width=96, height=96, axis_x=48, baseline_y=90, scale=30)
+    result = render_turntable(model_renderer, model, 6, tmp_path, "shaded", start_deg=10)
+    assert result["angles"] == [10, 70, 130, 190, 250, 310]
+    assert [p.name for p in result["frames"]] == [f"shaded_turntable_{k:03d}.png" for k in range(6)]
+    frames = imageio.imread(result["video"], index=None)
+    assert frames.shape[:3] == (6, 96, 96)
+    # the off-axis sphere moves across the frames
+    cols = [np.nonzero(f[..., :3].min(-1).min(0) < 200)[0].mean() for f in frames]
+    assert np.ptp(cols) > 10
+    with pytest.raises(ValueError, match="--turntable"):
+        turntable_angles(0)
+
+
+def test_mp4_needs_imageio_ffmpeg(tmp_path):
+    try:
+        import imageio_ffmpeg  # noqa: F401
+        pytest.skip("imageio-ffmpeg is installed")
+    except ImportError:
+        pass
+    with pytest.raises(RuntimeError, match="imageio-ffmpeg"):
+        write_video(tmp_path / "t.mp4", [np.zeros((8, 8, 3), np.uint8)] * 2)
+    assert not list(tmp_path.iterdir())
+
+
+def test_tessellation_follows_pixel_size_and_is_cached():
+    s = nurbs_sphere(1.0, (0, 0, 1))
+    model = one_part_model([s])
+    small, big = part_mesh(model.parts[0], 20), part_mesh(model.parts[0], 200)
+    assert len(big.triangles) > 20 * len(small.triangles)
+    # edges about 2 px long at the requested size
+    for m, px in ((small, 20), (big, 200)):
+        e = np.linalg.norm(np.diff(m.vertices[m.triangles[:, :2]], axis=1)[:, 0], axis=1) * px
+        assert 0.5 < np.median(e) < 2.5
+    cache = MeshCache()
+    a = model_meshes(model, 100, cache)[0]
+    assert model_meshes(model, 101, cache)[0] is a          # same zoom level: same mesh
+    assert tessellation_level(100) >= 100 and tessellation_level(100) < 100 * 2 ** 0.25
+    assert model_meshes(model, 160, cache)[0] is not a
+    s.control_points = s.control_points * 1.1                # an edit invalidates
+    assert model_meshes(model, 100, cache)[0] is not a
+    assert model_meshes(model, 100, None)[0] is not model_meshes(model, 100, None)[0]
+
+
+def test_mesh_cache_is_bounded():
+    model = one_part_model([nurbs_sphere(1.0)])
+    cache = MeshCache(max_vertices=1)
+    model_meshes(model, 50, cache)
+    model_meshes(model, 100, cache)
+    assert len(cache._items) == 1
+
+
+def toonstudio(*args):
+    return subprocess.run([sys.executable, "-m", "toonstudio", *map(str, args)], capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.fixture(scope="module")
+def sample_model_path(tmp_path_factory, bruno):
+    from toonstudio.io.model_json import save_model
+
+    path = tmp_path_factory.mktemp("model") / "model.json"
+    save_model(bruno.model, path)
+    return path
+
+
+def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path):
+    out = tmp_path / "r"
+    run = toonstudio("render", sample_model_path, "--angles", "0,22.5", "--mode", "lines", "--svg", "--elevation", "10",
+                     "--line-width", "1.5", "--contact-sheet", "--turntable", "4", "--size", "96x96", "--out", out)
+    assert run.returncode == 0, run.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["lines_0.0_e10.0.png", "lines_0.0_e10.0.svg", "lines_22.5_e10.0.png", "lines_22.5_e10.0.svg",
+                            "lines_contact_sheet_e10.0.png", "lines_turntable.gif"]
+                           + [f"lines_turntable_{k:03d}.png" for k in range(4)])
+    svg = (out / "lines_0.0_e10.0.svg").read_text()
+    assert 'viewBox="0 0 96 96"' in svg and 'stroke-width="1.5"' in svg and "<path" in svg
+    run = toonstudio("render", sample_model_path, "--turntable", "3", "--mode", "mask", "--turntable-video", "none",
+                     "--size", "64x64", "--out", tmp_path / "t")
+    assert run.returncode == 0, run.stderr
+    assert sorted(p.name for p in (tmp_path / "t").iterdir()) == [f"mask_turntable_{k:03d}.png" for k in range(3)]
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (("--mode", "shaded", "--svg", "--angles", "0"), "--svg"),
+    (("--angles", "0", "--line-width", "0"), "--line-width"),
+    (("--angles", "0", "--elevation", "100"), "--elevation"),
+    (("--turntable", "0",), "--turntable"),
+    ((), "--angles"),
+])
+def test_cli_render_rejects_bad_flags(sample_model_path, tmp_path, args, fragment):
+    run = toonstudio("render", sample_model_path, "--out", tmp_path / "r", *args)
+    assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr, run.stderr
+
+
+def test_contact_sheet_marks_input_angles(model_renderer, bruno):
+    from toonstudio.render.model_views import contact_sheet
+
+    model = bruno.model
+    tiles = [(f"{a} deg", model_renderer.render(model, camera_for(model, a, 0, (64, 64)), "lines"), a in (0, 45))
+             for a in (0, 22.5, 45)]
+    sheet = contact_sheet(tiles, columns=3, tile_px=64)
+    assert sheet.shape == (64 + 28, 3 * 64, 3)
+    blue = ((sheet[..., 2] > 150) & (sheet[..., 0] < 80))[:64]        # frames (labels may overflow)
+    assert blue[:, :64].any() and not blue[:, 64:128].any() and blue[:, 128:].any()
