@@ -115,7 +115,7 @@ def run(project: str | None = None, screenshot: str | None = None, angle: float 
         raise RuntimeError("no display for the desktop app (DISPLAY and WAYLAND_DISPLAY are unset); "
                            "run it in a desktop session, or use --screenshot / QT_QPA_PLATFORM=offscreen")
     try:
-        import PySide6  # noqa: F401
+        import PySide6  # noqa: F401 - only checks that Qt is there
     except ImportError as exc:
         raise RuntimeError(f"the desktop app needs PySide6 ({exc}); pip install PySide6-Essentials") from None
     from toonstudio.ui.render_jobs import available_modes

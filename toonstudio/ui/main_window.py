@@ -8,7 +8,6 @@ Renders go to `RenderService`, the one thread with a GL context. The GUI thread 
 """
 from __future__ import annotations
 
-import os
 from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
@@ -16,15 +15,15 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtCore import QSettings, QSize, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QActionGroup, QCloseEvent, QImage, QKeySequence, QTransform
-from PySide6.QtWidgets import (QDockWidget, QFileDialog, QLabel, QMainWindow, QMenu, QMessageBox,
+from PySide6.QtWidgets import (QDockWidget, QLabel, QMainWindow, QMenu, QMessageBox,
                                QProgressBar, QVBoxLayout, QWidget)
 
 from toonstudio import pipeline
 from toonstudio.core.images import load_image
-from toonstudio.io.project import Project, ProjectError
+from toonstudio.io.project import Project
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui import strokes as stroke_data
-from toonstudio.ui.autosave import Autosave, find_recoveries
+from toonstudio.ui.autosave import Autosave
 from toonstudio.ui.canvas import Canvas, CanvasStroke
 from toonstudio.ui.document import Document, snapshot_key
 from toonstudio.ui.panels import CalibrationPanel, ViewBar, nearest_angle, snap
@@ -32,8 +31,10 @@ from toonstudio.ui.qimages import rgb_of, tinted_mask, to_qimage
 from toonstudio.ui.render_jobs import OrbitRender, ViewRender, available_modes
 from toonstudio.ui.render_service import RenderService
 from toonstudio.ui.strokes_panel import StrokesPanel
+from toonstudio.ui.file_actions import FileActions
+from toonstudio.ui.stroke_tools import StrokeTools
 from toonstudio.ui.widgets import OrbitPreview
-from toonstudio.ui.worker import RebuildWorker, describe_error
+from toonstudio.ui.worker import RebuildWorker
 
 DEBOUNCE_MS = 150
 CACHE_SIZE = 12
@@ -41,9 +42,6 @@ CACHE_SIZE = 12
 #: Rebuild results by snapshot (`snapshot_key`), shared by the application's windows: undo, or
 #: a second window on the same files, gets the very model it had, without a rebuild.
 RESULTS: OrderedDict[str, pipeline.Reconstruction] = OrderedDict()
-MAX_RECENT = 8
-IMAGE_FILTER = "Drawings (*.png *.jpg *.jpeg *.tif *.tiff *.bmp *.psd *.ora)"
-PROJECT_FILTER = "toonstudio projects (*.json)"
 
 #: rough share of the whole rebuild each pipeline stage takes, for the progress bar
 STAGES = {"silhouettes": (0, 10), "visual hull": (10, 18), "sections": (18, 35), "parts": (35, 85),
@@ -66,7 +64,7 @@ def with_setting(project: Project, name: str, value) -> Project:
     return replace(project, extra=extra)
 
 
-class MainWindow(QMainWindow):
+class MainWindow(FileActions, StrokeTools, QMainWindow):
     #: a rebuild's result is now on screen (the Reconstruction)
     resultShown = Signal(object)
     #: a rebuild failed; the message
@@ -311,7 +309,7 @@ class MainWindow(QMainWindow):
         self.strokes_panel.selectionChangedIds.connect(self._stroke_selection)
         self.strokes_panel.activated.connect(self._stroke_activated)
 
-    # ---- title, geometry, recent files -----------------------------------------------------
+    # ---- title, geometry -------------------------------------------------------------------
     def _update_title(self, *_unused) -> None:
         p = self.doc.project
         name = "no project" if p is None else (self.doc.path.name if self.doc.path else f"{p.name} (unsaved)")
@@ -338,25 +336,6 @@ class MainWindow(QMainWindow):
         self.settings.setValue("window/state", self.saveState())
         self.settings.sync()
 
-    def recent_files(self) -> list[str]:
-        value = self.settings.value("recent", [])
-        if isinstance(value, str):
-            value = [value]
-        return [str(v) for v in (value or [])]
-
-    def _add_recent(self, path: Path) -> None:
-        items = [str(path)] + [p for p in self.recent_files() if p != str(path)]
-        self.settings.setValue("recent", items[:MAX_RECENT])
-        self._refresh_recent_menu()
-
-    def _refresh_recent_menu(self) -> None:
-        self.recent_menu.clear()
-        items = self.recent_files()
-        for i, p in enumerate(items):
-            a = self.recent_menu.addAction(f"&{i + 1} {p}")
-            a.triggered.connect(lambda _=False, path=p: self._confirm_discard(lambda: self.open_project(path)))
-        self.recent_menu.setEnabled(bool(items))
-
     # ---- messages --------------------------------------------------------------------------
     def show_error(self, title: str, text: str) -> QMessageBox:
         """A non-blocking error dialog (window-modal); kept in `error_dialog`."""
@@ -370,72 +349,8 @@ class MainWindow(QMainWindow):
     def _status(self, text: str, timeout: int = 5000) -> None:
         self.statusBar().showMessage(text, timeout)
 
-    def _confirm_discard(self, then) -> None:
-        """Run `then` once unsaved changes are saved or discarded (asks first when dirty)."""
-        if not self.doc.dirty:
-            then()
-            return
-        box = QMessageBox(QMessageBox.Icon.Question, "Unsaved changes",
-                          f"Save the changes to {self.doc.path.name if self.doc.path else 'the project'}?",
-                          QMessageBox.StandardButton.Save | QMessageBox.StandardButton.Discard |
-                          QMessageBox.StandardButton.Cancel, self)
-        box.setObjectName("unsavedDialog")
-        box.setWindowModality(Qt.WindowModality.WindowModal)
-
-        def done(button) -> None:
-            role = box.standardButton(button)
-            if role == QMessageBox.StandardButton.Save:
-                if self.doc.path is None:
-                    self.save_as_dialog(after=then)
-                elif self.save():
-                    then()
-            elif role == QMessageBox.StandardButton.Discard:
-                then()
-
-        box.buttonClicked.connect(done)
-        box.open()
-        self.unsaved_prompt = box
-
-    # ---- files -----------------------------------------------------------------------------
-    def _file_dialog(self, title: str, accept_save: bool, name_filter: str, on_file, many: bool = False,
-                     directory: str | None = None) -> QFileDialog:
-        dlg = QFileDialog(self, title, directory or str(self.doc.project.folder if self.doc.project else Path.home()))
-        dlg.setObjectName("fileDialog")
-        dlg.setOption(QFileDialog.Option.DontUseNativeDialog, os.environ.get("QT_QPA_PLATFORM") == "offscreen")
-        dlg.setNameFilter(name_filter)
-        if accept_save:
-            dlg.setAcceptMode(QFileDialog.AcceptMode.AcceptSave)
-            dlg.setDefaultSuffix("json")
-        else:
-            dlg.setFileMode(QFileDialog.FileMode.ExistingFiles if many else QFileDialog.FileMode.ExistingFile)
-        if many:
-            dlg.filesSelected.connect(on_file)
-        else:
-            dlg.fileSelected.connect(on_file)
-        dlg.open()
-        self.file_dialog = dlg
-        return dlg
-
-    def open_dialog(self) -> None:
-        self._confirm_discard(lambda: self._file_dialog("Open project", False, PROJECT_FILTER, self.open_project))
-
-    def open_sample(self) -> None:
-        from toonstudio.resources import sample_project
-        self._confirm_discard(lambda: self.open_project(sample_project()))
-
-    def open_project(self, path) -> bool:
-        """Open a project file. On error: a dialog, and the current project stays as it was."""
-        try:
-            self.doc.open(path)
-        except (ProjectError, OSError, ValueError) as exc:
-            self.show_error("Cannot open project", str(exc))
-            return False
-        self._new_session_state()
-        self._add_recent(Path(path).resolve())
-        self._status(f"Opened {path}")
-        return True
-
     def _new_session_state(self) -> None:
+        """A project was opened, created or restored: reset what belongs to the last one."""
         self.reference_height = None
         self.hidden_strokes.clear()
         self.selected_strokes.clear()
@@ -445,194 +360,6 @@ class MainWindow(QMainWindow):
         self.viewbar.set_tab(0)
         self.canvas.fit()
         self._project_changed(self.doc.project)
-
-    def save(self) -> bool:
-        if self.doc.project is None:
-            return False
-        if self.doc.path is None:
-            self.save_as_dialog()
-            return False
-        return self.save_to(self.doc.path)
-
-    def save_as_dialog(self, *_checked, after=None) -> None:
-        def chosen(path: str) -> None:
-            if self.save_to(path) and after is not None:
-                after()
-        start = str(self.doc.path.parent if self.doc.path else Path.home())
-        self._file_dialog("Save project as", True, PROJECT_FILTER, chosen, directory=start)
-
-    def save_to(self, path) -> bool:
-        """Save (atomically) to `path`; drawings outside its folder are copied in."""
-        before = self.doc.project
-        old_key = self._result_key
-        try:
-            target = self.doc.save(path)
-        except (OSError, ValueError) as exc:
-            self.show_error("Cannot save", str(exc))
-            return False
-        if self.result is not None and old_key == snapshot_key(before) and self.doc.project is not before:
-            # the same drawings, copied: the current model is this snapshot's model too
-            self._remember(snapshot_key(self.doc.project), self.result)
-            self._result_key = snapshot_key(self.doc.project)
-            self._schedule_rebuild()        # finds the model in place: the queued rebuild is dropped
-        if self.autosave is not None:
-            self.autosave.discard()
-        self._add_recent(target)
-        self._status(f"Saved {target}")
-        return True
-
-    def new_from_drawings_dialog(self) -> None:
-        self._confirm_discard(lambda: self._file_dialog("Drawings, one per view", False, IMAGE_FILTER,
-                                                        self.new_from_drawings, many=True))
-
-    def new_from_drawings(self, paths) -> bool:
-        from toonstudio.ui.project_files import project_from_drawings
-        try:
-            project = project_from_drawings(paths)
-        except (OSError, ValueError) as exc:
-            self.show_error("Cannot use these drawings", describe_error(exc))
-            return False
-        self.doc.reset(project, None, dirty=True)
-        self._new_session_state()
-        self._status(f"New project from {len(paths)} drawings: calibrate each view")
-        return True
-
-    def new_from_sheet_dialog(self) -> None:
-        self._confirm_discard(lambda: self._file_dialog("Model sheet", False, IMAGE_FILTER, self.cut_sheet))
-
-    def cut_sheet(self, path) -> None:
-        from toonstudio.ui.sheet_cut import SheetCutDialog
-        try:
-            image = load_image(path)
-        except (OSError, ValueError) as exc:
-            self.show_error("Cannot read the model sheet", describe_error(exc))
-            return
-        dlg = SheetCutDialog(Path(path), to_qimage(rgb_of(image)), self)
-        dlg.cropsChosen.connect(lambda rects: self.new_from_sheet(path, rects))
-        dlg.open()
-        self.sheet_dialog = dlg
-
-    def new_from_sheet(self, sheet_path, rects) -> bool:
-        from toonstudio.ui.project_files import crop_sheet, project_from_drawings, staging_folder
-        try:
-            out = staging_folder(self.data_dir / "sheets")
-            crops = crop_sheet(sheet_path, rects, out / "views")
-            project = replace(project_from_drawings(crops, name=Path(sheet_path).stem), folder=out)
-            project = replace(project, views=tuple(replace(v, image=f"views/{Path(v.image).name}")
-                                                   for v in project.views))
-        except (OSError, ValueError) as exc:
-            self.show_error("Cannot cut the model sheet", describe_error(exc))
-            return False
-        self.doc.reset(project, None, dirty=True)
-        self._new_session_state()
-        self._status(f"{len(crops)} views cut from {Path(sheet_path).name}: calibrate each view")
-        return True
-
-    def add_drawing_dialog(self) -> None:
-        self._file_dialog("Add drawings", False, IMAGE_FILTER, self.add_drawings, many=True)
-
-    def _check_drawing(self, path) -> bool:
-        try:
-            load_image(path)
-        except (OSError, ValueError) as exc:
-            self.show_error("Cannot read the drawing", describe_error(exc))
-            return False
-        return True
-
-    def add_drawings(self, paths) -> bool:
-        """Add one view per drawing. A drawing that cannot be read shows an error; nothing changes."""
-        from toonstudio.ui.project_files import free_angle, guess_view
-        p = self.doc.project
-        if p is None:
-            return self.new_from_drawings(paths)
-        views = list(p.views)
-        for path in paths:
-            try:
-                image = load_image(path)
-            except (OSError, ValueError) as exc:
-                self.show_error("Cannot read the drawing", describe_error(exc))
-                return False
-            views.append(guess_view(str(Path(path).resolve()), image, free_angle(v.angle_deg for v in views)))
-        self.doc.edit(replace(p, views=tuple(views)), f"Add {len(paths)} view(s)")
-        self.show_input_view(len(views) - 1)
-        return True
-
-    def replace_drawing_dialog(self) -> None:
-        self._file_dialog("Replace drawing", False, IMAGE_FILTER, self.replace_drawing)
-
-    def replace_drawing(self, path) -> bool:
-        p = self.doc.project
-        if p is None or not self._check_drawing(path):
-            return False
-        self.doc.edit(p.with_view(self.current_view, image=str(Path(path).resolve())),
-                      f"Replace drawing of view {self.current_view + 1}")
-        return True
-
-    def remove_view(self) -> None:
-        p = self.doc.project
-        if p is None or len(p.views) <= 1:
-            return
-        views = list(p.views)
-        del views[self.current_view]
-        strokes = [s for s in stroke_data.get_strokes(p)
-                   if all(d.get("frame_of_view", 0) != self.current_view for d in stroke_data.drawings_of(s))]
-        self.current_view = min(self.current_view, len(views) - 1)
-        self.doc.edit(stroke_data.with_strokes(replace(p, views=tuple(views)), strokes),
-                      "Remove view")
-
-    # ---- recovery --------------------------------------------------------------------------
-    def offer_recovery(self) -> QMessageBox | None:
-        """If a crashed session left a recovery file, ask whether to restore it (non-blocking)."""
-        found = find_recoveries(self.data_dir)
-        if not found:
-            return None
-        rec = found[0]
-        box = QMessageBox(QMessageBox.Icon.Question, "Restore unsaved work?",
-                          f"toonstudio did not close properly last time.\nRestore {rec.title}?",
-                          QMessageBox.StandardButton.NoButton, self)
-        box.setObjectName("recoveryDialog")
-        restore = box.addButton("Restore", QMessageBox.ButtonRole.AcceptRole)
-        box.addButton("Discard", QMessageBox.ButtonRole.DestructiveRole)
-        box.addButton("Not now", QMessageBox.ButtonRole.RejectRole)
-        box.setWindowModality(Qt.WindowModality.WindowModal)
-
-        def done(button) -> None:
-            if button is restore:
-                self.doc.reset(rec.project, rec.original, dirty=True)
-                self._new_session_state()
-                self._status("Restored the autosaved project: save it to keep it")
-                rec.file.unlink(missing_ok=True)
-            elif box.buttonRole(button) == QMessageBox.ButtonRole.DestructiveRole:
-                rec.file.unlink(missing_ok=True)
-
-        box.buttonClicked.connect(done)
-        box.open()
-        self.recovery_prompt = box
-        self.recovery = rec
-        return box
-
-    # ---- drag and drop ---------------------------------------------------------------------
-    def dragEnterEvent(self, event) -> None:  # noqa: N802
-        from toonstudio.ui.project_files import is_drawing
-        paths = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
-        if paths and all(is_drawing(p) or p.lower().endswith(".json") for p in paths):
-            event.acceptProposedAction()
-
-    def dropEvent(self, event) -> None:  # noqa: N802
-        paths = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
-        event.acceptProposedAction()
-        self.open_paths(paths)
-
-    def open_paths(self, paths) -> None:
-        """What a drop does: a .json opens, one image is a model sheet to cut, several are views."""
-        if not paths:
-            return
-        if len(paths) == 1 and paths[0].lower().endswith(".json"):
-            self._confirm_discard(lambda: self.open_project(paths[0]))
-        elif len(paths) == 1:
-            self._confirm_discard(lambda: self.cut_sheet(paths[0]))
-        else:
-            self._confirm_discard(lambda: self.new_from_drawings(paths))
 
     # ---- project -> widgets ----------------------------------------------------------------
     def _project_changed(self, project: Project | None) -> None:
@@ -1095,101 +822,6 @@ class MainWindow(QMainWindow):
     def _contours_toggled(self, on: bool) -> None:
         self.show_contours = on
         self._refresh_canvas()
-
-    # ---- strokes ---------------------------------------------------------------------------
-    def _stroke_drawn(self, kind: str, payload) -> None:
-        p = self.doc.project
-        if p is None:
-            return
-        frame, angle = self.canvas_frame()
-        angle = round(float(angle), 6)
-        if kind == "curve":
-            self.pending_curve = [d for d in self.pending_curve
-                                  if not (d["frame_of_view"] == frame and stroke_data.same_angle(d["angle_deg"], angle))]
-            self.pending_curve.append({"angle_deg": angle, "frame_of_view": frame, "points": payload})
-            n = len(self.pending_curve)
-            self._status(f"Multiview curve: drawn in {n} view{'s' if n > 1 else ''}. "
-                         + ("Press Enter to finish, or draw it in another view." if n > 1 else
-                            "Draw the same curve in another view, then press Enter."), 0)
-            self.canvas.set_strokes(self._canvas_strokes())
-            return
-        strokes = stroke_data.get_strokes(p)
-        sid = stroke_data.next_id(strokes)
-        if kind == "contour":
-            stroke = {"id": sid, "kind": "contour", "angle_deg": angle, "frame_of_view": frame,
-                      "points": payload, "enabled": True}
-        else:
-            a, b = payload
-            stroke = {"id": sid, "kind": "point", "angle_deg": angle, "frame_of_view": frame,
-                      "from": a, "to": b, "enabled": True}
-        self._add_stroke(stroke)
-
-    def _add_stroke(self, stroke: dict) -> None:
-        p = self.doc.project
-        strokes = stroke_data.get_strokes(p) + [stroke]
-        self.doc.edit(stroke_data.with_strokes(p, strokes), f"Add {stroke['kind']} stroke {stroke['id']}")
-        self._schedule_rebuild(0)       # one discrete edit: no need to wait for more
-
-    def finish_curve(self) -> None:
-        if len(self.pending_curve) < 2:
-            if self.pending_curve:
-                self._status("A multiview curve needs drawings in at least two views")
-            return
-        strokes = stroke_data.get_strokes(self.doc.project)
-        stroke = {"id": stroke_data.next_id(strokes), "kind": "curve", "drawings": self.pending_curve,
-                  "enabled": True}
-        self.pending_curve = []
-        self.statusBar().clearMessage()
-        self._add_stroke(stroke)
-
-    def cancel_stroke(self) -> None:
-        self.canvas.cancel_live()
-        if self.pending_curve:
-            self.pending_curve = []
-            self.statusBar().clearMessage()
-            self.canvas.set_strokes(self._canvas_strokes())
-
-    def _stroke_enabled(self, sid: str, on: bool) -> None:
-        p = self.doc.project
-        strokes = stroke_data.get_strokes(p)
-        for s in strokes:
-            if str(s.get("id")) == sid:
-                s["enabled"] = on
-        self.doc.edit(stroke_data.with_strokes(p, strokes), f"{'Enable' if on else 'Disable'} stroke {sid}")
-        self._schedule_rebuild(0)
-
-    def _stroke_visibility(self, sid: str, shown: bool) -> None:
-        (self.hidden_strokes.discard if shown else self.hidden_strokes.add)(sid)
-        self.canvas.set_strokes(self._canvas_strokes())
-
-    def _stroke_selection(self, ids) -> None:
-        self.selected_strokes = set(ids)
-        self.canvas.set_strokes(self._canvas_strokes())
-
-    def _stroke_activated(self, sid: str) -> None:
-        for s in stroke_data.get_strokes(self.doc.project):
-            if str(s.get("id")) == sid:
-                d = stroke_data.drawings_of(s)[0]
-                frame, angle = d.get("frame_of_view", 0), float(d["angle_deg"])
-                views = self.doc.project.views
-                if frame < len(views) and stroke_data.same_angle(views[frame].angle_deg, angle) and frame != 0:
-                    self.show_input_view(frame)
-                else:
-                    self.set_model_angle(angle)
-                return
-
-    def delete_selected_strokes(self) -> None:
-        self.delete_strokes(self.strokes_panel.selected_ids())
-
-    def delete_strokes(self, ids) -> None:
-        p = self.doc.project
-        if p is None or not ids:
-            return
-        ids = set(ids)
-        strokes = [s for s in stroke_data.get_strokes(p) if str(s.get("id")) not in ids]
-        self.selected_strokes -= ids
-        self.doc.edit(stroke_data.with_strokes(p, strokes), f"Delete {len(ids)} stroke(s)")
-        self._schedule_rebuild(0)
 
     # ---- export ----------------------------------------------------------------------------
     def export_dialog(self) -> None:

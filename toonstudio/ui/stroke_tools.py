@@ -1,0 +1,103 @@
+"""Stroke tools, as a part of the main window: contour, multiview-curve and point strokes drawn on
+the canvas become undoable edits of the project's stroke list, and the stroke list's actions."""
+from __future__ import annotations
+
+from toonstudio.ui import strokes as stroke_data
+
+
+class StrokeTools:
+    """Mixed into MainWindow (which provides doc, canvas, strokes_panel, canvas_frame...)."""
+
+    def _stroke_drawn(self, kind: str, payload) -> None:
+        p = self.doc.project
+        if p is None:
+            return
+        frame, angle = self.canvas_frame()
+        angle = round(float(angle), 6)
+        if kind == "curve":
+            self.pending_curve = [d for d in self.pending_curve
+                                  if not (d["frame_of_view"] == frame and stroke_data.same_angle(d["angle_deg"], angle))]
+            self.pending_curve.append({"angle_deg": angle, "frame_of_view": frame, "points": payload})
+            n = len(self.pending_curve)
+            self._status(f"Multiview curve: drawn in {n} view{'s' if n > 1 else ''}. "
+                         + ("Press Enter to finish, or draw it in another view." if n > 1 else
+                            "Draw the same curve in another view, then press Enter."), 0)
+            self.canvas.set_strokes(self._canvas_strokes())
+            return
+        strokes = stroke_data.get_strokes(p)
+        sid = stroke_data.next_id(strokes)
+        if kind == "contour":
+            stroke = {"id": sid, "kind": "contour", "angle_deg": angle, "frame_of_view": frame,
+                      "points": payload, "enabled": True}
+        else:
+            a, b = payload
+            stroke = {"id": sid, "kind": "point", "angle_deg": angle, "frame_of_view": frame,
+                      "from": a, "to": b, "enabled": True}
+        self._add_stroke(stroke)
+
+    def _add_stroke(self, stroke: dict) -> None:
+        p = self.doc.project
+        strokes = stroke_data.get_strokes(p) + [stroke]
+        self.doc.edit(stroke_data.with_strokes(p, strokes), f"Add {stroke['kind']} stroke {stroke['id']}")
+        self._schedule_rebuild(0)       # one discrete edit: no need to wait for more
+
+    def finish_curve(self) -> None:
+        if len(self.pending_curve) < 2:
+            if self.pending_curve:
+                self._status("A multiview curve needs drawings in at least two views")
+            return
+        strokes = stroke_data.get_strokes(self.doc.project)
+        stroke = {"id": stroke_data.next_id(strokes), "kind": "curve", "drawings": self.pending_curve,
+                  "enabled": True}
+        self.pending_curve = []
+        self.statusBar().clearMessage()
+        self._add_stroke(stroke)
+
+    def cancel_stroke(self) -> None:
+        self.canvas.cancel_live()
+        if self.pending_curve:
+            self.pending_curve = []
+            self.statusBar().clearMessage()
+            self.canvas.set_strokes(self._canvas_strokes())
+
+    def _stroke_enabled(self, sid: str, on: bool) -> None:
+        p = self.doc.project
+        strokes = stroke_data.get_strokes(p)
+        for s in strokes:
+            if str(s.get("id")) == sid:
+                s["enabled"] = on
+        self.doc.edit(stroke_data.with_strokes(p, strokes), f"{'Enable' if on else 'Disable'} stroke {sid}")
+        self._schedule_rebuild(0)
+
+    def _stroke_visibility(self, sid: str, shown: bool) -> None:
+        (self.hidden_strokes.discard if shown else self.hidden_strokes.add)(sid)
+        self.canvas.set_strokes(self._canvas_strokes())
+
+    def _stroke_selection(self, ids) -> None:
+        self.selected_strokes = set(ids)
+        self.canvas.set_strokes(self._canvas_strokes())
+
+    def _stroke_activated(self, sid: str) -> None:
+        for s in stroke_data.get_strokes(self.doc.project):
+            if str(s.get("id")) == sid:
+                d = stroke_data.drawings_of(s)[0]
+                frame, angle = d.get("frame_of_view", 0), float(d["angle_deg"])
+                views = self.doc.project.views
+                if frame < len(views) and stroke_data.same_angle(views[frame].angle_deg, angle) and frame != 0:
+                    self.show_input_view(frame)
+                else:
+                    self.set_model_angle(angle)
+                return
+
+    def delete_selected_strokes(self) -> None:
+        self.delete_strokes(self.strokes_panel.selected_ids())
+
+    def delete_strokes(self, ids) -> None:
+        p = self.doc.project
+        if p is None or not ids:
+            return
+        ids = set(ids)
+        strokes = [s for s in stroke_data.get_strokes(p) if str(s.get("id")) not in ids]
+        self.selected_strokes -= ids
+        self.doc.edit(stroke_data.with_strokes(p, strokes), f"Delete {len(ids)} stroke(s)")
+        self._schedule_rebuild(0)
