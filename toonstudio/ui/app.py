@@ -45,6 +45,41 @@ def make_settings():
     return QSettings(APP_NAME, APP_NAME)
 
 
+def dark_palette():
+    from PySide6.QtGui import QColor, QPalette
+    p = QPalette()
+    roles = QPalette.ColorRole
+    for role, rgb in ((roles.Window, (45, 45, 48)), (roles.WindowText, (225, 225, 225)),
+                      (roles.Base, (30, 30, 32)), (roles.AlternateBase, (50, 50, 54)),
+                      (roles.Text, (225, 225, 225)), (roles.Button, (55, 55, 60)),
+                      (roles.ButtonText, (225, 225, 225)), (roles.Highlight, (42, 130, 218)),
+                      (roles.HighlightedText, (255, 255, 255)), (roles.ToolTipBase, (60, 60, 64)),
+                      (roles.ToolTipText, (230, 230, 230)), (roles.PlaceholderText, (140, 140, 140)),
+                      (roles.Mid, (90, 90, 96)), (roles.Dark, (25, 25, 27)), (roles.Light, (80, 80, 86)),
+                      (roles.Link, (90, 160, 240))):
+        p.setColor(role, QColor(*rgb))
+    for role in (roles.WindowText, roles.Text, roles.ButtonText):
+        p.setColor(QPalette.ColorGroup.Disabled, role, QColor(120, 120, 120))
+    return p
+
+
+def color_scheme(app) -> str:
+    """'dark' or 'light': $TOONSTUDIO_COLOR_SCHEME, else what the system says."""
+    forced = os.environ.get("TOONSTUDIO_COLOR_SCHEME", "").lower()
+    if forced in ("dark", "light"):
+        return forced
+    from PySide6.QtCore import Qt
+    return "dark" if app.styleHints().colorScheme() == Qt.ColorScheme.Dark else "light"
+
+
+def apply_palette(app) -> str:
+    """Follow the system's light or dark scheme (Fusion, with an explicit dark palette, so it is
+    dark on every platform that reports a dark scheme)."""
+    scheme = color_scheme(app)
+    app.setPalette(dark_palette() if scheme == "dark" else app.style().standardPalette())
+    return scheme
+
+
 def application():
     """The QApplication (created once), named and styled for toonstudio."""
     from PySide6.QtWidgets import QApplication
@@ -54,7 +89,10 @@ def application():
     app.setOrganizationName(APP_NAME)
     app.setApplicationName(APP_NAME)
     app.setApplicationDisplayName("toonstudio")
-    app.setStyle("Fusion")          # the Fusion palette follows the system's light or dark scheme
+    if app.style().name().lower() != "fusion":
+        app.setStyle("Fusion")
+        app.styleHints().colorSchemeChanged.connect(lambda _scheme: apply_palette(app))
+    apply_palette(app)
     return app
 
 

@@ -21,7 +21,7 @@ TOOLS = ("calibrate", "contour", "curve", "point", "rect")
 AXIS_COLOR = QColor(220, 50, 50)
 BASELINE_COLOR = QColor(40, 160, 70)
 HEIGHT_COLOR = QColor(170, 60, 200)
-CONTOUR_COLOR = QColor(255, 128, 0)
+CONTOUR_COLOR = QColor(255, 128, 0, 190)
 STROKE_COLOR = QColor(20, 110, 255)
 SELECTED_COLOR = QColor(0, 200, 230)
 HANDLE_TOLERANCE = 7.0      # screen pixels
@@ -210,6 +210,7 @@ class Canvas(QWidget):
             image, transform, opacity = self._overlay
             p.save()
             p.setOpacity(opacity)
+            p.setCompositionMode(QPainter.CompositionMode.CompositionMode_Multiply)   # white paper drops out
             p.setTransform(transform * self.transform())
             p.drawImage(0, 0, image)
             p.restore()
@@ -235,7 +236,7 @@ class Canvas(QWidget):
 
     def _paint_contours(self, p: QPainter) -> None:
         if not self._contours.isEmpty():
-            p.setPen(self._pen(CONTOUR_COLOR, 1.6))
+            p.setPen(self._pen(CONTOUR_COLOR, 1.3))
             p.setBrush(Qt.BrushStyle.NoBrush)
             p.drawPath(self._contours)
 

@@ -121,6 +121,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.worker.start()
         self.renderer.start()
         self._restore_geometry()
+        if self.settings.value("window/state") is None or not remember_geometry:
+            self.resizeDocks([self.calibration.parentWidget(), self.orbit.parentWidget()], [240, 300],
+                             Qt.Orientation.Horizontal)
         self._update_title()
         self._project_changed(None)
 
@@ -271,6 +274,8 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         tb.setObjectName("toolsToolbar")
         for a in self.tool_actions.values():
             tb.addAction(a)
+        tb.addSeparator()
+        tb.addWidget(self.viewbar.display_controls)
 
         h = mb.addMenu("&Help")
         self.act_sample = self._action("Open &Sample Project", self.open_sample, None,

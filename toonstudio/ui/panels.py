@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QHBoxLayout,
-                               QLabel, QSlider, QTabBar, QVBoxLayout, QWidget)
+                               QLabel, QSizePolicy, QSlider, QTabBar, QVBoxLayout, QWidget)
 
 from toonstudio.ui.widgets import AngleDial
 
@@ -152,9 +152,16 @@ class ViewBar(QWidget):
         bottom.addWidget(QLabel("Angle"))
         bottom.addWidget(self.slider, 1)
         bottom.addWidget(self.angle_label)
-        bottom.addWidget(self.mode)
-        bottom.addWidget(self.overlay)
-        bottom.addWidget(self.opacity)
+        # how the model is drawn: the main window puts these in its toolbar
+        self.display_controls = QWidget()
+        row = QHBoxLayout(self.display_controls)
+        row.setContentsMargins(8, 0, 0, 0)
+        row.addWidget(QLabel("Mode"))
+        row.addWidget(self.mode)
+        row.addWidget(self.overlay)
+        row.addWidget(self.opacity)
+        self.mode.setSizePolicy(QSizePolicy.Policy.Fixed, QSizePolicy.Policy.Fixed)
+        self.display_controls.setSizePolicy(QSizePolicy.Policy.Maximum, QSizePolicy.Policy.Preferred)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
