@@ -108,7 +108,7 @@ def bench_axis(w, repeats: int) -> list[dict]:
         v = w.doc.project.views[1]
         row = v.baseline_y * 0.6
         a = w.canvas.to_widget(QPointF(v.axis_x, row))
-        d = 3.0 if k % 2 == 0 else -3.0
+        d = 2.0                     # always on: every edit is a new snapshot (no cached result)
         path = [(a.x() + d * j / 6 * w.canvas.zoom, a.y()) for j in range(7)]
         before = w.result
         probe.start()

@@ -1,0 +1,53 @@
+"""Refine by drawing: a contour stroke in a reprojected view pulls the model's outline there."""
+import importlib
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QPointF, Qt
+
+from tests.ui.conftest import wait_settled
+
+deform = importlib.import_module("toonstudio.core.deform")
+pytestmark = pytest.mark.skipif(not hasattr(deform, "apply_strokes"),
+                                reason="the pipeline does not apply strokes yet (issue 5)")
+
+
+def distance_to_polylines(points, polylines) -> np.ndarray:
+    """Each point's distance to the nearest segment of any polyline."""
+    segs = np.concatenate([np.stack([p[:-1], p[1:]], 1) for p in polylines if len(p) >= 2])
+    a, b = segs[:, 0][None], segs[:, 1][None]
+    q = np.asarray(points, float)[:, None]
+    ab = b - a
+    t = np.clip(((q - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0, 1)
+    return np.linalg.norm(q - (a + t[..., None] * ab), axis=-1).min(1)
+
+
+def outline_side(contours, row_lo, row_hi):
+    """Points of the rightmost outline between two rows (the body's right flank)."""
+    pts = np.concatenate([np.asarray(c) for c in contours])
+    band = pts[(pts[:, 1] >= row_lo) & (pts[:, 1] <= row_hi)]
+    rows = np.arange(row_lo, row_hi, 4.0)
+    return np.array([[band[np.abs(band[:, 1] - r) < 3][:, 0].max(), r] for r in rows])
+
+
+def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(opened, qtbot):
+    w = opened
+    w.set_model_angle(22.5)
+    w.set_tool("contour")
+    wait_settled(qtbot, w)
+    before_model, before = w.result.model, [np.asarray(c) for c in w.canvas.contours]
+    flank = outline_side(before, 300, 340)
+    target = flank + [10.0, 0.0]                       # 10 px outside the outline
+    d0 = distance_to_polylines(target, before)
+    assert d0.min() > 6
+    pts = [w.canvas.to_widget(QPointF(*p)).toPoint() for p in target]
+    qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=pts[0])
+    for p in pts[1:]:
+        qtbot.mouseMove(w.canvas, p)
+    qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=pts[-1])
+    assert w.doc.project.extra.get("strokes") or getattr(w.doc.project, "strokes", None)
+    qtbot.waitUntil(lambda: w.result.model is not before_model, timeout=60_000)
+    wait_settled(qtbot, w)
+    after = [np.asarray(c) for c in w.canvas.contours]
+    d1 = distance_to_polylines(target, after)
+    assert np.median(d1) < 0.5 * np.median(d0), (np.median(d0), np.median(d1))
