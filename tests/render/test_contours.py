@@ -31,7 +31,7 @@ def test_sphere_contour_points_are_on_the_great_circle(d):
     """Sphere: the rim for direction d is the great circle x . d = 0; |n . d| <= 1e-9."""
     d = unit(d)
     s = nurbs_sphere(2.0, (0.5, -0.25, 1.0))
-    cp = contour_points(s, d)
+    cp = contour_points(s, d, np.linspace(0.002, 0.998, 41))
     assert len(cp) > 0 or abs(d[2]) > 0.99             # seen from a pole, the rim is a section
     assert cp.residual.max(initial=0) <= 1e-9
     assert independent_residual(s, cp.u, cp.v, d).max(initial=0) <= 1e-9

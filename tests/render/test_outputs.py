@@ -71,11 +71,14 @@ def test_tessellation_follows_pixel_size_and_is_cached():
     s = nurbs_sphere(1.0, (0, 0, 1))
     model = one_part_model([s])
     small, big = part_mesh(model.parts[0], 20), part_mesh(model.parts[0], 200)
-    assert len(big.triangles) > 20 * len(small.triangles)
-    # edges about 2 px long at the requested size
+    assert len(big.triangles) > 5 * len(small.triangles)
+    # at the requested size, edges are at most 12 px long and their midpoints about 0.1 px off
     for m, px in ((small, 20), (big, 200)):
-        e = np.linalg.norm(np.diff(m.vertices[m.triangles[:, :2]], axis=1)[:, 0], axis=1) * px
-        assert 0.5 < np.median(e) < 2.5
+        v = m.vertices[m.triangles].astype(float)                      # (T, 3, 3)
+        edges = np.roll(v, -1, axis=1) - v
+        assert np.linalg.norm(edges, axis=2).max() * px <= 12 * np.sqrt(2) + 0.5   # quad diagonals
+        mid = 0.5 * (v + np.roll(v, -1, axis=1)) - (0, 0, 1)
+        assert (1 - np.linalg.norm(mid, axis=2)).max() * px <= 0.25       # quad diagonals: about 2 tol
     cache = MeshCache()
     a = model_meshes(model, 100, cache)[0]
     assert model_meshes(model, 101, cache)[0] is a          # same zoom level: same mesh

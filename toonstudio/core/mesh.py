@@ -156,19 +156,86 @@ def surface_extent(surface, n: int = 64) -> tuple[float, float]:
     return float(ring), float(column)
 
 
-def part_mesh(part, px_per_unit: float, max_chord_px: float = 2.0) -> Mesh:
-    """Tessellate a model part so that its edges are about max_chord_px pixels long.
+def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per_unit: float,
+                    tol_px: float = 0.1, max_chord_px: float = 12.0, max_count: int = 1024) -> np.ndarray:
+    """Parameters for tessellating along axis 0 of a sampled grid, placed where they are needed.
 
-    Around (u): the longest section's length over max_chord_px; along (v): the longest line
-    across the sections over max_chord_px (each 24 to 1024 samples). A chord of 2 px on a
-    radius of 20 px is 0.025 px off the surface; the normals are the surface's, interpolated.
+    points (n, m, 3): the surface sampled at params (n,) (n - 1 intervals, or n for a closed
+    direction, whose last interval wraps to the first sample) on m lines across. An interval of
+    length l px whose polyline turns by theta gets max(l / max_chord_px, sqrt(theta l / (8 tol_px)))
+    segments, the worst over the m lines: a chord of length c on a radius R is c^2 / (8 R) off the
+    curve, so curved stretches get chords of about sqrt(8 R tol_px) and flat ones (the flat caps
+    and sides of a visual hull) long chords. Samples are spread evenly in that count and mapped
+    back to parameters (piecewise linear). Returns the sample parameters (closed: without the end).
+    """
+    p = np.concatenate([points, points[:1]]) if closed else points
+    t = np.append(params, params[0] + (params[-1] - params[0]) * len(params) / (len(params) - 1)) \
+        if closed else params
+    seg = np.diff(p, axis=0) * px_per_unit                               # (k, m, 3)
+    length = np.linalg.norm(seg, axis=2)
+    unit = seg / np.maximum(length, 1e-12)[..., None]
+    turn = np.arccos(np.clip((unit[1:] * unit[:-1]).sum(-1), -1, 1))    # at inner vertices (k-1, m)
+    if closed:
+        wrap = np.arccos(np.clip((unit[0] * unit[-1]).sum(-1), -1, 1))[None]
+        turn_at = np.concatenate([wrap, turn, wrap])                    # at every vertex (k+1, m)
+    else:
+        z = np.zeros((1, turn.shape[1]))
+        turn_at = np.concatenate([z, turn, z])
+    theta = 0.5 * (turn_at[:-1] + turn_at[1:])                          # turning within each interval
+    need = np.maximum(length / max_chord_px, np.sqrt(theta * length / (8 * tol_px))).max(1)
+    cum = np.concatenate([[0.0], np.cumsum(need)])
+    n = int(np.clip(np.ceil(cum[-1]), 8 if closed else 4, max_count))
+    targets = cum[-1] * np.arange(n + (0 if closed else 1)) / n
+    return np.interp(targets, cum, t)
+
+
+def _grid_mesh(surface, us, vs, name: str) -> Mesh:
+    """Triangles on the parameter grid us x vs (u closed, v open), one vertex at collapsed v-ends."""
+    pos = surface.evaluate_grid(us, vs)
+    nrm = surface.normals_grid(us, vs)
+    nu, nv = len(us), len(vs)
+    ext = float(np.linalg.norm(np.ptp(pos.reshape(-1, 3), axis=0))) or 1.0
+    poles = [j for j in (0, nv - 1) if np.ptp(pos[:, j], axis=0).max() <= 1e-9 * ext]
+    keep = np.ones((nu, nv), bool)
+    for j in poles:
+        keep[1:, j] = False
+        m = nrm[:, j].sum(0)
+        nrm[:, j] = m / (np.linalg.norm(m) or 1.0)
+    ids = np.cumsum(keep.ravel()).reshape(nu, nv) - 1
+    for j in poles:
+        ids[:, j] = ids[0, j]
+    i0, j0 = np.meshgrid(np.arange(nu), np.arange(nv - 1), indexing="ij")
+    i1, j1 = (i0 + 1) % nu, j0 + 1
+    a, b, c, e = ids[i0, j0], ids[i1, j0], ids[i1, j1], ids[i0, j1]
+    tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, e], -1).reshape(-1, 3)])
+    tris = tris[(tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])]
+    flat = keep.ravel()
+    return Mesh(name, pos.reshape(-1, 3)[flat], nrm.reshape(-1, 3)[flat], tris)
+
+
+def part_mesh(part, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float = 12.0) -> Mesh:
+    """Tessellate a model part for a render at px_per_unit pixels per world unit.
+
+    Sample parameters are placed by `adaptive_params` on a 129 x 65 preview grid of the
+    surface, around (u) and along (v): chords at most tol_px (0.1 px) off the surface and at
+    most max_chord_px long, so round parts get dense rings where they curve and the flat caps
+    and sides that a visual hull leaves get few. The normals are the surface's, interpolated.
+    Surfaces that are not closed in u with an open v (the model's parts are) use a uniform grid.
     """
     surface = part.surface
-    ring, column = surface_extent(surface)
-    nu = int(np.clip(np.ceil(ring * px_per_unit / max_chord_px), 24, 1024))
-    nv = int(np.clip(np.ceil(column * px_per_unit / max_chord_px) + 1, 24, 1024))
-    vertices, normals, triangles, _ = surface.tessellate(nu, nv)
-    return Mesh(part.name, vertices, normals, triangles)
+    if not surface.periodic_u or surface.periodic_v:
+        ring, column = surface_extent(surface)
+        nu = int(np.clip(np.ceil(ring * px_per_unit / 2.0), 24, 1024))
+        nv = int(np.clip(np.ceil(column * px_per_unit / 2.0) + 1, 24, 1024))
+        vertices, normals, triangles, _ = surface.tessellate(nu, nv)
+        return Mesh(part.name, vertices, normals, triangles)
+    (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
+    pu = u0 + (u1 - u0) * np.arange(128) / 128
+    pv = np.linspace(v0, v1, 65)
+    grid = surface.evaluate_grid(pu, pv)
+    us = adaptive_params(grid, pu, True, px_per_unit, tol_px, max_chord_px)
+    vs = adaptive_params(grid.transpose(1, 0, 2), pv, False, px_per_unit, tol_px, max_chord_px)
+    return _grid_mesh(surface, us, vs, part.name)
 
 
 class MeshCache:
