@@ -5,9 +5,9 @@ contour generator of every part for the camera's view direction, chained into cu
 projected to the view's pixel frame. Hidden lines are removed against the depth buffer of the
 tessellated model: a contour point is visible when the depth buffer, sampled a little outside
 the fold (along the outward normal, which at a contour point lies in the image plane), is not
-nearer than the point by more than a small tolerance, and the model covers the pixel a little
-inside the fold (edge-on sheets of no area, like a flat cap seen from the side, have a
-contour generator but no silhouette). Sampling beside the fold rather than on
+nearer than the point by more than a small tolerance, and the filled model covers a pixel
+within 2 px (edge-on sheets of no area, like a flat cap seen from the side, have a contour
+generator but no silhouette). Sampling beside the fold rather than on
 it avoids comparing against the grazing surface itself, whose depth changes without bound
 across the contour. Fold points where the surface is concave along the view direction are
 hidden by the surface itself, and the test finds them hidden too (the sample lands on the near
@@ -148,6 +148,14 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
     d = camera.view_direction
     b = camera.basis
     tol = tol_px / camera.scale
+    # the filled model within 2 output px: edge-on sheets of (almost) no area, like flat caps
+    # seen side-on, have a contour generator but no silhouette; where they stick out of the
+    # figure (as the mask and shaded renders show it, at output pixels) they are left out
+    filled = np.isfinite(depth).astype(np.uint8)
+    if k > 1:                                     # an output pixel is filled if all its samples are
+        h, w = camera.height, camera.width
+        filled = (filled[:h * k, :w * k].reshape(h, k, w, k).sum((1, 3)) == k * k).astype(np.uint8)
+    covered = cv2.dilate(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))).astype(float)
     strokes = []
     for pi in range(len(model.parts)) if parts is None else parts:
         grid = cache.grid(model.parts[pi].surface, camera.scale)
@@ -163,10 +171,7 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             ns = np.stack([n @ b[0], -(n @ b[1])], 1)
             ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
             dz_out = _sample(depth, (xy + ns * (offset_px / k)) * k)
-            # the filled model must be there just inside the fold: edge-on sheets of no area
-            # (flat caps seen side-on) have a contour but no silhouette, and are left out
-            dz_in = _sample(depth, (xy - ns * (offset_px / k)) * k)
-            vis = (dz_out >= camera.depth(c.xyz) - tol) & np.isfinite(dz_in)
+            vis = (dz_out >= camera.depth(c.xyz) - tol) & (_sample(covered, xy) > 0)
             strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
                              style.min_stroke_px)
     return strokes
