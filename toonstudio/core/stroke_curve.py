@@ -1,0 +1,176 @@
+"""A drawn 2D stroke as a smooth NURBS curve, and the closest-point match onto it (paper eqs. 15-17).
+
+A stroke arrives as a polyline in pixels. It is resampled at 1 px, fitted by least squares with a
+cubic B-spline of one control point per `spacing_px` (clamped with its ends held for an open
+stroke, periodic for a closed one; a tiny bending penalty keeps sparse strokes well posed), and
+sampled at 0.5 px for a k-d tree. A point p is matched to the stroke by Newton on the tangent
+condition f(s) = (C(s) - p) . C'(s) = 0, f'(s) = |C'|^2 + (C - p) . C'' (eqs. 15 to 17), started at
+the nearest sample. The fit uses sparse normal equations, so a long outline (thousands of pixels)
+costs milliseconds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.spatial import cKDTree
+
+from toonstudio.nurbs import NurbsCurve
+from toonstudio.nurbs import knots as kn
+from toonstudio.nurbs.basis import basis_matrix
+
+__all__ = ["StrokeCurve", "Match", "row_crossing"]
+
+
+@dataclass(frozen=True)
+class Match:
+    """Closest stroke points for k query points."""
+
+    s: np.ndarray          # (k,) curve parameters
+    foot: np.ndarray       # (k, 2) closest stroke points, px
+    distance: np.ndarray   # (k,) px
+    tangent: np.ndarray    # (k, 2) unit tangents at the foot points
+    at_end: np.ndarray     # (k,) bool: an open stroke's end is the closest point (p lies beyond it)
+
+
+def _resample(points: np.ndarray, closed: bool, step: float = 1.0) -> np.ndarray:
+    ring = np.vstack([points, points[:1]]) if closed else points
+    seg = np.linalg.norm(np.diff(ring, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(int(np.ceil(cum[-1] / step)), 1)
+    s = np.linspace(0.0, cum[-1], n, endpoint=not closed) if closed else np.linspace(0.0, cum[-1], n + 1)
+    return np.column_stack([np.interp(s, cum, ring[:, 0]), np.interp(s, cum, ring[:, 1])])
+
+
+class StrokeCurve:
+    """A fitted stroke: `curve` (2D NURBS in pixels), `closed`, `length` (px)."""
+
+    def __init__(self, points, closed: bool = False, spacing_px: float = 3.0, smoothing: float = 1e-4):
+        P = np.asarray(points, float).reshape(-1, 2)
+        if not np.all(np.isfinite(P)):
+            raise ValueError("stroke points must be finite")
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(P, axis=0), axis=1) > 1e-9])
+        P = P[keep]
+        if closed and len(P) > 2 and np.linalg.norm(P[0] - P[-1]) <= 1e-9:
+            P = P[:-1]
+        if len(P) < 2:
+            raise ValueError("a stroke needs at least 2 distinct points")
+        if closed and len(P) < 3:
+            closed = False
+        self.closed = closed
+        Q = _resample(P, closed)
+        seg = np.linalg.norm(np.diff(np.vstack([Q, Q[:1]]) if closed else Q, axis=0), axis=1)
+        self.length = float(seg.sum())
+        t = np.concatenate([[0.0], np.cumsum(seg)[:-1 if closed else None]]) / self.length
+        if closed:
+            n = int(np.clip(round(self.length / spacing_px), 8, 5000))
+            knots = kn.periodic_uniform(n, 3)
+        else:
+            t[-1] = 1.0
+            n = int(np.clip(round(self.length / spacing_px), 4, 5000))
+            knots = kn.clamped_uniform(n, 3)
+        B = basis_matrix(knots, 3, t, n, periodic=closed, sparse=True).tocsr()
+        D = _second_difference(n, closed)
+        lam = smoothing * len(Q) / n          # relative to the data term, per control point
+        A = (B.T @ B + lam * (D.T @ D)).tocsc()
+        rhs = B.T @ Q
+        if closed:
+            ctrl = spla.splu(A).solve(rhs)
+        else:                                   # the end control points are the stroke's ends
+            ends = Q[[0, -1]]
+            inner = np.arange(1, n - 1)
+            Ai = A[inner][:, inner].tocsc()
+            r = rhs[inner] - A[inner][:, [0, n - 1]] @ ends
+            ctrl = np.vstack([ends[:1], spla.splu(Ai).solve(r), ends[1:]])
+        self.curve = NurbsCurve(3, knots, ctrl, periodic=closed)
+        m = max(int(np.ceil(2 * self.length)), 8)
+        self._grid = np.linspace(0.0, 1.0, m, endpoint=not closed)
+        self.samples = self.curve.evaluate(self._grid)
+        self._tree = cKDTree(self.samples)
+
+    def inside(self, points) -> np.ndarray:
+        """Which points (k, 2) lie inside a closed stroke (crossing number on its 0.5 px samples);
+        all False for an open one."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        out = np.zeros(len(p), bool)
+        if not self.closed or len(p) == 0:
+            return out
+        a = self.samples
+        b = np.roll(a, -1, axis=0)
+        chunk = max(1, 4_000_000 // len(a))
+        for s in range(0, len(p), chunk):
+            x, y = p[s:s + chunk, :1], p[s:s + chunk, 1:]
+            straddle = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xc = a[None, :, 0] + (y - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (b[None, :, 1] - a[None, :, 1])
+            out[s:s + chunk] = (np.count_nonzero(straddle & (x < xc), axis=1) % 2) == 1
+        return out
+
+    def distance(self, points) -> np.ndarray:
+        """Distance (k,) px from each point to the sampled stroke (within 0.5 px spacing)."""
+        return self._tree.query(np.asarray(points, float).reshape(-1, 2))[0]
+
+    def match(self, points, iterations: int = 4) -> Match:
+        """Closest stroke points to `points` (k, 2) by Newton on the tangent (eqs. 15 to 17)."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        if len(p) == 0:
+            e = np.empty(0)
+            return Match(e, np.empty((0, 2)), e, np.empty((0, 2)), np.empty(0, bool))
+        _, i = self._tree.query(p)
+        s = self._grid[i].copy()
+        h = 1.0 / len(self._grid)
+        for _ in range(iterations):
+            d = self.curve.derivatives(s, 2)
+            diff = d[0] - p
+            f = (diff * d[1]).sum(1)
+            df = (d[1] ** 2).sum(1) + (diff * d[2]).sum(1)
+            step = np.where(df > 0, -f / np.where(df > 0, df, 1.0), 0.0)
+            s = s + np.clip(step, -4 * h, 4 * h)
+            s = np.mod(s, 1.0) if self.closed else np.clip(s, 0.0, 1.0)
+        d = self.curve.derivatives(s, 1)
+        foot = d[0]
+        dist = np.linalg.norm(foot - p, axis=1)
+        base = np.linalg.norm(self.samples[i] - p, axis=1)
+        worse = dist > base                     # Newton strayed: keep the sample
+        if worse.any():
+            s[worse], foot[worse], dist[worse] = self._grid[i[worse]], self.samples[i[worse]], base[worse]
+            d[1][worse] = self.curve.derivatives(s[worse], 1)[1]
+        tang = d[1] / np.maximum(np.linalg.norm(d[1], axis=1, keepdims=True), 1e-300)
+        at_end = np.zeros(len(p), bool)
+        if not self.closed:
+            at_end = (s <= 1e-9) | (s >= 1 - 1e-9)
+        return Match(s, foot, dist, tang, at_end)
+
+
+def row_crossing(curve: NurbsCurve, s0, rows, closed: bool, iterations: int = 6):
+    """Where the stroke crosses image rows `rows` (k,) near parameters s0 (k,): Newton on
+    C_row(s) = row. Returns (s (k,), column (k,), ok (k,) converged within the domain)."""
+    s = np.asarray(s0, float).copy()
+    rows = np.asarray(rows, float)
+    ok = np.ones(s.size, bool)
+    for _ in range(iterations):
+        d = curve.derivatives(s, 1)
+        f = d[0][:, 1] - rows
+        df = d[1][:, 1]
+        good = np.abs(df) > 1e-9
+        s = s - np.where(good, f / np.where(good, df, 1.0), 0.0)
+        ok &= good
+        if closed:
+            s = np.mod(s, 1.0)
+        else:
+            ok &= (s >= -1e-9) & (s <= 1 + 1e-9)
+            s = np.clip(s, 0.0, 1.0)
+    p = curve.evaluate(s)
+    ok &= np.abs(p[:, 1] - rows) < 1e-3
+    return s, p[:, 0], ok
+
+
+def _second_difference(n: int, closed: bool) -> sp.csr_matrix:
+    rows = n if closed else n - 2
+    r = np.arange(rows)
+    off = -1 if closed else 0
+    return sp.csr_matrix((np.concatenate([np.ones(rows), -2 * np.ones(rows), np.ones(rows)]),
+                          (np.tile(r, 3), np.concatenate([(r + off) % n, (r + off + 1) % n, (r + off + 2) % n]))),
+                         shape=(rows, n))
