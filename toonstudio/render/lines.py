@@ -60,11 +60,15 @@ class LineDrawing:
 
 @dataclass(frozen=True)
 class LineStyle:
-    """line_width: stroke width, output pixels. min_stroke_px: visible contour pieces shorter
-    than this are dropped. fragment_px: parts less tall than this many pixels of the input
-    drawings are hull fragments and left out. boundaries: draw part boundaries.
-    supersample: resolution factor of the ID/depth buffers (hidden lines, part boundaries).
-    flat_tol: |n . d| below which a surface counts as edge-on (see core.contours)."""
+    """How lines mode draws.
+
+    line_width: stroke width, output pixels. min_stroke_px: visible contour pieces spanning
+    less than this (largest extent in x or y) are dropped, and part-boundary pieces as short.
+    fragment_px: parts less tall than this many pixels of the input drawings are hull fragments
+    and left out. boundaries: draw part boundaries. supersample: resolution factor of the
+    ID/depth buffers (hidden lines, part boundaries). flat_tol: |n . d| below which a surface
+    counts as edge-on (see core.contours). color: ink colour.
+    """
 
     line_width: float = 2.0
     min_stroke_px: float = 6.0
@@ -138,24 +142,27 @@ _DEFAULT_CACHE = ContourCache()
 
 def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, style: LineStyle = LineStyle(),
                     parts=None, cache: ContourCache | None = None, offset_px: float = 1.5,
-                    tol_px: float = 2.0) -> list[Stroke]:
+                    tol_px: float = 2.0, origin=(0, 0)) -> list[Stroke]:
     """Visible pieces of the apparent contours of `parts` (indices; default all), output pixels.
 
-    depth (H*k, W*k): view depth buffer (world units, inf = background) of what occludes, seen
-    by the camera scaled k times. Returns strokes of at least style.min_stroke_px pixels.
+    depth: view depth buffer (world units, inf = background) of what occludes, seen by the
+    camera scaled k times; it covers that frame's columns origin[0].. and rows origin[1]..
+    (multiples of k). Returns strokes of at least style.min_stroke_px pixels.
     """
     cache = cache or _DEFAULT_CACHE
     d = camera.view_direction
     b = camera.basis
     tol = tol_px / camera.scale
+    ox, oy = origin
     # the filled model within 2 output px: edge-on sheets of (almost) no area, like flat caps
     # seen side-on, have a contour generator but no silhouette; where they stick out of the
     # figure (as the mask and shaded renders show it, at output pixels) they are left out
     filled = np.isfinite(depth).astype(np.uint8)
     if k > 1:                                     # an output pixel is filled if all its samples are
-        h, w = camera.height, camera.width
+        h, w = filled.shape[0] // k, filled.shape[1] // k
         filled = (filled[:h * k, :w * k].reshape(h, k, w, k).sum((1, 3)) == k * k).astype(np.uint8)
     covered = cv2.dilate(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))).astype(float)
+    shift_k, shift_1 = np.array([ox, oy], float), np.array([ox, oy], float) / k
     strokes = []
     for pi in range(len(model.parts)) if parts is None else parts:
         grid = cache.grid(model.parts[pi].surface, camera.scale)
@@ -164,14 +171,14 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
                 continue
             xy = camera.project(c.xyz)
             ring = np.vstack([xy, xy[:1]]) if c.closed else xy
-            if np.linalg.norm(np.diff(ring, axis=0), axis=1).sum() < style.min_stroke_px:
+            if np.ptp(xy, axis=0).max() < style.min_stroke_px:
                 continue
             # outward normal in image coordinates (column right, row down); in-plane at the rim
             n = c.normal * grid.outward
             ns = np.stack([n @ b[0], -(n @ b[1])], 1)
             ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
-            dz_out = _sample(depth, (xy + ns * (offset_px / k)) * k)
-            vis = (dz_out >= camera.depth(c.xyz) - tol) & (_sample(covered, xy) > 0)
+            dz_out = _sample(depth, (xy + ns * (offset_px / k)) * k - shift_k)
+            vis = (dz_out >= camera.depth(c.xyz) - tol) & (_sample(covered, xy - shift_1) > 0)
             strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
                              style.min_stroke_px)
     return strokes
@@ -197,7 +204,7 @@ def _clean(vis: np.ndarray, closed: bool) -> np.ndarray:
 
 
 def _runs(part: int, xy: np.ndarray, vis: np.ndarray, closed: bool, min_px: float) -> list[Stroke]:
-    """Visible runs of a polyline (m, 2) with visibility (m,), at least min_px long.
+    """Visible runs of a polyline (m, 2) with visibility (m,), spanning at least min_px.
 
     For a closed curve, xy and vis repeat the first point at the end.
     """
@@ -212,7 +219,7 @@ def _runs(part: int, xy: np.ndarray, vis: np.ndarray, closed: bool, min_px: floa
     out = []
     for a, e in zip(edges[::2], edges[1::2]):
         r = xy[a:e]
-        if len(r) >= 2 and np.linalg.norm(np.diff(r, axis=0), axis=1).sum() >= min_px:
+        if len(r) >= 2 and np.ptp(r, axis=0).max() >= min_px:          # extent, not path length
             out.append(Stroke(part, r))
     return out
 
@@ -278,13 +285,13 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     k = max(1, int(style.supersample))
     cam_k = scaled_camera(camera, k)
     keep = np.flatnonzero(~fragment_parts(model, style.fragment_px))
-    ids, depth = renderer.render_geometry([meshes[i] for i in keep], cam_k)
+    ids, depth, origin = renderer.render_geometry([meshes[i] for i in keep], cam_k, crop=True, align=k)
     t1 = time.perf_counter()
-    strokes = visible_strokes(model, camera, depth, k, style, keep, cache)
+    strokes = visible_strokes(model, camera, depth, k, style, keep, cache, origin=origin)
     t2 = time.perf_counter()
     segs = [_segments(strokes)]
     if style.boundaries and len(keep) > 1:
-        dots = boundary_dots(ids, depth, 2.0 / camera.scale, style.min_stroke_px * k) / k
+        dots = (boundary_dots(ids, depth, 2.0 / camera.scale, style.min_stroke_px * k) + origin) / k
         segs.append(np.hstack([dots, dots]))
     ink = renderer.render_strokes(np.concatenate(segs), camera.width, camera.height, style.line_width)
     image = _compose(ink, style.color, background)

@@ -407,37 +407,56 @@ class Renderer:
                     self.ctx.disable(moderngl.BLEND)
             return self._read(fbo, 0, 1, "f1", np.uint8)
 
-    def render_geometry(self, meshes, camera: ViewCamera) -> tuple[np.ndarray, np.ndarray]:
+    def render_geometry(self, meshes, camera: ViewCamera, crop: bool = False, align: int = 1):
         """Part IDs and view depth at pixel centres, without shading: what hidden-line tests need.
 
         Returns (ids (H,W) int32 mesh index, -1 = background; depth (H,W) float32 view depth in
         world units, inf = background). One single-sampled pass into a two-channel float target
         (8 bytes a pixel to read back, half of render_shaded's G-buffer, and no colour).
+        With crop=True only the rectangle holding the meshes' projected bounding spheres is read
+        back (its corner rounded down and its size up to multiples of `align`), and the result
+        is (ids, depth, (x0, y0)): the arrays cover image columns x0.. and rows y0.. .
         """
         self._check_thread()
         meshes = list(meshes)
+        w, h = camera.width, camera.height
+        x0, y0, x1, y1 = 0, 0, w, h
+        live = [m for m in meshes if len(m.triangles)]
+        if crop and live:
+            spheres = [m.bounding_sphere for m in live]
+            c = camera.project(np.array([sc for sc, _ in spheres]))
+            r = np.array([rad for _, rad in spheres]) * camera.scale + 2
+            a = max(1, int(align))
+            x0 = int(np.clip(np.floor((c[:, 0] - r).min() / a) * a, 0, w))
+            y0 = int(np.clip(np.floor((c[:, 1] - r).min() / a) * a, 0, h))
+            x1 = int(np.clip(np.ceil((c[:, 0] + r).max() / a) * a, x0, w))
+            y1 = int(np.clip(np.ceil((c[:, 1] + r).max() / a) * a, y0, h))
         with self.ctx:
-            fbo = self._fbo("geometry", camera.width, camera.height)
+            fbo = self._fbo("geometry", w, h)
             fbo.use()
             self.ctx.enable(moderngl.DEPTH_TEST)
             self.ctx.disable(moderngl.BLEND)
             fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            live = [m for m in meshes if len(m.triangles)]
-            mvp = camera.mvp(camera.depth_range(*bounding_sphere(live)))
-            p = self._geo_prog
-            p["mvp"].write(mvp.T.astype("f4").tobytes())
-            p["view_dir"].value = tuple(float(x) for x in camera.view_direction)
-            for i, m in enumerate(meshes):
-                if len(m.triangles) == 0:
-                    continue
-                p["part_id"].value = i
-                (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
-                self._vao(m, p).render(moderngl.TRIANGLES)
-            g = self._read(fbo, 0, 2, "f4", np.float32)
+            if live:
+                mvp = camera.mvp(camera.depth_range(*bounding_sphere(live)))
+                p = self._geo_prog
+                p["mvp"].write(mvp.T.astype("f4").tobytes())
+                p["view_dir"].value = tuple(float(x) for x in camera.view_direction)
+                for i, m in enumerate(meshes):
+                    if len(m.triangles) == 0:
+                        continue
+                    p["part_id"].value = i
+                    (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
+                    self._vao(m, p).render(moderngl.TRIANGLES)
+            cw, ch = x1 - x0, y1 - y0
+            if cw > 0 and ch > 0:
+                raw = fbo.read(viewport=(x0, h - y1, cw, ch), components=2, attachment=0, dtype="f4")
+                g = np.frombuffer(raw, np.float32).reshape(ch, cw, 2)[::-1]
+            else:
+                g = np.zeros((ch, cw, 2), np.float32)
         ids = g[..., 1].astype(np.int32) - 1
-        depth = g[..., 0]
-        depth[ids < 0] = np.inf
-        return ids, depth
+        depth = np.where(ids < 0, np.float32(np.inf), g[..., 0])
+        return (ids, depth, (x0, y0)) if crop else (ids, depth)
 
     def render_shaded(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), msaa=4,
                       return_part_ids=False, return_depth=False):

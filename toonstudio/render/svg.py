@@ -10,33 +10,24 @@ from __future__ import annotations
 
 from xml.sax.saxutils import escape, quoteattr
 
+import cv2
 import numpy as np
 
 from toonstudio.core.atomic import write_text_atomic
 
 
 def simplify(xy: np.ndarray, tol: float = 0.05) -> np.ndarray:
-    """Ramer-Douglas-Peucker: points (m, 2) -> a subset within tol pixels of the polyline."""
+    """Ramer-Douglas-Peucker (OpenCV's approxPolyDP): points (m, 2) -> a subset of them that
+    keeps the polyline within tol pixels; the end points are kept. (Computed in float32 relative
+    to the first point: within 1e-4 px for drawings up to thousands of pixels.)"""
     xy = np.asarray(xy, float)
-    if len(xy) <= 2:
+    if len(xy) <= 2 or tol <= 0:
         return xy
-    keep = np.zeros(len(xy), bool)
-    keep[[0, -1]] = True
-    stack = [(0, len(xy) - 1)]
-    while stack:
-        a, b = stack.pop()
-        if b <= a + 1:
-            continue
-        seg = xy[b] - xy[a]
-        rel = xy[a + 1:b] - xy[a]
-        n = np.hypot(*seg)
-        dist = np.abs(rel[:, 0] * seg[1] - rel[:, 1] * seg[0]) / n if n > 0 else np.hypot(rel[:, 0], rel[:, 1])
-        i = int(np.argmax(dist))
-        if dist[i] > tol:
-            k = a + 1 + i
-            keep[k] = True
-            stack += [(a, k), (k, b)]
-    return xy[keep]
+    origin = xy[0]
+    rel = np.ascontiguousarray(xy - origin, dtype=np.float32).reshape(-1, 1, 2)
+    kept = cv2.approxPolyDP(rel, float(tol), False).reshape(-1, 2).astype(np.float64) + origin
+    kept[0], kept[-1] = xy[0], xy[-1]
+    return kept
 
 
 def _num(x: float) -> str:
