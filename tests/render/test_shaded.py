@@ -128,3 +128,19 @@ def test_render_package_imports_no_qt():
     code = ("import sys, toonstudio.render, toonstudio.render.renderer; "
             "bad = [m for m in sys.modules if m.startswith('PySide6')]; assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_default_anti_aliased_shading_matches_per_pixel(renderer):
+    """The default frame (4 samples, per-vertex lighting of closed meshes) agrees with the exact
+    per-pixel shading away from the outline, and anti-aliases the outline."""
+    cam = ViewCamera(200, 200, 100, 190, 80.0, 30.0, 10.0)
+    s = uv_sphere(radius=RADIUS, center=CENTER, n_lat=64, n_lon=128)
+    exact = renderer.render_shaded([s], cam, msaa=0).astype(int)
+    default = renderer.render_shaded([s], cam).astype(int)
+    mask = renderer.render_mask([s], cam) > 0
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    assert np.abs(default - exact)[inner].max() <= 6
+    ring = mask ^ inner
+    lum = default[..., :3].mean(-1)
+    assert ((lum > 10) & (lum < 245) & ~inner & (cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)).sum() > 100
+    assert ring.any()

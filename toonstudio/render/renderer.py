@@ -73,6 +73,36 @@ void main() {
 }
 """
 
+_GOURAUD_VERTEX = """
+#version 330
+uniform mat4 mvp;
+uniform mat3 to_view;
+uniform vec3 light;
+uniform vec4 color;
+uniform float normal_sign;
+in vec3 in_pos;
+in vec3 in_normal;
+out vec3 v_rgb;
+void main() {
+    // the shaded colour pass for closed meshes with consistent normals: the same Lambert,
+    // ambient and rim terms per vertex (the meshes' chords are a few pixels, and supersampling
+    // averages four samples per pixel), so the fragment stage only writes a colour
+    gl_Position = mvp * vec4(in_pos, 1.0);
+    vec3 n = normal_sign * normalize(to_view * in_normal);
+    float lambert = max(dot(n, light), 0.0);
+    float rim = pow(1.0 - clamp(n.z, 0.0, 1.0), 3.0);
+    v_rgb = clamp(color.rgb * (0.35 + 0.65 * lambert) + 0.25 * rim, 0.0, 1.0);
+}
+"""
+
+_GOURAUD_FRAGMENT = """
+#version 330
+uniform vec4 color;
+in vec3 v_rgb;
+out vec4 f_color;
+void main() { f_color = vec4(v_rgb, color.a); }
+"""
+
 _MASK_VERTEX = """
 #version 330
 uniform mat4 mvp;
@@ -234,6 +264,7 @@ class Renderer:
             self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
             self._stroke_prog = self.ctx.program(vertex_shader=_STROKE_VERTEX, fragment_shader=_STROKE_FRAGMENT)
             self._down_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_DOWNSAMPLE_FRAGMENT)
+            self._gouraud_prog = self.ctx.program(vertex_shader=_GOURAUD_VERTEX, fragment_shader=_GOURAUD_FRAGMENT)
             self._down_vao = self.ctx.vertex_array(self._down_prog, [])
         #: how render_shaded anti-aliases with 4 samples: "ssaa" (2x2 supersampling) on llvmpipe,
         #: whose MSAA triangle setup costs twice the single-sampled one, else "msaa"
@@ -288,7 +319,8 @@ class Renderer:
             entry = self._meshes[id(mesh)] = (weakref.ref(mesh), bufs, {})
         _, (pos, nrm, ibo), vaos = entry
         if prog.glo not in vaos:
-            content = [(pos, "3f", "in_pos")] + ([(nrm, "3f", "in_normal")] if prog is self._prog else [])
+            lit = prog is self._prog or prog is self._gouraud_prog
+            content = [(pos, "3f", "in_pos")] + ([(nrm, "3f", "in_normal")] if lit else [])
             vaos[prog.glo] = self.ctx.vertex_array(prog, content, ibo, index_element_size=4)
         return vaos[prog.glo]
 
@@ -326,9 +358,10 @@ class Renderer:
         a = np.frombuffer(raw, np_dtype).reshape(h, w, components)[::-1]   # GL row 0 is the bottom
         return np.array(a[..., 0] if components == 1 else a)               # writable copy
 
-    def _draw(self, fbo, meshes, camera, colors, background, tones, depth_scale=1.0):
+    def _draw(self, fbo, meshes, camera, colors, background, tones, depth_scale=1.0, colour_only=False):
         """Draw meshes into fbo, cleared to RGBA background (the G-buffer to zeros: part id 0 =
-        background; fbo.clear writes the same floats to every attachment)."""
+        background; fbo.clear writes the same floats to every attachment). colour_only: fbo has
+        one colour attachment, so closed meshes with consistent normals may be lit per vertex."""
         meshes = list(meshes)
         mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes)))
         b = camera.basis
@@ -343,14 +376,24 @@ class Renderer:
         p["light"].value = tuple(LIGHT_VIEW)
         p["tones"].value = tones
         p["depth_scale"].value = depth_scale
+        fast = colour_only and tones == 0
+        if fast:
+            q = self._gouraud_prog
+            q["mvp"].write(mvp.T.astype("f4").tobytes())
+            q["to_view"].write(to_view.T.astype("f4").tobytes())
+            q["light"].value = tuple(LIGHT_VIEW)
         for i, (m, c) in enumerate(zip(meshes, _part_colors(meshes, colors))):
             if len(m.triangles) == 0:
                 continue
-            p["color"].value, p["part_id"].value = c, i
             # culling hidden back faces halves llvmpipe's (expensive, MSAA) triangle setup; the
             # front faces of a closed outward mesh with consistent normals need no per-pixel flip
             (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
             one_sided = m.closed_outward and m.normal_sign != 0
+            if fast and one_sided:
+                q["color"].value, q["normal_sign"].value = c, float(m.normal_sign)
+                self._vao(m, q).render(moderngl.TRIANGLES)
+                continue
+            p["color"].value, p["part_id"].value = c, i
             p["two_sided"].value = not one_sided
             p["normal_sign"].value = float(m.normal_sign if one_sided else 1)
             self._vao(m, p).render(moderngl.TRIANGLES)
@@ -465,8 +508,10 @@ class Renderer:
         colors: None (PALETTE), per-mesh sequence or {mesh.name: colour}; RGB(A) in 0..1 or 0..255.
         background: RGBA, or None for transparent. msaa: samples per pixel (0 = off, clamped to
         max_samples); with 4 or more, `aa_method` "ssaa" draws at 2x2 the size and box-filters
-        (4 samples, also shaded per sample: on llvmpipe this costs about half of 4x MSAA,
-        whose per-sample triangle setup dominates), "msaa" uses a multisampled framebuffer.
+        (4 samples, also shaded per sample: on llvmpipe this costs less than 4x MSAA, whose
+        triangle setup is per sample), "msaa" uses a multisampled framebuffer. Anti-aliased
+        frames light closed meshes with consistent normals per vertex (Gouraud: the model's
+        chords are a few pixels), the rest and msaa=0 frames per pixel.
         return_part_ids adds (H,W) int32 mesh index (-1 = background); return_depth adds (H,W)
         float32 view depth in world units (inf = background); both sampled at pixel centres.
         Returns the image, or a tuple (image, [part_ids], [depth]) when extras are requested.
@@ -481,7 +526,7 @@ class Renderer:
                 color = self._fbo("color", w, h)
                 if samples >= 4 and self.aa_method == "ssaa":   # 2x2 supersampling, box filter
                     big = self._fbo("ssaa", 2 * w, 2 * h)
-                    self._draw(big, meshes, camera, colors, bg, tones=0)
+                    self._draw(big, meshes, camera, colors, bg, tones=0, colour_only=True)
                     color.use()
                     self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
                     big.color_attachments[0].use(location=0)
@@ -489,7 +534,8 @@ class Renderer:
                     self._down_vao.render(moderngl.TRIANGLES, vertices=3)
                 else:
                     target = self._fbo("msaa", w, h, samples) if samples > 1 else color
-                    self._draw(target, meshes, camera, colors, bg, tones=0)
+                    # anti-aliased frames light closed meshes per vertex; msaa=0 stays per pixel
+                    self._draw(target, meshes, camera, colors, bg, tones=0, colour_only=samples > 1)
                     if target is not color:
                         self.ctx.copy_framebuffer(color, target)     # MSAA resolve
                 image = self._read(color, 0, 4, "f1", np.uint8)
