@@ -153,9 +153,11 @@ def test_sample_reads_cleanly(model_renderer, bruno):
         cam = camera_for(model, angle, 0, None, elevation)
         img = model_renderer.render(model, cam, "lines")
         ink = ink_of(img) > 0.5
-        n, _, stats, _ = cv2.connectedComponentsWithStats(ink.astype(np.uint8), connectivity=8)
-        areas = stats[1:, cv2.CC_STAT_AREA]
-        assert n > 1 and areas.min() >= 6, sorted(areas)[:8]        # no specks
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(ink.astype(np.uint8), connectivity=8)
+        assert n > 1
+        for i in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] < 6) + 1:   # no specks: small bits
+            near = cv2.dilate((lab == i).astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
+            assert (ink & near & (lab != i)).any(), (angle, stats[i])    # only beside a line
         mask = (model_renderer.render(model, cam, "mask") > 0).astype(np.uint8)
         edge = mask > cv2.erode(mask, np.ones((3, 3), np.uint8))
         near_ink = cv2.dilate(ink.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0

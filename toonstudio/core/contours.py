@@ -305,15 +305,16 @@ def _next_u(surface, us):
 class ContourGrid:
     """A surface sampled once for repeated contour searches (one per view direction).
 
-    us (Nu,) from `sample_params_u(surface, per_span)`, vs (Nv,) (default `default_sections`),
+    us (Nu,) increasing (default `sample_params_u(surface, per_span)`; for a periodic u within
+    one period), vs (Nv,) increasing (default `default_sections`),
     S (Nu, Nv, 3) points and N (Nu, Nv, 3) unit normals on the grid (zero where Su x Sv
     vanishes). The grid is a snapshot: build a new one after changing the surface's control
     points. A view then costs g = N . d and array work only (plus Newton when refining).
     """
 
-    def __init__(self, surface, vs=None, per_span: int = 4):
+    def __init__(self, surface, vs=None, per_span: int = 4, us=None):
         self.surface = surface
-        self.us = sample_params_u(surface, per_span)
+        self.us = sample_params_u(surface, per_span) if us is None else np.asarray(us, float).ravel()
         self.vs = default_sections(surface) if vs is None else np.asarray(vs, float).ravel()
         der = surface.derivatives_grid(self.us, self.vs, 1)
         c = np.cross(der["Su"], der["Sv"])

@@ -229,13 +229,21 @@ def part_mesh(part, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float
         nv = int(np.clip(np.ceil(column * px_per_unit / 2.0) + 1, 24, 1024))
         vertices, normals, triangles, _ = surface.tessellate(nu, nv)
         return Mesh(part.name, vertices, normals, triangles)
+    us, vs = adaptive_grid(surface, px_per_unit, tol_px, max_chord_px)
+    return _grid_mesh(surface, us, vs, part.name)
+
+
+def adaptive_grid(surface, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float = 12.0,
+                  max_count: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+    """(us, vs): `adaptive_params` around and along a surface periodic in u, open in v, from a
+    129 x 65 preview grid; us covers [u0, u1), vs [v0, v1] with both ends."""
     (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
     pu = u0 + (u1 - u0) * np.arange(128) / 128
     pv = np.linspace(v0, v1, 65)
     grid = surface.evaluate_grid(pu, pv)
-    us = adaptive_params(grid, pu, True, px_per_unit, tol_px, max_chord_px)
-    vs = adaptive_params(grid.transpose(1, 0, 2), pv, False, px_per_unit, tol_px, max_chord_px)
-    return _grid_mesh(surface, us, vs, part.name)
+    us = adaptive_params(grid, pu, True, px_per_unit, tol_px, max_chord_px, max_count)
+    vs = adaptive_params(grid.transpose(1, 0, 2), pv, False, px_per_unit, tol_px, max_chord_px, max_count)
+    return us, vs
 
 
 class MeshCache:

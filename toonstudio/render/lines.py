@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from toonstudio.core.contours import ContourGrid, default_sections
-from toonstudio.core.mesh import SurfaceToken, surface_extent
+from toonstudio.core.contours import ContourGrid, default_sections, sample_params_u
+from toonstudio.core.mesh import SurfaceToken, adaptive_grid, surface_extent
 from toonstudio.render.camera import ViewCamera
 
 
@@ -87,19 +87,27 @@ def scaled_camera(camera: ViewCamera, k: int) -> ViewCamera:
                       camera.scale * k, camera.angle_deg, camera.elevation_deg)
 
 
-def contour_density(surface, px_per_unit: float, px_step: float = 1.5) -> tuple[np.ndarray, int]:
-    """Sections vs and u samples per knot span for a contour search at this pixel size.
+def contour_density(surface, px_per_unit: float, tol_px: float = 0.05, max_step_px: float = 4.0):
+    """(us, vs): where to sample a part for contour searches at this pixel size.
 
-    About one section per `px_step` pixels of the part's height and one u sample per `px_step`
-    pixels around its longest section (at least 8 sections and 2 samples per knot span).
+    Curvature-adaptive (`toonstudio.core.mesh.adaptive_params`): samples at most max_step_px
+    apart and denser where the surface turns (chords within tol_px), so the flat caps and sides
+    of hull parts cost little; sections stop 2e-3 of the v-domain short of the poles. Surfaces
+    that are not periodic in u and open in v get uniform samples, about 1.5 px apart.
     """
-    ring, column = surface_extent(surface)
-    n_sections = int(np.clip(np.ceil(column * px_per_unit / px_step), 8, 2048))
-    ku = np.asarray(surface.knots_u)
-    u0, u1 = surface.domain_u
-    spans = max(1, len(np.unique(ku[(ku >= u0) & (ku <= u1)])) - 1)
-    per_span = int(np.clip(np.ceil(ring * px_per_unit / spans / px_step), 2, 512))
-    return default_sections(surface, count=n_sections), per_span
+    if not surface.periodic_u or surface.periodic_v:
+        ring, column = surface_extent(surface)
+        n_sections = int(np.clip(np.ceil(column * px_per_unit / 1.5), 8, 2048))
+        ku = np.asarray(surface.knots_u)
+        u0, u1 = surface.domain_u
+        spans = max(1, len(np.unique(ku[(ku >= u0) & (ku <= u1)])) - 1)
+        per_span = int(np.clip(np.ceil(ring * px_per_unit / spans / 1.5), 2, 512))
+        return sample_params_u(surface, per_span), default_sections(surface, count=n_sections)
+    us, vs = adaptive_grid(surface, px_per_unit, tol_px, max_step_px, 2048)
+    v0, v1 = surface.domain_v
+    eps = 2e-3 * (v1 - v0)
+    vs = np.clip(vs, v0 + eps, v1 - eps)
+    return us, np.unique(vs)
 
 
 def fragment_parts(model, fragment_px: float = 3.5) -> np.ndarray:
@@ -129,8 +137,8 @@ class ContourCache:
             self._items[key] = hit
             return hit[2]
         token = SurfaceToken(surface)
-        vs, per_span = contour_density(surface, 2 ** ((level + 1) / 4))
-        g = ContourGrid(surface, vs, per_span)
+        us, vs = contour_density(surface, 2 ** ((level + 1) / 4))
+        g = ContourGrid(surface, vs, us=us)
         self._items[key] = (weakref.ref(surface), token, g)
         while len(self._items) > self.max_items:
             self._items.pop(next(iter(self._items)))
@@ -248,7 +256,7 @@ def _boundary_cracks(ids, depth, tol):
 
 def boundary_dots(ids: np.ndarray, depth: np.ndarray, tol: float, min_px: float) -> np.ndarray:
     """(n, 2) points (column, row, in the buffers' pixels) on the part boundaries: the midpoints
-    between the pixel centres of every crack, without boundary pieces shorter than min_px."""
+    between the pixel centres of every crack, without boundary pieces spanning less than min_px."""
     cracks = _boundary_cracks(ids, depth, tol)
     mask = np.zeros(ids.shape, np.uint8)
     for (r, q), _ in cracks:
@@ -256,7 +264,7 @@ def boundary_dots(ids: np.ndarray, depth: np.ndarray, tol: float, min_px: float)
     if not mask.any():
         return np.zeros((0, 2))
     n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    big = stats[:, cv2.CC_STAT_AREA] >= min_px
+    big = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_px     # extent
     big[0] = False
     pts = []
     for (r, q), (r2, q2) in cracks:
