@@ -141,3 +141,11 @@ def test_outward_sign():
 def test_bad_view_direction():
     with pytest.raises(ValueError, match="view_dir"):
         contour_points(nurbs_sphere(), (0, 0, 0))
+
+
+def test_outward_sign_does_not_depend_on_the_sampling():
+    """ContourGrid.outward comes from an evenly weighted volume integral, whatever the samples."""
+    s = nurbs_sphere(1.0, (5.0, 0.0, 0.0))
+    us = np.r_[np.linspace(0, 0.02, 200, endpoint=False), np.linspace(0.02, 1, 10, endpoint=False)]
+    vs = np.r_[np.linspace(0.01, 0.1, 100), np.linspace(0.11, 0.99, 5)]
+    assert ContourGrid(s, vs, us=us).outward == 1.0

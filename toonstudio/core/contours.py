@@ -320,9 +320,9 @@ class ContourGrid:
         c = np.cross(der["Su"], der["Sv"])
         length = np.linalg.norm(c, axis=-1)
         self.S = der["S"]
-        vol = np.einsum("ijk,ijk->", der["S"] - der["S"].reshape(-1, 3).mean(0), c)
-        #: +1 if Su x Sv points out of the (closed) surface, else -1; see `outward_sign`
-        self.outward = 1.0 if vol >= 0 else -1.0
+        #: +1 if Su x Sv points out of the (closed) surface, else -1 (on its own uniform grid: the
+        #: volume integral needs even weights, which adaptive samples do not have)
+        self.outward = outward_sign(surface)
         self.N = c / np.where(length > 0, length, 1.0)[..., None]
         self.N[length <= 0] = 0.0
         self._ev = None

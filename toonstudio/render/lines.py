@@ -3,15 +3,15 @@
 The contours come from the NURBS parts themselves (`toonstudio.core.contours`, paper §3.3): the
 contour generator of every part for the camera's view direction, chained into curves and
 projected to the view's pixel frame. Hidden lines are removed against the depth buffer of the
-tessellated model: a contour point is visible when the depth buffer, sampled a little outside
-the fold (along the outward normal, which at a contour point lies in the image plane), is not
-nearer than the point by more than a small tolerance, and the filled model covers a pixel
-within 2 px (edge-on sheets of no area, like a flat cap seen from the side, have a contour
-generator but no silhouette). Sampling beside the fold rather than on
-it avoids comparing against the grazing surface itself, whose depth changes without bound
-across the contour. Fold points where the surface is concave along the view direction are
-hidden by the surface itself, and the test finds them hidden too (the sample lands on the near
-sheet of the fold).
+tessellated model: the depth buffer is sampled 1.5 px to either side of the fold (along the
+normal, which at a contour point lies in the image plane), and the point is visible when the
+farther of the two samples (the outside of the fold) is not nearer than the point by more than
+a small tolerance, and the filled model covers a pixel within 2 px (edge-on sheets of no area,
+like a flat cap seen from the side, have a contour generator but no silhouette). Sampling
+beside the fold rather than on it avoids comparing against the grazing surface itself, whose
+depth changes without bound across the contour; taking the farther side needs no orientation of
+the surface. An occluder covers both sides. Fold points where the surface is concave along the
+view direction are hidden by the surface itself, which covers both sides too.
 
 Part boundaries are drawn where, in the part-ID buffer, one part's visible region meets another
 part's at about the same depth (where they touch or cross); a depth jump there is an occluding
@@ -181,11 +181,15 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             ring = np.vstack([xy, xy[:1]]) if c.closed else xy
             if np.ptp(xy, axis=0).max() < style.min_stroke_px:
                 continue
-            # outward normal in image coordinates (column right, row down); in-plane at the rim
-            n = c.normal * grid.outward
+            # the normal in image coordinates (column right, row down): in-plane at the rim.
+            # Probe both sides of the fold and keep the farther depth: that is the outside, so
+            # the test needs no surface orientation (sections of a reconstruction may turn
+            # either way, or both, along a part)
+            n = c.normal
             ns = np.stack([n @ b[0], -(n @ b[1])], 1)
             ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
-            dz_out = _sample(depth, (xy + ns * (offset_px / k)) * k - shift_k)
+            step = ns * (offset_px / k)
+            dz_out = np.maximum(_sample(depth, (xy + step) * k - shift_k), _sample(depth, (xy - step) * k - shift_k))
             vis = (dz_out >= camera.depth(c.xyz) - tol) & (_sample(covered, xy - shift_1) > 0)
             strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
                              style.min_stroke_px)
