@@ -1,14 +1,14 @@
 """Refine by drawing: a contour stroke in a reprojected view pulls the model's outline there."""
-import importlib
+import inspect
 
 import numpy as np
 import pytest
 from PySide6.QtCore import QPointF, Qt
 
 from tests.ui.conftest import wait_settled
+from toonstudio import pipeline
 
-deform = importlib.import_module("toonstudio.core.deform")
-pytestmark = pytest.mark.skipif(not hasattr(deform, "apply_strokes"),
+pytestmark = pytest.mark.skipif("apply_strokes" not in inspect.getsource(pipeline),
                                 reason="the pipeline does not apply strokes yet (issue 5)")
 
 
@@ -22,9 +22,17 @@ def distance_to_polylines(points, polylines) -> np.ndarray:
     return np.linalg.norm(q - (a + t[..., None] * ab), axis=-1).min(1)
 
 
+def densify(polyline, step=0.5):
+    p = np.asarray(polyline, float)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    s = np.concatenate([[0], np.cumsum(seg)])
+    t = np.arange(0, s[-1], step)
+    return np.column_stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])])
+
+
 def outline_side(contours, row_lo, row_hi):
     """Points of the rightmost outline between two rows (the body's right flank)."""
-    pts = np.concatenate([np.asarray(c) for c in contours])
+    pts = np.concatenate([densify(c) for c in contours if len(c) >= 2])
     band = pts[(pts[:, 1] >= row_lo) & (pts[:, 1] <= row_hi)]
     rows = np.arange(row_lo, row_hi, 4.0)
     return np.array([[band[np.abs(band[:, 1] - r) < 3][:, 0].max(), r] for r in rows])

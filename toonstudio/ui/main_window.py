@@ -44,8 +44,8 @@ CACHE_SIZE = 12
 RESULTS: OrderedDict[str, pipeline.Reconstruction] = OrderedDict()
 
 #: rough share of the whole rebuild each pipeline stage takes, for the progress bar
-STAGES = {"silhouettes": (0, 10), "visual hull": (10, 18), "sections": (18, 35), "parts": (35, 85),
-          "report": (85, 100)}
+STAGES = {"silhouettes": (0, 8), "visual hull": (8, 14), "sections": (14, 28), "parts": (28, 55),
+          "correction": (55, 65), "strokes": (65, 92), "report": (92, 100)}
 
 
 def project_settings(project: Project):
