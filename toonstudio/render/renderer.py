@@ -513,7 +513,8 @@ class Renderer:
         frames light closed meshes with consistent normals per vertex (Gouraud: the model's
         chords are a few pixels), the rest and msaa=0 frames per pixel.
         return_part_ids adds (H,W) int32 mesh index (-1 = background); return_depth adds (H,W)
-        float32 view depth in world units (inf = background); both sampled at pixel centres.
+        float32 view depth in world units (inf = background); both sampled at pixel centres (by
+        `render_geometry` after an anti-aliased frame, from the same G-buffer pass with msaa=0).
         Returns the image, or a tuple (image, [part_ids], [depth]) when extras are requested.
         """
         self._check_thread()
@@ -539,15 +540,16 @@ class Renderer:
                     if target is not color:
                         self.ctx.copy_framebuffer(color, target)     # MSAA resolve
                 image = self._read(color, 0, 4, "f1", np.uint8)
-            if extras:
+            if extras and samples <= 1:          # one G-buffer pass gives colour and geometry
                 g = self._fbo("gbuffer", w, h)
                 self._draw(g, meshes, camera, colors, (0, 0, 0, 0), tones=0)
                 geometry = self._read(g, 1, 4, "f4", np.float32)
                 ids = geometry[..., 3].astype(np.int32) - 1
                 depth = np.where(ids < 0, np.float32(np.inf), geometry[..., 2])
-                if samples <= 1:
-                    image = self._read(g, 0, 4, "f1", np.uint8)
-                    image[ids < 0] = np.round(np.array(bg) * 255).astype(np.uint8)
+                image = self._read(g, 0, 4, "f1", np.uint8)
+                image[ids < 0] = np.round(np.array(bg) * 255).astype(np.uint8)
+        if extras and samples > 1:               # after an anti-aliased colour pass: ids + depth only
+            ids, depth = self.render_geometry(meshes, camera)
         if background is None:
             image = _unpremultiply(image)
         if not extras:
