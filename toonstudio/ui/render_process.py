@@ -6,7 +6,7 @@ the UI thread for as long. In a child process it stalls nothing: the GUI side (`
 driven by `RenderService`'s thread) only pickles the request and blocks on the pipe with the GIL
 released. The context still belongs to exactly one thread, the child's main thread.
 
-Protocol over a duplex multiprocessing pipe, one request in flight at a time:
+Protocol over a socket pair (multiprocessing Connection framing), one request in flight at a time:
     ("model", key, model)      keep a model (the child keeps the last MODELS_KEPT)
     ("job", slot, key, job)    run job (its `model` field stripped) -> ("ok", result) | ("error", message)
                                | ("missing", key) when it no longer has that model
@@ -18,11 +18,14 @@ from __future__ import annotations
 import atexit
 import dataclasses
 import hashlib
-import multiprocessing as mp
 import os
+import socket
+import subprocess
+import sys
 import threading
 import weakref
 from collections import OrderedDict
+from multiprocessing.connection import Connection
 
 import numpy as np
 
@@ -133,22 +136,30 @@ class InProcessBackend:
 
 
 class ProcessBackend:
-    """The GUI side of the render process. Use from one thread (RenderService's)."""
+    """The GUI side of the render process. Use from one thread (RenderService's).
+
+    The child is `python -m toonstudio.ui.render_process FD`, talking over a socket pair: unlike
+    multiprocessing's spawn it never re-runs the parent's main script, so a script without an
+    `if __name__ == "__main__"` guard can open the app too."""
 
     def __init__(self):
-        self._ctx = mp.get_context("spawn")      # never fork a process that runs Qt threads
         self.proc = None
         self.conn = None
         self._sent: OrderedDict = OrderedDict()  # key -> weakref to the model the child holds
         self._start()
 
     def _start(self) -> None:
-        parent, child = self._ctx.Pipe(duplex=True)
-        self.proc = self._ctx.Process(target=serve, args=(child,), name="toonstudio-render", daemon=True)
-        self.proc.start()
-        child.close()
-        self.conn = parent
+        ours, theirs = socket.socketpair()
+        env = dict(os.environ)
+        env.setdefault("QT_QPA_PLATFORM", "offscreen")
+        self.proc = subprocess.Popen([sys.executable, "-m", "toonstudio.ui.render_process", str(theirs.fileno())],
+                                     pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL)
+        theirs.close()
+        self.conn = Connection(ours.detach())
         self._sent.clear()
+
+    def _alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
 
     def _send_model(self, model) -> object:
         key = id(model)
@@ -162,7 +173,7 @@ class ProcessBackend:
         return key
 
     def run(self, slot: str, job):
-        if self.proc is None or not self.proc.is_alive():
+        if not self._alive():
             self._start()
         model = getattr(job, "model", None) if _has_model(job) else None
         try:
@@ -176,7 +187,7 @@ class ProcessBackend:
                 self.conn.send(("job", slot, key, stripped))
                 status, value = self.conn.recv()
         except (EOFError, OSError, BrokenPipeError):
-            code = self.proc.exitcode if self.proc is not None else None
+            code = self.proc.poll() if self.proc is not None else None
             self.proc = None
             raise RenderProcessDied(f"the render process stopped (exit code {code}); it restarts with "
                                     "the next render") from None
@@ -191,10 +202,11 @@ class ProcessBackend:
             self.conn.send(None)
         except OSError:
             pass
-        self.proc.join(5)
-        if self.proc.is_alive():
+        try:
+            self.proc.wait(5)
+        except subprocess.TimeoutExpired:
             self.proc.terminate()
-            self.proc.join(2)
+            self.proc.wait(2)
         self.conn.close()
         self.proc = None
 
@@ -229,3 +241,7 @@ def make_backend():
     if os.environ.get("TOONSTUDIO_RENDER_INPROCESS") == "1":
         return InProcessBackend()
     return SharedBackend()
+
+
+if __name__ == "__main__":
+    serve(Connection(int(sys.argv[1])))

@@ -67,10 +67,12 @@ def drawings_of(stroke: dict) -> list[dict]:
 
 
 def describe(stroke: dict) -> str:
-    """Where a stroke was drawn, for the stroke list: '22.5° (frame 1)' or '2 views'."""
+    """Where a stroke was drawn, for the stroke list: '22.5°' (the model view, in view 1's frame),
+    '90° · view 3' (drawn on input view 3) or '2 views'."""
     if stroke.get("kind") == "curve":
         return f"{len(stroke.get('drawings', []))} views"
-    return f"{float(stroke['angle_deg']):g}° (frame {stroke.get('frame_of_view', 0) + 1})"
+    frame = stroke.get("frame_of_view", 0)
+    return f"{float(stroke['angle_deg']):g}°" + (f" · view {frame + 1}" if frame else "")
 
 
 def residual_of(report: dict | None, stroke_id: str) -> float | None:
