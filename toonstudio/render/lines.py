@@ -66,7 +66,8 @@ class LineStyle:
     less than this (largest extent in x or y) are dropped, and part-boundary pieces as short.
     fragment_px: parts less tall than this many pixels of the input drawings are hull fragments
     and left out. boundaries: draw part boundaries. supersample: resolution factor of the
-    ID/depth buffers (hidden lines, part boundaries). flat_tol: |n . d| below which a surface
+    ID/depth buffers (hidden lines, part boundaries); None: 2 up to 0.3 megapixels, else 1
+    (at 1280x720 the two look alike, and 1 costs a third). flat_tol: |n . d| below which a surface
     counts as edge-on (see core.contours). color: ink colour.
     """
 
@@ -74,7 +75,7 @@ class LineStyle:
     min_stroke_px: float = 6.0
     fragment_px: float = 3.5
     boundaries: bool = True
-    supersample: int = 2
+    supersample: int | None = None
     flat_tol: float = 0.02
     color: tuple = (0, 0, 0)
 
@@ -294,7 +295,8 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     transparent (ink only, alpha = coverage).
     """
     t0 = time.perf_counter()
-    k = max(1, int(style.supersample))
+    k = style.supersample or (2 if camera.width * camera.height <= 300_000 else 1)
+    k = max(1, int(k))
     cam_k = scaled_camera(camera, k)
     keep = np.flatnonzero(~fragment_parts(model, style.fragment_px))
     ids, depth, origin = renderer.render_geometry([meshes[i] for i in keep], cam_k, crop=True, align=k)
