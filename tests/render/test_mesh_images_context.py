@@ -6,7 +6,6 @@ import moderngl
 import numpy as np
 import pytest
 
-from toonstudio.render import context as context_mod
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.context import RenderUnavailable, create_context
 from toonstudio.render.images import write_png
