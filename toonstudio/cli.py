@@ -35,24 +35,33 @@ def _print_summary(result, paths) -> None:
     print("view  angle  IoU      image")
     for v in r["views"]:
         print(f"{v['view']:<4}  {v['angle_deg']:5g}  {v['iou']:.4f}   {v['image']}")
+    for s in r.get("strokes", []):
+        res = "-" if s["residual_px"] is None else f"{s['residual_px']:.2f} px"
+        print(f"stroke {s['id']} ({s['kind']}): {s['status']}, residual {res}")
     for note in r["notes"]:
         print(f"note: {note}")
     for name, path in paths.items():
         print(f"wrote {path}")
 
 
-def _reconstruct(project_path: str, out_dir: str):
+def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None):
+    from dataclasses import replace
+
     from toonstudio import pipeline
+    from toonstudio.core.strokes import refine_settings_of
     from toonstudio.io.project import load_project
 
     project = load_project(project_path)
-    result = pipeline.run(pipeline.RebuildRequest(project, project.settings), _progress)
+    refine = refine_settings_of(project)            # settings.correct, unless --correct/--no-correct
+    if correct is not None:
+        refine = replace(refine, correct=correct)
+    result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine), _progress)
     paths = pipeline.save_reconstruction(result, out_dir)
     return result, paths
 
 
 def _cmd_reconstruct(args) -> int:
-    result, paths = _reconstruct(args.project, args.out)
+    result, paths = _reconstruct(args.project, args.out, args.correct)
     _print_summary(result, paths)
     return 0
 
@@ -184,6 +193,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec = sub.add_parser("reconstruct", help="build the NURBS model from a project's drawings")
     rec.add_argument("project", help="path to project.json")
     rec.add_argument("--out", required=True, help="output folder for model.json, model.glb, model.obj, report.json")
+    rec.add_argument("--correct", action=argparse.BooleanOptionalAction, default=None,
+                     help="model correction: pull the model's outline onto every drawing's silhouette "
+                          "(default: the project's settings.correct, else off)")
     rec.set_defaults(run=_cmd_reconstruct)
 
     ren = sub.add_parser("render", help="render a model at any angles in a view's pixel frame")

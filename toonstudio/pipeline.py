@@ -25,6 +25,8 @@ from toonstudio.core.model import Model, ModelView
 from toonstudio.core.raster import ModelRaster, iou
 from toonstudio.core.reconstruct import ReconstructionSettings, build_parts
 from toonstudio.core.silhouette import silhouette_mask
+from toonstudio.core.strokes import (RefineSettings, apply_strokes, correct_model, refine_settings_of,
+                                     strokes_of)
 from toonstudio.io.gltf import glb_bytes
 from toonstudio.io.model_json import model_json
 from toonstudio.io.obj import obj_text
@@ -45,6 +47,7 @@ class ViewError(ValueError):
 class RebuildRequest:
     project: Project
     settings: ReconstructionSettings = field(default_factory=ReconstructionSettings)
+    refine: RefineSettings | None = None      # strokes and correction; None: the project's own
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,7 @@ class Reconstruction:
     model: Model
     report: dict
     silhouettes: tuple[np.ndarray, ...]
+    curves: dict = field(default_factory=dict)    # curve strokes' 3D curves (core.curve3d.Curve3D) by id
 
 
 @lru_cache(maxsize=64)
@@ -130,8 +134,10 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     provenance = {"toonstudio": __version__, "settings": asdict(settings),
                   "inputs": [{"image": v.image, "sha256": h} for v, h in zip(project.views, hashes)]}
     model = Model(project.name, tuple(parts), views, provenance)
+    model, refined = _refine(model, project, request, silhouettes, stage, report_progress, cancelled, timings)
+    t1 = time.perf_counter()
     view_iou = []
-    raster = ModelRaster(model)
+    raster = ModelRaster(model) if not refined else _DeformedRaster(model)
     for i, (f, m) in enumerate(zip(frames, silhouettes)):
         rendered = raster.mask(f, m.shape[1], m.shape[0])
         view_iou.append({"view": i, "image": project.views[i].image, "angle_deg": f.angle_deg,
@@ -146,9 +152,50 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         "parts": len(parts),
         "surfaces": len(parts),
         "control_points": model.control_point_count,
-        "notes": opposite_view_notes(frames),
+        "notes": opposite_view_notes(frames) + refined.get("warnings", []),
     }
-    return Reconstruction(model, report, tuple(silhouettes))
+    for key in ("correction", "strokes"):
+        if key in refined:
+            report[key] = refined[key]
+    return Reconstruction(model, report, tuple(silhouettes), refined.get("curves", {}))
+
+
+class _DeformedRaster:
+    """CPU silhouettes of a deformed model (its sections need not be horizontal any more)."""
+
+    def __init__(self, model):
+        from toonstudio.core.contour_deform import ModelContours, ContourSettings
+        self._state = ModelContours(model, ContourSettings(sections_per_row=2))
+
+    def mask(self, frame, width, height):
+        return self._state.mask(frame, width, height).astype(np.uint8) * 255
+
+
+def _refine(model, project, request, silhouettes, stage, progress, cancelled, timings):
+    """The refinement stage: the model correction (if set), then the enabled strokes in order."""
+    strokes = strokes_of(project)
+    refine = request.refine or refine_settings_of(project)
+    out: dict = {}
+    if not refine.correct and not strokes:
+        return model, out
+    if refine.correct:
+        stage("correction", 0.0)
+        t = time.perf_counter()
+        model, out["correction"] = correct_model(model, silhouettes, refine, cancelled)
+        timings["correction"] = time.perf_counter() - t
+    if strokes:
+        stage("strokes", 0.0)
+        t = time.perf_counter()
+        applied = apply_strokes(model, strokes, refine, silhouettes, progress, cancelled)
+        model = applied.model
+        out["strokes"] = [r.to_dict() for r in applied.reports]
+        out["warnings"] = applied.warnings
+        out["curves"] = applied.curves
+        timings["strokes"] = time.perf_counter() - t
+    stage("report", 0.0)
+    if cancelled is not None and cancelled():
+        raise Cancelled()
+    return model, out
 
 
 

@@ -43,7 +43,8 @@ class ContourSettings:
 
     capture_px: generator points farther than this from a stroke are not matched.
     max_iterations: match-and-solve rounds at most; they stop when the residual stops falling.
-    damping: Tikhonov weight of the solves (relative); larger is smoother and slower to converge.
+    energy: the solves' energy; its damping (0.1 of the mean diagonal) keeps nearby generator
+      points with slightly inconsistent targets from making the net ring.
     sections_per_row: contour sections per control row of a part.
     samples_per_span: u samples per knot span where sign changes of n.d are looked for.
     flat_tol: |n.d| below this is "edge-on" (hull facets seen exactly along their plane).
@@ -53,13 +54,12 @@ class ContourSettings:
 
     capture_px: float = 32.0
     max_iterations: int = 8
-    damping: float = 1e-4
     sections_per_row: int = 1
     samples_per_span: int = 3
     flat_tol: float = 1e-3
     max_slope: float = 0.95
     visible_px: float = 1.5
-    energy: Energy = field(default_factory=lambda: Energy(damping=1e-4))
+    energy: Energy = field(default_factory=lambda: Energy(damping=0.1))
     steep: float = 0.35
     companions: int = 24
 
@@ -139,50 +139,84 @@ class _Part:
         centre = self.S.reshape(-1, 3).mean(0)
         self.sign = 1.0 if np.einsum("ijk,ijk->", self.S - centre, c) >= 0 else -1.0
 
-    def contour(self, d: np.ndarray, flat_tol: float):
-        """Roots of n.d along every section: (u (k,), v (k,), section (k,)), Newton-refined."""
-        g = self.N @ d                                        # (Nu, Nv)
-        nu_s, nv_s = g.shape
-        sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0)).astype(np.int8)
+    def contour(self, d: np.ndarray, flat_tol: float, extreme_tol: float | None = None):
+        """Roots of n.d along every section, Newton-refined: (u, v, section, xyz, unit normal).
+
+        With extreme_tol (world units), only the roots whose bracket lies within extreme_tol of
+        the section's extent across the view are kept: the others project inside the section's
+        own interval and can never be on the outline (hull facets seen edge-on give dozens).
+        """
+        return self.contours(np.asarray(d, float)[None], flat_tol, extreme_tol)[0]
+
+    def contours(self, ds: np.ndarray, flat_tol: float, extreme_tol: float | None = None):
+        """`contour` for several view directions ds (V, 3) at once (one Newton for all)."""
+        nu_s, nv_s = self.N.shape[:2]
         periodic = self.surface.periodic_u
         us = self.us
         if periodic:
             period = self.surface.domain_u[1] - self.surface.domain_u[0]
-            sg = np.concatenate([sgn, sgn], 0)
             uu = np.concatenate([us, us + period])
         else:
-            sg, uu = sgn, us
-        idx = np.where(sg != 0, np.arange(sg.shape[0])[:, None], -1)
-        last = np.maximum.accumulate(idx, axis=0)             # last non-zero sample at or before r
-        prev = np.vstack([np.full((1, nv_s), -1), last[:-1]])
+            uu = us
         r0 = nu_s if periodic else 1
-        rr, jj = np.nonzero(sg[r0:] != 0)
+        V = len(ds)
+        g = np.moveaxis(self.N @ ds.T, -1, 0)                # (V, Nu, Nv)
+        sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0)).astype(np.int8)
+        sg = np.concatenate([sgn, sgn], 1) if periodic else sgn
+        gg = np.concatenate([g, g], 1) if periodic else g
+        idx = np.where(sg != 0, np.arange(sg.shape[1])[None, :, None], -1)
+        last = np.maximum.accumulate(idx, axis=1)             # last non-zero sample at or before r
+        prev = np.concatenate([np.full((V, 1, nv_s), -1), last[:, :-1]], 1)
+        kk, rr, jj = np.nonzero(sg[:, r0:] != 0)
         rr = rr + r0
-        pv = prev[rr, jj]
+        pv = prev[kk, rr, jj]
         ok = pv >= 0
-        rr, jj, pv = rr[ok], jj[ok], pv[ok]
-        cross = sg[pv, jj] != sg[rr, jj]
-        rr, jj, pv = rr[cross], jj[cross], pv[cross]
-        if rr.size == 0:
-            return np.empty(0), np.empty(0), np.empty(0, int)
-        gg = np.concatenate([g, g], 0) if periodic else g
-        ga, gb = gg[pv, jj], gg[rr, jj]
-        a, b = uu[pv], uu[rr]
+        kk, rr, jj, pv = kk[ok], rr[ok], jj[ok], pv[ok]
+        cross = sg[kk, pv, jj] != sg[kk, rr, jj]
+        kk, rr, jj, pv = kk[cross], rr[cross], jj[cross], pv[cross]
+        if extreme_tol is not None and rr.size:
+            rights = np.column_stack([ds[:, 1], -ds[:, 0], np.zeros(V)])
+            x = np.moveaxis(self.S @ rights.T, -1, 0)         # (V, Nu, Nv) across each view
+            lo, hi = x.min(1), x.max(1)                        # (V, Nv)
+            xa, xb = x[kk, pv % nu_s, jj], x[kk, rr % nu_s, jj]
+            # one bracket a side: the one reaching furthest out, if it is near the extent
+            left, right_ = np.minimum(xa, xb), np.maximum(xa, xb)
+            key = kk * nv_s + jj
+            keep = np.zeros(rr.size, bool)
+            for val, sign, bound in ((left, 1.0, lo), (right_, -1.0, hi)):
+                order = np.lexsort((sign * val, key))
+                first = np.r_[True, key[order][1:] != key[order][:-1]]
+                pick = order[first]
+                keep[pick[sign * (val[pick] - bound[kk[pick], jj[pick]]) <= extreme_tol]] = True
+            kk, rr, jj, pv = kk[keep], rr[keep], jj[keep], pv[keep]
+        found = [(kk, jj, uu[pv], uu[rr], gg[kk, pv, jj], gg[kk, rr, jj])]
+        view = np.concatenate([f[0] for f in found])
+        e = np.empty(0)
+        if view.size == 0:
+            return [(e, e, np.empty(0, int), np.zeros((0, 3)), np.zeros((0, 3))) for _ in ds]
+        jj, a, b, ga, gb = (np.concatenate([f[i] for f in found]) for i in range(1, 6))
+        dk = ds[view]
         u = a + (b - a) * ga / (ga - gb)                      # regula falsi start
         v = self.vs[jj]
-        for _ in range(2):                                    # Newton on (Su x Sv).d
-            der = self.surface.derivatives(u, v, 2)
-            c = np.cross(der["Su"], der["Sv"])
-            dc = np.cross(der["Suu"], der["Sv"]) + np.cross(der["Su"], der["Suv"])
-            f, df = c @ d, dc @ d
-            step = np.where(np.abs(df) > 1e-300, -f / np.where(np.abs(df) > 1e-300, df, 1.0), 0.0)
-            new = u + step
-            inside = (new - a) * (new - b) <= 0
-            u = np.where(inside, new, u)
+        # One Newton step on h(u) = (Su x Sv).d from the regula falsi start: the start is already
+        # within a small fraction of a sample, so the step lands at rounding-level |h|; the point
+        # and normal there follow from the same derivatives (second-order Taylor in u).
+        der = self.surface.derivatives(u, v, 2)
+        c = np.cross(der["Su"], der["Sv"])
+        dc = np.cross(der["Suu"], der["Sv"]) + np.cross(der["Su"], der["Suv"])
+        f, df = (c * dk).sum(1), (dc * dk).sum(1)
+        step = np.where(np.abs(df) > 1e-300, -f / np.where(np.abs(df) > 1e-300, df, 1.0), 0.0)
+        step = np.where((u + step - a) * (u + step - b) <= 0, step, 0.0)
+        u = u + step
+        t = step[:, None]
+        xyz = der["S"] + der["Su"] * t + 0.5 * der["Suu"] * t * t
+        c = c + dc * t
+        nrm = self.sign * c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-300)
         if periodic:
             u0 = self.surface.domain_u[0]
             u = u0 + np.mod(u - u0, period)
-        return u, v, jj
+        return [(u[view == k], v[view == k], jj[view == k], xyz[view == k], nrm[view == k])
+                for k in range(len(ds))]
 
 
 class ModelContours:
@@ -223,32 +257,46 @@ class ModelContours:
             np.add.at(acc, (r[good], c1[good]), -1)
         return np.cumsum(acc, axis=1)[:, :width] > 0
 
-    def outline_points(self, frame: ViewFrame, width: int, height: int):
+    def sync(self, model: Model) -> None:
+        """Follow a model whose parts may have been replaced since (same parts, new surfaces)."""
+        for i, part in enumerate(model.parts):
+            if part.surface is not self.parts[i].surface:
+                self.set_surface(i, part.surface)
+
+    def outline_points(self, frame: ViewFrame, width: int, height: int, parts=None):
         """Visible contour generator points at frame's angle: dict of arrays part, u, v, xyz,
-        normal, proj (k, 2), and the silhouette mask used for visibility."""
+        normal, proj (k, 2), img_normal (k, 2) (outward, in image coordinates), section (k,), and
+        the silhouette mask used for visibility. `parts` limits the generator to those parts (the
+        silhouette always has them all)."""
+        return self.outline_points_many([(frame, width, height)], parts)[0]
+
+    def outline_points_many(self, views, parts=None):
+        """outline_points for several (frame, width, height) at once: the generator of each part
+        is found for all the views in one Newton solve."""
         st = self.settings
-        d = frame.view_dir
-        e = frame.direction
-        out = {k: [] for k in ("part", "u", "v", "section")}
+        ds = np.array([f.view_dir for f, _, _ in views])
+        tol = 3.0 / min(f.scale for f, _, _ in views)
+        per_view = [{k: [] for k in ("part", "u", "v", "section", "xyz", "normal")} for _ in views]
         for i, p in enumerate(self.parts):
-            u, v, sec = p.contour(d, st.flat_tol)
-            out["part"].append(np.full(u.size, i))
-            out["u"].append(u)
-            out["v"].append(v)
-            out["section"].append(sec)
+            if parts is not None and i not in parts:
+                continue
+            for out, (u, v, sec, xyz, nrm) in zip(per_view, p.contours(ds, st.flat_tol, tol)):
+                out["part"].append(np.full(u.size, i))
+                for k, a in zip(("u", "v", "section", "xyz", "normal"), (u, v, sec, xyz, nrm)):
+                    out[k].append(a)
+        return [self._visible(out, frame, width, height) for out, (frame, width, height) in zip(per_view, views)]
+
+    def _visible(self, out, frame: ViewFrame, width: int, height: int) -> dict:
+        st = self.settings
+        e = frame.direction
+        if not out["part"]:
+            out = {k: [np.zeros((0, 3)) if k in ("xyz", "normal") else np.zeros(0)] for k in out}
         part = np.concatenate(out["part"]).astype(int)
         u = np.concatenate(out["u"])
         v = np.concatenate(out["v"])
         section = np.concatenate(out["section"]).astype(int)
-        xyz = np.zeros((u.size, 3))
-        nrm = np.zeros((u.size, 3))
-        for i, p in enumerate(self.parts):
-            sel = part == i
-            if sel.any():
-                der = p.surface.derivatives(u[sel], v[sel], 1)
-                c = np.cross(der["Su"], der["Sv"])
-                nrm[sel] = p.sign * c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-300)
-                xyz[sel] = der["S"]
+        xyz = np.concatenate(out["xyz"]).reshape(-1, 3)
+        nrm = np.concatenate(out["normal"]).reshape(-1, 3)
         proj = frame.project(xyz) if len(xyz) else np.zeros((0, 2))
         mask = self.mask(frame, width, height)
         # rows where one part ends and the next begins can miss a pixel row: close such slits so
@@ -399,32 +447,58 @@ def silhouette_mask(model: Model, frame: ViewFrame, width: int, height: int,
 
 
 # ------------------------------------------------------------------ the solve
-def _round(state: "ModelContours", targets, st: ContourSettings):
-    """Match every stroke once: (matches per stroke, metric per stroke (RMS px), masks)."""
+def _view_key(t: ContourTarget):
+    f = t.frame
+    return (f.angle_deg, f.axis_x, f.baseline_y, f.scale, t.width, t.height)
+
+
+def _outlines(state: "ModelContours", targets, parts=None) -> list[dict]:
+    """Outline points for each target, computed once per distinct view."""
+    keys = [_view_key(t) for t in targets]
+    uniq = list(dict.fromkeys(keys))
+    first = {k: t for k, t in zip(reversed(keys), reversed(targets))}
+    pts = state.outline_points_many([(first[k].frame, first[k].width, first[k].height) for k in uniq], parts)
+    by_key = dict(zip(uniq, pts))
+    return [by_key[k] for k in keys]
+
+
+def _round(state: "ModelContours", targets, st: ContourSettings, hold=()):
+    """Match every stroke once: [(matches, metric (robust mean px), stroke distances)] per stroke,
+    then for the held outlines `hold` only on the parts that the strokes' matches touch."""
     out = []
-    for t in targets:
-        pts = state.outline_points(t.frame, t.width, t.height)
-        mt = _match(state, pts, t, st)
+    for t, pts in zip(targets, _outlines(state, targets)):
+        mt = _match(state, dict(pts), t, st)
         capture = t.capture_px or st.capture_px
         sd = _stroke_distance(pts["mask"], t)
-        both = np.concatenate([sd[sd <= capture], mt.distance])
-        # robust: far, unreachable bits of a stroke (a hole the model has not got) count 4 px at most
-        out.append((mt, float(np.mean(np.minimum(both, 4.0))) if both.size else np.inf, sd))
-    return out
+        # Robust: far, unreachable bits of a stroke (a hole the model has not got) count 4 px at
+        # most. The matched points' offsets are exact; the stroke's distances (to half a pixel)
+        # catch what no matched point sees.
+        off = np.minimum(np.linalg.norm(mt.delta[:mt.roots], axis=1), 4.0)
+        near = np.minimum(sd[sd <= capture], 4.0)
+        metric = (float(off.mean()) if off.size else 0.0) + (float(near.mean()) if near.size else 0.0)
+        out.append((mt, metric if off.size or near.size else np.inf, sd))
+    touched = set(int(i) for mt, _, _ in out for i in np.unique(mt.part))
+    held = []
+    if touched and hold:
+        for t, pts in zip(hold, _outlines(state, list(hold), parts=touched)):
+            held.append(_match(state, dict(pts), t, st))
+    return out, held
 
 
-def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings) -> None:
-    """One minimal-displacement solve per part over every stroke's equations."""
+def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, weights=None) -> None:
+    """One minimal-displacement solve per part over every stroke's equations (equation rows of
+    stroke k scaled by weights[k]: held outlines count less than the strokes)."""
     per_part: dict[int, list] = {}
-    for t, mt in zip(targets, matches):
+    weights = weights if weights is not None else [1.0] * len(targets)
+    for t, mt, w in zip(targets, matches, weights):
         if mt.part.size == 0:
             continue
         e = t.frame.direction
-        c_col = t.frame.scale * np.array([e[0], e[1], 0.0])
-        c_row = np.array([0.0, 0.0, -t.frame.scale])
+        c_col = w * t.frame.scale * np.array([e[0], e[1], 0.0])
+        c_row = w * np.array([0.0, 0.0, -t.frame.scale])
         for i in np.unique(mt.part):
             sel = mt.part == i
-            per_part.setdefault(int(i), []).append((mt.u[sel], mt.v[sel], mt.delta[sel], mt.rows[sel],
+            per_part.setdefault(int(i), []).append((mt.u[sel], mt.v[sel], w * mt.delta[sel], mt.rows[sel],
                                                     c_col, c_row))
     for i, items in per_part.items():
         u, v, point, dirs, rhs = [], [], [], [], []
@@ -443,7 +517,8 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings) 
 
 
 def deform_to_contours(model: Model, targets, settings: ContourSettings | None = None,
-                       state: "ModelContours | None" = None, cancelled=None):
+                       state: "ModelContours | None" = None, cancelled=None, hold: int = 0,
+                       hold_weight: float = 0.5):
     """Apply contour strokes (a ContourTarget, or a list solved together). Returns (model, outcomes).
 
     Each round matches every stroke (generator points on the outline within the capture radius;
@@ -453,15 +528,22 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
     matched points, of their distance to the outline resp. the stroke) no longer falls by 2 %;
     the best round is kept. `state` (a ModelContours of `model`) can be passed in to reuse its
     section grids; it is left at the returned model.
+
+    The last `hold` targets are held outlines (the other input views while an artist's stroke is
+    applied): they are matched only on the parts the strokes move, their equations weigh
+    `hold_weight`, they do not decide when to stop, and their outcomes are not reported.
     """
     from dataclasses import replace
 
     st = settings or ContourSettings()
     targets = list(targets) if isinstance(targets, (list, tuple)) else [targets]
+    held = targets[len(targets) - hold:] if hold else []
+    targets = targets[:len(targets) - hold] if hold else targets
     state = state or ModelContours(model, st)
+    state.sync(model)
     outcomes = [ContourOutcome(t.label, "applied") for t in targets]
     saved = state.surfaces()
-    first = _round(state, targets, st)
+    first, first_held = _round(state, targets, st, held)
     for o, (mt, metric, _) in zip(outcomes, first):
         o.initial_px = metric
     if all(mt.roots == 0 for mt, _, _ in first):
@@ -470,16 +552,18 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
             o.warnings.append(f"no apparent contour within {t.capture_px or st.capture_px:g} px of the "
                               f"stroke at {t.frame.angle_deg:g} degrees; it was skipped")
         return model, outcomes
-    current = first
+    current, current_held = first, first_held
     total = lambda r: float(np.mean([m for _, m, _ in r]))                     # noqa: E731
     best = (total(first), saved, first)
     iterations = 0
     for it in range(st.max_iterations):
         if cancelled is not None and cancelled():
             break
-        _solve_round(state, targets, [mt for mt, _, _ in current], st)
+        _solve_round(state, targets + held[:len(current_held)],
+                     [mt for mt, _, _ in current] + current_held, st,
+                     [1.0] * len(targets) + [hold_weight] * len(current_held))
         iterations = it + 1
-        current = _round(state, targets, st)
+        current, current_held = _round(state, targets, st, held)
         score = total(current)
         improved = score < best[0] * 0.99
         if score < best[0]:

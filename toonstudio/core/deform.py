@@ -46,7 +46,7 @@ __all__ = ["Energy", "Solution", "SurfaceDeformer", "move_points", "closest_poin
            "min_norm_single_point", "MINIMAL"]
 
 ENERGIES = ("minimal", "membrane", "thin_plate")
-_DENSE_LIMIT = 700          # equations up to this count are solved with a dense Cholesky
+_DENSE_LIMIT = 0            # dense Cholesky up to this many equations (threaded BLAS stalls when the cores are shared; sparse LU does not)
 
 
 @dataclass(frozen=True)

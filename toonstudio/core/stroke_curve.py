@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -89,23 +90,27 @@ class StrokeCurve:
         self._grid = np.linspace(0.0, 1.0, m, endpoint=not closed)
         self.samples = self.curve.evaluate(self._grid)
         self._tree = cKDTree(self.samples)
+        self._inside = None
 
     def inside(self, points) -> np.ndarray:
-        """Which points (k, 2) lie inside a closed stroke (crossing number on its 0.5 px samples);
-        all False for an open one."""
+        """Which points (k, 2) lie inside a closed stroke (all False for an open one). The stroke's
+        polygon is rasterised once at 1/8 px precision, over the points' bounding box."""
         p = np.asarray(points, float).reshape(-1, 2)
         out = np.zeros(len(p), bool)
         if not self.closed or len(p) == 0:
             return out
-        a = self.samples
-        b = np.roll(a, -1, axis=0)
-        chunk = max(1, 4_000_000 // len(a))
-        for s in range(0, len(p), chunk):
-            x, y = p[s:s + chunk, :1], p[s:s + chunk, 1:]
-            straddle = (a[None, :, 1] > y) != (b[None, :, 1] > y)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                xc = a[None, :, 0] + (y - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (b[None, :, 1] - a[None, :, 1])
-            out[s:s + chunk] = (np.count_nonzero(straddle & (x < xc), axis=1) % 2) == 1
+        if self._inside is None:
+            lo = np.floor(self.samples.min(0)) - 2
+            hi = np.ceil(self.samples.max(0)) + 2
+            size = (hi - lo).astype(int) + 1
+            mask = np.zeros((size[1], size[0]), np.uint8)
+            poly = np.round((self.samples - lo - 0.5) * 8).astype(np.int32)   # pixel centres
+            cv2.fillPoly(mask, [poly], 1, lineType=cv2.LINE_8, shift=3)
+            self._inside = (lo, mask)
+        lo, mask = self._inside
+        c = np.floor(p - lo).astype(int)
+        ok = (c[:, 0] >= 0) & (c[:, 1] >= 0) & (c[:, 0] < mask.shape[1]) & (c[:, 1] < mask.shape[0])
+        out[ok] = mask[c[ok, 1], c[ok, 0]] > 0
         return out
 
     def distance(self, points) -> np.ndarray:

@@ -149,6 +149,10 @@ def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | No
             ReconstructionSettings.from_mapping(data["settings"])
         except SettingsError as exc:
             raise ProjectError(path, f"settings.{exc.field}" if exc.field else "settings", exc.reason) from None
+    if "strokes" in data or "settings" in data:   # refinement (core/strokes.py): validated here too
+        from toonstudio.core.strokes import parse_strokes, refine_settings_from
+        parse_strokes(data.get("strokes"), path, len(views))
+        refine_settings_from(data.get("settings"), path)
     extra = {k: v for k, v in data.items() if k not in _PROJECT_FIELDS}
     return Project(name=name, views=views, folder=folder, extra=extra)
 
