@@ -125,11 +125,13 @@ def bench_axis(w, repeats: int) -> list[dict]:
 
 
 def bench_strokes(w, n: int) -> list[dict]:
+    """Each stroke alone on the unrefined model (undone after it is measured)."""
     import numpy as np
-    from PySide6.QtCore import QPointF
+    from PySide6.QtCore import QPointF, Qt
+    from PySide6.QtTest import QTest
     w.set_model_angle(22.5)
     w.set_tool("contour")
-    wait_for(lambda: settled(w))
+    wait_for(lambda: settled(w) and bool(w.canvas.contours))
     out = []
     for k in range(n):
         contours = sorted(w.canvas.contours, key=len, reverse=True)
@@ -152,12 +154,15 @@ def bench_strokes(w, n: int) -> list[dict]:
         probe.start()
         mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
         t_release = time.perf_counter()
-        ok = wait_for(lambda: bool(shown) and settled(w), 60)
+        ok = wait_for(lambda: bool(shown) and settled(w) and bool(w.canvas.contours), 60)
         gaps = probe.stop()
+        pipeline_ms = 1000 * (w.last_rebuild_seconds or float("nan"))
+        render_ms = 1000 * w.renderer.last_seconds.get("canvas", float("nan"))
         w.canvasRendered.disconnect()
+        QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)   # one stroke at a time
+        wait_for(lambda: settled(w) and bool(w.canvas.contours))
         out.append({"stroke_to_view_ms": 1000 * (shown[0] - t_release) if ok and shown else float("nan"),
-                    "pipeline_ms": 1000 * (w.last_rebuild_seconds or float("nan")),
-                    "render_ms": 1000 * w.renderer.last_seconds.get("canvas", float("nan")),
+                    "pipeline_ms": pipeline_ms, "render_ms": render_ms,
                     "worst_gap_ms": 1000 * max(gaps), "points": len(points), "error": w.error})
     return out
 
@@ -169,6 +174,7 @@ def main() -> None:
     p.add_argument("--style", default="fill", choices=["fill", "lines", "rgba"])
     p.add_argument("--mode", default=None, help="render mode of the reprojected view (default: the app's)")
     p.add_argument("--cases", default=str(Path(tempfile.gettempdir()) / "toonstudio-bench-cases"))
+    p.add_argument("--sample", action="store_true", help="use the bundled sample (6 views, 512 px) instead")
     p.add_argument("--json", help="write the raw numbers here")
     a = p.parse_args()
 
@@ -176,7 +182,11 @@ def main() -> None:
     scratch = Path(tempfile.mkdtemp(prefix="toonstudio-ui-bench-"))
     os.environ["TOONSTUDIO_CONFIG_DIR"] = str(scratch / "config")
     os.environ["TOONSTUDIO_DATA_DIR"] = str(scratch / "data")
-    case = make_case(Path(a.cases), a.style)
+    if a.sample:
+        from toonstudio.resources import sample_project
+        case = sample_project().parent
+    else:
+        case = make_case(Path(a.cases), a.style)
 
     from toonstudio.ui.app import application, create_window
     application()

@@ -72,7 +72,10 @@ def intern_surfaces(model, table: dict):
 
 def serve(conn) -> None:
     """The render process's main loop."""
-    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    try:
+        os.nice(4)              # the UI process comes first when the cores are busy
+    except OSError:
+        pass
     from toonstudio.ui.render_jobs import RenderContext
     context = RenderContext()
     models: OrderedDict = OrderedDict()

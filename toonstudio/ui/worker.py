@@ -7,12 +7,28 @@ next stage, and results of any generation but the latest are dropped by the rece
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 
 from PySide6.QtCore import QThread, Signal
 
 from toonstudio import pipeline
+
+
+#: how much nicer than the UI thread background work runs (Linux: per thread; elsewhere ignored)
+BACKGROUND_NICE = 8
+
+
+def lower_priority(nice: int = BACKGROUND_NICE) -> None:
+    """Make the calling thread yield the CPU to the UI thread when the cores are busy. On Linux a
+    thread is a task with its own nice value; QThread.setPriority has no effect there under the
+    default scheduler."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + nice))
+    except (AttributeError, OSError):
+        pass
 
 
 def describe_error(exc: BaseException) -> str:
@@ -83,6 +99,7 @@ class RebuildWorker(QThread):
 
     # ---- worker thread ---------------------------------------------------------------------
     def run(self) -> None:  # noqa: D102 - QThread entry point
+        lower_priority()
         while True:
             with self._lock:
                 while self._pending is None and not self._stopping:
