@@ -198,19 +198,32 @@ class _Part:
         dk = ds[view]
         u = a + (b - a) * ga / (ga - gb)                      # regula falsi start
         v = self.vs[jj]
-        # One Newton step on h(u) = (Su x Sv).d from the regula falsi start: the start is already
-        # within a small fraction of a sample, so the step lands at rounding-level |h|; the point
-        # and normal there follow from the same derivatives (second-order Taylor in u).
-        der = self.surface.derivatives(u, v, 2)
-        c = np.cross(der["Su"], der["Sv"])
-        dc = np.cross(der["Suu"], der["Sv"]) + np.cross(der["Su"], der["Suv"])
-        f, df = (c * dk).sum(1), (dc * dk).sum(1)
-        step = np.where(np.abs(df) > 1e-300, -f / np.where(np.abs(df) > 1e-300, df, 1.0), 0.0)
-        step = np.where((u + step - a) * (u + step - b) <= 0, step, 0.0)
-        u = u + step
+        # Safeguarded Newton on h(u) = (Su x Sv).d from the regula falsi start: a step that would
+        # leave the bracket bisects it instead, and the bracket shrinks with every evaluation.
+        # The point and normal after the last step follow from its derivatives (second-order
+        # Taylor in u), so the generator costs four evaluations.
+        lo_u, hi_u = np.minimum(a, b), np.maximum(a, b)
+        ga_sign = np.where(a <= b, np.sign(ga), np.sign(gb))          # sign of g at lo_u
+        for _ in range(4):
+            der = self.surface.derivatives(u, v, 2)
+            c = np.cross(der["Su"], der["Sv"])
+            dc = np.cross(der["Suu"], der["Sv"]) + np.cross(der["Su"], der["Suv"])
+            f, df = (c * dk).sum(1), (dc * dk).sum(1)
+            # h = |Su x Sv| g has g's sign: shrink the bracket to the side with the root
+            at_lo = np.sign(f) == ga_sign
+            lo_u = np.where(at_lo, u, lo_u)
+            hi_u = np.where(at_lo, hi_u, u)
+            step = np.where(np.abs(df) > 1e-300, -f / np.where(np.abs(df) > 1e-300, df, 1.0), 0.0)
+            inside = (u + step >= lo_u) & (u + step <= hi_u)
+            step = np.where(inside, step, 0.5 * (lo_u + hi_u) - u)
+            u = u + step
         t = step[:, None]
         xyz = der["S"] + der["Su"] * t + 0.5 * der["Suu"] * t * t
         c = c + dc * t
+        if not inside.all():                  # bisected last: evaluate there instead
+            b_ = ~inside
+            d1 = self.surface.derivatives(u[b_], v[b_], 1)
+            xyz[b_], c[b_] = d1["S"], np.cross(d1["Su"], d1["Sv"])
         nrm = self.sign * c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-300)
         if periodic:
             u0 = self.surface.domain_u[0]

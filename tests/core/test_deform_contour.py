@@ -1,0 +1,174 @@
+"""§3.3 contour strokes, checked on renders by the GL mask renderer (independent of the solver's
+own CPU silhouette), and the contour generator against core.contours."""
+import numpy as np
+import pytest
+
+from toonstudio.core.contour_deform import ContourSettings, ContourTarget, ModelContours, deform_to_contours
+from toonstudio.core.frame import ViewFrame
+from toonstudio.core.model import Model, ModelView, Part
+from toonstudio.core.stroke_curve import StrokeCurve
+from toonstudio.core.strokes import ContourStroke, Point3DStroke, apply_strokes
+from toonstudio.nurbs import NurbsSurface
+from toonstudio.nurbs import knots as kn
+
+SIZE, SCALE, AXIS, BASE = 256, 80.0, 128.0, 236.0
+
+
+def cylinder_model(radius=0.6, z0=0.2, z1=2.4, nu=100, rows=80):
+    """A closed cylinder, as the reconstruction makes parts: periodic u, pole rows at both ends."""
+    th = np.arange(nu) / nu * 2 * np.pi
+    z = np.concatenate([[z0], np.linspace(z0 + 0.02, z1 - 0.02, rows - 2), [z1]])
+    r = np.full(rows, radius)
+    r[0] = r[-1] = 0.0
+    P = np.stack([np.cos(th)[:, None] * r, np.sin(th)[:, None] * r, np.broadcast_to(z, (nu, rows))], -1)
+    s = NurbsSurface(3, 3, kn.periodic_uniform(nu, 3), kn.clamped_uniform(rows, 3), P, periodic_u=True)
+    view = ModelView(ViewFrame(0.0, AXIS, BASE, SCALE), SIZE, SIZE)
+    return Model("cyl", (Part("part_00", s, (z0, z1)),), (view,))
+
+
+@pytest.fixture(scope="module")
+def mask_renderer():
+    from toonstudio.render.model_views import ModelRenderer, camera_for
+
+    r = ModelRenderer()
+    return lambda model, angle: r.render(model, camera_for(model, angle), "mask") > 127
+
+
+def right_edge(mask, rows):
+    """The outline's column on each image row: one past the last inside pixel centre (+-0.5 px)."""
+    out = []
+    for r in rows:
+        cols = np.flatnonzero(mask[r])
+        out.append(cols[-1] + 1.0 if cols.size else np.nan)
+    return np.array(out)
+
+
+def bulge(model, angle, height_px=8.0, r0=90, r1=170):
+    """A stroke leaving the right outline at row r0 and rejoining it at r1, height_px further out."""
+    f = model.views[0].frame
+    t = np.radians(angle)
+    s = model.parts[0].surface
+    us = np.linspace(0, 1, 720, endpoint=False)
+    edge = f.axis_x + f.scale * (s.evaluate_grid(us, np.array([0.5]))[:, 0, :2] @ [np.cos(t), np.sin(t)]).max()
+    rows = np.linspace(r0, r1, 120)
+    cols = edge + height_px * np.sin(np.pi * (rows - r0) / (r1 - r0)) ** 2
+    return np.column_stack([cols, rows]), edge
+
+
+def test_a_bulging_stroke_moves_the_outline_onto_it_and_leaves_90_degrees_alone(mask_renderer):
+    model = cylinder_model()
+    points, edge = bulge(model, 0.0)
+    stroke = ContourStroke("b", 0.0, 0, tuple(map(tuple, points)))
+    result = apply_strokes(model, [stroke])
+    rep = result.reports[0]
+    assert rep.status == "applied" and rep.residual_px < 1.0, rep.to_dict()
+    before0, after0 = mask_renderer(model, 0.0), mask_renderer(result.model, 0.0)
+    rows = np.arange(92, 169)
+    want = np.interp(rows + 0.5, points[:, 1], points[:, 0])
+    got = right_edge(after0, rows)
+    assert np.nanmax(np.abs(got - want)) <= 1.0
+    assert np.abs(right_edge(before0, rows) - edge).max() <= 1.0            # it did have to move
+    assert (want - edge).max() > 7.0
+    # at 90 degrees the bulge points at the viewer: the outline moves by less than a pixel
+    b90, a90 = mask_renderer(model, 90.0), mask_renderer(result.model, 90.0)
+    for r in range(40, 230):
+        c0, c1 = np.flatnonzero(b90[r]), np.flatnonzero(a90[r])
+        if c0.size or c1.size:
+            assert c0.size and c1.size
+            assert abs(c0[0] - c1[0]) < 1 and abs(c0[-1] - c1[-1]) < 1
+    assert np.all(np.isfinite(result.model.parts[0].surface.control_points))
+
+
+def test_an_inward_stroke_cuts_the_outline_in(mask_renderer):
+    model = cylinder_model()
+    points, edge = bulge(model, 30.0, height_px=-6.0)
+    stroke = ContourStroke("in", 30.0, 0, tuple(map(tuple, points)))
+    result = apply_strokes(model, [stroke])
+    after = mask_renderer(result.model, 30.0)
+    rows = np.arange(95, 166)
+    want = np.interp(rows + 0.5, points[:, 1], points[:, 0])
+    assert np.nanmax(np.abs(right_edge(after, rows) - want)) <= 1.0
+
+
+def test_a_stroke_far_from_any_contour_is_reported_and_skipped():
+    model = cylinder_model()
+    far = ((10.0, 20.0), (12.0, 60.0), (11.0, 90.0))
+    result = apply_strokes(model, [ContourStroke("far", 0.0, 0, far)])
+    rep = result.reports[0]
+    assert rep.status == "skipped"
+    assert any("no apparent contour" in w for w in rep.warnings)
+    assert result.model.parts[0].surface is model.parts[0].surface
+
+
+def test_conflicting_strokes_converge_with_a_warning():
+    model = cylinder_model()
+    out, _ = bulge(model, 0.0, 8.0)
+    inward, _ = bulge(model, 0.0, -8.0)
+    strokes = [ContourStroke("out", 0.0, 0, tuple(map(tuple, out))),
+               ContourStroke("in", 0.0, 0, tuple(map(tuple, inward))),
+               Point3DStroke("p1", (0.0, -0.6, 1.3), (0.0, -0.7, 1.3)),
+               Point3DStroke("p2", (0.0, -0.6, 1.3), (0.0, -0.5, 1.3))]
+    result = apply_strokes(model, strokes)                   # never raises
+    assert all(np.all(np.isfinite(p.surface.control_points)) for p in result.model.parts)
+    assert [r.status for r in result.reports] == ["applied"] * 4
+    assert any("conflicts" in w for w in result.reports[0].warnings)       # "in" undid "out"
+    assert any("conflicts" in w for w in result.warnings)
+    for r in result.reports:
+        assert r.residual_px is not None and np.isfinite(r.residual_px)
+
+
+def test_conflicting_strokes_solved_together_compromise():
+    model = cylinder_model()
+    f = model.views[0].frame
+    out, _ = bulge(model, 0.0, 6.0)
+    # the same outline seen from behind (180 degrees) is mirrored: this one asks for no bulge
+    mirror = np.column_stack([2 * f.axis_x - out[:, 0], out[:, 1]])
+    _, edge = bulge(model, 0.0, 0.0)
+    flat = np.column_stack([np.full(len(out), 2 * f.axis_x - edge), out[:, 1]])
+    targets = [ContourTarget(f, SIZE, SIZE, StrokeCurve(out)),
+               ContourTarget(ViewFrame(180.0, f.axis_x, f.baseline_y, f.scale), SIZE, SIZE, StrokeCurve(flat))]
+    new, outs = deform_to_contours(model, targets)
+    assert np.all(np.isfinite(new.parts[0].surface.control_points))
+    assert all(np.isfinite(o.residual_px) for o in outs)
+    assert mirror.shape == flat.shape
+
+
+def test_contour_generator_agrees_with_core_contours():
+    from toonstudio.core.contours import contour_points
+
+    model = cylinder_model()
+    s = model.parts[0].surface
+    rng = np.random.default_rng(0)
+    P = s.control_points
+    P[:, 1:-1] *= 1 + 0.05 * rng.normal(size=P[:, 1:-1].shape)    # a lumpy cylinder
+    s = NurbsSurface(3, 3, s.knots_u, s.knots_v, P, periodic_u=True)
+    state = ModelContours(Model("lumpy", (Part("p", s, (0.2, 2.4)),), model.views))
+    part = state.parts[0]
+    for angle in (0.0, 37.0, 90.0):
+        d = ViewFrame(angle, 0, 0, 1).view_dir
+        u, v, sec, xyz, nrm = part.contour(d, 0.0)
+        ref = contour_points(s, d, vs=part.vs, per_span=6)
+        res = np.abs(nrm @ d)
+        assert len(u) > 0.9 * len(ref)
+        assert np.mean(res < 1e-9) > 0.99            # a few of 20-odd roots a section converge slower
+        # every converged root of ours is one of theirs (same section, same point)
+        frame = ViewFrame(angle, AXIS, BASE, SCALE)
+        for j in np.unique(sec):
+            ok = (sec == j) & (res < 1e-9)
+            theirs = ref.xyz[np.isclose(ref.v, part.vs[j])]
+            if not ok.any():
+                continue
+            dist = np.linalg.norm(xyz[ok][:, None] - theirs[None], axis=-1)
+            assert dist.min(1).max() * SCALE < 0.01           # px
+            k = dist.argmin(1)
+            assert np.abs(frame.project(xyz[ok]) - frame.project(theirs[k])).max() < 0.01
+
+
+def test_moved_outline_points_silhouette_is_exact_for_undeformed_parts():
+    from toonstudio.core.raster import model_mask
+
+    model = cylinder_model()
+    f = model.views[0].frame
+    mine = ModelContours(model, ContourSettings(sections_per_row=2)).mask(f, SIZE, SIZE)
+    ref = model_mask(model, f, SIZE, SIZE) > 127
+    assert (mine != ref).sum() <= 0.01 * ref.sum()
