@@ -150,3 +150,15 @@ def test_contact_sheet_marks_input_angles(model_renderer, bruno):
     assert sheet.shape == (64 + 28, 3 * 64, 3)
     blue = ((sheet[..., 2] > 150) & (sheet[..., 0] < 80))[:64]        # frames (labels may overflow)
     assert blue[:, :64].any() and not blue[:, 64:128].any() and blue[:, 128:].any()
+
+
+def test_contour_cache_reuses_and_bounds():
+    from toonstudio.render.lines import ContourCache
+
+    s = nurbs_sphere(1.0)
+    cache = ContourCache(max_bytes=1)
+    g = cache.grid(s, 100)
+    assert cache.grid(s, 101) is g                         # same level
+    assert cache.grid(s, 300) is not g and len(cache._items) == 1
+    s.control_points = s.control_points * 1.01
+    assert cache.grid(s, 300) is not cache.grid(nurbs_sphere(1.0), 300)

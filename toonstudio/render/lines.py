@@ -123,26 +123,35 @@ class ContourCache:
     """ContourGrids per part surface and density level, reused while the surface is unchanged.
 
     Keyed by surface identity (weakly held) and checked with a `SurfaceToken`, so an edited
-    surface gets a new grid. Bounded LRU. One per ModelRenderer (not thread-safe).
+    surface gets a new grid. Least recently used grids go beyond max_bytes of sample arrays
+    (or max_items grids). One per ModelRenderer (not thread-safe).
     """
 
-    def __init__(self, max_items: int = 256):
+    def __init__(self, max_items: int = 512, max_bytes: int = 256 << 20):
         self._items: dict = {}
-        self.max_items = max_items
+        self._bytes = 0
+        self.max_items, self.max_bytes = max_items, max_bytes
+
+    @staticmethod
+    def _size(g: ContourGrid) -> int:
+        return g.S.nbytes + g.N.nbytes
 
     def grid(self, surface, px_per_unit: float) -> ContourGrid:
         level = int(np.floor(np.log2(max(px_per_unit, 1e-9)) * 4))     # 2^(1/4) steps
         key = (id(surface), level)
         hit = self._items.pop(key, None)
-        if hit is not None and hit[0]() is surface and hit[1].matches(surface):
-            self._items[key] = hit
-            return hit[2]
+        if hit is not None:
+            if hit[0]() is surface and hit[1].matches(surface):
+                self._items[key] = hit
+                return hit[2]
+            self._bytes -= self._size(hit[2])
         token = SurfaceToken(surface)
         us, vs = contour_density(surface, 2 ** ((level + 1) / 4))
         g = ContourGrid(surface, vs, us=us)
         self._items[key] = (weakref.ref(surface), token, g)
-        while len(self._items) > self.max_items:
-            self._items.pop(next(iter(self._items)))
+        self._bytes += self._size(g)
+        while len(self._items) > 1 and (len(self._items) > self.max_items or self._bytes > self.max_bytes):
+            self._bytes -= self._size(self._items.pop(next(iter(self._items)))[2])
         return g
 
 
