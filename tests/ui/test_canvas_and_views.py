@@ -174,3 +174,31 @@ def test_strokes_are_drawn_listed_toggled_hidden_deleted_and_undone(opened, qtbo
     for _ in range(w.doc.undo_stack.count()):
         qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     assert "strokes" not in w.doc.project.extra and not w.doc.dirty
+
+
+def test_removing_a_view_keeps_the_other_strokes_in_their_frames(opened):
+    from toonstudio.ui import strokes as stroke_data
+    w = opened
+    p = w.doc.project
+    strokes = [{"id": "s1", "kind": "contour", "angle_deg": 45.0, "frame_of_view": 1, "points": [[1, 1], [2, 2]]},
+               {"id": "s2", "kind": "contour", "angle_deg": 135.0, "frame_of_view": 3, "points": [[1, 1], [2, 2]]},
+               {"id": "s3", "kind": "curve", "drawings": [
+                   {"angle_deg": 0, "frame_of_view": 0, "points": [[1, 1], [2, 2]]},
+                   {"angle_deg": 180, "frame_of_view": 4, "points": [[1, 1], [2, 2]]}]},
+               {"id": "s4", "kind": "point3d", "source": [0, 0, 1], "target": [0, 0, 1.1]}]
+    w.doc.edit(stroke_data.with_strokes(p, strokes), "strokes")
+    w.show_input_view(1)
+    w.remove_view()
+    left = w.doc.project.extra["strokes"]
+    assert [s["id"] for s in left] == ["s2", "s3", "s4"]
+    assert left[0]["frame_of_view"] == 2 and [d["frame_of_view"] for d in left[1]["drawings"]] == [0, 3]
+    stroke_data.check(w.doc.project, left)
+    assert w.strokes_panel.tree.topLevelItemCount() == 3
+
+
+def test_a_stroke_the_file_format_would_refuse_is_not_added(opened):
+    w = opened
+    w._add_stroke({"id": "s1", "kind": "contour", "angle_deg": 0.0, "frame_of_view": 9,
+                   "points": [[1, 1], [2, 2]], "enabled": True})
+    assert "strokes" not in w.doc.project.extra and w.doc.undo_stack.count() == 0
+    assert "no view 9" in w.statusBar().currentMessage()

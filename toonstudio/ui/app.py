@@ -152,10 +152,9 @@ def run(project: str | None = None, screenshot: str | None = None, angle: float 
     elif _needs_display_check():
         raise RuntimeError("no display for the desktop app (DISPLAY and WAYLAND_DISPLAY are unset); "
                            "run it in a desktop session, or use --screenshot / QT_QPA_PLATFORM=offscreen")
-    try:
-        import PySide6  # noqa: F401 - only checks that Qt is there
-    except ImportError as exc:
-        raise RuntimeError(f"the desktop app needs PySide6 ({exc}); pip install PySide6-Essentials") from None
+    import importlib.util
+    if importlib.util.find_spec("PySide6") is None:
+        raise RuntimeError("the desktop app needs PySide6; pip install PySide6-Essentials")
     from toonstudio.ui.render_jobs import available_modes
     if mode is not None and mode not in available_modes():
         raise ValueError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(available_modes())}")

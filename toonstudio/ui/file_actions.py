@@ -240,8 +240,7 @@ class FileActions:
             return
         views = list(p.views)
         del views[self.current_view]
-        strokes = [s for s in stroke_data.get_strokes(p)
-                   if all(d.get("frame_of_view", 0) != self.current_view for d in stroke_data.drawings_of(s))]
+        strokes = stroke_data.without_view(stroke_data.get_strokes(p), self.current_view)
         self.current_view = min(self.current_view, len(views) - 1)
         self.doc.edit(stroke_data.with_strokes(replace(p, views=tuple(views)), strokes),
                       "Remove view")

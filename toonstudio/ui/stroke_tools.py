@@ -38,6 +38,11 @@ class StrokeTools:
     def _add_stroke(self, stroke: dict) -> None:
         p = self.doc.project
         strokes = stroke_data.get_strokes(p) + [stroke]
+        try:
+            stroke_data.check(p, strokes)
+        except ValueError as exc:
+            self._status(f"Stroke not added: {exc}", 8000)
+            return
         self.doc.edit(stroke_data.with_strokes(p, strokes), f"Add {stroke['kind']} stroke {stroke['id']}")
         self._schedule_rebuild(0)       # one discrete edit: no need to wait for more
 
@@ -79,7 +84,7 @@ class StrokeTools:
 
     def _stroke_activated(self, sid: str) -> None:
         for s in stroke_data.get_strokes(self.doc.project):
-            if str(s.get("id")) == sid:
+            if str(s.get("id")) == sid and stroke_data.drawings_of(s):
                 d = stroke_data.drawings_of(s)[0]
                 frame, angle = d.get("frame_of_view", 0), float(d["angle_deg"])
                 views = self.doc.project.views

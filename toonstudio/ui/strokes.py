@@ -13,7 +13,7 @@ from dataclasses import replace
 
 from toonstudio.io.project import Project
 
-KINDS = ("contour", "curve", "point")
+KINDS = ("contour", "curve", "point", "point3d")
 
 
 def get_strokes(project: Project | None) -> list[dict]:
@@ -53,10 +53,32 @@ def same_angle(a: float, b: float, tol: float = 1e-6) -> bool:
     return abs((a - b + 180.0) % 360.0 - 180.0) <= tol
 
 
+def check(project: Project, strokes: list[dict]) -> None:
+    """Raise StrokeError (naming the field) if the list would not load from the project file."""
+    from toonstudio.core.strokes import parse_strokes
+    parse_strokes(strokes, project.name or "project", len(project.views))
+
+
+def without_view(strokes: list[dict], index: int) -> list[dict]:
+    """The strokes once view `index` is removed: those drawn in its frame go, later frames shift."""
+    out = []
+    for s in copy.deepcopy(strokes):
+        parts = s.get("drawings", []) if s.get("kind") == "curve" else [s] if "frame_of_view" in s else []
+        if any(d.get("frame_of_view", 0) == index for d in parts):
+            continue
+        for d in parts:
+            if d.get("frame_of_view", 0) > index:
+                d["frame_of_view"] -= 1
+        out.append(s)
+    return out
+
+
 def drawings_of(stroke: dict) -> list[dict]:
     """Every 2-D drawing of a stroke: [{'angle_deg', 'frame_of_view', 'points'}]. A point stroke's
-    points are [from, to]."""
+    points are [from, to]; a point3d stroke has none."""
     kind = stroke.get("kind")
+    if kind == "point3d":
+        return []
     if kind == "curve":
         return [d for d in stroke.get("drawings", [])]
     if kind == "point":
@@ -71,6 +93,8 @@ def describe(stroke: dict) -> str:
     '90° · view 3' (drawn on input view 3) or '2 views'."""
     if stroke.get("kind") == "curve":
         return f"{len(stroke.get('drawings', []))} views"
+    if stroke.get("kind") == "point3d":
+        return "3D"
     frame = stroke.get("frame_of_view", 0)
     return f"{float(stroke['angle_deg']):g}°" + (f" · view {frame + 1}" if frame else "")
 
