@@ -126,10 +126,18 @@ class _Part:
         self.vs = np.linspace(v0 + eps, v1 - eps, n)
         self.refresh()
 
+    def overlaps(self, frame: ViewFrame, box) -> bool:
+        """Whether the part's projection in `frame` meets the pixel box (c0, r0, c1, r1)."""
+        e = frame.direction
+        cols = frame.axis_x + frame.scale * (self.S[..., 0] * e[0] + self.S[..., 1] * e[1])
+        rows = frame.baseline_y - frame.scale * self.S[..., 2]
+        return not (cols.max() < box[0] or cols.min() > box[2] or rows.max() < box[1] or rows.min() > box[3])
+
     def refresh(self, surface=None):
         if surface is not None:
             self.surface = surface
             self.deformer = SurfaceDeformer(surface)
+        self.generators = {}                       # per view: the contour generator, while unchanged
         d = self.surface.derivatives_grid(self.us, self.vs, 1)
         self.S = d["S"]
         c = np.cross(d["Su"], d["Sv"])
@@ -246,16 +254,21 @@ class ModelContours:
         return [p.surface for p in self.parts]
 
     # ----------------------------------------------------------- silhouette
-    def mask(self, frame: ViewFrame, width: int, height: int) -> np.ndarray:
+    def mask(self, frame: ViewFrame, width: int, height: int, window=None) -> np.ndarray:
         """The silhouette (height, width) bool at frame.angle_deg: per section, the extent of its
-        projection, interpolated between sections for each image row (pixel centres)."""
+        projection, interpolated between sections for each image row (pixel centres). With
+        window = (c0, r0, c1, r1) (whole pixels), only that part of the image (r1-r0, c1-c0)."""
+        c0w, r0w, c1w, r1w = (0, 0, width, height) if window is None else window
+        w, h = c1w - c0w, r1w - r0w
         e = frame.direction
-        acc = np.zeros((height, width + 1), np.int32)
-        centres = np.arange(height) + 0.5
+        acc = np.zeros((h, w + 1), np.int32)
+        centres = np.arange(r0w, r1w) + 0.5
         for p in self.parts:
             cols = frame.axis_x + frame.scale * (p.S[..., 0] * e[0] + p.S[..., 1] * e[1])   # (Nu, Nv)
             rows = frame.baseline_y - frame.scale * p.S[..., 2].mean(0)
             lo, hi = cols.min(0), cols.max(0)
+            if lo.min() > c1w or hi.max() < c0w:
+                continue
             order = np.argsort(rows, kind="stable")
             rows, lo, hi = rows[order], lo[order], hi[order]
             r = np.flatnonzero((centres >= rows[0]) & (centres <= rows[-1]))
@@ -263,12 +276,12 @@ class ModelContours:
                 continue
             L = np.interp(centres[r], rows, lo)
             H = np.interp(centres[r], rows, hi)
-            c0 = np.clip(np.ceil(L - 0.5), 0, width).astype(int)          # first centre >= L
-            c1 = np.clip(np.floor(H - 0.5) + 1, 0, width).astype(int)     # one past the last <= H
+            c0 = np.clip(np.ceil(L - 0.5) - c0w, 0, w).astype(int)          # first centre >= L
+            c1 = np.clip(np.floor(H - 0.5) + 1 - c0w, 0, w).astype(int)     # one past the last <= H
             good = c1 > c0
             np.add.at(acc, (r[good], c0[good]), 1)
             np.add.at(acc, (r[good], c1[good]), -1)
-        return np.cumsum(acc, axis=1)[:, :width] > 0
+        return np.cumsum(acc, axis=1)[:, :w] > 0
 
     def sync(self, model: Model) -> None:
         """Follow a model whose parts may have been replaced since (same parts, new surfaces)."""
@@ -283,23 +296,54 @@ class ModelContours:
         silhouette always has them all)."""
         return self.outline_points_many([(frame, width, height)], parts)[0]
 
-    def outline_points_many(self, views, parts=None):
+    def outline_points_many(self, views, parts=None, regions=None):
         """outline_points for several (frame, width, height) at once: the generator of each part
-        is found for all the views in one Newton solve."""
+        is found for all the views in one Newton solve.
+
+        regions: per view, a pixel box (c0, r0, c1, r1) or None; a part whose projection misses
+        a view's box gets no generator points there (it still counts for the silhouette). A
+        part's generator in a view is cached while its surface stays the same."""
         st = self.settings
-        ds = np.array([f.view_dir for f, _, _ in views])
+        keys = [(f.angle_deg, f.axis_x, f.baseline_y, f.scale) for f, _, _ in views]
         tol = 3.0 / min(f.scale for f, _, _ in views)
         per_view = [{k: [] for k in ("part", "u", "v", "section", "xyz", "normal")} for _ in views]
         for i, p in enumerate(self.parts):
             if parts is not None and i not in parts:
                 continue
-            for out, (u, v, sec, xyz, nrm) in zip(per_view, p.contours(ds, st.flat_tol, tol)):
+            cache = p.__dict__.setdefault("generators", {})
+            todo = []
+            for k, (f, _, _) in enumerate(views):
+                if keys[k] in cache:
+                    continue
+                if regions is not None and regions[k] is not None and not p.overlaps(f, regions[k]):
+                    continue
+                todo.append(k)
+            if todo:
+                ds = np.array([views[k][0].view_dir for k in todo])
+                for k, res in zip(todo, p.contours(ds, st.flat_tol, tol)):
+                    cache[keys[k]] = res
+            for k, out in enumerate(per_view):
+                res = cache.get(keys[k])
+                if res is None:
+                    continue
+                u, v, sec, xyz, nrm = res
                 out["part"].append(np.full(u.size, i))
-                for k, a in zip(("u", "v", "section", "xyz", "normal"), (u, v, sec, xyz, nrm)):
-                    out[k].append(a)
-        return [self._visible(out, frame, width, height) for out, (frame, width, height) in zip(per_view, views)]
+                for key, a in zip(("u", "v", "section", "xyz", "normal"), (u, v, sec, xyz, nrm)):
+                    out[key].append(a)
+        windows = []
+        for k, (f, width, height) in enumerate(views):
+            box = None if regions is None else regions[k]
+            if box is None:
+                windows.append((0, 0, width, height))
+            else:
+                m = 4
+                c0, r0 = max(int(np.floor(box[0])) - m, 0), max(int(np.floor(box[1])) - m, 0)
+                c1, r1 = min(int(np.ceil(box[2])) + m, width), min(int(np.ceil(box[3])) + m, height)
+                windows.append((c0, r0, max(c1, c0 + 1), max(r1, r0 + 1)))
+        return [self._visible(out, frame, width, height, win)
+                for out, (frame, width, height), win in zip(per_view, views, windows)]
 
-    def _visible(self, out, frame: ViewFrame, width: int, height: int) -> dict:
+    def _visible(self, out, frame: ViewFrame, width: int, height: int, window=None) -> dict:
         st = self.settings
         e = frame.direction
         if not out["part"]:
@@ -311,15 +355,17 @@ class ModelContours:
         xyz = np.concatenate(out["xyz"]).reshape(-1, 3)
         nrm = np.concatenate(out["normal"]).reshape(-1, 3)
         proj = frame.project(xyz) if len(xyz) else np.zeros((0, 2))
-        mask = self.mask(frame, width, height)
+        window = window or (0, 0, width, height)
+        mask = self.mask(frame, width, height, window)
         # rows where one part ends and the next begins can miss a pixel row: close such slits so
         # that what lies behind them does not count as outline
         closed = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 1), np.uint8))
         inside = cv2.distanceTransform(closed, cv2.DIST_L2, 3)
-        c = np.floor(proj[:, 0]).astype(int)
-        r = np.floor(proj[:, 1]).astype(int)
-        inb = (c >= 0) & (c < width) & (r >= 0) & (r < height)
-        depth_in = np.zeros(len(u))
+        c = np.floor(proj[:, 0]).astype(int) - window[0]
+        r = np.floor(proj[:, 1]).astype(int) - window[1]
+        inb = (c >= 0) & (c < mask.shape[1]) & (r >= 0) & (r < mask.shape[0])
+        whole = window == (0, 0, width, height)
+        depth_in = np.zeros(len(u)) if whole else np.full(len(u), np.inf)    # outside a window: ignored
         depth_in[inb] = inside[r[inb], c[inb]]
         keep = (depth_in <= st.visible_px) & (np.abs(nrm[:, 2]) <= st.max_slope)
         # A section projects onto its row as an interval: only its two extreme roots can be on the
@@ -337,7 +383,8 @@ class ModelContours:
         img_n = np.column_stack([nrm @ np.array([e[0], e[1], 0.0]), -nrm[:, 2]])
         img_n /= np.maximum(np.linalg.norm(img_n, axis=1, keepdims=True), 1e-300)
         return {"part": part[keep], "u": u[keep], "v": v[keep], "xyz": xyz[keep], "normal": nrm[keep],
-                "proj": proj[keep], "img_normal": img_n[keep], "section": section[keep], "mask": mask}
+                "proj": proj[keep], "img_normal": img_n[keep], "section": section[keep], "mask": mask,
+                "offset": window[:2]}
 
     def companions(self, frame: ViewFrame, pts: dict, roots: np.ndarray, cols: np.ndarray, reach: int):
         """Section samples next to matched generator points that stick out beyond the stroke.
@@ -441,15 +488,21 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
                     np.concatenate(deltas), np.concatenate(rows), dist, int(sel.size))
 
 
-def _stroke_distance(mask: np.ndarray, target: ContourTarget) -> np.ndarray:
-    """Distance (k,) of the stroke's samples to the silhouette's boundary, px (to half a pixel)."""
-    m = mask.astype(np.uint8)
-    d_in = cv2.distanceTransform(m, cv2.DIST_L2, 3)
-    d_out = cv2.distanceTransform(1 - m, cv2.DIST_L2, 3)
+def _stroke_distance(pts: dict, target: ContourTarget) -> np.ndarray:
+    """Distance (k,) of the stroke's samples to the silhouette's boundary, px (to half a pixel);
+    inf for samples outside the silhouette's window."""
+    if "_dt" not in pts:
+        m = pts["mask"].astype(np.uint8)
+        pts["_dt"] = np.maximum(cv2.distanceTransform(m, cv2.DIST_L2, 3),
+                                cv2.distanceTransform(1 - m, cv2.DIST_L2, 3))
+    dt = pts["_dt"]
     s = target.curve.samples
-    c = np.clip(np.floor(s[:, 0]).astype(int), 0, m.shape[1] - 1)
-    r = np.clip(np.floor(s[:, 1]).astype(int), 0, m.shape[0] - 1)
-    return np.maximum(np.maximum(d_in[r, c], d_out[r, c]) - 0.5, 0.0)
+    c = np.floor(s[:, 0]).astype(int) - pts["offset"][0]
+    r = np.floor(s[:, 1]).astype(int) - pts["offset"][1]
+    out = np.full(len(s), np.inf)
+    ok = (c >= 0) & (r >= 0) & (c < dt.shape[1]) & (r < dt.shape[0])
+    out[ok] = np.maximum(dt[r[ok], c[ok]] - 0.5, 0.0)
+    return out
 
 
 def silhouette_mask(model: Model, frame: ViewFrame, width: int, height: int,
@@ -465,12 +518,21 @@ def _view_key(t: ContourTarget):
     return (f.angle_deg, f.axis_x, f.baseline_y, f.scale, t.width, t.height)
 
 
-def _outlines(state: "ModelContours", targets, parts=None) -> list[dict]:
-    """Outline points for each target, computed once per distinct view."""
+def _outlines(state: "ModelContours", targets, parts=None, capture=None) -> list[dict]:
+    """Outline points for each target, computed once per distinct view, and only for the parts
+    that come within the capture radius of some stroke in that view."""
     keys = [_view_key(t) for t in targets]
     uniq = list(dict.fromkeys(keys))
     first = {k: t for k, t in zip(reversed(keys), reversed(targets))}
-    pts = state.outline_points_many([(first[k].frame, first[k].width, first[k].height) for k in uniq], parts)
+    boxes = {}
+    for k, t in zip(keys, targets):
+        cap = (t.capture_px or capture or 0.0) + 2.0
+        lo, hi = t.curve.samples.min(0) - cap, t.curve.samples.max(0) + cap
+        b = boxes.get(k)
+        boxes[k] = (lo[0], lo[1], hi[0], hi[1]) if b is None else \
+            (min(b[0], lo[0]), min(b[1], lo[1]), max(b[2], hi[0]), max(b[3], hi[1]))
+    pts = state.outline_points_many([(first[k].frame, first[k].width, first[k].height) for k in uniq], parts,
+                                    [boxes[k] for k in uniq])
     by_key = dict(zip(uniq, pts))
     return [by_key[k] for k in keys]
 
@@ -479,10 +541,10 @@ def _round(state: "ModelContours", targets, st: ContourSettings, hold=()):
     """Match every stroke once: [(matches, metric (robust mean px), stroke distances)] per stroke,
     then for the held outlines `hold` only on the parts that the strokes' matches touch."""
     out = []
-    for t, pts in zip(targets, _outlines(state, targets)):
-        mt = _match(state, dict(pts), t, st)
+    for t, pts in zip(targets, _outlines(state, targets, capture=st.capture_px)):
+        mt = _match(state, pts, t, st)
         capture = t.capture_px or st.capture_px
-        sd = _stroke_distance(pts["mask"], t)
+        sd = _stroke_distance(pts, t)
         # Robust: far, unreachable bits of a stroke (a hole the model has not got) count 4 px at
         # most. The matched points' offsets are exact; the stroke's distances (to half a pixel)
         # catch what no matched point sees.
@@ -493,8 +555,8 @@ def _round(state: "ModelContours", targets, st: ContourSettings, hold=()):
     touched = set(int(i) for mt, _, _ in out for i in np.unique(mt.part))
     held = []
     if touched and hold:
-        for t, pts in zip(hold, _outlines(state, list(hold), parts=touched)):
-            held.append(_match(state, dict(pts), t, st))
+        for t, pts in zip(hold, _outlines(state, list(hold), parts=touched, capture=st.capture_px)):
+            held.append(_match(state, pts, t, st))
     return out, held
 
 

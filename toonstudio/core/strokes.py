@@ -678,16 +678,16 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
             rep.warnings.append(f"{stroke.id}: {exc}")
         rep.seconds = time.perf_counter() - t0
     warnings = [w for r in reports for w in r.warnings]
-    warnings += _conflicts(model, strokes, reports, applied_contours, st)
+    if sum(r.status == "applied" for r in reports) > 1:      # a lone stroke cannot be undone
+        warnings += _conflicts(model, strokes, reports, applied_contours, st, state)
     return Applied(model, reports, curves, warnings)
 
 
-def _conflicts(model, strokes, reports, applied_contours, st) -> list[str]:
+def _conflicts(model, strokes, reports, applied_contours, st, state=None) -> list[str]:
     """Strokes whose residual on the final model is more than 1 px worse than right after they
     were applied: a later stroke undid them."""
     out = []
     by_id = {s.id: s for s in strokes}
-    state = None
     for rep in reports:
         if rep.status != "applied" or rep.residual_px is None or not np.isfinite(rep.residual_px):
             continue
@@ -705,6 +705,7 @@ def _conflicts(model, strokes, reports, applied_contours, st) -> list[str]:
         elif isinstance(s, ContourStroke):
             target = next(t for r, t in applied_contours if r is rep)
             state = state or ModelContours(model, st.contour_settings())
+            state.sync(model)
             _, outs = deform_to_contours(model, [target], replace(st.contour_settings(), max_iterations=0),
                                          state=state)
             now = outs[0].residual_px
