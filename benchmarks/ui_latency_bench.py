@@ -188,7 +188,7 @@ def main() -> None:
     else:
         case = make_case(Path(a.cases), a.style)
 
-    from toonstudio.ui.app import application, create_window
+    from toonstudio.ui.app import application, create_window, settle_heap
     application()
     w = create_window(autosave=False, remember_geometry=False)
     w.resize(1280, 820)
@@ -201,6 +201,7 @@ def main() -> None:
     wait_for(lambda: settled(w), 120)
     if w.result is None:
         raise SystemExit(f"no model: {w.error}")
+    settle_heap()                              # as `toonstudio gui` does once it is up
     print(f"case {case.name}: {len(w.doc.project.views)} views, first model in {time.perf_counter() - t0:.2f} s, "
           f"mode {w.mode}, cpus {os.cpu_count()}, load {os.getloadavg()[0]:.2f}")
 

@@ -60,9 +60,10 @@ class CalibrationPanel(QWidget):
         self.silhouette = QCheckBox("Silhouette")
         self.silhouette.setToolTip("Tint the silhouette the model is built from")
         self.gap = _spin(0.0, 50.0, 1, 0.5, " px", "Close outline gaps up to this wide before filling")
-        self.contours = QCheckBox("Contours")
+        self.contours = QCheckBox("Outline")
         self.contours.setChecked(True)
-        self.contours.setToolTip("Draw the model's apparent contours: what a contour stroke pulls on")
+        self.contours.setToolTip("Draw the model's outline in orange: what a contour stroke pulls on "
+                                 "(the lines mode draws the inner contours too)")
 
         form = QFormLayout()
         form.addRow("Angle", self.angle)

@@ -54,14 +54,11 @@ def simplified(polyline: np.ndarray, tolerance_px: float = 0.3) -> np.ndarray:
     return cv2.approxPolyDP(pts, tolerance_px, False).reshape(-1, 2).astype(np.float64)
 
 
-def apparent_contours(mr, model, camera: ViewCamera, drawing=None) -> list[np.ndarray]:
-    """The model's visible apparent contours in `camera` as polylines: what a contour stroke pulls
-    on. They come from the renderer's line drawing (the NURBS contour generators, hidden parts
-    removed) when it has one, else from the outline of the mask render."""
-    if drawing is None and hasattr(mr, "render_lines"):
-        drawing = mr.render_lines(model, camera)
-    if drawing is not None:
-        return [np.asarray(s.xy, dtype=np.float64) for s in drawing.strokes if len(s.xy) >= 2]
+def stroke_outline(mr, model, camera: ViewCamera) -> list[np.ndarray]:
+    """The model's silhouette outline in `camera`, as polylines: exactly what a contour stroke can
+    grab (core.contour_deform matches only contour-generator points on the outline, not folds
+    inside it; the lines mode draws those). From the mask render, which is cheap once the model
+    is tessellated."""
     return mask_contours(mr.render(model, camera, "mask"))
 
 
@@ -115,14 +112,8 @@ class ViewRender:
     def __call__(self, ctx) -> RenderedView:
         t0 = time.perf_counter()
         mr = ctx.model_renderer(self.model)
-        drawing = None
-        if self.mode == "lines" and hasattr(mr, "render_lines") and (self.image or self.contours):
-            drawing = mr.render_lines(self.model, self.camera)          # the image and its contours at once
-            picture = drawing.image if self.image else None
-        else:
-            picture = mr.render(self.model, self.camera, self.mode) if self.image else None
-        lines = [simplified(c) for c in apparent_contours(mr, self.model, self.camera, drawing)] \
-            if self.contours else []
+        picture = mr.render(self.model, self.camera, self.mode) if self.image else None
+        lines = [simplified(c) for c in stroke_outline(mr, self.model, self.camera)] if self.contours else []
         return RenderedView(picture, lines, self.camera, self.mode, None, time.perf_counter() - t0)
 
 
