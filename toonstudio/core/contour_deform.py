@@ -465,6 +465,17 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
     reach = 1.5 * m.distance / np.maximum(np.abs(m.tangent[:, 1]), st.steep) + 1.0
     row_mode = (steep & crossed & (np.abs(col - proj[near, 0]) <= np.minimum(capture, reach))
                 & (ds * target.curve.length <= reach) & (np.abs(n_out[:, 0]) >= 0.3))
+    if target.curve.closed:
+        # A closed stroke has an inside, so the crossing to use is known: along the row, the first
+        # one inwards from a point outside it, outwards from a point inside. Where the outline
+        # turns (a shoulder, a neck) the nearest stroke point is on another branch, but the row
+        # still has its crossing.
+        inside = target.inside(proj[near])
+        side = np.sign(n_out[:, 0]) * np.where(inside, 1.0, -1.0)
+        c2, s2 = target.curve.row_crossing_towards(proj[near], side, capture)
+        found = np.isfinite(c2) & (np.abs(n_out[:, 0]) >= 0.3)
+        col = np.where(found, c2, col)
+        row_mode = row_mode & ~found | found
     delta = np.where(row_mode[:, None], np.column_stack([col - proj[near, 0], np.zeros(near.size)]),
                      m.foot - proj[near])
     # a nearest-point match must pull along the outline's normal, not along it
@@ -472,8 +483,7 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
     length = np.linalg.norm(delta, axis=1)
     ok &= row_mode | (~steep & ((length <= 1.0) | (along >= 0.5 * length)))
     if target.curve.closed:
-        # a closed stroke has an inside: points inside it move out, points outside move in
-        inside = target.inside(proj[near])
+        # points inside a closed stroke move out, points outside move in
         ok &= np.where(inside, (delta * n_out).sum(1) >= -0.5, (delta * n_out).sum(1) <= 0.5)
     sel = near[ok]
     delta, row_mode, col = delta[ok], row_mode[ok], col[ok]

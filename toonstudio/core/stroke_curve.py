@@ -91,6 +91,7 @@ class StrokeCurve:
         self.samples = self.curve.evaluate(self._grid)
         self._tree = cKDTree(self.samples)
         self._inside = None
+        self._rows = None
 
     def inside(self, points) -> np.ndarray:
         """Which points (k, 2) lie inside a closed stroke (all False for an open one). The stroke's
@@ -112,6 +113,36 @@ class StrokeCurve:
         ok = (c[:, 0] >= 0) & (c[:, 1] >= 0) & (c[:, 0] < mask.shape[1]) & (c[:, 1] < mask.shape[0])
         out[ok] = mask[c[ok, 1], c[ok, 0]] > 0
         return out
+
+    def row_crossing_towards(self, points, direction, limit: float):
+        """For each point (k, 2) the stroke's nearest crossing of the point's row on the side
+        `direction` (k,) (+1: larger columns, -1: smaller), no further than `limit` px: (column
+        (k,), parameter (k,)), NaN where there is none. Samples within half a row seed Newton."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        direction = np.asarray(direction, float)
+        col = np.full(len(p), np.nan)
+        par = np.full(len(p), np.nan)
+        if self._rows is None:
+            r = np.floor(self.samples[:, 1]).astype(int)
+            order = np.argsort(r, kind="stable")
+            self._rows = (r[order], order)
+        rows, order = self._rows
+        lo = np.searchsorted(rows, np.floor(p[:, 1] - 0.75).astype(int), side="left")
+        hi = np.searchsorted(rows, np.floor(p[:, 1] + 0.75).astype(int), side="right")
+        seeds = np.full(len(p), -1)
+        for k in np.flatnonzero(hi > lo):
+            cand = order[lo[k]:hi[k]]
+            gap = direction[k] * (self.samples[cand, 0] - p[k, 0])
+            good = (gap >= -0.5) & (gap <= limit + 1.0) & (np.abs(self.samples[cand, 1] - p[k, 1]) <= 0.75)
+            if good.any():
+                seeds[k] = cand[good][np.argmin(gap[good])]
+        use = np.flatnonzero(seeds >= 0)
+        if use.size:
+            s, c, ok = row_crossing(self.curve, self._grid[seeds[use]], p[use, 1], self.closed)
+            gap = direction[use] * (c - p[use, 0])
+            ok &= (gap >= -0.5) & (gap <= limit)
+            col[use[ok]], par[use[ok]] = c[ok], s[ok]
+        return col, par
 
     def distance(self, points) -> np.ndarray:
         """Distance (k,) px from each point to the sampled stroke (within 0.5 px spacing)."""

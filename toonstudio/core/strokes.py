@@ -310,7 +310,7 @@ class RefineSettings:
     energy: str = "minimal"
     capture_px: float = 32.0
     max_iterations: int = 8
-    hold_views: bool = True
+    hold_views: bool = False
 
     def __post_init__(self):
         Energy(self.energy)                         # validates the name

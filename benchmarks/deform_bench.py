@@ -1,0 +1,222 @@
+"""Refinement strokes (paper §3): accuracy on the shared benchmark and speed.
+
+Accuracy (written to its own section of docs/accuracy.md): for each case, the reconstruction
+alone; then the ground-truth silhouette's outline at one held-out angle drawn as contour strokes
+(as an artist would draw the correct outline in a reprojected view), through `toonstudio
+reconstruct` with the strokes in the project file; then `--correct`. Every model is rendered with
+`toonstudio render --mode mask` and scored with toonbench.
+
+Speed (written to its own section of docs/performance.md): a 200-point (600-row) and a 200-row
+point-constraint solve on a 100 x 200 control net, a full contour stroke (match, solve, iterate) on
+the demo model, and the model correction of an 8-view case.
+
+    python benchmarks/deform_bench.py [--meshes spot,cow] [--angle 22.5] [--cases DIR] [--no-write]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import re
+import subprocess
+import sys
+import time
+from datetime import date
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+BENCH = REPO.parent / "shared" / "bench"
+MESHES = {"spot": "spot.obj", "cheburashka": "cheburashka.obj", "cow": "cow.obj", "bunny": "stanford-bunny.obj"}
+BEGIN, END = "<!-- deform_bench:begin -->", "<!-- deform_bench:end -->"
+
+
+def run(*args) -> str:
+    return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True).stdout
+
+
+def toonbench(*args) -> str:
+    return run(sys.executable, BENCH / "toonbench.py", *args)
+
+
+def score(case: Path, model_dir: Path, angles) -> dict:
+    renders = model_dir / "renders"
+    run(sys.executable, "-m", "toonstudio", "render", model_dir / "model.json", "--angles",
+        ",".join(str(a) for a in angles), "--mode", "mask", "--out", renders)
+    return json.loads(toonbench("score", case, renders))
+
+
+def reconstruct(project: Path, out: Path, *flags) -> float:
+    t = time.perf_counter()
+    run(sys.executable, "-m", "toonstudio", "reconstruct", project, "--out", out, *flags)
+    return time.perf_counter() - t
+
+
+def stroke_project(case: Path, angle: float, work: Path) -> Path:
+    """A copy of the case's project with the true outline at `angle` as closed contour strokes."""
+    import cv2
+
+    from toonstudio.core.strokes import outline_loops
+
+    doc = json.loads((case / "project.json").read_text())
+    mask = cv2.imread(str(case / "gt" / f"mask_{angle:.1f}.png"), cv2.IMREAD_GRAYSCALE) > 127
+    strokes = []
+    for k, loop in enumerate(outline_loops(mask)):
+        strokes.append({"id": f"gt{k}", "kind": "contour", "angle_deg": angle, "frame_of_view": 0,
+                        "points": np.round(loop, 3).tolist(), "closed": True, "capture_px": 48})
+    doc["strokes"] = strokes
+    for v in doc["views"]:                       # images stay where the case keeps them
+        v["image"] = str((case / v["image"]).resolve())
+    work.mkdir(parents=True, exist_ok=True)
+    path = work / "project.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def accuracy(meshes, angle: float, root: Path) -> list[dict]:
+    rows = []
+    for mesh in meshes:
+        case = root / f"{mesh}-fill"
+        if not (case / "case.json").is_file():
+            toonbench("make-case", BENCH / "meshes" / MESHES[mesh], case, "--style", "fill")
+        c = json.loads((case / "case.json").read_text())
+        angles = c["heldout"] + c["train"]
+        work = root / "deform" / mesh
+        base_t = reconstruct(case / "project.json", work / "base")
+        base = score(case, work / "base", angles)
+        sp = stroke_project(case, angle, work / "stroke")
+        stroke_t = reconstruct(sp, work / "stroke" / "model")
+        stroked = score(case, work / "stroke" / "model", angles)
+        report = json.loads((work / "stroke" / "model" / "report.json").read_text())
+        corr_t = reconstruct(case / "project.json", work / "correct", "--correct")
+        corrected = score(case, work / "correct", angles)
+        creport = json.loads((work / "correct" / "report.json").read_text())
+        key = f"{angle:.1f}"
+        others = [a for a in c["heldout"] if f"{a:.1f}" != key]
+        loss = max(base["per_angle"][f"{a:.1f}"] - stroked["per_angle"][f"{a:.1f}"] for a in others)
+        rows.append({
+            "mesh": mesh, "angle": key,
+            "base_at": base["per_angle"][key], "stroke_at": stroked["per_angle"][key],
+            "other_loss": loss, "base_heldout": base["heldout_mean_iou"], "stroke_heldout": stroked["heldout_mean_iou"],
+            "base_train": base["train_mean_iou"], "stroke_train": stroked["train_mean_iou"],
+            "correct_train": corrected["train_mean_iou"], "correct_heldout": corrected["heldout_mean_iou"],
+            "stroke_s": report["timings_s"].get("strokes", float("nan")),
+            "correct_s": creport["timings_s"].get("correction", float("nan")),
+            "base_s": base_t, "stroke_total_s": stroke_t, "correct_total_s": corr_t,
+            "stroke_residual": [s["residual_px"] for s in report.get("strokes", [])],
+        })
+        print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def speed() -> dict:
+    from toonstudio.core.deform import SurfaceDeformer, move_points
+    from toonstudio.core.strokes import ContourStroke, RefineSettings, apply_strokes
+    from toonstudio.nurbs import NurbsSurface
+    from toonstudio.nurbs import knots as kn
+
+    out = {}
+    nu, nv = 100, 200
+    th = np.arange(nu) / nu * 2 * np.pi
+    z = np.linspace(0, 2, nv)
+    P = np.stack([np.cos(th)[:, None].repeat(nv, 1), np.sin(th)[:, None].repeat(nv, 1), z[None].repeat(nu, 0)], -1)
+    s = NurbsSurface(3, 3, kn.periodic_uniform(nu, 3), kn.clamped_uniform(nv, 3), P, periodic_u=True)
+    rng = np.random.default_rng(0)
+    d = SurfaceDeformer(s)
+    for label, m, dims in (("200 points (600 rows)", 200, 3), ("200 rows (67 points)", 67, 3)):
+        u, v = rng.random(m), rng.random(m)
+        targets = s.evaluate(u, v) + 0.01 * rng.normal(size=(m, 3))
+        times = []
+        for _ in range(20):
+            t = time.perf_counter()
+            moved, _ = move_points(s, u, v, targets, deformer=d)
+            times.append(time.perf_counter() - t)
+        out[label] = (float(np.median(times)), float(np.abs(moved.evaluate(u, v) - targets).max()))
+    # a full contour stroke on the demo model: push the right outline out 6 px over 80 rows
+    from toonstudio import pipeline
+    from toonstudio.core.contour_deform import ModelContours
+    from toonstudio.io.project import load_project
+    from toonstudio.resources import sample_project
+
+    project = load_project(sample_project())
+    model = pipeline.run(pipeline.RebuildRequest(project, project.settings)).model
+    f = model.views[0].frame
+    mask = ModelContours(model).mask(f, model.views[0].width, model.views[0].height)
+    rows = np.arange(150, 231)
+    right = np.array([np.flatnonzero(mask[r])[-1] + 1.0 for r in rows])
+    cols = right + 6 * np.sin(np.pi * (rows - rows[0]) / (rows[-1] - rows[0])) ** 2
+    stroke = ContourStroke("b", 0.0, 0, tuple(zip(cols.tolist(), (rows + 0.5).tolist())))
+    times = []
+    for _ in range(7):
+        t = time.perf_counter()
+        res = apply_strokes(model, [stroke], RefineSettings(hold_views=False))
+        times.append(time.perf_counter() - t)
+    out["contour stroke on the demo model"] = (float(np.median(times)), res.reports[0].residual_px)
+    return out
+
+
+def write_section(doc: Path, title: str, body: str) -> None:
+    """Replace this script's own section of `doc` (between its markers), or append it."""
+    text = doc.read_text() if doc.is_file() else ""
+    section = f"{BEGIN}\n## {title}\n\n{body}{END}\n"
+    if BEGIN in text and END in text:
+        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END) + "\n?", lambda _: section, text, flags=re.S)
+    else:
+        text = text.rstrip("\n") + "\n\n" + section
+    doc.write_text(text)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--meshes", default="spot,cow")
+    p.add_argument("--angle", type=float, default=22.5, help="the held-out angle the outline is drawn at")
+    p.add_argument("--cases", default="/tmp/toonstudio-accuracy", help="where cases are made and kept")
+    p.add_argument("--no-write", action="store_true", help="print only; leave the docs alone")
+    p.add_argument("--skip-accuracy", action="store_true")
+    a = p.parse_args()
+    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if "model name" in line), "?")
+    when = f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared)."
+
+    sp = speed()
+    for k, (sec, res) in sp.items():
+        print(f"{k}: {sec * 1e3:.1f} ms (residual {res:.3g})")
+    if not a.skip_accuracy:
+        rows = accuracy(a.meshes.split(","), a.angle, Path(a.cases))
+        table = ("| mesh | angle | hull IoU there | with the outline stroke | worst loss at the other held-out "
+                 "angles | held-out mean: hull / stroke / --correct | input angles: hull / stroke / --correct "
+                 "| strokes s | --correct s |\n|---|---|---|---|---|---|---|---|---|\n")
+        for r in rows:
+            table += (f"| {r['mesh']} | {r['angle']} | {r['base_at']:.4f} | {r['stroke_at']:.4f} | "
+                      f"{r['other_loss']:+.4f} | {r['base_heldout']:.4f} / {r['stroke_heldout']:.4f} / "
+                      f"{r['correct_heldout']:.4f} | {r['base_train']:.4f} / {r['stroke_train']:.4f} / "
+                      f"{r['correct_train']:.4f} | {r['stroke_s']:.2f} | {r['correct_s']:.2f} |\n")
+        print(table)
+        corr_total = max(r["correct_s"] for r in rows)
+    if not a.no_write:
+        if not a.skip_accuracy:
+            body = (
+                "Made by `python benchmarks/deform_bench.py`. Each case (toonbench, `--style fill`, 8 input views)\n"
+                f"is reconstructed alone; then with the true silhouette's outline at {a.angle:g} degrees (held out)\n"
+                "drawn as closed contour strokes in the project file (`capture_px` 48), as an artist would draw\n"
+                "the correct outline in a reprojected view; then with `--correct`. Masks by `toonstudio render`,\n"
+                "scores by `toonbench score`. Targets: the stroke's angle rises to >= 0.98; no other held-out\n"
+                "angle loses more than 0.005; with `--correct` the input angles reach >= 0.995.\n\n"
+                f"{when}\n\n" + table)
+            write_section(REPO / "docs" / "accuracy.md", "Refinement strokes (paper §3)", body)
+        perf = (
+            "Made by `python benchmarks/deform_bench.py` (median of repeated runs).\n\n"
+            f"{when}\n\n| what | time | target |\n|---|---|---|\n"
+            f"| point constraints, 200 points (600 rows), 100 x 200 net | "
+            f"{sp['200 points (600 rows)'][0] * 1e3:.1f} ms | <= 10 ms |\n"
+            f"| point constraints, 200 rows, 100 x 200 net | {sp['200 rows (67 points)'][0] * 1e3:.1f} ms | <= 10 ms |\n"
+            f"| a contour stroke on the demo model (match, solve, iterate) | "
+            f"{sp['contour stroke on the demo model'][0] * 1e3:.0f} ms | <= 150 ms |\n")
+        if not a.skip_accuracy:
+            perf += f"| `--correct` on an 8-view case (spot, the correction stage) | {corr_total:.2f} s | <= 3 s |\n"
+        write_section(REPO / "docs" / "performance.md", "Refinement strokes", perf)
+        print("wrote docs/accuracy.md and docs/performance.md sections")
+
+
+if __name__ == "__main__":
+    main()
