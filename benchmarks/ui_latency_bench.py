@@ -4,7 +4,7 @@ On an 8-view 768 x 768 case of the shared benchmark (spot, made by toonbench mak
 runs offscreen with its real event loop, driven by real mouse events (QTest):
 
 * axis drags: a 60 Hz drag of view 2's axis, then the debounced rebuild in the worker and the
-  renders in the render thread. A 2 ms precise QTimer in the UI thread records every tick; the
+  renders in the render process. A 2 ms precise QTimer in the UI thread records every tick; the
   worst gap between ticks, from the first mouse press until the new model is on the canvas, is how
   long the UI thread could not react. Target: <= 100 ms.
 * contour strokes: in the reprojected view at 22.5 degrees, a stroke drawn just outside the
@@ -111,14 +111,19 @@ def bench_axis(w, repeats: int) -> list[dict]:
         d = 2.0                     # always on: every edit is a new snapshot (no cached result)
         path = [(a.x() + d * j / 6 * w.canvas.zoom, a.y()) for j in range(7)]
         before = w.result
+        shown = []
+        w.canvasRendered.connect(lambda out, b=before: shown.append(time.perf_counter())
+                                 if w.result is not b else None)
         probe.start()
         t0 = time.perf_counter()
         mouse_drag(w.canvas, path)
         t_release = time.perf_counter()
-        wait_for(lambda: w.result is not before and settled(w))
+        wait_for(lambda: w.result is not before and bool(shown) and settled(w))
         gaps = probe.stop()
+        w.canvasRendered.disconnect()
         out.append({"worst_gap_ms": 1000 * max(gaps), "p99_gap_ms": 1000 * sorted(gaps)[int(0.99 * len(gaps))],
-                    "drag_ms": 1000 * (t_release - t0), "edit_to_view_ms": 1000 * (time.perf_counter() - t_release),
+                    "drag_ms": 1000 * (t_release - t0), "edit_to_view_ms": 1000 * (shown[0] - t_release),
+                    "settled_ms": 1000 * (time.perf_counter() - t_release),
                     "pipeline_ms": 1000 * (w.last_rebuild_seconds or float("nan")),
                     "render_ms": 1000 * w.renderer.last_seconds.get("canvas", float("nan")), "ticks": len(gaps)})
     return out
@@ -208,7 +213,8 @@ def main() -> None:
     axis = bench_axis(w, a.repeats)
     worst = max(r["worst_gap_ms"] for r in axis)
     print("axis drags: worst UI-thread gap per edit (ms):", " ".join(f"{r['worst_gap_ms']:.0f}" for r in axis))
-    print("  edit -> new model on the canvas (ms):", " ".join(f"{r['edit_to_view_ms']:.0f}" for r in axis))
+    print("  release -> new model on the canvas (ms):", " ".join(f"{r['edit_to_view_ms']:.0f}" for r in axis))
+    print("  release -> everything settled, orbit preview too (ms):", " ".join(f"{r['settled_ms']:.0f}" for r in axis))
     print("  of which pipeline (ms):", " ".join(f"{r['pipeline_ms']:.0f}" for r in axis),
           "; last canvas render (ms):", " ".join(f"{r['render_ms']:.0f}" for r in axis))
     print(f"  worst gap {worst:.0f} ms (target <= 100)")
