@@ -59,3 +59,27 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
     after = [np.asarray(c) for c in w.canvas.contours]
     d1 = distance_to_polylines(target, after)
     assert np.median(d1) < 0.5 * np.median(d0), (np.median(d0), np.median(d1))
+
+
+def test_a_multiview_curve_becomes_a_3d_curve_shown_in_every_view(opened, qtbot):
+    w = opened
+    w.set_tool("curve")
+    for key, y in ((Qt.Key.Key_1, 130.0), (Qt.Key.Key_3, 134.0)):        # front and side, across the head
+        qtbot.keyClick(w.canvas, key)
+        v = w.doc.project.views[w.current_view]
+        xs = np.linspace(v.axis_x - 40, v.axis_x + 40, 12)
+        pts = [w.canvas.to_widget(QPointF(x, y)).toPoint() for x in xs]
+        qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=pts[0])
+        for p in pts[1:]:
+            qtbot.mouseMove(w.canvas, p)
+        qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=pts[-1])
+    qtbot.keyClick(w.canvas, Qt.Key.Key_Return)
+    stroke = w.doc.project.extra["strokes"][-1]
+    assert stroke["kind"] == "curve" and len(stroke["drawings"]) == 2
+    qtbot.waitUntil(lambda: stroke["id"] in getattr(w.result, "curves", {}), timeout=60_000)
+    wait_settled(qtbot, w)
+    w.set_model_angle(60.0)
+    shown = [s for s in w.canvas._strokes if s.reprojected]
+    assert len(shown) == 1 and len(shown[0].points) == 160
+    report = {r["id"]: r for r in w.result.report["strokes"]}[stroke["id"]]
+    assert report["status"] in ("applied", "skipped")

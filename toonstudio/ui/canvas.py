@@ -24,6 +24,7 @@ HEIGHT_COLOR = QColor(170, 60, 200)
 CONTOUR_COLOR = QColor(255, 128, 0, 190)
 STROKE_COLOR = QColor(20, 110, 255)
 SELECTED_COLOR = QColor(0, 200, 230)
+CURVE3D_COLOR = QColor(200, 40, 160)
 HANDLE_TOLERANCE = 7.0      # screen pixels
 
 
@@ -37,6 +38,7 @@ class CanvasStroke:
     selected: bool = False
     enabled: bool = True
     arrow: bool = False      # a point stroke: from -> to
+    reprojected: bool = False  # a multiview curve's 3D curve, projected into this view
 
 
 def _polyline(points, closed: bool = False) -> QPainterPath:
@@ -243,6 +245,10 @@ class Canvas(QWidget):
     def _paint_strokes(self, p: QPainter) -> None:
         p.setBrush(Qt.BrushStyle.NoBrush)
         for s in self._strokes:
+            if s.reprojected:
+                p.setPen(self._pen(CURVE3D_COLOR, 2.0, Qt.PenStyle.DotLine))
+                p.drawPath(_polyline(s.points))
+                continue
             color = SELECTED_COLOR if s.selected else STROKE_COLOR
             style = Qt.PenStyle.SolidLine if s.enabled else Qt.PenStyle.DashLine
             p.setPen(self._pen(color, 3.5 if s.selected else 2.5, style))

@@ -507,6 +507,22 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         for d in self.pending_curve:
             if d["frame_of_view"] == frame and stroke_data.same_angle(d["angle_deg"], angle):
                 out.append(CanvasStroke("pending", "curve", tuple(map(tuple, d["points"])), True))
+        out += self._reprojected_curves(frame, angle)
+        return out
+
+    def _reprojected_curves(self, frame: int, angle: float) -> list[CanvasStroke]:
+        """The 3D curves the pipeline made of multiview curve strokes, seen in this view."""
+        r = self.result
+        curves = getattr(r, "curves", None) if r is not None else None
+        if not curves or frame >= len(r.model.views):
+            return []
+        cam = camera_for(r.model, angle, frame)
+        out = []
+        for sid, curve in curves.items():
+            if sid in self.hidden_strokes or not hasattr(curve, "sample"):
+                continue
+            xy = cam.project(curve.sample(160))
+            out.append(CanvasStroke(f"{sid}:3d", "curve", tuple(map(tuple, xy)), reprojected=True))
         return out
 
     # ---- rebuild ---------------------------------------------------------------------------
