@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from pyrr import matrix44
 
 
 @dataclass(frozen=True)
@@ -72,9 +73,10 @@ class ViewCamera:
         """
         near, far = depth_range
         b, w, h, s = self.basis, self.width, self.height, self.scale
-        m = np.zeros((4, 4))
-        m[0, :3], m[0, 3] = 2 * s / w * b[0], 2 * self.axis_x / w - 1
-        m[1, :3], m[1, 3] = 2 * s / h * b[1], 1 - 2 * self.baseline_y / h
-        m[2, :3], m[2, 3] = 2 / (far - near) * b[2], -(far + near) / (far - near)
-        m[3, 3] = 1.0
-        return m
+        view = np.eye(4)  # eye space: x right, y up, looking down -z (GL's convention)
+        view[0, :3], view[1, :3], view[2, :3] = b[0], b[1], -b[2]
+        # the image's pixel frame as a glOrtho box in eye units (pyrr is row-major: transpose)
+        ortho = matrix44.create_orthogonal_projection(
+            -self.axis_x / s, (w - self.axis_x) / s, (self.baseline_y - h) / s, self.baseline_y / s,
+            near, far, dtype=np.float64).T
+        return ortho @ view
