@@ -126,6 +126,79 @@ class _Part:
         self.vs = np.linspace(v0 + eps, v1 - eps, n)
         self.refresh()
 
+    def _all_brackets(self, ds, flat_tol, uu):
+        """Every sign change of n.d along every section, per view: (view, section, a, b, g(a), g(b))."""
+        nu_s, nv_s = self.N.shape[:2]
+        periodic = self.surface.periodic_u
+        r0 = nu_s if periodic else 1
+        V = len(ds)
+        g = np.moveaxis(self.N @ ds.T, -1, 0)                # (V, Nu, Nv)
+        sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0)).astype(np.int8)
+        sg = np.concatenate([sgn, sgn], 1) if periodic else sgn
+        gg = np.concatenate([g, g], 1) if periodic else g
+        idx = np.where(sg != 0, np.arange(sg.shape[1])[None, :, None], -1)
+        last = np.maximum.accumulate(idx, axis=1)             # last non-zero sample at or before r
+        prev = np.concatenate([np.full((V, 1, nv_s), -1), last[:, :-1]], 1)
+        kk, rr, jj = np.nonzero(sg[:, r0:] != 0)
+        rr = rr + r0
+        pv = prev[kk, rr, jj]
+        ok = pv >= 0
+        kk, rr, jj, pv = kk[ok], rr[ok], jj[ok], pv[ok]
+        cross = sg[kk, pv, jj] != sg[kk, rr, jj]
+        kk, rr, jj, pv = kk[cross], rr[cross], jj[cross], pv[cross]
+        return kk, jj, uu[pv], uu[rr], gg[kk, pv, jj], gg[kk, rr, jj]
+
+    def _extreme_brackets(self, ds, flat_tol, uu_periodic, sections=None):
+        """The brackets of the two roots that can be on the outline, per view and section: the
+        ones next to the section's extreme samples across the view (the section projects onto its
+        row as the interval between them). An edge-on stretch (|n.d| <= flat_tol around the
+        extreme, a hull facet seen along its plane) gives the extreme sample itself."""
+        nu_s = self.N.shape[0]
+        periodic = self.surface.periodic_u
+        V = len(ds)
+        cols = np.arange(self.N.shape[1]) if sections is None else np.asarray(sections, int)
+        S, N = self.S[:, cols], self.N[:, cols]
+        nv_s = cols.size
+        rights = np.column_stack([ds[:, 1], -ds[:, 0], np.zeros(V)])
+        x = np.moveaxis(S @ rights.T, -1, 0)                  # (V, Nu, Ns) across each view
+        g_all = np.moveaxis(N @ ds.T, -1, 0)                   # (V, Nu, Ns)
+        offs = np.arange(-2, 3)
+        kv, jv = np.meshgrid(np.arange(V), np.arange(nv_s), indexing="ij")
+        out = []
+        for pick in (np.argmin, np.argmax):
+            i0 = pick(x, axis=1)                               # (V, Nv)
+            ii = i0[..., None] + offs                           # (V, Nv, 5)
+            if periodic:
+                period = self.surface.domain_u[1] - self.surface.domain_u[0]
+                uw = self.us[ii % nu_s] + period * np.floor_divide(ii, nu_s)
+                ii = ii % nu_s
+            else:
+                ii = np.clip(ii, 0, nu_s - 1)
+                uw = self.us[ii]
+            g = g_all[kv[..., None], ii, jv[..., None]]         # (V, Nv, 5)
+            sg = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0))
+            change = sg[..., :-1] * sg[..., 1:] < 0              # (V, Nv, 4)
+            # the change nearest the extreme sample (offset index 2)
+            rank = np.where(change, np.abs(np.arange(4) - 1.5), np.inf)
+            k = np.argmin(rank, axis=-1)
+            has = np.isfinite(np.min(rank, axis=-1))
+            kk, jj = kv.ravel(), jv.ravel()
+            kflat, hflat = k.ravel(), has.ravel()
+            uw2, g2 = uw.reshape(-1, 5), g.reshape(-1, 5)
+            rows = np.arange(kk.size)
+            a = np.where(hflat, uw2[rows, kflat], uw2[:, 2])
+            b = np.where(hflat, uw2[rows, kflat + 1], uw2[:, 2])
+            ga = np.where(hflat, g2[rows, kflat], 0.0)
+            gb = np.where(hflat, g2[rows, kflat + 1], 0.0)
+            out.append((kk, jj, a, b, ga, gb))
+        kk, jj, a, b, ga, gb = (np.concatenate([o[i] for o in out]) for i in range(6))
+        jj = cols[jj]
+        # the min and max brackets coincide for a degenerate (point-like) section: keep one
+        key = np.round(a, 12) * 7.0 + kk * 1e6 + jj * 1e3
+        _, first = np.unique(key, return_index=True)
+        first = np.sort(first)
+        return kk[first], jj[first], a[first], b[first], ga[first], gb[first]
+
     def overlaps(self, frame: ViewFrame, box) -> bool:
         """Whether the part's projection in `frame` meets the pixel box (c0, r0, c1, r1)."""
         e = frame.direction
@@ -156,8 +229,9 @@ class _Part:
         """
         return self.contours(np.asarray(d, float)[None], flat_tol, extreme_tol)[0]
 
-    def contours(self, ds: np.ndarray, flat_tol: float, extreme_tol: float | None = None):
-        """`contour` for several view directions ds (V, 3) at once (one Newton for all)."""
+    def contours(self, ds: np.ndarray, flat_tol: float, extreme_tol: float | None = None, sections=None):
+        """`contour` for several view directions ds (V, 3) at once (one Newton for all); with
+        `sections` (indices), only on those sections (extreme roots only)."""
         nu_s, nv_s = self.N.shape[:2]
         periodic = self.surface.periodic_u
         us = self.us
@@ -166,72 +240,55 @@ class _Part:
             uu = np.concatenate([us, us + period])
         else:
             uu = us
-        r0 = nu_s if periodic else 1
         V = len(ds)
-        g = np.moveaxis(self.N @ ds.T, -1, 0)                # (V, Nu, Nv)
-        sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0)).astype(np.int8)
-        sg = np.concatenate([sgn, sgn], 1) if periodic else sgn
-        gg = np.concatenate([g, g], 1) if periodic else g
-        idx = np.where(sg != 0, np.arange(sg.shape[1])[None, :, None], -1)
-        last = np.maximum.accumulate(idx, axis=1)             # last non-zero sample at or before r
-        prev = np.concatenate([np.full((V, 1, nv_s), -1), last[:, :-1]], 1)
-        kk, rr, jj = np.nonzero(sg[:, r0:] != 0)
-        rr = rr + r0
-        pv = prev[kk, rr, jj]
-        ok = pv >= 0
-        kk, rr, jj, pv = kk[ok], rr[ok], jj[ok], pv[ok]
-        cross = sg[kk, pv, jj] != sg[kk, rr, jj]
-        kk, rr, jj, pv = kk[cross], rr[cross], jj[cross], pv[cross]
-        if extreme_tol is not None and rr.size:
-            rights = np.column_stack([ds[:, 1], -ds[:, 0], np.zeros(V)])
-            x = np.moveaxis(self.S @ rights.T, -1, 0)         # (V, Nu, Nv) across each view
-            lo, hi = x.min(1), x.max(1)                        # (V, Nv)
-            xa, xb = x[kk, pv % nu_s, jj], x[kk, rr % nu_s, jj]
-            # one bracket a side: the one reaching furthest out, if it is near the extent
-            left, right_ = np.minimum(xa, xb), np.maximum(xa, xb)
-            key = kk * nv_s + jj
-            keep = np.zeros(rr.size, bool)
-            for val, sign, bound in ((left, 1.0, lo), (right_, -1.0, hi)):
-                order = np.lexsort((sign * val, key))
-                first = np.r_[True, key[order][1:] != key[order][:-1]]
-                pick = order[first]
-                keep[pick[sign * (val[pick] - bound[kk[pick], jj[pick]]) <= extreme_tol]] = True
-            kk, rr, jj, pv = kk[keep], rr[keep], jj[keep], pv[keep]
-        found = [(kk, jj, uu[pv], uu[rr], gg[kk, pv, jj], gg[kk, rr, jj])]
+        if extreme_tol is not None:
+            found = [self._extreme_brackets(ds, flat_tol, uu if periodic else None, sections)]
+        else:
+            found = [self._all_brackets(ds, flat_tol, uu)]
         view = np.concatenate([f[0] for f in found])
         e = np.empty(0)
         if view.size == 0:
             return [(e, e, np.empty(0, int), np.zeros((0, 3)), np.zeros((0, 3))) for _ in ds]
         jj, a, b, ga, gb = (np.concatenate([f[i] for f in found]) for i in range(1, 6))
         dk = ds[view]
-        u = a + (b - a) * ga / (ga - gb)                      # regula falsi start
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.where(ga != gb, a + (b - a) * ga / (ga - gb), a)   # regula falsi start
         v = self.vs[jj]
         # Safeguarded Newton on h(u) = (Su x Sv).d from the regula falsi start: a step that would
         # leave the bracket bisects it instead, and the bracket shrinks with every evaluation.
         # The point and normal after the last step follow from its derivatives (second-order
-        # Taylor in u), so the generator costs four evaluations.
+        # Taylor in u); points stop as they converge (most after two steps).
         lo_u, hi_u = np.minimum(a, b), np.maximum(a, b)
         ga_sign = np.where(a <= b, np.sign(ga), np.sign(gb))          # sign of g at lo_u
-        for _ in range(4):
-            der = self.surface.derivatives(u, v, 2)
-            c = np.cross(der["Su"], der["Sv"])
+        xyz = np.zeros((u.size, 3))
+        c = np.zeros((u.size, 3))
+        act = np.arange(u.size)
+        for it in range(4):
+            der = self.surface.derivatives(u[act], v[act], 2)
+            ca = np.cross(der["Su"], der["Sv"])
             dc = np.cross(der["Suu"], der["Sv"]) + np.cross(der["Su"], der["Suv"])
-            f, df = (c * dk).sum(1), (dc * dk).sum(1)
+            dka = dk[act]
+            f, df = (ca * dka).sum(1), (dc * dka).sum(1)
             # h = |Su x Sv| g has g's sign: shrink the bracket to the side with the root
-            at_lo = np.sign(f) == ga_sign
-            lo_u = np.where(at_lo, u, lo_u)
-            hi_u = np.where(at_lo, hi_u, u)
+            at_lo = np.sign(f) == ga_sign[act]
+            lo_u[act] = np.where(at_lo, u[act], lo_u[act])
+            hi_u[act] = np.where(at_lo, hi_u[act], u[act])
             step = np.where(np.abs(df) > 1e-300, -f / np.where(np.abs(df) > 1e-300, df, 1.0), 0.0)
-            inside = (u + step >= lo_u) & (u + step <= hi_u)
-            step = np.where(inside, step, 0.5 * (lo_u + hi_u) - u)
-            u = u + step
-        t = step[:, None]
-        xyz = der["S"] + der["Su"] * t + 0.5 * der["Suu"] * t * t
-        c = c + dc * t
-        if not inside.all():                  # bisected last: evaluate there instead
-            b_ = ~inside
-            d1 = self.surface.derivatives(u[b_], v[b_], 1)
-            xyz[b_], c[b_] = d1["S"], np.cross(d1["Su"], d1["Sv"])
+            newton = (u[act] + step >= lo_u[act]) & (u[act] + step <= hi_u[act])
+            step = np.where(newton, step, 0.5 * (lo_u[act] + hi_u[act]) - u[act])
+            u[act] = u[act] + step
+            # the point and normal after a Newton step follow from these derivatives (Taylor)
+            t = step[:, None]
+            xyz[act] = der["S"] + der["Su"] * t + 0.5 * der["Suu"] * t * t
+            c[act] = ca + dc * t
+            done = newton & (np.abs(f) <= 1e-10 * np.linalg.norm(ca, axis=1))
+            if it == 3 or done.all():
+                left = act[~newton]                   # bisected last: evaluate there
+                if left.size:
+                    d1 = self.surface.derivatives(u[left], v[left], 1)
+                    xyz[left], c[left] = d1["S"], np.cross(d1["Su"], d1["Sv"])
+                break
+            act = act[~done]
         nrm = self.sign * c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-300)
         if periodic:
             u0 = self.surface.domain_u[0]
@@ -304,26 +361,41 @@ class ModelContours:
         a view's box gets no generator points there (it still counts for the silhouette). A
         part's generator in a view is cached while its surface stays the same."""
         st = self.settings
-        keys = [(f.angle_deg, f.axis_x, f.baseline_y, f.scale) for f, _, _ in views]
+        # The generator depends on the view direction only up to its sign: views 180 degrees
+        # apart (a front and a back drawing) share it, so it is found once for both.
+        keys = [round(f.angle_deg % 180.0, 9) % 180.0 for f, _, _ in views]
         tol = 3.0 / min(f.scale for f, _, _ in views)
         per_view = [{k: [] for k in ("part", "u", "v", "section", "xyz", "normal")} for _ in views]
+        view_keys = [None] * len(views)
         for i, p in enumerate(self.parts):
             if parts is not None and i not in parts:
                 continue
             cache = p.__dict__.setdefault("generators", {})
-            todo = []
+            todo = {}
+            rows_of = {}
             for k, (f, _, _) in enumerate(views):
-                if keys[k] in cache:
+                box = None if regions is None else regions[k]
+                if box is not None and not p.overlaps(f, box):
                     continue
-                if regions is not None and regions[k] is not None and not p.overlaps(f, regions[k]):
+                secs = None
+                if box is not None:                    # only the sections the box's rows reach
+                    r = f.baseline_y - f.scale * p.S[..., 2].mean(0)
+                    secs = np.flatnonzero((r >= box[1] - 4.0) & (r <= box[3] + 4.0))
+                    if secs.size == r.size:
+                        secs = None
+                ck = (keys[k], None if secs is None else secs.tobytes())
+                view_keys[k] = ck
+                if ck in cache or ck in todo:
                     continue
-                todo.append(k)
+                todo[ck] = ViewFrame(keys[k], 0.0, 0.0, 1.0).view_dir
+                rows_of[ck] = secs
             if todo:
-                ds = np.array([views[k][0].view_dir for k in todo])
-                for k, res in zip(todo, p.contours(ds, st.flat_tol, tol)):
-                    cache[keys[k]] = res
+                sel = list(rows_of.values())
+                secs = None if any(x is None for x in sel) else np.unique(np.concatenate(sel))
+                for key, res in zip(todo, p.contours(np.array(list(todo.values())), st.flat_tol, tol, secs)):
+                    cache[key] = res
             for k, out in enumerate(per_view):
-                res = cache.get(keys[k])
+                res = cache.get(view_keys[k])
                 if res is None:
                     continue
                 u, v, sec, xyz, nrm = res

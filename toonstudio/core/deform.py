@@ -245,8 +245,19 @@ class SurfaceDeformer:
         warnings: list[str] = []
         winv = 1.0 / counts
         classes = _orthogonal_classes(directions) if energy.kind == "minimal" else None
+        groups = _coordinate_groups(directions) if energy.kind == "minimal" and classes is None else None
         if classes is not None:
             d = self._min_norm_classes(A, winv, directions, rhs, classes, energy.damping)
+        elif groups is not None:
+            # equations on disjoint sets of coordinates (several views' image rights, all in the
+            # horizontal plane, and their rows, all along z) make independent systems
+            d = np.zeros((3, N))
+            for coords, eqs in groups:
+                Ag = A[eqs]
+                J = sp.hstack([Ag.multiply(directions[eqs, c:c + 1]) for c in coords], format="csr")
+                dg = self._min_norm(J, np.tile(winv, len(coords)), rhs[eqs], energy.damping)
+                d[list(coords)] = dg.reshape(len(coords), N)
+            d = d.ravel()
         else:
             # J[e, c*N + k] = A[e, k] * directions[e, c]  (coordinate-major unknowns)
             J = sp.hstack([A.multiply(directions[:, c:c + 1]) for c in range(3)], format="csr")
@@ -385,6 +396,17 @@ def _refined(solve, apply, rhs: np.ndarray) -> np.ndarray:
             break
         mu, err, norm = trial, terr, tnorm
     return mu
+
+
+def _coordinate_groups(directions: np.ndarray):
+    """[(coordinates, equation indices)] when the equations fall into groups acting on disjoint
+    sets of coordinates (e.g. x, y for image columns and z for rows), else None."""
+    supp = np.abs(directions) > 0
+    keys, labels = np.unique(supp, axis=0, return_inverse=True)
+    labels = labels.ravel()
+    if len(keys) < 2 or np.any(keys.sum(0) > 1):
+        return None
+    return [(tuple(np.flatnonzero(k)), np.flatnonzero(labels == i)) for i, k in enumerate(keys)]
 
 
 def _orthogonal_classes(directions: np.ndarray):

@@ -43,6 +43,7 @@ __all__ = ["StrokeError", "Drawing", "ContourStroke", "CurveStroke", "PointStrok
            "pick_surface_point", "KINDS"]
 
 KINDS = ("contour", "curve", "point", "point3d")
+CORRECTION_ROUNDS = 1      # match-and-solve rounds of the model correction (measured in docs/accuracy.md)
 
 
 class StrokeError(ProjectError):
@@ -612,7 +613,7 @@ def correct_model(model: Model, silhouettes: Sequence[np.ndarray], settings: Ref
     t0 = time.perf_counter()
     st = settings or RefineSettings()
     targets = view_outline_targets(model, silhouettes)
-    cs = replace(st.contour_settings(), capture_px=16.0, max_iterations=min(st.max_iterations, 2))
+    cs = replace(st.contour_settings(), capture_px=16.0, max_iterations=min(st.max_iterations, CORRECTION_ROUNDS))
     model2, outcomes = deform_to_contours(model, targets, cs, cancelled=cancelled)
     per_view: dict[str, list] = {}
     for t, o in zip(targets, outcomes):
