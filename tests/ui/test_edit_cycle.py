@@ -114,3 +114,44 @@ def test_save_as_copies_the_drawings_so_the_project_is_portable(opened, qtbot, t
     assert w.doc.path == target.resolve() and not w.doc.dirty
     assert "bear.json" in w.windowTitle()
     assert not w.rebuilding, "the same drawings, copied: no rebuild needed"
+
+
+def test_rebuilds_run_off_the_ui_thread_report_progress_and_drop_stale_results(make_window, shared_sample,
+                                                                               qtbot, monkeypatch):
+    import threading
+
+    seen_threads, shown = [], []
+    real_run = pipeline.run
+
+    def spy(request, progress=None, cancelled=None):
+        seen_threads.append(threading.get_ident())
+        return real_run(request, progress, cancelled)
+
+    monkeypatch.setattr(pipeline, "run", spy)
+    w = make_window()
+    w.resultShown.connect(lambda r: shown.append(r))
+    assert w.open_project(shared_sample)
+    wait_settled(qtbot, w)
+    shown.clear()
+    x = w.doc.project.views[2].axis_x
+    stages = []
+    w.worker.progressed.connect(lambda gen, stage, f: stages.append(stage))
+    for k in range(1, 5):                        # edits that each start a job, then supersede it
+        w._edit_view(2, "axis_x", x + 0.75 * k)
+        qtbot.wait(170)
+        assert w.progress.isVisible() and w.stage_label.text().startswith(("Rebuilding", "Edit queued"))
+    wait_settled(qtbot, w)
+    assert threading.get_ident() not in seen_threads, "the pipeline never runs in the UI thread"
+    assert [r.model.views[2].frame.axis_x for r in shown] == [x + 3.0], "only the newest result is shown"
+    assert {"silhouettes", "visual hull", "sections", "parts"} <= set(stages)
+    assert not w.progress.isVisible()
+
+
+def test_the_orbit_preview_turns_when_dragged(opened, qtbot):
+    w = opened
+    o = w.orbit
+    before = o.image
+    yaw = o.yaw
+    drag(qtbot, o, QPoint(60, 60), QPoint(120, 70))
+    assert abs(((o.yaw - yaw + 180) % 360) - 180 + 36) < 1e-6      # 0.6 degree per pixel
+    qtbot.waitUntil(lambda: o.image is not before and not o.image.isNull(), timeout=30_000)

@@ -59,6 +59,12 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
     after = [np.asarray(c) for c in w.canvas.contours]
     d1 = distance_to_polylines(target, after)
     assert np.median(d1) < 0.5 * np.median(d0), (np.median(d0), np.median(d1))
+    residual = w.strokes_panel.tree.topLevelItem(0).text(4)
+    reported = {r["id"]: r for r in w.result.report["strokes"]}["s1"]["residual_px"]
+    assert residual == f"{reported:.2f} px", "the stroke list shows the pipeline's residual"
+    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)   # and the stroke can be undone
+    wait_settled(qtbot, w)
+    assert w.result.model is before_model and w.strokes_panel.tree.topLevelItemCount() == 0
 
 
 def test_a_multiview_curve_becomes_a_3d_curve_shown_in_every_view(opened, qtbot):
