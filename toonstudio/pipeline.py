@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -99,6 +101,30 @@ def opposite_view_notes(frames: list[ViewFrame]) -> list[str]:
     return notes
 
 
+_BASE_CACHE: OrderedDict = OrderedDict()
+_BASE_LOCK = threading.Lock()
+
+
+def _base_parts(silhouettes, frames, hashes, settings, stage):
+    """build_parts, remembered for the last 4 inputs (frames, drawings, settings): an edit that only
+    changes the strokes, as the GUI's stroke tools make, reuses the hull, sections and parts.
+    Parts are values (apply_strokes returns new ones; nothing may modify a cached part)."""
+    key = (tuple(frames), tuple(hashes), tuple(m.shape for m in silhouettes), settings)
+    with _BASE_LOCK:
+        hit = _BASE_CACHE.get(key)
+        if hit is not None:
+            _BASE_CACHE.move_to_end(key)
+    if hit is not None:
+        stage("parts", 1.0)
+        return list(hit), {"base_cached": 0.0}
+    parts, timings = build_parts(silhouettes, frames, settings, stage)
+    with _BASE_LOCK:
+        _BASE_CACHE[key] = tuple(parts)
+        while len(_BASE_CACHE) > 4:
+            _BASE_CACHE.popitem(last=False)
+    return parts, timings
+
+
 def run(request: RebuildRequest, progress: Progress | None = None,
         cancelled: Callable[[], bool] | None = None) -> Reconstruction:
     """Reconstruct the project's character. Raises ViewError, HullError or Cancelled."""
@@ -124,7 +150,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     timings["silhouettes"] = time.perf_counter() - t0
 
     frames = frames_of(project)
-    parts, part_timings = build_parts(silhouettes, frames, settings, stage)
+    parts, part_timings = _base_parts(silhouettes, frames, hashes, settings, stage)
     timings.update(part_timings)
 
     stage("report", 0.0)

@@ -89,3 +89,19 @@ def test_a_multiview_curve_becomes_a_3d_curve_shown_in_every_view(opened, qtbot)
     assert len(shown) == 1 and len(shown[0].points) == 160
     report = {r["id"]: r for r in w.result.report["strokes"]}[stroke["id"]]
     assert report["status"] in ("applied", "skipped")
+
+
+def test_a_stroke_only_edit_reuses_the_base_reconstruction(shared_sample):
+    from toonstudio.io.project import load_project
+    from toonstudio.ui.strokes import with_strokes
+
+    p = load_project(shared_sample)
+    base = pipeline.run(pipeline.RebuildRequest(p, p.settings))
+    stroke = {"id": "s1", "kind": "point", "angle_deg": 0.0, "frame_of_view": 0, "from": [256, 200],
+              "to": [258, 200], "enabled": True}
+    refined = pipeline.run(pipeline.RebuildRequest(with_strokes(p, [stroke]), p.settings))
+    assert "hull" not in refined.report["timings_s"] and "base_cached" in refined.report["timings_s"]
+    untouched = [a for a, b in zip(base.model.parts, refined.model.parts) if a.surface is b.surface]
+    assert len(untouched) >= len(base.model.parts) - 2, "the parts a stroke does not touch are the same objects"
+    moved = p.with_view(1, axis_x=p.views[1].axis_x + 1)
+    assert "hull" in pipeline.run(pipeline.RebuildRequest(moved, moved.settings)).report["timings_s"]
