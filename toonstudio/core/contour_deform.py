@@ -112,6 +112,7 @@ class _Part:
 
     def set_surface(self, surface, settings: ContourSettings):
         self.surface = surface
+        self.sign = None
         self.deformer = SurfaceDeformer(surface)
         nu, nv = surface.shape
         (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
@@ -207,18 +208,28 @@ class _Part:
         return not (cols.max() < box[0] or cols.min() > box[2] or rows.max() < box[1] or rows.min() > box[3])
 
     def refresh(self, surface=None):
+        """Re-sample the section grid: points now, unit normals when first needed."""
         if surface is not None:
             self.surface = surface
             self.deformer = SurfaceDeformer(surface)
         self.generators = {}                       # per view: the contour generator, while unchanged
-        d = self.surface.derivatives_grid(self.us, self.vs, 1)
-        self.S = d["S"]
-        c = np.cross(d["Su"], d["Sv"])
-        length = np.linalg.norm(c, axis=-1, keepdims=True)
-        self.N = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
-        # +1 when Su x Sv points out of the closed part (divergence theorem on the grid)
-        centre = self.S.reshape(-1, 3).mean(0)
-        self.sign = 1.0 if np.einsum("ijk,ijk->", self.S - centre, c) >= 0 else -1.0
+        self.S = self.surface.evaluate_grid(self.us, self.vs)
+        self._N = None
+
+    @property
+    def N(self) -> np.ndarray:
+        """Unit normals Su x Sv / |Su x Sv| on the grid (Nu, Nv, 3), zero where degenerate."""
+        if self._N is None:
+            d = self.surface.derivatives_grid(self.us, self.vs, 1)
+            c = np.cross(d["Su"], d["Sv"])
+            length = np.linalg.norm(c, axis=-1, keepdims=True)
+            self._N = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
+            if getattr(self, "sign", None) is None:
+                # +1 when Su x Sv points out of the closed part (divergence theorem on the grid);
+                # edits do not turn a part inside out, so it is found once
+                centre = self.S.reshape(-1, 3).mean(0)
+                self.sign = 1.0 if np.einsum("ijk,ijk->", self.S - centre, c) >= 0 else -1.0
+        return self._N
 
     def contour(self, d: np.ndarray, flat_tol: float, extreme_tol: float | None = None):
         """Roots of n.d along every section, Newton-refined: (u, v, section, xyz, unit normal).
@@ -528,15 +539,8 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
     # Along a steep stroke the target is the stroke's crossing with the point's own image row, so
     # that sections stay horizontal; along a flat one (tops and bottoms) it is the nearest point.
     steep = np.abs(m.tangent[:, 1]) >= st.steep
-    s, col, crossed = row_crossing(target.curve.curve, m.s, proj[near, 1], target.curve.closed)
-    # the crossing must be the one next to the nearest point: for a stroke at least
-    # asin(steep) off the horizontal it lies within distance / steep of the point
-    ds = np.abs(s - m.s)
-    if target.curve.closed:
-        ds = np.minimum(ds, 1.0 - ds)
-    reach = 1.5 * m.distance / np.maximum(np.abs(m.tangent[:, 1]), st.steep) + 1.0
-    row_mode = (steep & crossed & (np.abs(col - proj[near, 0]) <= np.minimum(capture, reach))
-                & (ds * target.curve.length <= reach) & (np.abs(n_out[:, 0]) >= 0.3))
+    col = np.full(near.size, np.nan)
+    found = np.zeros(near.size, bool)
     if target.curve.closed:
         # A closed stroke has an inside, so the crossing to use is known: along the row, the first
         # one inwards from a point outside it, outwards from a point inside. Where the outline
@@ -544,10 +548,23 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
         # still has its crossing.
         inside = target.inside(proj[near])
         side = np.sign(n_out[:, 0]) * np.where(inside, 1.0, -1.0)
-        c2, s2 = target.curve.row_crossing_towards(proj[near], side, capture)
+        c2, _ = target.curve.row_crossing_towards(proj[near], side, capture)
         found = np.isfinite(c2) & (np.abs(n_out[:, 0]) >= 0.3)
         col = np.where(found, c2, col)
-        row_mode = row_mode & ~found | found
+    row_mode = found.copy()
+    rest = np.flatnonzero(~found & steep)
+    if rest.size:
+        # the crossing next to the nearest point: for a stroke at least asin(steep) off the
+        # horizontal it lies within distance / steep of the point
+        s, c, crossed = row_crossing(target.curve.curve, m.s[rest], proj[near[rest], 1], target.curve.closed)
+        ds = np.abs(s - m.s[rest])
+        if target.curve.closed:
+            ds = np.minimum(ds, 1.0 - ds)
+        reach = 1.5 * m.distance[rest] / np.maximum(np.abs(m.tangent[rest, 1]), st.steep) + 1.0
+        good = (crossed & (np.abs(c - proj[near[rest], 0]) <= np.minimum(capture, reach))
+                & (ds * target.curve.length <= reach) & (np.abs(n_out[rest, 0]) >= 0.3))
+        col[rest[good]] = c[good]
+        row_mode[rest[good]] = True
     delta = np.where(row_mode[:, None], np.column_stack([col - proj[near, 0], np.zeros(near.size)]),
                      m.foot - proj[near])
     # a nearest-point match must pull along the outline's normal, not along it

@@ -122,23 +122,31 @@ class StrokeCurve:
         direction = np.asarray(direction, float)
         col = np.full(len(p), np.nan)
         par = np.full(len(p), np.nan)
-        if self._rows is None:
-            r = np.floor(self.samples[:, 1]).astype(int)
-            order = np.argsort(r, kind="stable")
-            self._rows = (r[order], order)
-        rows, order = self._rows
-        lo = np.searchsorted(rows, np.floor(p[:, 1] - 0.75).astype(int), side="left")
-        hi = np.searchsorted(rows, np.floor(p[:, 1] + 0.75).astype(int), side="right")
+        if self._rows is None:                 # samples sorted by half-pixel row, then column
+            b = np.round(2.0 * self.samples[:, 1]).astype(np.int64)
+            key = b * 1e6 + self.samples[:, 0]
+            order = np.argsort(key, kind="stable")
+            self._rows = (key[order], order)
+        keys, order = self._rows
         seeds = np.full(len(p), -1)
-        for k in np.flatnonzero(hi > lo):
-            cand = order[lo[k]:hi[k]]
-            gap = direction[k] * (self.samples[cand, 0] - p[k, 0])
-            good = (gap >= -0.5) & (gap <= limit + 1.0) & (np.abs(self.samples[cand, 1] - p[k, 1]) <= 0.75)
-            if good.any():
-                seeds[k] = cand[good][np.argmin(gap[good])]
+        best = np.full(len(p), np.inf)
+        b0 = np.round(2.0 * p[:, 1]).astype(np.int64)
+        for db in (-1, 0, 1):                  # the half-pixel rows within 0.75 px
+            base = (b0 + db) * 1e6
+            fwd = np.searchsorted(keys, base + p[:, 0] - 0.5, side="left")
+            bwd = np.searchsorted(keys, base + p[:, 0] + 0.5, side="right") - 1
+            idx = np.where(direction > 0, fwd, bwd)
+            ok = (idx >= 0) & (idx < len(keys))
+            idx = np.clip(idx, 0, len(keys) - 1)
+            ok &= (keys[idx] >= base) & (keys[idx] < base + 1e6 - 1)
+            cand = order[idx]
+            gap = direction * (self.samples[cand, 0] - p[:, 0])
+            ok &= (gap >= -0.5) & (gap <= limit + 1.0) & (np.abs(self.samples[cand, 1] - p[:, 1]) <= 0.75)
+            better = ok & (gap < best)
+            seeds[better], best[better] = cand[better], gap[better]
         use = np.flatnonzero(seeds >= 0)
         if use.size:
-            s, c, ok = row_crossing(self.curve, self._grid[seeds[use]], p[use, 1], self.closed)
+            s, c, ok = row_crossing(self.curve, self._grid[seeds[use]], p[use, 1], self.closed, 3)
             gap = direction[use] * (c - p[use, 0])
             ok &= (gap >= -0.5) & (gap <= limit)
             col[use[ok]], par[use[ok]] = c[ok], s[ok]
