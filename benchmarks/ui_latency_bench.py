@@ -162,12 +162,13 @@ def bench_strokes(w, n: int) -> list[dict]:
         ok = wait_for(lambda: bool(shown) and settled(w) and bool(w.canvas.contours), 60)
         gaps = probe.stop()
         pipeline_ms = 1000 * (w.last_rebuild_seconds or float("nan"))
+        stages = dict(w.result.report.get("timings_s", {})) if w.result is not None else {}
         render_ms = 1000 * w.renderer.last_seconds.get("canvas", float("nan"))
         w.canvasRendered.disconnect()
         QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)   # one stroke at a time
         wait_for(lambda: settled(w) and bool(w.canvas.contours))
         out.append({"stroke_to_view_ms": 1000 * (shown[0] - t_release) if ok and shown else float("nan"),
-                    "pipeline_ms": pipeline_ms, "render_ms": render_ms,
+                    "pipeline_ms": pipeline_ms, "render_ms": render_ms, "stages_s": stages,
                     "worst_gap_ms": 1000 * max(gaps), "points": len(points), "error": w.error})
     return out
 
@@ -227,6 +228,8 @@ def main() -> None:
     print("contour strokes: release -> updated view (ms):", " ".join(f"{x:.0f}" for x in lat))
     print("  of which pipeline (ms):", " ".join(f"{r['pipeline_ms']:.0f}" for r in strokes),
           "; canvas render (ms):", " ".join(f"{r['render_ms']:.0f}" for r in strokes))
+    print("  pipeline stages (ms): strokes", " ".join(f"{1000 * r['stages_s'].get('strokes', 0):.0f}" for r in strokes),
+          "; report", " ".join(f"{1000 * r['stages_s'].get('report', 0):.0f}" for r in strokes))
     print(f"  median {med:.0f} ms (target <= 300); worst UI gap during strokes "
           f"{max(r['worst_gap_ms'] for r in strokes):.0f} ms; errors: {[r['error'] for r in strokes if r['error']]}")
     if a.json:

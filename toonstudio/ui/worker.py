@@ -17,7 +17,7 @@ from toonstudio import pipeline
 
 
 #: how much nicer than the UI thread background work runs (Linux: per thread; elsewhere ignored)
-BACKGROUND_NICE = 8
+BACKGROUND_NICE = int(os.environ.get("TOONSTUDIO_WORKER_NICE", 8))
 
 
 def lower_priority(nice: int = BACKGROUND_NICE) -> None:
