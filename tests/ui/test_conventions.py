@@ -78,3 +78,11 @@ def test_high_dpi_screenshot(tmp_path):
                         "--size", "800x560"], env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert cv2.imread(str(out)).shape[:2] == (1120, 1600)
+
+
+def test_panels_can_be_hidden_for_small_screens(window, qtbot):
+    window.resize(640, 420)
+    widths = window.canvas.width()
+    for dock in window.docks:
+        dock.toggleViewAction().trigger()
+    qtbot.waitUntil(lambda: window.canvas.width() > widths + 200, timeout=2000)

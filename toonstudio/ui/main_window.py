@@ -139,6 +139,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         lay.addWidget(self.canvas, 1)
         self.setCentralWidget(central)
 
+        self.docks: list[QDockWidget] = []
         self.calibration = CalibrationPanel()
         self.orbit = OrbitPreview()
         self.strokes_panel = StrokesPanel()
@@ -150,8 +151,10 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
             dock.setObjectName(name)
             dock.setWidget(widget)
             dock.setFeatures(QDockWidget.DockWidgetFeature.DockWidgetMovable |
-                             QDockWidget.DockWidgetFeature.DockWidgetFloatable)
+                             QDockWidget.DockWidgetFeature.DockWidgetFloatable |
+                             QDockWidget.DockWidgetFeature.DockWidgetClosable)
             self.addDockWidget(area, dock)
+            self.docks.append(dock)
 
         self.stage_label = QLabel("")
         self.progress = QProgressBar()
@@ -239,6 +242,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         for a in (self.act_fit, self.act_zoom_in, self.act_zoom_out, None, self.act_model,
                   self.act_prev, self.act_next, self.act_prev_view, self.act_next_view):
             v.addSeparator() if a is None else v.addAction(a)
+        panels = v.addMenu("&Panels")
+        for dock in self.docks:               # small screens: hide what is not needed
+            panels.addAction(dock.toggleViewAction())
         self.views_menu = v.addMenu("Input &Views")
         self.view_actions = []
         for i in range(8):
