@@ -87,6 +87,8 @@ def main(argv=None):
     dz = 1.0 / f0.scale
     step_hull, med, lo = time_ms(lambda: compute_hull(sils, frames, heights=4 * dz), args.repeats)
     print(f"{'hull (every 4th row)':28s} {med:8.1f} {lo:8.1f}   {len(step_hull.heights)} slices")
+    _, med, lo = time_ms(lambda: compute_hull(sils, frames, heights=hull.heights, subpixel_sigma=3.0), args.repeats)
+    print(f"{'hull, sub-pixel runs (sigma 3)':28s} {med:8.1f} {lo:8.1f}   the pipeline's default")
 
     if not args.no_check and (BENCH / "toonbench.py").exists() and (case / "case.json").exists():
         spec = importlib.util.spec_from_file_location("toonbench", BENCH / "toonbench.py")
