@@ -156,6 +156,19 @@ def speed() -> dict:
     return out
 
 
+def correct_note(rows) -> str:
+    """Why `--correct` is (not) the default, from the measured rows."""
+    gain = [r["correct_train"] - r["base_train"] for r in rows]
+    held = [r["correct_heldout"] - r["base_heldout"] for r in rows]
+    return (f"`--correct` (the paper's model correction, Fig. 11) changes the input-angle IoU by "
+            f"{min(gain):+.4f} to {max(gain):+.4f} and the held-out mean by {min(held):+.4f} to {max(held):+.4f}, "
+            f"from input-angle IoUs of {min(r['base_train'] for r in rows):.4f} and up without it, for "
+            f"{min(r['correct_s'] for r in rows):.1f} to {max(r['correct_s'] for r in rows):.1f} s more per rebuild. "
+            "The lofted sections already project onto the drawings to well under a pixel, so the correction "
+            "has little left to do: it stays off by default (`settings.correct` or `--correct` turn it on, "
+            "e.g. for drawings whose silhouettes the hull cannot reach).\n")
+
+
 def write_section(doc: Path, title: str, body: str) -> None:
     """Replace this script's own section of `doc` (between its markers), or append it."""
     text = doc.read_text() if doc.is_file() else ""
@@ -202,7 +215,7 @@ def main() -> None:
                 "the correct outline in a reprojected view; then with `--correct`. Masks by `toonstudio render`,\n"
                 "scores by `toonbench score`. Targets: the stroke's angle rises to >= 0.98; no other held-out\n"
                 "angle loses more than 0.005; with `--correct` the input angles reach >= 0.995.\n\n"
-                f"{when}\n\n" + table)
+                f"{when}\n\n" + table + "\n" + correct_note(rows))
             write_section(REPO / "docs" / "accuracy.md", "Refinement strokes (paper §3)", body)
         perf = (
             "Made by `python benchmarks/deform_bench.py` (median of repeated runs).\n\n"

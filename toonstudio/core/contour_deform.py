@@ -62,6 +62,7 @@ class ContourSettings:
     energy: Energy = field(default_factory=lambda: Energy(damping=0.1))
     steep: float = 0.35
     companions: int = 24
+    companion_weight: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -550,6 +551,11 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
         side = np.sign(n_out[:, 0]) * np.where(inside, 1.0, -1.0)
         c2, _ = target.curve.row_crossing_towards(proj[near], side, capture)
         found = np.isfinite(c2) & (np.abs(n_out[:, 0]) >= 0.3)
+        # Pulling in (the model sticks out) may go as far as the capture radius: that cuts a hull
+        # corner. Pushing out is only trusted as far as the outline is from the point, with
+        # slope: a crossing much further away belongs to another limb.
+        out_reach = 1.5 * m.distance / np.maximum(np.abs(m.tangent[:, 1]), st.steep) + 1.0
+        found &= ~inside | (np.abs(c2 - proj[near, 0]) <= out_reach)
         col = np.where(found, c2, col)
     row_mode = found.copy()
     rest = np.flatnonzero(~found & steep)
@@ -680,7 +686,8 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, 
         for uu, vv, dd, rr, c_col, c_row in items:
             k = uu.size
             u.append(uu), v.append(vv)
-            point.append(base + np.arange(k)), dirs.append(np.repeat(c_col[None], k, 0)), rhs.append(dd[:, 0])
+            cw = np.where(rr == 1, st.companion_weight, 1.0)             # companions weigh less
+            point.append(base + np.arange(k)), dirs.append(cw[:, None] * c_col[None]), rhs.append(cw * dd[:, 0])
             two = np.flatnonzero(rr == 2)
             point.append(base + two), dirs.append(np.repeat(c_row[None], two.size, 0)), rhs.append(dd[two, 1])
             base += k
