@@ -1,28 +1,45 @@
 """Direct deformation from 2D: apparent-contour strokes (paper §3.3, Figs. 11 and 12).
 
 An artist draws where the outline should be, in any view. At the stroke's angle the contour
-generator of every part (the points where the unit normal is perpendicular to the view direction,
-found section by section: sign changes of n.d along u refined by Newton) is projected into the
-view. The generator points that lie on the model's silhouette outline (not hidden inside the
-silhouette of another part) and within the capture radius of the stroke are matched to the
-stroke by Newton on the stroke's tangent (eqs. 15 to 17). Each match gives two linear equations,
-the column and the row of the point's projection, and the minimal-displacement solve of §3.1
-moves the control nets so that the projections hit their targets. The contour generator then
-sits elsewhere on the moved surface, so matching and solving alternate until the residual stops
-falling. A stroke outside the silhouette pulls the nearest outline out to it; as the outline
-comes nearer, more of it is captured, which is how a single front view can add an ear.
+generator of every part near the stroke (the points where the unit normal is perpendicular to the
+view direction, found section by section: sign changes of n.d along u, refined by safeguarded
+Newton) is projected into the view. A section projects onto its image row as an interval, so only
+its two extreme roots can be on the outline; those that lie on the model's silhouette outline (not
+hidden inside another part's silhouette) and within the capture radius of the stroke are matched
+to it:
+
+- Along a steep stroke the target is the stroke's crossing with the point's own image row (Newton
+  on the stroke's row, started from the nearest point found by Newton on the stroke's tangent,
+  eqs. 15 to 17), so that sections stay horizontal. For a closed stroke, which has an inside,
+  it is the row's first crossing inwards from a point outside (that cuts hull corners, and copes
+  with shoulders and necks where the nearest point is on another branch of the outline) or
+  outwards from a point inside (only as far as the outline is from the point).
+- Along a flat stroke (tops and bottoms) the target is the nearest stroke point.
+
+Each match gives two linear equations, the column and the row of the point's projection, and the
+minimal-displacement solve of §3.1 moves the control nets so that the projections hit their
+targets (damped, so that neighbouring points with slightly inconsistent targets cannot make the net
+ring). Pulling an outline in, the section samples next to the matched point that would still stick
+out beyond the target ("companions") get the same column target, or the dent's sides would become
+the next outline. The contour generator then sits elsewhere on the moved surface, so matching and
+solving alternate until the residual stops falling; the best round is kept. A stroke outside the
+silhouette pulls the nearest outline out to it; as the outline comes nearer, more of it is
+captured, which is how a single front view can add an ear.
 
 Several strokes, at several angles, can be solved together (`deform_to_contours` with a list):
 that is the model correction of Fig. 11, where every input view's silhouette outline is a stroke.
+Views 180 degrees apart share their contour generator, which is found once.
 
 The silhouette used for visibility is made from the same section samples: per section, the
 extent of its projection, interpolated between sections for every image row; a generator point
 is on the outline when it is within `visible_px` of the outside.
+
+The generator here is core.contours' contract (sign changes of n.d on sections, Newton), computed
+for all views of a round at once from one cached section grid per part; tests check it against
+core.contours.contour_points.
 """
 from __future__ import annotations
 
-import os
-import time
 from dataclasses import dataclass, field
 
 import cv2
@@ -50,6 +67,11 @@ class ContourSettings:
     flat_tol: |n.d| below this is "edge-on" (hull facets seen exactly along their plane).
     max_slope: generator points whose |n_z| exceeds this (surface nearly horizontal, where the
       generator along sections is ill-defined) are not used.
+    visible_px: a generator point within this of the silhouette's outside is on the outline.
+    steep: a stroke whose tangent is at least this far off the horizontal (sine) is matched
+      along image rows.
+    companions: how many section samples on either side of a matched point may be pulled in
+      with it; companion_weight: their equations' weight.
     """
 
     capture_px: float = 32.0
@@ -252,7 +274,6 @@ class _Part:
             uu = np.concatenate([us, us + period])
         else:
             uu = us
-        V = len(ds)
         if extreme_tol is not None:
             found = [self._extreme_brackets(ds, flat_tol, uu if periodic else None, sections)]
         else:

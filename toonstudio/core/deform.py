@@ -31,7 +31,6 @@ rows, the surface's shape); basis rows come from the kernel's span and basis rou
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from math import comb
 
 import numpy as np
 import scipy.linalg as sla
@@ -57,24 +56,18 @@ class Energy:
     "thin_plate" (plus `alpha` times that energy of the displacement, Hu et al. 2001).
     ring: for the smooth kinds, how many control points beyond the touched ones may move.
     damping: Tikhonov weight, relative to the mean diagonal of the constraint system.
-    spread: for "minimal", 0 is the paper's minimal displacement; s > 0 minimises the norm of a
-      field whose binomial blur of half-width s control points (in u and v) is the displacement,
-      so an edit moves about 2s more control points each way, smoothly, instead of a dent of the
-      basis functions' width. The solve costs the same; contour strokes use it.
     """
 
     kind: str = "minimal"
     alpha: float = 10.0
     ring: int = 6
     damping: float = 1e-9
-    spread: int = 0
-    spread_v: int | None = None
 
     def __post_init__(self):
         if self.kind not in ENERGIES:
             raise ValueError(f"energy: expected one of {', '.join(ENERGIES)}, got {self.kind!r}")
-        if not (self.alpha >= 0 and self.ring >= 0 and self.damping > 0 and self.spread >= 0):
-            raise ValueError("energy: alpha, ring and spread must be >= 0, damping > 0")
+        if not (self.alpha >= 0 and self.ring >= 0 and self.damping > 0):
+            raise ValueError("energy: alpha and ring must be >= 0, damping > 0")
 
 
 MINIMAL = Energy()
@@ -154,39 +147,6 @@ class SurfaceDeformer:
             keys[nodes % nv == j] = nu * nv + j
         return keys
 
-    def _blur(self, s: int, s_v: int) -> sp.csr_matrix:
-        """K (nu*nv, nu*nv): binomial blur of half-width s in u (wrapping if periodic) and in v,
-        rows summing to 1; pole rows only blur around themselves and feed no other row."""
-        cache = self.__dict__.setdefault("_blurs", {})
-        if (s, s_v) in cache:
-            return cache[(s, s_v)]
-        nu, nv = self.shape
-        def band(n, periodic, s, fixed=()):
-            w = np.array([float(comb(2 * s, s + k)) for k in range(-s, s + 1)])
-            rows, cols, vals = [], [], []
-            for k, wk in zip(range(-s, s + 1), w):
-                r = np.arange(n)
-                c = r + k
-                if periodic:
-                    c %= n
-                    ok = np.ones(n, bool)
-                else:
-                    ok = (c >= 0) & (c < n)
-                rows.append(r[ok]), cols.append(c[ok]), vals.append(np.full(ok.sum(), wk))
-            M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                              shape=(n, n)).tolil()
-            for j in fixed:
-                M[j, :] = 0
-                M[:, j] = 0
-                M[j, j] = 1.0
-            M = M.tocsr()
-            return sp.diags(1.0 / np.asarray(M.sum(1)).ravel()) @ M
-
-        Ku = band(nu, self.surface.periodic_u, s)
-        Kv = band(nv, self.surface.periodic_v, s_v, self.pole_rows)
-        cache[(s, s_v)] = sp.kron(Ku, Kv, format="csr")
-        return cache[(s, s_v)]
-
     def _region(self, nodes: np.ndarray, ring: int) -> np.ndarray:
         """Flat control indices of `nodes` grown by `ring` in u (wrapping if periodic) and v."""
         nu, nv = self.shape
@@ -225,15 +185,7 @@ class SurfaceDeformer:
             raise ValueError("constraints must be finite")
         idx, vals = self.rows(u, v)
         idx, vals = idx[point_of_eq], vals[point_of_eq]                 # (E, K)
-        sv = energy.spread if energy.spread_v is None else energy.spread_v
-        blur = self._blur(energy.spread, sv) if energy.kind == "minimal" and (energy.spread > 0 or sv > 0) else None
-        if blur is not None:                                             # rows of A_nodes @ K
-            An = sp.csr_matrix((vals.ravel(), (np.repeat(np.arange(E), idx.shape[1]), idx.ravel())),
-                               shape=(E, nu * nv)) @ blur
-            An = An.tocoo()
-            erow, enode, evals = An.row, An.col, An.data
-        else:
-            erow, enode, evals = np.repeat(np.arange(E), idx.shape[1]), idx.ravel(), vals.ravel()
+        erow, enode, evals = np.repeat(np.arange(E), idx.shape[1]), idx.ravel(), vals.ravel()
         touched = np.unique(enode)
         nodes = touched if energy.kind == "minimal" else self._region(touched, energy.ring)
         keys, counts = self._unknowns(nodes)
@@ -272,8 +224,6 @@ class SurfaceDeformer:
         disp = full[:nu * nv].reshape(nu, nv, 3)
         for j in self.pole_rows:
             disp[:, j] = full[nu * nv + j]
-        if blur is not None:
-            disp = (blur @ disp.reshape(-1, 3)).reshape(nu, nv, 3)
         if not np.all(np.isfinite(disp)):                                # never hand out NaN
             warnings.append("the constraint system was degenerate; nothing was moved")
             return Solution(zero, -rhs, 0, warnings)

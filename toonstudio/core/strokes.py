@@ -30,7 +30,7 @@ import numpy as np
 from toonstudio.core.contour_deform import (ContourSettings, ContourTarget, ModelContours,
                                             deform_to_contours)
 from toonstudio.core.curve3d import Curve3D, CurveDrawing, curve_from_drawings
-from toonstudio.core.deform import Energy, SurfaceDeformer, closest_points, move_points
+from toonstudio.core.deform import Energy, closest_points, move_points
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
 from toonstudio.core.stroke_curve import StrokeCurve
@@ -302,9 +302,10 @@ class RefineSettings:
     energy: "minimal" (paper §3.1), "membrane" or "thin_plate" (smoother edits) for point and
       curve strokes.
     capture_px: contour strokes match outline points up to this far (a stroke may set its own).
-    hold_views: while a contour stroke is solved, the other input views' outlines near it are
-      held where they are (solved together, at lower weight), so an edit in one view does not
-      spoil the drawings.
+    hold_views: while a contour stroke is solved, also match the other input views' silhouette
+      outlines on the parts it moves (at half weight), to keep those views on their drawings.
+      Off: on the benchmark it slowed the stroke's convergence (held-out outline stroke on spot:
+      0.974 instead of 0.981) and did not protect the input views (0.992 instead of 0.994).
     """
 
     correct: bool = False
