@@ -135,7 +135,7 @@ class _Part:
 
     def set_surface(self, surface, settings: ContourSettings):
         self.surface = surface
-        self.sign = None
+        self._sign = None
         self.deformer = SurfaceDeformer(surface)
         nu, nv = surface.shape
         (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
@@ -177,11 +177,11 @@ class _Part:
         ones next to the section's extreme samples across the view (the section projects onto its
         row as the interval between them). An edge-on stretch (|n.d| <= flat_tol around the
         extreme, a hull facet seen along its plane) gives the extreme sample itself."""
-        nu_s = self.N.shape[0]
+        nu_s = self.S.shape[0]
         periodic = self.surface.periodic_u
         V = len(ds)
-        cols = np.arange(self.N.shape[1]) if sections is None else np.asarray(sections, int)
-        S, N = self.S[:, cols], self.N[:, cols]
+        cols = np.arange(self.S.shape[1]) if sections is None else np.asarray(sections, int)
+        S, N = self.S[:, cols], self.normals(None if sections is None else cols)
         nv_s = cols.size
         rights = np.column_stack([ds[:, 1], -ds[:, 0], np.zeros(V)])
         x = np.moveaxis(S @ rights.T, -1, 0)                  # (V, Nu, Ns) across each view
@@ -238,21 +238,45 @@ class _Part:
         self.generators = {}                       # per view: the contour generator, while unchanged
         self.S = self.surface.evaluate_grid(self.us, self.vs)
         self._N = None
+        self._normals = {}
+
+    @property
+    def sign(self) -> float:
+        """+1 when Su x Sv points out of the closed part: the divergence theorem on a coarse grid,
+        (1/3) int (S - c).(Su x Sv) = volume > 0. Found once: edits do not turn a part inside out."""
+        if self._sign is None:
+            s = self.surface
+            (u0, u1), (v0, v1) = s.domain_u, s.domain_v
+            g = (np.arange(24) + 0.5) / 24
+            d = s.derivatives_grid(u0 + (u1 - u0) * g, v0 + (v1 - v0) * g, 1)
+            vol = np.einsum("ijk,ijk->", d["S"] - d["S"].reshape(-1, 3).mean(0), np.cross(d["Su"], d["Sv"]))
+            self._sign = 1.0 if vol >= 0 else -1.0
+        return self._sign
 
     @property
     def N(self) -> np.ndarray:
         """Unit normals Su x Sv / |Su x Sv| on the grid (Nu, Nv, 3), zero where degenerate."""
-        if self._N is None:
-            d = self.surface.derivatives_grid(self.us, self.vs, 1)
+        return self.normals(None)
+
+    def normals(self, cols=None) -> np.ndarray:
+        """Unit normals on the grid's sections `cols` (all: None), (Nu, len(cols), 3); cached
+        until the surface changes."""
+        key = None if cols is None else np.asarray(cols, int).tobytes()
+        cache = self.__dict__.setdefault("_normals", {})
+        if key in cache:
+            return cache[key]
+        if self._N is not None:
+            out = self._N if cols is None else self._N[:, cols]
+        else:
+            vs = self.vs if cols is None else self.vs[cols]
+            d = self.surface.derivatives_grid(self.us, vs, 1)
             c = np.cross(d["Su"], d["Sv"])
             length = np.linalg.norm(c, axis=-1, keepdims=True)
-            self._N = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
-            if getattr(self, "sign", None) is None:
-                # +1 when Su x Sv points out of the closed part (divergence theorem on the grid);
-                # edits do not turn a part inside out, so it is found once
-                centre = self.S.reshape(-1, 3).mean(0)
-                self.sign = 1.0 if np.einsum("ijk,ijk->", self.S - centre, c) >= 0 else -1.0
-        return self._N
+            out = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
+            if cols is None:
+                self._N = out
+        cache[key] = out
+        return out
 
     def contour(self, d: np.ndarray, flat_tol: float, extreme_tol: float | None = None):
         """Roots of n.d along every section, Newton-refined: (u, v, section, xyz, unit normal).
@@ -266,7 +290,7 @@ class _Part:
     def contours(self, ds: np.ndarray, flat_tol: float, extreme_tol: float | None = None, sections=None):
         """`contour` for several view directions ds (V, 3) at once (one Newton for all); with
         `sections` (indices), only on those sections (extreme roots only)."""
-        nu_s, nv_s = self.N.shape[:2]
+        nu_s, nv_s = self.S.shape[:2]
         periodic = self.surface.periodic_u
         us = self.us
         if periodic:
