@@ -751,7 +751,7 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
     along a steep stroke the target is the stroke's crossing with the point's image row, along a
     flat one the nearest stroke point, by Newton on the tangent), adds the companions of inward
     pulls, and solves. Rounds stop when the residual (RMS, over the stroke's samples and the
-    matched points, of their distance to the outline resp. the stroke) no longer falls by 2 %;
+    matched points, of their distance to the outline resp. the stroke) no longer falls by 3 %;
     the best round is kept. `state` (a ModelContours of `model`) can be passed in to reuse its
     section grids; it is left at the returned model.
 
@@ -791,7 +791,7 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
         iterations = it + 1
         current, current_held = _round(state, targets, st, held)
         score = total(current)
-        improved = score < best[0] * 0.99
+        improved = score < best[0] * 0.97
         if score < best[0]:
             best = (score, state.surfaces(), current)
         if not improved or score <= 0.05:
