@@ -110,7 +110,18 @@ def accuracy(meshes, angle: float, root: Path) -> list[dict]:
     return rows
 
 
-def speed() -> dict:
+def timed(fn, repeats: int):
+    """(min, median) wall seconds of `repeats` calls, and the last result. The minimum is the
+    figure to quote on shared cores; the median shows the spread."""
+    times, out = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return float(np.min(times)), float(np.median(times)), out
+
+
+def speed(root: Path) -> dict:
     from toonstudio.core.deform import SurfaceDeformer, move_points
     from toonstudio.core.strokes import ContourStroke, RefineSettings, apply_strokes
     from toonstudio.nurbs import NurbsSurface
@@ -124,18 +135,15 @@ def speed() -> dict:
     s = NurbsSurface(3, 3, kn.periodic_uniform(nu, 3), kn.clamped_uniform(nv, 3), P, periodic_u=True)
     rng = np.random.default_rng(0)
     d = SurfaceDeformer(s)
-    for label, m, dims in (("200 points (600 rows)", 200, 3), ("200 rows (67 points)", 67, 3)):
+    for label, m in (("200 points (600 rows)", 200), ("200 rows (67 points)", 67)):
         u, v = rng.random(m), rng.random(m)
         targets = s.evaluate(u, v) + 0.01 * rng.normal(size=(m, 3))
-        times = []
-        for _ in range(20):
-            t = time.perf_counter()
-            moved, _ = move_points(s, u, v, targets, deformer=d)
-            times.append(time.perf_counter() - t)
-        out[label] = (float(np.median(times)), float(np.abs(moved.evaluate(u, v) - targets).max()))
+        lo, med, (moved, _) = timed(lambda: move_points(s, u, v, targets, deformer=d), 30)
+        out[label] = (lo, med, float(np.abs(moved.evaluate(u, v) - targets).max()))
     # a full contour stroke on the demo model: push the right outline out 6 px over 80 rows
     from toonstudio import pipeline
     from toonstudio.core.contour_deform import ModelContours
+    from toonstudio.core.strokes import correct_model
     from toonstudio.io.project import load_project
     from toonstudio.resources import sample_project
 
@@ -147,12 +155,18 @@ def speed() -> dict:
     right = np.array([np.flatnonzero(mask[r])[-1] + 1.0 for r in rows])
     cols = right + 6 * np.sin(np.pi * (rows - rows[0]) / (rows[-1] - rows[0])) ** 2
     stroke = ContourStroke("b", 0.0, 0, tuple(zip(cols.tolist(), (rows + 0.5).tolist())))
-    times = []
-    for _ in range(7):
-        t = time.perf_counter()
-        res = apply_strokes(model, [stroke], RefineSettings(hold_views=False))
-        times.append(time.perf_counter() - t)
-    out["contour stroke on the demo model"] = (float(np.median(times)), res.reports[0].residual_px)
+    lo, med, res = timed(lambda: apply_strokes(model, [stroke], RefineSettings(hold_views=False)), 9)
+    out["contour stroke on the demo model"] = (lo, med, res.reports[0].residual_px)
+    out["demo control points"] = model.control_point_count
+    # the model correction of an 8-view case
+    case = root / "spot-fill"
+    if not (case / "case.json").is_file():
+        toonbench("make-case", BENCH / "meshes" / MESHES["spot"], case, "--style", "fill")
+    spot = load_project(case / "project.json")
+    sils = [pipeline.view_silhouette(spot, i, spot.settings.gap_px)[0] for i in range(len(spot.views))]
+    smodel = pipeline.run(pipeline.RebuildRequest(spot, spot.settings)).model
+    lo, med, (_, rep) = timed(lambda: correct_model(smodel, sils), 3)
+    out["--correct, 8 views (spot)"] = (lo, med, max(v["residual_px"] for v in rep["views"]))
     return out
 
 
@@ -191,9 +205,9 @@ def main() -> None:
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if "model name" in line), "?")
     when = f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared)."
 
-    sp = speed()
-    for k, (sec, res) in sp.items():
-        print(f"{k}: {sec * 1e3:.1f} ms (residual {res:.3g})")
+    sp = speed(Path(a.cases))
+    for k, v in sp.items():
+        print(k, v)
     if not a.skip_accuracy:
         rows = accuracy(a.meshes.split(","), a.angle, Path(a.cases))
         table = ("| mesh | angle | hull IoU there | with the outline stroke | worst loss at the other held-out "
@@ -205,7 +219,6 @@ def main() -> None:
                       f"{r['correct_heldout']:.4f} | {r['base_train']:.4f} / {r['stroke_train']:.4f} / "
                       f"{r['correct_train']:.4f} | {r['stroke_s']:.2f} | {r['correct_s']:.2f} |\n")
         print(table)
-        corr_total = max(r["correct_s"] for r in rows)
     if not a.no_write:
         if not a.skip_accuracy:
             body = (
@@ -217,16 +230,20 @@ def main() -> None:
                 "angle loses more than 0.005; with `--correct` the input angles reach >= 0.995.\n\n"
                 f"{when}\n\n" + table + "\n" + correct_note(rows))
             write_section(REPO / "docs" / "accuracy.md", "Refinement strokes (paper §3)", body)
+        ms = lambda k: f"{sp[k][0] * 1e3:.1f} ms (median {sp[k][1] * 1e3:.1f})"      # noqa: E731
         perf = (
-            "Made by `python benchmarks/deform_bench.py` (median of repeated runs).\n\n"
+            "Made by `python benchmarks/deform_bench.py`: best of repeated runs (the cores are shared; the\n"
+            "median shows the spread), warm caches.\n\n"
             f"{when}\n\n| what | time | target |\n|---|---|---|\n"
-            f"| point constraints, 200 points (600 rows), 100 x 200 net | "
-            f"{sp['200 points (600 rows)'][0] * 1e3:.1f} ms | <= 10 ms |\n"
-            f"| point constraints, 200 rows, 100 x 200 net | {sp['200 rows (67 points)'][0] * 1e3:.1f} ms | <= 10 ms |\n"
-            f"| a contour stroke on the demo model (match, solve, iterate) | "
-            f"{sp['contour stroke on the demo model'][0] * 1e3:.0f} ms | <= 150 ms |\n")
+            f"| point constraints, 200 points (600 rows), 100 x 200 net | {ms('200 points (600 rows)')} | <= 10 ms |\n"
+            f"| point constraints, 200 rows, 100 x 200 net | {ms('200 rows (67 points)')} | <= 10 ms |\n"
+            f"| a contour stroke on the demo model ({sp['demo control points']} control points; match, solve, "
+            f"iterate) | {ms('contour stroke on the demo model')} | <= 150 ms |\n"
+            f"| the model correction of an 8-view case (spot) | {sp['--correct, 8 views (spot)'][0]:.2f} s "
+            f"(median {sp['--correct, 8 views (spot)'][1]:.2f}) | <= 3 s |\n")
         if not a.skip_accuracy:
-            perf += f"| `--correct` on an 8-view case (spot, the correction stage) | {corr_total:.2f} s | <= 3 s |\n"
+            perf += ("\nIn a cold `toonstudio reconstruct --correct` process the correction stage took "
+                     + ", ".join(f"{r['correct_s']:.2f} s ({r['mesh']})" for r in rows) + ".\n")
         write_section(REPO / "docs" / "performance.md", "Refinement strokes", perf)
         print("wrote docs/accuracy.md and docs/performance.md sections")
 
