@@ -170,6 +170,13 @@ def speed(root: Path) -> dict:
     return out
 
 
+LIMITS = ("What is left at the stroke's angle is mostly where the true outline has a notch inside an image\n"
+          "row (between cheburashka's ears and head, between spot's hind legs): a section projects onto its\n"
+          "row as one interval, so moving its two ends cannot open a gap inside it. The input angles lose\n"
+          "0.001 to 0.003 where the held-out outline cuts hull corners next to the drawings' own contact\n"
+          "points.\n")
+
+
 def correct_note(rows) -> str:
     """Why `--correct` is (not) the default, from the measured rows."""
     gain = [r["correct_train"] - r["base_train"] for r in rows]
@@ -228,7 +235,7 @@ def main() -> None:
                 "the correct outline in a reprojected view; then with `--correct`. Masks by `toonstudio render`,\n"
                 "scores by `toonbench score`. Targets: the stroke's angle rises to >= 0.98; no other held-out\n"
                 "angle loses more than 0.005; with `--correct` the input angles reach >= 0.995.\n\n"
-                f"{when}\n\n" + table + "\n" + correct_note(rows))
+                f"{when}\n\n" + table + "\n" + LIMITS + "\n" + correct_note(rows))
             write_section(REPO / "docs" / "accuracy.md", "Refinement strokes (paper §3)", body)
         ms = lambda k: f"{sp[k][0] * 1e3:.1f} ms (median {sp[k][1] * 1e3:.1f})"      # noqa: E731
         perf = (
