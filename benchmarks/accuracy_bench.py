@@ -17,6 +17,8 @@ import time
 from datetime import date
 from pathlib import Path
 
+from docsection import ACCURACY_TITLE, replace_section
+
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO.parent / "shared" / "bench"
 MESHES = {"spot": "spot.obj", "cheburashka": "cheburashka.obj", "cow": "cow.obj", "bunny": "stanford-bunny.obj"}
@@ -76,13 +78,13 @@ def main() -> None:
     if not a.no_write:
         cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if "model name" in line), "?")
         doc = REPO / "docs" / "accuracy.md"
-        doc.write_text(
-            "# Accuracy on the shared benchmark\n\n"
-            "Made by `python benchmarks/accuracy_bench.py`. Each case has 8 input views (0, 45, ... 315 degrees)\n"
+        replace_section(doc, "## Reconstruction from silhouettes", (
+            "\nMade by `python benchmarks/accuracy_bench.py`. Each case has 8 input views (0, 45, ... 315 degrees)\n"
             "and 8 held-out angles; IoU is against the true silhouettes in view 0's frame. The targets:\n"
             "held-out IoU at least the exact visual hull's minus 0.01; input-angle IoU at least 0.99\n"
             "(0.985 for line art).\n\n"
-            f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared).\n\n" + table)
+            f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared).\n\n" + table),
+            ACCURACY_TITLE)
         print(f"wrote {doc}")
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import re
 import subprocess
 import sys
 import time
@@ -26,10 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+from docsection import ACCURACY_TITLE, replace_section
+
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO.parent / "shared" / "bench"
 MESHES = {"spot": "spot.obj", "cheburashka": "cheburashka.obj", "cow": "cow.obj", "bunny": "stanford-bunny.obj"}
-BEGIN, END = "<!-- deform_bench:begin -->", "<!-- deform_bench:end -->"
 
 
 def run(*args) -> str:
@@ -190,17 +190,6 @@ def correct_note(rows) -> str:
             "e.g. for drawings whose silhouettes the hull cannot reach).\n")
 
 
-def write_section(doc: Path, title: str, body: str) -> None:
-    """Replace this script's own section of `doc` (between its markers), or append it."""
-    text = doc.read_text() if doc.is_file() else ""
-    section = f"{BEGIN}\n## {title}\n\n{body}{END}\n"
-    if BEGIN in text and END in text:
-        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END) + "\n?", lambda _: section, text, flags=re.S)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    doc.write_text(text)
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--meshes", default="spot,cow")
@@ -236,7 +225,7 @@ def main() -> None:
                 "scores by `toonbench score`. Targets: the stroke's angle rises to >= 0.98; no other held-out\n"
                 "angle loses more than 0.005; with `--correct` the input angles reach >= 0.995.\n\n"
                 f"{when}\n\n" + table + "\n" + LIMITS + "\n" + correct_note(rows))
-            write_section(REPO / "docs" / "accuracy.md", "Refinement strokes (paper §3)", body)
+            replace_section(REPO / "docs" / "accuracy.md", "## Refinement strokes (paper §3)", body, ACCURACY_TITLE)
         ms = lambda k: f"{sp[k][0] * 1e3:.1f} ms (median {sp[k][1] * 1e3:.1f})"      # noqa: E731
         perf = (
             "Made by `python benchmarks/deform_bench.py`: best of repeated runs (the cores are shared; the\n"
@@ -251,7 +240,7 @@ def main() -> None:
         if not a.skip_accuracy:
             perf += ("\nIn a cold `toonstudio reconstruct --correct` process the correction stage took "
                      + ", ".join(f"{r['correct_s']:.2f} s ({r['mesh']})" for r in rows) + ".\n")
-        write_section(REPO / "docs" / "performance.md", "Refinement strokes", perf)
+        replace_section(REPO / "docs" / "performance.md", "## Refinement strokes", perf, "# Performance")
         print("wrote docs/accuracy.md and docs/performance.md sections")
 
 

@@ -14,13 +14,13 @@ import argparse
 import datetime as dt
 import os
 import platform
-import re
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import BSpline, NdBSpline
 
+from docsection import replace_section
 from toonstudio.nurbs import NurbsSurface, knots as kn
 
 NU, NV, DEG, GRID = 100, 60, 3, 256
@@ -148,17 +148,6 @@ def report(res):
     return "\n".join(lines)
 
 
-def write_docs(section):
-    text = DOC.read_text() if DOC.exists() else "# Performance\n\n"
-    pattern = re.compile(rf"^{re.escape(HEADING)}\n.*?(?=^## |\Z)", re.S | re.M)
-    if pattern.search(text):
-        text = pattern.sub(lambda _: section + "\n", text)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    DOC.parent.mkdir(parents=True, exist_ok=True)
-    DOC.write_text(text)
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write-docs", action="store_true", help=f"update {DOC.name}")
@@ -166,7 +155,7 @@ def main():
     section = report(bench())
     print(section)
     if args.write_docs:
-        write_docs(section)
+        replace_section(DOC, HEADING, section.split("\n", 1)[1], "# Performance")
         print(f"wrote {DOC}")
 
 

@@ -20,6 +20,8 @@ import time
 from datetime import date
 from pathlib import Path
 
+from docsection import replace_section
+
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO.parent / "shared" / "bench"
 SECTION = "## Reconstruction (`toonstudio reconstruct`)"
@@ -41,17 +43,6 @@ def one_run(case: Path, out: Path) -> tuple[float, dict, float]:
     wall = time.perf_counter() - t
     peak_mb = max(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, before) / 1024
     return wall, json.loads((out / "report.json").read_text()), peak_mb
-
-
-def replace_section(doc: Path, heading: str, body: str) -> None:
-    text = doc.read_text() if doc.exists() else "# Performance\n"
-    start = text.find(heading)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + heading + "\n" + body
-    else:
-        end = text.find("\n## ", start + len(heading))
-        text = text[:start] + heading + "\n" + body + (text[end:] if end >= 0 else "")
-    doc.write_text(text)
 
 
 def main() -> None:
@@ -85,7 +76,7 @@ def main() -> None:
                 "a fresh process (imports, silhouettes, hull, sections, parts, report, and writing model.json, "
                 "model.glb, model.obj, report.json); stage columns are the pipeline's own seconds. "
                 "Targets: <= 2 s wall, <= 1.5 GB, hull <= 0.3 s.\n\n" + table)
-        replace_section(REPO / "docs" / "performance.md", SECTION, body)
+        replace_section(REPO / "docs" / "performance.md", SECTION, body, "# Performance")
         print("updated docs/performance.md")
 
 
