@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import sys
 import time
 from datetime import date
@@ -25,19 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from docsection import ACCURACY_TITLE, replace_section
+from common import ACCURACY_TITLE, BENCH, MESHES, REPO, replace_section, run, toonbench
 
-REPO = Path(__file__).resolve().parents[1]
-BENCH = REPO.parent / "shared" / "bench"
-MESHES = {"spot": "spot.obj", "cheburashka": "cheburashka.obj", "cow": "cow.obj", "bunny": "stanford-bunny.obj"}
-
-
-def run(*args) -> str:
-    return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True).stdout
-
-
-def toonbench(*args) -> str:
-    return run(sys.executable, BENCH / "toonbench.py", *args)
 
 
 def score(case: Path, model_dir: Path, angles) -> dict:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import BSpline, NdBSpline
 
-from docsection import replace_section
+from common import replace_section
 from toonstudio.nurbs import NurbsSurface, knots as kn
 
 NU, NV, DEG, GRID = 100, 60, 3, 256

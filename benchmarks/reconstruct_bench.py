@@ -20,19 +20,9 @@ import time
 from datetime import date
 from pathlib import Path
 
-from docsection import replace_section
+from common import REPO, make_spot_case, replace_section
 
-REPO = Path(__file__).resolve().parents[1]
-BENCH = REPO.parent / "shared" / "bench"
 SECTION = "## Reconstruction (`toonstudio reconstruct`)"
-
-
-def make_case(root: Path, style: str) -> Path:
-    case = root / f"spot-{style}"
-    if not (case / "case.json").is_file():
-        subprocess.run([sys.executable, BENCH / "toonbench.py", "make-case", BENCH / "meshes" / "spot.obj",
-                        case, "--style", style, "--jitter"], check=True, capture_output=True)
-    return case
 
 
 def one_run(case: Path, out: Path) -> tuple[float, dict, float]:
@@ -53,7 +43,7 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for style in ("fill", "lines"):
-            case = make_case(Path(tmp), style)
+            case = make_spot_case(Path(tmp), style)
             runs = [one_run(case, Path(tmp) / f"out-{style}") for _ in range(a.repeats)]
             walls = [w for w, _, _ in runs]
             stages = {k: statistics.median(r["timings_s"][k] for _, r, _ in runs) for k in runs[0][1]["timings_s"]}

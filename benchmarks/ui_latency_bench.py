@@ -19,22 +19,12 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-BENCH = REPO.parent / "shared" / "bench"
+from common import make_spot_case
 
-
-def make_case(root: Path, style: str) -> Path:
-    case = root / f"spot-{style}"
-    if not (case / "case.json").is_file():
-        subprocess.run([sys.executable, BENCH / "toonbench.py", "make-case", BENCH / "meshes" / "spot.obj",
-                        case, "--style", style, "--jitter"], check=True, capture_output=True)
-    return case
 
 
 class Probe:
@@ -192,7 +182,7 @@ def main() -> None:
         from toonstudio.resources import sample_project
         case = sample_project().parent
     else:
-        case = make_case(Path(a.cases), a.style)
+        case = make_spot_case(Path(a.cases), a.style)
 
     from toonstudio.ui.app import application, create_window, settle_heap
     application()

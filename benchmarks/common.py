@@ -1,0 +1,50 @@
+"""What the benchmarks share: the shared accuracy benchmark's tool, and their docs sections.
+
+Each benchmark writes its results into docs/*.md, into its own "## " section only.
+"""
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+BENCH = REPO.parent / "shared" / "bench"
+MESHES = {"spot": "spot.obj", "cheburashka": "cheburashka.obj", "cow": "cow.obj", "bunny": "stanford-bunny.obj"}
+
+
+def run(*args) -> str:
+    """Run a command (arguments of any type), fail on a non-zero exit, return its stdout."""
+    return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True).stdout
+
+
+def toonbench(*args) -> str:
+    """../shared/bench/toonbench.py with these arguments; its stdout."""
+    return run(sys.executable, BENCH / "toonbench.py", *args)
+
+
+def make_spot_case(root: Path, style: str) -> Path:
+    """The spot case with model-sheet jitter in this style, made once under root."""
+    case = root / f"spot-{style}"
+    if not (case / "case.json").is_file():
+        toonbench("make-case", BENCH / "meshes" / MESHES["spot"], case, "--style", style, "--jitter")
+    return case
+
+ACCURACY_TITLE = "# Accuracy on the shared benchmark"
+
+
+def replace_section(doc: Path, heading: str, body: str, title: str) -> None:
+    """Replace the section that starts with `heading` (a "## " line) up to the next one, or add it.
+
+    `title` is the document's first line when the file does not exist yet.
+    """
+    text = doc.read_text() if doc.is_file() else f"{title}\n"
+    section = f"{heading}\n\n{body.strip()}\n"
+    pattern = re.compile(rf"^{re.escape(heading)}\n.*?(?=^## |\Z)", re.S | re.M)
+    if pattern.search(text):
+        text = pattern.sub(lambda _: section + "\n", text).rstrip("\n") + "\n"
+    else:
+        text = text.rstrip("\n") + "\n\n" + section
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(text)
