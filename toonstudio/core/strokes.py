@@ -31,10 +31,10 @@ from toonstudio.core.contour_deform import (ContourSettings, ContourTarget, Mode
                                             deform_to_contours)
 from toonstudio.core.curve3d import Curve3D, CurveDrawing, curve_from_drawings
 from toonstudio.core.deform import Energy, closest_points, move_points
+from toonstudio.core.errors import ProjectError
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
 from toonstudio.core.stroke_curve import StrokeCurve
-from toonstudio.io.project import ProjectError
 
 __all__ = ["StrokeError", "Drawing", "ContourStroke", "CurveStroke", "PointStroke", "Point3DStroke",
            "parse_strokes", "strokes_to_list", "strokes_of", "RefineSettings", "refine_settings_of",

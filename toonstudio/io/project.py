@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from toonstudio.core.atomic import write_text_atomic
+from toonstudio.core.errors import ProjectError
 from toonstudio.core.reconstruct import ReconstructionSettings, SettingsError
 
 FORMAT = "toonstudio-project"
@@ -21,14 +22,6 @@ VERSION = 1
 
 _VIEW_FIELDS = ("image", "angle_deg", "axis_x", "baseline_y", "scale")
 _PROJECT_FIELDS = ("format", "version", "name", "views")
-
-
-class ProjectError(ValueError):
-    """A project file that cannot be used. The message names the file and the field."""
-
-    def __init__(self, path: str | os.PathLike, where: str, reason: str):
-        self.path, self.where, self.reason = str(path), where, reason
-        super().__init__(f"{self.path}: {where}: {reason}" if where else f"{self.path}: {reason}")
 
 
 @dataclass(frozen=True)
