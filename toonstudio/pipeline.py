@@ -243,7 +243,7 @@ def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str
     meshes = model_meshes(result.model, result.model.views[0].frame.scale / 8)
     contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
-                "model.json": model_json(result.model).encode()}
+                "model.json": model_json(result.model)}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for name, data in contents.items():  # model.json last: once it is there, the set is complete
