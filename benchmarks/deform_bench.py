@@ -45,7 +45,7 @@ def stroke_project(case: Path, angle: float, work: Path) -> Path:
     """A copy of the case's project with the true outline at `angle` as closed contour strokes."""
     import cv2
 
-    from toonstudio.core.strokes import outline_loops
+    from toonstudio.core.refine import outline_loops
 
     doc = json.loads((case / "project.json").read_text())
     mask = cv2.imread(str(case / "gt" / f"mask_{angle:.1f}.png"), cv2.IMREAD_GRAYSCALE) > 127
@@ -111,7 +111,8 @@ def timed(fn, repeats: int):
 
 def speed(root: Path) -> dict:
     from toonstudio.core.deform import SurfaceDeformer, move_points
-    from toonstudio.core.strokes import ContourStroke, RefineSettings, apply_strokes
+    from toonstudio.core.refine import apply_strokes
+    from toonstudio.core.strokes import ContourStroke, RefineSettings
     from toonstudio.nurbs import NurbsSurface
     from toonstudio.nurbs import knots as kn
 
@@ -131,7 +132,7 @@ def speed(root: Path) -> dict:
     # a full contour stroke on the demo model: push the right outline out 6 px over 80 rows
     from toonstudio import pipeline
     from toonstudio.core.contour_deform import ModelContours
-    from toonstudio.core.strokes import correct_model
+    from toonstudio.core.refine import correct_model
     from toonstudio.io.project import load_project
     from toonstudio.resources import sample_project
 

@@ -14,7 +14,7 @@ from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 
@@ -27,13 +27,11 @@ from toonstudio.core.model import Model, ModelView
 from toonstudio.core.raster import ModelRaster, iou
 from toonstudio.core.reconstruct import ReconstructionSettings, build_parts
 from toonstudio.core.silhouette import silhouette_mask
+from toonstudio.core.strokes import RefineSettings, refine_settings_of, strokes_of
 from toonstudio.io.gltf import glb_bytes
 from toonstudio.io.model_json import model_json
 from toonstudio.io.obj import obj_text
 from toonstudio.io.project import Project
-
-if TYPE_CHECKING:
-    from toonstudio.core.strokes import RefineSettings
 
 Progress = Callable[[str, float], None]
 
@@ -200,17 +198,13 @@ class _DeformedRaster:
 
 def _refine(model, project, request, silhouettes, stage, progress, cancelled, timings):
     """The refinement stage: the model correction (if set), then the enabled strokes in order."""
-    settings = project.extra.get("settings")
-    if request.refine is None and not project.extra.get("strokes") and not (
-            isinstance(settings, dict) and settings.get("correct")):
-        return model, {}  # nothing to refine: spare importing the solvers (scipy, 0.5 s)
-    from toonstudio.core.strokes import apply_strokes, correct_model, refine_settings_of, strokes_of
-
     strokes = strokes_of(project)
     refine = request.refine or refine_settings_of(project)
     out: dict = {}
     if not refine.correct and not strokes:
         return model, out
+    from toonstudio.core.refine import apply_strokes, correct_model   # the solvers need scipy (0.5 s)
+
     if refine.correct:
         stage("correction", 0.0)
         t = time.perf_counter()

@@ -7,7 +7,8 @@ from toonstudio.core.contour_deform import ContourSettings, ContourTarget, Model
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model, ModelView, Part
 from toonstudio.core.stroke_curve import StrokeCurve
-from toonstudio.core.strokes import ContourStroke, Point3DStroke, apply_strokes
+from toonstudio.core.refine import apply_strokes
+from toonstudio.core.strokes import ContourStroke, Point3DStroke
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs import knots as kn
 

@@ -7,9 +7,9 @@ import pytest
 
 from toonstudio import pipeline
 from toonstudio.core.frame import ViewFrame
+from toonstudio.core.refine import apply_strokes, outline_loops, pick_surface_point
 from toonstudio.core.strokes import (ContourStroke, CurveStroke, Drawing, Point3DStroke, PointStroke,
-                                     RefineSettings, StrokeError, apply_strokes, outline_loops,
-                                     parse_strokes, pick_surface_point, strokes_of, strokes_to_list)
+                                     RefineSettings, StrokeError, parse_strokes, strokes_of, strokes_to_list)
 from toonstudio.io.project import ProjectError, load_project, save_project
 
 ISSUE_EXAMPLES = [

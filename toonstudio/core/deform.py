@@ -38,13 +38,13 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
+from toonstudio.core.strokes import ENERGIES
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
 __all__ = ["Energy", "Solution", "SurfaceDeformer", "move_points", "closest_points",
            "min_norm_single_point", "MINIMAL"]
 
-ENERGIES = ("minimal", "membrane", "thin_plate")
 _DENSE_LIMIT = 0            # dense Cholesky up to this many equations (threaded BLAS stalls when the cores are shared; sparse LU does not)
 
 

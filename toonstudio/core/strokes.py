@@ -1,4 +1,4 @@
-"""Refinement strokes: the project file's `strokes` list, and applying them to a model (paper §3).
+"""Refinement strokes as the project file holds them (paper §3): dataclasses, parsing, settings.
 
 Four kinds, all drawn in 2D except the last (docs/project-format.md):
 
@@ -12,38 +12,26 @@ Every stroke has "enabled" (default true). Points are continuous pixel coordinat
 contour's "closed" (default: whether its ends meet) and "capture_px"; a curve's "n_ctrl". Fields
 toonstudio does not know are kept in `extra` and written back.
 
-`apply_strokes(model, strokes)` applies the enabled strokes in order and returns the new model with
-a report per stroke (residual in pixels); it is pure and thread-safe, for the GUI's worker.
-`correct_model(model, silhouettes)` is the model correction of the paper's Fig. 11: every input
-view's silhouette outline, as contour strokes solved together.
+This module is light (numpy only): io/project.py and the pipeline import it at start-up. The
+solvers that apply strokes to a model are in core/refine.py.
 """
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field, replace
-from typing import Any, Callable, ClassVar, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Mapping, Sequence
 
-import cv2
 import numpy as np
 
-from toonstudio.core.contour_deform import (ContourSettings, ContourTarget, ModelContours,
-                                            deform_to_contours)
-from toonstudio.core.curve3d import Curve3D, CurveDrawing, curve_from_drawings
-from toonstudio.core.deform import Energy, closest_points, move_points
 from toonstudio.core.errors import ProjectError
-from toonstudio.core.frame import ViewFrame
-from toonstudio.core.model import Model
-from toonstudio.core.stroke_curve import StrokeCurve
 
 __all__ = ["StrokeError", "Drawing", "ContourStroke", "CurveStroke", "PointStroke", "Point3DStroke",
-           "parse_strokes", "strokes_to_list", "strokes_of", "RefineSettings", "refine_settings_of",
-           "refine_settings_from",
-           "StrokeReport", "Applied", "apply_strokes", "correct_model", "outline_loops",
-           "pick_surface_point", "KINDS"]
+           "Stroke", "parse_strokes", "strokes_to_list", "strokes_of", "RefineSettings",
+           "refine_settings_of", "refine_settings_from", "KINDS", "ENERGIES"]
 
 KINDS = ("contour", "curve", "point", "point3d")
-CORRECTION_ROUNDS = 1      # match-and-solve rounds of the model correction (measured in docs/accuracy.md)
+ENERGIES = ("minimal", "membrane", "thin_plate")     # the kinds of core/deform.py's Energy
+
 
 
 class StrokeError(ProjectError):
@@ -293,7 +281,7 @@ def strokes_of(project) -> tuple[Stroke, ...]:
                          len(project.views))
 
 
-# ------------------------------------------------------------------ settings, reports
+# ------------------------------------------------------------------ settings
 @dataclass(frozen=True)
 class RefineSettings:
     """How strokes are applied.
@@ -315,12 +303,10 @@ class RefineSettings:
     hold_views: bool = False
 
     def __post_init__(self):
-        Energy(self.energy)                         # validates the name
+        if self.energy not in ENERGIES:
+            raise ValueError(f"refine settings: energy must be one of {', '.join(ENERGIES)}, got {self.energy!r}")
         if not (self.capture_px > 0 and self.max_iterations >= 1):
             raise ValueError("refine settings: capture_px must be > 0 and max_iterations >= 1")
-
-    def contour_settings(self) -> ContourSettings:
-        return ContourSettings(capture_px=self.capture_px, max_iterations=self.max_iterations)
 
 
 def refine_settings_from(raw, path="project.json") -> RefineSettings:
@@ -334,7 +320,7 @@ def refine_settings_from(raw, path="project.json") -> RefineSettings:
             raise StrokeError(path, "settings.correct", f"expected true or false, got {raw['correct']!r}")
         values["correct"] = raw["correct"]
     if "energy" in raw:
-        if raw["energy"] not in ("minimal", "membrane", "thin_plate"):
+        if raw["energy"] not in ENERGIES:
             raise StrokeError(path, "settings.energy",
                               f"expected minimal, membrane or thin_plate, got {raw['energy']!r}")
         values["energy"] = raw["energy"]
@@ -349,372 +335,3 @@ def refine_settings_from(raw, path="project.json") -> RefineSettings:
 def refine_settings_of(project) -> RefineSettings:
     """A project's saved refinement settings (see refine_settings_from)."""
     return refine_settings_from(project.extra.get("settings", {}), getattr(project, "name", "project"))
-
-
-@dataclass
-class StrokeReport:
-    """What applying one stroke did. residual_px: how far the model still is from the stroke, in
-    pixels of the stroke's view (world distances in view 0's pixels for point3d)."""
-
-    id: str
-    kind: str
-    status: str                          # applied, skipped, disabled
-    residual_px: float | None = None
-    max_residual_px: float | None = None
-    initial_px: float | None = None
-    seconds: float = 0.0
-    details: dict = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-
-    def to_dict(self) -> dict:
-        r = lambda x: None if x is None or not np.isfinite(x) else round(float(x), 4)   # noqa: E731
-        d = {"id": self.id, "kind": self.kind, "status": self.status,
-             "residual_px": r(self.residual_px), "max_residual_px": r(self.max_residual_px),
-             "initial_px": r(self.initial_px), "seconds": round(self.seconds, 4)}
-        d.update(self.details)
-        d["warnings"] = list(self.warnings)
-        return d
-
-
-@dataclass
-class Applied:
-    """The refined model, one report per stroke (in order), and the 3D curves of curve strokes
-    (by stroke id), for the renderer and the GUI."""
-
-    model: Model
-    reports: list[StrokeReport]
-    curves: dict[str, Curve3D] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-
-
-# ------------------------------------------------------------------ helpers
-def _frame(model: Model, frame_of_view: int, angle_deg: float) -> tuple[ViewFrame, int, int]:
-    if not 0 <= frame_of_view < len(model.views):
-        raise ValueError(f"frame_of_view {frame_of_view}: the model has views 0 to {len(model.views) - 1}")
-    v = model.views[frame_of_view]
-    return replace(v.frame, angle_deg=float(angle_deg)), v.width, v.height
-
-
-def outline_loops(mask: np.ndarray, min_length_px: float = 8.0) -> list[np.ndarray]:
-    """Closed outlines (k, 2) of a silhouette mask (H, W) in continuous pixel coordinates: the
-    boundary between inside and outside pixel centres (outer outlines and holes alike)."""
-    m = (np.asarray(mask) > 0).astype(np.uint8)
-    contours, _ = cv2.findContours(m, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    h, w = m.shape
-    out = []
-    for c in contours:
-        p = c[:, 0, :].astype(float) + 0.5                     # centres of boundary pixels
-        if len(p) < 4:
-            continue
-        t = np.roll(p, -1, 0) - np.roll(p, 1, 0)
-        n = np.column_stack([t[:, 1], -t[:, 0]])
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
-        q = np.floor(p + n).astype(int)
-        q[:, 0] = np.clip(q[:, 0], 0, w - 1)
-        q[:, 1] = np.clip(q[:, 1], 0, h - 1)
-        sign = -1.0 if m[q[:, 1], q[:, 0]].mean() > 0.5 else 1.0   # turn n to the outside
-        loop = p + 0.5 * sign * n
-        length = float(np.linalg.norm(np.diff(np.vstack([loop, loop[:1]]), axis=0), axis=1).sum())
-        if length >= min_length_px:
-            out.append(loop)
-    return out
-
-
-def pick_surface_point(model: Model, frame: ViewFrame, pixel) -> tuple[int, float, float, np.ndarray] | None:
-    """The visible surface point under continuous pixel `pixel` in `frame` (at frame.angle_deg):
-    (part, u, v, xyz), or None if the pixel is off the model. The nearest front-facing grid samples
-    seed a Newton solve of proj(S(u, v)) = pixel; the hit nearest the viewer wins."""
-    px = np.asarray(pixel, float)
-    d = frame.view_dir
-    e = frame.direction
-    best = None
-    for i, part in enumerate(model.parts):
-        s = part.surface
-        (u0, u1), (v0, v1) = s.domain_u, s.domain_v
-        nu, nv = s.shape
-        us = u0 + (u1 - u0) * (np.arange(4 * nu) + 0.5) / (4 * nu)
-        vs = np.linspace(v0, v1, 4 * nv)
-        S = s.evaluate_grid(us, vs)
-        pr = np.stack([frame.axis_x + frame.scale * (S[..., 0] * e[0] + S[..., 1] * e[1]),
-                       frame.baseline_y - frame.scale * S[..., 2]], -1)
-        dist = np.linalg.norm(pr - px, axis=-1)
-        spacing = max(float(np.linalg.norm(np.diff(pr, axis=0), axis=-1).max(initial=0.0)),
-                      float(np.linalg.norm(np.diff(pr, axis=1), axis=-1).max(initial=0.0)), 1.0)
-        cand = np.argwhere(dist <= spacing)
-        if cand.size == 0:
-            continue
-        depth = S[cand[:, 0], cand[:, 1]] @ d
-        for k in np.argsort(depth)[:6]:
-            u, v = us[cand[k, 0]], vs[cand[k, 1]]
-            for _ in range(20):                           # Newton on the 2x2 projection
-                der = s.derivatives([u], [v], 1)
-                p3, su, sv = der["S"][0], der["Su"][0], der["Sv"][0]
-                f = np.array([frame.axis_x + frame.scale * (p3[0] * e[0] + p3[1] * e[1]),
-                              frame.baseline_y - frame.scale * p3[2]]) - px
-                J = frame.scale * np.array([[su[0] * e[0] + su[1] * e[1], sv[0] * e[0] + sv[1] * e[1]],
-                                            [-su[2], -sv[2]]])
-                try:
-                    step = np.linalg.solve(J, f)
-                except np.linalg.LinAlgError:
-                    break
-                u = u0 + np.mod(u - step[0] - u0, u1 - u0) if s.periodic_u else float(np.clip(u - step[0], u0, u1))
-                v = float(np.clip(v - step[1], v0, v1))
-                if np.abs(f).max() < 1e-9:
-                    break
-            p3 = s.evaluate([u], [v])[0]
-            err = np.linalg.norm(frame.project(p3[None])[0] - px)
-            if err < 1e-6:
-                dep = float(p3 @ d)
-                if best is None or dep < best[0]:
-                    best = (dep, i, float(u), float(v), p3)
-                break
-    return None if best is None else best[1:]
-
-
-def _replace_part(model: Model, i: int, surface) -> Model:
-    parts = list(model.parts)
-    parts[i] = replace(parts[i], surface=surface)
-    return replace(model, parts=tuple(parts))
-
-
-def _nearest_on_model(model: Model, points: np.ndarray):
-    """For points (k, 3): (part (k,), u, v, xyz, distance) of the nearest surface point."""
-    best = None
-    for i, part in enumerate(model.parts):
-        u, v, xyz, dist = closest_points(part.surface, points)
-        if best is None:
-            best = [np.full(len(points), i), u, v, xyz, dist]
-            continue
-        b = dist < best[4]
-        best[0][b], best[1][b], best[2][b], best[3][b], best[4][b] = i, u[b], v[b], xyz[b], dist[b]
-    return best
-
-
-# ------------------------------------------------------------------ appliers
-def _apply_point(model, stroke: PointStroke, energy: Energy, rep: StrokeReport) -> Model:
-    frame, _, _ = _frame(model, stroke.frame_of_view, stroke.angle_deg)
-    hit = pick_surface_point(model, frame, stroke.from_)
-    if hit is None:
-        rep.status = "skipped"
-        rep.warnings.append(f"{stroke.id}: no surface under {list(stroke.from_)} at {stroke.angle_deg:g} "
-                            "degrees; it was skipped")
-        return model
-    i, u, v, xyz = hit
-    delta = np.asarray(stroke.to, float) - np.asarray(stroke.from_, float)
-    e = frame.direction
-    target = xyz + delta[0] / frame.scale * np.array([e[0], e[1], 0.0]) - delta[1] / frame.scale * np.array([0, 0, 1.0])
-    surface, _ = move_points(model.parts[i].surface, [u], [v], [target], energy)
-    model = _replace_part(model, i, surface)
-    got = frame.project(surface.evaluate([u], [v]))[0]
-    rep.initial_px = float(np.linalg.norm(delta))
-    rep.residual_px = rep.max_residual_px = float(np.linalg.norm(got - np.asarray(stroke.to)))
-    rep.details.update(part=model.parts[i].name, u=float(u), v=float(v))
-    return model
-
-
-def _apply_point3d(model, stroke: Point3DStroke, energy: Energy, rep: StrokeReport, capture_px: float) -> Model:
-    scale = model.views[0].frame.scale
-    src = np.asarray(stroke.source, float)[None]
-    part, u, v, xyz, dist = _nearest_on_model(model, src)
-    off_px = float(dist[0] * scale)
-    if off_px > capture_px:
-        rep.status = "skipped"
-        rep.warnings.append(f"{stroke.id}: the source is {off_px:.1f} px from the surface (more than "
-                            f"{capture_px:g}); it was skipped")
-        return model
-    if off_px > 2.0:
-        rep.warnings.append(f"{stroke.id}: the source is {off_px:.1f} px from the surface; its nearest "
-                            "surface point was moved")
-    i = int(part[0])
-    surface, _ = move_points(model.parts[i].surface, u, v, [stroke.target], energy)
-    model = _replace_part(model, i, surface)
-    rep.initial_px = float(np.linalg.norm(xyz[0] - np.asarray(stroke.target)) * scale)
-    rep.residual_px = rep.max_residual_px = float(
-        np.linalg.norm(surface.evaluate(u, v)[0] - np.asarray(stroke.target)) * scale)
-    rep.details.update(part=model.parts[i].name, source_off_px=round(off_px, 4))
-    return model
-
-
-def _apply_curve(model, stroke: CurveStroke, energy: Energy, rep: StrokeReport, capture_px: float,
-                 curves: dict) -> Model:
-    drawings = []
-    for d in stroke.drawings:
-        frame, _, _ = _frame(model, d.frame_of_view, d.angle_deg)
-        drawings.append(CurveDrawing(frame, np.asarray(d.points, float)))
-    c3 = curve_from_drawings(drawings, n_ctrl=stroke.n_ctrl)
-    curves[stroke.id] = c3
-    rep.warnings.extend(f"{stroke.id}: {w}" for w in c3.warnings)
-    rep.details["reprojection_px"] = [round(x, 4) for x in c3.residual_px]
-    if max(c3.max_residual_px) > 3.0:
-        rep.warnings.append(f"{stroke.id}: the drawings disagree by up to {max(c3.max_residual_px):.1f} px; "
-                            "the 3D curve is their least-squares compromise")
-    scale = model.views[0].frame.scale
-    length_px = float(np.linalg.norm(np.diff(c3.sample(400), axis=0), axis=1).sum() * scale)
-    n = int(np.clip(np.ceil(length_px / 2.0), 8, 2000))          # a target every ~2 px
-    targets = c3.sample(n)
-    part, u, v, xyz, dist = _nearest_on_model(model, targets)
-    near = dist * scale <= capture_px
-    rep.initial_px = float(np.sqrt(np.mean((dist * scale) ** 2)))
-    if not near.any():
-        rep.status = "skipped"
-        rep.warnings.append(f"{stroke.id}: the 3D curve is more than {capture_px:g} px from the surface; "
-                            "it was skipped")
-        return model
-    if not near.all():
-        rep.warnings.append(f"{stroke.id}: {int((~near).sum())} of {n} curve samples are more than "
-                            f"{capture_px:g} px from the surface and were left out")
-    for i in np.unique(part[near]):
-        sel = near & (part == i)
-        surface, _ = move_points(model.parts[int(i)].surface, u[sel], v[sel], targets[sel], energy)
-        model = _replace_part(model, int(i), surface)
-    _, _, _, _, after = _nearest_on_model(model, targets[near])
-    at_param = np.array([np.linalg.norm(model.parts[int(i)].surface.evaluate([uu], [vv])[0] - q)
-                         for i, uu, vv, q in zip(part[near], u[near], v[near], targets[near])])
-    after = np.minimum(after, at_param)          # the grid search can miss a thin new ridge
-    rep.residual_px = float(np.sqrt(np.mean((after * scale) ** 2)))
-    rep.max_residual_px = float(after.max() * scale)
-    rep.details["samples"] = int(near.sum())
-    return model
-
-
-def _contour_target(model, stroke: ContourStroke) -> ContourTarget:
-    frame, w, h = _frame(model, stroke.frame_of_view, stroke.angle_deg)
-    return ContourTarget(frame, w, h, StrokeCurve(stroke.points, closed=stroke.is_closed),
-                         stroke.capture_px, stroke.id)
-
-
-def _fill_contour_report(rep: StrokeReport, o) -> None:
-    rep.status = o.status
-    rep.residual_px, rep.max_residual_px, rep.initial_px = o.residual_px, o.max_residual_px, o.initial_px
-    rep.details.update(matched=o.matched, iterations=o.iterations, coverage=round(o.coverage, 4))
-    rep.warnings.extend(f"{rep.id}: {w}" for w in o.warnings)
-
-
-# ------------------------------------------------------------------ entry points
-def view_outline_targets(model: Model, silhouettes: Sequence[np.ndarray], capture_px: float = 16.0,
-                         skip_angles: Sequence[float] = ()) -> list[ContourTarget]:
-    """The input views' silhouette outlines as closed contour targets (the correction of Fig. 11).
-    Views at an angle in skip_angles (or 180 degrees from one) are left out."""
-    out = []
-    for k, (view, mask) in enumerate(zip(model.views, silhouettes)):
-        a = view.frame.angle_deg
-        if any(abs((a - s + 90.0) % 180.0 - 90.0) < 1e-6 for s in skip_angles):
-            continue
-        for j, loop in enumerate(outline_loops(mask)):
-            out.append(ContourTarget(view.frame, view.width, view.height, StrokeCurve(loop, closed=True),
-                                     capture_px, f"view{k}.{j}"))
-    return out
-
-
-def correct_model(model: Model, silhouettes: Sequence[np.ndarray], settings: RefineSettings | None = None,
-                  cancelled: Callable[[], bool] | None = None) -> tuple[Model, dict]:
-    """Model correction (paper Fig. 11): every input view's silhouette outline, as contour strokes
-    solved together, so that the model projects onto the drawings and not just inside them.
-    Returns (model, report) with the outline residual per view."""
-    t0 = time.perf_counter()
-    st = settings or RefineSettings()
-    targets = view_outline_targets(model, silhouettes)
-    cs = replace(st.contour_settings(), capture_px=16.0, max_iterations=min(st.max_iterations, CORRECTION_ROUNDS))
-    model2, outcomes = deform_to_contours(model, targets, cs, cancelled=cancelled)
-    per_view: dict[str, list] = {}
-    for t, o in zip(targets, outcomes):
-        per_view.setdefault(t.label.split(".")[0], []).append(o)
-    report = {"seconds": round(time.perf_counter() - t0, 4), "views": []}
-    for k, (name, outs) in enumerate(per_view.items()):
-        vals = [o.residual_px for o in outs if np.isfinite(o.residual_px)]
-        report["views"].append({"view": int(name[4:]), "outlines": len(outs),
-                                "residual_px": round(float(np.mean(vals)), 4) if vals else None,
-                                "initial_px": round(float(np.mean([o.initial_px for o in outs])), 4)})
-    return model2, report
-
-
-def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSettings | None = None,
-                  silhouettes: Sequence[np.ndarray] | None = None,
-                  progress: Callable[[str, float], None] | None = None,
-                  cancelled: Callable[[], bool] | None = None) -> Applied:
-    """Apply the enabled strokes in order. Pure: the model is not modified, a new one is returned.
-
-    silhouettes (the input views' masks, optional) let contour strokes hold the other views'
-    outlines (RefineSettings.hold_views). A stroke that cannot be applied is reported and
-    skipped; nothing raises for geometric reasons, and no NaN is ever produced. After all strokes,
-    each one's residual is measured again on the final model: one that a later stroke undid by
-    more than a pixel gets a warning naming the conflict.
-    """
-    st = settings or RefineSettings()
-    energy = Energy(st.energy)
-    reports: list[StrokeReport] = []
-    curves: dict[str, Curve3D] = {}
-    state: ModelContours | None = None
-    applied_contours: list[tuple[StrokeReport, ContourTarget]] = []
-    for n, stroke in enumerate(strokes):
-        if cancelled is not None and cancelled():
-            break
-        if progress is not None:
-            progress("strokes", n / max(len(strokes), 1))
-        rep = StrokeReport(stroke.id, stroke.kind, "applied")
-        reports.append(rep)
-        if not stroke.enabled:
-            rep.status = "disabled"
-            continue
-        t0 = time.perf_counter()
-        try:
-            if isinstance(stroke, ContourStroke):
-                target = _contour_target(model, stroke)
-                group = [target]
-                if st.hold_views and silhouettes is not None:
-                    group += view_outline_targets(model, silhouettes, 16.0, [stroke.angle_deg])
-                state = state or ModelContours(model, st.contour_settings())
-                model, outs = deform_to_contours(model, group, st.contour_settings(), state=state,
-                                                 cancelled=cancelled, hold=len(group) - 1)
-                _fill_contour_report(rep, outs[0])
-                if rep.status == "applied":
-                    applied_contours.append((rep, target))
-            elif isinstance(stroke, CurveStroke):
-                model = _apply_curve(model, stroke, energy, rep, max(st.capture_px, 48.0), curves)
-            elif isinstance(stroke, PointStroke):
-                model = _apply_point(model, stroke, energy, rep)
-            else:
-                model = _apply_point3d(model, stroke, energy, rep, max(st.capture_px, 48.0))
-        except ValueError as exc:                      # a degenerate stroke: report, keep going
-            rep.status = "skipped"
-            rep.warnings.append(f"{stroke.id}: {exc}")
-        rep.seconds = time.perf_counter() - t0
-    warnings = [w for r in reports for w in r.warnings]
-    if sum(r.status == "applied" for r in reports) > 1:      # a lone stroke cannot be undone
-        warnings += _conflicts(model, strokes, reports, applied_contours, st, state)
-    return Applied(model, reports, curves, warnings)
-
-
-def _conflicts(model, strokes, reports, applied_contours, st, state=None) -> list[str]:
-    """Strokes whose residual on the final model is more than 1 px worse than right after they
-    were applied: a later stroke undid them."""
-    out = []
-    by_id = {s.id: s for s in strokes}
-    for rep in reports:
-        if rep.status != "applied" or rep.residual_px is None or not np.isfinite(rep.residual_px):
-            continue
-        s = by_id[rep.id]
-        now = None
-        if isinstance(s, Point3DStroke):
-            # the same surface point: the one nearest where the target is now expected
-            _, _, _, _, dist = _nearest_on_model(model, np.asarray(s.target, float)[None])
-            now = float(dist[0] * model.views[0].frame.scale)
-        elif isinstance(s, PointStroke):
-            frame, _, _ = _frame(model, s.frame_of_view, s.angle_deg)
-            i = [p.name for p in model.parts].index(rep.details["part"])
-            got = frame.project(model.parts[i].surface.evaluate([rep.details["u"]], [rep.details["v"]]))[0]
-            now = float(np.linalg.norm(got - np.asarray(s.to)))
-        elif isinstance(s, ContourStroke):
-            target = next(t for r, t in applied_contours if r is rep)
-            state = state or ModelContours(model, st.contour_settings())
-            state.sync(model)
-            _, outs = deform_to_contours(model, [target], replace(st.contour_settings(), max_iterations=0),
-                                         state=state)
-            now = outs[0].residual_px
-        if now is not None and now > rep.residual_px + 1.0:
-            msg = (f"{rep.id}: a later stroke conflicts with it: its residual went from "
-                   f"{rep.residual_px:.2f} px to {now:.2f} px")
-            rep.warnings.append(msg)
-            rep.details["final_residual_px"] = round(now, 4)
-            out.append(msg)
-    return out
