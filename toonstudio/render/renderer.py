@@ -7,7 +7,6 @@ from __future__ import annotations
 import threading
 import weakref
 
-import cv2
 import moderngl
 import numpy as np
 
@@ -189,31 +188,96 @@ _FULLSCREEN_VERTEX = """
 void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
 """
 
-_EDGE_FRAGMENT = """
+_CRACK_FRAGMENT = """
 #version 330
 uniform sampler2D geometry;    // view normal x, y (right, up); view depth in pixels; part id + 1
 uniform float cos_crease;
-out float f_edge;
+out float f_crack;             // (1 if a discontinuity to the right neighbour + 2 if to the upper) / 3
 
 vec3 normal(vec4 g) { return vec3(g.xy, sqrt(max(1.0 - dot(g.xy, g.xy), 0.0))); }
 
-bool discontinuous(vec4 a, vec4 b, int axis) {
+bool discontinuous(vec4 a, vec3 na, vec4 b, int axis) {
     if (a.w != b.w) return true;                       // part id changes (incl. background)
     if (a.w == 0.0) return false;
-    vec3 na = normal(a), nb = normal(b);
+    vec3 nb = normal(b);
     // a depth jump well beyond the step the surface slope predicts = self-occlusion
     float slope = max(abs(na[axis]) / max(na.z, 0.05), abs(nb[axis]) / max(nb.z, 0.05));
     return dot(na, nb) < cos_crease || abs(a.z - b.z) > 2.0 + 1.5 * slope;
 }
 
 void main() {
+    // each pair of 4-neighbours is tested once, by its left or lower pixel
     ivec2 p = ivec2(gl_FragCoord.xy), top = textureSize(geometry, 0) - 1;
     vec4 c = texelFetch(geometry, p, 0);
-    bool e = discontinuous(c, texelFetch(geometry, ivec2(max(p.x - 1, 0), p.y), 0), 0)
-          || discontinuous(c, texelFetch(geometry, ivec2(min(p.x + 1, top.x), p.y), 0), 0)
-          || discontinuous(c, texelFetch(geometry, ivec2(p.x, max(p.y - 1, 0)), 0), 1)
-          || discontinuous(c, texelFetch(geometry, ivec2(p.x, min(p.y + 1, top.y)), 0), 1);
-    f_edge = e ? 1.0 : 0.0;
+    vec3 n = normal(c);
+    float f = 0.0;
+    if (p.x < top.x && discontinuous(c, n, texelFetch(geometry, p + ivec2(1, 0), 0), 0)) f += 1.0;
+    if (p.y < top.y && discontinuous(c, n, texelFetch(geometry, p + ivec2(0, 1), 0), 1)) f += 2.0;
+    f_crack = f / 3.0;
+}
+"""
+
+_ROW_DISTANCE_FRAGMENT = """
+#version 330
+// #define REACH: farthest offset that can take ink, pixels (baked in, so the loop unrolls)
+uniform sampler2D cracks;      // the crack pass
+out float f_d2;                // squared distance to the nearest edge pixel in this row within REACH, else 1e6
+
+int code(ivec2 q) { return int(texelFetch(cracks, q, 0).r * 3.0 + 0.5); }
+
+bool edge(ivec2 q) {           // a discontinuity on any of the pixel's 4 sides
+    return code(q) != 0 || (q.x > 0 && (code(q - ivec2(1, 0)) & 1) != 0)
+                        || (q.y > 0 && (code(q - ivec2(0, 1)) & 2) != 0);
+}
+
+void main() {
+    // the horizontal half of an exact separable Euclidean distance transform; the compose
+    // pass takes the vertical half: min over dy of this + dy^2
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    int w = textureSize(cracks, 0).x;
+    float best = 1e6;
+    for (int dx = -REACH; dx <= REACH; ++dx) {
+        int x = p.x + dx;
+        if (x >= 0 && x < w && edge(ivec2(x, p.y))) best = min(best, float(dx * dx));
+    }
+    f_d2 = best;
+}
+"""
+
+_TOON_COMPOSE_FRAGMENT = """
+#version 330
+// #define SS (supersampling factor) and REACH (as in the row pass), baked in
+uniform sampler2D color;       // supersampled flat tones, premultiplied (background 0)
+uniform sampler2D row_d2;      // supersampled: the row distance pass
+uniform float radius;          // ink half width, supersampled pixels
+uniform vec4 background;       // premultiplied RGBA
+uniform vec3 ink;
+uniform bool straight;         // write straight alpha (else premultiplied: the same when opaque)
+out vec4 f_color;
+void main() {
+    // one output pixel = the box mean of its SS x SS samples: tones over the background, then
+    // ink of coverage clamp(radius - distance to the nearest edge pixel, 0, 1) on top
+    ivec2 base = ivec2(gl_FragCoord.xy) * SS;
+    int h = textureSize(row_d2, 0).y;
+    vec4 c = vec4(0.0);
+    float cover = 0.0;
+    for (int i = 0; i < SS; ++i) {
+        float column[SS + 2 * REACH];            // row distances of rows base.y - REACH ...
+        for (int k = 0; k < SS + 2 * REACH; ++k) {
+            int y = base.y - REACH + k;
+            column[k] = y >= 0 && y < h ? texelFetch(row_d2, ivec2(base.x + i, y), 0).r : 1e6;
+        }
+        for (int j = 0; j < SS; ++j) {
+            c += texelFetch(color, base + ivec2(i, j), 0);
+            float d2 = 1e6;
+            for (int dy = -REACH; dy <= REACH; ++dy) d2 = min(d2, column[j + REACH + dy] + float(dy * dy));
+            cover += clamp(radius - sqrt(d2), 0.0, 1.0);
+        }
+    }
+    float n = float(SS * SS);
+    vec4 o = mix(c / n + (1.0 - c.a / n) * background, vec4(ink, 1.0), cover / n);
+    if (straight && o.a > 0.0) o.rgb /= o.a;
+    f_color = o;
 }
 """
 
@@ -222,6 +286,25 @@ def light_direction(camera: ViewCamera) -> np.ndarray:
     """(3,) world-space unit vector toward the key light used for `camera`."""
     b = camera.basis
     return LIGHT_VIEW[0] * b[0] + LIGHT_VIEW[1] * b[1] - LIGHT_VIEW[2] * b[2]
+
+
+def _screen_box(meshes, camera: ViewCamera, margin: float, align: int = 1):
+    """(x0, y0, x1, y1) ints: the pixel rectangle (columns x0..x1-1, rows y0..y1-1, clipped to
+    the frame) holding the projected bounding spheres of the meshes with triangles, grown by
+    margin px, its corner rounded down and far side up to multiples of align; None if no mesh
+    has triangles."""
+    spheres = [m.bounding_sphere for m in meshes if len(m.triangles)]
+    if not spheres:
+        return None
+    c = camera.project(np.array([sc for sc, _ in spheres]))
+    r = np.array([rad for _, rad in spheres]) * camera.scale + margin
+    a = max(1, int(align))
+    w, h = camera.width, camera.height
+    x0 = int(np.clip(np.floor((c[:, 0] - r).min() / a) * a, 0, w))
+    y0 = int(np.clip(np.floor((c[:, 1] - r).min() / a) * a, 0, h))
+    x1 = int(np.clip(np.ceil((c[:, 0] + r).max() / a) * a, x0, w))
+    y1 = int(np.clip(np.ceil((c[:, 1] + r).max() / a) * a, y0, h))
+    return x0, y0, x1, y1
 
 
 def _rgba(c) -> tuple[float, float, float, float]:
@@ -259,8 +342,8 @@ class Renderer:
         with self.ctx:
             self._prog = self.ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
             self._mask_prog = self.ctx.program(vertex_shader=_MASK_VERTEX, fragment_shader=_MASK_FRAGMENT)
-            self._edge_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_EDGE_FRAGMENT)
-            self._edge_vao = self.ctx.vertex_array(self._edge_prog, [])
+            self._crack_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_CRACK_FRAGMENT)
+            self._crack_vao = self.ctx.vertex_array(self._crack_prog, [])
             self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
             self._stroke_prog = self.ctx.program(vertex_shader=_STROKE_VERTEX, fragment_shader=_STROKE_FRAGMENT)
             self._down_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_DOWNSAMPLE_FRAGMENT)
@@ -271,6 +354,7 @@ class Renderer:
         self.aa_method = "ssaa" if "llvmpipe" in self.info.get("GL_RENDERER", "").lower() else "msaa"
         self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
         self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
+        self._toon_passes: dict[tuple, tuple] = {}   # (supersample, reach) -> (row vao, compose vao)
 
     # ---- housekeeping -------------------------------------------------------------------
     def _check_thread(self):
@@ -291,6 +375,9 @@ class Renderer:
                     o.release()
             for _, fbo in self._fbos.values():
                 self._release_fbo(fbo)
+            for vao in (v for pair in self._toon_passes.values() for v in pair):
+                vao.program.release()
+                vao.release()
         self._meshes, self._fbos = {}, {}
         self.ctx.release()
         self.ctx = None
@@ -300,6 +387,17 @@ class Renderer:
 
     def __exit__(self, *exc):
         self.close()
+
+    def _toon_pass_vaos(self, ss: int, reach: int):
+        """(row distance, compose) full-screen passes with the supersampling and reach baked in."""
+        key = (ss, reach)
+        if key not in self._toon_passes:
+            head = f"#version 330\n#define SS {ss}\n#define REACH {reach}\n"
+            self._toon_passes[key] = tuple(
+                self.ctx.vertex_array(self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX,
+                                                       fragment_shader=src.replace("#version 330\n", head, 1)), [])
+                for src in (_ROW_DISTANCE_FRAGMENT, _TOON_COMPOSE_FRAGMENT))
+        return self._toon_passes[key]
 
     @staticmethod
     def _release_fbo(fbo):
@@ -331,8 +429,12 @@ class Renderer:
         if kind in self._fbos:
             self._release_fbo(self._fbos.pop(kind)[1])
         rb = self.ctx.renderbuffer
-        if kind in ("mask", "edge", "ink"):
+        if kind in ("mask", "ink"):
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
+        elif kind in ("cracks", "rowdist"):   # toon passes, read by texelFetch: crack codes, row distances
+            tex = self.ctx.texture((w, h), 1, dtype="f1" if kind == "cracks" else "f4")
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            fbo = self.ctx.framebuffer([tex])
         elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
             fbo = self.ctx.framebuffer([rb((w, h), 2, dtype="f4")], self.ctx.depth_renderbuffer((w, h)))
         elif kind == "ssaa":          # colour texture (LINEAR, for the 2x2 box downsample) + depth
@@ -466,14 +568,7 @@ class Renderer:
         x0, y0, x1, y1 = 0, 0, w, h
         live = [m for m in meshes if len(m.triangles)]
         if crop and live:
-            spheres = [m.bounding_sphere for m in live]
-            c = camera.project(np.array([sc for sc, _ in spheres]))
-            r = np.array([rad for _, rad in spheres]) * camera.scale + 2
-            a = max(1, int(align))
-            x0 = int(np.clip(np.floor((c[:, 0] - r).min() / a) * a, 0, w))
-            y0 = int(np.clip(np.floor((c[:, 1] - r).min() / a) * a, 0, h))
-            x1 = int(np.clip(np.ceil((c[:, 0] + r).max() / a) * a, x0, w))
-            y1 = int(np.clip(np.ceil((c[:, 1] + r).max() / a) * a, y0, h))
+            x0, y0, x1, y1 = _screen_box(live, camera, 2, align)
         with self.ctx:
             fbo = self._fbo("geometry", w, h)
             fbo.use()
@@ -563,48 +658,64 @@ class Renderer:
 
     def render_toon(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), tones=3,
                     line_width=2.0, outline_color=(0, 0, 0), crease_deg=60.0, supersample=2) -> np.ndarray:
-        """Flat-toned drawing with outlines -> (H,W,4) uint8 RGBA.
+        """Flat-toned drawing with outlines -> (H,W,4) uint8 RGBA (straight alpha).
 
         tones: 2 (shadow, base) or 3 (+ highlight). Outlines (line_width output px) are drawn
         where the part ID changes (silhouettes, part borders), where depth jumps within a part
         (self-occlusion) and at creases sharper than crease_deg, found in a screen-space pass
-        on a supersample-times larger G-buffer, then box-downsampled (anti-aliased).
+        on a supersample-times larger G-buffer. Ink coverage is clamp(half width - distance to
+        the nearest discontinuity pixel, 0, 1), the distance exact (a separable Euclidean
+        distance transform in two passes, rows then columns); the last pass box-downsamples
+        tones and ink and composites them over the background. All passes run on the GPU and
+        only the output frame is read back.
         """
         self._check_thread()
         if tones not in (2, 3):
             raise ValueError("tones must be 2 or 3")
         ss = max(1, int(supersample))
-        cam = ViewCamera(camera.width * ss, camera.height * ss, camera.axis_x * ss, camera.baseline_y * ss,
-                         camera.scale * ss, camera.angle_deg, camera.elevation_deg)
         bg = np.array((0.0, 0.0, 0.0, 0.0) if background is None else _rgba(background), np.float32)
+        image = np.empty((camera.height, camera.width, 4), np.uint8)
+        image[:] = np.round(bg * 255) if bg[3] > 0 else 0             # straight alpha
+        box = _screen_box(meshes, camera, line_width / 2 + 2)
+        if box is None or box[2] <= box[0] or box[3] <= box[1]:
+            return image
+        # only the rectangle around the model is drawn, in a camera shifted to its corner; its
+        # size is rounded up to 64 px, so that the buffers are reused from angle to angle
+        x0, y0, x1, y1 = box
+        w, h = -(-(x1 - x0) // 64) * 64, -(-(y1 - y0) // 64) * 64
+        cam = ViewCamera(w * ss, h * ss, (camera.axis_x - x0) * ss, (camera.baseline_y - y0) * ss,
+                         camera.scale * ss, camera.angle_deg, camera.elevation_deg)
+        radius = float(line_width) * ss / 2
+        reach = max(0, int(np.ceil(radius)) - 1)        # offsets at distance >= radius get no ink
         with self.ctx:
             g = self._fbo("gbuffer", cam.width, cam.height)
             self._draw(g, meshes, cam, colors, (0, 0, 0, 0), tones=tones, depth_scale=cam.scale)
-            color = self._read(g, 0, 4, "f1", np.uint8)          # background = 0: premultiplied
-            e = self._fbo("edge", cam.width, cam.height)
-            e.use()
             self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+            cracks = self._fbo("cracks", cam.width, cam.height)
+            cracks.use()
             g.color_attachments[1].use(location=0)
-            self._edge_prog["geometry"].value = 0
-            self._edge_prog["cos_crease"].value = float(np.cos(np.radians(crease_deg)))
-            self._edge_vao.render(moderngl.TRIANGLES, vertices=3)
-            edge = self._read(e, 0, 1, "f1", np.uint8)
-        # ink coverage: 1 within line_width/2 of the discontinuities (edge pixels straddle them)
-        dist = cv2.distanceTransform((edge == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        ink = np.clip(line_width * ss / 2 - dist, 0.0, 1.0)
-        size = (camera.width, camera.height)
-        if ss > 1:      # box-downsample, then composite at output resolution
-            color = cv2.resize(color, size, interpolation=cv2.INTER_AREA)
-            ink = cv2.resize(ink, size, interpolation=cv2.INTER_AREA)
-        out = color.astype(np.float32) * np.float32(1 / 255)
-        out += (1 - out[..., 3:4]) * np.array([*(bg[:3] * bg[3]), bg[3]], np.float32)  # over background
-        ink = ink[..., None]
-        out *= 1 - ink
-        out += ink * np.array([*_rgba(outline_color)[:3], 1.0], np.float32)              # ink on top
-        if bg[3] < 1:                                   # premultiplied -> straight alpha
-            np.divide(out[..., :3], out[..., 3:4], out=out[..., :3], where=out[..., 3:4] > 0)
-        return cv2.convertScaleAbs(out, alpha=255)      # rounds and saturates to uint8
-
+            self._crack_prog["geometry"].value = 0
+            self._crack_prog["cos_crease"].value = float(np.cos(np.radians(crease_deg)))
+            self._crack_vao.render(moderngl.TRIANGLES, vertices=3)
+            row_vao, compose_vao = self._toon_pass_vaos(ss, reach)
+            rows = self._fbo("rowdist", cam.width, cam.height)
+            rows.use()
+            cracks.color_attachments[0].use(location=0)
+            row_vao.program["cracks"].value = 0
+            row_vao.render(moderngl.TRIANGLES, vertices=3)
+            out = self._fbo("color", w, h)
+            out.use()
+            g.color_attachments[0].use(location=0)
+            rows.color_attachments[0].use(location=1)
+            p = compose_vao.program
+            p["color"].value, p["row_d2"].value = 0, 1
+            p["radius"].value = radius
+            p["background"].value = (*(bg[:3] * bg[3]), bg[3])
+            p["ink"].value = _rgba(outline_color)[:3]
+            p["straight"].value = bool(bg[3] < 1)
+            compose_vao.render(moderngl.TRIANGLES, vertices=3)
+            image[y0:y1, x0:x1] = self._read(out, 0, 4, "f1", np.uint8)[:y1 - y0, :x1 - x0]
+        return image
 
 def _unpremultiply(image: np.ndarray) -> np.ndarray:
     """MSAA-resolved RGBA on a transparent background is premultiplied; make it straight alpha."""
