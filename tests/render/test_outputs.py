@@ -8,7 +8,7 @@ import pytest
 from render_shapes import nurbs_sphere, one_part_model
 
 from toonstudio.core.mesh import MeshCache, model_meshes, part_mesh, tessellation_level
-from toonstudio.render.lines import Stroke
+from toonstudio.render.lines import Stroke, boundary_dots, boundary_polylines
 from toonstudio.render.model_views import camera_for
 from toonstudio.render.svg import lines_svg, path_data, read_svg_paths, simplify
 from toonstudio.render.turntable import render_turntable, turntable_angles, write_video
@@ -39,6 +39,40 @@ def test_svg_document_and_bezier_paths():
     pts = read_svg_paths(text)
     assert len(pts) == 2 and np.allclose(pts[0][0], xy[0]) and np.allclose(pts[0][-1], xy[-1])
     assert path_data(xy).startswith("M10,10 L20,12")
+
+
+def test_boundary_polylines_chain_the_cracks_around_a_square():
+    ids = np.zeros((20, 30), np.int32)
+    ids[5:12, 8:20] = 1                                    # a 12 x 7 px square of part 1 in part 0
+    dots = boundary_dots(ids, np.ones(ids.shape), 0.1, 1)
+    (loop,) = boundary_polylines(dots)
+    assert len(dots) == 2 * (12 + 7) and len(loop) == len(dots) + 1 and np.array_equal(loop[0], loop[-1])
+    assert {tuple(p) for p in loop} == {tuple(p) for p in dots}
+    assert np.abs(np.diff(loop, axis=0)).sum(1).max() <= 1.0 + 1e-9        # neighbours along the chain
+    # every point lies on the square's outline: columns 8 .. 20, rows 5 .. 12 (pixel edges)
+    x, y = loop.T
+    on_side = np.minimum.reduce([np.abs(x - 8), np.abs(x - 20), np.abs(y - 5), np.abs(y - 12)])
+    assert on_side.max() == 0 and x.min() >= 8 and x.max() <= 20 and y.min() >= 5 and y.max() <= 12
+    assert boundary_polylines(np.zeros((0, 2))) == []
+
+
+@pytest.mark.parametrize("elevation", [0.0, 25.0])
+def test_svg_has_the_part_boundary_where_two_parts_meet(model_renderer, elevation):
+    # two unit spheres, centres 1.2 apart on the z axis, cross in the circle z = 1.6, radius 0.8
+    model = one_part_model([nurbs_sphere(1.0, (0, 0, 1.0)), nurbs_sphere(1.0, (0, 0, 2.2))],
+                           width=256, height=256, axis_x=128, baseline_y=240, scale=60)
+    camera = camera_for(model, 30.0, 0, None, elevation)
+    drawing = model_renderer.render_lines(model, camera)
+    text = lines_svg(drawing.strokes, 256, 256, boundaries=drawing.boundaries)
+    group = text[text.index('<g id="part-boundaries">'):]
+    pts = np.concatenate(read_svg_paths(group[:group.index("</g>")]))
+    t = np.linspace(0, 2 * np.pi, 4000)
+    circle = camera.project(np.stack([0.8 * np.cos(t), 0.8 * np.sin(t), np.full_like(t, 1.6)], 1))
+    dist = np.linalg.norm(pts[:, None] - circle[None], axis=2).min(1)
+    assert dist.max() <= 1.0, dist.max()
+    # it spans the visible (front) half of the junction: nearly the circle's full width
+    assert np.ptp(pts[:, 0]) >= 0.85 * 2 * 0.8 * 60
+    assert len(read_svg_paths(text)) == len(drawing.strokes) + len(read_svg_paths(group[:group.index("</g>")]))
 
 
 def test_turntable_frames_and_gif(model_renderer, tmp_path):

@@ -56,6 +56,7 @@ class LineDrawing:
     height: int
     line_width: float
     timings: dict = field(default_factory=dict)
+    boundaries: list = field(default_factory=list)   # part-boundary polylines (m, 2), output pixels
 
 
 @dataclass(frozen=True)
@@ -287,6 +288,46 @@ def boundary_dots(ids: np.ndarray, depth: np.ndarray, tol: float, min_px: float)
     return np.concatenate(pts)
 
 
+def boundary_polylines(dots: np.ndarray) -> list[np.ndarray]:
+    """Chain `boundary_dots` into polylines [(m, 2)] through them, in the same pixels.
+
+    Every dot is the midpoint of a crack: the unit edge of the pixel grid between the two
+    pixels (a dot at (column + 1/2, row) lies on a horizontal grid edge, one at (column,
+    row + 1/2) on a vertical one). The cracks join at pixel corners; a chain runs along cracks
+    from corner to corner until a corner where it ends or branches (not two cracks), and a
+    closed chain repeats its first dot at the end. Successive dots are at most 1 px apart.
+    """
+    d2 = np.rint(np.asarray(dots, float).reshape(-1, 2) * 2).astype(np.int64)     # doubled: integers
+    horizontal = d2[:, 0] % 2 == 1                       # x half-integer: a horizontal grid edge
+    step = np.where(horizontal[:, None], [1, 0], [0, 1])
+    ends = np.stack([d2 - step, d2 + step], 1)           # (n, 2 corners, 2), doubled coordinates
+    at: dict[tuple, list[int]] = {}
+    for i, (a, b) in enumerate(ends.tolist()):
+        at.setdefault(tuple(a), []).append(i)
+        at.setdefault(tuple(b), []).append(i)
+    used = np.zeros(len(d2), bool)
+    chains = []
+
+    def walk(corner, crack):
+        chain = []
+        while True:
+            used[crack] = True
+            chain.append(crack)
+            a, b = map(tuple, ends[crack].tolist())
+            corner = b if a == corner else a
+            nxt = [c for c in at[corner] if not used[c]]
+            if len(at[corner]) != 2 or not nxt:
+                return chain + ([chain[0]] if len(at[corner]) == 2 and len(chain) > 2 else [])
+            crack = nxt[0]
+
+    starts = [c for c, cracks in at.items() if len(cracks) != 2] + list(at)   # open chains first
+    for corner in starts:
+        for crack in at[corner]:
+            if not used[crack]:
+                chains.append(walk(corner, crack))
+    return [d2[c] / 2.0 for c in chains if len(c) >= 2]
+
+
 def _segments(strokes, tol: float = 0.1) -> np.ndarray:
     """(S, 4) segments of the strokes' polylines, simplified within tol pixels."""
     from toonstudio.render.svg import simplify
@@ -313,15 +354,18 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     strokes = visible_strokes(model, camera, depth, k, style, keep, cache, origin=origin)
     t2 = time.perf_counter()
     segs = [_segments(strokes)]
+    boundaries = []
     if style.boundaries and len(keep) > 1:
-        dots = (boundary_dots(ids, depth, 2.0 / camera.scale, style.min_stroke_px * k) + origin) / k
+        dots = boundary_dots(ids, depth, 2.0 / camera.scale, style.min_stroke_px * k)
+        boundaries = [(b + origin) / k for b in boundary_polylines(dots)]
+        dots = (dots + origin) / k
         segs.append(np.hstack([dots, dots]))
     ink = renderer.render_strokes(np.concatenate(segs), camera.width, camera.height, style.line_width)
     image = _compose(ink, style.color, background)
     t3 = time.perf_counter()
     return LineDrawing(image, strokes, camera.width, camera.height, style.line_width,
                        {"buffers_ms": 1e3 * (t1 - t0), "contours_ms": 1e3 * (t2 - t1),
-                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)})
+                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}, boundaries)
 
 
 def _unit_rgba(c) -> np.ndarray:

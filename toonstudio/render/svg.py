@@ -4,7 +4,9 @@ Coordinates are the view's continuous pixel frame (column, row): the SVG's user 
 pixel, x to the right and y down, viewBox "0 0 width height", so the file lies exactly over the
 PNG of the same render (and over the drawing whose frame it uses) in Inkscape, Krita or
 Illustrator. One group per part (named after it) holds that part's strokes, as polylines or,
-with `bezier=True`, as cubic Béziers through the same points (Catmull-Rom tangents).
+with `bezier=True`, as cubic Béziers through the same points (Catmull-Rom tangents). The part
+boundaries that the PNG draws (where two parts meet at about the same depth) follow in a group
+of their own, id="part-boundaries", as polylines through the PNG's boundary dots.
 """
 from __future__ import annotations
 
@@ -51,10 +53,13 @@ def path_data(xy: np.ndarray, bezier: bool = False) -> str:
 
 
 def lines_svg(strokes, width: int, height: int, line_width: float = 2.0, part_names=None,
-              bezier: bool = False, tol: float = 0.05, title: str = "") -> str:
+              bezier: bool = False, tol: float = 0.05, title: str = "", boundaries=(),
+              boundary_tol: float = 0.35) -> str:
     """An SVG document of `strokes` (objects with .part and .xy (m, 2) pixel coordinates).
 
     part_names: names for the part groups (default part_NN). tol: simplification tolerance, px.
+    boundaries: part-boundary polylines [(m, 2)] (pixel coordinates), simplified within
+    boundary_tol px (they are chained pixel cracks: this takes out the staircase).
     """
     by_part: dict[int, list[str]] = {}
     for s in strokes:
@@ -73,14 +78,19 @@ def lines_svg(strokes, width: int, height: int, line_width: float = 2.0, part_na
         out.append(f"    <g id={quoteattr(str(name))}>")
         out += [f'      <path d="{d}"/>' for d in by_part[part]]
         out.append("    </g>")
+    paths = [path_data(xy) for xy in (simplify(b, boundary_tol) for b in boundaries) if len(xy) >= 2]
+    if paths:
+        out.append('    <g id="part-boundaries">')
+        out += [f'      <path d="{d}"/>' for d in paths]
+        out.append("    </g>")
     out += ["  </g>", "</svg>", ""]
     return "\n".join(out)
 
 
 def write_svg(path, drawing, part_names=None, bezier: bool = False, title: str = "") -> None:
-    """Write a `LineDrawing`'s visible contours as an SVG file (atomically)."""
+    """Write a `LineDrawing`'s visible contours and part boundaries as an SVG file (atomically)."""
     write_text_atomic(path, lines_svg(drawing.strokes, drawing.width, drawing.height, drawing.line_width,
-                                      part_names, bezier, title=title))
+                                      part_names, bezier, title=title, boundaries=drawing.boundaries))
 
 
 def read_svg_paths(text: str) -> list[np.ndarray]:
