@@ -142,3 +142,24 @@ def test_render_rejects_bad_arguments(reconstructed, tmp_path):
         assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr
     run = toonstudio("render", tmp_path / "missing.json", "--angles", "0", "--out", tmp_path / "r")
     assert run.returncode == 2 and "missing.json" in run.stderr
+
+
+def test_contact_sheet_without_angles_shows_every_45_degrees_and_the_inputs(reconstructed, tmp_path):
+    out, _ = reconstructed
+    doc = json.loads((out / "model.json").read_text())
+    doc["views"][5]["angle_deg"] = -160.0                 # an input angle off the 45-degree grid (= 200)
+    model = tmp_path / "model.json"
+    model.write_text(json.dumps(doc))
+    run = toonstudio("render", model, "--mode", "mask", "--contact-sheet", "--size", "64x64", "--out", tmp_path / "r")
+    assert run.returncode == 0, run.stderr
+    angles = [0, 45, 90, 135, 180, 200, 225, 270, 315]
+    inputs = {0, 45, 90, 135, 180, 200}
+    assert sorted(p.name for p in (tmp_path / "r").iterdir()) == sorted(
+        [f"mask_{a:.1f}.png" for a in angles] + ["mask_contact_sheet.png"])
+    sheet = cv2.imread(str(tmp_path / "r" / "mask_contact_sheet.png"))          # BGR
+    assert sheet.shape == (3 * (256 + 28), 4 * 256, 3)                          # 9 tiles, 4 columns
+    blue = (sheet[..., 0] > 150) & (sheet[..., 2] < 80)                         # the input frames
+    for i, a in enumerate(angles):
+        r, c = divmod(i, 4)
+        frame = blue[r * 284:r * 284 + 256, c * 256:(c + 1) * 256]
+        assert frame[:, :3].mean() > 0.9 if a in inputs else not frame.any(), a

@@ -94,10 +94,10 @@ def _cmd_render(args) -> int:
 
     from toonstudio.io.model_json import load_model
     from toonstudio.render.images import write_png
-    from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet
+    from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet, sheet_angles
 
-    if args.angles is None and not args.turntable:
-        raise ValueError("--angles: give the angles to render (or --turntable N)")
+    if args.angles is None and not (args.turntable or args.contact_sheet):
+        raise ValueError("--angles: give the angles to render (or --turntable N, or --contact-sheet)")
     angles = _parse_angles(args.angles) if args.angles is not None else []
     size = _parse_size(args.size)
     if args.line_width is not None and not 0.25 <= args.line_width <= 64:
@@ -107,6 +107,8 @@ def _cmd_render(args) -> int:
     if not -90 <= args.elevation <= 90:
         raise ValueError(f"--elevation: {args.elevation:g} is out of range (-90 to 90 degrees)")
     model = load_model(args.model)
+    if args.angles is None and args.contact_sheet:
+        angles = sheet_angles(model)
     cameras = [camera_for(model, a, args.frame_of_view, size, args.elevation) for a in angles]
     renderer = ModelRenderer()
     if args.line_width is not None:
@@ -213,12 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--svg", action="store_true",
                      help="lines mode: also write the visible contours as <mode>_<angle>.svg in the view's pixel frame")
     ren.add_argument("--contact-sheet", action="store_true",
-                     help="also write <mode>_contact_sheet.png: the angles in a labelled grid, input angles marked")
+                     help="also write <mode>_contact_sheet.png: the angles in a labelled grid, input angles marked "
+                          "(without --angles: every 45 degrees plus the model's input angles)")
     ren.add_argument("--turntable", type=int, metavar="N",
                      help="also render N frames over 360 degrees (from the first angle, or 0): "
                           "<mode>_turntable_NNN.png and an animation")
     ren.add_argument("--turntable-video", default="gif", choices=["gif", "mp4", "none"],
-                     help="animation format for --turntable (default gif; mp4 needs imageio-ffmpeg)")
+                     help="animation format for --turntable (default gif; mp4 is H.264 through imageio-ffmpeg)")
     ren.set_defaults(run=_cmd_render)
 
     demo = sub.add_parser("demo", help="reconstruct the bundled sample and write a contact sheet")

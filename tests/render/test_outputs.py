@@ -90,12 +90,23 @@ def test_turntable_frames_and_gif(model_renderer, tmp_path):
         turntable_angles(0)
 
 
-def test_mp4_needs_imageio_ffmpeg(tmp_path):
-    try:
-        import imageio_ffmpeg  # noqa: F401
-        pytest.skip("imageio-ffmpeg is installed")
-    except ImportError:
-        pass
+def test_turntable_mp4_has_every_frame(model_renderer, tmp_path):
+    imageio = pytest.importorskip("imageio.v3")
+    model = one_part_model([nurbs_sphere(1.0, (0.3, 0, 1.4))], width=96, height=80, axis_x=48, baseline_y=76, scale=25)
+    result = render_turntable(model_renderer, model, 7, tmp_path, "toon", video="mp4")
+    assert result["video"].name == "toon_turntable.mp4"
+    frames = imageio.imread(result["video"], index=None, plugin="FFMPEG")
+    assert frames.shape == (7, 80, 96, 3)
+    # each decoded frame is its PNG (H.264 is lossy: compare the mean difference)
+    for png, frame in zip(result["frames"], frames):
+        assert np.abs(imageio.imread(png)[..., :3].astype(float) - frame).mean() < 6
+    # odd sizes are padded by one pixel (H.264 wants even sizes)
+    write_video(tmp_path / "odd.mp4", [np.zeros((9, 11, 3), np.uint8)] * 3)
+    assert imageio.imread(tmp_path / "odd.mp4", index=None, plugin="FFMPEG").shape == (3, 10, 12, 3)
+
+
+def test_mp4_without_imageio_ffmpeg_says_what_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)      # import fails as if not installed
     with pytest.raises(RuntimeError, match="imageio-ffmpeg"):
         write_video(tmp_path / "t.mp4", [np.zeros((8, 8, 3), np.uint8)] * 2)
     assert not list(tmp_path.iterdir())

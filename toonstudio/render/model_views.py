@@ -17,6 +17,14 @@ def angle_label(angle_deg: float) -> str:
     return f"{float(angle_deg):.1f}"
 
 
+def sheet_angles(model, step_deg: float = 45.0) -> list[float]:
+    """A layout check's angles: every step_deg from 0 plus the model's input angles, in [0, 360),
+    sorted, without repeats (to 1e-3 degrees)."""
+    angles = [k * step_deg for k in range(int(np.ceil(360.0 / step_deg - 1e-9)))]
+    angles += [v.frame.angle_deg % 360.0 for v in model.views]
+    return sorted({round(float(a), 3) % 360.0 for a in angles})
+
+
 def camera_for(model, angle_deg: float, frame_of_view: int = 0, size: tuple[int, int] | None = None,
                elevation_deg: float = 0.0) -> ViewCamera:
     """A camera in view `frame_of_view`'s pixel frame, optionally resized to size (W, H).
