@@ -3,6 +3,11 @@
 `run(request)` works from an immutable `RebuildRequest` (a project snapshot plus settings), reports
 each stage through `progress(stage, fraction)`, and stops early with `Cancelled` when `cancelled()`
 turns true, so a newer edit in the GUI can supersede an older job.
+
+For the GUI's interactive rebuilds two things are remembered between runs: the base reconstruction
+(hull, sections, parts) of the last inputs, and the refined models of the last stroke lists, so a
+stroke added to the end is the only one solved (`RebuildRequest.report=False` also leaves the
+per-view IoU to `complete_report`, run after the model is on screen).
 """
 from __future__ import annotations
 
@@ -11,7 +16,7 @@ import json
 import threading
 import time
 from collections import OrderedDict
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Callable
@@ -49,6 +54,10 @@ class RebuildRequest:
     project: Project
     settings: ReconstructionSettings = field(default_factory=ReconstructionSettings)
     refine: RefineSettings | None = None      # strokes and correction; None: the project's own
+    #: True: the whole report now (the CLI). False (the GUI): the model as soon as it is made,
+    #: starting from the remembered model of the longest known prefix of the stroke list; the
+    #: per-view IoU is left to `complete_report`
+    report: bool = True
 
 
 @dataclass(frozen=True)
@@ -104,11 +113,10 @@ _BASE_CACHE: OrderedDict = OrderedDict()
 _BASE_LOCK = threading.Lock()
 
 
-def _base_parts(silhouettes, frames, hashes, settings, stage):
-    """build_parts, remembered for the last 4 inputs (frames, drawings, settings): an edit that only
-    changes the strokes, as the GUI's stroke tools make, reuses the hull, sections and parts.
+def _base_parts(key, silhouettes, frames, settings, stage):
+    """build_parts, remembered for the last 4 inputs (key: frames, drawings, settings): an edit that
+    only changes the strokes, as the GUI's stroke tools make, reuses the hull, sections and parts.
     Parts are values (apply_strokes returns new ones; nothing may modify a cached part)."""
-    key = (tuple(frames), tuple(hashes), tuple(m.shape for m in silhouettes), settings)
     with _BASE_LOCK:
         hit = _BASE_CACHE.get(key)
         if hit is not None:
@@ -149,7 +157,8 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     timings["silhouettes"] = time.perf_counter() - t0
 
     frames = frames_of(project)
-    parts, part_timings = _base_parts(silhouettes, frames, hashes, settings, stage)
+    base_key = (tuple(frames), tuple(hashes), tuple(m.shape for m in silhouettes), settings)
+    parts, part_timings = _base_parts(base_key, silhouettes, frames, settings, stage)
     timings.update(part_timings)
 
     stage("report", 0.0)
@@ -159,30 +168,42 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     provenance = {"toonstudio": __version__, "settings": asdict(settings),
                   "inputs": [{"image": v.image, "sha256": h} for v, h in zip(project.views, hashes)]}
     model = Model(project.name, tuple(parts), views, provenance)
-    model, refined = _refine(model, project, request, silhouettes, stage, report_progress, cancelled, timings)
-    t1 = time.perf_counter()
-    view_iou = []
-    raster = ModelRaster(model) if not refined else _DeformedRaster(model)
-    for i, (f, m) in enumerate(zip(frames, silhouettes)):
-        rendered = raster.mask(f, m.shape[1], m.shape[0])
-        view_iou.append({"view": i, "image": project.views[i].image, "angle_deg": f.angle_deg,
-                         "iou": round(iou(rendered, m), 5)})
-    timings["report"] = time.perf_counter() - t1
+    model, refined = _refine(model, base_key, project, request, silhouettes, stage, report_progress,
+                             cancelled, timings)
     report = {
         "toonstudio": __version__,
         "project": project.name,
         "timings_s": {k: round(v, 4) for k, v in timings.items()},
         "total_s": round(sum(timings.values()), 4),
-        "views": view_iou,
         "parts": len(parts),
         "surfaces": len(parts),
         "control_points": model.control_point_count,
         "notes": opposite_view_notes(frames) + refined.get("warnings", []),
     }
-    for key in ("correction", "strokes"):
+    for key in ("correction", "strokes", "strokes_reused"):
         if key in refined:
             report[key] = refined[key]
-    return Reconstruction(model, report, tuple(silhouettes), refined.get("curves", {}))
+    result = Reconstruction(model, report, tuple(silhouettes), refined.get("curves", {}))
+    return complete_report(result, cancelled) if request.report else result
+
+
+def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None = None) -> Reconstruction:
+    """The result with the report's per-view IoU (report["views"]): the model's silhouette in each
+    input view against that view's drawing. The same model object; raises Cancelled."""
+    t = time.perf_counter()
+    model, report = result.model, dict(result.report)
+    refined = "strokes" in report or "correction" in report
+    raster = _DeformedRaster(model) if refined else ModelRaster(model)
+    view_iou = []
+    for i, (view, m) in enumerate(zip(model.views, result.silhouettes)):
+        if cancelled is not None and cancelled():
+            raise Cancelled()
+        rendered = raster.mask(view.frame, m.shape[1], m.shape[0])
+        view_iou.append({"view": i, "image": view.image, "angle_deg": view.frame.angle_deg,
+                         "iou": round(iou(rendered, m), 5)})
+    timings = dict(report["timings_s"], report=round(time.perf_counter() - t, 4))
+    report.update(timings_s=timings, total_s=round(sum(timings.values()), 4), views=view_iou)
+    return replace(result, report=report)
 
 
 class _DeformedRaster:
@@ -196,34 +217,86 @@ class _DeformedRaster:
         return self._state.mask(frame, width, height).astype(np.uint8) * 255
 
 
-def _refine(model, project, request, silhouettes, stage, progress, cancelled, timings):
-    """The refinement stage: the model correction (if set), then the enabled strokes in order."""
+@dataclass(frozen=True)
+class _Refined:
+    """A refined model and what made it: the strokes' reports (dicts), warnings, 3D curves."""
+
+    model: Model
+    reports: tuple = ()
+    warnings: tuple = ()
+    curves: dict = field(default_factory=dict)
+    correction: dict | None = None
+
+
+_REFINED_CACHE: OrderedDict = OrderedDict()
+REFINED_KEPT = 8
+
+
+def _refined_get(key) -> _Refined | None:
+    with _BASE_LOCK:
+        hit = _REFINED_CACHE.get(key)
+        if hit is not None:
+            _REFINED_CACHE.move_to_end(key)
+        return hit
+
+
+def _refined_put(key, value: _Refined) -> None:
+    with _BASE_LOCK:
+        _REFINED_CACHE[key] = value
+        while len(_REFINED_CACHE) > REFINED_KEPT:
+            _REFINED_CACHE.popitem(last=False)
+
+
+def _refine(model, base_key, project, request, silhouettes, stage, progress, cancelled, timings):
+    """The refinement stage: the model correction (if set), then the enabled strokes in order.
+
+    Every refined model is remembered under (its inputs, the strokes so far). An interactive
+    request (report=False) starts from the longest remembered prefix of its stroke list and solves
+    only the strokes after it: strokes are applied one after the other, each to the model the
+    earlier ones made, so this is the model a full run makes. Conflict warnings (a later stroke
+    undoing an earlier one) then cover only the strokes solved in this run; the CLI's full run
+    checks them all."""
     strokes = strokes_of(project)
     refine = request.refine or refine_settings_of(project)
-    out: dict = {}
     if not refine.correct and not strokes:
-        return model, out
+        return model, {}
     from toonstudio.core.refine import apply_strokes, correct_model   # the solvers need scipy (0.5 s)
 
-    if refine.correct:
-        stage("correction", 0.0)
-        t = time.perf_counter()
-        model, out["correction"] = correct_model(model, silhouettes, refine, cancelled)
-        timings["correction"] = time.perf_counter() - t
-    if strokes:
+    root = (base_key, refine, model.name, model.views, json.dumps(model.provenance, sort_keys=True))
+    ids = [json.dumps(s.to_dict(), sort_keys=True) for s in strokes]
+    done, k = None, 0
+    if not request.report:
+        k = next((n for n in range(len(strokes), -1, -1) if _refined_get((root, tuple(ids[:n])))), 0)
+        done = _refined_get((root, tuple(ids[:k])))
+    if done is None:
+        correction = None
+        if refine.correct:
+            stage("correction", 0.0)
+            t = time.perf_counter()
+            model, correction = correct_model(model, silhouettes, refine, cancelled)
+            timings["correction"] = time.perf_counter() - t
+        done = _Refined(model, correction=correction)
+        _refined_put((root, ()), done)
+    if k < len(strokes):
         stage("strokes", 0.0)
         t = time.perf_counter()
-        applied = apply_strokes(model, strokes, refine, silhouettes, progress, cancelled)
-        model = applied.model
-        out["strokes"] = [r.to_dict() for r in applied.reports]
-        out["warnings"] = applied.warnings
-        out["curves"] = applied.curves
+        applied = apply_strokes(done.model, strokes[k:], refine, silhouettes, progress, cancelled)
+        if cancelled is not None and cancelled():
+            raise Cancelled()                 # the strokes after the last one it solved are missing
+        done = _Refined(applied.model, done.reports + tuple(r.to_dict() for r in applied.reports),
+                        done.warnings + tuple(applied.warnings), {**done.curves, **applied.curves},
+                        done.correction)
+        _refined_put((root, tuple(ids)), done)
         timings["strokes"] = time.perf_counter() - t
     stage("report", 0.0)
-    if cancelled is not None and cancelled():
-        raise Cancelled()
-    return model, out
-
+    out: dict = {"warnings": list(done.warnings), "curves": done.curves}
+    if done.correction is not None:
+        out["correction"] = done.correction
+    if strokes:
+        out["strokes"] = [dict(r) for r in done.reports]
+    if k:
+        out["strokes_reused"] = k
+    return done.model, out
 
 
 def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str, Path]:
