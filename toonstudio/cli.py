@@ -177,7 +177,7 @@ def _cmd_demo(args) -> int:
 def _cmd_gui(args) -> int:
     from toonstudio.ui.app import run  # Qt is imported only here: the other commands never load it
 
-    return run(args.project, args.screenshot, args.angle, args.mode, args.size)
+    return run(args.project, args.screenshot, args.angle, args.mode, args.size, zoom=args.zoom)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -235,6 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     gui.add_argument("--angle", type=float, help="show the reprojected view at this angle (degrees)")
     gui.add_argument("--mode", help="render mode of the reprojected view: lines, toon, shaded or mask")
     gui.add_argument("--size", help="window size WIDTHxHEIGHT (default: the saved size)")
+    gui.add_argument("--zoom", type=float, help="with --screenshot: zoom the canvas in this many times about its centre")
     gui.set_defaults(run=_cmd_gui)
     return parser
 

@@ -91,3 +91,45 @@ def test_render_service_runs_jobs_in_its_own_thread_latest_per_slot(qtbot):
         assert seen[0][1][1] == seen[1][1][1] != threading.get_ident(), "one thread, not the GUI's"
     finally:
         service.stop()
+
+
+class Interactive:
+    """A request that wants its report in a second step, as the app's do."""
+    report = False
+
+    def __init__(self, name):
+        self.name = name
+
+
+def test_the_report_step_follows_the_model_and_a_superseded_one_is_dropped(qtbot):
+    fake = FakePipeline(0.05)
+    completing = []
+
+    def slow_report(result, cancelled):
+        completing.append(result)
+        t_end = time.perf_counter() + 0.4
+        while time.perf_counter() < t_end:
+            if cancelled():
+                raise pipeline.Cancelled()
+            time.sleep(0.01)
+        return result + " with report"
+
+    w = RebuildWorker(run_pipeline=lambda r, p, c: fake(r.name, p, c), complete_report=slow_report)
+    models, reports, cancelled = [], [], []
+    w.succeeded.connect(lambda gen, result, s: models.append((gen, result)))
+    w.reported.connect(lambda gen, result: reports.append((gen, result)))
+    w.cancelled.connect(cancelled.append)
+    w.start()
+    try:
+        g1 = w.submit(Interactive("one"))
+        qtbot.waitUntil(lambda: bool(completing), timeout=5000)
+        assert models == [(g1, "result of one")] and not reports, "the model comes before its report"
+        assert w.busy, "the report step is part of the job"
+        g2 = w.submit(Interactive("two"))            # supersedes the report step of "one"
+        qtbot.waitUntil(lambda: bool(reports), timeout=5000)
+        qtbot.wait(50)
+        assert reports == [(g2, "result of two with report")]
+        assert g1 in cancelled
+        assert models == [(g1, "result of one"), (g2, "result of two")]
+    finally:
+        w.stop()

@@ -1,6 +1,6 @@
 """Starting the desktop app: `toonstudio gui [PROJECT]`, and the QA screenshot hook.
 
-    toonstudio gui PROJECT --screenshot out.png [--angle A] [--mode lines] [--size 1280x800]
+    toonstudio gui PROJECT --screenshot out.png [--angle A] [--mode lines] [--size 1280x800] [--zoom 4]
 
 opens the window offscreen, waits for the rebuild and the render, saves a screenshot and exits
 (status 0 with a model, 2 when the project or the rebuild failed; the screenshot is saved anyway
@@ -153,9 +153,13 @@ def _parse_size(text: str | None):
 
 
 def run(project: str | None = None, screenshot: str | None = None, angle: float | None = None,
-        mode: str | None = None, size: str | None = None, timeout_s: float = 180.0) -> int:
-    """The `gui` command. Returns the exit status."""
+        mode: str | None = None, size: str | None = None, timeout_s: float = 180.0,
+        zoom: float | None = None) -> int:
+    """The `gui` command. Returns the exit status. zoom: the screenshot's canvas zoomed in that
+    many times about its centre, once the model is shown."""
     window_size = _parse_size(size)
+    if zoom is not None and not 0.05 <= zoom <= 40:
+        raise ValueError(f"--zoom: expected a factor from 0.05 to 40, got {zoom:g}")
     if screenshot:
         os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     elif _needs_display_check():
@@ -186,6 +190,9 @@ def run(project: str | None = None, screenshot: str | None = None, angle: float 
         if status == 0:
             window.error_dialog = None
         ok = wait_until_settled(window, timeout_s)
+        if ok and zoom is not None:
+            window.zoom_view(zoom)
+            ok = wait_until_settled(window, timeout_s)
         save_screenshot(window, screenshot)
         if not ok:
             print(f"toonstudio: error: the rebuild did not finish within {timeout_s:g} s", file=sys.stderr)

@@ -4,7 +4,8 @@ the model's apparent contours and the strokes drawn on top.
 Coordinates are the project's continuous pixel coordinates: pixel (c, r) covers [c, c+1) x [r, r+1).
 The widget maps them with one transform (zoom, offset). Wheel zooms at the cursor, middle-drag or
 space + drag pans, `fit()` frames the whole image. Mouse and pen (QTabletEvent) go through the same
-press / move / release code.
+press / move / release code. Zoomed in, a sharper picture of the visible region (`set_detail`, made
+at the display's resolution) is drawn over the frame's picture, which is shown scaled meanwhile.
 """
 from __future__ import annotations
 
@@ -63,6 +64,8 @@ class Canvas(QWidget):
     rectDrawn = Signal(QRectF)
     #: image position under the cursor
     hovered = Signal(float, float)
+    #: the view transform changed (zoom, pan, fit, resize)
+    viewChanged = Signal()
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -73,6 +76,7 @@ class Canvas(QWidget):
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
         self.setMinimumSize(160, 120)
         self._picture = QImage()
+        self._detail: tuple[QImage, QRectF, QPainterPath, QRectF] | None = None   # image, rect, outline, its rect
         self._frame = (512, 512)
         self._overlay: tuple[QImage, QTransform, float] | None = None
         self._silhouette: QImage | None = None
@@ -107,10 +111,36 @@ class Canvas(QWidget):
         self.update()
 
     def set_picture(self, image: QImage | None) -> None:
-        self._picture = image if image is not None else QImage()
+        """The frame's picture; another one drops the detail picture (it showed the old one)."""
+        image = image if image is not None else QImage()
+        if image is not self._picture:
+            self._detail = None
+        self._picture = image
         if not self._picture.isNull():
             self.set_frame(self._picture.width(), self._picture.height())
         self.update()
+
+    def set_detail(self, image: QImage | None, rect: QRectF | None = None, contours=(), margin: float = 0.0) -> None:
+        """A sharper picture of `rect` (image pixels) of the frame's picture, drawn over it, and
+        the apparent contours there as finely (polylines (N, 2) in image pixels), shown instead of
+        the frame's inside rect shrunk by `margin` (where the region's border cuts the outline)."""
+        if image is None or image.isNull():
+            self._detail = None
+        else:
+            path = QPainterPath()
+            for c in contours:
+                path.addPath(_polyline(c))
+            self._detail = (image, QRectF(rect), path, QRectF(rect).adjusted(margin, margin, -margin, -margin))
+        self.update()
+
+    @property
+    def detail_rect(self) -> QRectF | None:
+        return None if self._detail is None else QRectF(self._detail[1])
+
+    def visible_rect(self) -> QRectF:
+        """The part of the image frame the widget shows, in image pixels."""
+        a, b = self.to_image(QPointF(0, 0)), self.to_image(QPointF(self.width(), self.height()))
+        return QRectF(a, b).intersected(QRectF(0, 0, *self._frame))
 
     def set_overlay(self, image: QImage | None, transform: QTransform | None = None, opacity: float = 0.35) -> None:
         self._overlay = None if image is None or image.isNull() else (image, transform or QTransform(), opacity)
@@ -177,6 +207,7 @@ class Canvas(QWidget):
         self.offset = QPointF((self.width() - w * self.zoom) / 2, (self.height() - h * self.zoom) / 2)
         self._fitted = True
         self.update()
+        self.viewChanged.emit()
 
     def zoom_at(self, widget_pos: QPointF, factor: float) -> None:
         anchor = self.to_image(widget_pos)
@@ -184,10 +215,20 @@ class Canvas(QWidget):
         self.offset = QPointF(widget_pos.x() - anchor.x() * self.zoom, widget_pos.y() - anchor.y() * self.zoom)
         self._fitted = False
         self.update()
+        self.viewChanged.emit()
+
+    def pan(self, dx: float, dy: float) -> None:
+        """Move the image by (dx, dy) widget pixels."""
+        self.offset = self.offset + QPointF(dx, dy)
+        self._fitted = False
+        self.update()
+        self.viewChanged.emit()
 
     def resizeEvent(self, event) -> None:  # noqa: N802
         if self._fitted:
             self.fit()
+        else:
+            self.viewChanged.emit()
         super().resizeEvent(event)
 
     def wheelEvent(self, event) -> None:  # noqa: N802
@@ -208,6 +249,11 @@ class Canvas(QWidget):
         p.fillRect(QRectF(0, 0, w, h), QColor(255, 255, 255))
         if not self._picture.isNull():
             p.drawImage(QRectF(0, 0, w, h), self._picture)
+        if self._detail is not None:
+            p.save()
+            p.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform, True)   # about 1:1 on screen
+            p.drawImage(self._detail[1], self._detail[0])
+            p.restore()
         if self._overlay is not None:
             image, transform, opacity = self._overlay
             p.save()
@@ -237,10 +283,23 @@ class Canvas(QWidget):
         return pen
 
     def _paint_contours(self, p: QPainter) -> None:
-        if not self._contours.isEmpty():
-            p.setPen(self._pen(CONTOUR_COLOR, 1.3))
-            p.setBrush(Qt.BrushStyle.NoBrush)
+        if self._contours.isEmpty():
+            return
+        p.setPen(self._pen(CONTOUR_COLOR, 1.3))
+        p.setBrush(Qt.BrushStyle.NoBrush)
+        if self._detail is None or self._detail[2].isEmpty():
             p.drawPath(self._contours)
+            return
+        inner = self._detail[3]
+        outside = QPainterPath()
+        outside.addRect(QRectF(-1e5, -1e5, 2e5, 2e5))
+        outside.addRect(inner)                            # odd-even fill: everything but `inner`
+        p.save()
+        p.setClipPath(outside)
+        p.drawPath(self._contours)
+        p.setClipRect(inner)
+        p.drawPath(self._detail[2])
+        p.restore()
 
     def _paint_strokes(self, p: QPainter) -> None:
         p.setBrush(Qt.BrushStyle.NoBrush)
@@ -364,10 +423,8 @@ class Canvas(QWidget):
     def _move(self, pos: QPointF) -> None:
         if self._pan_from is not None:
             d = pos - self._pan_from
-            self.offset = self.offset + d
             self._pan_from = pos
-            self._fitted = False
-            self.update()
+            self.pan(d.x(), d.y())
             return
         ip = self.to_image(pos)
         self.hovered.emit(ip.x(), ip.y())

@@ -4,16 +4,18 @@ Data flow. Every edit goes through `Document.edit` (an undo command) and ends in
 `_project_changed`, which updates the widgets at once and schedules a rebuild (debounced). The
 rebuild runs `pipeline.run` on the snapshot in `RebuildWorker`; its result is shown only if it is
 still the newest, and it is cached by snapshot, so undo brings back the previous model itself.
+The model is shown as soon as it is made; the report's per-view IoU follows (`_report_done`).
 Renders go to `RenderService`, the one thread with a GL context. The GUI thread only paints.
 """
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from PySide6.QtCore import QSettings, QSize, Qt, QTimer, Signal
+from PySide6.QtCore import QRectF, QSettings, QSize, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QActionGroup, QCloseEvent, QImage, QKeySequence, QTransform
 from PySide6.QtWidgets import (QDockWidget, QLabel, QMainWindow, QMenu, QMessageBox,
                                QProgressBar, QVBoxLayout, QWidget)
@@ -28,7 +30,7 @@ from toonstudio.ui.canvas import Canvas, CanvasStroke
 from toonstudio.ui.document import Document, snapshot_key
 from toonstudio.ui.panels import CalibrationPanel, ViewBar, nearest_angle, snap
 from toonstudio.ui.qimages import rgb_of, tinted_mask, to_qimage
-from toonstudio.ui.render_jobs import OrbitRender, ViewRender, available_modes
+from toonstudio.ui.render_jobs import OrbitRender, ViewRender, available_modes, detail_camera, detail_rect
 from toonstudio.ui.render_service import RenderService
 from toonstudio.ui.strokes_panel import StrokesPanel
 from toonstudio.ui.file_actions import FileActions
@@ -37,6 +39,10 @@ from toonstudio.ui.widgets import OrbitPreview
 from toonstudio.ui.worker import RebuildWorker
 
 DEBOUNCE_MS = 150
+DETAIL_MS = 120             # zoom or pan pause before the zoomed-in view is rendered sharp
+MAX_DETAIL_PX = 4096        # a side
+DETAIL_MARGIN = 0.1         # of the visible region, on each side
+DETAIL_FROM = 1.5           # display pixels per frame pixel from which the view is rendered again
 CACHE_SIZE = 12
 
 #: Rebuild results by snapshot (`snapshot_key`), shared by the application's windows: undo, or
@@ -71,6 +77,8 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     rebuildFailed = Signal(str)
     #: the canvas got a fresh render (RenderedView)
     canvasRendered = Signal(object)
+    #: the zoomed-in canvas got its sharp picture (RenderedView)
+    detailRendered = Signal(object)
     #: an export finished (the path)
     exported = Signal(object)
 
@@ -88,7 +96,8 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.error: str | None = None
         self._result_key: str | None = None
         self._cache = RESULTS
-        self._jobs: dict[int, str] = {}
+        self._jobs: dict[int, str] = {}            # generation -> snapshot key, until its model arrives
+        self._reporting: dict[int, str] = {}       # ... then until its report does
         self._tickets: dict[str, int] = {}
         self._drawings: dict[tuple, QImage] = {}
         self._silhouette_images: dict[tuple, QImage] = {}
@@ -109,10 +118,15 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._remember_geometry = remember_geometry
         self._last_canvas: object = None
         self._canvas_job: ViewRender | None = None
+        self._detail_job: ViewRender | None = None     # the last asked for
+        self._detail_pending = False
 
         self._debounce = QTimer(self)
         self._debounce.setSingleShot(True)
         self._debounce.timeout.connect(self._start_rebuild)
+        self._detail_timer = QTimer(self)
+        self._detail_timer.setSingleShot(True)
+        self._detail_timer.timeout.connect(self._request_detail)
 
         self._build_widgets()
         self._build_actions()
@@ -297,12 +311,14 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.doc.pathChanged.connect(self._update_title)
         self.worker.progressed.connect(self._rebuild_progress)
         self.worker.succeeded.connect(self._rebuild_done)
+        self.worker.reported.connect(self._report_done)
         self.worker.failed.connect(self._rebuild_failed)
         self.worker.cancelled.connect(self._rebuild_cancelled)
         self.renderer.done.connect(self._render_done)
         self.renderer.failed.connect(self._render_failed)
         self.canvas.handleDragged.connect(self._handle_dragged)
         self.canvas.strokeDrawn.connect(self._stroke_drawn)
+        self.canvas.viewChanged.connect(lambda: self._detail_timer.start(DETAIL_MS) if self.showing_model else None)
         self.viewbar.tabChosen.connect(self._tab_chosen)
         self.viewbar.angleChosen.connect(self.set_model_angle)
         self.viewbar.modeChosen.connect(self.set_mode)
@@ -566,7 +582,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if p is None:
             return
         try:
-            request = pipeline.RebuildRequest(p, project_settings(p))
+            request = pipeline.RebuildRequest(p, project_settings(p), report=False)
         except ValueError as exc:
             self._rebuild_failed(self.worker.generation, str(exc), own=True)
             return
@@ -593,12 +609,28 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         key = self._jobs.pop(gen, None)
         if key is not None:
             self._remember(key, result)
+            self._reporting = {g: k for g, k in self._reporting.items() if g >= gen - 4}
+            self._reporting[gen] = key
         if not self.worker.is_current(gen) or key is None:
             return                                  # stale: a newer edit is on its way
         self._show_result(result, key, seconds)
 
+    def _report_done(self, gen: int, result) -> None:
+        """The report of a model already shown (or cached): swap it in without a new render."""
+        key = self._reporting.pop(gen, None)
+        if key is None:
+            return
+        cached = self._cache.get(key)
+        if cached is not None and cached.model is result.model:
+            self._cache[key] = result
+        if self.result is not None and self.result.model is result.model:
+            self.result = result
+            self._refresh_strokes()
+            self.stage_label.setText(f"{self._summary()} ({self.last_rebuild_seconds or 0:.2f} s)")
+
     def _rebuild_failed(self, gen: int, message: str, own: bool = False) -> None:
         self._jobs.pop(gen, None)
+        self._reporting.pop(gen, None)
         if not own and not self.worker.is_current(gen):
             return
         self.error = message
@@ -613,6 +645,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
 
     def _rebuild_cancelled(self, gen: int) -> None:
         self._jobs.pop(gen, None)
+        self._reporting.pop(gen, None)
 
     def _idle(self) -> None:
         self.progress.hide()
@@ -676,6 +709,39 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._canvas_job = job
         self._request("canvas", job)
 
+    def _request_detail(self) -> None:
+        """Zoomed in on the reprojected view: render the visible region (and a margin to pan into)
+        at the display's resolution (at most MAX_DETAIL_PX a side), so that lines stay crisp; the
+        frame's picture, scaled, shows until it arrives. The density goes up in steps of sqrt(2), so zooming within a step reuses
+        the tessellation, and a region already shown at this density is not rendered again."""
+        c, last = self.canvas, self._last_canvas
+        if (not self.showing_model or self.result is None or last is None or last.image is None
+                or last.model is not self.result.model or last.camera.angle_deg != self.model_angle
+                or last.mode != self.mode):
+            return
+        density = c.zoom * c.devicePixelRatioF()
+        visible = c.visible_rect()
+        if density < DETAIL_FROM or visible.isEmpty():
+            self._detail_job = None
+            c.set_detail(None)
+            return
+        density = 2.0 ** (math.ceil(2 * math.log2(density) - 1e-6) / 2)
+        mx, my = DETAIL_MARGIN * visible.width(), DETAIL_MARGIN * visible.height()   # room to pan
+        fw, fh = last.camera.width, last.camera.height
+        x0, y0 = max(0, math.floor(visible.left() - mx)), max(0, math.floor(visible.top() - my))
+        x1, y1 = min(fw, math.ceil(visible.right() + mx)), min(fh, math.ceil(visible.bottom() + my))
+        density = min(density, MAX_DETAIL_PX / max(x1 - x0, y1 - y0))
+        cam = detail_camera(last.camera, x0, y0, round((x1 - x0) * density), round((y1 - y0) * density), density)
+        job = self._detail_job
+        if job is not None and job.model is last.model and (job.mode, job.contours) == (self.mode, self._want_contours()) \
+                and (job.camera.scale, job.camera.angle_deg) == (cam.scale, cam.angle_deg):
+            rect = QRectF(*detail_rect(last.camera, job.camera))
+            if rect.contains(visible) and (self._detail_pending or c.detail_rect == rect):
+                return                          # on its way, or on screen
+        self._detail_job, self._detail_pending = ViewRender(last.model, cam, self.mode, contours=self._want_contours(),
+                                                            cull=True), True
+        self._request("detail", self._detail_job)
+
     def _want_contours(self) -> bool:
         return self.show_contours or self.canvas.tool in ("contour", "point")
 
@@ -700,6 +766,18 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
                 self.canvas.set_picture(out.image)
             self.canvas.set_contours(out.contours if self._want_contours() else [])
             self.canvasRendered.emit(out)
+            self._request_detail()
+        elif slot == "detail":
+            self._detail_pending = False
+            job, last = self._detail_job, self._last_canvas
+            if job is None or out.camera != job.camera or out.model is not job.model or last is None \
+                    or last.model is not out.model or not self.showing_model or out.mode != self.mode:
+                return
+            x0, y0, w, _ = detail_rect(last.camera, out.camera)
+            k = w / out.camera.width                    # frame pixels per detail pixel
+            self.canvas.set_detail(to_qimage(out.image), QRectF(*detail_rect(last.camera, out.camera)),
+                                   [c * k + (x0, y0) for c in out.contours], margin=1.5 * k)
+            self.detailRendered.emit(out)
         elif slot == "orbit":
             self.orbit.set_image(to_qimage(out))
         elif slot == "export":
@@ -709,6 +787,8 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     def _render_failed(self, slot: str, ticket: int, message: str) -> None:
         if slot == "canvas":
             self._canvas_job = None            # ask again next time
+        if slot == "detail":
+            self._detail_job, self._detail_pending = None, False
         if slot == "export":
             self.show_error("Export failed", message)
         elif self.renderer.is_current(slot, ticket):
@@ -793,6 +873,12 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     def _zoom(self, factor: float) -> None:
         c = self.canvas
         c.zoom_at(c.rect().center().toPointF(), factor)
+
+    def zoom_view(self, factor: float) -> None:
+        """Zoom the canvas about its centre and ask for the sharp picture at once (the QA hook)."""
+        self._zoom(factor)
+        self._detail_timer.stop()
+        self._request_detail()
 
     def set_tool(self, tool: str) -> None:
         self.tool_actions[tool].setChecked(True)

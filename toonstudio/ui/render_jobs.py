@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -99,22 +99,59 @@ class RenderedView:
     seconds: float
 
 
+CULLED_MODES = ("lines", "mask")
+
+
 @dataclass(frozen=True)
 class ViewRender:
-    """The model seen by `camera` in `mode`, plus its apparent contours when asked."""
+    """The model seen by `camera` in `mode`, plus its apparent contours when asked.
+    cull: in lines and mask modes, draw only the parts that can reach the camera's frame
+    (`parts_in_frame`; shaded and toon colour the parts by their index, so they draw them all)."""
 
     model: object
     camera: ViewCamera
     mode: str
     contours: bool = True
     image: bool = True
+    cull: bool = False
 
     def __call__(self, ctx) -> RenderedView:
         t0 = time.perf_counter()
         mr = ctx.model_renderer(self.model)
-        picture = mr.render(self.model, self.camera, self.mode) if self.image else None
-        lines = [simplified(c) for c in stroke_outline(mr, self.model, self.camera)] if self.contours else []
+        model = parts_in_frame(self.model, self.camera) if self.cull and self.mode in CULLED_MODES else self.model
+        picture = mr.render(model, self.camera, self.mode) if self.image else None
+        lines = [simplified(c) for c in stroke_outline(mr, model, self.camera)] if self.contours else []
         return RenderedView(picture, lines, self.camera, self.mode, None, time.perf_counter() - t0)
+
+
+def parts_in_frame(model, camera: ViewCamera):
+    """The model without the parts that project wholly outside the camera's frame.
+
+    A NURBS surface lies in the convex hull of its control points (NURBS Book, property P4.4 of
+    surfaces, positive weights), so a part whose control points project outside the frame is
+    outside it; and in an orthographic view only what projects into the frame can hide anything
+    there, so the picture is the same. A zoomed-in view then tessellates only what it shows."""
+    keep = []
+    for part in model.parts:
+        xy = camera.project(part.surface.control_points[..., :3])
+        lo, hi = xy.min(0), xy.max(0)
+        if hi[0] >= 0 and hi[1] >= 0 and lo[0] <= camera.width and lo[1] <= camera.height:
+            keep.append(part)
+    return replace(model, parts=tuple(keep))
+
+
+def detail_camera(base: ViewCamera, x0: float, y0: float, width: int, height: int, zoom: float) -> ViewCamera:
+    """The part of `base`'s frame from (x0, y0) (base pixels) rendered `zoom` times as finely,
+    as a width x height picture: a zoomed-in canvas renders at its display's resolution."""
+    return ViewCamera(int(width), int(height), (base.axis_x - x0) * zoom, (base.baseline_y - y0) * zoom,
+                      base.scale * zoom, base.angle_deg, base.elevation_deg)
+
+
+def detail_rect(base: ViewCamera, detail: ViewCamera) -> tuple[float, float, float, float]:
+    """(x0, y0, width, height) in `base`'s pixels of what `detail` (a detail_camera) shows."""
+    zoom = detail.scale / base.scale
+    return (base.axis_x - detail.axis_x / zoom, base.baseline_y - detail.baseline_y / zoom,
+            detail.width / zoom, detail.height / zoom)
 
 
 def orbit_camera(model, yaw_deg: float, elevation_deg: float, width: int, height: int) -> ViewCamera:

@@ -4,6 +4,10 @@ The GUI thread only calls `submit` (which never blocks) and receives queued sign
 a generation number; a newer `submit` makes the running job's `cancelled()` true, so it stops at its
 next stage, and results of any generation but the latest are dropped by the receiver
 (`is_current`). The worker never touches widgets or GL.
+
+A request with `report=False` (the app's) is answered in two steps: `succeeded` with the model as
+soon as it is made, then, still in this thread and still cancellable, `reported` with the same
+model and the report's per-view IoU (`pipeline.complete_report`).
 """
 from __future__ import annotations
 
@@ -47,12 +51,15 @@ class RebuildWorker(QThread):
     succeeded = Signal(int, object, float)
     #: generation, one-line message
     failed = Signal(int, str)
+    #: generation, the Reconstruction of `succeeded` with its report completed
+    reported = Signal(int, object)
     #: generation (a superseded job stopped early)
     cancelled = Signal(int)
 
-    def __init__(self, parent=None, run_pipeline=None):
+    def __init__(self, parent=None, run_pipeline=None, complete_report=None):
         super().__init__(parent)
         self._run = run_pipeline or pipeline.run
+        self._complete = complete_report or pipeline.complete_report
         self._lock = threading.Condition()
         self._generation = 0
         self._pending: tuple[int, object] | None = None
@@ -135,3 +142,15 @@ class RebuildWorker(QThread):
             self.cancelled.emit(generation)
             return
         self.succeeded.emit(generation, result, time.perf_counter() - t0)
+        if getattr(request, "report", True):
+            return
+        try:
+            result = self._complete(result, stale)
+        except pipeline.Cancelled:
+            self.cancelled.emit(generation)
+            return
+        except Exception as exc:  # noqa: BLE001 - the model stands; the report could not be made
+            self.failed.emit(generation, describe_error(exc))
+            return
+        if not stale():
+            self.reported.emit(generation, result)
