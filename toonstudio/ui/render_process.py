@@ -8,6 +8,8 @@ released. The context still belongs to exactly one thread, the child's main thre
 
 Protocol over a socket pair (multiprocessing Connection framing), one request in flight at a time:
     ("model", key, model)      keep a model (the child keeps the last MODELS_KEPT)
+    ("delta", key, base, shell, parts)  the same for model `base` with parts {index: Part} replaced
+                               and shell's other fields: a stroke that moved one part sends that part
     ("job", slot, key, job)    run job (its `model` field stripped) -> ("ok", result) | ("error", message)
                                | ("missing", key) when it no longer has that model
     None                       exit
@@ -58,8 +60,12 @@ def intern_surfaces(model, table: dict):
     Every model arrives here as a fresh unpickled copy, and the renderer's tessellation and
     contour caches are keyed by surface identity: without this, a stroke that changes one part
     would have every part tessellated again."""
+    interned = {id(s) for s in table.values()}
     parts = []
     for part in model.parts:
+        if id(part.surface) in interned:             # a part of a model received before
+            parts.append(part)
+            continue
         key = surface_key(part.surface)
         known = table.get(key)
         if known is None:
@@ -88,8 +94,16 @@ def serve(conn) -> None:
                 return
             if msg is None:
                 return
-            if msg[0] == "model":
-                _, key, model = msg
+            if msg[0] in ("model", "delta"):
+                if msg[0] == "model":
+                    _, key, model = msg
+                else:
+                    _, key, base_key, shell, changed = msg
+                    if base_key not in models:
+                        models.pop(key, None)        # its job is answered "missing": all of it follows
+                        continue
+                    model = dataclasses.replace(shell, parts=tuple(
+                        changed.get(i, p) for i, p in enumerate(models[base_key].parts)))
                 models[key] = intern_surfaces(model, surfaces)
                 models.move_to_end(key)
                 while len(models) > MODELS_KEPT:
@@ -164,16 +178,31 @@ class ProcessBackend:
     def _alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
 
-    def _send_model(self, model) -> object:
+    def _send_model(self, model, whole: bool = False) -> object:
         key = id(model)
         ref = self._sent.get(key)
         if ref is None or ref() is not model:
-            self.conn.send(("model", key, model))
+            base = None if whole else self._delta_base(model)
+            if base is None:
+                self.conn.send(("model", key, model))
+            else:
+                changed = {i: p for i, (p, q) in enumerate(zip(model.parts, base[1].parts)) if p is not q}
+                self.conn.send(("delta", key, base[0], dataclasses.replace(model, parts=()), changed))
             self._sent[key] = weakref.ref(model)
         self._sent.move_to_end(key)
         while len(self._sent) > MODELS_KEPT:
             self._sent.popitem(last=False)
         return key
+
+    def _delta_base(self, model):
+        """(key, model) of the newest model the child holds that shares parts with `model`
+        (the same Part objects, as the pipeline's strokes leave the parts they do not move)."""
+        ids = {id(p) for p in model.parts}
+        for key in reversed(self._sent):
+            sent = self._sent[key]()
+            if sent is not None and len(sent.parts) == len(model.parts) and any(id(p) in ids for p in sent.parts):
+                return key, sent
+        return None
 
     def run(self, slot: str, job):
         if not self._alive():
@@ -186,7 +215,7 @@ class ProcessBackend:
             status, value = self.conn.recv()
             if status == "missing":                  # the child let it go: send it again
                 self._sent.pop(key, None)
-                self._send_model(model)
+                self._send_model(model, whole=True)
                 self.conn.send(("job", slot, key, stripped))
                 status, value = self.conn.recv()
         except (EOFError, OSError, BrokenPipeError):
