@@ -1,5 +1,6 @@
 """§3.3 contour strokes, checked on renders by the GL mask renderer (independent of the solver's
-own CPU silhouette), and the contour generator against core.contours."""
+own CPU silhouette), and the strokes' contour generator (core.contours.ContourGrid.extreme_points)
+against every root that core.contours.contour_points finds."""
 import numpy as np
 import pytest
 
@@ -134,35 +135,60 @@ def test_conflicting_strokes_solved_together_compromise():
     assert mirror.shape == flat.shape
 
 
-def test_contour_generator_agrees_with_core_contours():
-    from toonstudio.core.contours import contour_points
-
-    model = cylinder_model()
-    s = model.parts[0].surface
-    rng = np.random.default_rng(0)
+def lumpy_cylinder(seed=0):
+    """The cylinder with radial noise: horizontal sections whose rims are not known in closed form."""
+    s = cylinder_model().parts[0].surface
     P = s.control_points
-    P[:, 1:-1] *= 1 + 0.05 * rng.normal(size=P[:, 1:-1].shape)    # a lumpy cylinder
-    s = NurbsSurface(3, 3, s.knots_u, s.knots_v, P, periodic_u=True)
-    state = ModelContours(Model("lumpy", (Part("p", s, (0.2, 2.4)),), model.views))
-    part = state.parts[0]
-    for angle in (0.0, 37.0, 90.0):
-        d = ViewFrame(angle, 0, 0, 1).view_dir
-        u, v, sec, xyz, nrm = part.contour(d, 0.0)
-        ref = contour_points(s, d, vs=part.vs, per_span=6)
-        res = np.abs(nrm @ d)
-        assert len(u) > 0.9 * len(ref)
-        assert np.mean(res < 1e-9) > 0.99            # a few of 20-odd roots a section converge slower
-        # every converged root of ours is one of theirs (same section, same point)
-        frame = ViewFrame(angle, AXIS, BASE, SCALE)
-        for j in np.unique(sec):
-            ok = (sec == j) & (res < 1e-9)
-            theirs = ref.xyz[np.isclose(ref.v, part.vs[j])]
-            if not ok.any():
-                continue
-            dist = np.linalg.norm(xyz[ok][:, None] - theirs[None], axis=-1)
-            assert dist.min(1).max() * SCALE < 0.01           # px
-            k = dist.argmin(1)
-            assert np.abs(frame.project(xyz[ok]) - frame.project(theirs[k])).max() < 0.01
+    P[:, 1:-1, :2] *= 1 + 0.05 * np.random.default_rng(seed).normal(size=P[:, 1:-1, :1].shape)
+    return NurbsSurface(3, 3, s.knots_u, s.knots_v, P, periodic_u=True)
+
+
+def test_the_strokes_generator_is_the_outermost_roots_of_core_contours():
+    """ContourGrid.extreme_points (what contour strokes match) against contour_points (every root
+    on every section): per view and section, its two roots are the ones that project furthest
+    left and right, and they are converged to |n.d| <= 1e-9."""
+    from toonstudio.core.contours import ACCEPT, ContourGrid, contour_points
+
+    s = lumpy_cylinder()
+    state = ModelContours(Model("lumpy", (Part("p", s, (0.2, 2.4)),), cylinder_model().views))
+    grid = state.grids[0]
+    angles = (0.0, 37.0, 90.0, 200.0)
+    frames = [ViewFrame(a, AXIS, BASE, SCALE) for a in angles]
+    found = grid.extreme_points(np.array([f.view_dir for f in frames]), 0.0, tol=ACCEPT)
+    for f, cp in zip(frames, found):
+        d = f.view_dir
+        assert np.abs(cp.normal @ d).max() <= 1e-9 and cp.residual.max() <= 1e-9
+        ref = contour_points(s, d, vs=grid.vs, per_span=8)
+        assert np.abs(ref.normal @ d).max() <= 1e-9
+        secs = np.unique(ref.section)
+        assert np.array_equal(np.unique(cp.section), secs)
+        off = []
+        for j in secs:
+            theirs = f.project(ref.xyz[ref.section == j])[:, 0]
+            mine = np.sort(f.project(cp.xyz[cp.section == j])[:, 0])
+            assert mine.size == 2
+            off.append(np.abs(mine - [theirs.min(), theirs.max()]))
+        # where two bumps of a section's outline lie within one sample of each other, the root
+        # next to the extreme sample can be the inner one: off by the bump's depth
+        off = np.concatenate(off)
+        assert np.mean(off < 1e-6) > 0.97 and off.max() < 0.1, (np.mean(off < 1e-6), off.max())
+
+
+def test_a_moved_grid_is_the_grid_of_the_moved_surface():
+    from toonstudio.core.contours import ContourGrid
+
+    s = cylinder_model().parts[0].surface
+    grid = ContourGrid(s, per_span=3)
+    lumpy = lumpy_cylinder()
+    moved, fresh = grid.moved(lumpy), ContourGrid(lumpy, grid.vs, us=grid.us)
+    assert moved.surface is lumpy and moved.outward == fresh.outward == 1.0
+    assert np.allclose(moved.S, fresh.S, atol=1e-13) and np.allclose(moved.N, fresh.N, atol=1e-12)
+    d = np.array([[1.0, 0.3, 0.0]])
+    a, b = moved.extreme_points(d)[0], fresh.extreme_points(d)[0]
+    assert np.allclose(a.xyz, b.xyz, atol=1e-12)
+    other = NurbsSurface(3, 3, kn.periodic_uniform(50, 3), s.knots_v, s.control_points[::2], periodic_u=True)
+    with pytest.raises(ValueError, match="knots"):
+        grid.moved(other)
 
 
 def test_moved_outline_points_silhouette_is_exact_for_undeformed_parts():

@@ -34,9 +34,10 @@ The silhouette used for visibility is made from the same section samples: per se
 extent of its projection, interpolated between sections for every image row; a generator point
 is on the outline when it is within `visible_px` of the outside.
 
-The generator here is core.contours' contract (sign changes of n.d on sections, Newton), computed
-for all views of a round at once from one cached section grid per part; tests check it against
-core.contours.contour_points.
+The generator is the renderer's, core.contours.ContourGrid (sign changes of n.d on sections,
+safeguarded Newton): its `extreme_points` finds the two extreme roots of every section for all the
+views of a round at once, on one section grid per part, which `ContourGrid.moved` re-samples as
+the solve moves the control points.
 """
 from __future__ import annotations
 
@@ -45,6 +46,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from toonstudio.core.contours import ACCEPT, ContourGrid
 from toonstudio.core.deform import Energy, SurfaceDeformer
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
@@ -127,245 +129,59 @@ class ContourOutcome:
 
 
 # ------------------------------------------------------------------ per-part state
-class _Part:
-    """One part's section grid: u samples x sections, points and unit normals."""
+def _sections(surface, per_row: int) -> np.ndarray:
+    """Section parameters (Nv,): per_row per control row, evenly over v within 1e-4 of the domain's
+    ends (the silhouette is made of the sections' extents, so they reach nearly to the poles)."""
+    v0, v1 = surface.domain_v
+    eps = 1e-4 * (v1 - v0)
+    return np.linspace(v0 + eps, v1 - eps, max(4, per_row * surface.shape[1]))
 
-    def __init__(self, surface, settings: ContourSettings):
-        self.set_surface(surface, settings)
 
-    def set_surface(self, surface, settings: ContourSettings):
-        self.surface = surface
-        self._sign = None
-        self.deformer = SurfaceDeformer(surface)
-        nu, nv = surface.shape
-        (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
-        k = surface.knots_u
-        brk = np.unique(k[(k >= u0) & (k <= u1)])
-        t = np.arange(settings.samples_per_span) / settings.samples_per_span
-        self.us = (brk[:-1, None] + np.diff(brk)[:, None] * t[None, :]).ravel()
-        if not surface.periodic_u:
-            self.us = np.append(self.us, u1)
-        n = max(4, settings.sections_per_row * nv)
-        eps = 1e-4 * (v1 - v0)
-        self.vs = np.linspace(v0 + eps, v1 - eps, n)
-        self.refresh()
-
-    def _all_brackets(self, ds, flat_tol, uu):
-        """Every sign change of n.d along every section, per view: (view, section, a, b, g(a), g(b))."""
-        nu_s, nv_s = self.N.shape[:2]
-        periodic = self.surface.periodic_u
-        r0 = nu_s if periodic else 1
-        V = len(ds)
-        g = np.moveaxis(self.N @ ds.T, -1, 0)                # (V, Nu, Nv)
-        sgn = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0)).astype(np.int8)
-        sg = np.concatenate([sgn, sgn], 1) if periodic else sgn
-        gg = np.concatenate([g, g], 1) if periodic else g
-        idx = np.where(sg != 0, np.arange(sg.shape[1])[None, :, None], -1)
-        last = np.maximum.accumulate(idx, axis=1)             # last non-zero sample at or before r
-        prev = np.concatenate([np.full((V, 1, nv_s), -1), last[:, :-1]], 1)
-        kk, rr, jj = np.nonzero(sg[:, r0:] != 0)
-        rr = rr + r0
-        pv = prev[kk, rr, jj]
-        ok = pv >= 0
-        kk, rr, jj, pv = kk[ok], rr[ok], jj[ok], pv[ok]
-        cross = sg[kk, pv, jj] != sg[kk, rr, jj]
-        kk, rr, jj, pv = kk[cross], rr[cross], jj[cross], pv[cross]
-        return kk, jj, uu[pv], uu[rr], gg[kk, pv, jj], gg[kk, rr, jj]
-
-    def _extreme_brackets(self, ds, flat_tol, uu_periodic, sections=None):
-        """The brackets of the two roots that can be on the outline, per view and section: the
-        ones next to the section's extreme samples across the view (the section projects onto its
-        row as the interval between them). An edge-on stretch (|n.d| <= flat_tol around the
-        extreme, a hull facet seen along its plane) gives the extreme sample itself."""
-        nu_s = self.S.shape[0]
-        periodic = self.surface.periodic_u
-        V = len(ds)
-        cols = np.arange(self.S.shape[1]) if sections is None else np.asarray(sections, int)
-        S, N = self.S[:, cols], self.normals(None if sections is None else cols)
-        nv_s = cols.size
-        rights = np.column_stack([ds[:, 1], -ds[:, 0], np.zeros(V)])
-        x = np.moveaxis(S @ rights.T, -1, 0)                  # (V, Nu, Ns) across each view
-        g_all = np.moveaxis(N @ ds.T, -1, 0)                   # (V, Nu, Ns)
-        offs = np.arange(-2, 3)
-        kv, jv = np.meshgrid(np.arange(V), np.arange(nv_s), indexing="ij")
-        out = []
-        for pick in (np.argmin, np.argmax):
-            i0 = pick(x, axis=1)                               # (V, Nv)
-            ii = i0[..., None] + offs                           # (V, Nv, 5)
-            if periodic:
-                period = self.surface.domain_u[1] - self.surface.domain_u[0]
-                uw = self.us[ii % nu_s] + period * np.floor_divide(ii, nu_s)
-                ii = ii % nu_s
-            else:
-                ii = np.clip(ii, 0, nu_s - 1)
-                uw = self.us[ii]
-            g = g_all[kv[..., None], ii, jv[..., None]]         # (V, Nv, 5)
-            sg = np.where(g > flat_tol, 1, np.where(g < -flat_tol, -1, 0))
-            change = sg[..., :-1] * sg[..., 1:] < 0              # (V, Nv, 4)
-            # the change nearest the extreme sample (offset index 2)
-            rank = np.where(change, np.abs(np.arange(4) - 1.5), np.inf)
-            k = np.argmin(rank, axis=-1)
-            has = np.isfinite(np.min(rank, axis=-1))
-            kk, jj = kv.ravel(), jv.ravel()
-            kflat, hflat = k.ravel(), has.ravel()
-            uw2, g2 = uw.reshape(-1, 5), g.reshape(-1, 5)
-            rows = np.arange(kk.size)
-            a = np.where(hflat, uw2[rows, kflat], uw2[:, 2])
-            b = np.where(hflat, uw2[rows, kflat + 1], uw2[:, 2])
-            ga = np.where(hflat, g2[rows, kflat], 0.0)
-            gb = np.where(hflat, g2[rows, kflat + 1], 0.0)
-            out.append((kk, jj, a, b, ga, gb))
-        kk, jj, a, b, ga, gb = (np.concatenate([o[i] for o in out]) for i in range(6))
-        jj = cols[jj]
-        # the min and max brackets coincide for a degenerate (point-like) section: keep one
-        key = np.round(a, 12) * 7.0 + kk * 1e6 + jj * 1e3
-        _, first = np.unique(key, return_index=True)
-        first = np.sort(first)
-        return kk[first], jj[first], a[first], b[first], ga[first], gb[first]
-
-    def overlaps(self, frame: ViewFrame, box) -> bool:
-        """Whether the part's projection in `frame` meets the pixel box (c0, r0, c1, r1)."""
-        e = frame.direction
-        cols = frame.axis_x + frame.scale * (self.S[..., 0] * e[0] + self.S[..., 1] * e[1])
-        rows = frame.baseline_y - frame.scale * self.S[..., 2]
-        return not (cols.max() < box[0] or cols.min() > box[2] or rows.max() < box[1] or rows.min() > box[3])
-
-    def refresh(self, surface=None):
-        """Re-sample the section grid: points now, unit normals when first needed."""
-        if surface is not None:
-            self.surface = surface
-            self.deformer = SurfaceDeformer(surface)
-        self.generators = {}                       # per view: the contour generator, while unchanged
-        self.S = self.surface.evaluate_grid(self.us, self.vs)
-        self._N = None
-        self._normals = {}
-
-    @property
-    def sign(self) -> float:
-        """+1 when Su x Sv points out of the closed part: the divergence theorem on a coarse grid,
-        (1/3) int (S - c).(Su x Sv) = volume > 0. Found once: edits do not turn a part inside out."""
-        if self._sign is None:
-            s = self.surface
-            (u0, u1), (v0, v1) = s.domain_u, s.domain_v
-            g = (np.arange(24) + 0.5) / 24
-            d = s.derivatives_grid(u0 + (u1 - u0) * g, v0 + (v1 - v0) * g, 1)
-            vol = np.einsum("ijk,ijk->", d["S"] - d["S"].reshape(-1, 3).mean(0), np.cross(d["Su"], d["Sv"]))
-            self._sign = 1.0 if vol >= 0 else -1.0
-        return self._sign
-
-    @property
-    def N(self) -> np.ndarray:
-        """Unit normals Su x Sv / |Su x Sv| on the grid (Nu, Nv, 3), zero where degenerate."""
-        return self.normals(None)
-
-    def normals(self, cols=None) -> np.ndarray:
-        """Unit normals on the grid's sections `cols` (all: None), (Nu, len(cols), 3); cached
-        until the surface changes."""
-        key = None if cols is None else np.asarray(cols, int).tobytes()
-        cache = self.__dict__.setdefault("_normals", {})
-        if key in cache:
-            return cache[key]
-        if self._N is not None:
-            out = self._N if cols is None else self._N[:, cols]
-        else:
-            vs = self.vs if cols is None else self.vs[cols]
-            d = self.surface.derivatives_grid(self.us, vs, 1)
-            c = np.cross(d["Su"], d["Sv"])
-            length = np.linalg.norm(c, axis=-1, keepdims=True)
-            out = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
-            if cols is None:
-                self._N = out
-        cache[key] = out
-        return out
-
-    def contour(self, d: np.ndarray, flat_tol: float, extreme_tol: float | None = None):
-        """Roots of n.d along every section, Newton-refined: (u, v, section, xyz, unit normal).
-
-        With extreme_tol (world units), only the roots whose bracket lies within extreme_tol of
-        the section's extent across the view are kept: the others project inside the section's
-        own interval and can never be on the outline (hull facets seen edge-on give dozens).
-        """
-        return self.contours(np.asarray(d, float)[None], flat_tol, extreme_tol)[0]
-
-    def contours(self, ds: np.ndarray, flat_tol: float, extreme_tol: float | None = None, sections=None):
-        """`contour` for several view directions ds (V, 3) at once (one Newton for all); with
-        `sections` (indices), only on those sections (extreme roots only)."""
-        nu_s, nv_s = self.S.shape[:2]
-        periodic = self.surface.periodic_u
-        us = self.us
-        if periodic:
-            period = self.surface.domain_u[1] - self.surface.domain_u[0]
-            uu = np.concatenate([us, us + period])
-        else:
-            uu = us
-        if extreme_tol is not None:
-            found = [self._extreme_brackets(ds, flat_tol, uu if periodic else None, sections)]
-        else:
-            found = [self._all_brackets(ds, flat_tol, uu)]
-        view = np.concatenate([f[0] for f in found])
-        e = np.empty(0)
-        if view.size == 0:
-            return [(e, e, np.empty(0, int), np.zeros((0, 3)), np.zeros((0, 3))) for _ in ds]
-        jj, a, b, ga, gb = (np.concatenate([f[i] for f in found]) for i in range(1, 6))
-        dk = ds[view]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = np.where(ga != gb, a + (b - a) * ga / (ga - gb), a)   # regula falsi start
-        v = self.vs[jj]
-        # Safeguarded Newton on h(u) = (Su x Sv).d from the regula falsi start: a step that would
-        # leave the bracket bisects it instead, and the bracket shrinks with every evaluation.
-        # The point and normal after the last step follow from its derivatives (second-order
-        # Taylor in u); points stop as they converge (most after two steps).
-        lo_u, hi_u = np.minimum(a, b), np.maximum(a, b)
-        ga_sign = np.where(a <= b, np.sign(ga), np.sign(gb))          # sign of g at lo_u
-        xyz = np.zeros((u.size, 3))
-        c = np.zeros((u.size, 3))
-        act = np.arange(u.size)
-        for it in range(4):
-            der = self.surface.derivatives(u[act], v[act], 2)
-            ca = np.cross(der["Su"], der["Sv"])
-            dc = np.cross(der["Suu"], der["Sv"]) + np.cross(der["Su"], der["Suv"])
-            dka = dk[act]
-            f, df = (ca * dka).sum(1), (dc * dka).sum(1)
-            # h = |Su x Sv| g has g's sign: shrink the bracket to the side with the root
-            at_lo = np.sign(f) == ga_sign[act]
-            lo_u[act] = np.where(at_lo, u[act], lo_u[act])
-            hi_u[act] = np.where(at_lo, hi_u[act], u[act])
-            step = np.where(np.abs(df) > 1e-300, -f / np.where(np.abs(df) > 1e-300, df, 1.0), 0.0)
-            newton = (u[act] + step >= lo_u[act]) & (u[act] + step <= hi_u[act])
-            step = np.where(newton, step, 0.5 * (lo_u[act] + hi_u[act]) - u[act])
-            u[act] = u[act] + step
-            # the point and normal after a Newton step follow from these derivatives (Taylor)
-            t = step[:, None]
-            xyz[act] = der["S"] + der["Su"] * t + 0.5 * der["Suu"] * t * t
-            c[act] = ca + dc * t
-            done = newton & (np.abs(f) <= 1e-10 * np.linalg.norm(ca, axis=1))
-            if it == 3 or done.all():
-                left = act[~newton]                   # bisected last: evaluate there
-                if left.size:
-                    d1 = self.surface.derivatives(u[left], v[left], 1)
-                    xyz[left], c[left] = d1["S"], np.cross(d1["Su"], d1["Sv"])
-                break
-            act = act[~done]
-        nrm = self.sign * c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-300)
-        if periodic:
-            u0 = self.surface.domain_u[0]
-            u = u0 + np.mod(u - u0, period)
-        return [(u[view == k], v[view == k], jj[view == k], xyz[view == k], nrm[view == k])
-                for k in range(len(ds))]
+def _overlaps(bounds, frame: ViewFrame, box) -> bool:
+    """Whether a part whose samples have the bounding box bounds = (lo (3,), hi (3,)) may project
+    into the pixel box (c0, r0, c1, r1) of `frame`: whether that bounding box's projection does."""
+    lo, hi = bounds
+    e = np.array(frame.direction[:2], float)
+    c = frame.axis_x + frame.scale * np.array([np.minimum(lo[:2] * e, hi[:2] * e).sum(),
+                                               np.maximum(lo[:2] * e, hi[:2] * e).sum()])
+    r = (frame.baseline_y - frame.scale * hi[2], frame.baseline_y - frame.scale * lo[2])
+    return not (c[1] < box[0] or c[0] > box[2] or r[1] < box[1] or r[0] > box[3])
 
 
 class ModelContours:
     """Section grids of every part of a model, kept up to date as parts are deformed."""
 
     def __init__(self, model: Model, settings: ContourSettings | None = None):
-        self.settings = settings or ContourSettings()
-        self.parts = [_Part(p.surface, self.settings) for p in model.parts]
+        st = self.settings = settings or ContourSettings()
+        self.grids = [ContourGrid(p.surface, _sections(p.surface, st.sections_per_row), st.samples_per_span)
+                      for p in model.parts]
+        self._deformers: list[SurfaceDeformer | None] = [None] * len(self.grids)
+        self._generators: list[dict] = [{} for _ in self.grids]    # per part and view, while unchanged
+        self._bounds = [self._bounds_of(g) for g in self.grids]
+        self._heights = [g.S[..., 2].mean(0) for g in self.grids]    # (Nv,): each section's z
+
+    @staticmethod
+    def _bounds_of(grid: ContourGrid):
+        """(lo (3,), hi (3,)) of the grid's samples (per coordinate: numpy reduces (k, 3) along
+        its long axis slowly)."""
+        return (np.array([grid.S[..., k].min() for k in range(3)]),
+                np.array([grid.S[..., k].max() for k in range(3)]))
 
     def set_surface(self, i: int, surface) -> None:
-        self.parts[i].refresh(surface)
+        """Part i's surface is now `surface` (its control points moved)."""
+        self.grids[i] = self.grids[i].moved(surface)
+        self._deformers[i] = None
+        self._generators[i] = {}
+        self._bounds[i] = self._bounds_of(self.grids[i])
+        self._heights[i] = self.grids[i].S[..., 2].mean(0)
+
+    def deformer(self, i: int) -> SurfaceDeformer:
+        if self._deformers[i] is None:
+            self._deformers[i] = SurfaceDeformer(self.grids[i].surface)
+        return self._deformers[i]
 
     def surfaces(self):
-        return [p.surface for p in self.parts]
+        return [g.surface for g in self.grids]
 
     # ----------------------------------------------------------- silhouette
     def mask(self, frame: ViewFrame, width: int, height: int, window=None) -> np.ndarray:
@@ -374,33 +190,33 @@ class ModelContours:
         window = (c0, r0, c1, r1) (whole pixels), only that part of the image (r1-r0, c1-c0)."""
         c0w, r0w, c1w, r1w = (0, 0, width, height) if window is None else window
         w, h = c1w - c0w, r1w - r0w
-        e = frame.direction
+        e = np.array([frame.direction[0], frame.direction[1], 0.0])
         acc = np.zeros((h, w + 1), np.int32)
         centres = np.arange(r0w, r1w) + 0.5
-        for p in self.parts:
-            cols = frame.axis_x + frame.scale * (p.S[..., 0] * e[0] + p.S[..., 1] * e[1])   # (Nu, Nv)
-            rows = frame.baseline_y - frame.scale * p.S[..., 2].mean(0)
-            lo, hi = cols.min(0), cols.max(0)
-            if lo.min() > c1w or hi.max() < c0w:
-                continue
+        for i, g in enumerate(self.grids):
+            rows = frame.baseline_y - frame.scale * self._heights[i]            # (Nv,) per section
             order = np.argsort(rows, kind="stable")
-            rows, lo, hi = rows[order], lo[order], hi[order]
-            r = np.flatnonzero((centres >= rows[0]) & (centres <= rows[-1]))
+            rows = rows[order]
+            # the sections whose rows reach the window, and one more on either side
+            a, b = np.searchsorted(rows, [r0w, r1w])
+            a, b = max(a - 1, 0), min(b + 1, rows.size)
+            r = np.flatnonzero((centres >= rows[a]) & (centres <= rows[b - 1]))
             if r.size == 0:
                 continue
-            L = np.interp(centres[r], rows, lo)
-            H = np.interp(centres[r], rows, hi)
+            cols = frame.axis_x + frame.scale * (g.S[:, order[a:b]] @ e)         # (Nu, b - a)
+            L = np.interp(centres[r], rows[a:b], cols.min(0))
+            H = np.interp(centres[r], rows[a:b], cols.max(0))
             c0 = np.clip(np.ceil(L - 0.5) - c0w, 0, w).astype(int)          # first centre >= L
             c1 = np.clip(np.floor(H - 0.5) + 1 - c0w, 0, w).astype(int)     # one past the last <= H
             good = c1 > c0
-            np.add.at(acc, (r[good], c0[good]), 1)
-            np.add.at(acc, (r[good], c1[good]), -1)
+            acc[r[good], c0[good]] += 1                 # one entry a row: no repeated indices
+            acc[r[good], c1[good]] -= 1
         return np.cumsum(acc, axis=1)[:, :w] > 0
 
     def sync(self, model: Model) -> None:
         """Follow a model whose parts may have been replaced since (same parts, new surfaces)."""
         for i, part in enumerate(model.parts):
-            if part.surface is not self.parts[i].surface:
+            if part.surface is not self.grids[i].surface:
                 self.set_surface(i, part.surface)
 
     def outline_points(self, frame: ViewFrame, width: int, height: int, parts=None):
@@ -421,22 +237,19 @@ class ModelContours:
         # The generator depends on the view direction only up to its sign: views 180 degrees
         # apart (a front and a back drawing) share it, so it is found once for both.
         keys = [round(f.angle_deg % 180.0, 9) % 180.0 for f, _, _ in views]
-        tol = 3.0 / min(f.scale for f, _, _ in views)
         per_view = [{k: [] for k in ("part", "u", "v", "section", "xyz", "normal")} for _ in views]
-        view_keys = [None] * len(views)
-        for i, p in enumerate(self.parts):
+        for i, grid in enumerate(self.grids):
             if parts is not None and i not in parts:
                 continue
-            cache = p.__dict__.setdefault("generators", {})
-            todo = {}
-            rows_of = {}
+            cache = self._generators[i]
+            todo, rows_of, view_keys = {}, {}, [None] * len(views)
             for k, (f, _, _) in enumerate(views):
                 box = None if regions is None else regions[k]
-                if box is not None and not p.overlaps(f, box):
+                if box is not None and not _overlaps(self._bounds[i], f, box):
                     continue
                 secs = None
                 if box is not None:                    # only the sections the box's rows reach
-                    r = f.baseline_y - f.scale * p.S[..., 2].mean(0)
+                    r = f.baseline_y - f.scale * self._heights[i]
                     secs = np.flatnonzero((r >= box[1] - 4.0) & (r <= box[3] + 4.0))
                     if secs.size == r.size:
                         secs = None
@@ -449,15 +262,15 @@ class ModelContours:
             if todo:
                 sel = list(rows_of.values())
                 secs = None if any(x is None for x in sel) else np.unique(np.concatenate(sel))
-                for key, res in zip(todo, p.contours(np.array(list(todo.values())), st.flat_tol, tol, secs)):
-                    cache[key] = res
+                found = grid.extreme_points(np.array(list(todo.values())), st.flat_tol, secs, tol=ACCEPT)
+                for key, cp in zip(todo, found):
+                    cache[key] = (cp.u, cp.v, cp.section, cp.xyz, grid.outward * cp.normal)
             for k, out in enumerate(per_view):
                 res = cache.get(view_keys[k])
                 if res is None:
                     continue
-                u, v, sec, xyz, nrm = res
-                out["part"].append(np.full(u.size, i))
-                for key, a in zip(("u", "v", "section", "xyz", "normal"), (u, v, sec, xyz, nrm)):
+                out["part"].append(np.full(res[0].size, i))
+                for key, a in zip(("u", "v", "section", "xyz", "normal"), res):
                     out[key].append(a)
         windows = []
         for k, (f, width, height) in enumerate(views):
@@ -529,16 +342,16 @@ class ModelContours:
         e = frame.direction
         out = []
         for i in np.unique(pts["part"][roots]):
-            p = self.parts[i]
+            g = self.grids[i]
             mine = pts["part"][roots] == i
             sel, c = roots[mine], cols[mine]
             side = np.sign(pts["img_normal"][sel, 0])                        # +1 right, -1 left
             sec = pts["section"][sel]
-            i0 = np.searchsorted(p.us, pts["u"][sel]) - 1
+            i0 = np.searchsorted(g.us, pts["u"][sel]) - 1
             offs = np.arange(-reach, reach + 2)
             ii = i0[:, None] + offs[None, :]
-            ii = ii % p.us.size if p.surface.periodic_u else np.clip(ii, 0, p.us.size - 1)
-            q3 = p.S[ii, sec[:, None]]                                        # (k, m, 3)
+            ii = ii % g.us.size if g.surface.periodic_u else np.clip(ii, 0, g.us.size - 1)
+            q3 = g.S[ii, sec[:, None]]                                        # (k, m, 3)
             qc = frame.axis_x + frame.scale * (q3[..., 0] * e[0] + q3[..., 1] * e[1])
             beyond = side[:, None] * (qc - c[:, None]) > 0.25
             right = np.cumprod(beyond[:, reach + 1:], axis=1).astype(bool)
@@ -547,7 +360,7 @@ class ModelContours:
             a, b = np.nonzero(run)
             if a.size == 0:
                 continue
-            out.append((np.full(a.size, i), p.us[ii[a, b]], p.vs[sec[a]], c[a] - qc[a, b]))
+            out.append((np.full(a.size, i), g.us[ii[a, b]], g.vs[sec[a]], c[a] - qc[a, b]))
         if not out:
             return np.empty(0, int), np.empty(0), np.empty(0), np.empty(0)
         return tuple(np.concatenate([o[k] for o in out]) for k in range(4))
@@ -736,10 +549,10 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, 
             two = np.flatnonzero(rr == 2)
             point.append(base + two), dirs.append(np.repeat(c_row[None], two.size, 0)), rhs.append(dd[two, 1])
             base += k
-        part = state.parts[i]
-        sol = part.deformer.solve(np.concatenate(u), np.concatenate(v), np.concatenate(point),
-                                  np.concatenate(dirs), np.concatenate(rhs), st.energy)
-        state.set_surface(i, part.deformer.apply(sol.displacement))
+        deformer = state.deformer(i)
+        sol = deformer.solve(np.concatenate(u), np.concatenate(v), np.concatenate(point),
+                             np.concatenate(dirs), np.concatenate(rhs), st.energy)
+        state.set_surface(i, deformer.apply(sol.displacement))
 
 
 def deform_to_contours(model: Model, targets, settings: ContourSettings | None = None,
@@ -798,7 +611,7 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
             break
     _, surfaces, final = best
     for i, s in enumerate(surfaces):
-        if s is not state.parts[i].surface:
+        if s is not state.grids[i].surface:
             state.set_surface(i, s)
     for o, t, (mt, metric, sd) in zip(outcomes, targets, final):
         o.iterations = iterations

@@ -33,6 +33,12 @@ between |g| > flat_tol samples, and `contour_curves` chains the level set n . d 
 boundary of the clearly front-facing region), which in projection lies within about
 R flat_tol^2 / 2 of the outline for a radius of curvature R.
 
+`ContourGrid.extreme_points` is the search the apparent-contour strokes (core/contour_deform.py)
+use: several view directions at once, and on every section only the two roots next to the
+section's extreme samples across the view (a section projects onto its image row as the interval
+between them, so no other root can be on the outline). `ContourGrid.moved` re-samples the same
+grid on a surface whose control points moved, as a deformation makes them.
+
 Pure numpy: no GL, no Qt. Shapes: (k,) for k points, (k, 3) for 3-D points.
 """
 from __future__ import annotations
@@ -150,7 +156,7 @@ class _Evaluator:
         self.origin = pts.reshape(-1, 3).mean(0)
         self.pw = np.concatenate([(pts - self.origin) * w[..., None], w[..., None]], -1)   # (nu, nv, 4)
         self.us, self.vs = us, vs
-        self._q = self._r = None
+        self._q = self._r = self._bu = None
 
     def _basis(self, direction, t, order):
         s = self.s
@@ -167,10 +173,13 @@ class _Evaluator:
         """(2, N, n_other, 4): the net contracted with the basis (and its derivative) of the
         fixed direction at every section (direction 1: vs) or u sample (direction 0: us)."""
         params = self.vs if direction == 1 else self.us
-        b = self.s.basis(direction, params, 1)                               # dense (2, N, n)
+        b = self.s.basis(direction, params, 1, sparse=True)                  # 2 x CSR (N, n)
+        nu, nv, _ = self.pw.shape
         if direction == 1:
-            return np.einsum("knj,ijc->knic", b, self.pw)
-        return np.einsum("kni,ijc->knjc", b, self.pw)
+            net = self.pw.transpose(1, 0, 2).reshape(nv, nu * 4)
+            return np.stack([(m @ net).reshape(-1, nu, 4) for m in b])
+        net = self.pw.reshape(nu, nv * 4)
+        return np.stack([(m @ net).reshape(-1, nv, 4) for m in b])
 
     def along_u(self, j, t):
         """Derivatives at (t (m,), vs[j] (m,)): dict S, Su, Sv, Suu, Suv (m, 3)."""
@@ -184,6 +193,20 @@ class _Evaluator:
         av = np.einsum("mi,mic->mc", n[0], q1)
         auv = np.einsum("mi,mic->mc", n[1], q1)
         return _rational(a, au, av, auu, auv, None)
+
+    def at_samples_u(self, j, i):
+        """Derivatives at (us[i] (m,), vs[j] (m,)), grid samples: dict S, Su, Sv, Suv (m, 3). The
+        u basis at the samples is found once."""
+        if self._q is None:
+            self._q = self._nets(1)
+        if self._bu is None:
+            self._bu = self._basis(0, self.us, 1)
+        (n, cols), q = self._bu, self._q
+        c = cols[i]
+        q0, q1 = q[0][j[:, None], c], q[1][j[:, None], c]                       # (m, p+1, 4)
+        n0, n1 = n[0][i], n[1][i]
+        return _rational(np.einsum("mi,mic->mc", n0, q0), np.einsum("mi,mic->mc", n1, q0),
+                         np.einsum("mi,mic->mc", n0, q1), None, np.einsum("mi,mic->mc", n1, q1), None)
 
     def along_v(self, i, t):
         """Derivatives at (us[i] (m,), t (m,)): dict S, Su, Sv, Svv, Suv (m, 3)."""
@@ -214,16 +237,20 @@ def _rational(a, au, av, auu, auv, avv) -> dict:
     return out
 
 
-def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0):
+def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0, tol: float = TOL, ends=None):
     """Safeguarded Newton for n . d = -level on brackets [lo, hi] (k,) of line indices `line` (k,).
 
-    along = 0: t is u on section vs[line]; along = 1: t is v on the u-line us[line]. The root
-    function is F = (Su x Sv) . (d + level n) = |Su x Sv| (n . d + level). The brackets must
-    have opposite signs of F at their ends. Returns t (k,), normals (k, 3), points (k, 3) and
-    residuals |n . d + level| (k,).
+    along = 0: t is u on section vs[line]; along = 1: t is v on the u-line us[line]. d: the unit
+    view direction (3,), or one per bracket (k, 3). The root function is
+    F = (Su x Sv) . (d + level n) = |Su x Sv| (n . d + level). The brackets must have opposite
+    signs of F at their ends. Iterates until |n . d + level| <= tol. ends: the values (g(lo),
+    g(hi)) of g = n . d + level, (k,) each, when known (from grid samples, of strictly opposite
+    signs): the two evaluations at the bracket ends are then skipped. Returns t (k,), normals
+    (k, 3), points (k, 3) and residuals |n . d + level| (k,).
     """
     lo, hi = np.array(lo, float), np.array(hi, float)
     k = lo.size
+    d = np.broadcast_to(np.asarray(d, float), (k, 3))
     t = np.empty(k)
     res, nrm, pts = np.full(k, np.inf), np.zeros((k, 3)), np.zeros((k, 3))
     evaluate = ev.along_u if along == 0 else ev.along_v
@@ -237,15 +264,19 @@ def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0):
         n = c / np.where(cl > 0, cl, 1.0)[:, None]
         dc = np.cross(der[key], sv) + np.cross(su, der["Suv"]) if along == 0 else \
             np.cross(der["Suv"], sv) + np.cross(su, der[key])
-        f = c @ d + level * cl
-        df = dc @ d + level * np.einsum("ij,ij->i", n, dc)
+        di = d[idx]
+        f = np.einsum("ij,ij->i", c, di) + level * cl
+        df = np.einsum("ij,ij->i", dc, di) + level * np.einsum("ij,ij->i", n, dc)
         return f, df, n, cl, der["S"] + ev.origin
 
     if k == 0:
         return t, nrm, pts, res
-    everything = np.arange(k)
-    flo, _, nlo, clo, slo = f_and_df(everything, lo)
-    fhi, _, nhi, chi, shi = f_and_df(everything, hi)
+    if ends is None:
+        everything = np.arange(k)
+        flo, _, nlo, clo, slo = f_and_df(everything, lo)
+        fhi, _, nhi, chi, shi = f_and_df(everything, hi)
+    else:
+        flo, fhi = np.array(ends[0], float), np.array(ends[1], float)
     with np.errstate(invalid="ignore", divide="ignore"):       # regula falsi start
         t[:] = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), 0.5 * (lo + hi))
     bad = ~np.isfinite(t) | ((t - lo) * (t - hi) > 0)
@@ -253,6 +284,8 @@ def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0):
     width = np.abs(hi - lo)
     # a root at a bracket end can leave both ends with one sign after rounding: take that end
     at_end = (np.sign(flo) == np.sign(fhi)) | (flo == 0) | (fhi == 0)
+    if ends is not None and at_end.any():
+        raise ValueError("_newton: the given end values must have strictly opposite signs")
     if at_end.any():
         with np.errstate(invalid="ignore", divide="ignore"):
             use_lo = np.abs(flo) / clo <= np.abs(fhi) / chi
@@ -276,7 +309,7 @@ def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0):
         with np.errstate(divide="ignore", invalid="ignore"):
             step = ta - f / df
         inside = np.isfinite(step) & ((step - a) * (step - b) < 0)
-        done = (r <= TOL) | (np.abs(b - a) <= 1e-14 * width[active]) | (f == 0)
+        done = (r <= tol) | (np.abs(b - a) <= 1e-14 * width[active]) | (f == 0)
         t[active] = np.where(done, ta, np.where(inside, step, 0.5 * (a + b)))
         active = active[~done]
     return t, nrm, pts, res
@@ -308,39 +341,142 @@ class ContourGrid:
     us (Nu,) increasing (default `sample_params_u(surface, per_span)`; for a periodic u within
     one period), vs (Nv,) increasing (default `default_sections`),
     S (Nu, Nv, 3) points and N (Nu, Nv, 3) unit normals on the grid (zero where Su x Sv
-    vanishes). The grid is a snapshot: build a new one after changing the surface's control
-    points. A view then costs g = N . d and array work only (plus Newton when refining).
+    vanishes; found when first needed). The grid is a snapshot: after changing the surface's
+    control points, take `moved(new_surface)`. A view then costs g = N . d and array work only
+    (plus Newton when refining). `outward` may be given when known (see `outward_sign`).
     """
 
-    def __init__(self, surface, vs=None, per_span: int = 4, us=None):
+    def __init__(self, surface, vs=None, per_span: int = 4, us=None, outward: float | None = None):
         self.surface = surface
         self.us = sample_params_u(surface, per_span) if us is None else np.asarray(us, float).ravel()
         self.vs = default_sections(surface) if vs is None else np.asarray(vs, float).ravel()
-        der = surface.derivatives_grid(self.us, self.vs, 1)
-        c = np.cross(der["Su"], der["Sv"])
-        length = np.linalg.norm(c, axis=-1)
-        self.S = der["S"]
-        #: +1 if Su x Sv points out of the (closed) surface, else -1 (on its own uniform grid: the
-        #: volume integral needs even weights, which adaptive samples do not have)
-        self.outward = outward_sign(surface)
-        self.N = c / np.where(length > 0, length, 1.0)[..., None]
-        self.N[length <= 0] = 0.0
+        self.S = surface.evaluate_grid(self.us, self.vs)
+        self._outward = outward
+        self._N = None
+        self._poles = None
         self._ev = None
+        self._section_evs: dict = {}             # evaluators on subsets of the sections
         self._nxt, self._hi_u = _next_u(surface, self.us)
-        # pole ends: (section index, v at the pole, pole point, pole normal)
-        self.poles = []
-        pts = surface.control_points
-        for end in _pole_rows(surface):
-            j = 0 if end == 0 else self.vs.size - 1
-            m = self.N[:, j].mean(0)
-            self.poles.append((j, surface.domain_v[0 if end == 0 else 1], pts[0, end],
-                               m / (np.linalg.norm(m) or 1.0)))
+
+    def moved(self, surface) -> "ContourGrid":
+        """This grid's samples (us, vs) on `surface`, the same surface with moved control points
+        (same knots, degrees and net shape: the kernel's cached bases are reused). The outward
+        sign is kept: moving control points does not turn a closed part inside out."""
+        old = self.surface
+        same = (surface.shape == old.shape and surface.degree_u == old.degree_u
+                and surface.degree_v == old.degree_v and surface.periodic_u == old.periodic_u
+                and surface.periodic_v == old.periodic_v and np.array_equal(surface.knots_u, old.knots_u)
+                and np.array_equal(surface.knots_v, old.knots_v))
+        if not same:
+            raise ValueError("ContourGrid.moved: the surface's knots, degrees or net shape differ")
+        return ContourGrid(surface, self.vs, us=self.us, outward=self._outward)
+
+    @property
+    def outward(self) -> float:
+        """+1 if Su x Sv points out of the (closed) surface, else -1 (on its own uniform grid: the
+        volume integral needs even weights, which adaptive samples do not have)."""
+        if self._outward is None:
+            self._outward = outward_sign(self.surface)
+        return self._outward
+
+    @property
+    def N(self) -> np.ndarray:
+        """Unit normals Su x Sv / |Su x Sv| on the grid (Nu, Nv, 3), zero where degenerate."""
+        if self._N is None:
+            der = self.surface.derivatives_grid(self.us, self.vs, 1)
+            c = np.cross(der["Su"], der["Sv"])
+            length = np.linalg.norm(c, axis=-1, keepdims=True)
+            self._N = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
+        return self._N
+
+    @property
+    def poles(self) -> list:
+        """Pole ends: (section index, v at the pole, pole point (3,), pole normal (3,))."""
+        if self._poles is None:
+            self._poles = []
+            pts = self.surface.control_points
+            for end in _pole_rows(self.surface):
+                j = 0 if end == 0 else self.vs.size - 1
+                m = self.N[:, j].mean(0)
+                self._poles.append((j, self.surface.domain_v[0 if end == 0 else 1], pts[0, end],
+                                    m / (np.linalg.norm(m) or 1.0)))
+        return self._poles
 
     @property
     def evaluator(self) -> "_Evaluator":
         if self._ev is None:
             self._ev = _Evaluator(self.surface, self.us, self.vs)
         return self._ev
+
+    def extreme_points(self, view_dirs, flat_tol: float = 0.0, sections=None,
+                       tol: float = TOL) -> list[ContourPoints]:
+        """The roots of g = n . d that can lie on the outline, for several view directions.
+
+        view_dirs (V, 3). On every section (or only those with indices `sections`), the section's
+        samples are projected across each view; the section projects onto its image row as the
+        interval between the extreme samples, so only the root next to each extreme can be on
+        the outline (the others project inside; a hull facet seen edge-on gives dozens). For each
+        extreme, the sign change of g (ignoring |g| <= flat_tol) nearest to it within two samples
+        is refined by safeguarded Newton until |n . d| <= tol; without one (an edge-on stretch)
+        the extreme sample itself is returned, its residual |g| telling it apart. Returns one
+        ContourPoints per view, at most 2 per section, sorted by section then u.
+        """
+        ds = np.atleast_2d(np.asarray(view_dirs, float))
+        ds = ds / np.linalg.norm(ds, axis=1, keepdims=True)
+        surface, us = self.surface, self.us
+        cols = np.arange(self.vs.size) if sections is None else np.asarray(sections, np.int64)
+        S = self.S[:, cols]
+        nu, ns, nview = us.size, cols.size, len(ds)
+        across = np.column_stack([ds[:, 1], -ds[:, 0], np.zeros(nview)])
+        x = np.moveaxis(S @ across.T, -1, 0)                       # (V, Nu, Ns) across each view
+        period = surface.domain_u[1] - surface.domain_u[0]
+        kv, jv = (a.ravel() for a in np.meshgrid(np.arange(nview), np.arange(ns), indexing="ij"))
+        kk = np.concatenate([kv, kv])
+        jj = np.concatenate([jv, jv])
+        i0 = np.concatenate([np.argmin(x, axis=1).ravel(), np.argmax(x, axis=1).ravel()])   # (2 V Ns,)
+        ii = i0[:, None] + np.arange(-2, 3)                        # the extreme's 5 samples
+        if surface.periodic_u:
+            uw = us[ii % nu] + period * np.floor_divide(ii, nu)
+            ii = ii % nu
+        else:
+            ii = np.clip(ii, 0, nu - 1)
+            uw = us[ii]
+        # the normals there only (not the whole grid's): on the sections' own nets
+        key = cols.tobytes()
+        ev = self._section_evs.get(key)
+        if ev is None:
+            ev = self._section_evs[key] = _Evaluator(surface, us, self.vs[cols])
+        der = ev.at_samples_u(np.repeat(jj, 5), ii.ravel())
+        c = np.cross(der["Su"], der["Sv"])
+        length = np.linalg.norm(c, axis=1, keepdims=True)
+        n5 = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0).reshape(-1, 5, 3)
+        g5 = np.einsum("mic,mc->mi", n5, ds[kk])
+        sg = np.where(g5 > flat_tol, 1, np.where(g5 < -flat_tol, -1, 0))
+        rank = np.where(sg[:, :-1] * sg[:, 1:] < 0, np.abs(np.arange(4) - 1.5), np.inf)
+        k = np.argmin(rank, axis=1)                                # the sign change nearest the extreme
+        has = np.isfinite(rank.min(axis=1))
+        rows = np.arange(k.size)
+        a, b, ga, gb = uw[rows, k], uw[rows, k + 1], g5[rows, k], g5[rows, k + 1]
+        # the min and max coincide for a degenerate (point-like) section: keep one
+        start = np.round(np.where(has, a, us[i0]), 12)
+        half = start.size // 2
+        first = np.concatenate([np.arange(half), half + np.flatnonzero(start[half:] != start[:half])])
+        kk, jj, i0, has, a, b, ga, gb = (z[first] for z in (kk, jj, i0, has, a, b, ga, gb))
+        u = us[i0].copy()
+        xyz, nrm = S[i0, jj] + 0.0, n5[first, 2].copy()
+        res = np.abs(np.einsum("ij,ij->i", nrm, ds[kk]))
+        todo = np.flatnonzero(has)
+        if todo.size:
+            t, n_t, x_t, r_t = _newton(ev, 0, jj[todo], a[todo], b[todo], ds[kk[todo]], tol=tol,
+                                       ends=(ga[todo], gb[todo]))
+            u[todo], nrm[todo], xyz[todo], res[todo] = _wrap_u(surface, t), n_t, x_t, r_t
+        out = []
+        for view in range(nview):
+            sel = np.flatnonzero(kk == view)
+            sel = sel[np.lexsort((u[sel], jj[sel]))]
+            out.append(ContourPoints(u[sel], self.vs[cols[jj[sel]]], xyz[sel], nrm[sel], res[sel],
+                                     cols[jj[sel]], self.vs))
+        return out
 
     def g(self, view_dir) -> np.ndarray:
         """n . d on the grid, (Nu, Nv)."""
