@@ -81,6 +81,49 @@ def test_a_bulging_stroke_moves_the_outline_onto_it_and_leaves_90_degrees_alone(
     assert np.all(np.isfinite(result.model.parts[0].surface.control_points))
 
 
+def ball_model(radius=0.9, zc=1.4, nu=100, rows=60):
+    """A closed ball, as the reconstruction makes parts (periodic u, pole rows at both ends)."""
+    th = np.arange(nu) / nu * 2 * np.pi
+    phi = np.linspace(0, np.pi, rows)
+    r, z = radius * np.sin(phi), zc - radius * np.cos(phi)
+    r[0] = r[-1] = 0.0
+    P = np.stack([np.cos(th)[:, None] * r, np.sin(th)[:, None] * r, np.broadcast_to(z, (nu, rows))], -1)
+    s = NurbsSurface(3, 3, kn.periodic_uniform(nu, 3), kn.clamped_uniform(rows, 3), P, periodic_u=True)
+    view = ModelView(ViewFrame(0.0, AXIS, BASE, SCALE), SIZE, SIZE)
+    return Model("ball", (Part("part_00", s, (zc - radius, zc + radius)),), (view,))
+
+
+def ear_stroke(mask, r0=60.0, r1=120.0, height_px=20.0):
+    """(k, 2): a bump leaving the right outline of `mask` at row r0, height_px out at its middle,
+    back on the outline at row r1 (an ear drawn on a head in the front view, paper Fig. 12)."""
+    rows = np.linspace(r0, r1, 150)
+    base = np.interp(rows, np.arange(SIZE) + 0.5, right_edge(mask, range(SIZE)))
+    return np.column_stack([base + height_px * np.sin(np.pi * (rows - r0) / (r1 - r0)) ** 2, rows])
+
+
+def test_a_stroke_outside_the_silhouette_pulls_the_outline_out_to_it(mask_renderer):
+    """Paper Fig. 12: one stroke in the front view, up to 20 px outside the outline, adds an ear."""
+    model = ball_model()
+    before0 = mask_renderer(model, 0.0)
+    points = ear_stroke(before0)
+    result = apply_strokes(model, [ContourStroke("ear", 0.0, 0, tuple(map(tuple, points)))])
+    rep = result.reports[0]
+    assert rep.status == "applied" and rep.residual_px < 1.0, rep.to_dict()
+    after0 = mask_renderer(result.model, 0.0)
+    rows = np.arange(62, 119)
+    want = np.interp(rows + 0.5, points[:, 1], points[:, 0])
+    assert (want - right_edge(before0, rows)).max() > 19.0                 # it was outside
+    assert np.abs(right_edge(after0, rows) - want).max() <= 1.5
+    below = np.arange(125, 190)                                              # the rest stays
+    assert np.abs(right_edge(after0, below) - right_edge(before0, below)).max() <= 1.0
+    # at 90 degrees the ear points at the viewer: the outline moves by a pixel at most
+    b90, a90 = mask_renderer(model, 90.0), mask_renderer(result.model, 90.0)
+    assert np.array_equal(b90.any(1), a90.any(1))
+    for r in np.flatnonzero(b90.any(1)):
+        c0, c1 = np.flatnonzero(b90[r]), np.flatnonzero(a90[r])
+        assert abs(c0[0] - c1[0]) <= 1 and abs(c0[-1] - c1[-1]) <= 1
+
+
 def test_an_inward_stroke_cuts_the_outline_in(mask_renderer):
     model = cylinder_model()
     points, edge = bulge(model, 30.0, height_px=-6.0)
