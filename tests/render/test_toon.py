@@ -63,3 +63,24 @@ def test_toon_transparent_and_options(renderer):
     assert 2.5 * dark(thin) < dark(thick)
     with pytest.raises(ValueError):
         renderer.render_toon(s, cam, tones=5)
+
+
+def test_toon_drops_outline_specks(renderer):
+    """An outline piece spanning less than min_outline_px output px is left out, a longer one kept."""
+    cam = ViewCamera(400, 400, 200, 380, 160.0, 0.0)
+    # in front of the head (the viewer is at -y): a 2.4 px cube and a 12.8 px one
+    meshes = scene() + [box("speck", (0.015,) * 3, (-0.2, -0.6, 1.6)), box("patch", (0.08,) * 3, (0.2, -0.6, 1.6))]
+    at = [tuple(np.round(cam.project(np.array([[x, -0.6, 1.6]]))[0]).astype(int)) for x in (-0.2, 0.2)]
+
+    def ink_near(img, xy, r=4):
+        x, y = xy
+        return (img[y - r:y + r + 1, x - r:x + r + 1, :3].max(-1) < 60).sum()
+
+    clean = renderer.render_toon(meshes, cam)
+    raw = renderer.render_toon(meshes, cam, min_outline_px=0)
+    assert ink_near(clean, at[0]) == 0 and ink_near(raw, at[0]) > 0       # the speck: dropped
+    assert ink_near(clean, at[1], 8) > 20                                  # the patch: outlined
+    far = np.ones(clean.shape[:2], bool)
+    for x, y in at:
+        far[y - 12:y + 13, x - 12:x + 13] = False
+    assert np.array_equal(clean[far], raw[far])                            # nothing else changes

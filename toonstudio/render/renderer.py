@@ -7,6 +7,7 @@ from __future__ import annotations
 import threading
 import weakref
 
+import cv2
 import moderngl
 import numpy as np
 
@@ -219,15 +220,17 @@ void main() {
 
 _ROW_DISTANCE_FRAGMENT = """
 #version 330
-// #define REACH: farthest offset that can take ink, pixels (baked in, so the loop unrolls)
+// #define SS, REACH: supersampling; farthest offset that can take ink, pixels (baked in: loops unroll)
 uniform sampler2D cracks;      // the crack pass
+uniform sampler2D keep;        // output pixels: 1 where cracks are kept (not a speck), else 0
 out float f_d2;                // squared distance to the nearest edge pixel in this row within REACH, else 1e6
 
-int code(ivec2 q) { return int(texelFetch(cracks, q, 0).r * 3.0 + 0.5); }
+bool crack(ivec2 q, int bit) {
+    return (int(texelFetch(cracks, q, 0).r * 3.0 + 0.5) & bit) != 0 && texelFetch(keep, q / SS, 0).r > 0.5;
+}
 
-bool edge(ivec2 q) {           // a discontinuity on any of the pixel's 4 sides
-    return code(q) != 0 || (q.x > 0 && (code(q - ivec2(1, 0)) & 1) != 0)
-                        || (q.y > 0 && (code(q - ivec2(0, 1)) & 2) != 0);
+bool edge(ivec2 q) {           // a kept discontinuity on any of the pixel's 4 sides
+    return crack(q, 3) || (q.x > 0 && crack(q - ivec2(1, 0), 1)) || (q.y > 0 && crack(q - ivec2(0, 1), 2));
 }
 
 void main() {
@@ -241,6 +244,20 @@ void main() {
         if (x >= 0 && x < w && edge(ivec2(x, p.y))) best = min(best, float(dx * dx));
     }
     f_d2 = best;
+}
+"""
+
+_POOL_FRAGMENT = """
+#version 330
+// #define SS, as in the compose pass
+uniform sampler2D cracks;
+out float f_any;               // 1 if any of the output pixel's SS x SS samples has a crack
+void main() {
+    ivec2 base = ivec2(gl_FragCoord.xy) * SS;
+    float m = 0.0;
+    for (int j = 0; j < SS; ++j)
+        for (int i = 0; i < SS; ++i) m = max(m, texelFetch(cracks, base + ivec2(i, j), 0).r);
+    f_any = m > 0.0 ? 1.0 : 0.0;
 }
 """
 
@@ -307,6 +324,21 @@ def _screen_box(meshes, camera: ViewCamera, margin: float, align: int = 1):
     return x0, y0, x1, y1
 
 
+def drop_specks(mask: np.ndarray, min_extent: float) -> np.ndarray:
+    """(H, W) uint8 mask -> a copy without the 8-connected pieces whose extent (the larger of
+    their width and height) is below min_extent pixels."""
+    out = mask.copy()
+    if min_extent <= 1 or not out.any():
+        return out
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(out, connectivity=8)
+    x, y, w, h = (stats[:, i] for i in range(4))
+    small = np.flatnonzero(np.maximum(w, h) < min_extent)
+    for i in small[small > 0]:                          # label 0: the empty pixels
+        box = (slice(y[i], y[i] + h[i]), slice(x[i], x[i] + w[i]))
+        out[box][labels[box] == i] = 0
+    return out
+
+
 def _rgba(c) -> tuple[float, float, float, float]:
     c = [float(x) for x in c]
     if max(c) > 1.0:                       # 0..255 given
@@ -354,7 +386,7 @@ class Renderer:
         self.aa_method = "ssaa" if "llvmpipe" in self.info.get("GL_RENDERER", "").lower() else "msaa"
         self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
         self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
-        self._toon_passes: dict[tuple, tuple] = {}   # (supersample, reach) -> (row vao, compose vao)
+        self._toon_passes: dict[tuple, tuple] = {}   # (supersample, reach) -> (pool, row, compose vaos)
 
     # ---- housekeeping -------------------------------------------------------------------
     def _check_thread(self):
@@ -389,14 +421,14 @@ class Renderer:
         self.close()
 
     def _toon_pass_vaos(self, ss: int, reach: int):
-        """(row distance, compose) full-screen passes with the supersampling and reach baked in."""
+        """(pool, row distance, compose) full-screen passes with the supersampling and reach baked in."""
         key = (ss, reach)
         if key not in self._toon_passes:
             head = f"#version 330\n#define SS {ss}\n#define REACH {reach}\n"
             self._toon_passes[key] = tuple(
                 self.ctx.vertex_array(self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX,
                                                        fragment_shader=src.replace("#version 330\n", head, 1)), [])
-                for src in (_ROW_DISTANCE_FRAGMENT, _TOON_COMPOSE_FRAGMENT))
+                for src in (_POOL_FRAGMENT, _ROW_DISTANCE_FRAGMENT, _TOON_COMPOSE_FRAGMENT))
         return self._toon_passes[key]
 
     @staticmethod
@@ -431,8 +463,8 @@ class Renderer:
         rb = self.ctx.renderbuffer
         if kind in ("mask", "ink"):
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
-        elif kind in ("cracks", "rowdist"):   # toon passes, read by texelFetch: crack codes, row distances
-            tex = self.ctx.texture((w, h), 1, dtype="f1" if kind == "cracks" else "f4")
+        elif kind in ("cracks", "pool", "keep", "rowdist"):   # toon passes, read by texelFetch
+            tex = self.ctx.texture((w, h), 1, dtype="f4" if kind == "rowdist" else "f1")
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             fbo = self.ctx.framebuffer([tex])
         elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
@@ -657,17 +689,21 @@ class Renderer:
         return tuple(out)
 
     def render_toon(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), tones=3,
-                    line_width=2.0, outline_color=(0, 0, 0), crease_deg=60.0, supersample=2) -> np.ndarray:
+                    line_width=2.0, outline_color=(0, 0, 0), crease_deg=60.0, supersample=2,
+                    min_outline_px=4.0) -> np.ndarray:
         """Flat-toned drawing with outlines -> (H,W,4) uint8 RGBA (straight alpha).
 
         tones: 2 (shadow, base) or 3 (+ highlight). Outlines (line_width output px) are drawn
         where the part ID changes (silhouettes, part borders), where depth jumps within a part
         (self-occlusion) and at creases sharper than crease_deg, found in a screen-space pass
-        on a supersample-times larger G-buffer. Ink coverage is clamp(half width - distance to
-        the nearest discontinuity pixel, 0, 1), the distance exact (a separable Euclidean
-        distance transform in two passes, rows then columns); the last pass box-downsamples
-        tones and ink and composites them over the background. All passes run on the GPU and
-        only the output frame is read back.
+        on a supersample-times larger G-buffer; outline pieces spanning less than min_outline_px
+        output px are dropped (`drop_specks`, on which output pixels hold discontinuities: specks
+        from steps and creases a sample or two long, like hull terraces). Ink coverage is clamp(half width -
+        distance to the nearest discontinuity pixel, 0, 1), the distance exact (a separable
+        Euclidean distance transform in two passes, rows then columns); the last pass
+        box-downsamples tones and ink and composites them over the background. Only the
+        rectangle around the model is drawn; only the speck filter runs on the CPU, on one byte
+        per output pixel, and only the output frame is read back.
         """
         self._check_thread()
         if tones not in (2, 3):
@@ -697,11 +733,20 @@ class Renderer:
             self._crack_prog["geometry"].value = 0
             self._crack_prog["cos_crease"].value = float(np.cos(np.radians(crease_deg)))
             self._crack_vao.render(moderngl.TRIANGLES, vertices=3)
-            row_vao, compose_vao = self._toon_pass_vaos(ss, reach)
+            pool_vao, row_vao, compose_vao = self._toon_pass_vaos(ss, reach)
+            pool = self._fbo("pool", w, h)          # which output pixels hold cracks, for the speck filter
+            pool.use()
+            cracks.color_attachments[0].use(location=0)
+            pool_vao.program["cracks"].value = 0
+            pool_vao.render(moderngl.TRIANGLES, vertices=3)
+            has_crack = np.frombuffer(pool.read(components=1, dtype="f1"), np.uint8).reshape(h, w)
+            keep = self._fbo("keep", w, h).color_attachments[0]
+            keep.write(drop_specks(has_crack, min_outline_px))
             rows = self._fbo("rowdist", cam.width, cam.height)
             rows.use()
             cracks.color_attachments[0].use(location=0)
-            row_vao.program["cracks"].value = 0
+            keep.use(location=1)
+            row_vao.program["cracks"].value, row_vao.program["keep"].value = 0, 1
             row_vao.render(moderngl.TRIANGLES, vertices=3)
             out = self._fbo("color", w, h)
             out.use()
