@@ -189,11 +189,17 @@ _FULLSCREEN_VERTEX = """
 void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
 """
 
+# The toon outline passes work on blocks: one fragment per output pixel handles its SS x SS
+# samples of the supersampled G-buffer (SS = 1 or 2 and REACH are baked into the source, so the
+# loops unroll), which costs llvmpipe a quarter of the fragments of per-sample passes.
+
 _CRACK_FRAGMENT = """
 #version 330
-uniform sampler2D geometry;    // view normal x, y (right, up); view depth in pixels; part id + 1
+// #define SS
+uniform sampler2D geometry;    // samples: view normal x, y (right, up); view depth in pixels; part id + 1
 uniform float cos_crease;
-out float f_crack;             // (1 if a discontinuity to the right neighbour + 2 if to the upper) / 3
+out float f_code;              // / 255: bit 2k if sample k = SS j + i of the block differs from its right
+                               // neighbour, bit 2k + 1 if from its upper one (each pair tested once)
 
 vec3 normal(vec4 g) { return vec3(g.xy, sqrt(max(1.0 - dot(g.xy, g.xy), 0.0))); }
 
@@ -207,87 +213,99 @@ bool discontinuous(vec4 a, vec3 na, vec4 b, int axis) {
 }
 
 void main() {
-    // each pair of 4-neighbours is tested once, by its left or lower pixel
-    ivec2 p = ivec2(gl_FragCoord.xy), top = textureSize(geometry, 0) - 1;
-    vec4 c = texelFetch(geometry, p, 0);
-    vec3 n = normal(c);
-    float f = 0.0;
-    if (p.x < top.x && discontinuous(c, n, texelFetch(geometry, p + ivec2(1, 0), 0), 0)) f += 1.0;
-    if (p.y < top.y && discontinuous(c, n, texelFetch(geometry, p + ivec2(0, 1), 0), 1)) f += 2.0;
-    f_crack = f / 3.0;
+    ivec2 base = ivec2(gl_FragCoord.xy) * SS, top = textureSize(geometry, 0) - 1;
+    vec4 g[(SS + 1) * (SS + 1)];                       // the block and one more column and row
+    for (int j = 0; j <= SS; ++j)
+        for (int i = 0; i <= SS; ++i) g[j * (SS + 1) + i] = texelFetch(geometry, min(base + ivec2(i, j), top), 0);
+    int code = 0;
+    for (int j = 0; j < SS; ++j) {
+        for (int i = 0; i < SS; ++i) {
+            ivec2 p = base + ivec2(i, j);
+            vec4 c = g[j * (SS + 1) + i];
+            vec3 n = normal(c);
+            int k = 2 * (j * SS + i);
+            if (p.x < top.x && discontinuous(c, n, g[j * (SS + 1) + i + 1], 0)) code |= 1 << k;
+            if (p.y < top.y && discontinuous(c, n, g[(j + 1) * (SS + 1) + i], 1)) code |= 2 << k;
+        }
+    }
+    f_code = float(code) / 255.0;
 }
 """
 
 _ROW_DISTANCE_FRAGMENT = """
 #version 330
-// #define SS, REACH: supersampling; farthest offset that can take ink, pixels (baked in: loops unroll)
-uniform sampler2D cracks;      // the crack pass
-uniform sampler2D keep;        // output pixels: 1 where cracks are kept (not a speck), else 0
-out float f_d2;                // squared distance to the nearest edge pixel in this row within REACH, else 1e6
+// #define SS, REACH (the farthest offset, in samples, that can take ink)
+#define LEFT ((REACH + SS) / SS)                       // blocks to the left whose codes are needed
+#define NB (LEFT + (REACH + SS - 1) / SS + 1)          // blocks in a row of the neighbourhood
+uniform sampler2D codes;       // the crack codes, without specks
+out vec4 f_d2;                 // per sample k of the block: the squared distance along its row to the
+                               // nearest edge sample within REACH, else 1e6
+int cb[2 * NB];                // codes of block rows by - 1, by, columns bx - LEFT ...
+ivec2 origin;                  // sample coordinates of the neighbourhood's first block
 
-bool crack(ivec2 q, int bit) {
-    return (int(texelFetch(cracks, q, 0).r * 3.0 + 0.5) & bit) != 0 && texelFetch(keep, q / SS, 0).r > 0.5;
-}
-
-bool edge(ivec2 q) {           // a kept discontinuity on any of the pixel's 4 sides
-    return crack(q, 3) || (q.x > 0 && crack(q - ivec2(1, 0), 1)) || (q.y > 0 && crack(q - ivec2(0, 1), 2));
+bool crack(ivec2 q, int bits) {  // q: sample coordinates relative to origin
+    int k = 2 * ((q.y % SS) * SS + q.x % SS);
+    return ((cb[(q.y / SS) * NB + q.x / SS] >> k) & bits) != 0;
 }
 
 void main() {
-    // the horizontal half of an exact separable Euclidean distance transform; the compose
-    // pass takes the vertical half: min over dy of this + dy^2
-    ivec2 p = ivec2(gl_FragCoord.xy);
-    int w = textureSize(cracks, 0).x;
-    float best = 1e6;
-    for (int dx = -REACH; dx <= REACH; ++dx) {
-        int x = p.x + dx;
-        if (x >= 0 && x < w && edge(ivec2(x, p.y))) best = min(best, float(dx * dx));
+    // the horizontal half of an exact separable Euclidean distance transform; the compose pass
+    // takes the vertical half: min over dy of this + dy^2. A sample is an edge sample when a
+    // discontinuity lies on any of its 4 sides.
+    ivec2 block = ivec2(gl_FragCoord.xy), size = textureSize(codes, 0);
+    origin = (block - ivec2(LEFT, 1)) * SS;
+    for (int r = 0; r < 2; ++r) {
+        for (int c = 0; c < NB; ++c) {
+            ivec2 b = block + ivec2(c - LEFT, r - 1);
+            bool inside = all(greaterThanEqual(b, ivec2(0))) && all(lessThan(b, size));
+            cb[r * NB + c] = inside ? int(texelFetch(codes, b, 0).r * 255.0 + 0.5) : 0;
+        }
     }
-    f_d2 = best;
-}
-"""
-
-_POOL_FRAGMENT = """
-#version 330
-// #define SS, as in the compose pass
-uniform sampler2D cracks;
-out float f_any;               // 1 if any of the output pixel's SS x SS samples has a crack
-void main() {
-    ivec2 base = ivec2(gl_FragCoord.xy) * SS;
-    float m = 0.0;
-    for (int j = 0; j < SS; ++j)
-        for (int i = 0; i < SS; ++i) m = max(m, texelFetch(cracks, base + ivec2(i, j), 0).r);
-    f_any = m > 0.0 ? 1.0 : 0.0;
+    float best[4] = float[4](1e6, 1e6, 1e6, 1e6);
+    for (int j = 0; j < SS; ++j) {
+        for (int i = 0; i < SS; ++i) {
+            for (int dx = -REACH; dx <= REACH; ++dx) {
+                ivec2 q = ivec2(LEFT * SS + i + dx, SS + j);
+                bool edge = crack(q, 3) || crack(q - ivec2(1, 0), 1) || crack(q - ivec2(0, 1), 2);
+                if (edge) best[j * SS + i] = min(best[j * SS + i], float(dx * dx));
+            }
+        }
+    }
+    f_d2 = vec4(best[0], best[1], best[2], best[3]);
 }
 """
 
 _TOON_COMPOSE_FRAGMENT = """
 #version 330
-// #define SS (supersampling factor) and REACH (as in the row pass), baked in
-uniform sampler2D color;       // supersampled flat tones, premultiplied (background 0)
-uniform sampler2D row_d2;      // supersampled: the row distance pass
-uniform float radius;          // ink half width, supersampled pixels
+// #define SS, REACH, as in the row pass
+#define UP ((REACH + SS - 1) / SS)                     // block rows above and below that are needed
+uniform sampler2D color;       // samples: flat tones, premultiplied (background 0)
+uniform sampler2D row_d2;      // blocks: the row distance pass
+uniform float radius;          // ink half width, samples
 uniform vec4 background;       // premultiplied RGBA
 uniform vec3 ink;
 uniform bool straight;         // write straight alpha (else premultiplied: the same when opaque)
 out vec4 f_color;
 void main() {
     // one output pixel = the box mean of its SS x SS samples: tones over the background, then
-    // ink of coverage clamp(radius - distance to the nearest edge pixel, 0, 1) on top
-    ivec2 base = ivec2(gl_FragCoord.xy) * SS;
+    // ink of coverage clamp(radius - distance to the nearest edge sample, 0, 1) on top
+    ivec2 block = ivec2(gl_FragCoord.xy), base = block * SS;
     int h = textureSize(row_d2, 0).y;
+    vec4 rows[2 * UP + 1];
+    for (int r = 0; r < 2 * UP + 1; ++r) {
+        int y = block.y - UP + r;
+        rows[r] = y >= 0 && y < h ? texelFetch(row_d2, ivec2(block.x, y), 0) : vec4(1e6);
+    }
     vec4 c = vec4(0.0);
     float cover = 0.0;
-    for (int i = 0; i < SS; ++i) {
-        float column[SS + 2 * REACH];            // row distances of rows base.y - REACH ...
-        for (int k = 0; k < SS + 2 * REACH; ++k) {
-            int y = base.y - REACH + k;
-            column[k] = y >= 0 && y < h ? texelFetch(row_d2, ivec2(base.x + i, y), 0).r : 1e6;
-        }
-        for (int j = 0; j < SS; ++j) {
+    for (int j = 0; j < SS; ++j) {
+        for (int i = 0; i < SS; ++i) {
             c += texelFetch(color, base + ivec2(i, j), 0);
             float d2 = 1e6;
-            for (int dy = -REACH; dy <= REACH; ++dy) d2 = min(d2, column[j + REACH + dy] + float(dy * dy));
+            for (int dy = -REACH; dy <= REACH; ++dy) {
+                int y = UP * SS + j + dy;              // sample row in the neighbourhood
+                d2 = min(d2, rows[y / SS][(y % SS) * SS + i] + float(dy * dy));
+            }
             cover += clamp(radius - sqrt(d2), 0.0, 1.0);
         }
     }
@@ -297,7 +315,6 @@ void main() {
     f_color = o;
 }
 """
-
 
 def light_direction(camera: ViewCamera) -> np.ndarray:
     """(3,) world-space unit vector toward the key light used for `camera`."""
@@ -374,8 +391,6 @@ class Renderer:
         with self.ctx:
             self._prog = self.ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
             self._mask_prog = self.ctx.program(vertex_shader=_MASK_VERTEX, fragment_shader=_MASK_FRAGMENT)
-            self._crack_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_CRACK_FRAGMENT)
-            self._crack_vao = self.ctx.vertex_array(self._crack_prog, [])
             self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
             self._stroke_prog = self.ctx.program(vertex_shader=_STROKE_VERTEX, fragment_shader=_STROKE_FRAGMENT)
             self._down_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_DOWNSAMPLE_FRAGMENT)
@@ -386,7 +401,7 @@ class Renderer:
         self.aa_method = "ssaa" if "llvmpipe" in self.info.get("GL_RENDERER", "").lower() else "msaa"
         self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
         self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
-        self._toon_passes: dict[tuple, tuple] = {}   # (supersample, reach) -> (pool, row, compose vaos)
+        self._toon_passes: dict[tuple, tuple] = {}   # (supersample, reach) -> (crack, row, compose vaos)
 
     # ---- housekeeping -------------------------------------------------------------------
     def _check_thread(self):
@@ -421,14 +436,14 @@ class Renderer:
         self.close()
 
     def _toon_pass_vaos(self, ss: int, reach: int):
-        """(pool, row distance, compose) full-screen passes with the supersampling and reach baked in."""
+        """(crack, row distance, compose) full-screen passes with the supersampling and reach baked in."""
         key = (ss, reach)
         if key not in self._toon_passes:
             head = f"#version 330\n#define SS {ss}\n#define REACH {reach}\n"
             self._toon_passes[key] = tuple(
                 self.ctx.vertex_array(self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX,
                                                        fragment_shader=src.replace("#version 330\n", head, 1)), [])
-                for src in (_POOL_FRAGMENT, _ROW_DISTANCE_FRAGMENT, _TOON_COMPOSE_FRAGMENT))
+                for src in (_CRACK_FRAGMENT, _ROW_DISTANCE_FRAGMENT, _TOON_COMPOSE_FRAGMENT))
         return self._toon_passes[key]
 
     @staticmethod
@@ -463,8 +478,8 @@ class Renderer:
         rb = self.ctx.renderbuffer
         if kind in ("mask", "ink"):
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
-        elif kind in ("cracks", "pool", "keep", "rowdist"):   # toon passes, read by texelFetch
-            tex = self.ctx.texture((w, h), 1, dtype="f4" if kind == "rowdist" else "f1")
+        elif kind in ("cracks", "codes", "rowdist"):   # toon passes (blocks), read by texelFetch
+            tex = self.ctx.texture((w, h), 4 if kind == "rowdist" else 1, dtype="f4" if kind == "rowdist" else "f1")
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             fbo = self.ctx.framebuffer([tex])
         elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
@@ -696,19 +711,20 @@ class Renderer:
         tones: 2 (shadow, base) or 3 (+ highlight). Outlines (line_width output px) are drawn
         where the part ID changes (silhouettes, part borders), where depth jumps within a part
         (self-occlusion) and at creases sharper than crease_deg, found in a screen-space pass
-        on a supersample-times larger G-buffer; outline pieces spanning less than min_outline_px
-        output px are dropped (`drop_specks`, on which output pixels hold discontinuities: specks
-        from steps and creases a sample or two long, like hull terraces). Ink coverage is clamp(half width -
-        distance to the nearest discontinuity pixel, 0, 1), the distance exact (a separable
-        Euclidean distance transform in two passes, rows then columns); the last pass
-        box-downsamples tones and ink and composites them over the background. Only the
-        rectangle around the model is drawn; only the speck filter runs on the CPU, on one byte
-        per output pixel, and only the output frame is read back.
+        on a G-buffer supersample (1 or 2) times larger; outline pieces spanning less than
+        min_outline_px output px are dropped (`drop_specks` on the crack codes, one byte per
+        output pixel: specks from steps and creases a sample or two long, like hull terraces).
+        Ink coverage is clamp(half width - distance to the nearest discontinuity sample, 0, 1),
+        the distance exact (a separable Euclidean distance transform in two passes, rows then
+        columns); the last pass box-downsamples tones and ink and composites them over the
+        background. Only the rectangle around the model is drawn and read back.
         """
         self._check_thread()
         if tones not in (2, 3):
             raise ValueError("tones must be 2 or 3")
-        ss = max(1, int(supersample))
+        if supersample not in (1, 2):
+            raise ValueError("supersample must be 1 or 2")
+        ss = int(supersample)
         bg = np.array((0.0, 0.0, 0.0, 0.0) if background is None else _rgba(background), np.float32)
         image = np.empty((camera.height, camera.width, 4), np.uint8)
         image[:] = np.round(bg * 255) if bg[3] > 0 else 0             # straight alpha
@@ -727,26 +743,20 @@ class Renderer:
             g = self._fbo("gbuffer", cam.width, cam.height)
             self._draw(g, meshes, cam, colors, (0, 0, 0, 0), tones=tones, depth_scale=cam.scale)
             self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-            cracks = self._fbo("cracks", cam.width, cam.height)
+            crack_vao, row_vao, compose_vao = self._toon_pass_vaos(ss, reach)
+            cracks = self._fbo("cracks", w, h)
             cracks.use()
             g.color_attachments[1].use(location=0)
-            self._crack_prog["geometry"].value = 0
-            self._crack_prog["cos_crease"].value = float(np.cos(np.radians(crease_deg)))
-            self._crack_vao.render(moderngl.TRIANGLES, vertices=3)
-            pool_vao, row_vao, compose_vao = self._toon_pass_vaos(ss, reach)
-            pool = self._fbo("pool", w, h)          # which output pixels hold cracks, for the speck filter
-            pool.use()
-            cracks.color_attachments[0].use(location=0)
-            pool_vao.program["cracks"].value = 0
-            pool_vao.render(moderngl.TRIANGLES, vertices=3)
-            has_crack = np.frombuffer(pool.read(components=1, dtype="f1"), np.uint8).reshape(h, w)
-            keep = self._fbo("keep", w, h).color_attachments[0]
-            keep.write(drop_specks(has_crack, min_outline_px))
-            rows = self._fbo("rowdist", cam.width, cam.height)
+            crack_vao.program["geometry"].value = 0
+            crack_vao.program["cos_crease"].value = float(np.cos(np.radians(crease_deg)))
+            crack_vao.render(moderngl.TRIANGLES, vertices=3)
+            codes = np.frombuffer(cracks.read(components=1, dtype="f1"), np.uint8).reshape(h, w)
+            kept = self._fbo("codes", w, h).color_attachments[0]
+            kept.write(drop_specks(codes, min_outline_px))
+            rows = self._fbo("rowdist", w, h)
             rows.use()
-            cracks.color_attachments[0].use(location=0)
-            keep.use(location=1)
-            row_vao.program["cracks"].value, row_vao.program["keep"].value = 0, 1
+            kept.use(location=0)
+            row_vao.program["codes"].value = 0
             row_vao.render(moderngl.TRIANGLES, vertices=3)
             out = self._fbo("color", w, h)
             out.use()
@@ -761,6 +771,7 @@ class Renderer:
             compose_vao.render(moderngl.TRIANGLES, vertices=3)
             image[y0:y1, x0:x1] = self._read(out, 0, 4, "f1", np.uint8)[:y1 - y0, :x1 - x0]
         return image
+
 
 def _unpremultiply(image: np.ndarray) -> np.ndarray:
     """MSAA-resolved RGBA on a transparent background is premultiplied; make it straight alpha."""
