@@ -53,3 +53,28 @@ def test_a_changed_part_goes_alone_and_renders_as_the_whole_model_would(opened):
     finally:
         remote.close()
         local.close()
+
+
+def test_a_model_with_new_parts_gets_a_half_resolution_frame_first(opened):
+    m0 = opened.result.model
+    m1 = grown(m0, 0, 1.2)
+    cam = camera_for(m0, 22.5, 0)
+    remote = ProcessBackend()
+    try:
+        remote.run("canvas", ViewRender(m0, cam, "mask", draft=True))
+        first = []
+        job = ViewRender(m1, cam, "mask", draft=True)
+        full = remote.run("canvas", job, first.append)
+        assert len(first) == 1 and first[0].draft and not full.draft and first[0].model is m1
+        assert first[0].image.shape == (cam.height // 2, cam.width // 2) and full.image.shape == (cam.height, cam.width)
+        # the draft is the same picture, coarser: sampled at its pixel centres the full one agrees
+        half = full.image[1::2, 1::2] > 127
+        draft = first[0].image > 127
+        assert (half & draft).sum() / (half | draft).sum() > 0.98
+        again = []
+        remote.run("canvas", replace(job, camera=camera_for(m0, 30.0, 0)), again.append)
+        assert not again, "its parts are drawn now: no draft"
+        remote.run("canvas", ViewRender(grown(m1, 0, 1.1), cam, "mask"), again.append)
+        assert not again, "only jobs that ask for one"
+    finally:
+        remote.close()

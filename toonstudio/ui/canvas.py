@@ -110,13 +110,16 @@ class Canvas(QWidget):
                 self.fit()
         self.update()
 
-    def set_picture(self, image: QImage | None) -> None:
-        """The frame's picture; another one drops the detail picture (it showed the old one)."""
+    def set_picture(self, image: QImage | None, size: tuple[int, int] | None = None) -> None:
+        """The frame's picture, drawn over the frame (size: the frame, if not the picture's);
+        another picture drops the detail picture (it showed the old one)."""
         image = image if image is not None else QImage()
         if image is not self._picture:
             self._detail = None
         self._picture = image
-        if not self._picture.isNull():
+        if size is not None:
+            self.set_frame(*size)
+        elif not self._picture.isNull():
             self.set_frame(self._picture.width(), self._picture.height())
         self.update()
 

@@ -75,7 +75,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     resultShown = Signal(object)
     #: a rebuild failed; the message
     rebuildFailed = Signal(str)
-    #: the canvas got a fresh render (RenderedView)
+    #: the canvas got a fresh render (RenderedView; .draft: a first half-resolution frame of a new model)
     canvasRendered = Signal(object)
     #: the zoomed-in canvas got its sharp picture (RenderedView)
     detailRendered = Signal(object)
@@ -692,7 +692,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         model = r.model
         if self.showing_model:
             job = ViewRender(model, camera_for(model, self.model_angle, 0), self.mode,
-                             contours=self._want_contours())
+                             contours=self._want_contours(), draft=True)
         elif self.current_view < len(model.views) and self._want_contours():
             cam = camera_for(model, model.views[self.current_view].frame.angle_deg, self.current_view)
             job = ViewRender(model, cam, "mask", contours=True, image=False)
@@ -759,6 +759,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
                 return
             if out.image is not None:
                 out = replace(out, image=to_qimage(out.image))
+            if out.draft:
+                self._show_draft(out)
+                return
             self._last_canvas = out
             if self.showing_model:
                 if out.camera.angle_deg != self.model_angle or out.mode != self.mode:
@@ -783,6 +786,16 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         elif slot == "export":
             self._status(f"Exported {out}", 8000)
             self.exported.emit(out)
+
+    def _show_draft(self, out) -> None:
+        """A first frame of a new model at half the resolution, shown scaled until the full one."""
+        if not self.showing_model or out.camera.angle_deg != self.model_angle or out.mode != self.mode:
+            return
+        w, h = out.model.views[0].width, out.model.views[0].height     # the reprojected view's frame
+        k = w / out.camera.width
+        self.canvas.set_picture(out.image, (w, h))
+        self.canvas.set_contours([c * k for c in out.contours] if self._want_contours() else [])
+        self.canvasRendered.emit(out)
 
     def _render_failed(self, slot: str, ticket: int, message: str) -> None:
         if slot == "canvas":

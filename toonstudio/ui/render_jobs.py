@@ -89,7 +89,8 @@ class RenderContext:
 
 @dataclass(frozen=True)
 class RenderedView:
-    """A canvas frame: the picture ((H, W) or (H, W, 4) uint8, or None) and the apparent contours."""
+    """A canvas frame: the picture ((H, W) or (H, W, 4) uint8, or None) and the apparent contours.
+    draft: a first frame at half the resolution (`ViewRender.drafted`); the full one follows."""
 
     image: np.ndarray | None
     contours: list
@@ -97,6 +98,7 @@ class RenderedView:
     mode: str
     model: object
     seconds: float
+    draft: bool = False
 
 
 CULLED_MODES = ("lines", "mask")
@@ -106,7 +108,9 @@ CULLED_MODES = ("lines", "mask")
 class ViewRender:
     """The model seen by `camera` in `mode`, plus its apparent contours when asked.
     cull: in lines and mask modes, draw only the parts that can reach the camera's frame
-    (`parts_in_frame`; shaded and toon colour the parts by their index, so they draw them all)."""
+    (`parts_in_frame`; shaded and toon colour the parts by their index, so they draw them all).
+    draft: when the render process has not drawn some of the model's parts yet (a stroke moved
+    them), it sends `drafted()`'s frame first."""
 
     model: object
     camera: ViewCamera
@@ -114,6 +118,17 @@ class ViewRender:
     contours: bool = True
     image: bool = True
     cull: bool = False
+    draft: bool = False
+
+    def drafted(self) -> "ViewRender":
+        """This view at half the resolution: new parts tessellated and their contours sampled
+        half as finely, a quarter of the pixels; about half the time of the full frame."""
+        c = self.camera
+        w = max(1, c.width // 2)
+        k = w / c.width
+        h = max(1, round(c.height * k))
+        return replace(self, camera=ViewCamera(w, h, c.axis_x * k, c.baseline_y * k, c.scale * k,
+                                               c.angle_deg, c.elevation_deg), draft=False)
 
     def __call__(self, ctx) -> RenderedView:
         t0 = time.perf_counter()

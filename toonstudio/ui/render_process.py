@@ -11,7 +11,9 @@ Protocol over a socket pair (multiprocessing Connection framing), one request in
     ("delta", key, base, shell, parts)  the same for model `base` with parts {index: Part} replaced
                                and shell's other fields: a stroke that moved one part sends that part
     ("job", slot, key, job)    run job (its `model` field stripped) -> ("ok", result) | ("error", message)
-                               | ("missing", key) when it no longer has that model
+                               | ("missing", key) when it no longer has that model; a job with
+                               `draft` set on a model with parts it has not drawn yet first
+                               answers ("early", its drafted() result)
     None                       exit
 `InProcessBackend` runs the same jobs in the calling thread (TOONSTUDIO_RENDER_INPROCESS=1, tests).
 """
@@ -86,6 +88,7 @@ def serve(conn) -> None:
     context = RenderContext()
     models: OrderedDict = OrderedDict()
     surfaces: dict = {}
+    undrawn: dict = {}          # model key -> ids of its surfaces no job has drawn yet
     try:
         while True:
             try:
@@ -104,10 +107,12 @@ def serve(conn) -> None:
                         continue
                     model = dataclasses.replace(shell, parts=tuple(
                         changed.get(i, p) for i, p in enumerate(models[base_key].parts)))
+                known = {id(srf) for srf in surfaces.values()}
                 models[key] = intern_surfaces(model, surfaces)
+                undrawn[key] = {id(p.surface) for p in models[key].parts} - known
                 models.move_to_end(key)
                 while len(models) > MODELS_KEPT:
-                    models.popitem(last=False)
+                    undrawn.pop(models.popitem(last=False)[0], None)
                 live = {id(p.surface) for m in models.values() for p in m.parts}
                 for k in [k for k, srf in surfaces.items() if id(srf) not in live]:
                     del surfaces[k]
@@ -121,7 +126,11 @@ def serve(conn) -> None:
                     models.move_to_end(key)          # the same recency order as the GUI side's
                     job = dataclasses.replace(job, model=models[key])
                 context.slot = slot
-                conn.send(("ok", job(context)))
+                if getattr(job, "draft", False) and undrawn.get(key):
+                    conn.send(("early", dataclasses.replace(job.drafted()(context), draft=True)))
+                result = job(context)
+                undrawn.pop(key, None)
+                conn.send(("ok", result))
             except Exception as exc:  # noqa: BLE001 - sent back as a message
                 conn.send(("error", _describe(exc)))
     finally:
@@ -143,7 +152,8 @@ class InProcessBackend:
         from toonstudio.ui.render_jobs import RenderContext
         self.context = RenderContext()
 
-    def run(self, slot: str, job):
+    def run(self, slot: str, job, early=None):
+        """Run job here (no draft frames)."""
         self.context.slot = slot
         result = job(self.context)
         return _reattach(result, getattr(job, "model", None))
@@ -204,7 +214,8 @@ class ProcessBackend:
                 return key, sent
         return None
 
-    def run(self, slot: str, job):
+    def run(self, slot: str, job, early=None):
+        """The job's result; a draft frame that comes first goes to early(result), if given."""
         if not self._alive():
             self._start()
         model = getattr(job, "model", None) if _has_model(job) else None
@@ -212,12 +223,12 @@ class ProcessBackend:
             key = self._send_model(model) if model is not None else None
             stripped = dataclasses.replace(job, model=None) if key is not None else job
             self.conn.send(("job", slot, key, stripped))
-            status, value = self.conn.recv()
+            status, value = self._answer(model, early)
             if status == "missing":                  # the child let it go: send it again
                 self._sent.pop(key, None)
                 self._send_model(model, whole=True)
                 self.conn.send(("job", slot, key, stripped))
-                status, value = self.conn.recv()
+                status, value = self._answer(model, early)
         except (EOFError, OSError, BrokenPipeError):
             code = self.proc.poll() if self.proc is not None else None
             self.proc = None
@@ -226,6 +237,14 @@ class ProcessBackend:
         if status == "error":
             raise RuntimeError(value)
         return _reattach(value, model)
+
+    def _answer(self, model, early):
+        status, value = self.conn.recv()
+        while status == "early":
+            if early is not None:
+                early(_reattach(value, model))
+            status, value = self.conn.recv()
+        return status, value
 
     def close(self) -> None:
         if self.proc is None:
@@ -251,12 +270,12 @@ class SharedBackend:
     _lock = threading.Lock()
     _backend: ProcessBackend | None = None
 
-    def run(self, slot: str, job):
+    def run(self, slot: str, job, early=None):
         with SharedBackend._lock:
             if SharedBackend._backend is None:
                 SharedBackend._backend = ProcessBackend()
                 atexit.register(SharedBackend.shutdown)
-            return SharedBackend._backend.run(slot, job)
+            return SharedBackend._backend.run(slot, job, early)
 
     def close(self) -> None:
         """Nothing to do: the shared process outlives any one window."""

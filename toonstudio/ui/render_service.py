@@ -3,7 +3,8 @@
 Requests go into named slots ("canvas", "orbit", "export", ...). Each slot keeps only its newest
 request, so a burst of edits renders once. The thread passes each job to the backend (by default
 the render process that owns the GL context, see `render_process`) and returns the result as a
-queued signal carrying plain values. The GUI thread never waits on it and never runs GL.
+queued signal carrying plain values (a job may answer twice: a draft frame, then the full one).
+The GUI thread never waits on it and never runs GL.
 """
 from __future__ import annotations
 
@@ -74,7 +75,7 @@ class RenderService(QThread):
                     self._running_slot = slot
                 t0 = time.perf_counter()
                 try:
-                    result = backend.run(slot, job)
+                    result = backend.run(slot, job, lambda first: self.done.emit(slot, ticket, first))
                 except Exception as exc:  # noqa: BLE001 - reported to the UI, the queue lives on
                     from toonstudio.ui.worker import describe_error
                     self.failed.emit(slot, ticket, describe_error(exc))

@@ -12,6 +12,7 @@ model and the report's per-view IoU (`pipeline.complete_report`).
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 
@@ -121,6 +122,13 @@ class RebuildWorker(QThread):
             finally:
                 with self._lock:
                     self._busy = False
+            self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Once the first model is out, import the stroke solvers (the pipeline imports them only
+        for a project with strokes: scipy, 0.3 s), so that the first stroke does not wait for them."""
+        if self._run is pipeline.run and "toonstudio.core.refine" not in sys.modules:
+            import toonstudio.core.refine  # noqa: F401
 
     def _run_one(self, generation: int, request) -> None:
         def stale() -> bool:
