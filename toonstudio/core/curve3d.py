@@ -16,21 +16,37 @@ parametrisation the 3D control points solve one linear least-squares problem ove
    control points and every drawn point's parameter (started at its foot point on the projected
    curve), the parameters eliminated in closed form, until the reprojection error stops falling.
    With exact drawings of a curve of the same knots this recovers it to rounding.
+4. The views turn about the vertical axis, so a point has the same height in every view: the
+   drawings pair up by height. Where they run along an image row (a belt, a hem), any pairing
+   reprojects perfectly, and 2. pairs them by arc length, which is usually wrong: two drawings
+   of a belt round the belly and the flank make a chord through the body, and the stroke then
+   pulls the surface in onto it (issue #5). Given the surface being refined (`surface`, a
+   SurfacePrior), the surface settles that freedom. The refinement of 3. is run again with two
+   more terms: every sample of the curve must project onto each drawing (the drawn points alone
+   only ask that the curve pass them, so it could wander past their ends), and, weighted
+   `prior_weight` against the drawings, lie on the surface (distance to the tangent plane of the
+   nearest surface sample, found again at every step). It starts both from 3. and from a pairing
+   of two drawings by dynamic programming, that follows the surface where the heights do not
+   decide (_paired); the cheaper result wins. Where the drawings fix the curve they win (it
+   moves by about prior_weight times its distance off the surface); where they do not, the
+   curve lies on the surface.
 
 Drawings in views 180 degrees apart see the same thing; if all views are parallel the depth is
-undetermined and the minimum-norm solution (depth 0 through the axis) is returned with a warning.
+undetermined and the minimum-norm solution (depth 0 through the axis) is returned with a warning,
+and `parallel` is set.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.nurbs import NurbsCurve, fit_open_curve
 from toonstudio.nurbs import knots as kn
 
-__all__ = ["CurveDrawing", "Curve3D", "curve_from_drawings", "projection"]
+__all__ = ["CurveDrawing", "Curve3D", "SurfacePrior", "curve_from_drawings", "projection"]
 
 
 @dataclass(frozen=True)
@@ -51,10 +67,57 @@ class Curve3D:
     max_residual_px: tuple[float, ...]
     iterations: int
     warnings: list[str] = field(default_factory=list)
+    parallel: bool = False                     # all views parallel: the depth is a guess
 
     def sample(self, n: int) -> np.ndarray:
         """n points (n, 3) at uniform parameters."""
         return self.curve.evaluate(np.linspace(*self.curve.domain, n))
+
+
+class SurfacePrior:
+    """Tangent planes of the surfaces a curve is drawn on, for step 4 of the module docstring.
+
+    The surfaces are sampled at `per_span` points per control span in u and v (points and unit
+    normals, NurbsSurface.normals_grid: never NaN, poles included) into one k-d tree. With
+    `heights` = (low, high), only the v range that control rows between those heights influence
+    is sampled (rows are the reconstruction's horizontal sections): a short curve costs little.
+    """
+
+    def __init__(self, surfaces, heights: tuple[float, float] | None = None, per_span: int = 2):
+        pts, nrm, owner = [], [], []
+        for k, s in enumerate(surfaces):
+            (u0, u1), (v0, v1) = s.domain_u, s.domain_v
+            nu, nv = s.shape
+            if heights is not None and not s.periodic_v:
+                z = s.control_points[..., 2]
+                rows = np.flatnonzero((z.max(0) >= heights[0]) & (z.min(0) <= heights[1]))
+                if rows.size == 0:
+                    continue
+                kv, q = s.knots_v, s.degree_v
+                v0, v1 = max(v0, kv[rows[0]]), min(v1, kv[rows[-1] + q + 1])   # the rows' support
+            m = max(2, int(round(per_span * nv * (v1 - v0) / (s.domain_v[1] - s.domain_v[0]))))
+            us = u0 + (u1 - u0) * (np.arange(per_span * nu) + 0.5) / (per_span * nu)
+            vs = np.linspace(v0, v1, m)
+            pts.append(s.evaluate_grid(us, vs).reshape(-1, 3))
+            nrm.append(s.normals_grid(us, vs).reshape(-1, 3))
+            owner.append(np.full(len(pts[-1]), k))
+        self.empty = not pts
+        if not self.empty:
+            self._points, self._normals, self._owner = np.vstack(pts), np.vstack(nrm), np.concatenate(owner)
+            self._tree = cKDTree(self._points)
+
+    def near(self, points, radius: float) -> np.ndarray:
+        """Indices (sorted, into `surfaces`) of the surfaces with a sample within radius of a point (k, 3)."""
+        if self.empty:
+            return np.zeros(0, int)
+        hits = self._tree.query_ball_point(np.asarray(points, float).reshape(-1, 3), radius)
+        return np.unique(self._owner[np.concatenate([np.asarray(h, int) for h in hits])])
+
+    def planes(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """For points (k, 3): a point (k, 3) and the unit normal (k, 3) of the tangent plane at the
+        nearest surface sample."""
+        _, i = self._tree.query(np.asarray(points, float).reshape(-1, 3))
+        return self._points[i], self._normals[i]
 
 
 def projection(angle_deg: float) -> np.ndarray:
@@ -79,8 +142,10 @@ def _default_n_ctrl(drawings, planes, degree) -> int:
 
 
 def curve_from_drawings(drawings, n_ctrl: int | None = None, degree: int = 3,
-                        iterations: int = 100) -> Curve3D:
-    """Rebuild a 3D curve from two or more drawings (see the module docstring)."""
+                        iterations: int = 100, surface: SurfacePrior | None = None,
+                        prior_weight: float = 1e-3) -> Curve3D:
+    """Rebuild a 3D curve from two or more drawings (see the module docstring); with `surface`,
+    step 4."""
     drawings = list(drawings)
     if len(drawings) < 2:
         raise ValueError("a 3D curve needs drawings in at least 2 views")
@@ -99,7 +164,8 @@ def curve_from_drawings(drawings, n_ctrl: int | None = None, degree: int = 3,
             warnings.append(f"drawings[{i}] was drawn the other way round; it was reversed")
     angles = [d.frame.angle_deg for d in drawings]
     a = np.radians(angles)
-    if np.all(np.abs(np.sin(a - a[0])) < np.sin(np.radians(1.0))):
+    parallel = bool(np.all(np.abs(np.sin(a - a[0])) < np.sin(np.radians(1.0))))
+    if parallel:
         warnings.append("all drawings are in parallel views: the curve's depth is undetermined "
                         "(it is put through the axis); draw it in a view at another angle too")
     n = n_ctrl or _default_n_ctrl(drawings, planes, degree)
@@ -119,14 +185,71 @@ def curve_from_drawings(drawings, n_ctrl: int | None = None, degree: int = 3,
     ctrl = _solve(knots, degree, n, Pi, samples, ends=planes)
 
     scales = [d.frame.scale for d in drawings]
-    ctrl, done = _refine(knots, degree, n, Pi, planes, ctrl, iterations)
+    ctrl, done, _ = _refine(knots, degree, n, Pi, planes, ctrl, iterations)
+    if surface is not None and not surface.empty and not parallel:
+        drawn = sum(min(len(w), _MAX_POINTS) for w in planes)
+        starts = [ctrl, _paired(planes, Pi, surface, prior_weight, knots, degree, n)]
+        best = None
+        for start in starts:
+            c, more, cost = _refine(knots, degree, n, Pi, planes, start, iterations, fits, surface,
+                                    prior_weight * drawn)
+            done += more
+            if best is None or cost < best[1]:
+                best = (c, cost)
+        ctrl = best[0]
     curve = NurbsCurve(degree, knots, ctrl)
     rms, worst = [], []
     for P2, w, s in zip(Pi, planes, scales):
         _, _, d = NurbsCurve(degree, knots, ctrl @ P2.T).closest_point(w)
         rms.append(float(np.sqrt(np.mean(d ** 2)) * s))
         worst.append(float(d.max() * s))
-    return Curve3D(curve, tuple(fits), tuple(rms), tuple(worst), done, warnings)
+    return Curve3D(curve, tuple(fits), tuple(rms), tuple(worst), done, warnings, parallel)
+
+
+def _paired(planes, Pi, surface: SurfacePrior, weight: float, knots, degree, n, m: int = 80):
+    """A start for step 4: the first drawing and the one most across it paired point by point by
+    dynamic programming (a monotone path from both starts to both ends, as in dynamic time
+    warping). A pair (a_i, b_k) makes the 3D point with both horizontal coordinates and the mean
+    height; a path costs the integral along it of (height mismatch)^2 + weight (distance to the
+    nearest surface sample)^2: drawings that rise and fall pair by height, and where they run
+    along a row the surface decides. (Not the tangent plane here: far from the surface a flat
+    cap's plane passes through the body's inside.) Returns control points (n, 3) fitted to the
+    path."""
+    j = int(np.argmax([abs(np.linalg.det(np.vstack([Pi[0][0, :2], P2[0, :2]]))) for P2 in Pi]))
+    A, B = (w[np.unique(np.round(np.linspace(0, len(w) - 1, min(len(w), m))).astype(int))]
+            for w in (planes[0], planes[j]))
+    inv = np.linalg.inv(np.vstack([Pi[0][0, :2], Pi[j][0, :2]]))
+    xy = np.einsum("ij,abj->abi", inv, np.stack(np.broadcast_arrays(A[:, None, 0], B[None, :, 0]), -1))
+    P = np.concatenate([xy, 0.5 * (A[:, None, 1:] + B[None, :, 1:])], -1)        # (a, b, 3)
+    foot, _ = surface.planes(P.reshape(-1, 3))
+    cost = ((A[:, None, 1] - B[None, :, 1]) ** 2
+            + weight * ((P.reshape(-1, 3) - foot) ** 2).sum(1).reshape(P.shape[:2]))
+    D = np.full(cost.shape, np.inf)
+    come = np.zeros(cost.shape + (2,), int)
+    D[0, 0] = 0.0
+
+    def step(i0, k0, i, k):
+        return D[i0, k0] + 0.5 * (cost[i0, k0] + cost[i, k]) * np.linalg.norm(P[i, k] - P[i0, k0], axis=-1)
+    for i in range(len(A)):
+        if i:
+            ks = np.arange(len(B))
+            up = step(i - 1, ks, i, ks)
+            diag = np.full(len(B), np.inf)
+            diag[1:] = step(i - 1, ks[:-1], i, ks[1:])
+            D[i] = np.minimum(up, diag)
+            come[i] = np.where((diag < up)[:, None], np.column_stack([np.full(len(B), i - 1), ks - 1]),
+                               np.column_stack([np.full(len(B), i - 1), ks]))
+        for k in range(1, len(B)):
+            left = step(i, k - 1, i, k)
+            if left < D[i, k]:
+                D[i, k], come[i, k] = left, (i, k - 1)
+    path = [(len(A) - 1, len(B) - 1)]
+    while path[-1] != (0, 0):
+        path.append(tuple(come[path[-1]]))
+    q = np.array([P[i, k] for i, k in path[::-1]])
+    t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    t = t / t[-1] if t[-1] > 0 else np.linspace(0.0, 1.0, len(q))
+    return np.linalg.lstsq(_basis(knots, degree, n, t), q, rcond=None)[0]
 
 
 def _basis(knots, degree, n, t) -> np.ndarray:
@@ -148,71 +271,98 @@ def _solve(knots, degree, n, Pi, samples, ends) -> np.ndarray:
     return np.linalg.lstsq(A, b, rcond=None)[0].reshape(n, 3)
 
 
-def _refine(knots, degree, n, Pi, planes, ctrl, iterations: int, max_points: int = 200):
-    """Levenberg-Marquardt on the reprojection error over the control points and every drawn
-    point's curve parameter: minimise sum_jk |Pi_j C(t_jk) - q_jk|^2, the drawings' end points at
-    t = 0 and t = 1. Each t_jk only enters its own residual, so it is eliminated in closed form
-    (a Schur complement): the reduced step in the control points weighs each residual by its
-    normal part, S = I - g g^T / (|g|^2 + mu), g = Pi_j C'(t_jk). Returns (control points, steps).
+_MAX_POINTS = 200          # drawn points a drawing contributes to the refinement (ends kept)
+
+
+def _refine(knots, degree, n, Pi, planes, ctrl, iterations: int, fits=None, surface=None,
+            surface_weight: float = 0.0):
+    """Levenberg-Marquardt over the control points P (n, 3) and one free parameter per residual.
+
+    Drawn points: r = Pi_j C(t_jk) - q_jk, free t_jk, the drawings' end points at t = 0 and 1.
+    With `fits` (step 4), the other way round too: r = w_j (Pi_j C(tau_s) - c_j(sigma_js)) at
+    fixed curve parameters tau_s, free sigma_js on drawing j's fit c_j, w_j^2 = (drawn points of
+    j) / s, so the curve may not run past its drawings. With `surface`: r = w (C(tau_s) - F_s) . N_s,
+    F_s the nearest surface sample (found again at every step), w^2 = surface_weight / s, along its
+    normal (point to plane).
+    Each free parameter only enters its own residual, so it is eliminated in closed form (a Schur
+    complement): the reduced step in P weighs each residual by its normal part,
+    S = I - g g^T / (|g|^2 + mu), g = dr/dparameter. Returns (control points, steps, cost).
     """
+    template = NurbsCurve(degree, knots, np.zeros((n, 3)))
     pts = []
-    for w in planes:                                   # at most max_points a drawing, ends kept
-        keep = np.unique(np.round(np.linspace(0, len(w) - 1, min(len(w), max_points))).astype(int))
+    for w in planes:                                   # at most _MAX_POINTS a drawing, ends kept
+        keep = np.unique(np.round(np.linspace(0, len(w) - 1, min(len(w), _MAX_POINTS))).astype(int))
         pts.append(w[keep])
-    ts = []
+    tau = np.linspace(0.0, 1.0, max(4 * n, 32))
+    Bt = template.basis_matrix(tau)                    # (s, n)
+    terms, params = [], []                             # (P2, linearise(ctrl, param)) and the parameters
+
     for P2, w in zip(Pi, pts):
+        def drawn(ctrl, t, P2=P2, w=w):
+            d = NurbsCurve(degree, knots, ctrl @ P2.T).derivatives(t, 1)
+            g = d[1].copy()
+            g[[0, -1]] = 0.0                           # the ends are fixed
+            return template.basis_matrix(t), d[0] - w, g
         t, _, _ = NurbsCurve(degree, knots, ctrl @ P2.T).closest_point(w)
         t[0], t[-1] = 0.0, 1.0
-        ts.append(t)
+        terms.append((P2, drawn))
+        params.append(t)
+    for P2, fit, w in zip(Pi, fits or (), pts):
+        wj = np.sqrt(len(w) / len(tau))
 
-    def residuals(ctrl, ts):
-        out = []
-        for P2, w, t in zip(Pi, pts, ts):
-            out.append(NurbsCurve(degree, knots, ctrl @ P2.T).evaluate(t) - w)
-        return out
+        def cover(ctrl, sigma, P2=P2, fit=fit, wj=wj):
+            d = fit.derivatives(sigma, 1)
+            return wj * Bt, wj * ((Bt @ ctrl) @ P2.T - d[0]), -wj * d[1]
+        terms.append((P2, cover))
+        params.append(fit.closest_point((Bt @ ctrl) @ P2.T)[0])
+    ws = np.sqrt(surface_weight / len(tau)) if surface is not None else 0.0
 
-    res = residuals(ctrl, ts)
-    cost = 0.5 * sum(float((r ** 2).sum()) for r in res)
+    def surface_res(ctrl):
+        """Point-to-plane residuals (s,) and their Jacobian (s, 3n)."""
+        if surface is None:
+            return np.zeros(0), np.zeros((0, 3 * n))
+        C = Bt @ ctrl
+        foot, normal = surface.planes(C)
+        return ws * ((C - foot) * normal).sum(1), ws * np.einsum("si,sc->sic", Bt, normal).reshape(len(C), -1)
+
+    def evaluate(ctrl, params):
+        lins = [f(ctrl, p) for (_, f), p in zip(terms, params)]
+        rs = surface_res(ctrl)
+        return lins, rs, 0.5 * (sum(float((r ** 2).sum()) for _, r, _ in lins) + float(rs[0] @ rs[0]))
+
+    lins, rs, cost = evaluate(ctrl, params)
     mu, nu, steps = None, 2.0, 0
-    template = NurbsCurve(degree, knots, np.zeros((n, 3)))
     for steps in range(1, iterations + 1):
         if cost <= 1e-30 * (1 + float(np.abs(ctrl).max())) ** 2:
             break
-        H = np.zeros((3 * n, 3 * n))
-        b = np.zeros(3 * n)
-        parts = []
-        for P2, t, r in zip(Pi, ts, res):
-            B = template.basis_matrix(t)                                    # (m, n)
-            g = NurbsCurve(degree, knots, ctrl @ P2.T).derivatives(t, 1)[1]  # (m, 2)
-            g[[0, -1]] = 0.0                                                # the ends are fixed
-            parts.append((B, P2, g, r))
         if mu is None:
-            mu = 1e-3 * max(float((B ** 2).sum(0).max()) for B, _, _, _ in parts)
-        for B, P2, g, r in parts:
-            # J_P = B (x) Pi per point, so J^T S J = (B^T B) (x) Pi^T Pi - sum_k h_k h_k^T / (|g_k|^2 + mu)
+            mu = 1e-3 * max(float((B ** 2).sum(0).max()) for B, _, _ in lins)
+        H = rs[1].T @ rs[1]
+        b = rs[1].T @ rs[0]
+        for (P2, _), (B, r, g) in zip(terms, lins):
+            # J_P = B (x) Pi per residual, so J^T S J = (B^T B) (x) Pi^T Pi - sum_k h_k h_k^T / (|g_k|^2 + mu)
             # with h_k = B_k (x) Pi^T g_k; likewise for J^T S r.
             gg = (g * g).sum(1) + mu
             h = np.einsum("ki,kc->kic", B, g @ P2).reshape(len(g), -1)   # (m, 3n)
             H += np.kron(B.T @ B, P2.T @ P2) - (h / gg[:, None]).T @ h
             b += (B.T @ (r @ P2)).ravel() - h.T @ ((g * r).sum(1) / gg)
         H[np.diag_indices_from(H)] += mu
-        dP = -np.linalg.solve(H, b)
-        new_ts, predicted = [], 0.0
-        dC = dP.reshape(n, 3)
-        for (B, P2, g, r), t in zip(parts, ts):
+        dC = -np.linalg.solve(H, b).reshape(n, 3)
+        new_params = []
+        predicted = 0.5 * float(((rs[0] + rs[1] @ dC.ravel()) ** 2).sum())
+        for (P2, _), (B, r, g), p in zip(terms, lins, params):
             lin = r + B @ dC @ P2.T
-            gg = (g * g).sum(1) + mu
-            dt = -(g * lin).sum(1) / gg
-            new_ts.append(np.clip(t + dt, 0.0, 1.0))
-            predicted += 0.5 * float(((lin + g * dt[:, None]) ** 2).sum())
-        new_ctrl = ctrl + dP.reshape(n, 3)
-        new_res = residuals(new_ctrl, new_ts)
-        new_cost = 0.5 * sum(float((r ** 2).sum()) for r in new_res)
-        gain = (cost - new_cost) / max(cost - predicted, 1e-300)
+            dp = -(g * lin).sum(1) / ((g * g).sum(1) + mu)
+            new_params.append(np.clip(p + dp, 0.0, 1.0))
+            predicted += 0.5 * float(((lin + g * dp[:, None]) ** 2).sum())
+        new_ctrl = ctrl + dC
+        new_lins, new_rs, new_cost = evaluate(new_ctrl, new_params)
+        # gain ratio (Nielsen's damping update); above 1 it changes nothing, and unclipped it overflows
+        gain = min((cost - new_cost) / max(cost - predicted, 1e-300), 1.0)
         if new_cost < cost:
-            small = (np.abs(dP).max() <= 1e-15 * (1 + np.abs(ctrl).max())
+            small = (np.abs(dC).max() <= 1e-15 * (1 + np.abs(ctrl).max())
                      or new_cost > cost * (1.0 - 1e-7))
-            ctrl, ts, res, cost = new_ctrl, new_ts, new_res, new_cost
+            ctrl, params, lins, rs, cost = new_ctrl, new_params, new_lins, new_rs, new_cost
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
             nu = 2.0
             if small:
@@ -222,4 +372,4 @@ def _refine(knots, degree, n, Pi, planes, ctrl, iterations: int, max_points: int
             nu *= 2.0
             if mu > 1e12:
                 break
-    return ctrl, steps
+    return ctrl, steps, cost
