@@ -1,5 +1,7 @@
 import numpy as np
 
+from scipy.spatial import ConvexHull
+
 from toonstudio.core.parts import convex_overlap, track_parts
 from toonstudio.core.polyline import polygon_area, resample_closed
 
@@ -53,3 +55,52 @@ def test_small_fragments_beside_a_torso_do_not_break_it():
     assert parts[0].members == tuple((s, 0) for s in range(6))  # one torso, bottom to top
     assert parts[1].members == ((1, 1), (2, 1)) and parts[1].below == () and parts[1].above == ()
     assert parts[2].members == ((4, 1),) and parts[2].above == (0,)  # the arm ends in the torso
+
+
+def disc(cx, r, n=48):
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.stack([cx + r * np.cos(t), r * np.sin(t)], 1)
+
+
+def merged(*polys):
+    """The slice component where convex pieces have merged: the convex hull of their union (CCW)."""
+    pts = np.vstack(polys)
+    return pts[ConvexHull(pts).vertices]
+
+
+def test_the_dominant_component_goes_on_through_merges_and_splits():
+    """A tall cylinder (r 3) with two arm cylinders (r 1) beside it that merge into it for ten
+    slices: the body stays one part bottom to top, each arm is one part that ends in the body,
+    and the body's cap-free run covers every slice."""
+    body, left, right = disc(0, 3), disc(-4.5, 1), disc(4.5, 1)
+    slices = ([[body]] * 10 + [[left, body, right]] * 20 + [[merged(left, body, right)]] * 10
+              + [[body]] * 20)
+    parts = track_parts(slices)
+    assert len(parts) == 3
+    torso = max(parts, key=lambda p: len(p.members))
+    assert [s for s, _ in torso.members] == list(range(60))               # continuous, no gaps
+    arms = [p for p in parts if p is not torso]
+    assert all([s for s, _ in p.members] == list(range(10, 30)) for p in arms)
+    assert all(p.above == (parts.index(torso),) and p.below == () for p in arms)
+
+
+def test_flicker_between_merged_and_apart_does_not_cut_parts():
+    """Head (r 3) and ear (r 1.5) whose slices flicker between apart and merged (the exact hull
+    of a drawing does this where the ear meets the head): two parts, the ear going on through
+    the merged slices (sharing the merged component); two legs that merge, part for one slice
+    and merge again: two legs and one torso."""
+    head, ear = disc(0, 3), disc(5, 1.5)
+    flicker = [[head, ear], [merged(head, ear)]] * 3
+    parts = track_parts([[head, ear]] * 5 + flicker + [[head, ear]] * 5)
+    assert len(parts) == 2
+    head_part, ear_part = parts
+    assert head_part.members == tuple((s, 0) for s in range(16))
+    assert ear_part.members == tuple((s, 0 if s in (6, 8, 10) else 1) for s in range(16))
+
+    legs, torso = [disc(-1.5, 1), disc(1.5, 1)], merged(disc(-1.5, 1), disc(1.5, 1))
+    parts = track_parts([legs] * 6 + [[torso], legs] + [[torso]] * 6)
+    assert len(parts) == 3
+    assert parts[0].members == tuple((s, 0) for s in range(8))             # through the torso at 6
+    assert parts[1].members == tuple((s, 0 if s == 6 else 1) for s in range(8))
+    assert [s for s, _ in parts[2].members] == list(range(6, 14))          # the torso, continuous
+    assert parts[2].below == (0, 1)

@@ -1,10 +1,11 @@
 """Coarse segmentation into parts: slice components tracked from slice to slice (paper §2, Fig. 5).
 
-A part is a run of components over consecutive slices. A component continues the part of the
-component below it when they overlap only each other, or when each is the other's largest
-overlapping neighbour, their areas are alike, and whatever else touches them is small: so a
-torso goes on past the small hull fragments that appear beside it, but where it splits into two legs, or an arm joins it, new parts begin. The
-parts that met there are recorded as neighbours.
+A part is a run of components over consecutive slices. The dominant component goes on through
+merges and splits (a torso past the arms that join it, a head past its ears), comparable
+branches that meet (legs into a torso) end and begin parts, and a part that merges into a
+neighbour for a few slices goes on where it reappears (the exact hull of a drawing flickers
+between "ears apart" and "ears merged"), so parts are body parts rather than slivers. The parts
+that meet are recorded as neighbours.
 """
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ from toonstudio.core.polyline import polygon_area
 
 @dataclass(frozen=True)
 class PartTrack:
-    """One part: `members` lists (slice index, component index) from bottom to top.
+    """One part: `members` lists (slice index, component index) from bottom to top, one per
+    slice (a part bridged across a merge shares the merged components with its neighbour).
 
     `below` and `above` hold the indices of the parts it touches at its lower and upper end
     (a part that goes on past a small one touching it lists nothing for it).
@@ -89,21 +91,22 @@ def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
     return out
 
 
-SIMILAR_AREA = 0.6   # a continuing component keeps at least this fraction of the area, either way
-SMALL_AREA = 0.25    # other neighbours below this fraction of a component's area do not break it
+FORK_AREA = 0.6      # branches whose second largest has this fraction of the largest's area fork
+BRIDGE_SLICES = 8    # a part merged into a neighbour for at most this many slices goes on after
+
+
+def _forks(areas: np.ndarray) -> bool:
+    """Whether the components with these areas (n,), meeting one component, are comparable
+    branches (legs into a torso) rather than one dominant component and smaller ones."""
+    return len(areas) > 1 and np.sort(areas)[-2] >= FORK_AREA * areas.max()
 
 
 def _continues(overlap: np.ndarray, area_lo: np.ndarray, area_up: np.ndarray, j: int, k: int) -> bool:
-    """Whether component k of the upper slice continues component j of the lower one."""
+    """Whether component k of the upper slice continues component j of the lower one: each is
+    the other's largest overlapping neighbour, and neither side forks."""
     preds, succs = np.nonzero(overlap[:, k])[0], np.nonzero(overlap[j])[0]
-    if len(preds) == 1 and len(succs) == 1:
-        return True
-    if area_lo[preds].argmax() != list(preds).index(j) or area_up[succs].argmax() != list(succs).index(k):
-        return False
-    if not SIMILAR_AREA <= area_up[k] / area_lo[j] <= 1 / SIMILAR_AREA:
-        return False
-    others = np.concatenate([area_lo[preds[preds != j]], area_up[succs[succs != k]]])
-    return bool(np.all(others < SMALL_AREA * min(area_lo[j], area_up[k])))
+    return (preds[area_lo[preds].argmax()] == j and succs[area_up[succs].argmax()] == k
+            and not _forks(area_lo[preds]) and not _forks(area_up[succs]))
 
 
 def track_parts(slices: list[list[np.ndarray]]) -> list[PartTrack]:
@@ -111,6 +114,14 @@ def track_parts(slices: list[list[np.ndarray]]) -> list[PartTrack]:
 
     slices: for each slice, bottom to top, its components as convex CCW polygons (k, 2).
     Returns the parts ordered by where they start (lowest first).
+
+    The dominant component goes on through merges and splits: the smaller component that joins
+    it ends its part (its cap lies inside the dominant one), the one that leaves begins a part.
+    Where comparable branches meet (`FORK_AREA`) all of them end and a new part begins. A
+    component that would begin a part next to a neighbour that a part ended into at most
+    `BRIDGE_SLICES` slices below, overlapping that part's last component, continues that part
+    instead, across the gap: so the hull's flicker between "ears apart" and "ears merged" over a
+    few slices, or legs that merge and part again, does not cut the figure into slivers.
     """
     members: list[list[tuple[int, int]]] = []
     below: list[set[int]] = []
@@ -121,24 +132,54 @@ def track_parts(slices: list[list[np.ndarray]]) -> list[PartTrack]:
     for s, comps in enumerate(slices):
         overlap = overlaps[s]
         area = np.array([polygon_area(p) for p in comps])
-        part_of_this = []
+        part_of_this = [-1] * len(comps)
         for k in range(len(comps)):
             preds = np.nonzero(overlap[:, k])[0]
             j = next((j for j in preds if _continues(overlap, area_prev, area, j, k)), None)
             if j is not None:
-                part = part_of_prev[j]
+                part = part_of_this[k] = part_of_prev[j]
                 members[part].append((s, k))
-                for other in preds[preds != j]:  # small parts that end against this one
+                for other in preds[preds != j]:  # smaller parts that end inside this one
                     above[part_of_prev[other]].add(part)
-            else:
+        going = {p for p in part_of_this if p >= 0}
+        for k in np.flatnonzero(np.array(part_of_this, int) == -1):
+            near = {part_of_prev[j] for j in np.nonzero(overlap[:, k])[0]}
+            part, gap = _bridged(members, above, going, near, slices, comps[k], area[k], s)
+            if part is None:
                 part = len(members)
-                members.append([(s, k)])
+                members.append([])
                 below.append(set())
                 above.append(set())
-                for j in preds:
-                    below[part].add(part_of_prev[j])
-                    above[part_of_prev[j]].add(part)
-            part_of_this.append(part)
+            members[part] += gap + [(s, int(k))]
+            going.add(part)
+            for other in near - {part}:
+                below[part].add(other)
+                above[other].add(part)
+            part_of_this[k] = part
         part_of_prev, area_prev = part_of_this, area
-    return [PartTrack(tuple(m), tuple(sorted(b)), tuple(sorted(a)))
-            for m, b, a in zip(members, below, above)]
+    return [PartTrack(tuple(m), tuple(sorted(b)), tuple(sorted(a))) for m, b, a in zip(members, below, above)]
+
+
+def _bridged(members, above, going, near, slices, poly, area, s):
+    """(part, gap members): the ended part that a new component `poly` (area `area`) at slice s
+    continues, and what it takes in the slices between, or (None, []).
+
+    Candidates ended at most BRIDGE_SLICES slices below s into a part of `near` (those of the
+    components below poly) that has a component in every slice between, and their last
+    component overlaps poly; of those, the one whose last component's area is closest to
+    poly's. Across the gap the part takes the components of the part it ran into (a merged
+    slice belongs to both), so its surface stays inside the hull there.
+    """
+    best, best_ratio = (None, []), 0.0
+    for part, m in enumerate(members):
+        ls, lk = m[-1]
+        if (s - ls - 1 > BRIDGE_SLICES or part in going or not above[part] & near
+                or not convex_overlap(slices[ls][lk], poly)):
+            continue
+        fills = ([sk for sk in members[d] if ls < sk[0] < s] for d in sorted(above[part] & near))
+        gap = next((f for f in fills if [sk[0] for sk in f] == list(range(ls + 1, s))), None)
+        last = polygon_area(slices[ls][lk])
+        ratio = min(last, area) / max(last, area)
+        if gap is not None and ratio > best_ratio:
+            best, best_ratio = (part, gap), ratio
+    return best
