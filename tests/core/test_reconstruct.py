@@ -6,9 +6,9 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.core.hull import HullError, compute_hull, hull_mask
 from toonstudio.core.model import Model, ModelView
 from toonstudio.core.raster import iou, model_mask, part_height_table
-from toonstudio.core.reconstruct import (ReconstructionSettings, build_parts, fit_sections,
+from toonstudio.core.reconstruct import (ReconstructionSettings, build_parts, capped_loft, fit_sections,
                                          slice_heights)
-from toonstudio.nurbs import NurbsCurve
+from toonstudio.nurbs import NurbsCurve, knots
 
 SIZE, SCALE = 240, 80.0
 
@@ -130,3 +130,29 @@ def test_settings_are_validated():
         ReconstructionSettings(section_ctrl=2)
     with pytest.raises(ValueError, match="settings.slice_step_px"):
         ReconstructionSettings(slice_step_px=0)
+
+
+def test_part_surface_caps_and_steps_do_not_bulge():
+    """Sections of control radius 1 at z 0..9 and 2 at z 10..19 (a part that a merge widens):
+    the surface stays within radius 1 up to z 9 and within 2 everywhere (an interpolant through
+    the step, or into a pole, rings past the sections), its poles are the end centroids half a
+    slice beyond, and its height is linear in v."""
+    n = 40
+    th = 2 * np.pi * np.arange(n) / n
+    circle = np.stack([np.cos(th), np.sin(th)], 1) + (0.3, -0.2)
+    rings = np.concatenate([np.repeat(circle[None], 10, 0), np.repeat(2 * circle[None] - (0.3, -0.2), 10, 0)])
+    zs = np.arange(20.0)
+    surface = capped_loft(rings, zs, 0.5, knots.periodic_uniform(n, 3), 1.0, jump=0.5)
+    vs = np.linspace(0, 1, 801)
+    pts = surface.evaluate_grid(np.linspace(0, 1, 200, endpoint=False), vs)        # (u, v, 3)
+    assert np.allclose(pts[..., 2], -0.5 + 20 * vs[None], atol=1e-9)               # z linear in v
+    radius = np.linalg.norm(pts[..., :2] - (0.3, -0.2), axis=-1)
+    assert radius.max() <= 2 + 1e-9
+    assert radius[:, pts[0, :, 2] <= 9].max() <= 1 + 1e-9
+    assert np.allclose(pts[:, 0, :2], (0.3, -0.2)) and np.allclose(pts[:, -1, :2], (0.3, -0.2))
+    sections = [surface.evaluate_grid(np.linspace(0, 1, 200, endpoint=False), np.array([(z + 0.5) / 20]))[:, 0]
+                for z in (3, 15)]                    # the sections are interpolated exactly
+    ring_curves = [NurbsCurve.closed_uniform(np.c_[r, np.full(n, z)], 3).evaluate(np.linspace(0, 1, 200, endpoint=False))
+                   for r, z in ((rings[3], 3.0), (rings[15], 15.0))]
+    for got, want in zip(sections, ring_curves):
+        assert np.abs(got - want).max() < 1e-9

@@ -12,7 +12,7 @@ from toonstudio.core.hull import HullError, compute_hull
 from toonstudio.core.model import Part
 from toonstudio.core.parts import track_parts
 from toonstudio.core.polyline import polygon_area, resample_closed
-from toonstudio.nurbs import align_sections, fit_closed_curves_uniform, knots, loft
+from toonstudio.nurbs import NurbsSurface, align_sections, fit_closed_curves_uniform, knots, loft
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,9 @@ class ReconstructionSettings:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise SettingsError(key, f"expected a number, got {value!r}")
         return cls(**known)
+
+
+JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
 
 
 class SettingsError(ValueError):
@@ -108,20 +111,67 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     tracks = track_parts(slices)
     dz = step / frames[0].scale
     knots_u = knots.periodic_uniform(settings.section_ctrl, 3)
+    jump = JUMP_PX / frames[0].scale
     parts = []
     for n, track in enumerate(tracks):
         stage("parts", n / len(tracks))
         zs = np.array([hull.heights[s] for s, _ in track.members])
-        lo, hi = zs[0] - dz / 2, zs[-1] + dz / 2
         rings = align_sections(ctrl[[index[sk] for sk in track.members]])
-        # Pole caps half a slice beyond the end sections, as degenerate sections: with v
-        # proportional to z, the part's height is linear in v and its slice at z is S(u, v(z)).
-        rings = np.concatenate([rings[:1].mean(1, keepdims=True).repeat(rings.shape[1], 1), rings,
-                                rings[-1:].mean(1, keepdims=True).repeat(rings.shape[1], 1)])
-        ring_z = np.concatenate([[lo], zs, [hi]])
-        sections = np.concatenate([rings, np.broadcast_to(ring_z[:, None, None], rings.shape[:2] + (1,))], 2)
-        n_rows = max(4, int(np.ceil(len(sections) * step / settings.row_spacing_px)))
-        surface = loft(sections, 3, knots_u, True, (ring_z - lo) / (hi - lo), 3, n_rows)
-        parts.append(Part(f"part_{n:02d}", surface, (float(lo), float(hi)), track.below, track.above))
+        surface = capped_loft(rings, zs, dz / 2, knots_u, step / settings.row_spacing_px, jump)
+        parts.append(Part(f"part_{n:02d}", surface, (float(zs[0] - dz / 2), float(zs[-1] + dz / 2)),
+                          track.below, track.above))
     timings["parts"] = time.perf_counter() - t
     return parts, timings
+
+
+def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarray, rows_per_ring: float,
+                jump: float) -> NurbsSurface:
+    """A part's surface: its sections lofted (NURBS Book §10.3) and closed by pole caps `cap`
+    beyond the end sections.
+
+    rings: (K, n, 2) aligned section control points at heights zs (K,), increasing. The surface
+    is cubic in v and made of pieces joined C0 (triple knots): runs of at least 4 sections are
+    interpolated (approximated with rows_per_ring control rows a section when that is below 1);
+    where consecutive sections differ by more than `jump` (a control point moves farther), and
+    within runs too short to interpolate, sections are joined by straight segments, since an
+    interpolant through such a step rings past both sections. Each cap is a cubic Bezier segment
+    with control rows [end section, end section, centroid, centroid]: it narrows to its pole
+    without bulging past the end section (convex hull property), which an interpolated pole does
+    by a tenth of the section's size. Every piece's z rows are evenly spaced in v, so v is
+    proportional to z throughout and the slice at z is S(u, v(z)).
+    """
+    n = rings.shape[1]
+    lo, hi = zs[0] - cap, zs[-1] + cap
+    t = (zs - lo) / (hi - lo)
+    pts = np.concatenate([rings, np.broadcast_to(zs[:, None, None], rings.shape[:2] + (1,))], 2)
+
+    def straight(a, b, xy=None):
+        """A cubic piece from rows a to b (n, 3), z even in v; xy: its 4 rows' xy if not a line."""
+        rows = np.stack([a + f * (b - a) for f in np.linspace(0, 1, 4)])
+        if xy is not None:
+            rows[..., :2] = xy
+        return rows, np.zeros(0), (b[0, 2] - lo) / (hi - lo)
+
+    def pole(ring, z):
+        return np.concatenate([np.broadcast_to(ring.mean(0), (n, 2)), np.full((n, 1), z)], 1)
+
+    bottom, top = pole(rings[0], lo), pole(rings[-1], hi)
+    pieces = [straight(bottom, pts[0], np.stack([bottom[:, :2]] * 2 + [rings[0]] * 2))]
+    steps = np.abs(np.diff(rings, axis=0)).max(axis=(1, 2)) if len(rings) > 1 else np.zeros(0)
+    cuts = np.r_[0, np.flatnonzero(steps > jump) + 1, len(rings)]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if a:
+            pieces.append(straight(pts[a - 1], pts[a]))
+        if b - a >= 4:
+            span = t[b - 1] - t[a]
+            body = loft(pts[a:b], 3, knots_u, True, (t[a:b] - t[a]) / span, 3,
+                        max(4, int(np.ceil((b - a) * rows_per_ring))))
+            pieces.append((body.control_points.transpose(1, 0, 2), t[a] + span * np.asarray(body.knots_v)[4:-4],
+                           t[b - 1]))
+        else:
+            pieces += [straight(pts[j], pts[j + 1]) for j in range(a, b - 1)]
+    pieces.append(straight(pts[-1], top, np.stack([rings[-1]] * 2 + [top[:, :2]] * 2)))
+    net = np.concatenate([pieces[0][0]] + [rows[1:] for rows, _, _ in pieces[1:]])
+    knots_v = np.concatenate([np.zeros(4)] + [np.r_[inner, [end] * 3] for _, inner, end in pieces[:-1]]
+                             + [np.ones(4)])
+    return NurbsSurface(3, 3, knots_u, knots_v, net.transpose(1, 0, 2), periodic_u=True)
