@@ -241,9 +241,8 @@ uniform sampler2D codes;       // the crack codes, without specks
 out vec4 f_d2;                 // per sample k of the block: the squared distance along its row to the
                                // nearest edge sample within REACH, else 1e6
 int cb[2 * NB];                // codes of block rows by - 1, by, columns bx - LEFT ...
-ivec2 origin;                  // sample coordinates of the neighbourhood's first block
 
-bool crack(ivec2 q, int bits) {  // q: sample coordinates relative to origin
+bool crack(ivec2 q, int bits) {  // q: sample coordinates relative to the first of those blocks
     int k = 2 * ((q.y % SS) * SS + q.x % SS);
     return ((cb[(q.y / SS) * NB + q.x / SS] >> k) & bits) != 0;
 }
@@ -253,7 +252,6 @@ void main() {
     // takes the vertical half: min over dy of this + dy^2. A sample is an edge sample when a
     // discontinuity lies on any of its 4 sides.
     ivec2 block = ivec2(gl_FragCoord.xy), size = textureSize(codes, 0);
-    origin = (block - ivec2(LEFT, 1)) * SS;
     for (int r = 0; r < 2; ++r) {
         for (int c = 0; c < NB; ++c) {
             ivec2 b = block + ivec2(c - LEFT, r - 1);
@@ -315,6 +313,7 @@ void main() {
     f_color = o;
 }
 """
+
 
 def light_direction(camera: ViewCamera) -> np.ndarray:
     """(3,) world-space unit vector toward the key light used for `camera`."""
