@@ -694,13 +694,21 @@ def _chains(segs: np.ndarray, n: int) -> list[tuple[np.ndarray, bool]]:
 def outward_sign(surface, n: int = 48) -> float:
     """+1 if Su x Sv points out of the closed surface (positive enclosed volume), else -1.
 
-    Volume = (1/3) ∫∫ (S - c) . (Su x Sv) du dv (divergence theorem), midpoint rule on an n x n
-    grid. The model's parts are closed surfaces (periodic u, poles at both v ends).
+    The volume is that of the closed triangle mesh through a grid of surface points (at least n
+    per direction, 4 per control point along u, 2 along v, both v-ends included), oriented like
+    Su x Sv: the sum of (a . (b x c)) / 6 over its triangles (a, b, c), exact for the mesh. (The
+    divergence theorem on derivatives by the midpoint rule is fragile here: next to a pole row
+    the integrand is large and under-sampled, and its sign can come out wrong.) The model's parts
+    are closed surfaces (periodic u, poles at both v ends).
     """
     (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
-    us = u0 + (u1 - u0) * (np.arange(n) + 0.5) / n
-    vs = v0 + (v1 - v0) * (np.arange(n) + 0.5) / n
-    der = surface.derivatives_grid(us, vs, 1)
-    centre = der["S"].reshape(-1, 3).mean(0)
-    vol = np.einsum("ijk,ijk->", der["S"] - centre, np.cross(der["Su"], der["Sv"]))
+    nu = max(n, 4 * surface.shape[0])
+    us = u0 + (u1 - u0) * np.arange(nu + (0 if surface.periodic_u else 1)) / nu
+    vs = np.linspace(v0, v1, max(n, 2 * surface.shape[1]))
+    p = surface.evaluate_grid(us, vs)
+    p = p - p.reshape(-1, 3).mean(0)
+    if surface.periodic_u:
+        p = np.concatenate([p, p[:1]], axis=0)                 # close the u-loop
+    a, b, c, d = p[:-1, :-1], p[1:, :-1], p[1:, 1:], p[:-1, 1:]     # quads, +u then +v
+    vol = (np.einsum("ijk,ijk->", a, np.cross(b, c)) + np.einsum("ijk,ijk->", a, np.cross(c, d))) / 6.0
     return 1.0 if vol >= 0 else -1.0
