@@ -4,8 +4,8 @@ import numpy as np
 from PySide6.QtCore import QPointF
 
 from tests.ui.conftest import wait_settled
+from tests.ui.test_stroke_refines import distance_to_polylines
 from toonstudio.render.model_views import camera_for
-from toonstudio.ui.qimages import to_qimage  # noqa: F401 - the app's image conversion is in use
 from toonstudio.ui.render_jobs import detail_camera, detail_rect, parts_in_frame
 
 
@@ -61,7 +61,17 @@ def test_zooming_in_renders_the_visible_region_sharp_at_the_display_resolution(o
     iou = (fine & coarse).sum() / max((fine | coarse).sum(), 1)
     assert coarse.any() and iou > 0.995         # 2 px off: 0.986
 
-    # a pan within the region renders nothing new; a new model drops the old detail
+    # its outline, in the frame's pixels, runs along the frame's outline, sharper (where a part
+    # barely meets the next it may open a slit the frame's pixels do not show)
+    fine_outline = [c * (rect.width() / out.camera.width) + (rect.x(), rect.y()) for c in out.contours]
+    inner = rect.adjusted(2, 2, -2, -2)
+    pts = np.concatenate([c for c in fine_outline])
+    pts = pts[(pts[:, 0] > inner.left()) & (pts[:, 0] < inner.right()) &
+              (pts[:, 1] > inner.top()) & (pts[:, 1] < inner.bottom())]
+    assert len(pts) > 50
+    assert np.percentile(distance_to_polylines(pts, c.contours), 95) < 1.0
+
+    # a pan within the region renders nothing new
     before = w.renderer._ticket
     c.pan(3, 2)
     qtbot.wait(250)

@@ -30,7 +30,8 @@ from toonstudio.ui.canvas import Canvas, CanvasStroke
 from toonstudio.ui.document import Document, snapshot_key
 from toonstudio.ui.panels import CalibrationPanel, ViewBar, nearest_angle, snap
 from toonstudio.ui.qimages import rgb_of, tinted_mask, to_qimage
-from toonstudio.ui.render_jobs import OrbitRender, ViewRender, available_modes, detail_camera, detail_rect
+from toonstudio.ui.render_jobs import (MIN_HOLE_FRACTION, OrbitRender, ViewRender, available_modes,
+                                      detail_camera, detail_rect)
 from toonstudio.ui.render_service import RenderService
 from toonstudio.ui.strokes_panel import StrokesPanel
 from toonstudio.ui.file_actions import FileActions
@@ -738,8 +739,10 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
             rect = QRectF(*detail_rect(last.camera, job.camera))
             if rect.contains(visible) and (self._detail_pending or c.detail_rect == rect):
                 return                          # on its way, or on screen
-        self._detail_job, self._detail_pending = ViewRender(last.model, cam, self.mode, contours=self._want_contours(),
-                                                            cull=True), True
+        hole = MIN_HOLE_FRACTION * last.camera.width * last.camera.height * density ** 2   # as in the frame
+        self._detail_job = ViewRender(last.model, cam, self.mode, contours=self._want_contours(), cull=True,
+                                      min_hole_px=hole)
+        self._detail_pending = True
         self._request("detail", self._detail_job)
 
     def _want_contours(self) -> bool:

@@ -27,7 +27,11 @@ def available_modes() -> tuple[str, ...]:
     return tuple(m for m in order if m in have) + tuple(m for m in model_views.MODES if m not in order)
 
 
-def mask_contours(mask: np.ndarray, min_hole_fraction: float = 1e-3) -> list[np.ndarray]:
+#: holes in an outline smaller than this share of the frame are the slits where two parts meet
+MIN_HOLE_FRACTION = 1e-3
+
+
+def mask_contours(mask: np.ndarray, min_hole_fraction: float = MIN_HOLE_FRACTION) -> list[np.ndarray]:
     """Boundaries of a (H, W) uint8/bool mask as closed (N, 2) polylines (last point = first) in continuous pixel
     coordinates (pixel centres at +0.5): outer outlines, and holes larger than min_hole_fraction
     of the frame (the hairline slits where two parts meet are not contours anyone would draw)."""
@@ -54,12 +58,13 @@ def simplified(polyline: np.ndarray, tolerance_px: float = 0.3) -> np.ndarray:
     return cv2.approxPolyDP(pts, tolerance_px, False).reshape(-1, 2).astype(np.float64)
 
 
-def stroke_outline(mr, model, camera: ViewCamera) -> list[np.ndarray]:
+def stroke_outline(mr, model, camera: ViewCamera, min_hole_px: float | None = None) -> list[np.ndarray]:
     """The model's silhouette outline in `camera`, as polylines: exactly what a contour stroke can
     grab (core.contour_deform matches only contour-generator points on the outline, not folds
     inside it; the lines mode draws those). From the mask render, which is cheap once the model
-    is tessellated."""
-    return mask_contours(mr.render(model, camera, "mask"))
+    is tessellated. min_hole_px: the smallest hole kept, in pixels (default: mask_contours')."""
+    mask = mr.render(model, camera, "mask")
+    return mask_contours(mask) if min_hole_px is None else mask_contours(mask, min_hole_px / mask.size)
 
 
 class RenderContext:
@@ -110,7 +115,9 @@ class ViewRender:
     cull: in lines and mask modes, draw only the parts that can reach the camera's frame
     (`parts_in_frame`; shaded and toon colour the parts by their index, so they draw them all).
     draft: when the render process has not drawn some of the model's parts yet (a stroke moved
-    them), it sends `drafted()`'s frame first."""
+    them), it sends `drafted()`'s frame first. min_hole_px: holes in the outline smaller than
+    this are left out (pixels of this camera; None: mask_contours' share of the frame), so that a
+    zoomed-in region leaves out what its whole frame would."""
 
     model: object
     camera: ViewCamera
@@ -119,6 +126,7 @@ class ViewRender:
     image: bool = True
     cull: bool = False
     draft: bool = False
+    min_hole_px: float | None = None
 
     def drafted(self) -> "ViewRender":
         """This view at half the resolution: new parts tessellated and their contours sampled
@@ -135,7 +143,8 @@ class ViewRender:
         mr = ctx.model_renderer(self.model)
         model = parts_in_frame(self.model, self.camera) if self.cull and self.mode in CULLED_MODES else self.model
         picture = mr.render(model, self.camera, self.mode) if self.image else None
-        lines = [simplified(c) for c in stroke_outline(mr, model, self.camera)] if self.contours else []
+        lines = ([simplified(c) for c in stroke_outline(mr, model, self.camera, self.min_hole_px)]
+                 if self.contours else [])
         return RenderedView(picture, lines, self.camera, self.mode, None, time.perf_counter() - t0)
 
 
