@@ -124,6 +124,32 @@ def test_a_stroke_outside_the_silhouette_pulls_the_outline_out_to_it(mask_render
         assert abs(c0[0] - c1[0]) <= 1 and abs(c0[-1] - c1[-1]) <= 1
 
 
+def test_closed_strokes_open_the_gap_between_overlapping_parts(mask_renderer):
+    """Two balls (two parts) overlapping in the front view, drawn as two smaller discs 8 px apart:
+    each part's hidden inner extremes cover the gap, and are pulled back to their own disc."""
+    s = ball_model(radius=0.6, zc=1.2).parts[0].surface
+
+    def ball_at(dx):
+        P = s.control_points
+        P[..., 0] += dx
+        return NurbsSurface(3, 3, s.knots_u, s.knots_v, P, periodic_u=True)
+
+    model = Model("two", (Part("a", ball_at(-0.5), (0.6, 1.8)), Part("b", ball_at(0.5), (0.6, 1.8))),
+                  ball_model().views)
+    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    strokes = [ContourStroke(f"disc{k}", 0.0, 0, tuple(zip(AXIS + SCALE * (cx + 0.45 * np.cos(t)),
+                                                          BASE - SCALE * (1.2 + 0.45 * np.sin(t)))), closed=True)
+               for k, cx in enumerate((-0.5, 0.5))]
+    before = mask_renderer(model, 0.0)
+    after = mask_renderer(apply_strokes(model, strokes).model, 0.0)
+    for r in range(126, 155):                            # the rows within 0.18 of the centres
+        half = 0.45 * np.sqrt(1 - ((BASE - r - 0.5) / SCALE - 1.2) ** 2 / 0.45 ** 2)
+        want = AXIS + SCALE * np.array([-0.5 - half, -0.5 + half, 0.5 - half, 0.5 + half])
+        assert np.flatnonzero(np.diff(before[r].astype(int))).size == 2          # one run before
+        ends = np.flatnonzero(np.diff(np.r_[0, after[r].astype(int), 0]))       # run starts, ends
+        assert ends.size == 4 and np.abs(ends - want).max() <= 1.5, (r, ends, want)
+
+
 def test_an_inward_stroke_cuts_the_outline_in(mask_renderer):
     model = cylinder_model()
     points, edge = bulge(model, 30.0, height_px=-6.0)
@@ -232,6 +258,23 @@ def test_a_moved_grid_is_the_grid_of_the_moved_surface():
     other = NurbsSurface(3, 3, kn.periodic_uniform(50, 3), s.knots_v, s.control_points[::2], periodic_u=True)
     with pytest.raises(ValueError, match="knots"):
         grid.moved(other)
+
+
+@pytest.mark.parametrize("rows, lip", [(80, 2.5), (107, 4.0), (40, 1.0)])
+def test_outward_sign_of_a_part_with_a_flat_cap(rows, lip):
+    """A closed cylinder whose last row before the top pole flares out (as the hull's flat caps
+    make): u turns counter-clockwise about +z and v runs up, so Su x Sv points out."""
+    from toonstudio.core.contours import ContourGrid, outward_sign
+
+    th = np.arange(100) / 100 * 2 * np.pi
+    z = np.concatenate([[0.0], np.linspace(0.01, 1.79, rows - 3), [1.795, 1.8]])
+    r = np.full(rows, 0.3)
+    r[0], r[1], r[-2], r[-1] = 0.0, 0.05, 0.3 * lip, 0.0
+    P = np.stack([np.cos(th)[:, None] * r, np.sin(th)[:, None] * r, np.broadcast_to(z, (100, rows))], -1)
+    s = NurbsSurface(3, 3, kn.periodic_uniform(100, 3), kn.clamped_uniform(rows, 3), P, periodic_u=True)
+    assert outward_sign(s) == 1.0 and ContourGrid(s).outward == 1.0
+    flipped = NurbsSurface(3, 3, s.knots_u, s.knots_v, P[::-1], periodic_u=True)
+    assert outward_sign(flipped) == -1.0
 
 
 def test_moved_outline_points_silhouette_is_exact_for_undeformed_parts():

@@ -15,6 +15,10 @@ to it:
   with shoulders and necks where the nearest point is on another branch of the outline) or
   outwards from a point inside (only as far as the outline is from the point).
 - Along a flat stroke (tops and bottoms) the target is the nearest stroke point.
+- A closed stroke also says where the model must not be: its inside crosses each image row in
+  runs, and the gaps between runs must stay empty. Where two parts overlap across such a gap (an
+  ear and a head), the extremes that cover it are hidden inside the silhouette, yet each must go
+  back to the end of the run that its section's middle lies in.
 
 Each match gives two linear equations, the column and the row of the point's projection, and the
 minimal-displacement solve of §3.1 moves the control nets so that the projections hit their
@@ -220,10 +224,12 @@ class ModelContours:
                 self.set_surface(i, part.surface)
 
     def outline_points(self, frame: ViewFrame, width: int, height: int, parts=None):
-        """Visible contour generator points at frame's angle: dict of arrays part, u, v, xyz,
-        normal, proj (k, 2), img_normal (k, 2) (outward, in image coordinates), section (k,), and
-        the silhouette mask used for visibility. `parts` limits the generator to those parts (the
-        silhouette always has them all)."""
+        """Contour generator points at frame's angle (each section's two extreme roots): dict of
+        arrays part, u, v, xyz, normal, proj (k, 2), img_normal (k, 2) (outward, in image
+        coordinates), section (k,), mid (k,) (the column of the middle of the section's
+        projection), visible (k,) (on the silhouette's outline, not inside it), and the silhouette
+        mask used for visibility. `parts` limits the generator to those parts (the silhouette
+        always has them all)."""
         return self.outline_points_many([(frame, width, height)], parts)[0]
 
     def outline_points_many(self, views, parts=None, regions=None):
@@ -309,24 +315,16 @@ class ModelContours:
         whole = window == (0, 0, width, height)
         depth_in = np.zeros(len(u)) if whole else np.full(len(u), np.inf)    # outside a window: ignored
         depth_in[inb] = inside[r[inb], c[inb]]
-        keep = (depth_in <= st.visible_px) & (np.abs(nrm[:, 2]) <= st.max_slope)
-        # A section projects onto its row as an interval: only its two extreme roots can be on the
-        # outline. (Hull facets seen edge-on give many roots at one column; one is enough.)
-        if keep.any():
-            ids = np.flatnonzero(keep)
-            key = part[ids] * 1_000_003 + section[ids]
-            col = proj[ids, 0]
-            order = np.lexsort((col, key))
-            k_sorted = key[order]
-            first = np.r_[True, k_sorted[1:] != k_sorted[:-1]]
-            last = np.r_[k_sorted[1:] != k_sorted[:-1], True]
-            keep = np.zeros_like(keep)
-            keep[ids[order[first | last]]] = True
+        # The generator has a section's two extreme roots (its row's interval) at most; `mid` is the
+        # middle of that interval, which tells which run of a closed stroke's row the section is in.
+        _, of_section = np.unique(part * 1_000_003 + section, return_inverse=True)
+        mid = (np.bincount(of_section, proj[:, 0]) / np.bincount(of_section))[of_section] if len(u) else np.zeros(0)
+        keep = np.isfinite(depth_in) & (np.abs(nrm[:, 2]) <= st.max_slope)
         img_n = np.column_stack([nrm @ np.array([e[0], e[1], 0.0]), -nrm[:, 2]])
         img_n /= np.maximum(np.linalg.norm(img_n, axis=1, keepdims=True), 1e-300)
         return {"part": part[keep], "u": u[keep], "v": v[keep], "xyz": xyz[keep], "normal": nrm[keep],
-                "proj": proj[keep], "img_normal": img_n[keep], "section": section[keep], "mask": mask,
-                "offset": window[:2]}
+                "proj": proj[keep], "img_normal": img_n[keep], "section": section[keep], "mid": mid[keep],
+                "visible": depth_in[keep] <= st.visible_px, "mask": mask, "offset": window[:2]}
 
     def companions(self, frame: ViewFrame, pts: dict, roots: np.ndarray, cols: np.ndarray, reach: int):
         """Section samples next to matched generator points that stick out beyond the stroke.
@@ -382,16 +380,57 @@ class _Matches:
 
 
 def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: ContourSettings) -> _Matches:
-    """Match visible generator points to the stroke (see deform_to_contours)."""
+    """Match generator points to the stroke (see deform_to_contours): the visible ones, and for a
+    closed stroke the hidden ones that stick out of their row's run of it; add the companions."""
     capture = target.capture_px or st.capture_px
+    sel, delta, row_mode, col, dist = _match_visible(pts, target, st, capture)
+    if target.curve.closed:
+        hs, hcol = _hidden_run_ends(pts, target, capture)
+        hdelta = np.column_stack([hcol - pts["proj"][hs, 0], np.zeros(hs.size)])
+        sel, delta, col = np.concatenate([sel, hs]), np.concatenate([delta, hdelta]), np.concatenate([col, hcol])
+        row_mode, dist = np.concatenate([row_mode, np.ones(hs.size, bool)]), np.concatenate([dist, np.abs(hdelta[:, 0])])
+    parts, us, vs, deltas, rows = [pts["part"][sel]], [pts["u"][sel]], [pts["v"][sel]], [delta], \
+        [np.full(sel.size, 2)]
+    if st.companions and row_mode.any():
+        cp, cu, cv, cd = state.companions(target.frame, pts, sel[row_mode], col[row_mode], st.companions)
+        parts.append(cp), us.append(cu), vs.append(cv), rows.append(np.ones(cp.size, int))
+        deltas.append(np.column_stack([cd, np.zeros(cd.size)]))
+    return _Matches(np.concatenate(parts).astype(int), np.concatenate(us), np.concatenate(vs),
+                    np.concatenate(deltas), np.concatenate(rows), dist, int(sel.size))
+
+
+def _hidden_run_ends(pts: dict, target: ContourTarget, capture: float):
+    """Hidden generator points (inside the model's silhouette) that a closed stroke still pulls in.
+
+    A closed stroke's inside crosses an image row in runs, with gaps between them that must stay
+    empty. A section projects onto its row as one interval; the run it belongs to is the one its
+    middle lies in. An extreme of the interval reaching past that run's end covers the gap after
+    it (between an ear and a head, say), hidden or not, as the neighbouring part covers the other
+    side: it is pulled back to the run's end. Returns (indices (k,) into pts, target columns (k,)).
+    """
+    hid = np.flatnonzero(~pts["visible"])
+    if hid.size == 0:
+        return hid, np.zeros(0)
+    p, n_x = pts["proj"][hid], pts["img_normal"][hid, 0]
+    side = np.sign(n_x)                                       # outwards along the row
+    middle = np.column_stack([pts["mid"][hid], p[:, 1]])
+    reach = side * (p[:, 0] - middle[:, 0])                   # from the middle out to the extreme
+    ok = (np.abs(n_x) >= 0.3) & (reach > 0.5) & target.inside(middle)
+    if not ok.any():
+        return hid[:0], np.zeros(0)
+    end, _ = target.curve.row_crossing_towards(middle, side, float(reach[ok].max()))
+    ok &= np.isfinite(end) & (side * (p[:, 0] - end) > 0.5) & (np.abs(p[:, 0] - end) <= capture)
+    return hid[ok], end[ok]
+
+
+def _match_visible(pts: dict, target: ContourTarget, st: ContourSettings, capture: float):
+    """The visible generator points' matches: (indices (k,) into pts, wanted image displacement
+    (k, 2), whether matched along the row (k,), target column (k,), distance to the stroke (k,))."""
     proj = pts["proj"]
-    empty = _Matches(np.empty(0, int), np.empty(0), np.empty(0), np.zeros((0, 2)), np.empty(0, int),
-                     np.empty(0), 0)
-    if len(proj) == 0:
-        return empty
-    near = np.flatnonzero(target.curve.distance(proj) <= capture + 1.0)
+    vis = np.flatnonzero(pts["visible"])
+    near = vis[target.curve.distance(proj[vis]) <= capture + 1.0] if vis.size else vis
     if near.size == 0:
-        return empty
+        return near, np.zeros((0, 2)), np.zeros(0, bool), np.zeros(0), np.zeros(0)
     m = target.curve.match(proj[near])
     n_out = pts["img_normal"][near]
     ok = (m.distance <= capture) & ~m.at_end
@@ -438,17 +477,7 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
     if target.curve.closed:
         # points inside a closed stroke move out, points outside move in
         ok &= np.where(inside, (delta * n_out).sum(1) >= -0.5, (delta * n_out).sum(1) <= 0.5)
-    sel = near[ok]
-    delta, row_mode, col = delta[ok], row_mode[ok], col[ok]
-    dist = m.distance[ok]
-    parts, us, vs, deltas, rows = [pts["part"][sel]], [pts["u"][sel]], [pts["v"][sel]], [delta], \
-        [np.full(sel.size, 2)]
-    if st.companions and row_mode.any():
-        cp, cu, cv, cd = state.companions(target.frame, pts, sel[row_mode], col[row_mode], st.companions)
-        parts.append(cp), us.append(cu), vs.append(cv), rows.append(np.ones(cp.size, int))
-        deltas.append(np.column_stack([cd, np.zeros(cd.size)]))
-    return _Matches(np.concatenate(parts).astype(int), np.concatenate(us), np.concatenate(vs),
-                    np.concatenate(deltas), np.concatenate(rows), dist, int(sel.size))
+    return near[ok], delta[ok], row_mode[ok], col[ok], m.distance[ok]
 
 
 def _stroke_distance(pts: dict, target: ContourTarget) -> np.ndarray:
