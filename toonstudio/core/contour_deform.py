@@ -162,14 +162,21 @@ class ModelContours:
         self._deformers: list[SurfaceDeformer | None] = [None] * len(self.grids)
         self._generators: list[dict] = [{} for _ in self.grids]    # per part and view, while unchanged
         self._bounds = [self._bounds_of(g) for g in self.grids]
-        self._heights = [g.S[..., 2].mean(0) for g in self.grids]    # (Nv,): each section's z
+        self._heights: list[np.ndarray | None] = [None] * len(self.grids)
 
     @staticmethod
     def _bounds_of(grid: ContourGrid):
-        """(lo (3,), hi (3,)) of the grid's samples (per coordinate: numpy reduces (k, 3) along
-        its long axis slowly)."""
-        return (np.array([grid.S[..., k].min() for k in range(3)]),
-                np.array([grid.S[..., k].max() for k in range(3)]))
+        """(lo (3,), hi (3,)): a box around the part, its control net's (the surface lies in the
+        net's convex hull), found without sampling the surface. Per coordinate: numpy reduces a
+        (k, 3) array along its long axis slowly."""
+        p = grid.surface.control_points
+        return np.array([p[..., k].min() for k in range(3)]), np.array([p[..., k].max() for k in range(3)])
+
+    def _height(self, i: int) -> np.ndarray:
+        """(Nv,): the z of each of part i's sections (their samples' mean)."""
+        if self._heights[i] is None:
+            self._heights[i] = self.grids[i].S[..., 2].mean(0)
+        return self._heights[i]
 
     def set_surface(self, i: int, surface) -> None:
         """Part i's surface is now `surface` (its control points moved)."""
@@ -177,7 +184,7 @@ class ModelContours:
         self._deformers[i] = None
         self._generators[i] = {}
         self._bounds[i] = self._bounds_of(self.grids[i])
-        self._heights[i] = self.grids[i].S[..., 2].mean(0)
+        self._heights[i] = None
 
     def deformer(self, i: int) -> SurfaceDeformer:
         if self._deformers[i] is None:
@@ -198,7 +205,10 @@ class ModelContours:
         acc = np.zeros((h, w + 1), np.int32)
         centres = np.arange(r0w, r1w) + 0.5
         for i, g in enumerate(self.grids):
-            rows = frame.baseline_y - frame.scale * self._heights[i]            # (Nv,) per section
+            lo, hi = self._bounds[i]
+            if frame.baseline_y - frame.scale * hi[2] > r1w or frame.baseline_y - frame.scale * lo[2] < r0w:
+                continue                                                   # above or below the window
+            rows = frame.baseline_y - frame.scale * self._height(i)            # (Nv,) per section
             order = np.argsort(rows, kind="stable")
             rows = rows[order]
             # the sections whose rows reach the window, and one more on either side
@@ -255,7 +265,7 @@ class ModelContours:
                     continue
                 secs = None
                 if box is not None:                    # only the sections the box's rows reach
-                    r = f.baseline_y - f.scale * self._heights[i]
+                    r = f.baseline_y - f.scale * self._height(i)
                     secs = np.flatnonzero((r >= box[1] - 4.0) & (r <= box[3] + 4.0))
                     if secs.size == r.size:
                         secs = None

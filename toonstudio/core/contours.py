@@ -341,7 +341,7 @@ class ContourGrid:
     us (Nu,) increasing (default `sample_params_u(surface, per_span)`; for a periodic u within
     one period), vs (Nv,) increasing (default `default_sections`),
     S (Nu, Nv, 3) points and N (Nu, Nv, 3) unit normals on the grid (zero where Su x Sv
-    vanishes; found when first needed). The grid is a snapshot: after changing the surface's
+    vanishes), both found when first needed. The grid is a snapshot: after changing the surface's
     control points, take `moved(new_surface)`. A view then costs g = N . d and array work only
     (plus Newton when refining). `outward` may be given when known (see `outward_sign`).
     """
@@ -350,7 +350,7 @@ class ContourGrid:
         self.surface = surface
         self.us = sample_params_u(surface, per_span) if us is None else np.asarray(us, float).ravel()
         self.vs = default_sections(surface) if vs is None else np.asarray(vs, float).ravel()
-        self.S = surface.evaluate_grid(self.us, self.vs)
+        self._S = None
         self._outward = outward
         self._N = None
         self._poles = None
@@ -378,6 +378,13 @@ class ContourGrid:
         if self._outward is None:
             self._outward = outward_sign(self.surface)
         return self._outward
+
+    @property
+    def S(self) -> np.ndarray:
+        """Points on the grid (Nu, Nv, 3)."""
+        if self._S is None:
+            self._S = self.surface.evaluate_grid(self.us, self.vs)
+        return self._S
 
     @property
     def N(self) -> np.ndarray:
