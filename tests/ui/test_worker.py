@@ -122,9 +122,13 @@ def test_the_report_step_follows_the_model_and_a_superseded_one_is_dropped(qtbot
     w.start()
     try:
         g1 = w.submit(Interactive("one"))
+        qtbot.waitUntil(lambda: bool(models), timeout=5000)
+        qtbot.wait(300)
+        assert models == [(g1, "result of one")] and not completing, "the report waits for the model's frame"
+        w.model_shown(g1)
         qtbot.waitUntil(lambda: bool(completing), timeout=5000)
-        assert models == [(g1, "result of one")] and not reports, "the model comes before its report"
-        assert w.busy, "the report step is part of the job"
+        assert not reports and w.busy, "the report step is part of the job"
+        w.succeeded.connect(lambda gen, result, s: w.model_shown(gen))     # as the window does
         g2 = w.submit(Interactive("two"))            # supersedes the report step of "one"
         qtbot.waitUntil(lambda: bool(reports), timeout=5000)
         qtbot.wait(50)

@@ -120,6 +120,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._last_canvas: object = None
         self._canvas_job: ViewRender | None = None
         self._detail_job: ViewRender | None = None     # the last asked for
+        self._shown_gen = -1                           # the worker generation of the model shown
         self._detail_pending = False
 
         self._debounce = QTimer(self)
@@ -615,6 +616,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if not self.worker.is_current(gen) or key is None:
             return                                  # stale: a newer edit is on its way
         self._show_result(result, key, seconds)
+        self._shown_gen = gen
+        if self._canvas_job is None or self._canvas_job.model is not result.model:
+            self.worker.model_shown(gen)            # no render to wait for
 
     def _report_done(self, gen: int, result) -> None:
         """The report of a model already shown (or cached): swap it in without a new render."""
@@ -766,6 +770,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
                 self._show_draft(out)
                 return
             self._last_canvas = out
+            self.worker.model_shown(self._shown_gen)    # its report may start now
             if self.showing_model:
                 if out.camera.angle_deg != self.model_angle or out.mode != self.mode:
                     return
@@ -803,6 +808,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     def _render_failed(self, slot: str, ticket: int, message: str) -> None:
         if slot == "canvas":
             self._canvas_job = None            # ask again next time
+            self.worker.model_shown(self._shown_gen)
         if slot == "detail":
             self._detail_job, self._detail_pending = None, False
         if slot == "export":

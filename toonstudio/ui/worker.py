@@ -7,7 +7,9 @@ next stage, and results of any generation but the latest are dropped by the rece
 
 A request with `report=False` (the app's) is answered in two steps: `succeeded` with the model as
 soon as it is made, then, still in this thread and still cancellable, `reported` with the same
-model and the report's per-view IoU (`pipeline.complete_report`).
+model and the report's per-view IoU (`pipeline.complete_report`). The second step waits until the
+GUI says the model is on screen (`model_shown`, at most REPORT_WAIT_S), so that it does not take
+the cores from the render of the first frame.
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ from toonstudio import pipeline
 
 #: how much nicer than the UI thread background work runs (Linux: per thread; elsewhere ignored)
 BACKGROUND_NICE = int(os.environ.get("TOONSTUDIO_WORKER_NICE", 8))
+#: the longest the report step waits for the model to be on screen
+REPORT_WAIT_S = 3.0
 
 
 def lower_priority(nice: int = BACKGROUND_NICE) -> None:
@@ -66,6 +70,7 @@ class RebuildWorker(QThread):
         self._pending: tuple[int, object] | None = None
         self._stopping = False
         self._busy = False
+        self._shown = threading.Event()
 
     # ---- GUI thread ------------------------------------------------------------------------
     def submit(self, request: pipeline.RebuildRequest) -> int:
@@ -82,6 +87,11 @@ class RebuildWorker(QThread):
         with self._lock:
             self._generation += 1
             self._pending = None
+
+    def model_shown(self, generation: int) -> None:
+        """The model of `generation` is on screen: its report step may start."""
+        if generation == self._generation:
+            self._shown.set()
 
     def is_current(self, generation: int) -> bool:
         return generation == self._generation
@@ -149,9 +159,15 @@ class RebuildWorker(QThread):
         if stale():
             self.cancelled.emit(generation)
             return
+        self._shown.clear()
         self.succeeded.emit(generation, result, time.perf_counter() - t0)
         if getattr(request, "report", True):
             return
+        waited = time.perf_counter()
+        while not self._shown.wait(0.02) and time.perf_counter() - waited < REPORT_WAIT_S:
+            if stale():
+                self.cancelled.emit(generation)
+                return
         try:
             result = self._complete(result, stale)
         except pipeline.Cancelled:
