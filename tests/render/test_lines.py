@@ -182,3 +182,33 @@ def test_sample_fragments_are_slivers(bruno):
     tall = np.array([(p.z_range[1] - p.z_range[0]) * scale for p in model.parts])
     assert np.all(tall[frag] < 3.5) and np.all(tall[~frag] >= 3.5)
     assert (~frag).sum() >= 3                                       # legs, body and more remain
+
+
+@pytest.mark.parametrize("angle", [0, 37, 120])
+def test_no_line_where_one_part_runs_on_into_the_next(model_renderer, angle):
+    """An egg cut into two parts at z 1.4 that share the sections next to the cut (as a part
+    bridged across a merge shares the merged sections with its neighbour), each lofted with pole
+    caps half a slice beyond: the surface runs on smoothly there, so nothing is drawn across the
+    junction (no boundary, no cap rim), and the outline goes on past it."""
+    from toonstudio.core.reconstruct import JUMP_PX, capped_loft
+    from toonstudio.nurbs import knots
+
+    n, step = 48, 1 / SCALE                                     # a slice a pixel, as drawings give
+    th = 2 * np.pi * np.arange(n) / n
+    zs = np.arange(0.45, 2.35, step)
+    r = np.sqrt(np.clip(1 - (zs - 1.4) ** 2, 0, None))
+    rings = r[:, None, None] * np.stack([0.8 * np.cos(th), 0.6 * np.sin(th)], 1)[None]
+    lower = zs <= 1.4 + 1e-9
+    parts = [capped_loft(rings[m], zs[m], step / 2, knots.periodic_uniform(n, 3), 1.0, JUMP_PX / SCALE)
+             for m in (lower | np.roll(lower, 1), ~lower | np.roll(~lower, -1))]
+    model = one_part_model(parts, height=256, baseline_y=240, scale=SCALE)
+    cam = camera_for(model, angle)
+    ink = ink_of(model_renderer.render(model, cam, "lines"))
+    row = int(cam.project(np.array([[0, 0, 1.4 + step / 2]]))[0, 1])
+    mask = model_renderer.render(model, cam, "mask") > 0
+    band = mask[row - 4:row + 5]
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((13, 13), np.uint8))[row - 4:row + 5] > 0
+    assert inner.any(axis=1).all()
+    assert ink[row - 4:row + 5][inner].max() < 0.1                 # no junction line
+    edge = band & ~(cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8))[row - 4:row + 5] > 0)
+    assert ink[row - 4:row + 5][edge].mean() > 0.5                  # the outline goes on past it

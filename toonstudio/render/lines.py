@@ -5,20 +5,24 @@ contour generator of every part for the camera's view direction, chained into cu
 projected to the view's pixel frame. Hidden lines are removed against the depth buffer of the
 tessellated model: the depth buffer is sampled 1.5 px to either side of the fold (along the
 normal, which at a contour point lies in the image plane), and the point is visible when the
-farther of the two samples (the outside of the fold) is not nearer than the point by more than
-a small tolerance, and the filled model covers a pixel within 2 px (edge-on sheets of no area,
+farther of the two samples (the outside of the fold) is farther than the point by more than a
+small tolerance, and the filled model covers a pixel within 2 px (edge-on sheets of no area,
 like a flat cap seen from the side, have a contour generator but no silhouette). Sampling
 beside the fold rather than on it avoids comparing against the grazing surface itself, whose
 depth changes without bound across the contour; taking the farther side needs no orientation of
 the surface. An occluder covers both sides. Fold points where the surface is concave along the
-view direction are hidden by the surface itself, which covers both sides too.
+view direction are hidden by the surface itself, which covers both sides too. A fold that rests
+on another surface (a part's cap rim where the next part goes on) has that surface at its own
+depth on the outside and is not drawn. Chains cross edge-on caps in long steps; those are
+filled in before the test, so a flat head top is drawn and a cap inside the figure is not.
 
 Part boundaries are drawn where, in the part-ID buffer, one part's visible region meets another
-part's at about the same depth (where they touch or cross); a depth jump there is an occluding
-contour, which the NURBS contours draw already. Hull fragments (parts only a few pixels of the
-input drawings tall: one to three slices of the visual hull) are left out of the drawing, and
-contour pieces shorter than a few pixels (terracing, slivers) are dropped, so that the drawing
-reads cleanly.
+part's at about the same depth and their surfaces meet at a crease (where they cross or fold),
+not where one part runs on smoothly into the next; a depth jump there is an occluding contour,
+which the NURBS contours draw already. Hull fragments (parts only a few pixels of the input
+drawings tall: one to three slices of the visual hull) are left out of the drawing, and contour
+pieces shorter than a few pixels (terracing, slivers) are dropped, so that the drawing reads
+cleanly.
 """
 from __future__ import annotations
 
@@ -69,7 +73,9 @@ class LineStyle:
     and left out. boundaries: draw part boundaries. supersample: resolution factor of the
     ID/depth buffers (hidden lines, part boundaries); None: 2 up to 0.3 megapixels, else 1
     (at 1280x720 the two look alike, and 1 costs a third). flat_tol: |n . d| below which a surface
-    counts as edge-on (see core.contours). color: ink colour.
+    counts as edge-on (see core.contours). crease_deg: part boundaries are drawn where the two
+    parts' surfaces meet at least this angle (crossing or creased), not where one runs on
+    smoothly into the other. color: ink colour.
     """
 
     line_width: float = 2.0
@@ -78,6 +84,7 @@ class LineStyle:
     boundaries: bool = True
     supersample: int | None = None
     flat_tol: float = 0.02
+    crease_deg: float = 45.0
     color: tuple = (0, 0, 0)
 
 
@@ -159,6 +166,27 @@ class ContourCache:
 _DEFAULT_CACHE = ContourCache()
 
 
+def _densified(xyz: np.ndarray, normal: np.ndarray, xy: np.ndarray, closed: bool, step_px: float = 4.0):
+    """A contour polyline with points every step_px or closer: (xyz (m, 3), normal (m, 3), xy (m, 2)).
+
+    Chains cross edge-on caps in long steps (the search stops short of the pole): the chord lies
+    on the flat cap, where it is the outline (a flat head top) or hidden (a cap inside the
+    figure), so its inside points get a visibility test of their own. New points interpolate
+    their neighbours linearly.
+    """
+    ends = np.r_[np.arange(1, len(xy)), 0] if closed else np.arange(1, len(xy))
+    n = np.maximum(np.ceil(np.linalg.norm(xy[ends] - xy[:len(ends)], axis=1) / step_px), 1).astype(int)
+    if n.max() == 1:
+        return xyz, normal, xy
+    i = np.repeat(np.arange(len(ends)), n)
+    f = (np.arange(len(i)) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    keep_last = [] if closed else [len(xy) - 1]
+    out = []
+    for a in (xyz, normal, xy):
+        out.append(np.concatenate([a[i] + f[:, None] * (a[ends][i] - a[i]), a[keep_last]]))
+    return tuple(out)
+
+
 def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, style: LineStyle = LineStyle(),
                     parts=None, cache: ContourCache | None = None, offset_px: float = 1.5,
                     tol_px: float = 2.0, origin=(0, 0)) -> list[Stroke]:
@@ -189,19 +217,19 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             if len(c) < 2:
                 continue
             xy = camera.project(c.xyz)
-            ring = np.vstack([xy, xy[:1]]) if c.closed else xy
             if np.ptp(xy, axis=0).max() < style.min_stroke_px:
                 continue
+            xyz, normal, xy = _densified(c.xyz, c.normal, xy, c.closed)
+            ring = np.vstack([xy, xy[:1]]) if c.closed else xy
             # the normal in image coordinates (column right, row down): in-plane at the rim.
             # Probe both sides of the fold and keep the farther depth: that is the outside, so
             # the test needs no surface orientation (sections of a reconstruction may turn
             # either way, or both, along a part)
-            n = c.normal
-            ns = np.stack([n @ b[0], -(n @ b[1])], 1)
+            ns = np.stack([normal @ b[0], -(normal @ b[1])], 1)
             ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
             step = ns * (offset_px / k)
             dz_out = np.maximum(_sample(depth, (xy + step) * k - shift_k), _sample(depth, (xy - step) * k - shift_k))
-            vis = (dz_out >= camera.depth(c.xyz) - tol) & (_sample(covered, xy - shift_1) > 0)
+            vis = (dz_out >= camera.depth(xyz) + tol) & (_sample(covered, xy - shift_1) > 0)
             strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
                              style.min_stroke_px)
     return strokes
@@ -247,17 +275,46 @@ def _runs(part: int, xy: np.ndarray, vis: np.ndarray, closed: bool, min_px: floa
     return out
 
 
-def boundary_mask(ids: np.ndarray, depth: np.ndarray, tol: float) -> np.ndarray:
-    """(H, W) bool: pixels where one part meets another at about the same depth (4-neighbours)."""
+def boundary_mask(ids: np.ndarray, depth: np.ndarray, tol: float, px_per_unit: float | None = None,
+                  crease_deg: float = 0.0) -> np.ndarray:
+    """(H, W) bool: pixels where one part meets another at about the same depth (4-neighbours),
+    at a crease of at least crease_deg (see `_boundary_cracks`)."""
     out = np.zeros(ids.shape, bool)
-    for a, c in _boundary_cracks(ids, depth, tol):
+    for a, c in _boundary_cracks(ids, depth, tol, px_per_unit, crease_deg):
         out[a] = True
     return out
 
 
-def _boundary_cracks(ids, depth, tol):
+def _depth_normals(ids: np.ndarray, depth: np.ndarray, px_per_unit: float) -> np.ndarray:
+    """(H, W, 3) unit view-space normals from the depth buffer's slopes (world units per world
+    unit across the image), differenced only between pixels of the same part: one-sided beside
+    a part boundary, so each side of a boundary gets its own part's normal. Slopes of pixels
+    with no same-part neighbour along an axis count as 0."""
+    slopes = []
+    for axis in (1, 0):
+        with np.errstate(invalid="ignore"):                              # inf - inf off the figure
+            diff = np.diff(depth.astype(np.float64), axis=axis) * px_per_unit
+        same = (np.diff(ids, axis=axis) == 0) & np.isfinite(diff)
+        total, count = np.zeros(depth.shape), np.zeros(depth.shape)
+        for end in (slice(None, -1), slice(1, None)):    # to the next pixel, from the previous one
+            at = (end, slice(None)) if axis == 0 else (slice(None), end)
+            total[at] += np.where(same, diff, 0.0)
+            count[at] += same
+        slopes.append(total / np.maximum(count, 1))
+    n = np.stack([-slopes[0], -slopes[1], np.ones(depth.shape)], -1)
+    return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
+def _boundary_cracks(ids, depth, tol, px_per_unit=None, crease_deg=0.0):
     """Per direction (down, right): ((rows, cols) of the first pixel of every pixel pair across
-    which the part changes at about the same depth, (rows, cols) of the second)."""
+    which the part changes at about the same depth, (rows, cols) of the second).
+
+    With px_per_unit (the buffers' pixels per world unit), only pairs whose surface normals
+    differ by at least crease_deg: where two parts cross or meet at a crease, not where one
+    part's surface runs on smoothly into the next one's (a part ending on another's section).
+    """
+    normals = _depth_normals(ids, depth, px_per_unit) if px_per_unit and crease_deg > 0 else None
+    cos_max = np.cos(np.radians(crease_deg))
     out = []
     with np.errstate(invalid="ignore"):
         for dy, dx in ((1, 0), (0, 1)):
@@ -265,14 +322,21 @@ def _boundary_cracks(ids, depth, tol):
             a, c = ids[:h, :w], ids[dy:, dx:]
             za, zc = depth[:h, :w], depth[dy:, dx:]
             r, q = np.nonzero((a != c) & (a >= 0) & (c >= 0) & (np.abs(za - zc) <= tol))
+            if normals is not None:       # a pixel further out on either side: a cap's rim rounds off
+                na = normals[np.maximum(r - dy, 0), np.maximum(q - dx, 0)]
+                nc = normals[np.minimum(r + 2 * dy, h), np.minimum(q + 2 * dx, w)]
+                creased = (na * nc).sum(-1) <= cos_max
+                r, q = r[creased], q[creased]
             out.append(((r, q), (r + dy, q + dx)))
     return out
 
 
-def boundary_dots(ids: np.ndarray, depth: np.ndarray, tol: float, min_px: float) -> np.ndarray:
+def boundary_dots(ids: np.ndarray, depth: np.ndarray, tol: float, min_px: float,
+                  px_per_unit: float | None = None, crease_deg: float = 0.0) -> np.ndarray:
     """(n, 2) points (column, row, in the buffers' pixels) on the part boundaries: the midpoints
-    between the pixel centres of every crack, without boundary pieces spanning less than min_px."""
-    cracks = _boundary_cracks(ids, depth, tol)
+    between the pixel centres of every crack, without boundary pieces spanning less than min_px
+    (creases: see `_boundary_cracks`)."""
+    cracks = _boundary_cracks(ids, depth, tol, px_per_unit, crease_deg)
     mask = np.zeros(ids.shape, np.uint8)
     for (r, q), _ in cracks:
         mask[r, q] = 1
@@ -356,7 +420,8 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     segs = [_segments(strokes)]
     boundaries = []
     if style.boundaries and len(keep) > 1:
-        dots = boundary_dots(ids, depth, 2.0 / camera.scale, style.min_stroke_px * k)
+        dots = boundary_dots(ids, depth, 2.0 / camera.scale, style.min_stroke_px * k, cam_k.scale,
+                             style.crease_deg)
         boundaries = [(b + origin) / k for b in boundary_polylines(dots)]
         dots = (dots + origin) / k
         segs.append(np.hstack([dots, dots]))
