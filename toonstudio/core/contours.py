@@ -701,17 +701,16 @@ def _chains(segs: np.ndarray, n: int) -> list[tuple[np.ndarray, bool]]:
 def outward_sign(surface, n: int = 48) -> float:
     """+1 if Su x Sv points out of the closed surface (positive enclosed volume), else -1.
 
-    The volume is that of the closed triangle mesh through a grid of surface points (at least n
-    per direction, 4 per control point along u, 2 along v, both v-ends included), oriented like
-    Su x Sv: the sum of (a . (b x c)) / 6 over its triangles (a, b, c), exact for the mesh. (The
+    The volume is that of the closed triangle mesh through an n x n grid of surface points (both
+    v-ends included), oriented like Su x Sv: the sum of (a . (b x c)) / 6 over its triangles
+    (a, b, c), exact for the mesh, whose volume has the surface's sign even when coarse. (The
     divergence theorem on derivatives by the midpoint rule is fragile here: next to a pole row
     the integrand is large and under-sampled, and its sign can come out wrong.) The model's parts
     are closed surfaces (periodic u, poles at both v ends).
     """
     (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
-    nu = max(n, 4 * surface.shape[0])
-    us = u0 + (u1 - u0) * np.arange(nu + (0 if surface.periodic_u else 1)) / nu
-    vs = np.linspace(v0, v1, max(n, 2 * surface.shape[1]))
+    us = u0 + (u1 - u0) * np.arange(n + (0 if surface.periodic_u else 1)) / n
+    vs = np.linspace(v0, v1, n)
     p = surface.evaluate_grid(us, vs)
     p = p - p.reshape(-1, 3).mean(0)
     if surface.periodic_u:
