@@ -162,7 +162,6 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     timings.update(part_timings)
 
     stage("report", 0.0)
-    t1 = time.perf_counter()
     views = tuple(ModelView(f, m.shape[1], m.shape[0], v.image, h)
                   for f, m, v, h in zip(frames, silhouettes, project.views, hashes))
     provenance = {"toonstudio": __version__, "settings": asdict(settings),

@@ -717,8 +717,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     def _request_detail(self) -> None:
         """Zoomed in on the reprojected view: render the visible region (and a margin to pan into)
         at the display's resolution (at most MAX_DETAIL_PX a side), so that lines stay crisp; the
-        frame's picture, scaled, shows until it arrives. The density goes up in steps of sqrt(2), so zooming within a step reuses
-        the tessellation, and a region already shown at this density is not rendered again."""
+        frame's picture, scaled, shows until it arrives. The density goes up in steps of sqrt(2),
+        so zooming within a step reuses the tessellation, and a region already shown at this
+        density is not rendered again."""
         c, last = self.canvas, self._last_canvas
         if (not self.showing_model or self.result is None or last is None or last.image is None
                 or last.model is not self.result.model or last.camera.angle_deg != self.model_angle
