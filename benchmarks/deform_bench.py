@@ -98,6 +98,37 @@ def accuracy(meshes, angle: float, root: Path) -> list[dict]:
     return rows
 
 
+def figure12(path: Path) -> dict:
+    """The paper's Fig. 12 on the test's ball (tests/core/test_deform_contour.py): one contour stroke
+    drawn outside the front view's outline adds an ear. Writes a before/after sheet (the front
+    before, with the stroke in red, and after; 90 degrees before and after) to `path`; returns the
+    stroke's report."""
+    import cv2
+
+    sys.path.insert(0, str(REPO / "tests" / "core"))
+    from test_deform_contour import ball_model, ear_stroke
+
+    from toonstudio.core.refine import apply_strokes
+    from toonstudio.core.strokes import ContourStroke
+    from toonstudio.render.model_views import ModelRenderer, camera_for, contact_sheet
+
+    r = ModelRenderer()
+    model = ball_model()
+    points = ear_stroke(r.render(model, camera_for(model, 0.0), "mask") > 127)
+    result = apply_strokes(model, [ContourStroke("ear", 0.0, 0, tuple(map(tuple, points)))])
+    tiles = []
+    for label, m, angle in (("front, stroke", model, 0.0), ("front, after", result.model, 0.0),
+                            ("90 deg, before", model, 90.0), ("90 deg, after", result.model, 90.0)):
+        img = np.ascontiguousarray(r.render(m, camera_for(m, angle), "toon"))
+        if m is model and angle == 0.0:
+            cv2.polylines(img, [np.round(points * 4).astype(np.int32)], False, (220, 30, 30, 255), 2,
+                          cv2.LINE_AA, shift=2)
+        tiles.append((label, img, False))
+    sheet = contact_sheet(tiles, columns=4, tile_px=200)
+    cv2.imwrite(str(path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    return result.reports[0].to_dict()
+
+
 def timed(fn, repeats: int):
     """(min, median) wall seconds of `repeats` calls, and the last result. The minimum is the
     figure to quote on shared cores; the median shows the spread."""
@@ -159,11 +190,21 @@ def speed(root: Path) -> dict:
     return out
 
 
-LIMITS = ("What is left at the stroke's angle is mostly where the true outline has a notch inside an image\n"
-          "row (between cheburashka's ears and head, between spot's hind legs): a section projects onto its\n"
-          "row as one interval, so moving its two ends cannot open a gap inside it. The input angles lose\n"
-          "0.001 to 0.003 where the held-out outline cuts hull corners next to the drawings' own contact\n"
-          "points.\n")
+LIMITS = ("What is left at the stroke's angle is mostly where the true outline has a notch inside one\n"
+          "section's interval on its image row (between spot's hind legs, and between cheburashka's ears and\n"
+          "head on the rows where the hull made one slice of them): moving a section's two ends cannot open a\n"
+          "gap inside it. Where two parts overlap across such a gap instead, a closed stroke pulls their\n"
+          "hidden ends back to their own runs of the row, which opened most of cheburashka's. The input\n"
+          "angles lose 0.002 to 0.005 where the held-out outline cuts hull corners next to the drawings' own\n"
+          "contact points.\n")
+
+
+FIG12 = ("A contour stroke drawn outside the silhouette pulls the nearest outline out to it, which is how\n"
+         "the paper adds an ear from a single front view (its Fig. 12). On a ball, one stroke up to 20 px\n"
+         "outside the front outline pulls the outline onto it (residual {residual_px:.2f} px after {iterations}\n"
+         "rounds); `test_a_stroke_outside_the_silhouette_pulls_the_outline_out_to_it` checks on GL renders\n"
+         "that the outline is within 1.5 px of the stroke there, and moves by 1 px at most at 90 degrees.\n\n"
+         "![front before with the stroke, front after, 90 degrees before and after](fig12_contour_stroke.png)\n")
 
 
 def correct_note(rows) -> str:
@@ -206,6 +247,7 @@ def main() -> None:
         print(table)
     if not a.no_write:
         if not a.skip_accuracy:
+            fig = figure12(REPO / "docs" / "fig12_contour_stroke.png")
             body = (
                 "Made by `python benchmarks/deform_bench.py`. Each case (toonbench, `--style fill`, 8 input views)\n"
                 f"is reconstructed alone; then with the true silhouette's outline at {a.angle:g} degrees (held out)\n"
@@ -213,7 +255,7 @@ def main() -> None:
                 "the correct outline in a reprojected view; then with `--correct`. Masks by `toonstudio render`,\n"
                 "scores by `toonbench score`. Targets: the stroke's angle rises to >= 0.98; no other held-out\n"
                 "angle loses more than 0.005; with `--correct` the input angles reach >= 0.995.\n\n"
-                f"{when}\n\n" + table + "\n" + LIMITS + "\n" + correct_note(rows))
+                f"{when}\n\n" + table + "\n" + LIMITS + "\n" + correct_note(rows) + "\n" + FIG12.format(**fig))
             replace_section(REPO / "docs" / "accuracy.md", "## Refinement strokes (paper §3)", body, ACCURACY_TITLE)
         ms = lambda k: f"{sp[k][0] * 1e3:.1f} ms (median {sp[k][1] * 1e3:.1f})"      # noqa: E731
         perf = (
