@@ -81,10 +81,13 @@ class SurfacePrior:
     normals, NurbsSurface.normals_grid: never NaN, poles included) into one k-d tree. With
     `heights` = (low, high), only the v range that control rows between those heights influence
     is sampled (rows are the reconstruction's horizontal sections): a short curve costs little.
+    Only samples on the outside are kept (_seen): parts overlap, and a part's cap inside another
+    is no surface that a drawing shows (on the sample, a flat cap 11 px under a belt made a chord
+    through the body look as near the surface as the belt).
     """
 
     def __init__(self, surfaces, heights: tuple[float, float] | None = None, per_span: int = 2):
-        pts, nrm, owner = [], [], []
+        pts, nrm, owner, steps = [], [], [], []
         for k, s in enumerate(surfaces):
             (u0, u1), (v0, v1) = s.domain_u, s.domain_v
             nu, nv = s.shape
@@ -98,12 +101,18 @@ class SurfacePrior:
             m = max(2, int(round(per_span * nv * (v1 - v0) / (s.domain_v[1] - s.domain_v[0]))))
             us = u0 + (u1 - u0) * (np.arange(per_span * nu) + 0.5) / (per_span * nu)
             vs = np.linspace(v0, v1, m)
-            pts.append(s.evaluate_grid(us, vs).reshape(-1, 3))
+            grid = s.evaluate_grid(us, vs)
+            steps.append(np.median(np.linalg.norm(np.diff(grid, axis=0), axis=-1)))   # along the sections
+            pts.append(grid.reshape(-1, 3))
             nrm.append(s.normals_grid(us, vs).reshape(-1, 3))
             owner.append(np.full(len(pts[-1]), k))
         self.empty = not pts
         if not self.empty:
-            self._points, self._normals, self._owner = np.vstack(pts), np.vstack(nrm), np.concatenate(owner)
+            P = np.vstack(pts)
+            outer = _seen(P, 1.2 * max(steps))
+            self._points, self._normals = P[outer], np.vstack(nrm)[outer]
+            self._owner = np.concatenate(owner)[outer]
+            self.empty = not outer.any()
             self._tree = cKDTree(self._points)
 
     def near(self, points, radius: float) -> np.ndarray:
@@ -118,6 +127,23 @@ class SurfacePrior:
         nearest surface sample."""
         _, i = self._tree.query(np.asarray(points, float).reshape(-1, 3))
         return self._points[i], self._normals[i]
+
+
+def _seen(points: np.ndarray, cell: float, directions: int = 8) -> np.ndarray:
+    """Which points (k, 3) of a dense surface sample are seen from outside: nearest the viewer (to
+    within a cell) in a z-buffer of `cell`-wide cells, larger than the sample's steps so that a
+    surface leaves no holes, from any of `directions` horizontal directions (the drawings' own; not
+    from above, where the sample may be cut off by its height band). (k,) bool."""
+    seen = np.zeros(len(points), bool)
+    for a in np.linspace(0.0, 2 * np.pi, directions, endpoint=False):
+        c = np.floor(np.column_stack([points @ [-np.sin(a), np.cos(a), 0.0], points[:, 2]]) / cell).astype(np.int64)
+        c -= c.min(0)
+        key = c[:, 0] * (c[:, 1].max() + 1) + c[:, 1]
+        depth = points @ [np.cos(a), np.sin(a), 0.0]
+        front = np.full(key.max() + 1, np.inf)
+        np.minimum.at(front, key, depth)
+        seen |= depth <= front[key] + cell
+    return seen
 
 
 def projection(angle_deg: float) -> np.ndarray:
