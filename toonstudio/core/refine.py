@@ -16,7 +16,7 @@ import numpy as np
 
 from toonstudio.core.contour_deform import (ContourSettings, ContourTarget, ModelContours,
                                             deform_to_contours)
-from toonstudio.core.curve3d import Curve3D, CurveDrawing, curve_from_drawings
+from toonstudio.core.curve3d import Curve3D, CurveDrawing, SurfacePrior, curve_from_drawings
 from toonstudio.core.deform import Energy, closest_points, move_points
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
@@ -28,6 +28,7 @@ __all__ = ["StrokeReport", "Applied", "apply_strokes", "correct_model", "outline
            "pick_surface_point", "view_outline_targets", "contour_settings"]
 
 CORRECTION_ROUNDS = 1      # match-and-solve rounds of the model correction (measured in docs/accuracy.md)
+CURVE_ROUNDS = 3           # closest-point rounds of a curve stroke (one target per knot span cell each)
 
 
 def contour_settings(st: RefineSettings) -> ContourSettings:
@@ -222,24 +223,58 @@ def _apply_point3d(model, stroke: Point3DStroke, energy: Energy, rep: StrokeRepo
 
 def _apply_curve(model, stroke: CurveStroke, energy: Energy, rep: StrokeReport, capture_px: float,
                  curves: dict) -> Model:
+    """§3.2: the 3D curve from the drawings (its depth settled by the surface where the drawings
+    leave it open, core/curve3d.py step 4), then every ~2 px of it targets its closest surface
+    point: up to CURVE_ROUNDS §3.1 solves per part, each on one target per knot span cell
+    (_one_per_span), closest points found again between them. Skipped with a warning when the
+    drawings give no depth (parallel views) or do not meet (no 3D curve reprojects within 3 px
+    RMS onto all of them)."""
     drawings = []
     for d in stroke.drawings:
         frame, _, _ = _frame(model, d.frame_of_view, d.angle_deg)
         drawings.append(CurveDrawing(frame, np.asarray(d.points, float)))
-    c3 = curve_from_drawings(drawings, n_ctrl=stroke.n_ctrl)
+    scale = model.views[0].frame.scale
+    z = [(d.frame.baseline_y - p[1]) / d.frame.scale for d in drawings for p in d.points]
+    margin = 2 * capture_px / scale
+    prior = SurfacePrior([p.surface for p in model.parts], (min(z) - margin, max(z) + margin))
+    c3 = curve_from_drawings(drawings, n_ctrl=stroke.n_ctrl, surface=prior)
     curves[stroke.id] = c3
     rep.warnings.extend(f"{stroke.id}: {w}" for w in c3.warnings)
     rep.details["reprojection_px"] = [round(x, 4) for x in c3.residual_px]
+    if c3.parallel:
+        rep.status = "skipped"
+        rep.warnings.append(f"{stroke.id}: with no second direction of view the curve has no depth; "
+                            "it was skipped")
+        return model
+    if max(c3.residual_px) > 3.0:
+        rep.status = "skipped"
+        rep.warnings.append(f"{stroke.id}: the drawings do not show one curve: the best 3D curve is still "
+                            f"{max(c3.residual_px):.1f} px (RMS) off a drawing (a point has the same height "
+                            "in every view); it was skipped")
+        return model
     if max(c3.max_residual_px) > 3.0:
         rep.warnings.append(f"{stroke.id}: the drawings disagree by up to {max(c3.max_residual_px):.1f} px; "
                             "the 3D curve is their least-squares compromise")
-    scale = model.views[0].frame.scale
     length_px = float(np.linalg.norm(np.diff(c3.sample(400), axis=0), axis=1).sum() * scale)
     n = int(np.clip(np.ceil(length_px / 2.0), 8, 2000))          # a target every ~2 px
     targets = c3.sample(n)
-    part, u, v, xyz, dist = _nearest_on_model(model, targets)
+    # only the parts within reach (the prior's samples tell, to ~1 px) get exact closest points,
+    # kept per part so that a round recomputes only the parts it moved
+    reach = prior.near(targets, (capture_px + 2.0) / scale)
+    per_part = {int(i): closest_points(model.parts[int(i)].surface, targets) for i in reach}
+
+    def nearest():
+        """(part (n,), u, v, distance) of the closest point over the reached parts."""
+        if not per_part:
+            return np.zeros(n, int), np.zeros(n), np.zeros(n), np.full(n, np.inf)
+        keys = np.array(list(per_part))
+        uu, vv, _, dd = (np.array(a) for a in zip(*(per_part[i] for i in keys)))   # (parts, n) each
+        k, cols = np.argmin(dd, axis=0), np.arange(n)
+        return keys[k], uu[k, cols], vv[k, cols], dd[k, cols]
+    part, u, v, dist = nearest()
     near = dist * scale <= capture_px
-    rep.initial_px = float(np.sqrt(np.mean((dist * scale) ** 2)))
+    reached = np.minimum(dist, capture_px / scale)             # samples out of reach count as capture_px
+    rep.initial_px = float(np.sqrt(np.mean((reached * scale) ** 2)))
     if not near.any():
         rep.status = "skipped"
         rep.warnings.append(f"{stroke.id}: the 3D curve is more than {capture_px:g} px from the surface; "
@@ -248,18 +283,44 @@ def _apply_curve(model, stroke: CurveStroke, energy: Energy, rep: StrokeReport, 
     if not near.all():
         rep.warnings.append(f"{stroke.id}: {int((~near).sum())} of {n} curve samples are more than "
                             f"{capture_px:g} px from the surface and were left out")
-    for i in np.unique(part[near]):
-        sel = near & (part == i)
-        surface, _ = move_points(model.parts[int(i)].surface, u[sel], v[sel], targets[sel], energy)
-        model = _replace_part(model, int(i), surface)
-    _, _, _, _, after = _nearest_on_model(model, targets[near])
+    first = part[near], u[near], v[near]
+    for _ in range(CURVE_ROUNDS):                # one target per knot span cell a round, farthest first
+        pulled = _one_per_span(model, part, u, v, near, dist)
+        for i in np.unique(part[pulled]):
+            sel = pulled & (part == i)
+            surface, _ = move_points(model.parts[int(i)].surface, u[sel], v[sel], targets[sel], energy)
+            model = _replace_part(model, int(i), surface)
+            per_part[int(i)] = closest_points(surface, targets)
+        part, u, v, dist = nearest()
+        if dist[near].max() * scale < 0.1:
+            break
     at_param = np.array([np.linalg.norm(model.parts[int(i)].surface.evaluate([uu], [vv])[0] - q)
-                         for i, uu, vv, q in zip(part[near], u[near], v[near], targets[near])])
-    after = np.minimum(after, at_param)          # the grid search can miss a thin new ridge
+                         for i, uu, vv, q in zip(*first, targets[near])])
+    after = np.minimum(dist[near], at_param)     # the grid search can miss a thin new ridge
     rep.residual_px = float(np.sqrt(np.mean((after * scale) ** 2)))
     rep.max_residual_px = float(after.max() * scale)
     rep.details["samples"] = int(near.sum())
     return model
+
+
+def _one_per_span(model: Model, part, u, v, use, dist) -> np.ndarray:
+    """Which targets (of those where `use`) to pull this round: in each knot span cell (u span,
+    v span) of a part the one farthest (dist (k,)) from the surface. A target every 2 px along a
+    row of the torso puts two or three on one u span, more than the net has control points there
+    (at one v its rows act as one curve): the minimum-norm system is then singular, and its
+    solution threw control points 22 000 px away (issue #5). One per span keeps it regular; the
+    next round takes the ones still off."""
+    key = np.full((len(part), 3), -1, np.int64)
+    for i in np.unique(part[use]):
+        s = model.parts[int(i)].surface
+        sel = use & (part == i)
+        key[sel] = np.column_stack([np.full(sel.sum(), i), np.searchsorted(s.knots_u, u[sel], side="right"),
+                                    np.searchsorted(s.knots_v, v[sel], side="right")])
+    idx = np.flatnonzero(use)
+    idx = idx[np.argsort(-dist[idx], kind="stable")]
+    keep = np.zeros(len(part), bool)
+    keep[idx[np.unique(key[idx], axis=0, return_index=True)[1]]] = True
+    return keep
 
 
 def _contour_target(model, stroke: ContourStroke) -> ContourTarget:
