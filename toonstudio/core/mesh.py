@@ -236,14 +236,18 @@ def part_mesh(part, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float
 def adaptive_grid(surface, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float = 12.0,
                   max_count: int = 1024) -> tuple[np.ndarray, np.ndarray]:
     """(us, vs): `adaptive_params` around and along a surface periodic in u, open in v, from a
-    129 x 65 preview grid; us covers [u0, u1), vs [v0, v1] with both ends."""
+    129 x 65 preview grid; us covers [u0, u1), vs [v0, v1] with both ends, and the v of every
+    C0 joint (a v knot of full multiplicity: a reconstructed part's caps and steps), where the
+    surface turns in less than a sample."""
     (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
     pu = u0 + (u1 - u0) * np.arange(128) / 128
     pv = np.linspace(v0, v1, 65)
     grid = surface.evaluate_grid(pu, pv)
     us = adaptive_params(grid, pu, True, px_per_unit, tol_px, max_chord_px, max_count)
     vs = adaptive_params(grid.transpose(1, 0, 2), pv, False, px_per_unit, tol_px, max_chord_px, max_count)
-    return us, vs
+    kv = np.asarray(surface.knots_v)
+    knot, count = np.unique(kv[(kv > v0) & (kv < v1)], return_counts=True)
+    return us, np.union1d(vs, knot[count >= surface.degree_v])
 
 
 class MeshCache:
