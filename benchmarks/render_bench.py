@@ -1,24 +1,31 @@
-"""Renderer benchmark (results in docs/performance.md, "Renderer").
+"""Renderer benchmark: writes the "## Renderer" section of docs/performance.md (--no-write: print only).
 
-Run: python benchmarks/render_bench.py [--frames 20] [--model MODEL.json] [--skip-turntable]
+Run: python benchmarks/render_bench.py [--frames 20] [--model MODEL.json] [--skip-turntable] [--no-write]
 
 1. Shaded 1280x720 frames of a ~100k-triangle torus: the default anti-aliasing (4 samples: 2x2
    supersampling on llvmpipe), 4x MSAA, and no anti-aliasing; plus mask, geometry, toon.
 2. Lines mode (NURBS contour extraction, hidden lines, part boundaries, strokes) of the bundled
    sample (reconstructed first, not timed) in its own 512x512 frame and at 1280x720; cold (first
-   frame of a model: tessellation and contour grids) and warm (another angle).
+   frame of a model: tessellation and contour grids) and warm (another angle); shaded and toon
+   frames of the same model.
 3. A 36-frame turntable at 512x512: rendering, PNG files and the GIF, end to end.
 
 Context creation and each case's first (upload, shader and framebuffer creation) frame are
-excluded from the per-frame numbers; every frame includes the readback to numpy.
+excluded from the per-frame numbers; every frame includes the readback to numpy. The machine is
+shared: the table gives each case's median and minimum, and the load averages before and after.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import platform
 import statistics
+import sys
 import tempfile
 import time
+from datetime import date
+
+from common import REPO, replace_section
 
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.primitives import torus
@@ -36,10 +43,14 @@ def time_ms(fn, frames, warm=True):
     return statistics.median(ts), min(ts), max(ts)
 
 
+ROWS: list[tuple[str, str, str]] = []          # (case, measured, target) for the docs table
+
+
 def row(name, stats, target=None):
     med, lo, hi = stats
     verdict = "" if target is None else ("  met" if med <= target else "  MISSED") + f" (target <= {target:g} ms)"
     print(f"{name:44s} {med:8.1f} {lo:8.1f} {hi:8.1f}{verdict}", flush=True)
+    ROWS.append((name, f"{med:.0f} ms ({lo:.0f})", "" if target is None else f"<= {target:g} ms"))
 
 
 def sample_model():
@@ -56,7 +67,9 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--model", help="also time lines mode on this model.json (e.g. a toonbench case)")
     ap.add_argument("--skip-turntable", action="store_true")
+    ap.add_argument("--no-write", action="store_true", help="print only; leave docs/performance.md alone")
     args = ap.parse_args(argv)
+    load_before = os.getloadavg()[0]
     t = time.perf_counter()
     r = Renderer()
     ctx_ms = (time.perf_counter() - t) * 1000
@@ -78,14 +91,18 @@ def main(argv=None):
                 r.aa_method = default
         return fn
 
-    row(f"shaded, 4 samples ({default}, default)", time_ms(lambda: r.render_shaded([mesh], cam), args.frames), 40)
+    shaded = time_ms(lambda: r.render_shaded([mesh], cam), args.frames)
+    row(f"shaded, 4 samples ({default}, default)", shaded, 40)
     row("shaded, 4x MSAA", time_ms(with_method("msaa", msaa=4), args.frames))
     row("shaded, no anti-aliasing", time_ms(lambda: r.render_shaded([mesh], cam, msaa=0), args.frames))
     row("shaded + part_ids + depth", time_ms(lambda: r.render_shaded([mesh], cam, return_part_ids=True,
                                                                      return_depth=True), args.frames))
     row("mask", time_ms(lambda: r.render_mask([mesh], cam), args.frames))
     row("geometry (part ids + depth)", time_ms(lambda: r.render_geometry([mesh], cam), args.frames))
-    row("toon (2x supersampled)", time_ms(lambda: r.render_toon([mesh], cam), max(3, args.frames // 4)))
+    toon = time_ms(lambda: r.render_toon([mesh], cam), args.frames)
+    row("toon (2x supersampled)", toon)
+    print(f"toon / shaded (medians of this run): {toon[0] / shaded[0]:.1f}")
+    ROWS.append(("toon / shaded, medians of this run", f"{toon[0] / shaded[0]:.1f}x", ""))
 
     from toonstudio.render.model_views import ModelRenderer, camera_for
 
@@ -112,6 +129,7 @@ def main(argv=None):
             d = mr.render_lines(model, camera_for(model, 22.5, 0, size))
             print("    stages (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in d.timings.items()))
             row(f"shaded, {name}, {label}", time_ms(lambda: mr.render(model, c0, "shaded"), args.frames))
+            row(f"toon, {name}, {label}", time_ms(lambda: mr.render(model, c0, "toon"), args.frames))
 
     if not args.skip_turntable:
         from toonstudio.render.turntable import render_turntable
@@ -126,6 +144,35 @@ def main(argv=None):
             print(f"turntable, 36 frames 512x512, {mode}, PNGs + GIF, from a cold model: "
                   f"{total / 1000:.2f} s ({'met' if total <= 5000 else 'MISSED'}, target <= 5 s); "
                   f"{len(out['frames'])} frames")
+            ROWS.append((f"turntable, 36 frames 512x512, {mode}, PNGs + GIF (cold model)", f"{total / 1000:.2f} s",
+                         "<= 5 s"))
+    load_after = os.getloadavg()[0]
+    print(f"load average {load_before:.2f} before, {load_after:.2f} after")
+    if not args.no_write:
+        write_doc(r, ctx_ms, load_before, load_after, argv)
+
+
+def write_doc(r, ctx_ms, load_before, load_after, argv):
+    """The "## Renderer" section of docs/performance.md: this run's table."""
+    import cv2
+    import moderngl
+    import numpy as np
+
+    width = max(len(name) for name, _, _ in ROWS)
+    lines = [f"| {'case':{width}s} | median (min) | target    |", f"|{'-' * (width + 2)}|--------------|-----------|"]
+    lines += [f"| {name:{width}s} | {value:12s} | {target:9s} |" for name, value, target in ROWS]
+    command = " ".join(["python benchmarks/render_bench.py", *(sys.argv[1:] if argv is None else argv)])
+    body = f"""Written by `{command}` on {date.today()}: \
+{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}, OpenCV {cv2.__version__},
+moderngl {moderngl.__version__}, {r.info['GL_RENDERER']}, {r.info['GL_VERSION']}; load average {load_before:.1f}
+before and {load_after:.1f} after (the machine is shared: compare rows of one run). Context creation
+({ctx_ms:.0f} ms) and each case's first frame (upload, shaders, framebuffers) are excluded; every frame includes the
+readback to numpy. Lines frames are warm (another angle of a model already drawn, as in a turntable or the GUI).
+How the frames are made, and what changed, is in the next section.
+
+""" + "\n".join(lines)
+    replace_section(REPO / "docs" / "performance.md", "## Renderer", body, "# Performance")
+    print("wrote the Renderer section of docs/performance.md")
 
 
 if __name__ == "__main__":
