@@ -156,3 +156,20 @@ def test_part_surface_caps_and_steps_do_not_bulge():
                    for r, z in ((rings[3], 3.0), (rings[15], 15.0))]
     for got, want in zip(sections, ring_curves):
         assert np.abs(got - want).max() < 1e-9
+
+
+def test_tessellation_has_a_row_at_every_joint():
+    """A mesh of a part cuts no corner at its caps and steps: the curvature-adaptive grid has a
+    row at the end sections and both sides of the step (z 0, 9, 10, 19), which an adaptive
+    preview of 65 rows would miss."""
+    from toonstudio.core.mesh import adaptive_grid
+
+    n = 40
+    th = 2 * np.pi * np.arange(n) / n
+    circle = np.stack([np.cos(th), np.sin(th)], 1)
+    rings = np.concatenate([np.repeat(circle[None], 10, 0), np.repeat(2 * circle[None], 10, 0)])
+    surface = capped_loft(rings, np.arange(20.0), 0.5, knots.periodic_uniform(n, 3), 1.0, jump=0.5)
+    _, vs = adaptive_grid(surface, 80.0)
+    z = surface.evaluate_grid(np.zeros(1), vs)[0, :, 2]
+    for section in (0.0, 9.0, 10.0, 19.0):
+        assert np.abs(z - section).min() < 1e-9
