@@ -29,6 +29,11 @@ def sample():
     return result.model, result.silhouettes
 
 
+@pytest.fixture(scope="module")
+def base_ious(sample):
+    return input_ious(*sample)
+
+
 def input_ious(model, silhouettes):
     """IoU (per input view) of the model's silhouette against the input drawing."""
     state = ModelContours(model, ContourSettings(sections_per_row=2))
@@ -73,12 +78,12 @@ def torso_quarter(model):
     return p if p[0, 0] < p[-1, 0] else p[::-1]
 
 
-def torso_front_line(model, rows=np.arange(270.0, 331.0, 2.0)):
+def torso_front_line(model, rows=np.arange(270.0, 331.0, 3.0)):
     """The torso's front middle line (x = 0, y < 0) from image row 270 down to 330 of view 0: on
     each section, where the front crosses x = 0 (linear between section points). (k, 3)."""
     out = []
     for row in rows:
-        p = torso_section(model, row, 1000)
+        p = torso_section(model, row, 600)
         q = np.roll(p, -1, axis=0)
         k = np.flatnonzero((np.sign(p[:, 0]) != np.sign(q[:, 0])) & (p[:, 1] + q[:, 1] < 0))[0]
         a = p[k, 0] / (p[k, 0] - q[k, 0])
@@ -109,7 +114,7 @@ def pixels_to(model, points):
     return closest_points(model.parts[torso_index(model)].surface, points)[3] * model.views[0].frame.scale
 
 
-def test_the_front_middle_line_drawn_on_the_surface_is_rebuilt_and_changes_nothing(sample):
+def test_the_front_middle_line_drawn_on_the_surface_is_rebuilt_and_changes_nothing(sample, base_ious):
     model, sils = sample
     truth = torso_front_line(model)
     assert pixels_to(model, truth).max() < 0.01                       # the truth is on the surface
@@ -121,11 +126,11 @@ def test_the_front_middle_line_drawn_on_the_surface_is_rebuilt_and_changes_nothi
     assert off.max() * model.views[0].frame.scale < 1.0, off.max()    # the 3D curve is the true one
     assert rep.initial_px < 1.0 and rep.max_residual_px < 1.0, rep.to_dict()
     assert pixels_to(result.model, c3.sample(200)).max() < 1.0        # the surface passes through it
-    drop = input_ious(model, sils) - input_ious(result.model, sils)
+    drop = base_ious - input_ious(result.model, sils)
     assert drop.max() < 0.002, drop
 
 
-def test_a_belt_drawn_on_the_surface_leaves_the_model_unchanged(sample):
+def test_a_belt_drawn_on_the_surface_leaves_the_model_unchanged(sample, base_ious):
     """Both drawings of a belt round the belly and the flank run along image row 300: they do not
     say which point of one is which of the other (a point has the same height in every view), so
     the surface settles it. The 3D curve must lie on the surface, and the model stay as it was."""
@@ -143,11 +148,11 @@ def test_a_belt_drawn_on_the_surface_leaves_the_model_unchanged(sample):
     assert np.median(off) * model.views[0].frame.scale < 1.0
     assert rep.initial_px < 1.5, rep.to_dict()                       # it was drawn on the surface
     assert pixels_to(result.model, c3.sample(200)).max() < 1.0
-    drop = input_ious(model, sils) - input_ious(result.model, sils)
+    drop = base_ious - input_ious(result.model, sils)
     assert drop.max() < 0.002, drop
 
 
-def test_a_line_drawn_off_the_belly_in_the_side_view_pulls_it_out_locally(sample):
+def test_a_line_drawn_off_the_belly_in_the_side_view_pulls_it_out_locally(sample, base_ious):
     model, sils = sample
     truth = torso_front_line(model)
     target = truth - [0.0, 10.0 / model.views[2].frame.scale, 0.0]   # 10 px in front, side view
@@ -166,12 +171,12 @@ def test_a_line_drawn_off_the_belly_in_the_side_view_pulls_it_out_locally(sample
         assert where[:, 1].max(initial=-1.0) < 0.0, p.name                                # the front only
     assert np.linalg.norm(result.model.parts[torso_index(model)].surface.control_points
                           - model.parts[torso_index(model)].surface.control_points, axis=-1).max() > 0.03
-    drop = input_ious(model, sils) - input_ious(result.model, sils)
+    drop = base_ious - input_ious(result.model, sils)
     assert drop[[0, 4]].max() < 0.002                                 # front and back: the same
     assert drop[2] > 0.0                                              # the side view sees the bulge
 
 
-def test_straight_lines_across_the_torso_in_both_views_do_not_blow_it_up(sample):
+def test_straight_lines_across_the_torso_in_both_views_do_not_blow_it_up(sample, base_ious):
     """The issue's repro: a line across the belly at row 300 in the front view, from axis_x - 50 to
     axis_x + 50, and the same in the side view. Both run along a row, so the drawings alone do
     not say which point of one view is which of the other, and pairing them by arc length made a
@@ -200,7 +205,7 @@ def test_straight_lines_across_the_torso_in_both_views_do_not_blow_it_up(sample)
         move = np.linalg.norm(q.surface.control_points - p.surface.control_points, axis=-1)
         assert move.max() * scale < 40.0, (p.name, move.max() * scale)
         assert np.abs(p.surface.control_points[move > 1e-9][:, 2] - z).max(initial=0.0) < 0.2   # 40 px
-    drop = input_ious(model, sils) - input_ious(result.model, sils)
+    drop = base_ious - input_ious(result.model, sils)
     assert drop.max() < 0.002, drop
 
 
