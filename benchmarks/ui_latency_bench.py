@@ -1,7 +1,8 @@
 """How responsive the desktop app stays while it rebuilds: UI-thread event latency and stroke latency.
 
-On an 8-view 768 x 768 case of the shared benchmark (spot, made by toonbench make-case), the app
-runs offscreen with its real event loop, driven by real mouse events (QTest):
+On an 8-view 768 x 768 case of the shared benchmark (spot, made by toonbench make-case) and on the
+bundled Bruno (6 x 512 x 512), the app runs offscreen with its real event loop, driven by real
+mouse events (QTest):
 
 * axis drags: a 60 Hz drag of view 2's axis, then the debounced rebuild in the worker and the
   renders in the render process. A 2 ms precise QTimer in the UI thread records every tick; the
@@ -9,22 +10,28 @@ runs offscreen with its real event loop, driven by real mouse events (QTest):
   long the UI thread could not react. Target: <= 100 ms.
 * contour strokes: in the reprojected view at 22.5 degrees, a stroke drawn just outside the
   apparent contour; the time from the mouse release to the canvas showing the model rebuilt with
-  that stroke. Target: median <= 300 ms.
+  that stroke. Target: median <= 300 ms. Each stroke alone on the unrefined model (undone after
+  it is measured), then a sequence of strokes kept one after the other (only the newest is
+  solved), then the undo of each (the remembered earlier model comes back).
 
-    python benchmarks/ui_latency_bench.py [--repeats 6] [--strokes 9] [--style fill] [--mode lines]
+    python benchmarks/ui_latency_bench.py [--repeats 6] [--strokes 9] [--sequence 6] [--case both|spot|bruno]
+
+With both cases it writes the "## Desktop app" section of docs/performance.md (--no-docs: not).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import platform
 import statistics
 import tempfile
+import textwrap
 import time
+from datetime import date
 from pathlib import Path
 
-from common import make_spot_case
-
+from common import REPO, make_spot_case, replace_section
 
 
 class Probe:
@@ -119,76 +126,86 @@ def bench_axis(w, repeats: int) -> list[dict]:
     return out
 
 
-def bench_strokes(w, n: int) -> list[dict]:
-    """Each stroke alone on the unrefined model (undone after it is measured)."""
+def stroke_points(w, k: int, n: int, phase: float = 0.0):
+    """Widget points of a stroke 6 px outside the longest apparent contour, at the k-th of n places
+    (shifted by phase of a place)."""
     import numpy as np
-    from PySide6.QtCore import QPointF, Qt
+    from PySide6.QtCore import QPointF
+    contours = sorted(w.canvas.contours, key=len, reverse=True)
+    if not contours:
+        raise RuntimeError("no apparent contours on the canvas")
+    c = np.asarray(contours[0], float)
+    m = len(c)
+    start = (int((k + phase) * m / max(n, 1)) + m // 7) % m
+    seg = c[[(start + j) % m for j in range(0, max(8, m // 12), max(1, m // 240))]]
+    outward = seg - c.mean(0)
+    outward /= np.linalg.norm(outward, axis=1, keepdims=True) + 1e-9
+    return [w.canvas.to_widget(QPointF(*p)) for p in seg + 6.0 * outward]
+
+
+def until_shown(w, act, timeout_s: float = 60) -> dict:
+    """Run act() (an edit); the time until the canvas shows a model other than the one before
+    (a first frame, maybe a half-resolution draft), and until the full-resolution one."""
+    before = w.result
+    shown, sharp = [], []
+    w.canvasRendered.connect(lambda out, b=before: (shown.append(time.perf_counter()),
+                                                    None if getattr(out, 'draft', False) else sharp.append(shown[-1]))
+                             if w.result is not b else None)
+    probe = Probe()
+    probe.start()
+    t0 = act()
+    ok = wait_for(lambda: bool(sharp) and settled(w) and bool(w.canvas.contours), timeout_s)
+    gaps = probe.stop()
+    w.canvasRendered.disconnect()
+    r = w.result
+    return {"to_view_ms": 1000 * (shown[0] - t0) if ok and shown else float("nan"),
+            "sharp_ms": 1000 * (sharp[0] - t0) if ok and sharp else float("nan"),
+            "pipeline_ms": 1000 * (w.last_rebuild_seconds or float("nan")),
+            "render_ms": 1000 * w.renderer.last_seconds.get("canvas", float("nan")),
+            "stages_s": dict(r.report.get("timings_s", {})) if r is not None else {},
+            "reused": r.report.get("strokes_reused", 0) if r is not None else 0,
+            "worst_gap_ms": 1000 * max(gaps), "error": w.error}
+
+
+def bench_strokes(w, n: int, keep: bool = False) -> list[dict]:
+    """n contour strokes: each alone on the unrefined model (undone after it is measured), or,
+    with keep, one after the other."""
+    from PySide6.QtCore import Qt
     from PySide6.QtTest import QTest
     w.set_model_angle(22.5)
     w.set_tool("contour")
     wait_for(lambda: settled(w) and bool(w.canvas.contours))
     out = []
     for k in range(n):
-        contours = sorted(w.canvas.contours, key=len, reverse=True)
-        if not contours:
-            raise RuntimeError("no apparent contours on the canvas")
-        c = np.asarray(contours[0], float)
-        m = len(c)
-        start = (k * m // max(n, 1) + m // 7) % m
-        seg = c[[(start + j) % m for j in range(0, max(8, m // 12), max(1, m // 240))]]
-        centre = c.mean(0)
-        outward = seg - centre
-        outward /= np.linalg.norm(outward, axis=1, keepdims=True) + 1e-9
-        target = seg + 6.0 * outward                       # 6 px outside the outline
-        points = [w.canvas.to_widget(QPointF(*p)) for p in target]
-        before = w.result
-        shown = []
-        w.canvasRendered.connect(lambda out, b=before: shown.append(time.perf_counter())
-                                 if w.result is not b else None)
-        probe = Probe()
-        probe.start()
-        mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
-        t_release = time.perf_counter()
-        ok = wait_for(lambda: bool(shown) and settled(w) and bool(w.canvas.contours), 60)
-        gaps = probe.stop()
-        pipeline_ms = 1000 * (w.last_rebuild_seconds or float("nan"))
-        stages = dict(w.result.report.get("timings_s", {})) if w.result is not None else {}
-        render_ms = 1000 * w.renderer.last_seconds.get("canvas", float("nan"))
-        w.canvasRendered.disconnect()
-        QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)   # one stroke at a time
-        wait_for(lambda: settled(w) and bool(w.canvas.contours))
-        out.append({"stroke_to_view_ms": 1000 * (shown[0] - t_release) if ok and shown else float("nan"),
-                    "pipeline_ms": pipeline_ms, "render_ms": render_ms, "stages_s": stages,
-                    "worst_gap_ms": 1000 * max(gaps), "points": len(points), "error": w.error})
+        points = stroke_points(w, k, n, 0.5 if keep else 0.0)     # not the strokes measured alone
+
+        def draw():
+            mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
+            return time.perf_counter()
+        out.append(until_shown(w, draw))
+        if not keep:
+            QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+            wait_for(lambda: settled(w) and bool(w.canvas.contours))
     return out
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeats", type=int, default=6)
-    p.add_argument("--strokes", type=int, default=9)
-    p.add_argument("--style", default="fill", choices=["fill", "lines", "rgba"])
-    p.add_argument("--mode", default=None, help="render mode of the reprojected view (default: the app's)")
-    p.add_argument("--cases", default=str(Path(tempfile.gettempdir()) / "toonstudio-bench-cases"))
-    p.add_argument("--sample", action="store_true", help="use the bundled sample (6 views, 512 px) instead")
-    p.add_argument("--json", help="write the raw numbers here")
-    a = p.parse_args()
+def bench_undo(w, n: int) -> list[dict]:
+    """Ctrl+Z n times, each until the earlier model is on the canvas."""
+    from PySide6.QtCore import Qt
+    from PySide6.QtTest import QTest
 
-    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
-    scratch = Path(tempfile.mkdtemp(prefix="toonstudio-ui-bench-"))
-    os.environ["TOONSTUDIO_CONFIG_DIR"] = str(scratch / "config")
-    os.environ["TOONSTUDIO_DATA_DIR"] = str(scratch / "data")
-    if a.sample:
-        from toonstudio.resources import sample_project
-        case = sample_project().parent
-    else:
-        case = make_spot_case(Path(a.cases), a.style)
+    def undo():
+        t0 = time.perf_counter()
+        QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+        return t0
+    return [until_shown(w, undo) for _ in range(n)]
 
-    from toonstudio.ui.app import application, create_window, settle_heap
-    application()
-    w = create_window(autosave=False, remember_geometry=False)
-    w.resize(1280, 820)
-    w.show()
+
+def med(values) -> float:
+    return statistics.median(values) if values else float("nan")
+
+
+def run_case(w, case: Path, a) -> dict:
     t0 = time.perf_counter()
     if not w.open_project(case / "project.json"):
         raise SystemExit(w.error_dialog.text())
@@ -197,35 +214,187 @@ def main() -> None:
     wait_for(lambda: settled(w), 120)
     if w.result is None:
         raise SystemExit(f"no model: {w.error}")
+    from toonstudio.ui.app import settle_heap
     settle_heap()                              # as `toonstudio gui` does once it is up
+    load = [os.getloadavg()[0]]
     print(f"case {case.name}: {len(w.doc.project.views)} views, first model in {time.perf_counter() - t0:.2f} s, "
-          f"mode {w.mode}, cpus {os.cpu_count()}, load {os.getloadavg()[0]:.2f}")
+          f"mode {w.mode}, cpus {os.cpu_count()}, load {load[0]:.2f}")
 
     axis = bench_axis(w, a.repeats)
-    worst = max(r["worst_gap_ms"] for r in axis)
     print("axis drags: worst UI-thread gap per edit (ms):", " ".join(f"{r['worst_gap_ms']:.0f}" for r in axis))
     print("  release -> new model on the canvas (ms):", " ".join(f"{r['edit_to_view_ms']:.0f}" for r in axis))
     print("  release -> everything settled, orbit preview too (ms):", " ".join(f"{r['settled_ms']:.0f}" for r in axis))
     print("  of which pipeline (ms):", " ".join(f"{r['pipeline_ms']:.0f}" for r in axis),
           "; last canvas render (ms):", " ".join(f"{r['render_ms']:.0f}" for r in axis))
-    print(f"  worst gap {worst:.0f} ms (target <= 100)")
+    print(f"  worst gap {max(r['worst_gap_ms'] for r in axis):.0f} ms (target <= 100)")
+    out = {"case": case.name, "views": len(w.doc.project.views), "axis": axis}
+    runs = [("alone", "contour strokes, each alone", lambda: bench_strokes(w, a.strokes)),
+            ("sequence", "contour strokes, one after the other", lambda: bench_strokes(w, a.sequence, keep=True)),
+            ("undo", "undo of each", lambda: bench_undo(w, a.sequence))]
+    for key, title, fn in runs:
+        rows = fn() if (a.strokes if key == "alone" else a.sequence) > 0 else []
+        out[key] = rows
+        if not rows:
+            continue
+        print(f"{title}: release -> updated view (ms):", " ".join(f"{r['to_view_ms']:.0f}" for r in rows))
+        print("  release -> full-resolution view (ms):", " ".join(f"{r['sharp_ms']:.0f}" for r in rows))
+        print("  of which pipeline (ms):", " ".join(f"{r['pipeline_ms']:.0f}" for r in rows),
+              "; canvas render (ms):", " ".join(f"{r['render_ms']:.0f}" for r in rows))
+        print("  stroke solve (ms):", " ".join(f"{1000 * r['stages_s'].get('strokes', 0):.0f}" for r in rows),
+              "; strokes reused:", " ".join(str(r["reused"]) for r in rows),
+              "; report, after the view (ms):", " ".join(f"{1000 * r['stages_s'].get('report', 0):.0f}" for r in rows))
+        print(f"  median {med([r['to_view_ms'] for r in rows]):.0f} ms (target <= 300); worst UI gap "
+              f"{max(r['worst_gap_ms'] for r in rows):.0f} ms; errors: {[r['error'] for r in rows if r['error']]}")
+    load.append(os.getloadavg()[0])
+    out["load"] = load
+    return out
 
-    if a.strokes <= 0:
-        return
-    strokes = bench_strokes(w, a.strokes)
-    lat = [r["stroke_to_view_ms"] for r in strokes]
-    med = statistics.median(lat)
-    print("contour strokes: release -> updated view (ms):", " ".join(f"{x:.0f}" for x in lat))
-    print("  of which pipeline (ms):", " ".join(f"{r['pipeline_ms']:.0f}" for r in strokes),
-          "; canvas render (ms):", " ".join(f"{r['render_ms']:.0f}" for r in strokes))
-    print("  pipeline stages (ms): strokes", " ".join(f"{1000 * r['stages_s'].get('strokes', 0):.0f}" for r in strokes),
-          "; report", " ".join(f"{1000 * r['stages_s'].get('report', 0):.0f}" for r in strokes))
-    print(f"  median {med:.0f} ms (target <= 300); worst UI gap during strokes "
-          f"{max(r['worst_gap_ms'] for r in strokes):.0f} ms; errors: {[r['error'] for r in strokes if r['error']]}")
+
+def _s(ms: float) -> str:
+    return f"{ms / 1000:.2f} s" if ms >= 1000 else f"{ms:.0f} ms"
+
+
+def _cell(rows) -> str:
+    if not rows:
+        return "-"
+    sharp = med([r["sharp_ms"] for r in rows])
+    return (f"{_s(med([r['to_view_ms'] for r in rows]))} (full resolution {_s(sharp)}; pipeline "
+            f"{_s(med([r['pipeline_ms'] for r in rows]))}, render {_s(med([r['render_ms'] for r in rows]))})")
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def write_docs(results: list[dict], a) -> None:
+    import PySide6
+    spot, bruno = results
+    lo = min(x for r in results for x in r["load"])
+    hi = max(x for r in results for x in r["load"])
+    both = lambda f: f"| {f(spot)} | {f(bruno)} |"      # noqa: E731
+    worst = lambda key: lambda r: f"{max(x['worst_gap_ms'] for x in r[key]):.0f} ms" if r[key] else "-"   # noqa: E731
+    intro = textwrap.fill(
+        f"Measured {date.today().isoformat()} on the {os.cpu_count()}-core VM (\"{cpu_name()}\", Python "
+        f"{platform.python_version()}, PySide6 {PySide6.__version__}, Mesa llvmpipe through EGL), shared with other "
+        f"engineers' jobs (load average {lo:.1f} to {hi:.1f} during the run), with `python "
+        f"benchmarks/ui_latency_bench.py --repeats {a.repeats} --strokes {a.strokes} --sequence {a.sequence}`: spot "
+        "(8 views of 768 x 768 px, fill, jitter) and the bundled Bruno (6 views of 512 x 512) in one process, one "
+        "after the other. The app runs offscreen with its real event loop and is driven by real QTest mouse events "
+        "at 60 Hz. The mode is lines (the default) and the outline overlay is on. \"Alone\": each stroke on the "
+        f"unrefined model, undone before the next. \"After others\": {a.sequence} strokes kept, each on the model "
+        "the earlier ones made; then each is undone.", 118)
+    body = f"""
+{intro}
+
+| | spot, 8 x 768² | Bruno, 6 x 512² | target |
+|---|---|---|---|
+| worst UI-thread gap, axis drags and their rebuilds ({a.repeats} each) {both(worst("axis"))} <= 100 ms |
+| worst UI-thread gap, contour strokes and their rebuilds {both(lambda r: f"{max(x['worst_gap_ms'] for x in r['alone'] + r['sequence'] + r['undo']):.0f} ms")} <= 100 ms |
+| axis drag: release -> first frame of the new model on the canvas, median {both(lambda r: _s(med([x['edit_to_view_ms'] for x in r['axis']])))} |
+| contour stroke alone: release -> first frame of the updated reprojected view, median {both(lambda r: _cell(r['alone']))} <= 300 ms |
+| contour stroke after others: release -> first frame of the updated view, median {both(lambda r: _cell(r['sequence']))} <= 300 ms |
+| undo of a stroke: Ctrl+Z -> the earlier model on the canvas, median {both(lambda r: _s(med([x['to_view_ms'] for x in r['undo']])) if r['undo'] else '-')} |
+
+"Pipeline" is the worker's time until the model is made; "render" is the canvas job in the render process (the
+changed parts received and tessellated, the draft and the full frame, the outline). The gap is the longest interval
+between ticks of a 2 ms precise QTimer in the UI thread, from the mouse press until the new model is on the canvas.
+With this much load the numbers move by a factor of 2 from run to run (the stroke solve alone took 0.1 to 1.9 s).
+
+What happens after a stroke:
+- The stroke list is an undoable edit, rebuilt at once (no debounce: it is one discrete edit).
+- The pipeline remembers the base reconstruction (hull, sections, parts) of its last 4 inputs and the refined models
+  of its last 8 stroke lists. An interactive rebuild (`RebuildRequest(report=False)`, the GUI's) starts from the
+  longest remembered prefix of the stroke list and solves only the strokes after it; strokes apply one after the
+  other, so the control points are the full run's (tests/test_pipeline_incremental.py checks 1e-9). Conflict warnings
+  (a later stroke undoing an earlier one) then cover the strokes solved in that rebuild; the CLI runs them all.
+- The model goes to the canvas first; the report's per-view IoU (the deformed model's silhouette in every input view,
+  0.1 to 1.5 s here) follows in the same worker job once the frame is on the canvas, so that it does not take the
+  cores from the render (2 runs each with and without the wait, stroke alone: Bruno 0.26 and 0.47 s against 0.35 and
+  0.48 s, spot 0.80 and 1.42 s against 0.62 and 1.04 s; within this noise), cancellable, and only updates the status
+  bar and the stroke list.
+- The render process gets the model as the parts that changed (the others are the same objects as in a model it
+  holds), keeps the last 4 models and interns surfaces by content, so the renderer's mesh and contour caches hit for
+  the parts the stroke did not move.
+- A model with parts the render process has not drawn yet is drawn first at half the resolution (its new parts
+  tessellated and their contours sampled half as finely, a quarter of the pixels: about half the time), shown
+  scaled with its outline, and then at full resolution. "First frame" in the table is the first of the two.
+- Undo of a stroke shows the remembered result of the earlier snapshot; its tessellation is still in the render process.
+
+What keeps the UI thread free:
+- GL runs in a render process (`ui/render_process.py`, `python -m toonstudio.ui.render_process` on a socket pair), not
+  in a thread: moderngl holds the GIL inside every GL call, and one draw of a fine tessellation on llvmpipe took 100
+  to 340 ms. The GUI side only pickles the request and waits on the socket with the GIL released.
+- The outline overlay is simplified to 0.3 px (Douglas-Peucker) before it is painted (7,855 points -> 521 for spot;
+  35-75 ms -> 8 ms). It is the mask's outline, which is what contour strokes grab.
+- Render requests that equal the last one are dropped: a drag that only moves a handle re-renders nothing.
+- The rebuild worker thread runs 8 nice levels below the UI thread (`TOONSTUDIO_WORKER_NICE`) and the render process
+  4 below (per-thread `setpriority` on Linux), so the cores go to the UI first.
+- Once the app is up, `gc.freeze()` takes the modules and widgets out of the collector's full passes (45 -> 25 ms).
+
+Before the changes of 2026-12-14 (incremental strokes, the report after the frame, only the changed parts to the
+render process, the draft frame), 4 runs alternating with 6 of the new code at load 3 to 8 gave, per run, the median
+latency of a stroke alone: spot 1.13 to 1.63 s before, 0.43 to 1.42 s after; Bruno 0.57 to 0.93 s before, 0.26 to
+0.48 s after. A stroke after others: spot 1.71 to 3.10 s before (every stroke solved again: the 6th took 1.5 to 3 s),
+0.42 to 0.89 s after; Bruno 1.02 to 2.11 s before, 0.25 to 0.70 s after. The time beyond the stroke solve (the
+other engineers' share aside): spot 0.84 to 1.27 s before, 0.21 to 0.47 s after; Bruno 0.33 to 0.56 s before, 0.09
+to 0.18 s after.
+
+Zoomed in (more than 1.5 display pixels per frame pixel), the canvas shows the frame's picture scaled at once and,
+120 ms after the last zoom or pan step, asks for the visible region (plus a tenth around it to pan into) rendered at
+the display's resolution, at most 4096 px a side, with its outline; the density goes up in steps of sqrt(2) so that
+zooming within a step reuses the tessellation, and parts that project outside the region are culled (lines and mask
+modes). On Bruno at 6.6x a first detail render took 1.4 s (every visible part tessellated finer), later ones 0.12 s.
+"""
+    replace_section(REPO / "docs" / "performance.md", "## Desktop app", body, "# Performance")
+    print("wrote the Desktop app section of docs/performance.md")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=6)
+    p.add_argument("--strokes", type=int, default=9, help="strokes measured alone")
+    p.add_argument("--sequence", type=int, default=6, help="strokes measured one after the other, then undone")
+    p.add_argument("--style", default="fill", choices=["fill", "lines", "rgba"])
+    p.add_argument("--mode", default=None, help="render mode of the reprojected view (default: the app's)")
+    p.add_argument("--cases", default=str(Path(tempfile.gettempdir()) / "toonstudio-bench-cases"))
+    p.add_argument("--case", default="both", choices=["both", "spot", "bruno"])
+    p.add_argument("--sample", action="store_true", help="the bundled sample only (--case bruno)")
+    p.add_argument("--no-docs", action="store_true", help="do not write docs/performance.md")
+    p.add_argument("--json", help="write the raw numbers here")
+    a = p.parse_args()
+
+    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    scratch = Path(tempfile.mkdtemp(prefix="toonstudio-ui-bench-"))
+    os.environ["TOONSTUDIO_CONFIG_DIR"] = str(scratch / "config")
+    os.environ["TOONSTUDIO_DATA_DIR"] = str(scratch / "data")
+    from toonstudio.resources import sample_project
+    which = "bruno" if a.sample else a.case
+    cases = []
+    if which in ("both", "spot"):
+        cases.append(make_spot_case(Path(a.cases), a.style))
+    if which in ("both", "bruno"):
+        cases.append(sample_project().parent)
+
+    from toonstudio.ui.app import application, create_window
+    application()
+    results = []
+    for case in cases:                  # a window each; they share the render process
+        w = create_window(autosave=False, remember_geometry=False)
+        w.resize(1280, 820)
+        w.show()
+        results.append(run_case(w, case, a))
+        w._close_confirmed = True
+        w.close()
     if a.json:
-        Path(a.json).write_text(json.dumps({"axis": axis, "strokes": strokes, "load": os.getloadavg()}, indent=1))
-    w._close_confirmed = True
-    w.close()
+        Path(a.json).write_text(json.dumps(results, indent=1))
+    if which == "both" and not a.no_docs:
+        write_docs(results, a)
 
 
 if __name__ == "__main__":

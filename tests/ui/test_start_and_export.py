@@ -134,7 +134,7 @@ def test_plain_toonstudio_opens_the_app(monkeypatch):
     import toonstudio.ui.app as app
     from toonstudio import cli
     seen = {}
-    monkeypatch.setattr(app, "run", lambda *a: seen.setdefault("args", a) and 0)
+    monkeypatch.setattr(app, "run", lambda *a, **k: seen.setdefault("args", a) and 0)
     assert cli.main([]) == 0
     assert seen["args"][0] is None
 
