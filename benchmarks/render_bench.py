@@ -162,13 +162,14 @@ def write_doc(r, ctx_ms, load_before, load_after, argv):
     lines = [f"| {'case':{width}s} | median (min) | target    |", f"|{'-' * (width + 2)}|--------------|-----------|"]
     lines += [f"| {name:{width}s} | {value:12s} | {target:9s} |" for name, value, target in ROWS]
     command = " ".join(["python benchmarks/render_bench.py", *(sys.argv[1:] if argv is None else argv)])
-    body = f"""Written by `{command}` on {date.today()}: \
+    body = f"""Written by `{command}` on {date.today()}:
 {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}, OpenCV {cv2.__version__},
 moderngl {moderngl.__version__}, {r.info['GL_RENDERER']}, {r.info['GL_VERSION']}; load average {load_before:.1f}
-before and {load_after:.1f} after (the machine is shared: compare rows of one run). Context creation
-({ctx_ms:.0f} ms) and each case's first frame (upload, shaders, framebuffers) are excluded; every frame includes the
-readback to numpy. Lines frames are warm (another angle of a model already drawn, as in a turntable or the GUI).
-How the frames are made, and what changed, is in the next section.
+before and {load_after:.1f} after (the machine is shared: compare rows of one run). The first rows are a torus of
+100k triangles at 1280x720; then the bundled sample (reconstructed first) and the --model, each in its own frame
+and at 1280x720. Context creation ({ctx_ms:.0f} ms) and each case's first frame (upload, shaders, framebuffers)
+are excluded; every frame includes the readback to numpy. Lines frames are warm (another angle of a model already
+drawn, as in a turntable or the GUI). How the frames are made, and what changed, is in the next section.
 
 """ + "\n".join(lines)
     replace_section(REPO / "docs" / "performance.md", "## Renderer", body, "# Performance")
