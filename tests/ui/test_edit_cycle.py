@@ -119,12 +119,18 @@ def test_save_as_copies_the_drawings_so_the_project_is_portable(opened, qtbot, t
 def test_rebuilds_run_off_the_ui_thread_report_progress_and_drop_stale_results(make_window, shared_sample,
                                                                                qtbot, monkeypatch):
     import threading
+    import time
 
     seen_threads, shown = [], []
     real_run = pipeline.run
 
     def spy(request, progress=None, cancelled=None):
         seen_threads.append(threading.get_ident())
+        t_end = time.perf_counter() + 0.4      # slower than the edits come, on any machine
+        while time.perf_counter() < t_end:
+            if cancelled is not None and cancelled():
+                raise pipeline.Cancelled()
+            time.sleep(0.01)
         return real_run(request, progress, cancelled)
 
     monkeypatch.setattr(pipeline, "run", spy)

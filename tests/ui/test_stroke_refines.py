@@ -44,6 +44,7 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
     w.set_tool("contour")
     wait_settled(qtbot, w)
     before_model, before = w.result.model, [np.asarray(c) for c in w.canvas.contours]
+    before_picture = w.canvas._picture
     flank = outline_side(before, 300, 340)
     target = flank + [10.0, 0.0]                       # 10 px outside the outline
     d0 = distance_to_polylines(target, before)
@@ -62,7 +63,11 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
     residual = w.strokes_panel.tree.topLevelItem(0).text(4)
     reported = {r["id"]: r for r in w.result.report["strokes"]}["s1"]["residual_px"]
     assert residual == f"{reported:.2f} px", "the stroke list shows the pipeline's residual"
+    canvas_ticket = w._tickets.get("canvas")
     qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)   # and the stroke can be undone
+    assert w.canvas._picture is before_picture and w._tickets.get("canvas") == canvas_ticket, \
+        "undo shows the earlier model's frame at once, without a render"
+    assert all(np.array_equal(a, b) for a, b in zip(w.canvas.contours, before))
     wait_settled(qtbot, w)
     assert w.result.model is before_model and w.strokes_panel.tree.topLevelItemCount() == 0
 

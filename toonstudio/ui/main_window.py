@@ -40,6 +40,7 @@ from toonstudio.ui.widgets import OrbitPreview
 from toonstudio.ui.worker import RebuildWorker
 
 DEBOUNCE_MS = 150
+FRAMES_KEPT = 8             # canvas frames remembered: undo shows the earlier model's frame at once
 DETAIL_MS = 120             # zoom or pan pause before the zoomed-in view is rendered sharp
 MAX_DETAIL_PX = 4096        # a side
 DETAIL_MARGIN = 0.1         # of the visible region, on each side
@@ -120,6 +121,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._last_canvas: object = None
         self._canvas_job: ViewRender | None = None
         self._detail_job: ViewRender | None = None     # the last asked for
+        self._frames: OrderedDict = OrderedDict()      # _frame_key(job) -> its RenderedView (QImage)
         self._shown_gen = -1                           # the worker generation of the model shown
         self._detail_pending = False
 
@@ -712,6 +714,11 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if last is not None and (last.camera, last.image) != (job.camera, job.image):
             self.canvas.set_contours([])       # another frame: the old outline would be misplaced
         self._canvas_job = job
+        known = self._frames.get(_frame_key(job))
+        if known is not None and known.model is model:       # e.g. undo: that model's frame, at once
+            self._frames.move_to_end(_frame_key(job))
+            self._show_canvas(known)
+            return
         self._request("canvas", job)
 
     def _request_detail(self) -> None:
@@ -763,22 +770,19 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if not self.renderer.is_current(slot, ticket):
             return
         if slot == "canvas":
-            if self.result is None or out.model is not self.result.model:
-                return
+            job = self._canvas_job
+            if self.result is None or out.model is not self.result.model or job is None \
+                    or out.model is not job.model or out.camera not in (job.camera, job.drafted().camera):
+                return                                  # not what the canvas asked for last
             if out.image is not None:
                 out = replace(out, image=to_qimage(out.image))
             if out.draft:
                 self._show_draft(out)
                 return
-            self._last_canvas = out
-            self.worker.model_shown(self._shown_gen)    # its report may start now
-            if self.showing_model:
-                if out.camera.angle_deg != self.model_angle or out.mode != self.mode:
-                    return
-                self.canvas.set_picture(out.image)
-            self.canvas.set_contours(out.contours if self._want_contours() else [])
-            self.canvasRendered.emit(out)
-            self._request_detail()
+            self._frames[_frame_key(job)] = out
+            while len(self._frames) > FRAMES_KEPT:
+                self._frames.popitem(last=False)
+            self._show_canvas(out)
         elif slot == "detail":
             self._detail_pending = False
             job, last = self._detail_job, self._last_canvas
@@ -795,6 +799,18 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         elif slot == "export":
             self._status(f"Exported {out}", 8000)
             self.exported.emit(out)
+
+    def _show_canvas(self, out) -> None:
+        """Put a canvas frame (RenderedView with a QImage) on the canvas."""
+        self._last_canvas = out
+        self.worker.model_shown(self._shown_gen)    # its report may start now
+        if self.showing_model:
+            if out.camera.angle_deg != self.model_angle or out.mode != self.mode:
+                return
+            self.canvas.set_picture(out.image)
+        self.canvas.set_contours(out.contours if self._want_contours() else [])
+        self.canvasRendered.emit(out)
+        self._request_detail()
 
     def _show_draft(self, out) -> None:
         """A first frame of a new model at half the resolution, shown scaled until the full one."""
@@ -1024,6 +1040,11 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
 
     def sizeHint(self) -> QSize:  # noqa: N802
         return QSize(1280, 820)
+
+
+def _frame_key(job: ViewRender) -> tuple:
+    """What a canvas frame depends on (the model by identity: the frame remembered holds it)."""
+    return id(job.model), job.camera, job.mode, job.contours, job.image
 
 
 def _figure_height(result) -> float | None:
