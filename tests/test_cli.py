@@ -163,3 +163,14 @@ def test_contact_sheet_without_angles_shows_every_45_degrees_and_the_inputs(reco
         r, c = divmod(i, 4)
         frame = blue[r * 284:r * 284 + 256, c * 256:(c + 1) * 256]
         assert frame[:, :3].mean() > 0.9 if a in inputs else not frame.any(), a
+
+
+def test_turntable_mp4_from_the_command_line(reconstructed, tmp_path):
+    imageio = pytest.importorskip("imageio.v3")
+    out, _ = reconstructed
+    run = toonstudio("render", out / "model.json", "--mode", "shaded", "--turntable", "5", "--turntable-video", "mp4",
+                     "--size", "64x48", "--out", tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["shaded_turntable.mp4"] + [f"shaded_turntable_{k:03d}.png" for k in range(5)])
+    assert imageio.imread(tmp_path / "shaded_turntable.mp4", index=None, plugin="FFMPEG").shape == (5, 48, 64, 3)
