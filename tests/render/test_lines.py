@@ -212,3 +212,51 @@ def test_no_line_where_one_part_runs_on_into_the_next(model_renderer, angle):
     assert ink[row - 4:row + 5][inner].max() < 0.1                 # no junction line
     edge = band & ~(cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8))[row - 4:row + 5] > 0)
     assert ink[row - 4:row + 5][edge].mean() > 0.5                  # the outline goes on past it
+
+
+def test_a_step_ledge_inside_the_figure_is_not_drawn_but_its_shoulders_are(model_renderer):
+    """A wide cylinder (radius 1) under a narrow one (0.5) as one lofted part, sections a pixel
+    apart: the ledge between them is a straight step piece (core.reconstruct.capped_loft). Seen
+    side-on, its rim in front of the narrow cylinder is a line across the figure: not drawn; the
+    shoulders beside the narrow cylinder are the outline: drawn."""
+    from toonstudio.core.reconstruct import JUMP_PX, capped_loft
+    from toonstudio.nurbs import knots
+
+    n, step = 48, 1 / SCALE
+    th = 2 * np.pi * np.arange(n) / n
+    zs = np.arange(0.2, 2.4, step)
+    r = np.where(zs < 1.2, 1.0, 0.5)
+    rings = r[:, None, None] * np.stack([np.cos(th), np.sin(th)], 1)[None]
+    model = one_part_model([capped_loft(rings, zs, step / 2, knots.periodic_uniform(n, 3), 1.0, JUMP_PX / SCALE)],
+                           height=256, baseline_y=240, scale=SCALE)
+    cam = camera_for(model, 30)
+    ink = ink_of(model_renderer.render(model, cam, "lines"))
+    x0 = cam.project(np.zeros((1, 3)))[0, 0]
+    row = int(cam.project(np.array([[0, 0, 1.2]]))[0, 1])
+    cols = np.arange(ink.shape[1]) + 0.5 - x0
+    band = ink[row - 3:row + 4]
+    front = np.abs(cols) < 0.4 * SCALE
+    shoulders = (np.abs(cols) > 0.6 * SCALE) & (np.abs(cols) < 0.9 * SCALE)
+    assert band[:, front].max() < 0.1
+    assert band[:, shoulders].max(axis=0).min() > 0.5
+
+
+def test_outline_gaps_close_the_figure_outline():
+    """A disc's coverage with strokes along its upper half only: the gap strokes run along the
+    lower half (every 4 degrees reached within 1.5 px) and lie on the circle within 1 px."""
+    from toonstudio.render.lines import outline_gaps
+
+    size, rad, k = 160, 50.0, 2
+    yy, xx = np.mgrid[0:size * k, 0:size * k] + 0.5
+    inside = np.hypot(xx / k - 80, yy / k - 80) < rad
+    depth = np.where(inside, 1.0, np.inf).astype(np.float32)
+    ids = np.where(inside, 0, -1).astype(np.int32)
+    t = np.linspace(np.pi, 2 * np.pi, 200)                          # rows grow downwards: the top
+    upper = Stroke(3, np.stack([80 + rad * np.cos(t), 80 + rad * np.sin(t)], 1))
+    gaps = outline_gaps(ids, depth, k, (0, 0), [3], [upper], size, size, 6.0)
+    assert gaps and all(g.part == 3 for g in gaps)
+    pts = np.vstack([densify(g.xy) for g in gaps])
+    assert np.abs(np.hypot(pts[:, 0] - 80, pts[:, 1] - 80) - rad).max() < 1.0
+    want = np.deg2rad(np.arange(4, 180, 4))
+    probe = np.stack([80 + rad * np.cos(want), 80 + rad * np.sin(want)], 1)
+    assert np.linalg.norm(probe[:, None] - pts[None], axis=2).min(axis=1).max() < 1.5

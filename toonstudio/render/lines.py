@@ -15,6 +15,17 @@ view direction are hidden by the surface itself, which covers both sides too. A 
 on another surface (a part's cap rim where the next part goes on) has that surface at its own
 depth on the outside and is not drawn. Chains cross edge-on caps in long steps; those are
 filled in before the test, so a flat head top is drawn and a cap inside the figure is not.
+Ledges are not drawn either: a horizontal surface (|n_z| >= 0.9) seen edge-on inside the figure,
+more than 2 px from its outline, on a piece of a part one slice tall that joins its neighbours at
+C0 knots (a pole cap, or a straight step between two sections of different size: see
+`core.reconstruct.capped_loft`). Those are the visual hull's flat steps, where a slice component
+begins, ends or grows beside a part (a belly bulge's underside, a head top between the horns),
+not features of the character; on the outline the same points are drawn. Rounded ends, which are
+lofted smoothly through their sections, keep their contours.
+
+The figure's outline is always closed: where the coverage buffer's outline runs more than 2 px
+from every contour stroke (contour chains can break where parts meet, or visibility flickers
+along a grazing rim), that piece of the coverage outline is drawn as a stroke of its own.
 
 Part boundaries are drawn where, in the part-ID buffer, one part's visible region meets another
 part's at about the same depth and their surfaces meet at a crease (where they cross or fold),
@@ -86,6 +97,10 @@ class LineStyle:
     flat_tol: float = 0.02
     crease_deg: float = 45.0
     color: tuple = (0, 0, 0)
+
+
+LEDGE_NZ = 0.9        # |n_z| of an edge-on surface that counts as horizontal (a ledge), see above
+OUTLINE_PX = 2.0      # how near the figure's outline (output px) a point counts as on it
 
 
 def scaled_camera(camera: ViewCamera, k: int) -> ViewCamera:
@@ -166,8 +181,10 @@ class ContourCache:
 _DEFAULT_CACHE = ContourCache()
 
 
-def _densified(xyz: np.ndarray, normal: np.ndarray, xy: np.ndarray, closed: bool, step_px: float = 4.0):
-    """A contour polyline with points every step_px or closer: (xyz (m, 3), normal (m, 3), xy (m, 2)).
+def _densified(xyz: np.ndarray, normal: np.ndarray, xy: np.ndarray, v: np.ndarray, closed: bool,
+               step_px: float = 4.0):
+    """A contour polyline with points every step_px or closer: (xyz (m, 3), normal (m, 3), xy (m, 2),
+    v (m, 1)).
 
     Chains cross edge-on caps in long steps (the search stops short of the pole): the chord lies
     on the flat cap, where it is the outline (a flat head top) or hidden (a cap inside the
@@ -177,12 +194,12 @@ def _densified(xyz: np.ndarray, normal: np.ndarray, xy: np.ndarray, closed: bool
     ends = np.r_[np.arange(1, len(xy)), 0] if closed else np.arange(1, len(xy))
     n = np.maximum(np.ceil(np.linalg.norm(xy[ends] - xy[:len(ends)], axis=1) / step_px), 1).astype(int)
     if n.max() == 1:
-        return xyz, normal, xy
+        return xyz, normal, xy, v
     i = np.repeat(np.arange(len(ends)), n)
     f = (np.arange(len(i)) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
     keep_last = [] if closed else [len(xy) - 1]
     out = []
-    for a in (xyz, normal, xy):
+    for a in (xyz, normal, xy, v):
         out.append(np.concatenate([a[i] + f[:, None] * (a[ends][i] - a[i]), a[keep_last]]))
     return tuple(out)
 
@@ -209,6 +226,8 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
         h, w = filled.shape[0] // k, filled.shape[1] // k
         filled = (filled[:h * k, :w * k].reshape(h, k, w, k).sum((1, 3)) == k * k).astype(np.uint8)
     covered = cv2.dilate(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))).astype(float)
+    edge = filled - cv2.erode(filled, np.ones((3, 3), np.uint8), borderValue=0)
+    to_outline = cv2.distanceTransform((edge == 0).astype(np.uint8), cv2.DIST_L2, 3)
     shift_k, shift_1 = np.array([ox, oy], float), np.array([ox, oy], float) / k
     strokes = []
     for pi in range(len(model.parts)) if parts is None else parts:
@@ -219,7 +238,8 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             xy = camera.project(c.xyz)
             if np.ptp(xy, axis=0).max() < style.min_stroke_px:
                 continue
-            xyz, normal, xy = _densified(c.xyz, c.normal, xy, c.closed)
+            xyz, normal, xy, v = _densified(c.xyz, c.normal, xy, c.v[:, None], c.closed)
+            v = v[:, 0]
             ring = np.vstack([xy, xy[:1]]) if c.closed else xy
             # the normal in image coordinates (column right, row down): in-plane at the rim.
             # Probe both sides of the fold and keep the farther depth: that is the outside, so
@@ -230,9 +250,29 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             step = ns * (offset_px / k)
             dz_out = np.maximum(_sample(depth, (xy + step) * k - shift_k), _sample(depth, (xy - step) * k - shift_k))
             vis = (dz_out >= camera.depth(xyz) + tol) & (_sample(covered, xy - shift_1) > 0)
+            ledge = np.abs(normal[:, 2]) >= LEDGE_NZ
+            if ledge.any() and model.views:
+                ledge[ledge] = _on_step(model.parts[pi].surface, v[ledge], model.views[0].frame.scale)
+            vis &= ~ledge | (_sample(to_outline, xy - shift_1) <= OUTLINE_PX)
             strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
                              style.min_stroke_px)
     return strokes
+
+
+def _on_step(surface, v: np.ndarray, px_per_unit: float, max_px: float = 1.5) -> np.ndarray:
+    """(m,) bool: whether each v (m,) lies on a step piece of the surface: a knot span of v bounded
+    by C0 joints (knots of multiplicity >= degree, or the domain's ends) whose two end rows are at
+    most max_px apart in height, at px_per_unit pixels of the input drawings per world unit (a
+    pole cap, or one slice's step between sections of different size)."""
+    knots, mult = np.unique(np.asarray(surface.knots_v, float), return_counts=True)
+    span = np.clip(np.searchsorted(knots, v, side="right") - 1, 0, len(knots) - 2)
+    joint = mult >= surface.degree_v
+    out = np.zeros(len(v), bool)
+    us = np.linspace(*surface.domain_u, 16)
+    for sp in np.unique(span[joint[span] & joint[span + 1]]):
+        z = surface.evaluate_grid(us, knots[sp:sp + 2])[..., 2]
+        out[span == sp] = np.ptp(z) * px_per_unit <= max_px
+    return out
 
 
 def _sample(buffer: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -392,6 +432,48 @@ def boundary_polylines(dots: np.ndarray) -> list[np.ndarray]:
     return [d2[c] / 2.0 for c in chains if len(c) >= 2]
 
 
+def outline_gaps(ids: np.ndarray, depth: np.ndarray, k: int, origin, parts, strokes, width: int, height: int,
+                 min_px: float) -> list[Stroke]:
+    """Pieces of the figure's outline that no stroke runs along: strokes in output pixels.
+
+    ids, depth: the ID buffer (indices into `parts`, -1 = background) and depth buffer, k times
+    the output pixels, cropped at origin (as `visible_strokes` takes them). The outline is traced
+    on the coverage (boundary pixel centres, within 1/(2k) px of the edge); a point is uncovered
+    where it is more than OUTLINE_PX from every stroke, and each uncovered run, one point longer
+    at either end so that it meets the strokes, becomes a stroke of the part that covers most of
+    it. Outlines of blobs spanning less than min_px (specks) are left out.
+    """
+    ink = np.zeros((height, width), np.uint8)
+    for s in strokes:
+        cv2.polylines(ink, [np.rint(s.xy - 0.5).astype(np.int32)], False, 1)
+    to_ink = cv2.distanceTransform((ink == 0).astype(np.uint8), cv2.DIST_L2, 3)
+    loops, _ = cv2.findContours(np.isfinite(depth).astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    out = []
+    for loop in loops:
+        px = loop[:, 0, :]                                           # (m, 2) column, row
+        xy = (px + 0.5 + np.asarray(origin, float)) / k
+        if len(xy) < 3 or np.ptp(xy, axis=0).max() < min_px:
+            continue
+        gap = _sample(to_ink, xy) > OUTLINE_PX
+        if not gap.any():
+            continue
+        gap = gap | np.roll(gap, 1) | np.roll(gap, -1)             # reach the strokes at both ends
+        for run in _cyclic_runs(gap):
+            on = ids[px[run, 1], px[run, 0]]
+            part = int(np.asarray(parts)[np.bincount(on[on >= 0]).argmax()]) if (on >= 0).any() else -1
+            out.append(Stroke(part, xy[np.r_[run, run[:1]] if len(run) == len(xy) else run]))
+    return out
+
+
+def _cyclic_runs(mask: np.ndarray) -> list[np.ndarray]:
+    """Index arrays (ascending around the cycle) of the runs of True in a cyclic mask (n,)."""
+    if mask.all():
+        return [np.arange(len(mask))]
+    s = int(np.argmin(mask))                                         # start at a False
+    edges = np.flatnonzero(np.diff(np.r_[0, np.roll(mask, -s).astype(np.int8), 0]))
+    return [(np.arange(a, e) + s) % len(mask) for a, e in zip(edges[::2], edges[1::2])]
+
+
 def _segments(strokes, tol: float = 0.1) -> np.ndarray:
     """(S, 4) segments of the strokes' polylines, simplified within tol pixels."""
     from toonstudio.render.svg import simplify
@@ -416,6 +498,7 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     ids, depth, origin = renderer.render_geometry([meshes[i] for i in keep], cam_k, crop=True, align=k)
     t1 = time.perf_counter()
     strokes = visible_strokes(model, camera, depth, k, style, keep, cache, origin=origin)
+    strokes += outline_gaps(ids, depth, k, origin, keep, strokes, camera.width, camera.height, style.min_stroke_px)
     t2 = time.perf_counter()
     segs = [_segments(strokes)]
     boundaries = []
