@@ -324,7 +324,8 @@ What happens after a stroke:
 - A model with parts the render process has not drawn yet is drawn first at half the resolution (its new parts
   tessellated and their contours sampled half as finely, a quarter of the pixels: about half the time), shown
   scaled with its outline, and then at full resolution. "First frame" in the table is the first of the two.
-- Undo of a stroke shows the remembered result of the earlier snapshot; its tessellation is still in the render process.
+- Undo of a stroke shows the remembered result of the earlier snapshot, and the window remembers its last 8 canvas
+  frames by model and camera, so the earlier frame is back without a render (an angle seen before, too).
 
 What keeps the UI thread free:
 - GL runs in a render process (`ui/render_process.py`, `python -m toonstudio.ui.render_process` on a socket pair), not
