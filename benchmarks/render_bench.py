@@ -3,11 +3,11 @@
 Run: python benchmarks/render_bench.py [--frames 20] [--model MODEL.json] [--skip-turntable] [--no-write]
 
 1. Shaded 1280x720 frames of a ~100k-triangle torus: the default anti-aliasing (4 samples: 2x2
-   supersampling on llvmpipe), 4x MSAA, and no anti-aliasing; plus mask, geometry, toon.
+   supersampling on llvmpipe), 4x MSAA, and no anti-aliasing; plus mask, geometry, flat toon tones.
 2. Lines mode (NURBS contour extraction, hidden lines, part boundaries, strokes) of the bundled
    sample (reconstructed first, not timed) in its own 512x512 frame and at 1280x720; cold (first
    frame of a model: tessellation and contour grids) and warm (another angle); shaded and toon
-   frames of the same model.
+   (tones + lines) frames of the same model.
 3. A 36-frame turntable at 512x512: rendering, PNG files and the GIF, end to end.
 
 Context creation and each case's first (upload, shader and framebuffer creation) frame are
@@ -99,10 +99,7 @@ def main(argv=None):
                                                                      return_depth=True), args.frames))
     row("mask", time_ms(lambda: r.render_mask([mesh], cam), args.frames))
     row("geometry (part ids + depth)", time_ms(lambda: r.render_geometry([mesh], cam), args.frames))
-    toon = time_ms(lambda: r.render_toon([mesh], cam), args.frames)
-    row("toon (2x supersampled)", toon)
-    print(f"toon / shaded (medians of this run): {toon[0] / shaded[0]:.1f}")
-    ROWS.append(("toon / shaded, medians of this run", f"{toon[0] / shaded[0]:.1f}x", ""))
+    row("flat toon tones (toon mode's fill)", time_ms(lambda: r.render_shaded([mesh], cam, tones=3), args.frames))
 
     from toonstudio.render.model_views import ModelRenderer, camera_for
 

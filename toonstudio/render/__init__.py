@@ -5,7 +5,10 @@
     cam = ViewCamera(width, height, axis_x, baseline_y, scale, angle_deg, elevation_deg=0)
     mask = r.render_mask(meshes, cam)                # (H,W) uint8, pixel-centre coverage
     rgba = r.render_shaded(meshes, cam)              # (H,W,4) uint8, MSAA
-    drawing = r.render_toon(meshes, cam)             # (H,W,4) uint8, flat tones + outlines
+    tones = r.render_shaded(meshes, cam, tones=3)    # (H,W,4) uint8, flat toon tones
+
+The modes of a reconstructed model (lines, toon with its outline) are drawn by
+`toonstudio.render.model_views.ModelRenderer`.
 """
 from .camera import ViewCamera
 from .context import RenderUnavailable, create_context

@@ -10,6 +10,8 @@ from toonstudio.render.lines import ContourCache, LineDrawing, LineStyle, draw_l
 from toonstudio.render.renderer import Renderer
 
 MODES = ("mask", "shaded", "toon", "lines")
+#: The toon mode's one fill colour: per-part colours would patch the figure where parts meet.
+TOON_COLOR = (0.95, 0.75, 0.55)
 
 
 def angle_label(angle_deg: float) -> str:
@@ -74,7 +76,9 @@ class ModelRenderer:
             return self.renderer.render_mask(meshes, camera)
         if mode == "shaded":
             return self.renderer.render_shaded(meshes, camera, background=background)
-        return self.renderer.render_toon(meshes, camera, background=background)
+        # toon: flat tones under the lines mode's drawing, so that both modes draw the same lines
+        tones = self.renderer.render_shaded(meshes, camera, [TOON_COLOR] * len(meshes), background, tones=3)
+        return over(self.render_lines(model, camera, transparent=True).image, tones)
 
     def render_lines(self, model, camera: ViewCamera, style: LineStyle | None = None,
                      transparent: bool = False) -> LineDrawing:
@@ -82,6 +86,14 @@ class ModelRenderer:
         return draw_lines(self.renderer, model, self.meshes(model, camera.scale), camera,
                           style or self.line_style, None if transparent else (1, 1, 1, 1),
                           self.contour_cache)
+
+
+def over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
+    """(H, W, 4) uint8 straight-alpha RGBA `top` composited over `bottom` (same shape)."""
+    at, ab = top[..., 3:].astype(np.float32) / 255, bottom[..., 3:].astype(np.float32) / 255
+    a = at + ab * (1 - at)
+    rgb = (top[..., :3] * at + bottom[..., :3] * ab * (1 - at)) / np.maximum(a, 1e-6)
+    return np.concatenate([rgb + 0.5, a * 255 + 0.5], -1).astype(np.uint8)
 
 
 def contact_sheet(tiles: list[tuple[str, np.ndarray, bool]], columns: int = 4, tile_px: int = 256) -> np.ndarray:

@@ -7,7 +7,6 @@ from __future__ import annotations
 import threading
 import weakref
 
-import cv2
 import moderngl
 import numpy as np
 
@@ -189,132 +188,6 @@ _FULLSCREEN_VERTEX = """
 void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
 """
 
-# The toon outline passes work on blocks: one fragment per output pixel handles its SS x SS
-# samples of the supersampled G-buffer (SS = 1 or 2 and REACH are baked into the source, so the
-# loops unroll), which costs llvmpipe a quarter of the fragments of per-sample passes.
-
-_CRACK_FRAGMENT = """
-#version 330
-// #define SS
-uniform sampler2D geometry;    // samples: view normal x, y (right, up); view depth in pixels; part id + 1
-uniform float cos_crease;
-out float f_code;              // / 255: bit 2k if sample k = SS j + i of the block differs from its right
-                               // neighbour, bit 2k + 1 if from its upper one (each pair tested once)
-
-vec3 normal(vec4 g) { return vec3(g.xy, sqrt(max(1.0 - dot(g.xy, g.xy), 0.0))); }
-
-bool discontinuous(vec4 a, vec3 na, vec4 b, int axis) {
-    if (a.w != b.w) return true;                       // part id changes (incl. background)
-    if (a.w == 0.0) return false;
-    vec3 nb = normal(b);
-    // a depth jump well beyond the step the surface slope predicts = self-occlusion
-    float slope = max(abs(na[axis]) / max(na.z, 0.05), abs(nb[axis]) / max(nb.z, 0.05));
-    return dot(na, nb) < cos_crease || abs(a.z - b.z) > 2.0 + 1.5 * slope;
-}
-
-void main() {
-    ivec2 base = ivec2(gl_FragCoord.xy) * SS, top = textureSize(geometry, 0) - 1;
-    vec4 g[(SS + 1) * (SS + 1)];                       // the block and one more column and row
-    for (int j = 0; j <= SS; ++j)
-        for (int i = 0; i <= SS; ++i) g[j * (SS + 1) + i] = texelFetch(geometry, min(base + ivec2(i, j), top), 0);
-    int code = 0;
-    for (int j = 0; j < SS; ++j) {
-        for (int i = 0; i < SS; ++i) {
-            ivec2 p = base + ivec2(i, j);
-            vec4 c = g[j * (SS + 1) + i];
-            vec3 n = normal(c);
-            int k = 2 * (j * SS + i);
-            if (p.x < top.x && discontinuous(c, n, g[j * (SS + 1) + i + 1], 0)) code |= 1 << k;
-            if (p.y < top.y && discontinuous(c, n, g[(j + 1) * (SS + 1) + i], 1)) code |= 2 << k;
-        }
-    }
-    f_code = float(code) / 255.0;
-}
-"""
-
-_ROW_DISTANCE_FRAGMENT = """
-#version 330
-// #define SS, REACH (the farthest offset, in samples, that can take ink)
-#define LEFT ((REACH + SS) / SS)                       // blocks to the left whose codes are needed
-#define NB (LEFT + (REACH + SS - 1) / SS + 1)          // blocks in a row of the neighbourhood
-uniform sampler2D codes;       // the crack codes, without specks
-out vec4 f_d2;                 // per sample k of the block: the squared distance along its row to the
-                               // nearest edge sample within REACH, else 1e6
-int cb[2 * NB];                // codes of block rows by - 1, by, columns bx - LEFT ...
-
-bool crack(ivec2 q, int bits) {  // q: sample coordinates relative to the first of those blocks
-    int k = 2 * ((q.y % SS) * SS + q.x % SS);
-    return ((cb[(q.y / SS) * NB + q.x / SS] >> k) & bits) != 0;
-}
-
-void main() {
-    // the horizontal half of an exact separable Euclidean distance transform; the compose pass
-    // takes the vertical half: min over dy of this + dy^2. A sample is an edge sample when a
-    // discontinuity lies on any of its 4 sides.
-    ivec2 block = ivec2(gl_FragCoord.xy), size = textureSize(codes, 0);
-    for (int r = 0; r < 2; ++r) {
-        for (int c = 0; c < NB; ++c) {
-            ivec2 b = block + ivec2(c - LEFT, r - 1);
-            bool inside = all(greaterThanEqual(b, ivec2(0))) && all(lessThan(b, size));
-            cb[r * NB + c] = inside ? int(texelFetch(codes, b, 0).r * 255.0 + 0.5) : 0;
-        }
-    }
-    float best[4] = float[4](1e6, 1e6, 1e6, 1e6);
-    for (int j = 0; j < SS; ++j) {
-        for (int i = 0; i < SS; ++i) {
-            for (int dx = -REACH; dx <= REACH; ++dx) {
-                ivec2 q = ivec2(LEFT * SS + i + dx, SS + j);
-                bool edge = crack(q, 3) || crack(q - ivec2(1, 0), 1) || crack(q - ivec2(0, 1), 2);
-                if (edge) best[j * SS + i] = min(best[j * SS + i], float(dx * dx));
-            }
-        }
-    }
-    f_d2 = vec4(best[0], best[1], best[2], best[3]);
-}
-"""
-
-_TOON_COMPOSE_FRAGMENT = """
-#version 330
-// #define SS, REACH, as in the row pass
-#define UP ((REACH + SS - 1) / SS)                     // block rows above and below that are needed
-uniform sampler2D color;       // samples: flat tones, premultiplied (background 0)
-uniform sampler2D row_d2;      // blocks: the row distance pass
-uniform float radius;          // ink half width, samples
-uniform vec4 background;       // premultiplied RGBA
-uniform vec3 ink;
-uniform bool straight;         // write straight alpha (else premultiplied: the same when opaque)
-out vec4 f_color;
-void main() {
-    // one output pixel = the box mean of its SS x SS samples: tones over the background, then
-    // ink of coverage clamp(radius - distance to the nearest edge sample, 0, 1) on top
-    ivec2 block = ivec2(gl_FragCoord.xy), base = block * SS;
-    int h = textureSize(row_d2, 0).y;
-    vec4 rows[2 * UP + 1];
-    for (int r = 0; r < 2 * UP + 1; ++r) {
-        int y = block.y - UP + r;
-        rows[r] = y >= 0 && y < h ? texelFetch(row_d2, ivec2(block.x, y), 0) : vec4(1e6);
-    }
-    vec4 c = vec4(0.0);
-    float cover = 0.0;
-    for (int j = 0; j < SS; ++j) {
-        for (int i = 0; i < SS; ++i) {
-            c += texelFetch(color, base + ivec2(i, j), 0);
-            float d2 = 1e6;
-            for (int dy = -REACH; dy <= REACH; ++dy) {
-                int y = UP * SS + j + dy;              // sample row in the neighbourhood
-                d2 = min(d2, rows[y / SS][(y % SS) * SS + i] + float(dy * dy));
-            }
-            cover += clamp(radius - sqrt(d2), 0.0, 1.0);
-        }
-    }
-    float n = float(SS * SS);
-    vec4 o = mix(c / n + (1.0 - c.a / n) * background, vec4(ink, 1.0), cover / n);
-    if (straight && o.a > 0.0) o.rgb /= o.a;
-    f_color = o;
-}
-"""
-
-
 def light_direction(camera: ViewCamera) -> np.ndarray:
     """(3,) world-space unit vector toward the key light used for `camera`."""
     b = camera.basis
@@ -338,21 +211,6 @@ def _screen_box(meshes, camera: ViewCamera, margin: float, align: int = 1):
     x1 = int(np.clip(np.ceil((c[:, 0] + r).max() / a) * a, x0, w))
     y1 = int(np.clip(np.ceil((c[:, 1] + r).max() / a) * a, y0, h))
     return x0, y0, x1, y1
-
-
-def drop_specks(mask: np.ndarray, min_extent: float) -> np.ndarray:
-    """(H, W) uint8 mask -> a copy without the 8-connected pieces whose extent (the larger of
-    their width and height) is below min_extent pixels."""
-    out = mask.copy()
-    if min_extent <= 1 or not out.any():
-        return out
-    _, labels, stats, _ = cv2.connectedComponentsWithStats(out, connectivity=8)
-    x, y, w, h = (stats[:, i] for i in range(4))
-    small = np.flatnonzero(np.maximum(w, h) < min_extent)
-    for i in small[small > 0]:                          # label 0: the empty pixels
-        box = (slice(y[i], y[i] + h[i]), slice(x[i], x[i] + w[i]))
-        out[box][labels[box] == i] = 0
-    return out
 
 
 def _rgba(c) -> tuple[float, float, float, float]:
@@ -400,7 +258,6 @@ class Renderer:
         self.aa_method = "ssaa" if "llvmpipe" in self.info.get("GL_RENDERER", "").lower() else "msaa"
         self._meshes: dict[int, tuple] = {}     # id(mesh) -> (weakref, buffers, {prog: vao})
         self._fbos: dict[str, tuple] = {}       # kind -> (key, framebuffer)
-        self._toon_passes: dict[tuple, tuple] = {}   # (supersample, reach) -> (crack, row, compose vaos)
 
     # ---- housekeeping -------------------------------------------------------------------
     def _check_thread(self):
@@ -421,9 +278,6 @@ class Renderer:
                     o.release()
             for _, fbo in self._fbos.values():
                 self._release_fbo(fbo)
-            for vao in (v for pair in self._toon_passes.values() for v in pair):
-                vao.program.release()
-                vao.release()
         self._meshes, self._fbos = {}, {}
         self.ctx.release()
         self.ctx = None
@@ -433,17 +287,6 @@ class Renderer:
 
     def __exit__(self, *exc):
         self.close()
-
-    def _toon_pass_vaos(self, ss: int, reach: int):
-        """(crack, row distance, compose) full-screen passes with the supersampling and reach baked in."""
-        key = (ss, reach)
-        if key not in self._toon_passes:
-            head = f"#version 330\n#define SS {ss}\n#define REACH {reach}\n"
-            self._toon_passes[key] = tuple(
-                self.ctx.vertex_array(self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX,
-                                                       fragment_shader=src.replace("#version 330\n", head, 1)), [])
-                for src in (_CRACK_FRAGMENT, _ROW_DISTANCE_FRAGMENT, _TOON_COMPOSE_FRAGMENT))
-        return self._toon_passes[key]
 
     @staticmethod
     def _release_fbo(fbo):
@@ -477,10 +320,6 @@ class Renderer:
         rb = self.ctx.renderbuffer
         if kind in ("mask", "ink"):
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
-        elif kind in ("cracks", "codes", "rowdist"):   # toon passes (blocks), read by texelFetch
-            tex = self.ctx.texture((w, h), 4 if kind == "rowdist" else 1, dtype="f4" if kind == "rowdist" else "f1")
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            fbo = self.ctx.framebuffer([tex])
         elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
             fbo = self.ctx.framebuffer([rb((w, h), 2, dtype="f4")], self.ctx.depth_renderbuffer((w, h)))
         elif kind == "ssaa":          # colour texture (LINEAR, for the 2x2 box downsample) + depth
@@ -643,9 +482,11 @@ class Renderer:
         return (ids, depth, (x0, y0)) if crop else (ids, depth)
 
     def render_shaded(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), msaa=4,
-                      return_part_ids=False, return_depth=False):
+                      return_part_ids=False, return_depth=False, tones=0):
         """Lambert + ambient + rim shading -> (H,W,4) uint8 RGBA (straight alpha).
 
+        tones: 0 for that smooth shading, or 2 (shadow, base) or 3 (+ highlight) flat toon tones
+        (the toon mode's fill; its outline is the line drawing, `ModelRenderer`).
         colors: None (PALETTE), per-mesh sequence or {mesh.name: colour}; RGB(A) in 0..1 or 0..255.
         background: RGBA, or None for transparent. msaa: samples per pixel (0 = off, clamped to
         max_samples); with 4 or more, `aa_method` "ssaa" draws at 2x2 the size and box-filters
@@ -659,6 +500,8 @@ class Renderer:
         Returns the image, or a tuple (image, [part_ids], [depth]) when extras are requested.
         """
         self._check_thread()
+        if tones not in (0, 2, 3):
+            raise ValueError("tones must be 0, 2 or 3")
         w, h = camera.width, camera.height
         bg = (0.0, 0.0, 0.0, 0.0) if background is None else _rgba(background)
         samples = min(int(msaa), self.max_samples)
@@ -668,7 +511,7 @@ class Renderer:
                 color = self._fbo("color", w, h)
                 if samples >= 4 and self.aa_method == "ssaa":   # 2x2 supersampling, box filter
                     big = self._fbo("ssaa", 2 * w, 2 * h)
-                    self._draw(big, meshes, camera, colors, bg, tones=0, colour_only=True)
+                    self._draw(big, meshes, camera, colors, bg, tones=tones, colour_only=True)
                     color.use()
                     self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
                     big.color_attachments[0].use(location=0)
@@ -677,13 +520,13 @@ class Renderer:
                 else:
                     target = self._fbo("msaa", w, h, samples) if samples > 1 else color
                     # anti-aliased frames light closed meshes per vertex; msaa=0 stays per pixel
-                    self._draw(target, meshes, camera, colors, bg, tones=0, colour_only=samples > 1)
+                    self._draw(target, meshes, camera, colors, bg, tones=tones, colour_only=samples > 1)
                     if target is not color:
                         self.ctx.copy_framebuffer(color, target)     # MSAA resolve
                 image = self._read(color, 0, 4, "f1", np.uint8)
             if extras and samples <= 1:          # one G-buffer pass gives colour and geometry
                 g = self._fbo("gbuffer", w, h)
-                self._draw(g, meshes, camera, colors, (0, 0, 0, 0), tones=0)
+                self._draw(g, meshes, camera, colors, (0, 0, 0, 0), tones=tones)
                 geometry = self._read(g, 1, 4, "f4", np.float32)
                 ids = geometry[..., 3].astype(np.int32) - 1
                 depth = np.where(ids < 0, np.float32(np.inf), geometry[..., 2])
@@ -701,75 +544,6 @@ class Renderer:
         if return_depth:
             out.append(depth)
         return tuple(out)
-
-    def render_toon(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), tones=3,
-                    line_width=2.0, outline_color=(0, 0, 0), crease_deg=60.0, supersample=2,
-                    min_outline_px=4.0) -> np.ndarray:
-        """Flat-toned drawing with outlines -> (H,W,4) uint8 RGBA (straight alpha).
-
-        tones: 2 (shadow, base) or 3 (+ highlight). Outlines (line_width output px) are drawn
-        where the part ID changes (silhouettes, part borders), where depth jumps within a part
-        (self-occlusion) and at creases sharper than crease_deg, found in a screen-space pass
-        on a G-buffer supersample (1 or 2) times larger; outline pieces spanning less than
-        min_outline_px output px are dropped (`drop_specks` on the crack codes, one byte per
-        output pixel: specks from steps and creases a sample or two long, like hull terraces).
-        Ink coverage is clamp(half width - distance to the nearest discontinuity sample, 0, 1),
-        the distance exact (a separable Euclidean distance transform in two passes, rows then
-        columns); the last pass box-downsamples tones and ink and composites them over the
-        background. Only the rectangle around the model is drawn and read back.
-        """
-        self._check_thread()
-        if tones not in (2, 3):
-            raise ValueError("tones must be 2 or 3")
-        if supersample not in (1, 2):
-            raise ValueError("supersample must be 1 or 2")
-        ss = int(supersample)
-        bg = np.array((0.0, 0.0, 0.0, 0.0) if background is None else _rgba(background), np.float32)
-        image = np.empty((camera.height, camera.width, 4), np.uint8)
-        image[:] = np.round(bg * 255) if bg[3] > 0 else 0             # straight alpha
-        box = _screen_box(meshes, camera, line_width / 2 + 2)
-        if box is None or box[2] <= box[0] or box[3] <= box[1]:
-            return image
-        # only the rectangle around the model is drawn, in a camera shifted to its corner; its
-        # size is rounded up to 64 px, so that the buffers are reused from angle to angle
-        x0, y0, x1, y1 = box
-        w, h = -(-(x1 - x0) // 64) * 64, -(-(y1 - y0) // 64) * 64
-        cam = ViewCamera(w * ss, h * ss, (camera.axis_x - x0) * ss, (camera.baseline_y - y0) * ss,
-                         camera.scale * ss, camera.angle_deg, camera.elevation_deg)
-        radius = float(line_width) * ss / 2
-        reach = max(0, int(np.ceil(radius)) - 1)        # offsets at distance >= radius get no ink
-        with self.ctx:
-            g = self._fbo("gbuffer", cam.width, cam.height)
-            self._draw(g, meshes, cam, colors, (0, 0, 0, 0), tones=tones, depth_scale=cam.scale)
-            self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-            crack_vao, row_vao, compose_vao = self._toon_pass_vaos(ss, reach)
-            cracks = self._fbo("cracks", w, h)
-            cracks.use()
-            g.color_attachments[1].use(location=0)
-            crack_vao.program["geometry"].value = 0
-            crack_vao.program["cos_crease"].value = float(np.cos(np.radians(crease_deg)))
-            crack_vao.render(moderngl.TRIANGLES, vertices=3)
-            codes = np.frombuffer(cracks.read(components=1, dtype="f1"), np.uint8).reshape(h, w)
-            kept = self._fbo("codes", w, h).color_attachments[0]
-            kept.write(drop_specks(codes, min_outline_px))
-            rows = self._fbo("rowdist", w, h)
-            rows.use()
-            kept.use(location=0)
-            row_vao.program["codes"].value = 0
-            row_vao.render(moderngl.TRIANGLES, vertices=3)
-            out = self._fbo("color", w, h)
-            out.use()
-            g.color_attachments[0].use(location=0)
-            rows.color_attachments[0].use(location=1)
-            p = compose_vao.program
-            p["color"].value, p["row_d2"].value = 0, 1
-            p["radius"].value = radius
-            p["background"].value = (*(bg[:3] * bg[3]), bg[3])
-            p["ink"].value = _rgba(outline_color)[:3]
-            p["straight"].value = bool(bg[3] < 1)
-            compose_vao.render(moderngl.TRIANGLES, vertices=3)
-            image[y0:y1, x0:x1] = self._read(out, 0, 4, "f1", np.uint8)[:y1 - y0, :x1 - x0]
-        return image
 
 
 def _unpremultiply(image: np.ndarray) -> np.ndarray:
