@@ -16,7 +16,7 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import ACCURACY_TITLE, BENCH, MESHES, REPO, replace_section, run, toonbench
+from common import ACCURACY_TITLE, BENCH, MESHES, REPO, cpu_name, replace_section, run, toonbench
 
 
 
@@ -64,7 +64,7 @@ def main() -> None:
         for m, s, j, l, h, d, t, sec, ok in rows)
     print(table)
     if not a.no_write:
-        cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if "model name" in line), "?")
+        cpu = cpu_name()
         doc = REPO / "docs" / "accuracy.md"
         replace_section(doc, "## Reconstruction from silhouettes", (
             "\nMade by `python benchmarks/accuracy_bench.py`. Each case has 8 input views (0, 45, ... 315 degrees)\n"

@@ -4,6 +4,7 @@ Each benchmark writes its results into docs/*.md, into its own "## " section onl
 """
 from __future__ import annotations
 
+import platform
 import re
 import subprocess
 import sys
@@ -32,6 +33,17 @@ def make_spot_case(root: Path, style: str) -> Path:
     return case
 
 ACCURACY_TITLE = "# Accuracy on the shared benchmark"
+
+
+def cpu_name() -> str:
+    """The CPU's model name (for the docs' "measured on" lines)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def replace_section(doc: Path, heading: str, body: str, title: str) -> None:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import ACCURACY_TITLE, BENCH, MESHES, REPO, replace_section, run, toonbench
+from common import ACCURACY_TITLE, BENCH, MESHES, REPO, cpu_name, replace_section, run, toonbench
 
 
 
@@ -228,7 +228,7 @@ def main() -> None:
     p.add_argument("--no-write", action="store_true", help="print only; leave the docs alone")
     p.add_argument("--skip-accuracy", action="store_true")
     a = p.parse_args()
-    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if "model name" in line), "?")
+    cpu = cpu_name()
     when = f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared)."
 
     sp = speed(Path(a.cases))

@@ -13,14 +13,13 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import os
-import platform
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import BSpline, NdBSpline
 
-from common import replace_section
+from common import cpu_name, replace_section
 from toonstudio.nurbs import NurbsSurface, knots as kn
 
 NU, NV, DEG, GRID = 100, 60, 3, 256
@@ -102,16 +101,6 @@ def bench():
     return res
 
 
-def cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def report(res):
     ms = lambda x: f"{1e3 * x:.2f} ms"
     lines = [
@@ -120,7 +109,7 @@ def report(res):
         f"Bicubic surface, {NU} x {NV} control points, periodic in u, non-rational, evaluated on a "
         f"{GRID} x {GRID} grid (`benchmarks/nurbs_bench.py`).  Best of repeated runs (median in brackets).",
         "",
-        f"- Machine: `nproc` = {os.cpu_count()}, CPU: {cpu_model()}; numpy {np.__version__}",
+        f"- Machine: `nproc` = {os.cpu_count()}, CPU: {cpu_name()}; numpy {np.__version__}",
         f"- Date: {dt.date.today().isoformat()}",
         "",
         "| implementation | time | ratio vs toonstudio cached |",

@@ -20,7 +20,7 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import REPO, make_spot_case, replace_section
+from common import REPO, cpu_name, make_spot_case, replace_section
 
 SECTION = "## Reconstruction (`toonstudio reconstruct`)"
 
@@ -52,7 +52,7 @@ def main() -> None:
             print(f"{style}: wall median {rows[-1][1]:.2f} s (min {rows[-1][2]:.2f}), peak {peak:.0f} MB, "
                   f"stages {json.dumps({k: round(v, 3) for k, v in stages.items()})}", flush=True)
     if a.write_docs:
-        cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if "model name" in l), "?")
+        cpu = cpu_name()
         stage_names = list(rows[0][3])
         table = ("| case | wall median (min) | peak memory | " + " | ".join(stage_names) + " |\n"
                  + "|---" * (3 + len(stage_names)) + "|\n"
