@@ -7,7 +7,8 @@ turns true, so a newer edit in the GUI can supersede an older job.
 For the GUI's interactive rebuilds two things are remembered between runs: the base reconstruction
 (hull, sections, parts) of the last inputs, and the refined models of the last stroke lists, so a
 stroke added to the end is the only one solved (`RebuildRequest.report=False` also leaves the
-per-view IoU to `complete_report`, run after the model is on screen).
+per-view IoU and the strokes' conflict check to `complete_report`, run after the model is on
+screen).
 """
 from __future__ import annotations
 
@@ -66,6 +67,8 @@ class Reconstruction:
     report: dict
     silhouettes: tuple[np.ndarray, ...]
     curves: dict = field(default_factory=dict)    # curve strokes' 3D curves (core.curve3d.Curve3D) by id
+    strokes: tuple = ()                           # the strokes (core.strokes) the model was refined by
+    refine: RefineSettings | None = None          # and their settings, for complete_report's conflict check
 
 
 @lru_cache(maxsize=64)
@@ -182,15 +185,22 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     for key in ("correction", "strokes", "strokes_reused"):
         if key in refined:
             report[key] = refined[key]
-    result = Reconstruction(model, report, tuple(silhouettes), refined.get("curves", {}))
+    result = Reconstruction(model, report, tuple(silhouettes), refined.get("curves", {}),
+                            refined.get("stroke_list", ()), refined.get("refine"))
     return complete_report(result, cancelled) if request.report else result
 
 
 def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None = None) -> Reconstruction:
     """The result with the report's per-view IoU (report["views"]): the model's silhouette in each
-    input view against that view's drawing. The same model object; raises Cancelled."""
+    input view against that view's drawing, and the strokes' conflict warnings (core.refine's
+    stroke_conflicts over all of them: 0.1 to 0.2 s on the sample and spot, too slow for the
+    interactive model step). The same model object; raises Cancelled."""
     t = time.perf_counter()
     model, report = result.model, dict(result.report)
+    if result.strokes:
+        _add_conflicts(result, report)
+        report["timings_s"] = dict(report["timings_s"], conflicts=round(time.perf_counter() - t, 4))
+        t = time.perf_counter()
     refined = "strokes" in report or "correction" in report
     raster = _DeformedRaster(model) if refined else ModelRaster(model)
     view_iou = []
@@ -203,6 +213,21 @@ def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None
     timings = dict(report["timings_s"], report=round(time.perf_counter() - t, 4))
     report.update(timings_s=timings, total_s=round(sum(timings.values()), 4), views=view_iou)
     return replace(result, report=report)
+
+
+def _add_conflicts(result: Reconstruction, report: dict) -> None:
+    """Into report (a copy of result.report): each stroke undone by a later one gets the conflict's
+    warning and its final_residual_px, and the warning goes into the notes (once)."""
+    from toonstudio.core.refine import stroke_conflicts
+
+    found = {c.id: c for c in stroke_conflicts(result.model, result.strokes, report["strokes"],
+                                               result.refine, result.curves)}
+    new = [c.message for c in found.values() if c.message not in report["notes"]]
+    report["notes"] = report["notes"] + new
+    report["strokes"] = [r if r["id"] not in found or found[r["id"]].message in r["warnings"] else
+                         dict(r, warnings=r["warnings"] + [found[r["id"]].message],
+                              final_residual_px=round(found[r["id"]].final_px, 4))
+                         for r in report["strokes"]]
 
 
 class _DeformedRaster:
@@ -252,9 +277,9 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     Every refined model is remembered under (its inputs, the strokes so far). An interactive
     request (report=False) starts from the longest remembered prefix of its stroke list and solves
     only the strokes after it: strokes are applied one after the other, each to the model the
-    earlier ones made, so this is the model a full run makes. Conflict warnings (a later stroke
-    undoing an earlier one) then cover only the strokes solved in this run; the CLI's full run
-    checks them all."""
+    earlier ones made, so this is the model a full run makes. The conflict check (a later stroke
+    undoing an earlier one) is complete_report's, on the final model over the whole stroke list,
+    so the GUI and the CLI warn alike; remembered reports stay as their strokes were solved."""
     strokes = strokes_of(project)
     refine = request.refine or refine_settings_of(project)
     if not refine.correct and not strokes:
@@ -279,7 +304,8 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     if k < len(strokes):
         stage("strokes", 0.0)
         t = time.perf_counter()
-        applied = apply_strokes(done.model, strokes[k:], refine, silhouettes, progress, cancelled)
+        applied = apply_strokes(done.model, strokes[k:], refine, silhouettes, progress, cancelled,
+                                conflicts=False)
         if cancelled is not None and cancelled():
             raise Cancelled()                 # the strokes after the last one it solved are missing
         done = _Refined(applied.model, done.reports + tuple(r.to_dict() for r in applied.reports),
@@ -288,7 +314,8 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
         _refined_put((root, tuple(ids)), done)
         timings["strokes"] = time.perf_counter() - t
     stage("report", 0.0)
-    out: dict = {"warnings": list(done.warnings), "curves": done.curves}
+    out: dict = {"warnings": list(done.warnings), "curves": done.curves, "stroke_list": strokes,
+                 "refine": refine}
     if done.correction is not None:
         out["correction"] = done.correction
     if strokes:

@@ -14,8 +14,8 @@ import pytest
 from toonstudio import pipeline
 from toonstudio.core.contour_deform import ContourSettings, ModelContours
 from toonstudio.core.raster import iou
-from toonstudio.core.refine import apply_strokes, pick_surface_point
-from toonstudio.core.strokes import CurveStroke, Drawing
+from toonstudio.core.refine import apply_strokes, outline_loops, pick_surface_point
+from toonstudio.core.strokes import ContourStroke, CurveStroke, Drawing
 from toonstudio.io.project import load_project
 from toonstudio.resources import sample_project
 
@@ -229,3 +229,22 @@ def test_degenerate_drawings_are_skipped_with_a_warning(sample, case):
     assert rep.status == "skipped" and rep.warnings, rep.to_dict()
     assert result.model is model
     assert all(x is None or np.isfinite(x) for x in (rep.residual_px, rep.initial_px))
+
+
+def test_a_curve_stroke_undone_by_a_later_one_is_warned_about(sample):
+    """The bulge pulled out, then a curve drawn on the belly where it was: the bulge stroke is
+    undone (warned, with its final residual); an outline stroke elsewhere leaves it alone."""
+    model, sils = sample
+    truth = torso_front_line(model)
+    bulge = CurveStroke("bulge", drawn(model, truth - [0.0, 10.0 / model.views[2].frame.scale, 0.0]))
+    back = CurveStroke("back", drawn(model, truth))
+    head = max(outline_loops(sils[0]), key=len)
+    head = head[head[:, 1] < head[:, 1].min() + 40][::3]            # the top 40 px of the outline
+    elsewhere = ContourStroke("head", 0.0, 0, tuple(map(tuple, head + [0.0, -4.0])))
+    undone = apply_strokes(model, [bulge, back])
+    rep = undone.reports[0]
+    assert any("bulge: a later stroke conflicts" in w for w in undone.warnings), undone.warnings
+    assert rep.details["final_residual_px"] > 5.0 > 0.1 > rep.residual_px, rep.to_dict()
+    kept = apply_strokes(model, [bulge, elsewhere])
+    assert [r.status for r in kept.reports] == ["applied", "applied"], kept.reports[1].to_dict()
+    assert not any("conflicts" in w for w in kept.warnings), kept.warnings

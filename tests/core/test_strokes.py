@@ -1,5 +1,6 @@
 """Strokes in the project file: parsing, validation errors, round trips, and applying them."""
 import json
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -161,10 +162,10 @@ def test_curve_stroke_puts_the_surface_through_the_3d_curve(egg_model):
     assert "c" in result.curves
 
 
-def test_smooth_energy_is_used_for_point_strokes(egg_model):
+def test_point_strokes_are_smooth_by_default(egg_model):
     s = Point3DStroke("p", (0.8, 0.0, 1.2), (0.95, 0.0, 1.2))
-    a = apply_strokes(egg_model, [s]).model.parts[0].surface.control_points
-    b = apply_strokes(egg_model, [s], RefineSettings(energy="thin_plate")).model.parts[0].surface.control_points
+    a = apply_strokes(egg_model, [s], RefineSettings(energy="minimal")).model.parts[0].surface.control_points
+    b = apply_strokes(egg_model, [s]).model.parts[0].surface.control_points
     base = egg_model.parts[0].surface.control_points
     moved_a = np.count_nonzero(np.abs(a - base).sum(-1) > 1e-12)
     moved_b = np.count_nonzero(np.abs(b - base).sum(-1) > 1e-12)
@@ -221,3 +222,43 @@ def test_correct_setting_runs_the_correction(tmp_path):
     corr = result.report["correction"]
     assert len(corr["views"]) == 4 and all(v["residual_px"] is not None for v in corr["views"])
     assert all(v["iou"] > 0.98 for v in result.report["views"])
+
+
+def egg_side_stroke(sid, off_px):
+    """A contour stroke along the right side of the egg's outline at 0 degrees, `off_px` outside it
+    (inside if negative): the ellipse of semi-axes 64 x 80 px about (120, 120), widened."""
+    t = np.linspace(-0.6, 0.6, 25)
+    pts = np.column_stack([120.0 + (64.0 + off_px) * np.cos(t), 0.9 * 240 - 80.0 * 1.2 + 80.0 * np.sin(t)])
+    return {"id": sid, "kind": "contour", "angle_deg": 0.0, "points": np.round(pts, 3).tolist()}
+
+
+def test_conflicts_are_warned_alike_stroke_by_stroke_and_all_at_once(tmp_path):
+    """The GUI solves only the strokes added since its remembered model; the conflict check (in
+    its deferred report step) must still see the whole list: a stroke that undoes an earlier one
+    is warned about as in the CLI."""
+    strokes = [egg_side_stroke("out", 8.0),
+               {"id": "p1", "kind": "point3d", "source": [0.0, -0.55, 1.2], "target": [0.0, -0.65, 1.2]},
+               egg_side_stroke("in", -8.0),                   # undoes "out"
+               {"id": "p2", "kind": "point3d", "source": [0.0, -0.65, 1.2], "target": [0.0, -0.5, 1.2]}]
+    project = ellipsoid_project(tmp_path, strokes)
+    full = pipeline.run(pipeline.RebuildRequest(project, project.settings))
+    pipeline._REFINED_CACHE.clear()
+    for n in range(1, len(strokes) + 1):
+        step = replace(project, extra={**project.extra, "strokes": strokes[:n]})
+        last = pipeline.run(pipeline.RebuildRequest(step, step.settings, report=False))
+    assert last.report["strokes_reused"] == 3, "the last rebuild solved only the last stroke"
+    last = pipeline.complete_report(last)            # the GUI's deferred report step
+    again = pipeline.complete_report(last).report
+    assert (again["strokes"], again["notes"]) == (last.report["strokes"], last.report["notes"]), "warned once"
+    got, want = ({r["id"]: r for r in x.report["strokes"]} for x in (last, full))
+    assert [r["status"] for r in want.values()] == ["applied"] * 4
+    for sid in ("out", "p1"):                                     # undone by "in" and by "p2"
+        assert any("conflicts" in w for w in want[sid]["warnings"]), want[sid]
+        assert want[sid]["final_residual_px"] > want[sid]["residual_px"] + 1.0
+    assert not any("conflicts" in w for sid in ("in", "p2") for w in want[sid]["warnings"])
+    for sid in want:
+        assert got[sid]["warnings"] == want[sid]["warnings"], sid
+        assert got[sid].get("final_residual_px") == want[sid].get("final_residual_px"), sid
+        assert all(np.isfinite(got[sid][k]) for k in ("residual_px", "initial_px"))
+    assert [w for w in last.report["notes"] if "conflicts" in w] == \
+           [w for w in full.report["notes"] if "conflicts" in w] != []

@@ -24,7 +24,7 @@ from toonstudio.core.stroke_curve import StrokeCurve
 from toonstudio.core.strokes import (ContourStroke, CurveStroke, Point3DStroke, PointStroke,
                                      RefineSettings, Stroke)
 
-__all__ = ["StrokeReport", "Applied", "apply_strokes", "correct_model", "outline_loops",
+__all__ = ["StrokeReport", "Applied", "Conflict", "apply_strokes", "stroke_conflicts", "correct_model", "outline_loops",
            "pick_surface_point", "view_outline_targets", "contour_settings"]
 
 CORRECTION_ROUNDS = 1      # match-and-solve rounds of the model correction (measured in docs/accuracy.md)
@@ -299,7 +299,7 @@ def _apply_curve(model, stroke: CurveStroke, energy: Energy, rep: StrokeReport, 
     after = np.minimum(dist[near], at_param)     # the grid search can miss a thin new ridge
     rep.residual_px = float(np.sqrt(np.mean((after * scale) ** 2)))
     rep.max_residual_px = float(after.max() * scale)
-    rep.details["samples"] = int(near.sum())
+    rep.details.update(samples=int(near.sum()), parts=[model.parts[i].name for i in sorted(per_part)])
     return model
 
 
@@ -377,21 +377,21 @@ def correct_model(model: Model, silhouettes: Sequence[np.ndarray], settings: Ref
 def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSettings | None = None,
                   silhouettes: Sequence[np.ndarray] | None = None,
                   progress: Callable[[str, float], None] | None = None,
-                  cancelled: Callable[[], bool] | None = None) -> Applied:
+                  cancelled: Callable[[], bool] | None = None, conflicts: bool = True) -> Applied:
     """Apply the enabled strokes in order. Pure: the model is not modified, a new one is returned.
 
     silhouettes (the input views' masks, optional) let contour strokes hold the other views'
     outlines (RefineSettings.hold_views). A stroke that cannot be applied is reported and
-    skipped; nothing raises for geometric reasons, and no NaN is ever produced. After all strokes,
-    each one's residual is measured again on the final model: one that a later stroke undid by
-    more than a pixel gets a warning naming the conflict.
+    skipped; nothing raises for geometric reasons, and no NaN is ever produced. After all strokes
+    (unless conflicts=False: the pipeline checks the whole stroke list itself), stroke_conflicts
+    measures each one's residual again on the final model: one that a later stroke undid by more
+    than a pixel gets a warning naming the conflict (and details["final_residual_px"]).
     """
     st = settings or RefineSettings()
     energy = Energy(st.energy)
     reports: list[StrokeReport] = []
     curves: dict[str, Curve3D] = {}
     state: ModelContours | None = None
-    applied_contours: list[tuple[StrokeReport, ContourTarget]] = []
     for n, stroke in enumerate(strokes):
         if cancelled is not None and cancelled():
             break
@@ -405,16 +405,13 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
         t0 = time.perf_counter()
         try:
             if isinstance(stroke, ContourStroke):
-                target = _contour_target(model, stroke)
-                group = [target]
+                group = [_contour_target(model, stroke)]
                 if st.hold_views and silhouettes is not None:
                     group += view_outline_targets(model, silhouettes, 16.0, [stroke.angle_deg])
                 state = state or ModelContours(model, contour_settings(st))
                 model, outs = deform_to_contours(model, group, contour_settings(st), state=state,
                                                  cancelled=cancelled, hold=len(group) - 1)
                 _fill_contour_report(rep, outs[0])
-                if rep.status == "applied":
-                    applied_contours.append((rep, target))
             elif isinstance(stroke, CurveStroke):
                 model = _apply_curve(model, stroke, energy, rep, max(st.capture_px, 48.0), curves)
             elif isinstance(stroke, PointStroke):
@@ -426,41 +423,71 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
             rep.warnings.append(f"{stroke.id}: {exc}")
         rep.seconds = time.perf_counter() - t0
     warnings = [w for r in reports for w in r.warnings]
-    if sum(r.status == "applied" for r in reports) > 1:      # a lone stroke cannot be undone
-        warnings += _conflicts(model, strokes, reports, applied_contours, st, state)
+    if conflicts:
+        for c in stroke_conflicts(model, strokes, [r.to_dict() for r in reports], st, curves, state):
+            rep = next(r for r in reports if r.id == c.id)
+            rep.warnings.append(c.message)
+            rep.details["final_residual_px"] = round(c.final_px, 4)
+            warnings.append(c.message)
     return Applied(model, reports, curves, warnings)
 
 
-def _conflicts(model, strokes, reports, applied_contours, st, state=None) -> list[str]:
-    """Strokes whose residual on the final model is more than 1 px worse than right after they
-    were applied: a later stroke undid them."""
+@dataclass(frozen=True)
+class Conflict:
+    """A stroke that a later one undid: its residual right after it was applied, and on the final
+    model (pixels of the stroke's view)."""
+
+    id: str
+    residual_px: float
+    final_px: float
+
+    @property
+    def message(self) -> str:
+        return (f"{self.id}: a later stroke conflicts with it: its residual went from "
+                f"{self.residual_px:.2f} px to {self.final_px:.2f} px")
+
+
+def stroke_conflicts(model: Model, strokes: Sequence[Stroke], reports: Sequence[dict],
+                     settings: RefineSettings | None = None, curves: dict | None = None,
+                     state: ModelContours | None = None) -> list[Conflict]:
+    """The strokes that the final `model` no longer meets: each applied stroke's residual measured
+    again on it, more than 1 px worse than right after the stroke was applied (a later stroke
+    undid it). strokes: all of them, in order; reports: one per stroke, the StrokeReport.to_dict()
+    made when it was applied (its status, residual_px and details); curves: the curve strokes' 3D
+    curves by id (Applied.curves). The GUI, which solves only the strokes added since its
+    remembered model, and the CLI, which solves them all, check the same list, so they warn alike.
+    A lone applied stroke cannot be undone: nothing is measured. Never raises, never NaN."""
+    by_id = {r["id"]: r for r in reports}
+    applied = [(s, by_id[s.id]) for s in strokes if s.id in by_id and by_id[s.id]["status"] == "applied"
+               and by_id[s.id].get("residual_px") is not None]
+    if len(applied) < 2:
+        return []
+    st = settings or RefineSettings()
+    scale = model.views[0].frame.scale
+    names = [p.name for p in model.parts]
     out = []
-    by_id = {s.id: s for s in strokes}
-    for rep in reports:
-        if rep.status != "applied" or rep.residual_px is None or not np.isfinite(rep.residual_px):
-            continue
-        s = by_id[rep.id]
+    for s, rep in applied:
         now = None
         if isinstance(s, Point3DStroke):
             # the same surface point: the one nearest where the target is now expected
-            _, _, _, _, dist = _nearest_on_model(model, np.asarray(s.target, float)[None])
-            now = float(dist[0] * model.views[0].frame.scale)
+            now = float(_nearest_on_model(model, np.asarray(s.target, float)[None])[4][0] * scale)
         elif isinstance(s, PointStroke):
             frame, _, _ = _frame(model, s.frame_of_view, s.angle_deg)
-            i = [p.name for p in model.parts].index(rep.details["part"])
-            got = frame.project(model.parts[i].surface.evaluate([rep.details["u"]], [rep.details["v"]]))[0]
+            surface = model.parts[names.index(rep["part"])].surface
+            got = frame.project(surface.evaluate([rep["u"]], [rep["v"]]))[0]
             now = float(np.linalg.norm(got - np.asarray(s.to)))
+        elif isinstance(s, CurveStroke) and curves and s.id in curves:
+            targets = curves[s.id].sample(max(rep.get("samples", 8), 8))
+            dist = np.min([closest_points(model.parts[names.index(n)].surface, targets)[3]
+                           for n in rep.get("parts", names)], axis=0)
+            near = dist * scale <= 2 * max(st.capture_px, 48.0)
+            now = float(np.sqrt(np.mean((dist[near] * scale) ** 2))) if near.any() else None
         elif isinstance(s, ContourStroke):
-            target = next(t for r, t in applied_contours if r is rep)
             state = state or ModelContours(model, contour_settings(st))
             state.sync(model)
-            _, outs = deform_to_contours(model, [target], replace(contour_settings(st), max_iterations=0),
-                                         state=state)
+            _, outs = deform_to_contours(model, [_contour_target(model, s)],
+                                         replace(contour_settings(st), max_iterations=0), state=state)
             now = outs[0].residual_px
-        if now is not None and now > rep.residual_px + 1.0:
-            msg = (f"{rep.id}: a later stroke conflicts with it: its residual went from "
-                   f"{rep.residual_px:.2f} px to {now:.2f} px")
-            rep.warnings.append(msg)
-            rep.details["final_residual_px"] = round(now, 4)
-            out.append(msg)
+        if now is not None and np.isfinite(now) and now > rep["residual_px"] + 1.0:
+            out.append(Conflict(s.id, float(rep["residual_px"]), now))
     return out
