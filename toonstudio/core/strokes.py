@@ -287,8 +287,15 @@ class RefineSettings:
     """How strokes are applied.
 
     correct: apply the model correction (every input view's outline as contour strokes) first.
-    energy: "minimal" (paper §3.1), "membrane" or "thin_plate" (smoother edits) for point and
-      curve strokes.
+    energy: "thin_plate" (default), "membrane" or "minimal" (the paper's §3.1 least displacement)
+      for point and curve strokes (contour strokes keep their own solver). Thin plate by default:
+      a curve stroke 10 px off Bruno's belly met its samples as closely (RMS 0.009 px against
+      minimal's 0.027) but as one smooth bump, where minimal pulled a ribbed ridge (the largest
+      second difference of the displacement along the curve, 2000 samples: 0.09 px against 2.5,
+      membrane 0.29); on a cylinder pulled out by a curve its section is within 0.15 px of the
+      truth (minimal 5.6, membrane 1.6, both rippled). A point stroke makes a round bump, not a
+      spike (minimal) or a cone (membrane). Cost: about 1.2 times minimal's solve time for a
+      curve stroke, the same for a point stroke (tests/core/test_deform_curve_stroke.py).
     capture_px: contour strokes match outline points up to this far (a stroke may set its own).
     hold_views: while a contour stroke is solved, also match the other input views' silhouette
       outlines on the parts it moves (at half weight), to keep those views on their drawings.
@@ -297,7 +304,7 @@ class RefineSettings:
     """
 
     correct: bool = False
-    energy: str = "minimal"
+    energy: str = "thin_plate"
     capture_px: float = 32.0
     max_iterations: int = 8
     hold_views: bool = False
@@ -311,7 +318,7 @@ class RefineSettings:
 
 def refine_settings_from(raw, path="project.json") -> RefineSettings:
     """Refinement settings from a project's `settings` object: `correct` (true/false), `energy`
-    (minimal, membrane, thin_plate), `capture_px` (> 0), over the defaults; other keys ignored.
+    (thin_plate, membrane, minimal), `capture_px` (> 0), over the defaults; other keys ignored.
     Raises StrokeError naming the field."""
     raw = raw if isinstance(raw, dict) else {}
     values = {}
