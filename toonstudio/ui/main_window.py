@@ -22,6 +22,7 @@ from PySide6.QtWidgets import (QDockWidget, QLabel, QMainWindow, QMenu, QMessage
 
 from toonstudio import pipeline
 from toonstudio.core.images import load_image
+from toonstudio.core.strokes import RefineSettings, refine_settings_of
 from toonstudio.io.project import Project
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui import strokes as stroke_data
@@ -339,6 +340,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.strokes_panel.deleteRequested.connect(self.delete_strokes)
         self.strokes_panel.selectionChangedIds.connect(self._stroke_selection)
         self.strokes_panel.activated.connect(self._stroke_activated)
+        self.strokes_panel.energyChosen.connect(self._energy_chosen)
 
     # ---- title, geometry -------------------------------------------------------------------
     def _update_title(self, *_unused) -> None:
@@ -427,6 +429,11 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     def _refresh_strokes(self) -> None:
         strokes = stroke_data.get_strokes(self.doc.project)
         self.strokes_panel.set_strokes(strokes, self.hidden_strokes, self.result.report if self.result else None)
+        try:
+            self.strokes_panel.set_energy(refine_settings_of(self.doc.project).energy if self.doc.project
+                                          else RefineSettings().energy)
+        except ValueError:                       # a bad settings.energy: the rebuild reports it
+            pass
 
     def canvas_frame(self) -> tuple[int, float]:
         """(frame_of_view, angle) of what the canvas shows: strokes drawn now get these."""
@@ -966,6 +973,11 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         p = self.doc.project
         if p is not None:
             self.doc.edit(with_setting(p, "gap_px", float(value)), "Change gap", ("gap",))
+
+    def _energy_chosen(self, energy: str) -> None:
+        p = self.doc.project
+        if p is not None:
+            self.doc.edit(with_setting(p, "energy", energy), "Change stroke smoothness")
 
     def _silhouette_toggled(self, on: bool) -> None:
         self.show_silhouette = on

@@ -99,17 +99,26 @@ def describe(stroke: dict) -> str:
     return f"{float(stroke['angle_deg']):g}°" + (f" · view {frame + 1}" if frame else "")
 
 
-def residual_of(report: dict | None, stroke_id: str) -> float | None:
-    """The pipeline's residual for a stroke (pixels) if its report has one."""
-    if not report:
-        return None
-    entries = report.get("strokes")
+def _entry(report: dict | None, stroke_id: str) -> dict | None:
+    """A stroke's entry in the pipeline's report, if there is one."""
+    entries = (report or {}).get("strokes")
     if isinstance(entries, dict):
         entries = [dict(v, id=k) for k, v in entries.items() if isinstance(v, dict)]
-    for e in entries or []:
-        if isinstance(e, dict) and str(e.get("id")) == stroke_id:
-            for key in ("residual_px", "residual", "rms_px", "error_px"):
-                value = e.get(key)
-                if isinstance(value, (int, float)) and math.isfinite(value):
-                    return float(value)
+    return next((e for e in entries or [] if isinstance(e, dict) and str(e.get("id")) == stroke_id), None)
+
+
+def warnings_of(report: dict | None, stroke_id: str) -> list[str]:
+    """The pipeline's warnings about a stroke (skipped, undone by a later stroke...)."""
+    e = _entry(report, stroke_id)
+    return [str(w) for w in e.get("warnings") or []] if e else []
+
+
+def residual_of(report: dict | None, stroke_id: str) -> float | None:
+    """The pipeline's residual for a stroke (pixels) if its report has one: on the final model when
+    a later stroke undid it (final_residual_px), else right after it was applied."""
+    e = _entry(report, stroke_id) or {}
+    for key in ("final_residual_px", "residual_px", "residual", "rms_px", "error_px"):
+        value = e.get(key)
+        if isinstance(value, (int, float)) and math.isfinite(value):
+            return float(value)
     return None

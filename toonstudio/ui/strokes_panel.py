@@ -1,11 +1,19 @@
-"""The stroke list: select, hide, enable or delete strokes; each row shows the stroke's residual."""
+"""The stroke list: select, hide, enable or delete strokes; each row shows the stroke's residual
+(in orange, with the warnings as the row's tooltip, when the rebuild warned about it: skipped, or
+undone by a later stroke). Below it, the energy that point and curve strokes minimise (the
+project's settings.energy)."""
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, QTimer, Signal
-from PySide6.QtWidgets import (QAbstractItemView, QHBoxLayout, QPushButton, QTreeWidget,
-                               QTreeWidgetItem, QVBoxLayout, QWidget)
+from PySide6.QtGui import QBrush, QColor
+from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QHBoxLayout, QLabel, QPushButton,
+                               QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
-from toonstudio.ui.strokes import describe, residual_of
+from toonstudio.ui.strokes import describe, residual_of, warnings_of
+
+WARNING_COLOR = QColor(230, 120, 0)      # readable on the light and the dark palette
+#: (label, settings.energy) of the energy choice
+ENERGY_CHOICES = (("Thin plate", "thin_plate"), ("Membrane", "membrane"), ("Minimal", "minimal"))
 
 COL_ENABLED, COL_SHOWN, COL_ID, COL_WHERE, COL_RESIDUAL = range(5)
 
@@ -21,6 +29,8 @@ class StrokesPanel(QWidget):
     selectionChangedIds = Signal(list)
     #: stroke id (double-click: show the view it was drawn in)
     activated = Signal(str)
+    #: settings.energy chosen (thin_plate, membrane, minimal)
+    energyChosen = Signal(str)
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -30,14 +40,23 @@ class StrokesPanel(QWidget):
         self.tree.setRootIsDecorated(False)
         self.tree.setSelectionMode(QAbstractItemView.SelectionMode.ExtendedSelection)
         self.tree.setToolTip("Strokes refine the model. 'On' applies a stroke, 'Shown' draws it on the "
-                             "canvas. The residual is how far the model still is from the stroke, in pixels.")
+                             "canvas. The residual is how far the model still is from the stroke, in pixels; "
+                             "orange: the rebuild warned about the stroke (hover over it to see why).")
         for col, width in ((COL_ENABLED, 34), (COL_SHOWN, 44), (COL_ID, 84), (COL_WHERE, 72),
                            (COL_RESIDUAL, 60)):
             self.tree.setColumnWidth(col, width)
         self.delete_button = QPushButton("Delete", self)
         self.delete_button.setToolTip("Delete the selected strokes (Del)")
         self.delete_button.setEnabled(False)
+        self.energy = QComboBox(self)
+        for label, value in ENERGY_CHOICES:
+            self.energy.addItem(label, value)
+        self.energy.setToolTip("What point and curve strokes minimise: thin plate pulls smooth bumps; "
+                               "minimal (the paper's least displacement) moves the fewest control points "
+                               "and can leave ribs and spikes")
         buttons = QHBoxLayout()
+        buttons.addWidget(QLabel("Smoothness"))
+        buttons.addWidget(self.energy)
         buttons.addStretch(1)
         buttons.addWidget(self.delete_button)
         layout = QVBoxLayout(self)
@@ -49,6 +68,11 @@ class StrokesPanel(QWidget):
         self.tree.itemSelectionChanged.connect(self._selection_changed)
         self.tree.itemDoubleClicked.connect(lambda item, _col: self.activated.emit(item.data(COL_ID, Qt.ItemDataRole.UserRole)))
         self.delete_button.clicked.connect(lambda: self.deleteRequested.emit(self.selected_ids()))
+        self.energy.activated.connect(lambda k: self.energyChosen.emit(self.energy.itemData(k)))
+
+    def set_energy(self, energy: str) -> None:
+        """Show the project's energy (without emitting energyChosen: that is for the user's choice)."""
+        self.energy.setCurrentIndex(max(self.energy.findData(energy), 0))
 
     def set_strokes(self, strokes: list[dict], hidden: set[str], report: dict | None) -> None:
         selected = set(self.selected_ids())
@@ -58,8 +82,13 @@ class StrokesPanel(QWidget):
             for s in strokes:
                 sid = str(s.get("id"))
                 residual = residual_of(report, sid)
+                warned = warnings_of(report, sid)
                 item = QTreeWidgetItem(["", "", f"{sid} {s.get('kind', '?')}", describe(s),
                                         "—" if residual is None else f"{residual:.2f} px"])
+                if warned:
+                    item.setForeground(COL_RESIDUAL, QBrush(WARNING_COLOR))
+                    for col in range(COL_RESIDUAL + 1):
+                        item.setToolTip(col, "\n".join(warned))
                 item.setData(COL_ID, Qt.ItemDataRole.UserRole, sid)
                 item.setFlags(item.flags() | Qt.ItemFlag.ItemIsUserCheckable)
                 item.setCheckState(COL_ENABLED, Qt.CheckState.Checked if s.get("enabled", True) else Qt.CheckState.Unchecked)
