@@ -2,6 +2,8 @@
 
 `apply_strokes(model, strokes)` applies the enabled strokes in order and returns the new model with
 a report per stroke (residual in pixels); it is pure and thread-safe, for the GUI's worker.
+`stroke_conflicts(model, strokes, reports)` finds the strokes a later one undid, on the final model
+over the whole stroke list (the pipeline runs it in its report step, after incremental solves).
 `correct_model(model, silhouettes)` is the model correction of the paper's Fig. 11: every input
 view's silhouette outline, as contour strokes solved together.
 """
