@@ -90,6 +90,35 @@ def test_curves_close_through_the_poles_and_stay_on_the_rim():
     assert np.isclose(c.xyz[:, 2].max(), 1) and np.isclose(c.xyz[:, 2].min(), -1)
 
 
+def test_remembered_curves_are_a_fresh_grids():
+    """A grid remembers its last CURVES_KEPT directions' curves (a renderer asks again for the
+    parts that did not move): asked again, after other directions too, they equal a fresh grid's
+    exactly, and cannot be written to."""
+    from toonstudio.core.contours import CURVES_KEPT
+
+    s = cubic_blob(2)
+    vs = np.linspace(0.002, 0.998, 120)
+    grid = ContourGrid(s, vs, per_span=6)
+    d = unit((0.3, 1.0, -0.2))
+    first = grid.curves(d, 0.02, refine=False)
+    for k in range(CURVES_KEPT - 1):                      # others, not so many that d is dropped
+        grid.curves(unit((1.0, 0.1 * k, 0.0)), 0.02, refine=False)
+    again = grid.curves(d, 0.02, refine=False)
+    fresh = ContourGrid(s, vs, per_span=6).curves(d, 0.02, refine=False)
+    assert again is not first and all(a is b for a, b in zip(again, first))
+    assert len(again) == len(fresh) > 0
+    for a, b in zip(again, fresh):
+        assert a.closed == b.closed
+        for x, y in ((a.u, b.u), (a.v, b.v), (a.xyz, b.xyz), (a.normal, b.normal), (a.residual, b.residual)):
+            assert np.array_equal(x, y)
+    with pytest.raises(ValueError):
+        again[0].xyz[0, 0] = 0.0
+    # other settings are other results, not the remembered ones
+    refined = grid.curves(d, 0.02, refine=True)
+    assert max(c.residual.max() for c in refined) <= 1e-9
+    assert refined[0] is not first[0]
+
+
 def test_unrefined_curves_are_close_to_the_rim():
     s = cubic_blob(1)
     d = unit((0.3, 1.0, -0.2))

@@ -78,3 +78,28 @@ def test_a_model_with_new_parts_gets_a_half_resolution_frame_first(opened):
         assert not again, "only jobs that ask for one"
     finally:
         remote.close()
+
+
+def test_a_lines_draft_is_the_full_drawing_at_half_the_resolution(opened):
+    """The draft's hidden-line buffers are not supersampled (LineStyle would take 2x at half the
+    size: the full frame's buffer size); its ink still follows the full drawing's within 1 px."""
+    import cv2
+
+    m0 = opened.result.model
+    m1 = grown(m0, 0, 1.2)
+    cam = camera_for(m0, 22.5, 0)
+    job = ViewRender(m1, cam, "lines")
+    assert job.drafted().supersample == 1 and job.supersample is None
+    local = InProcessBackend()
+    try:
+        draft, full = local.run("canvas", job.drafted()), local.run("canvas", job)
+        assert local.context.model_renderer().line_style.supersample is None      # put back
+    finally:
+        local.close()
+    h, w = draft.image.shape[:2]
+    ink_draft = draft.image[..., 0] < 128
+    ink_full = (full.image[:2 * h, :2 * w, 0] < 128).reshape(h, 2, w, 2).any((1, 3))
+    near = lambda a: cv2.dilate(a.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0     # noqa: E731
+    assert ink_draft.sum() > 500
+    assert (ink_draft & near(ink_full)).sum() / ink_draft.sum() > 0.9
+    assert (ink_full & near(ink_draft)).sum() / ink_full.sum() > 0.9

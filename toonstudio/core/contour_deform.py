@@ -205,9 +205,8 @@ class ModelContours:
         acc = np.zeros((h, w + 1), np.int32)
         centres = np.arange(r0w, r1w) + 0.5
         for i, g in enumerate(self.grids):
-            lo, hi = self._bounds[i]
-            if frame.baseline_y - frame.scale * hi[2] > r1w or frame.baseline_y - frame.scale * lo[2] < r0w:
-                continue                                                   # above or below the window
+            if not _overlaps(self._bounds[i], frame, (c0w, r0w, c1w, r1w)):
+                continue         # beside, above or below the window: its runs would be clipped away
             rows = frame.baseline_y - frame.scale * self._height(i)            # (Nv,) per section
             order = np.argsort(rows, kind="stable")
             rows = rows[order]

@@ -57,6 +57,8 @@ TOL = 1e-13
 #: The contract: converged points satisfy |n . d| <= ACCEPT.
 ACCEPT = 1e-9
 _MAX_ITER = 30
+#: how many view directions' `ContourGrid.curves` a grid remembers
+CURVES_KEPT = 4
 
 
 @dataclass(frozen=True)
@@ -356,6 +358,7 @@ class ContourGrid:
         self._poles = None
         self._ev = None
         self._section_evs: dict = {}             # evaluators on subsets of the sections
+        self._curves: dict = {}                  # the last CURVES_KEPT `curves` results
         self._nxt, self._hi_u = _next_u(surface, self.us)
 
     def moved(self, surface) -> "ContourGrid":
@@ -520,9 +523,24 @@ class ContourGrid:
         return ContourPoints(_wrap_u(surface, t), vs[sec].copy(), pts, nrm, res, sec.astype(np.int64), vs)
 
     def curves(self, view_dir, flat_tol: float = 0.0, refine: bool = True) -> list[ContourCurve]:
-        """See `contour_curves`."""
-        surface, us, vs = self.surface, self.us, self.vs
+        """See `contour_curves`. The last CURVES_KEPT results are remembered (a renderer asks
+        again for the parts that did not move when another part changes): a new list of the
+        same read-only ContourCurves."""
         d = _unit(view_dir)
+        key = (d.tobytes(), float(flat_tol), bool(refine))
+        hit = self._curves.pop(key, None)
+        if hit is None:
+            hit = self._curves_of(d, float(flat_tol), refine)
+            for c in hit:
+                for a in (c.u, c.v, c.xyz, c.normal, c.residual):
+                    a.setflags(write=False)
+        self._curves[key] = hit
+        while len(self._curves) > CURVES_KEPT:
+            self._curves.pop(next(iter(self._curves)))
+        return list(hit)
+
+    def _curves_of(self, d, flat_tol: float, refine: bool) -> list[ContourCurve]:
+        surface, us, vs = self.surface, self.us, self.vs
         f = self.N @ d + flat_tol
         nu, nv = f.shape
         pos = f >= 0

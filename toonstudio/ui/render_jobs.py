@@ -127,22 +127,31 @@ class ViewRender:
     cull: bool = False
     draft: bool = False
     min_hole_px: float | None = None
+    #: the line drawing's ID/depth buffers at this many times the pixels (None: LineStyle's choice)
+    supersample: int | None = None
 
     def drafted(self) -> "ViewRender":
         """This view at half the resolution: new parts tessellated and their contours sampled
-        half as finely, a quarter of the pixels; about half the time of the full frame."""
+        half as finely, a quarter of the pixels, and the lines' hidden-line buffers not
+        supersampled (LineStyle would take 2x at this size: the full frame's buffer size)."""
         c = self.camera
         w = max(1, c.width // 2)
         k = w / c.width
         h = max(1, round(c.height * k))
         return replace(self, camera=ViewCamera(w, h, c.axis_x * k, c.baseline_y * k, c.scale * k,
-                                               c.angle_deg, c.elevation_deg), draft=False)
+                                               c.angle_deg, c.elevation_deg), draft=False, supersample=1)
 
     def __call__(self, ctx) -> RenderedView:
         t0 = time.perf_counter()
         mr = ctx.model_renderer(self.model)
         model = parts_in_frame(self.model, self.camera) if self.cull and self.mode in CULLED_MODES else self.model
-        picture = mr.render(model, self.camera, self.mode) if self.image else None
+        style = mr.line_style
+        if self.supersample is not None:
+            mr.line_style = replace(style, supersample=self.supersample)
+        try:
+            picture = mr.render(model, self.camera, self.mode) if self.image else None
+        finally:
+            mr.line_style = style
         lines = ([simplified(c) for c in stroke_outline(mr, model, self.camera, self.min_hole_px)]
                  if self.contours else [])
         return RenderedView(picture, lines, self.camera, self.mode, None, time.perf_counter() - t0)
