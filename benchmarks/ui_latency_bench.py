@@ -322,8 +322,11 @@ What happens after a stroke:
   holds), keeps the last 4 models and interns surfaces by content, so the renderer's mesh and contour caches hit for
   the parts the stroke did not move.
 - A model with parts the render process has not drawn yet is drawn first at half the resolution (its new parts
-  tessellated and their contours sampled half as finely, a quarter of the pixels: about half the time), shown
-  scaled with its outline, and then at full resolution. "First frame" in the table is the first of the two.
+  tessellated and their contours sampled half as finely, a quarter of the pixels, and in lines mode the hidden-line
+  ID and depth buffers not supersampled: at 384 x 384 LineStyle would take 2x, the full frame's 768 x 768 buffers),
+  shown scaled with its outline, and then at full resolution. "First frame" in the table is the first of the two.
+- Each part's contour grid remembers the chained contours of its last 4 view directions, so after a stroke only
+  the moved parts' contours are chained again (the others are the same read-only curves).
 - Undo of a stroke shows the remembered result of the earlier snapshot, and the window remembers its last 8 canvas
   frames by model and camera, so the earlier frame is back without a render (an angle seen before, too).
 
@@ -345,6 +348,21 @@ latency of a stroke alone: spot 1.13 to 1.63 s before, 0.43 to 1.42 s after; Bru
 0.42 to 0.89 s after; Bruno 1.02 to 2.11 s before, 0.25 to 0.70 s after. The time beyond the stroke solve (the
 other engineers' share aside): spot 0.84 to 1.27 s before, 0.21 to 0.47 s after; Bruno 0.33 to 0.56 s before, 0.09
 to 0.18 s after.
+
+Stroke latency, second round (2026-12-14, spot, `--case spot --repeats 4`, 2 runs of each alternating, load 0.7 to
+1.1): median of a stroke alone 509 and 434 ms before, 372 and 425 ms after; after others 465 and 454 ms before, 440
+and 482 ms after. In one process (the same 9 strokes, pipeline then draft as the render process runs it, 2 runs each
+at load 1), the draft went from 212 and 222 ms to 156 and 160 ms (its hidden-line buffers a quarter of the pixels:
+ID/depth render, part-boundary creases, visibility sampling; the unchanged parts' contours not chained again); the
+pipeline stayed at 135 to 170 ms. What a spot stroke still costs: the solve, 3 to 4 match-and-solve rounds of 20 to 35
+ms (generator search on the moved parts, the silhouette window, matching) and 10 ms solves; in the draft, for the
+moved parts, tessellation (the body, 35,000 vertices: 30 ms) and `Mesh.closed_outward` (its weld `np.unique(axis=0)`
+and edge sorts: 40 to 60 ms, 85 ms at full resolution), their contour grid's points and normals (15 ms), and for every
+part the GL buffers (55 ms), the outline's mask render (25 ms) and the ledge test (15 ms). Two shortcuts were measured
+and not taken: tessellating (or sampling contours of) a moved part on its old samples, as 9 strokes make them, leaves
+gaps of 1.07 to 6 times adaptive_params' own spacing on the moved surface (the body 1.07 to 1.63: chords up to 0.27 px
+off instead of 0.1), and saves 2 to 4 ms (the preview grid) per part; and ending the interactive solve at a residual,
+which would make the GUI's model differ from the CLI's for the same strokes.
 
 Zoomed in (more than 1.5 display pixels per frame pixel), the canvas shows the frame's picture scaled at once and,
 120 ms after the last zoom or pan step, asks for the visible region (plus a tenth around it to pan into) rendered at
