@@ -285,3 +285,30 @@ def test_moved_outline_points_silhouette_is_exact_for_undeformed_parts():
     mine = ModelContours(model, ContourSettings(sections_per_row=2)).mask(f, SIZE, SIZE)
     ref = model_mask(model, f, SIZE, SIZE) > 127
     assert (mine != ref).sum() <= 0.01 * ref.sum()
+
+
+def test_remembered_mask_runs_follow_a_moved_part():
+    """ModelContours remembers each part's silhouette runs per window while its surface stays: after
+    one part moves, the mask (whole or windowed) is exactly a fresh ModelContours' of the new
+    model, and parts beside the window add nothing to it."""
+    from dataclasses import replace
+
+    model = cylinder_model()
+    ball = ball_model().parts[0]
+    shifted = NurbsSurface(3, 3, ball.surface.knots_u, ball.surface.knots_v,
+                           ball.surface.control_points + [1.1, 0.0, 0.0], periodic_u=True)
+    two = replace(model, parts=(model.parts[0], replace(ball, name="part_01", surface=shifted)))
+    f = two.views[0].frame
+    state = ModelContours(two)
+    windows = [None, (20, 30, 140, 200), (190, 40, 256, 120)]      # all; the cylinder's; the ball's
+    before = [state.mask(f, SIZE, SIZE, w) for w in windows]
+    assert before[0].sum() > before[1].sum() > 0 and before[2].any()
+    moved = replace(two, parts=(replace(two.parts[0], surface=lumpy_cylinder()), two.parts[1]))
+    state.sync(moved)
+    fresh = ModelContours(moved)
+    for w, old in zip(windows, before):
+        got = state.mask(f, SIZE, SIZE, w)
+        assert np.array_equal(got, fresh.mask(f, SIZE, SIZE, w))
+        if w is not None and w[0] >= 190:                    # beside the cylinder: only the ball
+            assert np.array_equal(got, old)
+    assert not np.array_equal(state.mask(f, SIZE, SIZE, windows[1]), before[1])

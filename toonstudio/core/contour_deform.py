@@ -163,6 +163,7 @@ class ModelContours:
         self._generators: list[dict] = [{} for _ in self.grids]    # per part and view, while unchanged
         self._bounds = [self._bounds_of(g) for g in self.grids]
         self._heights: list[np.ndarray | None] = [None] * len(self.grids)
+        self._runs: list[dict] = [{} for _ in self.grids]    # per part: its mask rows per window, while unchanged
 
     @staticmethod
     def _bounds_of(grid: ContourGrid):
@@ -185,6 +186,7 @@ class ModelContours:
         self._generators[i] = {}
         self._bounds[i] = self._bounds_of(self.grids[i])
         self._heights[i] = None
+        self._runs[i] = {}
 
     def deformer(self, i: int) -> SurfaceDeformer:
         if self._deformers[i] is None:
@@ -201,30 +203,43 @@ class ModelContours:
         window = (c0, r0, c1, r1) (whole pixels), only that part of the image (r1-r0, c1-c0)."""
         c0w, r0w, c1w, r1w = (0, 0, width, height) if window is None else window
         w, h = c1w - c0w, r1w - r0w
-        e = np.array([frame.direction[0], frame.direction[1], 0.0])
         acc = np.zeros((h, w + 1), np.int32)
-        centres = np.arange(r0w, r1w) + 0.5
-        for i, g in enumerate(self.grids):
+        for i in range(len(self.grids)):
             if not _overlaps(self._bounds[i], frame, (c0w, r0w, c1w, r1w)):
                 continue         # beside, above or below the window: its runs would be clipped away
-            rows = frame.baseline_y - frame.scale * self._height(i)            # (Nv,) per section
-            order = np.argsort(rows, kind="stable")
-            rows = rows[order]
-            # the sections whose rows reach the window, and one more on either side
-            a, b = np.searchsorted(rows, [r0w, r1w])
-            a, b = max(a - 1, 0), min(b + 1, rows.size)
-            r = np.flatnonzero((centres >= rows[a]) & (centres <= rows[b - 1]))
-            if r.size == 0:
-                continue
-            cols = frame.axis_x + frame.scale * (g.S[:, order[a:b]] @ e)         # (Nu, b - a)
-            L = np.interp(centres[r], rows[a:b], cols.min(0))
-            H = np.interp(centres[r], rows[a:b], cols.max(0))
-            c0 = np.clip(np.ceil(L - 0.5) - c0w, 0, w).astype(int)          # first centre >= L
-            c1 = np.clip(np.floor(H - 0.5) + 1 - c0w, 0, w).astype(int)     # one past the last <= H
-            good = c1 > c0
-            acc[r[good], c0[good]] += 1                 # one entry a row: no repeated indices
-            acc[r[good], c1[good]] -= 1
+            runs = self._runs[i].get((frame, c0w, r0w, c1w, r1w))
+            if runs is None:
+                if len(self._runs[i]) >= 8:
+                    self._runs[i].clear()
+                runs = self._runs[i][frame, c0w, r0w, c1w, r1w] = self._mask_runs(i, frame, c0w, r0w, c1w, r1w)
+            r, c0, c1 = runs
+            acc[r, c0] += 1                             # one entry a row: no repeated indices
+            acc[r, c1] -= 1
         return np.cumsum(acc, axis=1)[:, :w] > 0
+
+    def _mask_runs(self, i: int, frame: ViewFrame, c0w: int, r0w: int, c1w: int, r1w: int):
+        """Part i's runs in the mask's window: (rows (k,), first column (k,), one past the last
+        (k,)), window coordinates; remembered while the part's surface stays (a solve's rounds
+        see the same window, and most parts do not move)."""
+        g, w = self.grids[i], c1w - c0w
+        e = np.array([frame.direction[0], frame.direction[1], 0.0])
+        centres = np.arange(r0w, r1w) + 0.5
+        rows = frame.baseline_y - frame.scale * self._height(i)            # (Nv,) per section
+        order = np.argsort(rows, kind="stable")
+        rows = rows[order]
+        # the sections whose rows reach the window, and one more on either side
+        a, b = np.searchsorted(rows, [r0w, r1w])
+        a, b = max(a - 1, 0), min(b + 1, rows.size)
+        r = np.flatnonzero((centres >= rows[a]) & (centres <= rows[b - 1]))
+        if r.size == 0:
+            return (np.zeros(0, int),) * 3
+        cols = frame.axis_x + frame.scale * (g.S[:, order[a:b]] @ e)         # (Nu, b - a)
+        L = np.interp(centres[r], rows[a:b], cols.min(0))
+        H = np.interp(centres[r], rows[a:b], cols.max(0))
+        c0 = np.clip(np.ceil(L - 0.5) - c0w, 0, w).astype(int)          # first centre >= L
+        c1 = np.clip(np.floor(H - 0.5) + 1 - c0w, 0, w).astype(int)     # one past the last <= H
+        good = c1 > c0
+        return r[good], c0[good], c1[good]
 
     def sync(self, model: Model) -> None:
         """Follow a model whose parts may have been replaced since (same parts, new surfaces)."""
