@@ -350,14 +350,16 @@ other engineers' share aside): spot 0.84 to 1.27 s before, 0.21 to 0.47 s after;
 to 0.18 s after.
 
 Stroke latency, second round (2026-12-14, spot, `--case spot --repeats 4`, 2 runs of each alternating, load 0.7 to
-1.1): median of a stroke alone 509 and 434 ms before, 372 and 425 ms after; after others 465 and 454 ms before, 440
-and 482 ms after. In one process (the same 9 strokes, pipeline then draft as the render process runs it, 2 runs each
-at load 1), the draft went from 212 and 222 ms to 156 and 160 ms (its hidden-line buffers a quarter of the pixels:
-ID/depth render, part-boundary creases, visibility sampling; the unchanged parts' contours not chained again); the
-pipeline stayed at 135 to 170 ms. What a spot stroke still costs: the solve, 3 to 4 match-and-solve rounds of 20 to 35
-ms (generator search on the moved parts, the silhouette window, matching) and 10 ms solves; in the draft, for the
-moved parts, tessellation (the body, 35,000 vertices: 30 ms) and `Mesh.closed_outward` (its weld `np.unique(axis=0)`
-and edge sorts: 40 to 60 ms, 85 ms at full resolution), their contour grid's points and normals (15 ms), and for every
+1.1): before the draft and contour changes, median of a stroke alone 509 and 434 ms, after them 372 and 425 ms; after
+others 465 and 454 ms, then 440 and 482 ms. In one process (the same 9 strokes, pipeline then draft as the render
+process runs it, 2 runs each at load 1), the draft went from 212 and 222 ms to 156 and 160 ms (its hidden-line buffers
+a quarter of the pixels: ID/depth render, part-boundary creases, visibility sampling; the unchanged parts' contours
+not chained again), and the pipeline of 9 strokes alone, twice each, from 143 and 161 ms to 124 and 121 ms (the
+solve's silhouette window: parts beside it skipped, each part's runs remembered while it does not move; the models are
+bit for bit the same). What a spot stroke still costs: the solve, 3 to 4 match-and-solve rounds of 20 to 35 ms
+(generator search on the moved parts, the silhouette window, matching) and 10 ms solves; in the draft, for the moved
+parts, tessellation (the body, 35,000 vertices: 30 ms) and `Mesh.closed_outward` (its weld `np.unique(axis=0)` and
+edge sorts: 40 to 60 ms, 85 ms at full resolution), their contour grid's points and normals (15 ms), and for every
 part the GL buffers (55 ms), the outline's mask render (25 ms) and the ledge test (15 ms). Two shortcuts were measured
 and not taken: tessellating (or sampling contours of) a moved part on its old samples, as 9 strokes make them, leaves
 gaps of 1.07 to 6 times adaptive_params' own spacing on the moved surface (the body 1.07 to 1.63: chords up to 0.27 px
