@@ -33,6 +33,11 @@ def test_closed_outward():
         assert m.closed_outward
         assert not Mesh("in", m.vertices, m.normals, m.triangles[:, ::-1]).closed_outward
         assert not Mesh("open", m.vertices, m.normals, m.triangles[1:]).closed_outward
+        t = m.triangles.copy()
+        t[0] = t[0, ::-1]                                          # one face wound the other way
+        assert not Mesh("mixed", m.vertices, m.normals, t).closed_outward
+        twice = np.vstack([m.triangles, m.triangles])              # every edge used twice each way
+        assert not Mesh("twice", m.vertices, m.normals, twice).closed_outward
 
 
 def test_write_png_roundtrip_and_atomic(tmp_path):
