@@ -31,7 +31,7 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import REPO, make_spot_case, replace_section
+from common import REPO, cpu_name, make_spot_case, replace_section
 
 
 class Probe:
@@ -260,16 +260,6 @@ def _cell(rows) -> str:
     sharp = med([r["sharp_ms"] for r in rows])
     return (f"{_s(med([r['to_view_ms'] for r in rows]))} (full resolution {_s(sharp)}; pipeline "
             f"{_s(med([r['pipeline_ms'] for r in rows]))}, render {_s(med([r['render_ms'] for r in rows]))})")
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def write_docs(results: list[dict], a) -> None:
