@@ -267,11 +267,14 @@ def _on_step(surface, v: np.ndarray, px_per_unit: float, max_px: float = 1.5) ->
     knots, mult = np.unique(np.asarray(surface.knots_v, float), return_counts=True)
     span = np.clip(np.searchsorted(knots, v, side="right") - 1, 0, len(knots) - 2)
     joint = mult >= surface.degree_v
+    pieces = np.unique(span[joint[span] & joint[span + 1]])
     out = np.zeros(len(v), bool)
-    us = np.linspace(*surface.domain_u, 16)
-    for sp in np.unique(span[joint[span] & joint[span + 1]]):
-        z = surface.evaluate_grid(us, knots[sp:sp + 2])[..., 2]
-        out[span == sp] = np.ptp(z) * px_per_unit <= max_px
+    if len(pieces):
+        ends = np.unique(np.r_[pieces, pieces + 1])
+        z = surface.evaluate_grid(np.linspace(*surface.domain_u, 16), knots[ends])[..., 2]   # (16, ends)
+        lo, hi = np.searchsorted(ends, pieces), np.searchsorted(ends, pieces + 1)
+        tall = np.maximum(z[:, lo], z[:, hi]).max(0) - np.minimum(z[:, lo], z[:, hi]).min(0)
+        out = np.isin(span, pieces[tall * px_per_unit <= max_px])
     return out
 
 
@@ -325,23 +328,29 @@ def boundary_mask(ids: np.ndarray, depth: np.ndarray, tol: float, px_per_unit: f
     return out
 
 
-def _depth_normals(ids: np.ndarray, depth: np.ndarray, px_per_unit: float) -> np.ndarray:
-    """(H, W, 3) unit view-space normals from the depth buffer's slopes (world units per world
-    unit across the image), differenced only between pixels of the same part: one-sided beside
-    a part boundary, so each side of a boundary gets its own part's normal. Slopes of pixels
-    with no same-part neighbour along an axis count as 0."""
+def _depth_normals(ids: np.ndarray, depth: np.ndarray, px_per_unit: float, rows: np.ndarray,
+                   cols: np.ndarray) -> np.ndarray:
+    """(k, 3) unit view-space normals at the pixels (rows, cols) (k,) from the depth buffer's slopes
+    (world units per world unit across the image): the mean of the differences to the next and
+    from the previous pixel along each axis, taken only between pixels of the same part (one-sided
+    beside a part boundary, so each side of a boundary gets its own part's normal). Slopes of
+    pixels with no same-part neighbour along an axis count as 0."""
+    h, w = depth.shape
+    here_d, here_id = depth[rows, cols].astype(np.float64), ids[rows, cols]
     slopes = []
-    for axis in (1, 0):
-        with np.errstate(invalid="ignore"):                              # inf - inf off the figure
-            diff = np.diff(depth.astype(np.float64), axis=axis) * px_per_unit
-        same = (np.diff(ids, axis=axis) == 0) & np.isfinite(diff)
-        total, count = np.zeros(depth.shape), np.zeros(depth.shape)
-        for end in (slice(None, -1), slice(1, None)):    # to the next pixel, from the previous one
-            at = (end, slice(None)) if axis == 0 else (slice(None), end)
-            total[at] += np.where(same, diff, 0.0)
-            count[at] += same
+    for dr, dc in ((0, 1), (1, 0)):
+        total, count = np.zeros(len(rows)), np.zeros(len(rows))
+        for step in (1, -1):
+            r, c = rows + step * dr, cols + step * dc
+            inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            r, c = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
+            with np.errstate(invalid="ignore"):                          # inf - inf off the figure
+                diff = (depth[r, c] - here_d) * (step * px_per_unit)
+            same = inside & (ids[r, c] == here_id) & np.isfinite(diff)
+            total += np.where(same, diff, 0.0)
+            count += same
         slopes.append(total / np.maximum(count, 1))
-    n = np.stack([-slopes[0], -slopes[1], np.ones(depth.shape)], -1)
+    n = np.stack([-slopes[0], -slopes[1], np.ones(len(rows))], -1)
     return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
 
@@ -353,7 +362,7 @@ def _boundary_cracks(ids, depth, tol, px_per_unit=None, crease_deg=0.0):
     differ by at least crease_deg: where two parts cross or meet at a crease, not where one
     part's surface runs on smoothly into the next one's (a part ending on another's section).
     """
-    normals = _depth_normals(ids, depth, px_per_unit) if px_per_unit and crease_deg > 0 else None
+    creases = bool(px_per_unit and crease_deg > 0)
     cos_max = np.cos(np.radians(crease_deg))
     out = []
     with np.errstate(invalid="ignore"):
@@ -362,9 +371,9 @@ def _boundary_cracks(ids, depth, tol, px_per_unit=None, crease_deg=0.0):
             a, c = ids[:h, :w], ids[dy:, dx:]
             za, zc = depth[:h, :w], depth[dy:, dx:]
             r, q = np.nonzero((a != c) & (a >= 0) & (c >= 0) & (np.abs(za - zc) <= tol))
-            if normals is not None:       # a pixel further out on either side: a cap's rim rounds off
-                na = normals[np.maximum(r - dy, 0), np.maximum(q - dx, 0)]
-                nc = normals[np.minimum(r + 2 * dy, h), np.minimum(q + 2 * dx, w)]
+            if creases:                   # a pixel further out on either side: a cap's rim rounds off
+                na = _depth_normals(ids, depth, px_per_unit, np.maximum(r - dy, 0), np.maximum(q - dx, 0))
+                nc = _depth_normals(ids, depth, px_per_unit, np.minimum(r + 2 * dy, h), np.minimum(q + 2 * dx, w))
                 creased = (na * nc).sum(-1) <= cos_max
                 r, q = r[creased], q[creased]
             out.append(((r, q), (r + dy, q + dx)))
