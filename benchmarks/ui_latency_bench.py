@@ -294,7 +294,7 @@ def write_docs(results: list[dict], a) -> None:
 "Pipeline" is the worker's time until the model is made; "render" is the canvas job in the render process (the
 changed parts received and tessellated, the draft and the full frame, the outline). The gap is the longest interval
 between ticks of a 2 ms precise QTimer in the UI thread, from the mouse press until the new model is on the canvas.
-With this much load the numbers move by a factor of 2 from run to run (the stroke solve alone took 0.1 to 1.9 s).
+On this shared machine the medians move by about 60 ms from run to run.
 
 What happens after a stroke:
 - The stroke list is an undoable edit, rebuilt at once (no debounce: it is one discrete edit).
@@ -302,7 +302,7 @@ What happens after a stroke:
   of its last 8 stroke lists. An interactive rebuild (`RebuildRequest(report=False)`, the GUI's) starts from the
   longest remembered prefix of the stroke list and solves only the strokes after it; strokes apply one after the
   other, so the control points are the full run's (tests/test_pipeline_incremental.py checks 1e-9). Conflict warnings
-  (a later stroke undoing an earlier one) then cover the strokes solved in that rebuild; the CLI runs them all.
+  (a later stroke undoing an earlier one) are checked over all the strokes on the final model, after the view.
 - The model goes to the canvas first; the report's per-view IoU (the deformed model's silhouette in every input view,
   0.1 to 1.5 s here) follows in the same worker job once the frame is on the canvas, so that it does not take the
   cores from the render (2 runs each with and without the wait, stroke alone: Bruno 0.26 and 0.47 s against 0.35 and
