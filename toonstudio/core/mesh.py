@@ -10,6 +10,8 @@ from functools import cached_property
 
 import numpy as np
 
+from toonstudio.nurbs import NurbsSurface
+
 
 @dataclass(frozen=True, eq=False)
 class Mesh:
@@ -200,10 +202,29 @@ def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per
     return np.interp(targets, cum, t)
 
 
+def _shading_normals(surface, us, vs, sigma_rows: float = 3.0) -> np.ndarray:
+    """(len(us), len(vs), 3) unit normals for shading the grid us x vs.
+
+    A reconstructed part interpolates one section a slice (a control row each): the slices'
+    sub-pixel differences ripple the surface over a few rows, and its sampled normals band the
+    shading horizontally. On a surface with many v spans the normals are taken from a copy whose
+    control rows are smoothed along v (Gaussian, sigma_rows rows): the bands fade while the
+    positions, and so the silhouette and the contours, stay the surface's own.
+    """
+    if len(np.unique(np.asarray(surface.knots_v))) < 17:
+        return surface.normals_grid(us, vs)
+    from scipy.ndimage import gaussian_filter1d
+
+    smooth = NurbsSurface(surface.degree_u, surface.degree_v, surface.knots_u, surface.knots_v,
+                          gaussian_filter1d(surface.control_points, sigma_rows, axis=1, mode="nearest"),
+                          surface.weights, surface.periodic_u, surface.periodic_v)
+    return smooth.normals_grid(us, vs)
+
+
 def _grid_mesh(surface, us, vs, name: str) -> Mesh:
     """Triangles on the parameter grid us x vs (u closed, v open), one vertex at collapsed v-ends."""
     pos = surface.evaluate_grid(us, vs)
-    nrm = surface.normals_grid(us, vs)
+    nrm = _shading_normals(surface, us, vs)
     nu, nv = len(us), len(vs)
     ext = float(np.linalg.norm(np.ptp(pos.reshape(-1, 3), axis=0))) or 1.0
     poles = [j for j in (0, nv - 1) if np.ptp(pos[:, j], axis=0).max() <= 1e-9 * ext]
@@ -230,7 +251,8 @@ def part_mesh(part, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float
     Sample parameters are placed by `adaptive_params` on a 129 x 65 preview grid of the
     surface, around (u) and along (v): chords at most tol_px (0.1 px) off the surface and at
     most max_chord_px long, so round parts get dense rings where they curve and the flat caps
-    and sides that a visual hull leaves get few. The normals are the surface's, interpolated.
+    and sides that a visual hull leaves get few. The normals shade without the slices' ripple
+    (`_shading_normals`).
     Surfaces that are not closed in u with an open v (the model's parts are) use a uniform grid.
     """
     surface = part.surface

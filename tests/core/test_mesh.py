@@ -1,0 +1,34 @@
+"""Part tessellation: exact positions, and shading normals without the slices' ripple."""
+import numpy as np
+
+from toonstudio.core.mesh import adaptive_grid, part_mesh
+from toonstudio.core.model import Part
+from toonstudio.core.reconstruct import JUMP_PX, capped_loft
+from toonstudio.nurbs import knots
+
+SCALE = 80.0
+
+
+def rippled_cylinder(seed=0):
+    """A unit cylinder lofted from one section a pixel (as a reconstruction is), each section's
+    radius off by up to 0.3 px, as the slices of a visual hull are."""
+    n, step = 48, 1 / SCALE
+    th = 2 * np.pi * np.arange(n) / n
+    zs = np.arange(0.0, 2.0, step)
+    r = 1.0 + np.random.default_rng(seed).uniform(-0.3, 0.3, len(zs)) / SCALE
+    rings = r[:, None, None] * np.stack([np.cos(th), np.sin(th)], 1)[None]
+    return capped_loft(rings, zs, step / 2, knots.periodic_uniform(n, 3), 1.0, JUMP_PX / SCALE)
+
+
+def test_positions_are_the_surface_and_normals_lose_the_ripple():
+    s = rippled_cylinder()
+    mesh = part_mesh(Part("cyl", s, (0.0, 2.0)), SCALE)
+    us, vs = adaptive_grid(s, SCALE)
+    grid = s.evaluate_grid(us, vs)
+    keep = np.ones(grid.shape[:2], bool)
+    keep[1:, 0] = keep[1:, -1] = False                             # each pole is one vertex
+    assert np.abs(mesh.vertices - grid[keep]).max() < 1e-5         # the surface's own points
+    side = (grid[keep][:, 2] > 0.2) & (grid[keep][:, 2] < 1.8)     # away from the caps
+    raw = np.abs(s.normals_grid(us, vs)[keep][side, 2])            # the side is vertical: n_z = 0
+    shade = np.abs(mesh.normals[side, 2])
+    assert np.median(shade) < 0.3 * np.median(raw), (np.median(shade), np.median(raw))
