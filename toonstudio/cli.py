@@ -76,15 +76,16 @@ def _parse_angles(text: str) -> list[float]:
     return angles
 
 
-def _parse_size(text: str | None):
+def _parse_size(text: str | None, least: tuple[int, int] = (8, 8)):
+    """--size WIDTHxHEIGHT -> (w, h), each from `least` up to 8192; None stays None."""
     if text is None:
         return None
     try:
         w, h = (int(x) for x in text.lower().split("x"))
     except ValueError:
         raise ValueError(f"--size: expected WIDTHxHEIGHT, e.g. 512x512, got {text!r}") from None
-    if not (8 <= w <= 8192 and 8 <= h <= 8192):
-        raise ValueError(f"--size: {w}x{h} is out of range (8 to 8192 pixels a side)")
+    if not (least[0] <= w <= 8192 and least[1] <= h <= 8192):
+        raise ValueError(f"--size: {w}x{h} is out of range ({least[0]}x{least[1]} to 8192x8192 pixels)")
     return w, h
 
 
@@ -177,7 +178,8 @@ def _cmd_demo(args) -> int:
 def _cmd_gui(args) -> int:
     from toonstudio.ui.app import run  # Qt is imported only here: the other commands never load it
 
-    return run(args.project, args.screenshot, args.angle, args.mode, args.size, zoom=args.zoom)
+    return run(args.project, args.screenshot, args.angle, args.mode, _parse_size(args.size, (200, 150)),
+               zoom=args.zoom)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -140,24 +140,11 @@ def save_screenshot(window, path) -> None:
         raise OSError(f"{path}: cannot write the screenshot ({f.errorString()})")
 
 
-def _parse_size(text: str | None):
-    if not text:
-        return None
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise ValueError(f"--size: expected WIDTHxHEIGHT, e.g. 1280x800, got {text!r}") from None
-    if not (200 <= w <= 8192 and 150 <= h <= 8192):
-        raise ValueError(f"--size: {w}x{h} is out of range")
-    return w, h
-
-
 def run(project: str | None = None, screenshot: str | None = None, angle: float | None = None,
-        mode: str | None = None, size: str | None = None, timeout_s: float = 180.0,
+        mode: str | None = None, size: tuple[int, int] | None = None, timeout_s: float = 180.0,
         zoom: float | None = None) -> int:
     """The `gui` command. Returns the exit status. zoom: the screenshot's canvas zoomed in that
-    many times about its centre, once the model is shown."""
-    window_size = _parse_size(size)
+    many times about its centre, once the model is shown. size: the window's (width, height)."""
     if zoom is not None and not 0.05 <= zoom <= 40:
         raise ValueError(f"--zoom: expected a factor from 0.05 to 40, got {zoom:g}")
     if screenshot:
@@ -173,8 +160,8 @@ def run(project: str | None = None, screenshot: str | None = None, angle: float 
         raise ValueError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(available_modes())}")
     app = application()
     window = create_window(autosave=not screenshot, remember_geometry=not screenshot)
-    if window_size:
-        window.resize(*window_size)
+    if size:
+        window.resize(*size)
     window.show()
     status = 0
     if project:
