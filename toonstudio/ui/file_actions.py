@@ -158,10 +158,7 @@ class FileActions:
         except (OSError, ValueError) as exc:
             self.show_error("Cannot use these drawings", describe_error(exc))
             return False
-        self.doc.reset(project, None, dirty=True)
-        self._new_session_state()
-        self._status(f"New project from {len(paths)} drawings: calibrate each view")
-        return True
+        return self._start_unsaved(project, f"New project from {len(paths)} drawings")
 
     def new_from_sheet_dialog(self) -> None:
         self._confirm_discard(lambda: self._file_dialog("Model sheet", False, IMAGE_FILTER, self.cut_sheet))
@@ -189,9 +186,13 @@ class FileActions:
         except (OSError, ValueError) as exc:
             self.show_error("Cannot cut the model sheet", describe_error(exc))
             return False
+        return self._start_unsaved(project, f"{len(crops)} views cut from {Path(sheet_path).name}")
+
+    def _start_unsaved(self, project, what: str) -> bool:
+        """Open a new, not yet saved project made from drawings; what: how it was made."""
         self.doc.reset(project, None, dirty=True)
         self._new_session_state()
-        self._status(f"{len(crops)} views cut from {Path(sheet_path).name}: calibrate each view")
+        self._status(f"{what}: calibrate each view")
         return True
 
     def add_drawing_dialog(self) -> None:
