@@ -76,14 +76,6 @@ class ViewFrame:
         row = self.baseline_y - self.scale * p[:, 2]
         return np.stack([col, row], axis=1)
 
-    def u_of_column(self, c):
-        """Continuous column(s) -> coordinate u along e_t, world units."""
-        return (np.asarray(c, dtype=float) - self.axis_x) / self.scale
-
-    def column_of_u(self, u):
-        """Coordinate(s) u along e_t -> continuous column(s)."""
-        return self.axis_x + self.scale * np.asarray(u, dtype=float)
-
     def row_of_height(self, z):
         """Integer image row holding height z: floor(baseline_y - scale * z). Scalar or array."""
         r = np.floor(self.baseline_y - self.scale * np.asarray(z, dtype=float)).astype(np.int64)

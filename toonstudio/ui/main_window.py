@@ -584,10 +584,6 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._debounce.start(delay_ms)
         self.stage_label.setText("Edit queued…")
 
-    def rebuild_now(self) -> None:
-        self._debounce.stop()
-        self._start_rebuild()
-
     def _start_rebuild(self) -> None:
         p = self.doc.project
         if p is None:

@@ -14,7 +14,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from toonstudio.core.atomic import write_bytes_atomic, write_text_atomic
 from toonstudio.render import model_views
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.model_views import angle_label, camera_for, contact_sheet
@@ -235,11 +234,11 @@ class Export:
             from toonstudio.core.mesh import model_meshes
             meshes = model_meshes(self.model, self.model.views[0].frame.scale)
             if self.kind == "glb":
-                from toonstudio.io.gltf import glb_bytes
-                write_bytes_atomic(path, glb_bytes(meshes))
+                from toonstudio.io.gltf import write_glb
+                write_glb(path, meshes)
             else:
-                from toonstudio.io.obj import obj_text
-                write_text_atomic(path, obj_text(meshes))
+                from toonstudio.io.obj import write_obj
+                write_obj(path, meshes)
             return path
         mr = ctx.model_renderer(self.model)
         if self.kind == "png":
