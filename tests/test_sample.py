@@ -24,7 +24,6 @@ def test_sample_is_rebuilt_pixel_for_pixel(tmp_path):
 
 def test_model_of_the_sample_matches_its_truth_at_held_out_angles():
     from toonstudio import pipeline
-    from toonstudio.core.frame import ViewFrame
     from toonstudio.core.hull import compute_hull, hull_mask
     from toonstudio.core.raster import iou
     from toonstudio.io.project import load_project

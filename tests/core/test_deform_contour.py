@@ -216,7 +216,7 @@ def test_the_strokes_generator_is_the_outermost_roots_of_core_contours():
     """ContourGrid.extreme_points (what contour strokes match) against contour_points (every root
     on every section): per view and section, its two roots are the ones that project furthest
     left and right, and they are converged to |n.d| <= 1e-9."""
-    from toonstudio.core.contours import ACCEPT, ContourGrid, contour_points
+    from toonstudio.core.contours import ACCEPT, contour_points
 
     s = lumpy_cylinder()
     state = ModelContours(Model("lumpy", (Part("p", s, (0.2, 2.4)),), cylinder_model().views))

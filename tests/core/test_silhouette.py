@@ -5,7 +5,6 @@ import subprocess
 import sys
 import zipfile
 import zlib
-from pathlib import Path
 
 import cv2
 import numpy as np

@@ -2,7 +2,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from toonstudio.io.project import ProjectError, load_project, save_project

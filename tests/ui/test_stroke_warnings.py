@@ -1,6 +1,5 @@
 """The stroke list shows the rebuild's warnings about a stroke, and the energy strokes minimise is
 a project setting chosen under the list, as an undoable edit."""
-import numpy as np
 from PySide6.QtCore import Qt
 
 from tests.ui.conftest import wait_settled
