@@ -32,3 +32,34 @@ def test_positions_are_the_surface_and_normals_lose_the_ripple():
     raw = np.abs(s.normals_grid(us, vs)[keep][side, 2])            # the side is vertical: n_z = 0
     shade = np.abs(mesh.normals[side, 2])
     assert np.median(shade) < 0.3 * np.median(raw), (np.median(shade), np.median(raw))
+
+
+def test_grid_meshes_are_closed_as_the_weld_finds_them_and_light_only_when_asked():
+    """A part's grid mesh claims to be watertight without welding; the weld-and-edge test agrees,
+    and reversing the winding flips closed_outward. Its normals are computed on first use."""
+    from toonstudio.core.mesh import Mesh, _closed_and_wound
+
+    cyl = rippled_cylinder()
+    mesh = part_mesh(Part("cyl", cyl, (0.0, 2.0)), SCALE)
+    assert mesh.watertight and mesh.closed_outward
+    assert _closed_and_wound(mesh.vertices, mesh.triangles)
+    welded = Mesh("w", mesh.vertices, mesh.normals, mesh.triangles)                 # not told
+    assert welded.closed_outward
+    assert not Mesh("in", mesh.vertices, mesh.normals, mesh.triangles[:, ::-1], watertight=True).closed_outward
+
+    fresh = part_mesh(Part("cyl", cyl, (0.0, 2.0)), SCALE)
+    assert "normals" not in fresh.__dict__
+    np.testing.assert_array_equal(fresh.normals, mesh.normals)
+    assert fresh.normals.shape == fresh.vertices.shape and not fresh.normals.flags.writeable
+
+
+def test_a_mesh_cannot_be_changed_after_it_is_made():
+    import pytest
+
+    from toonstudio.core.mesh import Mesh
+
+    m = Mesh("t", [[0, 0, 0], [1, 0, 0], [0, 1, 0]], lambda: [[0, 0, 1]] * 2, [[0, 1, 2]])
+    with pytest.raises(AttributeError):
+        m.vertices = np.zeros((3, 3))
+    with pytest.raises(ValueError, match="normals"):       # a lazy normal array is checked when made
+        m.normals

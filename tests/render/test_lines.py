@@ -260,3 +260,30 @@ def test_outline_gaps_close_the_figure_outline():
     want = np.deg2rad(np.arange(4, 180, 4))
     probe = np.stack([80 + rad * np.cos(want), 80 + rad * np.sin(want)], 1)
     assert np.linalg.norm(probe[:, None] - pts[None], axis=2).min(axis=1).max() < 1.5
+
+
+def test_line_drawing_coverage_is_the_mask(model_renderer, bruno):
+    """At output resolution the hidden-line buffers' coverage, plus the fragments they leave out,
+    is the mask render: the canvas outlines the figure from it without another render."""
+    model = bruno.model
+    assert fragment_parts(model).any()                      # the sample has fragments to add back
+    for angle in (0.0, 67.5):
+        cam = camera_for(model, angle)
+        one = model_renderer.render_lines(model, cam, replace(model_renderer.line_style, supersample=1))
+        np.testing.assert_array_equal(one.coverage, model_renderer.render(model, cam, "mask"))
+        two = model_renderer.render_lines(model, cam, replace(model_renderer.line_style, supersample=2))
+        assert two.coverage is None
+
+
+def test_lines_mode_leaves_the_normals_uncomputed(model_renderer, bruno):
+    """The line drawing and the mask never light a mesh, so new surfaces' normals wait for a
+    shaded frame."""
+    fresh = tuple(replace(p, surface=type(p.surface).from_dict(p.surface.to_dict())) for p in bruno.model.parts)
+    model = replace(bruno.model, parts=fresh)
+    cam = camera_for(model, 30.0)
+    model_renderer.render(model, cam, "lines")
+    model_renderer.render(model, cam, "mask")
+    meshes = model_renderer.meshes(model, cam.scale)
+    assert not any("normals" in m.__dict__ for m in meshes)
+    model_renderer.render(model, cam, "shaded")
+    assert all("normals" in m.__dict__ for m in meshes if len(m.triangles))

@@ -55,6 +55,7 @@ from toonstudio.core.deform import Energy, SurfaceDeformer
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
 from toonstudio.core.stroke_curve import StrokeCurve, row_crossing
+from toonstudio.nurbs.bounds import bounds
 
 __all__ = ["ContourTarget", "ContourOutcome", "ContourSettings", "deform_to_contours",
            "silhouette_mask", "ModelContours"]
@@ -168,10 +169,8 @@ class ModelContours:
     @staticmethod
     def _bounds_of(grid: ContourGrid):
         """(lo (3,), hi (3,)): a box around the part, its control net's (the surface lies in the
-        net's convex hull), found without sampling the surface. Per coordinate: numpy reduces a
-        (k, 3) array along its long axis slowly."""
-        p = grid.surface.control_points
-        return np.array([p[..., k].min() for k in range(3)]), np.array([p[..., k].max() for k in range(3)])
+        net's convex hull), found without sampling the surface."""
+        return bounds(grid.surface.control_points)
 
     def _height(self, i: int) -> np.ndarray:
         """(Nv,): the z of each of part i's sections (their samples' mean)."""

@@ -155,7 +155,7 @@ class _Evaluator:
         pts, w = surface.control_points, surface.weights
         # centred coordinates: derivatives are sums of large basis derivatives times points, so
         # small sections far from the origin (near a pole) lose digits without this
-        self.origin = pts.reshape(-1, 3).mean(0)
+        self.origin = np.array([pts[..., c].mean() for c in range(3)])   # per column: see nurbs.bounds
         self.pw = np.concatenate([(pts - self.origin) * w[..., None], w[..., None]], -1)   # (nu, nv, 4)
         self.us, self.vs = us, vs
         self._q = self._r = self._bu = None
@@ -405,7 +405,7 @@ class ContourGrid:
         if self._poles is None:
             self._poles = []
             pts = self.surface.control_points
-            for end in _pole_rows(self.surface):
+            for end in self.surface.pole_rows():
                 j = 0 if end == 0 else self.vs.size - 1
                 m = self.N[:, j].mean(0)
                 self._poles.append((j, self.surface.domain_v[0 if end == 0 else 1], pts[0, end],
@@ -646,15 +646,6 @@ def contour_points(surface, view_dir, vs=None, per_span: int = 4, flat_tol: floa
     = |n . d| (<= 1e-9 at convergence), section (k,).
     """
     return ContourGrid(surface, vs, per_span).points(view_dir, flat_tol)
-
-
-def _pole_rows(surface) -> list[int]:
-    """Open v-ends (0 = start, -1 = end) whose control row collapses to one point."""
-    if surface.periodic_v:
-        return []
-    p = surface.control_points
-    ext = float(np.linalg.norm(np.ptp(p.reshape(-1, 3), axis=0))) or 1.0
-    return [j for j in (0, -1) if np.ptp(p[:, j], axis=0).max() <= 1e-12 * ext]
 
 
 def contour_curves(surface, view_dir, vs=None, per_span: int = 4, flat_tol: float = 0.0,

@@ -83,16 +83,6 @@ class Solution:
     warnings: list[str] = field(default_factory=list)
 
 
-def _pole_rows(surface: NurbsSurface) -> tuple[int, ...]:
-    """Open v-ends whose control row is collapsed to one point."""
-    if surface.periodic_v:
-        return ()
-    pts = surface.control_points
-    extent = float(np.linalg.norm(np.ptp(pts.reshape(-1, 3), axis=0))) or 1.0
-    nv = pts.shape[1]
-    return tuple(j for j in (0, nv - 1) if np.ptp(pts[:, j], axis=0).max() <= 1e-12 * extent)
-
-
 class SurfaceDeformer:
     """Solves constrained displacements of one surface's control net.
 
@@ -102,7 +92,7 @@ class SurfaceDeformer:
     def __init__(self, surface: NurbsSurface):
         self.surface = surface
         self.shape = surface.shape
-        self.pole_rows = _pole_rows(surface)
+        self.pole_rows = surface.pole_rows()
         self._weights = surface.weights.ravel() if surface.rational else None
 
     # ------------------------------------------------------------ basis rows

@@ -5,43 +5,59 @@ import threading
 import weakref
 import zlib
 from collections import OrderedDict
-from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
 from toonstudio.nurbs import NurbsSurface
+from toonstudio.nurbs.bounds import bounds, extent, span
 
 
-@dataclass(frozen=True, eq=False)
 class Mesh:
     """An indexed triangle mesh.
 
     vertices (N,3) float32, normals (N,3) float32 (per vertex, ideally unit and
     outward), triangles (T,3) uint32 indices into vertices. Arrays are converted
-    on construction and made read-only, so a Renderer may cache the uploaded
-    buffers per Mesh object (equality and hashing are by identity).
+    on construction and made read-only, and the attributes cannot be set again, so a
+    Renderer may cache the uploaded buffers per Mesh object (equality and hashing are by
+    identity).
+
+    normals may be given as a function of no arguments that returns them: they are then
+    computed on first use (the line drawing and the mask never light a mesh). watertight:
+    the triangles are known to close the surface, every edge shared by two triangles wound
+    opposite ways (a grid mesh with both ends at poles), so `closed_outward` only has to
+    check the volume's sign.
     """
 
-    name: str
-    vertices: np.ndarray
-    normals: np.ndarray
-    triangles: np.ndarray
-
-    def __post_init__(self):
-        v = np.array(self.vertices, dtype=np.float32, order="C").reshape(-1, 3)
-        n = np.array(self.normals, dtype=np.float32, order="C").reshape(-1, 3)
-        t = np.asarray(self.triangles)
+    def __init__(self, name: str, vertices, normals, triangles, watertight: bool = False):
+        v = np.array(vertices, dtype=np.float32, order="C").reshape(-1, 3)
+        t = np.asarray(triangles)
         if t.size and (t.min() < 0 or t.max() >= len(v)):
-            raise ValueError(f"mesh {self.name!r}: triangle index out of range")
+            raise ValueError(f"mesh {name!r}: triangle index out of range")
         t = np.array(t, dtype=np.uint32, order="C").reshape(-1, 3)
-        if n.shape != v.shape:
-            raise ValueError(f"mesh {self.name!r}: normals {n.shape} != vertices {v.shape}")
-        for a in (v, n, t):
+        for a in (v, t):
             a.setflags(write=False)
-        object.__setattr__(self, "vertices", v)
-        object.__setattr__(self, "normals", n)
-        object.__setattr__(self, "triangles", t)
+        for key, value in (("name", name), ("vertices", v), ("triangles", t),
+                           ("watertight", bool(watertight)), ("_normals_of", normals)):
+            object.__setattr__(self, key, value)
+        if not callable(normals):
+            self.normals                         # noqa: B018 - checked now, where it was given
+
+    def __setattr__(self, key, value):
+        raise AttributeError(f"Mesh is immutable (tried to set {key!r})")
+
+    def __repr__(self) -> str:
+        return f"Mesh({self.name!r}, {len(self.vertices)} vertices, {len(self.triangles)} triangles)"
+
+    @cached_property
+    def normals(self) -> np.ndarray:
+        given = self._normals_of
+        object.__setattr__(self, "_normals_of", None)     # a function may hold a surface: let it go
+        n = np.array(given() if callable(given) else given, dtype=np.float32, order="C").reshape(-1, 3)
+        if n.shape != self.vertices.shape:
+            raise ValueError(f"mesh {self.name!r}: normals {n.shape} != vertices {self.vertices.shape}")
+        n.setflags(write=False)
+        return n
 
     @cached_property
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
@@ -49,7 +65,8 @@ class Mesh:
         if len(self.vertices) == 0:
             return np.zeros(3), 0.0
         v = self.vertices.astype(np.float64)
-        c = 0.5 * (v.min(0) + v.max(0))
+        lo, hi = bounds(v)
+        c = 0.5 * (lo + hi)
         return c, float(np.sqrt(((v - c) ** 2).sum(1).max()))
 
     @cached_property
@@ -62,24 +79,30 @@ class Mesh:
 
     @cached_property
     def closed_outward(self) -> bool:
-        """True if the surface (vertices welded by position) is closed, consistently wound
-        and encloses positive volume, i.e. CCW seen from outside. Back faces of such a
-        mesh are always hidden, so renderers may cull them."""
+        """True if the surface (vertices welded by position, or watertight as built) is closed,
+        consistently wound and encloses positive volume, i.e. CCW seen from outside. Back faces
+        of such a mesh are always hidden, so renderers may cull them."""
         if len(self.triangles) == 0:
             return False
-        t = _weld(self.vertices)[self.triangles]
-        t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
-        if len(t) == 0:
+        if not self.watertight and not _closed_and_wound(self.vertices, self.triangles):
             return False
-        a, b = t.reshape(-1), t[:, [1, 2, 0]].reshape(-1)      # directed edges a -> b
-        # closed and consistently wound: every undirected edge is used exactly twice, once each
-        # way; sorted keys 2 * edge + direction then come in pairs (2e, 2e + 1)
-        n = int(t.max()) + 1
-        key = np.sort(2 * (np.minimum(a, b) * n + np.maximum(a, b)) + (a < b))
-        if len(key) % 2 or np.any(key[0::2] % 2) or not np.array_equal(key[1::2], key[0::2] + 1):
-            return False      # an edge used twice the same way, or an open / non-manifold edge
         v = self.vertices.astype(np.float64)[self.triangles]
         return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum()) > 0
+
+
+def _closed_and_wound(vertices: np.ndarray, triangles: np.ndarray) -> bool:
+    """Whether triangles (T, 3) on vertices (N, 3), welded by position, close a surface with
+    every edge used exactly twice, once each way."""
+    t = _weld(vertices)[triangles]
+    t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
+    if len(t) == 0:
+        return False
+    a, b = t.reshape(-1), t[:, [1, 2, 0]].reshape(-1)      # directed edges a -> b
+    # every undirected edge used exactly twice, once each way: sorted keys 2 * edge + direction
+    # then come in pairs (2e, 2e + 1)
+    n = int(t.max()) + 1
+    key = np.sort(2 * (np.minimum(a, b) * n + np.maximum(a, b)) + (a < b))
+    return not (len(key) % 2 or np.any(key[0::2] % 2) or not np.array_equal(key[1::2], key[0::2] + 1))
 
 
 def _weld(vertices: np.ndarray) -> np.ndarray:
@@ -222,17 +245,15 @@ def _shading_normals(surface, us, vs, sigma_rows: float = 3.0) -> np.ndarray:
 
 
 def _grid_mesh(surface, us, vs, name: str) -> Mesh:
-    """Triangles on the parameter grid us x vs (u closed, v open), one vertex at collapsed v-ends."""
+    """Triangles on the parameter grid us x vs (u closed, v open), one vertex at collapsed v-ends;
+    the normals are computed when first used. With both v-ends collapsed the mesh is watertight."""
     pos = surface.evaluate_grid(us, vs)
-    nrm = _shading_normals(surface, us, vs)
     nu, nv = len(us), len(vs)
-    ext = float(np.linalg.norm(np.ptp(pos.reshape(-1, 3), axis=0))) or 1.0
-    poles = [j for j in (0, nv - 1) if np.ptp(pos[:, j], axis=0).max() <= 1e-9 * ext]
+    ext = extent(pos) or 1.0
+    poles = [j for j in (0, nv - 1) if span(pos[:, j]) <= 1e-9 * ext]
     keep = np.ones((nu, nv), bool)
     for j in poles:
         keep[1:, j] = False
-        m = nrm[:, j].sum(0)
-        nrm[:, j] = m / (np.linalg.norm(m) or 1.0)
     ids = np.cumsum(keep.ravel()).reshape(nu, nv) - 1
     for j in poles:
         ids[:, j] = ids[0, j]
@@ -242,7 +263,15 @@ def _grid_mesh(surface, us, vs, name: str) -> Mesh:
     tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, e], -1).reshape(-1, 3)])
     tris = tris[(tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])]
     flat = keep.ravel()
-    return Mesh(name, pos.reshape(-1, 3)[flat], nrm.reshape(-1, 3)[flat], tris)
+
+    def normals() -> np.ndarray:
+        nrm = _shading_normals(surface, us, vs)
+        for j in poles:
+            m = nrm[:, j].sum(0)
+            nrm[:, j] = m / (np.linalg.norm(m) or 1.0)
+        return nrm.reshape(-1, 3)[flat]
+
+    return Mesh(name, pos.reshape(-1, 3)[flat], normals, tris, watertight=len(poles) == 2)
 
 
 def part_mesh(part, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float = 12.0) -> Mesh:

@@ -10,6 +10,7 @@ import numpy as np
 from . import knots as kn
 from . import ops
 from .basis import basis_matrices, ders_basis_funs, find_span, prepare_params
+from .bounds import extent, span
 from .rational import from_homogeneous, rational_derivatives, to_homogeneous
 
 __all__ = ["NurbsSurface"]
@@ -74,6 +75,7 @@ class NurbsSurface:
         net = self._cw if self._rational else self._pts
         self._net_shape = net.shape
         self._net_vt = np.ascontiguousarray(net.transpose(1, 0, 2)).reshape(net.shape[1], -1)
+        self._extent_of_net = None
 
     # -------------------------------------------------------------- properties
     degree_u = property(lambda self: self._degrees[0])
@@ -202,7 +204,7 @@ class NurbsSurface:
     # ----------------------------------------------------------------- normals
     def _reference_speeds(self) -> tuple[float, float]:
         (u0, u1), (v0, v1) = self.domain_u, self.domain_v
-        return self._extent() / (u1 - u0), self._extent() / (v1 - v0)
+        return self.extent() / (u1 - u0), self.extent() / (v1 - v0)
 
     def _unit_normals(self, su: np.ndarray, sv: np.ndarray):
         """Normalised ``Su x Sv`` and a mask of its degenerate entries."""
@@ -276,22 +278,26 @@ class NurbsSurface:
         return self._knot_op(1, ops.refine_knots, new_knots)
 
     # ------------------------------------------------------------ tessellation
-    def _extent(self) -> float:
+    def extent(self) -> float:
         """Diagonal of the control net's bounding box (1 if the net is a point)."""
-        return float(np.linalg.norm(np.ptp(self._pts.reshape(-1, 3), axis=0))) or 1.0
+        if self._extent_of_net is None:
+            self._extent_of_net = extent(self._pts) or 1.0
+        return self._extent_of_net
 
     def _closed(self, direction: int) -> bool:
         """Periodic, or clamped with coinciding first and last control rows."""
         if self._periodic[direction]:
             return True
         first, last = np.take(self._cw, 0, axis=direction), np.take(self._cw, -1, axis=direction)
-        return bool(np.allclose(first, last, rtol=0, atol=1e-12 * self._extent()))
+        return bool(np.allclose(first, last, rtol=0, atol=1e-12 * self.extent()))
 
-    def _pole_rows(self) -> list[int]:
-        """Open v-ends whose control row collapses to one point (poles)."""
+    def pole_rows(self) -> tuple[int, ...]:
+        """Indices (0 and/or nv - 1) of the open v-ends whose control row collapses to one point
+        (poles), within 1e-12 of the net's extent."""
         if self._closed(1):
-            return []
-        return [j for j in (0, -1) if np.ptp(self._pts[:, j], axis=0).max() <= 1e-12 * self._extent()]
+            return ()
+        nv = self._pts.shape[1]
+        return tuple(j for j in sorted({0, nv - 1}) if span(self._pts[:, j]) <= 1e-12 * self.extent())
 
     def tessellate(self, nu: int, nv: int):
         """Triangle mesh from an ``nu x nv`` parameter grid.
@@ -320,11 +326,12 @@ class NurbsSurface:
         nrm = self.normals_grid(us, vs)
         uv = np.stack(np.meshgrid(us, vs, indexing="ij"), axis=-1)
         keep = np.ones((nu, nv), dtype=bool)
-        for j in self._pole_rows():
+        poles = [0 if j == 0 else nv - 1 for j in self.pole_rows()]      # net rows -> sample rows
+        for j in poles:
             keep[1:, j] = False
             nrm[:, j] = _normalize(nrm[:, j].sum(axis=0))[0]
         ids = np.cumsum(keep.ravel()).reshape(nu, nv) - 1
-        for j in self._pole_rows():
+        for j in poles:
             ids[:, j] = ids[0, j]
         i = np.arange(nu if closed[0] else nu - 1)
         j = np.arange(nv if closed[1] else nv - 1)

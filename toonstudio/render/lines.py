@@ -46,6 +46,7 @@ import numpy as np
 
 from toonstudio.core.contours import ContourGrid, default_sections, sample_params_u
 from toonstudio.core.mesh import SurfaceToken, adaptive_grid, surface_extent
+from toonstudio.nurbs.bounds import span
 from toonstudio.render.camera import ViewCamera
 
 
@@ -72,6 +73,9 @@ class LineDrawing:
     line_width: float
     timings: dict = field(default_factory=dict)
     boundaries: list = field(default_factory=list)   # part-boundary polylines (m, 2), output pixels
+    #: (H, W) uint8, 255 where the model covers the pixel centre (the mask render), when the
+    #: hidden-line buffers had the output resolution (supersample 1); else None
+    coverage: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -152,8 +156,20 @@ class ContourCache:
 
     def __init__(self, max_items: int = 512, max_bytes: int = 256 << 20):
         self._items: dict = {}
+        self._steps: dict = {}
         self._bytes = 0
         self.max_items, self.max_bytes = max_items, max_bytes
+
+    def step_pieces(self, surface, px_per_unit: float) -> tuple[np.ndarray, np.ndarray]:
+        """`_step_pieces` of a surface, remembered while it is unchanged (every frame asks)."""
+        key = (id(surface), float(px_per_unit))
+        hit = self._steps.pop(key, None)
+        if hit is None or hit[0]() is not surface or not hit[1].matches(surface):
+            hit = (weakref.ref(surface), SurfaceToken(surface), _step_pieces(surface, px_per_unit))
+        self._steps[key] = hit
+        while len(self._steps) > self.max_items:
+            self._steps.pop(next(iter(self._steps)))
+        return hit[2]
 
     @staticmethod
     def _size(g: ContourGrid) -> int:
@@ -236,7 +252,7 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             if len(c) < 2:
                 continue
             xy = camera.project(c.xyz)
-            if np.ptp(xy, axis=0).max() < style.min_stroke_px:
+            if span(xy) < style.min_stroke_px:
                 continue
             xyz, normal, xy, v = _densified(c.xyz, c.normal, xy, c.v[:, None], c.closed)
             v = v[:, 0]
@@ -252,30 +268,37 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
             vis = (dz_out >= camera.depth(xyz) + tol) & (_sample(covered, xy - shift_1) > 0)
             ledge = np.abs(normal[:, 2]) >= LEDGE_NZ
             if ledge.any() and model.views:
-                ledge[ledge] = _on_step(model.parts[pi].surface, v[ledge], model.views[0].frame.scale)
+                ledge[ledge] = _on_step(v[ledge], cache.step_pieces(model.parts[pi].surface,
+                                                                     model.views[0].frame.scale))
             vis &= ~ledge | (_sample(to_outline, xy - shift_1) <= OUTLINE_PX)
             strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
                              style.min_stroke_px)
     return strokes
 
 
-def _on_step(surface, v: np.ndarray, px_per_unit: float, max_px: float = 1.5) -> np.ndarray:
-    """(m,) bool: whether each v (m,) lies on a step piece of the surface: a knot span of v bounded
-    by C0 joints (knots of multiplicity >= degree, or the domain's ends) whose two end rows are at
-    most max_px apart in height, at px_per_unit pixels of the input drawings per world unit (a
-    pole cap, or one slice's step between sections of different size)."""
+def _step_pieces(surface, px_per_unit: float, max_px: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
+    """(knots (k,), pieces (m,)): the distinct v knots of a surface and the indices of its knot
+    spans that are step pieces: spans bounded by C0 joints (knots of multiplicity >= degree, or
+    the domain's ends) whose two end rows are at most max_px apart in height, at px_per_unit
+    pixels of the input drawings per world unit (a pole cap, or one slice's step between
+    sections of different size)."""
     knots, mult = np.unique(np.asarray(surface.knots_v, float), return_counts=True)
-    span = np.clip(np.searchsorted(knots, v, side="right") - 1, 0, len(knots) - 2)
     joint = mult >= surface.degree_v
-    pieces = np.unique(span[joint[span] & joint[span + 1]])
-    out = np.zeros(len(v), bool)
+    pieces = np.flatnonzero(joint[:-1] & joint[1:])
     if len(pieces):
         ends = np.unique(np.r_[pieces, pieces + 1])
         z = surface.evaluate_grid(np.linspace(*surface.domain_u, 16), knots[ends])[..., 2]   # (16, ends)
         lo, hi = np.searchsorted(ends, pieces), np.searchsorted(ends, pieces + 1)
         tall = np.maximum(z[:, lo], z[:, hi]).max(0) - np.minimum(z[:, lo], z[:, hi]).min(0)
-        out = np.isin(span, pieces[tall * px_per_unit <= max_px])
-    return out
+        pieces = pieces[tall * px_per_unit <= max_px]
+    return knots, pieces
+
+
+def _on_step(v: np.ndarray, steps: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(m,) bool: whether each v (m,) lies on one of the step pieces `steps` (`_step_pieces`)."""
+    knots, pieces = steps
+    span = np.clip(np.searchsorted(knots, v, side="right") - 1, 0, len(knots) - 2)
+    return np.isin(span, pieces)
 
 
 def _sample(buffer: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -313,7 +336,7 @@ def _runs(part: int, xy: np.ndarray, vis: np.ndarray, closed: bool, min_px: floa
     out = []
     for a, e in zip(edges[::2], edges[1::2]):
         r = xy[a:e]
-        if len(r) >= 2 and np.ptp(r, axis=0).max() >= min_px:          # extent, not path length
+        if len(r) >= 2 and span(r) >= min_px:          # extent, not path length
             out.append(Stroke(part, r))
     return out
 
@@ -461,7 +484,7 @@ def outline_gaps(ids: np.ndarray, depth: np.ndarray, k: int, origin, parts, stro
     for loop in loops:
         px = loop[:, 0, :]                                           # (m, 2) column, row
         xy = (px + 0.5 + np.asarray(origin, float)) / k
-        if len(xy) < 3 or np.ptp(xy, axis=0).max() < min_px:
+        if len(xy) < 3 or span(xy) < min_px:
             continue
         gap = _sample(to_ink, xy) > OUTLINE_PX
         if not gap.any():
@@ -519,10 +542,17 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
         segs.append(np.hstack([dots, dots]))
     ink = renderer.render_strokes(np.concatenate(segs), camera.width, camera.height, style.line_width)
     image = _compose(ink, style.color, background)
+    coverage = None
+    if k == 1:              # the ID buffer's coverage, plus the fragments it left out: the mask
+        fragments = [meshes[i] for i in np.flatnonzero(fragment_parts(model, style.fragment_px))]
+        coverage = renderer.render_mask(fragments, camera) if fragments else \
+            np.zeros((camera.height, camera.width), np.uint8)
+        h, w = depth.shape
+        coverage[origin[1]:origin[1] + h, origin[0]:origin[0] + w][np.isfinite(depth)] = 255
     t3 = time.perf_counter()
     return LineDrawing(image, strokes, camera.width, camera.height, style.line_width,
                        {"buffers_ms": 1e3 * (t1 - t0), "contours_ms": 1e3 * (t2 - t1),
-                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}, boundaries)
+                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}, boundaries, coverage)
 
 
 def _unit_rgba(c) -> np.ndarray:

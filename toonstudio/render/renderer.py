@@ -302,13 +302,16 @@ class Renderer:
                 o.release()
         entry = self._meshes.get(id(mesh))
         if entry is None or entry[0]() is not mesh:
-            bufs = (self.ctx.buffer(mesh.vertices), self.ctx.buffer(mesh.normals), self.ctx.buffer(mesh.triangles))
+            bufs = [self.ctx.buffer(mesh.vertices), self.ctx.buffer(mesh.triangles)]
             entry = self._meshes[id(mesh)] = (weakref.ref(mesh), bufs, {})
-        _, (pos, nrm, ibo), vaos = entry
+        _, bufs, vaos = entry
         if prog.glo not in vaos:
-            lit = prog is self._prog or prog is self._gouraud_prog
-            content = [(pos, "3f", "in_pos")] + ([(nrm, "3f", "in_normal")] if lit else [])
-            vaos[prog.glo] = self.ctx.vertex_array(prog, content, ibo, index_element_size=4)
+            content = [(bufs[0], "3f", "in_pos")]
+            if prog is self._prog or prog is self._gouraud_prog:     # lit: the normals too
+                if len(bufs) == 2:            # uploaded (and computed, see Mesh) when first lit
+                    bufs.append(self.ctx.buffer(mesh.normals))
+                content.append((bufs[2], "3f", "in_normal"))
+            vaos[prog.glo] = self.ctx.vertex_array(prog, content, bufs[1], index_element_size=4)
         return vaos[prog.glo]
 
     def _fbo(self, kind: str, w: int, h: int, samples: int = 0) -> moderngl.Framebuffer:

@@ -14,6 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from toonstudio.nurbs.bounds import bounds
 from toonstudio.render import model_views
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.model_views import angle_label, camera_for, contact_sheet
@@ -57,12 +58,15 @@ def simplified(polyline: np.ndarray, tolerance_px: float = 0.3) -> np.ndarray:
     return cv2.approxPolyDP(pts, tolerance_px, False).reshape(-1, 2).astype(np.float64)
 
 
-def stroke_outline(mr, model, camera: ViewCamera, min_hole_px: float | None = None) -> list[np.ndarray]:
+def stroke_outline(mr, model, camera: ViewCamera, min_hole_px: float | None = None,
+                   mask: np.ndarray | None = None) -> list[np.ndarray]:
     """The model's silhouette outline in `camera`, as polylines: exactly what a contour stroke can
     grab (core.contour_deform matches only contour-generator points on the outline, not folds
     inside it; the lines mode draws those). From the mask render, which is cheap once the model
-    is tessellated. min_hole_px: the smallest hole kept, in pixels (default: mask_contours')."""
-    mask = mr.render(model, camera, "mask")
+    is tessellated, or from `mask` (H, W) when the caller has it (a line drawing's coverage).
+    min_hole_px: the smallest hole kept, in pixels (default: mask_contours')."""
+    if mask is None:
+        mask = mr.render(model, camera, "mask")
     return mask_contours(mask) if min_hole_px is None else mask_contours(mask, min_hole_px / mask.size)
 
 
@@ -147,11 +151,18 @@ class ViewRender:
         style = mr.line_style
         if self.supersample is not None:
             mr.line_style = replace(style, supersample=self.supersample)
+        mask = None
         try:
-            picture = mr.render(model, self.camera, self.mode) if self.image else None
+            if self.image and self.mode == "lines":
+                drawing = mr.render_lines(model, self.camera)
+                picture, mask = drawing.image, drawing.coverage     # the mask, when it has it
+            elif self.image:
+                picture = mr.render(model, self.camera, self.mode)
+            else:
+                picture = None
         finally:
             mr.line_style = style
-        lines = ([simplified(c) for c in stroke_outline(mr, model, self.camera, self.min_hole_px)]
+        lines = ([simplified(c) for c in stroke_outline(mr, model, self.camera, self.min_hole_px, mask)]
                  if self.contours else [])
         return RenderedView(picture, lines, self.camera, self.mode, None, time.perf_counter() - t0)
 
@@ -166,7 +177,7 @@ def parts_in_frame(model, camera: ViewCamera):
     keep = []
     for part in model.parts:
         xy = camera.project(part.surface.control_points[..., :3])
-        lo, hi = xy.min(0), xy.max(0)
+        lo, hi = bounds(xy)
         if hi[0] >= 0 and hi[1] >= 0 and lo[0] <= camera.width and lo[1] <= camera.height:
             keep.append(part)
     return replace(model, parts=tuple(keep))
