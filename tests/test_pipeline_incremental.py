@@ -85,3 +85,36 @@ def test_a_cancelled_stroke_solve_is_not_remembered(bruno):
     assert again.report.get("strokes_reused", 0) == 0, "the half-solved list was not remembered"
     full = pipeline.run(replace(request, report=True))
     assert max_control_point_difference(full.model, again.model) <= 1e-9
+
+
+def test_the_contour_solver_state_carried_between_runs_changes_nothing_but_the_work(bruno, monkeypatch):
+    """apply_strokes can start from the solver state an earlier call left (the pipeline keeps one
+    per reconstruction): on the model that call made, or synced back to another (an undo), the
+    control points are a fresh state's exactly, and sections searched before are not searched
+    again."""
+    from toonstudio.core import contours
+    from toonstudio.core.refine import apply_strokes
+    from toonstudio.core.strokes import parse_strokes
+
+    project, model = bruno
+    a, b = parse_strokes([contour_stroke(model, "a", 22.5, 0.2), contour_stroke(model, "b", 22.5, 0.25)])
+    searched = []
+    extreme_points = contours.ContourGrid.extreme_points
+
+    def counting(self, view_dirs, flat_tol=0.0, sections=None, tol=contours.TOL):
+        searched.append(self.vs.size if sections is None else len(sections))
+        return extreme_points(self, view_dirs, flat_tol, sections, tol)
+
+    monkeypatch.setattr(contours.ContourGrid, "extreme_points", counting)
+    first = apply_strokes(model, [a], conflicts=False)
+    assert first.contours is not None
+    for start in (first.model, model):            # the next stroke, and a stroke after an undo
+        searched.clear()
+        fresh = apply_strokes(start, [b], conflicts=False)
+        fresh_work = sum(searched)
+        searched.clear()
+        carried = apply_strokes(start, [b], conflicts=False, contours=first.contours)
+        assert max_control_point_difference(fresh.model, carried.model) == 0.0
+        assert max_control_point_difference(fresh.model, start) > 0.01, "stroke b moved the model"
+        assert sum(searched) < fresh_work, (sum(searched), fresh_work)
+        first = carried

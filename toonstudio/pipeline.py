@@ -271,6 +271,26 @@ def _refined_put(key, value: _Refined) -> None:
             _REFINED_CACHE.popitem(last=False)
 
 
+_CONTOURS: OrderedDict = OrderedDict()     # refinement root -> the contour solver's last state there
+
+
+def _take_contours(root):
+    """The contour solver state the last run on this reconstruction left (at whichever model it
+    made; `apply_strokes` syncs it to the one it starts from), taken out so that no other run
+    changes it meanwhile; None if there is none."""
+    with _BASE_LOCK:
+        return _CONTOURS.pop(root, None)
+
+
+def _keep_contours(root, state) -> None:
+    if state is None:
+        return
+    with _BASE_LOCK:
+        _CONTOURS[root] = state
+        while len(_CONTOURS) > REFINED_KEPT:
+            _CONTOURS.popitem(last=False)
+
+
 def _refine(model, base_key, project, request, silhouettes, stage, progress, cancelled, timings):
     """The refinement stage: the model correction (if set), then the enabled strokes in order.
 
@@ -304,10 +324,13 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     if k < len(strokes):
         stage("strokes", 0.0)
         t = time.perf_counter()
+        # the solver's grids and generators of the parts that the last run's strokes and these
+        # leave alone are not searched again
         applied = apply_strokes(done.model, strokes[k:], refine, silhouettes, progress, cancelled,
-                                conflicts=False)
+                                conflicts=False, contours=_take_contours(root))
         if cancelled is not None and cancelled():
             raise Cancelled()                 # the strokes after the last one it solved are missing
+        _keep_contours(root, applied.contours)
         done = _Refined(applied.model, done.reports + tuple(r.to_dict() for r in applied.reports),
                         done.warnings + tuple(applied.warnings), {**done.curves, **applied.curves},
                         done.correction)

@@ -55,7 +55,7 @@ from toonstudio.core.deform import Energy, SurfaceDeformer
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
 from toonstudio.core.stroke_curve import StrokeCurve, row_crossing
-from toonstudio.nurbs.bounds import bounds
+from toonstudio.nurbs.arrays import bounds
 
 __all__ = ["ContourTarget", "ContourOutcome", "ContourSettings", "deform_to_contours",
            "silhouette_mask", "ModelContours"]
@@ -151,6 +151,45 @@ def _overlaps(bounds, frame: ViewFrame, box) -> bool:
                                                np.maximum(lo[:2] * e, hi[:2] * e).sum()])
     r = (frame.baseline_y - frame.scale * hi[2], frame.baseline_y - frame.scale * lo[2])
     return not (c[1] < box[0] or c[0] > box[2] or r[1] < box[1] or r[0] > box[3])
+
+
+@dataclass(frozen=True)
+class _Generator:
+    """A part's contour generator in one view direction, on the sections found so far: the
+    extreme roots (ContourGrid.extreme_points) of the sections marked in `found` (Nv,), sorted
+    by section then u; normals outward. Each section's roots do not depend on which other
+    sections were searched with it, so sections are added as strokes reach them."""
+
+    found: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    section: np.ndarray
+    xyz: np.ndarray
+    normal: np.ndarray
+
+    @staticmethod
+    def empty(n_sections: int) -> "_Generator":
+        e = np.zeros(0)
+        return _Generator(np.zeros(n_sections, bool), e, e, np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
+
+    def merged(self, cp, outward: float) -> "_Generator":
+        """With the roots `cp` (ContourPoints) of sections not found before."""
+        new = ~self.found[cp.section]
+        found = self.found.copy()
+        found[cp.section] = True
+        parts = [(a, b[new]) for a, b in ((self.u, cp.u), (self.v, cp.v), (self.section, cp.section),
+                                          (self.xyz, cp.xyz), (self.normal, outward * cp.normal))]
+        u, v, section, xyz, normal = (np.concatenate(pair) for pair in parts)
+        order = np.lexsort((u, section))
+        return _Generator(found, u[order], v[order], section[order], xyz[order], normal[order])
+
+    def rows(self, sections: np.ndarray) -> np.ndarray:
+        """Indices of the roots on `sections` (all found), in order."""
+        if sections.size == self.found.size:
+            return np.arange(self.u.size)
+        want = np.zeros(self.found.size, bool)
+        want[sections] = True
+        return np.flatnonzero(want[self.section])
 
 
 class ModelContours:
@@ -271,36 +310,37 @@ class ModelContours:
             if parts is not None and i not in parts:
                 continue
             cache = self._generators[i]
-            todo, rows_of, view_keys = {}, {}, [None] * len(views)
+            every = np.arange(grid.vs.size)
+            wanted: list = [None] * len(views)            # per view: the sections it needs
+            missing: dict = {}                            # generator key -> sections not found yet
             for k, (f, _, _) in enumerate(views):
                 box = None if regions is None else regions[k]
                 if box is not None and not _overlaps(self._bounds[i], f, box):
                     continue
-                secs = None
+                secs = every
                 if box is not None:                    # only the sections the box's rows reach
                     r = f.baseline_y - f.scale * self._height(i)
                     secs = np.flatnonzero((r >= box[1] - 4.0) & (r <= box[3] + 4.0))
-                    if secs.size == r.size:
-                        secs = None
-                ck = (keys[k], None if secs is None else secs.tobytes())
-                view_keys[k] = ck
-                if ck in cache or ck in todo:
-                    continue
-                todo[ck] = ViewFrame(keys[k], 0.0, 0.0, 1.0).view_dir
-                rows_of[ck] = secs
-            if todo:
-                sel = list(rows_of.values())
-                secs = None if any(x is None for x in sel) else np.unique(np.concatenate(sel))
-                found = grid.extreme_points(np.array(list(todo.values())), st.flat_tol, secs, tol=ACCEPT)
-                for key, cp in zip(todo, found):
-                    cache[key] = (cp.u, cp.v, cp.section, cp.xyz, grid.outward * cp.normal)
+                wanted[k] = secs
+                found = cache[keys[k]].found if keys[k] in cache else np.zeros(every.size, bool)
+                todo = secs[~found[secs]]
+                if todo.size:
+                    missing[keys[k]] = np.union1d(missing.get(keys[k], todo), todo)
+            if missing:
+                union = np.unique(np.concatenate(list(missing.values())))
+                dirs = np.array([ViewFrame(key, 0.0, 0.0, 1.0).view_dir for key in missing])
+                points = grid.extreme_points(dirs, st.flat_tol, None if union.size == every.size else union,
+                                             tol=ACCEPT)
+                for key, cp in zip(missing, points):
+                    cache[key] = cache.get(key, _Generator.empty(every.size)).merged(cp, grid.outward)
             for k, out in enumerate(per_view):
-                res = cache.get(view_keys[k])
-                if res is None:
+                if wanted[k] is None:
                     continue
-                out["part"].append(np.full(res[0].size, i))
-                for key, a in zip(("u", "v", "section", "xyz", "normal"), res):
-                    out[key].append(a)
+                gen = cache[keys[k]]
+                rows = gen.rows(wanted[k])
+                out["part"].append(np.full(rows.size, i))
+                for key in ("u", "v", "section", "xyz", "normal"):
+                    out[key].append(getattr(gen, key)[rows])
         windows = []
         for k, (f, width, height) in enumerate(views):
             box = None if regions is None else regions[k]

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from toonstudio.nurbs.arrays import cross
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
 __all__ = ["ContourPoints", "ContourCurve", "ContourGrid", "contour_points", "contour_curves", "default_sections",
@@ -261,11 +262,11 @@ def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0, tol
     def f_and_df(idx, tt):
         der = evaluate(line[idx], tt)
         su, sv = der["Su"], der["Sv"]
-        c = np.cross(su, sv)
+        c = cross(su, sv)
         cl = np.linalg.norm(c, axis=1)
         n = c / np.where(cl > 0, cl, 1.0)[:, None]
-        dc = np.cross(der[key], sv) + np.cross(su, der["Suv"]) if along == 0 else \
-            np.cross(der["Suv"], sv) + np.cross(su, der[key])
+        dc = cross(der[key], sv) + cross(su, der["Suv"]) if along == 0 else \
+            cross(der["Suv"], sv) + cross(su, der[key])
         di = d[idx]
         f = np.einsum("ij,ij->i", c, di) + level * cl
         df = np.einsum("ij,ij->i", dc, di) + level * np.einsum("ij,ij->i", n, dc)
@@ -394,7 +395,7 @@ class ContourGrid:
         """Unit normals Su x Sv / |Su x Sv| on the grid (Nu, Nv, 3), zero where degenerate."""
         if self._N is None:
             der = self.surface.derivatives_grid(self.us, self.vs, 1)
-            c = np.cross(der["Su"], der["Sv"])
+            c = cross(der["Su"], der["Sv"])
             length = np.linalg.norm(c, axis=-1, keepdims=True)
             self._N = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
         return self._N
@@ -457,7 +458,7 @@ class ContourGrid:
         if ev is None:
             ev = self._section_evs[key] = _Evaluator(surface, us, self.vs[cols])
         der = ev.at_samples_u(np.repeat(jj, 5), ii.ravel())
-        c = np.cross(der["Su"], der["Sv"])
+        c = cross(der["Su"], der["Sv"])
         length = np.linalg.norm(c, axis=1, keepdims=True)
         n5 = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0).reshape(-1, 5, 3)
         g5 = np.einsum("mic,mc->mi", n5, ds[kk])
@@ -725,5 +726,5 @@ def outward_sign(surface, n: int = 48) -> float:
     if surface.periodic_u:
         p = np.concatenate([p, p[:1]], axis=0)                 # close the u-loop
     a, b, c, d = p[:-1, :-1], p[1:, :-1], p[1:, 1:], p[:-1, 1:]     # quads, +u then +v
-    vol = (np.einsum("ijk,ijk->", a, np.cross(b, c)) + np.einsum("ijk,ijk->", a, np.cross(c, d))) / 6.0
+    vol = (np.einsum("ijk,ijk->", a, cross(b, c)) + np.einsum("ijk,ijk->", a, cross(c, d))) / 6.0
     return 1.0 if vol >= 0 else -1.0

@@ -10,7 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from toonstudio.nurbs import NurbsSurface
-from toonstudio.nurbs.bounds import bounds, extent, span
+from toonstudio.nurbs.arrays import bounds, cross, extent, span
 
 
 class Mesh:
@@ -87,7 +87,7 @@ class Mesh:
         if not self.watertight and not _closed_and_wound(self.vertices, self.triangles):
             return False
         v = self.vertices.astype(np.float64)[self.triangles]
-        return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum()) > 0
+        return float(np.einsum("ij,ij->i", v[:, 0], cross(v[:, 1], v[:, 2])).sum()) > 0
 
 
 def _closed_and_wound(vertices: np.ndarray, triangles: np.ndarray) -> bool:
@@ -122,7 +122,7 @@ def normal_agreement(mesh) -> float:
         return 1.0
     v = mesh.vertices.astype(np.float64)
     t = mesh.triangles.astype(np.int64)
-    fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    fn = cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
     idx = t.reshape(-1)
     acc = np.stack([np.bincount(idx, np.repeat(fn[:, c], 3), minlength=len(v)) for c in range(3)], 1)
     used = np.linalg.norm(acc, axis=1) > 0

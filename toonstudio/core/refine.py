@@ -73,6 +73,9 @@ class Applied:
     reports: list[StrokeReport]
     curves: dict[str, Curve3D] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: the contour solver's state, at `model` (None if no contour stroke ran): pass it to the next
+    #: apply_strokes on this model to reuse its section grids and contour generators
+    contours: ModelContours | None = None
 
 
 # ------------------------------------------------------------------ helpers
@@ -379,7 +382,8 @@ def correct_model(model: Model, silhouettes: Sequence[np.ndarray], settings: Ref
 def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSettings | None = None,
                   silhouettes: Sequence[np.ndarray] | None = None,
                   progress: Callable[[str, float], None] | None = None,
-                  cancelled: Callable[[], bool] | None = None, conflicts: bool = True) -> Applied:
+                  cancelled: Callable[[], bool] | None = None, conflicts: bool = True,
+                  contours: ModelContours | None = None) -> Applied:
     """Apply the enabled strokes in order. Pure: the model is not modified, a new one is returned.
 
     silhouettes (the input views' masks, optional) let contour strokes hold the other views'
@@ -388,12 +392,16 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
     (unless conflicts=False: the pipeline checks the whole stroke list itself), stroke_conflicts
     measures each one's residual again on the final model: one that a later stroke undid by more
     than a pixel gets a warning naming the conflict (and details["final_residual_px"]).
+    contours: the Applied.contours of an earlier call on a model with the same parts (used only if
+    made with these settings): its grids and generators of the parts whose surfaces are the
+    model's are reused. It is changed: do not share it between calls running at the same time.
     """
     st = settings or RefineSettings()
     energy = Energy(st.energy)
     reports: list[StrokeReport] = []
     curves: dict[str, Curve3D] = {}
-    state: ModelContours | None = None
+    state = contours if contours is not None and contours.settings == contour_settings(st) \
+        and len(contours.grids) == len(model.parts) else None
     for n, stroke in enumerate(strokes):
         if cancelled is not None and cancelled():
             break
@@ -431,7 +439,9 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
             rep.warnings.append(c.message)
             rep.details["final_residual_px"] = round(c.final_px, 4)
             warnings.append(c.message)
-    return Applied(model, reports, curves, warnings)
+    if state is not None:
+        state.sync(model)                     # a curve or point stroke after the last contour one
+    return Applied(model, reports, curves, warnings, state)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import numpy as np
 from . import knots as kn
 from . import ops
 from .basis import basis_matrices, ders_basis_funs, find_span, prepare_params
-from .bounds import extent, span
+from .arrays import cross, extent, span
 from .rational import from_homogeneous, rational_derivatives, to_homogeneous
 
 __all__ = ["NurbsSurface"]
@@ -208,7 +208,7 @@ class NurbsSurface:
 
     def _unit_normals(self, su: np.ndarray, sv: np.ndarray):
         """Normalised ``Su x Sv`` and a mask of its degenerate entries."""
-        n, length = _normalize(np.cross(su, sv))
+        n, length = _normalize(cross(su, sv))
         ru, rv = self._reference_speeds()
         return n, length <= 1e-9 * ru * rv
 
@@ -234,8 +234,8 @@ class NurbsSurface:
         d = self.derivatives(u, v, 2)
         ru, rv = self._reference_speeds()
         su_bad = np.linalg.norm(d["Su"], axis=-1) <= 1e-9 * ru
-        limit, length = _normalize(np.where(su_bad[:, None], np.cross(d["Suv"], d["Sv"]),
-                                            np.cross(d["Su"], d["Suv"])))
+        limit, length = _normalize(np.where(su_bad[:, None], cross(d["Suv"], d["Sv"]),
+                                            cross(d["Su"], d["Suv"])))
         limit_bad = length <= 1e-9 * ru * rv
         nudged = np.tile([0.0, 0.0, 1.0], (u.size, 1))
         todo = np.ones(u.size, dtype=bool)

@@ -46,7 +46,7 @@ import numpy as np
 
 from toonstudio.core.contours import ContourGrid, default_sections, sample_params_u
 from toonstudio.core.mesh import SurfaceToken, adaptive_grid, surface_extent
-from toonstudio.nurbs.bounds import span
+from toonstudio.nurbs.arrays import span
 from toonstudio.render.camera import ViewCamera
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from toonstudio.nurbs.bounds import bounds
+from toonstudio.nurbs.arrays import bounds
 from toonstudio.render import model_views
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.model_views import angle_label, camera_for, contact_sheet

@@ -1,8 +1,9 @@
-"""Bounding boxes of point arrays, computed one coordinate at a time.
+"""Array helpers for the interactive paths, where numpy's general versions cost too much.
 
 numpy 2.4 reduces an (n, 3) array along its long axis about 10x slower than it reduces each
-(strided) column on its own: 2.3 ms against 0.2 ms for a part's 57,000 control points. The
-interactive paths take these boxes on every stroke and frame.
+(strided) column on its own (2.3 ms against 0.2 ms for a part's 57,000 control points), and
+np.cross spends most of a small call moving axes (23 us against 8 for 26 vectors; 2.4x faster
+at 50,000 too). A stroke's solve and frame take these on every round and part.
 """
 from __future__ import annotations
 
@@ -27,3 +28,14 @@ def span(points) -> float:
     """The largest side of the bounding box of points (..., k) (numpy's ptp, then max)."""
     lo, hi = bounds(points)
     return float((hi - lo).max())
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (length 3) of broadcastable float arrays: np.cross's values."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
