@@ -63,3 +63,17 @@ def test_a_mesh_cannot_be_changed_after_it_is_made():
         m.vertices = np.zeros((3, 3))
     with pytest.raises(ValueError, match="normals"):       # a lazy normal array is checked when made
         m.normals
+
+
+def test_a_draft_takes_the_finer_mesh_a_part_already_has():
+    """MeshCache.part_mesh(reuse_px=...): the mesh made for the finer scale when cached (a draft
+    frame on the parts a stroke did not move), else one for the scale asked."""
+    from toonstudio.core.mesh import MeshCache
+
+    cache = MeshCache()
+    drawn, moved = Part("drawn", rippled_cylinder(1), (0.0, 2.0)), Part("moved", rippled_cylinder(2), (0.0, 2.0))
+    fine = cache.part_mesh(drawn, SCALE)
+    assert cache.part_mesh(drawn, SCALE / 2, reuse_px=SCALE) is fine
+    coarse = cache.part_mesh(moved, SCALE / 2, reuse_px=SCALE)
+    assert len(coarse.vertices) < len(fine.vertices)
+    assert cache.part_mesh(moved, SCALE / 2) is coarse

@@ -326,14 +326,22 @@ class MeshCache:
         self._vertices = 0
         self._lock = threading.Lock()
 
-    def part_mesh(self, part, px_per_unit: float) -> Mesh:
-        level = tessellation_level(px_per_unit)
+    def _cached(self, part, level: float) -> Mesh | None:
         key = (id(part.surface), level, part.name)
         with self._lock:
             hit = self._items.get(key)
             if hit is not None and hit[0]() is part.surface and hit[1].matches(part.surface):
                 self._items.move_to_end(key)
                 return hit[2]
+        return None
+
+    def part_mesh(self, part, px_per_unit: float, reuse_px: float | None = None) -> Mesh:
+        """The part's mesh for px_per_unit, or the one made for reuse_px if that is cached."""
+        level = tessellation_level(px_per_unit)
+        mesh = (self._cached(part, tessellation_level(reuse_px)) if reuse_px else None) or self._cached(part, level)
+        if mesh is not None:
+            return mesh
+        key = (id(part.surface), level, part.name)
         token = SurfaceToken(part.surface)
         mesh = part_mesh(part, level)
         with self._lock:
@@ -357,13 +365,15 @@ class MeshCache:
 MESH_CACHE = MeshCache()
 
 
-def model_meshes(model, px_per_unit: float, cache: MeshCache | None = MESH_CACHE) -> list[Mesh]:
+def model_meshes(model, px_per_unit: float, cache: MeshCache | None = MESH_CACHE,
+                 reuse_px: float | None = None) -> list[Mesh]:
     """One mesh per part, tessellated for a render at px_per_unit pixels per world unit.
 
     Meshes come from `cache` (default: the process-wide MESH_CACHE; None tessellates afresh) at
     the tessellation level at or just above px_per_unit, so repeated renders of a model, at any
     angle and nearby zooms, reuse both the tessellation and the renderer's uploaded buffers.
+    reuse_px: a part whose mesh for this scale is cached gets that one.
     """
     if cache is None:
         return [part_mesh(p, px_per_unit) for p in model.parts]
-    return [cache.part_mesh(p, px_per_unit) for p in model.parts]
+    return [cache.part_mesh(p, px_per_unit, reuse_px) for p in model.parts]

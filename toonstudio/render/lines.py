@@ -175,15 +175,28 @@ class ContourCache:
     def _size(g: ContourGrid) -> int:
         return g.S.nbytes + g.N.nbytes
 
-    def grid(self, surface, px_per_unit: float) -> ContourGrid:
-        level = int(np.floor(np.log2(max(px_per_unit, 1e-9)) * 4))     # 2^(1/4) steps
+    @staticmethod
+    def _level(px_per_unit: float) -> int:
+        return int(np.floor(np.log2(max(px_per_unit, 1e-9)) * 4))     # 2^(1/4) steps
+
+    def _cached(self, surface, level: int) -> ContourGrid | None:
         key = (id(surface), level)
         hit = self._items.pop(key, None)
-        if hit is not None:
-            if hit[0]() is surface and hit[1].matches(surface):
-                self._items[key] = hit
-                return hit[2]
-            self._bytes -= self._size(hit[2])
+        if hit is None:
+            return None
+        if hit[0]() is surface and hit[1].matches(surface):
+            self._items[key] = hit
+            return hit[2]
+        self._bytes -= self._size(hit[2])
+        return None
+
+    def grid(self, surface, px_per_unit: float, reuse_px: float | None = None) -> ContourGrid:
+        """The grid for px_per_unit, or one made for reuse_px (finer) if that is cached."""
+        level = self._level(px_per_unit)
+        g = (self._cached(surface, self._level(reuse_px)) if reuse_px else None) or self._cached(surface, level)
+        if g is not None:
+            return g
+        key = (id(surface), level)
         token = SurfaceToken(surface)
         us, vs = contour_density(surface, 2 ** ((level + 1) / 4))
         g = ContourGrid(surface, vs, us=us)
@@ -222,7 +235,7 @@ def _densified(xyz: np.ndarray, normal: np.ndarray, xy: np.ndarray, v: np.ndarra
 
 def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, style: LineStyle = LineStyle(),
                     parts=None, cache: ContourCache | None = None, offset_px: float = 1.5,
-                    tol_px: float = 2.0, origin=(0, 0)) -> list[Stroke]:
+                    tol_px: float = 2.0, origin=(0, 0), reuse_px: float | None = None) -> list[Stroke]:
     """Visible pieces of the apparent contours of `parts` (indices; default all), output pixels.
 
     depth: view depth buffer (world units, inf = background) of what occludes, seen by the
@@ -247,7 +260,7 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
     shift_k, shift_1 = np.array([ox, oy], float), np.array([ox, oy], float) / k
     strokes = []
     for pi in range(len(model.parts)) if parts is None else parts:
-        grid = cache.grid(model.parts[pi].surface, camera.scale)
+        grid = cache.grid(model.parts[pi].surface, camera.scale, reuse_px)
         for c in grid.curves(d, style.flat_tol, refine=False):
             if len(c) < 2:
                 continue
@@ -515,12 +528,14 @@ def _segments(strokes, tol: float = 0.1) -> np.ndarray:
 
 
 def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = LineStyle(),
-               background=(1, 1, 1, 1), cache: ContourCache | None = None) -> LineDrawing:
+               background=(1, 1, 1, 1), cache: ContourCache | None = None,
+               reuse_px: float | None = None) -> LineDrawing:
     """The model's line drawing in `camera`: visible contours plus part boundaries.
 
     renderer: a `Renderer`, for the ID and depth buffers of `meshes` (the model's tessellation,
     one mesh per part) and the strokes. background: RGBA in 0..1 (or 0..255), or None for
-    transparent (ink only, alpha = coverage).
+    transparent (ink only, alpha = coverage). reuse_px: contour grids made for this finer scale
+    are taken where cached (`ContourCache.grid`).
     """
     t0 = time.perf_counter()
     k = style.supersample or (2 if camera.width * camera.height <= 300_000 else 1)
@@ -529,7 +544,7 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     keep = np.flatnonzero(~fragment_parts(model, style.fragment_px))
     ids, depth, origin = renderer.render_geometry([meshes[i] for i in keep], cam_k, crop=True, align=k)
     t1 = time.perf_counter()
-    strokes = visible_strokes(model, camera, depth, k, style, keep, cache, origin=origin)
+    strokes = visible_strokes(model, camera, depth, k, style, keep, cache, origin=origin, reuse_px=reuse_px)
     strokes += outline_gaps(ids, depth, k, origin, keep, strokes, camera.width, camera.height, style.min_stroke_px)
     t2 = time.perf_counter()
     segs = [_segments(strokes)]

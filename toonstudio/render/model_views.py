@@ -60,17 +60,21 @@ class ModelRenderer:
         self.contour_cache = ContourCache()
         self.line_style = LineStyle()
 
-    def meshes(self, model, px_per_unit: float):
-        """One mesh per part, tessellated for px_per_unit (cached per surface and zoom level)."""
-        return model_meshes(model, px_per_unit, self.mesh_cache)
+    def meshes(self, model, px_per_unit: float, reuse_px: float | None = None):
+        """One mesh per part, tessellated for px_per_unit (cached per surface and zoom level), or
+        for reuse_px where that mesh is cached."""
+        return model_meshes(model, px_per_unit, self.mesh_cache, reuse_px)
 
-    def render(self, model, camera: ViewCamera, mode: str = "shaded", transparent: bool = False) -> np.ndarray:
-        """(H, W) uint8 for mode 'mask', else (H, W, 4) RGBA uint8."""
+    def render(self, model, camera: ViewCamera, mode: str = "shaded", transparent: bool = False,
+               reuse_px: float | None = None) -> np.ndarray:
+        """(H, W) uint8 for mode 'mask', else (H, W, 4) RGBA uint8. reuse_px: the parts already
+        tessellated (and their contours sampled) for this finer scale keep those (a draft frame, on
+        the full frame's parts that a stroke did not move); the others are made for the camera's."""
         if mode not in MODES:
             raise ValueError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(MODES)}")
         if mode == "lines":
-            return self.render_lines(model, camera, transparent=transparent).image
-        meshes = self.meshes(model, camera.scale)
+            return self.render_lines(model, camera, transparent=transparent, reuse_px=reuse_px).image
+        meshes = self.meshes(model, camera.scale, reuse_px)
         background = None if transparent else (1, 1, 1, 1)
         if mode == "mask":
             return self.renderer.render_mask(meshes, camera)
@@ -78,14 +82,15 @@ class ModelRenderer:
             return self.renderer.render_shaded(meshes, camera, background=background)
         # toon: flat tones under the lines mode's drawing, so that both modes draw the same lines
         tones = self.renderer.render_shaded(meshes, camera, [TOON_COLOR] * len(meshes), background, tones=3)
-        return over(self.render_lines(model, camera, transparent=True).image, tones)
+        return over(self.render_lines(model, camera, transparent=True, reuse_px=reuse_px).image, tones)
 
     def render_lines(self, model, camera: ViewCamera, style: LineStyle | None = None,
-                     transparent: bool = False) -> LineDrawing:
-        """The line drawing (image and visible contour strokes) of the model in `camera`."""
-        return draw_lines(self.renderer, model, self.meshes(model, camera.scale), camera,
+                     transparent: bool = False, reuse_px: float | None = None) -> LineDrawing:
+        """The line drawing (image and visible contour strokes) of the model in `camera`
+        (reuse_px: as render's)."""
+        return draw_lines(self.renderer, model, self.meshes(model, camera.scale, reuse_px), camera,
                           style or self.line_style, None if transparent else (1, 1, 1, 1),
-                          self.contour_cache)
+                          self.contour_cache, reuse_px)
 
 
 def over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:

@@ -59,14 +59,15 @@ def simplified(polyline: np.ndarray, tolerance_px: float = 0.3) -> np.ndarray:
 
 
 def stroke_outline(mr, model, camera: ViewCamera, min_hole_px: float | None = None,
-                   mask: np.ndarray | None = None) -> list[np.ndarray]:
+                   mask: np.ndarray | None = None, reuse_px: float | None = None) -> list[np.ndarray]:
     """The model's silhouette outline in `camera`, as polylines: exactly what a contour stroke can
     grab (core.contour_deform matches only contour-generator points on the outline, not folds
     inside it; the lines mode draws those). From the mask render, which is cheap once the model
     is tessellated, or from `mask` (H, W) when the caller has it (a line drawing's coverage).
-    min_hole_px: the smallest hole kept, in pixels (default: mask_contours')."""
+    min_hole_px: the smallest hole kept, in pixels (default: mask_contours'). reuse_px: as
+    ModelRenderer.render's."""
     if mask is None:
-        mask = mr.render(model, camera, "mask")
+        mask = mr.render(model, camera, "mask", reuse_px=reuse_px)
     return mask_contours(mask) if min_hole_px is None else mask_contours(mask, min_hole_px / mask.size)
 
 
@@ -132,17 +133,21 @@ class ViewRender:
     min_hole_px: float | None = None
     #: the line drawing's ID/depth buffers at this many times the pixels (None: LineStyle's choice)
     supersample: int | None = None
+    #: parts tessellated (and contours sampled) for this finer scale keep those (ModelRenderer.render)
+    reuse_px: float | None = None
 
     def drafted(self) -> "ViewRender":
-        """This view at half the resolution: new parts tessellated and their contours sampled
-        half as finely, a quarter of the pixels, and the lines' hidden-line buffers not
-        supersampled (LineStyle would take 2x at this size: the full frame's buffer size)."""
+        """This view at half the resolution: a quarter of the pixels, and the lines' hidden-line
+        buffers not supersampled (LineStyle would take 2x at this size: the full frame's buffer
+        size). New parts are tessellated and their contours sampled half as finely; the others keep
+        the full frame's (a first stroke after a rebuild would tessellate all of them again)."""
         c = self.camera
         w = max(1, c.width // 2)
         k = w / c.width
         h = max(1, round(c.height * k))
         return replace(self, camera=ViewCamera(w, h, c.axis_x * k, c.baseline_y * k, c.scale * k,
-                                               c.angle_deg, c.elevation_deg), draft=False, supersample=1)
+                                               c.angle_deg, c.elevation_deg), draft=False, supersample=1,
+                       reuse_px=self.reuse_px or c.scale)
 
     def __call__(self, ctx) -> RenderedView:
         t0 = time.perf_counter()
@@ -154,15 +159,15 @@ class ViewRender:
         mask = None
         try:
             if self.image and self.mode == "lines":
-                drawing = mr.render_lines(model, self.camera)
+                drawing = mr.render_lines(model, self.camera, reuse_px=self.reuse_px)
                 picture, mask = drawing.image, drawing.coverage     # the mask, when it has it
             elif self.image:
-                picture = mr.render(model, self.camera, self.mode)
+                picture = mr.render(model, self.camera, self.mode, reuse_px=self.reuse_px)
             else:
                 picture = None
         finally:
             mr.line_style = style
-        lines = ([simplified(c) for c in stroke_outline(mr, model, self.camera, self.min_hole_px, mask)]
+        lines = ([simplified(c) for c in stroke_outline(mr, model, self.camera, self.min_hole_px, mask, self.reuse_px)]
                  if self.contours else [])
         return RenderedView(picture, lines, self.camera, self.mode, None, time.perf_counter() - t0)
 
