@@ -204,6 +204,21 @@ def test_dict_round_trip_is_exact():
         NurbsSurface.from_dict({**data, "version": 2})
 
 
+def test_pickle_round_trip_is_exact_and_leaves_the_derived_copies_out():
+    import pickle
+
+    s = random_rational_surface(np.random.default_rng(5), (60, 50), (3, 2), (True, False))
+    data = pickle.dumps(s)
+    net = s.control_points.nbytes + s.weights.nbytes
+    assert len(data) < 1.1 * net < 0.5 * len(pickle.dumps(vars(s)))    # not the homogeneous copies
+    s2 = pickle.loads(data)
+    assert s2.to_dict() == s.to_dict()
+    grid = ([0.1, 0.5, 0.9], [0.0, 0.3, 1.0])
+    np.testing.assert_array_equal(s2.evaluate_grid(*grid), s.evaluate_grid(*grid))
+    np.testing.assert_array_equal(s2.derivatives_grid(*grid, 1)["Sv"], s.derivatives_grid(*grid, 1)["Sv"])
+    assert not s2.knots_u.flags.writeable
+
+
 def test_invalid_surfaces_raise():
     k = kn.clamped_uniform(4, 3)
     with pytest.raises(ValueError):
