@@ -312,11 +312,17 @@ What happens after a stroke:
   holds), keeps the last 4 models and interns surfaces by content, so the renderer's mesh and contour caches hit for
   the parts the stroke did not move.
 - A model with parts the render process has not drawn yet is drawn first at half the resolution (its new parts
-  tessellated and their contours sampled half as finely, a quarter of the pixels, and in lines mode the hidden-line
-  ID and depth buffers not supersampled: at 384 x 384 LineStyle would take 2x, the full frame's 768 x 768 buffers),
-  shown scaled with its outline, and then at full resolution. "First frame" in the table is the first of the two.
+  tessellated and their contours sampled half as finely, the other parts on the full frame's meshes and contour
+  grids, a quarter of the pixels, and in lines mode the hidden-line ID and depth buffers not supersampled: at
+  384 x 384 LineStyle would take 2x, the full frame's 768 x 768 buffers), shown scaled with its outline, and then at
+  full resolution. "First frame" in the table is the first of the two. In lines mode the outline comes from the line
+  drawing's own ID buffer (plus the hull fragments it leaves out), not from another mask render.
 - Each part's contour grid remembers the chained contours of its last 4 view directions, so after a stroke only
   the moved parts' contours are chained again (the others are the same read-only curves).
+- The stroke solver keeps its state (section grids, and each part's contour generator per view, section by section)
+  between interactive runs on one reconstruction: a stroke searches only the sections of the parts it reaches that no
+  earlier stroke searched since they last moved. The control points are those of a fresh state, exactly
+  (tests/test_pipeline_incremental.py).
 - Undo of a stroke shows the remembered result of the earlier snapshot, and the window remembers its last 8 canvas
   frames by model and camera, so the earlier frame is back without a render (an angle seen before, too).
 
@@ -341,20 +347,35 @@ to 0.18 s after.
 
 Stroke latency, second round (2026-12-14, spot, `--case spot --repeats 4`, 2 runs of each alternating, load 0.7 to
 1.1): before the draft and contour changes, median of a stroke alone 509 and 434 ms, after them 372 and 425 ms; after
-others 465 and 454 ms, then 440 and 482 ms. In one process (the same 9 strokes, pipeline then draft as the render
-process runs it, 2 runs each at load 1), the draft went from 212 and 222 ms to 156 and 160 ms (its hidden-line buffers
-a quarter of the pixels: ID/depth render, part-boundary creases, visibility sampling; the unchanged parts' contours
-not chained again), and the pipeline of 9 strokes alone, twice each, from 143 and 161 ms to 124 and 121 ms (the
-solve's silhouette window: parts beside it skipped, each part's runs remembered while it does not move; the models are
-bit for bit the same). What a spot stroke still costs: the solve, 3 to 4 match-and-solve rounds of 20 to 35 ms
-(generator search on the moved parts, the silhouette window, matching) and 10 ms solves; in the draft, for the moved
-parts, tessellation (the body, 35,000 vertices: 30 ms) and `Mesh.closed_outward` (its weld `np.unique(axis=0)` and
-edge sorts: 40 to 60 ms, 85 ms at full resolution), their contour grid's points and normals (15 ms), and for every
-part the GL buffers (55 ms), the outline's mask render (25 ms) and the ledge test (15 ms). Two shortcuts were measured
-and not taken: tessellating (or sampling contours of) a moved part on its old samples, as 9 strokes make them, leaves
-gaps of 1.07 to 6 times adaptive_params' own spacing on the moved surface (the body 1.07 to 1.63: chords up to 0.27 px
-off instead of 0.1), and saves 2 to 4 ms (the preview grid) per part; and ending the interactive solve at a residual,
-which would make the GUI's model differ from the CLI's for the same strokes.
+others 465 and 454 ms, then 440 and 482 ms. Two shortcuts were measured and not taken: tessellating (or sampling
+contours of) a moved part on its old samples, as 9 strokes make them, leaves gaps of 1.07 to 6 times adaptive_params'
+own spacing on the moved surface (the body 1.07 to 1.63: chords up to 0.27 px off instead of 0.1), and saves 2 to 4 ms
+(the preview grid) per part; and ending the interactive solve at a residual, which would make the GUI's model differ
+from the CLI's for the same strokes.
+
+Third round (2026-12-14, session 3). In one process, the 9 strokes alone on spot as the app runs them (the pipeline,
+then the draft as the render process makes it), median over strokes of the best of 3, 2 runs of each alternating at
+load 0.8 to 0.9: the pipeline 126 and 126 ms before, 98 and 100 after; the draft 122 and 126 ms before, 77 and 86
+after; the first draft after a full frame (a stroke right after a rebuild) 412 and 443 ms before, 79 and 60 after,
+and the full frame after it 169 and 153 ms before, 105 and 104 after. In the app (`--case spot --repeats 2`, 2 runs
+alternating, load 1.0 to 1.2): a stroke alone 417 and 369 ms before, 239 and 279 after; after others 264 and 384 ms
+before, 238 and 203 after. What changed, the models bit for bit the same:
+- numpy 2.4 reduces an (n, 3) array along n about 10x slower than column by column (2.3 against 0.2 ms for the
+  body's 57,000 control points), and np.cross spends most of a small call moving axes (23 against 8 us): bounding
+  boxes, extents and pole tests per column, and a plain cross product (`nurbs/arrays.py`), on every round and frame;
+- a part's grid mesh is watertight by construction (both ends at poles), so `Mesh.closed_outward` checks only the
+  sign of the volume (the weld and edge sorts took 24 ms for the body at draft density, 53 at full), and its
+  shading normals are computed when a mode first lights it (lines and mask never do: 20 ms for the body);
+- the line drawing's ID buffer gives the canvas's mask (20 to 40 ms of mask render a frame), and the ledge test's
+  step pieces are remembered per surface (7 ms a frame);
+- the draft reuses the full frame's meshes and contour grids of the parts the stroke did not move (the first draft
+  after a rebuild tessellated every part again);
+- the solver's generators are cached per section and its state is carried between runs (above);
+- a NurbsSurface pickles without its derived copies of the net (5.0 -> 1.8 MB for the body).
+What a spot stroke still costs: the solve, 3 to 4 match-and-solve rounds (the generator search on the moved parts,
+about 1.2 ms a small part and 10 ms for the body, the silhouette window, matching) and 7 to 12 ms solves; the draft,
+the moved parts' tessellation and contour grids (25 ms), the visible-contour tests of every part (15 ms) and the
+ID/depth render (25 ms).
 
 Zoomed in (more than 1.5 display pixels per frame pixel), the canvas shows the frame's picture scaled at once and,
 120 ms after the last zoom or pan step, asks for the visible region (plus a tenth around it to pan into) rendered at
