@@ -54,3 +54,25 @@ def test_two_tones_and_their_check(renderer):
     assert len(np.unique(inside, axis=0)) <= 6                      # 2 tones (+ AA between them)
     with pytest.raises(ValueError):
         renderer.render_shaded(s, cam, tones=5)
+
+
+def test_over_is_porter_duff_over_straight_alpha():
+    from toonstudio.render.model_views import over
+
+    rng = np.random.default_rng(3)
+    top = rng.integers(0, 256, (40, 50, 4), dtype=np.uint8)
+    top[rng.random((40, 50)) < 0.7, 3] = 0                       # mostly no ink, as a line drawing
+    bottom = rng.integers(0, 256, (40, 50, 4), dtype=np.uint8)
+    bottom[:5, :, 3] = 0                                         # a transparent band
+    bottom[:5, :, :3] = 0
+    t, b = top / 255.0, bottom / 255.0
+    a = t[..., 3:] + b[..., 3:] * (1 - t[..., 3:])
+    rgb = np.where(a > 0, (t[..., :3] * t[..., 3:] + b[..., :3] * b[..., 3:] * (1 - t[..., 3:]))
+                   / np.where(a > 0, a, 1), 0)
+    want = np.round(np.concatenate([rgb, a], -1) * 255)
+    got = over(top, bottom)
+    seen = want[..., 3] > 0                                     # a colour under alpha 0 is no colour
+    assert seen[:5].sum() < seen.sum() and np.abs(got[..., 3] - want[..., 3]).max() <= 1
+    assert np.abs(got[seen].astype(float) - want[seen]).max() <= 1
+    no_ink = top[..., 3] == 0
+    np.testing.assert_array_equal(got[no_ink], bottom[no_ink])
