@@ -177,9 +177,9 @@ class _Generator:
         new = ~self.found[cp.section]
         found = self.found.copy()
         found[cp.section] = True
-        parts = [(a, b[new]) for a, b in ((self.u, cp.u), (self.v, cp.v), (self.section, cp.section),
+        pairs = [(a, b[new]) for a, b in ((self.u, cp.u), (self.v, cp.v), (self.section, cp.section),
                                           (self.xyz, cp.xyz), (self.normal, outward * cp.normal))]
-        u, v, section, xyz, normal = (np.concatenate(pair) for pair in parts)
+        u, v, section, xyz, normal = (np.concatenate(pair) for pair in pairs)
         order = np.lexsort((u, section))
         return _Generator(found, u[order], v[order], section[order], xyz[order], normal[order])
 

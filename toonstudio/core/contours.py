@@ -156,7 +156,7 @@ class _Evaluator:
         pts, w = surface.control_points, surface.weights
         # centred coordinates: derivatives are sums of large basis derivatives times points, so
         # small sections far from the origin (near a pole) lose digits without this
-        self.origin = np.array([pts[..., c].mean() for c in range(3)])   # per column: see nurbs.bounds
+        self.origin = np.array([pts[..., c].mean() for c in range(3)])   # per column: see nurbs.arrays
         self.pw = np.concatenate([(pts - self.origin) * w[..., None], w[..., None]], -1)   # (nu, nv, 4)
         self.us, self.vs = us, vs
         self._q = self._r = self._bu = None

@@ -52,11 +52,11 @@ class Mesh:
     @cached_property
     def normals(self) -> np.ndarray:
         given = self._normals_of
-        object.__setattr__(self, "_normals_of", None)     # a function may hold a surface: let it go
         n = np.array(given() if callable(given) else given, dtype=np.float32, order="C").reshape(-1, 3)
         if n.shape != self.vertices.shape:
             raise ValueError(f"mesh {self.name!r}: normals {n.shape} != vertices {self.vertices.shape}")
         n.setflags(write=False)
+        object.__setattr__(self, "_normals_of", None)     # a function may hold a surface: let it go
         return n
 
     @cached_property

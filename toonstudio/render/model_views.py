@@ -97,7 +97,7 @@ def over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
     """(H, W, 4) uint8 straight-alpha RGBA `top` composited over `bottom` (same shape).
 
     Only the pixels where top has some alpha are blended (a line drawing inks a few percent of
-    its frame: 48 -> 3 ms at 1280 x 720); elsewhere the result is bottom."""
+    its frame: 48 -> 8 ms at 1280 x 720); elsewhere the result is bottom."""
     out = bottom.copy()
     inked = top[..., 3] > 0
     t, b = top[inked].astype(np.float32), bottom[inked].astype(np.float32)
