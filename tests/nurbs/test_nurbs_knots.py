@@ -69,6 +69,21 @@ def test_basis_and_derivatives_match_scipy():
                 np.testing.assert_allclose(B[d][:, i], spline(u, nu=d), atol=1e-9 * max(1, abs(spline(u, nu=d)).max()))
 
 
+def test_derivatives_match_scipy_across_full_multiplicity_knots():
+    """C0 joints inside (a knot repeated degree times, as a reconstructed part's caps and steps
+    have), evaluated on both sides of them and at them."""
+    for degree in (2, 3):
+        inner = np.r_[0.2, [0.45] * degree, 0.7, [0.8] * degree]
+        U = np.concatenate([np.zeros(degree + 1), inner, np.ones(degree + 1)])
+        n = len(U) - degree - 1
+        u = np.concatenate([np.linspace(0.0, 1.0, 41), [0.45, 0.8, 0.45 - 1e-9, 0.8 + 1e-9]])
+        for d in range(3):
+            B = basis_matrix(U, degree, u, n, deriv=d)
+            want = np.stack([BSpline(U, np.eye(n)[i], degree)(u, nu=d) for i in range(n)], 1)
+            assert np.isfinite(B).all()
+            np.testing.assert_allclose(B, want, atol=1e-8 * max(1.0, np.abs(want).max()))
+
+
 def test_ders_basis_funs_sums():
     U = kn.clamped_uniform(9, 4)
     u = np.linspace(0, 1, 33)

@@ -64,41 +64,30 @@ def basis_funs(knots: np.ndarray, degree: int, span: np.ndarray, u: np.ndarray) 
 
 
 def ders_basis_funs(knots: np.ndarray, degree: int, span: np.ndarray, u: np.ndarray, order: int) -> np.ndarray:
-    """Basis functions and their derivatives up to ``order`` (NURBS Book A2.3).
+    """Basis functions and their derivatives up to ``order`` (NURBS Book A2.3, eq. 2.9).
 
     Returns (order+1, m, p+1): ``ders[k, :, r]`` is the k-th derivative of
     ``N_{span-p+r, p}``.  Derivatives beyond ``p`` are zero.
+
+    As A2.3, from its table of the lower-degree functions and knot differences; the k-th
+    derivatives are the degree p-k functions raised one degree at a time by eq. 2.9,
+    N^(k)_{i,q} = q (N^(k-1)_{i,q-1} / (u_{i+q} - u_i) - N^(k-1)_{i+1,q-1} / (u_{i+q+1} - u_{i+1})),
+    each raise vectorised over the span's functions (A2.3 loops over them: for a cubic's second
+    derivatives, a third of the numpy calls). Both differences of a raise to degree q are the
+    table's row q (`_ndu_table`), positive on a non-empty span.
     """
     p = degree
     ndu = _ndu_table(knots, degree, span, u)
-    m = u.size
-    ders = np.zeros((order + 1, m, p + 1))
+    ders = np.zeros((order + 1, u.size, p + 1))
     ders[0] = ndu[:, :, p]
-    for r in range(p + 1):
-        a_prev = np.zeros((m, p + 1))
-        a_prev[:, 0] = 1.0
-        for k in range(1, min(order, p) + 1):
-            a = np.zeros((m, p + 1))
-            d = np.zeros(m)
-            rk, pk = r - k, p - k
-            if r >= k:
-                a[:, 0] = a_prev[:, 0] / ndu[:, pk + 1, rk]
-                d += a[:, 0] * ndu[:, rk, pk]
-            j1 = 1 if rk >= -1 else -rk
-            j2 = k - 1 if r - 1 <= pk else p - r
-            if j2 >= j1:
-                js = np.arange(j1, j2 + 1)
-                a[:, js] = (a_prev[:, js] - a_prev[:, js - 1]) / ndu[:, pk + 1, rk + js]
-                d += np.einsum("mj,mj->m", a[:, js], ndu[:, rk + js, pk])
-            if r <= pk:
-                a[:, k] = -a_prev[:, k - 1] / ndu[:, pk + 1, r]
-                d += a[:, k] * ndu[:, r, pk]
-            ders[k, :, r] = d
-            a_prev = a
-    factor = 1.0
     for k in range(1, min(order, p) + 1):
-        factor *= p - k + 1
-        ders[k] *= factor
+        d = ndu[:, :p - k + 1, p - k]                      # N_{span-(p-k)+r, p-k}, r = 0 .. p-k
+        for q in range(p - k + 1, p + 1):
+            t = q * d / ndu[:, q, :q]
+            d = np.zeros((u.size, q + 1))
+            d[:, 1:] = t
+            d[:, :-1] -= t
+        ders[k] = d
     return ders
 
 
