@@ -43,7 +43,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.nurbs import NurbsCurve, fit_open_curve
+from toonstudio.nurbs import NurbsCurve, basis_matrices, fit_open_curve
 from toonstudio.nurbs import knots as kn
 
 __all__ = ["CurveDrawing", "Curve3D", "SurfacePrior", "curve_from_drawings", "projection"]
@@ -279,7 +279,8 @@ def _paired(planes, Pi, surface: SurfacePrior, weight: float, knots, degree, n, 
 
 
 def _basis(knots, degree, n, t) -> np.ndarray:
-    return NurbsCurve(degree, knots, np.zeros((n, 3))).basis_matrix(t)
+    """(m, n) B-spline basis matrix at t (m,)."""
+    return basis_matrices(knots, degree, t, n)[0]
 
 
 def _solve(knots, degree, n, Pi, samples, ends) -> np.ndarray:
@@ -314,21 +315,21 @@ def _refine(knots, degree, n, Pi, planes, ctrl, iterations: int, fits=None, surf
     complement): the reduced step in P weighs each residual by its normal part,
     S = I - g g^T / (|g|^2 + mu), g = dr/dparameter. Returns (control points, steps, cost).
     """
-    template = NurbsCurve(degree, knots, np.zeros((n, 3)))
     pts = []
     for w in planes:                                   # at most _MAX_POINTS a drawing, ends kept
         keep = np.unique(np.round(np.linspace(0, len(w) - 1, min(len(w), _MAX_POINTS))).astype(int))
         pts.append(w[keep])
     tau = np.linspace(0.0, 1.0, max(4 * n, 32))
-    Bt = template.basis_matrix(tau)                    # (s, n)
+    Bt = _basis(knots, degree, n, tau)                 # (s, n)
     terms, params = [], []                             # (P2, linearise(ctrl, param)) and the parameters
 
     for P2, w in zip(Pi, pts):
         def drawn(ctrl, t, P2=P2, w=w):
-            d = NurbsCurve(degree, knots, ctrl @ P2.T).derivatives(t, 1)
-            g = d[1].copy()
+            B = basis_matrices(knots, degree, t, n, 1)     # the curve and its tangent (unit weights)
+            c2 = ctrl @ P2.T
+            g = B[1] @ c2
             g[[0, -1]] = 0.0                           # the ends are fixed
-            return template.basis_matrix(t), d[0] - w, g
+            return B[0], B[0] @ c2 - w, g
         t, _, _ = NurbsCurve(degree, knots, ctrl @ P2.T).closest_point(w)
         t[0], t[-1] = 0.0, 1.0
         terms.append((P2, drawn))
