@@ -135,12 +135,15 @@ def _seen(points: np.ndarray, cell: float, directions: int = 8) -> np.ndarray:
     surface leaves no holes, from any of `directions` horizontal directions (the drawings' own; not
     from above, where the sample may be cut off by its height band). (k,) bool."""
     seen = np.zeros(len(points), bool)
+    x, y = points[:, 0], points[:, 1]
+    row = np.floor(points[:, 2] / cell).astype(np.int64)
+    row -= row.min()
+    rows = int(row.max()) + 1
     for a in np.linspace(0.0, 2 * np.pi, directions, endpoint=False):
-        c = np.floor(np.column_stack([points @ [-np.sin(a), np.cos(a), 0.0], points[:, 2]]) / cell).astype(np.int64)
-        c -= c.min(0)
-        key = c[:, 0] * (c[:, 1].max() + 1) + c[:, 1]
-        depth = points @ [np.cos(a), np.sin(a), 0.0]
-        front = np.full(key.max() + 1, np.inf)
+        col = np.floor((np.cos(a) * y - np.sin(a) * x) / cell).astype(np.int64)
+        key = (col - col.min()) * rows + row
+        depth = np.cos(a) * x + np.sin(a) * y
+        front = np.full(int(key.max()) + 1, np.inf)
         np.minimum.at(front, key, depth)
         seen |= depth <= front[key] + cell
     return seen
