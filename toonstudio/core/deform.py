@@ -419,7 +419,9 @@ def closest_points(surface: NurbsSurface, points, iterations: int = 12):
 
     A grid of two samples per control span in each direction gives the start (nearest sample),
     then Newton steps on the foot-point conditions (S - p).Su = (S - p).Sv = 0, with u
-    wrapped (periodic) or clamped and v clamped; a step that does not descend is halved.
+    wrapped (periodic) or clamped and v clamped; a step that does not descend is halved. A point
+    is done once its step is below 1e-13 of the domain (Newton converges quadratically: 4 or 5
+    steps), or once no step descends.
     """
     P = np.asarray(points, float).reshape(-1, 3)
     us, vs = _param_grid(surface)
@@ -428,6 +430,7 @@ def closest_points(surface: NurbsSurface, points, iterations: int = 12):
     iu, iv = np.divmod(nearest, vs.size)
     u, v = us[iu].copy(), vs[iv].copy()
     (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
+    done_below = 1e-13 * max(u1 - u0, v1 - v0)
 
     def wrap(u, v):
         u = u0 + np.mod(u - u0, u1 - u0) if surface.periodic_u else np.clip(u, u0, u1)
@@ -435,9 +438,13 @@ def closest_points(surface: NurbsSurface, points, iterations: int = 12):
 
     S = surface.evaluate(u, v)
     dist2 = ((S - P) ** 2).sum(-1)
+    active = np.arange(len(P))
     for _ in range(iterations):
-        d = surface.derivatives(u, v, 2)
-        Su, Sv, r = d["Su"], d["Sv"], P - d["S"]
+        if active.size == 0:
+            break
+        ua, va, Pa = u[active], v[active], P[active]
+        d = surface.derivatives(ua, va, 2)
+        Su, Sv, r = d["Su"], d["Sv"], Pa - d["S"]
         a, b, c = (Su * Su).sum(-1), (Su * Sv).sum(-1), (Sv * Sv).sum(-1)
         # Newton on the foot-point conditions; Gauss-Newton where the Hessian is not positive
         ha, hb, hc = a - (r * d["Suu"]).sum(-1), b - (r * d["Suv"]).sum(-1), c - (r * d["Svv"]).sum(-1)
@@ -449,18 +456,18 @@ def closest_points(surface: NurbsSurface, points, iterations: int = 12):
         safe = np.where(ok, det, 1.0)
         du = np.where(ok, (c * gu - b * gv) / safe, 0.0)
         dv = np.where(ok, (a * gv - b * gu) / safe, 0.0)
-        step = np.ones_like(u)
-        improved = np.zeros(u.size, bool)
+        step = np.ones(active.size)
+        improved = np.zeros(active.size, bool)
         for _ in range(8):
-            nu_, nv_ = wrap(u + step * du, v + step * dv)
+            nu_, nv_ = wrap(ua + step * du, va + step * dv)
             S2 = surface.evaluate(nu_, nv_)
-            d2 = ((S2 - P) ** 2).sum(-1)
-            better = (d2 <= dist2 * (1 + 1e-12)) & ~improved
-            u[better], v[better], S[better], dist2[better] = nu_[better], nv_[better], S2[better], d2[better]
+            d2 = ((S2 - Pa) ** 2).sum(-1)
+            better = (d2 <= dist2[active] * (1 + 1e-12)) & ~improved
+            idx = active[better]
+            u[idx], v[idx], S[idx], dist2[idx] = nu_[better], nv_[better], S2[better], d2[better]
             improved |= better
             if improved.all():
                 break
             step = np.where(improved, step, step * 0.5)
-        if np.max(np.abs(du) + np.abs(dv)) < 1e-15:
-            break
+        active = active[improved & (np.abs(du) + np.abs(dv) >= done_below)]
     return u, v, S, np.sqrt(dist2)
