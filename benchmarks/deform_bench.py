@@ -7,8 +7,8 @@ reconstruct` with the strokes in the project file; then `--correct`. Every model
 `toonstudio render --mode mask` and scored with toonbench.
 
 Speed (written to its own section of docs/performance.md): a 200-point (600-row) and a 200-row
-point-constraint solve on a 100 x 200 control net, a full contour stroke (match, solve, iterate) on
-the demo model, and the model correction of an 8-view case.
+point-constraint solve on a 100 x 200 control net, a full contour stroke (match, solve, iterate) and
+a multiview-curve stroke on the demo model, and the model correction of an 8-view case.
 
     python benchmarks/deform_bench.py [--meshes spot,cow] [--angle 22.5] [--cases DIR] [--no-write]
 """
@@ -143,7 +143,7 @@ def timed(fn, repeats: int):
 def speed(root: Path) -> dict:
     from toonstudio.core.deform import SurfaceDeformer, move_points
     from toonstudio.core.refine import apply_strokes
-    from toonstudio.core.strokes import ContourStroke, RefineSettings
+    from toonstudio.core.strokes import ContourStroke, CurveStroke, Drawing, RefineSettings
     from toonstudio.nurbs import NurbsSurface
     from toonstudio.nurbs import knots as kn
 
@@ -178,6 +178,15 @@ def speed(root: Path) -> dict:
     lo, med, res = timed(lambda: apply_strokes(model, [stroke], RefineSettings(hold_views=False)), 9)
     out["contour stroke on the demo model"] = (lo, med, res.reports[0].residual_px)
     out["demo control points"] = model.control_point_count
+    # a multiview-curve stroke: the belly's front middle line 8 px out, drawn in views 0 and 2
+    side = model.views[2]
+    side_mask = ModelContours(model).mask(side.frame, side.width, side.height)
+    rows = np.arange(270.0, 331.0, 2.0)
+    front = np.array([np.flatnonzero(side_mask[int(r)])[0] - 8.0 for r in rows])   # y < 0 is the front
+    curve = CurveStroke("belly", (Drawing(0.0, 0, tuple((f.axis_x, r + 0.5) for r in rows)),
+                                  Drawing(side.frame.angle_deg, 2, tuple(zip(front.tolist(), (rows + 0.5).tolist())))))
+    lo, med, res = timed(lambda: apply_strokes(model, [curve]), 5)
+    out["curve stroke on the demo model"] = (lo, med, res.reports[0].residual_px)
     # the model correction of an 8-view case
     case = root / "spot-fill"
     if not (case / "case.json").is_file():
@@ -266,6 +275,8 @@ def main() -> None:
             f"| point constraints, 200 rows, 100 x 200 net | {ms('200 rows (67 points)')} | <= 10 ms |\n"
             f"| a contour stroke on the demo model ({sp['demo control points']} control points; match, solve, "
             f"iterate) | {ms('contour stroke on the demo model')} | <= 150 ms |\n"
+            f"| a multiview-curve stroke on the demo model (the belly's middle line 8 px out, drawn in 2 views: "
+            f"the 3D curve, closest points, solves) | {ms('curve stroke on the demo model')} | |\n"
             f"| the model correction of an 8-view case (spot) | {sp['--correct, 8 views (spot)'][0]:.2f} s "
             f"(median {sp['--correct, 8 views (spot)'][1]:.2f}) | <= 3 s |\n")
         if not a.skip_accuracy:
