@@ -947,8 +947,8 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         return self.doc.edit(p.with_view(index, **{name: float(value)}),
                              f"Change {label} of view {index + 1}", merge_key)
 
-    def _field_edited(self, name: str, value: float) -> None:
-        self._edit_view(self.current_view, name, value, ("spin", name, self.current_view))
+    def _field_edited(self, name: str, value: float, edit_number: int) -> None:
+        self._edit_view(self.current_view, name, value, ("spin", name, self.current_view, edit_number))
 
     def _handle_dragged(self, which: str, value: float, serial: int) -> None:
         p = self.doc.project

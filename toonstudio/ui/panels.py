@@ -38,8 +38,9 @@ def _spin(minimum, maximum, decimals, step, suffix, tip) -> QDoubleSpinBox:
 
 
 class CalibrationPanel(QWidget):
-    #: field ('angle_deg', 'axis_x', 'baseline_y', 'scale'), value
-    fieldEdited = Signal(str, float)
+    #: field ('angle_deg', 'axis_x', 'baseline_y', 'scale'), value, and the number of the edit: one
+    #: typed value (Enter or leaving the field ends it), or a run of arrow steps, is one undo step
+    fieldEdited = Signal(str, float, int)
     #: gap setting in pixels
     gapEdited = Signal(float)
     silhouetteToggled = Signal(bool)
@@ -82,12 +83,17 @@ class CalibrationPanel(QWidget):
         layout.addWidget(self.contours)
         layout.addStretch(1)
 
+        self._edit_number = 0
         for name, spin in (("angle_deg", self.angle), ("axis_x", self.axis), ("baseline_y", self.baseline),
                            ("scale", self.scale)):
-            spin.valueChanged.connect(lambda value, n=name: self.fieldEdited.emit(n, float(value)))
+            spin.valueChanged.connect(lambda value, n=name: self.fieldEdited.emit(n, float(value), self._edit_number))
+            spin.editingFinished.connect(self._next_edit)
         self.gap.valueChanged.connect(lambda v: self.gapEdited.emit(float(v)))
         self.silhouette.toggled.connect(self.silhouetteToggled)
         self.contours.toggled.connect(self.contoursToggled)
+
+    def _next_edit(self) -> None:
+        self._edit_number += 1
 
     def show_view(self, index: int, view, gap_px: float, enabled: bool = True) -> None:
         """Show a view's values without emitting edits."""

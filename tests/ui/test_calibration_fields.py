@@ -1,0 +1,35 @@
+"""Typed calibration values: each value typed and entered is its own undo step; a run of arrow
+steps is one."""
+from PySide6.QtCore import Qt
+
+
+def type_value(qtbot, spin, text):
+    spin.setFocus()
+    spin.selectAll()
+    qtbot.keyClicks(spin, text)
+    qtbot.keyClick(spin, Qt.Key.Key_Return)
+
+
+def undo(qtbot, w):
+    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+
+
+def test_each_entered_value_is_one_undo_step_and_arrow_steps_merge(opened, qtbot):
+    w = opened
+    qtbot.keyClick(w.canvas, Qt.Key.Key_2)
+    view = lambda: w.doc.project.views[1]          # noqa: E731
+    start = view().axis_x
+    spin = w.calibration.axis
+    type_value(qtbot, spin, "300")
+    type_value(qtbot, spin, "310")
+    assert view().axis_x == 310
+    for _ in range(3):                             # arrow steps, without leaving the field
+        qtbot.keyClick(spin, Qt.Key.Key_Up)
+    stepped = view().axis_x
+    assert stepped > 310
+    undo(qtbot, w)
+    assert view().axis_x == 310                    # the three steps were one edit
+    undo(qtbot, w)
+    assert view().axis_x == 300
+    undo(qtbot, w)
+    assert view().axis_x == start
