@@ -97,8 +97,22 @@ class FileActions:
         self._confirm_discard(lambda: self._file_dialog("Open project", False, PROJECT_FILTER, self.open_project))
 
     def open_sample(self) -> None:
+        self._confirm_discard(self._open_sample_untitled)
+
+    def _open_sample_untitled(self) -> bool:
+        """The bundled sample as an untitled project: its drawings are read where they are, and
+        Save goes to Save As, which copies them, so nothing is ever written into resources/."""
+        from toonstudio.io.project import load_project
         from toonstudio.resources import sample_project
-        self._confirm_discard(lambda: self.open_project(sample_project()))
+        try:
+            project = load_project(sample_project())
+        except (ProjectError, OSError) as exc:
+            self.show_error("Cannot open the sample", str(exc))
+            return False
+        self.doc.reset(project, None)
+        self._new_session_state()
+        self._status("Opened the sample: use Save As to keep your changes")
+        return True
 
     def open_project(self, path) -> bool:
         """Open a project file. On error: a dialog, and the current project stays as it was."""
