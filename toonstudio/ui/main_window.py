@@ -674,8 +674,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         first = self.result is None
         self.last_rebuild_seconds = seconds
         self.result, self._result_key, self.error = result, key, None
-        self.error_label.setText("")
-        self.error_label.setToolTip("")
+        warning = " ".join(f"Warning: {w}" for w in result.report.get("warnings", []))
+        self.error_label.setText(warning)
+        self.error_label.setToolTip(warning)
         self._idle()
         if seconds is not None:
             self.stage_label.setText(f"{self._summary()} ({seconds:.2f} s)")
