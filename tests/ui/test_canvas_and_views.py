@@ -72,6 +72,10 @@ def test_the_slider_snaps_to_input_angles(opened, qtbot):
     s.setValue(int(120 * 10))
     assert w.model_angle == 120.0
     assert snap(268.0, [0, 90, 270]) == 270.0 and snap(260.0, [0, 90, 270]) == 260.0
+    s.setValue(3590)                               # near the right end: snaps to 0 degrees there
+    assert w.model_angle == 0.0 and s.value() == 3600
+    s.setValue(10)                                 # and at the left end, there
+    assert w.model_angle == 0.0 and s.value() == 0
 
 
 def test_every_mode_renders_and_the_nearest_drawing_overlays(opened, qtbot):

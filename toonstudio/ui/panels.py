@@ -183,7 +183,7 @@ class ViewBar(QWidget):
 
     @property
     def angle(self) -> float:
-        return self.slider.value() / 10.0
+        return (self.slider.value() / 10.0) % 360.0          # the right end (3600) is 0 degrees too
 
     def set_views(self, views) -> None:
         """One tab per view ('1 · 45°') and a last one for the model."""
@@ -209,7 +209,9 @@ class ViewBar(QWidget):
         self.tabs.blockSignals(False)
 
     def set_angle(self, angle: float, emit: bool = True) -> None:
-        value = int(round((angle % 360.0) * 10))
+        value = int(round((angle % 360.0) * 10)) % 3600
+        if value == 0 and self.slider.value() > 1800:      # 0 degrees at the end the handle is nearer
+            value = 3600
         if not emit:
             self.slider.blockSignals(True)
         self.slider.setValue(value)
@@ -219,6 +221,8 @@ class ViewBar(QWidget):
     def _slider_moved(self, value: int) -> None:
         a = snap(value / 10.0, self.angles)
         snapped = int(round(a * 10)) % 3600
+        if snapped == 0 and value > 1800:      # snapped to 0 near the right end: stay at that end
+            snapped = 3600
         if snapped != value:
             self.slider.blockSignals(True)
             self.slider.setValue(snapped)
