@@ -33,3 +33,14 @@ def test_each_entered_value_is_one_undo_step_and_arrow_steps_merge(opened, qtbot
     assert view().axis_x == 300
     undo(qtbot, w)
     assert view().axis_x == start
+
+
+def test_a_small_window_gives_the_canvas_more_room_and_a_large_one_keeps_the_docks(make_window, qtbot):
+    w = make_window(remember_geometry=False)
+    w.resize(1280, 820)
+    qtbot.wait(100)
+    wide = {d.objectName(): d.width() for d in w.docks}
+    assert wide["calibrationDock"] == 240 and wide["orbitDock"] == 300       # the defaults, kept
+    w.resize(800, 520)
+    qtbot.waitUntil(lambda: w.canvas.width() >= 0.36 * 800, timeout=2000)    # was 248 px: 31 %
+    assert all(d.width() >= d.minimumSizeHint().width() for d in w.docks)

@@ -1022,6 +1022,24 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.about_box = box
 
     # ---- closing ---------------------------------------------------------------------------
+    def resizeEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        super().resizeEvent(event)
+        QTimer.singleShot(0, self._fit_docks)          # once the docks have their new widths
+
+    def _fit_docks(self) -> None:
+        """Keep half the window for the canvas: docks wider than that together shrink in
+        proportion, down to their contents' minimum (a small window; a large one is left alone)."""
+        docks = [d for d in self.docks if d.isVisible() and not d.isFloating()
+                 and self.dockWidgetArea(d) in (Qt.DockWidgetArea.LeftDockWidgetArea,
+                                                Qt.DockWidgetArea.RightDockWidgetArea)]
+        columns = {self.dockWidgetArea(d): d for d in docks}          # one dock per side sets its width
+        total = sum(d.width() for d in columns.values())
+        room = self.width() // 2
+        if total > room:
+            k = room / total
+            self.resizeDocks(list(columns.values()), [int(d.width() * k) for d in columns.values()],
+                             Qt.Orientation.Horizontal)
+
     def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802
         if self.doc.dirty and not self._close_confirmed:
             event.ignore()
