@@ -112,6 +112,18 @@ def opposite_view_notes(frames: list[ViewFrame]) -> list[str]:
     return notes
 
 
+def parallel_view_warnings(frames: list[ViewFrame]) -> list[str]:
+    """A warning when every view looks along the same line (angles only 0 or 180 degrees apart):
+    the silhouettes then bound the hull across that line only, so the model has no depth."""
+    angles = [f.angle_deg for f in frames]
+    gaps = [(a - angles[0]) % 180.0 for a in angles[1:]]
+    if any(min(g, 180.0 - g) >= 0.5 for g in gaps):
+        return []
+    listed = ", ".join(f"{a:g}" for a in angles)
+    return [f"the model has no depth: all views ({listed} deg) are parallel, so nothing bounds it "
+            "along their line of sight; set one view to another angle (e.g. 90 deg)."]
+
+
 _BASE_CACHE: OrderedDict = OrderedDict()
 _BASE_LOCK = threading.Lock()
 
@@ -172,6 +184,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     model = Model(project.name, tuple(parts), views, provenance)
     model, refined = _refine(model, base_key, project, request, silhouettes, stage, report_progress,
                              cancelled, timings)
+    flat = parallel_view_warnings(frames)
     report = {
         "toonstudio": __version__,
         "project": project.name,
@@ -180,7 +193,8 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         "parts": len(parts),
         "surfaces": len(parts),
         "control_points": model.control_point_count,
-        "notes": opposite_view_notes(frames) + refined.get("warnings", []),
+        "warnings": flat,           # problems with the model as a whole, shown by the GUI
+        "notes": flat + opposite_view_notes(frames) + refined.get("warnings", []),
     }
     for key in ("correction", "strokes", "strokes_reused"):
         if key in refined:

@@ -41,7 +41,7 @@ def test_dropping_several_images_starts_a_project(window, qtbot):
                  Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier)
         QApplication.sendEvent(window, ev)
         assert ev.isAccepted()
-    assert len(window.doc.project.views) == 2
+    assert [v.angle_deg for v in window.doc.project.views] == [0.0, 90.0], "front + side"
 
 
 def test_one_model_sheet_is_cut_into_views_by_dragging_rectangles(window, qtbot, tmp_path):
@@ -60,7 +60,7 @@ def test_one_model_sheet_is_cut_into_views_by_dragging_rectangles(window, qtbot,
     assert len(dlg.rects) == 2
     dlg.buttons.button(dlg.buttons.StandardButton.Ok).click()
     p = window.doc.project
-    assert len(p.views) == 2 and [v.angle_deg for v in p.views] == [0.0, 180.0]
+    assert len(p.views) == 2 and [v.angle_deg for v in p.views] == [0.0, 90.0]
     crop = cv2.imread(str(p.image_path(1)))
     assert abs(crop.shape[1] - 504) <= 2 and abs(crop.shape[0] - 504) <= 2
     assert window.doc.dirty

@@ -57,8 +57,15 @@ def free_angle(angles) -> float:
     return round((start + width / 2) % 360.0, 3)
 
 
+def default_angles(n: int) -> list[float]:
+    """Angles (degrees) for n new views in the order given: front and side (0, 90) for two, as
+    turn-arounds are usually drawn (0 and 180 would be parallel views, a hull with no depth),
+    else evenly spread around the turn."""
+    return [0.0, 90.0] if n == 2 else [360.0 * k / n for k in range(n)]
+
+
 def project_from_drawings(paths, name: str = "untitled") -> Project:
-    """A new project with one view per drawing, at evenly spaced angles in the order given.
+    """A new project with one view per drawing, at `default_angles` in the order given.
 
     Raises ImageError (naming the file) if any drawing cannot be read; nothing is created then.
     """
@@ -67,8 +74,8 @@ def project_from_drawings(paths, name: str = "untitled") -> Project:
         raise ValueError("no drawings given")
     images = [load_image(p) for p in paths]          # all or nothing
     folder = Path(os.path.commonpath([str(p.parent) for p in paths]))
-    views = tuple(guess_view(os.path.relpath(p, folder).replace(os.sep, "/"), img, 360.0 * k / len(paths))
-                  for k, (p, img) in enumerate(zip(paths, images)))
+    views = tuple(guess_view(os.path.relpath(p, folder).replace(os.sep, "/"), img, angle)
+                  for p, img, angle in zip(paths, images, default_angles(len(paths))))
     return Project(name=name, views=views, folder=folder)
 
 
