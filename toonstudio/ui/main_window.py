@@ -833,6 +833,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if slot == "detail":
             self._detail_job, self._detail_pending = None, False
         if slot == "export":
+            self._status(f"Export failed: {message}", 8000)     # in place of "Exporting…"
             self.show_error("Export failed", message)
         elif self.renderer.is_current(slot, ticket):
             self.error_label.setText(f"Render failed: {message}")
