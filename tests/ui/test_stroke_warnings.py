@@ -41,3 +41,26 @@ def test_the_stroke_energy_is_chosen_under_the_list_and_undone(opened, qtbot):
     assert refine_settings_of(w.doc.project).energy == "thin_plate"
     assert combo.currentData() == "thin_plate"
     wait_settled(qtbot, w)
+
+
+def test_arrow_keys_in_the_stroke_list_move_in_the_list_and_its_columns_show_their_text(opened, qtbot):
+    from toonstudio.ui.strokes_panel import COL_WHERE
+
+    w = opened
+    w.set_model_angle(90.0)
+    f = w.result.model.views[0].frame
+    for sid, row in (("a", 280.0), ("b", 320.0)):
+        w._add_stroke({"id": sid, "kind": "contour", "angle_deg": 90.0, "frame_of_view": 0,
+                       "points": [[f.axis_x + 60.0, row], [f.axis_x + 62.0, row + 20.0]]})
+    tree = w.strokes_panel.tree
+    qtbot.waitUntil(lambda: tree.topLevelItemCount() == 2)
+    tree.setFocus()
+    tree.setCurrentItem(tree.topLevelItem(0))
+    for key in (Qt.Key.Key_Right, Qt.Key.Key_Right, Qt.Key.Key_Left, Qt.Key.Key_Down):
+        qtbot.keyClick(tree, key)
+        assert w.model_angle == 90.0                              # the model did not turn
+    assert tree.currentItem() is tree.topLevelItem(1)             # Down went down the list
+    where = tree.topLevelItem(0).text(COL_WHERE)
+    assert tree.columnWidth(COL_WHERE) >= tree.fontMetrics().horizontalAdvance(where)
+    qtbot.keyClick(w.canvas, Qt.Key.Key_Right)                    # elsewhere Right still turns it
+    assert w.model_angle != 90.0

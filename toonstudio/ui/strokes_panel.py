@@ -4,9 +4,9 @@ undone by a later stroke). Below it, the energy that point and curve strokes min
 project's settings.energy)."""
 from __future__ import annotations
 
-from PySide6.QtCore import Qt, QTimer, Signal
+from PySide6.QtCore import QEvent, Qt, QTimer, Signal
 from PySide6.QtGui import QBrush, QColor
-from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QHBoxLayout, QLabel, QPushButton,
+from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QHBoxLayout, QHeaderView, QLabel, QPushButton,
                                QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
 from toonstudio.ui.strokes import describe, residual_of, warnings_of
@@ -42,9 +42,10 @@ class StrokesPanel(QWidget):
         self.tree.setToolTip("Strokes refine the model. 'On' applies a stroke, 'Shown' draws it on the "
                              "canvas. The residual is how far the model still is from the stroke, in pixels; "
                              "orange: the rebuild warned about the stroke (hover over it to see why).")
-        for col, width in ((COL_ENABLED, 34), (COL_SHOWN, 44), (COL_ID, 84), (COL_WHERE, 72),
-                           (COL_RESIDUAL, 60)):
+        for col, width in ((COL_ENABLED, 34), (COL_SHOWN, 44), (COL_ID, 84), (COL_RESIDUAL, 60)):
             self.tree.setColumnWidth(col, width)
+        self.tree.header().setSectionResizeMode(COL_WHERE, QHeaderView.ResizeMode.ResizeToContents)
+        self.tree.installEventFilter(self)       # the arrow keys move in the list, not the model's angle
         self.delete_button = QPushButton("Delete", self)
         self.delete_button.setToolTip("Delete the selected strokes (Del)")
         self.delete_button.setEnabled(False)
@@ -69,6 +70,12 @@ class StrokesPanel(QWidget):
         self.tree.itemDoubleClicked.connect(lambda item, _col: self.activated.emit(item.data(COL_ID, Qt.ItemDataRole.UserRole)))
         self.delete_button.clicked.connect(lambda: self.deleteRequested.emit(self.selected_ids()))
         self.energy.activated.connect(lambda k: self.energyChosen.emit(self.energy.itemData(k)))
+
+    def eventFilter(self, watched, event) -> bool:  # noqa: N802 - Qt's name
+        if watched is self.tree and event.type() == QEvent.Type.ShortcutOverride and \
+                event.key() in (Qt.Key.Key_Left, Qt.Key.Key_Right, Qt.Key.Key_Up, Qt.Key.Key_Down):
+            event.accept()                       # the list's own key, before the window's shortcut
+        return super().eventFilter(watched, event)
 
     def set_energy(self, energy: str) -> None:
         """Show the project's energy (without emitting energyChosen: that is for the user's choice)."""
