@@ -186,7 +186,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.error_label.setStyleSheet("color: #d33;")
         self.error_label.setWordWrap(False)
         sb = self.statusBar()        # messages on the left; rebuild state on the right, always shown
-        sb.addPermanentWidget(self.error_label, 1)
+        sb.addPermanentWidget(self.error_label)     # no stretch: it would leave messages no room
         sb.addPermanentWidget(self.stage_label)
         sb.addPermanentWidget(self.progress)
 
