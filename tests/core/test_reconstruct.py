@@ -130,6 +130,14 @@ def test_settings_are_validated():
         ReconstructionSettings(section_ctrl=2)
     with pytest.raises(ValueError, match="settings.slice_step_px"):
         ReconstructionSettings(slice_step_px=0)
+    # values that would run a reconstruction out of memory, or overflow, are refused up front
+    for name, value in (("section_samples", 10 ** 9), ("gap_px", 1e9), ("gap_px", 10 ** 400),
+                        ("smoothing", float("inf")), ("min_area_px", float("nan"))):
+        with pytest.raises(ValueError, match=rf"settings\.{name}: .* is out of range"):
+            ReconstructionSettings(**{name: value})
+    with pytest.raises(ValueError, match="settings.section_ctrl: expected a whole number"):
+        ReconstructionSettings(section_ctrl=50.5)
+    assert ReconstructionSettings(section_ctrl=120.0).section_ctrl == 120
 
 
 def test_part_surface_caps_and_steps_do_not_bulge():

@@ -61,6 +61,13 @@ def test_unknown_fields_are_kept():
     ({"kind": "point3d", "source": [0, 0, 0], "target": [0, 0, float("nan")]}, "strokes[0].target[2]", "finite"),
     ({"kind": "point3d", "source": [0, 0, 0], "target": [0, 0, 1], "enabled": "yes"}, "strokes[0].enabled",
      "true or false"),
+    # values that would overflow the solvers or run them out of memory
+    ({"kind": "contour", "angle_deg": 0, "points": [[10 ** 400, 0], [1, 1]]}, "strokes[0].points[0][0]",
+     "out of range"),
+    ({"kind": "point3d", "source": [0, 0, 0], "target": [0, 1e300, 1]}, "strokes[0].target[1]", "out of range"),
+    ({"kind": "curve", "n_ctrl": 10 ** 7, "drawings": [{"angle_deg": 0, "points": [[0, 0], [1, 1]]},
+                                                       {"angle_deg": 90, "points": [[0, 0], [1, 1]]}]},
+     "strokes[0].n_ctrl", "from 4 to 500"),
 ])
 def test_errors_name_the_file_and_the_field(stroke, where, reason):
     with pytest.raises(StrokeError) as err:

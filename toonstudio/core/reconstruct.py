@@ -28,17 +28,26 @@ class ReconstructionSettings:
     row_spacing_px: float = 1.0    # height between control rows, in view 0 px: 1 interpolates every slice
     min_area_px: float = 2.0       # slice components smaller than this (view-0 px^2) are noise
 
+    #: the range each setting must lie in (finite, inclusive); beyond these a reconstruction would
+    #: run out of memory or time rather than fail, so they are refused up front
+    RANGES = {"gap_px": (0, 100), "subpixel_sigma": (0, 8), "slice_step_px": (0.25, 64), "section_ctrl": (8, 1000),
+              "section_samples": (16, 20000), "smoothing": (0, 1e6), "row_spacing_px": (1, 64),
+              "min_area_px": (0, 1e6)}
+    WHOLE = ("section_ctrl", "section_samples")
+
     def __post_init__(self):
-        checks = {"gap_px": self.gap_px >= 0, "subpixel_sigma": 0 <= self.subpixel_sigma <= 8,
-                  "slice_step_px": 0.25 <= self.slice_step_px <= 64,
-                  "section_ctrl": 8 <= self.section_ctrl <= 1000,
-                  "section_samples": self.section_samples >= 2 * self.section_ctrl,
-                  "smoothing": self.smoothing >= 0,
-                  "row_spacing_px": 1 <= self.row_spacing_px <= 64,
-                  "min_area_px": self.min_area_px >= 0}
-        for name, ok in checks.items():
-            if not ok:
-                raise SettingsError(name, f"{getattr(self, name)!r} is out of range")
+        for name, (lo, hi) in self.RANGES.items():
+            value = getattr(self, name)
+            if not lo <= value <= hi:                      # NaN fails too
+                shown = repr(value) if len(repr(value)) <= 24 else repr(value)[:12] + "..."
+                raise SettingsError(name, f"{shown} is out of range ({lo:g} to {hi:g})")
+            if name in self.WHOLE and value != int(value):
+                raise SettingsError(name, f"expected a whole number, got {value!r}")
+        if self.section_samples < 2 * self.section_ctrl:
+            raise SettingsError("section_samples", f"{self.section_samples!r} is less than twice "
+                                f"section_ctrl ({self.section_ctrl})")
+        object.__setattr__(self, "section_ctrl", int(self.section_ctrl))
+        object.__setattr__(self, "section_samples", int(self.section_samples))
 
     @classmethod
     def from_mapping(cls, values) -> "ReconstructionSettings":

@@ -151,6 +151,13 @@ Stroke = ContourStroke | CurveStroke | PointStroke | Point3DStroke
 
 
 # ------------------------------------------------------------------ parsing
+#: the largest coordinate, angle or radius a stroke may give (pixels or world units): anything
+#: beyond is a typing slip, and would overflow the solvers
+MAX_COORDINATE = 1e7
+#: the most control points a curve stroke's 3D curve may ask for (its default is at most 40)
+MAX_CURVE_CTRL = 500
+
+
 class _Reader:
     def __init__(self, path, n_views: int | None):
         self.path, self.n_views = path, n_views
@@ -161,8 +168,10 @@ class _Reader:
     def number(self, where, value, positive=False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(where, f"expected a number, got {value!r}")
-        if not math.isfinite(value):
+        if isinstance(value, float) and not math.isfinite(value):
             self.fail(where, f"expected a finite number, got {value!r}")
+        if abs(value) > MAX_COORDINATE:           # before float(): a huge int would overflow
+            self.fail(where, f"{value!r:.16} is out of range (-{MAX_COORDINATE:g} to {MAX_COORDINATE:g})")
         if positive and value <= 0:
             self.fail(where, f"must be greater than 0, got {value!r}")
         return float(value)
@@ -247,8 +256,9 @@ def _parse_one(r: _Reader, i: int, raw, seen: dict) -> Stroke:
                                     r.points(f"{wd}.points", d["points"]),
                                     {k2: v for k2, v in d.items() if k2 not in ("angle_deg", "frame_of_view", "points")}))
         n_ctrl = raw.get("n_ctrl")
-        if n_ctrl is not None and (isinstance(n_ctrl, bool) or not isinstance(n_ctrl, int) or n_ctrl < 4):
-            r.fail(f"{w}.n_ctrl", f"expected a whole number >= 4, got {n_ctrl!r}")
+        if n_ctrl is not None and (isinstance(n_ctrl, bool) or not isinstance(n_ctrl, int)
+                                   or not 4 <= n_ctrl <= MAX_CURVE_CTRL):
+            r.fail(f"{w}.n_ctrl", f"expected a whole number from 4 to {MAX_CURVE_CTRL}, got {n_ctrl!r:.24}")
         return CurveStroke(sid, tuple(drawings), n_ctrl, enabled, extra)
     if kind == "point":
         return PointStroke(sid, r.number(f"{w}.angle_deg", raw["angle_deg"]),
