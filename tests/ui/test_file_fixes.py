@@ -4,6 +4,7 @@ import hashlib
 from dataclasses import replace
 
 from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QDialogButtonBox
 
 from tests.ui.conftest import wait_settled
 from tests.ui.test_edit_cycle import canvas_point, drag
@@ -59,3 +60,40 @@ def test_parallel_views_show_a_no_depth_warning(window, qtbot, tmp_path):
     qtbot.waitUntil(lambda: window.doc.project.views[1].angle_deg == 90.0)
     wait_settled(qtbot, window)
     assert window.error_label.text() == ""
+
+
+def test_a_failed_export_names_the_missing_folder_and_clears_the_status(opened, qtbot, tmp_path):
+    w = opened
+    missing = tmp_path / "no" / "such" / "folder"
+    w.export("png", missing / "view.png", mode="lines")
+    assert w.statusBar().currentMessage().startswith("Exporting")
+    qtbot.waitUntil(lambda: w.error_dialog is not None and w.error_dialog.isVisible(), timeout=60_000)
+    text = w.error_dialog.text()
+    assert f"the folder {missing} does not exist" in text and ".tmp" not in text
+    w.grab().save(str(tmp_path / "failed.png"))
+    w.error_dialog.done(0)
+    assert not w.statusBar().currentMessage().startswith("Exporting")
+    assert "Export failed" in w.statusBar().currentMessage()
+    bar = w.statusBar().grab().toImage()
+    ink = sum(bar.pixelColor(x, bar.height() // 2).lightness() < 128 for x in range(0, 300))
+    assert ink > 10, "the message is drawn in the status bar, not squeezed out"
+
+
+def test_the_export_dialog_stays_open_on_a_missing_folder(opened, qtbot, tmp_path):
+    w = opened
+    qtbot.keyClick(w.canvas, Qt.Key.Key_E, Qt.KeyboardModifier.ControlModifier)
+    dlg = w.export_window
+    dlg.path.clear()
+    qtbot.keyClicks(dlg.path, str(tmp_path / "gone" / "v.png"))
+    export = dlg.findChild(QDialogButtonBox).button(QDialogButtonBox.StandardButton.Ok)
+    with qtbot.assertNotEmitted(dlg.exportChosen):
+        qtbot.mouseClick(export, Qt.MouseButton.LeftButton)
+    assert dlg.isVisible() and dlg.problem.isVisible()
+    assert dlg.problem.text() == f"The folder {tmp_path / 'gone'} does not exist"
+    dlg.grab().save(str(tmp_path / "export_dialog.png"))
+    dlg.path.clear()
+    assert not dlg.problem.isVisible(), "a new path clears the message"
+    qtbot.keyClicks(dlg.path, str(tmp_path / "v.png"))
+    with qtbot.waitSignal(w.exported, timeout=60_000):
+        qtbot.mouseClick(export, Qt.MouseButton.LeftButton)
+    assert not dlg.isVisible() and (tmp_path / "v.png").is_file()

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QFileDialog,
-                               QFormLayout, QHBoxLayout, QLineEdit, QPushButton, QSpinBox)
+                               QFormLayout, QHBoxLayout, QLabel, QLineEdit, QPushButton, QSpinBox)
 
 #: kind -> (label, file suffix, uses a render mode)
 KINDS = {
@@ -50,11 +50,18 @@ class ExportDialog(QDialog):
         form.addRow("", self.transparent)
         form.addRow("Frames", self.frames)
         form.addRow("File", row)
+        self.problem = QLabel("")
+        self.problem.setObjectName("exportProblem")
+        self.problem.setStyleSheet("color: #d33;")
+        self.problem.setWordWrap(True)
+        self.problem.hide()
+        form.addRow(self.problem)
         buttons = QDialogButtonBox(QDialogButtonBox.StandardButton.Ok | QDialogButtonBox.StandardButton.Cancel)
         buttons.button(QDialogButtonBox.StandardButton.Ok).setText("Export")
         form.addRow(buttons)
         self.kind.currentIndexChanged.connect(self._kind_changed)
         browse.clicked.connect(self._browse)
+        self.path.textChanged.connect(self.problem.hide)
         buttons.accepted.connect(self._accept)
         buttons.rejected.connect(self.reject)
         self._kind_changed()
@@ -76,8 +83,15 @@ class ExportDialog(QDialog):
             self.path.setText(path)
 
     def _accept(self) -> None:
-        if not self.path.text().strip():
+        """Export, unless the file's folder does not exist: then say so and stay open."""
+        text = self.path.text().strip()
+        if not text:
             return
-        self.exportChosen.emit(self.kind.currentData(), self.path.text().strip(), self.mode.currentText(),
+        folder = Path(text).expanduser().parent
+        if not folder.is_dir():
+            self.problem.setText(f"The folder {folder} does not exist")
+            self.problem.show()
+            return
+        self.exportChosen.emit(self.kind.currentData(), str(Path(text).expanduser()), self.mode.currentText(),
                                self.transparent.isChecked(), self.frames.value())
         self.accept()
