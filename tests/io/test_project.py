@@ -80,3 +80,11 @@ def test_cli_info_prints_views_and_fails_cleanly(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "toonstudio", "info", str(path)], capture_output=True, text=True)
     assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1 and "views[0].angle_deg" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_utf8_bom_is_read_like_plain_utf8(tmp_path):
+    path = write_case(tmp_path, name="Bärchen")
+    plain = load_project(path)
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_text().encode("utf-8"))   # as Notepad writes it
+    with_bom = load_project(path)
+    assert with_bom == plain and with_bom.name == "Bärchen"

@@ -154,7 +154,7 @@ def load_project(path: str | os.PathLike, check_images: bool = True) -> Project:
     """Read and validate a project file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")    # a BOM, as some Windows editors write, is skipped
     except FileNotFoundError:
         raise ProjectError(path, "", "file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
