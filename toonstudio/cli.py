@@ -73,7 +73,10 @@ def _parse_angles(text: str) -> list[float]:
         raise ValueError(f"--angles: expected numbers separated by commas, got {text!r}") from None
     if not angles:
         raise ValueError("--angles: give at least one angle")
-    return angles
+    for a in angles:
+        if not -3600 <= a <= 3600:               # NaN too
+            raise ValueError(f"--angles: {a:g} is out of range (-3600 to 3600 degrees)")
+    return list(dict.fromkeys(angles))              # an angle given twice is rendered once
 
 
 def _parse_size(text: str | None, least: tuple[int, int] = (8, 8)):
@@ -111,6 +114,12 @@ def _cmd_render(args) -> int:
     if args.angles is None and args.contact_sheet:
         angles = sheet_angles(model)
     cameras = [camera_for(model, a, args.frame_of_view, size, args.elevation) for a in angles]
+    named = {}
+    for a in angles:                         # one file per angle: names keep one decimal
+        other = named.setdefault(angle_label(a), a)
+        if other != a:
+            raise ValueError(f"--angles: {other:g} and {a:g} would both be written as "
+                             f"{args.mode}_{angle_label(a)}.png (file names keep one decimal of the angle)")
     renderer = ModelRenderer()
     if args.line_width is not None:
         renderer.line_style = replace(renderer.line_style, line_width=float(args.line_width))
@@ -204,7 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ren = sub.add_parser("render", help="render a model at any angles in a view's pixel frame")
     ren.add_argument("model", help="path to model.json")
-    ren.add_argument("--angles", help="comma-separated angles in degrees, e.g. 0,22.5,90")
+    ren.add_argument("--angles", help="comma-separated angles in degrees, e.g. 0,22.5,90 (a negative first "
+                                      "one: --angles=-45,0); file names keep one decimal: mask_22.5.png")
     ren.add_argument("--mode", default="shaded", choices=["mask", "shaded", "toon", "lines"],
                      help="mask, shaded, toon (flat tones and outlines) or lines (a line drawing)")
     ren.add_argument("--out", required=True, help="output folder; writes <mode>_<angle>.png")

@@ -171,6 +171,10 @@ def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path):
                      "--size", "64x64", "--out", tmp_path / "t")
     assert run.returncode == 0, run.stderr
     assert sorted(p.name for p in (tmp_path / "t").iterdir()) == [f"mask_turntable_{k:03d}.png" for k in range(3)]
+    run = toonstudio("render", sample_model_path, "--angles=-0,0,360,0", "--mode", "mask", "--size", "64x64",
+                     "--out", tmp_path / "a")
+    assert run.returncode == 0, run.stderr              # -0 is 0, given twice: one file; 360 has its own
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["mask_0.0.png", "mask_360.0.png"]
 
 
 @pytest.mark.parametrize("args,fragment", [
@@ -178,6 +182,11 @@ def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path):
     (("--angles", "0", "--line-width", "0"), "--line-width"),
     (("--angles", "0", "--elevation", "100"), "--elevation"),
     (("--turntable", "0",), "--turntable"),
+    (("--turntable", "1000000",), "from 1 to 3600"),
+    (("--turntable", "3600", "--size", "8192x8192"), "GB for the gif"),      # refused before it renders
+    (("--angles", "nan"), "--angles: nan is out of range"),
+    (("--angles", "0,inf"), "--angles: inf is out of range"),
+    (("--angles", "0,0.04", "--mode", "mask"), "would both be written as mask_0.0.png"),
     ((), "--angles"),
 ])
 def test_cli_render_rejects_bad_flags(sample_model_path, tmp_path, args, fragment):

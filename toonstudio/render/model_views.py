@@ -15,8 +15,9 @@ TOON_COLOR = (0.95, 0.75, 0.55)
 
 
 def angle_label(angle_deg: float) -> str:
-    """File-name form of an angle: one decimal, as in mask_22.5.png."""
-    return f"{float(angle_deg):.1f}"
+    """File-name form of an angle: one decimal, as in mask_22.5.png (-0.0 is 0.0)."""
+    text = f"{float(angle_deg):.1f}"
+    return "0.0" if text == "-0.0" else text
 
 
 def sheet_angles(model, step_deg: float = 45.0) -> list[float]:

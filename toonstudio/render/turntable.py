@@ -14,12 +14,16 @@ from toonstudio.render.images import write_png
 from toonstudio.render.model_views import camera_for
 
 VIDEO_FORMATS = ("gif", "mp4", "none")
+MAX_FRAMES = 3600
+#: the most bytes of RGB frames an animation may hold in memory while it is written
+MAX_VIDEO_BYTES = 2 << 30
 
 
 def turntable_angles(n: int, start_deg: float = 0.0) -> list[float]:
     """n angles, evenly over 360 degrees from start_deg (which is the first)."""
-    if int(n) != n or n < 1:
-        raise ValueError(f"--turntable: the number of frames must be a positive integer, got {n!r}")
+    if int(n) != n or not 1 <= n <= MAX_FRAMES:
+        raise ValueError(f"--turntable: the number of frames must be a whole number from 1 to {MAX_FRAMES}, "
+                         f"got {n!r}")
     return [float(start_deg) + 360.0 * k / int(n) for k in range(int(n))]
 
 
@@ -76,6 +80,12 @@ def render_turntable(renderer, model, n: int, out_dir, mode: str = "shaded", fra
     if video not in VIDEO_FORMATS:
         raise ValueError(f"--turntable-video: choose one of {', '.join(VIDEO_FORMATS)}, not {video!r}")
     angles = turntable_angles(n, start_deg)
+    first = camera_for(model, angles[0], frame_of_view, size, elevation_deg)
+    need = len(angles) * first.width * first.height * 3
+    if video != "none" and need > MAX_VIDEO_BYTES:
+        raise ValueError(f"--turntable: {len(angles)} frames of {first.width}x{first.height} need "
+                         f"{need / 2 ** 30:.1f} GB for the {video} (at most {MAX_VIDEO_BYTES / 2 ** 30:g}); "
+                         "use fewer frames, a smaller --size, or --turntable-video none")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     frames, paths = [], []
@@ -89,7 +99,8 @@ def render_turntable(renderer, model, n: int, out_dir, mode: str = "shaded", fra
         p = out / f"{mode}_turntable_{k:0{digits}d}.png"
         write_png(p, image)
         paths.append(p)
-        frames.append(image)
+        if video != "none":                    # the animation needs them all; the PNGs do not
+            frames.append(image)
     video_path = None
     if video != "none":
         video_path = out / f"{mode}_turntable.{video}"
