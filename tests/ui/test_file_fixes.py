@@ -97,3 +97,16 @@ def test_the_export_dialog_stays_open_on_a_missing_folder(opened, qtbot, tmp_pat
     with qtbot.waitSignal(w.exported, timeout=60_000):
         qtbot.mouseClick(export, Qt.MouseButton.LeftButton)
     assert not dlg.isVisible() and (tmp_path / "v.png").is_file()
+
+
+def test_a_missing_recent_file_leaves_open_recent(window, qtbot, sample_copy, tmp_path):
+    gone = tmp_path / "gone" / "project.json"
+    window.settings.setValue("recent", [str(gone), str(sample_copy)])
+    window._refresh_recent_menu()
+    first = window.recent_menu.actions()[0]
+    assert str(gone) in first.text()
+    first.trigger()
+    assert window.error_dialog.isVisible() and "file not found" in window.error_dialog.text()
+    window.error_dialog.done(0)
+    assert window.recent_files() == [str(sample_copy)]
+    assert [str(gone) in a.text() for a in window.recent_menu.actions()] == [False]

@@ -40,6 +40,10 @@ class FileActions:
         self.settings.setValue("recent", items[:MAX_RECENT])
         self._refresh_recent_menu()
 
+    def _forget_recent(self, path: Path) -> None:
+        self.settings.setValue("recent", [p for p in self.recent_files() if p != str(path)])
+        self._refresh_recent_menu()
+
     def _refresh_recent_menu(self) -> None:
         self.recent_menu.clear()
         items = self.recent_files()
@@ -120,6 +124,8 @@ class FileActions:
             self.doc.open(path)
         except (ProjectError, OSError, ValueError) as exc:
             self.show_error("Cannot open project", str(exc))
+            if not Path(path).exists():
+                self._forget_recent(Path(path).resolve())
             return False
         self._new_session_state()
         self._add_recent(Path(path).resolve())
