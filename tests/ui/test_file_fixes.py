@@ -3,8 +3,9 @@ recent files, drops of projects and drawings together."""
 import hashlib
 from dataclasses import replace
 
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QDialogButtonBox
+from PySide6.QtCore import QMimeData, QPointF, Qt, QUrl
+from PySide6.QtGui import QDragEnterEvent, QDropEvent
+from PySide6.QtWidgets import QApplication, QDialogButtonBox
 
 from tests.ui.conftest import wait_settled
 from tests.ui.test_edit_cycle import canvas_point, drag
@@ -110,3 +111,30 @@ def test_a_missing_recent_file_leaves_open_recent(window, qtbot, sample_copy, tm
     window.error_dialog.done(0)
     assert window.recent_files() == [str(sample_copy)]
     assert [str(gone) in a.text() for a in window.recent_menu.actions()] == [False]
+
+
+def _send_drop(window, paths):
+    """A real drag enter, then (if accepted) the drop; returns whether the enter was accepted."""
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(p)) for p in paths])
+    pos = QPointF(window.width() / 2, window.height() / 2)
+    args = (pos, Qt.DropAction.CopyAction, mime, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier)
+    enter = QDragEnterEvent(*args)
+    QApplication.sendEvent(window, enter)
+    if enter.isAccepted():
+        QApplication.sendEvent(window, QDropEvent(*args))
+    return enter.isAccepted()
+
+
+def test_a_project_dropped_with_a_drawing_is_refused(opened, qtbot, shared_sample):
+    w = opened
+    before = w.doc.project
+    drawing = shared_sample.parent / "views" / "view_00.png"
+    assert not _send_drop(w, [shared_sample, drawing]), "the drag is refused"
+    assert w.doc.project is before
+    w.open_paths([str(shared_sample), str(drawing)])
+    assert w.error_dialog.isVisible()
+    assert w.error_dialog.text() == "drop a project file (project.json) on its own, or drawings only"
+    assert w.doc.project is before
+    w.error_dialog.done(0)
+    assert _send_drop(w, [shared_sample]), "a project alone is still taken"

@@ -297,10 +297,12 @@ class FileActions:
         return box
 
     def dragEnterEvent(self, event) -> None:  # noqa: N802
-        from toonstudio.ui.project_files import is_drawing
-        paths = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
-        if paths and all(is_drawing(p) or p.lower().endswith(".json") for p in paths):
-            event.acceptProposedAction()
+        from toonstudio.ui.project_files import drop_kind
+        try:
+            drop_kind([u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()])
+        except ValueError:
+            return                  # refused: the cursor says so
+        event.acceptProposedAction()
 
     def dropEvent(self, event) -> None:  # noqa: N802
         paths = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
@@ -308,12 +310,17 @@ class FileActions:
         self.open_paths(paths)
 
     def open_paths(self, paths) -> None:
-        """What a drop does: a .json opens, one image is a model sheet to cut, several are views."""
-        if not paths:
+        """What a drop does: a .json opens, one image is a model sheet to cut, several are views;
+        anything else (a project with drawings) is an error and nothing changes."""
+        from toonstudio.ui.project_files import drop_kind
+        try:
+            kind = drop_kind(paths)
+        except ValueError as exc:
+            self.show_error("Cannot open these files", str(exc))
             return
-        if len(paths) == 1 and paths[0].lower().endswith(".json"):
+        if kind == "project":
             self._confirm_discard(lambda: self.open_project(paths[0]))
-        elif len(paths) == 1:
+        elif kind == "sheet":
             self._confirm_discard(lambda: self.cut_sheet(paths[0]))
         else:
             self._confirm_discard(lambda: self.new_from_drawings(paths))

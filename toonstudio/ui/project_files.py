@@ -24,6 +24,22 @@ def is_drawing(path) -> bool:
     return Path(path).suffix.lower() in SUPPORTED_EXTENSIONS
 
 
+def drop_kind(paths) -> str:
+    """What dropped files are: "project" (one .json), "sheet" (one drawing, a model sheet to cut)
+    or "views" (several drawings). Raises ValueError for anything else, such as a project
+    together with drawings."""
+    paths = [str(p) for p in paths]
+    if not paths:
+        raise ValueError("nothing was dropped")
+    projects = [p for p in paths if p.lower().endswith(".json")]
+    others = [Path(p).name for p in paths if not p.lower().endswith(".json") and not is_drawing(p)]
+    if others:
+        raise ValueError(f"not a drawing or a project: {', '.join(others)}")
+    if projects and len(paths) > 1:
+        raise ValueError(f"drop a project file ({Path(projects[0]).name}) on its own, or drawings only")
+    return "project" if projects else "sheet" if len(paths) == 1 else "views"
+
+
 def figure_mask(image: np.ndarray) -> np.ndarray:
     """A cheap guess of the figure's pixels (alpha, else dark ink) for the first calibration."""
     if image.ndim == 3 and image.shape[2] == 4 and image[..., 3].min() < 255:
