@@ -174,3 +174,17 @@ def test_turntable_mp4_from_the_command_line(reconstructed, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         ["shaded_turntable.mp4"] + [f"shaded_turntable_{k:03d}.png" for k in range(5)])
     assert imageio.imread(tmp_path / "shaded_turntable.mp4", index=None, plugin="FFMPEG").shape == (5, 48, 64, 3)
+
+
+def test_gui_screenshot_refuses_bad_options_and_exits_cleanly_when_it_cannot_write(tmp_path):
+    """A failing QA screenshot exits with status 2 and one line, not an abort from threads still
+    running (SIGABRT: status -6 here)."""
+    project = SAMPLE / "project.json"
+    cases = [(("--screenshot", tmp_path / "a.png", "--angle", "nan"), "--angle"),
+             (("--screenshot", tmp_path / "shot.txt"), "expected a .png file"),
+             (("--screenshot", tmp_path / "none" / "a.png"), "does not exist"),
+             (("--screenshot", "/proc/toonstudio-shot.png"), "cannot write the screenshot")]
+    for args, fragment in cases:
+        run = toonstudio("gui", project, *args)
+        assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr, (args, run)
+    assert not list(tmp_path.iterdir())

@@ -8,6 +8,7 @@ once the window is up, so the failure can be seen).
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -140,6 +141,30 @@ def save_screenshot(window, path) -> None:
         raise OSError(f"{path}: cannot write the screenshot ({f.errorString()})")
 
 
+def _screenshot(window, opened: bool, screenshot: str, timeout_s: float, zoom: float | None) -> int:
+    """The QA hook, once the project is open (or failed to open): wait for the model, save the
+    screenshot (of the error too); 0 with a model, else 2."""
+    status = 0
+    if not opened:
+        status = 2
+        print(f"toonstudio: error: {window.error_dialog.text()}", file=sys.stderr)
+    else:
+        window.error_dialog = None
+    ok = wait_until_settled(window, timeout_s)
+    if ok and zoom is not None:
+        window.zoom_view(zoom)
+        ok = wait_until_settled(window, timeout_s)
+    save_screenshot(window, screenshot)
+    if not ok:
+        print(f"toonstudio: error: the rebuild did not finish within {timeout_s:g} s", file=sys.stderr)
+        status = 2
+    elif window.error is not None:
+        print(f"toonstudio: error: {window.error}", file=sys.stderr)
+        status = 2
+    print(f"wrote {screenshot}")
+    return status
+
+
 def run(project: str | None = None, screenshot: str | None = None, angle: float | None = None,
         mode: str | None = None, size: tuple[int, int] | None = None, timeout_s: float = 180.0,
         zoom: float | None = None) -> int:
@@ -147,7 +172,14 @@ def run(project: str | None = None, screenshot: str | None = None, angle: float 
     many times about its centre, once the model is shown. size: the window's (width, height)."""
     if zoom is not None and not 0.05 <= zoom <= 40:
         raise ValueError(f"--zoom: expected a factor from 0.05 to 40, got {zoom:g}")
+    if angle is not None and not math.isfinite(angle):
+        raise ValueError(f"--angle: expected a finite number of degrees, got {angle:g}")
     if screenshot:
+        shot = Path(screenshot)
+        if shot.suffix.lower() != ".png":
+            raise ValueError(f"--screenshot: {screenshot}: expected a .png file")
+        if not shot.parent.is_dir():
+            raise ValueError(f"--screenshot: {screenshot}: the folder {shot.parent} does not exist")
         os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     elif _needs_display_check():
         raise RuntimeError("no display for the desktop app (DISPLAY and WAYLAND_DISPLAY are unset); "
@@ -163,34 +195,18 @@ def run(project: str | None = None, screenshot: str | None = None, angle: float 
     if size:
         window.resize(*size)
     window.show()
-    status = 0
-    if project:
-        if not window.open_project(project):
-            status = 2
-            if screenshot:
-                print(f"toonstudio: error: {window.error_dialog.text()}", file=sys.stderr)
-    if mode:
-        window.set_mode(mode)
-    if angle is not None:
-        window.set_model_angle(float(angle))
-    if screenshot:
-        if status == 0:
-            window.error_dialog = None
-        ok = wait_until_settled(window, timeout_s)
-        if ok and zoom is not None:
-            window.zoom_view(zoom)
-            ok = wait_until_settled(window, timeout_s)
-        save_screenshot(window, screenshot)
-        if not ok:
-            print(f"toonstudio: error: the rebuild did not finish within {timeout_s:g} s", file=sys.stderr)
-            status = 2
-        elif window.error is not None:
-            print(f"toonstudio: error: {window.error}", file=sys.stderr)
-            status = 2
-        print(f"wrote {screenshot}")
-        window._close_confirmed = True
-        window.close()
-        return status
+    try:
+        opened = window.open_project(project) if project else True    # if not, its error dialog says why
+        if mode:
+            window.set_mode(mode)
+        if angle is not None:
+            window.set_model_angle(float(angle))
+        if screenshot:
+            return _screenshot(window, opened, screenshot, timeout_s, zoom)
+    finally:
+        if screenshot:            # the worker and render threads stop before Python lets go of them
+            window._close_confirmed = True
+            window.close()
     from PySide6.QtCore import QTimer
     settle_heap()
     QTimer.singleShot(0, window.offer_recovery)
