@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from toonstudio import __version__
-from toonstudio.core.atomic import write_bytes_atomic
+from toonstudio.core.atomic import write_files_atomic
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.images import ImageError, load_image
 from toonstudio.core.mesh import model_meshes
@@ -365,8 +365,9 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
 def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str, Path]:
     """Write model.json, model.glb, model.obj and report.json into out_dir.
 
-    Everything is encoded before the first write and each file is replaced atomically, so an
-    error never leaves a half-written model behind.
+    Everything is encoded before the first write, and the four files are written as a set
+    (core.atomic.write_files_atomic): an error leaves the old set as it was, never half a model
+    or files of two runs.
     """
     # Exported meshes are coarser than renders (edges of about 12 px of the drawings around each
     # section): fine to look at, quick to write and to open.
@@ -375,8 +376,8 @@ def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model)}
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"--out: {out} is a file, not a folder")
     out.mkdir(parents=True, exist_ok=True)
-    for name, data in contents.items():  # model.json last: once it is there, the set is complete
-        write_bytes_atomic(out / name, data)
-    return {name: out / name for name in contents}
+    return write_files_atomic(out, contents)
 
