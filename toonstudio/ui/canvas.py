@@ -58,6 +58,8 @@ class Canvas(QWidget):
     handleDragged = Signal(str, float, int)
     #: which handle, drag serial
     handleReleased = Signal(str, int)
+    #: which handle, drag serial: the drag was cancelled, its handle goes back where it started
+    handleCancelled = Signal(str, int)
     #: kind ('contour', 'curve', 'point'), payload: [[x, y], ...] or ([x, y], [x, y]) for 'point'
     strokeDrawn = Signal(str, object)
     #: a rectangle in image pixels (the model-sheet cutter)
@@ -491,8 +493,12 @@ class Canvas(QWidget):
                 self.rectDrawn.emit(r)
 
     def cancel_live(self) -> None:
+        """Drop the stroke in progress; a handle drag ends with handleCancelled (Esc)."""
+        drag, self._drag = self._drag, None
         self._live, self._point_from, self._rect_from = [], None, None
         self.update()
+        if drag is not None:
+            self.handleCancelled.emit(drag[0], drag[2])
 
     def mousePressEvent(self, event) -> None:  # noqa: N802
         if not self._press(event.position(), event.button(), event.modifiers()):

@@ -65,6 +65,19 @@ class Document(QObject):
         self.undo_stack.push(ProjectCommand(self, self.project, after, text, merge_key))
         return True
 
+    def discard(self, merge_key) -> bool:
+        """Take back the newest edit if it carries `merge_key` (a cancelled drag), leaving no undo
+        or redo step. Returns whether there was one."""
+        n = self.undo_stack.index()
+        cmd = self.undo_stack.command(n - 1) if n == self.undo_stack.count() and n else None
+        if merge_key is None or not isinstance(cmd, ProjectCommand) or cmd.merge_key != merge_key:
+            return False
+        before = cmd.before
+        cmd.setObsolete(True)
+        self.undo_stack.undo()      # deletes an obsolete command, without calling its undo()
+        self.apply(before)
+        return True
+
     def apply(self, project: Project) -> None:
         """Replace the snapshot (commands call this). Emits `changed`."""
         self.project = project

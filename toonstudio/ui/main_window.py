@@ -322,6 +322,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.renderer.done.connect(self._render_done)
         self.renderer.failed.connect(self._render_failed)
         self.canvas.handleDragged.connect(self._handle_dragged)
+        self.canvas.handleCancelled.connect(lambda which, serial: self.doc.discard((which, self.current_view, serial)))
         self.canvas.strokeDrawn.connect(self._stroke_drawn)
         self.canvas.viewChanged.connect(lambda: self._detail_timer.start(DETAIL_MS) if self.showing_model else None)
         self.viewbar.tabChosen.connect(self._tab_chosen)
