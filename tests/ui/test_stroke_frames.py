@@ -26,6 +26,45 @@ def shown_ids(w) -> set:
     return {s.id for s in w.canvas._strokes}
 
 
+def test_strokes_drawn_on_a_view_follow_its_angle_in_the_same_undo_step(opened, qtbot):
+    w = opened
+    w.set_model_angle(90.0)                                    # the Model tab at view 3's angle
+    qtbot.keyClick(w.canvas, Qt.Key.Key_C)
+    drag(qtbot, w.canvas, canvas_point(w, 330, 250), canvas_point(w, 335, 300))
+    qtbot.keyClick(w.canvas, Qt.Key.Key_3)                     # on view 3's drawing
+    drag(qtbot, w.canvas, canvas_point(w, 300, 250), canvas_point(w, 305, 300))
+    qtbot.keyClick(w.canvas, Qt.Key.Key_U)                     # a curve drawn on views 1 and 3
+    qtbot.keyClick(w.canvas, Qt.Key.Key_1)
+    drag(qtbot, w.canvas, canvas_point(w, 230, 150), canvas_point(w, 280, 150))
+    qtbot.keyClick(w.canvas, Qt.Key.Key_3)
+    drag(qtbot, w.canvas, canvas_point(w, 230, 152), canvas_point(w, 270, 152))
+    qtbot.keyClick(w.canvas, Qt.Key.Key_Return)
+    s = strokes_of(w)
+    assert [(s[k]["frame_of_view"], s[k]["angle_deg"]) for k in ("s1", "s2")] == [(0, 90.0), (2, 90.0)]
+    steps = w.doc.undo_stack.count()
+
+    type_value(qtbot, w.calibration.angle, "95")
+    s = strokes_of(w)
+    assert w.doc.project.views[2].angle_deg == 95.0
+    assert s["s2"]["angle_deg"] == 95.0, "drawn on view 3: follows it"
+    assert [d["angle_deg"] for d in s["s3"]["drawings"]] == [0.0, 95.0]
+    assert s["s1"]["angle_deg"] == 90.0 and s["s1"]["frame_of_view"] == 0, "the Model tab's stays"
+    assert w.doc.undo_stack.count() == steps + 1
+    assert {"s2", "s3"} <= shown_ids(w), "still drawn on view 3"
+    assert w.strokes_panel.tree.topLevelItem(1).text(3) == "95° · view 3"
+
+    undo(qtbot, w)
+    s = strokes_of(w)
+    assert w.doc.project.views[2].angle_deg == 90.0 and s["s2"]["angle_deg"] == 90.0
+    assert [d["angle_deg"] for d in s["s3"]["drawings"]] == [0.0, 90.0]
+
+    qtbot.keyClick(w.canvas, Qt.Key.Key_1)                     # view 1's frame is the Model tab's too
+    type_value(qtbot, w.calibration.angle, "10")
+    s = strokes_of(w)
+    assert [d["angle_deg"] for d in s["s3"]["drawings"]] == [10.0, 90.0]
+    assert s["s1"]["angle_deg"] == 90.0 and s["s2"]["angle_deg"] == 90.0
+
+
 def test_esc_during_a_handle_drag_puts_the_handle_back_with_no_undo_step(opened, qtbot):
     w = opened
     qtbot.keyClick(w.canvas, Qt.Key.Key_2)

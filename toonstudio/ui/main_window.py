@@ -947,7 +947,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if name == "scale" and not value > 0:
             return False
         label = {"angle_deg": "angle", "axis_x": "axis", "baseline_y": "baseline", "scale": "scale"}[name]
-        return self.doc.edit(p.with_view(index, **{name: float(value)}),
+        return self.doc.edit(stroke_data.with_view(p, index, **{name: float(value)}),
                              f"Change {label} of view {index + 1}", merge_key)
 
     def _field_edited(self, name: str, value: float, edit_number: int) -> None:

@@ -11,7 +11,7 @@ import copy
 import math
 from dataclasses import replace
 
-from toonstudio.io.project import Project
+from toonstudio.io.project import Project, View
 
 KINDS = ("contour", "curve", "point", "point3d")
 
@@ -57,6 +57,38 @@ def check(project: Project, strokes: list[dict]) -> None:
     """Raise StrokeError (naming the field) if the list would not load from the project file."""
     from toonstudio.core.strokes import parse_strokes
     parse_strokes(strokes, project.name or "project", len(project.views))
+
+
+def _framed(stroke: dict) -> list[dict]:
+    """The dicts of a stroke that carry a frame_of_view and an angle_deg: a curve's drawings, a
+    contour or point stroke itself (a point3d stroke has none)."""
+    kind = stroke.get("kind")
+    return stroke.get("drawings", []) if kind == "curve" else [] if kind == "point3d" else [stroke]
+
+
+def on_drawing(d: dict, index: int, view: View) -> bool:
+    """Whether drawing `d` was drawn on input view `index` (`view`): in its frame at its angle."""
+    return d.get("frame_of_view", 0) == index and same_angle(float(d["angle_deg"]), view.angle_deg)
+
+
+def follow_angle(drawings: list[dict], index: int, view: View, angle: float) -> bool:
+    """Give the drawings made on input view `index` (`view`, before its angle changes) the new
+    `angle`, in place. Returns whether any moved."""
+    moved = [d for d in drawings if on_drawing(d, index, view)]
+    for d in moved:
+        d["angle_deg"] = float(angle)
+    return bool(moved)
+
+
+def with_view(project: Project, index: int, **changes) -> Project:
+    """project.with_view(index, **changes); when the angle changes, the strokes drawn on that
+    view's drawing follow it (strokes drawn on the Model tab at other angles stay)."""
+    after = project.with_view(index, **changes)
+    strokes = get_strokes(project)
+    if "angle_deg" in changes and follow_angle([d for s in strokes for d in _framed(s)], index,
+                                               project.views[index], changes["angle_deg"]):
+        return with_strokes(after, strokes)
+    return after
 
 
 def without_view(strokes: list[dict], index: int) -> list[dict]:
