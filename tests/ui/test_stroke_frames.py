@@ -65,6 +65,32 @@ def test_strokes_drawn_on_a_view_follow_its_angle_in_the_same_undo_step(opened, 
     assert s["s1"]["angle_deg"] == 90.0 and s["s2"]["angle_deg"] == 90.0
 
 
+def test_a_pending_curve_survives_tool_and_angle_changes(opened, qtbot):
+    w = opened
+    qtbot.keyClick(w.canvas, Qt.Key.Key_U)
+    qtbot.keyClick(w.canvas, Qt.Key.Key_3)
+    drag(qtbot, w.canvas, canvas_point(w, 230, 150), canvas_point(w, 280, 150))
+    qtbot.keyClick(w.canvas, Qt.Key.Key_V)                     # fix an axis meanwhile
+    assert w.canvas.tool == "calibrate" and len(w.pending_curve) == 1
+    type_value(qtbot, w.calibration.angle, "95")               # and view 3's angle
+    assert w.pending_curve[0]["angle_deg"] == 95.0
+    assert "pending" in shown_ids(w), "still drawn on view 3"
+    undo(qtbot, w)
+    assert w.pending_curve[0]["angle_deg"] == 90.0
+    w.set_model_angle(30.0)
+    qtbot.keyClick(w.canvas, Qt.Key.Key_U)
+    qtbot.keyClick(w.canvas, Qt.Key.Key_1)
+    drag(qtbot, w.canvas, canvas_point(w, 230, 152), canvas_point(w, 270, 152))
+    qtbot.keyClick(w.canvas, Qt.Key.Key_Return)
+    curve = strokes_of(w)["s1"]
+    assert [(d["frame_of_view"], d["angle_deg"]) for d in curve["drawings"]] == [(2, 90.0), (0, 0.0)]
+
+    qtbot.keyClick(w.canvas, Qt.Key.Key_3)                     # Esc still drops a pending curve
+    drag(qtbot, w.canvas, canvas_point(w, 230, 150), canvas_point(w, 280, 150))
+    qtbot.keyClick(w.canvas, Qt.Key.Key_Escape)
+    assert w.pending_curve == []
+
+
 def test_esc_during_a_handle_drag_puts_the_handle_back_with_no_undo_step(opened, qtbot):
     w = opened
     qtbot.keyClick(w.canvas, Qt.Key.Key_2)

@@ -311,6 +311,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._refresh_recent_menu()
 
     def _connect(self) -> None:
+        self.doc.changed.connect(self._follow_views)         # before the canvas shows the pending curve
         self.doc.changed.connect(self._project_changed)
         self.doc.dirtyChanged.connect(self._update_title)
         self.doc.pathChanged.connect(self._update_title)
@@ -927,8 +928,6 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
 
     def set_tool(self, tool: str) -> None:
         self.tool_actions[tool].setChecked(True)
-        if tool != "curve" and self.pending_curve:
-            self.cancel_stroke()
         self.canvas.set_tool(tool)
         self._refresh_canvas()
 

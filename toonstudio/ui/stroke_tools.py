@@ -58,6 +58,15 @@ class StrokeTools:
         self.statusBar().clearMessage()
         self._add_stroke(stroke)
 
+    def _follow_views(self, project) -> None:
+        """On every project change (edit, undo, redo): the pending curve's drawings made on an
+        input view follow that view's angle, as the strokes drawn on it do."""
+        before, self._views = getattr(self, "_views", ()), project.views if project is not None else ()
+        if len(before) == len(self._views):
+            for i, (a, b) in enumerate(zip(before, self._views)):
+                if not stroke_data.same_angle(a.angle_deg, b.angle_deg):
+                    stroke_data.follow_angle(self.pending_curve, i, a, b.angle_deg)
+
     def cancel_stroke(self) -> None:
         self.canvas.cancel_live()
         if self.pending_curve:
