@@ -72,7 +72,3 @@ class Model:
                 "views": [v.to_dict() for v in self.views], "parts": [p.to_dict() for p in self.parts],
                 "provenance": dict(self.provenance)}
 
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "Model":
-        return cls(str(d.get("name", "")), tuple(Part.from_dict(p) for p in d["parts"]),
-                   tuple(ModelView.from_dict(v) for v in d["views"]), dict(d.get("provenance", {})))

@@ -7,7 +7,8 @@ from pathlib import Path
 import orjson
 
 from toonstudio.core.atomic import write_bytes_atomic
-from toonstudio.core.model import Model
+from toonstudio.core.images import MAX_SIDE
+from toonstudio.core.model import Model, ModelView, Part
 
 FORMAT = "toonstudio-model"
 VERSION = 1
@@ -36,10 +37,33 @@ def load_model(path: str | os.PathLike) -> Model:
         raise ModelFileError(f"{path}: cannot read a model: {exc}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ModelFileError(f"{path}: format: not a toonstudio model (expected {FORMAT!r})")
-    if not isinstance(data.get("version"), int) or data["version"] > VERSION:
-        raise ModelFileError(f"{path}: version: {data.get('version')!r} is not a version this "
-                             f"toonstudio reads (up to {VERSION})")
+    version = data.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= VERSION:
+        raise ModelFileError(f"{path}: version: {version!r} is not a version this toonstudio reads "
+                             f"(1 to {VERSION})")
+    for key in ("views", "parts"):
+        if not isinstance(data.get(key), list) or not data[key]:
+            raise ModelFileError(f"{path}: {key}: expected a non-empty list")
+    views = tuple(_item(path, f"views[{k}]", ModelView.from_dict, v) for k, v in enumerate(data["views"]))
+    for k, v in enumerate(views):
+        if not (1 <= v.width <= MAX_SIDE and 1 <= v.height <= MAX_SIDE):
+            raise ModelFileError(f"{path}: views[{k}]: {v.width}x{v.height} is out of range "
+                                 f"(1 to {MAX_SIDE} pixels a side)")
+    parts = tuple(_item(path, f"parts[{k}]", Part.from_dict, p) for k, p in enumerate(data["parts"]))
+    for k, part in enumerate(parts):
+        for key in ("below", "above"):
+            if any(not 0 <= i < len(parts) for i in getattr(part, key)):
+                raise ModelFileError(f"{path}: parts[{k}].{key}: part indices are 0 to {len(parts) - 1}")
+    return Model(str(data.get("name", "")), parts, views, dict(data.get("provenance") or {}))
+
+
+def _item(path: Path, where: str, parse, raw):
+    """One view or part of a model file, or an error naming it."""
     try:
-        return Model.from_dict(data)
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
-        raise ModelFileError(f"{path}: malformed model ({type(exc).__name__}: {exc})") from None
+        if not isinstance(raw, dict):
+            raise TypeError(f"expected an object, got {type(raw).__name__}")
+        return parse(raw)
+    except KeyError as exc:
+        raise ModelFileError(f"{path}: {where}: missing {exc.args[0]!r}") from None
+    except (TypeError, ValueError, IndexError, OverflowError) as exc:
+        raise ModelFileError(f"{path}: {where}: {exc}") from None
