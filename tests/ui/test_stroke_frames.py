@@ -65,6 +65,46 @@ def test_strokes_drawn_on_a_view_follow_its_angle_in_the_same_undo_step(opened, 
     assert s["s1"]["angle_deg"] == 90.0 and s["s2"]["angle_deg"] == 90.0
 
 
+def test_removing_view_1_keeps_the_model_tab_strokes_in_the_new_first_frame(opened, qtbot):
+    w = opened
+    a, b = w.doc.project.views[0], w.doc.project.views[1]      # view 1's frame, then view 2's
+    ground = [(0.1, 1.2), (0.25, 0.9)]                          # view-plane points (u, z)
+
+    def pixels(v):
+        return [[v.axis_x + v.scale * u, v.baseline_y - v.scale * z] for u, z in ground]
+
+    on = lambda v, angle, frame: {"angle_deg": angle, "frame_of_view": frame, "points": pixels(v)}  # noqa: E731
+    model = pixels(a)
+    strokes = [
+        {"id": "s1", "kind": "contour", **on(a, 22.5, 0), "enabled": True},       # Model tab: kept
+        {"id": "s2", "kind": "contour", **on(a, 0.0, 0), "enabled": True},        # view 1's drawing: goes
+        {"id": "s3", "kind": "point", "angle_deg": 300.0, "frame_of_view": 0,     # Model tab: kept
+         "from": model[0], "to": model[1], "enabled": True},
+        {"id": "s4", "kind": "curve", "enabled": True, "drawings": [on(a, 22.5, 0), on(w.doc.project.views[2], 90.0, 2)]},
+        {"id": "s5", "kind": "curve", "enabled": True, "drawings": [on(a, 0.0, 0), on(b, 45.0, 1)]},  # goes
+        {"id": "s6", "kind": "contour", **on(w.doc.project.views[4], 180.0, 4), "enabled": True},
+        {"id": "s7", "kind": "point3d", "source": [0, 0, 1], "target": [0, 0, 1.1], "enabled": True}]
+    w.doc.edit(stroke_data.with_strokes(w.doc.project, strokes), "strokes")
+    qtbot.keyClick(w.canvas, Qt.Key.Key_1)
+    w.act_remove.trigger()
+
+    left = strokes_of(w)
+    assert sorted(left) == ["s1", "s3", "s4", "s6", "s7"]
+    assert w.doc.undo_stack.undoText() == "Remove view 1 and the 2 stroke(s) drawn on it"
+    assert "2 stroke(s)" in w.statusBar().currentMessage()
+    expected = pixels(b)                                        # the same points, in view 2's frame
+    for got in (left["s1"]["points"], [left["s3"]["from"], left["s3"]["to"]], left["s4"]["drawings"][0]["points"]):
+        assert max(abs(g - e) for p, q in zip(got, expected) for g, e in zip(p, q)) < 1e-9
+    assert left["s1"]["frame_of_view"] == 0 and left["s1"]["angle_deg"] == 22.5
+    assert [d["frame_of_view"] for d in left["s4"]["drawings"]] == [0, 1]
+    assert left["s4"]["drawings"][1]["points"] == pixels(w.doc.project.views[1])   # view 3, unmoved
+    assert left["s6"]["frame_of_view"] == 3
+    stroke_data.check(w.doc.project, list(left.values()))
+
+    undo(qtbot, w)
+    assert w.doc.project.extra["strokes"] == strokes
+
+
 def test_a_pending_curve_survives_tool_and_angle_changes(opened, qtbot):
     w = opened
     qtbot.keyClick(w.canvas, Qt.Key.Key_U)

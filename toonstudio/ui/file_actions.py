@@ -261,10 +261,13 @@ class FileActions:
             return
         views = list(p.views)
         del views[self.current_view]
-        strokes = stroke_data.without_view(stroke_data.get_strokes(p), self.current_view)
+        strokes, gone = stroke_data.without_view(stroke_data.get_strokes(p), p.views, self.current_view)
+        drawn = f" and the {gone} stroke(s) drawn on it" if gone else ""
+        removed = self.current_view + 1
         self.current_view = min(self.current_view, len(views) - 1)
-        self.doc.edit(stroke_data.with_strokes(replace(p, views=tuple(views)), strokes),
-                      "Remove view")
+        if self.doc.edit(stroke_data.with_strokes(replace(p, views=tuple(views)), strokes),
+                         f"Remove view {removed}{drawn}") and gone:
+            self._status(f"Removed view {removed}{drawn}")
 
     def offer_recovery(self) -> QMessageBox | None:
         """If a crashed session left a recovery file, ask whether to restore it (non-blocking)."""

@@ -91,18 +91,36 @@ def with_view(project: Project, index: int, **changes) -> Project:
     return after
 
 
-def without_view(strokes: list[dict], index: int) -> list[dict]:
-    """The strokes once view `index` is removed: those drawn in its frame go, later frames shift."""
+def map_points(points: list, a: View, b: View) -> list[list[float]]:
+    """Pixel points [[x, y], ...] in view a's frame -> view b's frame, through the view plane's
+    point ((x - a.axis_x) / a.scale, (a.baseline_y - y) / a.scale) (the View docstring's mapping)."""
+    k = b.scale / a.scale
+    return [[b.axis_x + k * (float(x) - a.axis_x), b.baseline_y - k * (a.baseline_y - float(y))]
+            for x, y in points]
+
+
+def without_view(strokes: list[dict], views, index: int) -> tuple[list[dict], int]:
+    """The strokes once view `index` of `views` is removed, and how many were deleted: strokes drawn
+    on its drawing go; the others in its frame (the Model tab's, drawn at other angles in view 1's
+    frame) are re-expressed in the new first view's frame; later frames shift down by one."""
+    new_first = views[1] if index == 0 else views[0]
     out = []
     for s in copy.deepcopy(strokes):
-        parts = s.get("drawings", []) if s.get("kind") == "curve" else [s] if "frame_of_view" in s else []
-        if any(d.get("frame_of_view", 0) == index for d in parts):
+        parts = _framed(s)
+        if any(on_drawing(d, index, views[index]) for d in parts):
             continue
         for d in parts:
-            if d.get("frame_of_view", 0) > index:
-                d["frame_of_view"] -= 1
+            frame = d.get("frame_of_view", 0)
+            if frame == index:
+                if "points" in d:
+                    d["points"] = map_points(d["points"], views[index], new_first)
+                else:                                   # a point stroke
+                    d["from"], d["to"] = map_points([d["from"], d["to"]], views[index], new_first)
+                d["frame_of_view"] = 0
+            elif frame > index:
+                d["frame_of_view"] = frame - 1
         out.append(s)
-    return out
+    return out, len(strokes) - len(out)
 
 
 def drawings_of(stroke: dict) -> list[dict]:
