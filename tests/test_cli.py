@@ -124,7 +124,18 @@ def test_absurd_image_size(sample_copy):
 
 def test_views_that_do_not_intersect(sample_copy):
     edit_project(sample_copy, lambda d: d["views"][2].update(axis_x=d["views"][2]["axis_x"] + 300))
-    expect_clean_failure(sample_copy, "hull is empty")
+    expect_clean_failure(sample_copy, f"{sample_copy / 'project.json'}: ", "hull is empty")
+
+
+def test_info_reads_every_drawing_as_reconstruct_does(sample_copy):
+    run = toonstudio("info", sample_copy / "project.json")
+    assert run.returncode == 0 and "silhouette px" in run.stdout, run.stderr
+    (sample_copy / "views" / "view_02.png").write_bytes(b"\x89PNG\r\n\x1a\n this is not a picture")
+    run = toonstudio("info", sample_copy / "project.json", "--debug")      # --debug after the command too
+    assert run.returncode == 2 and "views[2]" in run.stderr and "view_02.png" in run.stderr, run.stderr
+    edit_project(sample_copy, lambda d: d.update(views=d["views"][:1]))
+    run = toonstudio("info", sample_copy / "project.json")
+    assert run.returncode == 2 and "at least 2 views" in run.stderr and "Traceback" not in run.stderr
 
 
 def test_bad_settings_and_malformed_project(sample_copy):

@@ -9,13 +9,22 @@ from toonstudio import __version__
 
 
 def _cmd_info(args) -> int:
+    """List the views, after reading everything `reconstruct` reads: each drawing and its
+    silhouette, the settings and the strokes (the first problem is the error)."""
+    from toonstudio import pipeline
+    from toonstudio.core.strokes import refine_settings_of, strokes_of
     from toonstudio.io.project import load_project
 
     project = load_project(args.project)
-    print(f"project {project.name!r}: {len(project.views)} views ({project.folder})")
-    rows = [("#", "image", "angle_deg", "axis_x", "baseline_y", "scale")]
+    pipeline.check_views(project)
+    refine_settings_of(project)
+    strokes = strokes_of(project)
+    print(f"project {project.name!r}: {len(project.views)} views, {len(strokes)} strokes ({project.folder})")
+    rows = [("#", "image", "size", "silhouette px", "angle_deg", "axis_x", "baseline_y", "scale")]
     for i, v in enumerate(project.views):
-        rows.append((str(i), v.image, f"{v.angle_deg:g}", f"{v.axis_x:g}", f"{v.baseline_y:g}", f"{v.scale:g}"))
+        mask, _ = pipeline.view_silhouette(project, i, project.settings.gap_px)
+        rows.append((str(i), v.image, f"{mask.shape[1]}x{mask.shape[0]}", str(int(mask.sum())), f"{v.angle_deg:g}",
+                     f"{v.axis_x:g}", f"{v.baseline_y:g}", f"{v.scale:g}"))
     widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
     for r in rows:
         print("  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip())
@@ -48,14 +57,20 @@ def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None):
     from dataclasses import replace
 
     from toonstudio import pipeline
+    from toonstudio.core.hull import HullError
     from toonstudio.core.strokes import refine_settings_of
     from toonstudio.io.project import load_project
 
+    if not str(out_dir).strip():
+        raise ValueError("--out: give the folder to write the model into")
     project = load_project(project_path)
     refine = refine_settings_of(project)            # settings.correct, unless --correct/--no-correct
     if correct is not None:
         refine = replace(refine, correct=correct)
-    result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine), _progress)
+    try:
+        result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine), _progress)
+    except (pipeline.ViewError, HullError) as exc:  # about the project as a whole: name its file
+        raise type(exc)(f"{project_path}: {exc}") from None
     paths = pipeline.save_reconstruction(result, out_dir)
     return result, paths
 
@@ -198,12 +213,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"toonstudio {__version__}")
     parser.add_argument("--debug", action="store_true", help="show a full traceback on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    # --debug after the command too (SUPPRESS: a command's default must not undo the global flag)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show a full traceback on errors")
 
-    info = sub.add_parser("info", help="validate a project file and list its views")
+    def command(name: str, help: str) -> argparse.ArgumentParser:      # noqa: A002 - argparse's name
+        return sub.add_parser(name, help=help, parents=[common])
+
+    info = command("info", "validate a project: read its settings, strokes and every drawing "
+                                       "(its silhouette), and list its views")
     info.add_argument("project", help="path to project.json")
     info.set_defaults(run=_cmd_info)
 
-    rec = sub.add_parser("reconstruct", help="build the NURBS model from a project's drawings")
+    rec = command("reconstruct", "build the NURBS model from a project's drawings")
     rec.add_argument("project", help="path to project.json")
     rec.add_argument("--out", required=True, help="output folder for model.json, model.glb, model.obj, report.json")
     rec.add_argument("--correct", action=argparse.BooleanOptionalAction, default=None,
@@ -211,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "(default: the project's settings.correct, else off)")
     rec.set_defaults(run=_cmd_reconstruct)
 
-    ren = sub.add_parser("render", help="render a model at any angles in a view's pixel frame")
+    ren = command("render", "render a model at any angles in a view's pixel frame")
     ren.add_argument("model", help="path to model.json")
     ren.add_argument("--angles", help="comma-separated angles in degrees, e.g. 0,22.5,90 (a negative first "
                                       "one: --angles=-45,0); file names keep one decimal: mask_22.5.png")
@@ -236,11 +259,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="animation format for --turntable (default gif; mp4 is H.264 through imageio-ffmpeg)")
     ren.set_defaults(run=_cmd_render)
 
-    demo = sub.add_parser("demo", help="reconstruct the bundled sample and write a contact sheet")
+    demo = command("demo", "reconstruct the bundled sample and write a contact sheet")
     demo.add_argument("--out", default="toonstudio-demo", help="output folder (default ./toonstudio-demo)")
     demo.set_defaults(run=_cmd_demo)
 
-    gui = sub.add_parser("gui", help="open the desktop app (the default when no command is given)")
+    gui = command("gui", "open the desktop app (the default when no command is given)")
     gui.add_argument("project", nargs="?", help="a project.json to open")
     gui.add_argument("--screenshot", metavar="PNG", help="QA: open offscreen, wait for the model, save a "
                                                          "screenshot of the window and exit")

@@ -79,6 +79,12 @@ def _cached_silhouette(path: str, mtime_ns: int, size: int, gap_px: float) -> tu
     return mask, hashlib.sha256(data).hexdigest()
 
 
+def check_views(project: Project) -> None:
+    """Raise ViewError unless the project has the views a reconstruction needs."""
+    if len(project.views) < 2:
+        raise ViewError(f"views: at least 2 views are needed, the project has {len(project.views)}")
+
+
 def view_silhouette(project: Project, index: int, gap_px: float) -> tuple[np.ndarray, str]:
     """(silhouette (H, W) bool, sha256 of the file) of view `index`; cached while the file is unchanged."""
     path = project.image_path(index)
@@ -93,6 +99,8 @@ def view_silhouette(project: Project, index: int, gap_px: float) -> tuple[np.nda
         raise ViewError(f"{label}: {exc.reason}") from None
     except ValueError as exc:
         raise ViewError(f"{label}: {exc}") from None
+    except OSError as exc:                      # unreadable, or a name too long for the system
+        raise ViewError(f"{label}: cannot read the image: {exc.strerror or exc}") from None
 
 
 def frames_of(project: Project) -> list[ViewFrame]:
@@ -159,9 +167,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
             raise Cancelled()
         report_progress(name, fraction)
 
-    if len(project.views) < 2:
-        raise ViewError(f"{project.name}: views: at least 2 views are needed, the project has "
-                        f"{len(project.views)}")
+    check_views(project)
     t0 = time.perf_counter()
     silhouettes, hashes = [], []
     for i in range(len(project.views)):

@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import cv2
+import numpy as np
 import pytest
 
 from toonstudio.io.project import ProjectError, load_project, save_project
@@ -9,8 +11,10 @@ from toonstudio.io.project import ProjectError, load_project, save_project
 
 def write_case(tmp_path, views=None, **top):
     (tmp_path / "views").mkdir(exist_ok=True)
+    drawing = np.full((48, 40), 255, np.uint8)
+    cv2.ellipse(drawing, (20, 24), (10, 16), 0, 0, 360, 0, -1)       # a figure: `info` reads the drawings
     for name in ("a.png", "b.png"):
-        (tmp_path / "views" / name).write_bytes(b"not checked here")
+        cv2.imwrite(str(tmp_path / "views" / name), drawing)
     doc = {"format": "toonstudio-project", "version": 1, "name": "t",
            "views": views if views is not None else [
                {"image": "views/a.png", "angle_deg": 0, "axis_x": 10, "baseline_y": 20, "scale": 2.5},
