@@ -53,6 +53,8 @@ def test_unknown_fields_survive_round_trip(tmp_path):
     (lambda d: d["views"][0].pop("axis_x"), "views[0].axis_x"),
     (lambda d: d["views"][0].update(scale=0), "views[0].scale"),
     (lambda d: d["views"][0].update(baseline_y=float("nan")), "views[0].baseline_y"),
+    (lambda d: d["views"][1].update(angle_deg=10 ** 400), "views[1].angle_deg"),          # would overflow
+    (lambda d: d["views"][1].update(scale=1e300), "views[1].scale"),
     (lambda d: d.update(format="something-else"), "format"),
     (lambda d: d.update(version=2), "version"),
     (lambda d: d.update(views=[]), "views"),

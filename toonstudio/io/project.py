@@ -75,11 +75,18 @@ class Project:
         return d
 
 
+#: the largest angle, pixel coordinate or scale a view may give: beyond it is a typing slip, and
+#: the reconstruction's arithmetic would overflow
+MAX_VALUE = 1e7
+
+
 def _number(path, where: str, value, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ProjectError(path, where, f"expected a number, got {value!r}")
-    if not math.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):
         raise ProjectError(path, where, f"expected a finite number, got {value!r}")
+    if abs(value) > MAX_VALUE:                  # before float(): a huge int would overflow
+        raise ProjectError(path, where, f"{value!r:.16} is out of range (-{MAX_VALUE:g} to {MAX_VALUE:g})")
     if positive and value <= 0:
         raise ProjectError(path, where, f"must be greater than 0, got {value!r}")
     return float(value)
