@@ -84,11 +84,11 @@ def with_view(project: Project, index: int, **changes) -> Project:
     """project.with_view(index, **changes); when the angle changes, the strokes drawn on that
     view's drawing follow it (strokes drawn on the Model tab at other angles stay)."""
     after = project.with_view(index, **changes)
+    if "angle_deg" not in changes:          # an axis drag's every move: no copy of the strokes
+        return after
     strokes = get_strokes(project)
-    if "angle_deg" in changes and follow_angle([d for s in strokes for d in _framed(s)], index,
-                                               project.views[index], changes["angle_deg"]):
-        return with_strokes(after, strokes)
-    return after
+    moved = follow_angle([d for s in strokes for d in _framed(s)], index, project.views[index], changes["angle_deg"])
+    return with_strokes(after, strokes) if moved else after
 
 
 def map_points(points: list, a: View, b: View) -> list[list[float]]:
