@@ -123,6 +123,8 @@ def _cmd_render(args) -> int:
         raise ValueError(f"--line-width: {args.line_width:g} is out of range (0.25 to 64 pixels)")
     if args.svg and args.mode != "lines":
         raise ValueError("--svg: SVG contours come with --mode lines")
+    if args.transparent and args.mode == "mask":
+        raise ValueError("--transparent: a mask has no background to leave out")
     if not -90 <= args.elevation <= 90:
         raise ValueError(f"--elevation: {args.elevation:g} is out of range (-90 to 90 degrees)")
     model = load_model(args.model)

@@ -69,6 +69,17 @@ def test_validation_errors_name_file_and_field(tmp_path, mutate, field):
     assert str(path) in str(err.value) and f"{field}:" in str(err.value)
 
 
+def test_odd_files_and_paths_name_the_file(tmp_path):
+    path = tmp_path / "project.json"
+    path.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ProjectError, match="project.json: not a project: its JSON is nested too deeply"):
+        load_project(path)
+    path = write_case(tmp_path, views=[{"image": "v" * 5000 + ".png", "angle_deg": 0, "axis_x": 1, "baseline_y": 1},
+                                       {"image": "views/b.png", "angle_deg": 90, "axis_x": 1, "baseline_y": 1}])
+    with pytest.raises(ProjectError, match=r"project.json: views\[0\].image: cannot use this path"):
+        load_project(path)
+
+
 def test_malformed_json_names_the_line(tmp_path):
     path = tmp_path / "project.json"
     path.write_text('{"format": "toonstudio-project",\n "version": 1,,}')

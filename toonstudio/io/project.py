@@ -102,7 +102,11 @@ def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
     image = raw["image"]
     if not isinstance(image, str) or not image.strip():
         raise ProjectError(path, f"{where}.image", f"expected a file path, got {image!r}")
-    if check_images and not (folder / image).is_file():
+    try:
+        found = not check_images or (folder / image).is_file()
+    except OSError as exc:                      # e.g. a name too long for the file system
+        raise ProjectError(path, f"{where}.image", f"cannot use this path: {exc.strerror}") from None
+    if not found:
         raise ProjectError(path, f"{where}.image", f"file not found: {folder / image}")
     return View(
         image=image,
@@ -171,6 +175,8 @@ def load_project(path: str | os.PathLike, check_images: bool = True) -> Project:
     except json.JSONDecodeError as exc:
         raise ProjectError(path, f"line {exc.lineno} column {exc.colno}",
                            f"not valid JSON ({exc.msg})") from None
+    except RecursionError:
+        raise ProjectError(path, "", "not a project: its JSON is nested too deeply") from None
     return parse_project(data, path, path.parent.resolve(), check_images)
 
 
