@@ -579,6 +579,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
             return
         cached = self._cache.get(key)
         if cached is not None:          # e.g. undo: the earlier model comes back as it was
+            self._cache.move_to_end(key)            # the model on screen is the last one to let go
             self._debounce.stop()
             self.worker.cancel_all()
             self._show_result(cached, key)
