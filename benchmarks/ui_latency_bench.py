@@ -359,7 +359,9 @@ load 0.8 to 0.9: the pipeline 126 and 126 ms before, 98 and 100 after; the draft
 after; the first draft after a full frame (a stroke right after a rebuild) 412 and 443 ms before, 79 and 60 after,
 and the full frame after it 169 and 153 ms before, 105 and 104 after. In the app (`--case spot --repeats 2`, 2 runs
 alternating, load 1.0 to 1.2): a stroke alone 417 and 369 ms before, 239 and 279 after; after others 264 and 384 ms
-before, 238 and 203 after. What changed, the models bit for bit the same:
+before, 238 and 203 after. Three full runs of the final code (`--repeats 6`, load 0.7 to 1.1): spot alone 221, 206
+and 244 ms, after others 207, 209 and 213 ms; one of them had a single 112 ms UI-thread gap (Bruno, a stroke alone),
+not seen in 3 more runs. What changed, the models bit for bit the same:
 - numpy 2.4 reduces an (n, 3) array along n about 10x slower than column by column (2.3 against 0.2 ms for the
   body's 57,000 control points), and np.cross spends most of a small call moving axes (23 against 8 us): bounding
   boxes, extents and pole tests per column, and a plain cross product (`nurbs/arrays.py`), on every round and frame;
