@@ -38,6 +38,7 @@ def test_round_trip_is_exact(saved):
     (lambda d: d["parts"][0].update(below=[999]), "parts[0].below: part indices are 0 to"),
     (lambda d: d.update(views=[]), "views: expected a non-empty list"),
     (lambda d: d.update(version=0), "version: 0 is not a version"),
+    (lambda d: d["parts"][1]["surface"].update(periodic_u="no"), "parts[1]: periodic_u: expected true or false"),
 ])
 def test_a_damaged_file_names_the_field(saved, tmp_path, edit, where):
     _, path = saved

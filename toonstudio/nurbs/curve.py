@@ -237,6 +237,8 @@ class NurbsCurve:
     def from_dict(cls, data: dict) -> "NurbsCurve":
         if data.get("schema") != SCHEMA or data.get("version") != 1:
             raise ValueError(f"not a {SCHEMA} version 1 document")
+        if not isinstance(data["periodic"], bool):
+            raise ValueError(f"periodic: expected true or false, got {data['periodic']!r}")
         return cls(data["degree"], data["knots"], data["control_points"], data["weights"], data["periodic"])
 
     def __repr__(self) -> str:

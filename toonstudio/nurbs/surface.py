@@ -375,6 +375,9 @@ class NurbsSurface:
     def from_dict(cls, data: dict) -> "NurbsSurface":
         if data.get("schema") != SCHEMA or data.get("version") != 1:
             raise ValueError(f"not a {SCHEMA} version 1 document")
+        for key in ("periodic_u", "periodic_v"):
+            if not isinstance(data[key], bool):
+                raise ValueError(f"{key}: expected true or false, got {data[key]!r}")
         return cls(data["degree_u"], data["degree_v"], data["knots_u"], data["knots_v"],
                    data["control_points"], data["weights"], data["periodic_u"], data["periodic_v"])
 
