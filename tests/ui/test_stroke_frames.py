@@ -83,13 +83,16 @@ def test_removing_view_1_keeps_the_model_tab_strokes_in_the_new_first_frame(open
         {"id": "s4", "kind": "curve", "enabled": True, "drawings": [on(a, 22.5, 0), on(w.doc.project.views[2], 90.0, 2)]},
         {"id": "s5", "kind": "curve", "enabled": True, "drawings": [on(a, 0.0, 0), on(b, 45.0, 1)]},  # goes
         {"id": "s6", "kind": "contour", **on(w.doc.project.views[4], 180.0, 4), "enabled": True},
-        {"id": "s7", "kind": "point3d", "source": [0, 0, 1], "target": [0, 0, 1.1], "enabled": True}]
+        {"id": "s7", "kind": "point3d", "source": [0, 0, 1], "target": [0, 0, 1.1], "enabled": True},
+        {"id": "s8", "kind": "curve", "enabled": True,                          # loses view 1's drawing only
+         "drawings": [on(a, 0.0, 0), on(b, 45.0, 1), on(w.doc.project.views[2], 90.0, 2)]}]
     w.doc.edit(stroke_data.with_strokes(w.doc.project, strokes), "strokes")
     qtbot.keyClick(w.canvas, Qt.Key.Key_1)
     w.act_remove.trigger()
 
     left = strokes_of(w)
-    assert sorted(left) == ["s1", "s3", "s4", "s6", "s7"]
+    assert sorted(left) == ["s1", "s3", "s4", "s6", "s7", "s8"]
+    assert [(d["frame_of_view"], d["angle_deg"]) for d in left["s8"]["drawings"]] == [(0, 45.0), (1, 90.0)]
     assert w.doc.undo_stack.undoText() == "Remove view 1 and the 2 stroke(s) drawn on it"
     assert "2 stroke(s)" in w.statusBar().currentMessage()
     expected = pixels(b)                                        # the same points, in view 2's frame

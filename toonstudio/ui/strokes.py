@@ -101,11 +101,16 @@ def map_points(points: list, a: View, b: View) -> list[list[float]]:
 
 def without_view(strokes: list[dict], views, index: int) -> tuple[list[dict], int]:
     """The strokes once view `index` of `views` is removed, and how many were deleted: strokes drawn
-    on its drawing go; the others in its frame (the Model tab's, drawn at other angles in view 1's
-    frame) are re-expressed in the new first view's frame; later frames shift down by one."""
+    on its drawing go (a curve loses its drawing there, and goes only when fewer than 2 are left);
+    the others in its frame (the Model tab's, drawn at other angles in view 1's frame) are
+    re-expressed in the new first view's frame; later frames shift down by one."""
     new_first = views[1] if index == 0 else views[0]
     out = []
     for s in copy.deepcopy(strokes):
+        if s.get("kind") == "curve":
+            s["drawings"] = [d for d in s.get("drawings", []) if not on_drawing(d, index, views[index])]
+            if len(s["drawings"]) < 2:
+                continue
         parts = _framed(s)
         if any(on_drawing(d, index, views[index]) for d in parts):
             continue
