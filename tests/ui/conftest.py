@@ -5,6 +5,7 @@ import shutil
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
 import pytest  # noqa: E402
+from PySide6.QtCore import Qt  # noqa: E402
 
 from toonstudio.resources import sample_project  # noqa: E402
 
@@ -95,3 +96,15 @@ def opened(window, shared_sample, qtbot):
 def opened_private(window, sample_copy, qtbot):
     """A window with a private copy of the sample open: the test may change its files."""
     return _open(window, sample_copy, qtbot)
+
+
+def type_value(qtbot, spin, text):
+    """Type `text` into a spin box and press Enter, as an artist would."""
+    spin.setFocus()
+    spin.selectAll()
+    qtbot.keyClicks(spin, text)
+    qtbot.keyClick(spin, Qt.Key.Key_Return)
+
+
+def undo(qtbot, w):
+    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)

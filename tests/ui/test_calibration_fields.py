@@ -2,16 +2,7 @@
 steps is one."""
 from PySide6.QtCore import Qt
 
-
-def type_value(qtbot, spin, text):
-    spin.setFocus()
-    spin.selectAll()
-    qtbot.keyClicks(spin, text)
-    qtbot.keyClick(spin, Qt.Key.Key_Return)
-
-
-def undo(qtbot, w):
-    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+from tests.ui.conftest import type_value, undo
 
 
 def test_each_entered_value_is_one_undo_step_and_arrow_steps_merge(opened, qtbot):

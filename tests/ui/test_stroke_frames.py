@@ -4,18 +4,8 @@ changes, and Esc puts a dragged handle back."""
 from PySide6.QtCore import Qt
 
 from tests.ui.test_edit_cycle import canvas_point, drag
+from tests.ui.conftest import type_value, undo
 from toonstudio.ui import strokes as stroke_data
-
-
-def type_value(qtbot, spin, text):
-    spin.setFocus()
-    spin.selectAll()
-    qtbot.keyClicks(spin, text)
-    qtbot.keyClick(spin, Qt.Key.Key_Return)
-
-
-def undo(qtbot, w):
-    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
 
 
 def strokes_of(w) -> dict:
