@@ -3,8 +3,8 @@ removal of view 1 in the new first view's frame, a pending multiview curve outli
 changes, and Esc puts a dragged handle back."""
 from PySide6.QtCore import Qt
 
-from tests.ui.test_edit_cycle import canvas_point, drag
 from tests.ui.conftest import type_value, undo
+from tests.ui.test_edit_cycle import canvas_point, drag
 from toonstudio.ui import strokes as stroke_data
 
 
