@@ -5,9 +5,10 @@ import numpy as np
 
 
 def polygon_area(poly: np.ndarray) -> float:
-    """Signed area of a closed polygon (k, 2): positive when counter-clockwise (shoelace)."""
+    """Signed area of a closed polygon (k, 2): positive when counter-clockwise (shoelace; the
+    closing edge apart, without np.roll's copies: a reconstruction asks for thousands)."""
     x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    return 0.5 * float(np.dot(x[:-1], y[1:]) - np.dot(y[:-1], x[1:]) + x[-1] * y[0] - y[-1] * x[0])
 
 
 def resample_closed(poly: np.ndarray, m: int) -> np.ndarray:
@@ -17,9 +18,9 @@ def resample_closed(poly: np.ndarray, m: int) -> np.ndarray:
     that moves continuously as the polygon changes), so that neighbouring sections of a part are
     sampled in phase and their fits round the corners alike.
     """
-    centre = poly.mean(0)
+    centre = np.array([poly[:, 0].mean(), poly[:, 1].mean()])       # per column: see nurbs.arrays
     ring = np.vstack([poly, poly[:1]]) - centre
-    seg = np.linalg.norm(np.diff(ring, axis=0), axis=1)
+    seg = np.hypot(ring[1:, 0] - ring[:-1, 0], ring[1:, 1] - ring[:-1, 1])
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     # the edge that crosses the +x ray: y changes sign upwards, at x > 0
     y0, y1 = ring[:-1, 1], ring[1:, 1]
