@@ -1,5 +1,6 @@
 """The command line end to end: the main job on the bundled sample, and every kind of bad input."""
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -199,3 +200,13 @@ def test_gui_screenshot_refuses_bad_options_and_exits_cleanly_when_it_cannot_wri
         run = toonstudio("gui", project, *args)
         assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr, (args, run)
     assert not list(tmp_path.iterdir())
+
+
+def test_a_path_the_terminal_cannot_show_does_not_fail_the_run(reconstructed, tmp_path):
+    out, _ = reconstructed
+    target = tmp_path / "sortie é"
+    run = subprocess.run([sys.executable, "-m", "toonstudio", "render", str(out / "model.json"), "--angles", "0",
+                          "--mode", "mask", "--size", "64x64", "--out", str(target)], capture_output=True,
+                         text=True, timeout=300, env={**os.environ, "PYTHONIOENCODING": "ascii"})
+    assert run.returncode == 0, run.stderr
+    assert (target / "mask_0.0.png").is_file() and "sortie \\xe9" in run.stdout
