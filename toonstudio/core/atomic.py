@@ -12,23 +12,7 @@ os.umask(_UMASK)
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     """Write `data` to a temporary file beside `path`, flush it to disk, then rename it over `path`."""
     path = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    except FileNotFoundError:       # name the folder, not the temporary file
-        raise FileNotFoundError(f"cannot write {path.name}: the folder {path.parent} does not exist") from None
-    try:
-        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600 files; give the usual permissions
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    write_files_atomic(path.parent, {path.name: data})
 
 
 def write_files_atomic(folder: str | os.PathLike, contents: dict[str, bytes]) -> dict[str, Path]:
@@ -37,6 +21,9 @@ def write_files_atomic(folder: str | os.PathLike, contents: dict[str, bytes]) ->
     their targets (so a full disk or a read-only folder leaves the old set as it was). Returns
     {name: path}. An error names the file and the folder."""
     folder = Path(folder)
+    if not folder.is_dir():              # name the folder, not a temporary file
+        name = next(iter(contents), "")
+        raise FileNotFoundError(f"cannot write {name}: the folder {folder} does not exist")
     written: dict[str, str] = {}
     try:
         for name, data in contents.items():
