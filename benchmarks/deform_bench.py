@@ -45,7 +45,7 @@ def stroke_project(case: Path, angle: float, work: Path) -> Path:
     """A copy of the case's project with the true outline at `angle` as closed contour strokes."""
     import cv2
 
-    from toonstudio.core.refine import outline_loops
+    from toonstudio.refinement.apply import outline_loops
 
     doc = json.loads((case / "project.json").read_text())
     mask = cv2.imread(str(case / "gt" / f"mask_{angle:.1f}.png"), cv2.IMREAD_GRAYSCALE) > 127
@@ -99,7 +99,7 @@ def accuracy(meshes, angle: float, root: Path) -> list[dict]:
 
 
 def figure12(path: Path) -> dict:
-    """The paper's Fig. 12 on the test's ball (tests/core/test_deform_contour.py): one contour stroke
+    """The paper's Fig. 12 on the test's ball (tests/refinement/test_deform_contour.py): one contour stroke
     drawn outside the front view's outline adds an ear. Writes a before/after sheet (the front
     before, with the stroke in red, and after; 90 degrees before and after) to `path`; returns the
     stroke's report."""
@@ -108,8 +108,8 @@ def figure12(path: Path) -> dict:
     sys.path.insert(0, str(REPO / "tests" / "core"))
     from test_deform_contour import ball_model, ear_stroke
 
-    from toonstudio.core.refine import apply_strokes
-    from toonstudio.core.strokes import ContourStroke
+    from toonstudio.refinement.apply import apply_strokes
+    from toonstudio.refinement.strokes import ContourStroke
     from toonstudio.render.model_views import ModelRenderer, camera_for, contact_sheet
 
     r = ModelRenderer()
@@ -141,9 +141,9 @@ def timed(fn, repeats: int):
 
 
 def speed(root: Path) -> dict:
-    from toonstudio.core.deform import SurfaceDeformer, move_points
-    from toonstudio.core.refine import apply_strokes
-    from toonstudio.core.strokes import ContourStroke, CurveStroke, Drawing, RefineSettings
+    from toonstudio.refinement.deform import SurfaceDeformer, move_points
+    from toonstudio.refinement.apply import apply_strokes
+    from toonstudio.refinement.strokes import ContourStroke, CurveStroke, Drawing, RefineSettings
     from toonstudio.nurbs import NurbsSurface
     from toonstudio.nurbs import knots as kn
 
@@ -162,8 +162,8 @@ def speed(root: Path) -> dict:
         out[label] = (lo, med, float(np.abs(moved.evaluate(u, v) - targets).max()))
     # a full contour stroke on the demo model: push the right outline out 6 px over 80 rows
     from toonstudio import pipeline
-    from toonstudio.core.contour_deform import ModelContours
-    from toonstudio.core.refine import correct_model
+    from toonstudio.refinement.contour_deform import ModelContours
+    from toonstudio.refinement.apply import correct_model
     from toonstudio.io.project import load_project
     from toonstudio.resources import sample_project
 

@@ -24,9 +24,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from toonstudio.core.frame import ViewFrame  # noqa: E402
-from toonstudio.core.hull import compute_hull, hull_mask  # noqa: E402
-from toonstudio.core.images import load_image  # noqa: E402
-from toonstudio.core.silhouette import silhouette_mask  # noqa: E402
+from toonstudio.reconstruction.hull import compute_hull, hull_mask  # noqa: E402
+from toonstudio.reconstruction.images import load_image  # noqa: E402
+from toonstudio.reconstruction.silhouette import silhouette_mask  # noqa: E402
 
 BENCH = REPO.parent / "shared" / "bench"
 

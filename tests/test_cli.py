@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from toonstudio.core.raster import iou
+from toonstudio.reconstruction.raster import iou
 from toonstudio.resources import sample_project
 
 SAMPLE = sample_project().parent
@@ -53,8 +53,8 @@ def test_reconstruct_writes_model_meshes_and_report(reconstructed):
 
 
 def test_mask_render_lines_up_with_the_drawings(reconstructed, tmp_path):
-    from toonstudio.core.images import load_image
-    from toonstudio.core.silhouette import silhouette_mask
+    from toonstudio.reconstruction.images import load_image
+    from toonstudio.reconstruction.silhouette import silhouette_mask
 
     out, _ = reconstructed
     run = toonstudio("render", out / "model.json", "--angles", "0,22.5", "--mode", "mask", "--out", tmp_path)

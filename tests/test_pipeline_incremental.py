@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from toonstudio import pipeline
-from toonstudio.core.raster import ModelRaster
-from toonstudio.core.refine import outline_loops
+from toonstudio.reconstruction.raster import ModelRaster
+from toonstudio.refinement.apply import outline_loops
 from toonstudio.io.project import load_project
 from toonstudio.resources import sample_project
 
@@ -93,8 +93,8 @@ def test_the_contour_solver_state_carried_between_runs_changes_nothing_but_the_w
     control points are a fresh state's exactly, and sections searched before are not searched
     again."""
     from toonstudio.core import contours
-    from toonstudio.core.refine import apply_strokes
-    from toonstudio.core.strokes import parse_strokes
+    from toonstudio.refinement.apply import apply_strokes
+    from toonstudio.refinement.strokes import parse_strokes
 
     project, model = bruno
     a, b = parse_strokes([contour_stroke(model, "a", 22.5, 0.2), contour_stroke(model, "b", 22.5, 0.25)])

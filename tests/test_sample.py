@@ -24,8 +24,8 @@ def test_sample_is_rebuilt_pixel_for_pixel(tmp_path):
 
 def test_model_of_the_sample_matches_its_truth_at_held_out_angles():
     from toonstudio import pipeline
-    from toonstudio.core.hull import compute_hull, hull_mask
-    from toonstudio.core.raster import iou
+    from toonstudio.reconstruction.hull import compute_hull, hull_mask
+    from toonstudio.reconstruction.raster import iou
     from toonstudio.io.project import load_project
     from toonstudio.render.model_views import ModelRenderer, camera_for
 

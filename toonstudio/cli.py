@@ -12,7 +12,7 @@ def _cmd_info(args) -> int:
     """List the views, after reading everything `reconstruct` reads: each drawing and its
     silhouette, the settings and the strokes (the first problem is the error)."""
     from toonstudio import pipeline
-    from toonstudio.core.strokes import refine_settings_of, strokes_of
+    from toonstudio.refinement.strokes import refine_settings_of, strokes_of
     from toonstudio.io.project import load_project
 
     project = load_project(args.project)
@@ -57,8 +57,8 @@ def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None):
     from dataclasses import replace
 
     from toonstudio import pipeline
-    from toonstudio.core.hull import HullError
-    from toonstudio.core.strokes import refine_settings_of
+    from toonstudio.reconstruction.hull import HullError
+    from toonstudio.refinement.strokes import refine_settings_of
     from toonstudio.io.project import load_project
 
     if not str(out_dir).strip():

@@ -27,13 +27,13 @@ import numpy as np
 from toonstudio import __version__
 from toonstudio.core.atomic import write_files_atomic
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.images import ImageError, load_image
+from toonstudio.reconstruction.images import ImageError, load_image
 from toonstudio.core.mesh import model_meshes
 from toonstudio.core.model import Model, ModelView
-from toonstudio.core.raster import ModelRaster, iou
-from toonstudio.core.reconstruct import ReconstructionSettings, build_parts
-from toonstudio.core.silhouette import silhouette_mask
-from toonstudio.core.strokes import RefineSettings, refine_settings_of, strokes_of
+from toonstudio.reconstruction.raster import ModelRaster, iou
+from toonstudio.reconstruction.build import ReconstructionSettings, build_parts
+from toonstudio.reconstruction.silhouette import silhouette_mask
+from toonstudio.refinement.strokes import RefineSettings, refine_settings_of, strokes_of
 from toonstudio.io.gltf import glb_bytes
 from toonstudio.io.model_json import model_json
 from toonstudio.io.obj import obj_text
@@ -66,8 +66,8 @@ class Reconstruction:
     model: Model
     report: dict
     silhouettes: tuple[np.ndarray, ...]
-    curves: dict = field(default_factory=dict)    # curve strokes' 3D curves (core.curve3d.Curve3D) by id
-    strokes: tuple = ()                           # the strokes (core.strokes) the model was refined by
+    curves: dict = field(default_factory=dict)    # curve strokes' 3D curves (refinement.curve3d.Curve3D) by id
+    strokes: tuple = ()                           # the strokes (refinement.strokes) the model was refined by
     refine: RefineSettings | None = None          # and their settings, for complete_report's conflict check
 
 
@@ -212,7 +212,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
 
 def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None = None) -> Reconstruction:
     """The result with the report's per-view IoU (report["views"]): the model's silhouette in each
-    input view against that view's drawing, and the strokes' conflict warnings (core.refine's
+    input view against that view's drawing, and the strokes' conflict warnings (refinement.apply's
     stroke_conflicts over all of them: 0.1 to 0.2 s on the sample and spot, too slow for the
     interactive model step). The same model object; raises Cancelled."""
     t = time.perf_counter()
@@ -238,7 +238,7 @@ def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None
 def _add_conflicts(result: Reconstruction, report: dict) -> None:
     """Into report (a copy of result.report): each stroke undone by a later one gets the conflict's
     warning and its final_residual_px, and the warning goes into the notes (once)."""
-    from toonstudio.core.refine import stroke_conflicts
+    from toonstudio.refinement.apply import stroke_conflicts
 
     found = {c.id: c for c in stroke_conflicts(result.model, result.strokes, report["strokes"],
                                                result.refine, result.curves)}
@@ -254,7 +254,7 @@ class _DeformedRaster:
     """CPU silhouettes of a deformed model (its sections need not be horizontal any more)."""
 
     def __init__(self, model):
-        from toonstudio.core.contour_deform import ModelContours, ContourSettings
+        from toonstudio.refinement.contour_deform import ModelContours, ContourSettings
         self._state = ModelContours(model, ContourSettings(sections_per_row=2))
 
     def mask(self, frame, width, height):
@@ -324,7 +324,7 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     refine = request.refine or refine_settings_of(project)
     if not refine.correct and not strokes:
         return model, {}
-    from toonstudio.core.refine import apply_strokes, correct_model   # the solvers need scipy (0.5 s)
+    from toonstudio.refinement.apply import apply_strokes, correct_model   # the solvers need scipy (0.5 s)
 
     root = (base_key, refine, model.name, model.views, json.dumps(model.provenance, sort_keys=True))
     ids = [json.dumps(s.to_dict(), sort_keys=True) for s in strokes]

@@ -3,7 +3,7 @@ import numpy as np
 
 from toonstudio.core.mesh import adaptive_grid, part_mesh
 from toonstudio.core.model import Part
-from toonstudio.core.reconstruct import JUMP_PX, capped_loft
+from toonstudio.reconstruction.build import JUMP_PX, capped_loft
 from toonstudio.nurbs import knots
 
 SCALE = 80.0

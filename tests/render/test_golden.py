@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from toonstudio.core.raster import iou
+from toonstudio.reconstruction.raster import iou
 from toonstudio.render.images import write_png
 from toonstudio.render.model_views import angle_label, camera_for
 

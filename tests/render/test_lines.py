@@ -190,7 +190,7 @@ def test_no_line_where_one_part_runs_on_into_the_next(model_renderer, angle):
     bridged across a merge shares the merged sections with its neighbour), each lofted with pole
     caps half a slice beyond: the surface runs on smoothly there, so nothing is drawn across the
     junction (no boundary, no cap rim), and the outline goes on past it."""
-    from toonstudio.core.reconstruct import JUMP_PX, capped_loft
+    from toonstudio.reconstruction.build import JUMP_PX, capped_loft
     from toonstudio.nurbs import knots
 
     n, step = 48, 1 / SCALE                                     # a slice a pixel, as drawings give
@@ -216,10 +216,10 @@ def test_no_line_where_one_part_runs_on_into_the_next(model_renderer, angle):
 
 def test_a_step_ledge_inside_the_figure_is_not_drawn_but_its_shoulders_are(model_renderer):
     """A wide cylinder (radius 1) under a narrow one (0.5) as one lofted part, sections a pixel
-    apart: the ledge between them is a straight step piece (core.reconstruct.capped_loft). Seen
+    apart: the ledge between them is a straight step piece (reconstruction.build.capped_loft). Seen
     side-on, its rim in front of the narrow cylinder is a line across the figure: not drawn; the
     shoulders beside the narrow cylinder are the outline: drawn."""
-    from toonstudio.core.reconstruct import JUMP_PX, capped_loft
+    from toonstudio.reconstruction.build import JUMP_PX, capped_loft
     from toonstudio.nurbs import knots
 
     n, step = 48, 1 / SCALE

@@ -3,8 +3,8 @@ a project setting chosen under the list, as an undoable edit."""
 from PySide6.QtCore import Qt
 
 from tests.ui.conftest import wait_settled
-from toonstudio.core.refine import pick_surface_point
-from toonstudio.core.strokes import refine_settings_of
+from toonstudio.refinement.apply import pick_surface_point
+from toonstudio.refinement.strokes import refine_settings_of
 from toonstudio.ui.strokes_panel import COL_RESIDUAL, WARNING_COLOR
 
 

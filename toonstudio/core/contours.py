@@ -33,7 +33,7 @@ between |g| > flat_tol samples, and `contour_curves` chains the level set n . d 
 boundary of the clearly front-facing region), which in projection lies within about
 R flat_tol^2 / 2 of the outline for a radius of curvature R.
 
-`ContourGrid.extreme_points` is the search the apparent-contour strokes (core/contour_deform.py)
+`ContourGrid.extreme_points` is the search the apparent-contour strokes (refinement/contour_deform.py)
 use: several view directions at once, and on every section only the two roots next to the
 section's extreme samples across the view (a section projects onto its image row as the interval
 between them, so no other root can be on the outline). `ContourGrid.moved` re-samples the same

@@ -7,7 +7,7 @@ from pathlib import Path
 import orjson
 
 from toonstudio.core.atomic import write_bytes_atomic
-from toonstudio.core.images import MAX_SIDE
+from toonstudio.reconstruction.images import MAX_SIDE
 from toonstudio.core.model import Model, ModelView, Part
 
 FORMAT = "toonstudio-model"

@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from toonstudio.core.atomic import write_text_atomic
 from toonstudio.core.errors import ProjectError
-from toonstudio.core.reconstruct import ReconstructionSettings, SettingsError
+from toonstudio.reconstruction.build import ReconstructionSettings, SettingsError
 
 FORMAT = "toonstudio-project"
 VERSION = 1
@@ -153,8 +153,8 @@ def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | No
             ReconstructionSettings.from_mapping(data["settings"])
         except SettingsError as exc:
             raise ProjectError(path, f"settings.{exc.field}" if exc.field else "settings", exc.reason) from None
-    if "strokes" in data or "settings" in data:   # refinement (core/strokes.py): validated here too
-        from toonstudio.core.strokes import parse_strokes, refine_settings_from
+    if "strokes" in data or "settings" in data:   # refinement (refinement/strokes.py): validated here too
+        from toonstudio.refinement.strokes import parse_strokes, refine_settings_from
         parse_strokes(data.get("strokes"), path, len(views))
         refine_settings_from(data.get("settings"), path)
     extra = {k: v for k, v in data.items() if k not in _PROJECT_FIELDS}

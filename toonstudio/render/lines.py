@@ -18,7 +18,7 @@ filled in before the test, so a flat head top is drawn and a cap inside the figu
 Ledges are not drawn either: a horizontal surface (|n_z| >= 0.9) seen edge-on inside the figure,
 more than 2 px from its outline, on a piece of a part one slice tall that joins its neighbours at
 C0 knots (a pole cap, or a straight step between two sections of different size: see
-`core.reconstruct.capped_loft`). Those are the visual hull's flat steps, where a slice component
+`reconstruction.build.capped_loft`). Those are the visual hull's flat steps, where a slice component
 begins, ends or grows beside a part (a belly bulge's underside, a head top between the horns),
 not features of the character; on the outline the same points are drawn. Rounded ends, which are
 lofted smoothly through their sections, keep their contours.

@@ -13,7 +13,7 @@ from pathlib import Path
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
-from toonstudio.core.images import load_image
+from toonstudio.reconstruction.images import load_image
 from toonstudio.io.project import ProjectError
 from toonstudio.ui import strokes as stroke_data
 from toonstudio.ui.autosave import find_recoveries

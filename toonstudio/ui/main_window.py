@@ -21,8 +21,8 @@ from PySide6.QtWidgets import (QDockWidget, QLabel, QMainWindow, QMenu, QMessage
                                QProgressBar, QVBoxLayout, QWidget)
 
 from toonstudio import pipeline
-from toonstudio.core.images import load_image
-from toonstudio.core.strokes import RefineSettings, refine_settings_of
+from toonstudio.reconstruction.images import load_image
+from toonstudio.refinement.strokes import RefineSettings, refine_settings_of
 from toonstudio.io.project import Project
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui import strokes as stroke_data

@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 
 from toonstudio.core.atomic import write_bytes_atomic
-from toonstudio.core.images import SUPPORTED_EXTENSIONS, load_image
+from toonstudio.reconstruction.images import SUPPORTED_EXTENSIONS, load_image
 from toonstudio.io.project import Project, View
 
 #: the world height a new project's figures get (world units), as in the bundled sample

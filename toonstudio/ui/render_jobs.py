@@ -61,7 +61,7 @@ def simplified(polyline: np.ndarray, tolerance_px: float = 0.3) -> np.ndarray:
 def stroke_outline(mr, model, camera: ViewCamera, min_hole_px: float | None = None,
                    mask: np.ndarray | None = None, reuse_px: float | None = None) -> list[np.ndarray]:
     """The model's silhouette outline in `camera`, as polylines: exactly what a contour stroke can
-    grab (core.contour_deform matches only contour-generator points on the outline, not folds
+    grab (refinement.contour_deform matches only contour-generator points on the outline, not folds
     inside it; the lines mode draws those). From the mask render, which is cheap once the model
     is tessellated, or from `mask` (H, W) when the caller has it (a line drawing's coverage).
     min_hole_px: the smallest hole kept, in pixels (default: mask_contours'). reuse_px: as

@@ -55,7 +55,7 @@ def same_angle(a: float, b: float, tol: float = 1e-6) -> bool:
 
 def check(project: Project, strokes: list[dict]) -> None:
     """Raise StrokeError (naming the field) if the list would not load from the project file."""
-    from toonstudio.core.strokes import parse_strokes
+    from toonstudio.refinement.strokes import parse_strokes
     parse_strokes(strokes, project.name or "project", len(project.views))
 
 

@@ -137,8 +137,8 @@ class RebuildWorker(QThread):
     def _warm_up(self) -> None:
         """Once the first model is out, import the stroke solvers (the pipeline imports them only
         for a project with strokes: scipy, 0.3 s), so that the first stroke does not wait for them."""
-        if self._run is pipeline.run and "toonstudio.core.refine" not in sys.modules:
-            import toonstudio.core.refine  # noqa: F401
+        if self._run is pipeline.run and "toonstudio.refinement.apply" not in sys.modules:
+            import toonstudio.refinement.apply  # noqa: F401
 
     def _run_one(self, generation: int, request) -> None:
         def stale() -> bool:

@@ -4,12 +4,12 @@ against every root that core.contours.contour_points finds."""
 import numpy as np
 import pytest
 
-from toonstudio.core.contour_deform import ContourSettings, ContourTarget, ModelContours, deform_to_contours
+from toonstudio.refinement.contour_deform import ContourSettings, ContourTarget, ModelContours, deform_to_contours
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model, ModelView, Part
-from toonstudio.core.stroke_curve import StrokeCurve
-from toonstudio.core.refine import apply_strokes
-from toonstudio.core.strokes import ContourStroke, Point3DStroke
+from toonstudio.refinement.stroke_curve import StrokeCurve
+from toonstudio.refinement.apply import apply_strokes
+from toonstudio.refinement.strokes import ContourStroke, Point3DStroke
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs import knots as kn
 
@@ -278,7 +278,7 @@ def test_outward_sign_of_a_part_with_a_flat_cap(rows, lip):
 
 
 def test_moved_outline_points_silhouette_is_exact_for_undeformed_parts():
-    from toonstudio.core.raster import model_mask
+    from toonstudio.reconstruction.raster import model_mask
 
     model = cylinder_model()
     f = model.views[0].frame

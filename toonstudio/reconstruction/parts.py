@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toonstudio.core.polyline import polygon_area
+from toonstudio.reconstruction.polyline import polygon_area
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ contour's "closed" (default: whether its ends meet) and "capture_px"; a curve's 
 toonstudio does not know are kept in `extra` and written back.
 
 This module is light (numpy only): io/project.py and the pipeline import it at start-up. The
-solvers that apply strokes to a model are in core/refine.py.
+solvers that apply strokes to a model are in refinement/apply.py.
 """
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ __all__ = ["StrokeError", "Drawing", "ContourStroke", "CurveStroke", "PointStrok
            "refine_settings_of", "refine_settings_from", "KINDS", "ENERGIES"]
 
 KINDS = ("contour", "curve", "point", "point3d")
-ENERGIES = ("minimal", "membrane", "thin_plate")     # the kinds of core/deform.py's Energy
+ENERGIES = ("minimal", "membrane", "thin_plate")     # the kinds of refinement/deform.py's Energy
 
 
 
@@ -305,7 +305,7 @@ class RefineSettings:
       membrane 0.29); on a cylinder pulled out by a curve its section is within 0.15 px of the
       truth (minimal 5.6, membrane 1.6, both rippled). A point stroke makes a round bump, not a
       spike (minimal) or a cone (membrane). Cost: about 1.2 times minimal's solve time for a
-      curve stroke, the same for a point stroke (tests/core/test_deform_curve_stroke.py).
+      curve stroke, the same for a point stroke (tests/refinement/test_deform_curve_stroke.py).
     capture_px: contour strokes match outline points up to this far (a stroke may set its own).
     hold_views: while a contour stroke is solved, also match the other input views' silhouette
       outlines on the parts it moves (at half weight), to keep those views on their drawings.

@@ -38,7 +38,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
-from toonstudio.core.strokes import ENERGIES
+from toonstudio.refinement.strokes import ENERGIES
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 

@@ -10,10 +10,10 @@ import cv2
 import numpy as np
 import pytest
 
-from toonstudio.core.images import ImageError, load_image
-from toonstudio.core.silhouette import SilhouetteError, silhouette_mask
+from toonstudio.reconstruction.images import ImageError, load_image
+from toonstudio.reconstruction.silhouette import SilhouetteError, silhouette_mask
 
-from conftest import BENCH, TOONBENCH
+from tests.conftest import BENCH, TOONBENCH
 
 
 def iou(a, b):

@@ -8,8 +8,8 @@ import pytest
 
 from toonstudio import pipeline
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.refine import apply_strokes, outline_loops, pick_surface_point
-from toonstudio.core.strokes import (ContourStroke, CurveStroke, Drawing, Point3DStroke, PointStroke,
+from toonstudio.refinement.apply import apply_strokes, outline_loops, pick_surface_point
+from toonstudio.refinement.strokes import (ContourStroke, CurveStroke, Drawing, Point3DStroke, PointStroke,
                                      RefineSettings, StrokeError, parse_strokes, strokes_of, strokes_to_list)
 from toonstudio.io.project import ProjectError, load_project, save_project
 

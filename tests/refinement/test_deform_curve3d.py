@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from toonstudio.core.curve3d import CurveDrawing, SurfacePrior, curve_from_drawings
+from toonstudio.refinement.curve3d import CurveDrawing, SurfacePrior, curve_from_drawings
 from toonstudio.core.frame import ViewFrame
 from toonstudio.nurbs import NurbsCurve, NurbsSurface
 from toonstudio.nurbs import knots as kn

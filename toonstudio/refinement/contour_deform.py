@@ -51,10 +51,10 @@ import cv2
 import numpy as np
 
 from toonstudio.core.contours import ACCEPT, ContourGrid
-from toonstudio.core.deform import Energy, SurfaceDeformer
+from toonstudio.refinement.deform import Energy, SurfaceDeformer
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
-from toonstudio.core.stroke_curve import StrokeCurve, row_crossing
+from toonstudio.refinement.stroke_curve import StrokeCurve, row_crossing
 from toonstudio.nurbs.arrays import bounds
 
 __all__ = ["ContourTarget", "ContourOutcome", "ContourSettings", "deform_to_contours",

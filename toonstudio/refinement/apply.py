@@ -1,4 +1,4 @@
-"""Applying refinement strokes to a model (paper §3): the solvers behind core/strokes.py's data.
+"""Applying refinement strokes to a model (paper §3): the solvers behind refinement/strokes.py's data.
 
 `apply_strokes(model, strokes)` applies the enabled strokes in order and returns the new model with
 a report per stroke (residual in pixels); it is pure and thread-safe, for the GUI's worker.
@@ -16,14 +16,14 @@ from typing import Callable, Sequence
 import cv2
 import numpy as np
 
-from toonstudio.core.contour_deform import (ContourSettings, ContourTarget, ModelContours,
+from toonstudio.refinement.contour_deform import (ContourSettings, ContourTarget, ModelContours,
                                             deform_to_contours)
-from toonstudio.core.curve3d import Curve3D, CurveDrawing, SurfacePrior, curve_from_drawings
-from toonstudio.core.deform import Energy, closest_points, move_points
+from toonstudio.refinement.curve3d import Curve3D, CurveDrawing, SurfacePrior, curve_from_drawings
+from toonstudio.refinement.deform import Energy, closest_points, move_points
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
-from toonstudio.core.stroke_curve import StrokeCurve
-from toonstudio.core.strokes import (ContourStroke, CurveStroke, Point3DStroke, PointStroke,
+from toonstudio.refinement.stroke_curve import StrokeCurve
+from toonstudio.refinement.strokes import (ContourStroke, CurveStroke, Point3DStroke, PointStroke,
                                      RefineSettings, Stroke)
 
 __all__ = ["StrokeReport", "Applied", "Conflict", "apply_strokes", "stroke_conflicts", "correct_model", "outline_loops",
@@ -229,7 +229,7 @@ def _apply_point3d(model, stroke: Point3DStroke, energy: Energy, rep: StrokeRepo
 def _apply_curve(model, stroke: CurveStroke, energy: Energy, rep: StrokeReport, capture_px: float,
                  curves: dict) -> Model:
     """§3.2: the 3D curve from the drawings (its depth settled by the surface where the drawings
-    leave it open, core/curve3d.py step 4), then every ~2 px of it targets its closest surface
+    leave it open, refinement/curve3d.py step 4), then every ~2 px of it targets its closest surface
     point: up to CURVE_ROUNDS §3.1 solves per part, each on one target per knot span cell
     (_one_per_span), closest points found again between them. Skipped with a warning when the
     drawings give no depth (parallel views) or do not meet (no 3D curve reprojects within 3 px

@@ -8,10 +8,10 @@ from typing import Callable
 import numpy as np
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.hull import HullError, compute_hull
+from toonstudio.reconstruction.hull import HullError, compute_hull
 from toonstudio.core.model import Part
-from toonstudio.core.parts import track_parts
-from toonstudio.core.polyline import polygon_area, resample_closed
+from toonstudio.reconstruction.parts import track_parts
+from toonstudio.reconstruction.polyline import polygon_area, resample_closed
 from toonstudio.nurbs import NurbsSurface, align_sections, fit_closed_curves_uniform, knots, loft
 
 

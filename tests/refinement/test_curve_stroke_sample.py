@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from toonstudio import pipeline
-from toonstudio.core.contour_deform import ContourSettings, ModelContours
-from toonstudio.core.raster import iou
-from toonstudio.core.refine import apply_strokes, outline_loops, pick_surface_point
-from toonstudio.core.strokes import ContourStroke, CurveStroke, Drawing
+from toonstudio.refinement.contour_deform import ContourSettings, ModelContours
+from toonstudio.reconstruction.raster import iou
+from toonstudio.refinement.apply import apply_strokes, outline_loops, pick_surface_point
+from toonstudio.refinement.strokes import ContourStroke, CurveStroke, Drawing
 from toonstudio.io.project import load_project
 from toonstudio.resources import sample_project
 
@@ -109,7 +109,7 @@ def drawn(model, curve3d, views=(0, 2)):
 
 def pixels_to(model, points):
     """Distance (k,) in view 0 pixels from each point (k, 3) to the torso's surface."""
-    from toonstudio.core.deform import closest_points
+    from toonstudio.refinement.deform import closest_points
 
     return closest_points(model.parts[torso_index(model)].surface, points)[3] * model.views[0].frame.scale
 

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.hull import HullError, compute_hull, hull_mask
+from toonstudio.reconstruction.hull import HullError, compute_hull, hull_mask
 from toonstudio.core.model import Model, ModelView
-from toonstudio.core.raster import iou, model_mask, part_height_table
-from toonstudio.core.reconstruct import (ReconstructionSettings, build_parts, capped_loft, fit_sections,
+from toonstudio.reconstruction.raster import iou, model_mask, part_height_table
+from toonstudio.reconstruction.build import (ReconstructionSettings, build_parts, capped_loft, fit_sections,
                                          slice_heights)
 from toonstudio.nurbs import NurbsCurve, knots
 

@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.hull import (HullError, compute_hull, hull_mask, polygon_area,
+from toonstudio.reconstruction.hull import (HullError, compute_hull, hull_mask, polygon_area,
                                   silhouette_runs)
 
-from conftest import BENCH, TOONBENCH
+from tests.conftest import BENCH, TOONBENCH
 
 # A unit sphere seen by every view: scale 400 px/unit, so the equator row's run is exactly
 # [axis - 400, axis + 400) in pixel edges, i.e. u in [-1, 1]; the sphere's centre sits on the
@@ -268,8 +268,8 @@ def spot_fill_case(tmp_path_factory, toonbench):
 
 
 def test_hull_mask_matches_toonbench_limit(spot_fill_case, toonbench):
-    from toonstudio.core.images import load_image
-    from toonstudio.core.silhouette import silhouette_mask
+    from toonstudio.reconstruction.images import load_image
+    from toonstudio.reconstruction.silhouette import silhouette_mask
     case = spot_fill_case
     proj = json.loads((case / "project.json").read_text())
     info = json.loads((case / "case.json").read_text())

@@ -2,8 +2,8 @@ import numpy as np
 
 from scipy.spatial import ConvexHull
 
-from toonstudio.core.parts import convex_overlap, track_parts
-from toonstudio.core.polyline import polygon_area, resample_closed
+from toonstudio.reconstruction.parts import convex_overlap, track_parts
+from toonstudio.reconstruction.polyline import polygon_area, resample_closed
 
 
 def square(cx, cy, h=1.0):

@@ -8,9 +8,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from tests.core.test_deform_contour import SCALE, cylinder_model
-from toonstudio.core.refine import apply_strokes
-from toonstudio.core.strokes import CurveStroke, Drawing, RefineSettings
+from tests.refinement.test_deform_contour import SCALE, cylinder_model
+from toonstudio.refinement.apply import apply_strokes
+from toonstudio.refinement.strokes import CurveStroke, Drawing, RefineSettings
 
 Z0, Z1, RADIUS, BUMP_PX = 0.9, 1.7, 0.6, 10.0
 

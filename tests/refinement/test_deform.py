@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from toonstudio.core.deform import Energy, SurfaceDeformer, closest_points, move_points
+from toonstudio.refinement.deform import Energy, SurfaceDeformer, closest_points, move_points
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs import knots as kn
 
