@@ -133,3 +133,22 @@ def test_invalid_fit_inputs():
         parametrize(circle(5), kind="uniformish")
     with pytest.raises(ValueError):
         fit_closed_curves_uniform(circle(20), 10)
+
+
+@pytest.mark.parametrize("m, n_ctrl, degree, smoothing", [
+    (400, 100, 3, 0.0), (500, 100, 3, 1e-4), (200, 100, 3, 0.0), (240, 30, 3, 1e-6), (60, 16, 2, 1.0),
+    (24, 30, 3, 1e-2)])
+def test_uniform_fit_operator_equals_the_pseudo_inverse(m, n_ctrl, degree, smoothing):
+    """The cached operator (normal equations, issue 19.1) is the former pinv-based one to rounding."""
+    from toonstudio.nurbs import basis_matrix
+    from toonstudio.nurbs.fit import _closed_uniform_operator, _penalised_system, _second_difference
+
+    B = basis_matrix(kn.periodic_uniform(n_ctrl, degree), degree, np.arange(m) / m, n_ctrl, periodic=True)
+    A, a, _ = _penalised_system(B, _second_difference(n_ctrl, True, 1.0 / n_ctrl), smoothing)
+    old = np.linalg.pinv(A)[:, :m] * a
+    new = _closed_uniform_operator(m, n_ctrl, degree, smoothing)
+    assert new.shape == (n_ctrl, m) and not new.flags.writeable
+    np.testing.assert_allclose(new, old, rtol=0, atol=1e-9 * np.abs(old).max())
+    loops = np.random.default_rng(3).normal(size=(5, m, 2))
+    np.testing.assert_allclose(fit_closed_curves_uniform(loops, n_ctrl, degree, smoothing),
+                               np.einsum("cm,kmd->kcd", old, loops), rtol=1e-9, atol=1e-12)

@@ -116,11 +116,20 @@ def fit_closed_curve(points, n_ctrl: int = 100, degree: int = 3, parametrization
 
 @lru_cache(maxsize=32)
 def _closed_uniform_operator(m: int, n_ctrl: int, degree: int, smoothing: float) -> np.ndarray:
-    """(n_ctrl, m) matrix mapping m uniformly spaced loop points to control points."""
+    """(n_ctrl, m) matrix mapping m uniformly spaced loop points to control points.
+
+    The least-squares solution of the stacked system ``A P = [a Q; 0]`` is ``(AᵀA)⁻¹ Aᵀ``'s
+    first m columns times ``a``, i.e. ``(AᵀA)⁻¹ a² Bᵀ``: solved from the (n_ctrl, n_ctrl)
+    normal equations as in :func:`_penalised_solve`, in about 1 ms. ``AᵀA`` is positive
+    definite: ``B`` has full column rank for ``m >= n_ctrl`` (uniform samples, Schoenberg-
+    Whitney), and with smoothing the null space of ``D`` (constants) is not in ``B``'s (partition
+    of unity). The former ``pinv(A)`` (an SVD of (m + n_ctrl, n_ctrl)) gives the same matrix to
+    rounding but took 1.5 s of threaded-BLAS spinning when the other core was busy (issue 19.1).
+    """
     knots = kn.periodic_uniform(n_ctrl, degree)
     B = basis_matrix(knots, degree, np.arange(m) / m, n_ctrl, periodic=True)
     A, a, _ = _penalised_system(B, _second_difference(n_ctrl, True, 1.0 / n_ctrl), smoothing)
-    op = np.linalg.pinv(A)[:, :m] * a
+    op = np.linalg.solve(A.T @ A, A[:m].T * a)
     op.flags.writeable = False
     return op
 
@@ -131,7 +140,7 @@ def fit_closed_curves_uniform(loops, n_ctrl: int = 100, degree: int = 3, smoothi
 
     Point ``i`` of every loop is taken at ``u = i / m`` (the first point is the
     seam; do not repeat it at the end).  All loops share one cached
-    pseudo-inverse, so the fit is a single matrix product.
+    least-squares operator, so the fit is a single matrix product.
 
     Returns control points (k, n_ctrl, d); with ``return_knots=True`` also the
     shared knot vector ``knots.periodic_uniform(n_ctrl, degree)``.  Build a
