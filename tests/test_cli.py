@@ -210,3 +210,13 @@ def test_a_path_the_terminal_cannot_show_does_not_fail_the_run(reconstructed, tm
                          text=True, timeout=300, env={**os.environ, "PYTHONIOENCODING": "ascii"})
     assert run.returncode == 0, run.stderr
     assert (target / "mask_0.0.png").is_file() and "sortie \\xe9" in run.stdout
+
+
+@pytest.mark.parametrize("given, expected", [({}, "1"), ({"OPENBLAS_NUM_THREADS": "2"}, "2"), ({"OMP_NUM_THREADS": "3"}, None)])
+def test_blas_runs_one_thread_unless_the_user_chose(given, expected):
+    """The CLI keeps BLAS single-threaded for its small matrices (issue 19.1), set before numpy loads."""
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")}
+    code = ("import os, sys; from toonstudio.cli import limit_blas_threads; limit_blas_threads(); "
+            "assert 'numpy' not in sys.modules; print(os.environ.get('OPENBLAS_NUM_THREADS'))")
+    out = subprocess.run([sys.executable, "-c", code], env={**env, **given}, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == str(expected)
