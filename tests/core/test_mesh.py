@@ -1,5 +1,6 @@
 """Part tessellation: exact positions, and shading normals without the slices' ripple."""
 import numpy as np
+import pytest
 
 from toonstudio.core.mesh import adaptive_grid, part_mesh
 from toonstudio.core.model import Part
@@ -77,3 +78,13 @@ def test_a_draft_takes_the_finer_mesh_a_part_already_has():
     coarse = cache.part_mesh(moved, SCALE / 2, reuse_px=SCALE)
     assert len(coarse.vertices) < len(fine.vertices)
     assert cache.part_mesh(moved, SCALE / 2) is coarse
+
+
+@pytest.mark.parametrize("shape, axis, sigma", [((40, 60, 3), 1, 3.0), ((40, 5, 3), 1, 3.0), ((9, 30), 0, 1.3)])
+def test_gaussian_filter1d_is_scipys_bit_for_bit(shape, axis, sigma):
+    """The shading normals' numpy smoothing equals scipy.ndimage's, "nearest" edges included (issue 19.2)."""
+    from scipy.ndimage import gaussian_filter1d as scipy_gaussian
+    from toonstudio.core.mesh import gaussian_filter1d
+
+    x = np.random.default_rng(4).normal(size=shape) * 50
+    np.testing.assert_array_equal(gaussian_filter1d(x, sigma, axis), scipy_gaussian(x, sigma, axis=axis, mode="nearest"))

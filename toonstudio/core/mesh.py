@@ -225,6 +225,26 @@ def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per
     return np.interp(targets, cum, t)
 
 
+def gaussian_filter1d(x: np.ndarray, sigma: float, axis: int = -1) -> np.ndarray:
+    """``scipy.ndimage.gaussian_filter1d(x, sigma, axis, mode="nearest")``, bit for bit, in numpy.
+
+    Same kernel (radius ``int(4 sigma + 0.5)``, normalised samples of exp(-x²/2σ²)), edges
+    repeated, and the same sums in the same order as scipy's symmetric correlate1d
+    (``x[i] w0 + sum_{j=r..1} (x[i-j] + x[i+j]) w_j``, scipy/ndimage/src/ni_filters.c), so
+    that the shading normals need no scipy.ndimage (0.25-0.38 s of import, issue 19.2).
+    """
+    radius = int(4.0 * sigma + 0.5)
+    w = np.exp(-0.5 / (sigma * sigma) * np.arange(-radius, radius + 1) ** 2)
+    w = (w / w.sum())[radius:]
+    x = np.moveaxis(np.asarray(x, dtype=float), axis, 0)
+    n = x.shape[0]
+    pad = np.concatenate([np.repeat(x[:1], radius, 0), x, np.repeat(x[-1:], radius, 0)])
+    out = x * w[0]
+    for j in range(radius, 0, -1):
+        out = out + (pad[radius - j:radius - j + n] + pad[radius + j:radius + j + n]) * w[j]
+    return np.moveaxis(out, 0, axis)
+
+
 def _shading_normals(surface, us, vs, sigma_rows: float = 3.0) -> np.ndarray:
     """(len(us), len(vs), 3) unit normals for shading the grid us x vs.
 
@@ -236,10 +256,8 @@ def _shading_normals(surface, us, vs, sigma_rows: float = 3.0) -> np.ndarray:
     """
     if len(np.unique(np.asarray(surface.knots_v))) < 17:
         return surface.normals_grid(us, vs)
-    from scipy.ndimage import gaussian_filter1d
-
     smooth = NurbsSurface(surface.degree_u, surface.degree_v, surface.knots_u, surface.knots_v,
-                          gaussian_filter1d(surface.control_points, sigma_rows, axis=1, mode="nearest"),
+                          gaussian_filter1d(surface.control_points, sigma_rows, axis=1),
                           surface.weights, surface.periodic_u, surface.periodic_v)
     return smooth.normals_grid(us, vs)
 
