@@ -152,3 +152,16 @@ def test_uniform_fit_operator_equals_the_pseudo_inverse(m, n_ctrl, degree, smoot
     loops = np.random.default_rng(3).normal(size=(5, m, 2))
     np.testing.assert_allclose(fit_closed_curves_uniform(loops, n_ctrl, degree, smoothing),
                                np.einsum("cm,kmd->kcd", old, loops), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [40, 300, 600])
+def test_banded_solve_dense_or_banded_matches_a_dense_solve(n):
+    """Up to DENSE_MAX rows numpy solves it (no scipy.linalg import), beyond it LAPACK gbsv."""
+    from toonstudio.nurbs import basis_matrix
+    from toonstudio.nurbs.fit import solve_banded_system
+
+    v = np.linspace(0, 1, n) ** 1.5
+    A = basis_matrix(kn.clamped_from_params(v, n, 3), 3, v, n)
+    rhs = np.random.default_rng(5).normal(size=(n, 7, 3))
+    np.testing.assert_allclose(solve_banded_system(A, rhs), np.linalg.solve(A, rhs.reshape(n, -1)).reshape(rhs.shape),
+                               atol=1e-10)

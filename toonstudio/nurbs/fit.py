@@ -184,13 +184,18 @@ def approximate_fixed_ends(params, data, n_ctrl: int, degree: int = 3, smoothing
     return knots, np.vstack([Q[:1], inner, Q[-1:]])
 
 
+DENSE_MAX = 512
+
+
 def solve_banded_system(A: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve a square banded system given densely (band found from the non-zeros)
     with LAPACK gbsv; ``rhs`` (m, ...) may carry many right-hand sides.
 
-    Small systems are solved densely: as fast, and it spares importing scipy.linalg (0.3 s).
+    Systems up to DENSE_MAX rows are solved densely with numpy: at 512 rows and 300 right-hand
+    sides that takes 28 ms (banded: 9 ms), far less than importing scipy.linalg (0.25-0.3 s),
+    which a cold reconstruct then never needs (spot's longest loft has 117 sections; issue 19.2).
     """
-    if A.shape[0] <= 64:
+    if A.shape[0] <= DENSE_MAX:
         return np.linalg.solve(A, rhs.reshape(A.shape[0], -1)).reshape(rhs.shape)
     from scipy.linalg import solve_banded
 
