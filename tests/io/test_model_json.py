@@ -49,3 +49,31 @@ def test_a_damaged_file_names_the_field(saved, tmp_path, edit, where):
     with pytest.raises(ModelFileError) as err:
         load_model(bad)
     assert str(err.value).startswith(f"{bad}: {where}")
+
+
+def test_numpy_arrays_write_the_bytes_tolist_wrote_and_every_float_reads_back(saved, tmp_path):
+    """model.json goes through orjson's OPT_SERIALIZE_NUMPY (issue 19.3): the same bytes as the
+    former tolist() path, and floats of any magnitude (random bit patterns, -0.0, subnormals) come
+    back exactly."""
+    import orjson
+
+    from toonstudio.core.model import Model, Part
+    from toonstudio.io.model_json import model_json
+    from toonstudio.nurbs import NurbsSurface
+
+    model, _ = saved
+    bits = np.random.default_rng(6).integers(0, 2**63, size=(8, 5, 3), dtype=np.uint64)
+    pts = bits.view(np.float64) * np.where(np.arange(3) == 1, -1.0, 1.0)
+    pts = np.where(np.isfinite(pts), pts, 0.5)
+    pts[0, 0] = [-0.0, 5e-324, 0.1 + 0.2]
+    odd = model.parts[0].surface
+    odd = NurbsSurface(odd.degree_u, 3, odd.knots_u, [0, 0, 0, 0, 0.3, 1 / 3, 1, 1, 1, 1],
+                       np.resize(pts, (odd.shape[0], 6, 3)), periodic_u=odd.periodic_u)
+    model = Model(model.name, model.parts + (Part("odd", odd, (0.0, 1.0)),), model.views, model.provenance)
+    data = model_json(model)
+    assert data == orjson.dumps(model.to_dict(), option=orjson.OPT_APPEND_NEWLINE)
+    path = tmp_path / "model.json"
+    path.write_bytes(data)
+    back = load_model(path).parts[-1].surface
+    for a, b in ((odd.control_points, back.control_points), (odd.knots_v, back.knots_v), (odd.weights, back.weights)):
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes()

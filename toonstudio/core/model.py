@@ -24,9 +24,9 @@ class Part:
     below: tuple[int, ...] = ()
     above: tuple[int, ...] = ()
 
-    def to_dict(self) -> dict:
+    def to_dict(self, arrays: bool = False) -> dict:
         return {"name": self.name, "z_range": list(self.z_range), "below": list(self.below),
-                "above": list(self.above), "surface": self.surface.to_dict()}
+                "above": list(self.above), "surface": self.surface.to_dict(arrays)}
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "Part":
@@ -67,8 +67,9 @@ class Model:
     def control_point_count(self) -> int:
         return sum(int(np.prod(p.surface.control_points.shape[:2])) for p in self.parts)
 
-    def to_dict(self) -> dict:
+    def to_dict(self, arrays: bool = False) -> dict:
+        """Plain JSON; ``arrays=True`` keeps the surfaces' numpy arrays (NurbsSurface.to_dict)."""
         return {"format": "toonstudio-model", "version": 1, "name": self.name,
-                "views": [v.to_dict() for v in self.views], "parts": [p.to_dict() for p in self.parts],
+                "views": [v.to_dict() for v in self.views], "parts": [p.to_dict(arrays) for p in self.parts],
                 "provenance": dict(self.provenance)}
 

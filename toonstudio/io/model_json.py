@@ -19,8 +19,10 @@ class ModelFileError(ValueError):
 
 
 def model_json(model: Model) -> bytes:
-    """The model file's UTF-8 bytes: compact JSON (orjson: 13x faster than json for 150k control points)."""
-    return orjson.dumps(model.to_dict(), option=orjson.OPT_APPEND_NEWLINE)
+    """The model file's UTF-8 bytes: compact JSON (orjson: 13x faster than json for 150k control
+    points). The surfaces' arrays go to orjson as numpy arrays (OPT_SERIALIZE_NUMPY): the same
+    bytes as through tolist(), in a fifth of the time (issue 19.3)."""
+    return orjson.dumps(model.to_dict(arrays=True), option=orjson.OPT_APPEND_NEWLINE | orjson.OPT_SERIALIZE_NUMPY)
 
 
 def save_model(model: Model, path: str | os.PathLike) -> None:

@@ -356,8 +356,14 @@ class NurbsSurface:
                 tris[~degenerate].astype(np.int64), uv.reshape(-1, 2)[flat])
 
     # --------------------------------------------------------------- JSON I/O
-    def to_dict(self) -> dict:
-        """Plain-JSON representation (lists and scalars only)."""
+    def to_dict(self, arrays: bool = False) -> dict:
+        """Plain-JSON representation (lists and scalars only).
+
+        ``arrays=True`` keeps the knots, control points and weights as C-contiguous float64
+        arrays, for orjson's ``OPT_SERIALIZE_NUMPY``: the same JSON text without building 150k
+        Python lists and floats first.
+        """
+        out = np.ascontiguousarray if arrays else np.ndarray.tolist
         return {
             "schema": SCHEMA,
             "version": 1,
@@ -365,10 +371,10 @@ class NurbsSurface:
             "degree_v": self._degrees[1],
             "periodic_u": self._periodic[0],
             "periodic_v": self._periodic[1],
-            "knots_u": self._knots[0].tolist(),
-            "knots_v": self._knots[1].tolist(),
-            "control_points": self._pts.tolist(),
-            "weights": self._w.tolist(),
+            "knots_u": out(self._knots[0]),
+            "knots_v": out(self._knots[1]),
+            "control_points": out(self._pts),
+            "weights": out(self._w),
         }
 
     @classmethod
