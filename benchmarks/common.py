@@ -4,6 +4,8 @@ Each benchmark writes its results into docs/*.md, into its own "## " section onl
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import platform
 import re
 import subprocess
@@ -31,6 +33,30 @@ def make_spot_case(root: Path, style: str) -> Path:
     if not (case / "case.json").is_file():
         toonbench("make-case", BENCH / "meshes" / MESHES["spot"], case, "--style", style, "--jitter")
     return case
+
+@contextlib.contextmanager
+def busy(on: bool = True):
+    """While in the block, a spinning process keeps one core busy (the last one this process may
+    use), as another program would on a shared machine or an artist's laptop; it is stopped after.
+
+    `busy(False)` does nothing, so that a benchmark can write `with busy(args.busy):`.
+    """
+    if not on:
+        yield
+        return
+    spin = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        if hasattr(os, "sched_setaffinity"):
+            os.sched_setaffinity(spin.pid, {max(os.sched_getaffinity(0))})
+        yield
+    finally:
+        spin.kill()
+        spin.wait()
+
+
+def load_note() -> str:
+    """The load averages now, for the docs' "measured on" lines."""
+    return ", ".join(f"{x:.1f}" for x in os.getloadavg())
 
 ACCURACY_TITLE = "# Accuracy on the shared benchmark"
 

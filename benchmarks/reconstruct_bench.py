@@ -4,13 +4,15 @@ Runs the real command in a fresh process per repeat and reports wall time (proce
 imports included), the pipeline's own stage times from report.json, and peak resident memory.
 Targets: <= 2 s wall, <= 1.5 GB peak, hull stage <= 0.3 s.
 
-    python benchmarks/reconstruct_bench.py [--repeats 5] [--write-docs]
+    python benchmarks/reconstruct_bench.py [--repeats 5] [--busy] [--write-docs]
+
+--busy keeps the other core spinning for the benchmark's duration (common.busy), as another
+program would; its docs section is a separate one.
 """
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import statistics
 import subprocess
@@ -20,7 +22,7 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import REPO, cpu_name, make_spot_case, replace_section
+from common import REPO, busy, cpu_name, load_note, make_spot_case, replace_section
 
 SECTION = "## Reconstruction (`toonstudio reconstruct`)"
 
@@ -38,13 +40,16 @@ def one_run(case: Path, out: Path) -> tuple[float, dict, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--busy", action="store_true", help="keep the other core busy while measuring")
     p.add_argument("--write-docs", action="store_true")
     a = p.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for style in ("fill", "lines"):
             case = make_spot_case(Path(tmp), style)
-            runs = [one_run(case, Path(tmp) / f"out-{style}") for _ in range(a.repeats)]
+            with busy(a.busy):
+                runs = [one_run(case, Path(tmp) / f"out-{style}") for _ in range(a.repeats)]
+                load = load_note()
             walls = [w for w, _, _ in runs]
             stages = {k: statistics.median(r["timings_s"][k] for _, r, _ in runs) for k in runs[0][1]["timings_s"]}
             peak = max(m for _, _, m in runs)
@@ -59,14 +64,15 @@ def main() -> None:
                  + "".join(f"| spot {s}, 8 x 768^2, jitter | {w:.2f} s ({m:.2f}) | {pk:.0f} MB | "
                            + " | ".join(f"{st[k]:.3f}" for k in stage_names) + " |\n"
                            for s, w, m, st, pk in rows))
-        load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+        flag = " --busy" if a.busy else ""
         body = (f"\nMeasured {date.today().isoformat()} on {cpu} (2 cores, shared; load average {load} "
-                f"at the end of the run), with "
-                f"`python benchmarks/reconstruct_bench.py --repeats {a.repeats}`. Wall time is the whole command in "
+                f"at the end of the runs{', the other core kept busy' if a.busy else ''}), with "
+                f"`python benchmarks/reconstruct_bench.py --repeats {a.repeats}{flag}`. Wall time is the whole command in "
                 "a fresh process (imports, silhouettes, hull, sections, parts, report, and writing model.json, "
                 "model.glb, model.obj, report.json); stage columns are the pipeline's own seconds. "
                 "Targets: <= 2 s wall, <= 1.5 GB, hull <= 0.3 s.\n\n" + table)
-        replace_section(REPO / "docs" / "performance.md", SECTION, body, "# Performance")
+        heading = SECTION + (", the other core busy" if a.busy else "")
+        replace_section(REPO / "docs" / "performance.md", heading, body, "# Performance")
         print("updated docs/performance.md")
 
 
