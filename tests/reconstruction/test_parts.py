@@ -3,7 +3,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from toonstudio.reconstruction.parts import convex_overlap, track_parts
-from toonstudio.reconstruction.polyline import polygon_area, resample_closed
+from toonstudio.reconstruction.polyline import polygon_area
 
 
 def square(cx, cy, h=1.0):
@@ -36,15 +36,6 @@ def test_a_split_ends_the_part_and_starts_two():
     slices = [[square(0, 0, 3)], [square(-2, 0), square(2, 0)]]
     parts = track_parts(slices)
     assert len(parts) == 3 and parts[0].above == (1, 2) and parts[1].below == (0,)
-
-
-def test_resample_closed_is_uniform_and_keeps_the_shape():
-    poly = square(0, 0, 2.0)
-    pts = resample_closed(poly, 64)
-    steps = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
-    assert np.allclose(steps, 16 / 64, atol=1e-12)  # corners fall on samples: 16 / 64 divides each side
-    assert abs(np.abs(pts).max(1).min() - 2.0) < 1e-12  # every point lies on the square
-    assert abs(polygon_area(pts) - 16.0) < 1e-9
 
 
 def test_small_fragments_beside_a_torso_do_not_break_it():

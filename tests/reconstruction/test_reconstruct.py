@@ -1,4 +1,5 @@
 """Reconstruction from silhouettes to NURBS parts, against analytic shapes and the exact hull."""
+import cv2
 import numpy as np
 import pytest
 
@@ -8,9 +9,11 @@ from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import iou, model_mask, part_height_table
 from toonstudio.reconstruction.build import (ReconstructionSettings, build_parts, capped_loft, fit_sections,
                                          slice_heights)
+from toonstudio.reconstruction.sections import known_directions
 from toonstudio.nurbs import NurbsCurve, knots
 
 SIZE, SCALE = 240, 80.0
+EGG = (0.1, -0.05, 1.2), (0.8, 0.55, 1.0)   # centre, axes
 
 
 def ellipsoid_silhouette(frame, centre, axes, size=SIZE):
@@ -35,8 +38,7 @@ def build(frames, sils, **settings):
 def egg():
     frames = [ViewFrame(a, SIZE / 2 + 3 * i, 0.9 * SIZE, SCALE * (1 - 0.02 * i))
               for i, a in enumerate([0, 45, 90, 150])]
-    centre, axes = (0.1, -0.05, 1.2), (0.8, 0.55, 1.0)
-    sils = [ellipsoid_silhouette(f, centre, axes) for f in frames]
+    sils = [ellipsoid_silhouette(f, *EGG) for f in frames]
     return frames, sils, build(frames, sils)
 
 
@@ -46,25 +48,41 @@ def test_one_convex_blob_gives_one_part(egg):
     assert model.parts[0].surface.periodic_u and model.parts[0].surface.shape[0] == 100
 
 
-def test_section_curves_stay_within_half_a_pixel_of_the_hull(egg):
+def test_section_curves_touch_every_outline_and_stay_inside_the_hull(egg):
+    """Each fitted section reaches every view's run ends within half a pixel (a pixel for the
+    slivers at the tips, under 10 px across, whose spline overshoots are cut), and stays inside
+    its hull polygon within half a pixel (the fit's error; the section itself is inside)."""
     frames, sils, _ = egg
     hull = compute_hull(sils, frames, heights=slice_heights(frames[0], SIZE, 1.0))
     polys = [p for comps in hull.slices for p in comps]
-    ctrl = fit_sections(polys, ReconstructionSettings())
-    worst = 0.0
+    ctrl = fit_sections(polys, known_directions([f.angle_deg for f in frames]), ReconstructionSettings())
+    e = np.array([f.direction for f in frames])
+    worst_touch = worst_out = 0.0
     for poly, c in zip(polys, ctrl):
         pts = NurbsCurve.closed_uniform(c, 3).evaluate(np.linspace(0, 1, 600, endpoint=False))
-        worst = max(worst, _distance_to_polygon(pts, poly).max() * frames[0].scale)
-    assert worst < 0.5
+        ends = np.r_[(pts @ e.T).max(0) - (poly @ e.T).max(0), (poly @ e.T).min(0) - (pts @ e.T).min(0)]
+        # a view's outline is the hull's where the polygon has an edge along it; where other
+        # views cut that strip away (near the tips), the hull keeps only a corner there
+        proj = np.sort(np.c_[poly @ e.T, -(poly @ e.T)], axis=0)
+        ends = ends[proj[-1] - proj[-2] < 1e-9]
+        sliver = np.ptp(poly, axis=0).min() * frames[0].scale < 10
+        worst_touch = max(worst_touch, np.abs(ends).max() * frames[0].scale / (2 if sliver else 1))
+        outside = ~np.array([cv2.pointPolygonTest(poly.astype(np.float32), tuple(p), False) >= 0 for p in pts])
+        if outside.any():
+            worst_out = max(worst_out, _distance_to_polygon(pts[outside], poly).max() * frames[0].scale)
+    assert worst_touch < 0.5 and worst_out < 0.5
 
 
-def test_surface_slices_are_horizontal_and_follow_the_hull(egg):
+def test_surface_slices_are_horizontal_and_follow_the_true_shape(egg):
+    """The slices of the surface are horizontal, and nearer the true ellipses than the hull's
+    polygons are (the support function interpolated between the views)."""
     frames, sils, model = egg
     surface = model.parts[0].surface
     hull = compute_hull(sils, frames, heights=slice_heights(frames[0], SIZE, 1.0))
     vs, zs = part_height_table(surface)
     lo, hi = model.parts[0].z_range
-    worst = 0.0
+    (cx, cy, cz), (ax, ay, az) = EGG
+    ours, hulls = [], []
     for z, polys in zip(hull.heights, hull.slices):
         if not polys or not lo + 0.05 < z < hi - 0.05:  # the pole caps round the ends off
             continue
@@ -72,8 +90,11 @@ def test_surface_slices_are_horizontal_and_follow_the_hull(egg):
         v = np.interp(z, zs, vs)
         pts = surface.evaluate_grid(np.linspace(0, 1, 400, endpoint=False), np.array([v]))[:, 0]
         assert np.allclose(pts[:, 2], z, atol=1e-9)  # control rows are horizontal
-        worst = max(worst, _distance_to_polygon(pts[:, :2], poly).max() * frames[0].scale)
-    assert worst < 1.0
+        k = np.sqrt(max(1 - ((z - cz) / az) ** 2, 1e-12))
+        radial = lambda p: np.abs(np.hypot((p[:, 0] - cx) / (ax * k), (p[:, 1] - cy) / (ay * k)) - 1) * k
+        ours.append(radial(pts[:, :2]).max())
+        hulls.append(radial(poly).max())
+    assert np.median(ours) < 0.25 * np.median(hulls)
 
 
 def _distance_to_polygon(points, poly):
@@ -90,16 +111,16 @@ def test_model_reprojects_onto_every_input_view(egg):
         assert iou(model_mask(model, f, SIZE, SIZE), s) >= 0.99
 
 
-def test_held_out_angles_match_the_exact_hull_and_the_truth(egg):
+def test_held_out_angles_beat_the_exact_hull_against_the_truth(egg):
     frames, sils, model = egg
     hull = compute_hull(sils, frames)
     for angle in (22.5, 67.5, 120.0, 200.0):
         f = ViewFrame(angle, frames[0].axis_x, frames[0].baseline_y, frames[0].scale)
         ours = model_mask(model, f, SIZE, SIZE)
         exact_hull = hull_mask(hull, frames[0], angle, SIZE, SIZE)
-        assert iou(ours, exact_hull) >= 0.98
-        truth = ellipsoid_silhouette(f, (0.1, -0.05, 1.2), (0.8, 0.55, 1.0))
-        assert iou(ours, truth) >= iou(exact_hull, truth) - 0.01  # the benchmark's criterion
+        truth = ellipsoid_silhouette(f, *EGG)
+        assert iou(ours, truth) >= iou(exact_hull, truth) + 0.01  # rounder than the hull, nearer the truth
+        assert iou(ours, truth) >= 0.98
 
 
 def test_two_blobs_give_two_parts_and_a_merge_gives_three():

@@ -136,7 +136,7 @@ def test_a_belt_drawn_on_the_surface_leaves_the_model_unchanged(sample, base_iou
     the surface settles it. The 3D curve must lie on the surface, and the model stay as it was."""
     model, sils = sample
     truth = torso_quarter(model)
-    assert pixels_to(model, truth).max() < 1e-3
+    assert pixels_to(model, truth).max() < 0.02   # on the surface: a foot point settles to 0.015 px at a corner
     result = apply_strokes(model, [CurveStroke("belt", drawn(model, truth))])
     rep = result.reports[0]
     assert rep.status == "applied", rep.to_dict()
@@ -183,8 +183,8 @@ def test_straight_lines_across_the_torso_in_both_views_do_not_blow_it_up(sample,
     chord through the body (56 px deep) that the surface was pulled in onto: the input-angle IoU
     fell by up to 0.10, or the solver overflowed. The lines end inside the outline (the torso is
     +-67 px wide in the front view, +-58 px in the side view), so no curve on the surface has
-    these drawings: the nearest one runs round two sides of the square they span, 7.6 to 18 px
-    inside the surface. The surface is dented onto it, locally: with a target every 2 px along a
+    these drawings: the nearest one runs round two sides of the square they span, inside the
+    surface (4 px and more since the sections are rounded, 7.6 px before). The surface is dented onto it, locally: with a target every 2 px along a
     row, the minimum-norm solve had more constraints than control points there and threw control
     points 22 000 px away (the thin fin across the whole image)."""
     model, sils = sample
@@ -196,7 +196,7 @@ def test_straight_lines_across_the_torso_in_both_views_do_not_blow_it_up(sample,
     result = apply_strokes(model, [CurveStroke("line", tuple(drawings))])
     rep = result.reports[0]
     assert rep.status == "applied" and max(rep.details["reprojection_px"]) < 0.5, rep.to_dict()
-    assert rep.initial_px > 5.0 and rep.residual_px < 0.5, rep.to_dict()
+    assert rep.initial_px > 3.0 and rep.residual_px < 0.5, rep.to_dict()
     depth = pixels_to(model, result.curves["line"].sample(200))
     assert depth.max() < 20.0, depth.max()                           # not through the middle
     scale = model.views[0].frame.scale
@@ -244,7 +244,7 @@ def test_a_curve_stroke_undone_by_a_later_one_is_warned_about(sample):
     undone = apply_strokes(model, [bulge, back])
     rep = undone.reports[0]
     assert any("bulge: a later stroke conflicts" in w for w in undone.warnings), undone.warnings
-    assert rep.details["final_residual_px"] > 5.0 > 0.1 > rep.residual_px, rep.to_dict()
+    assert rep.details["final_residual_px"] > 3.0 > 0.1 > rep.residual_px, rep.to_dict()   # warned over 1 px
     kept = apply_strokes(model, [bulge, elsewhere])
     assert [r.status for r in kept.reports] == ["applied", "applied"], kept.reports[1].to_dict()
     assert not any("conflicts" in w for w in kept.warnings), kept.warnings

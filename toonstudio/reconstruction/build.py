@@ -11,8 +11,9 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import HullError, compute_hull
 from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import track_parts
-from toonstudio.reconstruction.polyline import polygon_area, resample_closed
-from toonstudio.nurbs import NurbsSurface, align_sections, fit_closed_curves_uniform, knots, loft
+from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
+from toonstudio.reconstruction.sections import known_directions, support_sections
+from toonstudio.nurbs import NurbsSurface, fit_closed_curves_uniform, knots, loft
 
 
 @dataclass(frozen=True)
@@ -78,14 +79,19 @@ def slice_heights(frame: ViewFrame, image_height: int, step_px: float) -> np.nda
     return frame.height_of_row(rows)
 
 
-def fit_sections(polygons: list[np.ndarray], settings: ReconstructionSettings) -> np.ndarray:
+def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: ReconstructionSettings) -> np.ndarray:
     """Closed cubic section curves (paper §2, Fig. 4) for hull slice components.
 
-    polygons: convex (k, 2) CCW outlines. Returns the control points (P, section_ctrl, 2) of
-    periodic uniform cubic curves (`NurbsCurve.closed_uniform`), all fitted in one product.
-    Sections are skinned by lofting their aligned control points (NURBS Book §10.3).
+    polygons: convex (k, 2) CCW outlines; directions: the outward normals (M,) the views see
+    (`sections.known_directions`). Each polygon is rounded into the smooth convex section that
+    touches the drawn outlines (`sections.support_sections`), sampled by outward normal, and
+    fitted by a periodic uniform cubic curve (`NurbsCurve.closed_uniform`), all in one product.
+    Returns the control points (P, section_ctrl, 2); control point i of every section sits at the
+    same normal, so sections loft as they are (NURBS Book §10.3).
     """
-    loops = np.stack([resample_closed(p, settings.section_samples) for p in polygons])
+    V = padded_polygons(polygons)
+    counts = np.array([len(p) for p in polygons])
+    loops = support_sections(V, counts, directions, settings.section_samples)
     return fit_closed_curves_uniform(loops, settings.section_ctrl, 3, settings.smoothing)
 
 
@@ -111,7 +117,8 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     flat = [(s, k) for s, comps in enumerate(slices) for k in range(len(comps))]
     if not flat:
         raise HullError("the visual hull has no slice larger than the noise threshold")
-    ctrl = fit_sections([slices[s][k] for s, k in flat], settings)
+    directions = known_directions([f.angle_deg for f in frames])
+    ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings)
     index = {sk: i for i, sk in enumerate(flat)}
     timings["sections"] = time.perf_counter() - t
 
@@ -125,7 +132,7 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     for n, track in enumerate(tracks):
         stage("parts", n / len(tracks))
         zs = np.array([hull.heights[s] for s, _ in track.members])
-        rings = align_sections(ctrl[[index[sk] for sk in track.members]])
+        rings = ctrl[[index[sk] for sk in track.members]]
         surface = capped_loft(rings, zs, dz / 2, knots_u, step / settings.row_spacing_px, jump)
         parts.append(Part(f"part_{n:02d}", surface, (float(zs[0] - dz / 2), float(zs[-1] + dz / 2)),
                           track.below, track.above))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toonstudio.reconstruction.polyline import polygon_area
+from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 
 
 @dataclass(frozen=True)
@@ -28,14 +28,6 @@ class PartTrack:
     members: tuple[tuple[int, int], ...]
     below: tuple[int, ...]
     above: tuple[int, ...]
-
-
-def _padded(polys: list[np.ndarray], k: int) -> np.ndarray:
-    """Polygons as one (P, k, 2) array, each padded by repeating its first vertex."""
-    out = np.empty((len(polys), k, 2))
-    for i, p in enumerate(polys):
-        out[i, :len(p)], out[i, len(p):] = p, p[0]
-    return out
 
 
 def _convex_overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -58,7 +50,7 @@ def _convex_overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def convex_overlap(a: np.ndarray, b: np.ndarray) -> bool:
     """Whether convex polygons a (n, 2) and b (m, 2), counter-clockwise, share interior points."""
     k = max(len(a), len(b))
-    return bool(_convex_overlaps(_padded([a], k), _padded([b], k))[0])
+    return bool(_convex_overlaps(padded_polygons([a], k), padded_polygons([b], k))[0])
 
 
 def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
@@ -84,7 +76,7 @@ def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
     if not pairs:
         return out
     pairs = np.concatenate(pairs)
-    padded = _padded(flat, max(len(p) for p in flat))
+    padded = padded_polygons(flat, max(len(p) for p in flat))
     hit = _convex_overlaps(padded[pairs[:, 1]], padded[pairs[:, 2]])
     for (s, i, j) in pairs[hit]:
         out[s - 1][i - first[s - 1], j - first[s]] = True

@@ -1,0 +1,219 @@
+"""Smooth convex sections from the support function that the drawings give (paper §2, Fig. 4).
+
+A slice component of the exact hull is a convex polygon P, the intersection of one strip per
+view. Its support function h(phi) = max_{x in P} x . e(phi), e(phi) = (cos phi, sin phi), is what
+the drawings say only at the view normals: h(t) and h(t + pi) are the ends of view t's run.
+Between them the polygon's corners are only an upper bound, which is why the hull looks faceted.
+
+Here h is interpolated by a periodic cubic spline in phi through its values at the known
+directions (about the polygon's vertex mean, so the result does not depend on where the origin
+is), capped by the polygon's own support (never outside the hull), and made convex on a fine
+grid of directions (the discrete Wulff shape: a line x . e_j = h_j that the neighbouring lines
+cut off is lowered onto their meeting point). The boundary point with outward normal phi is
+x(phi) = h e + h' e' (the envelope of the support lines), sampled as the meeting points of
+neighbouring grid lines. Every input outline is touched exactly, the corners in between are
+round, and the sample with a given normal is the same sample index in every section, so the
+sections of a part correspond by their normals and loft without a twist.
+"""
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+__all__ = ["known_directions", "periodic_spline_matrix", "support_sections"]
+
+_CONVEX_PASSES = 30   # lowering passes; a cap kink needs a few, a long overshoot is settled exactly
+
+
+def known_directions(angles_deg) -> np.ndarray:
+    """The distinct outward normals (M,) in [0, 2 pi), sorted, that views at these angles see.
+
+    View t sees the run ends along +e_t and -e_t; views 180 degrees apart see the same two.
+    """
+    t = np.radians(np.asarray(angles_deg, float))
+    phis = np.mod(np.concatenate([t, t + math.pi]), 2 * math.pi)
+    phis = np.sort(phis)
+    keep = np.r_[True, np.diff(phis) > 1e-9]
+    if phis[keep][0] + 2 * math.pi - phis[keep][-1] <= 1e-9 and keep.sum() > 1:
+        keep[np.flatnonzero(keep)[-1]] = False
+    return phis[keep]
+
+
+def periodic_spline_matrix(knots: np.ndarray, at: np.ndarray, period: float = 2 * math.pi) -> np.ndarray:
+    """(len(at), M) matrix S: S @ y is the periodic cubic interpolating spline through (knots, y)
+    evaluated at `at`.
+
+    knots: (M,) increasing in [0, period). The spline's second derivatives m solve the cyclic
+    tridiagonal system h_{i-1} m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_i m_{i+1}
+    = 6 ((y_{i+1} - y_i) / h_i - (y_i - y_{i-1}) / h_{i-1}) (de Boor, A Practical Guide to
+    Splines, ch. IV); it is solved once for the identity, so any y costs one product. With M < 3
+    the spline is the constant mean (M = 1) or a cosine-like periodic cubic through two values.
+    """
+    x = np.asarray(knots, float)
+    M = len(x)
+    if M == 1:
+        return np.ones((len(at), 1))
+    h = np.diff(np.r_[x, x[0] + period])                     # h_i = x_{i+1} - x_i, cyclic
+    i = np.arange(M)
+    prev = (i - 1) % M
+    A = np.zeros((M, M))
+    np.add.at(A, (i, i), 2 * (h[prev] + h))
+    np.add.at(A, (i, prev), h[prev])
+    np.add.at(A, (i, (i + 1) % M), h)
+    B = np.zeros((M, M))
+    np.add.at(B, (i, (i + 1) % M), 6 / h)
+    np.add.at(B, (i, i), -6 / h - 6 / h[prev])
+    np.add.at(B, (i, prev), 6 / h[prev])
+    Mm = np.linalg.solve(A, B)                                # (M, M): m = Mm @ y
+    q = np.mod(np.asarray(at, float) - x[0], period) + x[0]
+    j = np.clip(np.searchsorted(x, q, side="right") - 1, 0, M - 1)
+    hj = h[j]
+    a = (x[j] + hj - q) / hj                                   # weight of knot j
+    b = 1 - a                                                  # weight of knot j + 1
+    S = np.zeros((len(q), M))
+    rows = np.arange(len(q))
+    nxt = (j + 1) % M
+    np.add.at(S, (rows, j), a)
+    np.add.at(S, (rows, nxt), b)
+    S += ((a ** 3 - a) * hj ** 2 / 6)[:, None] * Mm[j] + ((b ** 3 - b) * hj ** 2 / 6)[:, None] * Mm[nxt]
+    return S
+
+
+def _support(V: np.ndarray, centre: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Support values (P, D) of padded polygons V (P, K, 2) about `centre` (P, 2) along e (D, 2)."""
+    x, y = V[:, :, 0] - centre[:, :1], V[:, :, 1] - centre[:, 1:]
+    return np.max(x[:, :, None] * e[None, None, :, 0] + y[:, :, None] * e[None, None, :, 1], axis=1)
+
+
+def _centres(V: np.ndarray, counts: np.ndarray, known: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Centres (P, 2) that move smoothly with the polygons V (P, K, 2).
+
+    The least-squares point c on the middle lines of the polygons' extents along the known
+    normals (M, 2) (they come in opposite pairs, so this minimises sum_j (c . e_j - h_j)^2). A
+    vertex mean would jump when a corner appears, and the interpolated shape with it. Along a
+    direction no view sees (views all parallel) the vertex mean stands in, and so it does for a
+    polygon whose c is not strictly inside it (along the directions e (N, 2)).
+    """
+    valid = np.arange(V.shape[1])[None, :] < counts[:, None]
+    mean = np.stack([(V[:, :, d] * valid).sum(1) / counts for d in (0, 1)], 1)
+    gram = known.T @ known
+    inverse = np.linalg.pinv(gram)
+    centre = _support(V, np.zeros_like(mean), known) @ known @ inverse + mean @ (np.eye(2) - inverse @ gram)
+    outside = _support(V, centre, e).min(axis=1) <= 0
+    centre[outside] = mean[outside]
+    return centre
+
+
+def _support_and_edges(V: np.ndarray, counts: np.ndarray, centre: np.ndarray,
+                       e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Support values (P, D) along e (D, 2) of padded polygons V (P, K, 2) with counts (P,)
+    vertices, and whether each has an edge there (P, D) bool: its two highest vertices tie (to
+    1e-9 of its size), not a lone corner."""
+    x, y = V[:, :, 0] - centre[:, :1], V[:, :, 1] - centre[:, 1:]
+    proj = x[:, :, None] * e[None, None, :, 0] + y[:, :, None] * e[None, None, :, 1]     # (P, K, D)
+    proj[np.arange(V.shape[1])[None, :] >= counts[:, None]] = -np.inf                   # not the padding
+    top = -np.partition(-proj, 1, axis=1)[:, :2]                                        # (P, 2, D)
+    size = top[:, 0].max(axis=1, keepdims=True)
+    return top[:, 0], top[:, 0] - top[:, 1] <= 1e-9 * size
+
+
+def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, samples: int) -> np.ndarray:
+    """Smooth convex boundaries (P, samples, 2) of convex polygons, sampled by outward normal.
+
+    V: (P, K, 2) counter-clockwise polygons padded with their first vertex; counts (P,) their
+    vertex counts; directions: the known normals (M,) from `known_directions`. Sample j of each
+    boundary is the point whose outward normal lies between phi_j and phi_{j+1},
+    phi_j = 2 pi j / samples (the meeting point of those two support lines).
+    """
+    P = len(V)
+    phi = 2 * math.pi * np.arange(samples) / samples
+    e = np.stack([np.cos(phi), np.sin(phi)], 1)
+    known = np.stack([np.cos(directions), np.sin(directions)], 1)
+    centre = _centres(V, counts, known, e)
+    h_known, edge = _support_and_edges(V, counts, centre, known)                                 # (P, M)
+    h_poly = _support(V, centre, e)                                                      # (P, N)
+    # h^2 is interpolated: for an ellipse about its centre it is a trigonometric quadratic,
+    # which the spline follows closely; h itself ripples at an elongated section's ends. Only
+    # the normals where the polygon has an edge are drawn outlines: where another view's strip
+    # cut a view's strip away, its support is a corner of the hull, and pinning it would keep it.
+    spline = np.empty_like(h_poly)
+    for mask in np.unique(edge, axis=0):
+        rows = np.flatnonzero((edge == mask).all(axis=1))
+        use = mask if mask.any() else np.ones_like(mask)
+        S = periodic_spline_matrix(directions[use], phi)
+        spline[rows] = np.sqrt(np.maximum(h_known[rows][:, use] ** 2 @ S.T, 0.0))
+    h = np.maximum(np.minimum(spline, h_poly), 1e-3 * h_poly)
+    pinned = np.zeros(h.shape, bool)
+    on_grid = np.rint(directions / (2 * math.pi) * samples).astype(int) % samples
+    pinned[:, on_grid] = edge
+    return _even_out(_convex(h, h_poly, pinned)) + centre[:, None, :]
+
+
+def _even_out(loops: np.ndarray) -> np.ndarray:
+    """Loops (P, N, 2) resampled at even steps of t = (arc length / perimeter + j / N) / 2.
+
+    By normal alone, a corner that the hull keeps gathers many samples in one point and a flat
+    side few, and a uniform fit rings at the corner; by arc length alone, samples would no
+    longer sit at like normals from section to section. Half of each keeps both in check.
+    """
+    N = loops.shape[1]
+    step = np.linalg.norm(np.roll(loops, -1, axis=1) - loops, axis=2)                   # (P, N)
+    arc = np.concatenate([np.zeros((len(loops), 1)), np.cumsum(step, axis=1)], axis=1)
+    t = 0.5 * (arc / np.maximum(arc[:, -1:], 1e-300) + np.arange(N + 1) / N)             # (P, N + 1)
+    ring = np.concatenate([loops, loops[:, :1]], axis=1)
+    target = np.arange(N) / N
+    out = np.empty_like(loops)
+    for i in range(len(loops)):
+        out[i, :, 0] = np.interp(target, t[i], ring[i, :, 0])
+        out[i, :, 1] = np.interp(target, t[i], ring[i, :, 1])
+    return out
+
+
+def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
+    """Boundary points of the discrete Wulff shapes {x : x . e_j <= h_j} (P, N, 2) about the origin.
+
+    h, cap: (P, N) support values on N even directions, h <= cap, cap convex (a polygon's
+    support). Line j is cut off by its neighbours when h_j > (h_{j-1} + h_{j+1}) / (2 cos delta)
+    (a negative radius of curvature h + h''). Such a line is lowered onto their meeting point,
+    unless it is `pinned` (P, N) bool, a drawn outline: then its neighbours are raised instead,
+    never past `cap`, so the outline stays touched.
+    """
+    N = h.shape[1]
+    delta = 2 * math.pi / N
+    for _ in range(_CONVEX_PASSES):
+        pair = np.roll(h, 1, axis=1) + np.roll(h, -1, axis=1)
+        deficit = 2 * math.cos(delta) * h - pair
+        over = deficit > 1e-9 * cap
+        if not over.any():
+            break
+        lift = np.where(over & pinned, deficit / 2, 0.0)
+        h = np.where(over & ~pinned, pair / (2 * math.cos(delta)), h)
+        h = np.minimum(h + np.roll(lift, 1, axis=1) + np.roll(lift, -1, axis=1), cap)
+    phi = delta * np.arange(N)
+    e = np.stack([np.cos(phi), np.sin(phi)], 1)
+    # the meeting point of lines a and b: e_a . x = h_a, e_b . x = h_b; sample j takes the
+    # lines on either side of its normal that are not cut off (for most rows j and j + 1)
+    a = np.broadcast_to(np.arange(N), h.shape).copy()
+    b = (a + 1) % N
+    for row in np.flatnonzero(over.any(axis=1)):      # a long overshoot the passes left: exactly
+        a[row], b[row] = _active_lines(h[row], e)
+    rows = np.arange(len(h))[:, None]
+    ha, hb, ea, eb = h[rows, a], h[rows, b], e[a], e[b]
+    det = ea[..., 0] * eb[..., 1] - ea[..., 1] * eb[..., 0]
+    x = (ha * eb[..., 1] - hb * ea[..., 1]) / det
+    y = (hb * ea[..., 0] - ha * eb[..., 0]) / det
+    return np.stack([x, y], 2)
+
+
+def _active_lines(h: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For lines e_j . x = h_j (N,), h > 0, the two lines (a_j, b_j) (N,) of the Wulff shape's
+    boundary on either side of normal j + 1/2: a line is on the boundary iff its polar point
+    e_j / h_j is a corner of the polar points' convex hull."""
+    hull = cv2.convexHull((e / h[:, None]).astype(np.float32), returnPoints=False).ravel()
+    active = np.sort(hull)
+    N = len(h)
+    j = np.arange(N)
+    k = np.searchsorted(active, j, side="right") - 1     # last active line at or before j
+    return active[k % len(active)], active[(k + 1) % len(active)]
