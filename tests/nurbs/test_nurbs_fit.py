@@ -165,3 +165,35 @@ def test_banded_solve_dense_or_banded_matches_a_dense_solve(n):
     rhs = np.random.default_rng(5).normal(size=(n, 7, 3))
     np.testing.assert_allclose(solve_banded_system(A, rhs), np.linalg.solve(A, rhs.reshape(n, -1)).reshape(rhs.shape),
                                atol=1e-10)
+
+
+def kkt_smoothed_open_fit(t, Q, n, degree, smoothing):
+    """The smoothed open fit's problem solved from its statement (module doc), by Lagrange
+    multipliers: min mean|B P - Q|^2 + smoothing * mean|Δ²P / h²|^2, h = 1 / (n - degree),
+    subject to P_0 = Q_0 and P_{n-1} = Q_{m-1}."""
+    B = NurbsCurve(degree, kn.clamped_from_params(t, n, degree), np.zeros((n, 3))).basis_matrix(t)
+    D = np.diff(np.eye(n), 2, axis=0) * (n - degree) ** 2          # second differences / h^2, (n-2, n)
+    H = 2 * B.T @ B / len(t) + 2 * smoothing * D.T @ D / D.shape[0]
+    C = np.zeros((2, n))
+    C[0, 0] = C[1, -1] = 1.0
+    kkt = np.block([[H, C.T], [C, np.zeros((2, 2))]])
+    return np.linalg.solve(kkt, np.vstack([2 * B.T @ Q / len(t), Q[[0, -1]]]))[:n]
+
+
+@pytest.mark.parametrize("smoothing", [1e-6, 1e-4, 1e-2])
+def test_smoothed_open_fit_solves_its_penalised_problem(smoothing):
+    """With the ends far from zero, a wrong end term of the smoothing (its sign) moves the fit."""
+    t = np.linspace(0, 1, 200)
+    pts = np.c_[10 + t, 5 + np.sin(3 * t), 7 + np.cos(2 * t)] + 1e-3 * np.random.default_rng(5).normal(size=(200, 3))
+    c = fit_open_curve(pts, n_ctrl=14, degree=3, smoothing=smoothing)
+    ref = kkt_smoothed_open_fit(parametrize(pts), pts, 14, 3, smoothing)
+    np.testing.assert_allclose(c.control_points, ref, rtol=0, atol=1e-8)
+
+
+def test_smoothed_open_fit_of_a_smooth_arc_stays_close():
+    t = np.linspace(0, 1, 300)
+    pts = np.c_[4 + t, 2 + np.sin(3 * t), 3 + np.cos(2 * t)]
+    c = fit_open_curve(pts, n_ctrl=20, smoothing=1e-4)
+    _, _, d = c.closest_point(pts)
+    assert d.max() < 0.03                  # 0.024 here; a wrong end term: 0.24
+    assert d.max() > 1e-4                  # and smoothing did act (unsmoothed: < 1e-4)

@@ -153,3 +153,24 @@ def test_many_sections_skin_fast():
         best = min(best, time.perf_counter() - t)
     assert S.shape == (100, 602)
     assert best < 0.2
+
+
+@pytest.mark.parametrize("smoothing", [0.0, 1e-3])
+def test_approximating_loft_fits_every_column_by_the_penalised_problem(smoothing):
+    """Lofting with fewer control rows than sections (and smoothing) approximates each
+    control-point column across the sections: compare with the problem solved from its
+    statement (tests/nurbs/test_nurbs_fit.py's KKT reference) column by column."""
+    from tests.nurbs.test_nurbs_fit import kkt_smoothed_open_fit
+    from toonstudio.nurbs.skin import loft
+
+    rng = np.random.default_rng(7)
+    K, n = 40, 16
+    z = np.linspace(0.0, 3.0, K)
+    v = (z - z[0]) / (z[-1] - z[0])
+    rows = np.stack([ring(1.0 + 0.3 * np.sin(2 * zk), zk, n) for zk in z]) + 0.01 * rng.normal(size=(K, n, 3))
+    knots_u = kn.periodic_uniform(n, 3)
+    S = loft(rows, 3, knots_u, True, v, 3, n_rows=10, smoothing=smoothing)
+    assert S.control_points.shape == (n, 10, 3)
+    ref = kkt_smoothed_open_fit(v, rows.reshape(K, -1), 10, 3, smoothing).reshape(10, n, 3).transpose(1, 0, 2)
+    np.testing.assert_allclose(S.control_points, ref, rtol=0, atol=1e-8)
+    np.testing.assert_array_equal(S.control_points[:, [0, -1]], rows[[0, -1]].transpose(1, 0, 2))
