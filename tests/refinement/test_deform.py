@@ -125,3 +125,57 @@ def test_closest_points_lie_on_the_surface_normal():
     assert np.abs((diff * d["Sv"]).sum(1)).max() < 1e-9
     # the control polygon of a uniform periodic cubic circle has a slightly smaller radius
     assert np.allclose(dist, np.abs(np.hypot(pts[:, 0], pts[:, 1]) - np.hypot(*xyz[:, :2].T)), atol=1e-9)
+
+
+def reference_energy(surface, d, kind):
+    """The discrete energy of a displacement d (nu, nv) or (nu, nv, 3), from its statement (deform's module
+    doc and `_energy_matrix`): first (membrane) or second differences (thin plate: uu, 2 uv, vv)
+    of d on the net, scaled by the mean net spacings hu, hv (h = sqrt(hu hv)); periodic
+    directions wrap."""
+    P = surface.control_points
+    hu = np.linalg.norm(np.diff(P, axis=0), axis=-1).mean()
+    hv = np.linalg.norm(np.diff(P, axis=1), axis=-1).mean()
+    h2 = hu * hv
+
+    def diff(a, axis, periodic):
+        return np.roll(a, -1, axis) - a if periodic else np.diff(a, axis=axis)
+
+    du = lambda a: diff(a, 0, surface.periodic_u)                  # noqa: E731
+    dv = lambda a: diff(a, 1, surface.periodic_v)                  # noqa: E731
+    if kind == "membrane":
+        return (h2 / hu ** 2) * (du(d) ** 2).sum() + (h2 / hv ** 2) * (dv(d) ** 2).sum()
+    return ((h2 / hu ** 2) ** 2 * (du(du(d)) ** 2).sum() + 2 * (h2 / (hu * hv)) ** 2 * (dv(du(d)) ** 2).sum()
+            + (h2 / hv ** 2) ** 2 * (dv(dv(d)) ** 2).sum())
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("kind", ["membrane", "thin_plate"])
+def test_energy_matrix_is_the_quadratic_form_of_the_discrete_energy(kind, periodic):
+    """Q over the unknowns against the energy summed directly on a small net, for random
+    displacements of a region (the rest held at zero) and for a pure twist d = u v, which only
+    the thin plate's Du Dv term sees."""
+    s = cylinder(nu=9, nv=7, height=3.0, pole=True)
+    if not periodic:
+        s = NurbsSurface(3, 3, kn.clamped_uniform(9, 3), s.knots_v, s.control_points)
+    deformer = SurfaceDeformer(s)
+    assert list(deformer.pole_rows) == [6]
+    nu, nv = s.shape
+    rng = np.random.default_rng(8)
+    for nodes in (np.arange(nu * nv), np.flatnonzero(rng.random(nu * nv) < 0.5)):
+        keys, _ = deformer._unknowns(nodes)
+        Q = deformer._energy_matrix(kind, nodes, keys).toarray()
+        assert np.allclose(Q, Q.T, atol=1e-12)
+        for trial in range(3):
+            x = rng.normal(size=keys.size)
+            full = np.zeros((nu * nv + nv))
+            full[keys] = x
+            d = full[:nu * nv].reshape(nu, nv)
+            for j in deformer.pole_rows:                            # a pole unknown moves its whole row
+                d[:, j] = full[nu * nv + j]
+            assert x @ Q @ x == pytest.approx(reference_energy(s, d, kind), rel=1e-10)
+    twist = np.outer(np.arange(nu), np.arange(nv)).astype(float)
+    twist[:, deformer.pole_rows] = 0.0                              # the pole row (last) stays at zero
+    keys, _ = deformer._unknowns(np.arange(nu * nv))
+    x = np.where(keys < nu * nv, twist.ravel()[np.minimum(keys, nu * nv - 1)], 0.0)
+    Q = deformer._energy_matrix(kind, np.arange(nu * nv), keys).toarray()
+    assert x @ Q @ x == pytest.approx(reference_energy(s, twist, kind), rel=1e-10)
