@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from toonstudio.core.contours import ContourGrid, contour_curves, contour_points, outward_sign
+from toonstudio.core.contours import TOL, ContourGrid, contour_curves, contour_points, outward_sign
 
 from render_shapes import cubic_blob, nurbs_sphere
 
@@ -178,3 +178,27 @@ def test_outward_sign_does_not_depend_on_the_sampling():
     us = np.r_[np.linspace(0, 0.02, 200, endpoint=False), np.linspace(0.02, 1, 10, endpoint=False)]
     vs = np.r_[np.linspace(0.01, 0.1, 100), np.linspace(0.11, 0.99, 5)]
     assert ContourGrid(s, vs, us=us).outward == 1.0
+
+
+@pytest.mark.parametrize("shape", ["sphere", "blob1", "blob2"])
+@pytest.mark.parametrize("d", [(1, 0.3, 0.2), (0.2, 1, -0.4), (0.6, -0.7, 0.1)])
+def test_newton_meets_its_stated_tolerance_in_a_few_iterations(shape, d):
+    """The safeguarded Newton's contract (TOL = 1e-13, not just ACCEPT = 1e-9), and its speed:
+    quadratic convergence from a regula falsi start takes a handful of steps per batch of roots
+    (here 3 to 5, plus the two bracket ends); falling back to bisection would take its 30."""
+    s = nurbs_sphere(2.0, (0.5, -0.25, 1.0)) if shape == "sphere" else cubic_blob(int(shape[-1]))
+    d = unit(d)
+    grid = ContourGrid(s, np.linspace(0.002, 0.998, 41), 4)
+    ev, calls = grid.evaluator, []
+    for name in ("along_u", "along_v"):
+        real = getattr(ev, name)
+        setattr(ev, name, lambda line, t, real=real: (calls.append(len(t)), real(line, t))[1])
+    cp = grid.points(d)
+    assert len(cp) > 40
+    assert cp.residual.max() <= TOL
+    assert independent_residual(s, cp.u, cp.v, d).max() <= 1e-12
+    assert len(calls) <= 10 and sum(calls) <= 8 * len(cp), calls     # evaluations: batches, points
+    calls.clear()
+    curves = grid.curves(d)
+    assert max(c.residual.max() for c in curves) <= TOL
+    assert sum(calls) <= 12 * sum(len(c.u) for c in curves), calls
