@@ -287,3 +287,29 @@ def test_lines_mode_leaves_the_normals_uncomputed(model_renderer, bruno):
     assert not any("normals" in m.__dict__ for m in meshes)
     model_renderer.render(model, cam, "shaded")
     assert all("normals" in m.__dict__ for m in meshes if len(m.triangles))
+
+
+def test_visibility_flicker_of_single_samples_is_cleaned_before_runs_are_cut():
+    """One sample of flipped visibility (depth-test noise along a rim) neither splits a visible
+    run in two nor makes a stroke of its own; two samples in a row are a real change."""
+    from toonstudio.render.lines import _runs
+
+    xy = np.c_[np.arange(40.0) * 2, np.zeros(40)]
+    vis = np.ones(40, bool)
+    vis[[10, 25]] = False                                   # two isolated hidden samples
+    (run,) = _runs(3, xy, vis, False, 1.0)
+    assert run.part == 3 and np.array_equal(run.xy, xy)
+    vis = np.zeros(40, bool)
+    vis[[5, 20]] = True                                     # isolated visible samples
+    vis[30:] = True
+    (run,) = _runs(0, xy, vis, False, 1.0)
+    assert np.array_equal(run.xy, xy[30:])
+    vis = np.ones(40, bool)
+    vis[10:12] = False                                      # a real gap of two samples stays
+    assert [len(r.xy) for r in _runs(0, xy, vis, False, 1.0)] == [10, 28]
+    ring = np.vstack([xy, xy[:1]])                          # closed: the last point repeats the first
+    vis = np.ones(41, bool)
+    vis[[0, 40]] = False                                    # hidden only at the seam: one flicker
+    vis[17] = False
+    (run,) = _runs(0, ring, vis, True, 1.0)
+    assert np.array_equal(run.xy, ring)
