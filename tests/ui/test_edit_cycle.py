@@ -161,3 +161,41 @@ def test_the_orbit_preview_turns_when_dragged(opened, qtbot):
     drag(qtbot, o, QPoint(60, 60), QPoint(120, 70))
     assert abs(((o.yaw - yaw + 180) % 360) - 180 + 36) < 1e-6      # 0.6 degree per pixel
     qtbot.waitUntil(lambda: o.image is not before and not o.image.isNull(), timeout=30_000)
+
+
+def test_undo_after_save_as_points_at_the_copied_drawings(qapp, sample_copy, tmp_path):
+    """Save As copies the drawings and rebases the whole history onto the new folder: once the
+    old folder is gone, undo and redo still find every drawing."""
+    import shutil
+
+    from toonstudio.ui.document import Document
+
+    doc = Document()
+    doc.open(sample_copy)
+    old_folder = doc.project.folder
+    v, scale = doc.project.views[1], doc.project.views[2].scale
+    assert doc.edit(doc.project.with_view(1, axis_x=v.axis_x + 5), "Move axis")
+    assert doc.edit(doc.project.with_view(2, scale=scale * 1.01), "Scale")
+    target = tmp_path / "elsewhere" / "bear.json"
+    target.parent.mkdir()
+    doc.save(target)
+    shutil.rmtree(old_folder)
+    new_folder = target.parent.resolve()
+
+    def on_disk(project):
+        assert project.folder == new_folder
+        for i in range(len(project.views)):
+            path = project.image_path(i)
+            assert path.is_relative_to(new_folder) and path.is_file(), path
+
+    on_disk(doc.project)
+    doc.undo_stack.undo()
+    on_disk(doc.project)
+    assert doc.project.views[2].scale == scale and doc.project.views[1].axis_x == v.axis_x + 5
+    doc.undo_stack.undo()
+    on_disk(doc.project)
+    assert doc.project.views[1].axis_x == v.axis_x and doc.dirty
+    doc.undo_stack.redo()
+    doc.undo_stack.redo()
+    on_disk(doc.project)
+    assert doc.project.views[1].axis_x == v.axis_x + 5 and not doc.dirty
