@@ -188,20 +188,32 @@ def test_conflicting_strokes_converge_with_a_warning():
         assert r.residual_px is not None and np.isfinite(r.residual_px)
 
 
-def test_conflicting_strokes_solved_together_compromise():
+def test_conflicting_strokes_solved_together_compromise(mask_renderer):
+    """The front view asks the right outline for a 6 px bulge; the back view sees the same outline
+    (mirrored) and asks for none. Both cannot be met: the residuals add up to at least the
+    conflict, the outline stays between the two requests, and the kept round is no worse than
+    the start (each stroke alone is met to half a pixel)."""
     model = cylinder_model()
     f = model.views[0].frame
-    out, _ = bulge(model, 0.0, 6.0)
-    # the same outline seen from behind (180 degrees) is mirrored: this one asks for no bulge
-    mirror = np.column_stack([2 * f.axis_x - out[:, 0], out[:, 1]])
-    _, edge = bulge(model, 0.0, 0.0)
+    out, edge = bulge(model, 0.0, 6.0)
     flat = np.column_stack([np.full(len(out), 2 * f.axis_x - edge), out[:, 1]])
     targets = [ContourTarget(f, SIZE, SIZE, StrokeCurve(out)),
                ContourTarget(ViewFrame(180.0, f.axis_x, f.baseline_y, f.scale), SIZE, SIZE, StrokeCurve(flat))]
     new, outs = deform_to_contours(model, targets)
     assert np.all(np.isfinite(new.parts[0].surface.control_points))
-    assert all(np.isfinite(o.residual_px) for o in outs)
-    assert mirror.shape == flat.shape
+    assert [o.status for o in outs] == ["applied"] * 2
+    for alone in targets:
+        assert deform_to_contours(model, [alone])[1][0].residual_px < 1.0
+    res = [o.residual_px for o in outs]
+    assert sum(res) >= 3.0, res                              # the conflict: the bulge's RMS is 3.7 px
+    assert np.mean(res) <= np.mean([o.initial_px for o in outs]) + 1e-9
+    rows = np.arange(92, 169)
+    want = np.interp(rows + 0.5, out[:, 1], out[:, 0])
+    got = right_edge(mask_renderer(new, 0.0), rows)
+    assert np.all(got >= edge - 1.0) and np.all(got <= want + 1.0)
+    back = mask_renderer(new, 180.0)
+    mirrored = np.array([2 * f.axis_x - np.flatnonzero(back[r])[0] for r in rows])
+    assert np.abs(mirrored - got).max() <= 1.0               # one outline, seen from both sides
 
 
 def lumpy_cylinder(seed=0):

@@ -21,9 +21,17 @@ def test_simplify_keeps_shape_within_tolerance():
     assert 10 < len(s) < 100 and np.array_equal(s[[0, -1]], xy[[0, -1]])
     r = np.hypot(*(s - 100).T)
     assert np.abs(r - 50).max() < 1e-4                     # kept points are original points
-    # the chords stay within tolerance of the dropped points
-    seg = np.searchsorted(np.arctan2(s[:, 1] - 100, s[:, 0] - 100), np.arctan2(xy[:, 1] - 100, xy[:, 0] - 100))
-    assert seg.max() <= len(s)
+    # every dropped point lies within tolerance of the chord that replaces it
+    near = np.linalg.norm(xy[None] - s[:, None], axis=-1)               # (kept, all)
+    assert near.min(1).max() < 1e-4                                     # (to float32 rounding)
+    kept = near.argmin(1).tolist()
+    assert kept == sorted(kept) and kept[0] == 0 and kept[-1] == len(xy) - 1
+    worst = 0.0
+    for i, j in zip(kept[:-1], kept[1:]):
+        a, b, q = xy[i], xy[j], xy[i:j + 1]
+        t = np.clip(((q - a) @ (b - a)) / ((b - a) @ (b - a)), 0, 1)
+        worst = max(worst, np.linalg.norm(q - (a + t[:, None] * (b - a)), axis=1).max())
+    assert 0.01 < worst <= 0.05 + 1e-4                     # within tol (float32 rounding), and tol was used
 
 
 def test_svg_document_and_bezier_paths():

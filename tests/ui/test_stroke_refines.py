@@ -1,15 +1,9 @@
 """Refine by drawing: a contour stroke in a reprojected view pulls the model's outline there."""
-import inspect
-
 import numpy as np
-import pytest
 from PySide6.QtCore import QPointF, Qt
 
 from tests.ui.conftest import wait_settled
 from toonstudio import pipeline
-
-pytestmark = pytest.mark.skipif("apply_strokes" not in inspect.getsource(pipeline),
-                                reason="the pipeline does not apply strokes yet (issue 5)")
 
 
 def distance_to_polylines(points, polylines) -> np.ndarray:
@@ -93,7 +87,7 @@ def test_a_multiview_curve_becomes_a_3d_curve_shown_in_every_view(opened, qtbot)
     shown = [s for s in w.canvas._strokes if s.reprojected]
     assert len(shown) == 1 and len(shown[0].points) == 160
     report = {r["id"]: r for r in w.result.report["strokes"]}[stroke["id"]]
-    assert report["status"] in ("applied", "skipped")
+    assert report["status"] == "applied", report
 
 
 def test_a_stroke_only_edit_reuses_the_base_reconstruction(shared_sample):
