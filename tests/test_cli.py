@@ -16,8 +16,27 @@ SAMPLE = sample_project().parent
 
 
 def toonstudio(*args):
+    """The command in a process of its own: exit status, output and all (the end-to-end runs)."""
     return subprocess.run([sys.executable, "-m", "toonstudio", *map(str, args)],
                           capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """The command run in this process (`cli.main`, as `python -m toonstudio` calls it): for the
+    runs that stop at a check, where a new interpreter would only add its start-up. Returns
+    (returncode, stdout, stderr) like subprocess.run."""
+    from toonstudio import cli as module
+
+    monkeypatch.setattr(module, "limit_blas_threads", lambda: None)       # leave this process's env alone
+
+    def run(*args):
+        capsys.readouterr()
+        code = module.main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return subprocess.CompletedProcess(args, code, out, err)
+
+    return run
 
 
 @pytest.fixture(scope="module")
@@ -82,11 +101,11 @@ def edit_project(folder, change):
     return path
 
 
-def expect_clean_failure(folder, *fragments):
+def expect_clean_failure(folder, *fragments, run_cli=toonstudio):
     out = folder / "out"
     out.mkdir(exist_ok=True)
     (out / "model.json").write_text("previous good model")
-    run = toonstudio("reconstruct", folder / "project.json", "--out", out)
+    run = run_cli("reconstruct", folder / "project.json", "--out", out)
     assert run.returncode == 2
     lines = [line for line in run.stderr.splitlines() if not line.endswith("...")]
     assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
@@ -101,18 +120,18 @@ def test_corrupt_image_names_the_view_and_file(sample_copy):
     expect_clean_failure(sample_copy, "views[2]", "view_02.png")
 
 
-def test_unsupported_image_format(sample_copy):
+def test_unsupported_image_format(sample_copy, cli):
     (sample_copy / "views" / "view_01.gif").write_bytes(b"GIF89a")
     edit_project(sample_copy, lambda d: d["views"][1].update(image="views/view_01.gif"))
-    expect_clean_failure(sample_copy, "views[1]", "view_01.gif")
+    expect_clean_failure(sample_copy, "views[1]", "view_01.gif", run_cli=cli)
 
 
-def test_empty_silhouette(sample_copy):
+def test_empty_silhouette(sample_copy, cli):
     cv2.imwrite(str(sample_copy / "views" / "view_03.png"), np.full((512, 512), 255, np.uint8))
-    expect_clean_failure(sample_copy, "views[3]", "empty")
+    expect_clean_failure(sample_copy, "views[3]", "empty", run_cli=cli)
 
 
-def test_absurd_image_size(sample_copy):
+def test_absurd_image_size(sample_copy, cli):
     # a valid PNG header claiming 100000 x 100000 pixels
     import struct
     import zlib
@@ -120,40 +139,41 @@ def test_absurd_image_size(sample_copy):
     chunk = b"IHDR" + ihdr
     png = b"\x89PNG\r\n\x1a\n" + struct.pack(">I", len(ihdr)) + chunk + struct.pack(">I", zlib.crc32(chunk))
     (sample_copy / "views" / "view_04.png").write_bytes(png)
-    expect_clean_failure(sample_copy, "views[4]", "too large")
+    expect_clean_failure(sample_copy, "views[4]", "too large", run_cli=cli)
 
 
-def test_views_that_do_not_intersect(sample_copy):
+def test_views_that_do_not_intersect(sample_copy, cli):
     edit_project(sample_copy, lambda d: d["views"][2].update(axis_x=d["views"][2]["axis_x"] + 300))
-    expect_clean_failure(sample_copy, f"{sample_copy / 'project.json'}: ", "hull is empty")
+    expect_clean_failure(sample_copy, f"{sample_copy / 'project.json'}: ", "hull is empty", run_cli=cli)
 
 
-def test_info_reads_every_drawing_as_reconstruct_does(sample_copy):
-    run = toonstudio("info", sample_copy / "project.json")
+def test_info_reads_every_drawing_as_reconstruct_does(sample_copy, cli):
+    run = cli("info", sample_copy / "project.json")
     assert run.returncode == 0 and "silhouette px" in run.stdout, run.stderr
     (sample_copy / "views" / "view_02.png").write_bytes(b"\x89PNG\r\n\x1a\n this is not a picture")
-    run = toonstudio("info", sample_copy / "project.json", "--debug")      # --debug after the command too
+    run = cli("info", sample_copy / "project.json", "--debug")             # --debug after the command too
     assert run.returncode == 2 and "views[2]" in run.stderr and "view_02.png" in run.stderr, run.stderr
     edit_project(sample_copy, lambda d: d.update(views=d["views"][:1]))
-    run = toonstudio("info", sample_copy / "project.json")
+    run = cli("info", sample_copy / "project.json")
     assert run.returncode == 2 and "at least 2 views" in run.stderr and "Traceback" not in run.stderr
 
 
-def test_bad_settings_and_malformed_project(sample_copy):
+def test_bad_settings_and_malformed_project(sample_copy, cli):
     edit_project(sample_copy, lambda d: d.update(settings={"section_ctrl": 2}))
-    expect_clean_failure(sample_copy, "project.json", "settings.section_ctrl")
+    expect_clean_failure(sample_copy, "project.json", "settings.section_ctrl", run_cli=cli)
     (sample_copy / "project.json").write_text("{ not json")
-    expect_clean_failure(sample_copy, "project.json", "not valid JSON")
+    expect_clean_failure(sample_copy, "project.json", "not valid JSON", run_cli=cli)
 
 
-def test_render_rejects_bad_arguments(reconstructed, tmp_path):
+def test_render_rejects_bad_arguments(reconstructed, tmp_path, cli):
     out, _ = reconstructed
     for args, fragment in [(("--angles", "a,b"), "--angles"), (("--angles", "0", "--size", "9x"), "--size"),
                            (("--angles", "0", "--frame-of-view", "9"), "--frame-of-view")]:
-        run = toonstudio("render", out / "model.json", "--out", tmp_path / "r", *args)
+        run = cli("render", out / "model.json", "--out", tmp_path / "r", *args)
         assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr
-    run = toonstudio("render", tmp_path / "missing.json", "--angles", "0", "--out", tmp_path / "r")
+    run = cli("render", tmp_path / "missing.json", "--angles", "0", "--out", tmp_path / "r")
     assert run.returncode == 2 and "missing.json" in run.stderr
+    assert not (tmp_path / "r").exists()
 
 
 def test_contact_sheet_without_angles_shows_every_45_degrees_and_the_inputs(reconstructed, tmp_path):
@@ -188,17 +208,20 @@ def test_turntable_mp4_from_the_command_line(reconstructed, tmp_path):
     assert imageio.imread(tmp_path / "shaded_turntable.mp4", index=None, plugin="FFMPEG").shape == (5, 48, 64, 3)
 
 
-def test_gui_screenshot_refuses_bad_options_and_exits_cleanly_when_it_cannot_write(tmp_path):
+def test_gui_screenshot_refuses_bad_options_and_exits_cleanly_when_it_cannot_write(tmp_path, cli):
     """A failing QA screenshot exits with status 2 and one line, not an abort from threads still
-    running (SIGABRT: status -6 here)."""
+    running (SIGABRT: status -6 here). Options are refused before the app starts (checked in
+    this process); the write that fails once the window and its threads run, in a process."""
     project = SAMPLE / "project.json"
     cases = [(("--screenshot", tmp_path / "a.png", "--angle", "nan"), "--angle"),
              (("--screenshot", tmp_path / "shot.txt"), "expected a .png file"),
-             (("--screenshot", tmp_path / "none" / "a.png"), "does not exist"),
-             (("--screenshot", "/proc/toonstudio-shot.png"), "cannot write the screenshot")]
+             (("--screenshot", tmp_path / "none" / "a.png"), "does not exist")]
     for args, fragment in cases:
-        run = toonstudio("gui", project, *args)
+        run = cli("gui", project, *args)
         assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr, (args, run)
+        assert len(run.stderr.splitlines()) == 1, run.stderr
+    run = toonstudio("gui", project, "--screenshot", "/proc/toonstudio-shot.png")
+    assert run.returncode == 2 and "cannot write the screenshot" in run.stderr and "Traceback" not in run.stderr, run
     assert not list(tmp_path.iterdir())
 
 
@@ -212,11 +235,17 @@ def test_a_path_the_terminal_cannot_show_does_not_fail_the_run(reconstructed, tm
     assert (target / "mask_0.0.png").is_file() and "sortie \\xe9" in run.stdout
 
 
-@pytest.mark.parametrize("given, expected", [({}, "1"), ({"OPENBLAS_NUM_THREADS": "2"}, "2"), ({"OMP_NUM_THREADS": "3"}, None)])
-def test_blas_runs_one_thread_unless_the_user_chose(given, expected):
-    """The CLI keeps BLAS single-threaded for its small matrices (issue 19.1), set before numpy loads."""
+def test_blas_runs_one_thread_unless_the_user_chose():
+    """The CLI keeps BLAS single-threaded for its small matrices (issue 19.1), set before numpy
+    loads: one fresh interpreter tries each environment in turn."""
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")}
-    code = ("import os, sys; from toonstudio.cli import limit_blas_threads; limit_blas_threads(); "
-            "assert 'numpy' not in sys.modules; print(os.environ.get('OPENBLAS_NUM_THREADS'))")
-    out = subprocess.run([sys.executable, "-c", code], env={**env, **given}, capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == str(expected)
+    code = ("import os, sys\n"
+            "from toonstudio.cli import BLAS_THREAD_VARIABLES, limit_blas_threads\n"
+            "for given in ({}, {'OPENBLAS_NUM_THREADS': '2'}, {'OMP_NUM_THREADS': '3'}):\n"
+            "    for k in BLAS_THREAD_VARIABLES: os.environ.pop(k, None)\n"
+            "    os.environ.update(given)\n"
+            "    limit_blas_threads()\n"
+            "    print(os.environ.get('OPENBLAS_NUM_THREADS'), os.environ.get('MKL_NUM_THREADS'))\n"
+            "assert 'numpy' not in sys.modules\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split("\n")[:3] == ["1 1", "2 None", "None None"]
