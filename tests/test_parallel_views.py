@@ -1,7 +1,5 @@
 """Two drawings start as front + side, and views that are all parallel are reported as a model
 without depth (in the report, its notes and the CLI's summary)."""
-import subprocess
-import sys
 from dataclasses import replace
 
 import numpy as np
@@ -53,12 +51,19 @@ def test_parallel_views_make_a_model_without_depth_and_say_so():
     assert solid.report["warnings"] == [] and not any("no depth" in n for n in solid.report["notes"])
 
 
-def test_the_cli_prints_the_no_depth_warning(tmp_path):
+def test_the_cli_prints_the_no_depth_warning(tmp_path, capsys, monkeypatch):
+    """`toonstudio reconstruct` on the slab, in this process and without writing its meshes (a
+    slab's are large and say nothing here): the summary carries the note."""
+    from toonstudio import cli
+
     project = _views(0, 4)
     project = replace(project, views=tuple(replace(v, image=str(project.image_path(i)))
                                            for i, v in enumerate(project.views)))
     save_project(project, tmp_path / "flat.json")
-    run = subprocess.run([sys.executable, "-m", "toonstudio", "reconstruct", tmp_path / "flat.json",
-                          "--out", tmp_path / "out"], capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr
-    assert any(line.startswith("note: the model has no depth") for line in run.stdout.splitlines()), run.stdout
+    saved = []
+    monkeypatch.setattr(cli, "limit_blas_threads", lambda: None)
+    monkeypatch.setattr(pipeline, "save_reconstruction", lambda result, out: saved.append(out) or {})
+    assert cli.main(["reconstruct", str(tmp_path / "flat.json"), "--out", str(tmp_path / "out")]) == 0
+    assert saved == [str(tmp_path / "out")]
+    out = capsys.readouterr().out
+    assert any(line.startswith("note: the model has no depth") for line in out.splitlines()), out
