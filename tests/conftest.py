@@ -28,3 +28,24 @@ def toonbench():
 def pytest_addoption(parser):
     parser.addoption("--update-goldens", action="store_true", default=False,
                      help="rewrite the reference images in tests/golden/ from the current renders")
+
+
+@pytest.fixture(scope="session")
+def spot_cases(tmp_path_factory, toonbench):
+    """The shared benchmark's spot case in each drawing style ({style: case folder}), made once
+    per session by toonbench's make-case (the three in parallel) for every module that needs one.
+    """
+    import subprocess
+    import sys
+
+    root = tmp_path_factory.mktemp("spot_cases")
+    out, procs = {}, {}
+    for style in ("fill", "lines", "rgba"):
+        out[style] = root / style
+        procs[style] = subprocess.Popen([sys.executable, str(TOONBENCH), "make-case",
+                                         str(BENCH / "meshes" / "spot.obj"), str(out[style]), "--style", style],
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    for style, p in procs.items():
+        _, err = p.communicate()
+        assert p.returncode == 0, err.decode()
+    return out
