@@ -1,9 +1,8 @@
 """model.json: a round trip is exact, and a hand-edited or damaged file gets one line naming the
 file and the field (never a GL error from a view of no pixels)."""
-import copy
-import json
 
 import numpy as np
+import orjson
 import pytest
 
 from toonstudio import pipeline
@@ -19,6 +18,12 @@ def saved(tmp_path_factory):
     path = tmp_path_factory.mktemp("model") / "model.json"
     save_model(model, path)
     return model, path
+
+
+@pytest.fixture(scope="module")
+def saved_doc(saved):
+    """The saved sample's document, parsed once (10 MB: json's parse and dump took 1 s a test)."""
+    return orjson.loads(saved[1].read_bytes())
 
 
 def test_round_trip_is_exact(saved):
@@ -40,12 +45,12 @@ def test_round_trip_is_exact(saved):
     (lambda d: d.update(version=0), "version: 0 is not a version"),
     (lambda d: d["parts"][1]["surface"].update(periodic_u="no"), "parts[1]: periodic_u: expected true or false"),
 ])
-def test_a_damaged_file_names_the_field(saved, tmp_path, edit, where):
-    _, path = saved
-    doc = json.loads(path.read_text())
+def test_a_damaged_file_names_the_field(saved_doc, tmp_path, edit, where):
+    doc = dict(saved_doc, views=[dict(v) for v in saved_doc["views"]],
+               parts=[dict(p, surface=dict(p["surface"])) for p in saved_doc["parts"]])   # what edits touch
     edit(doc)
     bad = tmp_path / "model.json"
-    bad.write_text(json.dumps(doc))
+    bad.write_bytes(orjson.dumps(doc))
     with pytest.raises(ModelFileError) as err:
         load_model(bad)
     assert str(err.value).startswith(f"{bad}: {where}")
