@@ -49,3 +49,23 @@ def spot_cases(tmp_path_factory, toonbench):
         _, err = p.communicate()
         assert p.returncode == 0, err.decode()
     return out
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """The command run in this process (`cli.main`, as `python -m toonstudio` calls it): for the
+    runs that stop at a check, where a new interpreter would only add its start-up. Returns
+    (returncode, stdout, stderr) like subprocess.run."""
+    import subprocess
+
+    from toonstudio import cli as module
+
+    monkeypatch.setattr(module, "limit_blas_threads", lambda: None)       # leave this process's env alone
+
+    def run(*args):
+        capsys.readouterr()
+        code = module.main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return subprocess.CompletedProcess(args, code, out, err)
+
+    return run

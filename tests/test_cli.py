@@ -21,24 +21,6 @@ def toonstudio(*args):
                           capture_output=True, text=True, timeout=300)
 
 
-@pytest.fixture
-def cli(capsys, monkeypatch):
-    """The command run in this process (`cli.main`, as `python -m toonstudio` calls it): for the
-    runs that stop at a check, where a new interpreter would only add its start-up. Returns
-    (returncode, stdout, stderr) like subprocess.run."""
-    from toonstudio import cli as module
-
-    monkeypatch.setattr(module, "limit_blas_threads", lambda: None)       # leave this process's env alone
-
-    def run(*args):
-        capsys.readouterr()
-        code = module.main([str(a) for a in args])
-        out, err = capsys.readouterr()
-        return subprocess.CompletedProcess(args, code, out, err)
-
-    return run
-
-
 @pytest.fixture(scope="module")
 def reconstructed(tmp_path_factory):
     out = tmp_path_factory.mktemp("sample") / "out"

@@ -164,7 +164,7 @@ def sample_model_path(tmp_path_factory, bruno):
     return path
 
 
-def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path):
+def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path, cli):
     out = tmp_path / "r"
     run = toonstudio("render", sample_model_path, "--angles", "0,22.5", "--mode", "lines", "--svg", "--elevation", "10",
                      "--line-width", "1.5", "--contact-sheet", "--turntable", "4", "--size", "96x96", "--out", out)
@@ -175,12 +175,12 @@ def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path):
                            + [f"lines_turntable_{k:03d}.png" for k in range(4)])
     svg = (out / "lines_0.0_e10.0.svg").read_text()
     assert 'viewBox="0 0 96 96"' in svg and 'stroke-width="1.5"' in svg and "<path" in svg
-    run = toonstudio("render", sample_model_path, "--turntable", "3", "--mode", "mask", "--turntable-video", "none",
-                     "--size", "64x64", "--out", tmp_path / "t")
+    run = cli("render", sample_model_path, "--turntable", "3", "--mode", "mask", "--turntable-video", "none",
+              "--size", "64x64", "--out", tmp_path / "t")
     assert run.returncode == 0, run.stderr
     assert sorted(p.name for p in (tmp_path / "t").iterdir()) == [f"mask_turntable_{k:03d}.png" for k in range(3)]
-    run = toonstudio("render", sample_model_path, "--angles=-0,0,360,0", "--mode", "mask", "--size", "64x64",
-                     "--out", tmp_path / "a")
+    run = cli("render", sample_model_path, "--angles=-0,0,360,0", "--mode", "mask", "--size", "64x64",
+              "--out", tmp_path / "a")
     assert run.returncode == 0, run.stderr              # -0 is 0, given twice: one file; 360 has its own
     assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["mask_0.0.png", "mask_360.0.png"]
 
@@ -197,8 +197,8 @@ def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path):
     (("--angles", "0,0.04", "--mode", "mask"), "would both be written as mask_0.0.png"),
     ((), "--angles"),
 ])
-def test_cli_render_rejects_bad_flags(sample_model_path, tmp_path, args, fragment):
-    run = toonstudio("render", sample_model_path, "--out", tmp_path / "r", *args)
+def test_cli_render_rejects_bad_flags(sample_model_path, tmp_path, args, fragment, cli):
+    run = cli("render", sample_model_path, "--out", tmp_path / "r", *args)
     assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr, run.stderr
 
 
