@@ -1,6 +1,4 @@
 import json
-import subprocess
-import sys
 
 import cv2
 import numpy as np
@@ -87,14 +85,14 @@ def test_malformed_json_names_the_line(tmp_path):
         load_project(path)
 
 
-def test_cli_info_prints_views_and_fails_cleanly(tmp_path):
+def test_cli_info_prints_views_and_fails_cleanly(tmp_path, cli):
     path = write_case(tmp_path)
-    ok = subprocess.run([sys.executable, "-m", "toonstudio", "info", str(path)], capture_output=True, text=True)
+    ok = cli("info", path)
     assert ok.returncode == 0 and "views/b.png" in ok.stdout and "11.5" in ok.stdout
     doc = json.loads(path.read_text())
     doc["views"][0]["angle_deg"] = None
     path.write_text(json.dumps(doc))
-    bad = subprocess.run([sys.executable, "-m", "toonstudio", "info", str(path)], capture_output=True, text=True)
+    bad = cli("info", path)
     assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1 and "views[0].angle_deg" in bad.stderr and "Traceback" not in bad.stderr
 

@@ -110,15 +110,16 @@ def test_gui_command_screenshot_hook(tmp_path):
     assert img.std() > 10
 
 
-def test_gui_command_errors_are_one_line(tmp_path):
+def test_gui_command_errors_are_one_line(tmp_path, cli, monkeypatch):
     env = dict(os.environ, TOONSTUDIO_CONFIG_DIR=str(tmp_path / "c"), TOONSTUDIO_DATA_DIR=str(tmp_path / "d"))
     r = subprocess.run([sys.executable, "-m", "toonstudio", "gui", str(tmp_path / "none.json"), "--screenshot",
                         str(tmp_path / "s.png")], env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1].startswith("toonstudio: error:") and "none.json" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "toonstudio", "gui", "--screenshot", str(tmp_path / "s.png"),
-                        "--mode", "crayon"], env=env, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2 and "--mode" in r.stderr
+    for name in ("TOONSTUDIO_CONFIG_DIR", "TOONSTUDIO_DATA_DIR"):
+        monkeypatch.setenv(name, env[name])
+    r = cli("gui", "--screenshot", tmp_path / "s.png", "--mode", "crayon")     # refused before the app starts
+    assert r.returncode == 2 and "--mode" in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
 
 
 def test_the_cli_without_the_gui_never_imports_qt():
