@@ -2,6 +2,12 @@ import os
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
+from toonstudio.cli import limit_blas_threads  # noqa: E402 - no numpy yet
+
+# The tests run as `toonstudio` runs: one BLAS thread (issue 19.1), set before numpy loads. With
+# the other core busy, threaded OpenBLAS spun up to 1.7 s on the section-fit operator tests.
+limit_blas_threads()
+
 
 import importlib.util
 from pathlib import Path
@@ -23,6 +29,25 @@ def toonbench():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+#: Fixtures that make a test end to end, and so `slow` (pyproject.toml): a window of the desktop
+#: app, the bundled sample reconstructed, the CLI's reconstruction of it, the shared benchmark.
+END_TO_END_FIXTURES = frozenset({"make_window", "shared_sample", "bruno", "reconstructed", "sample_model_path",
+                                 "toonbench"})
+#: End-to-end tests in modules that mark none themselves (yet): a path, or a path::test name.
+END_TO_END_TESTS = ("tests/refinement/test_curve_stroke_sample.py",
+                    "tests/reconstruction/test_hull.py::test_slices_match_shapely")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the end-to-end tests `slow`, so that `pytest -m "not slow"` is a quick subset."""
+    root = Path(__file__).resolve().parents[1]
+    for item in items:
+        path = Path(item.fspath).resolve().relative_to(root).as_posix()
+        name = f"{path}::{item.originalname}"
+        if END_TO_END_FIXTURES.intersection(item.fixturenames) or path in END_TO_END_TESTS or name in END_TO_END_TESTS:
+            item.add_marker(pytest.mark.slow)
 
 
 def pytest_addoption(parser):

@@ -97,6 +97,7 @@ def expect_clean_failure(folder, *fragments, run_cli=toonstudio):
     assert sorted(p.name for p in out.iterdir()) == ["model.json"]
 
 
+@pytest.mark.slow
 def test_corrupt_image_names_the_view_and_file(sample_copy):
     (sample_copy / "views" / "view_02.png").write_bytes(b"\x89PNG\r\n\x1a\n this is not a picture")
     expect_clean_failure(sample_copy, "views[2]", "view_02.png")
@@ -190,6 +191,7 @@ def test_turntable_mp4_from_the_command_line(reconstructed, tmp_path):
     assert imageio.imread(tmp_path / "shaded_turntable.mp4", index=None, plugin="FFMPEG").shape == (5, 48, 64, 3)
 
 
+@pytest.mark.slow
 def test_gui_screenshot_refuses_bad_options_and_exits_cleanly_when_it_cannot_write(tmp_path, cli):
     """A failing QA screenshot exits with status 2 and one line, not an abort from threads still
     running (SIGABRT: status -6 here). Options are refused before the app starts (checked in

@@ -41,6 +41,7 @@ def test_parallel_view_warnings_only_when_every_view_is_parallel(angles):
     assert pipeline.parallel_view_warnings(frames + [pipeline.ViewFrame(angles[0] + 3, 0.0, 0.0, 1.0)]) == []
 
 
+@pytest.mark.slow
 def test_parallel_views_make_a_model_without_depth_and_say_so():
     flat = pipeline.run(pipeline.RebuildRequest(_views(0, 4)))          # 0 and 180 degrees
     assert _depth_over_width(flat.model) > 10, "the claim is true: the hull is a slab"
@@ -51,6 +52,7 @@ def test_parallel_views_make_a_model_without_depth_and_say_so():
     assert solid.report["warnings"] == [] and not any("no depth" in n for n in solid.report["notes"])
 
 
+@pytest.mark.slow
 def test_the_cli_prints_the_no_depth_warning(tmp_path, capsys, monkeypatch):
     """`toonstudio reconstruct` on the slab, in this process and without writing its meshes (a
     slab's are large and say nothing here): the summary carries the note."""

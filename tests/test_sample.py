@@ -5,8 +5,11 @@ import sys
 
 import cv2
 import numpy as np
+import pytest
 
 from toonstudio.resources import resources_dir, sample_project
+
+pytestmark = pytest.mark.slow          # the sample made by its script, and reconstructed
 
 
 def test_sample_is_rebuilt_pixel_for_pixel(tmp_path):

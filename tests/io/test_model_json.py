@@ -10,6 +10,8 @@ from toonstudio.io.model_json import ModelFileError, load_model, save_model
 from toonstudio.io.project import load_project
 from toonstudio.resources import sample_project
 
+pytestmark = pytest.mark.slow          # every test reads the bundled sample's reconstruction
+
 
 @pytest.fixture(scope="module")
 def saved(tmp_path_factory):

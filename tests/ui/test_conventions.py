@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import cv2
+import pytest
 from PySide6.QtCore import QPointF, Qt
 from PySide6.QtGui import QKeySequence, QPalette, QPointingDevice, QTabletEvent
 from PySide6.QtWidgets import QApplication
@@ -70,6 +71,7 @@ def test_autosave_runs_every_two_minutes(window, monkeypatch):
     assert window.autosave.timer.interval() == 120_000 and window.autosave.timer.isActive()
 
 
+@pytest.mark.slow
 def test_high_dpi_screenshot(tmp_path):
     out = tmp_path / "hidpi.png"
     env = dict(os.environ, QT_SCALE_FACTOR="2", TOONSTUDIO_CONFIG_DIR=str(tmp_path / "c"),

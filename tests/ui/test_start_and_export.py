@@ -6,6 +6,7 @@ import sys
 
 import cv2
 import numpy as np
+import pytest
 from PySide6.QtCore import QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDropEvent
 from PySide6.QtWidgets import QApplication
@@ -97,6 +98,7 @@ def test_export_dialog_from_ctrl_e(opened, qtbot, tmp_path):
     assert (tmp_path / "bear.glb").is_file()
 
 
+@pytest.mark.slow
 def test_gui_command_screenshot_hook(tmp_path):
     out = tmp_path / "shot.png"
     env = dict(os.environ, TOONSTUDIO_CONFIG_DIR=str(tmp_path / "c"), TOONSTUDIO_DATA_DIR=str(tmp_path / "d"))
@@ -110,6 +112,7 @@ def test_gui_command_screenshot_hook(tmp_path):
     assert img.std() > 10
 
 
+@pytest.mark.slow
 def test_gui_command_errors_are_one_line(tmp_path, cli, monkeypatch):
     env = dict(os.environ, TOONSTUDIO_CONFIG_DIR=str(tmp_path / "c"), TOONSTUDIO_DATA_DIR=str(tmp_path / "d"))
     r = subprocess.run([sys.executable, "-m", "toonstudio", "gui", str(tmp_path / "none.json"), "--screenshot",
@@ -122,6 +125,7 @@ def test_gui_command_errors_are_one_line(tmp_path, cli, monkeypatch):
     assert r.returncode == 2 and "--mode" in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
 
 
+@pytest.mark.slow
 def test_the_cli_without_the_gui_never_imports_qt():
     code = ("import sys; from toonstudio.cli import main; rc = main(['info', %r]); "
             "assert 'PySide6' not in sys.modules, 'Qt imported'; sys.exit(rc)") % str(sample_project())
