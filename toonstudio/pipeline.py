@@ -145,7 +145,7 @@ def _base_parts(key, silhouettes, frames, settings, stage):
         if hit is not None:
             _BASE_CACHE.move_to_end(key)
     if hit is not None:
-        stage("parts", 1.0)
+        stage("surfaces", 1.0)
         return list(hit), {"base_cached": 0.0}
     parts, timings = build_parts(silhouettes, frames, settings, stage)
     with _BASE_LOCK:

@@ -2,7 +2,7 @@ import numpy as np
 
 from scipy.spatial import ConvexHull
 
-from toonstudio.reconstruction.parts import convex_overlap, track_parts
+from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, convex_overlap, track_parts
 from toonstudio.reconstruction.polyline import polygon_area
 
 
@@ -95,3 +95,32 @@ def test_flicker_between_merged_and_apart_does_not_cut_parts():
     assert parts[1].members == tuple((s, 0 if s == 6 else 1) for s in range(8))
     assert [s for s, _ in parts[2].members] == list(range(6, 14))          # the torso, continuous
     assert parts[2].below == (0, 1)
+
+
+def box(x0, x1, y0, y1):
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+
+
+def test_a_sliver_between_a_leg_and_the_torso_joins_the_bigger_one():
+    slices = ([[box(-3, -2, 0, 1)]] * 20 + [[box(-3, 2, 0, 1)]] * 2 + [[box(-3, 2, -1, 2)]] * 20)
+    tracks = [PartTrack(tuple((s, 0) for s in range(20)), (), (1,)),
+              PartTrack(((20, 0), (21, 0)), (0,), (2,)),
+              PartTrack(tuple((s, 0) for s in range(22, 42)), (1,), ())]
+    leg, torso = absorb_slivers(tracks, slices, dz=0.1, min_side=0.5)
+    assert torso.members == tuple((s, 0) for s in range(20, 42))     # the sliver is the torso's bottom
+    assert leg.members == tracks[0].members and leg.above == (1,) and torso.below == (0,)
+
+
+def test_a_sliver_beside_the_torso_goes_and_leaves_no_link_behind():
+    torso = [box(-2, 2, -1, 1)]
+    slices = [torso] * 10 + [torso + [box(2.5, 2.7, 0, 0.2)]] * 2 + [torso] * 10
+    tracks = [PartTrack(tuple((s, 0) for s in range(22)), (), (1,)),
+              PartTrack(((10, 1), (11, 1)), (0,), (0,))]
+    (only,) = absorb_slivers(tracks, slices, dz=0.1, min_side=0.5)
+    assert only.members == tracks[0].members and only.below == () and only.above == ()
+
+
+def test_parts_that_are_no_slivers_stay_as_they_are():
+    slices = [[box(-3, -2, 0, 1), box(2, 3, 0, 1)]] * 20
+    tracks = [PartTrack(tuple((s, k) for s in range(20)), (), ()) for k in (0, 1)]
+    assert absorb_slivers(tracks, slices, dz=0.1, min_side=0.5) == tracks

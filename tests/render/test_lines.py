@@ -262,11 +262,27 @@ def test_outline_gaps_close_the_figure_outline():
     assert np.linalg.norm(probe[:, None] - pts[None], axis=2).min(axis=1).max() < 1.5
 
 
+def with_a_fragment(model):
+    """The model and a part 2 px tall beside its last one (a slice or two of the hull, as the
+    sample's slivers were before they were absorbed)."""
+    last = model.parts[-1]
+    lo, hi = last.z_range
+    mid, half = (lo + hi) / 2, 1.0 / model.views[0].frame.scale
+    net = last.surface.control_points.copy()
+    net[..., 2] = mid + (net[..., 2] - mid) * (2 * half / (hi - lo))
+    net[..., 0] += 0.3
+    s = last.surface
+    flat = type(s)(s.degree_u, s.degree_v, s.knots_u, s.knots_v, net, s.weights if s.rational else None,
+                   s.periodic_u, s.periodic_v)
+    return replace(model, parts=model.parts + (replace(last, name="fragment", surface=flat,
+                                                        z_range=(mid - half, mid + half)),))
+
+
 def test_line_drawing_coverage_is_the_mask(model_renderer, bruno):
     """At output resolution the hidden-line buffers' coverage, plus the fragments they leave out,
     is the mask render: the canvas outlines the figure from it without another render."""
-    model = bruno.model
-    assert fragment_parts(model).any()                      # the sample has fragments to add back
+    model = with_a_fragment(bruno.model)
+    assert fragment_parts(model).tolist() == [False] * len(bruno.model.parts) + [True]
     for angle in (0.0, 67.5):
         cam = camera_for(model, angle)
         one = model_renderer.render_lines(model, cam, replace(model_renderer.line_style, supersample=1))

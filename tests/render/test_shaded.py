@@ -90,9 +90,9 @@ def test_double_sided_lighting_is_winding_independent(renderer):
     mixed = Mesh("mixed", s.vertices, s.normals, tri)                 # inconsistent winding
     inward = Mesh("inward", s.vertices, -s.normals, s.triangles)      # normals point inside
     assert s.closed_outward and not mixed.closed_outward
-    ref = renderer.render_shaded([s], cam, msaa=0).astype(int)
+    ref = renderer.render_shaded([s], cam, colors=[PALETTE[0]], msaa=0).astype(int)
     for m in (mixed, inward):
-        img = renderer.render_shaded([m], cam, msaa=0).astype(int)
+        img = renderer.render_shaded([m], cam, colors=[PALETTE[0]], msaa=0).astype(int)
         assert np.abs(img - ref).max() <= 2, m.name
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import HullError, compute_hull
 from toonstudio.core.model import Part
-from toonstudio.reconstruction.parts import track_parts
+from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, track_parts
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import known_directions, support_sections
 from toonstudio.nurbs import NurbsSurface, fit_closed_curves_uniform, knots, loft
@@ -62,6 +62,7 @@ class ReconstructionSettings:
         return cls(**known)
 
 
+SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of the model's height is a sliver
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
 
 
@@ -110,34 +111,63 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     hull = compute_hull(silhouettes, frames, heights=heights, subpixel_sigma=settings.subpixel_sigma)
     timings["hull"] = time.perf_counter() - t
 
-    stage("sections", 0.0)
+    stage("parts", 0.0)
     t = time.perf_counter()
     min_area = settings.min_area_px / frames[0].scale ** 2
     slices = [[p for p in comps if polygon_area(p) >= min_area] for comps in hull.slices]
-    flat = [(s, k) for s, comps in enumerate(slices) for k in range(len(comps))]
-    if not flat:
+    if not any(slices):
         raise HullError("the visual hull has no slice larger than the noise threshold")
+    dz = step / frames[0].scale
+    height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
+              - next(s for s, comps in enumerate(slices) if comps)) * dz
+    tracks = absorb_slivers(track_parts(slices), slices, dz, SLIVER * height)
+    timings["parts"] = time.perf_counter() - t
+
+    stage("sections", 0.0)
+    t = time.perf_counter()
+    flat = sorted({sk for track in tracks for sk in track.members})
     directions = known_directions([f.angle_deg for f in frames])
     ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings)
     index = {sk: i for i, sk in enumerate(flat)}
     timings["sections"] = time.perf_counter() - t
 
-    stage("parts", 0.0)
+    stage("surfaces", 0.0)
     t = time.perf_counter()
-    tracks = track_parts(slices)
-    dz = step / frames[0].scale
     knots_u = knots.periodic_uniform(settings.section_ctrl, 3)
     jump = JUMP_PX / frames[0].scale
     parts = []
+    names = part_names(tracks, slices, hull.heights, silhouettes[0].shape[0] / frames[0].scale)
     for n, track in enumerate(tracks):
-        stage("parts", n / len(tracks))
+        stage("surfaces", n / len(tracks))
         zs = np.array([hull.heights[s] for s, _ in track.members])
         rings = ctrl[[index[sk] for sk in track.members]]
         surface = capped_loft(rings, zs, dz / 2, knots_u, step / settings.row_spacing_px, jump)
-        parts.append(Part(f"part_{n:02d}", surface, (float(zs[0] - dz / 2), float(zs[-1] + dz / 2)),
+        parts.append(Part(names[n], surface, (float(zs[0] - dz / 2), float(zs[-1] + dz / 2)),
                           track.below, track.above))
-    timings["parts"] = time.perf_counter() - t
+    timings["surfaces"] = time.perf_counter() - t
     return parts, timings
+
+
+def part_names(tracks: list[PartTrack], slices: list[list[np.ndarray]], heights: np.ndarray,
+               unit: float) -> list[str]:
+    """Names that follow a part's own place on the figure, so a rebuild that adds or loses another
+    part keeps them (and the colours drawn from them): its mean height in twentieths of `unit`
+    (view 0's image height in world units, fixed for a project), then its side (the character
+    faces the front view, so its left is +x) and front (-y) or back, each when off the axis by
+    more than 2.5 % of `unit`: "part_h07_left_front". Parts that would share a name are told
+    apart by _2, _3 in the order they start.
+    """
+    names, seen = [], {}
+    for track in tracks:
+        xy = np.concatenate([slices[s][k] for s, k in track.members]).mean(axis=0)
+        zmid = np.mean([heights[s] for s, _ in track.members])
+        name = f"part_h{int(round(20 * zmid / unit)):02d}"
+        for value, low, high in ((xy[0], "right", "left"), (xy[1], "front", "back")):
+            if abs(value) > 0.025 * unit:
+                name += f"_{high if value > 0 else low}"
+        seen[name] = seen.get(name, 0) + 1
+        names.append(name if seen[name] == 1 else f"{name}_{seen[name]}")
+    return names
 
 
 def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarray, rows_per_ring: float,

@@ -175,3 +175,71 @@ def _bridged(members, above, going, near, slices, poly, area, s):
         if gap is not None and ratio > best_ratio:
             best, best_ratio = (part, gap), ratio
     return best
+
+
+SPECK = 6   # a sliver whose largest side is under this many min_sides may go (15 % of the height)
+
+
+def absorb_slivers(tracks: list[PartTrack], slices: list[list[np.ndarray]], dz: float,
+                   min_side: float) -> list[PartTrack]:
+    """Parts without slivers: a part whose smallest bounding-box side is under `min_side` (world
+    units; its height is its slice count times dz) joins a neighbour.
+
+    The smallest sliver first: a neighbour that ends on the slice below it or begins on the
+    slice above it (the bigger of them) gets its sections, so a merged pair of legs a few slices
+    tall becomes the top of one leg or the torso's bottom. Else a speck (every side under
+    SPECK * min_side: a component that flickers beside a torso for a few slices) goes, and its
+    neighbours below and above touch each other; a wide flat slab stays: it holds the figure's
+    volume over its slices. (A sliver beside a part of its slice cannot go into that part's
+    sections: distinct components of a slice are apart in some view, and their convex hull would
+    fill that gap.) Returns the parts ordered by where they start, `below` and `above` renumbered.
+    """
+    members = [list(t.members) for t in tracks]
+    below = [set(t.below) for t in tracks]
+    above = [set(t.above) for t in tracks]
+    alive = set(range(len(tracks)))
+
+    def sides(i: int) -> tuple[float, float]:
+        """(smallest, largest) side of the part's bounding box."""
+        points = np.concatenate([slices[s][k] for s, k in members[i]])
+        box = (float(np.ptp(points[:, 0])), float(np.ptp(points[:, 1])),
+               (members[i][-1][0] - members[i][0][0] + 1) * dz)
+        return min(box), max(box)
+
+    def replace(old: int, new: int | None) -> None:
+        for links in below + above:
+            if old in links:
+                links.discard(old)
+                if new is not None:
+                    links.add(new)
+
+    kept = set()     # slivers that no neighbour can take and that are no specks: slabs of the hull
+    while True:
+        slivers = sorted((sides(i)[0], i) for i in alive - kept if sides(i)[0] < min_side)
+        if not slivers:
+            break
+        i = slivers[0][1]
+        first, last = members[i][0][0], members[i][-1][0]
+        near = sorted(((sides(j)[0], j) for j in (below[i] | above[i]) & alive - {i}), reverse=True)
+        ends = [j for _, j in near if (j in below[i] and members[j][-1][0] == first - 1)
+                or (j in above[i] and members[j][0][0] == last + 1)]
+        if not ends and sides(i)[1] >= SPECK * min_side:
+            kept.add(i)
+            continue
+        alive.discard(i)
+        if ends:
+            j = ends[0]
+            members[j] = sorted(members[j] + members[i])
+            below[j], above[j] = below[j] | below[i], above[j] | above[i]
+            replace(i, j)
+            kept.discard(j)          # grown, it may be no sliver now, or joinable
+        else:
+            replace(i, None)
+            for a in below[i] & alive:
+                above[a] |= above[i] & alive
+            for b in above[i] & alive:
+                below[b] |= below[i] & alive
+    order = sorted(alive, key=lambda i: (members[i][0], i))
+    number = {old: new for new, old in enumerate(order)}
+    return [PartTrack(tuple(members[i]), tuple(sorted(number[b] for b in below[i] - {i} if b in number)),
+                      tuple(sorted(number[a] for a in above[i] - {i} if a in number))) for i in order]

@@ -6,15 +6,17 @@ from __future__ import annotations
 
 import threading
 import weakref
+import zlib
 
 import moderngl
+
 import numpy as np
 
 from .camera import ViewCamera
 from .context import create_context
 from .mesh import Mesh, bounding_sphere
 
-#: Default part colours (RGB 0..1), cycled by mesh index.
+#: Default part colours (RGB 0..1), picked by a hash of the part's name (`part_color`).
 PALETTE = [(0.95, 0.75, 0.55), (0.45, 0.65, 0.90), (0.90, 0.45, 0.45), (0.55, 0.80, 0.50),
            (0.85, 0.70, 0.95), (0.95, 0.85, 0.40), (0.50, 0.80, 0.80), (0.80, 0.60, 0.45)]
 
@@ -220,8 +222,14 @@ def _rgba(c) -> tuple[float, float, float, float]:
     return tuple(c + [1.0] * (4 - len(c)))
 
 
+def part_color(name: str) -> tuple:
+    """The palette colour of a part: its name's CRC-32, so a part keeps its colour across
+    rebuilds for as long as it keeps its name, whatever other parts come and go."""
+    return PALETTE[zlib.crc32(name.encode("utf-8")) % len(PALETTE)]
+
+
 def _part_colors(meshes, colors):
-    """Per-mesh RGBA from None (palette), a sequence, or a dict name -> colour."""
+    """Per-mesh RGBA from None (`part_color`), a sequence, or a dict name -> colour."""
     out = []
     for i, m in enumerate(meshes):
         c = None
@@ -229,7 +237,7 @@ def _part_colors(meshes, colors):
             c = colors.get(m.name)
         elif colors is not None:
             c = colors[i]
-        out.append(_rgba(PALETTE[i % len(PALETTE)] if c is None else c))
+        out.append(_rgba(part_color(m.name) if c is None else c))
     return out
 
 

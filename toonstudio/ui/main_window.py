@@ -53,7 +53,7 @@ CACHE_SIZE = 12
 RESULTS: OrderedDict[str, pipeline.Reconstruction] = OrderedDict()
 
 #: rough share of the whole rebuild each pipeline stage takes, for the progress bar
-STAGES = {"silhouettes": (0, 8), "visual hull": (8, 14), "sections": (14, 28), "parts": (28, 55),
+STAGES = {"silhouettes": (0, 8), "visual hull": (8, 14), "parts": (14, 18), "sections": (18, 32), "surfaces": (32, 55),
           "correction": (55, 65), "strokes": (65, 92), "report": (92, 100)}
 
 
