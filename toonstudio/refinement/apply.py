@@ -19,7 +19,7 @@ import numpy as np
 from toonstudio.refinement.contour_deform import (ContourSettings, ContourTarget, ModelContours,
                                             deform_to_contours)
 from toonstudio.refinement.curve3d import Curve3D, CurveDrawing, SurfacePrior, curve_from_drawings
-from toonstudio.refinement.deform import Energy, closest_points, move_points
+from toonstudio.refinement.deform import MINIMAL, Energy, closest_points, move_points
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
 from toonstudio.refinement.stroke_curve import StrokeCurve
@@ -30,6 +30,12 @@ __all__ = ["StrokeReport", "Applied", "Conflict", "apply_strokes", "stroke_confl
            "pick_surface_point", "view_outline_targets", "contour_settings"]
 
 CORRECTION_ROUNDS = 1      # match-and-solve rounds of the model correction (measured in docs/accuracy.md)
+#: Tikhonov weight of the smooth energies' KKT solve for point and curve strokes. Targets one per
+#: knot span can still be nearly dependent where a section's control points crowd a corner that
+#: the hull keeps; undamped (1e-9), a stroke that no surface curve meets then threw the sample's
+#: torso control points 260 px. The refinement against the undamped system still meets
+#: consistent targets; the paper's minimal energy keeps its own (tiny) damping.
+SMOOTH_DAMPING = 1e-4
 CURVE_ROUNDS = 3           # closest-point rounds of a curve stroke (one target per knot span cell each)
 
 
@@ -397,7 +403,7 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
     model's are reused. It is changed: do not share it between calls running at the same time.
     """
     st = settings or RefineSettings()
-    energy = Energy(st.energy)
+    energy = Energy(st.energy, damping=SMOOTH_DAMPING if st.energy != "minimal" else MINIMAL.damping)
     reports: list[StrokeReport] = []
     curves: dict[str, Curve3D] = {}
     state = contours if contours is not None and contours.settings == contour_settings(st) \
