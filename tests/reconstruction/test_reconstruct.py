@@ -7,7 +7,7 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import HullError, compute_hull, hull_mask
 from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import iou, model_mask, part_height_table
-from toonstudio.reconstruction.build import (ReconstructionSettings, build_parts, capped_loft, fit_sections,
+from toonstudio.reconstruction.build import (ReconstructionSettings, abrupt_steps, build_parts, capped_loft, fit_sections,
                                          slice_heights)
 from toonstudio.reconstruction.sections import known_directions
 from toonstudio.nurbs import NurbsCurve, knots
@@ -222,3 +222,13 @@ def test_part_names_follow_the_parts_and_survive_a_new_part_elsewhere():
     assert before == ["part_h05_right", "part_h05_left", "part_h12"]    # 240 px = 3 units high
     assert after[0] == "part_h01_front" and after[1:] == before
     assert [part_color(n) for n in after[1:]] == [part_color(n) for n in before]
+
+
+def test_only_abrupt_steps_break_the_loft():
+    """A level surface steps several pixels a slice, smoothly: it is lofted through. A merge steps
+    tens of pixels at once, between slices that barely move: there the loft is cut."""
+    ramp = np.linspace(5.0, 9.0, 12)                       # a back's top: 5 to 9 px a slice
+    assert not abrupt_steps(ramp, 4.0).any()
+    merge = np.r_[np.full(5, 0.5), 40.0, np.full(5, 0.5)]
+    assert abrupt_steps(merge, 4.0).tolist() == [False] * 5 + [True] + [False] * 5
+    assert not abrupt_steps(np.r_[np.full(5, 0.5), 3.0, np.full(5, 0.5)], 4.0).any()   # under jump

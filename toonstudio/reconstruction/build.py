@@ -63,6 +63,7 @@ class ReconstructionSettings:
 
 
 SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of the model's height is a sliver
+ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
 
 
@@ -170,6 +171,15 @@ def part_names(tracks: list[PartTrack], slices: list[list[np.ndarray]], heights:
     return names
 
 
+def abrupt_steps(steps: np.ndarray, jump: float) -> np.ndarray:
+    """Which steps between sections (K - 1,) are steps of the hull, not of its slope: over `jump`
+    and over ABRUPT times the larger of the steps on either side. A level surface (the top of a
+    back) steps several pixels a slice, smoothly, and interpolates as well as a steep one; a
+    merge or a split steps tens of pixels at once, and an interpolant rings past it."""
+    beside = np.maximum(np.r_[0.0, steps[:-1]], np.r_[steps[1:], 0.0])
+    return (steps > jump) & (steps > ABRUPT * beside)
+
+
 def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarray, rows_per_ring: float,
                 jump: float) -> NurbsSurface:
     """A part's surface: its sections lofted (NURBS Book §10.3) and closed by pole caps `cap`
@@ -178,7 +188,8 @@ def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarr
     rings: (K, n, 2) aligned section control points at heights zs (K,), increasing. The surface
     is cubic in v and made of pieces joined C0 (triple knots): runs of at least 4 sections are
     interpolated (approximated with rows_per_ring control rows a section when that is below 1);
-    where consecutive sections differ by more than `jump` (a control point moves farther), and
+    where consecutive sections step abruptly (`abrupt_steps`: a control point moves farther than `jump`
+    and thrice as far as in the steps beside), and
     within runs too short to interpolate, sections are joined by straight segments, since an
     interpolant through such a step rings past both sections. Each cap is a cubic Bezier segment
     with control rows [end section, end section, centroid, centroid]: it narrows to its pole
@@ -204,7 +215,7 @@ def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarr
     bottom, top = pole(rings[0], lo), pole(rings[-1], hi)
     pieces = [straight(bottom, pts[0], np.stack([bottom[:, :2]] * 2 + [rings[0]] * 2))]
     steps = np.abs(np.diff(rings, axis=0)).max(axis=(1, 2)) if len(rings) > 1 else np.zeros(0)
-    cuts = np.r_[0, np.flatnonzero(steps > jump) + 1, len(rings)]
+    cuts = np.r_[0, np.flatnonzero(abrupt_steps(steps, jump)) + 1, len(rings)]
     for a, b in zip(cuts[:-1], cuts[1:]):
         if a:
             pieces.append(straight(pts[a - 1], pts[a]))
