@@ -197,3 +197,18 @@ def test_smoothed_open_fit_of_a_smooth_arc_stays_close():
     _, _, d = c.closest_point(pts)
     assert d.max() < 0.03                  # 0.024 here; a wrong end term: 0.24
     assert d.max() > 1e-4                  # and smoothing did act (unsmoothed: < 1e-4)
+
+
+@pytest.mark.parametrize("smoothing", [1e-7, 1e-5])
+def test_smoothed_closed_fit_solves_its_penalised_problem(smoothing):
+    """fit_closed_curve's problem from its statement (module doc): the periodic second
+    differences of the control points over h = 1 / n_ctrl, solved by its normal equations."""
+    rng = np.random.default_rng(6)
+    pts = circle(300, 2.0, center=(3.0, -1.0)) + 0.01 * rng.normal(size=(300, 2))
+    n = 40
+    c = fit_closed_curve(pts, n, smoothing=smoothing)
+    B = c.basis_matrix(parametrize(pts, closed=True))
+    I = np.eye(n)
+    D = (np.roll(I, -1, axis=1) - 2 * I + np.roll(I, 1, axis=1)) * n ** 2
+    H = B.T @ B / len(pts) + smoothing * D.T @ D / n
+    np.testing.assert_allclose(c.control_points, np.linalg.solve(H, B.T @ pts / len(pts)), rtol=0, atol=1e-9)

@@ -154,11 +154,12 @@ def test_energy_matrix_is_the_quadratic_form_of_the_discrete_energy(kind, period
     """Q over the unknowns against the energy summed directly on a small net, for random
     displacements of a region (the rest held at zero) and for a pure twist d = u v, which only
     the thin plate's Du Dv term sees."""
-    s = cylinder(nu=9, nv=7, height=3.0, pole=True)
-    if not periodic:
-        s = NurbsSurface(3, 3, kn.clamped_uniform(9, 3), s.knots_v, s.control_points)
+    P = cylinder(nu=9, nv=7, height=3.0, pole=True).control_points
+    P[:, 0, :2] = 0.0                                               # poles at both ends, as parts have
+    knots_u = kn.periodic_uniform(9, 3) if periodic else kn.clamped_uniform(9, 3)
+    s = NurbsSurface(3, 3, knots_u, kn.clamped_uniform(7, 3), P, periodic_u=periodic)
     deformer = SurfaceDeformer(s)
-    assert list(deformer.pole_rows) == [6]
+    assert list(deformer.pole_rows) == [0, 6]
     nu, nv = s.shape
     rng = np.random.default_rng(8)
     for nodes in (np.arange(nu * nv), np.flatnonzero(rng.random(nu * nv) < 0.5)):
@@ -174,8 +175,95 @@ def test_energy_matrix_is_the_quadratic_form_of_the_discrete_energy(kind, period
                 d[:, j] = full[nu * nv + j]
             assert x @ Q @ x == pytest.approx(reference_energy(s, d, kind), rel=1e-10)
     twist = np.outer(np.arange(nu), np.arange(nv)).astype(float)
-    twist[:, deformer.pole_rows] = 0.0                              # the pole row (last) stays at zero
+    twist[:, deformer.pole_rows] = 0.0                              # the pole rows stay at zero
     keys, _ = deformer._unknowns(np.arange(nu * nv))
     x = np.where(keys < nu * nv, twist.ravel()[np.minimum(keys, nu * nv - 1)], 0.0)
     Q = deformer._energy_matrix(kind, np.arange(nu * nv), keys).toarray()
     assert x @ Q @ x == pytest.approx(reference_energy(s, twist, kind), rel=1e-10)
+
+
+def test_energy_checks_its_settings_and_solve_its_constraints():
+    Energy("thin_plate", alpha=0.5, ring=0, damping=1e-12)                 # all allowed
+    for bad in (dict(alpha=-1.0), dict(ring=-1), dict(damping=0.0)):
+        with pytest.raises(ValueError, match="energy"):
+            Energy("membrane", **bad)
+    deformer = SurfaceDeformer(cylinder(nu=10, nv=8))
+    none = deformer.solve([], [], [], np.zeros((0, 3)), [])
+    assert none.displacement.shape == (10, 8, 3) and not none.displacement.any() and none.moved == 0
+    for rhs, direction in (([np.nan], [1.0, 0, 0]), ([0.1], [np.inf, 0, 0])):
+        with pytest.raises(ValueError, match="finite"):
+            deformer.solve([0.3], [0.4], [0], [direction], rhs)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_the_smooth_region_is_the_touched_nodes_grown_by_ring(periodic):
+    """A square neighbourhood of `ring` nodes in u (wrapping when periodic) and in v."""
+    s = cylinder(nu=12, nv=10)
+    if not periodic:
+        s = NurbsSurface(3, 3, kn.clamped_uniform(12, 3), s.knots_v, s.control_points)
+    deformer = SurfaceDeformer(s)
+    nu, nv = s.shape
+    touched = np.array([0 * nv + 4, 5 * nv + 9, 11 * nv + 0])
+    for ring in (0, 1, 2):
+        got = set(deformer._region(touched, ring).tolist())
+        want = set()
+        for t in touched:
+            i, j = divmod(int(t), nv)
+            for di in range(-ring, ring + 1):
+                for dj in range(-ring, ring + 1):
+                    ii, jj = (i + di) % nu if periodic else i + di, j + dj
+                    if 0 <= ii < nu and 0 <= jj < nv:
+                        want.add(ii * nv + jj)
+        assert got == want, ring
+
+
+def test_a_pole_row_is_one_unknown_standing_for_its_whole_row():
+    """Minimal displacement summed over every node of the net: a pole row's single unknown moves
+    nu nodes, so it weighs nu times (dense weighted minimum-norm reference)."""
+    s = cylinder(nu=8, nv=7, pole=True)
+    nu, nv = s.shape
+    u, v = np.array([0.2, 0.6, 0.45]), np.array([0.97, 0.9, 0.99])
+    targets = s.evaluate(u, v) + [[0.0, 0.0, 0.05], [0.02, 0.0, 0.0], [0.0, -0.03, 0.01]]
+    moved, sol = move_points(s, u, v, targets)
+    assert np.abs(moved.evaluate(u, v) - targets).max() < 1e-9
+    R = dense_rows(s, u, v).reshape(len(u), nu, nv)
+    own = R[:, :, :-1].reshape(len(u), -1)
+    A = np.hstack([own, R[:, :, -1].sum(1, keepdims=True)])             # the pole row's column
+    w = np.r_[np.ones(own.shape[1]), nu]
+    X = (A / w).T @ np.linalg.solve((A / w) @ A.T, targets - s.evaluate(u, v))
+    want = np.zeros((nu, nv, 3))
+    want[:, :-1] = X[:-1].reshape(nu, nv - 1, 3)
+    want[:, -1] = X[-1]
+    assert np.abs(sol.displacement - want).max() < 1e-9
+
+
+def test_two_views_constraints_equal_the_dense_minimum_norm_solution():
+    """Image rights of two views (in the horizontal plane) and image rows (along z): the solver
+    splits them by coordinates; the answer is the minimum-norm one of the whole system."""
+    s = cylinder(nu=12, nv=9)
+    rng = np.random.default_rng(9)
+    m = 4
+    u, v = rng.random(m), 0.2 + 0.6 * rng.random(m)
+    rights = [np.array([np.cos(t), np.sin(t), 0.0]) for t in np.radians([30.0, 75.0])]
+    down = np.array([0.0, 0.0, -1.0])
+    point_of_eq = np.repeat(np.arange(m), 3)
+    directions = np.array([d for k in range(m) for d in (rights[k % 2], rights[(k + 1) % 2], down)])
+    rhs = 0.02 * rng.normal(size=len(point_of_eq))
+    sol = SurfaceDeformer(s).solve(u, v, point_of_eq, directions, rhs)
+    assert np.abs(sol.residual).max() < 1e-10
+    R = dense_rows(s, u, v)[point_of_eq]                                 # (E, nodes)
+    J = np.hstack([R * directions[:, c:c + 1] for c in range(3)])        # coordinate-major
+    d = np.linalg.lstsq(J, rhs, rcond=None)[0]
+    assert np.abs(sol.displacement.reshape(-1, 3) - d.reshape(3, -1).T).max() < 1e-10
+
+
+def test_closest_points_converge_in_a_few_newton_steps():
+    s = cylinder()
+    rng = np.random.default_rng(10)
+    th, z = rng.random(30) * 2 * np.pi, 0.3 + 1.4 * rng.random(30)
+    r = 1.0 + 0.3 * rng.normal(size=30)
+    pts = np.stack([r * np.cos(th), r * np.sin(th), z], 1)
+    u, v, xyz, dist = closest_points(s, pts, iterations=5)
+    d = s.derivatives(u, v, 1)
+    assert np.abs(((pts - xyz) * d["Su"]).sum(1)).max() < 1e-9
+    assert np.abs(((pts - xyz) * d["Sv"]).sum(1)).max() < 1e-9
