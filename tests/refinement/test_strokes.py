@@ -239,6 +239,7 @@ def egg_side_stroke(sid, off_px):
     return {"id": sid, "kind": "contour", "angle_deg": 0.0, "points": np.round(pts, 3).tolist()}
 
 
+@pytest.mark.slow                     # the pipeline end to end, five times
 def test_conflicts_are_warned_alike_stroke_by_stroke_and_all_at_once(tmp_path):
     """The GUI solves only the strokes added since its remembered model; the conflict check (in
     its deferred report step) must still see the whole list: a stroke that undoes an earlier one
