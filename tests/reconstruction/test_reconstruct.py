@@ -232,3 +232,4 @@ def test_only_abrupt_steps_break_the_loft():
     merge = np.r_[np.full(5, 0.5), 40.0, np.full(5, 0.5)]
     assert abrupt_steps(merge, 4.0).tolist() == [False] * 5 + [True] + [False] * 5
     assert not abrupt_steps(np.r_[np.full(5, 0.5), 3.0, np.full(5, 0.5)], 4.0).any()   # under jump
+    assert abrupt_steps(np.full(6, 20.0), 4.0).all()       # a run of steps far over jump: a shelf

@@ -172,12 +172,13 @@ def part_names(tracks: list[PartTrack], slices: list[list[np.ndarray]], heights:
 
 
 def abrupt_steps(steps: np.ndarray, jump: float) -> np.ndarray:
-    """Which steps between sections (K - 1,) are steps of the hull, not of its slope: over `jump`
-    and over ABRUPT times the larger of the steps on either side. A level surface (the top of a
-    back) steps several pixels a slice, smoothly, and interpolates as well as a steep one; a
-    merge or a split steps tens of pixels at once, and an interpolant rings past it."""
+    """Which steps between sections (K - 1,) are steps of the hull, not of its slope: over `jump`,
+    and over ABRUPT times the larger of the steps on either side or ABRUPT times `jump`. A level
+    surface (the top of a back) steps a few pixels a slice, smoothly, and interpolates as well as
+    a steep one; a merge or a split steps tens of pixels at once, and an interpolant rings past
+    it, as it does past a run of such steps (an arm joining a torso's shelf)."""
     beside = np.maximum(np.r_[0.0, steps[:-1]], np.r_[steps[1:], 0.0])
-    return (steps > jump) & (steps > ABRUPT * beside)
+    return (steps > jump) & ((steps > ABRUPT * beside) | (steps > ABRUPT * jump))
 
 
 def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarray, rows_per_ring: float,
@@ -188,8 +189,8 @@ def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarr
     rings: (K, n, 2) aligned section control points at heights zs (K,), increasing. The surface
     is cubic in v and made of pieces joined C0 (triple knots): runs of at least 4 sections are
     interpolated (approximated with rows_per_ring control rows a section when that is below 1);
-    where consecutive sections step abruptly (`abrupt_steps`: a control point moves farther than `jump`
-    and thrice as far as in the steps beside), and
+    where consecutive sections step abruptly (`abrupt_steps`: a control point moves farther than `jump`,
+    and thrice as far as in the steps beside or than `jump`), and
     within runs too short to interpolate, sections are joined by straight segments, since an
     interpolant through such a step rings past both sections. Each cap is a cubic Bezier segment
     with control rows [end section, end section, centroid, centroid]: it narrows to its pole

@@ -182,22 +182,27 @@ def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
     """
     N = h.shape[1]
     delta = 2 * math.pi / N
+    h, rows = h.copy(), np.arange(len(h))          # the passes go on only where a line is cut off
     for _ in range(_CONVEX_PASSES):
-        pair = np.roll(h, 1, axis=1) + np.roll(h, -1, axis=1)
-        deficit = 2 * math.cos(delta) * h - pair
-        over = deficit > 1e-9 * cap
-        if not over.any():
+        hr, cr, pr = h[rows], cap[rows], pinned[rows]
+        pair = np.roll(hr, 1, axis=1) + np.roll(hr, -1, axis=1)
+        deficit = 2 * math.cos(delta) * hr - pair
+        over = deficit > 1e-9 * cr
+        busy = over.any(axis=1)
+        if not busy.any():
+            rows = rows[:0]
             break
-        lift = np.where(over & pinned, deficit / 2, 0.0)
-        h = np.where(over & ~pinned, pair / (2 * math.cos(delta)), h)
-        h = np.minimum(h + np.roll(lift, 1, axis=1) + np.roll(lift, -1, axis=1), cap)
+        lift = np.where(over & pr, deficit / 2, 0.0)
+        hr = np.where(over & ~pr, pair / (2 * math.cos(delta)), hr)
+        h[rows] = np.minimum(hr + np.roll(lift, 1, axis=1) + np.roll(lift, -1, axis=1), cr)
+        rows = rows[busy]
     phi = delta * np.arange(N)
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
     # the meeting point of lines a and b: e_a . x = h_a, e_b . x = h_b; sample j takes the
     # lines on either side of its normal that are not cut off (for most rows j and j + 1)
     a = np.broadcast_to(np.arange(N), h.shape).copy()
     b = (a + 1) % N
-    for row in np.flatnonzero(over.any(axis=1)):      # a long overshoot the passes left: exactly
+    for row in rows:                                  # a long overshoot the passes left: exactly
         a[row], b[row] = _active_lines(h[row], e)
     rows = np.arange(len(h))[:, None]
     ha, hb, ea, eb = h[rows, a], h[rows, b], e[a], e[b]
