@@ -35,18 +35,12 @@ def toonbench():
 #: app, the bundled sample reconstructed, the CLI's reconstruction of it, the shared benchmark.
 END_TO_END_FIXTURES = frozenset({"make_window", "shared_sample", "bruno", "reconstructed", "sample_model_path",
                                  "toonbench"})
-#: End-to-end tests in modules that mark none themselves (yet): a path, or a path::test name.
-END_TO_END_TESTS = ("tests/refinement/test_curve_stroke_sample.py",
-                    "tests/reconstruction/test_hull.py::test_slices_match_shapely")
 
 
 def pytest_collection_modifyitems(config, items):
     """Mark the end-to-end tests `slow`, so that `pytest -m "not slow"` is a quick subset."""
-    root = Path(__file__).resolve().parents[1]
     for item in items:
-        path = Path(item.fspath).resolve().relative_to(root).as_posix()
-        name = f"{path}::{item.originalname}"
-        if END_TO_END_FIXTURES.intersection(item.fixturenames) or path in END_TO_END_TESTS or name in END_TO_END_TESTS:
+        if END_TO_END_FIXTURES.intersection(item.fixturenames):
             item.add_marker(pytest.mark.slow)
 
 

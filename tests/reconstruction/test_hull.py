@@ -1,8 +1,6 @@
 """The exact visual hull (paper §2) against independent truth: analytic solids, shapely, toonbench."""
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -13,7 +11,6 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import (HullError, compute_hull, hull_mask, polygon_area,
                                   silhouette_runs)
 
-from tests.conftest import BENCH, TOONBENCH
 
 # A unit sphere seen by every view: scale 400 px/unit, so the equator row's run is exactly
 # [axis - 400, axis + 400) in pixel edges, i.e. u in [-1, 1]; the sphere's centre sits on the
@@ -206,6 +203,7 @@ def shapely_slice(sils, frames, z):
     return region
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), nviews=st.integers(2, 5),
        angles=st.lists(st.floats(0, 360, allow_nan=False), min_size=5, max_size=5))
@@ -251,26 +249,17 @@ def test_hull_mask_reproduces_the_input_views():
     frames = [ViewFrame(0, 40.0, 55.0, 1.0), ViewFrame(90, 40.0, 55.0, 1.0)]
     hull = compute_hull([a, b], frames)
     m = hull_mask(hull, frames[0], 0.0, a.shape[1], a.shape[0]) > 0
-    # the hull seen from an input view is inside that view's silhouette, and covers
-    # every row where the other view is nonempty too
+    # the exact hull seen from an input view is that view's silhouette, on every row where the
+    # other view is nonempty too (two orthogonal views: each slice is runs x runs)
     assert not (m & ~a).any()
     rows = b.any(axis=1) & a.any(axis=1)
-    assert np.array_equal(m[rows], a[rows] & m[rows])
-    assert m[rows].sum() >= 0.9 * a[rows].sum()
+    assert np.array_equal(m[rows], a[rows])
 
 
-@pytest.fixture(scope="module")
-def spot_fill_case(tmp_path_factory, toonbench):
-    out = tmp_path_factory.mktemp("spot_fill") / "case"
-    subprocess.run([sys.executable, str(TOONBENCH), "make-case", str(BENCH / "meshes" / "spot.obj"), str(out),
-                    "--style", "fill"], check=True, capture_output=True)
-    return out
-
-
-def test_hull_mask_matches_toonbench_limit(spot_fill_case, toonbench):
+def test_hull_mask_matches_toonbench_limit(spot_cases, toonbench):
     from toonstudio.reconstruction.images import load_image
     from toonstudio.reconstruction.silhouette import silhouette_mask
-    case = spot_fill_case
+    case = spot_cases["fill"]
     proj = json.loads((case / "project.json").read_text())
     info = json.loads((case / "case.json").read_text())
     frames = [ViewFrame.from_view(v) for v in proj["views"]]

@@ -1,8 +1,6 @@
 """Reading drawings and extracting silhouettes, against toonbench's reference rule and by construction."""
 import math
 import struct
-import subprocess
-import sys
 import zipfile
 import zlib
 
@@ -13,7 +11,6 @@ import pytest
 from toonstudio.reconstruction.images import ImageError, load_image
 from toonstudio.reconstruction.silhouette import SilhouetteError, silhouette_mask
 
-from tests.conftest import BENCH, TOONBENCH
 
 
 def iou(a, b):
@@ -22,25 +19,9 @@ def iou(a, b):
 
 # ----------------------------------------------------------------------------- benchmark cases
 
-@pytest.fixture(scope="module")
-def cases(tmp_path_factory, toonbench):
-    root = tmp_path_factory.mktemp("sil_cases")
-    out = {}
-    procs = {}
-    for style in ("fill", "lines", "rgba"):
-        out[style] = root / style
-        procs[style] = subprocess.Popen([sys.executable, str(TOONBENCH), "make-case",
-                                         str(BENCH / "meshes" / "spot.obj"), str(out[style]), "--style", style],
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    for style, p in procs.items():
-        _, err = p.communicate()
-        assert p.returncode == 0, err.decode()
-    return out
-
-
 @pytest.mark.parametrize("style", ["fill", "lines", "rgba"])
-def test_benchmark_styles_match_reference(cases, toonbench, style):
-    views = sorted((cases[style] / "views").glob("view_*.png"))
+def test_benchmark_styles_match_reference(spot_cases, toonbench, style):
+    views = sorted((spot_cases[style] / "views").glob("view_*.png"))
     assert len(views) == 8
     for p in views:
         img = load_image(p)
@@ -50,10 +31,10 @@ def test_benchmark_styles_match_reference(cases, toonbench, style):
         assert iou(ours, ref) >= 0.995, (style, p.name, iou(ours, ref))
 
 
-def test_line_art_boundary_is_the_stroke_centre_line(cases):
+def test_line_art_boundary_is_the_stroke_centre_line(spot_cases):
     """The lines style draws a 5 px stroke centred on the true silhouette's boundary pixels."""
-    gt = cv2.imread(str(cases["lines"] / "gt" / "mask_0.0.png"), cv2.IMREAD_GRAYSCALE) > 127
-    ours = silhouette_mask(load_image(cases["lines"] / "views" / "view_00.png"))
+    gt = cv2.imread(str(spot_cases["lines"] / "gt" / "mask_0.0.png"), cv2.IMREAD_GRAYSCALE) > 127
+    ours = silhouette_mask(load_image(spot_cases["lines"] / "views" / "view_00.png"))
     assert iou(ours, gt) >= 0.99
 
 

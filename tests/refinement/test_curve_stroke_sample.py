@@ -19,6 +19,8 @@ from toonstudio.refinement.strokes import ContourStroke, CurveStroke, Drawing
 from toonstudio.io.project import load_project
 from toonstudio.resources import sample_project
 
+pytestmark = pytest.mark.slow   # the sample reconstructed, and curve strokes solved on it
+
 ROW = 300.0
 
 
