@@ -83,12 +83,13 @@ def periodic_spline_matrix(knots: np.ndarray, at: np.ndarray, period: float = 2 
 
 def _support(V: np.ndarray, centre: np.ndarray, e: np.ndarray) -> np.ndarray:
     """Support values (P, D) of padded polygons V (P, K, 2) about `centre` (P, 2) along e (D, 2)."""
-    x, y = V[:, :, 0] - centre[:, :1], V[:, :, 1] - centre[:, 1:]
-    return np.max(x[:, :, None] * e[None, None, :, 0] + y[:, :, None] * e[None, None, :, 1], axis=1)
+    P, K, _ = V.shape
+    return ((V - centre[:, None, :]).reshape(P * K, 2) @ e.T).reshape(P, K, -1).max(axis=1)
 
 
-def _centres(V: np.ndarray, counts: np.ndarray, known: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Centres (P, 2) that move smoothly with the polygons V (P, K, 2).
+def _centres(V: np.ndarray, counts: np.ndarray, known: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (P, 2) that move smoothly with the polygons V (P, K, 2), and the polygons'
+    support values about them along the directions e (P, N).
 
     The least-squares point c on the middle lines of the polygons' extents along the known
     normals (M, 2) (they come in opposite pairs, so this minimises sum_j (c . e_j - h_j)^2). A
@@ -101,9 +102,12 @@ def _centres(V: np.ndarray, counts: np.ndarray, known: np.ndarray, e: np.ndarray
     gram = known.T @ known
     inverse = np.linalg.pinv(gram)
     centre = _support(V, np.zeros_like(mean), known) @ known @ inverse + mean @ (np.eye(2) - inverse @ gram)
-    outside = _support(V, centre, e).min(axis=1) <= 0
+    support = _support(V, centre, e)
+    outside = support.min(axis=1) <= 0
     centre[outside] = mean[outside]
-    return centre
+    if outside.any():
+        support[outside] = _support(V[outside], centre[outside], e)
+    return centre, support
 
 
 def _support_and_edges(V: np.ndarray, counts: np.ndarray, centre: np.ndarray,
@@ -131,9 +135,8 @@ def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, 
     phi = 2 * math.pi * np.arange(samples) / samples
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
     known = np.stack([np.cos(directions), np.sin(directions)], 1)
-    centre = _centres(V, counts, known, e)
+    centre, h_poly = _centres(V, counts, known, e)                                      # (P, 2), (P, N)
     h_known, edge = _support_and_edges(V, counts, centre, known)                                 # (P, M)
-    h_poly = _support(V, centre, e)                                                      # (P, N)
     # h^2 is interpolated: for an ellipse about its centre it is a trigonometric quadratic,
     # which the spline follows closely; h itself ripples at an elongated section's ends. Only
     # the normals where the polygon has an edge are drawn outlines: where another view's strip
@@ -185,7 +188,7 @@ def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
     h, rows = h.copy(), np.arange(len(h))          # the passes go on only where a line is cut off
     for _ in range(_CONVEX_PASSES):
         hr, cr, pr = h[rows], cap[rows], pinned[rows]
-        pair = np.roll(hr, 1, axis=1) + np.roll(hr, -1, axis=1)
+        pair = _neighbours(hr)
         deficit = 2 * math.cos(delta) * hr - pair
         over = deficit > 1e-9 * cr
         busy = over.any(axis=1)
@@ -194,7 +197,7 @@ def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
             break
         lift = np.where(over & pr, deficit / 2, 0.0)
         hr = np.where(over & ~pr, pair / (2 * math.cos(delta)), hr)
-        h[rows] = np.minimum(hr + np.roll(lift, 1, axis=1) + np.roll(lift, -1, axis=1), cr)
+        h[rows] = np.minimum(hr + _neighbours(lift), cr)
         rows = rows[busy]
     phi = delta * np.arange(N)
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
@@ -210,6 +213,15 @@ def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
     x = (ha * eb[..., 1] - hb * ea[..., 1]) / det
     y = (hb * ea[..., 0] - ha * eb[..., 0]) / det
     return np.stack([x, y], 2)
+
+
+def _neighbours(a: np.ndarray) -> np.ndarray:
+    """a[:, j - 1] + a[:, j + 1] (P, N), cyclic in j."""
+    out = np.empty_like(a)
+    out[:, 1:-1] = a[:, :-2] + a[:, 2:]
+    out[:, 0] = a[:, -1] + a[:, 1]
+    out[:, -1] = a[:, -2] + a[:, 0]
+    return out
 
 
 def _active_lines(h: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
