@@ -97,7 +97,8 @@ def test_the_contour_solver_state_carried_between_runs_changes_nothing_but_the_w
     from toonstudio.refinement.strokes import parse_strokes
 
     project, model = bruno
-    a, b = parse_strokes([contour_stroke(model, "a", 22.5, 0.2), contour_stroke(model, "b", 22.5, 0.25)])
+    # a and b apart on the outline: b searches parts that a searched and did not move
+    a, b = parse_strokes([contour_stroke(model, "a", 22.5, 0.5), contour_stroke(model, "b", 22.5, 0.25)])
     searched = []
     extreme_points = contours.ContourGrid.extreme_points
 

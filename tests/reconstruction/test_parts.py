@@ -2,7 +2,7 @@ import numpy as np
 
 from scipy.spatial import ConvexHull
 
-from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, convex_overlap, track_parts
+from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, convex_overlap, drop_ghosts, track_parts
 from toonstudio.reconstruction.polyline import polygon_area
 
 
@@ -124,3 +124,33 @@ def test_parts_that_are_no_slivers_stay_as_they_are():
     slices = [[box(-3, -2, 0, 1), box(2, 3, 0, 1)]] * 20
     tracks = [PartTrack(tuple((s, k) for s in range(20)), (), ()) for k in (0, 1)]
     assert absorb_slivers(tracks, slices, dz=0.1, min_side=0.5) == tracks
+
+
+def test_the_ghosts_of_two_balls_seen_from_two_sides_go():
+    """Two boxes on a diagonal, seen along x and along y: each view's two runs make four slice
+    components, the boxes and two ghosts at the other corners (smaller, as a third view would cut
+    them). Every view sees each ghost covered by a box, so the ghosts go and the boxes stay."""
+    a, b = box(0, 1, 0, 1), box(2, 3, 2, 3)
+    ghost1, ghost2 = box(2.2, 2.8, 0.2, 0.8), box(0.2, 0.8, 2.2, 2.8)
+    slices = [[a, b, ghost1, ghost2]] * 5
+    tracks = [PartTrack(tuple((s, k) for s in range(5)), (), ()) for k in range(4)]
+    kept = drop_ghosts(tracks, slices, np.eye(2), tol=1e-9)
+    assert [t.members for t in kept] == [tracks[0].members, tracks[1].members]
+
+
+def test_a_part_that_one_view_needs_stays():
+    """A third box off the diagonal sticks out in the x view: needed, though y sees it covered."""
+    a, b, c = box(0, 1, 0, 1), box(2, 3, 2, 3), box(4, 5, 0.2, 0.8)
+    slices = [[a, b, c]] * 5
+    tracks = [PartTrack(tuple((s, k) for s in range(5)), (), ()) for k in range(3)]
+    assert drop_ghosts(tracks, slices, np.eye(2), tol=1e-9) == tracks
+
+
+def test_of_two_ghosts_that_cover_each_other_one_stays_and_links_pass_through():
+    same = box(0, 1, 0, 1)
+    slices = [[same, same.copy()]] * 4 + [[box(-1, 2, -1, 2)]] * 4
+    tracks = [PartTrack(tuple((s, 0) for s in range(4)), (), (2,)),
+              PartTrack(tuple((s, 1) for s in range(4)), (), (2,)),
+              PartTrack(tuple((s, 0) for s in range(4, 8)), (0, 1), ())]
+    kept = drop_ghosts(tracks, slices, np.eye(2), tol=1e-9)
+    assert len(kept) == 2 and kept[1].below == (0,) and kept[0].above == (1,)

@@ -10,7 +10,7 @@ import numpy as np
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import HullError, compute_hull
 from toonstudio.core.model import Part
-from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, track_parts
+from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, drop_ghosts, track_parts
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import known_directions, support_sections
 from toonstudio.nurbs import NurbsSurface, fit_closed_curves_uniform, knots, loft
@@ -63,6 +63,7 @@ class ReconstructionSettings:
 
 
 SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of the model's height is a sliver
+GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for gaps this narrow is a ghost
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
 
@@ -121,7 +122,8 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     dz = step / frames[0].scale
     height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
               - next(s for s, comps in enumerate(slices) if comps)) * dz
-    tracks = absorb_slivers(track_parts(slices), slices, dz, SLIVER * height)
+    tracks = drop_ghosts(absorb_slivers(track_parts(slices), slices, dz, SLIVER * height), slices,
+                         np.array([f.direction for f in frames]), GHOST_GAP_PX / frames[0].scale)
     timings["parts"] = time.perf_counter() - t
 
     stage("sections", 0.0)

@@ -243,3 +243,70 @@ def absorb_slivers(tracks: list[PartTrack], slices: list[list[np.ndarray]], dz: 
     number = {old: new for new, old in enumerate(order)}
     return [PartTrack(tuple(members[i]), tuple(sorted(number[b] for b in below[i] - {i} if b in number)),
                       tuple(sorted(number[a] for a in above[i] - {i} if a in number))) for i in order]
+
+
+def _covered(lo: float, hi: float, spans: list[tuple[float, float]], tol: float) -> bool:
+    """Whether [lo, hi] lies in the union of the intervals `spans`, but for gaps up to tol."""
+    reach = lo
+    for a, b in sorted(spans):
+        if a > reach + tol:
+            break
+        reach = max(reach, b)
+    return reach >= hi - tol
+
+
+def drop_ghosts(tracks: list[PartTrack], slices: list[list[np.ndarray]], view_dirs: np.ndarray,
+                tol: float) -> list[PartTrack]:
+    """The parts without those no drawing needs: a part whose section, at every one of its
+    slices, every view (`view_dirs` (D, 2), their image rights) sees covered by the other parts'
+    sections there (but for gaps up to `tol`, world units: a fraction of a pixel). Such a part is a ghost of the visual hull (the phantom between four legs),
+    which the views' silhouettes allow but none shows; without it every drawing is drawn as
+    before. The smallest go first, so that of two that cover each other one stays. Returns the
+    parts in their order, `below` and `above` renumbered, the ghosts' neighbours linked.
+    """
+    alive = list(range(len(tracks)))
+    users: dict[tuple[int, int], set[int]] = {}
+    for i, t in enumerate(tracks):
+        for sk in t.members:
+            users.setdefault(sk, set()).add(i)
+    by_slice: dict[int, set[tuple[int, int]]] = {}
+    for sk in users:
+        by_slice.setdefault(sk[0], set()).add(sk)
+    proj = {sk: (slices[sk[0]][sk[1]] @ view_dirs.T) for sk in users}          # (k, D) each
+
+    def needed(i: int) -> bool:
+        for s, k in tracks[i].members:
+            if users[(s, k)] - {i}:
+                continue                                   # shared with a part that stays
+            others = [proj[o] for o in by_slice[s] if o != (s, k) and users[o]]
+            p = proj[(s, k)]
+            for d in range(len(view_dirs)):
+                spans = [(q[:, d].min(), q[:, d].max()) for q in others]
+                if not _covered(p[:, d].min(), p[:, d].max(), spans, tol):
+                    return True
+        return False
+
+    size = {i: sum(polygon_area(slices[s][k]) for s, k in tracks[i].members) for i in alive}
+    gone = set()
+    for i in sorted(alive, key=lambda i: size[i]):
+        if not needed(i):
+            gone.add(i)
+            for sk in tracks[i].members:
+                users[sk].discard(i)
+    keep = [i for i in alive if i not in gone]
+    number = {old: new for new, old in enumerate(keep)}
+
+    def links(i: int, side: str) -> tuple[int, ...]:
+        out, todo, seen = set(), list(getattr(tracks[i], side)), set()
+        while todo:                                        # through ghosts to the parts beyond them
+            j = todo.pop()
+            if j in seen:
+                continue
+            seen.add(j)
+            if j in number:
+                out.add(number[j])
+            else:
+                todo += getattr(tracks[j], side)
+        return tuple(sorted(out - {number[i]}))
+
+    return [PartTrack(tracks[i].members, links(i, "below"), links(i, "above")) for i in keep]
