@@ -89,8 +89,8 @@ def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: R
     (`sections.known_directions`). Each polygon is rounded into the smooth convex section that
     touches the drawn outlines (`sections.support_sections`), sampled by outward normal, and
     fitted by a periodic uniform cubic curve (`NurbsCurve.closed_uniform`), all in one product.
-    Returns the control points (P, section_ctrl, 2); control point i of every section sits at the
-    same normal, so sections loft as they are (NURBS Book §10.3).
+    Returns the control points (P, section_ctrl, 2); control point i of neighbouring sections sits
+    at about the same normal, so sections loft as they are (NURBS Book §10.3).
     """
     V = padded_polygons(polygons)
     counts = np.array([len(p) for p in polygons])

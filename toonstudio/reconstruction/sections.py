@@ -5,15 +5,16 @@ view. Its support function h(phi) = max_{x in P} x . e(phi), e(phi) = (cos phi, 
 the drawings say only at the view normals: h(t) and h(t + pi) are the ends of view t's run.
 Between them the polygon's corners are only an upper bound, which is why the hull looks faceted.
 
-Here h is interpolated by a periodic cubic spline in phi through its values at the known
-directions (about the polygon's vertex mean, so the result does not depend on where the origin
-is), capped by the polygon's own support (never outside the hull), and made convex on a fine
-grid of directions (the discrete Wulff shape: a line x . e_j = h_j that the neighbouring lines
-cut off is lowered onto their meeting point). The boundary point with outward normal phi is
-x(phi) = h e + h' e' (the envelope of the support lines), sampled as the meeting points of
-neighbouring grid lines. Every input outline is touched exactly, the corners in between are
-round, and the sample with a given normal is the same sample index in every section, so the
-sections of a part correspond by their normals and loft without a twist.
+Here h^2 is interpolated by a periodic cubic spline in phi through its values at the known
+directions where the polygon has an edge (about a centre that moves smoothly with the polygon,
+so the result does not depend on where the origin is), capped by the polygon's own support
+(never outside the hull), and made convex on a fine grid of directions (the discrete Wulff
+shape: a line x . e_j = h_j that the neighbouring lines cut off is lowered onto their meeting
+point). The boundary is the envelope of the support lines, x(phi) = h e + h' e', sampled as the
+meeting points of neighbouring grid lines. The drawn outlines are touched (but where the spline
+of a thin section is not convex there, and the Wulff shape cuts them in a little), the corners in
+between are round, and samples are spaced half by arc length and half by normal, so that like
+samples of neighbouring sections sit at like normals and the sections loft without a twist.
 """
 from __future__ import annotations
 
@@ -124,19 +125,17 @@ def _support_and_edges(V: np.ndarray, counts: np.ndarray, centre: np.ndarray,
 
 
 def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, samples: int) -> np.ndarray:
-    """Smooth convex boundaries (P, samples, 2) of convex polygons, sampled by outward normal.
+    """Smooth convex boundaries (P, samples, 2) of convex polygons, counter-clockwise from the
+    point with outward normal +x, sampled evenly in half arc length, half normal (`_even_out`).
 
     V: (P, K, 2) counter-clockwise polygons padded with their first vertex; counts (P,) their
-    vertex counts; directions: the known normals (M,) from `known_directions`. Sample j of each
-    boundary is the point whose outward normal lies between phi_j and phi_{j+1},
-    phi_j = 2 pi j / samples (the meeting point of those two support lines).
+    vertex counts; directions: the known normals (M,) from `known_directions`.
     """
-    P = len(V)
     phi = 2 * math.pi * np.arange(samples) / samples
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
     known = np.stack([np.cos(directions), np.sin(directions)], 1)
     centre, h_poly = _centres(V, counts, known, e)                                      # (P, 2), (P, N)
-    h_known, edge = _support_and_edges(V, counts, centre, known)                                 # (P, M)
+    h_known, edge = _support_and_edges(V, counts, centre, known)                         # (P, M)
     # h^2 is interpolated: for an ellipse about its centre it is a trigonometric quadratic,
     # which the spline follows closely; h itself ripples at an elongated section's ends. Only
     # the normals where the polygon has an edge are drawn outlines: where another view's strip
