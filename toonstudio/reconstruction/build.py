@@ -87,7 +87,8 @@ def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: R
 
     polygons: convex (k, 2) CCW outlines; directions: the outward normals (M,) the views see
     (`sections.known_directions`). Each polygon is rounded into the smooth convex section that
-    touches the drawn outlines (`sections.support_sections`), sampled by outward normal, and
+    touches the drawn outlines (`sections.support_sections`), sampled half by arc length and half by
+    outward normal, and
     fitted by a periodic uniform cubic curve (`NurbsCurve.closed_uniform`), all in one product.
     Returns the control points (P, section_ctrl, 2); control point i of neighbouring sections sits
     at about the same normal, so sections loft as they are (NURBS Book §10.3).
