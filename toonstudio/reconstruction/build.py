@@ -87,9 +87,9 @@ def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: R
 
     polygons: convex (k, 2) CCW outlines; directions: the outward normals (M,) the views see
     (`sections.known_directions`). Each polygon is rounded into the smooth convex section that
-    touches the drawn outlines (`sections.support_sections`), sampled half by arc length and half by
-    outward normal, and
-    fitted by a periodic uniform cubic curve (`NurbsCurve.closed_uniform`), all in one product.
+    touches the drawn outlines (`sections.support_sections`), sampled half by arc length and half
+    by outward normal, and fitted by a periodic uniform cubic curve (`NurbsCurve.closed_uniform`),
+    all in one product.
     Returns the control points (P, section_ctrl, 2); control point i of neighbouring sections sits
     at about the same normal, so sections loft as they are (NURBS Book §10.3).
     """
@@ -192,9 +192,9 @@ def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarr
     rings: (K, n, 2) aligned section control points at heights zs (K,), increasing. The surface
     is cubic in v and made of pieces joined C0 (triple knots): runs of at least 4 sections are
     interpolated (approximated with rows_per_ring control rows a section when that is below 1);
-    where consecutive sections step abruptly (`abrupt_steps`: a control point moves farther than `jump`,
-    and thrice as far as in the steps beside or than `jump`), and
-    within runs too short to interpolate, sections are joined by straight segments, since an
+    where consecutive sections step abruptly (`abrupt_steps`: a control point moves farther than
+    `jump`, and thrice as far as in the steps beside or than `jump`), and within runs too short to
+    interpolate, sections are joined by straight segments, since an
     interpolant through such a step rings past both sections. Each cap is a cubic Bezier segment
     with control rows [end section, end section, centroid, centroid]: it narrows to its pole
     without bulging past the end section (convex hull property), which an interpolated pole does
