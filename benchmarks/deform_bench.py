@@ -105,7 +105,7 @@ def figure12(path: Path) -> dict:
     stroke's report."""
     import cv2
 
-    sys.path.insert(0, str(REPO / "tests" / "core"))
+    sys.path.insert(0, str(REPO / "tests" / "refinement"))
     from test_deform_contour import ball_model, ear_stroke
 
     from toonstudio.refinement.apply import apply_strokes
