@@ -259,12 +259,12 @@ def drop_ghosts(tracks: list[PartTrack], slices: list[list[np.ndarray]], view_di
                 tol: float) -> list[PartTrack]:
     """The parts without those no drawing needs: a part whose section, at every one of its
     slices, every view (`view_dirs` (D, 2), their image rights) sees covered by the other parts'
-    sections there (but for gaps up to `tol`, world units: a fraction of a pixel). Such a part is a ghost of the visual hull (the phantom between four legs),
-    which the views' silhouettes allow but none shows; without it every drawing is drawn as
-    before. The smallest go first, so that of two that cover each other one stays. Returns the
-    parts in their order, `below` and `above` renumbered, the ghosts' neighbours linked.
+    sections there (but for gaps up to `tol`, world units: a fraction of a pixel). Such a part is
+    a ghost of the visual hull (the phantom between four legs), which the views' silhouettes
+    allow but none shows; without it every drawing is drawn as before. The smallest go first, so
+    that of two that cover each other one stays. Returns the parts in their order, `below` and
+    `above` renumbered, the ghosts' neighbours linked.
     """
-    alive = list(range(len(tracks)))
     users: dict[tuple[int, int], set[int]] = {}
     for i, t in enumerate(tracks):
         for sk in t.members:
@@ -286,14 +286,14 @@ def drop_ghosts(tracks: list[PartTrack], slices: list[list[np.ndarray]], view_di
                     return True
         return False
 
-    size = {i: sum(polygon_area(slices[s][k]) for s, k in tracks[i].members) for i in alive}
+    size = [sum(polygon_area(slices[s][k]) for s, k in t.members) for t in tracks]
     gone = set()
-    for i in sorted(alive, key=lambda i: size[i]):
+    for i in sorted(range(len(tracks)), key=lambda i: size[i]):
         if not needed(i):
             gone.add(i)
             for sk in tracks[i].members:
                 users[sk].discard(i)
-    keep = [i for i in alive if i not in gone]
+    keep = [i for i in range(len(tracks)) if i not in gone]
     number = {old: new for new, old in enumerate(keep)}
 
     def links(i: int, side: str) -> tuple[int, ...]:
