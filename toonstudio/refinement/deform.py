@@ -414,14 +414,18 @@ def _param_grid(surface: NurbsSurface, per_span: int = 2) -> tuple[np.ndarray, n
     return us, vs
 
 
+STARTS = 3   # grid samples a foot point is sought from: at a sharp section corner the nearest one
+             # can lie on the other side, where Newton settles on a foot point that is not nearest
+
+
 def closest_points(surface: NurbsSurface, points, iterations: int = 12):
     """Closest surface point to each of points (k, 3): (u (k,), v (k,), xyz (k, 3), distance (k,)).
 
     A grid of two samples per control span in each direction gives the starts (the STARTS nearest
-    samples; the nearest foot point found wins), then Newton steps on the foot-point conditions (S - p).Su = (S - p).Sv = 0, with u
-    wrapped (periodic) or clamped and v clamped; a step that does not descend is halved. A point
-    is done once its step is below 1e-13 of the domain (Newton converges quadratically: 4 or 5
-    steps), or once no step descends.
+    samples; the nearest foot point found wins), then Newton steps on the foot-point conditions
+    (S - p).Su = (S - p).Sv = 0, with u wrapped (periodic) or clamped and v clamped; a step that
+    does not descend is halved. A point is done once its step is below 1e-13 of the domain (Newton
+    converges quadratically: 4 or 5 steps), or once no step descends.
     """
     P = np.asarray(points, float).reshape(-1, 3)
     us, vs = _param_grid(surface)
@@ -431,10 +435,6 @@ def closest_points(surface: NurbsSurface, points, iterations: int = 12):
     u, v, S, dist = _foot_points(surface, np.tile(P, (STARTS, 1)), us[iu], vs[iv], iterations)
     best = np.argmin(dist.reshape(STARTS, -1), axis=0) * len(P) + np.arange(len(P))
     return u[best], v[best], S[best], dist[best]
-
-
-STARTS = 3   # grid samples a foot point is sought from: at a sharp section corner the nearest one
-             # can lie on the other side, where Newton settles on a foot point that is not nearest
 
 
 def _foot_points(surface: NurbsSurface, P: np.ndarray, u: np.ndarray, v: np.ndarray, iterations: int):
