@@ -112,12 +112,17 @@ def test_rational_surface():
     assert np.abs(moved.evaluate(u, v) - targets).max() < 1e-9
 
 
+def points_near_the_cylinder(n: int, seed: int) -> np.ndarray:
+    """n points (n, 3) scattered about the unit cylinder's side, 30 % in and out of it."""
+    rng = np.random.default_rng(seed)
+    th, z = rng.random(n) * 2 * np.pi, 0.3 + 1.4 * rng.random(n)
+    r = 1.0 + 0.3 * rng.normal(size=n)
+    return np.stack([r * np.cos(th), r * np.sin(th), z], 1)
+
+
 def test_closest_points_lie_on_the_surface_normal():
     s = cylinder()
-    rng = np.random.default_rng(4)
-    th, z = rng.random(20) * 2 * np.pi, 0.3 + 1.4 * rng.random(20)
-    r = 1.0 + 0.3 * rng.normal(size=20)
-    pts = np.stack([r * np.cos(th), r * np.sin(th), z], 1)
+    pts = points_near_the_cylinder(20, seed=4)
     u, v, xyz, dist = closest_points(s, pts)
     d = s.derivatives(u, v, 1)
     diff = pts - xyz
@@ -259,10 +264,7 @@ def test_two_views_constraints_equal_the_dense_minimum_norm_solution():
 
 def test_closest_points_converge_in_a_few_newton_steps():
     s = cylinder()
-    rng = np.random.default_rng(10)
-    th, z = rng.random(30) * 2 * np.pi, 0.3 + 1.4 * rng.random(30)
-    r = 1.0 + 0.3 * rng.normal(size=30)
-    pts = np.stack([r * np.cos(th), r * np.sin(th), z], 1)
+    pts = points_near_the_cylinder(30, seed=10)
     u, v, xyz, dist = closest_points(s, pts, iterations=5)
     d = s.derivatives(u, v, 1)
     assert np.abs(((pts - xyz) * d["Su"]).sum(1)).max() < 1e-9
