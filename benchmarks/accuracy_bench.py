@@ -4,7 +4,10 @@ For each mesh, style and placement (with and without --jitter) it makes a case w
 takes the exact visual hull's held-out IoU (the ceiling for silhouettes alone), reconstructs with
 `toonstudio reconstruct`, renders the masks with `toonstudio render --mode mask` and scores them.
 
-    python benchmarks/accuracy_bench.py [--meshes spot,cow] [--styles fill] [--cases DIR] [--no-write]
+    python benchmarks/accuracy_bench.py [--meshes spot,cow] [--styles fill] [--cases DIR] [--busy] [--no-write]
+
+--busy keeps the other core spinning meanwhile (common.busy): only the reconstruct seconds change, and
+the docs get a section of their own.
 """
 from __future__ import annotations
 
@@ -16,7 +19,8 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import ACCURACY_TITLE, BENCH, MESHES, REPO, cpu_name, replace_section, run, toonbench
+from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, cpu_name, load_note,
+                    replace_section, run, toonbench)
 
 
 
@@ -35,13 +39,8 @@ def measure(case: Path, work: Path) -> dict:
             "seconds": seconds}
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--meshes", default=",".join(MESHES))
-    p.add_argument("--styles", default="fill,lines,rgba")
-    p.add_argument("--cases", default="/tmp/toonstudio-accuracy", help="where cases are made and kept")
-    p.add_argument("--no-write", action="store_true", help="print only; leave docs/accuracy.md alone")
-    a = p.parse_args()
+def cases(a) -> list[tuple]:
+    """Every case of --meshes and --styles, without and with jitter, made if missing and measured: table rows."""
     root = Path(a.cases)
     rows = []
     for mesh in a.meshes.split(","):
@@ -57,6 +56,20 @@ def main() -> None:
                 rows.append((mesh, style, "yes" if jitter else "no", r["limit"], r["heldout"],
                              r["heldout"] - r["limit"], r["train"], r["seconds"], "ok" if ok else "FAIL"))
                 print(" ".join(str(x) if not isinstance(x, float) else f"{x:.4f}" for x in rows[-1]), flush=True)
+    return rows
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--meshes", default=",".join(MESHES))
+    p.add_argument("--styles", default="fill,lines,rgba")
+    p.add_argument("--cases", default="/tmp/toonstudio-accuracy", help="where cases are made and kept")
+    p.add_argument("--no-write", action="store_true", help="print only; leave docs/accuracy.md alone")
+    add_busy_option(p)
+    a = p.parse_args()
+    with busy(a.busy):
+        rows = cases(a)
+        load = load_note()
     header = ("| mesh | style | jitter | hull limit (held-out) | model held-out | model - limit "
               "| model input angles | reconstruct s | target |\n|---|---|---|---|---|---|---|---|---|\n")
     table = header + "".join(
@@ -66,12 +79,13 @@ def main() -> None:
     if not a.no_write:
         cpu = cpu_name()
         doc = REPO / "docs" / "accuracy.md"
-        replace_section(doc, "## Reconstruction from silhouettes", (
+        replace_section(doc, busy_heading("## Reconstruction from silhouettes", a.busy), (
             "\nMade by `python benchmarks/accuracy_bench.py`. Each case has 8 input views (0, 45, ... 315 degrees)\n"
             "and 8 held-out angles; IoU is against the true silhouettes in view 0's frame. The targets:\n"
             "held-out IoU at least the exact visual hull's minus 0.01; input-angle IoU at least 0.99\n"
             "(0.985 for line art).\n\n"
-            f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared).\n\n" + table),
+            f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared; load average "
+            f"{load} at the end{', the other core kept busy' if a.busy else ''}).\n\n" + table),
             ACCURACY_TITLE)
         print(f"wrote {doc}")
 

@@ -54,6 +54,21 @@ def busy(on: bool = True):
         spin.wait()
 
 
+BUSY_SUFFIX = ", the other core busy"
+
+
+def add_busy_option(parser) -> None:
+    """The benchmarks' `--busy` flag: measure inside `busy()`, and write the docs under
+    `busy_heading` (a section of its own, beside the quiet one)."""
+    parser.add_argument("--busy", action="store_true",
+                        help="keep the other core spinning while measuring, as another program would")
+
+
+def busy_heading(heading: str, on: bool) -> str:
+    """The docs heading of a run: `heading` when quiet, with BUSY_SUFFIX when busy."""
+    return heading + BUSY_SUFFIX if on else heading
+
+
 def load_note() -> str:
     """The load averages now, for the docs' "measured on" lines."""
     return ", ".join(f"{x:.1f}" for x in os.getloadavg())
@@ -75,13 +90,21 @@ def cpu_name() -> str:
 def replace_section(doc: Path, heading: str, body: str, title: str) -> None:
     """Replace the section that starts with `heading` (a "## " line) up to the next one, or add it.
 
-    `title` is the document's first line when the file does not exist yet.
+    `title` is the document's first line when the file does not exist yet. A new busy section
+    (`busy_heading`) goes right after its quiet one, so that the two read side by side.
     """
     text = doc.read_text() if doc.is_file() else f"{title}\n"
     section = f"{heading}\n\n{body.strip()}\n"
-    pattern = re.compile(rf"^{re.escape(heading)}\n.*?(?=^## |\Z)", re.S | re.M)
-    if pattern.search(text):
-        text = pattern.sub(lambda _: section + "\n", text).rstrip("\n") + "\n"
+
+    def find(h):
+        return re.compile(rf"^{re.escape(h)}\n.*?(?=^## |\Z)", re.S | re.M).search(text)
+
+    quiet = find(heading.removesuffix(BUSY_SUFFIX)) if heading.endswith(BUSY_SUFFIX) else None
+    if old := find(heading):
+        text = (text[:old.start()] + section + "\n" + text[old.end():]).rstrip("\n") + "\n"
+    elif quiet:
+        head = text[:quiet.end()].rstrip("\n")
+        text = (head + "\n\n" + section + "\n" + text[quiet.end():]).rstrip("\n") + "\n"
     else:
         text = text.rstrip("\n") + "\n\n" + section
     doc.parent.mkdir(parents=True, exist_ok=True)

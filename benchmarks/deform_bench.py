@@ -10,7 +10,9 @@ Speed (written to its own section of docs/performance.md): a 200-point (600-row)
 point-constraint solve on a 100 x 200 control net, a full contour stroke (match, solve, iterate) and
 a multiview-curve stroke on the demo model, and the model correction of an 8-view case.
 
-    python benchmarks/deform_bench.py [--meshes spot,cow] [--angle 22.5] [--cases DIR] [--no-write]
+    python benchmarks/deform_bench.py [--meshes spot,cow] [--angle 22.5] [--cases DIR] [--busy] [--no-write]
+
+--busy keeps the other core spinning meanwhile (common.busy); its docs sections are their own.
 """
 from __future__ import annotations
 
@@ -24,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from common import ACCURACY_TITLE, BENCH, MESHES, REPO, cpu_name, replace_section, run, toonbench
+from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, cpu_name, load_note,
+                    replace_section, run, toonbench)
 
 
 
@@ -247,15 +250,17 @@ def main() -> None:
     p.add_argument("--cases", default="/tmp/toonstudio-accuracy", help="where cases are made and kept")
     p.add_argument("--no-write", action="store_true", help="print only; leave the docs alone")
     p.add_argument("--skip-accuracy", action="store_true")
+    add_busy_option(p)
     a = p.parse_args()
-    cpu = cpu_name()
-    when = f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared)."
-
-    sp = speed(Path(a.cases))
-    for k, v in sp.items():
-        print(k, v)
+    with busy(a.busy):
+        sp = speed(Path(a.cases))
+        for k, v in sp.items():
+            print(k, v)
+        rows = [] if a.skip_accuracy else accuracy(a.meshes.split(","), a.angle, Path(a.cases))
+        load = load_note()
+    when = (f"Measured {date.today().isoformat()} on {cpu_name()} ({platform.machine()}, 2 cores shared; load "
+            f"average {load} at the end{', the other core kept busy' if a.busy else ''}).")
     if not a.skip_accuracy:
-        rows = accuracy(a.meshes.split(","), a.angle, Path(a.cases))
         table = ("| mesh | angle | hull IoU there | with the outline stroke | worst loss at the other held-out "
                  "angles | held-out mean: hull / stroke / --correct | input angles: hull / stroke / --correct "
                  "| strokes s | --correct s |\n|---|---|---|---|---|---|---|---|---|\n")
@@ -276,7 +281,8 @@ def main() -> None:
                 "scores by `toonbench score`. Targets: the stroke's angle rises to >= 0.98; no other held-out\n"
                 "angle loses more than 0.005; with `--correct` the input angles reach >= 0.995.\n\n"
                 f"{when}\n\n" + table + "\n" + LIMITS + "\n" + correct_note(rows) + "\n" + FIG12.format(**fig))
-            replace_section(REPO / "docs" / "accuracy.md", "## Refinement strokes (paper §3)", body, ACCURACY_TITLE)
+            replace_section(REPO / "docs" / "accuracy.md", busy_heading("## Refinement strokes (paper §3)", a.busy), body,
+                            ACCURACY_TITLE)
         ms = lambda k: f"{sp[k][0] * 1e3:.1f} ms (median {sp[k][1] * 1e3:.1f})"      # noqa: E731
         perf = (
             "Made by `python benchmarks/deform_bench.py`: best of repeated runs (the cores are shared; the\n"
@@ -294,7 +300,8 @@ def main() -> None:
         if not a.skip_accuracy:
             perf += ("\nIn a cold `toonstudio reconstruct --correct` process the correction stage took "
                      + ", ".join(f"{r['correct_s']:.2f} s ({r['mesh']})" for r in rows) + ".\n")
-        replace_section(REPO / "docs" / "performance.md", "## Refinement strokes", perf, "# Performance")
+        replace_section(REPO / "docs" / "performance.md", busy_heading("## Refinement strokes", a.busy), perf,
+                        "# Performance")
         print("wrote docs/accuracy.md and docs/performance.md sections")
 
 

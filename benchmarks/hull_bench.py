@@ -1,9 +1,10 @@
 """Silhouette and visual-hull benchmark (paper §2) on an 8-view 768x768 toonbench case.
 
-Run: python benchmarks/hull_bench.py [--mesh spot] [--style fill] [--repeats 7] [--case DIR]
+Run: python benchmarks/hull_bench.py [--mesh spot] [--style fill] [--repeats 7] [--case DIR] [--busy]
 Makes the case in a temporary folder with ../shared/bench/toonbench.py (unless --case is given),
 then times image loading, silhouettes, the exact hull (all slices) and hull_mask rasters, and
-checks the hull against the benchmark's exact-hull IoU at the held-out angles.
+checks the hull against the benchmark's exact-hull IoU at the held-out angles. --busy keeps the
+other core spinning while timing (common.busy).
 """
 from __future__ import annotations
 
@@ -20,15 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+from common import BENCH, REPO, add_busy_option, busy, load_note
+
 sys.path.insert(0, str(REPO))
 
 from toonstudio.core.frame import ViewFrame  # noqa: E402
 from toonstudio.reconstruction.hull import compute_hull, hull_mask  # noqa: E402
 from toonstudio.reconstruction.images import load_image  # noqa: E402
 from toonstudio.reconstruction.silhouette import silhouette_mask  # noqa: E402
-
-BENCH = REPO.parent / "shared" / "bench"
 
 
 def time_ms(fn, repeats):
@@ -54,6 +54,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--case", help="an existing case folder (else one is made)")
     ap.add_argument("--no-check", action="store_true", help="skip the comparison with toonbench's hull")
+    add_busy_option(ap)
     args = ap.parse_args(argv)
     tmp = None
     if args.case:
@@ -68,27 +69,29 @@ def main(argv=None):
     frames = [ViewFrame.from_view(v) for v in proj["views"]]
     paths = [case / v["image"] for v in proj["views"]]
 
-    print(f"machine: {platform.processor() or platform.machine()}, {platform.system()} {platform.release()}, "
-          f"python {platform.python_version()}, numpy {np.__version__}")
-    images, load_med, load_min = time_ms(lambda: [load_image(p) for p in paths], args.repeats)
-    h, w = images[0].shape[:2]
-    print(f"case: {args.case or args.mesh + ' ' + args.style}, {len(paths)} views {w}x{h}; "
-          f"median / min ms over {args.repeats} runs")
-    print(f"{'load images':28s} {load_med:8.1f} {load_min:8.1f}")
-    sils, med, lo = time_ms(lambda: [silhouette_mask(im) for im in images], args.repeats)
-    print(f"{'silhouettes':28s} {med:8.1f} {lo:8.1f}")
-    hull, med, lo = time_ms(lambda: compute_hull(sils, frames), args.repeats)
-    print(f"{'hull (all slices)':28s} {med:8.1f} {lo:8.1f}   {len(hull.heights)} slices, "
-          f"{hull.n_polygons} convex polygons")
-    angles = [22.5, 30, 67.5, 120, 157.5, 200, 247.5, 292.5]
-    masks, med, lo = time_ms(lambda: {a: hull_mask(hull, frames[0], a, w, h) for a in angles}, args.repeats)
-    print(f"{'hull_mask (8 angles)':28s} {med:8.1f} {lo:8.1f}")
-    f0 = frames[0]
-    dz = 1.0 / f0.scale
-    step_hull, med, lo = time_ms(lambda: compute_hull(sils, frames, heights=4 * dz), args.repeats)
-    print(f"{'hull (every 4th row)':28s} {med:8.1f} {lo:8.1f}   {len(step_hull.heights)} slices")
-    _, med, lo = time_ms(lambda: compute_hull(sils, frames, heights=hull.heights, subpixel_sigma=3.0), args.repeats)
-    print(f"{'hull, sub-pixel runs (sigma 3)':28s} {med:8.1f} {lo:8.1f}   the pipeline's default")
+    with busy(args.busy):
+        print(f"machine: {platform.processor() or platform.machine()}, {platform.system()} {platform.release()}, "
+              f"python {platform.python_version()}, numpy {np.__version__}")
+        images, load_med, load_min = time_ms(lambda: [load_image(p) for p in paths], args.repeats)
+        h, w = images[0].shape[:2]
+        print(f"case: {args.case or args.mesh + ' ' + args.style}, {len(paths)} views {w}x{h}; "
+              f"median / min ms over {args.repeats} runs")
+        print(f"{'load images':28s} {load_med:8.1f} {load_min:8.1f}")
+        sils, med, lo = time_ms(lambda: [silhouette_mask(im) for im in images], args.repeats)
+        print(f"{'silhouettes':28s} {med:8.1f} {lo:8.1f}")
+        hull, med, lo = time_ms(lambda: compute_hull(sils, frames), args.repeats)
+        print(f"{'hull (all slices)':28s} {med:8.1f} {lo:8.1f}   {len(hull.heights)} slices, "
+              f"{hull.n_polygons} convex polygons")
+        angles = [22.5, 30, 67.5, 120, 157.5, 200, 247.5, 292.5]
+        masks, med, lo = time_ms(lambda: {a: hull_mask(hull, frames[0], a, w, h) for a in angles}, args.repeats)
+        print(f"{'hull_mask (8 angles)':28s} {med:8.1f} {lo:8.1f}")
+        f0 = frames[0]
+        dz = 1.0 / f0.scale
+        step_hull, med, lo = time_ms(lambda: compute_hull(sils, frames, heights=4 * dz), args.repeats)
+        print(f"{'hull (every 4th row)':28s} {med:8.1f} {lo:8.1f}   {len(step_hull.heights)} slices")
+        _, med, lo = time_ms(lambda: compute_hull(sils, frames, heights=hull.heights, subpixel_sigma=3.0), args.repeats)
+        print(f"{'hull, sub-pixel runs (sigma 3)':28s} {med:8.1f} {lo:8.1f}   the pipeline's default")
+        print(f"load average {load_note()} at the end" + (", the other core kept busy" if args.busy else ""))
 
     if not args.no_check and (BENCH / "toonbench.py").exists() and (case / "case.json").exists():
         spec = importlib.util.spec_from_file_location("toonbench", BENCH / "toonbench.py")

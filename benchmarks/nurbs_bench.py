@@ -5,7 +5,9 @@ Surface: bicubic, 100 x 60 control points, periodic in u, evaluated on a
 ``--write-docs`` it also replaces the section "## NURBS kernel (evaluate_grid)"
 of docs/performance.md (other sections are kept).
 
-    python benchmarks/nurbs_bench.py [--write-docs]
+    python benchmarks/nurbs_bench.py [--busy] [--write-docs]
+
+--busy keeps the other core spinning meanwhile (common.busy); its docs section is its own.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import BSpline, NdBSpline
 
-from common import cpu_name, replace_section
+from common import add_busy_option, busy, busy_heading, cpu_name, load_note, replace_section
 from toonstudio.nurbs import NurbsSurface, knots as kn
 
 NU, NV, DEG, GRID = 100, 60, 3, 256
@@ -101,16 +103,16 @@ def bench():
     return res
 
 
-def report(res):
+def report(res, heading, load):
     ms = lambda x: f"{1e3 * x:.2f} ms"
     lines = [
-        HEADING,
+        heading,
         "",
         f"Bicubic surface, {NU} x {NV} control points, periodic in u, non-rational, evaluated on a "
         f"{GRID} x {GRID} grid (`benchmarks/nurbs_bench.py`).  Best of repeated runs (median in brackets).",
         "",
         f"- Machine: `nproc` = {os.cpu_count()}, CPU: {cpu_name()}; numpy {np.__version__}",
-        f"- Date: {dt.date.today().isoformat()}",
+        f"- Date: {dt.date.today().isoformat()}; load average {load} at the end",
         "",
         "| implementation | time | ratio vs toonstudio cached |",
         "| --- | --- | --- |",
@@ -140,11 +142,15 @@ def report(res):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write-docs", action="store_true", help=f"update {DOC.name}")
+    add_busy_option(parser)
     args = parser.parse_args()
-    section = report(bench())
+    with busy(args.busy):
+        res = bench()
+        load = load_note()
+    section = report(res, busy_heading(HEADING, args.busy), load)
     print(section)
     if args.write_docs:
-        replace_section(DOC, HEADING, section.split("\n", 1)[1], "# Performance")
+        replace_section(DOC, busy_heading(HEADING, args.busy), section.split("\n", 1)[1], "# Performance")
         print(f"wrote {DOC}")
 
 

@@ -22,7 +22,7 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import REPO, busy, cpu_name, load_note, make_spot_case, replace_section
+from common import REPO, add_busy_option, busy, busy_heading, cpu_name, load_note, make_spot_case, replace_section
 
 SECTION = "## Reconstruction (`toonstudio reconstruct`)"
 
@@ -40,7 +40,7 @@ def one_run(case: Path, out: Path) -> tuple[float, dict, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--busy", action="store_true", help="keep the other core busy while measuring")
+    add_busy_option(p)
     p.add_argument("--write-docs", action="store_true")
     a = p.parse_args()
     rows = []
@@ -71,8 +71,7 @@ def main() -> None:
                 "a fresh process (imports, silhouettes, hull, sections, parts, report, and writing model.json, "
                 "model.glb, model.obj, report.json); stage columns are the pipeline's own seconds. "
                 "Targets: <= 2 s wall, <= 1.5 GB, hull <= 0.3 s.\n\n" + table)
-        heading = SECTION + (", the other core busy" if a.busy else "")
-        replace_section(REPO / "docs" / "performance.md", heading, body, "# Performance")
+        replace_section(REPO / "docs" / "performance.md", busy_heading(SECTION, a.busy), body, "# Performance")
         print("updated docs/performance.md")
 
 

@@ -1,6 +1,6 @@
 """Renderer benchmark: writes the "## Renderer" section of docs/performance.md (--no-write: print only).
 
-Run: python benchmarks/render_bench.py [--frames 20] [--model MODEL.json] [--skip-turntable] [--no-write]
+Run: python benchmarks/render_bench.py [--frames 20] [--model MODEL.json] [--skip-turntable] [--busy] [--no-write]
 
 1. Shaded 1280x720 frames of a ~100k-triangle torus: the default anti-aliasing (4 samples: 2x2
    supersampling on llvmpipe), 4x MSAA, and no anti-aliasing; plus mask, geometry, flat toon tones.
@@ -13,6 +13,7 @@ Run: python benchmarks/render_bench.py [--frames 20] [--model MODEL.json] [--ski
 Context creation and each case's first (upload, shader and framebuffer creation) frame are
 excluded from the per-frame numbers; every frame includes the readback to numpy. The machine is
 shared: the table gives each case's median and minimum, and the load averages before and after.
+--busy keeps the other core spinning meanwhile (common.busy) and writes a section of its own.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import tempfile
 import time
 from datetime import date
 
-from common import REPO, replace_section
+from common import REPO, add_busy_option, busy, busy_heading, replace_section
 
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.primitives import torus
@@ -68,7 +69,17 @@ def main(argv=None):
     ap.add_argument("--model", help="also time lines mode on this model.json (e.g. a toonbench case)")
     ap.add_argument("--skip-turntable", action="store_true")
     ap.add_argument("--no-write", action="store_true", help="print only; leave docs/performance.md alone")
+    add_busy_option(ap)
     args = ap.parse_args(argv)
+    with busy(args.busy):
+        r, ctx_ms, load_before, load_after = bench(args)
+    if not args.no_write:
+        write_doc(r, ctx_ms, load_before, load_after, argv, args.busy)
+
+
+def bench(args):
+    """Time every case (printed, and the docs table's rows in ROWS): (renderer, context ms, load
+    averages before and after)."""
     load_before = os.getloadavg()[0]
     t = time.perf_counter()
     r = Renderer()
@@ -145,11 +156,10 @@ def main(argv=None):
                          "<= 5 s"))
     load_after = os.getloadavg()[0]
     print(f"load average {load_before:.2f} before, {load_after:.2f} after")
-    if not args.no_write:
-        write_doc(r, ctx_ms, load_before, load_after, argv)
+    return r, ctx_ms, load_before, load_after
 
 
-def write_doc(r, ctx_ms, load_before, load_after, argv):
+def write_doc(r, ctx_ms, load_before, load_after, argv, busy_run=False):
     """The "## Renderer" section of docs/performance.md: this run's table."""
     import cv2
     import moderngl
@@ -162,14 +172,14 @@ def write_doc(r, ctx_ms, load_before, load_after, argv):
     body = f"""Written by `{command}` on {date.today()}:
 {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}, OpenCV {cv2.__version__},
 moderngl {moderngl.__version__}, {r.info['GL_RENDERER']}, {r.info['GL_VERSION']}; load average {load_before:.1f}
-before and {load_after:.1f} after (the machine is shared: compare rows of one run). The first rows are a torus of
+before and {load_after:.1f} after{", the other core kept busy" if busy_run else ""} (the machine is shared: compare rows of one run). The first rows are a torus of
 100k triangles at 1280x720; then the bundled sample (reconstructed first) and the --model, each in its own frame
 and at 1280x720. Context creation ({ctx_ms:.0f} ms) and each case's first frame (upload, shaders, framebuffers)
 are excluded; every frame includes the readback to numpy. Lines frames are warm (another angle of a model already
 drawn, as in a turntable or the GUI). How the frames are made, and what changed, is in the next section.
 
 """ + "\n".join(lines)
-    replace_section(REPO / "docs" / "performance.md", "## Renderer", body, "# Performance")
+    replace_section(REPO / "docs" / "performance.md", busy_heading("## Renderer", busy_run), body, "# Performance")
     print("wrote the Renderer section of docs/performance.md")
 
 

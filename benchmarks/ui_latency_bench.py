@@ -14,9 +14,10 @@ mouse events (QTest):
   it is measured), then a sequence of strokes kept one after the other (only the newest is
   solved), then the undo of each (the remembered earlier model comes back).
 
-    python benchmarks/ui_latency_bench.py [--repeats 6] [--strokes 9] [--sequence 6] [--case both|spot|bruno]
+    python benchmarks/ui_latency_bench.py [--repeats 6] [--strokes 9] [--sequence 6] [--case both|spot|bruno] [--busy]
 
-With both cases it writes the "## Desktop app" section of docs/performance.md (--no-docs: not).
+With both cases it writes the "## Desktop app" section of docs/performance.md (--no-docs: not); --busy
+keeps the other core spinning meanwhile (common.busy) and writes a section of its own.
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import REPO, cpu_name, make_spot_case, replace_section
+from common import REPO, add_busy_option, busy, busy_heading, cpu_name, make_spot_case, replace_section
 
 
 class Probe:
@@ -273,7 +274,8 @@ def write_docs(results: list[dict], a) -> None:
         f"Measured {date.today().isoformat()} on the {os.cpu_count()}-core VM (\"{cpu_name()}\", Python "
         f"{platform.python_version()}, PySide6 {PySide6.__version__}, Mesa llvmpipe through EGL), shared with other "
         f"engineers' jobs (load average {lo:.1f} to {hi:.1f} during the run), with `python "
-        f"benchmarks/ui_latency_bench.py --repeats {a.repeats} --strokes {a.strokes} --sequence {a.sequence}`: spot "
+        f"benchmarks/ui_latency_bench.py --repeats {a.repeats} --strokes {a.strokes} --sequence {a.sequence}"
+        f"{' --busy` (the other core kept busy)' if a.busy else '`'}: spot "
         "(8 views of 768 x 768 px, fill, jitter) and the bundled Bruno (6 views of 512 x 512) in one process, one "
         "after the other. The app runs offscreen with its real event loop and is driven by real QTest mouse events "
         "at 60 Hz. The mode is lines (the default) and the outline overlay is on. \"Alone\": each stroke on the "
@@ -385,7 +387,7 @@ the display's resolution, at most 4096 px a side, with its outline; the density 
 zooming within a step reuses the tessellation, and parts that project outside the region are culled (lines and mask
 modes). On Bruno at 6.6x a first detail render took 1.4 s (every visible part tessellated finer), later ones 0.12 s.
 """
-    replace_section(REPO / "docs" / "performance.md", "## Desktop app", body, "# Performance")
+    replace_section(REPO / "docs" / "performance.md", busy_heading("## Desktop app", a.busy), body, "# Performance")
     print("wrote the Desktop app section of docs/performance.md")
 
 
@@ -401,6 +403,7 @@ def main() -> None:
     p.add_argument("--sample", action="store_true", help="the bundled sample only (--case bruno)")
     p.add_argument("--no-docs", action="store_true", help="do not write docs/performance.md")
     p.add_argument("--json", help="write the raw numbers here")
+    add_busy_option(p)
     a = p.parse_args()
 
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
@@ -418,13 +421,14 @@ def main() -> None:
     from toonstudio.ui.app import application, create_window
     application()
     results = []
-    for case in cases:                  # a window each; they share the render process
-        w = create_window(autosave=False, remember_geometry=False)
-        w.resize(1280, 820)
-        w.show()
-        results.append(run_case(w, case, a))
-        w._close_confirmed = True
-        w.close()
+    with busy(a.busy):
+        for case in cases:              # a window each; they share the render process
+            w = create_window(autosave=False, remember_geometry=False)
+            w.resize(1280, 820)
+            w.show()
+            results.append(run_case(w, case, a))
+            w._close_confirmed = True
+            w.close()
     if a.json:
         Path(a.json).write_text(json.dumps(results, indent=1))
     if which == "both" and not a.no_docs:
