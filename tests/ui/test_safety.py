@@ -52,9 +52,31 @@ def test_a_crash_without_saving_is_offered_for_restore_at_the_next_start(ui_env,
     assert w.doc.project.views[0].axis_x == 301.5
     assert w.doc.path == sample_copy.resolve()
     assert w.doc.dirty and w.isWindowModified()
-    assert not recovery[0].exists()
+    assert recovery[0].exists(), "kept until an autosave or a save replaces it: a second crash loses nothing"
+    assert make_window().offer_recovery() is None, "this session holds it now"
     wait_settled(qtbot, w)
     assert w.result is not None and w.result.model.views[0].frame.axis_x == 301.5
+    assert w.autosave.save_now() and not recovery[0].exists()
+    assert '"axis_x": 301.5' in w.autosave.file.read_text()
+
+
+def test_a_failing_autosave_is_shown_and_retried_until_it_works(opened, qtbot, tmp_path):
+    """A data folder that cannot be written (here: its path is a file's) shows a persistent
+    indicator and a status message; the retry that works clears them."""
+    w = opened
+    blocked = tmp_path / "blocked"
+    blocked.write_text("a file where the data folder should be")
+    w.autosave.session.folder = blocked / "data"
+    w.autosave.session.file = blocked / "data" / w.autosave.file.name
+    w._edit_view(0, "axis_x", 300.0)
+    assert not w.autosave.save_now()
+    assert w.autosave_label.isVisible() and "Autosave failing" in w.autosave_label.text()
+    assert "autosave failed" in w.statusBar().currentMessage().lower()
+    assert w.autosave.timer.isActive() and w.autosave.timer.interval() == 10_000, "retried soon, not in 2 min"
+    blocked.unlink()
+    w.autosave.timer.timeout.emit()                  # the retry
+    assert not w.autosave_label.isVisible() and w.autosave.file.exists()
+    assert w.autosave.timer.interval() == 120_000
 
 
 def test_no_offer_when_the_last_session_closed_cleanly(ui_env, opened, make_window):

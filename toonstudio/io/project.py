@@ -15,6 +15,7 @@ from typing import Any, Mapping
 
 from toonstudio.core.atomic import write_text_atomic
 from toonstudio.core.errors import ProjectError
+from toonstudio.core.files import FileReadError, read_bytes_limited
 from toonstudio.reconstruction.build import ReconstructionSettings, SettingsError
 
 FORMAT = "toonstudio-project"
@@ -78,6 +79,8 @@ class Project:
 #: the largest angle, pixel coordinate or scale a view may give: beyond it is a typing slip, and
 #: the reconstruction's arithmetic would overflow
 MAX_VALUE = 1e7
+#: the largest project file read (a project with thousands of strokes is a few MB)
+MAX_PROJECT_BYTES = 64 << 20
 
 
 def _number(path, where: str, value, positive: bool = False) -> float:
@@ -165,11 +168,11 @@ def load_project(path: str | os.PathLike, check_images: bool = True) -> Project:
     """Read and validate a project file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")    # a BOM, as some Windows editors write, is skipped
-    except FileNotFoundError:
-        raise ProjectError(path, "", "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProjectError(path, "", f"cannot read: {exc}") from None
+        text = read_bytes_limited(path, MAX_PROJECT_BYTES).decode("utf-8-sig")   # a BOM (Windows editors) is skipped
+    except FileReadError as exc:
+        raise ProjectError(path, "", exc.reason) from None
+    except UnicodeDecodeError as exc:
+        raise ProjectError(path, "", f"cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

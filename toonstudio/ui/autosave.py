@@ -1,25 +1,22 @@
-"""Nothing lost: every 2 minutes an unsaved project is written to a recovery file, and the next start
-offers to restore recovery files that a crashed session left behind.
+"""Nothing lost: every 2 minutes an unsaved project is written to this session's recovery file
+(io/recovery.py), and the next start offers to restore the files a crashed session left behind.
 
-Each session writes its own `recovery-<pid>.json` (atomically), so two running instances never
-overwrite each other; a recovery file whose process is gone is an orphan to offer. Saving or a
-clean exit deletes the session's file.
+A failed write (a read-only or full data folder) is never silent: `failed` carries the message
+for the status bar's indicator, and the write is retried every RETRY_MS until it succeeds
+(`recovered` then clears the indicator). Saving or a clean exit deletes the session's files.
 """
 from __future__ import annotations
 
-import json
 import os
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
-from PySide6.QtCore import QObject, QTimer
+from PySide6.QtCore import QObject, QTimer, Signal
 
-from toonstudio.core.atomic import write_text_atomic
-from toonstudio.io.project import Project, parse_project
+from toonstudio.io.recovery import Recovery, RecoverySession
 
 INTERVAL_MS = 120_000
-FORMAT = "toonstudio-recovery"
+#: how soon a failed autosave is tried again
+RETRY_MS = 10_000
 
 
 def interval_ms() -> int:
@@ -30,90 +27,61 @@ def interval_ms() -> int:
         return INTERVAL_MS
 
 
-def _alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    except OSError:
-        return False
-    return True
-
-
-@dataclass(frozen=True)
-class Recovery:
-    file: Path
-    saved_at: float
-    original: Path | None        # the project file it was opened from, None when untitled
-    project: Project
-
-    @property
-    def title(self) -> str:
-        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
-        where = str(self.original) if self.original else "an untitled project"
-        return f"{self.project.name!r} ({where}), autosaved {when}"
-
-
-def find_recoveries(folder) -> list[Recovery]:
-    """Recovery files left by sessions that are no longer running, newest first."""
-    out = []
-    for f in sorted(Path(folder).glob("recovery-*.json")):
-        try:
-            data = json.loads(f.read_text(encoding="utf-8"))
-            if data.get("format") != FORMAT or _alive(int(data.get("pid", -1))):
-                continue
-            original = Path(data["path"]) if data.get("path") else None
-            project = parse_project(data["project"], original or f, Path(data["folder"]), check_images=False)
-            out.append(Recovery(f, float(data.get("saved_at", f.stat().st_mtime)), original, project))
-        except (OSError, ValueError, KeyError, TypeError):
-            continue        # an unreadable recovery file is not worth a dialog
-    return sorted(out, key=lambda r: -r.saved_at)
-
-
 class Autosave(QObject):
     """Writes the document's snapshot to this session's recovery file while it is dirty."""
+
+    #: an autosave failed (the message); it is retried every RETRY_MS
+    failed = Signal(str)
+    #: an autosave succeeded after a failure
+    recovered = Signal()
 
     def __init__(self, document, folder, interval: int | None = None, parent=None):
         super().__init__(parent)
         self.document = document
-        self.folder = Path(folder)
-        self.file = self.folder / f"recovery-{os.getpid()}.json"
+        self.session = RecoverySession(folder)
         self.last_error: str | None = None
+        self.interval = interval or interval_ms()
         self.timer = QTimer(self)
-        self.timer.setInterval(interval or interval_ms())
+        self.timer.setInterval(self.interval)
         self.timer.timeout.connect(self.save_now)
         self.timer.start()
         document.dirtyChanged.connect(self._dirty_changed)
+
+    @property
+    def file(self) -> Path:
+        return self.session.file
 
     def save_now(self) -> bool:
         """Write the recovery file now if there is something unsaved. True when written."""
         doc = self.document
         if doc.project is None or not doc.dirty:
             return False
-        data = {"format": FORMAT, "version": 1, "pid": os.getpid(), "saved_at": time.time(),
-                "path": str(doc.path) if doc.path else None, "folder": str(doc.project.folder),
-                "project": doc.project.to_dict()}
         try:
-            self.folder.mkdir(parents=True, exist_ok=True)
-            write_text_atomic(self.file, json.dumps(data, indent=1))
+            self.session.write(doc.project, doc.path)
         except OSError as exc:
-            self.last_error = f"autosave failed: {exc}"
+            self._fail(f"autosave failed: {exc.strerror or exc} ({self.session.folder})")
             return False
-        self.last_error = None
+        if self.last_error is not None:
+            self.last_error = None
+            self.timer.setInterval(self.interval)
+            self.recovered.emit()
         return True
 
+    def adopt(self, recovery: Recovery) -> None:
+        """Restored work stays in its recovery file until the next autosave or a save replaces it."""
+        self.session.adopt(recovery)
+
     def discard(self) -> None:
-        """Remove this session's recovery file (after a save, or on a clean exit)."""
+        """Remove this session's recovery files (after a save, or on a clean exit)."""
         try:
-            self.file.unlink()
-        except FileNotFoundError:
-            pass
+            self.session.discard()
         except OSError as exc:
-            self.last_error = f"could not remove {self.file}: {exc}"
+            self._fail(f"could not remove the recovery file: {exc.strerror or exc}")
+
+    def _fail(self, message: str) -> None:
+        self.last_error = message
+        self.timer.setInterval(min(RETRY_MS, self.interval))
+        self.failed.emit(message)
 
     def _dirty_changed(self, dirty: bool) -> None:
         if not dirty:

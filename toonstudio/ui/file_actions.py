@@ -16,7 +16,7 @@ from PySide6.QtWidgets import QFileDialog, QMessageBox
 from toonstudio.reconstruction.images import load_image
 from toonstudio.io.project import ProjectError
 from toonstudio.ui import strokes as stroke_data
-from toonstudio.ui.autosave import find_recoveries
+from toonstudio.io.recovery import find_recoveries, remove_recovery
 from toonstudio.ui.document import snapshot_key
 from toonstudio.ui.qimages import rgb_of, to_qimage
 from toonstudio.ui.worker import describe_error
@@ -289,9 +289,10 @@ class FileActions:
                 self.doc.reset(rec.project, rec.original, dirty=True)
                 self._new_session_state()
                 self._status("Restored the autosaved project: save it to keep it")
-                rec.file.unlink(missing_ok=True)
+                if self.autosave is not None:       # kept until an autosave or a save replaces it
+                    self.autosave.adopt(rec)
             elif box.buttonRole(button) == QMessageBox.ButtonRole.DestructiveRole:
-                rec.file.unlink(missing_ok=True)
+                remove_recovery(rec)
 
         box.buttonClicked.connect(done)
         box.open()

@@ -137,6 +137,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._build_actions()
         self._connect()
         self.autosave = Autosave(self.doc, self.data_dir) if autosave else None
+        if self.autosave is not None:
+            self.autosave.failed.connect(self._autosave_failed)
+            self.autosave.recovered.connect(self._autosave_recovered)
         self.worker.start()
         self.renderer.start()
         self._restore_geometry()
@@ -185,7 +188,12 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.error_label.setObjectName("errorLabel")
         self.error_label.setStyleSheet("color: #d33;")
         self.error_label.setWordWrap(False)
+        self.autosave_label = QLabel("")            # shown while autosave fails: the work is not protected
+        self.autosave_label.setObjectName("autosaveLabel")
+        self.autosave_label.setStyleSheet("color: #d33; font-weight: bold;")
+        self.autosave_label.hide()
         sb = self.statusBar()        # messages on the left; rebuild state on the right, always shown
+        sb.addPermanentWidget(self.autosave_label)
         sb.addPermanentWidget(self.error_label)     # no stretch: it would leave messages no room
         sb.addPermanentWidget(self.stage_label)
         sb.addPermanentWidget(self.progress)
@@ -383,6 +391,16 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
 
     def _status(self, text: str, timeout: int = 5000) -> None:
         self.statusBar().showMessage(text, timeout)
+
+    def _autosave_failed(self, message: str) -> None:
+        self.autosave_label.setText("Autosave failing")
+        self.autosave_label.setToolTip(f"{message}\nRetried every few seconds; save the project to keep your work.")
+        self.autosave_label.show()
+        self._status(message[:1].upper() + message[1:] + ": save your work", 0)
+
+    def _autosave_recovered(self) -> None:
+        self.autosave_label.hide()
+        self._status("Autosave works again")
 
     def _new_session_state(self) -> None:
         """A project was opened, created or restored: reset what belongs to the last one."""
