@@ -235,3 +235,23 @@ def test_blas_runs_one_thread_unless_the_user_chose():
             "assert 'numpy' not in sys.modules\n")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split("\n")[:3] == ["1 1", "2 None", "None None"]
+
+
+def test_a_second_run_into_the_same_out_is_refused_at_once_and_leftovers_go(sample_copy, cli, tmp_path):
+    """#17.2: the output folder is locked from before the reconstruction; a killed run's staged
+    set and an older toonstudio's temporaries are removed by the next run."""
+    from toonstudio.core.atomic import OutputFolder
+
+    out = tmp_path / "out"
+    with OutputFolder(out):
+        run = cli("reconstruct", sample_copy / "project.json", "--out", out)
+    assert run.returncode == 2 and f"another toonstudio is writing {out}" in run.stderr, run.stderr
+    assert "silhouettes..." not in run.stderr, "refused before the work, not after it"
+    out.mkdir()
+    (out / ".model.glb.k2j4.tmp").write_bytes(b"x" * 1000)
+    (tmp_path / ".out.new-abcd").mkdir()
+    (tmp_path / ".out.new-abcd" / "model.obj").write_bytes(b"half")
+    run = cli("reconstruct", sample_copy / "project.json", "--out", out)
+    assert run.returncode == 0, run.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["model.glb", "model.json", "model.obj", "report.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "bruno", "out"]

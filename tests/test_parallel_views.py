@@ -66,6 +66,6 @@ def test_the_cli_prints_the_no_depth_warning(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(cli, "limit_blas_threads", lambda: None)
     monkeypatch.setattr(pipeline, "save_reconstruction", lambda result, out: saved.append(out) or {})
     assert cli.main(["reconstruct", str(tmp_path / "flat.json"), "--out", str(tmp_path / "out")]) == 0
-    assert saved == [str(tmp_path / "out")]
+    assert [o.folder for o in saved] == [tmp_path / "out"]
     out = capsys.readouterr().out
     assert any(line.startswith("note: the model has no depth") for line in out.splitlines()), out

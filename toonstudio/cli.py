@@ -55,9 +55,11 @@ def _print_summary(result, paths) -> None:
 
 
 def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None):
+    """Reconstruct into out_dir, which is locked from before the run until its set is written."""
     from dataclasses import replace
 
     from toonstudio import pipeline
+    from toonstudio.core.atomic import OutputFolder
     from toonstudio.reconstruction.hull import HullError
     from toonstudio.refinement.strokes import refine_settings_of
     from toonstudio.io.project import load_project
@@ -68,11 +70,12 @@ def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None):
     refine = refine_settings_of(project)            # settings.correct, unless --correct/--no-correct
     if correct is not None:
         refine = replace(refine, correct=correct)
-    try:
-        result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine), _progress)
-    except (pipeline.ViewError, HullError) as exc:  # about the project as a whole: name its file
-        raise type(exc)(f"{project_path}: {exc}") from None
-    paths = pipeline.save_reconstruction(result, out_dir)
+    with OutputFolder(out_dir) as out:              # refused at once if another run writes there
+        try:
+            result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine), _progress)
+        except (pipeline.ViewError, HullError) as exc:  # about the project as a whole: name its file
+            raise type(exc)(f"{project_path}: {exc}") from None
+        paths = pipeline.save_reconstruction(result, out)
     return result, paths
 
 
@@ -116,8 +119,11 @@ def _cmd_render(args) -> int:
     from toonstudio.render.images import write_png
     from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet, sheet_angles
 
-    if args.angles is None and not (args.turntable or args.contact_sheet):
+    if args.angles is None and args.turntable is None and not args.contact_sheet:
         raise ValueError("--angles: give the angles to render (or --turntable N, or --contact-sheet)")
+    if args.turntable is not None:
+        from toonstudio.render.turntable import turntable_angles
+        turntable_angles(args.turntable)            # its range, before the model is read
     angles = _parse_angles(args.angles) if args.angles is not None else []
     size = _parse_size(args.size)
     if args.line_width is not None and not 0.25 <= args.line_width <= 64:
@@ -167,7 +173,7 @@ def _cmd_render(args) -> int:
         sheet = out / f"{args.mode}_contact_sheet{suffix}.png"
         write_png(sheet, contact_sheet(tiles, columns=min(4, len(tiles))))
         print(f"wrote {sheet}")
-    if args.turntable:
+    if args.turntable is not None:
         from toonstudio.render.turntable import render_turntable
 
         result = render_turntable(renderer, model, args.turntable, out, args.mode, args.frame_of_view, size,

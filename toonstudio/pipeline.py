@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from toonstudio import __version__
-from toonstudio.core.atomic import write_files_atomic
+from toonstudio.core.atomic import OutputFolder
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.images import ImageError, load_image
 from toonstudio.core.mesh import model_meshes
@@ -368,12 +368,12 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     return done.model, out
 
 
-def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str, Path]:
-    """Write model.json, model.glb, model.obj and report.json into out_dir.
+def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, Path]:
+    """Write model.json, model.glb, model.obj and report.json into `out`, an entered
+    OutputFolder (core.atomic).
 
-    Everything is encoded before the first write, and the four files are written as a set
-    (core.atomic.write_files_atomic): an error leaves the old set as it was, never half a model
-    or files of two runs.
+    Everything is encoded before the first write, and the files are swapped in as one set: an
+    error or a kill leaves the old set as it was, never half a model or files of two runs.
     """
     # Exported meshes are coarser than renders (edges of about 12 px of the drawings around each
     # section): fine to look at, quick to write and to open.
@@ -381,9 +381,4 @@ def save_reconstruction(result: Reconstruction, out_dir: str | Path) -> dict[str
     contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model)}
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"--out: {out} is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    return write_files_atomic(out, contents)
-
+    return out.write(contents)

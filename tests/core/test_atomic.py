@@ -1,7 +1,14 @@
 """Atomic writes: a missing folder is named in the error, never the temporary file."""
+import errno
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
 import pytest
 
-from toonstudio.core.atomic import write_bytes_atomic, write_text_atomic
+from toonstudio.core.atomic import OutputFolder, write_bytes_atomic, write_text_atomic
 
 
 def test_a_missing_folder_is_named_and_nothing_is_left_behind(tmp_path):
@@ -20,16 +27,24 @@ def test_a_write_replaces_the_whole_file(tmp_path):
     assert target.read_text() == "new" and [p.name for p in tmp_path.iterdir()] == ["a.txt"]
 
 
+OLD = {"model.glb": b"old glb", "model.obj": b"old obj", "report.json": b"old report", "model.json": b"old"}
+NEW = {name: b"new " + data for name, data in OLD.items()}
+
+
+def _write(folder, contents):
+    with OutputFolder(folder) as out:
+        return out.write(contents)
+
+
+def _files(folder):
+    return {p.name: p.read_bytes() for p in folder.iterdir()}
+
+
 def test_a_set_of_files_is_written_all_or_none(tmp_path, monkeypatch):
     """A full disk on the third file of a set leaves the old set as it was, and no temporary
     files; the error names the file and the folder."""
-    import errno
-    import os
-
-    from toonstudio.core.atomic import write_files_atomic
-
-    old = {"model.glb": b"old glb", "model.obj": b"old obj", "report.json": b"old report", "model.json": b"old"}
-    write_files_atomic(tmp_path, old)
+    out = tmp_path / "out"
+    _write(out, OLD)
     real_fsync, calls = os.fsync, []
 
     def full_disk_on_the_third(fd):
@@ -39,10 +54,101 @@ def test_a_set_of_files_is_written_all_or_none(tmp_path, monkeypatch):
         real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", full_disk_on_the_third)
-    new = {name: b"new " + data for name, data in old.items()}
-    with pytest.raises(OSError, match=f"cannot write report.json in {tmp_path}: No space left on device"):
-        write_files_atomic(tmp_path, new)
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == old
+    with pytest.raises(OSError, match=f"cannot write report.json in {out}: No space left on device"):
+        _write(out, NEW)
+    assert _files(out) == OLD and sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
     monkeypatch.setattr(os, "fsync", real_fsync)
-    assert write_files_atomic(tmp_path, new) == {name: tmp_path / name for name in new}
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == new
+    assert _write(out, NEW) == {name: out / name for name in NEW}
+    assert _files(out) == NEW
+
+
+def test_files_that_are_not_in_the_set_are_kept_and_a_folder_inside_is_refused(tmp_path):
+    out = tmp_path / "out"
+    _write(out, OLD)
+    (out / "mask_0.0.png").write_bytes(b"a render")
+    _write(out, NEW)
+    assert _files(out) == {**NEW, "mask_0.0.png": b"a render"}
+    (out / "renders").mkdir()
+    with pytest.raises(IsADirectoryError, match="holds a folder \\(renders/\\)"):
+        _write(out, OLD)
+    assert (out / "model.json").read_bytes() == NEW["model.json"]
+
+
+def test_a_second_writer_is_refused_while_the_first_holds_the_folder(tmp_path):
+    out = tmp_path / "out"
+    child = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
+        import sys, time
+        from toonstudio.core.atomic import OutputFolder
+        with OutputFolder(sys.argv[1]):
+            print("locked", flush=True)
+            time.sleep(60)
+    """), str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline() == "locked\n"
+        with pytest.raises(OSError, match=f"another toonstudio is writing {out}"):
+            _write(out, NEW)
+    finally:
+        child.kill()
+        child.wait(10)
+    _write(out, NEW)
+    assert _files(out) == NEW
+
+
+KILLED = textwrap.dedent("""
+    import os, signal, sys
+    from toonstudio.core import atomic
+
+    kill_at, after = int(sys.argv[2]), sys.argv[3] == "after"
+    calls = [0]
+
+    def counted(real):
+        def call(*args):
+            calls[0] += 1
+            if calls[0] == kill_at and not after:
+                os.kill(os.getpid(), signal.SIGKILL)
+            out = real(*args)
+            if calls[0] == kill_at and after:
+                os.kill(os.getpid(), signal.SIGKILL)
+            return out
+        return call
+
+    os.fsync, os.rename = counted(os.fsync), counted(os.rename)
+    atomic._exchange = counted(atomic._exchange if sys.argv[4] == "exchange" else lambda a, b: False)
+    with atomic.OutputFolder(sys.argv[1]) as out:
+        out.write({name: b"new " + name.encode() for name in ("model.glb", "model.obj", "report.json", "model.json")})
+    print(calls[0])
+""")
+
+
+@pytest.mark.parametrize("swap", ["exchange", "two renames"])
+def test_a_kill_at_any_rename_or_fsync_leaves_one_whole_set(tmp_path, swap):
+    """SIGKILL before and after each fsync, rename and exchange of a set being written: the
+    folder holds the old set or the new one, never a mix, and no temporaries; the next writer
+    removes the staged files beside it (and, without the exchange, puts the old set back if the
+    kill came between the two renames)."""
+    out = tmp_path / "out"
+    old = {name: b"old " + name.encode() for name in OLD}
+    new = {name: b"new " + name.encode() for name in OLD}
+    seen, k = set(), 1
+    while True:
+        results = []
+        for when in ("before", "after"):
+            _write(out, old)
+            run = subprocess.run([sys.executable, "-c", KILLED, str(out), str(k), when, swap],
+                                 capture_output=True, text=True, timeout=60)
+            if run.returncode == 0:
+                results.append("done")
+                continue
+            assert run.returncode == -signal.SIGKILL, run.stderr
+            if swap == "exchange":
+                assert _files(out) in (old, new), f"killed {when} call {k}"
+            with OutputFolder(out):          # the next run cleans up
+                pass
+            found = _files(out)
+            assert found in (old, new), f"killed {when} call {k}"
+            assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
+            seen.add("new" if found == new else "old")
+        if results == ["done", "done"]:
+            break
+        k += 1
+    assert k > 6 and seen == {"old", "new"}

@@ -1,53 +1,207 @@
-"""Atomic file writes: a reader sees the old file or the whole new one, never half of one."""
+"""Atomic writes: a reader sees the old file (or set of files) or the whole new one, never a mix.
+
+One file is written beside its target, flushed to disk and renamed over it. A set of files (a
+reconstruction's model.json, model.glb, model.obj and report.json) is a folder: `OutputFolder`
+writes the new set into a fresh sibling folder and swaps it in with one `renameat2(...,
+RENAME_EXCHANGE)`, so a kill at any moment leaves the old set or the new one; a lock on the
+folder keeps two runs apart, and the next run removes what a killed one left.
+"""
 from __future__ import annotations
 
+import ctypes
+import errno
+import fcntl
 import os
+import shutil
 import tempfile
+import uuid
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 _UMASK = os.umask(0o022)  # read once at import: os.umask can only be read by setting it
 os.umask(_UMASK)
 
 
-def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Write `data` to a temporary file beside `path`, flush it to disk, then rename it over `path`."""
-    path = Path(path)
-    write_files_atomic(path.parent, {path.name: data})
-
-
-def write_files_atomic(folder: str | os.PathLike, contents: dict[str, bytes]) -> dict[str, Path]:
-    """Write a set of files into folder, all or none: every file goes to a temporary file beside
-    its target and is flushed first, and only when all of them are written are they renamed over
-    their targets (so a full disk or a read-only folder leaves the old set as it was). Returns
-    {name: path}. An error names the file and the folder."""
-    folder = Path(folder)
-    if not folder.is_dir():              # name the folder, not a temporary file
-        name = next(iter(contents), "")
-        raise FileNotFoundError(f"cannot write {name}: the folder {folder} does not exist")
-    written: dict[str, str] = {}
+def _fsync_folder(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
     try:
-        for name, data in contents.items():
-            try:
-                fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".tmp")
-                written[name] = tmp
-                os.fchmod(fd, 0o666 & ~_UMASK)
-                with os.fdopen(fd, "wb") as fh:
-                    fh.write(data)
-                    fh.flush()
-                    os.fsync(fh.fileno())
-            except OSError as exc:
-                raise OSError(exc.errno, f"cannot write {name} in {folder}: {exc.strerror}") from None
-        for name, tmp in written.items():
-            os.replace(tmp, folder / name)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write `data` to a temporary file beside `path`, flush it to disk, then rename it over
+    `path`. An error names the file and the folder, never the temporary file."""
+    path = Path(path)
+    folder, name = path.parent, path.name
+    if not folder.is_dir():              # name the folder, not a temporary file
+        raise FileNotFoundError(f"cannot write {name}: the folder {folder} does not exist")
+    tmp = None
+    try:
+        try:
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".tmp")
+            os.fchmod(fd, 0o666 & ~_UMASK)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise OSError(exc.errno, f"cannot write {name} in {folder}: {exc.strerror}") from None
+        os.replace(tmp, path)
     except BaseException:
-        for tmp in written.values():
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
         raise
-    return {name: folder / name for name in contents}
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     write_bytes_atomic(path, text.encode("utf-8"))
+
+
+@contextmanager
+def staged_files(folder: str | os.PathLike, prefix: str) -> Iterator[Path]:
+    """A fresh hidden folder `.<prefix>-*.staged` in `folder` to write a sequence of files into
+    (a turntable's frames): when the block ends, they are renamed into `folder`; on an error they
+    are removed, so a render that fails at frame 38 leaves no frames. The staging folder is
+    flock'd while in use; the next call removes those that no live process holds (a kill's)."""
+    folder = Path(folder)
+    for old in folder.glob(f".{prefix}-*.staged"):
+        fd = os.open(old, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            shutil.rmtree(old, ignore_errors=True)
+        except BlockingIOError:
+            pass                                # another run's, still writing
+        finally:
+            os.close(fd)
+    stage = Path(tempfile.mkdtemp(dir=folder, prefix=f".{prefix}-", suffix=".staged"))
+    fd = os.open(stage, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield stage
+        for p in sorted(stage.iterdir()):
+            os.replace(p, folder / p.name)
+        _fsync_folder(folder)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+        os.close(fd)
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux renameat2 RENAME_EXCHANGE). False where the system or
+    the file system cannot."""
+    renameat2 = getattr(ctypes.CDLL(None, use_errno=True), "renameat2", None)
+    if renameat2 is None:
+        return False
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP):
+        return False
+    raise OSError(code, os.strerror(code), str(b))
+
+
+class OutputFolder:
+    """A folder that holds one set of files, replaced as a whole.
+
+    `with OutputFolder(path) as out: out.write({name: bytes})`. Entering takes an exclusive lock
+    (`fcntl.flock` on `.<name>.lock` beside the folder; a second writer gets an error at once) and
+    removes what a killed writer left; `write` stages the set in `.<name>.new-*`, fsyncs it and
+    swaps it in. Files in the folder that are not in the set (renders, notes) are kept: they are
+    hard-linked into the new folder. A folder inside it is refused: it could not be carried over
+    atomically. Where the exchange is not supported, the old folder is renamed aside first, and
+    a run killed between the two renames has its old set put back by the next one.
+    """
+
+    def __init__(self, folder: str | os.PathLike):
+        self.folder = Path(folder).absolute()
+        self.parent = self.folder.parent
+        self._lock: int | None = None
+
+    def _sibling(self, kind: str) -> Path:
+        return self.parent / f".{self.folder.name}.{kind}"
+
+    def __enter__(self) -> "OutputFolder":
+        if self.folder.exists() and not self.folder.is_dir():
+            raise NotADirectoryError(f"{self.folder} is a file, not a folder")
+        if Path.cwd().is_relative_to(self.folder):
+            raise OSError(f"{self.folder} is the current folder, and it is replaced as a whole: "
+                          "write into another folder")
+        self.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self._sibling("lock"), os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise OSError(errno.EBUSY, f"another toonstudio is writing {self.folder}; "
+                                       "wait for it to finish or choose another folder") from None
+        self._lock = fd
+        self._clean()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        os.close(self._lock)
+        self._lock = None
+
+    def _clean(self) -> None:
+        """Remove a killed writer's leftovers (under the lock): staged sets, and the old set
+        moved aside, which goes back if the new one never arrived."""
+        for old in self.parent.glob(f".{self.folder.name}.old-*"):
+            if self.folder.exists():
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.rename(old, self.folder)
+        for new in self.parent.glob(f".{self.folder.name}.new-*"):
+            shutil.rmtree(new, ignore_errors=True)
+        if self.folder.is_dir():
+            for tmp in self.folder.glob(".*.tmp"):    # an older toonstudio's temporaries
+                tmp.unlink(missing_ok=True)
+
+    def write(self, contents: dict[str, bytes]) -> dict[str, Path]:
+        """Replace the folder's set by `contents` ({file name: bytes}), all or nothing: an error
+        or a kill leaves the old set. Returns {name: path}. Errors name the file and the folder."""
+        if self._lock is None:
+            raise RuntimeError("OutputFolder.write outside its `with` block")
+        kept = [p for p in self.folder.iterdir() if p.name not in contents] if self.folder.is_dir() else []
+        inner = [p.name for p in kept if p.is_dir() and not p.is_symlink()]
+        if inner:
+            raise IsADirectoryError(f"{self.folder} holds a folder ({inner[0]}/); it is replaced as a whole, "
+                                    "so write into a folder of its own")
+        staged = Path(tempfile.mkdtemp(dir=self.parent, prefix=f".{self.folder.name}.new-"))
+        try:
+            os.chmod(staged, 0o777 & ~_UMASK)
+            for name, data in contents.items():
+                try:
+                    with open(staged / name, "xb") as fh:
+                        os.fchmod(fh.fileno(), 0o666 & ~_UMASK)
+                        fh.write(data)
+                        fh.flush()
+                        os.fsync(fh.fileno())
+                except OSError as exc:
+                    raise OSError(exc.errno, f"cannot write {name} in {self.folder}: {exc.strerror}") from None
+            for p in kept:
+                if p.is_symlink():
+                    os.symlink(os.readlink(p), staged / p.name)
+                else:
+                    os.link(p, staged / p.name)
+            _fsync_folder(staged)
+            self._swap(staged)
+            _fsync_folder(self.parent)
+        finally:
+            shutil.rmtree(staged, ignore_errors=True)     # the old set, after the swap
+        return {name: self.folder / name for name in contents}
+
+    def _swap(self, staged: Path) -> None:
+        if not self.folder.exists():
+            os.rename(staged, self.folder)
+        elif not _exchange(staged, self.folder):
+            aside = self._sibling(f"old-{uuid.uuid4().hex[:8]}")
+            os.rename(self.folder, aside)
+            os.rename(staged, self.folder)
+            os.rename(aside, staged)          # removed with the staging folder

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from toonstudio.core.atomic import staged_files
 from toonstudio.render.images import write_png
 from toonstudio.render.model_views import camera_for
 
@@ -90,19 +91,20 @@ def render_turntable(renderer, model, n: int, out_dir, mode: str = "shaded", fra
     out.mkdir(parents=True, exist_ok=True)
     frames, paths = [], []
     digits = max(3, len(str(len(angles) - 1)))
-    for k, a in enumerate(angles):
-        camera = camera_for(model, a, frame_of_view, size, elevation_deg)
-        if mode == "lines" and line_style is not None:
-            image = renderer.render_lines(model, camera, line_style, transparent).image
-        else:
-            image = renderer.render(model, camera, mode, transparent)
-        p = out / f"{mode}_turntable_{k:0{digits}d}.png"
-        write_png(p, image)
-        paths.append(p)
-        if video != "none":                    # the animation needs them all; the PNGs do not
-            frames.append(image)
     video_path = None
-    if video != "none":
-        video_path = out / f"{mode}_turntable.{video}"
-        write_video(video_path, frames, fps)
+    with staged_files(out, f"{mode}_turntable") as stage:      # all the frames, or none
+        for k, a in enumerate(angles):
+            camera = camera_for(model, a, frame_of_view, size, elevation_deg)
+            if mode == "lines" and line_style is not None:
+                image = renderer.render_lines(model, camera, line_style, transparent).image
+            else:
+                image = renderer.render(model, camera, mode, transparent)
+            name = f"{mode}_turntable_{k:0{digits}d}.png"
+            write_png(stage / name, image)
+            paths.append(out / name)
+            if video != "none":                    # the animation needs them all; the PNGs do not
+                frames.append(image)
+        if video != "none":
+            video_path = out / f"{mode}_turntable.{video}"
+            write_video(stage / video_path.name, frames, fps)
     return {"frames": paths, "video": video_path, "angles": angles}
