@@ -305,27 +305,51 @@ def test_lines_mode_leaves_the_normals_uncomputed(model_renderer, bruno):
     assert all("normals" in m.__dict__ for m in meshes if len(m.triangles))
 
 
+def _runs(xy, vis, closed=False, min_px=1.0):
+    """`_visible_runs` of one polyline: its runs' points."""
+    from toonstudio.render.lines import _visible_runs
+
+    one = np.array([0])
+    return [run for _, run in _visible_runs(one, np.array([len(xy)]), np.array([closed]), xy, vis, min_px)]
+
+
 def test_visibility_flicker_of_single_samples_is_cleaned_before_runs_are_cut():
     """One sample of flipped visibility (depth-test noise along a rim) neither splits a visible
     run in two nor makes a stroke of its own; two samples in a row are a real change."""
-    from toonstudio.render.lines import _runs
-
     xy = np.c_[np.arange(40.0) * 2, np.zeros(40)]
     vis = np.ones(40, bool)
     vis[[10, 25]] = False                                   # two isolated hidden samples
-    (run,) = _runs(3, xy, vis, False, 1.0)
-    assert run.part == 3 and np.array_equal(run.xy, xy)
+    (run,) = _runs(xy, vis)
+    assert np.array_equal(run, xy)
     vis = np.zeros(40, bool)
     vis[[5, 20]] = True                                     # isolated visible samples
     vis[30:] = True
-    (run,) = _runs(0, xy, vis, False, 1.0)
-    assert np.array_equal(run.xy, xy[30:])
+    (run,) = _runs(xy, vis)
+    assert np.array_equal(run, xy[30:])
     vis = np.ones(40, bool)
     vis[10:12] = False                                      # a real gap of two samples stays
-    assert [len(r.xy) for r in _runs(0, xy, vis, False, 1.0)] == [10, 28]
-    ring = np.vstack([xy, xy[:1]])                          # closed: the last point repeats the first
-    vis = np.ones(41, bool)
-    vis[[0, 40]] = False                                    # hidden only at the seam: one flicker
+    assert [len(r) for r in _runs(xy, vis)] == [10, 28]
+    ring = np.vstack([xy, xy[:1]])                          # closed: the run ends on the first point again
+    vis = np.ones(40, bool)
+    vis[0] = False                                          # hidden only at the seam: one flicker
     vis[17] = False
-    (run,) = _runs(0, ring, vis, True, 1.0)
-    assert np.array_equal(run.xy, ring)
+    (run,) = _runs(xy, vis, closed=True)
+    assert np.array_equal(run, ring)
+
+
+def test_visible_runs_of_lines_laid_end_to_end_stay_apart():
+    """Runs never join two lines; a closed line's run across its seam is one run that starts after
+    its first hidden point; short runs (extent under min_px) and single points are dropped."""
+    from toonstudio.render.lines import _visible_runs
+
+    a = np.c_[np.arange(10.0), np.zeros(10)]                # open, all visible
+    b = np.c_[np.cos(np.arange(12) * np.pi / 6), np.sin(np.arange(12) * np.pi / 6)] * 20 + 50   # closed
+    c = np.c_[np.zeros(6), np.arange(6.0) * 0.1]            # open, all visible, 0.5 px tall
+    xy = np.vstack([a, b, c])
+    vis = np.ones(len(xy), bool)
+    vis[10 + 4:10 + 6] = False                              # b hidden at its points 4 and 5
+    runs = _visible_runs(np.array([0, 10, 22]), np.array([10, 12, 6]), np.array([False, True, False]),
+                         xy, vis, 2.0)
+    assert [line for line, _ in runs] == [0, 1]
+    assert np.array_equal(runs[0][1], a)
+    assert np.array_equal(runs[1][1], b[np.r_[6:12, 0:4]])  # from point 6 round to point 3

@@ -210,27 +210,59 @@ class ContourCache:
 _DEFAULT_CACHE = ContourCache()
 
 
-def _densified(xyz: np.ndarray, normal: np.ndarray, xy: np.ndarray, v: np.ndarray, closed: bool,
+def _densified(first: np.ndarray, count: np.ndarray, closed: np.ndarray, xy: np.ndarray, arrays,
                step_px: float = 4.0):
-    """A contour polyline with points every step_px or closer: (xyz (m, 3), normal (m, 3), xy (m, 2),
-    v (m, 1)).
+    """Polylines laid end to end (line l: points first[l] .. first[l] + count[l] - 1 of xy (n, 2)
+    and of each of `arrays` (n, ...)), with points every step_px or closer: (count (L,), xy,
+    arrays) of the new polylines, laid out the same way.
 
     Chains cross edge-on caps in long steps (the search stops short of the pole): the chord lies
     on the flat cap, where it is the outline (a flat head top) or hidden (a cap inside the
     figure), so its inside points get a visibility test of their own. New points interpolate
-    their neighbours linearly.
+    their neighbours linearly; a closed line's last point also gets the chord back to its first.
     """
-    ends = np.r_[np.arange(1, len(xy)), 0] if closed else np.arange(1, len(xy))
-    n = np.maximum(np.ceil(np.linalg.norm(xy[ends] - xy[:len(ends)], axis=1) / step_px), 1).astype(int)
-    if n.max() == 1:
-        return xyz, normal, xy, v
-    i = np.repeat(np.arange(len(ends)), n)
-    f = (np.arange(len(i)) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
-    keep_last = [] if closed else [len(xy) - 1]
-    out = []
-    for a in (xyz, normal, xy, v):
-        out.append(np.concatenate([a[i] + f[:, None] * (a[ends][i] - a[i]), a[keep_last]]))
-    return tuple(out)
+    last = first + count - 1
+    to = np.arange(1, len(xy) + 1)
+    to[last] = np.where(closed, first, last)              # an open line's end: a chord to itself
+    n = np.maximum(np.ceil(np.linalg.norm(xy[to] - xy, axis=1) / step_px), 1).astype(np.int64)
+    i = np.repeat(np.arange(len(xy)), n)
+    f = ((np.arange(len(i)) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n))[:, None]
+    new = [a[i] + f * (a[to[i]] - a[i]) for a in (xy, *arrays)]
+    return np.add.reduceat(n, first), new[0], new[1:]
+
+
+def _visible_runs(first: np.ndarray, count: np.ndarray, closed: np.ndarray, xy: np.ndarray,
+                  vis: np.ndarray, min_px: float) -> list[tuple[int, np.ndarray]]:
+    """[(line, (m, 2) points)]: the visible runs of polylines laid end to end (as `_densified`'s)
+    with visibility vis (n,), spanning at least min_px (extent, not path length), in order.
+
+    A closed line is a ring through its first point again. Isolated single samples along a ring
+    are flipped first (visibility flicker; each end takes its neighbour's value), and a closed
+    ring with hidden points starts at its first hidden one, so that no run wraps around.
+    """
+    size = count + closed                                  # ring lengths
+    line = np.repeat(np.arange(len(first)), size)
+    ring0 = np.cumsum(size) - size
+    t = np.arange(len(line)) - ring0[line]
+    v = vis[first[line] + t % count[line]]
+    at = np.arange(len(line))
+    head, tail = t == 0, t == size[line] - 1
+    prev, nxt = v[np.where(head, at + 1, at - 1)], v[np.where(tail, at - 1, np.minimum(at + 1, len(at) - 1))]
+    v = np.where((size[line] >= 3) & (prev == nxt) & (v != prev), prev, v)
+    hidden = np.where((t < count[line]) & ~v, t, np.iinfo(np.int64).max)
+    s = np.minimum.reduceat(hidden, ring0)
+    s = np.where(closed & (s < np.iinfo(np.int64).max), s, 0)
+    local = (s[line] + t) % count[line]                    # the ring from its first hidden point
+    v, pts = v[ring0[line] + local], xy[first[line] + local]
+    starts = np.flatnonzero(v & (head | ~np.r_[False, v[:-1]]))
+    ends = np.flatnonzero(v & (tail | ~np.r_[v[1:], False])) + 1
+    if not starts.size:
+        return []
+    bounds = np.ravel(np.column_stack([starts, ends]))
+    padded = np.vstack([pts, pts[:1]])
+    extent = (np.maximum.reduceat(padded, bounds)[::2] - np.minimum.reduceat(padded, bounds)[::2]).max(1)
+    keep = (ends - starts >= 2) & (extent >= min_px)
+    return [(int(line[a]), pts[a:e]) for a, e in zip(starts[keep].tolist(), ends[keep].tolist())]
 
 
 def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, style: LineStyle = LineStyle(),
@@ -240,7 +272,8 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
 
     depth: view depth buffer (world units, inf = background) of what occludes, seen by the
     camera scaled k times; it covers that frame's columns origin[0].. and rows origin[1]..
-    (multiples of k). Returns strokes of at least style.min_stroke_px pixels.
+    (multiples of k). Returns strokes of at least style.min_stroke_px pixels. The contours of
+    all parts are tested together, laid end to end.
     """
     cache = cache or _DEFAULT_CACHE
     d = camera.view_direction
@@ -258,35 +291,46 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
     edge = filled - cv2.erode(filled, np.ones((3, 3), np.uint8), borderValue=0)
     to_outline = cv2.distanceTransform((edge == 0).astype(np.uint8), cv2.DIST_L2, 3)
     shift_k, shift_1 = np.array([ox, oy], float), np.array([ox, oy], float) / k
-    strokes = []
-    for pi in range(len(model.parts)) if parts is None else parts:
-        grid = cache.grid(model.parts[pi].surface, camera.scale, reuse_px)
-        for c in grid.curves(d, style.flat_tol, refine=False):
-            if len(c) < 2:
-                continue
-            xy = camera.project(c.xyz)
-            if span(xy) < style.min_stroke_px:
-                continue
-            xyz, normal, xy, v = _densified(c.xyz, c.normal, xy, c.v[:, None], c.closed)
-            v = v[:, 0]
-            ring = np.vstack([xy, xy[:1]]) if c.closed else xy
-            # the normal in image coordinates (column right, row down): in-plane at the rim.
-            # Probe both sides of the fold and keep the farther depth: that is the outside, so
-            # the test needs no surface orientation (sections of a reconstruction may turn
-            # either way, or both, along a part)
-            ns = np.stack([normal @ b[0], -(normal @ b[1])], 1)
-            ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
-            step = ns * (offset_px / k)
-            dz_out = np.maximum(_sample(depth, (xy + step) * k - shift_k), _sample(depth, (xy - step) * k - shift_k))
-            vis = (dz_out >= camera.depth(xyz) + tol) & (_sample(covered, xy - shift_1) > 0)
-            ledge = np.abs(normal[:, 2]) >= LEDGE_NZ
-            if ledge.any() and model.views:
-                ledge[ledge] = _on_step(v[ledge], cache.step_pieces(model.parts[pi].surface,
-                                                                     model.views[0].frame.scale))
-            vis &= ~ledge | (_sample(to_outline, xy - shift_1) <= OUTLINE_PX)
-            strokes += _runs(pi, ring, np.r_[vis, vis[:1]] if c.closed else vis, c.closed,
-                             style.min_stroke_px)
-    return strokes
+    curves = [(pi, c) for pi in (range(len(model.parts)) if parts is None else parts)
+              for c in cache.grid(model.parts[pi].surface, camera.scale, reuse_px).curves(d, style.flat_tol,
+                                                                                          refine=False)
+              if len(c) >= 2]
+    if not curves:
+        return []
+    count = np.array([len(c) for _, c in curves])
+    xy = camera.project(np.concatenate([c.xyz for _, c in curves]))
+    first = np.cumsum(count) - count
+    keep = (np.maximum.reduceat(xy, first) - np.minimum.reduceat(xy, first)).max(1) >= style.min_stroke_px
+    if not keep.any():
+        return []
+    on = np.repeat(keep, count)
+    curves = [pc for pc, kept in zip(curves, keep) if kept]
+    count = count[keep]
+    first = np.cumsum(count) - count
+    closed = np.array([c.closed for _, c in curves])
+    count, xy, (xyz, normal, v) = _densified(
+        first, count, closed, xy[on],
+        [np.concatenate([getattr(c, name) for _, c in curves]).reshape(-1, width)
+         for name, width in (("xyz", 3), ("normal", 3), ("v", 1))])
+    first = np.cumsum(count) - count
+    part = np.repeat([pi for pi, _ in curves], count)
+    v = v[:, 0]
+    # the normal in image coordinates (column right, row down): in-plane at the rim.
+    # Probe both sides of the fold and keep the farther depth: that is the outside, so
+    # the test needs no surface orientation (sections of a reconstruction may turn
+    # either way, or both, along a part)
+    ns = np.stack([normal @ b[0], -(normal @ b[1])], 1)
+    ns /= np.maximum(np.linalg.norm(ns, axis=1), 1e-12)[:, None]
+    step = ns * (offset_px / k)
+    dz_out = np.maximum(_sample(depth, (xy + step) * k - shift_k), _sample(depth, (xy - step) * k - shift_k))
+    vis = (dz_out >= camera.depth(xyz) + tol) & (_sample(covered, xy - shift_1) > 0)
+    ledge = np.abs(normal[:, 2]) >= LEDGE_NZ
+    for pi in np.unique(part[ledge]).tolist() if model.views else ():
+        at = np.flatnonzero(ledge & (part == pi))
+        ledge[at] = _on_step(v[at], cache.step_pieces(model.parts[pi].surface, model.views[0].frame.scale))
+    vis &= ~ledge | (_sample(to_outline, xy - shift_1) <= OUTLINE_PX)
+    return [Stroke(int(curves[line][0]), run)
+            for line, run in _visible_runs(first, count, closed, xy, vis, style.min_stroke_px)]
 
 
 def _step_pieces(surface, px_per_unit: float, max_px: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
@@ -321,36 +365,6 @@ def _sample(buffer: np.ndarray, xy: np.ndarray) -> np.ndarray:
     inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
     out = np.full(len(xy), np.inf)
     out[inside] = buffer[row[inside], col[inside]]
-    return out
-
-
-def _clean(vis: np.ndarray, closed: bool) -> np.ndarray:
-    """Flip isolated single samples (visibility flicker along a curve)."""
-    if len(vis) < 3:
-        return vis
-    v = vis.astype(np.int8)
-    prev, nxt = (np.roll(v, 1), np.roll(v, -1)) if closed else (np.r_[v[1], v[:-1]], np.r_[v[1:], v[-2]])
-    return np.where((prev == nxt) & (v != prev), prev, v).astype(bool)
-
-
-def _runs(part: int, xy: np.ndarray, vis: np.ndarray, closed: bool, min_px: float) -> list[Stroke]:
-    """Visible runs of a polyline (m, 2) with visibility (m,), spanning at least min_px.
-
-    For a closed curve, xy and vis repeat the first point at the end.
-    """
-    vis = _clean(vis, False)
-    if not vis.any():
-        return []
-    if closed and not vis.all():                    # start at a hidden point so runs do not wrap
-        s = int(np.argmin(vis[:-1]))
-        xy = np.vstack([np.roll(xy[:-1], -s, axis=0), np.roll(xy[:-1], -s, axis=0)[:1]])
-        vis = np.r_[np.roll(vis[:-1], -s), vis[s]]
-    edges = np.flatnonzero(np.diff(np.r_[0, vis.astype(np.int8), 0]))
-    out = []
-    for a, e in zip(edges[::2], edges[1::2]):
-        r = xy[a:e]
-        if len(r) >= 2 and span(r) >= min_px:          # extent, not path length
-            out.append(Stroke(part, r))
     return out
 
 
