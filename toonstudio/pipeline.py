@@ -26,8 +26,9 @@ import numpy as np
 
 from toonstudio import __version__
 from toonstudio.core.atomic import OutputFolder
+from toonstudio.core.files import describe_unusable
 from toonstudio.core.frame import ViewFrame
-from toonstudio.reconstruction.images import ImageError, load_image
+from toonstudio.reconstruction.images import ImageError, decode_image, read_image_bytes
 from toonstudio.core.mesh import model_meshes
 from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import ModelRaster, iou
@@ -73,8 +74,8 @@ class Reconstruction:
 
 @lru_cache(maxsize=64)
 def _cached_silhouette(path: str, mtime_ns: int, size: int, gap_px: float) -> tuple[np.ndarray, str]:
-    data = Path(path).read_bytes()
-    mask = silhouette_mask(load_image(path), gap_px=gap_px)
+    data = read_image_bytes(path)
+    mask = silhouette_mask(decode_image(path, data), gap_px=gap_px)
     mask.setflags(write=False)
     return mask, hashlib.sha256(data).hexdigest()
 
@@ -92,7 +93,7 @@ def view_silhouette(project: Project, index: int, gap_px: float) -> tuple[np.nda
     try:
         stat = path.stat()
     except OSError:
-        raise ViewError(f"{label}: image file not found: {path}") from None
+        raise ViewError(f"{label}: {describe_unusable(path) or 'cannot read'}: {path}") from None
     try:
         return _cached_silhouette(str(path), stat.st_mtime_ns, stat.st_size, float(gap_px))
     except ImageError as exc:

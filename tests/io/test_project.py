@@ -74,7 +74,7 @@ def test_odd_files_and_paths_name_the_file(tmp_path):
         load_project(path)
     path = write_case(tmp_path, views=[{"image": "v" * 5000 + ".png", "angle_deg": 0, "axis_x": 1, "baseline_y": 1},
                                        {"image": "views/b.png", "angle_deg": 90, "axis_x": 1, "baseline_y": 1}])
-    with pytest.raises(ProjectError, match=r"project.json: views\[0\].image: cannot use this path"):
+    with pytest.raises(ProjectError, match=r"project.json: views\[0\].image: the path is too long for this system"):
         load_project(path)
 
 

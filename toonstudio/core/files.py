@@ -9,6 +9,7 @@ from __future__ import annotations
 import errno
 import os
 import stat
+from typing import BinaryIO
 
 
 class FileReadError(ValueError):
@@ -47,24 +48,37 @@ def describe_unusable(path) -> str | None:
         return _REASONS.get(exc.errno, exc.strerror or str(exc))
 
 
-def read_bytes_limited(path, limit_bytes: int) -> bytes:
-    """The contents of regular file `path`, at most `limit_bytes` long. Raises FileReadError
-    naming the file for anything else: missing, a folder, a FIFO, a device, a link loop, too big."""
+def open_limited(path, limit_bytes: int) -> BinaryIO:
+    """Regular file `path` opened for reading, after checking on its descriptor that it is one
+    and at most `limit_bytes` long. Raises FileReadError naming the file for anything else:
+    missing, a folder, a FIFO, a device, a symbolic link loop, too big."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError as exc:
         raise FileReadError(path, _REASONS.get(exc.errno, exc.strerror or str(exc))) from None
-    with os.fdopen(fd, "rb") as fh:
-        st = os.fstat(fd)
-        kind = _kind(st.st_mode)
-        if kind is not None:
-            raise FileReadError(path, kind)
-        if st.st_size > limit_bytes:
-            raise FileReadError(path, f"too large ({st.st_size:,} bytes; the limit is {limit_bytes:,})")
-        try:
-            data = fh.read(limit_bytes + 1)        # a file that grows while it is read stops here too
-        except OSError as exc:
-            raise FileReadError(path, f"cannot read: {exc.strerror or exc}") from None
+    st = os.fstat(fd)
+    kind = _kind(st.st_mode)
+    if kind is None and st.st_size > limit_bytes:
+        kind = f"too large ({st.st_size:,} bytes; the limit is {limit_bytes:,})"
+    if kind is not None:
+        os.close(fd)
+        raise FileReadError(path, kind)
+    return os.fdopen(fd, "rb")
+
+
+def read_limited(path, fh: BinaryIO, limit_bytes: int, head: bytes = b"") -> bytes:
+    """`head` and the rest of open file `fh`, at most `limit_bytes` in all (a file that grows
+    while it is read stops there too)."""
+    try:
+        data = head + fh.read(limit_bytes + 1 - len(head))
+    except OSError as exc:
+        raise FileReadError(path, f"cannot read: {exc.strerror or exc}") from None
     if len(data) > limit_bytes:
         raise FileReadError(path, f"too large (over the limit of {limit_bytes:,} bytes)")
     return data
+
+
+def read_bytes_limited(path, limit_bytes: int) -> bytes:
+    """The contents of regular file `path`, at most `limit_bytes` long (see open_limited)."""
+    with open_limited(path, limit_bytes) as fh:
+        return read_limited(path, fh, limit_bytes)

@@ -7,11 +7,14 @@ from pathlib import Path
 import orjson
 
 from toonstudio.core.atomic import write_bytes_atomic
+from toonstudio.core.files import FileReadError, read_bytes_limited
 from toonstudio.reconstruction.images import MAX_SIDE
 from toonstudio.core.model import Model, ModelView, Part
 
 FORMAT = "toonstudio-model"
 VERSION = 1
+#: the largest model file read (a spot model of 150k control points is about 10 MB)
+MAX_MODEL_BYTES = 1 << 30
 
 
 class ModelFileError(ValueError):
@@ -32,10 +35,10 @@ def save_model(model: Model, path: str | os.PathLike) -> None:
 def load_model(path: str | os.PathLike) -> Model:
     path = Path(path)
     try:
-        data = orjson.loads(path.read_bytes())
-    except FileNotFoundError:
-        raise ModelFileError(f"{path}: file not found") from None
-    except (OSError, orjson.JSONDecodeError) as exc:
+        data = orjson.loads(read_bytes_limited(path, MAX_MODEL_BYTES))
+    except FileReadError as exc:
+        raise ModelFileError(f"{path}: {exc.reason}") from None
+    except orjson.JSONDecodeError as exc:
         raise ModelFileError(f"{path}: cannot read a model: {exc}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ModelFileError(f"{path}: format: not a toonstudio model (expected {FORMAT!r})")

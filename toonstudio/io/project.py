@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from toonstudio.core.atomic import write_text_atomic
 from toonstudio.core.errors import ProjectError
-from toonstudio.core.files import FileReadError, read_bytes_limited
+from toonstudio.core.files import FileReadError, describe_unusable, read_bytes_limited
 from toonstudio.reconstruction.build import ReconstructionSettings, SettingsError
 
 FORMAT = "toonstudio-project"
@@ -105,12 +105,9 @@ def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
     image = raw["image"]
     if not isinstance(image, str) or not image.strip():
         raise ProjectError(path, f"{where}.image", f"expected a file path, got {image!r}")
-    try:
-        found = not check_images or (folder / image).is_file()
-    except OSError as exc:                      # e.g. a name too long for the file system
-        raise ProjectError(path, f"{where}.image", f"cannot use this path: {exc.strerror}") from None
-    if not found:
-        raise ProjectError(path, f"{where}.image", f"file not found: {folder / image}")
+    problem = check_images and describe_unusable(folder / image)
+    if problem:                                 # not found, a folder, a FIFO, a link loop...
+        raise ProjectError(path, f"{where}.image", f"{problem}: {folder / image}")
     return View(
         image=image,
         angle_deg=_number(path, f"{where}.angle_deg", raw["angle_deg"]),

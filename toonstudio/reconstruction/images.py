@@ -5,26 +5,38 @@
 (``IMREAD_UNCHANGED``, deeper images reduced to 8 bits), PSD through psd-tools' composite,
 and OpenRaster (.ora, a zip) through its ``mergedimage.png``.
 Every failure raises ``ImageError`` naming the file and the reason.
+
+The work is bounded before any is done: only a regular file (never a FIFO or a device) of at
+most MAX_FILE_BYTES is read, its header's size is checked before the rest is read, and a PSD's
+layers are checked against the pixel limit before psd-tools composites them.
 """
 from __future__ import annotations
 
 import io
 import os
+import re
 import warnings
 import zipfile
 
 import cv2
 import numpy as np
 
+from toonstudio.core.files import FileReadError, open_limited, read_limited
+
 # decoders report to us through ImageError, not by printing to stderr
 cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
 
-__all__ = ["ImageError", "load_image", "MAX_SIDE", "MAX_PIXELS", "SUPPORTED_EXTENSIONS"]
+__all__ = ["ImageError", "load_image", "read_image_bytes", "decode_image", "MAX_SIDE", "MAX_PIXELS",
+           "MAX_FILE_BYTES", "SUPPORTED_EXTENSIONS"]
 
 #: the largest accepted image side, pixels
 MAX_SIDE = 16384
 #: the largest accepted pixel count
 MAX_PIXELS = 100_000_000
+#: the largest image file read: MAX_PIXELS of 16-bit RGBA, uncompressed, and some metadata
+MAX_FILE_BYTES = 8 * MAX_PIXELS + (16 << 20)
+#: how much of a file is read first, for its header
+_HEAD_BYTES = 1 << 16
 
 _CV2_EXT = {".png", ".jpg", ".jpeg", ".jpe", ".tif", ".tiff", ".bmp", ".dib"}
 SUPPORTED_EXTENSIONS = tuple(sorted(_CV2_EXT | {".psd", ".ora"}))
@@ -48,7 +60,8 @@ def _check_size(path, w: int, h: int) -> None:
 
 
 def _header_size(data: bytes):
-    """(w, h) from the file header without decoding the pixels, or None if unknown."""
+    """(w, h) from the file header without decoding the pixels, or None if unknown. Raises
+    ImageError for a header whose size Pillow refuses outright (a decompression bomb)."""
     if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and len(data) >= 24:
         return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
     try:
@@ -60,9 +73,12 @@ def _header_size(data: bytes):
             warnings.simplefilter("ignore")
             with Image.open(io.BytesIO(data)) as im:
                 return im.size
-    except Exception as exc:  # noqa: BLE001 - any header failure: let the decoder decide
-        if type(exc).__name__ == "DecompressionBombError":
-            return (MAX_SIDE + 1, MAX_SIDE + 1)
+    except Image.DecompressionBombError as exc:     # its message has the pixel count, not the sides
+        pixels = re.search(r"\((\d+) pixels\)", str(exc))
+        count = f"{int(pixels[1]):,} pixels" if pixels else f"over {2 * Image.MAX_IMAGE_PIXELS:,} pixels"
+        raise ImageError("", f"image too large ({count}; the limit is {MAX_SIDE} px a side "
+                             f"and {MAX_PIXELS // 1_000_000} Mpx)") from None
+    except Exception:  # noqa: BLE001 - any header failure (or a header past the first bytes): let the decoder decide
         return None
 
 
@@ -103,9 +119,7 @@ def _to_uint8(path, img: np.ndarray) -> np.ndarray:
 
 
 def _decode_cv2(path, data: bytes) -> np.ndarray:
-    size = _header_size(data)
-    if size is not None:
-        _check_size(path, *size)
+    _check_header(path, data)
     buf = np.frombuffer(data, dtype=np.uint8)
     try:
         img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
@@ -116,16 +130,30 @@ def _decode_cv2(path, data: bytes) -> np.ndarray:
     return _to_uint8(path, img)
 
 
-def _load_psd(path) -> np.ndarray:
+def _check_header(path, head: bytes) -> None:
+    try:
+        size = _header_size(head)
+    except ImageError as exc:
+        raise ImageError(path, exc.reason) from None
+    if size is not None:
+        _check_size(path, *size)
+
+
+def _load_psd(path, data: bytes) -> np.ndarray:
     try:
         from psd_tools import PSDImage
     except ImportError as exc:  # pragma: no cover
         raise ImageError(path, f"reading PSD needs psd-tools ({exc})")
     try:
-        psd = PSDImage.open(path)
+        psd = PSDImage.open(io.BytesIO(data))
     except Exception as exc:  # noqa: BLE001 - psd-tools raises many kinds
         raise ImageError(path, f"corrupt or undecodable PSD data ({type(exc).__name__}: {exc})")
     _check_size(path, int(psd.width), int(psd.height))
+    for layer in psd.descendants():              # compositing decodes every layer whole
+        w, h = int(layer.width), int(layer.height)
+        if w > MAX_SIDE or h > MAX_SIDE or w * h > MAX_PIXELS:
+            raise ImageError(path, f"layer {layer.name!r} too large ({w}x{h} pixels; the limit is "
+                                   f"{MAX_SIDE} px a side and {MAX_PIXELS // 1_000_000} Mpx)")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -153,9 +181,9 @@ def _from_pil(path, pil) -> np.ndarray:
     return _to_uint8(path, cv2.cvtColor(np.ascontiguousarray(a), code))
 
 
-def _load_ora(path) -> np.ndarray:
+def _load_ora(path, data: bytes) -> np.ndarray:
     try:
-        with zipfile.ZipFile(path) as z:
+        with zipfile.ZipFile(io.BytesIO(data)) as z:
             try:
                 info = z.getinfo("mergedimage.png")
             except KeyError:
@@ -173,31 +201,48 @@ def _load_ora(path) -> np.ndarray:
         raise ImageError(path, f"{exc.reason} (in mergedimage.png)")
 
 
+def read_image_bytes(path) -> bytes:
+    """The bytes of a drawing's file, read only after the checks that bound the work: a
+    supported extension, a regular file (not a FIFO, a device or a folder) of at most
+    MAX_FILE_BYTES, and, where its first bytes tell, a pixel size within the limits."""
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    try:
+        fh = open_limited(path, MAX_FILE_BYTES)
+    except FileReadError as exc:
+        raise ImageError(path, exc.reason) from None
+    with fh:
+        if ext not in SUPPORTED_EXTENSIONS:
+            raise ImageError(path, f"unsupported image type {ext or '(no extension)'!r}; "
+                                   f"supported: {', '.join(SUPPORTED_EXTENSIONS)}")
+        try:
+            head = fh.read(_HEAD_BYTES)
+            if not head:
+                raise ImageError(path, "empty file (0 bytes)")
+            if ext != ".ora":                    # a zip's header says nothing of the picture
+                _check_header(path, head)
+            return read_limited(path, fh, MAX_FILE_BYTES, head)
+        except FileReadError as exc:
+            raise ImageError(path, exc.reason) from None
+        except OSError as exc:
+            raise ImageError(path, f"cannot read the file ({exc.strerror or exc})") from None
+
+
+def decode_image(path, data: bytes) -> np.ndarray:
+    """Decode the bytes `read_image_bytes(path)` returned (see load_image)."""
+    ext = os.path.splitext(os.fspath(path))[1].lower()
+    if ext == ".psd":
+        return _load_psd(path, data)
+    if ext == ".ora":
+        return _load_ora(path, data)
+    return _decode_cv2(path, data)
+
+
 def load_image(path) -> np.ndarray:
     """Read a drawing. Returns uint8 (H, W) gray, (H, W, 3) BGR or (H, W, 4) BGRA.
 
-    Raises ImageError (a ValueError) naming the file for: a missing file, an unsupported
-    extension, corrupt or undecodable data, an absurd size (> MAX_SIDE px a side or
-    > MAX_PIXELS pixels) and an empty (zero-size) image.
+    Raises ImageError (a ValueError) naming the file for: a missing file, a folder, a FIFO or a
+    device, an unsupported extension, corrupt or undecodable data, an absurd size (> MAX_SIDE
+    px a side or > MAX_PIXELS pixels, a PSD layer too) and an empty (zero-size) image.
     """
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise ImageError(path, "file not found")
-    if os.path.isdir(path):
-        raise ImageError(path, "is a directory, not an image file")
-    ext = os.path.splitext(path)[1].lower()
-    if ext not in SUPPORTED_EXTENSIONS:
-        raise ImageError(path, f"unsupported image type {ext or '(no extension)'!r}; "
-                               f"supported: {', '.join(SUPPORTED_EXTENSIONS)}")
-    if os.path.getsize(path) == 0:
-        raise ImageError(path, "empty file (0 bytes)")
-    if ext == ".psd":
-        return _load_psd(path)
-    if ext == ".ora":
-        return _load_ora(path)
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-    except OSError as exc:
-        raise ImageError(path, f"cannot read the file ({exc.strerror or exc})")
-    return _decode_cv2(path, data)
+    return decode_image(path, read_image_bytes(path))
