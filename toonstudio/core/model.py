@@ -1,6 +1,7 @@
 """The reconstructed character: one NURBS surface per part, plus the frames of the input views."""
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -8,6 +9,17 @@ import numpy as np
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.nurbs import NurbsSurface
+
+#: Default part colours (RGB 0..1), picked by a hash of the part's name (`part_color`): the
+#: renders and the exported materials share them.
+PALETTE = [(0.95, 0.75, 0.55), (0.45, 0.65, 0.90), (0.90, 0.45, 0.45), (0.55, 0.80, 0.50),
+           (0.85, 0.70, 0.95), (0.95, 0.85, 0.40), (0.50, 0.80, 0.80), (0.80, 0.60, 0.45)]
+
+
+def part_color(name: str) -> tuple[float, float, float]:
+    """The palette colour of a part: its name's CRC-32, so a part keeps its colour across
+    rebuilds for as long as it keeps its name, whatever other parts come and go."""
+    return PALETTE[zlib.crc32(name.encode("utf-8")) % len(PALETTE)]
 
 
 @dataclass(frozen=True)

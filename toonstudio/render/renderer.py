@@ -6,19 +6,16 @@ from __future__ import annotations
 
 import threading
 import weakref
-import zlib
 
 import moderngl
 
 import numpy as np
 
+from toonstudio.core.model import PALETTE, part_color
+
 from .camera import ViewCamera
 from .context import create_context
 from .mesh import Mesh, bounding_sphere
-
-#: Default part colours (RGB 0..1), picked by a hash of the part's name (`part_color`).
-PALETTE = [(0.95, 0.75, 0.55), (0.45, 0.65, 0.90), (0.90, 0.45, 0.45), (0.55, 0.80, 0.50),
-           (0.85, 0.70, 0.95), (0.95, 0.85, 0.40), (0.50, 0.80, 0.80), (0.80, 0.60, 0.45)]
 
 #: Key light direction in view space (right, up, toward viewer): upper left, in front.
 LIGHT_VIEW = np.array([-0.45, 0.55, 0.70]) / np.linalg.norm([-0.45, 0.55, 0.70])
@@ -220,12 +217,6 @@ def _rgba(c) -> tuple[float, float, float, float]:
     if max(c) > 1.0:                       # 0..255 given
         c = [x / 255.0 for x in c]
     return tuple(c + [1.0] * (4 - len(c)))
-
-
-def part_color(name: str) -> tuple:
-    """The palette colour of a part: its name's CRC-32, so a part keeps its colour across
-    rebuilds for as long as it keeps its name, whatever other parts come and go."""
-    return PALETTE[zlib.crc32(name.encode("utf-8")) % len(PALETTE)]
 
 
 def _part_colors(meshes, colors):
