@@ -1,5 +1,5 @@
-"""Two drawings start as front + side, and views that are all parallel are reported as a model
-without depth (in the report, its notes and the CLI's summary)."""
+"""Two drawings start as front + side, and views that are all parallel are refused (#17.5): the
+hull would have no depth (the sample at 0 and 180 degrees took 30 s for a 370 MB OBJ)."""
 from dataclasses import replace
 
 import numpy as np
@@ -35,37 +35,29 @@ def test_two_drawings_start_as_front_and_side_more_are_spread_evenly():
 
 
 @pytest.mark.parametrize("angles", [(0.0, 180.0), (90.0, 270.0, 450.0)])
-def test_parallel_view_warnings_only_when_every_view_is_parallel(angles):
+def test_parallel_views_are_a_problem_only_when_every_view_is_parallel(angles):
     frames = [pipeline.ViewFrame(a, 0.0, 0.0, 1.0) for a in angles]
-    assert len(pipeline.parallel_view_warnings(frames)) == 1
-    assert pipeline.parallel_view_warnings(frames + [pipeline.ViewFrame(angles[0] + 3, 0.0, 0.0, 1.0)]) == []
+    assert "parallel" in pipeline.parallel_views_problem(frames)
+    assert pipeline.parallel_views_problem(frames + [pipeline.ViewFrame(angles[0] + 3, 0.0, 0.0, 1.0)]) is None
+
+
+def test_parallel_views_are_refused_before_any_work():
+    with pytest.raises(pipeline.ViewError, match=r"views: all views \(0, 180 deg\) are parallel.*no depth"):
+        pipeline.run(pipeline.RebuildRequest(_views(0, 4)))              # 0 and 180 degrees
 
 
 @pytest.mark.slow
-def test_parallel_views_make_a_model_without_depth_and_say_so():
-    flat = pipeline.run(pipeline.RebuildRequest(_views(0, 4)))          # 0 and 180 degrees
-    assert _depth_over_width(flat.model) > 10, "the claim is true: the hull is a slab"
-    (warning,) = flat.report["warnings"]
-    assert "no depth" in warning and "parallel" in warning and warning in flat.report["notes"]
-    solid = pipeline.run(pipeline.RebuildRequest(_views(0, 2)))         # front + side
+def test_front_and_side_make_a_model_with_depth():
+    solid = pipeline.run(pipeline.RebuildRequest(_views(0, 2)))
     assert _depth_over_width(solid.model) < 3
-    assert solid.report["warnings"] == [] and not any("no depth" in n for n in solid.report["notes"])
 
 
-@pytest.mark.slow
-def test_the_cli_prints_the_no_depth_warning(tmp_path, capsys, monkeypatch):
-    """`toonstudio reconstruct` on the slab, in this process and without writing its meshes (a
-    slab's are large and say nothing here): the summary carries the note."""
-    from toonstudio import cli
-
+def test_the_cli_refuses_parallel_views_naming_the_project(tmp_path, cli):
     project = _views(0, 4)
     project = replace(project, views=tuple(replace(v, image=str(project.image_path(i)))
                                            for i, v in enumerate(project.views)))
     save_project(project, tmp_path / "flat.json")
-    saved = []
-    monkeypatch.setattr(cli, "limit_blas_threads", lambda: None)
-    monkeypatch.setattr(pipeline, "save_reconstruction", lambda result, out: saved.append(out) or {})
-    assert cli.main(["reconstruct", str(tmp_path / "flat.json"), "--out", str(tmp_path / "out")]) == 0
-    assert [o.folder for o in saved] == [tmp_path / "out"]
-    out = capsys.readouterr().out
-    assert any(line.startswith("note: the model has no depth") for line in out.splitlines()), out
+    for command in (["info"], ["reconstruct", "--out", tmp_path / "out"]):
+        run = cli(command[0], tmp_path / "flat.json", *command[1:])
+        assert run.returncode == 2 and f"{tmp_path / 'flat.json'}: views: all views (0, 180 deg)" in run.stderr
+    assert not (tmp_path / "out").exists()

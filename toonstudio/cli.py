@@ -17,13 +17,18 @@ def _cmd_info(args) -> int:
     from toonstudio.io.project import load_project
 
     project = load_project(args.project)
-    pipeline.check_views(project)
     refine_settings_of(project)
     strokes = strokes_of(project)
+    masks = []
+    try:                                        # about the project as a whole: name its file
+        pipeline.check_views(project)
+        for i in range(len(project.views)):
+            masks.append(pipeline.view_silhouette(project, i, project.settings.gap_px)[0])
+    except pipeline.ViewError as exc:
+        raise pipeline.ViewError(f"{args.project}: {exc}") from None
     print(f"project {project.name!r}: {len(project.views)} views, {len(strokes)} strokes ({project.folder})")
     rows = [("#", "image", "size", "silhouette px", "angle_deg", "axis_x", "baseline_y", "scale")]
-    for i, v in enumerate(project.views):
-        mask, _ = pipeline.view_silhouette(project, i, project.settings.gap_px)
+    for i, (v, mask) in enumerate(zip(project.views, masks)):
         rows.append((str(i), v.image, f"{mask.shape[1]}x{mask.shape[0]}", str(int(mask.sum())), f"{v.angle_deg:g}",
                      f"{v.axis_x:g}", f"{v.baseline_y:g}", f"{v.scale:g}"))
     widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]

@@ -81,9 +81,13 @@ def _cached_silhouette(path: str, mtime_ns: int, size: int, gap_px: float) -> tu
 
 
 def check_views(project: Project) -> None:
-    """Raise ViewError unless the project has the views a reconstruction needs."""
+    """Raise ViewError unless the project has the views a reconstruction needs: two or more,
+    not all parallel."""
     if len(project.views) < 2:
         raise ViewError(f"views: at least 2 views are needed, the project has {len(project.views)}")
+    problem = parallel_views_problem(frames_of(project))
+    if problem:
+        raise ViewError(f"views: {problem}")
 
 
 def view_silhouette(project: Project, index: int, gap_px: float) -> tuple[np.ndarray, str]:
@@ -121,16 +125,17 @@ def opposite_view_notes(frames: list[ViewFrame]) -> list[str]:
     return notes
 
 
-def parallel_view_warnings(frames: list[ViewFrame]) -> list[str]:
-    """A warning when every view looks along the same line (angles only 0 or 180 degrees apart):
-    the silhouettes then bound the hull across that line only, so the model has no depth."""
+def parallel_views_problem(frames: list[ViewFrame]) -> str | None:
+    """Why views that all look along the same line (angles only 0 or 180 degrees apart) are
+    refused: their silhouettes bound the hull across that line only, so the model would have no
+    depth (the sample at 0 and 180 degrees: 30 s, a 370 MB OBJ 131 units deep)."""
     angles = [f.angle_deg for f in frames]
     gaps = [(a - angles[0]) % 180.0 for a in angles[1:]]
     if any(min(g, 180.0 - g) >= 0.5 for g in gaps):
-        return []
+        return None
     listed = ", ".join(f"{a:g}" for a in angles)
-    return [f"the model has no depth: all views ({listed} deg) are parallel, so nothing bounds it "
-            "along their line of sight; set one view to another angle (e.g. 90 deg)."]
+    return (f"all views ({listed} deg) are parallel, so nothing bounds the model along their line of sight "
+            "and it would have no depth; set one view to another angle (e.g. 90 deg)")
 
 
 _BASE_CACHE: OrderedDict = OrderedDict()
@@ -191,7 +196,6 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     model = Model(project.name, tuple(parts), views, provenance)
     model, refined = _refine(model, base_key, project, request, silhouettes, stage, report_progress,
                              cancelled, timings)
-    flat = parallel_view_warnings(frames)
     report = {
         "toonstudio": __version__,
         "project": project.name,
@@ -200,8 +204,8 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         "parts": len(parts),
         "surfaces": len(parts),
         "control_points": model.control_point_count,
-        "warnings": flat,           # problems with the model as a whole, shown by the GUI
-        "notes": flat + opposite_view_notes(frames) + refined.get("warnings", []),
+        "warnings": [],             # problems with the model as a whole, shown by the GUI
+        "notes": opposite_view_notes(frames) + refined.get("warnings", []),
     }
     for key in ("correction", "strokes", "strokes_reused"):
         if key in refined:

@@ -37,6 +37,13 @@ def test_round_trip_is_exact(saved):
         assert (p.below, p.above, p.z_range) == (q.below, q.above, q.z_range)
 
 
+def _far(points):
+    """The control points with one moved to x = 1e300: finite, but a render of it overflows."""
+    points = [list(row) for row in points]
+    points[0][0] = [1e300, *points[0][0][1:]]
+    return points
+
+
 @pytest.mark.parametrize("edit, where", [
     (lambda d: d["views"][0].update(width=0), "views[0]: 0x512 is out of range"),
     (lambda d: d["views"][1].update(height=10 ** 6), "views[1]: 512x1000000 is out of range"),
@@ -46,6 +53,9 @@ def test_round_trip_is_exact(saved):
     (lambda d: d.update(views=[]), "views: expected a non-empty list"),
     (lambda d: d.update(version=0), "version: 0 is not a version"),
     (lambda d: d["parts"][1]["surface"].update(periodic_u="no"), "parts[1]: periodic_u: expected true or false"),
+    (lambda d: d["views"][0].update(axis_x=1e300), "views[0].axis_x: 1e+300 is out of range"),    # #17.6
+    (lambda d: d["parts"][1]["surface"].update(control_points=_far(d["parts"][1]["surface"]["control_points"])),
+     "parts[1].surface: a coordinate of 1e+300 is out of range"),                               # #17.5
 ])
 def test_a_damaged_file_names_the_field(saved_doc, tmp_path, edit, where):
     doc = dict(saved_doc, views=[dict(v) for v in saved_doc["views"]],
@@ -58,7 +68,7 @@ def test_a_damaged_file_names_the_field(saved_doc, tmp_path, edit, where):
     assert str(err.value).startswith(f"{bad}: {where}")
 
 
-def test_numpy_arrays_write_the_bytes_tolist_wrote_and_every_float_reads_back(saved, tmp_path):
+def test_numpy_arrays_write_the_bytes_tolist_wrote_and_every_float_reads_back(saved):
     """model.json goes through orjson's OPT_SERIALIZE_NUMPY (issue 19.3): the same bytes as the
     former tolist() path, and floats of any magnitude (random bit patterns, -0.0, subnormals) come
     back exactly."""
@@ -79,8 +89,7 @@ def test_numpy_arrays_write_the_bytes_tolist_wrote_and_every_float_reads_back(sa
     model = Model(model.name, model.parts + (Part("odd", odd, (0.0, 1.0)),), model.views, model.provenance)
     data = model_json(model)
     assert data == orjson.dumps(model.to_dict(), option=orjson.OPT_APPEND_NEWLINE)
-    path = tmp_path / "model.json"
-    path.write_bytes(data)
-    back = load_model(path).parts[-1].surface
+    # decoded as load_model decodes (which then refuses coordinates past 1e7: #17.5)
+    back = Part.from_dict(orjson.loads(data)["parts"][-1]).surface
     for a, b in ((odd.control_points, back.control_points), (odd.knots_v, back.knots_v), (odd.weights, back.weights)):
         assert np.asarray(a).tobytes() == np.asarray(b).tobytes()

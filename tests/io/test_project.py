@@ -103,3 +103,12 @@ def test_a_utf8_bom_is_read_like_plain_utf8(tmp_path):
     path.write_bytes(b"\xef\xbb\xbf" + path.read_text().encode("utf-8"))   # as Notepad writes it
     with_bom = load_project(path)
     assert with_bom == plain and with_bom.name == "Bärchen"
+
+
+def test_a_lone_surrogate_is_refused_where_it_is(tmp_path):
+    """#17.6: JSON's \\ud800 escape reads as a lone surrogate, which no UTF-8 file can hold: refused
+    on load, naming the field, not an orjson TypeError after the whole reconstruction."""
+    path = write_case(tmp_path)
+    path.write_text(path.read_text().replace('"name": "t"', '"name": "bad \\ud800 name"'))
+    with pytest.raises(ProjectError, match="project.json: name: not valid Unicode text \\(a lone surrogate at character 4\\)"):
+        load_project(path)

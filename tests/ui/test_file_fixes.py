@@ -44,13 +44,13 @@ def test_the_sample_opens_untitled_and_save_asks_where(window, qtbot, tmp_path):
     assert not window.doc.dirty and window.doc.path == target.resolve()
 
 
-def test_parallel_views_show_a_no_depth_warning(window, qtbot, tmp_path):
+def test_parallel_views_show_the_no_depth_error(window, qtbot, tmp_path):
     sample = load_project(sample_project())
     flat = replace(sample, views=tuple(replace(sample.views[i], image=str(sample.image_path(i))) for i in (0, 4)))
     save_project(flat, tmp_path / "flat.json")                  # 0 and 180 degrees
     assert window.open_project(tmp_path / "flat.json")
     wait_settled(qtbot, window)
-    assert window.result is not None
+    assert window.result is None, "refused (#17.5)"
     assert "no depth" in window.error_label.text() and window.error_label.isVisible()
     window.grab().save(str(tmp_path / "flat.png"))
     qtbot.keyClick(window.canvas, Qt.Key.Key_2)                 # view 2 to 90 degrees: the warning goes

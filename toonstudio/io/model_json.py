@@ -4,12 +4,14 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import orjson
 
 from toonstudio.core.atomic import write_bytes_atomic
 from toonstudio.core.files import FileReadError, read_bytes_limited
 from toonstudio.reconstruction.images import MAX_SIDE
 from toonstudio.core.model import Model, ModelView, Part
+from toonstudio.io.project import MAX_VALUE, number_problem
 
 FORMAT = "toonstudio-model"
 VERSION = 1
@@ -54,7 +56,16 @@ def load_model(path: str | os.PathLike) -> Model:
         if not (1 <= v.width <= MAX_SIDE and 1 <= v.height <= MAX_SIDE):
             raise ModelFileError(f"{path}: views[{k}]: {v.width}x{v.height} is out of range "
                                  f"(1 to {MAX_SIDE} pixels a side)")
+        for key in ("angle_deg", "axis_x", "baseline_y", "scale"):      # as a project's views are checked
+            problem = number_problem(getattr(v.frame, key), positive=key == "scale")
+            if problem:
+                raise ModelFileError(f"{path}: views[{k}].{key}: {problem}")
     parts = tuple(_item(path, f"parts[{k}]", Part.from_dict, p) for k, p in enumerate(data["parts"]))
+    for k, part in enumerate(parts):              # finite, but far enough out to overflow a render
+        reach = max(float(np.abs(part.surface.control_points).max()), *map(abs, part.z_range))
+        if reach > MAX_VALUE:
+            raise ModelFileError(f"{path}: parts[{k}].surface: a coordinate of {reach:g} is out of range "
+                                 f"(-{MAX_VALUE:g} to {MAX_VALUE:g} world units)")
     for k, part in enumerate(parts):
         for key in ("below", "above"):
             if any(not 0 <= i < len(parts) for i in getattr(part, key)):

@@ -83,16 +83,35 @@ MAX_VALUE = 1e7
 MAX_PROJECT_BYTES = 64 << 20
 
 
-def _number(path, where: str, value, positive: bool = False) -> float:
+def number_problem(value, positive: bool = False) -> str | None:
+    """Why `value` is not a usable view number (angle, pixel coordinate, scale), or None."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ProjectError(path, where, f"expected a number, got {value!r}")
+        return f"expected a number, got {value!r}"
     if isinstance(value, float) and not math.isfinite(value):
-        raise ProjectError(path, where, f"expected a finite number, got {value!r}")
+        return f"expected a finite number, got {value!r}"
     if abs(value) > MAX_VALUE:                  # before float(): a huge int would overflow
-        raise ProjectError(path, where, f"{value!r:.16} is out of range (-{MAX_VALUE:g} to {MAX_VALUE:g})")
+        return f"{value!r:.16} is out of range (-{MAX_VALUE:g} to {MAX_VALUE:g})"
     if positive and value <= 0:
-        raise ProjectError(path, where, f"must be greater than 0, got {value!r}")
+        return f"must be greater than 0, got {value!r}"
+    return None
+
+
+def _number(path, where: str, value, positive: bool = False) -> float:
+    problem = number_problem(value, positive)
+    if problem:
+        raise ProjectError(path, where, problem)
     return float(value)
+
+
+def _text(path, where: str, value, what: str = "text", blank: bool = True) -> str:
+    """A string that can be written back as UTF-8 (JSON's \\ud800 escapes decode to lone surrogates)."""
+    if not isinstance(value, str) or not (blank or value.strip()):
+        raise ProjectError(path, where, f"expected {what}, got {value!r}")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ProjectError(path, where, f"not valid Unicode text (a lone surrogate at character {exc.start})") from None
+    return value
 
 
 def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
@@ -102,9 +121,7 @@ def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
     for key in ("image", "angle_deg", "axis_x", "baseline_y"):
         if key not in raw:
             raise ProjectError(path, f"{where}.{key}", "missing")
-    image = raw["image"]
-    if not isinstance(image, str) or not image.strip():
-        raise ProjectError(path, f"{where}.image", f"expected a file path, got {image!r}")
+    image = _text(path, f"{where}.image", raw["image"], "a file path", blank=False)
     problem = check_images and describe_unusable(folder / image)
     if problem:                                 # not found, a folder, a FIFO, a link loop...
         raise ProjectError(path, f"{where}.image", f"{problem}: {folder / image}")
@@ -134,9 +151,7 @@ def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | No
                                              f"reads (up to {VERSION}); please upgrade")
     if version < 1:
         raise ProjectError(path, "version", f"unknown version {version}")
-    name = data.get("name", Path(path).stem)
-    if not isinstance(name, str):
-        raise ProjectError(path, "name", f"expected text, got {name!r}")
+    name = _text(path, "name", data.get("name", Path(path).stem))
     raw_views = data.get("views")
     if not isinstance(raw_views, list) or not raw_views:
         raise ProjectError(path, "views", "expected a non-empty list of views")
