@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 
 APP_NAME = "toonstudio"
+#: the freedesktop id: packaging/<APP_ID>.desktop and .metainfo.xml
+APP_ID = "io.github.toonstudio.Toonstudio"
 
 
 def _needs_display_check() -> bool:
@@ -81,6 +83,17 @@ def apply_palette(app) -> str:
     return scheme
 
 
+def app_icon():
+    """The app icon at every size shipped (PNGs: no SVG icon engine needed)."""
+    from PySide6.QtGui import QIcon
+
+    from toonstudio.resources import ICON_SIZES, icon_path
+    icon = QIcon()
+    for size in ICON_SIZES:
+        icon.addFile(str(icon_path(size)))
+    return icon
+
+
 def application():
     """The QApplication (created once), named and styled for toonstudio."""
     from PySide6.QtWidgets import QApplication
@@ -90,6 +103,8 @@ def application():
     app.setOrganizationName(APP_NAME)
     app.setApplicationName(APP_NAME)
     app.setApplicationDisplayName("toonstudio")
+    app.setDesktopFileName(APP_ID)                 # a Wayland dock finds the .desktop file's icon
+    app.setWindowIcon(app_icon())
     if app.style().name().lower() != "fusion":
         app.setStyle("Fusion")
         app.styleHints().colorSchemeChanged.connect(lambda _scheme: apply_palette(app))

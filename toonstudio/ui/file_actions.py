@@ -105,7 +105,7 @@ class FileActions:
 
     def _open_sample_untitled(self) -> bool:
         """The bundled sample as an untitled project: its drawings are read where they are, and
-        Save goes to Save As, which copies them, so nothing is ever written into resources/."""
+        Save goes to Save As, which copies them, so nothing is ever written into the bundled data."""
         from toonstudio.io.project import load_project
         from toonstudio.resources import sample_project
         try:

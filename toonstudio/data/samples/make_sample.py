@@ -1,6 +1,6 @@
 """Make the bundled sample turn-around: "Bruno", a bear built from ellipsoids, drawn as line art.
 
-Run `python resources/samples/make_sample.py [OUT]` to rebuild `resources/samples/bruno/` (or OUT)
+Run `python toonstudio/data/samples/make_sample.py [OUT]` to rebuild `toonstudio/data/samples/bruno/` (or OUT)
 pixel for pixel.
 The character is procedural, so the drawings are free to redistribute (CC0), and its true
 silhouette at any angle is known exactly: an ellipsoid's orthographic shadow is an ellipse.
@@ -107,7 +107,7 @@ def main(out: Path = OUT) -> None:
         gt = silhouette(angle, frame0["axis_x"], frame0["baseline_y"], frame0["scale"])
         cv2.imwrite(str(out / "gt" / f"mask_{angle:.1f}.png"), gt)
     project = {"format": "toonstudio-project", "version": 1, "name": "Bruno", "views": views,
-               "license": "CC0-1.0, made by resources/samples/make_sample.py"}
+               "license": "CC0-1.0, made by toonstudio/data/samples/make_sample.py"}
     (out / "project.json").write_text(json.dumps(project, indent=2) + "\n")
     case = {"mesh": "procedural ellipsoids", "size": SIZE, "train": INPUT_ANGLES,
             "heldout": HELDOUT_ANGLES, "style": "lines", "jitter": True}
