@@ -88,3 +88,41 @@ def test_gaussian_filter1d_is_scipys_bit_for_bit(shape, axis, sigma):
 
     x = np.random.default_rng(4).normal(size=shape) * 50
     np.testing.assert_array_equal(gaussian_filter1d(x, sigma, axis), scipy_gaussian(x, sigma, axis=axis, mode="nearest"))
+
+
+
+def sphere_zone(radius=1.0, n=64, half_deg=70.0):
+    """A sphere between latitudes +-half_deg, periodic in u: the u-circle a cubic B-spline through
+    n control points (off the circle by under 1e-5 of the radius), the meridian an exact rational
+    quadratic arc."""
+    from toonstudio.nurbs import NurbsSurface
+
+    h = np.radians(half_deg)
+    rho = 3 / (2 + np.cos(2 * np.pi / n))                     # puts the curve's knot points on the circle
+    th = 2 * np.pi * np.arange(n) / n
+    ring = rho * np.c_[np.cos(th), np.sin(th)]                 # (n, 2)
+    r, z = radius * np.array([np.cos(h), 1 / np.cos(h), np.cos(h)]), radius * np.array([-np.sin(h), 0, np.sin(h)])
+    pts = np.concatenate([ring[:, None, :] * r[None, :, None], np.broadcast_to(z, (n, 3))[..., None]], -1)
+    weights = np.broadcast_to([1.0, np.cos(h), 1.0], (n, 3))
+    return NurbsSurface(3, 2, knots.periodic_uniform(n, 3), [0, 0, 0, 1, 1, 1], pts, weights, periodic_u=True)
+
+
+@pytest.mark.parametrize("tol_px", [0.1, 0.25, 0.5])
+def test_chords_stay_within_the_tolerance_of_a_sphere(tol_px):
+    """part_mesh's chords along the grid lines are at most tol_px off an exact sphere (and no finer
+    than they need be: sqrt(8 R tol_px) long, or max_chord_px); across a cell (its diagonal) the
+    two directions' errors add up, to at most twice that."""
+    radius, max_chord_px = 1.5, 12.0
+    mesh = part_mesh(Part("zone", sphere_zone(radius), (-1.0, 1.0)), SCALE, tol_px, max_chord_px)
+    p, tri = mesh.vertices.astype(float), mesh.triangles
+    off_px = lambda q: (radius - np.linalg.norm(q, axis=-1)) * SCALE      # noqa: E731  inward, px
+    assert np.abs(off_px(p)).max() < 1e-3
+    edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    mid = off_px(p[edges].mean(1))
+    assert mid.max() <= 2.05 * tol_px
+    ring = np.abs(p[edges[:, 0], 2] - p[edges[:, 1], 2]) < 1e-6                    # along u
+    meridian = np.abs(np.arctan2(p[edges[:, 0], 1], p[edges[:, 0], 0])
+                      - np.arctan2(p[edges[:, 1], 1], p[edges[:, 1], 0])) < 1e-6   # along v
+    need = min(tol_px, max_chord_px ** 2 / (8 * radius * SCALE))
+    for along in (ring, meridian):
+        assert 0.6 * need <= mid[along].max() <= 1.05 * tol_px

@@ -214,9 +214,9 @@ def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per
     if closed:
         wrap = np.arccos(np.clip((unit[0] * unit[-1]).sum(-1), -1, 1))[None]
         turn_at = np.concatenate([wrap, turn, wrap])                    # at every vertex (k+1, m)
-    else:
-        z = np.zeros((1, turn.shape[1]))
-        turn_at = np.concatenate([z, turn, z])
+    else:                                   # an end turns as the vertex next to it (a cap's rim)
+        ends = turn[[0, -1]] if len(turn) else np.zeros((2, turn.shape[1]))
+        turn_at = np.concatenate([ends[:1], turn, ends[1:]])
     theta = 0.5 * (turn_at[:-1] + turn_at[1:])                          # turning within each interval
     need = np.maximum(length / max_chord_px, np.sqrt(theta * length / (8 * tol_px))).max(1)
     cum = np.concatenate([[0.0], np.cumsum(need)])
@@ -292,11 +292,17 @@ def _grid_mesh(surface, us, vs, name: str) -> Mesh:
     return Mesh(name, pos.reshape(-1, 3)[flat], normals, tris, watertight=len(poles) == 2)
 
 
-def part_mesh(part, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float = 12.0) -> Mesh:
+#: How far (px) a render mesh's chords may be off the surface along its grid lines (across a cell's
+#: diagonal up to twice that: tests/core/test_mesh.py). 0.25 px is a quarter of an anti-aliased
+#: edge's ramp and a third of the triangles of 0.1 px (spot at 1280 x 720: 164k -> 95k).
+MESH_TOL_PX = 0.25
+
+
+def part_mesh(part, px_per_unit: float, tol_px: float = MESH_TOL_PX, max_chord_px: float = 12.0) -> Mesh:
     """Tessellate a model part for a render at px_per_unit pixels per world unit.
 
     Sample parameters are placed by `adaptive_params` on a 129 x 65 preview grid of the
-    surface, around (u) and along (v): chords at most tol_px (0.1 px) off the surface and at
+    surface, around (u) and along (v): chords at most tol_px (MESH_TOL_PX) off the surface and at
     most max_chord_px long, so round parts get dense rings where they curve and the flat caps
     and sides that a visual hull leaves get few. The normals shade without the slices' ripple
     (`_shading_normals`).
@@ -313,7 +319,7 @@ def part_mesh(part, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float
     return _grid_mesh(surface, us, vs, part.name)
 
 
-def adaptive_grid(surface, px_per_unit: float, tol_px: float = 0.1, max_chord_px: float = 12.0,
+def adaptive_grid(surface, px_per_unit: float, tol_px: float = MESH_TOL_PX, max_chord_px: float = 12.0,
                   max_count: int = 1024) -> tuple[np.ndarray, np.ndarray]:
     """(us, vs): `adaptive_params` around and along a surface periodic in u, open in v, from a
     129 x 65 preview grid; us covers [u0, u1), vs [v0, v1] with both ends, and the v of every
