@@ -55,7 +55,8 @@ def test_front_and_side_make_a_model_with_depth():
 def test_the_cli_refuses_parallel_views_naming_the_project(tmp_path, cli):
     project = _views(0, 4)
     project = replace(project, views=tuple(replace(v, image=str(project.image_path(i)))
-                                           for i, v in enumerate(project.views)))
+                                           for i, v in enumerate(project.views)),
+                      extra={**project.extra, "settings": {"allow_outside_images": True}})
     save_project(project, tmp_path / "flat.json")
     for command in (["info"], ["reconstruct", "--out", tmp_path / "out"]):
         run = cli(command[0], tmp_path / "flat.json", *command[1:])

@@ -112,3 +112,41 @@ def test_a_lone_surrogate_is_refused_where_it_is(tmp_path):
     path.write_text(path.read_text().replace('"name": "t"', '"name": "bad \\ud800 name"'))
     with pytest.raises(ProjectError, match="project.json: name: not valid Unicode text \\(a lone surrogate at character 4\\)"):
         load_project(path)
+
+
+@pytest.mark.parametrize("image", ["ABS", "../outside.png", "views/../../outside.png", "views/link.png"])
+def test_images_outside_the_project_folder_are_refused_without_telling_whether_they_exist(tmp_path, image):
+    """#17.7: an absolute path, a `..` or a symbolic link that leaves the project's folder is
+    refused before the file is looked at, with the same words whether it exists or not."""
+    project_dir = tmp_path / "project"
+    project_dir.mkdir()
+    outside = tmp_path / "outside.png"
+    (project_dir / "views").mkdir()
+    (project_dir / "views" / "link.png").symlink_to(outside)
+    image = str(outside) if image == "ABS" else image
+    messages = []
+    for exists in (False, True):
+        if exists:
+            cv2.imwrite(str(outside), np.full((8, 8), 255, np.uint8))
+        path = write_case(project_dir, views=[{"image": image, "angle_deg": 0, "axis_x": 1, "baseline_y": 1},
+                                              {"image": "views/b.png", "angle_deg": 90, "axis_x": 1, "baseline_y": 1}])
+        with pytest.raises(ProjectError) as err:
+            load_project(path)
+        messages.append(str(err.value))
+    assert messages[0] == messages[1] == (f"{path}: views[0].image: {image!r} is outside the project's folder; copy it "
+                                          "in (the app's Save As does), or set settings.allow_outside_images to true")
+    allowed = write_case(project_dir, views=[{"image": image, "angle_deg": 0, "axis_x": 1, "baseline_y": 1},
+                                             {"image": "views/b.png", "angle_deg": 90, "axis_x": 1, "baseline_y": 1}],
+                         settings={"allow_outside_images": True})
+    assert load_project(allowed).image_path(0) == outside.resolve()
+
+
+def test_links_and_dots_that_stay_inside_are_fine_and_the_setting_is_a_boolean(tmp_path):
+    (tmp_path / "views").mkdir()
+    (tmp_path / "views" / "alias.png").symlink_to(tmp_path / "views" / "a.png")
+    path = write_case(tmp_path, views=[{"image": "views/../views/alias.png", "angle_deg": 0, "axis_x": 1, "baseline_y": 1},
+                                       {"image": "./views/b.png", "angle_deg": 90, "axis_x": 1, "baseline_y": 1}])
+    assert load_project(path).image_path(0) == (tmp_path / "views" / "a.png").resolve()
+    path = write_case(tmp_path, settings={"allow_outside_images": "yes"})
+    with pytest.raises(ProjectError, match="settings.allow_outside_images: expected true or false, got 'yes'"):
+        load_project(path)

@@ -46,7 +46,8 @@ def test_the_sample_opens_untitled_and_save_asks_where(window, qtbot, tmp_path):
 
 def test_parallel_views_show_the_no_depth_error(window, qtbot, tmp_path):
     sample = load_project(sample_project())
-    flat = replace(sample, views=tuple(replace(sample.views[i], image=str(sample.image_path(i))) for i in (0, 4)))
+    flat = replace(sample, views=tuple(replace(sample.views[i], image=str(sample.image_path(i))) for i in (0, 4)),
+                   extra={**sample.extra, "settings": {"allow_outside_images": True}})
     save_project(flat, tmp_path / "flat.json")                  # 0 and 180 degrees
     assert window.open_project(tmp_path / "flat.json")
     wait_settled(qtbot, window)

@@ -114,7 +114,22 @@ def _text(path, where: str, value, what: str = "text", blank: bool = True) -> st
     return value
 
 
-def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
+#: the project setting that lets view images lie outside the project's folder
+OUTSIDE_SETTING = "allow_outside_images"
+
+
+def _check_inside(path, where: str, folder: Path, image: str) -> None:
+    """A view's image must be a relative path that stays in the project's folder once `..` and
+    symbolic links are followed, so a project file can only make toonstudio read the drawings
+    beside it. Checked before the file is looked at: the error says nothing of what exists."""
+    real_folder = os.path.realpath(folder)
+    target = os.path.realpath(folder / image)
+    if os.path.isabs(image) or os.path.commonpath([real_folder, target]) != real_folder:
+        raise ProjectError(path, where, f"{image!r} is outside the project's folder; copy it in (the app's Save As "
+                                        f"does), or set settings.{OUTSIDE_SETTING} to true")
+
+
+def _parse_view(path, folder: Path, i: int, raw, check_images: bool, allow_outside: bool) -> View:
     where = f"views[{i}]"
     if not isinstance(raw, dict):
         raise ProjectError(path, where, "expected an object")
@@ -122,6 +137,8 @@ def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
         if key not in raw:
             raise ProjectError(path, f"{where}.{key}", "missing")
     image = _text(path, f"{where}.image", raw["image"], "a file path", blank=False)
+    if not allow_outside:
+        _check_inside(path, f"{where}.image", folder, image)
     problem = check_images and describe_unusable(folder / image)
     if problem:                                 # not found, a folder, a FIFO, a link loop...
         raise ProjectError(path, f"{where}.image", f"{problem}: {folder / image}")
@@ -136,8 +153,10 @@ def _parse_view(path, folder: Path, i: int, raw, check_images: bool) -> View:
 
 
 def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | None = None,
-                  check_images: bool = True) -> Project:
-    """Validate a decoded project document. Raises ProjectError naming `path` and the field."""
+                  check_images: bool = True, allow_outside: bool = False) -> Project:
+    """Validate a decoded project document. Raises ProjectError naming `path` and the field.
+    Images outside `folder` are refused unless the project's settings.allow_outside_images or
+    `allow_outside` (a recovery file of an unsaved project) allows them."""
     folder = Path(path).parent if folder is None else folder
     if not isinstance(data, dict):
         raise ProjectError(path, "", "expected a JSON object at the top level")
@@ -155,7 +174,12 @@ def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | No
     raw_views = data.get("views")
     if not isinstance(raw_views, list) or not raw_views:
         raise ProjectError(path, "views", "expected a non-empty list of views")
-    views = tuple(_parse_view(path, folder, i, raw, check_images) for i, raw in enumerate(raw_views))
+    settings = data.get("settings")
+    outside = settings.get(OUTSIDE_SETTING, False) if isinstance(settings, dict) else False
+    if not isinstance(outside, bool):
+        raise ProjectError(path, f"settings.{OUTSIDE_SETTING}", f"expected true or false, got {outside!r}")
+    views = tuple(_parse_view(path, folder, i, raw, check_images, allow_outside or outside)
+                  for i, raw in enumerate(raw_views))
     seen: dict[float, int] = {}
     for i, v in enumerate(views):
         key = round(v.angle_deg % 360.0, 6) % 360.0

@@ -71,7 +71,8 @@ def find_recoveries(folder) -> list[Recovery]:
             if data.get("format") != FORMAT:
                 continue
             original = Path(data["path"]) if data.get("path") else None
-            project = parse_project(data["project"], original or f, Path(data["folder"]), check_images=False)
+            project = parse_project(data["project"], original or f, Path(data["folder"]), check_images=False,
+                                    allow_outside=True)       # an unsaved project's drawings are anywhere
             out.append(Recovery(f, float(data.get("saved_at", f.stat().st_mtime)), original, project))
         except (OSError, ValueError, KeyError, TypeError):
             continue        # an unreadable recovery file is not worth a dialog
