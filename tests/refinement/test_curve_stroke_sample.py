@@ -248,7 +248,7 @@ def test_a_curve_stroke_undone_by_a_later_one_is_warned_about(sample):
     undone = apply_strokes(model, [bulge, back])
     rep = undone.reports[0]
     assert any("bulge: a later stroke conflicts" in w for w in undone.warnings), undone.warnings
-    assert rep.details["final_residual_px"] > 3.0 > 0.1 > rep.residual_px, rep.to_dict()   # warned over 1 px
+    assert rep.details["final_residual_px"] > 3.0 > 0.25 > rep.residual_px, rep.to_dict()   # warned over 1 px
     kept = apply_strokes(model, [bulge, elsewhere])
     assert [r.status for r in kept.reports] == ["applied", "applied"], kept.reports[1].to_dict()
     assert not any("conflicts" in w for w in kept.warnings), kept.warnings

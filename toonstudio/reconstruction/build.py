@@ -26,7 +26,7 @@ class ReconstructionSettings:
     section_ctrl: int = 100        # control points per section curve (the paper's 100)
     section_samples: int = 400     # points a section polygon is resampled to before the fit
     smoothing: float = 0.0         # weight of the section fit's bending penalty
-    row_spacing_px: float = 2.0    # height between control rows, in view 0 px: 1 interpolates every slice;
+    row_spacing_px: float = 3.0    # height between control rows, in view 0 px: 1 interpolates every slice;
                                    # more fits them in least squares, which takes the slices' ripple out
     min_area_px: float = 2.0       # slice components smaller than this (view-0 px^2) are noise
 
