@@ -76,3 +76,44 @@ def test_over_is_porter_duff_over_straight_alpha():
     assert np.abs(got[seen].astype(float) - want[seen]).max() <= 1
     no_ink = top[..., 3] == 0
     np.testing.assert_array_equal(got[no_ink], bottom[no_ink])
+
+
+@pytest.mark.parametrize("size", [None, (1280, 720)], ids=["supersampled", "one-sample"])
+def test_toon_draws_its_tones_in_the_line_drawings_own_pass(model_renderer, balls, monkeypatch, size):
+    """One GL pass gives the tones and the hidden-line buffers (issue 19.5): toon mode draws no
+    separate geometry pass, its lines are the lines mode's drawing bit for bit, and the buffers
+    are render_geometry's, in the 2x supersampled frame as in the full-size one."""
+    from toonstudio.render.lines import scaled_camera
+    from toonstudio.render.model_views import TOON_COLOR, over
+
+    cam = camera_for(balls, 40.0, 0, size)
+    drawing = model_renderer.render_lines(balls, cam, transparent=True)
+    renderer = model_renderer.renderer
+    meshes = model_renderer.meshes(balls, cam.scale)
+    k = 2 if size is None else 1
+    cam_k = scaled_camera(cam, k)
+    ids, depth, origin = renderer.render_geometry(meshes, cam_k, crop=True, align=k)
+    tones, ids2, depth2, origin2 = renderer.render_toon(meshes, cam_k, TOON_COLOR, k, align=k)
+    assert origin2 == origin and np.array_equal(ids2, ids) and np.array_equal(depth2, depth)
+    assert tones.shape == (cam.height, cam.width, 4)
+    monkeypatch.setattr(renderer, "render_geometry", None)            # toon must not call it
+    shared = model_renderer.render_lines(balls, cam, transparent=True, fill=(TOON_COLOR, (1, 1, 1, 1)))
+    np.testing.assert_array_equal(shared.image, drawing.image)
+    np.testing.assert_array_equal(shared.fill, tones)
+    np.testing.assert_array_equal(model_renderer.render(balls, cam, "toon"), over(drawing.image, tones))
+
+
+def test_fill_only_meshes_are_in_the_tones_not_in_the_buffers(renderer):
+    """render_toon's fill_only (the hull fragments a line drawing leaves out) is painted, but its
+    pixels keep the IDs and depth of what lies behind it, or the background."""
+    cam = ViewCamera(160, 160, 80, 150, 60.0, 0.0)
+    big, small = uv_sphere(radius=1.0, center=(0, 0, 1)), uv_sphere(radius=0.3, center=(0, -1.2, 1))
+    alone = renderer.render_geometry([big], cam, crop=True)
+    blue, red = (0.2, 0.4, 0.9), (0.9, 0.2, 0.2)
+    toon = lambda meshes, color, **kw: renderer.render_toon(meshes, cam, color, background=None, **kw)  # noqa: E731
+    tones, ids, depth, origin = toon([big], red, fill_only=[small])
+    assert origin == alone[2] and np.array_equal(ids, alone[0]) and np.array_equal(depth, alone[1])
+    only = toon([small], red)[0][..., 3] > 0                                 # where small is painted
+    assert only.sum() > 500 and (ids >= 0).sum() > 5000
+    assert np.array_equal(tones[~only], toon([big], red)[0][~only])          # the rest is big's
+    assert np.all(tones[only][:, 3] > 0)                                     # small is painted

@@ -76,6 +76,8 @@ class LineDrawing:
     #: (H, W) uint8, 255 where the model covers the pixel centre (the mask render), when the
     #: hidden-line buffers had the output resolution (supersample 1); else None
     coverage: np.ndarray | None = None
+    #: (H, W, 4) uint8 flat toon tones from the hidden-line pass (draw_lines' fill), else None
+    fill: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -543,20 +545,29 @@ def _segments(strokes, tol: float = 0.1) -> np.ndarray:
 
 def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = LineStyle(),
                background=(1, 1, 1, 1), cache: ContourCache | None = None,
-               reuse_px: float | None = None) -> LineDrawing:
+               reuse_px: float | None = None, fill: tuple | None = None) -> LineDrawing:
     """The model's line drawing in `camera`: visible contours plus part boundaries.
 
     renderer: a `Renderer`, for the ID and depth buffers of `meshes` (the model's tessellation,
     one mesh per part) and the strokes. background: RGBA in 0..1 (or 0..255), or None for
     transparent (ink only, alpha = coverage). reuse_px: contour grids made for this finer scale
-    are taken where cached (`ContourCache.grid`).
+    are taken where cached (`ContourCache.grid`). fill: (colour, background) of the toon mode's
+    flat tones, drawn by the same pass as the ID and depth buffers (`Renderer.render_toon`; the
+    drawing is the same) into LineDrawing.fill; the hull fragments are in the tones.
     """
     t0 = time.perf_counter()
     k = style.supersample or (2 if camera.width * camera.height <= 300_000 else 1)
     k = max(1, int(k))
     cam_k = scaled_camera(camera, k)
-    keep = np.flatnonzero(~fragment_parts(model, style.fragment_px))
-    ids, depth, origin = renderer.render_geometry([meshes[i] for i in keep], cam_k, crop=True, align=k)
+    fragment = fragment_parts(model, style.fragment_px)
+    keep = np.flatnonzero(~fragment)
+    tones = None
+    if fill is None:
+        ids, depth, origin = renderer.render_geometry([meshes[i] for i in keep], cam_k, crop=True, align=k)
+    else:
+        tones, ids, depth, origin = renderer.render_toon(
+            [meshes[i] for i in keep], cam_k, fill[0], k, fill[1], [meshes[i] for i in np.flatnonzero(fragment)],
+            align=k)
     t1 = time.perf_counter()
     strokes = visible_strokes(model, camera, depth, k, style, keep, cache, origin=origin, reuse_px=reuse_px)
     strokes += outline_gaps(ids, depth, k, origin, keep, strokes, camera.width, camera.height, style.min_stroke_px)
@@ -573,7 +584,7 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     image = _compose(ink, style.color, background)
     coverage = None
     if k == 1:              # the ID buffer's coverage, plus the fragments it left out: the mask
-        fragments = [meshes[i] for i in np.flatnonzero(fragment_parts(model, style.fragment_px))]
+        fragments = [meshes[i] for i in np.flatnonzero(fragment)]
         coverage = renderer.render_mask(fragments, camera) if fragments else \
             np.zeros((camera.height, camera.width), np.uint8)
         h, w = depth.shape
@@ -581,7 +592,7 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     t3 = time.perf_counter()
     return LineDrawing(image, strokes, camera.width, camera.height, style.line_width,
                        {"buffers_ms": 1e3 * (t1 - t0), "contours_ms": 1e3 * (t2 - t1),
-                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}, boundaries, coverage)
+                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}, boundaries, coverage, tones)
 
 
 def _unit_rgba(c) -> np.ndarray:

@@ -81,17 +81,20 @@ class ModelRenderer:
             return self.renderer.render_mask(meshes, camera)
         if mode == "shaded":
             return self.renderer.render_shaded(meshes, camera, background=background)
-        # toon: flat tones under the lines mode's drawing, so that both modes draw the same lines
-        tones = self.renderer.render_shaded(meshes, camera, [TOON_COLOR] * len(meshes), background, tones=3)
-        return over(self.render_lines(model, camera, transparent=True, reuse_px=reuse_px).image, tones)
+        # toon: flat tones under the lines mode's drawing, so that both modes draw the same lines;
+        # one pass gives the tones and the drawing's hidden-line buffers
+        drawing = self.render_lines(model, camera, transparent=True, reuse_px=reuse_px,
+                                    fill=(TOON_COLOR, background))
+        return over(drawing.image, drawing.fill)
 
     def render_lines(self, model, camera: ViewCamera, style: LineStyle | None = None,
-                     transparent: bool = False, reuse_px: float | None = None) -> LineDrawing:
+                     transparent: bool = False, reuse_px: float | None = None,
+                     fill: tuple | None = None) -> LineDrawing:
         """The line drawing (image and visible contour strokes) of the model in `camera`
-        (reuse_px: as render's)."""
+        (reuse_px: as render's; fill: draw_lines')."""
         return draw_lines(self.renderer, model, self.meshes(model, camera.scale, reuse_px), camera,
                           style or self.line_style, None if transparent else (1, 1, 1, 1),
-                          self.contour_cache, reuse_px)
+                          self.contour_cache, reuse_px, fill)
 
 
 def over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import threading
 import weakref
 
+import cv2
 import moderngl
 
 import numpy as np
@@ -24,14 +25,17 @@ _VERTEX = """
 #version 330
 uniform mat4 mvp;
 uniform mat3 to_view;          // world -> view space (right, up, toward viewer)
+uniform vec3 view_dir;         // world, unit: view depth = view_dir . p (as _GEOMETRY_VERTEX's)
 in vec3 in_pos;
 in vec3 in_normal;
 out vec3 v_pos;
 out vec3 v_normal;
+out float v_depth;
 void main() {
     gl_Position = mvp * vec4(in_pos, 1.0);
     v_pos = to_view * in_pos;
     v_normal = to_view * in_normal;
+    v_depth = dot(view_dir, in_pos);
 }
 """
 
@@ -41,13 +45,14 @@ uniform vec3 light;            // view space, unit, toward the light
 uniform vec4 color;
 uniform int part_id;
 uniform int tones;             // 0: smooth Lambert + ambient + rim; 2 or 3: flat toon tones
-uniform float depth_scale;     // f_depth units per world unit
+uniform bool tone_aa;          // tones' edges anti-aliased in the shader (a pass of one sample a pixel)
 uniform bool two_sided;        // false for closed, outward-wound meshes drawn with culling
 uniform float normal_sign;     // their normals' orientation: +1 outward, -1 reversed
 in vec3 v_pos;
 in vec3 v_normal;
+in float v_depth;
 layout(location = 0) out vec4 f_color;
-layout(location = 1) out vec4 f_geometry;    // view normal x, y; view depth; part id + 1
+layout(location = 1) out vec2 f_geometry;    // view depth (world units), part id + 1: as _GEOMETRY_FRAGMENT's
 void main() {
     vec3 n = normal_sign * normalize(v_normal);
     if (two_sided) {
@@ -63,11 +68,15 @@ void main() {
         float rim = pow(1.0 - clamp(n.z, 0.0, 1.0), 3.0);
         rgb = color.rgb * (0.35 + 0.65 * lambert) + 0.25 * rim;
     } else {
-        rgb = lambert < 0.3 ? color.rgb * 0.6 : color.rgb;
-        if (tones >= 3 && lambert > 0.93) rgb = mix(color.rgb, vec3(1.0), 0.4);
+        // flat tones (shadow below 0.3, highlight above 0.93); with tone_aa each edge is
+        // anti-aliased over the pixel it crosses (fwidth: lambert's change to the next pixel)
+        float px = tone_aa ? max(fwidth(lambert), 1e-6) : 1e-6;
+        rgb = mix(color.rgb * 0.6, color.rgb, clamp(0.5 + (lambert - 0.3) / px, 0.0, 1.0));
+        if (tones >= 3)
+            rgb = mix(rgb, mix(color.rgb, vec3(1.0), 0.4), clamp(0.5 + (lambert - 0.93) / px, 0.0, 1.0));
     }
     f_color = vec4(clamp(rgb, 0.0, 1.0), color.a);
-    f_geometry = vec4(n.xy, -v_pos.z * depth_scale, float(part_id + 1));
+    f_geometry = vec2(v_depth, float(part_id + 1));
 }
 """
 
@@ -332,8 +341,8 @@ class Renderer:
         elif kind in ("msaa", "color"):
             fbo = self.ctx.framebuffer([rb((w, h), 4, samples=samples)],
                                        self.ctx.depth_renderbuffer((w, h), samples=samples))
-        else:  # "gbuffer" textures: colour, geometry (view normal x, y; view depth; part id + 1)
-            tex = [self.ctx.texture((w, h), 4, dtype=d) for d in ("f1", "f4")]
+        else:  # "gbuffer" textures: colour; geometry (view depth, part id + 1) as "geometry"'s
+            tex = [self.ctx.texture((w, h), c, dtype=d) for c, d in ((4, "f1"), (2, "f4"))]
             for t in tex:
                 t.filter = (moderngl.NEAREST, moderngl.NEAREST)
             fbo = self.ctx.framebuffer(tex, self.ctx.depth_renderbuffer((w, h)))
@@ -347,31 +356,45 @@ class Renderer:
         a = np.frombuffer(raw, np_dtype).reshape(h, w, components)[::-1]   # GL row 0 is the bottom
         return np.array(a[..., 0] if components == 1 else a)               # writable copy
 
-    def _draw(self, fbo, meshes, camera, colors, background, tones, depth_scale=1.0, colour_only=False):
-        """Draw meshes into fbo, cleared to RGBA background (the G-buffer to zeros: part id 0 =
-        background; fbo.clear writes the same floats to every attachment). colour_only: fbo has
-        one colour attachment, so closed meshes with consistent normals may be lit per vertex."""
-        meshes = list(meshes)
-        mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes)))
+    def _draw(self, fbo, meshes, camera, colors, background, tones, colour_only=False, fill_only=(),
+              tone_aa=False):
+        """Draw meshes into fbo, its colour cleared to RGBA background (a G-buffer's geometry to
+        zeros: part id 0 = background). colour_only: fbo has one colour attachment, so closed
+        meshes with consistent normals may be lit per vertex. fill_only: meshes drawn after the
+        others into the colour only (colors covers both), not into the G-buffer's geometry.
+        tone_aa: the tones' edges anti-aliased by the shader."""
+        meshes, fill_only = list(meshes), list(fill_only)
+        mvp = camera.mvp(camera.depth_range(*bounding_sphere(meshes + fill_only)))
         b = camera.basis
         to_view = np.stack([b[0], b[1], -b[2]])
         fbo.use()
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.BLEND)
+        on, off = (True,) * 4, (False,) * 4
+        gbuffer = len(fbo.color_attachments) > 1
+        if gbuffer:                                    # fbo.clear writes one value to every attachment
+            fbo.color_mask = (off, on)
+            fbo.clear(0.0, 0.0, 0.0, 0.0)
+            fbo.color_mask = (on, off)
         fbo.clear(*background, depth=1.0)
+        if gbuffer:
+            fbo.color_mask = (on, on)
         p = self._prog
         p["mvp"].write(mvp.T.astype("f4").tobytes())
         p["to_view"].write(to_view.T.astype("f4").tobytes())
+        p["view_dir"].value = tuple(float(x) for x in camera.view_direction)
         p["light"].value = tuple(LIGHT_VIEW)
         p["tones"].value = tones
-        p["depth_scale"].value = depth_scale
+        p["tone_aa"].value = tone_aa
         fast = colour_only and tones == 0
         if fast:
             q = self._gouraud_prog
             q["mvp"].write(mvp.T.astype("f4").tobytes())
             q["to_view"].write(to_view.T.astype("f4").tobytes())
             q["light"].value = tuple(LIGHT_VIEW)
-        for i, (m, c) in enumerate(zip(meshes, _part_colors(meshes, colors))):
+        for i, (m, c) in enumerate(zip(meshes + fill_only, _part_colors(meshes + fill_only, colors))):
+            if i == len(meshes) and gbuffer:
+                fbo.color_mask = (on, off)
             if len(m.triangles) == 0:
                 continue
             # culling hidden back faces halves llvmpipe's (expensive, MSAA) triangle setup; the
@@ -386,6 +409,8 @@ class Renderer:
             p["two_sided"].value = not one_sided
             p["normal_sign"].value = float(m.normal_sign if one_sided else 1)
             self._vao(m, p).render(moderngl.TRIANGLES)
+        if gbuffer:
+            fbo.color_mask = (on, on)
 
     # ---- public API -------------------------------------------------------------------------
     def render_mask(self, meshes, camera: ViewCamera) -> np.ndarray:
@@ -473,15 +498,42 @@ class Renderer:
                     p["part_id"].value = i
                     (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
                     self._vao(m, p).render(moderngl.TRIANGLES)
-            cw, ch = x1 - x0, y1 - y0
-            if cw > 0 and ch > 0:
-                raw = fbo.read(viewport=(x0, h - y1, cw, ch), components=2, attachment=0, dtype="f4")
-                g = np.frombuffer(raw, np.float32).reshape(ch, cw, 2)[::-1]
-            else:
-                g = np.zeros((ch, cw, 2), np.float32)
-        ids = g[..., 1].astype(np.int32) - 1
-        depth = np.where(ids < 0, np.float32(np.inf), g[..., 0])
+            ids, depth = _ids_and_depth(_read_box(fbo, 0, (x0, y0, x1, y1), 2, "f4", np.float32))
         return (ids, depth, (x0, y0)) if crop else (ids, depth)
+
+    def render_toon(self, meshes, camera: ViewCamera, color, k: int = 1, background=(1, 1, 1, 1),
+                    fill_only=(), align: int = 1):
+        """Flat toon tones (render_shaded's tones=3, in one colour) and the hidden-line buffers of
+        one pass: the toon mode's fill and its line drawing's part IDs and depth (issue 19.5).
+
+        camera: k times the output's pixels. meshes are drawn into the IDs, depth and tones,
+        fill_only (hull fragments, which the line drawing leaves out) into the tones only.
+        Returns (image (H/k, W/k, 4) uint8 straight alpha, each pixel the mean of its k x k
+        samples (with k = 1 the shader anti-aliases the tones' edges instead); ids, depth, origin: `render_geometry(meshes, camera, crop=True, align=align)`'s,
+        the same values when fill_only is empty).
+        """
+        self._check_thread()
+        meshes, fill_only = list(meshes), list(fill_only)
+        w, h = camera.width, camera.height
+        bg = (0.0, 0.0, 0.0, 0.0) if background is None else _rgba(background)
+        live = [m for m in meshes if len(m.triangles)]
+        box = _screen_box(live, camera, 2, align) if live else (0, 0, w, h)
+        fill_box = _screen_box(live + [m for m in fill_only if len(m.triangles)], camera, 2, k) or (0, 0, 0, 0)
+        with self.ctx:
+            g = self._fbo("gbuffer", w, h)
+            self._draw(g, meshes, camera, [color] * (len(meshes) + len(fill_only)), bg, tones=3,
+                       fill_only=fill_only, tone_aa=k == 1)
+            ids, depth = _ids_and_depth(_read_box(g, 1, box, 2, "f4", np.float32))
+            tones = _read_box(g, 0, fill_box, 4, "f1", np.uint8)
+        image = np.empty((h // k, w // k, 4), np.uint8)
+        image[:] = np.round(np.array(bg) * 255).astype(np.uint8)
+        x0, y0, x1, y1 = (c // k for c in fill_box)
+        if x1 > x0 and y1 > y0:
+            image[y0:y1, x0:x1] = tones if k == 1 else cv2.resize(tones, (x1 - x0, y1 - y0),
+                                                                   interpolation=cv2.INTER_AREA)
+        if background is None and k > 1:
+            image = _unpremultiply(image)
+        return image, ids, depth, box[:2]
 
     def render_shaded(self, meshes, camera: ViewCamera, colors=None, background=(1, 1, 1, 1), msaa=4,
                       return_part_ids=False, return_depth=False, tones=0):
@@ -528,12 +580,9 @@ class Renderer:
                 image = self._read(color, 0, 4, "f1", np.uint8)
             if extras and samples <= 1:          # one G-buffer pass gives colour and geometry
                 g = self._fbo("gbuffer", w, h)
-                self._draw(g, meshes, camera, colors, (0, 0, 0, 0), tones=tones)
-                geometry = self._read(g, 1, 4, "f4", np.float32)
-                ids = geometry[..., 3].astype(np.int32) - 1
-                depth = np.where(ids < 0, np.float32(np.inf), geometry[..., 2])
+                self._draw(g, meshes, camera, colors, bg, tones=tones)
+                ids, depth = _ids_and_depth(self._read(g, 1, 2, "f4", np.float32))
                 image = self._read(g, 0, 4, "f1", np.uint8)
-                image[ids < 0] = np.round(np.array(bg) * 255).astype(np.uint8)
         if extras and samples > 1:               # after an anti-aliased colour pass: ids + depth only
             ids, depth = self.render_geometry(meshes, camera)
         if background is None:
@@ -546,6 +595,24 @@ class Renderer:
         if return_depth:
             out.append(depth)
         return tuple(out)
+
+
+def _read_box(fbo, attachment, box, components, dtype, np_dtype) -> np.ndarray:
+    """(y1 - y0, x1 - x0, components) of an attachment over the image rectangle box (x0, y0, x1,
+    y1), row 0 at the top."""
+    x0, y0, x1, y1 = box
+    if x1 <= x0 or y1 <= y0:
+        return np.zeros((max(y1 - y0, 0), max(x1 - x0, 0), components), np_dtype)
+    raw = fbo.read(viewport=(x0, fbo.size[1] - y1, x1 - x0, y1 - y0), components=components,
+                   attachment=attachment, dtype=dtype)
+    return np.frombuffer(raw, np_dtype).reshape(y1 - y0, x1 - x0, components)[::-1]
+
+
+def _ids_and_depth(geometry: np.ndarray):
+    """(ids int32, -1 = background; depth float32, inf = background) of a geometry attachment's
+    (H, W, 2) (view depth, part id + 1)."""
+    ids = geometry[..., 1].astype(np.int32) - 1
+    return ids, np.where(ids < 0, np.float32(np.inf), geometry[..., 0])
 
 
 def _unpremultiply(image: np.ndarray) -> np.ndarray:
