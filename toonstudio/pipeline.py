@@ -37,7 +37,7 @@ from toonstudio.reconstruction.silhouette import silhouette_mask
 from toonstudio.refinement.strokes import RefineSettings, refine_settings_of, strokes_of
 from toonstudio.io.gltf import glb_bytes
 from toonstudio.io.model_json import model_json
-from toonstudio.io.obj import obj_text
+from toonstudio.io.obj import mtl_text, obj_text
 from toonstudio.io.project import Project
 
 Progress = Callable[[str, float], None]
@@ -374,7 +374,7 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
 
 
 def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, Path]:
-    """Write model.json, model.glb, model.obj and report.json into `out`, an entered
+    """Write model.json, model.glb, model.obj (and its model.mtl) and report.json into `out`, an entered
     OutputFolder (core.atomic).
 
     Everything is encoded before the first write, and the files are swapped in as one set: an
@@ -383,7 +383,8 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
     # Exported meshes are coarser than renders (edges of about 12 px of the drawings around each
     # section): fine to look at, quick to write and to open.
     meshes = model_meshes(result.model, result.model.views[0].frame.scale / 8)
-    contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes).encode(),
+    contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes, mtllib="model.mtl").encode(),
+                "model.mtl": mtl_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model)}
     return out.write(contents)

@@ -231,7 +231,8 @@ class OrbitRender:
 
 @dataclass(frozen=True)
 class Export:
-    """One export. kind: glb, obj, png, svg, turntable, contact_sheet."""
+    """One export. kind: a model format (io.export.FORMATS, written with `options`, by default
+    replacing the file), png, svg, turntable or contact_sheet."""
 
     kind: str
     model: object
@@ -243,18 +244,13 @@ class Export:
     frame_of_view: int = 0
     size: tuple[int, int] | None = None
     input_angles: tuple[float, ...] = field(default_factory=tuple)
+    options: object = None
 
     def __call__(self, ctx) -> Path:
+        from toonstudio.io.export import FORMATS, ExportOptions, export_model
         path = Path(self.path)
-        if self.kind in ("glb", "obj"):
-            from toonstudio.core.mesh import model_meshes
-            meshes = model_meshes(self.model, self.model.views[0].frame.scale)
-            if self.kind == "glb":
-                from toonstudio.io.gltf import write_glb
-                write_glb(path, meshes)
-            else:
-                from toonstudio.io.obj import write_obj
-                write_obj(path, meshes)
+        if self.kind in FORMATS:
+            export_model(self.model, self.kind, path, self.options or ExportOptions(force=True))
             return path
         mr = ctx.model_renderer(self.model)
         if self.kind == "png":
