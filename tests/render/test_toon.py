@@ -56,27 +56,32 @@ def test_two_tones_and_their_check(renderer):
         renderer.render_shaded(s, cam, tones=5)
 
 
-def test_over_is_porter_duff_over_straight_alpha():
-    from toonstudio.render.model_views import over
-
-    rng = np.random.default_rng(3)
-    top = rng.integers(0, 256, (40, 50, 4), dtype=np.uint8)
-    top[rng.random((40, 50)) < 0.7, 3] = 0                       # mostly no ink, as a line drawing
-    bottom = rng.integers(0, 256, (40, 50, 4), dtype=np.uint8)
-    bottom[:5, :, 3] = 0                                         # a transparent band
-    bottom[:5, :, :3] = 0
+def porter_duff_over(top, bottom):
+    """(H, W, 4) float 0..255: straight-alpha RGBA top over bottom, by the formula."""
     t, b = top / 255.0, bottom / 255.0
     a = t[..., 3:] + b[..., 3:] * (1 - t[..., 3:])
     rgb = np.where(a > 0, (t[..., :3] * t[..., 3:] + b[..., :3] * b[..., 3:] * (1 - t[..., 3:]))
                    / np.where(a > 0, a, 1), 0)
-    want = np.round(np.concatenate([rgb, a], -1) * 255)
-    got = over(top, bottom)
+    return np.round(np.concatenate([rgb, a], -1) * 255)
+
+
+def test_ink_goes_over_an_image_by_porter_duff_on_its_inked_pixels():
+    """The toon frame's compositing (lines._compose over the tones): straight-alpha over."""
+    from toonstudio.render.lines import _compose
+
+    rng = np.random.default_rng(3)
+    ink = rng.integers(0, 256, (40, 50)).astype(np.uint8)
+    ink[rng.random((40, 50)) < 0.7] = 0                          # mostly no ink, as a line drawing
+    bottom = rng.integers(0, 256, (40, 50, 4), dtype=np.uint8)
+    bottom[:5, :, 3] = 0                                         # a transparent band
+    bottom[:5, :, :3] = 0
+    color = (30, 60, 90)
+    want = porter_duff_over(np.dstack([np.broadcast_to(color, (40, 50, 3)), ink]), bottom)
+    got = _compose(ink, color, bottom)
     seen = want[..., 3] > 0                                     # a colour under alpha 0 is no colour
     assert seen[:5].sum() < seen.sum() and np.abs(got[..., 3] - want[..., 3]).max() <= 1
     assert np.abs(got[seen].astype(float) - want[seen]).max() <= 1
-    no_ink = top[..., 3] == 0
-    np.testing.assert_array_equal(got[no_ink], bottom[no_ink])
-
+    np.testing.assert_array_equal(got[ink == 0], bottom[ink == 0])
 
 @pytest.mark.parametrize("size", [None, (1280, 720)], ids=["supersampled", "one-sample"])
 def test_toon_draws_its_tones_in_the_line_drawings_own_pass(model_renderer, balls, monkeypatch, size):
@@ -84,7 +89,7 @@ def test_toon_draws_its_tones_in_the_line_drawings_own_pass(model_renderer, ball
     separate geometry pass, its lines are the lines mode's drawing bit for bit, and the buffers
     are render_geometry's, in the 2x supersampled frame as in the full-size one."""
     from toonstudio.render.lines import scaled_camera
-    from toonstudio.render.model_views import TOON_COLOR, over
+    from toonstudio.render.model_views import TOON_COLOR
 
     cam = camera_for(balls, 40.0, 0, size)
     drawing = model_renderer.render_lines(balls, cam, transparent=True)
@@ -97,10 +102,11 @@ def test_toon_draws_its_tones_in_the_line_drawings_own_pass(model_renderer, ball
     assert origin2 == origin and np.array_equal(ids2, ids) and np.array_equal(depth2, depth)
     assert tones.shape == (cam.height, cam.width, 4)
     monkeypatch.setattr(renderer, "render_geometry", None)            # toon must not call it
-    shared = model_renderer.render_lines(balls, cam, transparent=True, fill=(TOON_COLOR, (1, 1, 1, 1)))
-    np.testing.assert_array_equal(shared.image, drawing.image)
-    np.testing.assert_array_equal(shared.fill, tones)
-    np.testing.assert_array_equal(model_renderer.render(balls, cam, "toon"), over(drawing.image, tones))
+    shared = model_renderer.render_lines(balls, cam, fill=(TOON_COLOR, (1, 1, 1, 1)))
+    assert [s.xy.tolist() for s in shared.strokes] == [s.xy.tolist() for s in drawing.strokes]
+    toon = model_renderer.render(balls, cam, "toon")
+    np.testing.assert_array_equal(toon, shared.image)
+    assert np.abs(toon - porter_duff_over(drawing.image, tones)).max() <= 1     # the lines over the tones
 
 
 def test_fill_only_meshes_are_in_the_tones_not_in_the_buffers(renderer):

@@ -76,8 +76,6 @@ class LineDrawing:
     #: (H, W) uint8, 255 where the model covers the pixel centre (the mask render), when the
     #: hidden-line buffers had the output resolution (supersample 1); else None
     coverage: np.ndarray | None = None
-    #: (H, W, 4) uint8 flat toon tones from the hidden-line pass (draw_lines' fill), else None
-    fill: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -553,7 +551,8 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     transparent (ink only, alpha = coverage). reuse_px: contour grids made for this finer scale
     are taken where cached (`ContourCache.grid`). fill: (colour, background) of the toon mode's
     flat tones, drawn by the same pass as the ID and depth buffers (`Renderer.render_toon`; the
-    drawing is the same) into LineDrawing.fill; the hull fragments are in the tones.
+    lines are the same), with the hull fragments: the image is then the ink over them (the toon
+    frame) instead of over `background`.
     """
     t0 = time.perf_counter()
     k = style.supersample or (2 if camera.width * camera.height <= 300_000 else 1)
@@ -581,7 +580,7 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
         dots = (dots + origin) / k
         segs.append(np.hstack([dots, dots]))
     ink = renderer.render_strokes(np.concatenate(segs), camera.width, camera.height, style.line_width)
-    image = _compose(ink, style.color, background)
+    image = _compose(ink, style.color, background if tones is None else tones)
     coverage = None
     if k == 1:              # the ID buffer's coverage, plus the fragments it left out: the mask
         fragments = [meshes[i] for i in np.flatnonzero(fragment)]
@@ -592,7 +591,7 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
     t3 = time.perf_counter()
     return LineDrawing(image, strokes, camera.width, camera.height, style.line_width,
                        {"buffers_ms": 1e3 * (t1 - t0), "contours_ms": 1e3 * (t2 - t1),
-                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}, boundaries, coverage, tones)
+                        "ink_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}, boundaries, coverage)
 
 
 def _unit_rgba(c) -> np.ndarray:
@@ -603,9 +602,21 @@ def _unit_rgba(c) -> np.ndarray:
 
 
 def _compose(ink: np.ndarray, color, background) -> np.ndarray:
-    """(H, W) uint8 ink coverage -> (H, W, 4) uint8 RGBA over the background (None: transparent)."""
+    """(H, W) uint8 ink coverage -> (H, W, 4) uint8 RGBA over the background: None (transparent),
+    an RGBA colour, or an (H, W, 4) uint8 straight-alpha image (the toon mode's tones), which
+    the ink goes over (Porter-Duff) on its inked pixels only (a few percent of the frame)."""
     c = (_unit_rgba(color)[:3] * 255).round().astype(np.uint8)
     h, w = ink.shape
+    if isinstance(background, np.ndarray) and background.ndim == 3:
+        out = background.copy()
+        inked = ink > 0
+        a = ink[inked].astype(np.float32)[:, None] / 255
+        under = background[inked].astype(np.float32)
+        ab = under[:, 3:] / 255
+        alpha = a + ab * (1 - a)
+        rgb = (c * a + under[:, :3] * ab * (1 - a)) / np.maximum(alpha, 1e-6)
+        out[inked] = np.concatenate([rgb + 0.5, alpha * 255 + 0.5], -1).astype(np.uint8)
+        return out
     out = np.empty((h, w, 4), np.uint8)
     if background is None:
         out[..., :3] = c

@@ -83,9 +83,7 @@ class ModelRenderer:
             return self.renderer.render_shaded(meshes, camera, background=background)
         # toon: flat tones under the lines mode's drawing, so that both modes draw the same lines;
         # one pass gives the tones and the drawing's hidden-line buffers
-        drawing = self.render_lines(model, camera, transparent=True, reuse_px=reuse_px,
-                                    fill=(TOON_COLOR, background))
-        return over(drawing.image, drawing.fill)
+        return self.render_lines(model, camera, reuse_px=reuse_px, fill=(TOON_COLOR, background)).image
 
     def render_lines(self, model, camera: ViewCamera, style: LineStyle | None = None,
                      transparent: bool = False, reuse_px: float | None = None,
@@ -95,21 +93,6 @@ class ModelRenderer:
         return draw_lines(self.renderer, model, self.meshes(model, camera.scale, reuse_px), camera,
                           style or self.line_style, None if transparent else (1, 1, 1, 1),
                           self.contour_cache, reuse_px, fill)
-
-
-def over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
-    """(H, W, 4) uint8 straight-alpha RGBA `top` composited over `bottom` (same shape).
-
-    Only the pixels where top has some alpha are blended (a line drawing inks a few percent of
-    its frame: 48 -> 8 ms at 1280 x 720); elsewhere the result is bottom."""
-    out = bottom.copy()
-    inked = top[..., 3] > 0
-    t, b = top[inked].astype(np.float32), bottom[inked].astype(np.float32)
-    at, ab = t[:, 3:] / 255, b[:, 3:] / 255
-    a = at + ab * (1 - at)
-    rgb = (t[:, :3] * at + b[:, :3] * ab * (1 - at)) / np.maximum(a, 1e-6)
-    out[inked] = np.concatenate([rgb + 0.5, a * 255 + 0.5], -1).astype(np.uint8)
-    return out
 
 
 def contact_sheet(tiles: list[tuple[str, np.ndarray, bool]], columns: int = 4, tile_px: int = 256) -> np.ndarray:
