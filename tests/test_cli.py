@@ -253,5 +253,5 @@ def test_a_second_run_into_the_same_out_is_refused_at_once_and_leftovers_go(samp
     (tmp_path / ".out.new-abcd" / "model.obj").write_bytes(b"half")
     run = cli("reconstruct", sample_copy / "project.json", "--out", out)
     assert run.returncode == 0, run.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["model.glb", "model.json", "model.obj", "report.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["model.glb", "model.json", "model.mtl", "model.obj", "report.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "bruno", "out"]

@@ -1,10 +1,21 @@
-"""The `toonstudio` command. It drives the same pipeline as the GUI; it adds no logic of its own."""
+"""The `toonstudio` command. It drives the same pipeline as the GUI; it adds no logic of its own.
+
+Exit status: 0 done; 1 the work failed (a project, a drawing or a model that cannot be used, a
+file that cannot be written, an internal error); 2 a usage error (argparse's own, or a bad option
+value: those errors name the option first, `--angles: ...`, in every command); 130 interrupted;
+141 the reader of the output went away (`toonstudio info P | head -1`: quiet, as a program that
+SIGPIPE ends). `--quiet` prints only errors; `--json` prints one JSON object on stdout instead of
+the lines for people: {"command", "status", "files" written, and the command's own results, or
+"error"}.
+"""
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import traceback
+from contextlib import ExitStack, redirect_stderr, redirect_stdout
 
 from toonstudio import __version__
 
@@ -34,6 +45,10 @@ def _cmd_info(args) -> int:
     widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
     for r in rows:
         print("  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip())
+    args.result.update(project=project.name, strokes=len(strokes), views=[
+        {"image": v.image, "width": mask.shape[1], "height": mask.shape[0], "silhouette_px": int(mask.sum()),
+         "angle_deg": v.angle_deg, "axis_x": v.axis_x, "baseline_y": v.baseline_y, "scale": v.scale}
+        for v, mask in zip(project.views, masks)])
     return 0
 
 
@@ -43,8 +58,15 @@ def _progress(stage: str, fraction: float, _last=[None]) -> None:
         _last[0] = stage
 
 
-def _print_summary(result, paths) -> None:
+def _wrote(args, path) -> None:
+    """Tell of a written file: a line for people, an entry in --json's "files"."""
+    print(f"wrote {path}")
+    args.result.setdefault("files", []).append(str(path))
+
+
+def _print_summary(args, result, paths) -> None:
     r = result.report
+    args.result["report"] = r
     print(f"{r['project']}: {r['parts']} parts, {r['control_points']} control points, "
           f"{r['total_s']:.2f} s")
     print("view  angle  IoU      image")
@@ -55,11 +77,11 @@ def _print_summary(result, paths) -> None:
         print(f"stroke {s['id']} ({s['kind']}): {s['status']}, residual {res}")
     for note in r["notes"]:
         print(f"note: {note}")
-    for name, path in paths.items():
-        print(f"wrote {path}")
+    for path in paths.values():
+        _wrote(args, path)
 
 
-def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None):
+def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None, budget: bool = True):
     """Reconstruct into out_dir, which is locked from before the run until its set is written."""
     from dataclasses import replace
 
@@ -77,16 +99,17 @@ def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None):
         refine = replace(refine, correct=correct)
     with OutputFolder(out_dir) as out:              # refused at once if another run writes there
         try:
-            result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine), _progress)
-        except (pipeline.ViewError, HullError) as exc:  # about the project as a whole: name its file
+            result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine, budget=budget),
+                                  _progress)
+        except (pipeline.ViewError, pipeline.BudgetError, HullError) as exc:  # about the project as a whole: name its file
             raise type(exc)(f"{project_path}: {exc}") from None
         paths = pipeline.save_reconstruction(result, out)
     return result, paths
 
 
 def _cmd_reconstruct(args) -> int:
-    result, paths = _reconstruct(args.project, args.out, args.correct)
-    _print_summary(result, paths)
+    result, paths = _reconstruct(args.project, args.out, args.correct, not args.no_budget)
+    _print_summary(args, result, paths)
     return 0
 
 
@@ -143,6 +166,8 @@ def _cmd_render(args) -> int:
     if args.angles is None and args.contact_sheet:
         angles = sheet_angles(model)
     cameras = [camera_for(model, a, args.frame_of_view, size, args.elevation) for a in angles]
+    if args.turntable is not None and not args.no_budget:
+        _check_turntable_budget(args.turntable, camera_for(model, 0.0, args.frame_of_view, size))
     named = {}
     for a in angles:                         # one file per angle: names keep one decimal
         other = named.setdefault(angle_label(a), a)
@@ -167,17 +192,17 @@ def _cmd_render(args) -> int:
                 svg = out / f"{stem}.svg"
                 write_svg(svg, drawing, [p.name for p in model.parts],
                           title=f"{model.name} at {angle_label(a)} deg")
-                print(f"wrote {svg}")
+                _wrote(args, svg)
         else:
             image = renderer.render(model, camera, args.mode, args.transparent)
         path = out / f"{stem}.png"
         write_png(path, image)
-        print(f"wrote {path}")
+        _wrote(args, path)
         tiles.append((f"{angle_label(a)} deg", image, round(float(a) % 360, 3) in inputs))
     if args.contact_sheet and tiles:
         sheet = out / f"{args.mode}_contact_sheet{suffix}.png"
         write_png(sheet, contact_sheet(tiles, columns=min(4, len(tiles))))
-        print(f"wrote {sheet}")
+        _wrote(args, sheet)
     if args.turntable is not None:
         from toonstudio.render.turntable import render_turntable
 
@@ -185,9 +210,24 @@ def _cmd_render(args) -> int:
                                   args.elevation, angles[0] if angles else 0.0, args.transparent,
                                   args.turntable_video)
         print(f"wrote {len(result['frames'])} frames {result['frames'][0]} ... {result['frames'][-1]}")
+        args.result.setdefault("files", []).extend(map(str, result["frames"]))
         if result["video"] is not None:
-            print(f"wrote {result['video']}")
+            _wrote(args, result["video"])
     return 0
+
+
+#: pixels a second a turntable renders and writes (3600 frames of 4096 x 4096 took about 85 min)
+TURNTABLE_PX_PER_S = 1.2e7
+
+
+def _check_turntable_budget(frames: int, camera) -> None:
+    from toonstudio.pipeline import BUDGET_S, BudgetError
+
+    seconds = frames * camera.width * camera.height / TURNTABLE_PX_PER_S
+    if seconds > 10 * BUDGET_S:               # a turntable is a long job of its own: ten times the budget
+        raise BudgetError(f"--turntable: {frames} frames of {camera.width}x{camera.height} would take about "
+                          f"{seconds / 60:.0f} min, over the budget of {10 * BUDGET_S / 60:g} min; use fewer "
+                          "frames or a smaller --size, or run with --no-budget to go ahead")
 
 
 def _cmd_demo(args) -> int:
@@ -198,7 +238,7 @@ def _cmd_demo(args) -> int:
     from toonstudio.resources import sample_project
 
     result, paths = _reconstruct(str(sample_project()), args.out)
-    _print_summary(result, paths)
+    _print_summary(args, result, paths)
     model = result.model
     inputs = {round(v.frame.angle_deg % 360, 3) for v in model.views}
     renderer = ModelRenderer()
@@ -208,8 +248,35 @@ def _cmd_demo(args) -> int:
         tiles.append((f"{angle_label(a)} deg", image, round(float(a), 3) in inputs))
     sheet = Path(args.out) / "contact_sheet.png"
     write_png(sheet, contact_sheet(tiles))
-    print(f"wrote {sheet}")
+    _wrote(args, sheet)
     print(f"Open {paths['model.glb']} in any 3D viewer, or look at {sheet}.")
+    return 0
+
+
+def _parse_segments(text: str | None):
+    """--segments U,V -> (U, V) whole numbers; None stays None (the range: io.export)."""
+    if text is None:
+        return None
+    try:
+        u, v = (int(x) for x in text.split(","))
+    except ValueError:
+        raise ValueError(f"--segments: expected two whole numbers AROUND,ALONG, e.g. 96,48, got {text!r}") from None
+    return u, v
+
+
+def _cmd_export(args) -> int:
+    from toonstudio.io.export import ExportOptions, export_model, format_of
+    from toonstudio.io.model_json import load_model
+
+    fmt = args.format or format_of(args.out)
+    if fmt is None:
+        raise ValueError(f"--format: give it, or an --out file name ending in a known suffix, not {args.out!r}")
+    options = ExportOptions(args.tolerance, _parse_segments(args.segments), args.up, args.split, args.force)
+    options.check_for(fmt)                      # before the model is read
+    files = export_model(load_model(args.model), fmt, args.out, options)
+    args.result["format"] = fmt
+    for path in files:
+        _wrote(args, path)
     return 0
 
 
@@ -221,16 +288,21 @@ def _cmd_gui(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from toonstudio.io.export import FORMATS    # numpy-free: no BLAS loaded yet
+
     parser = argparse.ArgumentParser(
         prog="toonstudio",
         description="Turn-around drawings in, an editable NURBS character out.")
     parser.add_argument("--version", action="version", version=f"toonstudio {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show a full traceback on errors")
+    flags = {"--debug": "show a full traceback on errors", "--quiet": "print nothing but errors",
+             "--json": "print one JSON object on stdout (the files written, the results) instead of lines"}
+    for flag, text in flags.items():
+        parser.add_argument(flag, action="store_true", help=text)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    # --debug after the command too (SUPPRESS: a command's default must not undo the global flag)
+    # the flags after the command too (SUPPRESS: a command's default must not undo the global flag)
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                        help="show a full traceback on errors")
+    for flag, text in flags.items():
+        common.add_argument(flag, action="store_true", default=argparse.SUPPRESS, help=text)
 
     def command(name: str, help: str) -> argparse.ArgumentParser:      # noqa: A002 - argparse's name
         return sub.add_parser(name, help=help, parents=[common])
@@ -246,6 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--correct", action=argparse.BooleanOptionalAction, default=None,
                      help="model correction: pull the model's outline onto every drawing's silhouette "
                           "(default: the project's settings.correct, else off)")
+    rec.add_argument("--no-budget", action="store_true",
+                     help="go ahead when the estimated work is over the budget (60 s, 2 GB; docs/reliability.md)")
     rec.set_defaults(run=_cmd_reconstruct)
 
     ren = command("render", "render a model at any angles in a view's pixel frame")
@@ -271,7 +345,26 @@ def build_parser() -> argparse.ArgumentParser:
                           "<mode>_turntable_NNN.png and an animation")
     ren.add_argument("--turntable-video", default="gif", choices=["gif", "mp4", "none"],
                      help="animation format for --turntable (default gif; mp4 is H.264 through imageio-ffmpeg)")
+    ren.add_argument("--no-budget", action="store_true",
+                     help="go ahead with a turntable estimated to take over 10 min (docs/reliability.md)")
     ren.set_defaults(run=_cmd_render)
+
+    exp = command("export", "write a model.json as NURBS (3dm, STEP, IGES) or meshes (glb, obj, stl)")
+    exp.add_argument("model", help="path to model.json")
+    exp.add_argument("--format", choices=list(FORMATS),
+                     help="3dm (Rhino), step and iges (CAD; pip install 'toonstudio[cad]'), glb, obj (with an "
+                          ".mtl), stl, json (default: from the --out suffix)")
+    exp.add_argument("--out", required=True, help="the file to write")
+    exp.add_argument("--force", action="store_true", help="replace the file if it exists")
+    density = exp.add_mutually_exclusive_group()
+    density.add_argument("--tolerance", type=float, metavar="T",
+                         help="meshes: chords at most T world units off the surface (default: a quarter "
+                              "of a pixel of view 0)")
+    density.add_argument("--segments", metavar="U,V", help="meshes: U segments around and V along every part")
+    exp.add_argument("--up", choices=["y", "z"],
+                     help="obj and stl: the up axis (default: y for obj, as Blender and Maya expect; z for stl)")
+    exp.add_argument("--split", action="store_true", help="stl: one file per part, FILE-<part>.stl")
+    exp.set_defaults(run=_cmd_export)
 
     demo = command("demo", "reconstruct the bundled sample and write a contact sheet")
     demo.add_argument("--out", default="toonstudio-demo", help="output folder (default ./toonstudio-demo)")
@@ -314,8 +407,20 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "run", None):  # plain `toonstudio` opens the desktop app
         args = parser.parse_args([*(["--debug"] if args.debug else []), "gui"])
+    args.result = {}
     try:
-        return args.run(args)
+        with ExitStack() as quiet:              # the lines for people go, errors stay
+            if args.quiet or args.json:
+                quiet.enter_context(redirect_stdout(quiet.enter_context(open(os.devnull, "w"))))
+            if args.quiet:
+                quiet.enter_context(redirect_stderr(sys.stdout))
+            status = args.run(args)
+        if args.json:
+            print(json.dumps({"command": args.command, "status": status, **args.result}))
+        return status
+    except BrokenPipeError:                     # Python's signal documentation, "Note on SIGPIPE"
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print("toonstudio: interrupted", file=sys.stderr)
         return 130
@@ -326,4 +431,7 @@ def main(argv: list[str] | None = None) -> int:
         prefix = "error" if known else f"internal error ({type(exc).__name__})"
         hint = "" if known or args.debug else " (run with --debug for details)"
         print(f"toonstudio: {prefix}: {exc}{hint}", file=sys.stderr)
-        return 2
+        status = 2 if isinstance(exc, ValueError) and str(exc).startswith("--") else 1
+        if args.json:
+            print(json.dumps({"command": args.command, "status": status, "error": str(exc)}))
+        return status

@@ -51,6 +51,42 @@ class ViewError(ValueError):
     """A view's drawing cannot be used. The message names the view and its file."""
 
 
+class BudgetError(ValueError):
+    """The work a run would take is over the budget; the message names what and how to go on."""
+
+
+#: the work a run may take unless it is asked to go over (#17.4): estimated seconds, estimated bytes
+BUDGET_S = 60.0
+BUDGET_BYTES = 2 << 30
+
+
+def work_estimate(settings: ReconstructionSettings, view0_rows: int, strokes=()) -> list[tuple[str, float, float]]:
+    """(what, seconds, bytes): rough estimates of the steps whose cost the settings and strokes set,
+    fitted to runs on the bundled sample (2 shared cores; docs/reliability.md). The sections take
+    0.1 s for 512 slices of 400 samples and grow as slices x samples^1.3 (20000 samples: 17 s,
+    1.8 GB); a curve stroke's solve grows as n_ctrl^2 (160: 83 s)."""
+    slices = view0_rows / settings.slice_step_px
+    samples = settings.section_samples
+    out = [(f"the sections (slice_step_px {settings.slice_step_px:g}, section_samples {samples}, "
+            f"section_ctrl {settings.section_ctrl})",
+            0.1 * slices / 512 * (samples / 400) ** 1.3, 180.0 * slices * samples)]
+    for s in strokes:
+        if getattr(s, "kind", "") == "curve" and s.enabled and s.n_ctrl is not None:
+            out.append((f"curve stroke {s.id} (n_ctrl {s.n_ctrl})", 3.3e-3 * s.n_ctrl ** 2, 0.0))
+    return out
+
+
+def check_budget(estimates: list[tuple[str, float, float]]) -> None:
+    """Raise BudgetError if the estimated work is over BUDGET_S seconds or BUDGET_BYTES in all."""
+    seconds, size = sum(e[1] for e in estimates), max(e[2] for e in estimates)
+    if seconds <= BUDGET_S and size <= BUDGET_BYTES:
+        return
+    what, s, b = max(estimates, key=lambda e: max(e[1] / BUDGET_S, e[2] / BUDGET_BYTES))
+    raise BudgetError(f"{what} would take about {s:.0f} s and {b / 2 ** 30:.1f} GB, over the budget of "
+                      f"{BUDGET_S:g} s and {BUDGET_BYTES / 2 ** 30:g} GB; use smaller settings, or run with "
+                      "--no-budget to go ahead")
+
+
 @dataclass(frozen=True)
 class RebuildRequest:
     project: Project
@@ -60,6 +96,8 @@ class RebuildRequest:
     #: starting from the remembered model of the longest known prefix of the stroke list; the
     #: per-view IoU is left to `complete_report`
     report: bool = True
+    #: False: no work_estimate check (reconstruct --no-budget)
+    budget: bool = True
 
 
 @dataclass(frozen=True)
@@ -182,6 +220,8 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         silhouettes.append(mask)
         hashes.append(digest)
     timings["silhouettes"] = time.perf_counter() - t0
+    if request.budget:
+        check_budget(work_estimate(settings, silhouettes[0].shape[0], strokes_of(project)))
 
     frames = frames_of(project)
     base_key = (tuple(frames), tuple(hashes), tuple(m.shape for m in silhouettes), settings)
