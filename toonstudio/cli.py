@@ -288,7 +288,7 @@ def _cmd_gui(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from toonstudio.io.export import FORMATS    # numpy-free: no BLAS loaded yet
+    from toonstudio.io.export import FORMATS    # loads no numpy: --help and --version stay quick
 
     parser = argparse.ArgumentParser(
         prog="toonstudio",
@@ -409,11 +409,12 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args([*(["--debug"] if args.debug else []), "gui"])
     args.result = {}
     try:
-        with ExitStack() as quiet:              # the lines for people go, errors stay
+        with ExitStack() as stack:              # the lines for people go, errors stay
+            devnull = stack.enter_context(open(os.devnull, "w"))
             if args.quiet or args.json:
-                quiet.enter_context(redirect_stdout(quiet.enter_context(open(os.devnull, "w"))))
+                stack.enter_context(redirect_stdout(devnull))
             if args.quiet:
-                quiet.enter_context(redirect_stderr(sys.stdout))
+                stack.enter_context(redirect_stderr(devnull))
             status = args.run(args)
         if args.json:
             print(json.dumps({"command": args.command, "status": status, **args.result}))

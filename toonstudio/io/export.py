@@ -16,13 +16,19 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from toonstudio.core.atomic import write_bytes_atomic
-from toonstudio.core.mesh import MESH_TOL_PX, Mesh, part_mesh
-from toonstudio.core.model import Model
+
+if TYPE_CHECKING:                               # numpy loads only with an export: the CLI's parser imports this
+    from toonstudio.core.mesh import Mesh
+    from toonstudio.core.model import Model
 
 #: format -> usual file suffix
 FORMATS = {"3dm": ".3dm", "step": ".step", "iges": ".igs", "glb": ".glb", "obj": ".obj", "stl": ".stl",
            "json": ".json"}
+#: file suffix -> format
+SUFFIXES = {**{suffix: fmt for fmt, suffix in FORMATS.items()}, ".stp": "step", ".iges": "iges"}
 MESH_FORMATS = ("glb", "obj", "stl")
 #: the up axis each mesh format is written with by default (glTF is y-up by its specification)
 DEFAULT_UP = {"glb": "y", "obj": "y", "stl": "z"}
@@ -69,9 +75,16 @@ class ExportOptions:
             raise ValueError("--split: only stl writes one file per part")
 
 
+def format_of(path: str | os.PathLike) -> str | None:
+    """The format a file name's suffix names (SUFFIXES), or None."""
+    return SUFFIXES.get(Path(path).suffix.lower())
+
+
 def export_meshes(model: Model, tolerance: float | None = None,
                   segments: tuple[int, int] | None = None) -> list[Mesh]:
     """One mesh per part: explicit segments (around, along), or a chord tolerance (world units)."""
+    from toonstudio.core.mesh import MESH_TOL_PX, Mesh, part_mesh
+
     if segments is not None:
         return [Mesh(p.name, *p.surface.tessellate(*segments)[:3]) for p in model.parts]
     if tolerance is None:

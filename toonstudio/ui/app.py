@@ -3,7 +3,7 @@
     toonstudio gui PROJECT --screenshot out.png [--angle A] [--mode lines] [--size 1280x800] [--zoom 4]
 
 opens the window offscreen, waits for the rebuild and the render, saves a screenshot and exits
-(status 0 with a model, 2 when the project or the rebuild failed; the screenshot is saved anyway
+(status 0 with a model, 1 when the project or the rebuild failed; the screenshot is saved anyway
 once the window is up, so the failure can be seen).
 """
 from __future__ import annotations
@@ -158,10 +158,10 @@ def save_screenshot(window, path) -> None:
 
 def _screenshot(window, opened: bool, screenshot: str, timeout_s: float, zoom: float | None) -> int:
     """The QA hook, once the project is open (or failed to open): wait for the model, save the
-    screenshot (of the error too); 0 with a model, else 2."""
+    screenshot (of the error too); 0 with a model, else 1."""
     status = 0
     if not opened:
-        status = 2
+        status = 1
         print(f"toonstudio: error: {window.error_dialog.text()}", file=sys.stderr)
     else:
         window.error_dialog = None
@@ -172,10 +172,10 @@ def _screenshot(window, opened: bool, screenshot: str, timeout_s: float, zoom: f
     save_screenshot(window, screenshot)
     if not ok:
         print(f"toonstudio: error: the rebuild did not finish within {timeout_s:g} s", file=sys.stderr)
-        status = 2
+        status = 1
     elif window.error is not None:
         print(f"toonstudio: error: {window.error}", file=sys.stderr)
-        status = 2
+        status = 1
     print(f"wrote {screenshot}")
     return status
 
