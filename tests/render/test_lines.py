@@ -353,3 +353,16 @@ def test_visible_runs_of_lines_laid_end_to_end_stay_apart():
     assert [line for line, _ in runs] == [0, 1]
     assert np.array_equal(runs[0][1], a)
     assert np.array_equal(runs[1][1], b[np.r_[6:12, 0:4]])  # from point 6 round to point 3
+
+
+@pytest.mark.parametrize("px", [1.0, 2.0, 3.0])
+def test_within_is_the_chamfer_distance_transform_thresholded(px):
+    """lines._within (one dilation) marks exactly the pixels OpenCV's 3x3 chamfer distance puts
+    within px of the mask, which the outline tests used to take from distanceTransform."""
+    from toonstudio.render.lines import _within
+
+    rng = np.random.default_rng(int(px * 10))
+    for density in (0.0, 0.002, 0.02, 0.2):
+        mask = (rng.random((50, 70)) < density).astype(np.uint8)
+        want = cv2.distanceTransform((mask == 0).astype(np.uint8), cv2.DIST_L2, 3) <= px
+        np.testing.assert_array_equal(_within(mask, px) == 1, want)

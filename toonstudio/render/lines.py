@@ -289,7 +289,7 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
         filled = (filled[:h * k, :w * k].reshape(h, k, w, k).sum((1, 3)) == k * k).astype(np.uint8)
     covered = cv2.dilate(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))).astype(float)
     edge = filled - cv2.erode(filled, np.ones((3, 3), np.uint8), borderValue=0)
-    to_outline = cv2.distanceTransform((edge == 0).astype(np.uint8), cv2.DIST_L2, 3)
+    near_outline = _within(edge, OUTLINE_PX)
     shift_k, shift_1 = np.array([ox, oy], float), np.array([ox, oy], float) / k
     curves = [(pi, c) for pi in (range(len(model.parts)) if parts is None else parts)
               for c in cache.grid(model.parts[pi].surface, camera.scale, reuse_px).curves(d, style.flat_tol,
@@ -328,7 +328,7 @@ def visible_strokes(model, camera: ViewCamera, depth: np.ndarray, k: int = 1, st
     for pi in np.unique(part[ledge]).tolist() if model.views else ():
         at = np.flatnonzero(ledge & (part == pi))
         ledge[at] = _on_step(v[at], cache.step_pieces(model.parts[pi].surface, model.views[0].frame.scale))
-    vis &= ~ledge | (_sample(to_outline, xy - shift_1) <= OUTLINE_PX)
+    vis &= ~ledge | (_sample(near_outline, xy - shift_1) == 1)
     return [Stroke(int(curves[line][0]), run)
             for line, run in _visible_runs(first, count, closed, xy, vis, style.min_stroke_px)]
 
@@ -356,6 +356,19 @@ def _on_step(v: np.ndarray, steps: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     knots, pieces = steps
     span = np.clip(np.searchsorted(knots, v, side="right") - 1, 0, len(knots) - 2)
     return np.isin(span, pieces)
+
+
+def _within(mask: np.ndarray, px: float) -> np.ndarray:
+    """(H, W) uint8: 1 at the pixels within px of a non-zero pixel of mask (H, W) uint8, else 0.
+
+    The distance is OpenCV's 3 x 3 chamfer (`distanceTransform`, DIST_L2, mask 3: 0.955 a step,
+    1.3693 a diagonal one), so this is `distanceTransform(mask == 0) <= px`, as one dilation by
+    the offsets that near (a 2 px reach is the diamond of radius 2): a tenth of the time."""
+    r = int(px / 0.955)
+    dy, dx = np.abs(np.mgrid[-r:r + 1, -r:r + 1])
+    lo, hi = np.minimum(dx, dy), np.maximum(dx, dy)
+    kernel = (1.3693 * lo + 0.955 * (hi - lo) <= px).astype(np.uint8)
+    return cv2.dilate((mask > 0).astype(np.uint8), kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
 
 
 def _sample(buffer: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -503,9 +516,8 @@ def outline_gaps(ids: np.ndarray, depth: np.ndarray, k: int, origin, parts, stro
     it. Outlines of blobs spanning less than min_px (specks) are left out.
     """
     ink = np.zeros((height, width), np.uint8)
-    for s in strokes:
-        cv2.polylines(ink, [np.rint(s.xy - 0.5).astype(np.int32)], False, 1)
-    to_ink = cv2.distanceTransform((ink == 0).astype(np.uint8), cv2.DIST_L2, 3)
+    cv2.polylines(ink, [np.rint(s.xy - 0.5).astype(np.int32) for s in strokes], False, 1)
+    near_ink = _within(ink, OUTLINE_PX)
     loops, _ = cv2.findContours(np.isfinite(depth).astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     out = []
     for loop in loops:
@@ -513,7 +525,7 @@ def outline_gaps(ids: np.ndarray, depth: np.ndarray, k: int, origin, parts, stro
         xy = (px + 0.5 + np.asarray(origin, float)) / k
         if len(xy) < 3 or span(xy) < min_px:
             continue
-        gap = _sample(to_ink, xy) > OUTLINE_PX
+        gap = _sample(near_ink, xy) != 1
         if not gap.any():
             continue
         gap = gap | np.roll(gap, 1) | np.roll(gap, -1)             # reach the strokes at both ends
