@@ -55,7 +55,7 @@ def test_a_fifo_is_refused_at_once_not_waited_on(tmp_path, reader):
         cmd = ["info", fifo] if reader == "info" else ["render", fifo, "--angles", "0", "--out", tmp_path / "r"]
         run = subprocess.run([sys.executable, "-m", "toonstudio", *map(str, cmd)], capture_output=True, text=True,
                              timeout=60)
-        assert run.returncode == 2 and f"{fifo}: a named pipe (FIFO), not a file" in run.stderr, run.stderr
+        assert run.returncode == 1 and f"{fifo}: a named pipe (FIFO), not a file" in run.stderr, run.stderr
 
 
 def test_a_fifo_drawing_in_a_project_is_named_for_what_it_is(tmp_path):

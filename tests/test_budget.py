@@ -48,7 +48,7 @@ def test_the_cli_says_how_to_go_ahead_and_no_budget_does(tmp_path, cli, monkeypa
         (tmp_path / v.image).write_bytes(SAMPLE.image_path(i).read_bytes())
     save_project(project, tmp_path / "p.json")
     run = cli("reconstruct", tmp_path / "p.json", "--out", tmp_path / "out")
-    assert run.returncode == 2 and f"{tmp_path / 'p.json'}: the sections" in run.stderr and "--no-budget" in run.stderr
+    assert run.returncode == 1 and f"{tmp_path / 'p.json'}: the sections" in run.stderr and "--no-budget" in run.stderr
     asked = []
     monkeypatch.setattr(pipeline, "run", lambda request, progress: asked.append(request) or 1 / 0)
     cli("reconstruct", tmp_path / "p.json", "--out", tmp_path / "out", "--no-budget")

@@ -245,7 +245,7 @@ def test_a_second_run_into_the_same_out_is_refused_at_once_and_leftovers_go(samp
     out = tmp_path / "out"
     with OutputFolder(out):
         run = cli("reconstruct", sample_copy / "project.json", "--out", out)
-    assert run.returncode == 2 and f"another toonstudio is writing {out}" in run.stderr, run.stderr
+    assert run.returncode == 1 and f"another toonstudio is writing {out}" in run.stderr, run.stderr
     assert "silhouettes..." not in run.stderr, "refused before the work, not after it"
     out.mkdir()
     (out / ".model.glb.k2j4.tmp").write_bytes(b"x" * 1000)

@@ -60,5 +60,5 @@ def test_the_cli_refuses_parallel_views_naming_the_project(tmp_path, cli):
     save_project(project, tmp_path / "flat.json")
     for command in (["info"], ["reconstruct", "--out", tmp_path / "out"]):
         run = cli(command[0], tmp_path / "flat.json", *command[1:])
-        assert run.returncode == 2 and f"{tmp_path / 'flat.json'}: views: all views (0, 180 deg)" in run.stderr
+        assert run.returncode == 1 and f"{tmp_path / 'flat.json'}: views: all views (0, 180 deg)" in run.stderr
     assert not (tmp_path / "out").exists()

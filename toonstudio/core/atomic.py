@@ -139,8 +139,8 @@ class OutputFolder:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise OSError(errno.EBUSY, f"another toonstudio is writing {self.folder}; "
-                                       "wait for it to finish or choose another folder") from None
+            raise BlockingIOError(f"another toonstudio is writing {self.folder}; "
+                                  "wait for it to finish or choose another folder") from None
         self._lock = fd
         self._clean()
         return self
