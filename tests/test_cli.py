@@ -90,7 +90,7 @@ def expect_clean_failure(folder, *fragments, run_cli=toonstudio):
     out.mkdir(exist_ok=True)
     (out / "model.json").write_text("previous good model")
     run = run_cli("reconstruct", folder / "project.json", "--out", out)
-    assert run.returncode == 2
+    assert run.returncode == 1, "a failure in the work, not a usage error"
     lines = [line for line in run.stderr.splitlines() if not line.endswith("...")]
     assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
     for fragment in fragments:
@@ -137,10 +137,10 @@ def test_info_reads_every_drawing_as_reconstruct_does(sample_copy, cli):
     assert run.returncode == 0 and "silhouette px" in run.stdout, run.stderr
     (sample_copy / "views" / "view_02.png").write_bytes(b"\x89PNG\r\n\x1a\n this is not a picture")
     run = cli("info", sample_copy / "project.json", "--debug")             # --debug after the command too
-    assert run.returncode == 2 and "views[2]" in run.stderr and "view_02.png" in run.stderr, run.stderr
+    assert run.returncode == 1 and "views[2]" in run.stderr and "view_02.png" in run.stderr, run.stderr
     edit_project(sample_copy, lambda d: d.update(views=d["views"][:1]))
     run = cli("info", sample_copy / "project.json")
-    assert run.returncode == 2 and "at least 2 views" in run.stderr and "Traceback" not in run.stderr
+    assert run.returncode == 1 and "at least 2 views" in run.stderr and "Traceback" not in run.stderr
 
 
 def test_bad_settings_and_malformed_project(sample_copy, cli):
@@ -155,9 +155,9 @@ def test_render_rejects_bad_arguments(reconstructed, tmp_path, cli):
     for args, fragment in [(("--angles", "a,b"), "--angles"), (("--angles", "0", "--size", "9x"), "--size"),
                            (("--angles", "0", "--frame-of-view", "9"), "--frame-of-view")]:
         run = cli("render", out / "model.json", "--out", tmp_path / "r", *args)
-        assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr
+        assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr, "usage"
     run = cli("render", tmp_path / "missing.json", "--angles", "0", "--out", tmp_path / "r")
-    assert run.returncode == 2 and "missing.json" in run.stderr
+    assert run.returncode == 1 and "missing.json" in run.stderr
     assert not (tmp_path / "r").exists()
 
 
@@ -195,7 +195,7 @@ def test_turntable_mp4_from_the_command_line(reconstructed, tmp_path):
 
 @pytest.mark.slow
 def test_gui_screenshot_refuses_bad_options_and_exits_cleanly_when_it_cannot_write(tmp_path, cli):
-    """A failing QA screenshot exits with status 2 and one line, not an abort from threads still
+    """A failing QA screenshot exits with status 2 (bad options) or 1 (the write) and one line, not an abort from threads still
     running (SIGABRT: status -6 here). Options are refused before the app starts (checked in
     this process); the write that fails once the window and its threads run, in a process."""
     project = SAMPLE / "project.json"
@@ -207,7 +207,7 @@ def test_gui_screenshot_refuses_bad_options_and_exits_cleanly_when_it_cannot_wri
         assert run.returncode == 2 and fragment in run.stderr and "Traceback" not in run.stderr, (args, run)
         assert len(run.stderr.splitlines()) == 1, run.stderr
     run = toonstudio("gui", project, "--screenshot", "/proc/toonstudio-shot.png")
-    assert run.returncode == 2 and "cannot write the screenshot" in run.stderr and "Traceback" not in run.stderr, run
+    assert run.returncode == 1 and "cannot write the screenshot" in run.stderr and "Traceback" not in run.stderr, run
     assert not list(tmp_path.iterdir())
 
 

@@ -93,7 +93,7 @@ def test_cli_info_prints_views_and_fails_cleanly(tmp_path, cli):
     doc["views"][0]["angle_deg"] = None
     path.write_text(json.dumps(doc))
     bad = cli("info", path)
-    assert bad.returncode == 2
+    assert bad.returncode == 1
     assert bad.stderr.count("\n") == 1 and "views[0].angle_deg" in bad.stderr and "Traceback" not in bad.stderr
 
 

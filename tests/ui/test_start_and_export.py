@@ -117,7 +117,7 @@ def test_gui_command_errors_are_one_line(tmp_path, cli, monkeypatch):
     env = dict(os.environ, TOONSTUDIO_CONFIG_DIR=str(tmp_path / "c"), TOONSTUDIO_DATA_DIR=str(tmp_path / "d"))
     r = subprocess.run([sys.executable, "-m", "toonstudio", "gui", str(tmp_path / "none.json"), "--screenshot",
                         str(tmp_path / "s.png")], env=env, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2
+    assert r.returncode == 1
     assert r.stderr.strip().splitlines()[-1].startswith("toonstudio: error:") and "none.json" in r.stderr
     for name in ("TOONSTUDIO_CONFIG_DIR", "TOONSTUDIO_DATA_DIR"):
         monkeypatch.setenv(name, env[name])
