@@ -277,7 +277,23 @@ def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None
                          "iou": round(iou(rendered, m), 5)})
     timings = dict(report["timings_s"], report=round(time.perf_counter() - t, 4))
     report.update(timings_s=timings, total_s=round(sum(timings.values()), 4), views=view_iou)
+    poor = mismatch_warnings(view_iou)
+    report.update(warnings=report["warnings"] + poor, notes=report["notes"] + poor)
     return replace(result, report=report)
+
+
+#: an input view the model matches worse than this (IoU) is reported: the model's outline normally
+#: matches its drawings at 0.986 to 0.999 (docs/accuracy.md)
+MISMATCH_IOU = 0.9
+
+
+def mismatch_warnings(view_iou: list[dict]) -> list[str]:
+    """Warnings for the input views the model matches at an IoU under MISMATCH_IOU: drawings of
+    different characters or poses, a calibration (axis_x, baseline_y, scale, angle) that is off,
+    or a silhouette that is not the figure (line art on a transparent ground reads as its ink)."""
+    return [f"views[{v['view']}] ({v['image']}, {v['angle_deg']:g} deg): the model matches this drawing at "
+            f"IoU {v['iou']:.2f} only; check that the views show the same figure, its calibration (axis_x, "
+            "baseline_y, scale, angle_deg) and its silhouette" for v in view_iou if v["iou"] < MISMATCH_IOU]
 
 
 def _add_conflicts(result: Reconstruction, report: dict) -> None:
