@@ -62,3 +62,12 @@ def test_a_turntable_of_hours_is_refused(tmp_path, cli):
               "--turntable-video", "none", "--out", tmp_path / "r")
     assert run.returncode == 2 and "3600 frames of 4096x4096 would take about 84 min" in run.stderr, run.stderr
     assert "--no-budget" in run.stderr and not (tmp_path / "r").exists()
+
+
+def test_a_point_stroke_dragged_off_the_picture_is_refused():
+    """#17.5: 1e6 px passes the stroke's own checks, and wrote a 166 MB OBJ."""
+    stroke = {"id": "far", "kind": "point", "angle_deg": 30, "from": [256, 200], "to": [256 + 1e6, 200]}
+    project = replace(SAMPLE, extra={**SAMPLE.extra, "strokes": [stroke]})
+    with pytest.raises(pipeline.ViewError, match=r"strokes: far: drags the surface 1000000 px, farther than the "
+                                                 r"diagonal of views\[0\] \(724 px\)"):
+        pipeline.run(pipeline.RebuildRequest(project))

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import threading
 import time
 from collections import OrderedDict
@@ -85,6 +86,18 @@ def check_budget(estimates: list[tuple[str, float, float]]) -> None:
     raise BudgetError(f"{what} would take about {s:.0f} s and {b / 2 ** 30:.1f} GB, over the budget of "
                       f"{BUDGET_S:g} s and {BUDGET_BYTES / 2 ** 30:g} GB; use smaller settings, or run with "
                       "--no-budget to go ahead")
+
+
+def check_point_drags(strokes, silhouettes) -> None:
+    """Raise ViewError for a point stroke dragged farther than its view's diagonal: the surface
+    would be pulled off the picture (a drag of 1e6 px wrote a 166 MB OBJ)."""
+    for s in strokes:
+        if getattr(s, "kind", "") == "point" and s.enabled:
+            h, w = silhouettes[s.frame_of_view].shape
+            drag, diagonal = math.dist(s.from_, s.to), math.hypot(w, h)
+            if drag > diagonal:
+                raise ViewError(f"strokes: {s.id}: drags the surface {drag:.0f} px, farther than the diagonal of "
+                                f"views[{s.frame_of_view}] ({diagonal:.0f} px)")
 
 
 @dataclass(frozen=True)
@@ -220,6 +233,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         silhouettes.append(mask)
         hashes.append(digest)
     timings["silhouettes"] = time.perf_counter() - t0
+    check_point_drags(strokes_of(project), silhouettes)
     if request.budget:
         check_budget(work_estimate(settings, silhouettes[0].shape[0], strokes_of(project)))
 
