@@ -29,7 +29,7 @@ def test_a_curve_stroke_with_500_control_points_is_refused():
               "drawings": [{"angle_deg": 0, "points": [[200, 300], [300, 300]]},
                            {"angle_deg": 90, "points": [[200, 300], [300, 300]]}]}
     project = replace(SAMPLE, extra={**SAMPLE.extra, "strokes": [stroke]})
-    with pytest.raises(pipeline.BudgetError, match=r"curve stroke belt \(n_ctrl 500\) would take about 825 s"):
+    with pytest.raises(pipeline.BudgetError, match=r"curve stroke belt \(n_ctrl 500\) would take about 825 s, over"):
         pipeline.run(pipeline.RebuildRequest(project))
 
 
@@ -49,6 +49,7 @@ def test_the_cli_says_how_to_go_ahead_and_no_budget_does(tmp_path, cli, monkeypa
     save_project(project, tmp_path / "p.json")
     run = cli("reconstruct", tmp_path / "p.json", "--out", tmp_path / "out")
     assert run.returncode == 1 and f"{tmp_path / 'p.json'}: the sections" in run.stderr and "--no-budget" in run.stderr
+    assert not (tmp_path / "out").exists() and not (tmp_path / ".out.lock").exists(), "nothing left behind"
     asked = []
     monkeypatch.setattr(pipeline, "run", lambda request, progress: asked.append(request) or 1 / 0)
     cli("reconstruct", tmp_path / "p.json", "--out", tmp_path / "out", "--no-budget")

@@ -83,7 +83,8 @@ def check_budget(estimates: list[tuple[str, float, float]]) -> None:
     if seconds <= BUDGET_S and size <= BUDGET_BYTES:
         return
     what, s, b = max(estimates, key=lambda e: max(e[1] / BUDGET_S, e[2] / BUDGET_BYTES))
-    raise BudgetError(f"{what} would take about {s:.0f} s and {b / 2 ** 30:.1f} GB, over the budget of "
+    memory = f" and {b / 2 ** 30:.1f} GB" if b else ""
+    raise BudgetError(f"{what} would take about {s:.0f} s{memory}, over the budget of "
                       f"{BUDGET_S:g} s and {BUDGET_BYTES / 2 ** 30:g} GB; use smaller settings, or run with "
                       "--no-budget to go ahead")
 

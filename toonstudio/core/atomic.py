@@ -146,6 +146,8 @@ class OutputFolder:
         return self
 
     def __exit__(self, *exc) -> None:
+        if not self.folder.exists():            # nothing was written: leave no lock file either
+            self._sibling("lock").unlink(missing_ok=True)
         os.close(self._lock)
         self._lock = None
 
