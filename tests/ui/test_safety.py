@@ -176,3 +176,16 @@ def test_the_window_restores_its_geometry(ui_env, qtbot):
         assert (w2.width(), w2.height()) == (700, 500)
     finally:
         close_window(w2)
+
+
+def test_a_view_the_model_cannot_match_is_warned_of_once_the_report_is_in(make_window, sample_copy, qtbot):
+    """#17.5: the report's per-view check comes after the model is on screen; its warning too."""
+    import json
+    doc = json.loads(sample_copy.read_text())
+    doc["views"][2]["axis_x"] += 25
+    sample_copy.write_text(json.dumps(doc))
+    w = make_window()
+    assert w.open_project(sample_copy)
+    wait_settled(qtbot, w)
+    qtbot.waitUntil(lambda: "views" in w.result.report, timeout=60_000)
+    assert "Warning: views[2]" in w.error_label.text() and "IoU" in w.error_label.text()

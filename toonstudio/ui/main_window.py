@@ -656,8 +656,14 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
             self._cache[key] = result
         if self.result is not None and self.result.model is result.model:
             self.result = result
+            self._show_warnings(result)             # the report's own: views the model does not match
             self._refresh_strokes()
             self.stage_label.setText(f"{self._summary()} ({self.last_rebuild_seconds or 0:.2f} s)")
+
+    def _show_warnings(self, result) -> None:
+        warning = " ".join(f"Warning: {w}" for w in result.report.get("warnings", []))
+        self.error_label.setText(warning)
+        self.error_label.setToolTip(warning)
 
     def _rebuild_failed(self, gen: int, message: str, own: bool = False) -> None:
         self._jobs.pop(gen, None)
@@ -695,9 +701,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         first = self.result is None
         self.last_rebuild_seconds = seconds
         self.result, self._result_key, self.error = result, key, None
-        warning = " ".join(f"Warning: {w}" for w in result.report.get("warnings", []))
-        self.error_label.setText(warning)
-        self.error_label.setToolTip(warning)
+        self._show_warnings(result)
         self._idle()
         if seconds is not None:
             self.stage_label.setText(f"{self._summary()} ({seconds:.2f} s)")
