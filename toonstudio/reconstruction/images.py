@@ -1,9 +1,11 @@
 """Reading turn-around drawings from disk.
 
 ``load_image(path)`` returns a uint8 array in OpenCV channel order:
-(H, W) gray, (H, W, 3) BGR or (H, W, 4) BGRA. PNG, JPEG, TIFF and BMP go through OpenCV
-(``IMREAD_UNCHANGED``, deeper images reduced to 8 bits), PSD through psd-tools' composite,
-and OpenRaster (.ora, a zip) through its ``mergedimage.png``.
+(H, W) gray, (H, W, 3) BGR or (H, W, 4) BGRA. PNG, JPEG, TIFF, BMP, WebP and GIF (its first
+frame) go through OpenCV (``IMREAD_UNCHANGED``, deeper images reduced to 8 bits), PSD through
+psd-tools' composite, and OpenRaster (.ora) and Krita (.kra) files, zips that both keep the
+flattened picture as ``mergedimage.png`` (as the OpenRaster specification asks, and Krita
+writes into its own files too), through it.
 Every failure raises ``ImageError`` naming the file and the reason.
 
 The work is bounded before any is done: only a regular file (never a FIFO or a device) of at
@@ -38,8 +40,10 @@ MAX_FILE_BYTES = 8 * MAX_PIXELS + (16 << 20)
 #: how much of a file is read first, for its header
 _HEAD_BYTES = 1 << 16
 
-_CV2_EXT = {".png", ".jpg", ".jpeg", ".jpe", ".tif", ".tiff", ".bmp", ".dib"}
-SUPPORTED_EXTENSIONS = tuple(sorted(_CV2_EXT | {".psd", ".ora"}))
+_CV2_EXT = {".png", ".jpg", ".jpeg", ".jpe", ".tif", ".tiff", ".bmp", ".dib", ".webp", ".gif"}
+#: zipped layered formats -> their name: the merged image is read
+_ZIP_EXT = {".ora": "OpenRaster", ".kra": "Krita"}
+SUPPORTED_EXTENSIONS = tuple(sorted(_CV2_EXT | {".psd"} | set(_ZIP_EXT)))
 
 
 class ImageError(ValueError):
@@ -181,20 +185,21 @@ def _from_pil(path, pil) -> np.ndarray:
     return _to_uint8(path, cv2.cvtColor(np.ascontiguousarray(a), code))
 
 
-def _load_ora(path, data: bytes) -> np.ndarray:
+def _load_merged(path, data: bytes, kind: str) -> np.ndarray:
+    """The mergedimage.png of a zipped layered file (kind: OpenRaster or Krita)."""
     try:
         with zipfile.ZipFile(io.BytesIO(data)) as z:
             try:
                 info = z.getinfo("mergedimage.png")
             except KeyError:
-                raise ImageError(path, "not a valid OpenRaster file (no mergedimage.png in the archive)")
+                raise ImageError(path, f"not a valid {kind} file (no mergedimage.png in the archive)")
             if info.file_size > 4 * MAX_PIXELS + (1 << 20):
                 raise ImageError(path, f"image too large (mergedimage.png is {info.file_size} bytes)")
             data = z.read(info)
     except ImageError:
         raise
     except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, zipfile.LargeZipFile) as exc:
-        raise ImageError(path, f"corrupt OpenRaster file (not a readable zip archive: {exc})")
+        raise ImageError(path, f"corrupt {kind} file (not a readable zip archive: {exc})")
     try:
         return _decode_cv2(path, data)
     except ImageError as exc:
@@ -219,7 +224,7 @@ def read_image_bytes(path) -> bytes:
             head = fh.read(_HEAD_BYTES)
             if not head:
                 raise ImageError(path, "empty file (0 bytes)")
-            if ext != ".ora":                    # a zip's header says nothing of the picture
+            if ext not in _ZIP_EXT:              # a zip's header says nothing of the picture
                 _check_header(path, head)
             return read_limited(path, fh, MAX_FILE_BYTES, head)
         except FileReadError as exc:
@@ -233,8 +238,8 @@ def decode_image(path, data: bytes) -> np.ndarray:
     ext = os.path.splitext(os.fspath(path))[1].lower()
     if ext == ".psd":
         return _load_psd(path, data)
-    if ext == ".ora":
-        return _load_ora(path, data)
+    if ext in _ZIP_EXT:
+        return _load_merged(path, data, _ZIP_EXT[ext])
     return _decode_cv2(path, data)
 
 

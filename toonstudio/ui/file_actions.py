@@ -13,7 +13,7 @@ from pathlib import Path
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
-from toonstudio.reconstruction.images import load_image
+from toonstudio.reconstruction.images import SUPPORTED_EXTENSIONS, load_image
 from toonstudio.io.project import ProjectError
 from toonstudio.ui import strokes as stroke_data
 from toonstudio.io.recovery import find_recoveries, remove_recovery
@@ -22,7 +22,7 @@ from toonstudio.ui.qimages import rgb_of, to_qimage
 from toonstudio.ui.worker import describe_error
 
 MAX_RECENT = 8
-IMAGE_FILTER = "Drawings (*.png *.jpg *.jpeg *.tif *.tiff *.bmp *.psd *.ora)"
+IMAGE_FILTER = f"Drawings ({' '.join('*' + ext for ext in SUPPORTED_EXTENSIONS)})"
 PROJECT_FILTER = "toonstudio projects (*.json)"
 
 
