@@ -133,11 +133,15 @@ def bench(args):
             angles = iter(range(10, 10_000, 17))
             stats = time_ms(lambda: mr.render_lines(model, camera_for(model, next(angles), 0, size)),
                             args.frames, warm=False)
-            row(f"lines, {name}, {label}, warm, new angles", stats, 150)
+            big = size is not None                  # issue 19's frame budgets at 1280x720
+            row(f"lines, {name}, {label}, warm, new angles", stats, 80 if big else 150)
             d = mr.render_lines(model, camera_for(model, 22.5, 0, size))
             print("    stages (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in d.timings.items()))
-            row(f"shaded, {name}, {label}", time_ms(lambda: mr.render(model, c0, "shaded"), args.frames))
-            row(f"toon, {name}, {label}", time_ms(lambda: mr.render(model, c0, "toon"), args.frames))
+            row(f"shaded, {name}, {label}", time_ms(lambda: mr.render(model, c0, "shaded"), args.frames),
+                40 if big else None)
+            row(f"toon, {name}, {label}, warm, new angles",
+                time_ms(lambda: mr.render(model, camera_for(model, next(angles), 0, size), "toon"), args.frames,
+                        warm=False), 80 if big else None)
 
     if not args.skip_turntable:
         from toonstudio.render.turntable import render_turntable
