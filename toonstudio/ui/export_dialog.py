@@ -1,16 +1,24 @@
-"""Export: the model (GLB, OBJ), the current view (PNG, SVG lines), a turntable, a contact sheet."""
+"""Export: the model (NURBS: 3dm, STEP, IGES; meshes: GLB, OBJ, STL; its model.json), the current
+view (PNG, SVG lines), a turntable, a contact sheet."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from PySide6.QtCore import Signal
-from PySide6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QFileDialog,
+from PySide6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox, QFileDialog,
                                QFormLayout, QHBoxLayout, QLabel, QLineEdit, QPushButton, QSpinBox)
+
+from toonstudio.io.export import DEFAULT_UP, MESH_FORMATS
 
 #: kind -> (label, file suffix, uses a render mode)
 KINDS = {
-    "glb": ("Model, glTF binary (.glb)", ".glb", False),
-    "obj": ("Model, Wavefront (.obj)", ".obj", False),
+    "3dm": ("Model, Rhino NURBS surfaces (.3dm)", ".3dm", False),
+    "step": ("Model, STEP NURBS solids for CAD (.step)", ".step", False),
+    "iges": ("Model, IGES NURBS surfaces (.igs)", ".igs", False),
+    "glb": ("Model, glTF binary with materials (.glb)", ".glb", False),
+    "obj": ("Model, Wavefront with materials (.obj, .mtl)", ".obj", False),
+    "stl": ("Model, STL mesh (.stl)", ".stl", False),
+    "json": ("Model, toonstudio model (.json)", ".json", False),
     "png": ("Current view, image (.png)", ".png", True),
     "svg": ("Current view, line drawing (.svg)", ".svg", False),
     "turntable": ("Turntable, animation (.gif)", ".gif", True),
@@ -19,8 +27,9 @@ KINDS = {
 
 
 class ExportDialog(QDialog):
-    #: kind, path, mode, transparent, frames
-    exportChosen = Signal(str, str, str, bool, int)
+    #: kind, path, mode, transparent, frames, mesh: (chord tolerance in px of view 0, up axis),
+    #: each None where the kind has none
+    exportChosen = Signal(str, str, str, bool, int, object)
 
     def __init__(self, parent, modes, mode: str, folder: str):
         super().__init__(parent)
@@ -39,6 +48,17 @@ class ExportDialog(QDialog):
         self.frames.setRange(4, 360)
         self.frames.setValue(36)
         self.frames.setToolTip("Frames in one turn")
+        self.tolerance = QDoubleSpinBox()
+        self.tolerance.setRange(0.01, 10.0)
+        self.tolerance.setSingleStep(0.05)
+        self.tolerance.setValue(0.25)
+        self.tolerance.setSuffix(" px")
+        self.tolerance.setToolTip("Mesh detail: how far a triangle may be off the surface, in pixels of the first "
+                                  "drawing (smaller: more triangles)")
+        self.up = QComboBox()
+        self.up.addItems(["y", "z"])
+        self.up.setToolTip("The up axis: y for Blender, Maya and game engines; z keeps toonstudio's world")
+        self._confirmed = ""                    # the existing file the user chose to replace
         self.path = QLineEdit()
         browse = QPushButton("Browse…")
         row = QHBoxLayout()
@@ -49,6 +69,8 @@ class ExportDialog(QDialog):
         form.addRow("Mode", self.mode)
         form.addRow("", self.transparent)
         form.addRow("Frames", self.frames)
+        form.addRow("Mesh tolerance", self.tolerance)
+        form.addRow("Up axis", self.up)
         form.addRow("File", row)
         self.problem = QLabel("")
         self.problem.setObjectName("exportProblem")
@@ -72,6 +94,10 @@ class ExportDialog(QDialog):
         self.mode.setEnabled(uses_mode)
         self.transparent.setEnabled(key == "png")
         self.frames.setEnabled(key == "turntable")
+        self.tolerance.setEnabled(key in MESH_FORMATS)
+        self.up.setEnabled(key in ("obj", "stl"))
+        if key in DEFAULT_UP:
+            self.up.setCurrentText(DEFAULT_UP[key])
         current = self.path.text().strip()
         stem = Path(current).stem if current else "export"
         base = Path(current).parent if current else Path(self.folder)
@@ -83,15 +109,26 @@ class ExportDialog(QDialog):
             self.path.setText(path)
 
     def _accept(self) -> None:
-        """Export, unless the file's folder does not exist: then say so and stay open."""
+        """Export, unless the file's folder does not exist, or the file does and this is the first
+        press: then say so and stay open (a second press replaces the file)."""
         text = self.path.text().strip()
         if not text:
             return
-        folder = Path(text).expanduser().parent
-        if not folder.is_dir():
-            self.problem.setText(f"The folder {folder} does not exist")
-            self.problem.show()
+        path = Path(text).expanduser()
+        if not path.parent.is_dir():
+            self._say(f"The folder {path.parent} does not exist")
             return
-        self.exportChosen.emit(self.kind.currentData(), str(Path(text).expanduser()), self.mode.currentText(),
-                               self.transparent.isChecked(), self.frames.value())
+        if path.exists() and self._confirmed != str(path):
+            self._confirmed = str(path)
+            self._say(f"{path.name} exists: press Export again to replace it")
+            return
+        key = self.kind.currentData()
+        mesh = (self.tolerance.value() if key in MESH_FORMATS else None,
+                self.up.currentText() if key in ("obj", "stl") else None)
+        self.exportChosen.emit(key, str(path), self.mode.currentText(), self.transparent.isChecked(),
+                               self.frames.value(), mesh)
         self.accept()
+
+    def _say(self, text: str) -> None:
+        self.problem.setText(text)
+        self.problem.show()

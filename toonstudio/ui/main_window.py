@@ -1028,11 +1028,17 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         return camera_for(model, model.views[self.current_view].frame.angle_deg, self.current_view, size)
 
     def export(self, kind: str, path, mode: str | None = None, transparent: bool = False, frames: int = 36,
-               size=None) -> int:
+               mesh: tuple[float | None, str | None] = (None, None), size=None) -> int:
+        """Export in the background. mesh: (chord tolerance in pixels of view 0, up axis) for the
+        mesh formats, None for the defaults; a model file is replaced (the dialog asked)."""
+        from toonstudio.io.export import ExportOptions
         from toonstudio.ui.render_jobs import Export
         model = self.result.model
+        tolerance_px, up = mesh
+        options = ExportOptions(None if tolerance_px is None else tolerance_px / model.views[0].frame.scale,
+                                up=up, force=True)
         job = Export(kind, model, Path(path), self.current_camera(size), mode or self.mode, transparent,
-                     frames, 0, size, tuple(v.frame.angle_deg for v in model.views))
+                     frames, 0, size, tuple(v.frame.angle_deg for v in model.views), options)
         self._status(f"Exporting {Path(path).name}…", 0)
         return self._request("export", job)
 
