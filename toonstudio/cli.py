@@ -81,8 +81,10 @@ def _print_summary(args, result, paths) -> None:
         _wrote(args, path)
 
 
-def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None, budget: bool = True):
-    """Reconstruct into out_dir, which is locked from before the run until its set is written."""
+def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None, budget: bool = True,
+                 symmetry: str | None = None):
+    """Reconstruct into out_dir, which is locked from before the run until its set is written.
+    symmetry: --symmetry's text (auto, off or a front angle), over the project's setting."""
     from dataclasses import replace
 
     from toonstudio import pipeline
@@ -97,9 +99,12 @@ def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None, b
     refine = refine_settings_of(project)            # settings.correct, unless --correct/--no-correct
     if correct is not None:
         refine = replace(refine, correct=correct)
+    settings = project.settings
+    if symmetry is not None:
+        settings = replace(settings, symmetry=_symmetry_option(symmetry))
     with OutputFolder(out_dir) as out:              # refused at once if another run writes there
         try:
-            result = pipeline.run(pipeline.RebuildRequest(project, project.settings, refine, budget=budget),
+            result = pipeline.run(pipeline.RebuildRequest(project, settings, refine, budget=budget),
                                   _progress)
         except (pipeline.ViewError, pipeline.BudgetError, HullError) as exc:  # about the project as a whole: name its file
             raise type(exc)(f"{project_path}: {exc}") from None
@@ -107,8 +112,17 @@ def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None, b
     return result, paths
 
 
+def _symmetry_option(text: str):
+    from toonstudio.reconstruction.build import symmetry_setting
+
+    try:
+        return symmetry_setting(text if text in ("auto", "off") else float(text))
+    except ValueError:
+        raise ValueError(f"--symmetry: expected auto, off or a front angle in degrees, got {text!r}") from None
+
+
 def _cmd_reconstruct(args) -> int:
-    result, paths = _reconstruct(args.project, args.out, args.correct, not args.no_budget)
+    result, paths = _reconstruct(args.project, args.out, args.correct, not args.no_budget, args.symmetry)
     _print_summary(args, result, paths)
     return 0
 
@@ -318,6 +332,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--correct", action=argparse.BooleanOptionalAction, default=None,
                      help="model correction: pull the model's outline onto every drawing's silhouette "
                           "(default: the project's settings.correct, else off)")
+    rec.add_argument("--symmetry", metavar="auto|A|off",
+                     help="mirror symmetry about the vertical plane facing the view at angle A, found from "
+                          "the drawings (auto), or off (default: the project's settings.symmetry, else off)")
     rec.add_argument("--no-budget", action="store_true",
                      help="go ahead when the estimated work is over the budget (60 s, 2 GB; docs/reliability.md)")
     rec.set_defaults(run=_cmd_reconstruct)

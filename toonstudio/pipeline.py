@@ -35,6 +35,7 @@ from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import ModelRaster, iou
 from toonstudio.reconstruction.build import ReconstructionSettings, build_parts
 from toonstudio.reconstruction.silhouette import silhouette_mask
+from toonstudio.reconstruction.symmetry import detect_front_angle
 from toonstudio.refinement.strokes import RefineSettings, refine_settings_of, strokes_of
 from toonstudio.io.gltf import glb_bytes
 from toonstudio.io.model_json import model_json
@@ -213,6 +214,21 @@ def _base_parts(key, silhouettes, frames, settings, stage):
     return parts, timings
 
 
+def resolve_symmetry(settings: ReconstructionSettings, silhouettes, frames) -> tuple[ReconstructionSettings, dict]:
+    """Settings with `symmetry` "auto" replaced by the front angle the drawings agree with (or
+    None when they are not symmetric: `symmetry.detect_front_angle`), and what the report says
+    of it ({} when symmetry is off)."""
+    if settings.symmetry is None:
+        return settings, {}
+    if settings.symmetry != "auto":
+        return settings, {"source": "setting", "front_angle_deg": settings.symmetry, "used": True}
+    found = detect_front_angle(silhouettes, frames)
+    front = found.front_deg if found.accepted else None
+    return replace(settings, symmetry=front), {"source": "auto", "front_angle_deg": round(found.front_deg, 2),
+                                               "misfit": round(found.misfit, 4), "used": found.accepted,
+                                               "found": found.describe()}
+
+
 def run(request: RebuildRequest, progress: Progress | None = None,
         cancelled: Callable[[], bool] | None = None) -> Reconstruction:
     """Reconstruct the project's character. Raises ViewError, HullError or Cancelled."""
@@ -239,6 +255,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         check_budget(work_estimate(settings, silhouettes[0].shape[0], strokes_of(project)))
 
     frames = frames_of(project)
+    settings, symmetry = resolve_symmetry(settings, silhouettes, frames)
     base_key = (tuple(frames), tuple(hashes), tuple(m.shape for m in silhouettes), settings)
     parts, part_timings = _base_parts(base_key, silhouettes, frames, settings, stage)
     timings.update(part_timings)
@@ -262,6 +279,10 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         "warnings": [],             # problems with the model as a whole, shown by the GUI
         "notes": opposite_view_notes(frames) + refined.get("warnings", []),
     }
+    if symmetry:
+        report["symmetry"] = symmetry
+        if symmetry["source"] == "auto":
+            report["notes"].append("symmetry auto: " + symmetry["found"])
     for key in ("correction", "strokes", "strokes_reused"):
         if key in refined:
             report[key] = refined[key]

@@ -1,8 +1,9 @@
 """Silhouettes to NURBS parts (paper §2, Figs. 3 to 6): hull slices, section curves, skinned parts."""
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -13,6 +14,7 @@ from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, drop_ghosts, track_parts
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import known_directions, support_sections
+from toonstudio.reconstruction.symmetry import aligned, rotated_parts, symmetrize, with_mirrored_views
 from toonstudio.nurbs import NurbsSurface, fit_closed_curves_uniform, knots, loft
 
 
@@ -29,6 +31,7 @@ class ReconstructionSettings:
     row_spacing_px: float = 3.0    # height between control rows, in view 0 px: 1 interpolates every slice;
                                    # more fits them in least squares, which takes the slices' ripple out
     min_area_px: float = 2.0       # slice components smaller than this (view-0 px^2) are noise
+    symmetry: float | str | None = None   # the mirror plane's front angle (degrees), "auto", or None: off
 
     #: the range each setting must lie in (finite, inclusive); beyond these a reconstruction would
     #: run out of memory or time rather than fail, so they are refused up front
@@ -45,6 +48,7 @@ class ReconstructionSettings:
                 raise SettingsError(name, f"{shown} is out of range ({lo:g} to {hi:g})")
             if name in self.WHOLE and value != int(value):
                 raise SettingsError(name, f"expected a whole number, got {value!r}")
+        object.__setattr__(self, "symmetry", symmetry_setting(self.symmetry))
         if self.section_samples < 2 * self.section_ctrl:
             raise SettingsError("section_samples", f"{self.section_samples!r} is less than twice "
                                 f"section_ctrl ({self.section_ctrl})")
@@ -58,6 +62,8 @@ class ReconstructionSettings:
             raise SettingsError("", f"expected an object, got {values!r}")
         known = {k: v for k, v in values.items() if k in cls.__dataclass_fields__}
         for key, value in known.items():
+            if key == "symmetry":         # checked by symmetry_setting
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise SettingsError(key, f"expected a number, got {value!r}")
         return cls(**known)
@@ -67,6 +73,20 @@ SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of
 GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for gaps this narrow is a ghost
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
+
+
+def symmetry_setting(value) -> float | str | None:
+    """The `symmetry` setting as ReconstructionSettings holds it, from the project's or the
+    command line's form: {"front_angle_deg": A} or a number (A), "auto", "off" or null (None)."""
+    if isinstance(value, dict) and set(value) == {"front_angle_deg"}:
+        value = value["front_angle_deg"]
+    if value is None or value == "off":
+        return None
+    if value == "auto":
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SettingsError("symmetry", f'expected "auto", "off" or {{"front_angle_deg": A}}, got {value!r}')
+    return float(value)
 
 
 class SettingsError(ValueError):
@@ -106,7 +126,15 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
 
     Returns the parts and the time per stage in seconds. Raises HullError when the views'
     extrusions do not intersect.
+
+    With `settings.symmetry` a front angle, every view also gives its mirrored view
+    (`symmetry.with_mirrored_views`), the parts are built in the character's own frame (so that
+    their sections pair up under the mirror) and made exactly symmetric (`symmetry.symmetrize`).
     """
+    front = settings.symmetry
+    if front is not None:
+        silhouettes, frames = with_mirrored_views(silhouettes, frames, front)
+        frames = [replace(f, angle_deg=(f.angle_deg - aligned(front)) % 360.0) for f in frames]
     timings = {}
     stage("visual hull", 0.0)
     t = time.perf_counter()
@@ -141,7 +169,10 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     knots_u = knots.periodic_uniform(settings.section_ctrl, 3)
     jump = JUMP_PX / frames[0].scale
     parts = []
-    names = part_names(tracks, slices, hull.heights, silhouettes[0].shape[0] / frames[0].scale)
+    # names say left and back in the character's frame: world x and y, or with a mirror plane
+    # its normal e_front (-y there) and its back direction (+x there)
+    to_character = np.eye(2) if front is None else np.array([[0.0, -1.0], [1.0, 0.0]])
+    names = part_names(tracks, slices, hull.heights, silhouettes[0].shape[0] / frames[0].scale, to_character)
     for n, track in enumerate(tracks):
         stage("surfaces", n / len(tracks))
         zs = np.array([hull.heights[s] for s, _ in track.members])
@@ -149,22 +180,27 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
         surface = capped_loft(rings, zs, dz / 2, knots_u, step / settings.row_spacing_px, jump)
         parts.append(Part(names[n], surface, (float(zs[0] - dz / 2), float(zs[-1] + dz / 2)),
                           track.below, track.above))
+    if front is not None:
+        parts, _ = symmetrize(rotated_parts(parts, aligned(front)), front, settings.section_samples)
     timings["surfaces"] = time.perf_counter() - t
     return parts, timings
 
 
 def part_names(tracks: list[PartTrack], slices: list[list[np.ndarray]], heights: np.ndarray,
-               unit: float) -> list[str]:
+               unit: float, to_character: np.ndarray | None = None) -> list[str]:
     """Names that follow a part's own place on the figure, so a rebuild that adds or loses another
     part keeps them (and the colours drawn from them): its mean height in twentieths of `unit`
     (view 0's image height in world units, fixed for a project), then its side (the character
     faces the front view, so its left is +x) and front (-y) or back, each when off the axis by
     more than 2.5 % of `unit`: "part_h07_left_front". Parts that would share a name are told
-    apart by _2, _3 in the order they start.
+    apart by _2, _3 in the order they start. `to_character` (2, 2) takes the slices' xy to the
+    character's (left, back) axes when they are not the world's.
     """
     names, seen = [], {}
     for track in tracks:
         xy = np.concatenate([slices[s][k] for s, k in track.members]).mean(axis=0)
+        if to_character is not None:
+            xy = to_character @ xy
         zmid = np.mean([heights[s] for s, _ in track.members])
         name = f"part_h{int(round(20 * zmid / unit)):02d}"
         for value, low, high in ((xy[0], "right", "left"), (xy[1], "front", "back")):

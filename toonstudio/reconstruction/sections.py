@@ -154,20 +154,26 @@ def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, 
 
 
 def _even_out(loops: np.ndarray) -> np.ndarray:
-    """Loops (P, N, 2) resampled at even steps of t = (arc length / perimeter + j / N) / 2.
+    """Loops (P, N, 2) resampled at even steps of t = (arc length / perimeter + normal / 2 pi) / 2,
+    from the point with outward normal +x.
 
     By normal alone, a corner that the hull keeps gathers many samples in one point and a flat
     side few, and a uniform fit rings at the corner; by arc length alone, samples would no
     longer sit at like normals from section to section. Half of each keeps both in check.
+    Point k of a loop is where lines k and k + 1 of `_convex` meet, at normal (k + 1/2) 2 pi / N;
+    the first sample is the middle of line 0 between points N - 1 and 0, so a loop symmetric in
+    y -> -y gives samples j and -j mirrored (`symmetry.mirror_index`).
     """
-    N = loops.shape[1]
-    step = np.linalg.norm(np.roll(loops, -1, axis=1) - loops, axis=2)                   # (P, N)
-    arc = np.concatenate([np.zeros((len(loops), 1)), np.cumsum(step, axis=1)], axis=1)
-    t = 0.5 * (arc / np.maximum(arc[:, -1:], 1e-300) + np.arange(N + 1) / N)             # (P, N + 1)
-    ring = np.concatenate([loops, loops[:, :1]], axis=1)
+    P, N, _ = loops.shape
+    start = 0.5 * (loops[:, -1] + loops[:, 0])
+    ring = np.concatenate([start[:, None], loops, start[:, None]], axis=1)             # (P, N + 2, 2)
+    step = np.linalg.norm(np.diff(ring, axis=1), axis=2)                                # (P, N + 1)
+    arc = np.concatenate([np.zeros((P, 1)), np.cumsum(step, axis=1)], axis=1)
+    normal = np.r_[0.0, (np.arange(N) + 0.5) / N, 1.0]
+    t = 0.5 * (arc / np.maximum(arc[:, -1:], 1e-300) + normal)                           # (P, N + 2)
     target = np.arange(N) / N
     out = np.empty_like(loops)
-    for i in range(len(loops)):
+    for i in range(P):
         out[i, :, 0] = np.interp(target, t[i], ring[i, :, 0])
         out[i, :, 1] = np.interp(target, t[i], ring[i, :, 1])
     return out
