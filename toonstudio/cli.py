@@ -180,8 +180,10 @@ def _cmd_render(args) -> int:
     if args.angles is None and args.contact_sheet:
         angles = sheet_angles(model)
     cameras = [camera_for(model, a, args.frame_of_view, size, args.elevation) for a in angles]
-    if args.turntable is not None and not args.no_budget:
-        _check_turntable_budget(args.turntable, camera_for(model, 0.0, args.frame_of_view, size))
+    if args.turntable is not None:              # before anything is written
+        from toonstudio.render.turntable import check_turntable
+        shape = camera_for(model, 0.0, args.frame_of_view, size, args.elevation)
+        check_turntable(args.turntable, shape.width, shape.height, args.turntable_video, not args.no_budget)
     named = {}
     for a in angles:                         # one file per angle: names keep one decimal
         other = named.setdefault(angle_label(a), a)
@@ -222,26 +224,12 @@ def _cmd_render(args) -> int:
 
         result = render_turntable(renderer, model, args.turntable, out, args.mode, args.frame_of_view, size,
                                   args.elevation, angles[0] if angles else 0.0, args.transparent,
-                                  args.turntable_video)
+                                  args.turntable_video, budget=not args.no_budget)
         print(f"wrote {len(result['frames'])} frames {result['frames'][0]} ... {result['frames'][-1]}")
         args.result.setdefault("files", []).extend(map(str, result["frames"]))
         if result["video"] is not None:
             _wrote(args, result["video"])
     return 0
-
-
-#: pixels a second a turntable renders and writes (3600 frames of 4096 x 4096 took about 85 min)
-TURNTABLE_PX_PER_S = 1.2e7
-
-
-def _check_turntable_budget(frames: int, camera) -> None:
-    from toonstudio.pipeline import BUDGET_S, BudgetError
-
-    seconds = frames * camera.width * camera.height / TURNTABLE_PX_PER_S
-    if seconds > 10 * BUDGET_S:               # a turntable is a long job of its own: ten times the budget
-        raise BudgetError(f"--turntable: {frames} frames of {camera.width}x{camera.height} would take about "
-                          f"{seconds / 60:.0f} min, over the budget of {10 * BUDGET_S / 60:g} min; use fewer "
-                          "frames or a smaller --size, or run with --no-budget to go ahead")
 
 
 def _cmd_demo(args) -> int:

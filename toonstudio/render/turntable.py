@@ -18,6 +18,10 @@ VIDEO_FORMATS = ("gif", "mp4", "none")
 MAX_FRAMES = 3600
 #: the most bytes of RGB frames an animation may hold in memory while it is written
 MAX_VIDEO_BYTES = 2 << 30
+#: pixels a second a turntable renders and writes (3600 frames of 4096 x 4096 took about 85 min),
+#: and the longest it may take unless asked to go over (#17.4)
+PX_PER_S = 1.2e7
+BUDGET_S = 600.0
 
 
 def turntable_angles(n: int, start_deg: float = 0.0) -> list[float]:
@@ -71,22 +75,34 @@ def write_video(path, frames: list[np.ndarray], fps: float = 12.0) -> None:
             tmp.unlink()
 
 
+def check_turntable(frames: int, width: int, height: int, video: str, budget: bool = True) -> None:
+    """Raise ValueError for a turntable that cannot be made: an unknown video format, an animation
+    over MAX_VIDEO_BYTES, or (budget) one estimated to take over BUDGET_S."""
+    if video not in VIDEO_FORMATS:
+        raise ValueError(f"--turntable-video: choose one of {', '.join(VIDEO_FORMATS)}, not {video!r}")
+    need = frames * width * height * 3
+    if video != "none" and need > MAX_VIDEO_BYTES:
+        raise ValueError(f"--turntable: {frames} frames of {width}x{height} need "
+                         f"{need / 2 ** 30:.1f} GB for the {video} (at most {MAX_VIDEO_BYTES / 2 ** 30:g}); "
+                         "use fewer frames, a smaller --size, or --turntable-video none")
+    seconds = frames * width * height / PX_PER_S
+    if budget and seconds > BUDGET_S:
+        raise ValueError(f"--turntable: {frames} frames of {width}x{height} would take about "
+                         f"{seconds / 60:.0f} min, over the budget of {BUDGET_S / 60:g} min; use fewer frames or "
+                         "a smaller --size, or run with --no-budget to go ahead")
+
+
 def render_turntable(renderer, model, n: int, out_dir, mode: str = "shaded", frame_of_view: int = 0,
                      size=None, elevation_deg: float = 0.0, start_deg: float = 0.0, transparent: bool = False,
-                     video: str = "gif", fps: float = 12.0, line_style=None) -> dict:
+                     video: str = "gif", fps: float = 12.0, line_style=None, budget: bool = True) -> dict:
     """Render n frames over 360 degrees into out_dir: <mode>_turntable_NNN.png and a GIF/MP4.
 
     renderer: a ModelRenderer. Returns {"frames": [paths], "video": path or None, "angles": [...]}.
+    budget: refuse a turntable estimated to take over BUDGET_S (--no-budget: False).
     """
-    if video not in VIDEO_FORMATS:
-        raise ValueError(f"--turntable-video: choose one of {', '.join(VIDEO_FORMATS)}, not {video!r}")
     angles = turntable_angles(n, start_deg)
     first = camera_for(model, angles[0], frame_of_view, size, elevation_deg)
-    need = len(angles) * first.width * first.height * 3
-    if video != "none" and need > MAX_VIDEO_BYTES:
-        raise ValueError(f"--turntable: {len(angles)} frames of {first.width}x{first.height} need "
-                         f"{need / 2 ** 30:.1f} GB for the {video} (at most {MAX_VIDEO_BYTES / 2 ** 30:g}); "
-                         "use fewer frames, a smaller --size, or --turntable-video none")
+    check_turntable(len(angles), first.width, first.height, video, budget)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     frames, paths = [], []
