@@ -7,8 +7,8 @@ import pytest
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.build import ReconstructionSettings, SettingsError, build_parts
 from toonstudio.reconstruction.raster import iou
-from toonstudio.reconstruction.symmetry import (aligned, detect_front_angle, mirror_index, mirrored_angle,
-                                                rotated_parts)
+from toonstudio.core.mirror import aligned, mirror_index, mirrored_angle, rotated_parts
+from toonstudio.reconstruction.symmetry import detect_front_angle
 from tests.reconstruction.test_reconstruct import SIZE, SCALE, build, ellipsoid_silhouette
 
 FRONT = 30.0

@@ -14,7 +14,8 @@ from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, drop_ghosts, track_parts
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import known_directions, support_sections
-from toonstudio.reconstruction.symmetry import aligned, rotated_parts, symmetrize, with_mirrored_views
+from toonstudio.core.mirror import aligned, rotated_parts, symmetrize
+from toonstudio.reconstruction.symmetry import with_mirrored_views
 from toonstudio.nurbs import NurbsSurface, fit_closed_curves_uniform, knots, loft
 
 
