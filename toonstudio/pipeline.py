@@ -419,6 +419,9 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     so the GUI and the CLI warn alike; remembered reports stay as their strokes were solved."""
     strokes = strokes_of(project)
     refine = request.refine or refine_settings_of(project)
+    symmetry = base_key[3].symmetry                 # the resolved reconstruction settings'
+    if symmetry is not None:
+        refine = replace(refine, mirror_front_deg=symmetry, mirror_samples=base_key[3].section_samples)
     if not refine.correct and not strokes:
         return model, {}
     from toonstudio.refinement.apply import apply_strokes, correct_model   # the solvers need scipy (0.5 s)

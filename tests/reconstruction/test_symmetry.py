@@ -114,3 +114,36 @@ def test_parts_turn_with_their_control_points():
     turned = rotated_parts(rotated_parts(parts, aligned(FRONT)), -aligned(FRONT))
     for a, b in zip(parts, turned):
         assert np.allclose(a.surface.control_points, b.surface.control_points, atol=1e-12)
+
+
+def test_a_contour_stroke_on_one_side_moves_the_other_side_as_much():
+    """An outline stroke pulling the right leg out at 0 degrees moves the left leg out by the same
+    amount, and the model stays exactly symmetric."""
+    from toonstudio.refinement.apply import apply_strokes, outline_loops
+    from toonstudio.refinement.strokes import ContourStroke, RefineSettings
+
+    frames = frames_at([0, 45, 90])
+    sils = silhouettes(frames, figure(0.0))
+    model = build(frames, sils, symmetry=0.0)
+    front = frames[0]
+    leg = silhouettes([front], [figure(0.0)[1]])[0]                  # the leg at -x: its outline
+    loop = max(outline_loops(leg), key=len)
+    outer = loop[loop[:, 0] < np.median(loop[:, 0])]
+    stroke = ContourStroke("leg", 0.0, 0, tuple(map(tuple, outer - [4.0, 0.0])))
+    settings = RefineSettings(mirror_front_deg=0.0)
+    moved = apply_strokes(model, [stroke], settings).model
+    free = apply_strokes(model, [stroke], RefineSettings()).model
+    from toonstudio.reconstruction.raster import model_mask
+    def widths(m):
+        mask = model_mask(m, front, SIZE, SIZE) > 0
+        rows = mask[int(0.95 * SIZE - SCALE * 0.9 * 0.45)]
+        cols = np.flatnonzero(rows)
+        return SIZE / 2 - cols[0], cols[-1] + 1 - SIZE / 2        # reach to the left, to the right
+    before, after, alone = widths(model), widths(moved), widths(free)
+    assert after[0] - before[0] > 2.5 and abs((after[1] - before[1]) - (after[0] - before[0])) <= 1.0, (before, after)
+    assert alone[1] - before[1] < 1.0                                # without the mirror only one side moves
+    index = mirror_index(100, 400)
+    nets = {p.name: p.surface.control_points for p in moved.parts}
+    for name, net in nets.items():
+        partner = nets[name.replace("left", "#").replace("right", "left").replace("#", "right")]
+        assert np.abs(reflect(net, 0.0)[index] - partner).max() <= 1e-12, name

@@ -23,7 +23,7 @@ from toonstudio.core.model import Part
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs.fit import fit_closed_curves_uniform
 
-__all__ = ["mirrored_angle", "aligned", "rotated_parts", "mirror_index", "symmetrize"]
+__all__ = ["mirrored_angle", "reflected", "aligned", "rotated_parts", "mirror_index", "symmetrize"]
 
 #: a part and its mirror agree to this share of the model's size when the hull is symmetric
 PAIR_TOL = 1e-6
@@ -32,6 +32,13 @@ PAIR_TOL = 1e-6
 def mirrored_angle(angle_deg: float, front_deg: float) -> float:
     """The angle (degrees, [0, 360)) whose silhouette equals the one at `angle_deg`."""
     return (2.0 * front_deg + 180.0 - angle_deg) % 360.0
+
+
+def reflected(point, front_deg: float) -> tuple[float, float, float]:
+    """A world point (3,) reflected in the vertical plane with normal e_front."""
+    p = np.asarray(point, float)
+    n = np.array([math.cos(math.radians(front_deg)), math.sin(math.radians(front_deg)), 0.0])
+    return tuple(float(x) for x in p - 2 * (p @ n) * n)
 
 
 def aligned(front_deg: float) -> float:
@@ -79,12 +86,14 @@ def _mirror_net(net: np.ndarray, index: np.ndarray) -> np.ndarray:
     return out
 
 
-def symmetrize(parts: list[Part], front_deg: float, samples: int) -> tuple[list[Part], list[str]]:
+def symmetrize(parts: list[Part], front_deg: float, samples: int, tol: float = PAIR_TOL) -> tuple[list[Part], list[str]]:
     """Parts made exactly symmetric about the plane facing `front_deg`: a part that is its own
     mirror becomes the mean of itself and its mirror; a pair (a, b) becomes (m, mirror of m)
     with m the mean of a and b's mirror, so b's control points are a's mirrored to rounding.
 
-    Parts must come from `build_parts` with symmetry (samples: the sections' sample count).
+    Parts must come from `build_parts` with symmetry (samples: the sections' sample count); tol:
+    how far (a share of the model's size) a part may be from its partner's mirror (looser after a
+    deformation, whose two sides agree only to the solver's accuracy).
     Returns the parts and the names of those with no mirror partner (left as they are).
     """
     turn = aligned(front_deg)
@@ -98,7 +107,7 @@ def symmetrize(parts: list[Part], front_deg: float, samples: int) -> tuple[list[
         for b in range(a, len(parts)):
             if (partner[b] is None and nets[b].shape == net.shape
                     and np.array_equal(parts[b].surface.knots_v, parts[a].surface.knots_v)
-                    and np.abs(nets[b] - mirrored).max() <= PAIR_TOL * size):
+                    and np.abs(nets[b] - mirrored).max() <= tol * size):
                 partner[a], partner[b] = b, a
                 break
     out = list(parts)

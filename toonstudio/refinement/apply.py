@@ -21,6 +21,7 @@ from toonstudio.refinement.contour_deform import (ContourSettings, ContourTarget
 from toonstudio.refinement.curve3d import Curve3D, CurveDrawing, SurfacePrior, curve_from_drawings
 from toonstudio.refinement.deform import MINIMAL, Energy, closest_points, move_points
 from toonstudio.core.frame import ViewFrame
+from toonstudio.core.mirror import mirrored_angle, reflected, symmetrize
 from toonstudio.core.model import Model
 from toonstudio.refinement.stroke_curve import StrokeCurve
 from toonstudio.refinement.strokes import (ContourStroke, CurveStroke, Point3DStroke, PointStroke,
@@ -363,6 +364,22 @@ def view_outline_targets(model: Model, silhouettes: Sequence[np.ndarray], captur
     return out
 
 
+#: a deformed part and its partner's mirror agree to this share of the model's size
+MIRROR_TOL = 0.2
+
+
+def mirrored_stroke(stroke: Stroke, front_deg: float) -> Stroke:
+    """The stroke on the other side of the mirror plane facing `front_deg`: the same drawing at
+    the mirrored angle (a symmetric model's view there is the same image), or the mirrored
+    points of a 3D point stroke."""
+    if isinstance(stroke, CurveStroke):
+        return replace(stroke, drawings=tuple(replace(d, angle_deg=mirrored_angle(d.angle_deg, front_deg))
+                                              for d in stroke.drawings))
+    if isinstance(stroke, Point3DStroke):
+        return replace(stroke, source=reflected(stroke.source, front_deg), target=reflected(stroke.target, front_deg))
+    return replace(stroke, angle_deg=mirrored_angle(stroke.angle_deg, front_deg))
+
+
 def correct_model(model: Model, silhouettes: Sequence[np.ndarray], settings: RefineSettings | None = None,
                   cancelled: Callable[[], bool] | None = None) -> tuple[Model, dict]:
     """Model correction (paper Fig. 11): every input view's silhouette outline, as contour strokes
@@ -420,20 +437,34 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
             continue
         t0 = time.perf_counter()
         try:
-            if isinstance(stroke, ContourStroke):
+            mirror = st.mirror_front_deg is not None and stroke.extra.get("mirror", True) is not False
+            if isinstance(stroke, ContourStroke):                # both sides in one solve
                 group = [_contour_target(model, stroke)]
+                if mirror:
+                    group.append(_contour_target(model, mirrored_stroke(stroke, st.mirror_front_deg)))
+                own = len(group)
                 if st.hold_views and silhouettes is not None:
                     group += view_outline_targets(model, silhouettes, 16.0, [stroke.angle_deg])
                 state = state or ModelContours(model, contour_settings(st))
                 model, outs = deform_to_contours(model, group, contour_settings(st), state=state,
-                                                 cancelled=cancelled, hold=len(group) - 1)
+                                                 cancelled=cancelled, hold=len(group) - own)
                 _fill_contour_report(rep, outs[0])
-            elif isinstance(stroke, CurveStroke):
-                model = _apply_curve(model, stroke, energy, rep, max(st.capture_px, 48.0), curves)
-            elif isinstance(stroke, PointStroke):
-                model = _apply_point(model, stroke, energy, rep)
             else:
-                model = _apply_point3d(model, stroke, energy, rep, max(st.capture_px, 48.0))
+                for one in [stroke] + ([mirrored_stroke(stroke, st.mirror_front_deg)] if mirror else []):
+                    report = rep if one is stroke else StrokeReport(stroke.id, stroke.kind, "applied")
+                    if isinstance(one, CurveStroke):
+                        model = _apply_curve(model, one, energy, report, max(st.capture_px, 48.0),
+                                             curves if one is stroke else {})
+                    elif isinstance(one, PointStroke):
+                        model = _apply_point(model, one, energy, report)
+                    else:
+                        model = _apply_point3d(model, one, energy, report, max(st.capture_px, 48.0))
+                    rep.warnings += report.warnings if one is not stroke else []
+            if mirror:
+                model = replace(model, parts=tuple(symmetrize(list(model.parts), st.mirror_front_deg,
+                                                              st.mirror_samples, MIRROR_TOL)[0]))
+                if state is not None:
+                    state.sync(model)
         except ValueError as exc:                      # a degenerate stroke: report, keep going
             rep.status = "skipped"
             rep.warnings.append(f"{stroke.id}: {exc}")

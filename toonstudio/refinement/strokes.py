@@ -311,6 +311,10 @@ class RefineSettings:
       outlines on the parts it moves (at half weight), to keep those views on their drawings.
       Off: on the benchmark it slowed the stroke's convergence (held-out outline stroke on spot:
       0.974 instead of 0.981) and did not protect the input views (0.992 instead of 0.994).
+    mirror_front_deg: the mirror plane of a symmetric reconstruction (the pipeline sets it from the
+      reconstruction's `symmetry`): every stroke whose `mirror` is not false is also applied
+      mirrored, and the model is made exactly symmetric again after each (core.mirror).
+    mirror_samples: the reconstruction's section_samples, which fix how control points pair.
     """
 
     correct: bool = False
@@ -318,6 +322,8 @@ class RefineSettings:
     capture_px: float = 32.0
     max_iterations: int = 8
     hold_views: bool = False
+    mirror_front_deg: float | None = None
+    mirror_samples: int = 400
 
     def __post_init__(self):
         if self.energy not in ENERGIES:
