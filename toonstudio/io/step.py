@@ -1,7 +1,8 @@
 """STEP and IGES export through Open CASCADE: every part as one B-spline face, closed into a solid.
 
 Open CASCADE comes from the optional extra (`pip install 'toonstudio[cad]'`, the cadquery-ocp
-wheels: 150 MB installed, and 640 MB of VTK with them); without it the writers raise CadUnavailable, which says so.
+wheels: 150 MB installed, and 640 MB of VTK with them); without it the writers raise
+CadUnavailable, which says so.
 
 A part's surface becomes a Geom_BSplineSurface with the same degrees, knots and control points:
 OCCT keeps a periodic direction's n unique poles and the knots of one period (U[p] .. U[n + p],
