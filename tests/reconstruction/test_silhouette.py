@@ -114,6 +114,17 @@ def test_alpha_rule_and_opaque_alpha():
     assert silhouette_mask(opaque).sum() == 30 * 30
 
 
+def test_line_art_on_a_transparent_ground_is_a_drawing_not_a_mask():
+    """Opaque ink outlining a figure on a transparent ground: the figure, not the ink (IoU 0.06
+    with the alpha rule alone)."""
+    bgra = np.zeros((120, 120, 4), np.uint8)
+    cv2.circle(bgra, (60, 60), 40, (0, 0, 0, 255), 3)
+    disc = np.zeros((120, 120), np.uint8)
+    cv2.circle(disc, (60, 60), 40, 1, -1)
+    assert iou(silhouette_mask(bgra), disc > 0) > 0.95
+    assert iou(bgra[..., 3] >= 128, disc > 0) < 0.2                  # what the alpha rule alone gives
+
+
 def test_empty_and_all_border_silhouettes_raise():
     with pytest.raises(SilhouetteError, match="empty"):
         silhouette_mask(np.full((40, 40), 255, np.uint8))

@@ -2,7 +2,9 @@
 
 The rule (project format, normative):
 
-* where the image has an alpha channel that is not fully opaque, the silhouette is alpha >= 128;
+* where the image has an alpha channel that is not fully opaque, the silhouette is alpha >= 128,
+  unless those opaque pixels are line art: when what they enclose (by the ink rule below, with
+  the opaque pixels as ink) is over twice their own area, that is the silhouette;
 * otherwise dark pixels (gray < 128) are ink, and the silhouette is every pixel not reachable
   from the image border through non-ink pixels (a flood fill from the border). Filled figures
   and closed line art both work that way;
@@ -23,6 +25,9 @@ __all__ = ["SilhouetteError", "silhouette_mask", "ink_mask", "disk", "gap_radius
 
 INK_THRESHOLD = 128
 ALPHA_THRESHOLD = 128
+#: opaque pixels that enclose this many times their own area are line art on a transparent
+#: ground (a drawing, not a mask): a filled figure encloses only itself and its small holes
+LINE_ART_ON_ALPHA = 2.0
 
 
 class SilhouetteError(ValueError):
@@ -196,6 +201,9 @@ def silhouette_mask(image: np.ndarray, gap_px: int = 2) -> np.ndarray:
     elif image.ndim == 3 and image.shape[2] == 4 and int(image[..., 3].min()) < 255:
         sil = image[..., 3] >= ALPHA_THRESHOLD
         how = "alpha channel (no pixel has alpha >= 128)"
+        enclosed = _ink_silhouette(sil, gap_px)
+        if enclosed.sum() > LINE_ART_ON_ALPHA * sil.sum():   # opaque ink on a transparent ground
+            sil = enclosed
     else:
         ink = _gray(image) < INK_THRESHOLD
         sil = _ink_silhouette(ink, gap_px)
