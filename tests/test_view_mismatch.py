@@ -34,7 +34,9 @@ def test_a_drawing_moved_off_its_calibration_is_reported(sample):
                             "matches this drawing at IoU 0.") and "calibration" in w for w in warnings), warnings
 
 
-def test_line_art_on_a_transparent_ground_is_reported(sample):
+def test_line_art_on_a_transparent_ground_is_read_as_the_figure(sample):
+    """The outline of view 1 alone, opaque on a transparent ground: read as the figure it encloses
+    (reconstruction.silhouette), so the model matches it and nothing is warned of."""
     path = sample.image_path(1)
     figure = silhouette_mask(load_image(path))
     ink = figure & ~cv2.erode(figure.astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool)
@@ -42,4 +44,4 @@ def test_line_art_on_a_transparent_ground_is_reported(sample):
     rgba[..., 3] = ink * 255                                # opaque black outline, transparent elsewhere
     cv2.imwrite(str(path), rgba)
     warnings = _warnings(sample)
-    assert any(w.startswith("views[1]") and "silhouette" in w for w in warnings), warnings
+    assert not any(w.startswith("views[1]") for w in warnings), warnings
