@@ -4,6 +4,7 @@ All images are numpy arrays with row 0 at the top, as in the drawings.
 """
 from __future__ import annotations
 
+import contextlib
 import threading
 import weakref
 
@@ -412,6 +413,27 @@ class Renderer:
         if gbuffer:
             fbo.color_mask = (on, on)
 
+    def _supersampled(self, meshes, camera, colors, bg, tones) -> np.ndarray:
+        """render_shaded's 2x2 supersampled frame (H, W, 4) uint8 (inside `with self.ctx`): drawn
+        at twice the size into a LINEAR texture and box-filtered by one fullscreen pass (a fetch at
+        the centre of each 2x2 block is their mean). Only the rectangle of the meshes' projected
+        bounding spheres is cleared, drawn, filtered and read back (a scissor; about half of a
+        1280x720 frame of spot); the rest of the frame is the background."""
+        w, h = camera.width, camera.height
+        x0, y0, x1, y1 = _screen_box(meshes, camera, 2) or (0, 0, 0, 0)
+        big, color = self._fbo("ssaa", 2 * w, 2 * h), self._fbo("color", w, h)
+        with _scissor(big, (2 * x0, 2 * y0, 2 * x1, 2 * y1)), _scissor(color, (x0, y0, x1, y1)):
+            self._draw(big, meshes, camera, colors, bg, tones=tones, colour_only=True)
+            color.use()
+            self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+            big.color_attachments[0].use(location=0)
+            self._down_prog["src"].value = 0
+            self._down_vao.render(moderngl.TRIANGLES, vertices=3)
+        image = np.empty((h, w, 4), np.uint8)
+        image[:] = np.round(np.array(bg) * 255).astype(np.uint8)
+        image[y0:y1, x0:x1] = _read_box(color, 0, (x0, y0, x1, y1), 4, "f1", np.uint8)
+        return image
+
     # ---- public API -------------------------------------------------------------------------
     def render_mask(self, meshes, camera: ViewCamera) -> np.ndarray:
         """(H,W) uint8 silhouette: 255 iff the pixel centre is covered by a triangle (no MSAA)."""
@@ -481,9 +503,8 @@ class Renderer:
         live = [m for m in meshes if len(m.triangles)]
         if crop and live:
             x0, y0, x1, y1 = _screen_box(live, camera, 2, align)
-        with self.ctx:
-            fbo = self._fbo("geometry", w, h)
-            fbo.use()
+        with self.ctx, _scissor(self._fbo("geometry", w, h), (x0, y0, x1, y1)) as fbo:
+            fbo.use()                                 # only the rectangle read back is cleared and drawn
             self.ctx.enable(moderngl.DEPTH_TEST)
             self.ctx.disable(moderngl.BLEND)
             fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -519,8 +540,7 @@ class Renderer:
         live = [m for m in meshes if len(m.triangles)]
         box = _screen_box(live, camera, 2, align) if live else (0, 0, w, h)
         fill_box = _screen_box(live + [m for m in fill_only if len(m.triangles)], camera, 2, k) or (0, 0, 0, 0)
-        with self.ctx:
-            g = self._fbo("gbuffer", w, h)
+        with self.ctx, _scissor(self._fbo("gbuffer", w, h), _union(box, fill_box)) as g:
             self._draw(g, meshes, camera, [color] * (len(meshes) + len(fill_only)), bg, tones=3,
                        fill_only=fill_only, tone_aa=k == 1)
             ids, depth = _ids_and_depth(_read_box(g, 1, box, 2, "f4", np.float32))
@@ -564,20 +584,14 @@ class Renderer:
             if samples > 1 or not extras:
                 color = self._fbo("color", w, h)
                 if samples >= 4 and self.aa_method == "ssaa":   # 2x2 supersampling, box filter
-                    big = self._fbo("ssaa", 2 * w, 2 * h)
-                    self._draw(big, meshes, camera, colors, bg, tones=tones, colour_only=True)
-                    color.use()
-                    self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-                    big.color_attachments[0].use(location=0)
-                    self._down_prog["src"].value = 0
-                    self._down_vao.render(moderngl.TRIANGLES, vertices=3)
+                    image = self._supersampled(meshes, camera, colors, bg, tones)
                 else:
                     target = self._fbo("msaa", w, h, samples) if samples > 1 else color
                     # anti-aliased frames light closed meshes per vertex; msaa=0 stays per pixel
                     self._draw(target, meshes, camera, colors, bg, tones=tones, colour_only=samples > 1)
                     if target is not color:
                         self.ctx.copy_framebuffer(color, target)     # MSAA resolve
-                image = self._read(color, 0, 4, "f1", np.uint8)
+                    image = self._read(color, 0, 4, "f1", np.uint8)
             if extras and samples <= 1:          # one G-buffer pass gives colour and geometry
                 g = self._fbo("gbuffer", w, h)
                 self._draw(g, meshes, camera, colors, bg, tones=tones)
@@ -595,6 +609,23 @@ class Renderer:
         if return_depth:
             out.append(depth)
         return tuple(out)
+
+
+@contextlib.contextmanager
+def _scissor(fbo, box):
+    """Within the block, fbo's clears and draws touch only the image rectangle box (x0, y0, x1,
+    y1) (rows from the top, as the images'; GL's scissor counts them from the bottom)."""
+    x0, y0, x1, y1 = box
+    fbo.scissor = (x0, fbo.size[1] - y1, x1 - x0, y1 - y0)
+    try:
+        yield fbo
+    finally:
+        fbo.scissor = None
+
+
+def _union(a, b):
+    """The smallest rectangle (x0, y0, x1, y1) holding rectangles a and b."""
+    return min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])
 
 
 def _read_box(fbo, attachment, box, components, dtype, np_dtype) -> np.ndarray:
