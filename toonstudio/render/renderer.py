@@ -461,8 +461,14 @@ class Renderer:
         """
         self._check_thread()
         seg = np.ascontiguousarray(np.asarray(segments, dtype=np.float32).reshape(-1, 4))
-        with self.ctx:
-            fbo = self._fbo("ink", int(width), int(height))
+        w, h = int(width), int(height)
+        box = (0, 0, 0, 0)                     # the strokes' rectangle: only it is cleared, drawn and read
+        if len(seg):
+            ends, reach = seg.reshape(-1, 2), float(line_width) / 2 + 2.0
+            lo, hi = np.floor(ends.min(0) - reach), np.ceil(ends.max(0) + reach)
+            box = (int(np.clip(lo[0], 0, w)), int(np.clip(lo[1], 0, h)), int(np.clip(hi[0], 0, w)),
+                   int(np.clip(hi[1], 0, h)))
+        with self.ctx, _scissor(self._fbo("ink", w, h), box) as fbo:
             fbo.use()
             fbo.clear(0.0, 0.0, 0.0, 0.0)
             if len(seg):
@@ -484,7 +490,9 @@ class Renderer:
                     self.ctx.blend_equation = moderngl.FUNC_ADD
                     self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
                     self.ctx.disable(moderngl.BLEND)
-            return self._read(fbo, 0, 1, "f1", np.uint8)
+            ink = np.zeros((h, w), np.uint8)
+            ink[box[1]:box[3], box[0]:box[2]] = _read_box(fbo, 0, box, 1, "f1", np.uint8)[..., 0]
+            return ink
 
     def render_geometry(self, meshes, camera: ViewCamera, crop: bool = False, align: int = 1):
         """Part IDs and view depth at pixel centres, without shading: what hidden-line tests need.
