@@ -7,10 +7,12 @@ Four kinds, all drawn in 2D except the last (docs/project-format.md):
     {"id": "s3", "kind": "point", "angle_deg": 30, "frame_of_view": 0, "from": [x, y], "to": [x, y]}
     {"id": "s4", "kind": "point3d", "source": [x, y, z], "target": [x, y, z]}
 
-Every stroke has "enabled" (default true). Points are continuous pixel coordinates in the frame
-(axis_x, baseline_y, scale) of view `frame_of_view`, seen at `angle_deg`. Optional fields: a
-contour's "closed" (default: whether its ends meet) and "capture_px"; a curve's "n_ctrl". Fields
-toonstudio does not know are kept in `extra` and written back.
+Every stroke has "enabled" (default true) and may have "mirror" (default true; false: with
+symmetry on, the stroke is applied to its own side only; kept in `extra`). Points are continuous
+pixel coordinates in the frame (axis_x, baseline_y, scale) of view `frame_of_view`, seen at
+`angle_deg`. Optional fields: a contour's "closed" (default: whether its ends meet) and
+"capture_px"; a curve's "n_ctrl". Fields toonstudio does not know are kept in `extra` and
+written back.
 
 This module is light (numpy only): io/project.py and the pipeline import it at start-up. The
 solvers that apply strokes to a model are in refinement/apply.py.
@@ -229,6 +231,8 @@ def _parse_one(r: _Reader, i: int, raw, seen: dict) -> Stroke:
         if key not in raw:
             r.fail(f"{w}.{key}", "missing")
     enabled = r.flag(f"{w}.enabled", raw.get("enabled", True))
+    if "mirror" in raw:                       # kept in extra: refinement/apply.py reads it there
+        r.flag(f"{w}.mirror", raw["mirror"])
     extra = {k: v for k, v in raw.items() if k not in _FIELDS[kind]}
     if kind == "contour":
         closed = raw.get("closed")
