@@ -1,5 +1,6 @@
 """The drawing canvas: one view's pixel frame, zoomable and pannable, with the calibration handles,
-the model's apparent contours and the strokes drawn on top.
+the model's apparent contours, the mirror plane's line and the strokes (and their faint mirrored
+copies) drawn on top.
 
 Coordinates are the project's continuous pixel coordinates: pixel (c, r) covers [c, c+1) x [r, r+1).
 The widget maps them with one transform (zoom, offset). Wheel zooms at the cursor, middle-drag or
@@ -26,6 +27,8 @@ CONTOUR_COLOR = QColor(255, 128, 0, 190)
 STROKE_COLOR = QColor(20, 110, 255)
 SELECTED_COLOR = QColor(0, 200, 230)
 CURVE3D_COLOR = QColor(200, 40, 160)
+PLANE_COLOR = QColor(0, 150, 140)
+MIRRORED_COLOR = QColor(20, 110, 255, 90)     # a stroke's mirrored copy: faint
 HANDLE_TOLERANCE = 7.0      # screen pixels
 
 
@@ -40,6 +43,7 @@ class CanvasStroke:
     enabled: bool = True
     arrow: bool = False      # a point stroke: from -> to
     reprojected: bool = False  # a multiview curve's 3D curve, projected into this view
+    mirrored: bool = False     # the mirror image of a stroke drawn at the mirrored angle
 
 
 def _polyline(points, closed: bool = False) -> QPainterPath:
@@ -84,6 +88,7 @@ class Canvas(QWidget):
         self._silhouette: QImage | None = None
         self._contours = QPainterPath()
         self._contour_list: list[np.ndarray] = []
+        self._plane = QPainterPath()
         self._strokes: list[CanvasStroke] = []
         self._rects: list[QRectF] = []
         self._calibration: tuple[float, float, float | None] | None = None
@@ -166,6 +171,14 @@ class Canvas(QWidget):
     @property
     def contours(self) -> list[np.ndarray]:
         return self._contour_list
+
+    def set_plane(self, lines) -> None:
+        """The mirror plane's line in this view (polylines (N, 2) in image pixels; ui/symmetry.py)."""
+        path = QPainterPath()
+        for line in lines:
+            path.addPath(_polyline(line))
+        self._plane = path
+        self.update()
 
     def set_strokes(self, strokes: list[CanvasStroke]) -> None:
         self._strokes = list(strokes)
@@ -270,6 +283,10 @@ class Canvas(QWidget):
         if self._silhouette is not None and not self._silhouette.isNull():
             p.drawImage(QRectF(0, 0, w, h), self._silhouette)
         self._paint_contours(p)
+        if not self._plane.isEmpty():
+            p.setPen(self._pen(PLANE_COLOR, 1.5, Qt.PenStyle.DashDotLine))
+            p.setBrush(Qt.BrushStyle.NoBrush)
+            p.drawPath(self._plane)
         self._paint_strokes(p)
         self._paint_calibration(p)
         self._paint_rects(p)
@@ -313,7 +330,7 @@ class Canvas(QWidget):
                 p.setPen(self._pen(CURVE3D_COLOR, 2.0, Qt.PenStyle.DotLine))
                 p.drawPath(_polyline(s.points))
                 continue
-            color = SELECTED_COLOR if s.selected else STROKE_COLOR
+            color = MIRRORED_COLOR if s.mirrored else SELECTED_COLOR if s.selected else STROKE_COLOR
             style = Qt.PenStyle.SolidLine if s.enabled else Qt.PenStyle.DashLine
             p.setPen(self._pen(color, 3.5 if s.selected else 2.5, style))
             if s.arrow and len(s.points) == 2:

@@ -26,6 +26,7 @@ from toonstudio.refinement.strokes import RefineSettings, refine_settings_of
 from toonstudio.io.project import Project
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui import strokes as stroke_data
+from toonstudio.ui import symmetry
 from toonstudio.ui.autosave import Autosave
 from toonstudio.ui.canvas import Canvas, CanvasStroke
 from toonstudio.ui.document import Document, snapshot_key
@@ -66,9 +67,13 @@ def project_settings(project: Project):
 
 
 def with_setting(project: Project, name: str, value) -> Project:
+    """The project with settings[name] = value (None removes the setting)."""
     extra = dict(project.extra)
     settings = dict(extra.get("settings") or {})
-    settings[name] = value
+    if value is None:
+        settings.pop(name, None)
+    else:
+        settings[name] = value
     extra["settings"] = settings
     return replace(project, extra=extra)
 
@@ -125,6 +130,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._frames: OrderedDict = OrderedDict()      # _frame_key(job) -> its RenderedView (QImage)
         self._shown_gen = -1                           # the worker generation of the model shown
         self._detail_pending = False
+        self._centre: tuple = (None, None, None)       # model, front angle, its centre line (ui/symmetry.py)
 
         self._debounce = QTimer(self)
         self._debounce.setSingleShot(True)
@@ -342,6 +348,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.calibration.gapEdited.connect(self._gap_edited)
         self.calibration.silhouetteToggled.connect(self._silhouette_toggled)
         self.calibration.contoursToggled.connect(self._contours_toggled)
+        self.calibration.symmetry.edited.connect(self._symmetry_edited)
         self.calibration.dial.angleDragged.connect(
             lambda a, serial: self._edit_view(self.current_view, "angle_deg", a, ("dial", self.current_view, serial)))
         self.orbit.orbitChanged.connect(lambda *_: self._request_orbit())
@@ -351,6 +358,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.strokes_panel.selectionChangedIds.connect(self._stroke_selection)
         self.strokes_panel.activated.connect(self._stroke_activated)
         self.strokes_panel.energyChosen.connect(self._energy_chosen)
+        self.strokes_panel.oneSideToggled.connect(self._strokes_one_side)
 
     # ---- title, geometry -------------------------------------------------------------------
     def _update_title(self, *_unused) -> None:
@@ -445,6 +453,27 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.calibration.show_view(self.current_view, view, self._gap() if p else 2.0)
         self.calibration.dial.set_state([v.angle_deg for v in p.views] if p else [], self.current_view,
                                         self.model_angle if self.showing_model else None)
+        self._refresh_symmetry()
+
+    def _refresh_symmetry(self) -> None:
+        """The mirror control: the setting, and the plane the last rebuild found and used."""
+        p, report = self.doc.project, self.result.report if self.result else None
+        setting, front_view = self._symmetry_setting(), p.views[0].angle_deg if p else 0.0
+        found = symmetry.in_use("auto", report)
+        self.calibration.symmetry.show_setting(setting, None if found is None else symmetry.facing_front(found, front_view),
+                                               symmetry.describe(setting, report, front_view) if p else "")
+        self.calibration.symmetry.setEnabled(p is not None)
+
+    def _symmetry_setting(self):
+        """The project's settings.symmetry (None, "auto" or a front angle; None when unreadable)."""
+        try:
+            return project_settings(self.doc.project).symmetry if self.doc.project else None
+        except (ValueError, AttributeError):         # a bad setting: the rebuild reports it
+            return None
+
+    def mirror_front(self) -> float | None:
+        """The front angle of the mirror plane in use (None: no symmetry)."""
+        return symmetry.in_use(self._symmetry_setting(), self.result.report if self.result else None)
 
     def _refresh_strokes(self) -> None:
         strokes = stroke_data.get_strokes(self.doc.project)
@@ -517,7 +546,18 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
             c.set_calibration(v.axis_x, v.baseline_y, height)
             c.set_silhouette(self._silhouette_layer(i) if self.show_silhouette else None)
         c.set_strokes(self._canvas_strokes())
+        c.set_plane(self._plane_lines())
         self._request_canvas()
+
+    def _plane_lines(self) -> list[np.ndarray]:
+        """The mirror plane's centre line in the view shown (ui/symmetry.py), once there is a model."""
+        front, r = self.mirror_front(), self.result
+        frame, angle = self.canvas_frame()
+        if front is None or r is None or frame >= len(r.model.views):
+            return []
+        if self._centre[0] is not r.model or self._centre[1] != front:
+            self._centre = (r.model, front, symmetry.centre_line(r.model, front))
+        return symmetry.plane_lines(self._centre[2], camera_for(r.model, angle, frame), front)
 
     def _silhouette_layer(self, i: int) -> QImage | None:
         r = self.result
@@ -547,16 +587,21 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
 
     def _canvas_strokes(self) -> list[CanvasStroke]:
         frame, angle = self.canvas_frame()
+        front = self.mirror_front()
         out = []
         for s in stroke_data.get_strokes(self.doc.project):
             sid = str(s.get("id"))
             if sid in self.hidden_strokes:
                 continue
+            look = (sid in self.selected_strokes, bool(s.get("enabled", True)))
             for d in stroke_data.drawings_of(s):
                 if d.get("frame_of_view", 0) == frame and stroke_data.same_angle(float(d["angle_deg"]), angle):
-                    out.append(CanvasStroke(sid, s["kind"], tuple(map(tuple, d["points"])),
-                                            sid in self.selected_strokes, bool(s.get("enabled", True)),
+                    out.append(CanvasStroke(sid, s["kind"], tuple(map(tuple, d["points"])), *look,
                                             arrow=s["kind"] == "point"))
+            if front is not None:
+                for points in symmetry.mirrored_drawings(s, front, frame, angle, self.doc.project.views):
+                    out.append(CanvasStroke(f"{sid}:mirror", s["kind"], tuple(map(tuple, points)), *look,
+                                            arrow=s["kind"] == "point", mirrored=True))
         for d in self.pending_curve:
             if d["frame_of_view"] == frame and stroke_data.same_angle(d["angle_deg"], angle):
                 out.append(CanvasStroke("pending", "curve", tuple(map(tuple, d["points"])), True))
@@ -994,6 +1039,12 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         p = self.doc.project
         if p is not None:
             self.doc.edit(with_setting(p, "gap_px", float(value)), "Change gap", ("gap",))
+
+    def _symmetry_edited(self, value, edit_number: int) -> None:
+        p = self.doc.project
+        if p is not None:
+            setting = {"front_angle_deg": float(value) % 360.0} if isinstance(value, float) else value
+            self.doc.edit(with_setting(p, "symmetry", setting), "Change mirror symmetry", ("symmetry", edit_number))
 
     def _energy_chosen(self, energy: str) -> None:
         p = self.doc.project

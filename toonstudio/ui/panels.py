@@ -1,4 +1,5 @@
-"""The side panel for one view's calibration and the bar under the canvas (views, angle, mode)."""
+"""The side panel for one view's calibration (and the project's gap and mirror symmetry) and the
+bar under the canvas (views, angle, mode)."""
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, Signal
@@ -37,6 +38,66 @@ def _spin(minimum, maximum, decimals, step, suffix, tip) -> QDoubleSpinBox:
     return s
 
 
+class SymmetryControl(QWidget):
+    """The project's mirror symmetry (settings.symmetry): off, auto (the plane found from the
+    drawings) or a plane facing a front angle; below it, what the last rebuild used."""
+
+    #: the setting chosen (None: off, "auto", or a front angle in degrees) and the number of the
+    #: edit: a choice, or one typed angle, or a run of arrow steps, is one undo step
+    edited = Signal(object, int)
+    CHOICES = (("Off", None), ("Auto", "auto"), ("Facing", "angle"))
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.choice = QComboBox()
+        self.choice.setObjectName("symmetryChoice")
+        for label, value in self.CHOICES:
+            self.choice.addItem(label, value)
+        self.choice.setToolTip("Mirror symmetry: every drawing also gives its mirrored view, the model "
+                               "comes out exactly symmetric and strokes apply to both sides")
+        self.angle = _spin(0.0, 360.0, 2, 1.0, "°", "The angle of the view the mirror plane faces (the front view's)")
+        self.angle.setWrapping(True)
+        self.status = QLabel("")
+        self.status.setObjectName("symmetryStatus")
+        self.status.setWordWrap(True)
+        row = QHBoxLayout()
+        row.setContentsMargins(0, 0, 0, 0)
+        row.addWidget(QLabel("Mirror"))
+        row.addWidget(self.choice)
+        row.addWidget(self.angle, 1)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addLayout(row)
+        layout.addWidget(self.status)
+        self._edit_number = 0
+        self.choice.activated.connect(self._chosen)
+        self.angle.valueChanged.connect(lambda value: self.edited.emit(float(value), self._edit_number))
+        self.angle.editingFinished.connect(self._next_edit)
+
+    def _next_edit(self) -> None:
+        self._edit_number += 1
+
+    def _chosen(self, index: int) -> None:
+        self._next_edit()
+        value = self.choice.itemData(index)
+        self.edited.emit(float(self.angle.value()) if value == "angle" else value, self._edit_number)
+
+    def show_setting(self, setting, plane: float | None, text: str) -> None:
+        """Show the setting (None, "auto" or an angle) without emitting edits; plane: the angle to
+        offer when the choice turns to Facing (the plane found), text: what the rebuild used."""
+        self.choice.blockSignals(True)
+        self.angle.blockSignals(True)
+        try:
+            self.choice.setCurrentIndex(self.choice.findData("angle" if isinstance(setting, float) else setting))
+            if isinstance(setting, float) or plane is not None:
+                self.angle.setValue(setting if isinstance(setting, float) else plane)
+        finally:
+            self.choice.blockSignals(False)
+            self.angle.blockSignals(False)
+        self.angle.setEnabled(isinstance(setting, float))
+        self.status.setText(text)
+
+
 class CalibrationPanel(QWidget):
     #: field ('angle_deg', 'axis_x', 'baseline_y', 'scale'), value, and the number of the edit: one
     #: typed value (Enter or leaving the field ends it), or a run of arrow steps, is one undo step
@@ -65,6 +126,7 @@ class CalibrationPanel(QWidget):
         self.contours.setChecked(True)
         self.contours.setToolTip("Draw the model's outline in orange: what a contour stroke pulls on "
                                  "(the lines mode draws the inner contours too)")
+        self.symmetry = SymmetryControl()
 
         form = QFormLayout()
         form.addRow("Angle", self.angle)
@@ -81,6 +143,7 @@ class CalibrationPanel(QWidget):
         layout.addLayout(form)
         layout.addLayout(row)
         layout.addWidget(self.contours)
+        layout.addWidget(self.symmetry)
         layout.addStretch(1)
 
         self._edit_number = 0

@@ -83,6 +83,20 @@ class StrokeTools:
         self.doc.edit(stroke_data.with_strokes(p, strokes), f"{'Enable' if on else 'Disable'} stroke {sid}")
         self._schedule_rebuild(0)
 
+    def _strokes_one_side(self, ids, one_side: bool) -> None:
+        """Apply strokes to their own side only ("mirror": false) or mirrored again (the default)."""
+        p = self.doc.project
+        strokes = stroke_data.get_strokes(p)
+        for s in strokes:
+            if str(s.get("id")) in ids:
+                s.pop("mirror", None)
+                if one_side:
+                    s["mirror"] = False
+        names = ", ".join(ids)
+        self.doc.edit(stroke_data.with_strokes(p, strokes),
+                      f"Apply {names} to one side only" if one_side else f"Mirror {names}")
+        self._schedule_rebuild(0)
+
     def _stroke_visibility(self, sid: str, shown: bool) -> None:
         (self.hidden_strokes.discard if shown else self.hidden_strokes.add)(sid)
         self.canvas.set_strokes(self._canvas_strokes())

@@ -145,13 +145,14 @@ def drawings_of(stroke: dict) -> list[dict]:
 
 def describe(stroke: dict) -> str:
     """Where a stroke was drawn, for the stroke list: '22.5°' (the model view, in view 1's frame),
-    '90° · view 3' (drawn on input view 3) or '2 views'."""
+    '90° · view 3' (drawn on input view 3) or '2 views'; ' · one side' when it is not mirrored."""
+    one_side = " · one side" if stroke.get("mirror", True) is False else ""
     if stroke.get("kind") == "curve":
-        return f"{len(stroke.get('drawings', []))} views"
+        return f"{len(stroke.get('drawings', []))} views{one_side}"
     if stroke.get("kind") == "point3d":
-        return "3D"
+        return "3D" + one_side
     frame = stroke.get("frame_of_view", 0)
-    return f"{float(stroke['angle_deg']):g}°" + (f" · view {frame + 1}" if frame else "")
+    return f"{float(stroke['angle_deg']):g}°" + (f" · view {frame + 1}" if frame else "") + one_side
 
 
 def _entry(report: dict | None, stroke_id: str) -> dict | None:

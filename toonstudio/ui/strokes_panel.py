@@ -1,11 +1,12 @@
 """The stroke list: select, hide, enable or delete strokes; each row shows the stroke's residual
 (in orange, with the warnings as the row's tooltip, when the rebuild warned about it: skipped, or
-undone by a later stroke). Below it, the energy that point and curve strokes minimise (the
-project's settings.energy)."""
+undone by a later stroke). Its context menu applies the selected strokes to one side only
+(their "mirror": false, for mirror symmetry). Below it, the energy that point and curve strokes
+minimise (the project's settings.energy)."""
 from __future__ import annotations
 
 from PySide6.QtCore import QEvent, Qt, QTimer, Signal
-from PySide6.QtGui import QBrush, QColor
+from PySide6.QtGui import QAction, QBrush, QColor
 from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QHBoxLayout, QHeaderView, QLabel, QPushButton,
                                QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
@@ -31,6 +32,8 @@ class StrokesPanel(QWidget):
     activated = Signal(str)
     #: settings.energy chosen (thin_plate, membrane, minimal)
     energyChosen = Signal(str)
+    #: stroke ids, one side only (True: "mirror": false)
+    oneSideToggled = Signal(list, bool)
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -46,6 +49,13 @@ class StrokesPanel(QWidget):
             self.tree.setColumnWidth(col, width)
         self.tree.header().setSectionResizeMode(COL_WHERE, QHeaderView.ResizeMode.ResizeToContents)
         self.tree.installEventFilter(self)       # the arrow keys move in the list, not the model's angle
+        self.one_side = QAction("Apply to One Side Only", self.tree)
+        self.one_side.setCheckable(True)
+        self.one_side.setToolTip("With mirror symmetry on, apply the selected strokes to their own side "
+                                 "only, not mirrored to the other")
+        self.one_side.triggered.connect(lambda on: self.oneSideToggled.emit(self.selected_ids(), on))
+        self.tree.addAction(self.one_side)
+        self.tree.setContextMenuPolicy(Qt.ContextMenuPolicy.ActionsContextMenu)
         self.delete_button = QPushButton("Delete", self)
         self.delete_button.setToolTip("Delete the selected strokes (Del)")
         self.delete_button.setEnabled(False)
@@ -97,6 +107,7 @@ class StrokesPanel(QWidget):
                     for col in range(COL_RESIDUAL + 1):
                         item.setToolTip(col, "\n".join(warned))
                 item.setData(COL_ID, Qt.ItemDataRole.UserRole, sid)
+                item.setData(COL_WHERE, Qt.ItemDataRole.UserRole, s.get("mirror", True) is False)
                 item.setFlags(item.flags() | Qt.ItemFlag.ItemIsUserCheckable)
                 item.setCheckState(COL_ENABLED, Qt.CheckState.Checked if s.get("enabled", True) else Qt.CheckState.Unchecked)
                 item.setCheckState(COL_SHOWN, Qt.CheckState.Unchecked if sid in hidden else Qt.CheckState.Checked)
@@ -105,7 +116,7 @@ class StrokesPanel(QWidget):
                 item.setSelected(sid in selected)
         finally:
             self._updating = False
-        self.delete_button.setEnabled(bool(self.selected_ids()))
+        self._update_actions()
 
     def selected_ids(self) -> list[str]:
         return [i.data(COL_ID, Qt.ItemDataRole.UserRole) for i in self.tree.selectedItems()]
@@ -128,8 +139,15 @@ class StrokesPanel(QWidget):
         elif column == COL_SHOWN:
             QTimer.singleShot(0, lambda: self.visibilityToggled.emit(sid, on))
 
+    def _update_actions(self) -> None:
+        """Delete and one side for the selection (one side checked when all of it is)."""
+        items = self.tree.selectedItems()
+        self.delete_button.setEnabled(bool(items))
+        self.one_side.setEnabled(bool(items))
+        self.one_side.setChecked(bool(items) and all(i.data(COL_WHERE, Qt.ItemDataRole.UserRole) for i in items))
+
     def _selection_changed(self) -> None:
         ids = self.selected_ids()
-        self.delete_button.setEnabled(bool(ids))
+        self._update_actions()
         if not self._updating:
             self.selectionChangedIds.emit(ids)
