@@ -621,13 +621,14 @@ def _compose(ink: np.ndarray, color, background) -> np.ndarray:
     h, w = ink.shape
     if isinstance(background, np.ndarray) and background.ndim == 3:
         out = background.copy()
-        inked = ink > 0
-        a = ink[inked].astype(np.float32)[:, None] / 255
-        under = background[inked].astype(np.float32)
+        flat = out.reshape(-1, 4)
+        inked = np.flatnonzero(ink)
+        a = ink.ravel()[inked].astype(np.float32)[:, None] / 255
+        under = flat[inked].astype(np.float32)
         ab = under[:, 3:] / 255
         alpha = a + ab * (1 - a)
         rgb = (c * a + under[:, :3] * ab * (1 - a)) / np.maximum(alpha, 1e-6)
-        out[inked] = np.concatenate([rgb + 0.5, alpha * 255 + 0.5], -1).astype(np.uint8)
+        flat[inked] = np.concatenate([rgb + 0.5, alpha * 255 + 0.5], -1).astype(np.uint8)
         return out
     out = np.empty((h, w, 4), np.uint8)
     if background is None:
