@@ -147,3 +147,17 @@ def test_a_contour_stroke_on_one_side_moves_the_other_side_as_much():
     for name, net in nets.items():
         partner = nets[name.replace("left", "#").replace("right", "left").replace("#", "right")]
         assert np.abs(reflect(net, 0.0)[index] - partner).max() <= 1e-12, name
+
+
+def test_after_a_stroke_legs_near_the_plane_keep_their_partners():
+    """The mirror pairs a part with the nearest mirrored part, itself included: a leg close to the
+    plane stays a leg (with a loose tolerance it used to pair with itself and move onto the plane)."""
+    from toonstudio.core.mirror import symmetrize
+
+    frames = frames_at([0, 45, 90])
+    spheres = [((0.22, 0.1, 0.45), 0.18), ((-0.22, 0.1, 0.45), 0.18), ((0.0, 0.2, 1.1), 0.5)]
+    model = build(frames, silhouettes(frames, spheres), symmetry=0.0)
+    again, alone = symmetrize(list(model.parts), 0.0, 400, tol=0.5)
+    assert alone == []
+    for a, b in zip(model.parts, again):
+        assert np.abs(a.surface.control_points - b.surface.control_points).max() < 1e-9, a.name

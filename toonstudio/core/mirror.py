@@ -104,12 +104,12 @@ def symmetrize(parts: list[Part], front_deg: float, samples: int, tol: float = P
         if partner[a] is not None:
             continue
         mirrored = _mirror_net(net, mirror_index(net.shape[0], samples, parts[a].surface.degree_u))
-        for b in range(a, len(parts)):
-            if (partner[b] is None and nets[b].shape == net.shape
-                    and np.array_equal(parts[b].surface.knots_v, parts[a].surface.knots_v)
-                    and np.abs(nets[b] - mirrored).max() <= tol * size):
-                partner[a], partner[b] = b, a
-                break
+        gaps = {b: float(np.abs(nets[b] - mirrored).max()) for b in range(a, len(parts))
+                if partner[b] is None and nets[b].shape == net.shape
+                and np.array_equal(parts[b].surface.knots_v, parts[a].surface.knots_v)}
+        nearest = min(gaps, key=gaps.get, default=None)     # itself, or the part across the plane
+        if nearest is not None and gaps[nearest] <= tol * size:
+            partner[a], partner[nearest] = nearest, a
     out = list(parts)
     for a, b in enumerate(partner):
         if b is None or b < a:
