@@ -253,5 +253,7 @@ def test_a_second_run_into_the_same_out_is_refused_at_once_and_leftovers_go(samp
     (tmp_path / ".out.new-abcd" / "model.obj").write_bytes(b"half")
     run = cli("reconstruct", sample_copy / "project.json", "--out", out)
     assert run.returncode == 0, run.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["model.glb", "model.json", "model.mtl", "model.obj", "report.json"]
+    views = len(json.loads((sample_copy / "project.json").read_text())["views"])
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["model.glb", "model.json", "model.mtl", "model.obj", "report.json"] + [f"consistency_{i}.png" for i in range(views)])
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "bruno", "out"]

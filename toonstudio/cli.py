@@ -52,6 +52,37 @@ def _cmd_info(args) -> int:
     return 0
 
 
+def _cmd_calibrate(args) -> int:
+    """Refine the views' frames so that the drawings agree; print old, new and the gain; --write saves."""
+    from toonstudio import pipeline
+    from toonstudio.io.project import load_project, save_project
+    from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds
+
+    only = tuple(PARAMETERS) if args.only == "all" else (args.only,)
+    bounds = CalibrationBounds(args.max_angle, args.max_axis, args.max_scale)
+    project = load_project(args.project)
+    try:
+        calibrated, change = pipeline.calibrate_project(project, only, bounds,
+                                                        lambda f: _progress("calibrating", f))
+    except pipeline.ViewError as exc:
+        raise pipeline.ViewError(f"{args.project}: {exc}") from None
+    rows = [("#", "image", "angle_deg", "axis_x", "baseline_y", "scale")]
+    for r in change["views"]:
+        rows.append((str(r["view"]), r["image"]) + tuple(
+            f"{r['old'][k]:g}" if r["old"][k] == r["new"][k] else f"{r['old'][k]:g} -> {r['new'][k]:.6g}"
+            for k in pipeline.CALIBRATED))
+    widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
+    for row in rows:
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())
+    print(f"drawn pixels the other views carve away: {100 * change['unexplained_before']:.2f} % -> "
+          f"{100 * change['unexplained_after']:.2f} %")
+    if args.write:
+        save_project(calibrated, args.project)
+        print(f"wrote {args.project} (the old values are in its calibration_history)")
+    args.result.update(change, written=bool(args.write))
+    return 0
+
+
 def _progress(stage: str, fraction: float, _last=[None]) -> None:
     if stage != _last[0]:  # one line per stage
         print(f"toonstudio: {stage}...", file=sys.stderr, flush=True)
@@ -326,6 +357,18 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--no-budget", action="store_true",
                      help="go ahead when the estimated work is over the budget (60 s, 2 GB; docs/reliability.md)")
     rec.set_defaults(run=_cmd_reconstruct)
+
+    cal = command("calibrate", "refine every view's angle, axis, baseline and scale (view 0 kept) so that the "
+                               "drawings agree best")
+    cal.add_argument("project", help="path to project.json")
+    cal.add_argument("--only", choices=["angles", "axes", "scales", "all"], default="all",
+                     help="what to refine (axes: axis_x and baseline_y; default all)")
+    cal.add_argument("--write", action="store_true",
+                     help="save the calibrated project (atomically; the old values go into calibration_history)")
+    cal.add_argument("--max-angle", type=float, default=15.0, help="how far an angle may move, degrees (15)")
+    cal.add_argument("--max-axis", type=float, default=40.0, help="how far an axis or baseline may move, px (40)")
+    cal.add_argument("--max-scale", type=float, default=0.1, help="how far a scale may move, a share (0.1)")
+    cal.set_defaults(run=_cmd_calibrate)
 
     ren = command("render", "render a model at any angles in a view's pixel frame")
     ren.add_argument("model", help="path to model.json")

@@ -23,6 +23,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Callable
 
+import cv2
 import numpy as np
 
 from toonstudio import __version__
@@ -35,7 +36,9 @@ from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import ModelRaster, iou
 from toonstudio.reconstruction.build import ReconstructionSettings, build_parts
 from toonstudio.reconstruction.silhouette import silhouette_mask
-from toonstudio.reconstruction.symmetry import detect_front_angle
+from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds, calibrate_frames
+from toonstudio.reconstruction.consistency import consistency_report, view_consistency
+from toonstudio.reconstruction.symmetry import detect_front_angle, with_mirrored_views
 from toonstudio.refinement.strokes import RefineSettings, refine_settings_of, strokes_of
 from toonstudio.io.gltf import glb_bytes
 from toonstudio.io.model_json import model_json
@@ -123,6 +126,7 @@ class Reconstruction:
     curves: dict = field(default_factory=dict)    # curve strokes' 3D curves (refinement.curve3d.Curve3D) by id
     strokes: tuple = ()                           # the strokes (refinement.strokes) the model was refined by
     refine: RefineSettings | None = None          # and their settings, for complete_report's conflict check
+    consistency: tuple = ()                       # per view, what the other views carve away (complete_report)
 
 
 @lru_cache(maxsize=64)
@@ -314,8 +318,26 @@ def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None
     timings = dict(report["timings_s"], report=round(time.perf_counter() - t, 4))
     report.update(timings_s=timings, total_s=round(sum(timings.values()), 4), views=view_iou)
     poor = mismatch_warnings(view_iou)
-    report.update(warnings=report["warnings"] + poor, notes=report["notes"] + poor)
-    return replace(result, report=report)
+    t = time.perf_counter()
+    consistency = _consistency(model, result.silhouettes, report.get("symmetry"))
+    report["consistency"] = consistency_report(consistency, list(result.silhouettes),
+                                               [v.frame for v in model.views], [v.image for v in model.views])
+    poor += report["consistency"]["warnings"]
+    report.update(warnings=report["warnings"] + poor, notes=report["notes"] + poor,
+                  timings_s=dict(report["timings_s"], consistency=round(time.perf_counter() - t, 4)))
+    report["total_s"] = round(sum(report["timings_s"].values()), 4)
+    return replace(result, report=report, consistency=tuple(consistency))
+
+
+def _consistency(model: Model, silhouettes, symmetry: dict | None) -> list:
+    """What each input view drew that the others carve away (reconstruction.consistency); with
+    symmetry in use, the mirrored views carve too."""
+    frames = [v.frame for v in model.views]
+    extra = ([], [])
+    if symmetry and symmetry["used"]:
+        sils, out = with_mirrored_views(list(silhouettes), frames, symmetry["front_angle_deg"])
+        extra = (sils[len(frames):], out[len(frames):])
+    return view_consistency(list(silhouettes), frames, extra)
 
 
 #: an input view the model matches worse than this (IoU) is reported: the model's outline normally
@@ -468,9 +490,43 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     return done.model, out
 
 
+CALIBRATED = ("angle_deg", "axis_x", "baseline_y", "scale")
+
+
+def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS),
+                      bounds: CalibrationBounds = CalibrationBounds(),
+                      progress: Callable[[float], None] | None = None) -> tuple[Project, dict]:
+    """The project with its views' frames calibrated (reconstruction.calibration: view 0 kept),
+    the old values kept in `calibration_history`, and what changed: {"views": [{view, image, old,
+    new}], "unexplained_before", "unexplained_after"} (the drawn pixels the hull leaves out)."""
+    check_views(project)
+    silhouettes = [view_silhouette(project, i, project.settings.gap_px)[0] for i in range(len(project.views))]
+    frames = frames_of(project)
+    new, before, after = calibrate_frames(silhouettes, frames, only, bounds, progress)
+    rows, out = [], project
+    for i, (v, old_f, new_f) in enumerate(zip(project.views, frames, new)):
+        old_values = {k: getattr(old_f, k) for k in CALIBRATED}
+        new_values = {k: getattr(new_f, k) for k in CALIBRATED}
+        rows.append({"view": i, "image": v.image, "old": old_values, "new": new_values})
+        out = out.with_view(i, **new_values)
+    history = list(project.extra.get("calibration_history", [])) + [
+        {"views": [dict(r["old"], view=r["view"]) for r in rows], "unexplained": round(before, 5)}]
+    out = replace(out, extra=dict(out.extra, calibration_history=history))
+    return out, {"views": rows, "unexplained_before": round(before, 5), "unexplained_after": round(after, 5)}
+
+
+def consistency_png(silhouette: np.ndarray, unexplained: np.ndarray) -> bytes:
+    """A view's consistency image, PNG: its silhouette in grey on white, the pixels the other
+    views carve away in red."""
+    img = np.full(silhouette.shape + (3,), 255, np.uint8)
+    img[silhouette] = 190
+    img[unexplained] = (0, 0, 255)
+    return cv2.imencode(".png", img)[1].tobytes()
+
+
 def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, Path]:
-    """Write model.json, model.glb, model.obj (and its model.mtl) and report.json into `out`, an entered
-    OutputFolder (core.atomic).
+    """Write model.json, model.glb, model.obj (and its model.mtl), report.json and each view's
+    consistency_<view>.png into `out`, an entered OutputFolder (core.atomic).
 
     Everything is encoded before the first write, and the files are swapped in as one set: an
     error or a kill leaves the old set as it was, never half a model or files of two runs.
@@ -482,4 +538,6 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
                 "model.mtl": mtl_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model)}
+    for c in result.consistency:
+        contents[f"consistency_{c.view}.png"] = consistency_png(result.silhouettes[c.view], c.unexplained)
     return out.write(contents)

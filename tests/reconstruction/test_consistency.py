@@ -1,0 +1,84 @@
+"""Drawings that disagree (reconstruction.consistency, reconstruction.calibration) on figures of
+ellipsoids, whose silhouettes are exact ellipses."""
+import json
+from dataclasses import replace
+
+import cv2
+import numpy as np
+
+from toonstudio.core.frame import ViewFrame
+from toonstudio.reconstruction.calibration import _centred, calibrate_frames
+from toonstudio.reconstruction.consistency import consistency_report, unexplained_total, view_consistency
+from tests.reconstruction.test_reconstruct import ellipsoid_silhouette
+
+SIZE = 320
+ANGLES = [0, 45, 90, 135, 180, 225, 270, 315]
+# a lopsided figure, so that no view is a mirror of another but its opposite
+FIGURE = [((0.0, 0.0, 1.0), (0.7, 0.45, 0.8)), ((0.35, -0.3, 1.9), (0.3, 0.25, 0.3)),
+          ((-0.3, 0.2, 0.3), (0.2, 0.3, 0.3))]
+ARM = ((0.0, -0.75, 1.3), (0.12, 0.3, 0.12))      # drawn in one view only: another pose
+
+
+def frames_at(angles, axes=None):
+    return [ViewFrame(a, SIZE / 2 if axes is None else axes[i], 0.92 * SIZE, 90.0) for i, a in enumerate(angles)]
+
+
+def draw(frames, figure=FIGURE):
+    return [np.any([ellipsoid_silhouette(f, c, a, SIZE) for c, a in figure], axis=0) for f in frames]
+
+
+def test_drawings_that_agree_leave_nothing_unexplained():
+    frames = frames_at(ANGLES)
+    sils = draw(frames)
+    views = view_consistency(sils, frames)
+    report = consistency_report(views, sils, frames, [f"v{i}.png" for i in range(len(frames))])
+    assert all(v.fraction == 0.0 for v in views) and report["warnings"] == []
+
+
+def test_a_view_in_another_pose_is_ranked_first_and_its_limb_is_red():
+    frames = frames_at(ANGLES)
+    sils = draw(frames)
+    odd = 2
+    arm = ellipsoid_silhouette(frames[odd], *ARM, SIZE)
+    sils[odd] = sils[odd] | arm
+    views = view_consistency(sils, frames)
+    report = consistency_report(views, sils, frames, [f"v{i}.png" for i in range(len(frames))])
+    assert report["ranking"][0]["view"] == odd, report["ranking"][:3]
+    red = views[odd].unexplained
+    assert (red & arm).sum() > 0.8 * (arm & ~draw([frames[odd]])[0]).sum()
+    assert (red & ~arm).sum() < 0.05 * red.sum()
+    assert any(w.startswith(f"views[{odd}]") for w in report["warnings"])
+
+
+def test_axes_off_are_warned_about_and_calibration_puts_them_back():
+    """Axes up to 8 px off. (Angles are measured on the benchmark, docs/accuracy.md: on a figure of
+    ellipsoids the outlines barely change with the angle, which silhouettes then cannot pin.)"""
+    true = frames_at(ANGLES)
+    sils = draw(true)
+    rng = np.random.default_rng(3)
+    given = [true[0]] + [replace(f, axis_x=f.axis_x + rng.uniform(-8, 8)) for f in true[1:]]
+    report = consistency_report(view_consistency(sils, given), sils, given, [""] * len(given))
+    assert report["warnings"]
+    fixed, before, after = calibrate_frames(sils, given, ("axes",))
+    true = _centred(sils, true)      # silhouettes do not tell where along view 0's sight the axis is
+    assert after < 0.25 * before and after <= unexplained_total(sils, true) + 0.002
+    assert fixed[0] == given[0] and all(f.angle_deg == g.angle_deg for f, g in zip(fixed, given))
+    axis_err = max(abs(f.axis_x - t.axis_x) for f, t in zip(fixed, true))
+    assert axis_err <= 1.5, [round(f.axis_x - t.axis_x, 2) for f, t in zip(fixed, true)]
+
+
+def test_calibrate_writes_the_project_and_keeps_the_old_values(tmp_path, cli):
+    true = frames_at(ANGLES[:4])
+    views = []
+    for i, (f, sil) in enumerate(zip(true, draw(true))):
+        cv2.imwrite(str(tmp_path / f"v{i}.png"), np.where(sil, 0, 255).astype(np.uint8))
+        views.append({"image": f"v{i}.png", "angle_deg": f.angle_deg + (3.0 if i == 2 else 0.0),
+                      "axis_x": f.axis_x + (6.0 if i == 1 else 0.0), "baseline_y": f.baseline_y, "scale": f.scale})
+    path = tmp_path / "project.json"
+    path.write_text(json.dumps({"format": "toonstudio-project", "version": 1, "name": "figure", "views": views}))
+    run = cli("calibrate", str(path), "--only", "axes")
+    assert run.returncode == 0 and "->" in run.stdout and json.loads(path.read_text())["views"] == views   # not written
+    run = cli("calibrate", str(path), "--write")
+    saved = json.loads(path.read_text())
+    assert run.returncode == 0 and saved["calibration_history"][0]["views"][1]["axis_x"] == views[1]["axis_x"]
+    assert abs(saved["views"][1]["axis_x"] - true[1].axis_x) < abs(views[1]["axis_x"] - true[1].axis_x)

@@ -1,0 +1,191 @@
+"""Calibration: the views' angles, axes, baselines and scales that make the drawings agree best.
+
+A hand-made turn-around has approximate angles (the paper's Tootuff: guesses of 0, 55, 90, 125)
+and axes marked by hand; every error makes the views carve away part of each other's drawings
+(`consistency`). Holding view 0's frame fixed, each other view's frame is moved by coordinate
+descent on the drawn pixels the hull leaves out (`consistency.unexplained_total`), with steps that
+halve from coarse to fine, on images shrunk at first and at full size at the end. A view 180
+degrees from one already placed is its mirror image, which pins its axis directly: it starts
+there (`_mirrored_axis`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from toonstudio.core.frame import ViewFrame
+from toonstudio.reconstruction.consistency import unexplained_total
+from toonstudio.reconstruction.hull import compute_hull
+
+__all__ = ["CalibrationBounds", "calibrate_frames", "PARAMETERS"]
+
+#: what `--only` can name, and the frame fields each moves
+PARAMETERS = {"angles": ("angle_deg",), "axes": ("axis_x", "baseline_y"), "scales": ("scale",)}
+#: first steps, halved down to the last (angle in degrees, the rest in pixels of the view,
+#: scale as a share)
+_FIRST = {"angle_deg": 4.0, "axis_x": 8.0, "baseline_y": 4.0, "scale": 0.04}
+_LAST = {"angle_deg": 0.125, "axis_x": 0.25, "baseline_y": 0.25, "scale": 0.00125}
+#: the images are shrunk to about this height while the steps are over a few pixels
+_COARSE_HEIGHT = 256
+#: sweeps over the views at one step size, at most (until one makes nothing better)
+_SWEEPS = 3
+
+
+@dataclass(frozen=True)
+class CalibrationBounds:
+    """How far calibration may move each view from where the project puts it."""
+
+    angle_deg: float = 15.0
+    axis_px: float = 40.0
+    scale_share: float = 0.1
+
+
+def _shrunk(silhouettes: list[np.ndarray], frames: list[ViewFrame], factor: float):
+    """The silhouettes resized by `factor` (area-averaged, then thresholded) and frames to match."""
+    if factor == 1.0:
+        return silhouettes, frames
+    sils = [cv2.resize(s.astype(np.float32), None, fx=factor, fy=factor, interpolation=cv2.INTER_AREA) >= 0.5
+            for s in silhouettes]
+    # pixel (c, r) covers [c, c + 1): a continuous position x maps to x * factor
+    return sils, [replace(f, axis_x=f.axis_x * factor, baseline_y=f.baseline_y * factor, scale=f.scale * factor)
+                  for f in frames]
+
+
+def _row_middles(sil: np.ndarray) -> np.ndarray:
+    """Each row's middle (H,): halfway between its first pixel's left and its last pixel's right
+    edge; NaN in empty rows."""
+    filled = sil.any(axis=1)
+    first = np.argmax(sil, axis=1)
+    last = sil.shape[1] - np.argmax(sil[:, ::-1], axis=1)
+    return np.where(filled, (first + last) / 2.0, np.nan)
+
+
+def _mirrored_axis(middles: np.ndarray, frame: ViewFrame, placed_middles: np.ndarray, placed: ViewFrame) -> float:
+    """The axis_x of a view 180 degrees from a placed one: its silhouette is the placed one's mirror
+    about the axis, so each row's middle sits as far to one side of its axis as the placed row's
+    middle to the other side of the placed axis (rows matched by height). The median over the
+    rows both have; the view's own axis when they share none."""
+    rows = np.arange(len(middles))
+    q = np.floor(placed.baseline_y - placed.scale * frame.height_of_row(rows + 0.5)).astype(int)
+    ok = (q >= 0) & (q < len(placed_middles))
+    mid = middles[ok] + (placed_middles[q[ok]] - placed.axis_x) * frame.scale / placed.scale
+    mid = mid[np.isfinite(mid)]
+    return float(np.median(mid)) if len(mid) else frame.axis_x
+
+
+def _mirror_images(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two silhouettes have the same row widths (to 3 % of the widest), as a view and its
+    opposite do: then they are one outline, mirrored, and pin each other's axis and angle."""
+    wa, wb = a.sum(axis=1).astype(float), b.sum(axis=1).astype(float)
+    if len(wa) != len(wb):
+        return False
+    return float(np.median(np.abs(wa - wb)[(wa > 0) | (wb > 0)])) <= 0.03 * max(wa.max(), wb.max(), 1.0)
+
+
+def _partners(frames: list[ViewFrame]) -> dict[int, int]:
+    """For views about 180 degrees (within 20) from an earlier view, that view: {later: earlier}."""
+    out = {}
+    for i in range(1, len(frames)):
+        for j in range(i):
+            if j not in out and abs(((frames[i].angle_deg - frames[j].angle_deg) % 360.0) - 180.0) < 20.0:
+                out[i] = j
+                break
+    return out
+
+
+def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], only: tuple[str, ...] = tuple(PARAMETERS),
+                     bounds: CalibrationBounds = CalibrationBounds(),
+                     progress: Callable[[float], None] | None = None) -> tuple[list[ViewFrame], float, float]:
+    """Frames that make the views agree best, view 0's kept: (frames, unexplained share before, after).
+
+    silhouettes: (H_i, W_i) bool; only: which of PARAMETERS to move. progress(fraction) is called
+    as the steps shrink (it may raise to cancel). A view about 180 degrees from an earlier one whose
+    silhouette is its mirror image takes its angle (plus 180) and its axis (`_mirrored_axis`) from
+    it: only the earlier one's are searched.
+    """
+    fields = [f for name in only for f in PARAMETERS[name]]
+    start = list(frames)
+    middles = [_row_middles(s) for s in silhouettes]
+    partners = {i: j for i, j in _partners(frames).items() if _mirror_images(silhouettes[i], silhouettes[j])}
+
+    def coupled(fr: list[ViewFrame]) -> list[ViewFrame]:
+        fr = list(fr)
+        for i, j in partners.items():
+            if "angle_deg" in fields and abs(((fr[j].angle_deg + 180.0 - start[i].angle_deg + 180.0) % 360.0) - 180.0) <= bounds.angle_deg:
+                fr[i] = replace(fr[i], angle_deg=(fr[j].angle_deg + 180.0) % 360.0)
+            if "axis_x" in fields:
+                axis = _mirrored_axis(middles[i], fr[i], middles[j], fr[j])
+                if abs(axis - start[i].axis_x) <= bounds.axis_px:
+                    fr[i] = replace(fr[i], axis_x=axis)
+        return fr
+
+    before = unexplained_total(silhouettes, list(frames))
+    current = coupled(frames)
+    levels = int(math.ceil(math.log2(_FIRST["angle_deg"] / _LAST["angle_deg"]))) + 1
+    coarse = min(1.0, _COARSE_HEIGHT / max(s.shape[0] for s in silhouettes))
+    for level in range(levels):
+        if progress is not None:
+            progress(level / levels)
+        factor = coarse if level < levels - 2 else 1.0
+        sils, _ = _shrunk(silhouettes, current, factor)
+
+        def cost(fr: list[ViewFrame]) -> float:
+            return unexplained_total(sils, _shrunk([], fr, factor)[1])
+
+        best = cost(current)
+        for _ in range(_SWEEPS):
+            improved = False
+            for i in range(1, len(current)):
+                for name in fields:
+                    if name in ("axis_x", "angle_deg") and i in partners:
+                        continue
+                    step = _FIRST[name] / 2 ** level
+                    for sign in (1.0, -1.0):
+                        trial = current[:i] + [_moved(current[i], name, sign * step)] + current[i + 1:]
+                        if not _within(trial[i], start[i], bounds):
+                            continue
+                        trial = coupled(trial)
+                        value = cost(trial)
+                        if value < best:
+                            best, current, improved = value, trial, True
+                            break
+            if not improved:
+                break
+    if progress is not None:
+        progress(1.0)
+    if "axis_x" in fields:
+        current = _centred(silhouettes, current)
+    after = unexplained_total(silhouettes, current)
+    return (current, before, after) if after < before else (list(frames), before, before)
+
+
+def _centred(silhouettes: list[np.ndarray], frames: list[ViewFrame]) -> list[ViewFrame]:
+    """The frames with the world moved along view 0's line of sight so that the axis passes through
+    the middle of the model's depth there (the benchmark's convention, the axis through the
+    bounding box's centre). Silhouettes cannot tell where along that line the axis is: moving it
+    shifts every other view's axis by scale * depth * sin(t - t0) and changes no hull but its place."""
+    hull = compute_hull(silhouettes, frames)
+    if hull.verts is None or not len(hull.counts):
+        return frames
+    t0 = math.radians(frames[0].angle_deg)
+    depth = np.array([-math.sin(t0), math.cos(t0)])
+    along = np.concatenate([hull.verts[k, :n] for k, n in enumerate(hull.counts)]) @ depth
+    middle = (along.min() + along.max()) / 2
+    return [replace(f, axis_x=f.axis_x + f.scale * middle * math.sin(math.radians(f.angle_deg) - t0)) for f in frames]
+
+
+def _moved(frame: ViewFrame, name: str, step: float) -> ViewFrame:
+    if name == "scale":
+        return replace(frame, scale=frame.scale * (1.0 + step))
+    return replace(frame, **{name: getattr(frame, name) + step})
+
+
+def _within(frame: ViewFrame, start: ViewFrame, bounds: CalibrationBounds) -> bool:
+    return (abs(frame.angle_deg - start.angle_deg) <= bounds.angle_deg
+            and abs(frame.axis_x - start.axis_x) <= bounds.axis_px
+            and abs(frame.baseline_y - start.baseline_y) <= bounds.axis_px
+            and abs(frame.scale / start.scale - 1.0) <= bounds.scale_share)
