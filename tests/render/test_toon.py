@@ -77,7 +77,7 @@ def test_ink_goes_over_an_image_by_porter_duff_on_its_inked_pixels():
     bottom[:5, :, :3] = 0
     color = (30, 60, 90)
     want = porter_duff_over(np.dstack([np.broadcast_to(color, (40, 50, 3)), ink]), bottom)
-    got = _compose(ink, color, bottom)
+    got = _compose(ink, color, bottom.copy())
     seen = want[..., 3] > 0                                     # a colour under alpha 0 is no colour
     assert seen[:5].sum() < seen.sum() and np.abs(got[..., 3] - want[..., 3]).max() <= 1
     assert np.abs(got[seen].astype(float) - want[seen]).max() <= 1

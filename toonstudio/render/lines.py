@@ -616,11 +616,12 @@ def _unit_rgba(c) -> np.ndarray:
 def _compose(ink: np.ndarray, color, background) -> np.ndarray:
     """(H, W) uint8 ink coverage -> (H, W, 4) uint8 RGBA over the background: None (transparent),
     an RGBA colour, or an (H, W, 4) uint8 straight-alpha image (the toon mode's tones), which
-    the ink goes over (Porter-Duff) on its inked pixels only (a few percent of the frame)."""
+    the ink goes over (Porter-Duff) on its inked pixels only (a few percent of the frame), in
+    place: the image is returned."""
     c = (_unit_rgba(color)[:3] * 255).round().astype(np.uint8)
     h, w = ink.shape
     if isinstance(background, np.ndarray) and background.ndim == 3:
-        out = background.copy()
+        out = background
         flat = out.reshape(-1, 4)
         inked = np.flatnonzero(ink)
         a = ink.ravel()[inked].astype(np.float32)[:, None] / 255
