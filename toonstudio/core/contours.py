@@ -570,11 +570,14 @@ class ContourGrid:
         else:
             node_u = np.concatenate([_wrap_u(surface, us[hi] + (hi_u[hi] - us[hi]) * wu), us[vi]])
             node_v = np.concatenate([vs[hj], vs[vj] + (vs[vj + 1] - vs[vj]) * wv])
-            S, N = self.S, self.N
-            x = np.concatenate([S[hi, hj] + wu[:, None] * (S[nxt[hi], hj] - S[hi, hj]),
-                                S[vi, vj] + wv[:, None] * (S[vi, vj + 1] - S[vi, vj])])
-            n = np.concatenate([N[hi, hj] + wu[:, None] * (N[nxt[hi], hj] - N[hi, hj]),
-                                N[vi, vj] + wv[:, None] * (N[vi, vj + 1] - N[vi, vj])])
+            # both ends of every crossed edge, as flat indices into the (Nu Nv, 3) grids (np.take
+            # gathers rows four times faster than indexing with (i, j) pairs)
+            a = np.concatenate([hi * nv + hj, vi * nv + vj])
+            b = np.concatenate([nxt[hi] * nv + hj, vi * nv + vj + 1])
+            w = np.concatenate([wu, wv])[:, None]
+            S, N = self.S.reshape(-1, 3), self.N.reshape(-1, 3)
+            x = np.take(S, a, axis=0) + w * (np.take(S, b, axis=0) - np.take(S, a, axis=0))
+            n = np.take(N, a, axis=0) + w * (np.take(N, b, axis=0) - np.take(N, a, axis=0))
             n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
             node_x, node_n = x, n
             node_r = np.abs(node_n @ d + flat_tol)
