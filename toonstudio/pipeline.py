@@ -323,6 +323,13 @@ def complete_report(result: Reconstruction, cancelled: Callable[[], bool] | None
     report["consistency"] = consistency_report(consistency, list(result.silhouettes),
                                                [v.frame for v in model.views], [v.image for v in model.views])
     poor += report["consistency"]["warnings"]
+    robust = {k: model.provenance.get("settings", {}).get(k, 0) for k in ("hull_tolerance_px", "hull_vote")}
+    if any(robust.values()):
+        # what the robust hull changed: each drawing's share the exact hull carves away, against
+        # how well the model made with the robust hull matches it
+        report["robust_hull"] = dict(robust, views=[
+            {"view": c.view, "carved_by_exact_hull": round(c.fraction, 5), "model_iou": v["iou"]}
+            for c, v in zip(consistency, view_iou)])
     report.update(warnings=report["warnings"] + poor, notes=report["notes"] + poor,
                   timings_s=dict(report["timings_s"], consistency=round(time.perf_counter() - t, 4)))
     report["total_s"] = round(sum(report["timings_s"].values()), 4)

@@ -82,3 +82,41 @@ def test_calibrate_writes_the_project_and_keeps_the_old_values(tmp_path, cli):
     saved = json.loads(path.read_text())
     assert run.returncode == 0 and saved["calibration_history"][0]["views"][1]["axis_x"] == views[1]["axis_x"]
     assert abs(saved["views"][1]["axis_x"] - true[1].axis_x) < abs(views[1]["axis_x"] - true[1].axis_x)
+
+
+def _other_views_iou(frames, sils, skip, **settings):
+    from toonstudio.reconstruction.raster import iou, model_mask
+    from tests.reconstruction.test_reconstruct import build
+
+    model = build(frames, sils, **settings)
+    return min(iou(model_mask(model, f, SIZE, SIZE) > 0, s) for i, (f, s) in enumerate(zip(frames, sils)) if i != skip)
+
+
+def test_the_vote_keeps_what_one_drawing_left_out():
+    """View 2 is drawn without the head: the exact hull loses the head in every view; with a vote
+    of 1 (all but one view contain it) the others get it back."""
+    frames = frames_at(ANGLES)
+    sils = draw(frames)
+    sils[2] = draw([frames[2]], [FIGURE[0], FIGURE[2]])[0]
+    plain, voted = _other_views_iou(frames, sils, 2), _other_views_iou(frames, sils, 2, hull_vote=1)
+    consistent = _other_views_iou(frames, draw(frames), 2)
+    assert plain < consistent - 0.02 and voted > consistent - 0.01, (plain, voted, consistent)
+
+
+def test_the_tolerance_forgives_an_axis_a_few_pixels_off():
+    """View 1's axis 3 px off carves a band off the other drawings; a 3 px tolerance (every view's
+    rows widened) keeps them whole, at the price of a model as much wider in every view."""
+    from toonstudio.reconstruction.raster import model_mask
+    from tests.reconstruction.test_reconstruct import build
+
+    frames = frames_at(ANGLES)
+    sils = draw(frames)
+    given = list(frames)
+    given[1] = replace(frames[1], axis_x=frames[1].axis_x + 3)
+
+    def missed(**settings):
+        model = build(given, sils, **settings)
+        return sum(int((s & ~(model_mask(model, f, SIZE, SIZE) > 0)).sum()) for i, (f, s) in enumerate(zip(given, sils))
+                   if i != 1)
+    plain, tolerant = missed(), missed(hull_tolerance_px=3)
+    assert tolerant < 0.3 * plain, (plain, tolerant)

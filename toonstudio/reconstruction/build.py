@@ -6,10 +6,11 @@ import time
 from dataclasses import dataclass, replace
 from typing import Callable
 
+import cv2
 import numpy as np
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.reconstruction.hull import HullError, compute_hull
+from toonstudio.reconstruction.hull import HullError, voted_hull
 from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, drop_ghosts, track_parts
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
@@ -33,13 +34,15 @@ class ReconstructionSettings:
                                    # more fits them in least squares, which takes the slices' ripple out
     min_area_px: float = 2.0       # slice components smaller than this (view-0 px^2) are noise
     symmetry: float | str | None = None   # the mirror plane's front angle (degrees), "auto", or None: off
+    hull_tolerance_px: int = 0     # robust hull: every view's silhouette rows widened by this much each side
+    hull_vote: int = 0             # robust hull: keep what all views but this many contain (0 to 2)
 
     #: the range each setting must lie in (finite, inclusive); beyond these a reconstruction would
     #: run out of memory or time rather than fail, so they are refused up front
     RANGES = {"gap_px": (0, 100), "subpixel_sigma": (0, 8), "slice_step_px": (0.25, 64), "section_ctrl": (8, 1000),
               "section_samples": (16, 20000), "smoothing": (0, 1e6), "row_spacing_px": (1, 64),
-              "min_area_px": (0, 1e6)}
-    WHOLE = ("section_ctrl", "section_samples")
+              "min_area_px": (0, 1e6), "hull_tolerance_px": (0, 50), "hull_vote": (0, 2)}
+    WHOLE = ("section_ctrl", "section_samples", "hull_tolerance_px", "hull_vote")
 
     def __post_init__(self):
         for name, (lo, hi) in self.RANGES.items():
@@ -53,8 +56,8 @@ class ReconstructionSettings:
         if self.section_samples < 2 * self.section_ctrl:
             raise SettingsError("section_samples", f"{self.section_samples!r} is less than twice "
                                 f"section_ctrl ({self.section_ctrl})")
-        object.__setattr__(self, "section_ctrl", int(self.section_ctrl))
-        object.__setattr__(self, "section_samples", int(self.section_samples))
+        for name in self.WHOLE:
+            object.__setattr__(self, name, int(getattr(self, name)))
 
     @classmethod
     def from_mapping(cls, values) -> "ReconstructionSettings":
@@ -96,6 +99,15 @@ class SettingsError(ValueError):
     def __init__(self, field: str, reason: str):
         self.field, self.reason = field, reason
         super().__init__(f"settings.{field}: {reason}" if field else f"settings: {reason}")
+
+
+def widened(silhouettes: list[np.ndarray], px: int) -> list[np.ndarray]:
+    """Silhouettes (H, W) bool with every row's runs widened by `px` on each side (the robust
+    hull's tolerance: each view's strips dilated), or as they are for 0."""
+    if px <= 0:
+        return silhouettes
+    kernel = np.ones((1, 2 * px + 1), np.uint8)
+    return [cv2.dilate(s.astype(np.uint8), kernel) > 0 for s in silhouettes]
 
 
 def slice_heights(frame: ViewFrame, image_height: int, step_px: float) -> np.ndarray:
@@ -141,7 +153,8 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     t = time.perf_counter()
     step = settings.slice_step_px
     heights = slice_heights(frames[0], silhouettes[0].shape[0], step)
-    hull = compute_hull(silhouettes, frames, heights=heights, subpixel_sigma=settings.subpixel_sigma)
+    hull = voted_hull(widened(silhouettes, settings.hull_tolerance_px), frames, heights, settings.hull_vote,
+                      settings.subpixel_sigma)
     timings["hull"] = time.perf_counter() - t
 
     stage("parts", 0.0)

@@ -23,11 +23,13 @@ e_{t+180} = -e_t, the same strip). They add nothing to the hull except a consist
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from toonstudio.core.frame import ViewFrame
 
@@ -533,3 +535,64 @@ def hull_mask(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height
     idx = np.arange(int(length.sum())) + np.repeat(first_px - off, length)
     out.reshape(-1)[idx] = 255
     return out
+
+
+def voted_hull(silhouettes, frames, heights, k: int, subpixel_sigma: float = 0.0) -> Hull:
+    """The points that all but at most k views contain (a hull that tolerates k drawings that
+    disagree), as slices of convex polygons: the union of the hulls of the views less each k of
+    them, with each slice's overlapping polygons replaced by their convex hull (the union of
+    overlapping convex cells is not convex; its convex hull may keep a little more).
+
+    heights: (S,) the slices' heights, shared by all the hulls. k = 0 is `compute_hull`.
+    """
+    if k <= 0:
+        return compute_hull(silhouettes, frames, heights=heights, subpixel_sigma=subpixel_sigma)
+    views = range(len(silhouettes))
+    pieces = [[] for _ in heights]
+    for left_out in itertools.combinations(views, k):
+        keep = [i for i in views if i not in left_out]
+        try:
+            part = compute_hull([silhouettes[i] for i in keep], [frames[i] for i in keep],
+                                heights=heights, subpixel_sigma=subpixel_sigma)
+        except HullError:
+            continue
+        for s, polys in enumerate(part.slices):
+            pieces[s] += polys
+    V, n, sid = [], [], []
+    for s, polys in enumerate(pieces):
+        for group in _overlapping_groups(polys):
+            points = np.concatenate(group)
+            ring = points[ConvexHull(points).vertices]                # counter-clockwise in 2D
+            V.append(ring)
+            n.append(len(ring))
+            sid.append(s)
+    if not V:
+        raise HullError("the visual hull is empty even with all but %d views voting" % k)
+    K = max(n)
+    packed = np.stack([np.concatenate([v, np.repeat(v[:1], K - len(v), axis=0)]) for v in V])
+    return _pack(np.asarray(heights, float), packed, np.array(n), np.array(sid))
+
+
+def _overlapping_groups(polys: list[np.ndarray]) -> list[list[np.ndarray]]:
+    """Convex polygons (k, 2) grouped by overlap (transitively)."""
+    parent = list(range(len(polys)))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    boxes = [(p.min(axis=0), p.max(axis=0)) for p in polys]
+    for i in range(len(polys)):
+        for j in range(i + 1, len(polys)):
+            if root(i) == root(j) or (boxes[i][1] < boxes[j][0]).any() or (boxes[j][1] < boxes[i][0]).any():
+                continue
+            area, _ = cv2.intersectConvexConvex(polys[i].astype(np.float32), polys[j].astype(np.float32))
+            if area > 0:
+                parent[root(j)] = root(i)
+    groups: dict[int, list] = {}
+    for i, p in enumerate(polys):
+        groups.setdefault(root(i), []).append(p)
+    return list(groups.values())
+
