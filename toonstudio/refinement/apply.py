@@ -25,7 +25,7 @@ from toonstudio.core.mirror import mirrored_angle, reflected, symmetrize
 from toonstudio.core.model import Model
 from toonstudio.refinement.stroke_curve import StrokeCurve
 from toonstudio.refinement.strokes import (ContourStroke, CurveStroke, Point3DStroke, PointStroke,
-                                     RefineSettings, Stroke)
+                                     RefineSettings, Stroke, gesture_problem)
 
 __all__ = ["StrokeReport", "Applied", "Conflict", "apply_strokes", "stroke_conflicts", "correct_model", "outline_loops",
            "pick_surface_point", "view_outline_targets", "contour_settings"]
@@ -37,12 +37,23 @@ CORRECTION_ROUNDS = 1      # match-and-solve rounds of the model correction (mea
 #: torso control points 260 px. The refinement against the undamped system still meets
 #: consistent targets; the paper's minimal energy keeps its own (tiny) damping.
 SMOOTH_DAMPING = 1e-4
+#: The energy of an artist's contour strokes. The minimal displacement moves only the control rows
+#: of the sections matched; where matches skip sections (a stroke that pulls a leg out against a
+#: drawing recalibrated by 11 px), neighbouring sections moved apart and the leg grew saw-tooth
+#: fins, the displacement's second difference across sections as large as the displacement itself
+#: (issue 14.1). The membrane term spreads the move over the sections between (0.4 of it).
+CONTOUR_ENERGY = Energy("membrane", alpha=10.0, ring=6, damping=0.1)
+#: a contour stroke is flagged when the outline is still this far off somewhere along it (px),
+#: or less than this share of it is on the outline
+POOR_MAX_PX = 8.0
+POOR_COVERAGE = 0.5
 CURVE_ROUNDS = 3           # closest-point rounds of a curve stroke (one target per knot span cell each)
 
 
 def contour_settings(st: RefineSettings) -> ContourSettings:
-    """The contour solver's settings for refinement settings `st`."""
-    return ContourSettings(capture_px=st.capture_px, max_iterations=st.max_iterations)
+    """The contour solver's settings for refinement settings `st`: the membrane energy
+    (CONTOUR_ENERGY) over the minimal one that the model correction keeps."""
+    return ContourSettings(capture_px=st.capture_px, max_iterations=st.max_iterations, energy=CONTOUR_ENERGY)
 
 
 
@@ -335,6 +346,12 @@ def _one_per_span(model: Model, part, u, v, use, dist) -> np.ndarray:
     return keep
 
 
+def _drawings(stroke: Stroke) -> tuple:
+    """The drawn lines of a stroke whose shape is checked (gesture_problem): a contour stroke
+    itself, a curve's drawings; point strokes are drags, not lines."""
+    return (stroke,) if isinstance(stroke, ContourStroke) else stroke.drawings if isinstance(stroke, CurveStroke) else ()
+
+
 def _contour_target(model, stroke: ContourStroke) -> ContourTarget:
     frame, w, h = _frame(model, stroke.frame_of_view, stroke.angle_deg)
     return ContourTarget(frame, w, h, StrokeCurve(stroke.points, closed=stroke.is_closed),
@@ -345,6 +362,10 @@ def _fill_contour_report(rep: StrokeReport, o) -> None:
     rep.status = o.status
     rep.residual_px, rep.max_residual_px, rep.initial_px = o.residual_px, o.max_residual_px, o.initial_px
     rep.details.update(matched=o.matched, iterations=o.iterations, coverage=round(o.coverage, 4))
+    if o.status == "applied" and (o.max_residual_px > POOR_MAX_PX or o.coverage < POOR_COVERAGE):
+        rep.warnings.append(f"{rep.id}: the model does not follow the stroke: parts of it are up to "
+                            f"{o.max_residual_px:.0f} px off, {100 * o.coverage:.0f} % of it is on the outline "
+                            "(redraw it, or check the view's calibration)")
     rep.warnings.extend(f"{rep.id}: {w}" for w in o.warnings)
 
 
@@ -388,7 +409,7 @@ def correct_model(model: Model, silhouettes: Sequence[np.ndarray], settings: Ref
     t0 = time.perf_counter()
     st = settings or RefineSettings()
     targets = view_outline_targets(model, silhouettes)
-    cs = replace(contour_settings(st), capture_px=16.0, max_iterations=min(st.max_iterations, CORRECTION_ROUNDS))
+    cs = ContourSettings(capture_px=16.0, max_iterations=min(st.max_iterations, CORRECTION_ROUNDS))
     model2, outcomes = deform_to_contours(model, targets, cs, cancelled=cancelled)
     per_view: dict[str, list] = {}
     for t, o in zip(targets, outcomes):
@@ -436,6 +457,11 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
             rep.status = "disabled"
             continue
         t0 = time.perf_counter()
+        problem = next(filter(None, (gesture_problem(d.points) for d in _drawings(stroke))), None)
+        if problem is not None:
+            rep.status = "skipped"
+            rep.warnings.append(f"{stroke.id}: {problem}; it was skipped")
+            continue
         try:
             mirror = st.mirror_front_deg is not None and stroke.extra.get("mirror", True) is not False
             if isinstance(stroke, ContourStroke):                # both sides in one solve

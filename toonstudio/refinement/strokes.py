@@ -29,11 +29,33 @@ from toonstudio.core.errors import ProjectError
 
 __all__ = ["StrokeError", "Drawing", "ContourStroke", "CurveStroke", "PointStroke", "Point3DStroke",
            "Stroke", "parse_strokes", "strokes_to_list", "strokes_of", "RefineSettings",
-           "refine_settings_of", "refine_settings_from", "KINDS", "ENERGIES"]
+           "refine_settings_of", "refine_settings_from", "KINDS", "ENERGIES", "gesture_problem"]
 
 KINDS = ("contour", "curve", "point", "point3d")
 ENERGIES = ("minimal", "membrane", "thin_plate")     # the kinds of refinement/deform.py's Energy
 
+
+
+#: a drawn line shorter than this (its extent, px) is a twitch of the pen, not a constraint
+MIN_EXTENT_PX = 6.0
+#: a line this many times longer than its extent goes back and forth over itself: a scribble
+#: (a closed outline is about 2.2 times its extent, a zigzag hatch 5 or more)
+SCRIBBLE_RATIO = 4.0
+
+
+def gesture_problem(points) -> str | None:
+    """Why a drawn line (points (k, 2), px) cannot be meant as an outline, or None: shorter than
+    MIN_EXTENT_PX across (the diagonal of its bounding box), or a scribble (its length over
+    SCRIBBLE_RATIO times that)."""
+    p = np.asarray(points, float).reshape(-1, 2)
+    extent = float(np.linalg.norm(p.max(0) - p.min(0))) if len(p) else 0.0
+    if extent < MIN_EXTENT_PX:
+        return f"it is {extent:.1f} px across (less than {MIN_EXTENT_PX:g}): a twitch of the pen"
+    length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+    if length > SCRIBBLE_RATIO * extent:
+        return (f"it is {length:.0f} px long over {extent:.0f} px across: a scribble, not an outline "
+                "(draw the outline once)")
+    return None
 
 
 class StrokeError(ProjectError):
