@@ -59,6 +59,7 @@ def stroke_project(case: Path, angle: float, work: Path) -> Path:
     doc["strokes"] = strokes
     for v in doc["views"]:                       # images stay where the case keeps them
         v["image"] = str((case / v["image"]).resolve())
+    doc.setdefault("settings", {})["allow_outside_images"] = True
     work.mkdir(parents=True, exist_ok=True)
     path = work / "project.json"
     path.write_text(json.dumps(doc))
