@@ -29,6 +29,7 @@ SELECTED_COLOR = QColor(0, 200, 230)
 CURVE3D_COLOR = QColor(200, 40, 160)
 PLANE_COLOR = QColor(0, 150, 140)
 MIRRORED_COLOR = QColor(20, 110, 255, 90)     # a stroke's mirrored copy: faint
+STALE_COLOR = QColor(190, 40, 40)             # the banner over a model a failed rebuild left
 HANDLE_TOLERANCE = 7.0      # screen pixels
 
 
@@ -93,6 +94,8 @@ class Canvas(QWidget):
         self._rects: list[QRectF] = []
         self._calibration: tuple[float, float, float | None] | None = None
         self._message = ""
+        self.stale: str | None = None           # why the model shown is not the project's (a failed rebuild)
+        self.rebuilding = False                 # an edit's model, or its full frame, is on its way
         self.tool = "calibrate"
         self.zoom = 1.0
         self.offset = QPointF(0, 0)
@@ -199,6 +202,13 @@ class Canvas(QWidget):
         self._message = text
         self.update()
 
+    def set_model_state(self, stale: str | None, rebuilding: bool) -> None:
+        """stale: the error of the rebuild that failed (the model shown is dimmed under a banner
+        naming it, until a rebuild succeeds), or None; rebuilding: a "Rebuilding…" badge."""
+        if (stale, rebuilding) != (self.stale, self.rebuilding):
+            self.stale, self.rebuilding = stale, rebuilding
+            self.update()
+
     def set_tool(self, tool: str) -> None:
         if tool not in TOOLS:
             raise ValueError(f"unknown tool {tool!r}")
@@ -266,7 +276,9 @@ class Canvas(QWidget):
         w, h = self._frame
         p.fillRect(QRectF(0, 0, w, h), QColor(255, 255, 255))
         if not self._picture.isNull():
+            p.setOpacity(0.35 if self.stale else 1.0)
             p.drawImage(QRectF(0, 0, w, h), self._picture)
+            p.setOpacity(1.0)
         if self._detail is not None:
             p.save()
             p.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform, True)   # about 1:1 on screen
@@ -292,11 +304,29 @@ class Canvas(QWidget):
         self._paint_rects(p)
         p.resetTransform()
         if self._message:
-            p.setPen(pal.color(QPalette.ColorRole.WindowText))
-            r = self.rect().adjusted(8, 8, -8, -8)
-            p.drawText(r, Qt.AlignmentFlag.AlignHCenter | Qt.AlignmentFlag.AlignBottom | Qt.TextFlag.TextWordWrap,
-                       self._message)
+            self._label(p, self._message, Qt.AlignmentFlag.AlignBottom, pal.color(QPalette.ColorRole.Window),
+                        pal.color(QPalette.ColorRole.WindowText))
+        if self.stale:
+            self._label(p, f"Out of date: the last edit did not rebuild. {self.stale}", Qt.AlignmentFlag.AlignTop,
+                        STALE_COLOR, QColor(255, 255, 255))
+        elif self.rebuilding:
+            self._label(p, "Rebuilding…", Qt.AlignmentFlag.AlignTop | Qt.AlignmentFlag.AlignRight,
+                        pal.color(QPalette.ColorRole.Window), pal.color(QPalette.ColorRole.WindowText))
         p.end()
+
+    def _label(self, p: QPainter, text: str, where, background: QColor, color: QColor) -> None:
+        """Text on a box of its own at the canvas's edge (`where`): legible over the white paper
+        in the dark theme and the light one alike."""
+        flags = Qt.AlignmentFlag.AlignHCenter | Qt.TextFlag.TextWordWrap
+        box = p.boundingRect(self.rect().adjusted(16, 12, -16, -12), int(flags), text).adjusted(-8, -4, 8, 4)
+        box.moveTop(4) if where & Qt.AlignmentFlag.AlignTop else box.moveBottom(self.height() - 5)
+        if where & Qt.AlignmentFlag.AlignRight:
+            box.moveRight(self.width() - 5)
+        p.setPen(Qt.PenStyle.NoPen)
+        p.setBrush(background)
+        p.drawRoundedRect(box, 4, 4)
+        p.setPen(color)
+        p.drawText(box, int(flags | Qt.AlignmentFlag.AlignVCenter), text)
 
     @staticmethod
     def _pen(color: QColor, width: float, style=Qt.PenStyle.SolidLine) -> QPen:

@@ -10,6 +10,7 @@ Renders go to `RenderService`, the one thread with a GL context. The GUI thread 
 from __future__ import annotations
 
 import math
+import re
 from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
@@ -367,8 +368,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.setWindowTitle(f"{name}[*] — toonstudio")
         self.setWindowModified(self.doc.dirty)
         has = p is not None
-        for a in (self.act_save, self.act_save_as, self.act_add, self.act_replace, self.act_remove, self.act_export):
+        for a in (self.act_save, self.act_save_as, self.act_add, self.act_replace, self.act_export):
             a.setEnabled(has)
+        self.act_remove.setEnabled(has and len(p.views) > 1)       # a project keeps one view at least
 
     def _restore_geometry(self) -> None:
         geometry = self.settings.value("window/geometry") if self._remember_geometry else None
@@ -450,7 +452,8 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
     def _refresh_calibration(self) -> None:
         p = self.doc.project
         view = p.views[self.current_view] if p is not None else None
-        self.calibration.show_view(self.current_view, view, self._gap() if p else 2.0)
+        self.calibration.show_view(self.current_view, view, self._gap() if p else 2.0,
+                                   model_angle=self.model_angle if self.showing_model else None)
         self.calibration.dial.set_state([v.angle_deg for v in p.views] if p else [], self.current_view,
                                         self.model_angle if self.showing_model else None)
         self._refresh_symmetry()
@@ -548,6 +551,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         c.set_strokes(self._canvas_strokes())
         c.set_plane(self._plane_lines())
         self._request_canvas()
+        self._show_model_state()
 
     def _plane_lines(self) -> list[np.ndarray]:
         """The mirror plane's centre line in the view shown (ui/symmetry.py), once there is a model."""
@@ -649,6 +653,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
             return
         self._debounce.start(delay_ms)
         self.stage_label.setText("Edit queued…")
+        self._show_model_state()
 
     def _start_rebuild(self) -> None:
         p = self.doc.project
@@ -665,6 +670,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.progress.setValue(0)
         self.progress.show()
         self.stage_label.setText("Rebuilding…")
+        self._show_model_state()
 
     @property
     def rebuilding(self) -> bool:
@@ -702,8 +708,16 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if self.result is not None and self.result.model is result.model:
             self.result = result
             self._show_warnings(result)             # the report's own: views the model does not match
+            self._announce_stroke_warnings(result.report)
             self._refresh_strokes()
             self.stage_label.setText(f"{self._summary()} ({self.last_rebuild_seconds or 0:.2f} s)")
+
+    def _announce_stroke_warnings(self, report: dict) -> None:
+        """Strokes skipped or flagged: the first warning in the status bar (all in the list)."""
+        warned = [w for e in report.get("strokes", []) for w in e.get("warnings", [])]
+        if warned:
+            more = f" (and {len(warned) - 1} more in the stroke list)" if len(warned) > 1 else ""
+            self._status(f"Stroke {warned[0]}{more}", 15000)
 
     def _show_warnings(self, result) -> None:
         warning = " ".join(f"Warning: {w}" for w in result.report.get("warnings", []))
@@ -715,14 +729,15 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._reporting.pop(gen, None)
         if not own and not self.worker.is_current(gen):
             return
-        self.error = message
+        self.error = message = for_artist(message)
         self._result_key = None
         self.progress.hide()
-        self.stage_label.setText("Rebuild failed:")
-        self.error_label.setText(message)
+        self.stage_label.setText("")
+        self.error_label.setText(f"Rebuild failed: {message}")
         self.error_label.setToolTip(message)
         if self.showing_model and self.result is None:
             self.canvas.set_message(message)
+        self._show_model_state()
         self.rebuildFailed.emit(message)
 
     def _rebuild_cancelled(self, gen: int) -> None:
@@ -730,9 +745,22 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self._reporting.pop(gen, None)
 
     def _idle(self) -> None:
-        self.progress.hide()
         if self.error is None:
             self.stage_label.setText(self._summary())
+        self._show_model_state()
+
+    def _frame_due(self) -> bool:
+        """Whether the model shown still waits for its full canvas frame."""
+        job = self._canvas_job
+        return self.result is not None and job is not None and job.model is self.result.model and \
+            (self._last_canvas is None or self._last_canvas.model is not job.model)
+
+    def _show_model_state(self) -> None:
+        """The canvas's marks: stale (dimmed, with the error) while the project's model failed,
+        rebuilding from an edit until its full frame is on screen; the progress bar likewise."""
+        due = self._frame_due() or self.worker.generation in self._jobs or self._debounce.isActive()
+        self.canvas.set_model_state(self.error if self.result is not None else None, due and self.error is None)
+        self.progress.setVisible(self.error is None and due and not self._debounce.isActive())
 
     def _summary(self) -> str:
         if self.result is None:
@@ -747,6 +775,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         self.last_rebuild_seconds = seconds
         self.result, self._result_key, self.error = result, key, None
         self._show_warnings(result)
+        self._announce_stroke_warnings(result.report)
         self._idle()
         if seconds is not None:
             self.stage_label.setText(f"{self._summary()} ({seconds:.2f} s)")
@@ -878,6 +907,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         """Put a canvas frame (RenderedView with a QImage) on the canvas."""
         self._last_canvas = out
         self.worker.model_shown(self._shown_gen)    # its report may start now
+        self._show_model_state()
         if self.showing_model:
             if out.camera.angle_deg != self.model_angle or out.mode != self.mode:
                 return
@@ -900,6 +930,7 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
         if slot == "canvas":
             self._canvas_job = None            # ask again next time
             self.worker.model_shown(self._shown_gen)
+            self._show_model_state()
         if slot == "detail":
             self._detail_job, self._detail_pending = None, False
         if slot == "export":
@@ -1018,6 +1049,9 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
                              f"Change {label} of view {index + 1}", merge_key)
 
     def _field_edited(self, name: str, value: float, edit_number: int) -> None:
+        if self.showing_model:                  # the Model tab's angle field turns the model
+            self.set_model_angle(value)
+            return
         self._edit_view(self.current_view, name, value, ("spin", name, self.current_view, edit_number))
 
     def _handle_dragged(self, which: str, value: float, serial: int) -> None:
@@ -1148,6 +1182,13 @@ class MainWindow(FileActions, StrokeTools, QMainWindow):
 
     def sizeHint(self) -> QSize:  # noqa: N802
         return QSize(1280, 820)
+
+
+def for_artist(message: str) -> str:
+    """An error message with the views counted from 1, as the tabs count them ("views[3].axis_x"
+    of the project file is "view 4's axis_x")."""
+    return re.sub(r"views\[(\d+)\](\.(\w+))?", lambda m: f"view {int(m[1]) + 1}" + (f"'s {m[3]}" if m[3] else ""),
+                  message)
 
 
 def _frame_key(job: ViewRender) -> tuple:

@@ -3,6 +3,7 @@ bar under the canvas (views, angle, mode)."""
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QValidator
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QHBoxLayout,
                                QLabel, QSizePolicy, QSlider, QTabBar, QVBoxLayout, QWidget)
 
@@ -26,8 +27,51 @@ def snap(angle: float, angles, within: float = SNAP_DEG) -> float:
     return float(angles[i]) % 360.0 if i >= 0 and d <= within else angle % 360.0
 
 
-def _spin(minimum, maximum, decimals, step, suffix, tip) -> QDoubleSpinBox:
-    s = QDoubleSpinBox()
+class ValueSpin(QDoubleSpinBox):
+    """A number field whose typed value counts only when entered: Enter (or an arrow step)
+    commits it; Esc, or leaving the field (a click on the canvas), puts back the value it had,
+    so that a half-typed "3" never reaches the model."""
+
+    def keyPressEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if event.key() == Qt.Key.Key_Escape and self.lineEdit().isModified():
+            self.revert()
+            return
+        super().keyPressEvent(event)
+
+    def focusOutEvent(self, event) -> None:  # noqa: N802
+        self.revert()
+        super().focusOutEvent(event)
+
+    def revert(self) -> None:
+        """Show the value again (the typed text is dropped)."""
+        self.lineEdit().setText(self.textFromValue(self.value()) + self.suffix())
+        self.lineEdit().setModified(False)
+        self.selectAll()
+
+
+class AngleSpin(ValueSpin):
+    """Degrees, any number typed: 720 is 0, -30 is 330, 360 is 0 (the wrapped range [0, 360))."""
+
+    def validate(self, text: str, pos: int):
+        number = text.removesuffix(self.suffix()).strip()
+        try:
+            float(number)
+        except ValueError:
+            return QValidator.State.Intermediate, text, pos
+        return QValidator.State.Acceptable, text, pos
+
+    def valueFromText(self, text: str) -> float:  # noqa: N802
+        try:
+            return float(text.removesuffix(self.suffix()).strip()) % 360.0
+        except ValueError:
+            return self.value()
+
+    def textFromValue(self, value: float) -> str:  # noqa: N802
+        return super().textFromValue(round(value, self.decimals()) % 360.0)
+
+
+def _spin(minimum, maximum, decimals, step, suffix, tip, kind=ValueSpin) -> QDoubleSpinBox:
+    s = kind()
     s.setRange(minimum, maximum)
     s.setDecimals(decimals)
     s.setSingleStep(step)
@@ -55,7 +99,8 @@ class SymmetryControl(QWidget):
             self.choice.addItem(label, value)
         self.choice.setToolTip("Mirror symmetry: every drawing also gives its mirrored view, the model "
                                "comes out exactly symmetric and strokes apply to both sides")
-        self.angle = _spin(0.0, 360.0, 2, 1.0, "°", "The angle of the view the mirror plane faces (the front view's)")
+        self.angle = _spin(0.0, 360.0, 2, 1.0, "°", "The angle of the view the mirror plane faces (the front view's)",
+                           AngleSpin)
         self.angle.setWrapping(True)
         self.status = QLabel("")
         self.status.setObjectName("symmetryStatus")
@@ -112,7 +157,7 @@ class CalibrationPanel(QWidget):
         self.title = QLabel("No project")
         self.title.setWordWrap(True)
         self.title.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-        self.angle = _spin(0.0, 360.0, 2, 1.0, "°", "The view's rotation about the vertical axis")
+        self.angle = _spin(0.0, 360.0, 2, 1.0, "°", "The view's rotation about the vertical axis", AngleSpin)
         self.angle.setWrapping(True)
         self.dial = AngleDial()
         self.axis = _spin(-1e5, 1e5, 2, 1.0, " px", "Image column of the rotation axis (drag the red line)")
@@ -158,14 +203,20 @@ class CalibrationPanel(QWidget):
     def _next_edit(self) -> None:
         self._edit_number += 1
 
-    def show_view(self, index: int, view, gap_px: float, enabled: bool = True) -> None:
-        """Show a view's values without emitting edits."""
+    def show_view(self, index: int, view, gap_px: float, enabled: bool = True,
+                  model_angle: float | None = None) -> None:
+        """Show a view's values without emitting edits; with model_angle, the Model tab's: that
+        reprojection angle in the angle field, which then turns the model (the view's frame is
+        not edited there)."""
         spins = (self.angle, self.axis, self.baseline, self.scale, self.gap)
         for s in spins:
             s.blockSignals(True)
         try:
             if view is None:
                 self.title.setText("No project")
+            elif model_angle is not None:
+                self.title.setText("<b>Model</b> · the reprojected view")
+                self.angle.setValue(model_angle % 360.0)
             else:
                 self.title.setText(f"<b>View {index + 1}</b> · {view.image}")
                 self.angle.setValue(view.angle_deg % 360.0)
@@ -177,7 +228,7 @@ class CalibrationPanel(QWidget):
             for s in spins:
                 s.blockSignals(False)
         for s in (self.angle, self.axis, self.baseline, self.scale, self.dial):
-            s.setEnabled(enabled and view is not None)
+            s.setEnabled(enabled and view is not None and (model_angle is None or s is self.angle))
 
 
 class ViewBar(QWidget):

@@ -169,6 +169,11 @@ def warnings_of(report: dict | None, stroke_id: str) -> list[str]:
     return [str(w) for w in e.get("warnings") or []] if e else []
 
 
+def skipped(report: dict | None, stroke_id: str) -> bool:
+    """Whether the pipeline skipped the stroke (a twitch, a scribble, nothing to pull...)."""
+    return (_entry(report, stroke_id) or {}).get("status") == "skipped"
+
+
 def residual_of(report: dict | None, stroke_id: str) -> float | None:
     """The pipeline's residual for a stroke (pixels) if its report has one: on the final model when
     a later stroke undid it (final_residual_px), else right after it was applied."""

@@ -10,7 +10,7 @@ from PySide6.QtGui import QAction, QBrush, QColor
 from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QHBoxLayout, QHeaderView, QLabel, QPushButton,
                                QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
-from toonstudio.ui.strokes import describe, residual_of, warnings_of
+from toonstudio.ui.strokes import describe, residual_of, skipped, warnings_of
 
 WARNING_COLOR = QColor(230, 120, 0)      # readable on the light and the dark palette
 #: (label, settings.energy) of the energy choice
@@ -100,10 +100,11 @@ class StrokesPanel(QWidget):
                 sid = str(s.get("id"))
                 residual = residual_of(report, sid)
                 warned = warnings_of(report, sid)
-                item = QTreeWidgetItem(["", "", f"{sid} {s.get('kind', '?')}", describe(s),
-                                        "—" if residual is None else f"{residual:.2f} px"])
+                shown = "skipped" if skipped(report, sid) else "—" if residual is None else f"{residual:.2f} px"
+                item = QTreeWidgetItem(["", "", f"{sid} {s.get('kind', '?')}", describe(s), shown])
                 if warned:
-                    item.setForeground(COL_RESIDUAL, QBrush(WARNING_COLOR))
+                    for col in (COL_ID, COL_RESIDUAL):
+                        item.setForeground(col, QBrush(WARNING_COLOR))
                     for col in range(COL_RESIDUAL + 1):
                         item.setToolTip(col, "\n".join(warned))
                 item.setData(COL_ID, Qt.ItemDataRole.UserRole, sid)
