@@ -50,6 +50,10 @@ def test_reconstruct_writes_model_meshes_and_report(reconstructed):
     assert len(obj.faces) == sum(len(g.faces) for g in scene.geometry.values())
     objects = [line[2:] for line in (out / "model.obj").read_text().splitlines() if line.startswith("o ")]
     assert sorted(objects) == names
+    # model.obj keeps world coordinates, z up (the shared benchmark's normals.py reads it so):
+    # its heights are the parts' own
+    top = max(p["z_range"][1] for p in model["parts"])
+    assert abs(obj.bounds[1][2] - top) < 0.02 * top and obj.bounds[0][2] > -0.02 * top
     # the GLB's root node turns z-up into glTF's y-up: the character stands along +y
     lo, hi = scene.bounds
     assert hi[1] - lo[1] > 1.5 * max(hi[0] - lo[0], hi[2] - lo[2]) * 0.5

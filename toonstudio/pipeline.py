@@ -34,7 +34,7 @@ from toonstudio.reconstruction.images import ImageError, decode_image, read_imag
 from toonstudio.core.mesh import model_meshes
 from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import ModelRaster, iou
-from toonstudio.reconstruction.build import ReconstructionSettings, build_parts
+from toonstudio.reconstruction.build import ReconstructionSettings, build_drawn_parts, build_parts
 from toonstudio.reconstruction.silhouette import silhouette_mask
 from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds, calibrate_frames
 from toonstudio.reconstruction.consistency import consistency_report, view_consistency
@@ -147,10 +147,11 @@ def check_views(project: Project) -> None:
         raise ViewError(f"views: {problem}")
 
 
-def view_silhouette(project: Project, index: int, gap_px: float) -> tuple[np.ndarray, str]:
-    """(silhouette (H, W) bool, sha256 of the file) of view `index`; cached while the file is unchanged."""
-    path = project.image_path(index)
-    label = f"views[{index}] ({path})"
+def view_silhouette(project: Project, index: int, gap_px: float, part: str | None = None) -> tuple[np.ndarray, str]:
+    """(silhouette (H, W) bool, sha256 of the file) of view `index`, or of its drawing of `part`;
+    cached while the file is unchanged."""
+    path = project.image_path(index, part)
+    label = f"views[{index}]{'' if part is None else '.parts.' + part} ({path})"
     try:
         stat = path.stat()
     except OSError:
@@ -199,7 +200,7 @@ _BASE_CACHE: OrderedDict = OrderedDict()
 _BASE_LOCK = threading.Lock()
 
 
-def _base_parts(key, silhouettes, frames, settings, stage):
+def _base_parts(key, silhouettes, frames, settings, stage, part_drawings=None):
     """build_parts, remembered for the last 4 inputs (key: frames, drawings, settings): an edit that
     only changes the strokes, as the GUI's stroke tools make, reuses the hull, sections and parts.
     Parts are values (apply_strokes returns new ones; nothing may modify a cached part)."""
@@ -210,7 +211,10 @@ def _base_parts(key, silhouettes, frames, settings, stage):
     if hit is not None:
         stage("surfaces", 1.0)
         return list(hit), {"base_cached": 0.0}
-    parts, timings = build_parts(silhouettes, frames, settings, stage)
+    if part_drawings:
+        parts, timings = build_drawn_parts(part_drawings, frames, settings, stage)
+    else:
+        parts, timings = build_parts(silhouettes, frames, settings, stage)
     with _BASE_LOCK:
         _BASE_CACHE[key] = tuple(parts)
         while len(_BASE_CACHE) > 4:
@@ -253,6 +257,12 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         mask, digest = view_silhouette(project, i, settings.gap_px)
         silhouettes.append(mask)
         hashes.append(digest)
+    part_drawings = {}
+    for name in project.part_names:             # a view without the part bounds it by the figure
+        masks = [view_silhouette(project, i, settings.gap_px, name) if name in v.parts else (silhouettes[i], "")
+                 for i, v in enumerate(project.views)]
+        part_drawings[name] = [m for m, _ in masks]
+        hashes += [h for _, h in masks]
     timings["silhouettes"] = time.perf_counter() - t0
     check_point_drags(strokes_of(project), silhouettes)
     if request.budget:
@@ -261,7 +271,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     frames = frames_of(project)
     settings, symmetry = resolve_symmetry(settings, silhouettes, frames)
     base_key = (tuple(frames), tuple(hashes), tuple(m.shape for m in silhouettes), settings)
-    parts, part_timings = _base_parts(base_key, silhouettes, frames, settings, stage)
+    parts, part_timings = _base_parts(base_key, silhouettes, frames, settings, stage, part_drawings)
     timings.update(part_timings)
 
     stage("report", 0.0)
@@ -538,10 +548,12 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
     Everything is encoded before the first write, and the files are swapped in as one set: an
     error or a kill leaves the old set as it was, never half a model or files of two runs.
     """
+    # model.obj keeps world coordinates, z up, as the shared benchmark's normals.py reads it
+    # (`toonstudio export --format obj` turns it y-up for Blender and Maya by default).
     # Exported meshes are coarser than renders (edges of about 12 px of the drawings around each
     # section): fine to look at, quick to write and to open.
     meshes = model_meshes(result.model, result.model.views[0].frame.scale / 8)
-    contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes, mtllib="model.mtl").encode(),
+    contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes, up="z", mtllib="model.mtl").encode(),
                 "model.mtl": mtl_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model)}
