@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
@@ -21,7 +22,8 @@ from toonstudio.reconstruction.build import ReconstructionSettings, SettingsErro
 FORMAT = "toonstudio-project"
 VERSION = 1
 
-_VIEW_FIELDS = ("image", "angle_deg", "axis_x", "baseline_y", "scale")
+PART_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
+_VIEW_FIELDS = ("image", "angle_deg", "axis_x", "baseline_y", "scale", "parts")
 _PROJECT_FIELDS = ("format", "version", "name", "views")
 
 
@@ -39,11 +41,16 @@ class View:
     baseline_y: float
     scale: float = 1.0
     extra: Mapping[str, Any] = field(default_factory=dict, compare=False)
+    #: part name -> the image of that part alone, drawn whole (hidden portions too), in this
+    #: view's frame (paper Fig. 7); a part missing here is hidden in this view
+    parts: Mapping[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         d = dict(self.extra)
         d.update(image=self.image, angle_deg=self.angle_deg, axis_x=self.axis_x,
                  baseline_y=self.baseline_y, scale=self.scale)
+        if self.parts:
+            d["parts"] = dict(self.parts)
         return d
 
 
@@ -56,8 +63,15 @@ class Project:
     folder: Path = Path(".")
     extra: Mapping[str, Any] = field(default_factory=dict, compare=False)
 
-    def image_path(self, index: int) -> Path:
-        return (self.folder / self.views[index].image).resolve()
+    def image_path(self, index: int, part: str | None = None) -> Path:
+        """The drawing of view `index`, or of one of its parts."""
+        view = self.views[index]
+        return (self.folder / (view.image if part is None else view.parts[part])).resolve()
+
+    @property
+    def part_names(self) -> list[str]:
+        """The parts any view draws on its own, in the order they first appear."""
+        return list(dict.fromkeys(name for v in self.views for name in v.parts))
 
     def with_view(self, index: int, **changes) -> "Project":
         views = list(self.views)
@@ -129,6 +143,15 @@ def _check_inside(path, where: str, folder: Path, image: str) -> None:
                                         f"does), or set settings.{OUTSIDE_SETTING} to true")
 
 
+def _check_image_file(path, where: str, folder: Path, image: str, check_images: bool, allow_outside: bool) -> None:
+    """A drawing's path: inside the project's folder unless allowed, and a usable file if checked."""
+    if not allow_outside:
+        _check_inside(path, where, folder, image)
+    problem = check_images and describe_unusable(folder / image)
+    if problem:                                 # not found, a folder, a FIFO, a link loop...
+        raise ProjectError(path, where, f"{problem}: {folder / image}")
+
+
 def _parse_view(path, folder: Path, i: int, raw, check_images: bool, allow_outside: bool) -> View:
     where = f"views[{i}]"
     if not isinstance(raw, dict):
@@ -137,11 +160,15 @@ def _parse_view(path, folder: Path, i: int, raw, check_images: bool, allow_outsi
         if key not in raw:
             raise ProjectError(path, f"{where}.{key}", "missing")
     image = _text(path, f"{where}.image", raw["image"], "a file path", blank=False)
-    if not allow_outside:
-        _check_inside(path, f"{where}.image", folder, image)
-    problem = check_images and describe_unusable(folder / image)
-    if problem:                                 # not found, a folder, a FIFO, a link loop...
-        raise ProjectError(path, f"{where}.image", f"{problem}: {folder / image}")
+    _check_image_file(path, f"{where}.image", folder, image, check_images, allow_outside)
+    parts = raw.get("parts", {})
+    if not isinstance(parts, dict):
+        raise ProjectError(path, f"{where}.parts", f"expected an object of part name: image, got {parts!r}")
+    for name, part_image in parts.items():
+        if not PART_NAME.fullmatch(name):
+            raise ProjectError(path, f"{where}.parts", f"{name!r} is not a part name (letters, digits, _ and -)")
+        part_image = _text(path, f"{where}.parts.{name}", part_image, "a file path", blank=False)
+        _check_image_file(path, f"{where}.parts.{name}", folder, part_image, check_images, allow_outside)
     return View(
         image=image,
         angle_deg=_number(path, f"{where}.angle_deg", raw["angle_deg"]),
@@ -149,6 +176,7 @@ def _parse_view(path, folder: Path, i: int, raw, check_images: bool, allow_outsi
         baseline_y=_number(path, f"{where}.baseline_y", raw["baseline_y"]),
         scale=_number(path, f"{where}.scale", raw.get("scale", 1.0), positive=True),
         extra={k: v for k, v in raw.items() if k not in _VIEW_FIELDS},
+        parts=dict(parts),
     )
 
 

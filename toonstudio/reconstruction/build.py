@@ -200,6 +200,28 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     return parts, timings
 
 
+def build_drawn_parts(drawings: dict[str, list[np.ndarray]], frames: list[ViewFrame], settings: ReconstructionSettings,
+                      stage: Callable[[str, float], None]) -> tuple[list[Part], dict[str, float]]:
+    """Parts drawn on their own (paper Fig. 7): each part's silhouettes (H_i, W_i) bool, one a
+    view (the whole figure's where a view does not draw the part), reconstructed alone by
+    `build_parts`. A part named "arm" comes out as "arm", or "arm_1", "arm_2"... when its hull
+    falls into pieces. Returns the parts and the summed time per stage. Raises HullError naming
+    the part whose views do not intersect."""
+    parts, timings = [], {}
+    for name, silhouettes in drawings.items():
+        try:
+            pieces, t = build_parts(silhouettes, frames, settings, stage)
+        except HullError as exc:
+            raise HullError(f"part {name!r}: {exc}") from None
+        first = len(parts)
+        for k, piece in enumerate(pieces):
+            parts.append(replace(piece, name=name if len(pieces) == 1 else f"{name}_{k + 1}",
+                                 below=tuple(first + i for i in piece.below), above=tuple(first + i for i in piece.above)))
+        for key, seconds in t.items():
+            timings[key] = timings.get(key, 0.0) + seconds
+    return parts, timings
+
+
 def part_names(tracks: list[PartTrack], slices: list[list[np.ndarray]], heights: np.ndarray,
                unit: float, to_character: np.ndarray | None = None) -> list[str]:
     """Names that follow a part's own place on the figure, so a rebuild that adds or loses another
