@@ -7,7 +7,7 @@ from PySide6.QtCore import QPointF, Qt
 from PySide6.QtGui import QColor
 
 from tests.ui.conftest import type_value, undo, wait_settled
-from toonstudio.ui.main_window import for_artist
+from toonstudio.ui.scheduling import for_artist
 from toonstudio.ui.strokes_panel import COL_RESIDUAL, WARNING_COLOR
 
 
