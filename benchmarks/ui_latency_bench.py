@@ -14,7 +14,15 @@ mouse events (QTest):
   it is measured), then a sequence of strokes kept one after the other (only the newest is
   solved), then the undo of each (the remembered earlier model comes back).
 
+* pen-up to full frame (--pen-up): what the artist waits for. At each of UNSEEN angles (none
+  an input angle, none shown before), the model is turned there and drawn, then a contour stroke
+  is drawn just outside its outline: the time from the mouse release to the full-resolution frame
+  of the model rebuilt with that stroke on the canvas (not the half-resolution draft before it),
+  then undone. Quiet, and again with the other core busy (common.busy); median and 90th
+  percentile. Target: median <= 300 ms, 90th percentile <= 600 ms.
+
     python benchmarks/ui_latency_bench.py [--repeats 6] [--strokes 9] [--sequence 6] [--case both|spot|bruno] [--busy]
+    python benchmarks/ui_latency_bench.py --pen-up [--case both|spot|bruno]
 
 With both cases it writes the "## Desktop app" section of docs/performance.md (--no-docs: not); --busy
 keeps the other core spinning meanwhile (common.busy) and writes a section of its own.
@@ -200,6 +208,67 @@ def bench_undo(w, n: int) -> list[dict]:
         QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
         return t0
     return [until_shown(w, undo) for _ in range(n)]
+
+
+#: reprojection angles no input view has and the other measurements do not show
+UNSEEN = (17.0, 61.0, 113.0, 157.0, 203.0, 251.0, 299.0, 331.0)
+
+
+def bench_pen_up(w, angles=UNSEEN) -> list[dict]:
+    """At each angle, new to the canvas and to the stroke solver: turn there, then one contour
+    stroke; pen-up to the full frame (until_shown's sharp_ms), then undo."""
+    from PySide6.QtCore import Qt
+    from PySide6.QtTest import QTest
+    w.set_tool("contour")
+    out = []
+    for k, angle in enumerate(angles):
+        w.set_model_angle(angle)
+        wait_for(lambda: settled(w) and bool(w.canvas.contours))
+        points = stroke_points(w, k, len(angles))
+
+        def draw():
+            mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
+            return time.perf_counter()
+        out.append(dict(until_shown(w, draw), angle=angle))
+        QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+        wait_for(lambda: settled(w) and bool(w.canvas.contours))
+    return out
+
+
+def pct(values, q: float) -> float:
+    """The q-quantile (nearest rank) of values."""
+    v = sorted(values)
+    return v[min(len(v) - 1, max(0, int(round(q * len(v) + 0.5)) - 1))] if v else float("nan")
+
+
+def write_pen_up(results: list[dict]) -> None:
+    """The "## Desktop app: pen-up to full frame" section of docs/performance.md."""
+    rows = []
+    for r in results:
+        sharp = [x["sharp_ms"] for x in r["rows"]]
+        rows.append(f"| {r['case']} ({r['views']} views) | {'other core busy' if r['busy'] else 'quiet'} | "
+                    f"{r['load'][0]:.1f} | {_s(med(sharp))} | {_s(pct(sharp, 0.9))} | {_s(max(sharp))} | "
+                    f"{_s(med([x['pipeline_ms'] for x in r['rows']]))} | "
+                    f"{_s(med([x['render_ms'] for x in r['rows']]))} | {max(x['worst_gap_ms'] for x in r['rows']):.0f} ms |")
+    body = textwrap.dedent(f"""\
+        `python benchmarks/ui_latency_bench.py --pen-up`, {date.today().isoformat()}, {cpu_name()},
+        {os.cpu_count()} cores shared with other sessions (load: the 1-minute load average when the run
+        began). The app offscreen with real mouse events: at each of {len(UNSEEN)} angles that no input
+        view has and nothing showed before ({", ".join(f"{a:g}" for a in UNSEEN)} degrees), the model is
+        turned there, then a contour stroke is drawn 6 px outside its outline; the time is from the
+        mouse release to the full-resolution frame of the model rebuilt with the stroke on the canvas
+        (what the artist waits for; the half-resolution draft comes before it), then the stroke is
+        undone. Pipeline and render: medians of the rebuild in the worker and of the canvas frame's
+        render. UI gap: the longest the UI thread did not run its 2 ms timer. The bench's
+        stroke runs above said about 160 ms because they time the first, half-resolution draft,
+        at 22.5 degrees, an angle already shown and solved, on a quiet core; the wait is mostly the
+        rebuild (the stroke solve), which the other core's load doubles.
+
+        | case | cores | load | median | 90th percentile | worst | pipeline | render | UI gap |
+        | --- | --- | --- | --- | --- | --- | --- | --- | --- |
+        """) + "\n".join(rows) + "\n"
+    replace_section(REPO / "docs" / "performance.md", "## Desktop app: pen-up to full frame", body,
+                    "# Performance")
 
 
 def med(values) -> float:
@@ -403,6 +472,8 @@ def main() -> None:
     p.add_argument("--sample", action="store_true", help="the bundled sample only (--case bruno)")
     p.add_argument("--no-docs", action="store_true", help="do not write docs/performance.md")
     p.add_argument("--json", help="write the raw numbers here")
+    p.add_argument("--pen-up", action="store_true",
+                   help="pen-up to full frame at unseen angles, quiet and busy, into docs/performance.md")
     add_busy_option(p)
     a = p.parse_args()
 
@@ -420,6 +491,35 @@ def main() -> None:
 
     from toonstudio.ui.app import application, create_window
     application()
+    if a.pen_up:
+        from toonstudio.ui.scheduling import RESULTS
+        results = []
+        for on in (False, True):
+            with busy(on):
+                for case in cases:
+                    RESULTS.clear()             # the quiet run's models would come back at once
+                    w = create_window(autosave=False, remember_geometry=False)
+                    w.resize(1280, 820)
+                    w.show()
+                    if not w.open_project(case / "project.json") or not wait_for(lambda: settled(w), 120) \
+                            or w.result is None:
+                        raise SystemExit(f"{case}: no model: {w.error}")
+                    load = os.getloadavg()[0]
+                    rows = bench_pen_up(w)
+                    sharp = [x["sharp_ms"] for x in rows]
+                    print(f"{case.name} {'busy' if on else 'quiet'}: pen-up -> full frame (ms):",
+                          " ".join(f"{x:.0f}" for x in sharp), f"median {med(sharp):.0f}, p90 {pct(sharp, 0.9):.0f}",
+                          "; pipeline:", " ".join(f"{x['pipeline_ms']:.0f}" for x in rows),
+                          "; render:", " ".join(f"{x['render_ms']:.0f}" for x in rows))
+                    results.append({"case": case.name, "views": len(w.doc.project.views), "busy": on,
+                                    "load": [load], "rows": rows})
+                    w._close_confirmed = True
+                    w.close()
+        if a.json:
+            Path(a.json).write_text(json.dumps(results, indent=1))
+        if not a.no_docs:
+            write_pen_up(results)
+        return
     results = []
     with busy(a.busy):
         for case in cases:              # a window each; they share the render process
