@@ -23,7 +23,8 @@ compromise, never NaN.
 The smooth variants (in the manner of Hu, Ding, Yang and Tai 2001) minimise
 |D|^2 + alpha E(D), E a discrete membrane (first differences) or thin-plate (second differences)
 energy of the displacement on the control net, over the touched control points grown by `ring`
-more in each direction; the rest of the net stays fixed. They are solved as one sparse KKT system.
+more in each direction; the rest of the net stays fixed. They are solved as a sparse KKT system, split
+by coordinate classes and reduced to the control points (SurfaceDeformer._smooth).
 
 Everything works on a `SurfaceDeformer`, which keeps what does not change between solves (pole
 rows, the surface's shape); basis rows come from the kernel's span and basis routines.
@@ -186,9 +187,11 @@ class SurfaceDeformer:
         A.sum_duplicates()
         warnings: list[str] = []
         winv = 1.0 / counts
-        classes = _orthogonal_classes(directions) if energy.kind == "minimal" else None
+        classes = _orthogonal_classes(directions)
         groups = _coordinate_groups(directions) if energy.kind == "minimal" and classes is None else None
-        if classes is not None:
+        if energy.kind != "minimal":
+            d = self._smooth(A, directions, classes, keys, counts, nodes, rhs, energy)
+        elif classes is not None:
             d = self._min_norm_classes(A, winv, directions, rhs, classes, energy.damping)
         elif groups is not None:
             # equations on disjoint sets of coordinates (several views' image rights, all in the
@@ -203,10 +206,7 @@ class SurfaceDeformer:
         else:
             # J[e, c*N + k] = A[e, k] * directions[e, c]  (coordinate-major unknowns)
             J = sp.hstack([A.multiply(directions[:, c:c + 1]) for c in range(3)], format="csr")
-            if energy.kind == "minimal":
-                d = self._min_norm(J, np.tile(winv, 3), rhs, energy.damping)
-            else:
-                d = self._smooth(J, keys, counts, nodes, rhs, energy)
+            d = self._min_norm(J, np.tile(winv, 3), rhs, energy.damping)
         dxyz = d.reshape(3, N).T
         residual = ((A @ dxyz) * directions).sum(1) - rhs
         full = np.zeros((nu * nv + nv, 3))                               # pole keys past nu*nv
@@ -246,27 +246,63 @@ class SurfaceDeformer:
         solve, apply = _factor(G, damping)
         return winv * (J.T @ _refined(solve, apply, rhs))
 
-    def _smooth(self, J, keys, counts, nodes, rhs, energy: Energy) -> np.ndarray:
-        nu, nv = self.shape
-        N = keys.size
-        Q = self._energy_matrix(energy.kind, nodes, keys)
-        M = sp.diags(counts) + energy.alpha * Q
-        M3 = sp.block_diag([M, M, M], format="csc")
-        E = rhs.size
-        lam = energy.damping * max(float((J.multiply(J)).sum() / E), 1e-300)
-        K = sp.bmat([[M3, J.T], [J, -lam * sp.identity(E)]], format="csc")
-        rhs_full = np.concatenate([np.zeros(3 * N), rhs])
-        K0 = sp.bmat([[M3, J.T], [J, None]], format="csc")        # undamped, for refinement
-        lu = spla.splu(K)
-        x = lu.solve(rhs_full)
-        norm = float(np.linalg.norm(rhs_full - K0 @ x))
-        for _ in range(4):
-            trial = x + lu.solve(rhs_full - K0 @ x)
-            tnorm = float(np.linalg.norm(rhs_full - K0 @ trial))
-            if not tnorm < 0.5 * norm:
-                break
-            x, norm = trial, tnorm
-        return x[:3 * N]
+    def _smooth(self, A, directions, classes, keys, counts, nodes, rhs, energy: Energy) -> np.ndarray:
+        """The smooth energies' displacement (coordinate-major, (3N,)): the damped KKT system
+
+            [[M3, J^T], [J, -lam I]] [d; y] = [0; r],   M3 = I_3 (x) (W + alpha Q),
+
+        refined against the undamped one (_refined). M3 treats the three coordinates alike, so when
+        the directions fall into orthogonal classes c_a (an image's columns and rows; x, y and z),
+        J M3^-1 J^T is block diagonal and d = sum_a c_a phi_a / |c_a| splits into one scalar system
+        per class, with B_a = |c_a| A_a for J; otherwise one system over all 3N unknowns, B = J.
+        Each block is solved by eliminating its multipliers: y = (B phi - g) / lam turns
+        [[M, B^T], [B, -lam I]] [phi; y] = [f; g] into (M + B^T B / lam) phi = f + B^T g / lam, an
+        N x N symmetric positive definite system in place of the (3N + E)-square indefinite one.
+        Blocks with the same B (a 3D point's x, y and z) share one factorisation."""
+        N, E = keys.size, rhs.size
+        M = sp.diags(counts) + energy.alpha * self._energy_matrix(energy.kind, nodes, keys)
+        if classes is None:
+            J = sp.hstack([A.multiply(directions[:, c:c + 1]) for c in range(3)], format="csr")
+            blocks = [(np.arange(E), J, sp.block_diag([M, M, M], format="csr"))]
+        else:
+            labels, dirs = classes
+            blocks = [(eqs, (A[eqs] * np.linalg.norm(c)).tocsr(), M)
+                      for eqs, c in ((np.flatnonzero(labels == a), c) for a, c in enumerate(dirs))]
+        lam = energy.damping * max(sum(float(B.multiply(B).sum()) for _, B, _ in blocks) / E, 1e-300)
+        factors: dict[bytes, object] = {}
+        lus = []
+        for _, B, Mb in blocks:
+            key = B.indptr.tobytes() + B.indices.tobytes() + B.data.tobytes()
+            if key not in factors:
+                factors[key] = spla.splu((Mb + (B.T @ B) / lam).tocsc(), permc_spec="MMD_AT_PLUS_A",
+                                         diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            lus.append(factors[key])
+        ends = np.cumsum([Mb.shape[0] for _, _, Mb in blocks])
+
+        def split(x):
+            return np.split(x[:ends[-1]], ends[:-1]), x[ends[-1]:]
+
+        def solve(b):                                 # the damped system, block by block
+            f, g = split(b)
+            phi, y = [], np.empty(E)
+            for (eqs, B, _), lu, fb in zip(blocks, lus, f):
+                p = lu.solve(fb + B.T @ g[eqs] / lam)
+                y[eqs] = (B @ p - g[eqs]) / lam
+                phi.append(p)
+            return np.concatenate(phi + [y])
+
+        def apply(x):                                 # the undamped system
+            phi, y = split(x)
+            top, bottom = [], np.empty(E)
+            for (eqs, B, Mb), p in zip(blocks, phi):
+                top.append(Mb @ p + B.T @ y[eqs])
+                bottom[eqs] = B @ p
+            return np.concatenate(top + [bottom])
+
+        phi, _ = split(_refined(solve, apply, np.concatenate([np.zeros(ends[-1]), rhs])))
+        if classes is None:
+            return phi[0]
+        return sum(np.outer(c / np.linalg.norm(c), p) for c, p in zip(classes[1], phi)).ravel()
 
     def _energy_matrix(self, kind: str, nodes: np.ndarray, keys: np.ndarray) -> sp.csr_matrix:
         """Q (N, N) over the unknowns: D^T D of difference operators on the whole net, with the
