@@ -34,7 +34,7 @@ from toonstudio.reconstruction.images import ImageError, decode_image, read_imag
 from toonstudio.core.mesh import model_meshes
 from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import ModelRaster, iou
-from toonstudio.reconstruction.build import ReconstructionSettings, build_drawn_parts, build_parts
+from toonstudio.reconstruction.build import ReconstructionSettings, reconstruct_parts
 from toonstudio.reconstruction.silhouette import silhouette_mask
 from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds, calibrate_frames
 from toonstudio.reconstruction.consistency import consistency_report, view_consistency
@@ -211,10 +211,7 @@ def _base_parts(key, silhouettes, frames, settings, stage, part_drawings=None):
     if hit is not None:
         stage("surfaces", 1.0)
         return list(hit), {"base_cached": 0.0}
-    if part_drawings:
-        parts, timings = build_drawn_parts(part_drawings, frames, settings, stage)
-    else:
-        parts, timings = build_parts(silhouettes, frames, settings, stage)
+    parts, timings = reconstruct_parts(silhouettes, frames, settings, stage, part_drawings)
     with _BASE_LOCK:
         _BASE_CACHE[key] = tuple(parts)
         while len(_BASE_CACHE) > 4:

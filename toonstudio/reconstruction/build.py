@@ -11,6 +11,7 @@ import numpy as np
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import HullError, voted_hull
+from toonstudio.reconstruction.limbs import limb_drawings, round_across
 from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, drop_ghosts, track_parts
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
@@ -36,6 +37,7 @@ class ReconstructionSettings:
     symmetry: float | str | None = None   # the mirror plane's front angle (degrees), "auto", or None: off
     hull_tolerance_px: int = 0     # robust hull: every view's silhouette rows widened by this much each side
     hull_vote: int = 0             # robust hull: keep what all views but this many contain (0 to 2)
+    limbs: str = "auto"            # "auto": limbs held out sideways are found and built apart (limbs.py); "off"
 
     #: the range each setting must lie in (finite, inclusive); beyond these a reconstruction would
     #: run out of memory or time rather than fail, so they are refused up front
@@ -53,6 +55,8 @@ class ReconstructionSettings:
             if name in self.WHOLE and value != int(value):
                 raise SettingsError(name, f"expected a whole number, got {value!r}")
         object.__setattr__(self, "symmetry", symmetry_setting(self.symmetry))
+        if self.limbs not in ("auto", "off"):
+            raise SettingsError("limbs", f'expected "auto" or "off", got {self.limbs!r}')
         if self.section_samples < 2 * self.section_ctrl:
             raise SettingsError("section_samples", f"{self.section_samples!r} is less than twice "
                                 f"section_ctrl ({self.section_ctrl})")
@@ -66,7 +70,7 @@ class ReconstructionSettings:
             raise SettingsError("", f"expected an object, got {values!r}")
         known = {k: v for k, v in values.items() if k in cls.__dataclass_fields__}
         for key, value in known.items():
-            if key == "symmetry":         # checked by symmetry_setting
+            if key in ("symmetry", "limbs"):         # checked in __post_init__
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise SettingsError(key, f"expected a number, got {value!r}")
@@ -134,7 +138,7 @@ def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: R
 
 
 def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
-                stage: Callable[[str, float], None]) -> tuple[list[Part], dict[str, float]]:
+                stage: Callable[[str, float], None], limb: bool = False) -> tuple[list[Part], dict[str, float]]:
     """Reconstruct the parts from silhouettes (H_i, W_i) bool and their frames.
 
     Returns the parts and the time per stage in seconds. Raises HullError when the views'
@@ -155,6 +159,8 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     heights = slice_heights(frames[0], silhouettes[0].shape[0], step)
     hull = voted_hull(widened(silhouettes, settings.hull_tolerance_px), frames, heights, settings.hull_vote,
                       settings.subpixel_sigma)
+    if limb:                                        # a limb found in the drawings (limbs.py)
+        hull = round_across(hull)
     timings["hull"] = time.perf_counter() - t
 
     stage("parts", 0.0)
@@ -200,22 +206,49 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     return parts, timings
 
 
+def reconstruct_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
+                      stage: Callable[[str, float], None], drawings: dict | None = None) -> tuple[list[Part], dict[str, float]]:
+    """The parts of a figure: from its part drawings when it has them (`build_drawn_parts`), else
+    with the limbs the drawings show held out (`limbs.limb_drawings`, unless settings.limbs is
+    "off"), else from the whole silhouettes (`build_parts`)."""
+    if drawings:
+        return build_drawn_parts(drawings, frames, settings, stage)
+    limbs = limb_drawings(silhouettes, frames) if settings.limbs == "auto" else None
+    if not limbs:
+        return build_parts(silhouettes, frames, settings, stage)
+    parts, timings = build_drawn_parts(limbs, frames, settings, stage, auto_named=("body",),
+                                       limbs=tuple(n for n in limbs if n != "body"))
+    # a limb's drawings grow into the body: what falls apart from the limb there are scraps
+    # inside the body; each limb keeps its largest piece, under its own name
+    keep = [p for p in parts if not p.name.startswith("limb_") or p.name in limbs]
+    for name in limbs:
+        pieces = [p for p in parts if p.name.startswith(name + "_")]
+        if pieces:
+            keep.append(replace(max(pieces, key=lambda p: float(np.prod(np.ptp(
+                p.surface.control_points.reshape(-1, 3), axis=0)))), name=name, below=(), above=()))
+    return keep, timings
+
+
 def build_drawn_parts(drawings: dict[str, list[np.ndarray]], frames: list[ViewFrame], settings: ReconstructionSettings,
-                      stage: Callable[[str, float], None]) -> tuple[list[Part], dict[str, float]]:
+                      stage: Callable[[str, float], None], auto_named: tuple[str, ...] = (),
+                      limbs: tuple[str, ...] = ()) -> tuple[list[Part], dict[str, float]]:
     """Parts drawn on their own (paper Fig. 7): each part's silhouettes (H_i, W_i) bool, one a
     view (the whole figure's where a view does not draw the part), reconstructed alone by
     `build_parts`. A part named "arm" comes out as "arm", or "arm_1", "arm_2"... when its hull
-    falls into pieces. Returns the parts and the summed time per stage. Raises HullError naming
-    the part whose views do not intersect."""
+    falls into pieces; the pieces of the drawings named in `auto_named` keep `part_names`' names,
+    and those named in `limbs` get round sections across (`limbs.round_across`).
+    Returns the parts and the summed time per stage. Raises HullError naming the part whose views
+    do not intersect."""
     parts, timings = [], {}
     for name, silhouettes in drawings.items():
         try:
-            pieces, t = build_parts(silhouettes, frames, settings, stage)
+            pieces, t = build_parts(silhouettes, frames, settings, stage, limb=name in limbs)
         except HullError as exc:
             raise HullError(f"part {name!r}: {exc}") from None
         first = len(parts)
         for k, piece in enumerate(pieces):
-            parts.append(replace(piece, name=name if len(pieces) == 1 else f"{name}_{k + 1}",
+            own = piece.name if name in auto_named else name if len(pieces) == 1 else f"{name}_{k + 1}"
+            parts.append(replace(piece, name=own,
                                  below=tuple(first + i for i in piece.below), above=tuple(first + i for i in piece.above)))
         for key, seconds in t.items():
             timings[key] = timings.get(key, 0.0) + seconds

@@ -558,19 +558,28 @@ def voted_hull(silhouettes, frames, heights, k: int, subpixel_sigma: float = 0.0
             continue
         for s, polys in enumerate(part.slices):
             pieces[s] += polys
-    V, n, sid = [], [], []
+    V, sid = [], []
     for s, polys in enumerate(pieces):
         for group in _overlapping_groups(polys):
             points = np.concatenate(group)
-            ring = points[ConvexHull(points).vertices]                # counter-clockwise in 2D
-            V.append(ring)
-            n.append(len(ring))
+            V.append(points[ConvexHull(points).vertices])           # counter-clockwise in 2D
             sid.append(s)
     if not V:
         raise HullError("the visual hull is empty even with all but %d views voting" % k)
-    K = max(n)
+    return packed_hull(heights, [[v for v, s2 in zip(V, sid) if s2 == s] for s in range(len(pieces))])
+
+
+def packed_hull(heights, slices: list[list[np.ndarray]]) -> Hull:
+    """A Hull of these slices (S lists of counter-clockwise convex (k, 2) polygons) at heights (S,)."""
+    V = [p for polys in slices for p in polys]
+    if not V:
+        return Hull(heights=np.asarray(heights, float), slices=[[] for _ in heights],
+                    verts=np.zeros((0, 3, 2)), counts=np.zeros(0, int), slice_of=np.zeros(0, int))
+    sid = np.array([s for s, polys in enumerate(slices) for _ in polys])
+    n = np.array([len(p) for p in V])
+    K = int(n.max())
     packed = np.stack([np.concatenate([v, np.repeat(v[:1], K - len(v), axis=0)]) for v in V])
-    return _pack(np.asarray(heights, float), packed, np.array(n), np.array(sid))
+    return _pack(np.asarray(heights, float), packed, n, sid)
 
 
 def _overlapping_groups(polys: list[np.ndarray]) -> list[list[np.ndarray]]:
