@@ -107,7 +107,6 @@ def detect_front_angle(silhouettes: list, frames: list[ViewFrame]) -> SymmetryEs
     if not len(h):
         return SymmetryEstimate(0.0, math.inf)
     scale = max(float(np.abs(h).mean()), 1e-300)
-    V = len(frames)
     t = np.radians([f.angle_deg for f in frames])
 
     def misfit(front_deg: float) -> float:
