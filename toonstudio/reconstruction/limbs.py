@@ -12,7 +12,6 @@ the body gets the silhouettes without the limbs (paper Fig. 7, with the segmenta
 """
 from __future__ import annotations
 
-
 import cv2
 import numpy as np
 
