@@ -31,6 +31,7 @@ rows, the surface's shape); basis rows come from the kernel's span and basis rou
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -312,27 +313,21 @@ class SurfaceDeformer:
         pts = self.surface.control_points
         hu = float(np.linalg.norm(np.diff(pts, axis=0), axis=-1).mean()) or 1.0
         hv = float(np.linalg.norm(np.diff(pts, axis=1), axis=-1).mean()) or 1.0
-        h = np.sqrt(hu * hv)
-        Du = _difference(nu, self.surface.periodic_u)
-        Dv = _difference(nv, self.surface.periodic_v)
-        Iu, Iv = sp.identity(nu), sp.identity(nv)
-        if kind == "membrane":
-            ops = [sp.kron(Du, Iv) * (h / hu), sp.kron(Iu, Dv) * (h / hv)]
-        else:
-            Duu, Dvv = _difference2(nu, self.surface.periodic_u), _difference2(nv, self.surface.periodic_v)
-            ops = [sp.kron(Duu, Iv) * (h / hu) ** 2, sp.kron(Du, Dv) * (np.sqrt(2) * h * h / (hu * hv)),
-                   sp.kron(Iu, Dvv) * (h / hv) ** 2]
-        D = sp.vstack(ops).tocsr()
-        # T maps unknowns to nodes: a node's own unknown, or a pole unknown to its whole row.
+        # the operators' squared scales, h = sqrt(hu hv): (h/hu)^2 and (h/hv)^2 for the membrane;
+        # (h/hu)^4, 2 (h^2 / (hu hv))^2 and (h/hv)^4 for the thin plate's uu, uv and vv terms
+        weights = (hv / hu, hu / hv) if kind == "membrane" else ((hv / hu) ** 2, 2.0, (hu / hv) ** 2)
+        grams = _difference_grams(kind, nu, nv, self.surface.periodic_u, self.surface.periodic_v)
+        # T maps unknowns to nodes: a node's own unknown, or a pole unknown to its whole row; only
+        # the rows and columns of those nodes count
         own = np.flatnonzero(keys < nu * nv)
         rows, cols = [keys[own]], [own]
         for k in np.flatnonzero(keys >= nu * nv):
             rows.append(np.arange(nu) * nv + (keys[k] - nu * nv))
             cols.append(np.full(nu, k))
         rows, cols = np.concatenate(rows), np.concatenate(cols)
-        T = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(nu * nv, keys.size))
-        DT = (D @ T).tocsr()
-        return (DT.T @ DT).tocsr()
+        T = sp.csr_matrix((np.ones(rows.size), (np.arange(rows.size), cols)), shape=(rows.size, keys.size))
+        G = sum(w * g[rows][:, rows] for w, g in zip(weights, grams))
+        return (T.T @ G @ T).tocsr()
 
     # ----------------------------------------------------------------- apply
     def apply(self, displacement: np.ndarray) -> NurbsSurface:
@@ -396,6 +391,19 @@ def _orthogonal_classes(directions: np.ndarray):
     if np.any(np.abs(off) > 1e-12 * np.max(np.diag(gram))) or np.any(np.diag(gram) <= 0):
         return None
     return labels.ravel(), dirs
+
+
+@functools.lru_cache(maxsize=8)
+def _difference_grams(kind: str, nu: int, nv: int, periodic_u: bool, periodic_v: bool) -> tuple:
+    """D^T D (csr, nu nv square) of each of the energy's difference operators on an nu x nv net,
+    unscaled: u and v for the membrane; uu, uv and vv for the thin plate. Read-only."""
+    Du, Dv = _difference(nu, periodic_u), _difference(nv, periodic_v)
+    Iu, Iv = sp.identity(nu), sp.identity(nv)
+    if kind == "membrane":
+        ops = [sp.kron(Du, Iv), sp.kron(Iu, Dv)]
+    else:
+        ops = [sp.kron(_difference2(nu, periodic_u), Iv), sp.kron(Du, Dv), sp.kron(Iu, _difference2(nv, periodic_v))]
+    return tuple((op.T @ op).tocsr() for op in ops)
 
 
 def _difference(n: int, periodic: bool) -> sp.csr_matrix:

@@ -208,7 +208,11 @@ class _Reader:
     def points(self, where, value, minimum: int = 2) -> tuple[tuple[float, float], ...]:
         if not isinstance(value, list):
             self.fail(where, f"expected a list of [x, y] pairs, got {type(value).__name__}")
-        pts = tuple(self.point(f"{where}[{k}]", p, 2) for k, p in enumerate(value))
+        if all(isinstance(p, (list, tuple)) and len(p) == 2 and all(type(c) in (int, float) and abs(c) <= MAX_COORDINATE
+                                                                    for c in p) for p in value):
+            pts = tuple((float(x), float(y)) for x, y in value)      # all good (NaN fails <=): no names made
+        else:
+            pts = tuple(self.point(f"{where}[{k}]", p, 2) for k, p in enumerate(value))
         if len(pts) < minimum:
             self.fail(where, f"needs at least {minimum} points, got {len(pts)}")
         return pts
