@@ -80,6 +80,7 @@ class ReconstructionSettings:
 SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of the model's height is a sliver
 GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for gaps this narrow is a ghost
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
+LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
 
 
@@ -160,7 +161,7 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     hull = voted_hull(widened(silhouettes, settings.hull_tolerance_px), frames, heights, settings.hull_vote,
                       settings.subpixel_sigma)
     if limb:                                        # a limb found in the drawings (limbs.py)
-        hull = round_across(hull)
+        hull = round_across(hull, LIMB_MIN_HALF_PX / frames[0].scale)
     timings["hull"] = time.perf_counter() - t
 
     stage("parts", 0.0)

@@ -101,7 +101,7 @@ def _grown(piece: np.ndarray, sil: np.ndarray) -> np.ndarray:
     return (cv2.dilate(piece.astype(np.uint8), np.ones((1, 2 * reach + 1), np.uint8)) > 0) & sil
 
 
-def round_across(hull: Hull, bins: int = 64) -> Hull:
+def round_across(hull: Hull, min_half: float, bins: int = 64) -> Hull:
     """A limb's hull with round sections across its axis (the limbs' prior).
 
     A view that sees a horizontal limb clear of the body bounds its top and bottom; the views
@@ -109,8 +109,9 @@ def round_across(hull: Hull, bins: int = 64) -> Hull:
     prism. A limb is about as deep as it is tall: each slice is cut to a strip along the axis (the
     slices' principal direction, through their middle) as wide as a round section (a
     superellipse, ROUNDNESS) of the limb's radius and middle height is at that slice's height,
-    where the limb is thickest. Cut by straight lines, the slice keeps its drawn ends, and the
-    hull only shrinks.
+    where the limb is thickest, and at least `min_half` each side of the axis (the top and
+    bottom slices would otherwise go, and the drawn outline with them). Cut by straight lines,
+    the slice keeps its drawn ends, and the hull only shrinks.
     """
     V = np.concatenate([p for polys in hull.slices for p in polys])
     centre = V.mean(axis=0)
@@ -130,7 +131,8 @@ def round_across(hull: Hull, bins: int = 64) -> Hull:
     slices = []
     for z, polys in zip(hull.heights, hull.slices):
         d = np.minimum(np.abs(z - middle) / np.maximum(radius, 1e-12), 1.0)
-        half = float((radius * (1.0 - d ** ROUNDNESS) ** (1.0 / ROUNDNESS)).max()) if len(radius) else 0.0
+        half = max(float((radius * (1.0 - d ** ROUNDNESS) ** (1.0 / ROUNDNESS)).max()) if len(radius) else 0.0,
+                   min_half)
         offset = float(centre @ across)
         out = []
         for p in polys:
