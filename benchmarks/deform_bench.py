@@ -32,7 +32,7 @@ from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, 
 
 
 def score(case: Path, model_dir: Path, angles) -> dict:
-    renders = model_dir / "renders"
+    renders = model_dir.with_name(model_dir.name + "-renders")      # beside: an --out folder holds only its set
     run(sys.executable, "-m", "toonstudio", "render", model_dir / "model.json", "--angles",
         ",".join(str(a) for a in angles), "--mode", "mask", "--out", renders)
     return json.loads(toonbench("score", case, renders))
