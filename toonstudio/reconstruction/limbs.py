@@ -33,14 +33,18 @@ ROUNDNESS = 4.0
 SAME_LIMB = 0.5
 
 
-def _candidates(sil: np.ndarray) -> list[np.ndarray]:
+def _candidates(full: np.ndarray) -> list[np.ndarray]:
     """The limb pieces (H, W) bool of one silhouette: long, near horizontal, thin, attached."""
-    rows = np.flatnonzero(sil.any(axis=1))
+    rows, cols = np.flatnonzero(full.any(axis=1)), np.flatnonzero(full.any(axis=0))
     if not len(rows):
         return []
     radius = max(2, int(round(LIMB_RADIUS * (rows[-1] + 1 - rows[0]))))
-    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-    body = cv2.morphologyEx(sil.astype(np.uint8), cv2.MORPH_OPEN, disc)
+    r0, c0 = max(rows[0] - 2, 0), max(cols[0] - 2, 0)            # the work on the figure's box
+    sil = full[r0:rows[-1] + 3, c0:cols[-1] + 3]
+    # the opening by a disc, by two distance transforms (a large disc's erosion and dilation are slow):
+    # the centres where the disc fits, then all within its radius of them
+    core = cv2.distanceTransform(sil.astype(np.uint8), cv2.DIST_L2, 5) > radius
+    body = ((cv2.distanceTransform((~core).astype(np.uint8), cv2.DIST_L2, 5) <= radius) & sil).astype(np.uint8)
     thin = (sil & (body == 0)).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(thin, connectivity=8)
     near_body = cv2.dilate(body, np.ones((3, 3), np.uint8)) > 0
@@ -55,7 +59,9 @@ def _candidates(sil: np.ndarray) -> list[np.ndarray]:
         along = angle if w >= h else angle + 90.0                 # the long side's angle, degrees
         tilt = abs(((along + 90.0) % 180.0) - 90.0)
         if length >= LIMB_ELONGATION * thickness and tilt <= LIMB_TILT_DEG and (piece & near_body).any():
-            out.append(piece)
+            placed = np.zeros_like(full)
+            placed[r0:r0 + piece.shape[0], c0:c0 + piece.shape[1]] = piece
+            out.append(placed)
     return out
 
 
