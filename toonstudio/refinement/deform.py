@@ -316,18 +316,28 @@ class SurfaceDeformer:
         # the operators' squared scales, h = sqrt(hu hv): (h/hu)^2 and (h/hv)^2 for the membrane;
         # (h/hu)^4, 2 (h^2 / (hu hv))^2 and (h/hv)^4 for the thin plate's uu, uv and vv terms
         weights = (hv / hu, hu / hv) if kind == "membrane" else ((hv / hu) ** 2, 2.0, (hu / hv) ** 2)
-        grams = _difference_grams(kind, nu, nv, self.surface.periodic_u, self.surface.periodic_v)
         # T maps unknowns to nodes: a node's own unknown, or a pole unknown to its whole row; only
-        # the rows and columns of those nodes count
+        # the rows and columns of those nodes count: Q = T^T D^T D T
+        unknown = np.full(nu * nv, -1)
         own = np.flatnonzero(keys < nu * nv)
-        rows, cols = [keys[own]], [own]
+        unknown[keys[own]] = own
         for k in np.flatnonzero(keys >= nu * nv):
-            rows.append(np.arange(nu) * nv + (keys[k] - nu * nv))
-            cols.append(np.full(nu, k))
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        T = sp.csr_matrix((np.ones(rows.size), (np.arange(rows.size), cols)), shape=(rows.size, keys.size))
-        G = sum(w * g[rows][:, rows] for w, g in zip(weights, grams))
-        return (T.T @ G @ T).tocsr()
+            unknown[np.arange(nu) * nv + (keys[k] - nu * nv)] = k
+        node = np.flatnonzero(unknown >= 0)
+        iu, iv = np.divmod(node, nv)
+        rows, cols, vals = [], [], []
+        for w, ((cu, wu), (cv, wv)) in zip(weights, _difference_grams(kind, nu, nv, self.surface.periodic_u,
+                                                                          self.surface.periodic_v)):
+            # D^T D = kron(P_u, P_v): node (i, j) meets (i', j') with weight P_u[i, i'] P_v[j, j']
+            other = (cu[iu][:, :, None] * nv + cv[iv][:, None, :]).reshape(node.size, -1)
+            value = (w * wu[iu][:, :, None] * wv[iv][:, None, :]).reshape(node.size, -1)
+            mate = unknown[other]
+            keep = (mate >= 0) & (value != 0)
+            rows.append(np.broadcast_to(unknown[node][:, None], keep.shape)[keep])
+            cols.append(mate[keep])
+            vals.append(value[keep])
+        N = keys.size
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
 
     # ----------------------------------------------------------------- apply
     def apply(self, displacement: np.ndarray) -> NurbsSurface:
@@ -395,15 +405,24 @@ def _orthogonal_classes(directions: np.ndarray):
 
 @functools.lru_cache(maxsize=8)
 def _difference_grams(kind: str, nu: int, nv: int, periodic_u: bool, periodic_v: bool) -> tuple:
-    """D^T D (csr, nu nv square) of each of the energy's difference operators on an nu x nv net,
-    unscaled: u and v for the membrane; uu, uv and vv for the thin plate. Read-only."""
+    """The energy's difference operators on an nu x nv net, unscaled: D = kron(A_u, A_v) for u and
+    v (membrane) or uu, uv and vv (thin plate), so D^T D = kron(A_u^T A_u, A_v^T A_v). Each factor
+    as padded rows: (columns (n, k), values (n, k)), zero-valued where a row has fewer than k."""
+    def padded(A):
+        G = (A.T @ A).tocsr()
+        k = int(np.diff(G.indptr).max())
+        cols, vals = np.zeros((G.shape[0], k), np.int64), np.zeros((G.shape[0], k))
+        for i in range(G.shape[0]):
+            a, b = G.indptr[i], G.indptr[i + 1]
+            cols[i, :b - a], vals[i, :b - a] = G.indices[a:b], G.data[a:b]
+        return cols, vals
     Du, Dv = _difference(nu, periodic_u), _difference(nv, periodic_v)
-    Iu, Iv = sp.identity(nu), sp.identity(nv)
+    Iu, Iv = sp.identity(nu, format="csr"), sp.identity(nv, format="csr")
     if kind == "membrane":
-        ops = [sp.kron(Du, Iv), sp.kron(Iu, Dv)]
+        pairs = [(Du, Iv), (Iu, Dv)]
     else:
-        ops = [sp.kron(_difference2(nu, periodic_u), Iv), sp.kron(Du, Dv), sp.kron(Iu, _difference2(nv, periodic_v))]
-    return tuple((op.T @ op).tocsr() for op in ops)
+        pairs = [(_difference2(nu, periodic_u), Iv), (Du, Dv), (Iu, _difference2(nv, periodic_v))]
+    return tuple((padded(a), padded(b)) for a, b in pairs)
 
 
 def _difference(n: int, periodic: bool) -> sp.csr_matrix:
