@@ -547,9 +547,11 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
     """
     # model.obj keeps world coordinates, z up, as the shared benchmark's normals.py reads it
     # (`toonstudio export --format obj` turns it y-up for Blender and Maya by default).
-    # Exported meshes are coarser than renders (edges of about 12 px of the drawings around each
-    # section): fine to look at, quick to write and to open.
-    meshes = model_meshes(result.model, result.model.views[0].frame.scale / 8)
+    # Exported meshes are tessellated for a third of the drawings' scale: chords within about
+    # 0.75 px of the drawings (render meshes keep 0.25 px), fine enough that their vertex normals
+    # measure the surface's (coarser, normals.py measured the triangles: spot 16.5 -> 16.9 deg)
+    # and quick to write and open (spot: a 1.7 MB OBJ).
+    meshes = model_meshes(result.model, result.model.views[0].frame.scale / 3)
     contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes, up="z", mtllib="model.mtl").encode(),
                 "model.mtl": mtl_text(meshes).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
