@@ -1,12 +1,18 @@
 """Calibration edits for MainWindow: a view's angle, axis, baseline and scale (typed, dragged on
-the canvas or on the dial), and the project settings edited from the panels (gap, mirror
-symmetry, stroke energy); each is an undo step through `Document.edit`."""
+the canvas or on the dial, or all views' at once by Auto-align), and the project settings edited
+from the panels (gap, mirror symmetry, stroke energy); each is an undo step through `Document.edit`."""
 from __future__ import annotations
 
 from dataclasses import replace
 
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QProgressDialog
+
 from toonstudio.io.project import Project
 from toonstudio.ui import strokes as stroke_data
+from toonstudio.ui.auto_align import AlignJob
+from toonstudio.ui.document import same_project
+from toonstudio.ui.scheduling import for_artist
 
 
 def with_setting(project: Project, name: str, value) -> Project:
@@ -78,11 +84,59 @@ class CalibrationEdits:
         if p is not None:
             self.doc.edit(with_setting(p, "energy", energy), "Change stroke smoothness")
 
-    def _silhouette_toggled(self, on: bool) -> None:
-        self.show_silhouette = on
+    def _display_toggled(self, name: str, on: bool) -> None:
+        """The panel's toggles of what the canvas shows: show_silhouette, show_contours, show_disagreement."""
+        setattr(self, f"show_{name}", on)
         self._refresh_canvas()
 
-    def _contours_toggled(self, on: bool) -> None:
-        self.show_contours = on
-        self._refresh_canvas()
+    # ---- auto-align ------------------------------------------------------------------------
+    def auto_align(self) -> None:
+        """Align every view to the others (ui/auto_align.py: angles, axes, baselines and scales;
+        view 1's frame stays) in the background, under a window-modal progress dialog with
+        Cancel. The new frames are one undo step, and the model rebuilds; a failure or a cancel
+        leaves the project as it was."""
+        p = self.doc.project
+        if p is None or len(p.views) < 2 or self.align_job is not None:
+            return
+        job = self.align_job = AlignJob(p, self)
+        dialog = self.align_dialog = QProgressDialog(
+            "Aligning the views' angles, axes, baselines and scales so that the drawings agree…",
+            "Cancel", 0, 100, self)
+        dialog.setObjectName("alignProgress")
+        dialog.setWindowTitle("Auto-align Views")
+        dialog.setWindowModality(Qt.WindowModality.WindowModal)
+        dialog.setAutoReset(False)
+        dialog.setAutoClose(False)
+        dialog.setMinimumDuration(0)
+        dialog.canceled.connect(job.cancel)
+        dialog.canceled.connect(lambda: self._status("Stopping Auto-align…", 0))
+        job.progressed.connect(lambda fraction: dialog.setValue(round(100 * fraction)))
+        job.succeeded.connect(lambda project, change: self._aligned(p, project, change))
+        job.failed.connect(lambda message: self.show_error(
+            "Auto-align failed", f"{for_artist(message)}\n\nThe views are as they were."))
+        job.cancelled.connect(lambda: self._status("Auto-align cancelled: the views are as they were", 8000))
+        job.finished.connect(self._align_ended)
+        self._update_title()
+        dialog.show()
+        job.start()
+
+    def _aligned(self, started: Project, project: Project, change: dict) -> None:
+        moved = [r for r in change["views"] if r["old"] != r["new"]]
+        if not same_project(self.doc.project, started):
+            self.show_error("Auto-align not applied", "The project changed while the views were being aligned; "
+                            "run Auto-align again.")
+        elif not moved:
+            self._status("Auto-align: the views already agree as well as it can make them", 8000)
+        else:
+            self.doc.edit(project, "Auto-align views")
+            self._status(f"Auto-aligned {len(moved)} views: the other views carved away "
+                         f"{100 * change['unexplained_before']:.2f} % of the drawings, now "
+                         f"{100 * change['unexplained_after']:.2f} % (Undo takes it back)", 15000)
+
+    def _align_ended(self) -> None:
+        self.align_dialog.hide()                # close() would emit canceled
+        self.align_dialog.deleteLater()
+        self.align_job.deleteLater()
+        self.align_job = self.align_dialog = None
+        self._update_title()
 

@@ -1,6 +1,7 @@
-"""The drawing canvas: one view's pixel frame, zoomable and pannable, with the calibration handles,
-the model's apparent contours, the mirror plane's line and the strokes (and their faint mirrored
-copies) drawn on top.
+"""The drawing canvas: one view's pixel frame, zoomable and pannable, with translucent layers over
+the picture (the silhouette's tint, the pixels the other views carve away), the calibration
+handles, the model's apparent contours, the mirror plane's line and the strokes (and their faint
+mirrored copies) drawn on top.
 
 Coordinates are the project's continuous pixel coordinates: pixel (c, r) covers [c, c+1) x [r, r+1).
 The widget maps them with one transform (zoom, offset). Wheel zooms at the cursor, middle-drag or
@@ -30,6 +31,8 @@ CURVE3D_COLOR = QColor(200, 40, 160)
 PLANE_COLOR = QColor(0, 150, 140)
 MIRRORED_COLOR = QColor(20, 110, 255, 90)     # a stroke's mirrored copy: faint
 STALE_COLOR = QColor(190, 40, 40)             # the banner over a model a failed rebuild left
+SILHOUETTE_COLOR = QColor(40, 140, 255, 90)   # the silhouette the model is built from
+DISAGREEMENT_COLOR = QColor(230, 20, 20, 150)  # what the other views carve away from a drawing
 HANDLE_TOLERANCE = 7.0      # screen pixels
 
 
@@ -86,7 +89,7 @@ class Canvas(QWidget):
         self._detail: tuple[QImage, QRectF, QPainterPath, QRectF] | None = None   # image, rect, outline, its rect
         self._frame = (512, 512)
         self._overlay: tuple[QImage, QTransform, float] | None = None
-        self._silhouette: QImage | None = None
+        self._layers: list[QImage] = []
         self._contours = QPainterPath()
         self._contour_list: list[np.ndarray] = []
         self._plane = QPainterPath()
@@ -159,8 +162,9 @@ class Canvas(QWidget):
         self._overlay = None if image is None or image.isNull() else (image, transform or QTransform(), opacity)
         self.update()
 
-    def set_silhouette(self, image: QImage | None) -> None:
-        self._silhouette = image
+    def set_layers(self, images: list[QImage]) -> None:
+        """Translucent images over the frame's picture, in the frame's pixels, bottom first."""
+        self._layers = [i for i in images if not i.isNull()]
         self.update()
 
     def set_contours(self, contours) -> None:
@@ -292,8 +296,8 @@ class Canvas(QWidget):
             p.setTransform(transform * self.transform())
             p.drawImage(0, 0, image)
             p.restore()
-        if self._silhouette is not None and not self._silhouette.isNull():
-            p.drawImage(QRectF(0, 0, w, h), self._silhouette)
+        for layer in self._layers:
+            p.drawImage(QRectF(0, 0, w, h), layer)
         self._paint_contours(p)
         if not self._plane.isEmpty():
             p.setPen(self._pen(PLANE_COLOR, 1.5, Qt.PenStyle.DashDotLine))

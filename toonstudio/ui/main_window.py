@@ -68,13 +68,16 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         self._reporting: dict[int, str] = {}       # ... then until its report does
         self._tickets: dict[str, int] = {}
         self._drawings: dict[tuple, QImage] = {}
-        self._silhouette_images: dict[tuple, QImage] = {}
+        self._mask_images: dict[tuple, tuple] = {}   # (kind, view) -> (result, its layer; ui/views.py)
+        self.reported: pipeline.Reconstruction | None = None   # the last result with its report
         self.current_view = 0
         self.showing_model = False
         self.model_angle = 0.0
         self.mode = available_modes()[0]
         self.show_silhouette = False
         self.show_contours = True
+        self.show_disagreement = True
+        self.align_job = self.align_dialog = None      # Auto-align while it runs (ui/calibration_edits.py)
         self.overlay = (False, 0.35)
         self.hidden_strokes: set[str] = set()
         self.selected_strokes: set[str] = set()
@@ -260,6 +263,12 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
             self.tool_actions[tool] = a
         self.tool_actions["calibrate"].setChecked(True)
         t.addSeparator()
+        self.act_align = self._action("&Auto-align Views", self.auto_align, None,
+                                      "Move every view's angle, axis, baseline and scale (view 1's stay) "
+                                      "until the drawings agree; one undo step", name="autoAlign")
+        t.addAction(self.act_align)
+        self.calibration.auto_align.setDefaultAction(self.act_align)
+        t.addSeparator()
         self.act_finish_curve = self._action("&Finish Curve", self.finish_curve, ["Return", "Enter"],
                                              "Make the multiview curve from its drawings")
         self.act_cancel = self._action("Cancel Stroke", self.cancel_stroke, "Escape")
@@ -306,8 +315,7 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         self.viewbar.overlayChanged.connect(self._overlay_changed)
         self.calibration.fieldEdited.connect(self._field_edited)
         self.calibration.gapEdited.connect(self._gap_edited)
-        self.calibration.silhouetteToggled.connect(self._silhouette_toggled)
-        self.calibration.contoursToggled.connect(self._contours_toggled)
+        self.calibration.displayToggled.connect(self._display_toggled)
         self.calibration.symmetry.edited.connect(self._symmetry_edited)
         self.calibration.dial.angleDragged.connect(
             lambda a, serial: self._edit_view(self.current_view, "angle_deg", a, ("dial", self.current_view, serial)))
@@ -330,6 +338,7 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         for a in (self.act_save, self.act_save_as, self.act_add, self.act_replace, self.act_export):
             a.setEnabled(has)
         self.act_remove.setEnabled(has and len(p.views) > 1)       # a project keeps one view at least
+        self.act_align.setEnabled(has and len(p.views) > 1 and self.align_job is None)
 
     def _restore_geometry(self) -> None:
         geometry = self.settings.value("window/geometry") if self._remember_geometry else None
@@ -374,6 +383,7 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
     def _new_session_state(self) -> None:
         """A project was opened, created or restored: reset what belongs to the last one."""
         self.reference_height = None
+        self.reported = None
         self.hidden_strokes.clear()
         self.selected_strokes.clear()
         self.pending_curve = []
@@ -461,8 +471,11 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         event.accept()
 
     def shutdown(self) -> None:
-        """Stop the threads (idempotent). The worker stops at its next stage."""
+        """Stop the threads (idempotent). The worker and Auto-align stop at their next stage."""
         self._debounce.stop()
+        if self.align_job is not None:
+            self.align_job.cancel()
+            self.align_job.wait(10000)
         if self.autosave is not None:
             self.autosave.timer.stop()
         if self.worker.isRunning():

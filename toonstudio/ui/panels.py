@@ -1,11 +1,13 @@
 """The side panel for one view's calibration (and the project's gap and mirror symmetry) and the
-bar under the canvas (views, angle, mode)."""
+bar under the canvas (views, angle, mode; a warning badge on the tab of a view the others
+disagree with)."""
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, Signal
-from PySide6.QtGui import QValidator
+from PySide6.QtGui import QIcon, QValidator
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QHBoxLayout,
-                               QLabel, QSizePolicy, QSlider, QTabBar, QVBoxLayout, QWidget)
+                               QLabel, QSizePolicy, QSlider, QStyle, QTabBar, QToolButton, QVBoxLayout,
+                               QWidget)
 
 from toonstudio.ui.widgets import AngleDial
 
@@ -149,8 +151,8 @@ class CalibrationPanel(QWidget):
     fieldEdited = Signal(str, float, int)
     #: gap setting in pixels
     gapEdited = Signal(float)
-    silhouetteToggled = Signal(bool)
-    contoursToggled = Signal(bool)
+    #: what the canvas shows ('silhouette', 'contours', 'disagreement'), on
+    displayToggled = Signal(str, bool)
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -171,6 +173,13 @@ class CalibrationPanel(QWidget):
         self.contours.setChecked(True)
         self.contours.setToolTip("Draw the model's outline in orange: what a contour stroke pulls on "
                                  "(the lines mode draws the inner contours too)")
+        self.disagreement = QCheckBox("Disagreement")
+        self.disagreement.setObjectName("disagreementToggle")
+        self.disagreement.setChecked(True)
+        self.disagreement.setToolTip("Tint in red what this view drew that the other views carve away "
+                                     "(a pose, an angle or an axis that is off)")
+        self.auto_align = QToolButton()          # the main window gives it its Auto-align action
+        self.auto_align.setObjectName("autoAlignButton")
         self.symmetry = SymmetryControl()
 
         form = QFormLayout()
@@ -187,7 +196,11 @@ class CalibrationPanel(QWidget):
         layout.addWidget(self.title)
         layout.addLayout(form)
         layout.addLayout(row)
-        layout.addWidget(self.contours)
+        shown = QHBoxLayout()
+        shown.addWidget(self.contours)
+        shown.addWidget(self.disagreement, 1)
+        layout.addLayout(shown)
+        layout.addWidget(self.auto_align)
         layout.addWidget(self.symmetry)
         layout.addStretch(1)
 
@@ -197,8 +210,9 @@ class CalibrationPanel(QWidget):
             spin.valueChanged.connect(lambda value, n=name: self.fieldEdited.emit(n, float(value), self._edit_number))
             spin.editingFinished.connect(self._next_edit)
         self.gap.valueChanged.connect(lambda v: self.gapEdited.emit(float(v)))
-        self.silhouette.toggled.connect(self.silhouetteToggled)
-        self.contours.toggled.connect(self.contoursToggled)
+        for name, box in (("silhouette", self.silhouette), ("contours", self.contours),
+                          ("disagreement", self.disagreement)):
+            box.toggled.connect(lambda on, n=name: self.displayToggled.emit(n, on))
 
     def _next_edit(self) -> None:
         self._edit_number += 1
@@ -229,6 +243,11 @@ class CalibrationPanel(QWidget):
                 s.blockSignals(False)
         for s in (self.angle, self.axis, self.baseline, self.scale, self.dial):
             s.setEnabled(enabled and view is not None and (model_angle is None or s is self.angle))
+
+    def show_disagreement(self, fraction: float | None) -> None:
+        """The share of the view's drawing the other views carve away (None: nothing to show)."""
+        self.disagreement.setEnabled(fraction is not None)
+        self.disagreement.setText("Disagreement" if fraction is None else f"Disagreement {100 * fraction:.1f} %")
 
 
 class ViewBar(QWidget):
@@ -267,6 +286,8 @@ class ViewBar(QWidget):
         self.opacity.setMaximumWidth(80)
         self.opacity.setToolTip("Opacity of the overlaid drawing")
         self.angles: list[float] = []
+        self._tips: list[str] = []
+        self.warnings: dict[int, str] = {}
 
         bottom = QHBoxLayout()
         bottom.setContentsMargins(6, 0, 6, 0)
@@ -312,10 +333,23 @@ class ViewBar(QWidget):
                     self.tabs.setTabText(i, text)
                 else:
                     self.tabs.addTab(text)
-                self.tabs.setTabToolTip(i, "The reprojected model (0)" if i == len(views) else
-                                        f"{views[i].image} (key {i + 1})" if i < 8 else views[i].image)
         finally:
             self.tabs.blockSignals(False)
+        self._tips = [f"{v.image} (key {i + 1})" if i < 8 else v.image for i, v in enumerate(views)] + \
+            ["The reprojected model (0)"]
+        self._show_warnings()
+
+    def set_warnings(self, warnings: dict[int, str]) -> None:
+        """A warning badge on the tabs of the views given (0-based), the warning in the tooltip."""
+        self.warnings = dict(warnings)
+        self._show_warnings()
+
+    def _show_warnings(self) -> None:
+        badge = self.style().standardIcon(QStyle.StandardPixmap.SP_MessageBoxWarning)
+        for i, tip in enumerate(self._tips):
+            warning = self.warnings.get(i)
+            self.tabs.setTabIcon(i, badge if warning else QIcon())
+            self.tabs.setTabToolTip(i, f"{tip}\n\n{warning}" if warning else tip)
 
     def set_tab(self, index: int) -> None:
         self.tabs.blockSignals(True)

@@ -20,8 +20,8 @@ def to_qimage(a: np.ndarray) -> QImage:
     return QImage(a.data, w, h, a.strides[0], fmt).copy()
 
 
-def tinted_mask(mask: np.ndarray, rgba=(40, 140, 255, 90)) -> QImage:
-    """A bool mask as a translucent colour layer."""
+def tinted_mask(mask: np.ndarray, rgba: tuple[int, int, int, int]) -> QImage:
+    """A bool mask (H, W) as a translucent colour layer."""
     out = np.zeros(mask.shape + (4,), np.uint8)
     out[mask] = rgba
     return to_qimage(out)

@@ -119,6 +119,9 @@ class RebuildAndRender:
             self._cache[key] = result
         if self.result is not None and self.result.model is result.model:
             self.result = result
+            self._take_report(result)
+            self._refresh_consistency()
+            self._refresh_canvas()                  # the views' disagreement layers
             self._show_warnings(result)             # the report's own: views the model does not match
             self._announce_stroke_warnings(result.report)
             self._refresh_strokes()
@@ -186,6 +189,7 @@ class RebuildAndRender:
         first = self.result is None
         self.last_rebuild_seconds = seconds
         self.result, self._result_key, self.error = result, key, None
+        self._take_report(result)
         self._show_warnings(result)
         self._announce_stroke_warnings(result.report)
         self._idle()

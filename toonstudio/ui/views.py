@@ -1,6 +1,8 @@
 """What the canvas and the panels show: the project's views and the Model tab (the tabs, the
-angle, the mode, the overlay), the strokes drawn on them, and the calibration panel's values.
-A mixin of MainWindow (ui/main_window.py), like FileActions and StrokeTools."""
+angle, the mode, the overlay), the strokes drawn on them, the calibration panel's values, and
+where the drawings disagree (the report's consistency: each view's pixels the other views carve
+away in red over its drawing, a warning badge on its tab). A mixin of MainWindow
+(ui/main_window.py), like FileActions and StrokeTools."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,9 +14,10 @@ from toonstudio.io.project import Project
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui import strokes as stroke_data
 from toonstudio.ui import symmetry
-from toonstudio.ui.canvas import CanvasStroke
+from toonstudio.ui.canvas import DISAGREEMENT_COLOR, SILHOUETTE_COLOR, CanvasStroke
 from toonstudio.ui.panels import nearest_angle, snap
 from toonstudio.ui.qimages import rgb_of, tinted_mask, to_qimage
+from toonstudio.ui.scheduling import for_artist
 
 
 class ViewsAndTabs:
@@ -54,6 +57,7 @@ class ViewsAndTabs:
         self.calibration.dial.set_state([v.angle_deg for v in p.views] if p else [], self.current_view,
                                         self.model_angle if self.showing_model else None)
         self._refresh_symmetry()
+        self._refresh_consistency()
 
     def _refresh_symmetry(self) -> None:
         """The mirror control: the setting, and the plane the last rebuild found and used."""
@@ -119,12 +123,12 @@ class ViewsAndTabs:
             c.set_contours([])
             c.set_strokes([])
             c.set_overlay(None)
-            c.set_silhouette(None)
+            c.set_layers([])
             return
         model = self.result.model if self.result else None
         if self.showing_model:
             c.set_calibration(None)
-            c.set_silhouette(None)
+            c.set_layers([])
             v0 = model.views[0] if model else None
             if v0 is not None:
                 c.set_frame(v0.width, v0.height)
@@ -144,7 +148,9 @@ class ViewsAndTabs:
             if self.reference_height:
                 height = v.baseline_y - v.scale * self.reference_height
             c.set_calibration(v.axis_x, v.baseline_y, height)
-            c.set_silhouette(self._silhouette_layer(i) if self.show_silhouette else None)
+            layers = [self._silhouette_layer(i) if self.show_silhouette else None,
+                      self._disagreement_layer(i) if self.show_disagreement else None]
+            c.set_layers([layer for layer in layers if layer is not None])
         c.set_strokes(self._canvas_strokes())
         c.set_plane(self._plane_lines())
         self._request_canvas()
@@ -162,13 +168,47 @@ class ViewsAndTabs:
 
     def _silhouette_layer(self, i: int) -> QImage | None:
         r = self.result
-        if r is None or i >= len(r.silhouettes) or r.model.views[i].image != self.doc.project.views[i].image:
+        if not _of_view(r, self.doc.project, i):
             return None
-        key = (id(r), i)
-        if key not in self._silhouette_images:
-            self._silhouette_images = {k: v for k, v in self._silhouette_images.items() if k[0] == id(r)}
-            self._silhouette_images[key] = tinted_mask(r.silhouettes[i])
-        return self._silhouette_images[key]
+        return self._mask_layer("silhouette", r, i, r.silhouettes[i], SILHOUETTE_COLOR)
+
+    def _disagreement_layer(self, i: int) -> QImage | None:
+        """View i's pixels the other views carve away, in red (None when there are none)."""
+        c = self._consistency_of(i)
+        if c is None or not c.unexplained.any():
+            return None
+        return self._mask_layer("disagreement", self.reported, i, c.unexplained, DISAGREEMENT_COLOR)
+
+    def _mask_layer(self, kind: str, result, i: int, mask: np.ndarray, color) -> QImage:
+        """A mask (H, W) bool of `result`'s view i as a translucent layer, made once per result."""
+        made = self._mask_images.get((kind, i))
+        if made is None or made[0] is not result:
+            made = self._mask_images[(kind, i)] = (result, tinted_mask(mask, color.getRgb()))
+        return made[1]
+
+    # ---- consistency -----------------------------------------------------------------------
+    def _consistency_of(self, i: int):
+        """View i's consistency (reconstruction.consistency.ViewConsistency) from the last report,
+        which stays while a newer model's report is on its way; None when there is none of the
+        drawing the project now has."""
+        r = self.reported
+        return r.consistency[i] if _of_view(r, self.doc.project, i) and i < len(r.consistency) else None
+
+    def _take_report(self, result) -> None:
+        """The result shown: its consistency is shown from now on if its report is done (a new
+        model's comes a moment later, `_report_done`: until then the last one stays)."""
+        if result.consistency:
+            self.reported = result
+
+    def _refresh_consistency(self) -> None:
+        """The warning badges on the tabs of the views the report warns about, and the
+        Disagreement toggle's share for the view shown."""
+        warnings = self.reported.report["consistency"]["warnings"] if self.reported else []
+        n = len(self.doc.project.views) if self.doc.project else 0
+        self.viewbar.set_warnings({i: for_artist(w) for i in range(n) for w in warnings
+                                   if w.startswith(f"views[{i}] ") and self._consistency_of(i) is not None})
+        c = None if self.showing_model else self._consistency_of(self.current_view)
+        self.calibration.show_disagreement(c.fraction if c is not None and c.unexplained.any() else None)
 
     def _refresh_overlay(self) -> None:
         model = self.result.model if self.result else None
@@ -312,6 +352,12 @@ class ViewsAndTabs:
         self.tool_actions[tool].setChecked(True)
         self.canvas.set_tool(tool)
         self._refresh_canvas()
+
+
+def _of_view(result, project: Project | None, i: int) -> bool:
+    """Whether `result` was made from view i's drawing as the project has it now."""
+    return result is not None and project is not None and i < min(len(result.model.views), len(project.views)) \
+        and result.model.views[i].image == project.views[i].image
 
 
 def _figure_height(result) -> float | None:
