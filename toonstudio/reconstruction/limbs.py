@@ -65,9 +65,17 @@ def _candidates(full: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def _shrunk(sil: np.ndarray, height: int = 192) -> np.ndarray:
+    """The silhouette at about `height` rows (area-averaged), for a cheap first look."""
+    f = min(1.0, height / sil.shape[0])
+    return cv2.resize(sil.astype(np.float32), None, fx=f, fy=f, interpolation=cv2.INTER_AREA) >= 0.5
+
+
 def limb_drawings(silhouettes: list[np.ndarray], frames: list[ViewFrame]) -> dict[str, list[np.ndarray]] | None:
     """Per-part drawings {name: [mask (H_i, W_i) bool per view]} with the limbs apart, "body"
     first; None when no view shows a limb. Limbs are named limb_1, limb_2... by size."""
+    if not any(_candidates(_shrunk(s)) for s in silhouettes):      # a quick look first, at low resolution
+        return None
     found = [(i, c) for i, s in enumerate(silhouettes) for c in _candidates(s)]
     if not found:
         return None
