@@ -1,6 +1,7 @@
 """The package layers, read from every module's imports (module level and inside functions).
 
-nurbs < core < reconstruction | refinement < render | io < pipeline < cli | ui: a package may
+nurbs < core < reconstruction | refinement < render | io < animation < pipeline < cli | ui (animation
+may use render and reconstruction, never io or refinement, and nothing below imports it): a package may
 import only those it is allowed below, so the two halves of the pipeline never import each other.
 """
 import ast
@@ -15,6 +16,7 @@ ALLOWED = {
     "refinement": {"core", "nurbs"},
     "render": {"core", "nurbs"},
     "io": {"reconstruction", "refinement", "core", "nurbs"},
+    "animation": {"reconstruction", "render", "core", "nurbs"},
 }
 ROOT = Path(toonstudio.__file__).parent
 

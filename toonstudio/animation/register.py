@@ -1,0 +1,300 @@
+"""2D/3D registration of a keyframe drawing: the pose whose model matches its silhouette (issue 16, item 2).
+
+The cost of a pose is the silhouette misfit, the mean over the keyframes of 1 - IoU between the
+drawing's silhouette (reconstruction/silhouette.py) and the posed model's mask in the keyframe's
+frame, plus a prior toward the rest pose (`prior_weight` per squared radian of every joint
+rotation about a keyframe's line of sight, `depth_prior` per squared radian about the axes in
+its image plane, `translation_prior` per squared model height of the root's translation). A
+drawing shows a turn about its line of sight in full; a turn about an axis in its image plane
+moves the part in depth, which its silhouette shows only as foreshortening, if at all (a limb's
+twist about its own axis). What the drawings cannot tell stays at rest.
+
+The posed model is not the reconstructed one: its rows are no longer horizontal, so the CPU
+raster (reconstruction/raster.py, which reads each part as a stack of horizontal slices) does not
+hold. Each part is sampled instead on a fixed parameter grid (`core.mesh.adaptive_grid` at rest,
+at each mask scale), whose basis matrices are computed once, so a pose costs two sparse products
+a part; its triangles are filled by `fill_triangles`, a scanline union that matches the GL mask
+render's pixel-centre rule (render.Renderer.render_mask) without its round trip to the GPU.
+
+The search starts with a scan of the rotations a drawing shows best: each joint in turn (root
+to leaves) turned about the first keyframe's line of sight over `scan_deg`, on masks a quarter
+of the keyframe's size, the best kept. It goes on with a coarse-to-fine pattern search (compass search: Kolda, Lewis and Torczon,
+*Optimization by direct search*, SIAM Review 45(3), 2003, §3): every free joint axis and the
+root's translation is tried a step either way in turn, a move kept as soon as it helps, until a
+sweep finds none; then the step halves. The large steps are scored on masks a quarter or half of the keyframe's size, the
+small ones at full size. A move that takes a joint's Euler angles out of its limits is not
+made; a joint with a locked axis turns about its free world axes instead.
+"""
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, replace
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from toonstudio.core.frame import ViewFrame
+from toonstudio.core.mesh import adaptive_grid
+from toonstudio.core.model import Model
+
+from .rig import REST, Pose, Rig, Skin, part_transforms
+
+__all__ = ["Keyframe", "RegistrationSettings", "Registration", "RegistrationError", "PosedMasks", "register"]
+
+
+class RegistrationError(ValueError):
+    """Registration that did not converge; `residual` is what it reached (1 - IoU)."""
+
+    def __init__(self, message: str, residual: float | None = None):
+        self.residual = residual
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    """A keyframe drawing's silhouette (H, W) bool and its frame (angle_deg is the view's angle)."""
+
+    silhouette: np.ndarray
+    frame: ViewFrame
+
+
+@dataclass(frozen=True)
+class RegistrationSettings:
+    prior_weight: float = 5e-3          # per rad^2 of joint rotation about a keyframe's line of sight
+    depth_prior: float = 5e-2           # per rad^2 of joint rotation about an axis in its image plane
+    translation_prior: float = 1e-2     # per (model height)^2 of root translation
+    #: the in-plane scan: every joint turned about the first keyframe's line of sight by these
+    scan_deg: tuple[float, ...] = tuple(range(-150, 151, 15))
+    steps_deg: tuple[float, ...] = (8.0, 4.0, 2.0, 1.0, 0.5)
+    #: mask size (a share of the keyframe's) for the scan and for steps of at least 1 degree; smaller ones at full size
+    coarse_factors: tuple[float, float] = (0.25, 0.5)
+    #: the root's translation step at an 8 degree step, a share of the model's height (it scales with the step)
+    translation_step: float = 0.02
+    max_sweeps: int = 8
+    max_residual: float = 0.15          # registration over this (1 - IoU) did not converge
+    blend: str = "dq"
+
+
+@dataclass(frozen=True)
+class Registration:
+    pose: Pose
+    residual: float                     # mean 1 - IoU over the keyframes
+    ious: tuple[float, ...]
+    evaluations: int
+    seconds: float
+
+
+def fill_triangles(xy: np.ndarray, triangles: np.ndarray, width: int, height: int) -> np.ndarray:
+    """The union of triangles, (height, width) bool: pixel (c, r) is inside when its centre
+    (c + 0.5, r + 0.5) is in a triangle. xy (N, 2) pixel positions, triangles (T, 3) indices.
+
+    Every triangle is cut by the rows whose centres it spans, each cut an interval of columns;
+    the intervals go into a per-row difference array (+1 at the start, -1 past the end) whose
+    running sum counts the triangles over each pixel, so overlaps add rather than cancel (a
+    polygon fill's even-odd rule would)."""
+    P = xy[triangles]                                           # (T, 3, 2)
+    P = np.take_along_axis(P, np.argsort(P[..., 1], axis=1)[..., None], axis=1)   # top to bottom
+    (x0, y0), (x1, y1), (x2, y2) = (P[:, i].T for i in range(3))
+    slope = lambda xa, ya, xb, yb: (xb - xa) / np.where(yb > ya, yb - ya, 1.0)    # noqa: E731
+    k02, k01, k12 = slope(x0, y0, x2, y2), slope(x0, y0, x1, y1), slope(x1, y1, x2, y2)
+    r0 = np.clip(np.ceil(y0 - 0.5), 0, height).astype(np.int64)
+    r1 = np.clip(np.floor(y2 - 0.5), -1, height - 1).astype(np.int64)
+    n = np.maximum(r1 - r0 + 1, 0)
+    t = np.repeat(np.arange(len(P)), n)                         # the triangle of each cut
+    rows = np.repeat(r0, n) + np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    yc = rows + 0.5
+    x_long = x0[t] + (yc - y0[t]) * k02[t]
+    upper = yc < y1[t]
+    x_short = np.where(upper, x0[t] + (yc - y0[t]) * k01[t], x1[t] + (yc - y1[t]) * k12[t])
+    c0 = np.clip(np.ceil(np.minimum(x_long, x_short) - 0.5), 0, width).astype(np.int64)
+    c1 = np.clip(np.floor(np.maximum(x_long, x_short) - 0.5) + 1, 0, width).astype(np.int64)
+    keep = c1 > c0
+    out = np.zeros((height, width), bool)
+    if not keep.any():
+        return out
+    rows, c0, c1 = rows[keep], c0[keep], c1[keep]
+    top, left = rows.min(), c0.min()                            # only the box the cuts cover
+    h, w = rows.max() + 1 - top, c1.max() + 1 - left
+    flat = (rows - top) * w
+    diff = np.bincount(flat + c0 - left, minlength=h * w) - np.bincount(flat + c1 - left, minlength=h * w)
+    out[top:top + h, left:left + w - 1] = np.cumsum(diff.reshape(h, w)[:, :-1], axis=1) > 0
+    return out
+
+
+class PosedMasks:
+    """Masks of a model posed by a rig, on the CPU (module docstring)."""
+
+    def __init__(self, model: Model, rig: Rig, blend: str = "dq"):
+        self.skin, self.rig, self.blend = Skin(model, rig), rig, blend
+        self.scale = max(v.frame.scale for v in model.views) if model.views else 100.0
+        self._model = model
+        self._grids: dict[tuple[str, float], tuple] = {}
+        self._cache: dict[tuple[str, float], tuple[bytes, np.ndarray]] = {}
+        self.height = float(np.ptp(np.concatenate([p.surface.control_points.reshape(-1, 3)[:, 2]
+                                                   for p in model.parts])))
+
+    def _grid(self, part, factor: float) -> tuple:
+        key = (part.name, factor)
+        if key not in self._grids:
+            s = part.surface
+            us, vs = adaptive_grid(s, self.scale * factor, tol_px=0.5)
+            bu, bv = s.basis(0, us, sparse=True)[0], s.basis(1, vs, sparse=True)[0]
+            nu, nv = len(us), len(vs)
+            i0, j0 = np.meshgrid(np.arange(nu), np.arange(nv - 1), indexing="ij")
+            ids = np.arange(nu * nv).reshape(nu, nv)
+            a, b, c, e = ids[i0, j0], ids[(i0 + 1) % nu, j0], ids[(i0 + 1) % nu, j0 + 1], ids[i0, j0 + 1]
+            tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, e], -1).reshape(-1, 3)])
+            self._grids[key] = (bu, bv, s.weights, s.control_points.shape, tris)
+        return self._grids[key]
+
+    def vertices(self, pose: Pose, factor: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each posed part's grid (vertices (N, 3), triangles (T, 3)) for masks at `factor`;
+        a part is evaluated again only when one of its transforms moves."""
+        T = part_transforms(self.rig, pose)
+        out = []
+        for part in self._model.parts:
+            ps = self.skin.parts[part.name]
+            bu, bv, w, shape, tris = self._grid(part, factor)
+            key = np.stack([T[n] for n in ps.influences]).tobytes()
+            hit = self._cache.get((part.name, factor))
+            if hit is None or hit[0] != key:
+                pts = self.skin.posed_part(part.name, T, self.blend)
+                hom = np.concatenate([pts.reshape(shape) * w[..., None], w[..., None]], axis=2)
+                nu, nv, _ = hom.shape
+                t = (bv @ hom.transpose(1, 0, 2).reshape(nv, -1)).reshape(-1, nu, 4)
+                grid = (bu @ np.ascontiguousarray(t.transpose(1, 0, 2)).reshape(nu, -1)).reshape(-1, 4)
+                hit = self._cache[part.name, factor] = (key, grid[:, :3] / grid[:, 3:])
+            out.append((hit[1], tris))
+        return out
+
+    def mask(self, pose: Pose, frame: ViewFrame, width: int, height: int, factor: float = 1.0) -> np.ndarray:
+        """(round(height * factor), round(width * factor)) bool: the posed model at frame.angle_deg,
+        in `frame` scaled by factor."""
+        w, h = max(1, round(width * factor)), max(1, round(height * factor))
+        k = w / width
+        small = ViewFrame(frame.angle_deg, frame.axis_x * k, frame.baseline_y * k, frame.scale * k)
+        grids = self.vertices(pose, factor)
+        first = np.cumsum([0] + [len(v) for v, _ in grids[:-1]])
+        xy = small.project(np.concatenate([v for v, _ in grids]))
+        return fill_triangles(xy, np.concatenate([t + k for (_, t), k in zip(grids, first)]), w, h)
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.count_nonzero(a | b)
+    return 1.0 if union == 0 else np.count_nonzero(a & b) / union
+
+
+def _shrunk(silhouette: np.ndarray, factor: float) -> np.ndarray:
+    import cv2
+
+    if factor == 1.0:
+        return silhouette
+    h, w = silhouette.shape
+    small = cv2.resize(silhouette.astype(np.float32), (max(1, round(w * factor)), max(1, round(h * factor))),
+                       interpolation=cv2.INTER_AREA)
+    return small >= 0.5
+
+
+def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose = REST,
+             settings: RegistrationSettings = RegistrationSettings(), masks: PosedMasks | None = None,
+             progress: Callable[[float], None] | None = None) -> Registration:
+    """The pose of `model` (the rest pose) under `rig` whose masks best match the keyframes.
+
+    Starts from `init`; see the module docstring for the cost and the search. Raises
+    RegistrationError when the residual stays over settings.max_residual (naming it).
+    progress(share done) is called after every step size, and may raise to cancel.
+    """
+    if not keyframes:
+        raise ValueError("register: no keyframe")
+    start = time.perf_counter()
+    masks = masks or PosedMasks(model, rig, settings.blend)
+    frame = keyframes[0].frame
+    view_axes = np.array([[*frame.direction, 0.0], frame.view_dir, [0.0, 0.0, 1.0]])   # right, sight, up
+    limits = {j.part: np.array(j.limits_deg, float) for j in rig.joints}
+    # a joint turns about the first keyframe's axes, unless an axis of its own is locked: then
+    # about its free world axes
+    axes = {j.part: view_axes if all(hi > lo for lo, hi in j.limits_deg)
+            else np.eye(3)[[k for k in range(3) if j.limits_deg[k][1] > j.limits_deg[k][0]]] for j in rig.joints}
+    turns = {j.part: Rotation.from_euler("xyz", init.rotation(j.part), degrees=True) for j in rig.joints}
+    shift = np.array(init.translation, float)
+    sights = np.array([k.frame.view_dir for k in keyframes])
+    evaluations = 0
+
+    def euler(r: Rotation) -> np.ndarray:
+        with warnings.catch_warnings():              # gimbal lock: any of the equivalent angles will do
+            warnings.simplefilter("ignore", UserWarning)
+            return r.as_euler("xyz", degrees=True)
+
+    def allowed(part: str, r: Rotation) -> bool:
+        a, (lo, hi) = euler(r), limits[part].T
+        return bool(np.all((a >= lo - 1e-6) & (a <= hi + 1e-6)))
+
+    def pose_of(turns, shift) -> Pose:
+        angles = {k: tuple(round(float(a), 4) for a in euler(r)) for k, r in turns.items()}
+        return Pose({k: a for k, a in angles.items() if any(a)}, tuple(float(c) for c in shift))
+
+    def misfit(pose: Pose, factor: float) -> tuple[float, list[float]]:
+        nonlocal evaluations
+        evaluations += 1
+        ious = [_iou(masks.mask(pose, k.frame, k.silhouette.shape[1], k.silhouette.shape[0], factor), target)
+                for k, target in zip(keyframes, targets)]
+        return 1.0 - float(np.mean(ious)), ious
+
+    def cost(turns, shift, factor) -> float:
+        w = np.array([r.as_rotvec() for r in turns.values()]).reshape(-1, 3)     # (J, 3) radians
+        seen = float(np.mean(np.sum((w @ sights.T) ** 2, axis=0)))
+        prior = settings.prior_weight * seen + settings.depth_prior * (float(np.sum(w ** 2)) - seen)
+        prior += settings.translation_prior * float(np.sum(shift ** 2)) / masks.height ** 2
+        return misfit(pose_of(turns, shift), factor)[0] + prior
+
+    factor = settings.coarse_factors[0]
+    targets = [_shrunk(k.silhouette, factor) for k in keyframes]
+    best = cost(turns, shift, factor)
+    for j in rig.joints:                             # the scan about the line of sight
+        base = turns[j.part]
+        for turn in settings.scan_deg:
+            r = Rotation.from_rotvec(np.radians(turn) * frame.view_dir) * base
+            if turn and allowed(j.part, r):
+                c = cost({**turns, j.part: r}, shift, factor)
+                if c < best - 1e-9:
+                    best, turns = c, {**turns, j.part: r}
+    steps = settings.steps_deg
+    for n, step in enumerate(steps):
+        factor = settings.coarse_factors[1] if step >= 1 else 1.0
+        targets = [_shrunk(k.silhouette, factor) for k in keyframes]
+        best = cost(turns, shift, factor)
+        move = step / 8.0 * settings.translation_step * masks.height
+        for _ in range(settings.max_sweeps):    # a sweep: every move in turn, kept when it helps
+            improved = False
+            for part, r in list(turns.items()):
+                for axis in axes[part]:
+                    for sign in (-1.0, 1.0):
+                        trial = Rotation.from_rotvec(np.radians(sign * step) * axis) * turns[part]
+                        if not allowed(part, trial):
+                            continue
+                        c = cost({**turns, part: trial}, shift, factor)
+                        if c < best - 1e-9:
+                            best, turns, improved = c, {**turns, part: trial}, True
+                            break
+            for axis in view_axes:
+                for sign in (-1.0, 1.0):
+                    trial = shift + sign * move * axis
+                    c = cost(turns, trial, factor)
+                    if c < best - 1e-9:
+                        best, shift, improved = c, trial, True
+                        break
+            if not improved:
+                break
+        if progress is not None:
+            progress((n + 1) / len(steps))
+    pose = pose_of(turns, shift)
+    targets = [k.silhouette for k in keyframes]
+    residual, ious = misfit(pose, 1.0)
+    result = Registration(replace(pose, residual=residual), residual, tuple(ious), evaluations,
+                          time.perf_counter() - start)
+    if residual > settings.max_residual:
+        raise RegistrationError(f"registration did not converge: the posed model's silhouette is off by "
+                                f"{residual:.3f} (1 - IoU; at most {settings.max_residual:g})", residual)
+    return result

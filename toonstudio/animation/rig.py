@@ -1,0 +1,400 @@
+"""A rig from the model's parts, poses, and the posed model (issue 16, item 1).
+
+A joint sits between each pair of touching parts and pivots at the centre of their junction:
+the mean of the surface samples of either part that lie within `contact_tol` of the other
+(where the parts' surfaces cross, or where one's cap meets the other), moved PIVOT_DEPTH of the
+junction's radius into the parent. The hierarchy is the
+spanning tree of the contacts that keeps the strongest (most samples) and is rooted at the
+biggest part (by the volume of its bounding box): Prim's algorithm from the root.
+
+A pose is one rotation per joint, Euler angles in degrees about the world axes x, y, z at rest
+(R = Rz Ry Rx, the order in which they apply being x first), plus the root's translation. A part's
+rigid transform is its parent's times its joint's rotation about the pivot (forward kinematics).
+The model as reconstructed is the pose with no rotation, `REST`.
+
+Posing moves the NURBS control points, not the surface: a NURBS surface's points are affine
+combinations of its control points, so a rigid motion of the net moves the surface rigidly
+(The NURBS Book, §4.4, affine invariance). Near a junction the control points blend their own
+part's transform with the neighbour's, half and half up to the junction's radius `blend[0]` and
+fading to their own at `blend[1]` (a smoothstep of the distance to the pivot), on both sides, so
+that the two surfaces at the junction move alike and do not crack. The blend is linear (LBS) or
+dual-quaternion (Kavan et al. 2008; see quat.py), which keeps a joint's volume where LBS
+collapses it at large angles.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Mapping
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from toonstudio.core.model import Model
+from toonstudio.nurbs import NurbsSurface
+
+from . import quat
+
+BLENDS = ("dq", "linear")
+#: the default joint limits, degrees, on each axis
+LIMIT_DEG = 150.0
+#: the pivot sits this many junction radii inside the parent from the junction's centre, along
+#: the child: under the crease, where an animator puts a shoulder or a hip (on the limb's medial
+#: axis, as skeleton embedding does: Baran and Popovic, *Automatic rigging and animation of 3D
+#: characters*, SIGGRAPH 2007), so that a raised limb turns about its root instead of sliding
+PIVOT_DEPTH = 0.5
+#: surface samples per part (around x along) for contacts and pivots
+_SAMPLES = 48
+
+
+class RigError(ValueError):
+    """A rig or pose that cannot be used; `where` names the field (e.g. "rig.joints[2].pivot")."""
+
+    def __init__(self, where: str, reason: str):
+        self.where, self.reason = where, reason
+        super().__init__(f"{where}: {reason}")
+
+
+@dataclass(frozen=True)
+class Joint:
+    """The joint that moves part `part` relative to part `parent`, about `pivot` (world, rest).
+
+    limits_deg: ((lo, hi),) * 3 about x, y, z; an axis with lo == hi == 0 is locked.
+    blend: (inner, outer) radii in world units of the blend about the pivot.
+    """
+
+    part: str
+    parent: str
+    pivot: tuple[float, float, float]
+    limits_deg: tuple[tuple[float, float], ...] = ((-LIMIT_DEG, LIMIT_DEG),) * 3
+    blend: tuple[float, float] = (0.1, 0.25)
+
+    def to_dict(self) -> dict:
+        return {"part": self.part, "parent": self.parent, "pivot": [round(float(c), 6) for c in self.pivot],
+                "limits_deg": [list(map(float, lim)) for lim in self.limits_deg], "blend": list(map(float, self.blend))}
+
+
+@dataclass(frozen=True)
+class Rig:
+    """Joints in hierarchy order (every parent before its children), rooted at part `root`."""
+
+    root: str
+    joints: tuple[Joint, ...]
+
+    def joint(self, part: str) -> Joint:
+        for j in self.joints:
+            if j.part == part:
+                return j
+        raise KeyError(part)
+
+    def to_dict(self) -> dict:
+        return {"root": self.root, "joints": [j.to_dict() for j in self.joints]}
+
+    @classmethod
+    def from_dict(cls, d, where: str = "rig") -> "Rig":
+        """A rig from the project file; RigError names the field that is wrong."""
+        if not isinstance(d, Mapping):
+            raise RigError(where, "expected an object with root and joints")
+        root = _name(d.get("root"), f"{where}.root")
+        joints, seen = [], {root}
+        raw = d.get("joints", [])
+        if not isinstance(raw, list):
+            raise RigError(f"{where}.joints", "expected a list")
+        for i, j in enumerate(raw):
+            at = f"{where}.joints[{i}]"
+            if not isinstance(j, Mapping):
+                raise RigError(at, "expected an object")
+            part, parent = _name(j.get("part"), f"{at}.part"), _name(j.get("parent"), f"{at}.parent")
+            if part in seen:
+                raise RigError(f"{at}.part", f"part {part!r} has a joint already (or is the root)")
+            if parent not in seen:
+                raise RigError(f"{at}.parent", f"{parent!r} is not the root or a part of an earlier joint")
+            seen.add(part)
+            pivot = _numbers(j.get("pivot"), 3, f"{at}.pivot")
+            limits = j.get("limits_deg", [[-LIMIT_DEG, LIMIT_DEG]] * 3)
+            if not isinstance(limits, list) or len(limits) != 3:
+                raise RigError(f"{at}.limits_deg", "expected three [lo, hi] pairs (x, y, z)")
+            lims = tuple(_numbers(lim, 2, f"{at}.limits_deg[{k}]") for k, lim in enumerate(limits))
+            for k, (lo, hi) in enumerate(lims):
+                if not -180 <= lo <= hi <= 180:
+                    raise RigError(f"{at}.limits_deg[{k}]", f"expected -180 <= lo <= hi <= 180, got {[lo, hi]}")
+            blend = _numbers(j.get("blend", [0.1, 0.25]), 2, f"{at}.blend")
+            if not 0 <= blend[0] < blend[1]:
+                raise RigError(f"{at}.blend", f"expected 0 <= inner < outer, got {list(blend)}")
+            joints.append(Joint(part, parent, pivot, lims, blend))
+        return cls(root, tuple(joints))
+
+    def check_model(self, model: Model, where: str = "rig") -> None:
+        """RigError unless every part the rig names is in the model and every part has a place."""
+        names = [p.name for p in model.parts]
+        for i, j in enumerate(self.joints):
+            for key in ("part", "parent"):
+                if getattr(j, key) not in names:
+                    raise RigError(f"{where}.joints[{i}].{key}", f"the model has no part {getattr(j, key)!r}")
+        if self.root not in names:
+            raise RigError(f"{where}.root", f"the model has no part {self.root!r}")
+        loose = set(names) - {self.root} - {j.part for j in self.joints}
+        if loose:
+            raise RigError(f"{where}.joints", f"parts without a joint: {sorted(loose)} (build the rig again)")
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Rotations (joint part -> Euler x, y, z degrees; missing joints stay at rest) and the
+    root's translation in world units. `residual`: what registration left (1 - IoU), if any."""
+
+    rotations_deg: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    residual: float | None = None
+    extra: Mapping = field(default_factory=dict, compare=False)
+
+    def rotation(self, part: str) -> tuple[float, float, float]:
+        return tuple(self.rotations_deg.get(part, (0.0, 0.0, 0.0)))
+
+    def to_dict(self) -> dict:
+        d = dict(self.extra)
+        d["rotations_deg"] = {k: [round(float(a), 4) for a in v] for k, v in self.rotations_deg.items()}
+        d["translation"] = [round(float(c), 6) for c in self.translation]
+        if self.residual is not None:
+            d["residual"] = round(float(self.residual), 6)
+        return d
+
+    @classmethod
+    def from_dict(cls, d, where: str = "pose") -> "Pose":
+        if not isinstance(d, Mapping):
+            raise RigError(where, "expected an object with rotations_deg and translation")
+        rot = d.get("rotations_deg", {})
+        if not isinstance(rot, Mapping):
+            raise RigError(f"{where}.rotations_deg", "expected an object: joint part -> [x, y, z] degrees")
+        rotations = {_name(k, f"{where}.rotations_deg"): _numbers(v, 3, f"{where}.rotations_deg.{k}")
+                     for k, v in rot.items()}
+        translation = _numbers(d.get("translation", [0, 0, 0]), 3, f"{where}.translation")
+        residual = d.get("residual")
+        if residual is not None:
+            residual = _numbers([residual], 1, f"{where}.residual")[0]
+        extra = {k: v for k, v in d.items() if k not in ("rotations_deg", "translation", "residual")}
+        return cls(rotations, translation, residual, extra)
+
+
+REST = Pose()
+
+
+def poses_from_dict(d, where: str = "poses") -> dict[str, Pose]:
+    """The project's `poses` object (name -> pose); `rest` is always there."""
+    if d is None:
+        d = {}
+    if not isinstance(d, Mapping):
+        raise RigError(where, "expected an object: pose name -> pose")
+    poses = {"rest": REST}
+    for name, p in d.items():
+        poses[_name(name, where)] = Pose.from_dict(p, f"{where}.{name}")
+    return poses
+
+
+def check_pose(rig: Rig, pose: Pose, where: str = "pose") -> None:
+    """RigError for a rotation of a joint the rig does not have, or outside its limits."""
+    for part, angles in pose.rotations_deg.items():
+        try:
+            j = rig.joint(part)
+        except KeyError:
+            raise RigError(f"{where}.rotations_deg.{part}", "the rig has no joint of that part") from None
+        for k, (a, (lo, hi)) in enumerate(zip(angles, j.limits_deg)):
+            if not lo - 1e-6 <= a <= hi + 1e-6:
+                raise RigError(f"{where}.rotations_deg.{part}[{k}]", f"{a:g} is outside the limits [{lo:g}, {hi:g}]")
+
+
+def _name(value, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise RigError(where, f"expected a name, got {value!r}")
+    return value
+
+
+def _numbers(value, n: int, where: str) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != n:
+        raise RigError(where, f"expected {n} numbers, got {value!r}")
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise RigError(where, f"expected {n} finite numbers, got {value!r}")
+        out.append(float(v))
+    return tuple(out)
+
+
+# ------------------------------------------------------------------ building the rig
+
+def _samples(surface) -> np.ndarray:
+    (u0, u1), (v0, v1) = surface.domain_u, surface.domain_v
+    us = np.linspace(u0, u1, _SAMPLES, endpoint=not surface.periodic_u)
+    return surface.evaluate_grid(us, np.linspace(v0, v1, _SAMPLES)).reshape(-1, 3)
+
+
+def _listed_junction(pts_a: np.ndarray, pts_b: np.ndarray, tol: float) -> np.ndarray:
+    """The samples of the smaller of two parts that the hull's part graph lists as touching, in
+    the band 2 tol deep at its end facing the other (its top when it is the lower one)."""
+    small, big = (pts_a, pts_b) if np.prod(np.ptp(pts_a, 0)) <= np.prod(np.ptp(pts_b, 0)) else (pts_b, pts_a)
+    z = small[:, 2]
+    if z.mean() < big[:, 2].mean():
+        return small[z >= z.max() - 2 * tol]
+    return small[z <= z.min() + 2 * tol]
+
+
+def build_rig(model: Model, contact_tol: float | None = None) -> Rig:
+    """The rig of a model: a joint for each contact the hierarchy keeps (module docstring).
+
+    Parts the hull's part graph lists as touching (Part.below/above: one part's end cap meets the
+    other) meet at the smaller one's end (`_listed_junction`) and are kept first; other parts
+    touch where their surfaces come within contact_tol (world units; by default 2 % of the model's
+    height) of each other: limbs and drawn parts, whose surfaces cross.
+    Raises RigError for a model without parts or with a part that touches no other.
+    """
+    if not model.parts:
+        raise RigError("rig", "the model has no parts")
+    pts = [_samples(p.surface) for p in model.parts]
+    allpts = np.concatenate(pts)
+    tol = contact_tol or 0.02 * float(np.ptp(allpts[:, 2]))
+    trees = [cKDTree(p) for p in pts]
+    listed = {tuple(sorted((i, j))) for i, p in enumerate(model.parts) for j in (*p.below, *p.above)
+              if 0 <= j < len(model.parts) and j != i}
+    contacts = {}                                  # (i, j) -> (strength, pivot, radius)
+    for i in range(len(pts)):
+        for j in range(i + 1, len(pts)):
+            if (i, j) in listed:
+                close, strength = _listed_junction(pts[i], pts[j], tol), 1e9
+            else:
+                near_i = np.isfinite(trees[j].query(pts[i], distance_upper_bound=tol)[0])
+                near_j = np.isfinite(trees[i].query(pts[j], distance_upper_bound=tol)[0])
+                close = np.concatenate([pts[i][near_i], pts[j][near_j]])
+                strength = len(close)
+            if len(close) >= 3:
+                centre = close.mean(axis=0)
+                radius = max(float(np.sqrt(((close - centre) ** 2).sum(1).mean())), tol)
+                contacts[i, j] = contacts[j, i] = (strength, centre, radius)
+    volume = [float(np.prod(np.ptp(p, axis=0))) for p in pts]
+    root = int(np.argmax(volume))
+    placed, joints = {root}, []
+    while len(placed) < len(pts):                  # Prim: the strongest contact out of the tree
+        best = max(((s, a, b) for (a, b), (s, _, _) in contacts.items() if a in placed and b not in placed),
+                   default=None)
+        if best is None:
+            loose = sorted(model.parts[k].name for k in range(len(pts)) if k not in placed)
+            raise RigError("rig", f"parts that touch no other: {loose}")
+        _, a, b = best
+        _, centre, radius = contacts[a, b]
+        inward = centre - pts[b].mean(axis=0)            # along the child, into the parent
+        pivot = centre + PIVOT_DEPTH * radius * inward / (np.linalg.norm(inward) or 1.0)
+        joints.append(Joint(model.parts[b].name, model.parts[a].name, tuple(float(c) for c in pivot),
+                            blend=(radius, 2.5 * radius)))
+        placed.add(b)
+    return Rig(model.parts[root].name, tuple(joints))
+
+
+# ------------------------------------------------------------------ posing
+
+def euler_matrix(angles_deg) -> np.ndarray:
+    """R = Rz(c) Ry(b) Rx(a) for angles (a, b, c) in degrees about the world axes."""
+    a, b, c = np.radians(np.asarray(angles_deg, float))
+    rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    ry = np.array([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
+    rz = np.array([[math.cos(c), -math.sin(c), 0], [math.sin(c), math.cos(c), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def part_transforms(rig: Rig, pose: Pose, rotations: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """Each part's rigid transform (4, 4) in `pose`, by forward kinematics down the hierarchy.
+    rotations: joint part -> (3, 3) matrices to use instead of the pose's Euler angles (in-betweens)."""
+    root = np.eye(4)
+    root[:3, 3] = pose.translation
+    T = {rig.root: root}
+    for j in rig.joints:
+        R = rotations[j.part] if rotations is not None and j.part in rotations else euler_matrix(pose.rotation(j.part))
+        local = np.eye(4)
+        local[:3, :3] = R
+        local[:3, 3] = np.asarray(j.pivot) - R @ np.asarray(j.pivot)
+        T[j.part] = T[j.parent] @ local
+    return T
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3 - 2 * x)
+
+
+@dataclass(frozen=True)
+class PartSkin:
+    """One part's control points at rest (N, 3), the parts that move them (itself first) and the
+    weights (N, K), rows summing to one."""
+
+    points: np.ndarray
+    influences: tuple[str, ...]
+    weights: np.ndarray
+
+    @property
+    def blended(self) -> np.ndarray:
+        """The indices of the points a neighbour weighs on."""
+        return np.flatnonzero(self.weights[:, 0] < 1.0)
+
+
+class Skin:
+    """The blend weights of a model's control points under a rig (module docstring)."""
+
+    def __init__(self, model: Model, rig: Rig):
+        rig.check_model(model)
+        self.model, self.rig = model, rig
+        self.parts: dict[str, PartSkin] = {}
+        self._blended: dict[str, tuple] = {}
+        for part in model.parts:
+            P = part.surface.control_points.reshape(-1, 3)
+            names, cols = [part.name], [None]
+            for j in rig.joints:
+                if part.name in (j.part, j.parent):
+                    d = np.linalg.norm(P - np.asarray(j.pivot), axis=1)
+                    inner, outer = j.blend
+                    names.append(j.parent if part.name == j.part else j.part)
+                    cols.append(0.5 * (1.0 - _smoothstep((d - inner) / max(outer - inner, 1e-12))))
+            others = np.stack(cols[1:], axis=1) if len(cols) > 1 else np.zeros((len(P), 0))
+            total = others.sum(axis=1, keepdims=True)
+            others = np.where(total > 0.5, others * 0.5 / np.maximum(total, 1e-12), others)
+            weights = np.concatenate([1.0 - others.sum(axis=1, keepdims=True), others], axis=1)
+            self.parts[part.name] = PartSkin(P, tuple(names), weights)
+
+    def posed_points(self, transforms: Mapping[str, np.ndarray], blend: str = "dq") -> dict[str, np.ndarray]:
+        """Each part's posed control points (N, 3) for the parts' transforms (4, 4)."""
+        return {name: self.posed_part(name, transforms, blend) for name in self.parts}
+
+    def posed_part(self, name: str, transforms: Mapping[str, np.ndarray], blend: str = "dq") -> np.ndarray:
+        """Part `name`'s posed control points (N, 3): its own transform where no neighbour
+        weighs on them, the linear or dual-quaternion blend of its influences' elsewhere."""
+        if blend not in BLENDS:
+            raise ValueError(f"blend: choose one of {', '.join(BLENDS)}, not {blend!r}")
+        ps = self.parts[name]
+        T = np.stack([transforms[n] for n in ps.influences])
+        pts = ps.points @ T[0, :3, :3].T + T[0, :3, 3]
+        if name not in self._blended:
+            idx = ps.blended
+            self._blended[name] = (idx, ps.points[idx], ps.weights[idx])
+        idx, P, W = self._blended[name]
+        if len(idx):
+            if blend == "linear":
+                moved = np.einsum("kij,nj->nki", T[:, :3, :3], P) + T[:, :3, 3]      # (n, K, 3)
+                pts[idx] = np.einsum("nk,nki->ni", W, moved)
+            else:
+                R, t = quat.blend_dual(*quat.dual_from_transform(T), W)
+                pts[idx] = np.einsum("nij,nj->ni", R, P) + t
+        return pts
+
+
+def posed_model(model: Model, points: Mapping[str, np.ndarray]) -> Model:
+    """The model with each part's control points replaced by points[name] (N, 3); z_range follows."""
+    parts = []
+    for part in model.parts:
+        s = part.surface
+        P = np.asarray(points[part.name], float).reshape(s.control_points.shape)
+        surface = NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v, P, s.weights, s.periodic_u, s.periodic_v)
+        parts.append(replace(part, surface=surface, z_range=(float(P[..., 2].min()), float(P[..., 2].max()))))
+    return replace(model, parts=tuple(parts))
+
+
+def pose_model(model: Model, rig: Rig, pose: Pose, blend: str = "dq", skin: Skin | None = None) -> Model:
+    """The model in `pose` (a new Model; the given one is the rest pose)."""
+    skin = skin or Skin(model, rig)
+    return posed_model(model, skin.posed_points(part_transforms(rig, pose), blend))
