@@ -540,6 +540,14 @@ def stroke_conflicts(model: Model, strokes: Sequence[Stroke], reports: Sequence[
     st = settings or RefineSettings()
     scale = model.views[0].frame.scale
     names = [p.name for p in model.parts]
+    contour = [s for s, _ in applied if isinstance(s, ContourStroke)]
+    if contour:
+        # one match round for all of them (no solve): strokes in one view share its outline points;
+        # a stroke that no outline point reaches now is not measured
+        state = state or ModelContours(model, contour_settings(st))
+        _, outs = deform_to_contours(model, [_contour_target(model, s) for s in contour],
+                                     replace(contour_settings(st), max_iterations=0), state=state)
+        contour_now = {s.id: o.residual_px if o.matched else None for s, o in zip(contour, outs)}
     out = []
     for s, rep in applied:
         now = None
@@ -558,11 +566,7 @@ def stroke_conflicts(model: Model, strokes: Sequence[Stroke], reports: Sequence[
             near = dist * scale <= 2 * max(st.capture_px, 48.0)
             now = float(np.sqrt(np.mean((dist[near] * scale) ** 2))) if near.any() else None
         elif isinstance(s, ContourStroke):
-            state = state or ModelContours(model, contour_settings(st))
-            state.sync(model)
-            _, outs = deform_to_contours(model, [_contour_target(model, s)],
-                                         replace(contour_settings(st), max_iterations=0), state=state)
-            now = outs[0].residual_px
+            now = contour_now[s.id]
         if now is not None and np.isfinite(now) and now > rep["residual_px"] + 1.0:
             out.append(Conflict(s.id, float(rep["residual_px"]), now))
     return out
