@@ -68,7 +68,7 @@ class RegistrationSettings:
     #: the in-plane scan: every joint turned about the first keyframe's line of sight by these
     scan_deg: tuple[float, ...] = tuple(range(-150, 151, 15))
     steps_deg: tuple[float, ...] = (8.0, 4.0, 2.0, 1.0, 0.5)
-    #: mask size (a share of the keyframe's) for the scan and for steps of at least 1 degree; smaller ones at full size
+    #: mask size (a share of the keyframe's) for the scan and for the steps; the residual is at full size
     coarse_factors: tuple[float, float] = (0.25, 0.5)
     #: the root's translation step at an 8 degree step, a share of the model's height (it scales with the step)
     translation_step: float = 0.02
@@ -123,51 +123,84 @@ def fill_triangles(xy: np.ndarray, triangles: np.ndarray, width: int, height: in
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class _Patch:
+    """The triangles of one part that the same transforms move: their vertices' rows of the
+    surface's basis (n, m) over the control points `support` (m,) that reach them."""
+
+    part: str
+    influences: tuple[int, ...]         # columns of the part's skin weights
+    basis: object                       # scipy.sparse (n, m)
+    support: np.ndarray
+    triangles: np.ndarray               # (T, 3) into the patch's n vertices
+
+
+def _patches(part, skin_part, scale: float) -> list[_Patch]:
+    """A part's grid (`core.mesh.adaptive_grid` for `scale` px a unit) cut into patches by the
+    influences that weigh on their vertices (through the control points in their support)."""
+    from scipy import sparse
+
+    s = part.surface
+    us, vs = adaptive_grid(s, scale, tol_px=0.5)
+    bu, bv = s.basis(0, us, sparse=True)[0], s.basis(1, vs, sparse=True)[0]
+    nu, nv = len(us), len(vs)
+    i0, j0 = np.meshgrid(np.arange(nu), np.arange(nv - 1), indexing="ij")
+    ids = np.arange(nu * nv).reshape(nu, nv)
+    a, b, c, e = ids[i0, j0], ids[(i0 + 1) % nu, j0], ids[(i0 + 1) % nu, j0 + 1], ids[i0, j0 + 1]
+    tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, e], -1).reshape(-1, 3)])
+    basis = sparse.kron(bu, bv, format="csr")                  # vertex (i, j) -> control point (a, b)
+    weighs = skin_part.weights > 0                              # (N, K)
+    reach = (abs(basis) @ weighs.astype(float)) > 0             # (V, K): the influences on each vertex
+    code = reach @ (1 << np.arange(reach.shape[1]))             # as bits
+    tri_code = np.bitwise_or.reduce(code[tris], axis=1)
+    out = []
+    for key in np.unique(tri_code):
+        t = tris[tri_code == key]
+        verts, local = np.unique(t, return_inverse=True)
+        rows = basis[verts]
+        support = np.unique(rows.indices)
+        out.append(_Patch(part.name, tuple(int(k) for k in range(reach.shape[1]) if key >> k & 1),
+                          rows[:, support], support, local.reshape(-1, 3)))
+    return out
+
+
 class PosedMasks:
-    """Masks of a model posed by a rig, on the CPU (module docstring)."""
+    """Masks of a model posed by a rig, on the CPU (module docstring).
+
+    Each part's grid is cut into patches by the transforms that move them (`_patches`): the far
+    side of the body moves with the body alone, its shoulder with the body and the arm. A patch's
+    mask is kept until one of its transforms changes, so a move of one joint fills again only the
+    triangles near it and on its side of the hierarchy.
+    """
 
     def __init__(self, model: Model, rig: Rig, blend: str = "dq"):
         self.skin, self.rig, self.blend = Skin(model, rig), rig, blend
         self.scale = max(v.frame.scale for v in model.views) if model.views else 100.0
         self._model = model
-        self._grids: dict[tuple[str, float], tuple] = {}
-        self._cache: dict[tuple[str, float], tuple[bytes, np.ndarray]] = {}
+        self._weights = {p.name: p.surface.weights.reshape(-1) for p in model.parts}
+        self._patches: dict[float, list[_Patch]] = {}
+        self._cache: dict[tuple, np.ndarray] = {}
+        self._rest: dict[_Patch, np.ndarray] = {}
         self.height = float(np.ptp(np.concatenate([p.surface.control_points.reshape(-1, 3)[:, 2]
                                                    for p in model.parts])))
 
-    def _grid(self, part, factor: float) -> tuple:
-        key = (part.name, factor)
-        if key not in self._grids:
-            s = part.surface
-            us, vs = adaptive_grid(s, self.scale * factor, tol_px=0.5)
-            bu, bv = s.basis(0, us, sparse=True)[0], s.basis(1, vs, sparse=True)[0]
-            nu, nv = len(us), len(vs)
-            i0, j0 = np.meshgrid(np.arange(nu), np.arange(nv - 1), indexing="ij")
-            ids = np.arange(nu * nv).reshape(nu, nv)
-            a, b, c, e = ids[i0, j0], ids[(i0 + 1) % nu, j0], ids[(i0 + 1) % nu, j0 + 1], ids[i0, j0 + 1]
-            tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, e], -1).reshape(-1, 3)])
-            self._grids[key] = (bu, bv, s.weights, s.control_points.shape, tris)
-        return self._grids[key]
+    def patches(self, factor: float) -> list[_Patch]:
+        if factor not in self._patches:
+            self._patches[factor] = [q for p in self._model.parts
+                                     for q in _patches(p, self.skin.parts[p.name], self.scale * factor)]
+        return self._patches[factor]
 
-    def vertices(self, pose: Pose, factor: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Each posed part's grid (vertices (N, 3), triangles (T, 3)) for masks at `factor`;
-        a part is evaluated again only when one of its transforms moves."""
-        T = part_transforms(self.rig, pose)
-        out = []
-        for part in self._model.parts:
-            ps = self.skin.parts[part.name]
-            bu, bv, w, shape, tris = self._grid(part, factor)
-            key = np.stack([T[n] for n in ps.influences]).tobytes()
-            hit = self._cache.get((part.name, factor))
-            if hit is None or hit[0] != key:
-                pts = self.skin.posed_part(part.name, T, self.blend)
-                hom = np.concatenate([pts.reshape(shape) * w[..., None], w[..., None]], axis=2)
-                nu, nv, _ = hom.shape
-                t = (bv @ hom.transpose(1, 0, 2).reshape(nv, -1)).reshape(-1, nu, 4)
-                grid = (bu @ np.ascontiguousarray(t.transpose(1, 0, 2)).reshape(nu, -1)).reshape(-1, 4)
-                hit = self._cache[part.name, factor] = (key, grid[:, :3] / grid[:, 3:])
-            out.append((hit[1], tris))
-        return out
+    def _vertices(self, patch: _Patch, T: dict) -> np.ndarray:
+        w = self._weights[patch.part][patch.support, None]
+        if len(patch.influences) == 1:                   # rigid: its vertices at rest, moved
+            if patch not in self._rest:
+                hom = patch.basis @ np.concatenate([self.skin.parts[patch.part].points[patch.support] * w, w], axis=1)
+                self._rest[patch] = hom[:, :3] / hom[:, 3:]
+            M = T[self.skin.parts[patch.part].influences[patch.influences[0]]]
+            return self._rest[patch] @ M[:3, :3].T + M[:3, 3]
+        pts = self.skin.posed_part(patch.part, T, self.blend, patch.support)
+        hom = patch.basis @ np.concatenate([pts * w, w], axis=1)
+        return hom[:, :3] / hom[:, 3:]
 
     def mask(self, pose: Pose, frame: ViewFrame, width: int, height: int, factor: float = 1.0) -> np.ndarray:
         """(round(height * factor), round(width * factor)) bool: the posed model at frame.angle_deg,
@@ -175,10 +208,19 @@ class PosedMasks:
         w, h = max(1, round(width * factor)), max(1, round(height * factor))
         k = w / width
         small = ViewFrame(frame.angle_deg, frame.axis_x * k, frame.baseline_y * k, frame.scale * k)
-        grids = self.vertices(pose, factor)
-        first = np.cumsum([0] + [len(v) for v, _ in grids[:-1]])
-        xy = small.project(np.concatenate([v for v, _ in grids]))
-        return fill_triangles(xy, np.concatenate([t + k for (_, t), k in zip(grids, first)]), w, h)
+        T = part_transforms(self.rig, pose)
+        inside = np.zeros((h, w), bool)
+        view = (factor, small, w, h)
+        for n, patch in enumerate(self.patches(factor)):
+            names = self.skin.parts[patch.part].influences
+            key = (view, n)
+            moved = np.stack([T[names[i]] for i in patch.influences]).tobytes()
+            hit = self._cache.get(key)
+            if hit is None or hit[0] != moved:
+                xy = small.project(self._vertices(patch, T))
+                hit = self._cache[key] = (moved, fill_triangles(xy, patch.triangles, w, h))
+            inside |= hit[1]
+        return inside
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> float:
@@ -262,7 +304,7 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
                     best, turns = c, {**turns, j.part: r}
     steps = settings.steps_deg
     for n, step in enumerate(steps):
-        factor = settings.coarse_factors[1] if step >= 1 else 1.0
+        factor = settings.coarse_factors[1]
         targets = [_shrunk(k.silhouette, factor) for k in keyframes]
         best = cost(turns, shift, factor)
         move = step / 8.0 * settings.translation_step * masks.height

@@ -328,11 +328,6 @@ class PartSkin:
     influences: tuple[str, ...]
     weights: np.ndarray
 
-    @property
-    def blended(self) -> np.ndarray:
-        """The indices of the points a neighbour weighs on."""
-        return np.flatnonzero(self.weights[:, 0] < 1.0)
-
 
 class Skin:
     """The blend weights of a model's control points under a rig (module docstring)."""
@@ -341,7 +336,6 @@ class Skin:
         rig.check_model(model)
         self.model, self.rig = model, rig
         self.parts: dict[str, PartSkin] = {}
-        self._blended: dict[str, tuple] = {}
         for part in model.parts:
             P = part.surface.control_points.reshape(-1, 3)
             names, cols = [part.name], [None]
@@ -361,26 +355,31 @@ class Skin:
         """Each part's posed control points (N, 3) for the parts' transforms (4, 4)."""
         return {name: self.posed_part(name, transforms, blend) for name in self.parts}
 
-    def posed_part(self, name: str, transforms: Mapping[str, np.ndarray], blend: str = "dq") -> np.ndarray:
-        """Part `name`'s posed control points (N, 3): its own transform where no neighbour
-        weighs on them, the linear or dual-quaternion blend of its influences' elsewhere."""
-        if blend not in BLENDS:
-            raise ValueError(f"blend: choose one of {', '.join(BLENDS)}, not {blend!r}")
+    def posed_part(self, name: str, transforms: Mapping[str, np.ndarray], blend: str = "dq",
+                   index: np.ndarray | None = None) -> np.ndarray:
+        """Part `name`'s posed control points (N, 3), or those at `index` (n,) only."""
         ps = self.parts[name]
         T = np.stack([transforms[n] for n in ps.influences])
-        pts = ps.points @ T[0, :3, :3].T + T[0, :3, 3]
-        if name not in self._blended:
-            idx = ps.blended
-            self._blended[name] = (idx, ps.points[idx], ps.weights[idx])
-        idx, P, W = self._blended[name]
-        if len(idx):
-            if blend == "linear":
-                moved = np.einsum("kij,nj->nki", T[:, :3, :3], P) + T[:, :3, 3]      # (n, K, 3)
-                pts[idx] = np.einsum("nk,nki->ni", W, moved)
-            else:
-                R, t = quat.blend_dual(*quat.dual_from_transform(T), W)
-                pts[idx] = np.einsum("nij,nj->ni", R, P) + t
-        return pts
+        if index is None:
+            return blend_points(ps.points, ps.weights, T, blend)
+        return blend_points(ps.points[index], ps.weights[index], T, blend)
+
+
+def blend_points(points: np.ndarray, weights: np.ndarray, T: np.ndarray, blend: str = "dq") -> np.ndarray:
+    """Points (N, 3) moved by transforms T (K, 4, 4) with weights (N, K): by T[0] alone where its
+    weight is one, by the linear or dual-quaternion blend of all elsewhere."""
+    if blend not in BLENDS:
+        raise ValueError(f"blend: choose one of {', '.join(BLENDS)}, not {blend!r}")
+    out = points @ T[0, :3, :3].T + T[0, :3, 3]
+    mixed = np.flatnonzero(weights[:, 0] < 1.0)
+    if len(mixed):
+        P, W = points[mixed], weights[mixed]
+        if blend == "linear":
+            out[mixed] = np.einsum("nk,nki->ni", W, np.einsum("kij,nj->nki", T[:, :3, :3], P) + T[:, :3, 3])
+        else:
+            R, t = quat.blend_dual(*quat.dual_from_transform(T), W)
+            out[mixed] = np.einsum("nij,nj->ni", R, P) + t
+    return out
 
 
 def posed_model(model: Model, points: Mapping[str, np.ndarray]) -> Model:
