@@ -31,6 +31,8 @@ _FIRST = {"angle_deg": 4.0, "axis_x": 8.0, "baseline_y": 4.0, "scale": 0.04}
 _LAST = {"angle_deg": 0.125, "axis_x": 0.25, "baseline_y": 0.25, "scale": 0.00125}
 #: the images are shrunk to about this height while the steps are over a few pixels
 _COARSE_HEIGHT = 256
+#: the final scan of each angle for the middle of a flat misfit (`_middle_of_flat`)
+FLAT_SPAN_DEG, FLAT_STEP_DEG, FLAT_SHARE = 3.0, 0.25, 0.05
 #: sweeps over the views at one step size, at most (until one makes nothing better)
 _SWEEPS = 3
 
@@ -77,13 +79,19 @@ def _mirrored_axis(middles: np.ndarray, frame: ViewFrame, placed_middles: np.nda
     return float(np.median(mid)) if len(mid) else frame.axis_x
 
 
-def _mirror_images(a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether two silhouettes have the same row widths (to 3 % of the widest), as a view and its
-    opposite do: then they are one outline, mirrored, and pin each other's axis and angle."""
-    wa, wb = a.sum(axis=1).astype(float), b.sum(axis=1).astype(float)
-    if len(wa) != len(wb):
+def _mirror_images(a: np.ndarray, fa: ViewFrame, b: np.ndarray, fb: ViewFrame) -> bool:
+    """Whether two silhouettes have the same widths at the same heights, in world units (to 3 % of
+    the widest), as a view and its opposite do: then they are one outline, mirrored, and pin each
+    other's axis and angle."""
+    rows = np.arange(a.shape[0])
+    q = np.floor(fb.baseline_y - fb.scale * fa.height_of_row(rows + 0.5)).astype(int)
+    ok = (q >= 0) & (q < b.shape[0])
+    wa = a.sum(axis=1)[ok] / fa.scale
+    wb = b.sum(axis=1)[q[ok]] / fb.scale
+    drawn = (wa > 0) | (wb > 0)
+    if not drawn.any():
         return False
-    return float(np.median(np.abs(wa - wb)[(wa > 0) | (wb > 0)])) <= 0.03 * max(wa.max(), wb.max(), 1.0)
+    return float(np.median(np.abs(wa - wb)[drawn])) <= 0.03 * max(wa.max(), wb.max())
 
 
 def _partners(frames: list[ViewFrame]) -> dict[int, int]:
@@ -110,7 +118,7 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     fields = [f for name in only for f in PARAMETERS[name]]
     start = list(frames)
     middles = [_row_middles(s) for s in silhouettes]
-    partners = {i: j for i, j in _partners(frames).items() if _mirror_images(silhouettes[i], silhouettes[j])}
+    partners = {i: j for i, j in _partners(frames).items() if _mirror_images(silhouettes[i], frames[i], silhouettes[j], frames[j])}
 
     def coupled(fr: list[ViewFrame]) -> list[ViewFrame]:
         fr = list(fr)
@@ -155,12 +163,35 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
                             break
             if not improved:
                 break
+    if "angle_deg" in fields:
+        current = _middle_of_flat(silhouettes, current, start, bounds, coupled, partners)
     if progress is not None:
         progress(1.0)
     if "axis_x" in fields:
         current = _centred(silhouettes, current)
     after = unexplained_total(silhouettes, current)
     return (current, before, after) if after < before else (list(frames), before, before)
+
+
+def _middle_of_flat(silhouettes, frames, start, bounds, coupled, partners) -> list[ViewFrame]:
+    """Each searched angle moved to the middle of the angles within FLAT_SHARE of its least
+    misfit (a scan of FLAT_SPAN_DEG each side). A view along a left-right symmetric figure's
+    axis (its profile) sees the same outline, mirrored, at t + d and t - d: the misfit is even
+    about the true angle and flat near it, and descent stops anywhere on the flat."""
+    offsets = np.arange(-FLAT_SPAN_DEG, FLAT_SPAN_DEG + 1e-9, FLAT_STEP_DEG)
+    current = list(frames)
+    for i in range(1, len(current)):
+        if i in partners:
+            continue
+        trials = []
+        for d in offsets:
+            trial = current[:i] + [replace(current[i], angle_deg=current[i].angle_deg + d)] + current[i + 1:]
+            trials.append(unexplained_total(silhouettes, coupled(trial)) if _within(trial[i], start[i], bounds) else np.inf)
+        trials = np.array(trials)
+        flat = offsets[trials <= trials.min() * (1 + FLAT_SHARE) + 1e-12]
+        middle = float((flat.min() + flat.max()) / 2)
+        current = coupled(current[:i] + [replace(current[i], angle_deg=current[i].angle_deg + middle)] + current[i + 1:])
+    return current
 
 
 def _centred(silhouettes: list[np.ndarray], frames: list[ViewFrame]) -> list[ViewFrame]:
