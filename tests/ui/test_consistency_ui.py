@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PySide6.QtWidgets import QPushButton
 
-from tests.ui.conftest import wait_settled
+from tests.ui.conftest import type_value, undo, wait_settled
 from toonstudio import pipeline
 from toonstudio.io.project import load_project
 from toonstudio.resources import sample_project
@@ -183,3 +183,24 @@ def test_a_failed_auto_align_says_why_and_changes_nothing(window, misaligned, qt
     assert "view 3: the drawing cannot be read" in w.error_dialog.text()
     assert w.doc.project is before and w.doc.undo_stack.count() == 0
     w.error_dialog.done(0)
+
+
+def test_the_robust_hull_settings_are_undoable_edits_and_rebuild(window, misaligned, qtbot):
+    w = _open(window, misaligned, qtbot)
+    settings = lambda: w.doc.project.extra.get("settings", {})       # noqa: E731
+    panel = w.calibration
+    assert panel.tolerance.value() == 0 and panel.vote.currentData() == 0
+    type_value(qtbot, panel.tolerance, "3")
+    assert settings()["hull_tolerance_px"] == 3 and w.doc.undo_stack.undoText() == "Change hull tolerance"
+    panel.vote.setCurrentIndex(panel.vote.findData(1))
+    panel.vote.activated.emit(panel.vote.currentIndex())
+    assert settings()["hull_vote"] == 1 and w.doc.undo_stack.count() == 2
+    wait_settled(qtbot, w)
+    assert {k: w.reported.report["robust_hull"][k] for k in ("hull_tolerance_px", "hull_vote")} == \
+        {"hull_tolerance_px": 3, "hull_vote": 1}, "the rebuild used them"
+    undo(qtbot, w)
+    assert "hull_vote" not in settings() and panel.vote.currentData() == 0
+    undo(qtbot, w)
+    assert "hull_tolerance_px" not in settings() and panel.tolerance.value() == 0
+    w.act_redo.trigger()
+    assert settings()["hull_tolerance_px"] == 3 and panel.tolerance.value() == 3

@@ -1,6 +1,7 @@
 """Calibration edits for MainWindow: a view's angle, axis, baseline and scale (typed, dragged on
 the canvas or on the dial, or all views' at once by Auto-align), and the project settings edited
-from the panels (gap, mirror symmetry, stroke energy); each is an undo step through `Document.edit`."""
+from the panels (gap, robust hull, mirror symmetry, stroke energy); each is an undo step through
+`Document.edit`."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -13,6 +14,10 @@ from toonstudio.ui import strokes as stroke_data
 from toonstudio.ui.auto_align import AlignJob
 from toonstudio.ui.document import same_project
 from toonstudio.ui.scheduling import for_artist
+
+
+#: the settings the View panel edits, as the Edit menu's undo item names them
+SETTING_NAMES = {"gap_px": "gap", "hull_tolerance_px": "hull tolerance", "hull_vote": "hull vote"}
 
 
 def with_setting(project: Project, name: str, value) -> Project:
@@ -68,10 +73,11 @@ class CalibrationEdits:
             if scale > 1e-3:
                 self._edit_view(i, "scale", scale, key)
 
-    def _gap_edited(self, value: float) -> None:
+    def _setting_edited(self, name: str, value) -> None:
+        """The panel's project settings; a run of edits of one setting is one undo step."""
         p = self.doc.project
         if p is not None:
-            self.doc.edit(with_setting(p, "gap_px", float(value)), "Change gap", ("gap",))
+            self.doc.edit(with_setting(p, name, value), f"Change {SETTING_NAMES[name]}", (name,))
 
     def _symmetry_edited(self, value, edit_number: int) -> None:
         p = self.doc.project

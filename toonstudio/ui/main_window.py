@@ -267,7 +267,6 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
                                       "Move every view's angle, axis, baseline and scale (view 1's stay) "
                                       "until the drawings agree; one undo step", name="autoAlign")
         t.addAction(self.act_align)
-        self.calibration.auto_align.setDefaultAction(self.act_align)
         t.addSeparator()
         self.act_finish_curve = self._action("&Finish Curve", self.finish_curve, ["Return", "Enter"],
                                              "Make the multiview curve from its drawings")
@@ -280,7 +279,7 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         t.addAction(self.act_cancel)
         tb = self.addToolBar("Tools")
         tb.setObjectName("toolsToolbar")
-        for a in self.tool_actions.values():
+        for a in (*self.tool_actions.values(), self.act_align):
             tb.addAction(a)
         tb.addSeparator()
         tb.addWidget(self.viewbar.display_controls)
@@ -314,7 +313,7 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         self.viewbar.modeChosen.connect(self.set_mode)
         self.viewbar.overlayChanged.connect(self._overlay_changed)
         self.calibration.fieldEdited.connect(self._field_edited)
-        self.calibration.gapEdited.connect(self._gap_edited)
+        self.calibration.settingEdited.connect(self._setting_edited)
         self.calibration.displayToggled.connect(self._display_toggled)
         self.calibration.symmetry.edited.connect(self._symmetry_edited)
         self.calibration.dial.angleDragged.connect(

@@ -1,4 +1,5 @@
-"""The side panel for one view's calibration (and the project's gap and mirror symmetry) and the
+"""The side panel for one view's calibration (and the project's gap, robust hull and mirror
+symmetry) and the
 bar under the canvas (views, angle, mode; a warning badge on the tab of a view the others
 disagree with)."""
 from __future__ import annotations
@@ -6,8 +7,7 @@ from __future__ import annotations
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QIcon, QValidator
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QHBoxLayout,
-                               QLabel, QSizePolicy, QSlider, QStyle, QTabBar, QToolButton, QVBoxLayout,
-                               QWidget)
+                               QLabel, QSizePolicy, QSlider, QStyle, QTabBar, QVBoxLayout, QWidget)
 
 from toonstudio.ui.widgets import AngleDial
 
@@ -149,8 +149,8 @@ class CalibrationPanel(QWidget):
     #: field ('angle_deg', 'axis_x', 'baseline_y', 'scale'), value, and the number of the edit: one
     #: typed value (Enter or leaving the field ends it), or a run of arrow steps, is one undo step
     fieldEdited = Signal(str, float, int)
-    #: gap setting in pixels
-    gapEdited = Signal(float)
+    #: a project setting ('gap_px', 'hull_tolerance_px', 'hull_vote') and its new value
+    settingEdited = Signal(str, object)
     #: what the canvas shows ('silhouette', 'contours', 'disagreement'), on
     displayToggled = Signal(str, bool)
 
@@ -178,8 +178,15 @@ class CalibrationPanel(QWidget):
         self.disagreement.setChecked(True)
         self.disagreement.setToolTip("Tint in red what this view drew that the other views carve away "
                                      "(a pose, an angle or an axis that is off)")
-        self.auto_align = QToolButton()          # the main window gives it its Auto-align action
-        self.auto_align.setObjectName("autoAlignButton")
+        self.tolerance = _spin(0, 50, 0, 1, " px", "Robust hull tolerance: widen every view's silhouette by this "
+                               "much before carving, so that an axis or an angle that far off carves nothing (the "
+                               "model is as much wider in every view)")
+        self.vote = QComboBox()
+        self.vote.setObjectName("hullVote")
+        for label, k in (("all views", 0), ("all but 1", 1), ("all but 2", 2)):
+            self.vote.addItem(label, k)
+        self.vote.setToolTip("Robust hull vote: keep what all the views, or all but 1 or 2 of them, contain, so "
+                             "that a drawing in another pose no longer carves the others away (slower)")
         self.symmetry = SymmetryControl()
 
         form = QFormLayout()
@@ -200,7 +207,10 @@ class CalibrationPanel(QWidget):
         shown.addWidget(self.contours)
         shown.addWidget(self.disagreement, 1)
         layout.addLayout(shown)
-        layout.addWidget(self.auto_align)
+        hull = QHBoxLayout()                   # "Hull 3 px in all but 1"
+        for widget in (QLabel("Hull"), self.tolerance, QLabel("in"), self.vote):
+            hull.addWidget(widget)
+        layout.addLayout(hull)
         layout.addWidget(self.symmetry)
         layout.addStretch(1)
 
@@ -209,7 +219,9 @@ class CalibrationPanel(QWidget):
                            ("scale", self.scale)):
             spin.valueChanged.connect(lambda value, n=name: self.fieldEdited.emit(n, float(value), self._edit_number))
             spin.editingFinished.connect(self._next_edit)
-        self.gap.valueChanged.connect(lambda v: self.gapEdited.emit(float(v)))
+        self.gap.valueChanged.connect(lambda v: self.settingEdited.emit("gap_px", float(v)))
+        self.tolerance.valueChanged.connect(lambda v: self.settingEdited.emit("hull_tolerance_px", round(v)))
+        self.vote.activated.connect(lambda i: self.settingEdited.emit("hull_vote", self.vote.itemData(i)))
         for name, box in (("silhouette", self.silhouette), ("contours", self.contours),
                           ("disagreement", self.disagreement)):
             box.toggled.connect(lambda on, n=name: self.displayToggled.emit(n, on))
@@ -217,12 +229,12 @@ class CalibrationPanel(QWidget):
     def _next_edit(self) -> None:
         self._edit_number += 1
 
-    def show_view(self, index: int, view, gap_px: float, enabled: bool = True,
+    def show_view(self, index: int, view, settings, enabled: bool = True,
                   model_angle: float | None = None) -> None:
-        """Show a view's values without emitting edits; with model_angle, the Model tab's: that
-        reprojection angle in the angle field, which then turns the model (the view's frame is
-        not edited there)."""
-        spins = (self.angle, self.axis, self.baseline, self.scale, self.gap)
+        """Show a view's values and the project's settings (ReconstructionSettings) without
+        emitting edits; with model_angle, the Model tab's: that reprojection angle in the angle
+        field, which then turns the model (the view's frame is not edited there)."""
+        spins = (self.angle, self.axis, self.baseline, self.scale, self.gap, self.tolerance)
         for s in spins:
             s.blockSignals(True)
         try:
@@ -237,7 +249,9 @@ class CalibrationPanel(QWidget):
                 self.axis.setValue(view.axis_x)
                 self.baseline.setValue(view.baseline_y)
                 self.scale.setValue(view.scale)
-            self.gap.setValue(gap_px)
+            self.gap.setValue(settings.gap_px)
+            self.tolerance.setValue(settings.hull_tolerance_px)
+            self.vote.setCurrentIndex(self.vote.findData(settings.hull_vote))
         finally:
             for s in spins:
                 s.blockSignals(False)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from PySide6.QtGui import QImage, QTransform
 
+from toonstudio.reconstruction.build import ReconstructionSettings
 from toonstudio.reconstruction.images import load_image
 from toonstudio.refinement.strokes import RefineSettings, refine_settings_of
 from toonstudio.io.project import Project
@@ -43,16 +44,18 @@ class ViewsAndTabs:
             return
         self._schedule_rebuild()
 
-    def _gap(self) -> float:
+    def _settings(self) -> ReconstructionSettings:
+        """The project's settings (the defaults without a project, or with a bad setting: the
+        rebuild reports it)."""
         try:
-            return self.doc.project.settings.gap_px
+            return self.doc.project.settings
         except (ValueError, AttributeError):
-            return 2.0
+            return ReconstructionSettings()
 
     def _refresh_calibration(self) -> None:
         p = self.doc.project
         view = p.views[self.current_view] if p is not None else None
-        self.calibration.show_view(self.current_view, view, self._gap() if p else 2.0,
+        self.calibration.show_view(self.current_view, view, self._settings(),
                                    model_angle=self.model_angle if self.showing_model else None)
         self.calibration.dial.set_state([v.angle_deg for v in p.views] if p else [], self.current_view,
                                         self.model_angle if self.showing_model else None)
