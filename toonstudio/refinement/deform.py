@@ -269,16 +269,17 @@ class SurfaceDeformer:
             labels, dirs = classes
             blocks = [(eqs, (A[eqs] * np.linalg.norm(c)).tocsr(), M)
                       for eqs, c in ((np.flatnonzero(labels == a), c) for a, c in enumerate(dirs))]
-        lam = energy.damping * max(sum(float(B.multiply(B).sum()) for _, B, _ in blocks) / E, 1e-300)
+        blocks = [(eqs, B, B.T.tocsr(), Mb) for eqs, B, Mb in blocks]
+        lam = energy.damping * max(sum(float((B.data ** 2).sum()) for _, B, _, _ in blocks) / E, 1e-300)
         factors: dict[bytes, object] = {}
         lus = []
-        for _, B, Mb in blocks:
+        for _, B, Bt, Mb in blocks:
             key = B.indptr.tobytes() + B.indices.tobytes() + B.data.tobytes()
             if key not in factors:
-                factors[key] = spla.splu((Mb + (B.T @ B) / lam).tocsc(), permc_spec="MMD_AT_PLUS_A",
+                factors[key] = spla.splu((Mb + (Bt @ B) / lam).tocsc(), permc_spec="MMD_AT_PLUS_A",
                                          diag_pivot_thresh=0.0, options={"SymmetricMode": True})
             lus.append(factors[key])
-        ends = np.cumsum([Mb.shape[0] for _, _, Mb in blocks])
+        ends = np.cumsum([Mb.shape[0] for _, _, _, Mb in blocks])
 
         def split(x):
             return np.split(x[:ends[-1]], ends[:-1]), x[ends[-1]:]
@@ -286,8 +287,8 @@ class SurfaceDeformer:
         def solve(b):                                 # the damped system, block by block
             f, g = split(b)
             phi, y = [], np.empty(E)
-            for (eqs, B, _), lu, fb in zip(blocks, lus, f):
-                p = lu.solve(fb + B.T @ g[eqs] / lam)
+            for (eqs, B, Bt, _), lu, fb in zip(blocks, lus, f):
+                p = lu.solve(fb + Bt @ g[eqs] / lam)
                 y[eqs] = (B @ p - g[eqs]) / lam
                 phi.append(p)
             return np.concatenate(phi + [y])
@@ -295,8 +296,8 @@ class SurfaceDeformer:
         def apply(x):                                 # the undamped system
             phi, y = split(x)
             top, bottom = [], np.empty(E)
-            for (eqs, B, Mb), p in zip(blocks, phi):
-                top.append(Mb @ p + B.T @ y[eqs])
+            for (eqs, B, Bt, Mb), p in zip(blocks, phi):
+                top.append(Mb @ p + Bt @ y[eqs])
                 bottom[eqs] = B @ p
             return np.concatenate(top + [bottom])
 
