@@ -106,8 +106,8 @@ def _print_summary(args, result, paths) -> None:
     for s in r.get("strokes", []):
         res = "-" if s["residual_px"] is None else f"{s['residual_px']:.2f} px"
         print(f"stroke {s['id']} ({s['kind']}): {s['status']}, residual {res}")
-    for note in r["notes"]:
-        print(f"note: {note}")
+    for line in r["notes"]:                     # the warnings are among the notes
+        print(f"{'warning' if line in r['warnings'] else 'note'}: {line}")
     for path in paths.values():
         _wrote(args, path)
 

@@ -67,15 +67,28 @@ def test_axes_off_are_warned_about_and_calibration_puts_them_back():
     assert axis_err <= 1.5, [round(f.axis_x - t.axis_x, 2) for f, t in zip(fixed, true)]
 
 
-def test_calibrate_writes_the_project_and_keeps_the_old_values(tmp_path, cli):
-    true = frames_at(ANGLES[:4])
+def write_project(folder, angles, angle_off=(), axis_off=()):
+    """A project of the figure's drawings at `angles`, with (view, offset) errors in its frames."""
+    true = frames_at(angles)
     views = []
     for i, (f, sil) in enumerate(zip(true, draw(true))):
-        cv2.imwrite(str(tmp_path / f"v{i}.png"), np.where(sil, 0, 255).astype(np.uint8))
-        views.append({"image": f"v{i}.png", "angle_deg": f.angle_deg + (3.0 if i == 2 else 0.0),
-                      "axis_x": f.axis_x + (6.0 if i == 1 else 0.0), "baseline_y": f.baseline_y, "scale": f.scale})
-    path = tmp_path / "project.json"
+        cv2.imwrite(str(folder / f"v{i}.png"), np.where(sil, 0, 255).astype(np.uint8))
+        views.append({"image": f"v{i}.png", "angle_deg": f.angle_deg + dict(angle_off).get(i, 0.0),
+                      "axis_x": f.axis_x + dict(axis_off).get(i, 0.0), "baseline_y": f.baseline_y, "scale": f.scale})
+    path = folder / "project.json"
     path.write_text(json.dumps({"format": "toonstudio-project", "version": 1, "name": "figure", "views": views}))
+    return path, true, views
+
+
+def test_reconstruct_prints_a_warning_for_a_view_the_others_carve(tmp_path, cli):
+    path, _, _ = write_project(tmp_path, ANGLES, axis_off=[(1, 10.0)])
+    run = cli("reconstruct", str(path), "--out", str(tmp_path / "model"))
+    assert run.returncode == 0 and "warning: views[" in run.stdout and "carve away" in run.stdout
+    assert (tmp_path / "model" / "consistency_1.png").is_file()
+
+
+def test_calibrate_writes_the_project_and_keeps_the_old_values(tmp_path, cli):
+    path, true, views = write_project(tmp_path, ANGLES[:4], angle_off=[(2, 3.0)], axis_off=[(1, 6.0)])
     run = cli("calibrate", str(path), "--only", "axes")
     assert run.returncode == 0 and "->" in run.stdout and json.loads(path.read_text())["views"] == views   # not written
     run = cli("calibrate", str(path), "--write")
