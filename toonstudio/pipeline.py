@@ -520,7 +520,9 @@ def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS
     rows, out = [], project
     for i, (v, old_f, new_f) in enumerate(zip(project.views, frames, new)):
         old_values = {k: getattr(old_f, k) for k in CALIBRATED}
-        new_values = {k: getattr(new_f, k) for k in CALIBRATED}
+        new_values = {k: (getattr(new_f, k) if getattr(new_f, k) == getattr(old_f, k)   # unmoved: as it was
+                          else float(f"{getattr(new_f, k):.6g}") if k == "scale" else round(getattr(new_f, k), 2))
+                      for k in CALIBRATED}                                 # 0.01 deg or px is far below the error
         rows.append({"view": i, "image": v.image, "old": old_values, "new": new_values})
         out = out.with_view(i, **new_values)
     history = list(project.extra.get("calibration_history", [])) + [
