@@ -414,6 +414,9 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--split", action="store_true", help="stl: one file per part, FILE-<part>.stl")
     exp.set_defaults(run=_cmd_export)
 
+    from toonstudio.cli_animation import add_commands as add_animation_commands
+    add_animation_commands(command)             # pose, inbetween (issue 16)
+
     demo = command("demo", "reconstruct the bundled sample and write a contact sheet")
     demo.add_argument("--out", default="toonstudio-demo", help="output folder (default ./toonstudio-demo)")
     demo.set_defaults(run=_cmd_demo)

@@ -1,0 +1,95 @@
+"""In-between frames as drawings: PNGs (and SVGs), a GIF or MP4 preview and a contact sheet.
+
+Every frame poses the model (rig.Skin, made once) and draws it with the same ModelRenderer in
+one view's frame, as a turntable does (render/turntable.py), the frames written into a staging
+folder and renamed into place together.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from toonstudio.core.atomic import staged_files
+from toonstudio.core.model import Model
+
+from .inbetween import frame_times, interpolate
+from .rig import Pose, Rig, Skin, part_transforms, posed_model
+
+MODES = ("lines", "toon", "shaded")
+MAX_FRAMES = 3600
+
+
+@dataclass(frozen=True)
+class Animation:
+    """The in-betweens of some key poses: the posed models, one a frame."""
+
+    models: tuple[Model, ...]
+    times: np.ndarray                    # the eased time of each frame, 0 to 1
+
+
+def animate(model: Model, rig: Rig, keys: Sequence[Pose], frames: int, ease: str = "in-out",
+            blend: str = "dq") -> Animation:
+    """The posed models of `frames` in-betweens from keys[0] to keys[-1] through the others."""
+    if not 2 <= frames <= MAX_FRAMES:
+        raise ValueError(f"--frames: from 2 to {MAX_FRAMES}, got {frames}")
+    times = frame_times(frames, ease)
+    skin = Skin(model, rig)
+    models = []
+    for rotations, shift in interpolate(rig, keys, times):
+        T = part_transforms(rig, Pose({}, tuple(shift)), rotations)
+        models.append(posed_model(model, skin.posed_points(T, blend)))
+    return Animation(tuple(models), times)
+
+
+def render_frames(renderer, animation: Animation, out_dir, mode: str = "lines", angle_deg: float = 0.0,
+                  frame_of_view: int = 0, size=None, svg: bool = False, video: str = "gif", fps: float = 25.0,
+                  sheet_columns: int = 5, progress: Callable[[float], None] | None = None) -> dict:
+    """Draw every frame into out_dir: <mode>_NNN.png (and .svg in lines mode with `svg`), the
+    preview <mode>.gif or .mp4 (video "none": none) and <mode>_contact_sheet.png.
+
+    renderer: a render.model_views.ModelRenderer. Returns {"frames", "svgs", "video", "sheet"}.
+    """
+    from toonstudio.render.images import write_png
+    from toonstudio.render.model_views import camera_for, contact_sheet
+    from toonstudio.render.turntable import write_video
+
+    if mode not in MODES:
+        raise ValueError(f"--mode: choose one of {', '.join(MODES)}, not {mode!r}")
+    if svg and mode != "lines":
+        raise ValueError("--svg: SVG contours come with --mode lines")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    n = len(animation.models)
+    digits = max(3, len(str(n - 1)))
+    images, paths, svgs, tiles = [], [], [], []
+    with staged_files(out, f"{mode}_inbetween") as stage:
+        for k, model in enumerate(animation.models):
+            camera = camera_for(model, angle_deg, frame_of_view, size)
+            name = f"{mode}_{k:0{digits}d}"
+            if mode == "lines":
+                drawing = renderer.render_lines(model, camera)
+                image = drawing.image
+                if svg:
+                    from toonstudio.render.svg import write_svg
+                    write_svg(stage / f"{name}.svg", drawing, [p.name for p in model.parts],
+                              title=f"{model.name} frame {k}")
+                    svgs.append(out / f"{name}.svg")
+            else:
+                image = renderer.render(model, camera, mode)
+            write_png(stage / f"{name}.png", image)
+            paths.append(out / f"{name}.png")
+            if video != "none":
+                images.append(image)
+            tiles.append((f"frame {k}", image, k in (0, n - 1)))
+            if progress is not None:
+                progress((k + 1) / n)
+        video_path = None
+        if video != "none":
+            video_path = out / f"{mode}.{video}"
+            write_video(stage / video_path.name, images, fps)
+        sheet = out / f"{mode}_contact_sheet.png"
+        write_png(stage / sheet.name, contact_sheet(tiles, columns=min(sheet_columns, n)))
+    return {"frames": paths, "svgs": svgs, "video": video_path, "sheet": sheet}
