@@ -75,13 +75,12 @@ def _top4(weights: np.ndarray, columns: np.ndarray) -> tuple[np.ndarray, np.ndar
     k = min(4, weights.shape[1])
     order = np.argsort(-weights, axis=1)[:, :k]
     w = np.take_along_axis(weights, order, axis=1)
-    w = np.clip(w, 0, None)
+    w = np.clip(w, 0, None).astype(np.float32)
+    w[w < 1e-6] = 0.0
     w /= w.sum(axis=1, keepdims=True)
-    joints = columns[order]
-    joints = np.where(w > 0, joints, 0)
+    joints = np.where(w > 0, columns[order], 0)                 # glTF: an unused slot names joint 0
     pad = 4 - k
-    return (np.pad(joints, ((0, 0), (0, pad))).astype(np.uint16),
-            np.pad(w, ((0, 0), (0, pad))).astype(np.float32))
+    return (np.pad(joints, ((0, 0), (0, pad))).astype(np.uint16), np.pad(w, ((0, 0), (0, pad))))
 
 
 def animation_glb(model: Model, rig: Rig, keys, times: np.ndarray, fps: float = 25.0,

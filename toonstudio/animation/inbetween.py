@@ -4,7 +4,8 @@ Between two keys every joint's rotation is interpolated by slerp (Shoemake, *Ani
 with quaternion curves*, SIGGRAPH 1985, §3): the shortest arc at constant angular speed, so a
 joint turns once, about one axis. Through more keys it follows Shoemake's spherical spline
 (`squad`, §6, with the inner control quaternions of Shoemake's "Quaternion calculus for
-animation", SIGGRAPH 1987 course notes): C1 at the keys, so a limb does not stop and restart at a
+animation", SIGGRAPH 1987 course notes; its inner slerps keep the arc of the keys' signs, not
+the shorter one, or a spline through a turn over 90 degrees jumps to the other side): C1 at the keys, so a limb does not stop and restart at a
 key in passing. The root's translation goes along a Catmull-Rom spline through the keys (linear
 between two). Easing reparametrises time: the keys sit at equal spacing of the eased time.
 The first frame is the first key and the last frame the last key, exactly.
@@ -74,8 +75,8 @@ def interpolate(rig: Rig, keys: Sequence[Pose], times: np.ndarray) -> list[tuple
                 r = quat.slerp(qs[0], qs[1], u)
             else:                                    # squad(q_s, q_s+1, s_s, s_s+1; u)
                 a = quat.slerp(qs[s], qs[s + 1], u)
-                b = quat.slerp(inner[part][s], inner[part][s + 1], u)
-                r = quat.slerp(a, b, 2 * u * (1 - u))
+                b = quat.slerp(inner[part][s], inner[part][s + 1], u, shortest=False)
+                r = quat.slerp(a, b, 2 * u * (1 - u), shortest=False)
             rotations[part] = quat.to_matrix(r)
         p0, p1 = shifts[max(s - 1, 0)], shifts[min(s + 2, n)]
         a, b = shifts[s], shifts[s + 1]

@@ -59,13 +59,15 @@ def conjugate(q: np.ndarray) -> np.ndarray:
     return np.asarray(q, float) * np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def slerp(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
-    """Shoemake's spherical interpolation from q0 (t = 0) to q1 (t = 1), (..., 4), on the shorter
-    arc (q1 is negated where q0 . q1 < 0): constant angular speed about one axis."""
+def slerp(q0: np.ndarray, q1: np.ndarray, t: float, shortest: bool = True) -> np.ndarray:
+    """Shoemake's spherical interpolation from q0 (t = 0) to q1 (t = 1), (..., 4): constant
+    angular speed about one axis. shortest: on the shorter arc (q1 negated where q0 . q1 < 0);
+    False keeps the arc the signs give (squad's inner curves need it)."""
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
     d = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(d < 0, -q1, q1)
-    d = np.abs(d)
+    if shortest:
+        q1 = np.where(d < 0, -q1, q1)
+        d = np.abs(d)
     theta = np.arccos(np.clip(d, -1.0, 1.0))
     s = np.sin(theta)
     near = s < 1e-8                                          # the same rotation: lerp is exact enough

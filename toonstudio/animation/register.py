@@ -68,8 +68,10 @@ class RegistrationSettings:
     #: the in-plane scan: every joint turned about the first keyframe's line of sight by these
     scan_deg: tuple[float, ...] = tuple(range(-150, 151, 15))
     steps_deg: tuple[float, ...] = (8.0, 4.0, 2.0, 1.0, 0.5)
-    #: mask size (a share of the keyframe's) for the scan and for the steps; the residual is at full size
+    #: mask size (a share of the keyframe's) for the scan and for the steps, but at least
+    #: coarse_px across; the residual is at full size
     coarse_factors: tuple[float, float] = (0.25, 0.5)
+    coarse_px: tuple[int, int] = (192, 384)
     #: the root's translation step at an 8 degree step, a share of the model's height (it scales with the step)
     translation_step: float = 0.02
     max_sweeps: int = 8
@@ -291,7 +293,9 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
         prior += settings.translation_prior * float(np.sum(shift ** 2)) / masks.height ** 2
         return misfit(pose_of(turns, shift), factor)[0] + prior
 
-    factor = settings.coarse_factors[0]
+    side = max(max(k.silhouette.shape) for k in keyframes)
+    factors = [min(1.0, max(f, px / side)) for f, px in zip(settings.coarse_factors, settings.coarse_px)]
+    factor = factors[0]
     targets = [_shrunk(k.silhouette, factor) for k in keyframes]
     best = cost(turns, shift, factor)
     for j in rig.joints:                             # the scan about the line of sight
@@ -304,7 +308,7 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
                     best, turns = c, {**turns, j.part: r}
     steps = settings.steps_deg
     for n, step in enumerate(steps):
-        factor = settings.coarse_factors[1]
+        factor = factors[1]
         targets = [_shrunk(k.silhouette, factor) for k in keyframes]
         best = cost(turns, shift, factor)
         move = step / 8.0 * settings.translation_step * masks.height

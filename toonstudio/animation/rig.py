@@ -43,6 +43,8 @@ LIMIT_DEG = 150.0
 #: axis, as skeleton embedding does: Baran and Popovic, *Automatic rigging and animation of 3D
 #: characters*, SIGGRAPH 2007), so that a raised limb turns about its root instead of sliding
 PIVOT_DEPTH = 0.5
+#: the blend's inner and outer radii, in junction radii
+BLEND = (1.5, 3.0)
 #: surface samples per part (around x along) for contacts and pivots
 _SAMPLES = 48
 
@@ -283,7 +285,7 @@ def build_rig(model: Model, contact_tol: float | None = None) -> Rig:
         inward = centre - pts[b].mean(axis=0)            # along the child, into the parent
         pivot = centre + PIVOT_DEPTH * radius * inward / (np.linalg.norm(inward) or 1.0)
         joints.append(Joint(model.parts[b].name, model.parts[a].name, tuple(float(c) for c in pivot),
-                            blend=(radius, 2.5 * radius)))
+                            blend=(BLEND[0] * radius, BLEND[1] * radius)))
         placed.add(b)
     return Rig(model.parts[root].name, tuple(joints))
 
