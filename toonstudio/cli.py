@@ -62,8 +62,8 @@ def _cmd_calibrate(args) -> int:
     bounds = CalibrationBounds(args.max_angle, args.max_axis, args.max_scale)
     project = load_project(args.project)
     try:
-        calibrated, change = pipeline.calibrate_project(project, only, bounds,
-                                                        lambda f: _progress("calibrating", f))
+        calibrated, change = pipeline.calibrate_project(project, only, bounds, lambda f: _progress("calibrating", f),
+                                                        propose=args.propose_angles)
     except pipeline.ViewError as exc:
         raise pipeline.ViewError(f"{args.project}: {exc}") from None
     rows = [("#", "image", "angle_deg", "axis_x", "baseline_y", "scale")]
@@ -363,6 +363,9 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("project", help="path to project.json")
     cal.add_argument("--only", choices=["angles", "axes", "scales", "all"], default="all",
                      help="what to refine (axes: axis_x and baseline_y; default all)")
+    cal.add_argument("--propose-angles", action="store_true",
+                     help="for drawings that came without angles: propose the angles they agree on, in their "
+                          "order (round the turn, over half of it or every 45 degrees), not reading the given ones")
     cal.add_argument("--write", action="store_true",
                      help="save the calibrated project (atomically; the old values go into calibration_history)")
     cal.add_argument("--max-angle", type=float, default=15.0, help="how far an angle may move, degrees (15)")

@@ -36,8 +36,8 @@ from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import ModelRaster, iou
 from toonstudio.reconstruction.build import ReconstructionSettings, reconstruct_parts
 from toonstudio.reconstruction.silhouette import silhouette_mask
-from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds, calibrate_frames
-from toonstudio.reconstruction.consistency import consistency_report, view_consistency
+from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds, calibrate_frames, propose_angles
+from toonstudio.reconstruction.consistency import consistency_report, unexplained_total, view_consistency
 from toonstudio.reconstruction.symmetry import detect_front_angle, with_mirrored_views
 from toonstudio.refinement.strokes import RefineSettings, refine_settings_of, strokes_of
 from toonstudio.io.gltf import glb_bytes
@@ -509,14 +509,23 @@ CALIBRATED = ("angle_deg", "axis_x", "baseline_y", "scale")
 
 def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS),
                       bounds: CalibrationBounds = CalibrationBounds(),
-                      progress: Callable[[float], None] | None = None) -> tuple[Project, dict]:
+                      progress: Callable[[float], None] | None = None, propose: bool = False) -> tuple[Project, dict]:
     """The project with its views' frames calibrated (reconstruction.calibration: view 0 kept),
     the old values kept in `calibration_history`, and what changed: {"views": [{view, image, old,
-    new}], "unexplained_before", "unexplained_after"} (the drawn pixels the hull leaves out)."""
-    check_views(project)
+    new}], "unexplained_before", "unexplained_after"} (the drawn pixels the hull leaves out).
+    propose: the angles proposed from the drawings in their order instead (`propose_angles`: the
+    ones given are not read), for drawings that come without them."""
+    if len(project.views) < 2:
+        raise ViewError(f"views: at least 2 views are needed, the project has {len(project.views)}")
     silhouettes = [view_silhouette(project, i, project.settings.gap_px)[0] for i in range(len(project.views))]
     frames = frames_of(project)
-    new, before, after = calibrate_frames(silhouettes, frames, only, bounds, progress)
+    if propose:
+        angles, _ = propose_angles(silhouettes, frames, progress)
+        new = [replace(f, angle_deg=a) for f, a in zip(frames, angles)]
+        before, after = unexplained_total(silhouettes, frames), unexplained_total(silhouettes, new)
+    else:
+        check_views(project)
+        new, before, after = calibrate_frames(silhouettes, frames, only, bounds, progress)
     rows, out = [], project
     for i, (v, old_f, new_f) in enumerate(zip(project.views, frames, new)):
         old_values = {k: getattr(old_f, k) for k in CALIBRATED}

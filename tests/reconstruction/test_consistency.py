@@ -133,3 +133,15 @@ def test_the_tolerance_forgives_an_axis_a_few_pixels_off():
                    if i != 1)
     plain, tolerant = missed(), missed(hull_tolerance_px=3)
     assert tolerant < 0.3 * plain, (plain, tolerant)
+
+
+def test_angles_are_proposed_for_drawings_that_came_without_them(tmp_path, cli):
+    """Drawings at 0, 55, 90 and 125 degrees (the paper's Tootuff guesses), given as 0, 90, 180
+    and 270: the proposal (on images shrunk to 256 rows) finds them to a few degrees, for
+    Auto-align or the artist to finish (spot at 768 px: 0, 56, 91, 124.5)."""
+    angles = [0, 55, 90, 125]
+    path, true, views = write_project(tmp_path, angles, angle_off=[(i, 90 * i - a) for i, a in enumerate(angles)])
+    assert [v["angle_deg"] for v in views] == [0, 90, 180, 270]
+    run = cli("calibrate", str(path), "--propose-angles", "--write")
+    saved = [v["angle_deg"] for v in json.loads(path.read_text())["views"]]
+    assert run.returncode == 0 and max(abs(s - a) for s, a in zip(saved, angles)) <= 6.0, saved

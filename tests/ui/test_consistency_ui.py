@@ -174,7 +174,7 @@ def test_a_failed_auto_align_says_why_and_changes_nothing(window, misaligned, qt
     w = _open(window, misaligned, qtbot)
     before = w.doc.project
 
-    def broken(project, progress=None):
+    def broken(project, progress=None, propose=False):
         raise pipeline.ViewError("views[2]: the drawing cannot be read")
     monkeypatch.setattr(pipeline, "calibrate_project", broken)
     w.act_align.trigger()
@@ -204,3 +204,24 @@ def test_the_robust_hull_settings_are_undoable_edits_and_rebuild(window, misalig
     assert "hull_tolerance_px" not in settings() and panel.tolerance.value() == 0
     w.act_redo.trigger()
     assert settings()["hull_tolerance_px"] == 3 and panel.tolerance.value() == 3
+
+
+def test_propose_angles_is_one_undo_step(window, sample_copy, qtbot):
+    """The sample's views from 0 to 180 degrees given the wrong angles (each view 30 degrees
+    further round than drawn, in their order): Propose Angles gives them back the drawn ones, as
+    one undo step. (Its sixth view, at 270 after 180, follows none of the spacings proposed.)"""
+    data = json.loads(sample_copy.read_text())
+    data["views"] = data["views"][:5]
+    drawn = [v["angle_deg"] for v in data["views"]]
+    for i, v in enumerate(data["views"]):
+        v["angle_deg"] = (v["angle_deg"] + 30 * i) % 360
+    sample_copy.write_text(json.dumps(data))
+    w = _open(window, sample_copy, qtbot)
+    before, steps = w.doc.project, w.doc.undo_stack.count()
+    w.act_propose.trigger()
+    qtbot.waitUntil(lambda: w.align_job is None, timeout=ALIGN_TIMEOUT_MS)
+    got = [v.angle_deg for v in w.doc.project.views]
+    assert max(abs(((g - a + 180) % 360) - 180) for g, a in zip(got, drawn)) <= 3, got
+    assert w.doc.undo_stack.count() == steps + 1 and w.doc.undo_stack.undoText() == "Propose angles"
+    w.doc.undo_stack.undo()
+    assert [v.to_dict() for v in w.doc.project.views] == [v.to_dict() for v in before.views]

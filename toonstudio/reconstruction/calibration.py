@@ -21,7 +21,7 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.consistency import unexplained_total
 from toonstudio.reconstruction.hull import compute_hull
 
-__all__ = ["CalibrationBounds", "calibrate_frames", "PARAMETERS"]
+__all__ = ["CalibrationBounds", "calibrate_frames", "propose_angles", "PARAMETERS"]
 
 #: what `--only` can name, and the frame fields each moves
 PARAMETERS = {"angles": ("angle_deg",), "axes": ("axis_x", "baseline_y"), "scales": ("scale",)}
@@ -220,3 +220,32 @@ def _within(frame: ViewFrame, start: ViewFrame, bounds: CalibrationBounds) -> bo
             and abs(frame.axis_x - start.axis_x) <= bounds.axis_px
             and abs(frame.baseline_y - start.baseline_y) <= bounds.axis_px
             and abs(frame.scale / start.scale - 1.0) <= bounds.scale_share)
+
+
+def propose_angles(silhouettes: list[np.ndarray], frames: list[ViewFrame],
+                   progress: Callable[[float], None] | None = None) -> tuple[list[float], float]:
+    """Angles (degrees) for drawings in turn-around order that come without them, and their misfit.
+
+    Turn-arounds are drawn round the whole turn, over half of it (front to back) or every 45
+    degrees: each of these spacings is calibrated (angles and axes, on images shrunk to
+    _COARSE_HEIGHT rows, within half a step of it), and the one the drawings agree with best is
+    proposed, to the nearest half degree, for the artist to accept or change. frames: the views'
+    first calibration (axes, baselines and scales); their angles are not read. View 0 is at 0;
+    two drawings are a front and a side (0, 90). progress(fraction) as in `calibrate_frames`.
+    """
+    n = len(silhouettes)
+    if n < 3:
+        return [0.0, 90.0][:n], 0.0
+    spacings = sorted(step for step in {360.0 / n, 45.0, 180.0 / (n - 1)} if step * (n - 1) < 360.0)
+    factor = min(1.0, _COARSE_HEIGHT / max(s.shape[0] for s in silhouettes))
+    sils, small = _shrunk(silhouettes, frames, factor)
+    best = None
+    for k, step in enumerate(spacings):
+        guess = [replace(f, angle_deg=j * step) for j, f in enumerate(small)]
+        report = None if progress is None else (lambda f, k=k: progress((k + f) / len(spacings)))
+        fitted, _, after = calibrate_frames(sils, guess, ("angles", "axes"),
+                                            CalibrationBounds(angle_deg=step / 2, axis_px=20 * factor), report)
+        if best is None or after < best[1]:
+            best = ([round(2 * f.angle_deg) / 2 % 360.0 for f in fitted], after)
+    return best
+

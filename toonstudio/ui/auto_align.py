@@ -12,7 +12,8 @@ from toonstudio.ui.worker import describe_error, lower_priority
 
 
 class AlignJob(QThread):
-    """Calibrates `project`'s views (view 0's frame kept) once, then ends."""
+    """Calibrates `project`'s views (view 0's frame kept) once, then ends; with `propose`, proposes
+    their angles from the drawings in their order instead (calibrate_project's propose)."""
 
     #: the share of the work done, 0..1
     progressed = Signal(float)
@@ -23,9 +24,9 @@ class AlignJob(QThread):
     #: cancel() stopped it: nothing was changed
     cancelled = Signal()
 
-    def __init__(self, project, parent=None):
+    def __init__(self, project, parent=None, propose: bool = False):
         super().__init__(parent)
-        self.project = project
+        self.project, self.propose = project, propose
         self._cancel = threading.Event()
 
     def cancel(self) -> None:
@@ -41,7 +42,7 @@ class AlignJob(QThread):
             self.progressed.emit(float(fraction))
 
         try:
-            project, change = pipeline.calibrate_project(self.project, progress=progress)
+            project, change = pipeline.calibrate_project(self.project, progress=progress, propose=self.propose)
         except pipeline.Cancelled:
             self.cancelled.emit()
             return

@@ -96,46 +96,50 @@ class CalibrationEdits:
         self._refresh_canvas()
 
     # ---- auto-align ------------------------------------------------------------------------
-    def auto_align(self) -> None:
+    def auto_align(self, propose: bool = False) -> None:
         """Align every view to the others (ui/auto_align.py: angles, axes, baselines and scales;
-        view 1's frame stays) in the background, under a window-modal progress dialog with
-        Cancel. The new frames are one undo step, and the model rebuilds; a failure or a cancel
-        leaves the project as it was."""
+        view 1's frame stays), or with `propose` give the views the angles their drawings agree
+        on in their order (for drawings that came without them), in the background, under a
+        window-modal progress dialog with Cancel. The new frames are one undo step, and the model
+        rebuilds; a failure or a cancel leaves the project as it was."""
         p = self.doc.project
         if p is None or len(p.views) < 2 or self.align_job is not None:
             return
-        job = self.align_job = AlignJob(p, self)
+        job = self.align_job = AlignJob(p, self, propose)
+        title = "Propose Angles" if propose else "Auto-align"
         dialog = self.align_dialog = QProgressDialog(
+            "Finding the angles the drawings agree on, in their order…" if propose else
             "Aligning the views' angles, axes, baselines and scales so that the drawings agree…",
             "Cancel", 0, 100, self)
         dialog.setObjectName("alignProgress")
-        dialog.setWindowTitle("Auto-align Views")
+        dialog.setWindowTitle("Propose Angles" if propose else "Auto-align Views")
         dialog.setWindowModality(Qt.WindowModality.WindowModal)
         dialog.setAutoReset(False)
         dialog.setAutoClose(False)
         dialog.setMinimumDuration(0)
         dialog.canceled.connect(job.cancel)
-        dialog.canceled.connect(lambda: self._status("Stopping Auto-align…", 0))
+        dialog.canceled.connect(lambda: self._status(f"Stopping {title}…", 0))
         job.progressed.connect(lambda fraction: dialog.setValue(round(100 * fraction)))
-        job.succeeded.connect(lambda project, change: self._aligned(p, project, change))
+        job.succeeded.connect(lambda project, change: self._aligned(p, project, change, title))
         job.failed.connect(lambda message: self.show_error(
-            "Auto-align failed", f"{for_artist(message)}\n\nThe views are as they were."))
-        job.cancelled.connect(lambda: self._status("Auto-align cancelled: the views are as they were", 8000))
+            f"{title} failed", f"{for_artist(message)}\n\nThe views are as they were."))
+        job.cancelled.connect(lambda: self._status(f"{title} cancelled: the views are as they were", 8000))
         job.finished.connect(self._align_ended)
         self._update_title()
         dialog.show()
         job.start()
 
-    def _aligned(self, started: Project, project: Project, change: dict) -> None:
+    def _aligned(self, started: Project, project: Project, change: dict, title: str) -> None:
         moved = [r for r in change["views"] if r["old"] != r["new"]]
         if not same_project(self.doc.project, started):
-            self.show_error("Auto-align not applied", "The project changed while the views were being aligned; "
-                            "run Auto-align again.")
+            self.show_error(f"{title} not applied", "The project changed while the views were being aligned; "
+                            f"run {title} again.")
         elif not moved:
-            self._status("Auto-align: the views already agree as well as it can make them", 8000)
+            self._status(f"{title}: the views already agree as well as it can make them", 8000)
         else:
-            self.doc.edit(project, "Auto-align views")
-            self._status(f"Auto-aligned {len(moved)} views: the other views carved away "
+            self.doc.edit(project, "Propose angles" if title == "Propose Angles" else "Auto-align views")
+            done = "Proposed angles for" if title == "Propose Angles" else "Auto-aligned"
+            self._status(f"{done} {len(moved)} views: the other views carved away "
                          f"{100 * change['unexplained_before']:.2f} % of the drawings, now "
                          f"{100 * change['unexplained_after']:.2f} % (Undo takes it back)", 15000)
 

@@ -267,6 +267,10 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
                                       "Move every view's angle, axis, baseline and scale (view 1's stay) "
                                       "until the drawings agree; one undo step", name="autoAlign")
         t.addAction(self.act_align)
+        self.act_propose = self._action("&Propose Angles", lambda: self.auto_align(propose=True), None,
+                                        "Give the views the angles their drawings agree on, in their order "
+                                        "(for drawings that came without angles); one undo step", name="proposeAngles")
+        t.addAction(self.act_propose)
         t.addSeparator()
         self.act_finish_curve = self._action("&Finish Curve", self.finish_curve, ["Return", "Enter"],
                                              "Make the multiview curve from its drawings")
@@ -337,7 +341,8 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         for a in (self.act_save, self.act_save_as, self.act_add, self.act_replace, self.act_export):
             a.setEnabled(has)
         self.act_remove.setEnabled(has and len(p.views) > 1)       # a project keeps one view at least
-        self.act_align.setEnabled(has and len(p.views) > 1 and self.align_job is None)
+        for a in (self.act_align, self.act_propose):
+            a.setEnabled(has and len(p.views) > 1 and self.align_job is None)
 
     def _restore_geometry(self) -> None:
         geometry = self.settings.value("window/geometry") if self._remember_geometry else None
