@@ -4,7 +4,8 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from toonstudio.animation.register import Keyframe, PosedMasks, RegistrationError, fill_triangles, register
+from toonstudio.animation.register import (Keyframe, PosedMasks, RegistrationError, RegistrationSettings, fill_triangles,
+                                          register)
 from toonstudio.animation.rig import REST, Pose, build_rig
 from tests.animation.figure import FRAME, SIZE, figure
 
@@ -50,7 +51,7 @@ def test_registration_that_cannot_match_says_so_with_its_residual():
     blob = np.zeros((SIZE, SIZE), bool)
     blob[5:40, 100:150] = True                       # nothing like the figure
     try:
-        register(model, rig, [Keyframe(blob, FRAME)], REST)
+        register(model, rig, [Keyframe(blob, FRAME)], REST, RegistrationSettings(scan_deg=(-90, 90), steps_deg=(8.0,)))
     except RegistrationError as exc:
         assert exc.residual > 0.15 and "did not converge" in str(exc)
     else:

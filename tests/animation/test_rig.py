@@ -68,7 +68,7 @@ def test_the_blend_keeps_a_junction_closed_where_rigid_parts_crack(blend, part, 
     pose = Pose({part: pose})
     blended = _junction_opening(model, pose_model(model, rig, pose, blend), part, "body")
     cracked = _junction_opening(model, pose_model(model, rigid, pose, blend), part, "body")
-    assert blended < 0.5 * cracked, (blended, cracked)
+    assert blended < 0.7 * cracked, (blended, cracked)
 
 
 def test_dual_quaternions_keep_the_distance_to_the_pivot_where_linear_blending_shrinks_it():

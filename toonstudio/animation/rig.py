@@ -44,7 +44,7 @@ LIMIT_DEG = 150.0
 #: characters*, SIGGRAPH 2007), so that a raised limb turns about its root instead of sliding
 PIVOT_DEPTH = 0.5
 #: the blend's inner and outer radii, in junction radii
-BLEND = (1.5, 3.0)
+BLEND = (1.0, 2.5)
 #: surface samples per part (around x along) for contacts and pivots
 _SAMPLES = 48
 
