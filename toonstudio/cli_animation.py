@@ -156,7 +156,7 @@ def _cmd_inbetween(args) -> int:
     animation = animate(model, rig, keys, frames, args.ease)
     renderer = ModelRenderer(mesh_cache=None)        # every frame's surfaces are new: cache none
     result = render_frames(renderer, animation, args.out, args.mode, args.angle, args.frame_of_view, size,
-                           args.svg, args.video, args.fps)
+                           args.svg, args.video, args.fps, key_names=(names[0], names[-1]))
     seconds = time.perf_counter() - start
     # continuity: each part's step between frames (its control points' mean move) against its mean step
     centres = np.array([[p.surface.control_points.reshape(-1, 3).mean(0) for p in m.parts] for m in animation.models])

@@ -46,9 +46,11 @@ def animate(model: Model, rig: Rig, keys: Sequence[Pose], frames: int, ease: str
 
 def render_frames(renderer, animation: Animation, out_dir, mode: str = "lines", angle_deg: float = 0.0,
                   frame_of_view: int = 0, size=None, svg: bool = False, video: str = "gif", fps: float = 25.0,
-                  sheet_columns: int = 5, progress: Callable[[float], None] | None = None) -> dict:
+                  sheet_columns: int = 5, progress: Callable[[float], None] | None = None,
+                  key_names: tuple[str, str] = ("first key", "last key")) -> dict:
     """Draw every frame into out_dir: <mode>_NNN.png (and .svg in lines mode with `svg`), the
-    preview <mode>.gif or .mp4 (video "none": none) and <mode>_contact_sheet.png.
+    preview <mode>.gif or .mp4 (video "none": none) and <mode>_contact_sheet.png (its first and
+    last tiles labelled with key_names).
 
     renderer: a render.model_views.ModelRenderer. Returns {"frames", "svgs", "video", "sheet"}.
     """
@@ -83,7 +85,8 @@ def render_frames(renderer, animation: Animation, out_dir, mode: str = "lines", 
             paths.append(out / f"{name}.png")
             if video != "none":
                 images.append(image)
-            tiles.append((f"frame {k}", image, k in (0, n - 1)))
+            label = f"frame {k} = {key_names[0]}" if k == 0 else f"frame {k} = {key_names[1]}" if k == n - 1 else f"frame {k}"
+            tiles.append((label, image, False))
             if progress is not None:
                 progress((k + 1) / n)
         video_path = None
