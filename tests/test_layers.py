@@ -1,7 +1,7 @@
 """The package layers, read from every module's imports (module level and inside functions).
 
-nurbs < core < reconstruction | refinement < render | io < animation < pipeline < cli | ui (animation
-may use render and reconstruction, never io or refinement, and nothing below imports it): a package may
+nurbs < core < reconstruction | refinement < render | io | animation < pipeline < cli | ui (animation
+uses render and reconstruction, never io or refinement, and nothing below imports it): a package may
 import only those it is allowed below, so the two halves of the pipeline never import each other.
 """
 import ast
