@@ -34,31 +34,20 @@ def _model_of(args, project):
 def _rig_and_poses(path, project, model, build: bool = False):
     """The project's rig (checked against the model; built from the model when the project has
     none and `build`) and key poses; ProjectError names the field."""
-    from toonstudio.animation.rig import Rig, RigError, build_rig, check_pose, poses_from_dict
+    from toonstudio.animation.rig import RigError, rig_and_poses
     from toonstudio.core.errors import ProjectError
 
     try:
-        if "rig" in project.extra:
-            rig = Rig.from_dict(project.extra["rig"])
-            rig.check_model(model)
-        elif build:
-            rig = build_rig(model)
-        else:
-            raise RigError("rig", "the project has no rig yet: register a key pose first (toonstudio pose)")
-        poses = poses_from_dict(project.extra.get("poses"))
-        for name, pose in poses.items():
-            check_pose(rig, pose, f"poses.{name}")
+        return rig_and_poses(project.extra, model, build)
     except RigError as exc:
         raise ProjectError(path, exc.where, exc.reason) from None
-    return rig, poses
 
 
 def _cmd_pose(args) -> int:
-    from toonstudio.animation.register import Keyframe, RegistrationSettings, register
+    from toonstudio.animation.register import RegistrationSettings, load_keyframe, register
+    from toonstudio.animation.rig import keyframe_entry, with_pose
     from toonstudio.io.model_json import save_model
     from toonstudio.io.project import PART_NAME, load_project, save_project
-    from toonstudio.reconstruction.images import load_image
-    from toonstudio.reconstruction.silhouette import silhouette_mask
 
     if not PART_NAME.fullmatch(args.name) or args.name == "rest":
         raise ValueError(f"--name: letters, digits, _ and - (up to 64), not 'rest', got {args.name!r}")
@@ -81,28 +70,19 @@ def _cmd_pose(args) -> int:
     if not 0 <= args.frame_of_view < len(model.views):
         raise ValueError(f"--frame-of-view: the model has views 0 to {len(model.views) - 1}, not {args.frame_of_view}")
     view = model.views[args.frame_of_view]
-    keys = []
-    for path, a in zip(args.keyframe, angles):
-        sil = silhouette_mask(load_image(path), int(project.settings.gap_px))
-        if sil.shape != (view.height, view.width):
-            raise ValueError(f"{path}: the keyframe is {sil.shape[1]}x{sil.shape[0]}, the frame of view "
-                             f"{args.frame_of_view} {view.width}x{view.height}: draw it in that view's frame")
-        keys.append(Keyframe(sil, replace(view.frame, angle_deg=float(a))))
+    keys = [load_keyframe(path, view, a, project.settings.gap_px) for path, a in zip(args.keyframe, angles)]
     start = time.perf_counter()
     result = register(model, rig, keys, poses[args.init or "rest"], RegistrationSettings(blend=args.blend),
                       progress=lambda f: None)
     from toonstudio.animation.rig import pose_model
 
-    folder = project.folder
-    keyframes = [{"image": _relative(p, folder), "angle_deg": float(a), "iou": round(float(i), 5)}
-                 for p, a, i in zip(args.keyframe, angles, result.ious)]
+    keyframes = [keyframe_entry(p, project.folder, a, i) for p, a, i in zip(args.keyframe, angles, result.ious)]
     pose = replace(result.pose, extra={"keyframes": keyframes})
     posed = pose_model(model, rig, pose, args.blend)
     posed = replace(posed, provenance={**dict(model.provenance), "pose": args.name})
     Path(args.out).mkdir(parents=True, exist_ok=True)
     save_model(posed, Path(args.out) / "model.json")
-    stored = {**dict(project.extra.get("poses") or {}), args.name: pose.to_dict()}
-    save_project(replace(project, extra={**dict(project.extra), "rig": rig.to_dict(), "poses": stored}), args.project)
+    save_project(replace(project, extra=with_pose(project.extra, rig, args.name, pose)), args.project)
     seconds = time.perf_counter() - start
     print(f"pose {args.name!r}: residual {result.residual:.4f} (1 - IoU), {result.evaluations} masks, {seconds:.1f} s")
     for k in keyframes:
@@ -115,14 +95,6 @@ def _cmd_pose(args) -> int:
                        rotations_deg={k: list(v) for k, v in pose.rotations_deg.items()},
                        translation=list(pose.translation), seconds=seconds, evaluations=result.evaluations)
     return 0
-
-
-def _relative(path, folder) -> str:
-    import os
-    try:
-        return os.path.relpath(Path(path).resolve(), Path(folder).resolve())
-    except ValueError:
-        return str(Path(path).resolve())
 
 
 def _cmd_inbetween(args) -> int:

@@ -37,11 +37,11 @@ from scipy.spatial.transform import Rotation
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.mesh import adaptive_grid
-from toonstudio.core.model import Model
+from toonstudio.core.model import Model, ModelView
 
 from .rig import REST, Pose, Rig, Skin, part_transforms
 
-__all__ = ["Keyframe", "RegistrationSettings", "Registration", "RegistrationError", "PosedMasks", "register"]
+__all__ = ["Keyframe", "load_keyframe", "RegistrationSettings", "Registration", "RegistrationError", "PosedMasks", "register"]
 
 
 class RegistrationError(ValueError):
@@ -58,6 +58,20 @@ class Keyframe:
 
     silhouette: np.ndarray
     frame: ViewFrame
+
+
+def load_keyframe(path, view: ModelView, angle_deg: float, gap_px: int) -> Keyframe:
+    """The keyframe of a drawing `path` drawn in `view`'s pixel frame at `angle_deg`: its
+    silhouette by the project's rule (gap_px: the outline gap). ValueError when its size is not
+    the view's."""
+    from toonstudio.reconstruction.images import load_image
+    from toonstudio.reconstruction.silhouette import silhouette_mask
+
+    sil = silhouette_mask(load_image(path), int(gap_px))
+    if sil.shape != (view.height, view.width):
+        raise ValueError(f"{path}: the keyframe is {sil.shape[1]}x{sil.shape[0]}, the view's frame "
+                         f"{view.width}x{view.height}: draw it in that view's frame")
+    return Keyframe(sil, replace(view.frame, angle_deg=float(angle_deg)))
 
 
 @dataclass(frozen=True)
@@ -248,7 +262,8 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
 
     Starts from `init`; see the module docstring for the cost and the search. Raises
     RegistrationError when the residual stays over settings.max_residual (naming it).
-    progress(share done) is called after every step size, and may raise to cancel.
+    progress(share done) is called after each joint's scan and every step size, and may raise
+    to cancel.
     """
     if not keyframes:
         raise ValueError("register: no keyframe")
@@ -298,7 +313,8 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
     factor = factors[0]
     targets = [_shrunk(k.silhouette, factor) for k in keyframes]
     best = cost(turns, shift, factor)
-    for j in rig.joints:                             # the scan about the line of sight
+    stages = len(rig.joints) + len(settings.steps_deg)
+    for done, j in enumerate(rig.joints, 1):         # the scan about the line of sight
         base = turns[j.part]
         for turn in settings.scan_deg:
             r = Rotation.from_rotvec(np.radians(turn) * frame.view_dir) * base
@@ -306,6 +322,8 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
                 c = cost({**turns, j.part: r}, shift, factor)
                 if c < best - 1e-9:
                     best, turns = c, {**turns, j.part: r}
+        if progress is not None:
+            progress(done / stages)
     steps = settings.steps_deg
     for n, step in enumerate(steps):
         factor = factors[1]
@@ -334,7 +352,7 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
             if not improved:
                 break
         if progress is not None:
-            progress((n + 1) / len(steps))
+            progress((len(rig.joints) + n + 1) / stages)
     pose = pose_of(turns, shift)
     targets = [k.silhouette for k in keyframes]
     residual, ious = misfit(pose, 1.0)

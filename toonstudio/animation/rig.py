@@ -193,6 +193,38 @@ def poses_from_dict(d, where: str = "poses") -> dict[str, Pose]:
     return poses
 
 
+def rig_and_poses(extra: Mapping, model: Model, build: bool = False) -> tuple[Rig, dict[str, Pose]]:
+    """A project's rig (its `extra["rig"]`, checked against the model; built from the model when
+    there is none and `build`) and key poses, each checked against the rig. RigError names the field."""
+    if "rig" in extra:
+        rig = Rig.from_dict(extra["rig"])
+        rig.check_model(model)
+    elif build:
+        rig = build_rig(model)
+    else:
+        raise RigError("rig", "the project has no rig yet: register a key pose first (toonstudio pose)")
+    poses = poses_from_dict(extra.get("poses"))
+    for name, pose in poses.items():
+        check_pose(rig, pose, f"poses.{name}")
+    return rig, poses
+
+
+def with_pose(extra: Mapping, rig: Rig, name: str, pose: Pose) -> dict:
+    """A project's `extra` with the rig and the key pose `name` stored (replacing one of that name)."""
+    return {**dict(extra), "rig": rig.to_dict(), "poses": {**dict(extra.get("poses") or {}), name: pose.to_dict()}}
+
+
+def keyframe_entry(image, folder, angle_deg: float, iou: float) -> dict:
+    """A registered pose's record of one keyframe drawing: its path (relative to the project's
+    folder when it can be), its angle and the IoU the pose reached."""
+    import os
+    try:
+        image = os.path.relpath(os.path.realpath(image), os.path.realpath(folder))
+    except ValueError:                            # another drive
+        image = os.path.realpath(image)
+    return {"image": image, "angle_deg": float(angle_deg), "iou": round(float(iou), 5)}
+
+
 def check_pose(rig: Rig, pose: Pose, where: str = "pose") -> None:
     """RigError for a rotation of a joint the rig does not have, or outside its limits."""
     for part, angles in pose.rotations_deg.items():

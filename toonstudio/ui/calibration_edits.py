@@ -6,12 +6,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QProgressDialog
-
 from toonstudio.io.project import Project
 from toonstudio.ui import strokes as stroke_data
-from toonstudio.ui.auto_align import AlignJob
+from toonstudio.ui.auto_align import AlignJob, progress_dialog
 from toonstudio.ui.document import same_project
 from toonstudio.ui.scheduling import for_artist
 
@@ -107,26 +104,17 @@ class CalibrationEdits:
             return
         job = self.align_job = AlignJob(p, self, propose)
         title = "Propose Angles" if propose else "Auto-align"
-        dialog = self.align_dialog = QProgressDialog(
+        self.align_dialog = progress_dialog(
+            self, job, "alignProgress", "Propose Angles" if propose else "Auto-align Views",
             "Finding the angles the drawings agree on, in their order…" if propose else
-            "Aligning the views' angles, axes, baselines and scales so that the drawings agree…",
-            "Cancel", 0, 100, self)
-        dialog.setObjectName("alignProgress")
-        dialog.setWindowTitle("Propose Angles" if propose else "Auto-align Views")
-        dialog.setWindowModality(Qt.WindowModality.WindowModal)
-        dialog.setAutoReset(False)
-        dialog.setAutoClose(False)
-        dialog.setMinimumDuration(0)
-        dialog.canceled.connect(job.cancel)
-        dialog.canceled.connect(lambda: self._status(f"Stopping {title}…", 0))
-        job.progressed.connect(lambda fraction: dialog.setValue(round(100 * fraction)))
-        job.succeeded.connect(lambda project, change: self._aligned(p, project, change, title))
+            "Aligning the views' angles, axes, baselines and scales so that the drawings agree…")
+        self.align_dialog.canceled.connect(lambda: self._status(f"Stopping {title}…", 0))
+        job.succeeded.connect(lambda result: self._aligned(p, *result, title))
         job.failed.connect(lambda message: self.show_error(
             f"{title} failed", f"{for_artist(message)}\n\nThe views are as they were."))
         job.cancelled.connect(lambda: self._status(f"{title} cancelled: the views are as they were", 8000))
         job.finished.connect(self._align_ended)
         self._update_title()
-        dialog.show()
         job.start()
 
     def _aligned(self, started: Project, project: Project, change: dict, title: str) -> None:

@@ -68,7 +68,8 @@ class Canvas(QWidget):
     handleReleased = Signal(str, int)
     #: which handle, drag serial: the drag was cancelled, its handle goes back where it started
     handleCancelled = Signal(str, int)
-    #: kind ('contour', 'curve', 'point'), payload: [[x, y], ...] or ([x, y], [x, y]) for 'point'
+    #: kind ('contour', 'curve', 'point', 'pose': a drag of the pose tool), payload: [[x, y], ...]
+    #: or ([x, y], [x, y]) for 'point' and 'pose'
     strokeDrawn = Signal(str, object)
     #: a rectangle in image pixels (the model-sheet cutter)
     rectDrawn = Signal(QRectF)
@@ -469,7 +470,7 @@ class Canvas(QWidget):
             return True
         if self.tool in ("contour", "curve"):
             self._live = [ip]
-        elif self.tool == "point":
+        elif self.tool in ("point", "pose"):
             self._point_from, self._live = ip, [ip]
         elif self.tool == "rect":
             self._rect_from, self._live = ip, [ip]
@@ -489,7 +490,7 @@ class Canvas(QWidget):
             self.handleDragged.emit(which, self._coordinate(which, ip) + grab, serial)
             return
         if self._live:
-            if self.tool in ("point", "rect"):
+            if self.tool in ("point", "pose", "rect"):
                 self._live = [self._live[0], ip]
             else:
                 last = self._live[-1]
@@ -528,12 +529,12 @@ class Canvas(QWidget):
             self.update()
             if len(points) >= 2:
                 self.strokeDrawn.emit(self.tool, points)
-        elif self.tool == "point":
+        elif self.tool in ("point", "pose"):
             a = self._point_from
             self._point_from, self._live = None, []
             self.update()
             if (abs(ip.x() - a.x()) + abs(ip.y() - a.y())) * self.zoom >= 2:
-                self.strokeDrawn.emit("point", ([round(a.x(), 2), round(a.y(), 2)],
+                self.strokeDrawn.emit(self.tool, ([round(a.x(), 2), round(a.y(), 2)],
                                                 [round(ip.x(), 2), round(ip.y(), 2)]))
         elif self.tool == "rect":
             a = self._rect_from

@@ -1,7 +1,7 @@
 """The main window: canvas, panels, menus, and the wiring of edits -> rebuild -> render. Its
 concerns are mixins, a module each: the views and tabs (ui/views.py), rebuild and render
 scheduling (ui/scheduling.py), calibration edits (ui/calibration_edits.py), files
-(ui/file_actions.py) and stroke tools (ui/stroke_tools.py).
+(ui/file_actions.py), stroke tools (ui/stroke_tools.py) and key poses (ui/pose_tools.py).
 
 Data flow. Every edit goes through `Document.edit` (an undo command) and ends in
 `_project_changed`, which updates the widgets at once and schedules a rebuild (debounced). The
@@ -22,10 +22,12 @@ from PySide6.QtWidgets import (QDockWidget, QLabel, QMainWindow, QMenu, QMessage
 
 from toonstudio import pipeline
 from toonstudio.render.model_views import camera_for
+from toonstudio.ui.animation_panel import AnimationPanel
 from toonstudio.ui.autosave import Autosave
 from toonstudio.ui.canvas import Canvas
 from toonstudio.ui.document import Document
 from toonstudio.ui.panels import CalibrationPanel, ViewBar
+from toonstudio.ui.pose_tools import PoseTools
 from toonstudio.ui.calibration_edits import CalibrationEdits
 from toonstudio.ui.file_actions import FileActions
 from toonstudio.ui.render_jobs import ViewRender, available_modes
@@ -38,7 +40,7 @@ from toonstudio.ui.widgets import OrbitPreview
 from toonstudio.ui.worker import RebuildWorker
 
 
-class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, CalibrationEdits, QMainWindow):
+class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRender, CalibrationEdits, QMainWindow):
     #: a rebuild's result is now on screen (the Reconstruction)
     resultShown = Signal(object)
     #: a rebuild failed; the message
@@ -105,6 +107,7 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         self._build_widgets()
         self._build_actions()
         self._connect()
+        self._setup_poses()
         self.autosave = Autosave(self.doc, self.data_dir) if autosave else None
         if self.autosave is not None:
             self.autosave.failed.connect(self._autosave_failed)
@@ -134,10 +137,12 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
         self.calibration = CalibrationPanel()
         self.orbit = OrbitPreview()
         self.strokes_panel = StrokesPanel()
+        self.animation_panel = AnimationPanel()
         for title, name, widget, area in (
                 ("View", "calibrationDock", self.calibration, Qt.DockWidgetArea.LeftDockWidgetArea),
                 ("Model", "orbitDock", self.orbit, Qt.DockWidgetArea.RightDockWidgetArea),
-                ("Strokes", "strokesDock", self.strokes_panel, Qt.DockWidgetArea.RightDockWidgetArea)):
+                ("Strokes", "strokesDock", self.strokes_panel, Qt.DockWidgetArea.RightDockWidgetArea),
+                ("Animation", "animationDock", self.animation_panel, Qt.DockWidgetArea.BottomDockWidgetArea)):
             dock = QDockWidget(title, self)
             dock.setObjectName(name)
             dock.setWidget(widget)
@@ -146,6 +151,9 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
                              QDockWidget.DockWidgetFeature.DockWidgetClosable)
             self.addDockWidget(area, dock)
             self.docks.append(dock)
+        for corner, area in ((Qt.Corner.BottomLeftCorner, Qt.DockWidgetArea.LeftDockWidgetArea),
+                             (Qt.Corner.BottomRightCorner, Qt.DockWidgetArea.RightDockWidgetArea)):
+            self.setCorner(corner, area)          # the timeline under the canvas only: the side panels keep their height
 
         self.stage_label = QLabel("")
         self.progress = QProgressBar()
@@ -255,7 +263,9 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
                 ("calibrate", "&Calibrate", "V", "Drag the axis, the baseline and the height handle"),
                 ("contour", "C&ontour Stroke", "C", "Draw where the outline should be; the nearest contour follows"),
                 ("curve", "Multiview C&urve", "U", "Draw one curve in two or more views, then press Enter"),
-                ("point", "&Point Stroke", "P", "Drag a surface point from where it is to where it should be")):
+                ("point", "&Point Stroke", "P", "Drag a surface point from where it is to where it should be"),
+                ("pose", "Pose by &Dragging", "O", "On the Model tab, drag a part to turn it about its joint; "
+                                                   "one undo step a drag")):
             a = self._action(text, None, key, tip, checkable=True, name=f"tool_{tool}")
             a.triggered.connect(lambda _=False, name=tool: self.set_tool(name))
             self.tool_group.addAction(a)
@@ -271,6 +281,10 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
                                         "Give the views the angles their drawings agree on, in their order "
                                         "(for drawings that came without angles); one undo step", name="proposeAngles")
         t.addAction(self.act_propose)
+        self.act_register = self._action("&Register Keyframe…", self.register_keyframe_dialog, None,
+                                         "Find the pose that matches a drawing of the character; one undo step",
+                                         name="registerKeyframeAction")
+        t.addAction(self.act_register)
         t.addSeparator()
         self.act_finish_curve = self._action("&Finish Curve", self.finish_curve, ["Return", "Enter"],
                                              "Make the multiview curve from its drawings")
@@ -477,9 +491,11 @@ class MainWindow(FileActions, StrokeTools, ViewsAndTabs, RebuildAndRender, Calib
     def shutdown(self) -> None:
         """Stop the threads (idempotent). The worker and Auto-align stop at their next stage."""
         self._debounce.stop()
-        if self.align_job is not None:
-            self.align_job.cancel()
-            self.align_job.wait(10000)
+        for job in (self.align_job, self.register_job):
+            if job is not None:
+                job.cancel()
+                job.wait(10000)
+        self._play_timer.stop()
         if self.autosave is not None:
             self.autosave.timer.stop()
         if self.worker.isRunning():

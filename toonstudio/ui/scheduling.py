@@ -106,7 +106,7 @@ class RebuildAndRender:
             return                                  # stale: a newer edit is on its way
         self._show_result(result, key, seconds)
         self._shown_gen = gen
-        if self._canvas_job is None or self._canvas_job.model is not result.model:
+        if self._canvas_job is None or self._canvas_job.model is not self.shown_model():
             self.worker.model_shown(gen)            # no render to wait for
 
     def _report_done(self, gen: int, result) -> None:
@@ -167,7 +167,7 @@ class RebuildAndRender:
     def _frame_due(self) -> bool:
         """Whether the model shown still waits for its full canvas frame."""
         job = self._canvas_job
-        return self.result is not None and job is not None and job.model is self.result.model and \
+        return self.result is not None and job is not None and job.model is self.shown_model() and \
             (self._last_canvas is None or self._last_canvas.model is not job.model)
 
     def _show_model_state(self) -> None:
@@ -212,10 +212,9 @@ class RebuildAndRender:
     def _request_canvas(self) -> None:
         """Ask for the canvas's render, unless exactly that one was asked for last (a drag that
         moves only a handle must not re-render an unchanged model)."""
-        r = self.result
-        if r is None:
+        if self.result is None:
             return
-        model = r.model
+        model = self.shown_model()           # on the Model tab, posed (ui/pose_tools.py)
         if self.showing_model:
             job = ViewRender(model, camera_for(model, self.model_angle, 0), self.mode,
                              contours=self._want_contours(), draft=True)
@@ -248,7 +247,7 @@ class RebuildAndRender:
         density is not rendered again."""
         c, last = self.canvas, self._last_canvas
         if (not self.showing_model or self.result is None or last is None or last.image is None
-                or last.model is not self.result.model or last.camera.angle_deg != self.model_angle
+                or last.model is not self.shown_model() or last.camera.angle_deg != self.model_angle
                 or last.mode != self.mode):
             return
         density = c.zoom * c.devicePixelRatioF()
@@ -290,7 +289,7 @@ class RebuildAndRender:
             return
         if slot == "canvas":
             job = self._canvas_job
-            if self.result is None or out.model is not self.result.model or job is None \
+            if self.result is None or out.model is not self.shown_model() or job is None \
                     or out.model is not job.model or out.camera not in (job.camera, job.drafted().camera):
                 return                                  # not what the canvas asked for last
             if out.image is not None:

@@ -9,6 +9,9 @@ class StrokeTools:
     """Mixed into MainWindow (which provides doc, canvas, strokes_panel, canvas_frame...)."""
 
     def _stroke_drawn(self, kind: str, payload) -> None:
+        if kind == "pose":
+            self._pose_dragged(*payload)
+            return
         p = self.doc.project
         if p is None:
             return

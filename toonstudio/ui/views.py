@@ -128,7 +128,7 @@ class ViewsAndTabs:
             c.set_overlay(None)
             c.set_layers([])
             return
-        model = self.result.model if self.result else None
+        model = self.shown_model()
         if self.showing_model:
             c.set_calibration(None)
             c.set_layers([])
