@@ -19,7 +19,7 @@ from PySide6.QtGui import (QColor, QImage, QPainter, QPainterPath, QPalette, QPe
                            QTransform)
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
-TOOLS = ("calibrate", "contour", "curve", "point", "rect")
+TOOLS = ("calibrate", "contour", "curve", "point", "pose", "rect")
 
 AXIS_COLOR = QColor(220, 50, 50)
 BASELINE_COLOR = QColor(40, 160, 70)

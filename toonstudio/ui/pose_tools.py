@@ -259,7 +259,10 @@ class PoseTools:
         self._play_timer.start()
 
     def _next_frame(self) -> None:
-        """The frame due by the clock (frames the renders could not keep up with are left out)."""
+        """The frame due by the clock, once the last one is on screen (frames the renders could not
+        keep up with are left out)."""
+        if self._frame_due():
+            return
         _, animation, start = self._playing
         k = int((time.monotonic() - start) * FPS) % len(animation.models)
         if animation.models[k] is not self._play_frame:
