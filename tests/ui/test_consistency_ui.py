@@ -111,7 +111,7 @@ def test_the_views_the_others_disagree_with_are_red_and_badged(window, misaligne
     assert w.calibration.disagreement.isEnabled() and "4.7 %" in w.calibration.disagreement.text()
     c = w.canvas
     assert len(red) > 0.5 * mask.sum() * c.zoom ** 2
-    image_xy = ((red - (c.offset.x(), c.offset.y())) / c.zoom).astype(int)
+    image_xy = ((red + 0.5 - (c.offset.x(), c.offset.y())) / c.zoom).astype(int)       # at the pixels' centres
     assert mask[image_xy[:, 1], image_xy[:, 0]].mean() > 0.95, "red where the other views carve the drawing away"
     assert len(red_pixels(w, 2)) < len(red) / 10, "view 3 is hardly carved"
     w.show_model_view()

@@ -76,8 +76,9 @@ def test_dragging_a_part_turns_its_joint_and_undo_takes_it_back(opened, qtbot):
     turn = np.radians(-30.0)                                 # up, on the screen (rows go down)
     c, s_ = np.cos(turn), np.sin(turn)
     end = pivot + np.array([[c, -s_], [s_, c]]) @ (start - pivot)
-    before, steps = w.doc.project, w.doc.undo_stack.count()
+    before, steps, result = w.doc.project, w.doc.undo_stack.count(), w.result
     _drag(qtbot, w.canvas, start, end)
+    assert not w.rebuilding, "a pose's edit needs no rebuild"
     assert w.doc.undo_stack.count() == steps + 1, "one drag, one undo step"
     poses = w.doc.project.extra["poses"]
     assert list(poses) == ["pose_1"] and w.pose_name == "pose_1" and "rig" in w.doc.project.extra
@@ -88,7 +89,7 @@ def test_dragging_a_part_turns_its_joint_and_undo_takes_it_back(opened, qtbot):
     swept = np.degrees(np.arctan2(*(tip - pivot)[::-1]) - np.arctan2(*(rest_tip - pivot)[::-1]))
     assert swept == pytest.approx(-30.0, abs=1.0), "the arm follows the cursor about its pivot"
     wait_settled(qtbot, w)
-    assert w._last_canvas.model is w.shown_model() is not w.result.model
+    assert w._last_canvas.model is w.shown_model() is not w.result.model and w.result is result
     undo(qtbot, w)
     assert "poses" not in w.doc.project.extra and w.doc.project is before
     assert w.animation_panel.names() == ["rest"] and w.pose_name == "rest"

@@ -20,9 +20,13 @@ def same_project(a: Project | None, b: Project | None) -> bool:
     return a.folder == b.folder and a.to_dict() == b.to_dict()
 
 
+#: fields of the project file the model does not depend on: a key pose's edit needs no rebuild
+NOT_MODEL = ("rig", "poses")
+
+
 def snapshot_key(project: Project) -> str:
-    """A key that changes whenever the pipeline's input does: the document plus each image's
-    identity on disk (a drawing edited outside toonstudio gets a new key)."""
+    """A key that changes whenever the pipeline's input does: the document (less NOT_MODEL) plus
+    each image's identity on disk (a drawing edited outside toonstudio gets a new key)."""
     stats = []
     for i in range(len(project.views)):
         try:
@@ -30,7 +34,8 @@ def snapshot_key(project: Project) -> str:
             stats.append([st.st_mtime_ns, st.st_size])
         except OSError:
             stats.append(None)
-    return json.dumps([str(project.folder), project.to_dict(), stats], sort_keys=True, default=str)
+    doc = {k: v for k, v in project.to_dict().items() if k not in NOT_MODEL}
+    return json.dumps([str(project.folder), doc, stats], sort_keys=True, default=str)
 
 
 class Document(QObject):

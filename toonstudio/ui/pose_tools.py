@@ -78,6 +78,7 @@ class PoseTools:
         self.register_job = self.register_dialog = None
         self._rigged = (None, None, None)            # (model, project's rig and poses as JSON, (rig, poses))
         self._posed = (None, None)                   # ((model, rig, pose) JSON key, the posed model)
+        self._orbit_model = None                     # the key pose's model the orbit preview was asked for
         self._playing = None                         # (key names, Animation, start time) once played
         self._play_frame = None                      # the player's frame shown, or None
         self._play_timer = QTimer(self)
@@ -109,26 +110,30 @@ class PoseTools:
         if self.pose_name not in names:
             self.pose_name = "rest"
         self.animation_panel.set_poses(names, self.pose_name)
+        self._refresh_orbit()
 
     def choose_pose(self, name: str) -> None:
         """Show key pose `name` on the Model tab."""
         self.stop_playing()
         self.pose_name = name
         self.animation_panel.set_poses(self.animation_panel.names(), name)
+        self._refresh_orbit()
         if self.showing_model:
             self._refresh_canvas()
         else:
             self.show_model_view()
 
     def shown_model(self):
-        """The model the canvas shows: the player's frame, on the Model tab the rest model posed
-        by the chosen key, else the rest model (None before the first build)."""
+        """The model the canvas shows: on the Model tab the player's frame or the chosen key pose's
+        model, else the rest model (None before the first build)."""
         if self.result is None or not self.showing_model:
             return None if self.result is None else self.result.model
-        if self._play_frame is not None:
-            return self._play_frame
-        if self.pose_name == "rest":
-            return self.result.model
+        return self._play_frame if self._play_frame is not None else self.key_model()
+
+    def key_model(self):
+        """The rest model posed by the key chosen on the timeline (made once per model, rig and pose)."""
+        if self.result is None or self.pose_name == "rest":
+            return None if self.result is None else self.result.model
         try:
             rig, poses = self.rig_and_poses()
         except RigError:
@@ -139,6 +144,12 @@ class PoseTools:
             skin = Skin(self.result.model, rig)
             self._posed = (key, posed_model(self.result.model, skin.posed_points(part_transforms(rig, pose))))
         return self._posed[1]
+
+    def _refresh_orbit(self) -> None:
+        """The orbit preview shows the chosen key pose: ask for it when that changed."""
+        if self.key_model() is not self._orbit_model:
+            self._orbit_model = self.key_model()
+            self._request_orbit()
 
     # ---- posing by dragging ----------------------------------------------------------------
     def _pose_dragged(self, start, end) -> None:

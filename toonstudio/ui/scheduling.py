@@ -282,7 +282,7 @@ class RebuildAndRender:
         if self.result is None or not self.orbit.isVisible():
             return
         w, h = self.orbit.render_size()
-        self._request("orbit", OrbitRender(self.result.model, self.orbit.yaw, self.orbit.elevation, w, h))
+        self._request("orbit", OrbitRender(self.key_model(), self.orbit.yaw, self.orbit.elevation, w, h))
 
     def _render_done(self, slot: str, ticket: int, out) -> None:
         if not self.renderer.is_current(slot, ticket):
