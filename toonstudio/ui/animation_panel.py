@@ -22,6 +22,7 @@ class AnimationPanel(QWidget):
         self.timeline.setObjectName("poseTimeline")
         self.timeline.setFlow(QListView.Flow.LeftToRight)
         self.timeline.setWrapping(False)
+        self.timeline.setSpacing(3)
         self.timeline.setSelectionMode(QListWidget.SelectionMode.ExtendedSelection)
         self.timeline.setToolTip("Key poses: click one to see it on the Model tab; select two or more "
                                  "(Ctrl+click) to play the in-betweens through them")

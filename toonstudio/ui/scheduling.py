@@ -173,7 +173,8 @@ class RebuildAndRender:
     def _show_model_state(self) -> None:
         """The canvas's marks: stale (dimmed, with the error) while the project's model failed,
         rebuilding from an edit until its full frame is on screen; the progress bar likewise."""
-        due = self._frame_due() or self.worker.generation in self._jobs or self._debounce.isActive()
+        due = (self._frame_due() and self._play_frame is None) or self.worker.generation in self._jobs \
+            or self._debounce.isActive()            # (a player's frame on its way is no rebuild)
         self.canvas.set_model_state(self.error if self.result is not None else None, due and self.error is None)
         self.progress.setVisible(self.error is None and due and not self._debounce.isActive())
 
@@ -216,8 +217,8 @@ class RebuildAndRender:
             return
         model = self.shown_model()           # on the Model tab, posed (ui/pose_tools.py)
         if self.showing_model:
-            job = ViewRender(model, camera_for(model, self.model_angle, 0), self.mode,
-                             contours=self._want_contours(), draft=True)
+            job = ViewRender(model, camera_for(model, self.model_angle, 0), self.mode,   # a player's
+                             contours=self._want_contours(), draft=self._play_frame is None)   # frame: sharp at once
         elif self.current_view < len(model.views) and self._want_contours():
             cam = camera_for(model, model.views[self.current_view].frame.angle_deg, self.current_view)
             job = ViewRender(model, cam, "mask", contours=True, image=False)
