@@ -1,6 +1,7 @@
 """Key poses in the app (#16.4): the timeline, Register Keyframe (one undo step; Cancel changes
 nothing), posing by dragging a part (one undo step a drag) and the in-between player."""
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -30,7 +31,6 @@ def _keyframe(w, tmp_path, rotation=(0.0, -40.0, 0.0)) -> str:
 
 def _with_poses(w, poses: dict) -> None:
     p = w.doc.project
-    from dataclasses import replace
     w.doc.edit(replace(p, extra={**p.extra, "poses": poses}), "poses")
 
 
@@ -136,7 +136,6 @@ def test_registering_a_keyframe_adds_its_pose_as_one_undo_step(opened, qtbot, tm
 
 def test_the_player_shows_frames_that_change_over_time(opened, qtbot):
     w = opened
-    rig, _ = w.rig_and_poses()
     _with_poses(w, {"wave": Pose({ARM: (0.0, -90.0, 0.0)}).to_dict()})
     w.choose_pose("wave")
     wait_settled(qtbot, w)
