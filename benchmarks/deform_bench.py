@@ -8,7 +8,8 @@ reconstruct` with the strokes in the project file; then `--correct`. Every model
 
 Speed (written to its own section of docs/performance.md): a 200-point (600-row) and a 200-row
 point-constraint solve on a 100 x 200 control net, a full contour stroke (match, solve, iterate) and
-a multiview-curve stroke on the demo model, and the model correction of an 8-view case.
+a multiview-curve stroke on the demo model, the model correction of an 8-view case, and what one
+whole-outline contour stroke and 20 arcs of outlines add to a cold `toonstudio reconstruct` of spot.
 
     python benchmarks/deform_bench.py [--meshes spot,cow] [--angle 22.5] [--cases DIR] [--busy] [--no-write]
 
@@ -44,18 +45,27 @@ def reconstruct(project: Path, out: Path, *flags) -> float:
     return time.perf_counter() - t
 
 
-def stroke_project(case: Path, angle: float, work: Path) -> Path:
-    """A copy of the case's project with the true outline at `angle` as closed contour strokes."""
+def outline_strokes(case: Path, angle: float, pieces: int = 1) -> list[dict]:
+    """The case's true outline at `angle` as contour strokes (`capture_px` 48): each loop closed, or
+    cut into `pieces` open arcs of equal length."""
     import cv2
 
     from toonstudio.refinement.apply import outline_loops
 
-    doc = json.loads((case / "project.json").read_text())
     mask = cv2.imread(str(case / "gt" / f"mask_{angle:.1f}.png"), cv2.IMREAD_GRAYSCALE) > 127
     strokes = []
     for k, loop in enumerate(outline_loops(mask)):
-        strokes.append({"id": f"gt{k}", "kind": "contour", "angle_deg": angle, "frame_of_view": 0,
-                        "points": np.round(loop, 3).tolist(), "closed": True, "capture_px": 48})
+        n = len(loop)
+        cuts = [loop] if pieces == 1 else [loop[j * n // pieces:(j + 1) * n // pieces + 1] for j in range(pieces)]
+        for j, points in enumerate(cuts):
+            strokes.append({"id": f"gt{angle:g}.{k}.{j}", "kind": "contour", "angle_deg": angle, "frame_of_view": 0,
+                            "points": np.round(points, 3).tolist(), "closed": pieces == 1, "capture_px": 48})
+    return strokes
+
+
+def stroke_project(case: Path, strokes: list[dict], work: Path) -> Path:
+    """A copy of the case's project with these strokes."""
+    doc = json.loads((case / "project.json").read_text())
     doc["strokes"] = strokes
     for v in doc["views"]:                       # images stay where the case keeps them
         v["image"] = str((case / v["image"]).resolve())
@@ -77,7 +87,7 @@ def accuracy(meshes, angle: float, root: Path) -> list[dict]:
         work = root / "deform" / mesh
         base_t = reconstruct(case / "project.json", work / "base")
         base = score(case, work / "base", angles)
-        sp = stroke_project(case, angle, work / "stroke")
+        sp = stroke_project(case, outline_strokes(case, angle), work / "stroke")
         stroke_t = reconstruct(sp, work / "stroke" / "model")
         stroked = score(case, work / "stroke" / "model", angles)
         report = json.loads((work / "stroke" / "model" / "report.json").read_text())
@@ -200,7 +210,25 @@ def speed(root: Path) -> dict:
     smodel = pipeline.run(pipeline.RebuildRequest(spot, spot.settings)).model
     lo, med, (_, rep) = timed(lambda: correct_model(smodel, sils), 3)
     out["--correct, 8 views (spot)"] = (lo, med, max(v["residual_px"] for v in rep["views"]))
+    # strokes that scale (issue 19): cold `toonstudio reconstruct` runs of spot without strokes, with
+    # the true outline at 22.5 degrees, and with 20 arcs (the outlines at 4 held-out angles in fifths)
+    work = root / "deform" / "spot-strokes"
+    projects = {"none": stroke_project(case, [], work / "none"),
+                "one outline": stroke_project(case, outline_strokes(case, 22.5), work / "one"),
+                "20 arcs": stroke_project(case, [s for a in ARC_ANGLES for s in outline_strokes(case, a, 5)],
+                                          work / "arcs")}
+    walls: dict[str, list] = {k: [] for k in projects}
+    for _ in range(5):
+        for k, path in projects.items():
+            walls[k].append(reconstruct(path, path.parent / "model"))
+    none = float(np.median(walls["none"]))
+    out["cold reconstruct of spot"] = none
+    for k in ("one outline", "20 arcs"):
+        out[f"{k} added"] = float(np.median(walls[k])) - none
     return out
+
+
+ARC_ANGLES = (22.5, 67.5, 157.5, 247.5)
 
 
 LIMITS = ("What is left at the stroke's angle is mostly where the true outline has a notch inside one\n"
@@ -296,7 +324,12 @@ def main() -> None:
             f"| a multiview-curve stroke on the demo model (the belly's middle line 8 px out, drawn in 2 views: "
             f"the 3D curve, closest points, solves) | {ms('curve stroke on the demo model')} | |\n"
             f"| the model correction of an 8-view case (spot) | {sp['--correct, 8 views (spot)'][0]:.2f} s "
-            f"(median {sp['--correct, 8 views (spot)'][1]:.2f}) | <= 3 s |\n")
+            f"(median {sp['--correct, 8 views (spot)'][1]:.2f}) | <= 3 s |\n"
+            f"| spot: one whole-outline contour stroke (the true outline at 22.5 degrees), added to a cold "
+            f"`toonstudio reconstruct` ({sp['cold reconstruct of spot']:.2f} s without strokes; medians of 5) | "
+            f"{sp['one outline added']:.2f} s | <= 0.5 s |\n"
+            f"| spot: 20 arcs (the outlines at {', '.join(f'{a:g}' for a in ARC_ANGLES)} degrees, each in fifths), "
+            f"added to it | {sp['20 arcs added']:.2f} s | <= 2 s |\n")
         perf += CURVE_NOTE
         if not a.skip_accuracy:
             perf += ("\nIn a cold `toonstudio reconstruct --correct` process the correction stage took "
