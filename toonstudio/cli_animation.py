@@ -70,7 +70,8 @@ def _cmd_pose(args) -> int:
     if not 0 <= args.frame_of_view < len(model.views):
         raise ValueError(f"--frame-of-view: the model has views 0 to {len(model.views) - 1}, not {args.frame_of_view}")
     view = model.views[args.frame_of_view]
-    keys = [load_keyframe(path, view, a, project.settings.gap_px) for path, a in zip(args.keyframe, angles)]
+    names = [p.name for p in model.parts]
+    keys = [load_keyframe(path, view, a, project.settings.gap_px, names) for path, a in zip(args.keyframe, angles)]
     start = time.perf_counter()
     result = register(model, rig, keys, poses[args.init or "rest"], RegistrationSettings(blend=args.blend),
                       progress=lambda f: None)

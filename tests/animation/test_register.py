@@ -56,3 +56,20 @@ def test_registration_that_cannot_match_says_so_with_its_residual():
         assert exc.residual > 0.15 and "did not converge" in str(exc)
     else:
         raise AssertionError("a drawing of something else was registered")
+
+
+def test_a_keyframe_with_part_layers_pins_the_parts_the_figure_cannot():
+    """An arm turned 30 degrees about the line of sight and crossing the body: with the arm's own
+    silhouette as a layer, the registration matches that layer too (parts' IoU in the misfit)."""
+    model = figure()
+    rig = build_rig(model)
+    masks = PosedMasks(model, rig)
+    true = Pose({"arm_right": (0.0, -30.0, 0.0)})
+    whole = masks.mask(true, FRAME, SIZE, SIZE)
+    arm = masks.mask(true, FRAME, SIZE, SIZE, part="arm_right")
+    assert 0 < arm.sum() < whole.sum()                             # the part's mask is the part's
+    plain = register(model, rig, [Keyframe(whole, FRAME)], masks=masks)
+    layered = register(model, rig, [Keyframe(whole, FRAME, {"arm_right": arm, "not_a_part": arm})], masks=masks)
+    posed = lambda r: masks.mask(r.pose, FRAME, SIZE, SIZE, part="arm_right")       # noqa: E731
+    from toonstudio.animation.register import _iou
+    assert _iou(posed(layered), arm) > 0.9 and _iou(posed(layered), arm) >= _iou(posed(plain), arm) - 0.02

@@ -5,6 +5,9 @@ drawing's silhouette (reconstruction/silhouette.py) and the posed model's mask i
 frame, plus a prior toward the rest pose (`prior_weight` per squared radian of every joint
 rotation about a keyframe's line of sight, `depth_prior` per squared radian about the axes in
 its image plane, `translation_prior` per squared model height of the root's translation). A
+keyframe whose layers draw the model's parts (a Krita .kra with layers named after them) also
+scores each part's mask against its layer: a keyframe's misfit is then 1 - the mean of the
+figure's IoU and its parts'. A
 drawing shows a turn about its line of sight in full; a turn about an axis in its image plane
 moves the part in depth, which its silhouette shows only as foreshortening, if at all (a limb's
 twist about its own axis). What the drawings cannot tell stays at rest.
@@ -29,8 +32,8 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, replace
-from typing import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -54,24 +57,31 @@ class RegistrationError(ValueError):
 
 @dataclass(frozen=True)
 class Keyframe:
-    """A keyframe drawing's silhouette (H, W) bool and its frame (angle_deg is the view's angle)."""
+    """A keyframe drawing's silhouette (H, W) bool and its frame (angle_deg is the view's angle);
+    `parts`: the silhouettes (H, W) bool of the model's parts its layers draw, by part name."""
 
     silhouette: np.ndarray
     frame: ViewFrame
+    parts: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
-def load_keyframe(path, view: ModelView, angle_deg: float, gap_px: int) -> Keyframe:
+def load_keyframe(path, view: ModelView, angle_deg: float, gap_px: int, part_names: Sequence[str] = ()) -> Keyframe:
     """The keyframe of a drawing `path` drawn in `view`'s pixel frame at `angle_deg`: its
-    silhouette by the project's rule (gap_px: the outline gap). ValueError when its size is not
-    the view's."""
-    from toonstudio.reconstruction.images import load_image
+    silhouette by the project's rule (gap_px: the outline gap), and in a Krita .kra, the
+    silhouettes of its layers named after the model's parts (`part_names`). ValueError when its
+    size is not the view's."""
+    from toonstudio.reconstruction.images import load_image, load_layers
     from toonstudio.reconstruction.silhouette import silhouette_mask
 
     sil = silhouette_mask(load_image(path), int(gap_px))
     if sil.shape != (view.height, view.width):
         raise ValueError(f"{path}: the keyframe is {sil.shape[1]}x{sil.shape[0]}, the view's frame "
                          f"{view.width}x{view.height}: draw it in that view's frame")
-    return Keyframe(sil, replace(view.frame, angle_deg=float(angle_deg)))
+    parts = {}
+    if str(path).lower().endswith(".kra"):
+        parts = {layer.name: silhouette_mask(layer.image, int(gap_px)) for layer in load_layers(path)
+                 if layer.name in part_names}
+    return Keyframe(sil, replace(view.frame, angle_deg=float(angle_deg)), parts)
 
 
 @dataclass(frozen=True)
@@ -218,9 +228,10 @@ class PosedMasks:
         hom = patch.basis @ np.concatenate([pts * w, w], axis=1)
         return hom[:, :3] / hom[:, 3:]
 
-    def mask(self, pose: Pose, frame: ViewFrame, width: int, height: int, factor: float = 1.0) -> np.ndarray:
-        """(round(height * factor), round(width * factor)) bool: the posed model at frame.angle_deg,
-        in `frame` scaled by factor."""
+    def mask(self, pose: Pose, frame: ViewFrame, width: int, height: int, factor: float = 1.0,
+             part: str | None = None) -> np.ndarray:
+        """(round(height * factor), round(width * factor)) bool: the posed model (or one `part` of
+        it) at frame.angle_deg, in `frame` scaled by factor."""
         w, h = max(1, round(width * factor)), max(1, round(height * factor))
         k = w / width
         small = ViewFrame(frame.angle_deg, frame.axis_x * k, frame.baseline_y * k, frame.scale * k)
@@ -228,6 +239,8 @@ class PosedMasks:
         inside = np.zeros((h, w), bool)
         view = (factor, small, w, h)
         for n, patch in enumerate(self.patches(factor)):
+            if part is not None and patch.part != part:
+                continue
             names = self.skin.parts[patch.part].influences
             key = (view, n)
             moved = np.stack([T[names[i]] for i in patch.influences]).tobytes()
@@ -294,12 +307,23 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
         angles = {k: tuple(round(float(a), 4) for a in euler(r)) for k, r in turns.items()}
         return Pose({k: a for k, a in angles.items() if any(a)}, tuple(float(c) for c in shift))
 
+    names = {p.name for p in model.parts}
+
+    def shrunk_targets(factor: float) -> list:
+        """Each keyframe's silhouette at `factor`, and its parts' (those the model has)."""
+        return [(_shrunk(k.silhouette, factor), {n: _shrunk(m, factor) for n, m in k.parts.items() if n in names})
+                for k in keyframes]
+
     def misfit(pose: Pose, factor: float) -> tuple[float, list[float]]:
         nonlocal evaluations
         evaluations += 1
-        ious = [_iou(masks.mask(pose, k.frame, k.silhouette.shape[1], k.silhouette.shape[0], factor), target)
-                for k, target in zip(keyframes, targets)]
-        return 1.0 - float(np.mean(ious)), ious
+        ious, scores = [], []
+        for k, (target, part_targets) in zip(keyframes, targets):
+            w, h = k.silhouette.shape[1], k.silhouette.shape[0]
+            ious.append(_iou(masks.mask(pose, k.frame, w, h, factor), target))
+            scores.append(np.mean([ious[-1]] + [_iou(masks.mask(pose, k.frame, w, h, factor, name), t)
+                                                 for name, t in part_targets.items()]))
+        return 1.0 - float(np.mean(scores)), ious
 
     def cost(turns, shift, factor) -> float:
         w = np.array([r.as_rotvec() for r in turns.values()]).reshape(-1, 3)     # (J, 3) radians
@@ -311,7 +335,7 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
     side = max(max(k.silhouette.shape) for k in keyframes)
     factors = [min(1.0, max(f, px / side)) for f, px in zip(settings.coarse_factors, settings.coarse_px)]
     factor = factors[0]
-    targets = [_shrunk(k.silhouette, factor) for k in keyframes]
+    targets = shrunk_targets(factor)
     best = cost(turns, shift, factor)
     stages = len(rig.joints) + len(settings.steps_deg)
     for done, j in enumerate(rig.joints, 1):         # the scan about the line of sight
@@ -327,7 +351,7 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
     steps = settings.steps_deg
     for n, step in enumerate(steps):
         factor = factors[1]
-        targets = [_shrunk(k.silhouette, factor) for k in keyframes]
+        targets = shrunk_targets(factor)
         best = cost(turns, shift, factor)
         move = step / 8.0 * settings.translation_step * masks.height
         for _ in range(settings.max_sweeps):    # a sweep: every move in turn, kept when it helps
@@ -354,7 +378,7 @@ def register(model: Model, rig: Rig, keyframes: Sequence[Keyframe], init: Pose =
         if progress is not None:
             progress((len(rig.joints) + n + 1) / stages)
     pose = pose_of(turns, shift)
-    targets = [k.silhouette for k in keyframes]
+    targets = shrunk_targets(1.0)
     residual, ious = misfit(pose, 1.0)
     result = Registration(replace(pose, residual=residual), residual, tuple(ious), evaluations,
                           time.perf_counter() - start)

@@ -204,7 +204,7 @@ class PoseTools:
 
         def work(progress):
             rig, _ = rig_and_poses(p.extra, model, build=True)
-            key = load_keyframe(path, model.views[0], angle_deg, p.settings.gap_px)
+            key = load_keyframe(path, model.views[0], angle_deg, p.settings.gap_px, [q.name for q in model.parts])
             found = register(model, rig, [key], progress=progress)
             pose = replace(found.pose, extra={"keyframes": [keyframe_entry(path, p.folder, angle_deg, found.ious[0])]})
             return replace(p, extra=with_pose(p.extra, rig, name, pose)), found.residual
