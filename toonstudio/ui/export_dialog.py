@@ -60,6 +60,7 @@ class ExportDialog(QDialog):
         self.up.setToolTip("The up axis: y for Blender, Maya and game engines; z keeps toonstudio's world")
         self._confirmed = ""                    # the existing file the user chose to replace
         self.path = QLineEdit()
+        self.path.setMinimumWidth(self.path.fontMetrics().averageCharWidth() * 64)     # a whole path shows
         browse = QPushButton("Browse…")
         row = QHBoxLayout()
         row.addWidget(self.path, 1)

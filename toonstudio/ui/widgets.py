@@ -20,6 +20,25 @@ def dial_angle(dx: float, dy: float) -> float:
     return math.degrees(math.atan2(dx, dy)) % 360.0
 
 
+def spread_labels(angles, gap: float) -> list[float]:
+    """Angles for labels beside `angles` (degrees, around a ring) with neighbours at least `gap`
+    apart: labels closer than that are pushed apart, each by half the shortfall, until none is."""
+    out = list(angles)
+    gap = min(gap, 360.0 / max(1, len(out)))
+    for _ in range(50):
+        order = sorted(range(len(out)), key=lambda i: out[i] % 360.0)
+        moved = False
+        for a, b in zip(order, order[1:] + order[:1]):
+            short = gap - (out[b] - out[a]) % 360.0
+            if a != b and short > 1e-6:
+                out[a] -= short / 2
+                out[b] += short / 2
+                moved = True
+        if not moved:
+            break
+    return out
+
+
 class AngleDial(QWidget):
     """Top-down map of the turn-around: a dot per view's camera, the current view filled, the
     reprojected angle as a hollow marker. Dragging moves the current view's camera."""
@@ -77,9 +96,22 @@ class AngleDial(QWidget):
             p.setPen(QPen(text, 1))
             p.setBrush(QColor(220, 50, 50) if current else pal.color(QPalette.ColorRole.Button))
             p.drawEllipse(pos, 6 if current else 5, 6 if current else 5)
-            lx, ly = dial_position(a, r - 15)       # the number inside the ring
-            p.drawText(QRectF(c.x() + lx - 8, c.y() + ly - 8, 16, 16), Qt.AlignmentFlag.AlignCenter, str(i + 1))
+        p.setPen(QPen(text, 1))
+        for i, rect in enumerate(self.label_rects()):
+            p.drawText(rect, Qt.AlignmentFlag.AlignCenter, str(i + 1))
         p.end()
+
+    def label_rects(self) -> list[QRectF]:
+        """Where the views' numbers go, inside the ring beside their cameras, 16 px boxes pushed
+        apart where two views are close."""
+        c, r = self._geometry()
+        inner = max(r - 15, 8.0)
+        gap = math.degrees(2 * math.asin(min(1.0, 12 / inner)))     # centres 24 px apart: more than a diagonal
+        rects = []
+        for a in spread_labels(self.angles, gap):
+            lx, ly = dial_position(a, inner)
+            rects.append(QRectF(c.x() + lx - 8, c.y() + ly - 8, 16, 16))
+        return rects
 
     def _angle_at(self, pos: QPointF) -> float:
         c, _ = self._geometry()
