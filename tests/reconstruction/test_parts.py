@@ -3,7 +3,6 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, convex_overlap, drop_ghosts, track_parts
-from toonstudio.reconstruction.polyline import polygon_area
 
 
 def square(cx, cy, h=1.0):

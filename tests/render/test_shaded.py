@@ -5,7 +5,8 @@ import pytest
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.mesh import Mesh
 from toonstudio.render.primitives import box, uv_sphere
-from toonstudio.render.renderer import PALETTE, light_direction
+from toonstudio.core.model import PALETTE
+from toonstudio.render.renderer import light_direction
 
 CENTER, RADIUS = np.array([0.0, 0.0, 1.0]), 1.0
 

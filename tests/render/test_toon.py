@@ -115,7 +115,7 @@ def test_fill_only_meshes_are_in_the_tones_not_in_the_buffers(renderer):
     cam = ViewCamera(160, 160, 80, 150, 60.0, 0.0)
     big, small = uv_sphere(radius=1.0, center=(0, 0, 1)), uv_sphere(radius=0.3, center=(0, -1.2, 1))
     alone = renderer.render_geometry([big], cam, crop=True)
-    blue, red = (0.2, 0.4, 0.9), (0.9, 0.2, 0.2)
+    red = (0.9, 0.2, 0.2)
     toon = lambda meshes, color, **kw: renderer.render_toon(meshes, cam, color, background=None, **kw)  # noqa: E731
     tones, ids, depth, origin = toon([big], red, fill_only=[small])
     assert origin == alone[2] and np.array_equal(ids, alone[0]) and np.array_equal(depth, alone[1])

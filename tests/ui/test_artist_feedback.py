@@ -2,7 +2,6 @@
 canvas's legibility (items 2 to 5)."""
 from dataclasses import replace
 
-import numpy as np
 from PySide6.QtCore import QPointF, Qt
 from PySide6.QtGui import QColor
 

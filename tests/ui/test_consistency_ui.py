@@ -13,7 +13,6 @@ from toonstudio import pipeline
 from toonstudio.io.project import load_project
 from toonstudio.resources import sample_project
 from toonstudio.ui.auto_align import AlignJob
-from toonstudio.ui.canvas import DISAGREEMENT_COLOR
 from toonstudio.ui.panels import ViewBar
 
 MOVED_VIEW = 1      # the sample's 45 degree view, its axis_x moved 20 px: views 1, 2 and 5 (from 1) disagree

@@ -7,7 +7,7 @@ import pytest
 from PySide6.QtCore import QPointF
 
 from tests.reconstruction.test_symmetry import FRONT, figure, frames_at, silhouettes
-from tests.reconstruction.test_reconstruct import SIZE, build
+from tests.reconstruction.test_reconstruct import build
 from tests.ui.conftest import type_value, undo, wait_settled
 from toonstudio.io.project import View
 from toonstudio.render.model_views import camera_for

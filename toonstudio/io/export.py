@@ -69,8 +69,8 @@ class ExportOptions:
             raise ValueError(f"--tolerance, --segments: {fmt} keeps the NURBS surfaces; only "
                              f"{', '.join(MESH_FORMATS)} are tessellated")
         if self.up is not None and fmt not in ("obj", "stl") and not (fmt == "glb" and self.up == "y"):
-            raise ValueError(f"--up: only obj and stl take it (glb is y-up by the glTF specification; "
-                             f"3dm, STEP, IGES and json keep world z up, as Rhino and CAD do)")
+            raise ValueError("--up: only obj and stl take it (glb is y-up by the glTF specification; "
+                             "3dm, STEP, IGES and json keep world z up, as Rhino and CAD do)")
         if self.split and fmt != "stl":
             raise ValueError("--split: only stl writes one file per part")
 

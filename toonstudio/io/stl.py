@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from toonstudio import __version__
-from toonstudio.core.atomic import write_bytes_atomic
 from toonstudio.io.obj import turned_up
 
 _TRIANGLE = np.dtype([("normal", "<f4", 3), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])

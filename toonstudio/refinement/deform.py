@@ -260,7 +260,7 @@ class SurfaceDeformer:
         [[M, B^T], [B, -lam I]] [phi; y] = [f; g] into (M + B^T B / lam) phi = f + B^T g / lam, an
         N x N symmetric positive definite system in place of the (3N + E)-square indefinite one.
         Blocks with the same B (a 3D point's x, y and z) share one factorisation."""
-        N, E = keys.size, rhs.size
+        E = rhs.size
         M = sp.diags(counts) + energy.alpha * self._energy_matrix(energy.kind, nodes, keys)
         if classes is None:
             J = sp.hstack([A.multiply(directions[:, c:c + 1]) for c in range(3)], format="csr")

@@ -10,12 +10,14 @@
 The modes of a reconstructed model (lines, toon with its outline) are drawn by
 `toonstudio.render.model_views.ModelRenderer`.
 """
+from toonstudio.core.model import PALETTE
+
 from .camera import ViewCamera
 from .context import RenderUnavailable, create_context
 from .images import write_png
 from .mesh import Mesh
 from .reference import reference_mask
-from .renderer import PALETTE, Renderer, light_direction
+from .renderer import Renderer, light_direction
 
 __all__ = ["Mesh", "PALETTE", "Renderer", "RenderUnavailable", "ViewCamera", "create_context",
            "light_direction", "reference_mask", "write_png"]

@@ -13,7 +13,7 @@ import moderngl
 
 import numpy as np
 
-from toonstudio.core.model import PALETTE, part_color
+from toonstudio.core.model import part_color
 
 from .camera import ViewCamera
 from .context import create_context
