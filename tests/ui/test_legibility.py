@@ -25,3 +25,17 @@ def test_dial_labels_of_close_views_do_not_overlap(qtbot):
     assert len(rects) == 5
     for a, b in combinations(rects, 2):
         assert not a.intersects(b), (a, b)
+
+
+def test_at_900_by_600_the_view_tabs_and_the_stroke_columns_are_whole(opened, qtbot):
+    w = opened
+    w.resize(900, 600)
+    qtbot.waitUntil(lambda: w.centralWidget().width() >= w.viewbar.tabs.sizeHint().width(), timeout=2000)
+    tabs = w.viewbar.tabs
+    assert tabs.count() == 7
+    for i in range(tabs.count()):       # every tab in sight, none behind the scroll buttons
+        assert tabs.rect().contains(tabs.tabRect(i)), (tabs.tabText(i), tabs.tabRect(i), tabs.rect())
+    header = w.strokes_panel.tree.header()
+    for col in range(header.count()):
+        assert header.sectionSize(col) >= header.sectionSizeHint(col), col
+    wait_settled(qtbot, w)

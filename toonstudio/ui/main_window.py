@@ -12,6 +12,7 @@ Renders go to `RenderService`, the one thread with a GL context. The GUI thread 
 """
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from pathlib import Path
 
@@ -460,17 +461,18 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         QTimer.singleShot(0, self._fit_docks)          # once the docks have their new widths
 
     def _fit_docks(self) -> None:
-        """Keep half the window for the canvas: docks wider than that together shrink in
-        proportion, down to their contents' minimum (a small window; a large one is left alone)."""
+        """Keep half the window, and at least the view tabs' width, for the canvas: docks that
+        leave it less give up the shortfall in proportion to what they have over their contents'
+        minimum (a small window; a large one is left alone)."""
         docks = [d for d in self.docks if d.isVisible() and not d.isFloating()
                  and self.dockWidgetArea(d) in (Qt.DockWidgetArea.LeftDockWidgetArea,
                                                 Qt.DockWidgetArea.RightDockWidgetArea)]
-        columns = {self.dockWidgetArea(d): d for d in docks}          # one dock per side sets its width
-        total = sum(d.width() for d in columns.values())
-        room = self.width() // 2
-        if total > room:
-            k = room / total
-            self.resizeDocks(list(columns.values()), [int(d.width() * k) for d in columns.values()],
+        columns = list({self.dockWidgetArea(d): d for d in docks}.values())     # one dock per side sets its width
+        short = max(self.width() // 2, self.viewbar.tabs.sizeHint().width()) - self.centralWidget().width()
+        spare = [max(0, d.width() - d.minimumSizeHint().width()) for d in columns]
+        if short > 0 and sum(spare) > 0:
+            k = min(1.0, short / sum(spare))
+            self.resizeDocks(columns, [d.width() - math.ceil(s * k) for d, s in zip(columns, spare)],
                              Qt.Orientation.Horizontal)
 
     def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802

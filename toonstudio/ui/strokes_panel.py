@@ -45,9 +45,7 @@ class StrokesPanel(QWidget):
         self.tree.setToolTip("Strokes refine the model. 'On' applies a stroke, 'Shown' draws it on the "
                              "canvas. The residual is how far the model still is from the stroke, in pixels; "
                              "orange: the rebuild warned about the stroke (hover over it to see why).")
-        for col, width in ((COL_ENABLED, 34), (COL_SHOWN, 44), (COL_ID, 84), (COL_RESIDUAL, 60)):
-            self.tree.setColumnWidth(col, width)
-        self.tree.header().setSectionResizeMode(COL_WHERE, QHeaderView.ResizeMode.ResizeToContents)
+        self.tree.header().setSectionResizeMode(QHeaderView.ResizeMode.ResizeToContents)    # no title cut
         self.tree.installEventFilter(self)       # the arrow keys move in the list, not the model's angle
         self.one_side = QAction("Apply to One Side Only", self.tree)
         self.one_side.setCheckable(True)
@@ -65,15 +63,15 @@ class StrokesPanel(QWidget):
         self.energy.setToolTip("What point and curve strokes minimise: thin plate pulls smooth bumps; "
                                "minimal (the paper's least displacement) moves the fewest control points "
                                "and can leave ribs and spikes")
-        buttons = QHBoxLayout()
-        buttons.addWidget(QLabel("Smoothness"))
-        buttons.addWidget(self.energy)
-        buttons.addStretch(1)
-        buttons.addWidget(self.delete_button)
-        layout = QVBoxLayout(self)
+        energy = QHBoxLayout()
+        energy.addWidget(QLabel("Smoothness"))
+        energy.addWidget(self.energy)
+        energy.addStretch(1)
+        layout = QVBoxLayout(self)          # the button under the choice: a narrow panel at 900 x 600
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(self.tree)
-        layout.addLayout(buttons)
+        layout.addLayout(energy)
+        layout.addWidget(self.delete_button, 0, Qt.AlignmentFlag.AlignRight)
         self._updating = False
         self.tree.itemChanged.connect(self._item_changed)
         self.tree.itemSelectionChanged.connect(self._selection_changed)
