@@ -237,6 +237,42 @@ def check_pose(rig: Rig, pose: Pose, where: str = "pose") -> None:
                 raise RigError(f"{where}.rotations_deg.{part}[{k}]", f"{a:g} is outside the limits [{lo:g}, {hi:g}]")
 
 
+def edited_rig(rig: Rig, part: str, *, pivot=None, parent: str | None = None, limits_deg=None) -> Rig:
+    """`rig` with the joint of `part` moved to `pivot`, hung from `parent` or given `limits_deg`
+    (three [lo, hi] pairs; [0, 0] locks an axis), its joints reordered so that every parent comes
+    before its children, and checked by the project reader's rules (Rig.from_dict). RigError names
+    what is wrong: a parent that would make a cycle (the part itself or one of the parts hanging
+    from it), a limit out of order, a part the rig has no joint of."""
+    index = next((i for i, j in enumerate(rig.joints) if j.part == part), None)
+    if index is None:
+        raise RigError("rig.joints", f"no joint moves part {part!r}" + (" (it is the root)" if part == rig.root else ""))
+    at = f"rig.joints[{index}]"
+    joint = rig.joints[index]
+    if parent is not None and parent != joint.parent:
+        known = {rig.root, *(j.part for j in rig.joints)}
+        if parent not in known:
+            raise RigError(f"{at}.parent", f"the rig has no part {parent!r}")
+        below = {part}
+        for j in rig.joints:                       # hierarchy order: a child's parent comes first
+            if j.parent in below:
+                below.add(j.part)
+        if parent in below:
+            what = "itself" if parent == part else f"{parent!r}, which hangs from it"
+            raise RigError(f"{at}.parent", f"{part!r} cannot hang from {what}: that would make a cycle")
+        joint = replace(joint, parent=parent)
+    if pivot is not None:
+        joint = replace(joint, pivot=tuple(float(c) for c in pivot))
+    if limits_deg is not None:
+        joint = replace(joint, limits_deg=tuple(tuple(float(a) for a in lim) for lim in limits_deg))
+    joints = [*rig.joints[:index], joint, *rig.joints[index + 1:]]
+    ordered, placed = [], {rig.root}
+    while len(ordered) < len(joints):              # parents first, otherwise in the order they were
+        j = next(j for j in joints if j.part not in placed and j.parent in placed)
+        ordered.append(j)
+        placed.add(j.part)
+    return Rig.from_dict(Rig(rig.root, tuple(ordered)).to_dict())
+
+
 def _name(value, where: str) -> str:
     if not isinstance(value, str) or not value:
         raise RigError(where, f"expected a name, got {value!r}")

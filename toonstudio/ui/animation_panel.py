@@ -1,12 +1,16 @@
 """The Animation panel (issue 16, item 4): the timeline strip of key poses (the project's
 `poses`, rest first), Register Keyframe and the player's Play/Pause; and the dialog that asks for
-a keyframe drawing, its angle and the pose's name. The window does the work (ui/pose_tools.py)."""
+a keyframe drawing, its angle and the pose's name; and the joint editor of the rig (a joint's pivot,
+parent, locked axes and limits). The window does the work (ui/pose_tools.py)."""
 from __future__ import annotations
 
 from PySide6.QtCore import QItemSelectionModel, Signal
-from PySide6.QtWidgets import (QDialog, QDialogButtonBox, QDoubleSpinBox, QFileDialog, QFormLayout,
-                               QHBoxLayout, QLineEdit, QListView, QListWidget, QListWidgetItem,
-                               QPushButton, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox,
+                               QFileDialog, QFormLayout, QFrame, QGridLayout, QHBoxLayout, QLabel, QLineEdit,
+                               QListView, QListWidget, QListWidgetItem, QPushButton, QScrollArea, QVBoxLayout,
+                               QWidget)
+
+AXES = "xyz"
 
 
 class AnimationPanel(QWidget):
@@ -45,6 +49,15 @@ class AnimationPanel(QWidget):
         lay.setContentsMargins(4, 4, 4, 4)
         lay.addWidget(self.timeline, 1)
         lay.addLayout(buttons)
+        self.joint_editor = JointEditor()
+        rig = QScrollArea()                          # a small window still fits: the editor scrolls
+        rig.setObjectName("jointEditorScroll")
+        rig.setWidget(self.joint_editor)
+        rig.setWidgetResizable(True)
+        rig.setFrameShape(QFrame.Shape.NoFrame)
+        rig.setMinimumWidth(40)
+        rig.setFixedHeight(self.joint_editor.sizeHint().height() + rig.horizontalScrollBar().sizeHint().height())
+        lay.addWidget(rig, 2)
 
     def set_poses(self, names: list[str], current: str) -> None:
         """The timeline's keys (rest first), `current` selected (a selection of several is kept)."""
@@ -74,6 +87,135 @@ class AnimationPanel(QWidget):
         self.play_button.setChecked(on)
         self.play_button.setText("Pause" if on else "Play")
         self.play_button.blockSignals(False)
+
+
+class JointEditor(QWidget):
+    """The rig's joints, one at a time: its pivot (world units, at rest), the part it hangs from,
+    and per axis a lock and the [min, max] limits in degrees. Every change is sent as
+    `jointEdited(part, field, value)` (field "pivot": [x, y, z]; "parent": a part; "limits_deg":
+    three [lo, hi] pairs) for the window to make one undo step of, or refuse."""
+
+    jointEdited = Signal(str, str, object)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.setObjectName("jointEditor")
+        self._rig = None
+        self.joint = QComboBox()
+        self.joint.setObjectName("rigJoint")
+        self.joint.setToolTip("The joint to edit: the part it moves (dragging a part with the pose tool chooses its joint)")
+        self.joint.currentTextChanged.connect(self._show_joint)
+        self.parent_part = QComboBox()
+        self.parent_part.setObjectName("rigParent")
+        self.parent_part.setToolTip("The part this joint hangs from (not itself or a part hanging from it)")
+        self.parent_part.activated.connect(lambda _: self._send("parent", self.parent_part.currentText()))
+        self.pivot = [self._spin(-1e4, 1e4, 3, 0.01, f"rigPivot{a.upper()}", f"The pivot's {a}, world units at rest")
+                      for a in AXES]
+        for spin in self.pivot:
+            spin.valueChanged.connect(lambda _: self._send("pivot", [s.value() for s in self.pivot]))
+        self.lock, self.lo, self.hi = [], [], []
+        for a in AXES:
+            box = QCheckBox(f"Lock {a}")
+            box.setObjectName(f"rigLock{a.upper()}")
+            box.setToolTip(f"Lock the turn about {a}: limits [0, 0]")
+            box.toggled.connect(self._limits_changed)
+            self.lock.append(box)
+            for side, lst in (("Min", self.lo), ("Max", self.hi)):
+                spin = self._spin(-180.0, 180.0, 1, 5.0, f"rig{side}{a.upper()}", f"{side}imum turn about {a}, degrees")
+                spin.setSuffix("°")
+                spin.valueChanged.connect(self._limits_changed)
+                lst.append(spin)
+        grid = QGridLayout(self)
+        grid.setContentsMargins(0, 0, 0, 0)
+        grid.setHorizontalSpacing(4)
+        grid.setVerticalSpacing(2)
+        grid.addWidget(QLabel("Joint"), 0, 0)
+        grid.addWidget(self.joint, 0, 1)
+        grid.addWidget(QLabel("Parent"), 1, 0)
+        grid.addWidget(self.parent_part, 1, 1)
+        for k, a in enumerate(AXES):             # row 0: the pivot's x, y, z; row 1: each axis's lock, min, max
+            col = 2 + 3 * k
+            grid.addWidget(QLabel(f"Pivot {a}"), 0, col)
+            grid.addWidget(self.pivot[k], 0, col + 1, 1, 2)
+            grid.addWidget(self.lock[k], 1, col)
+            grid.addWidget(self.lo[k], 1, col + 1)
+            grid.addWidget(self.hi[k], 1, col + 2)
+        grid.setColumnStretch(2 + 3 * len(AXES), 1)     # packed to the left
+        self.setEnabled(False)
+
+    @staticmethod
+    def _spin(lo, hi, decimals, step, name, tip) -> QDoubleSpinBox:
+        spin = QDoubleSpinBox()
+        spin.setObjectName(name)
+        spin.setRange(lo, hi)
+        spin.setDecimals(decimals)
+        spin.setSingleStep(step)
+        spin.setKeyboardTracking(False)           # a typed number is one change, on Enter
+        spin.setToolTip(tip)
+        spin.setMaximumWidth(spin.fontMetrics().horizontalAdvance("-1500.000") + 28)
+        return spin
+
+    def set_rig(self, rig, current: str | None = None) -> None:
+        """Show `rig` (a Rig, or None: nothing to edit), the joint of part `current` chosen (else
+        the one shown, else the first)."""
+        self._rig = rig
+        parts = [j.part for j in rig.joints] if rig is not None else []
+        current = current if current in parts else self.joint.currentText() if self.joint.currentText() in parts \
+            else (parts[0] if parts else "")
+        self.joint.blockSignals(True)
+        if [self.joint.itemText(i) for i in range(self.joint.count())] != parts:
+            self.joint.clear()
+            self.joint.addItems(parts)
+        self.joint.setCurrentText(current)
+        self.joint.blockSignals(False)
+        self.setEnabled(bool(parts))
+        self._show_joint(current)
+
+    def current(self) -> str:
+        return self.joint.currentText()
+
+    def _show_joint(self, part: str) -> None:
+        widgets = [self.parent_part, *self.pivot, *self.lock, *self.lo, *self.hi]
+        for wdg in widgets:
+            wdg.blockSignals(True)
+        try:
+            if self._rig is None or part not in [j.part for j in self._rig.joints]:
+                return
+            j = self._rig.joint(part)
+            self.parent_part.clear()
+            self.parent_part.addItems([self._rig.root, *(k.part for k in self._rig.joints)])
+            self.parent_part.setCurrentText(j.parent)
+            for k in range(3):
+                self.pivot[k].setValue(j.pivot[k])
+                lo, hi = j.limits_deg[k]
+                locked = lo == hi == 0
+                self.lock[k].setChecked(locked)
+                self.lo[k].setValue(lo)
+                self.hi[k].setValue(hi)
+                self.lo[k].setEnabled(not locked)
+                self.hi[k].setEnabled(not locked)
+        finally:
+            for wdg in widgets:
+                wdg.blockSignals(False)
+
+    def _limits_changed(self, _=None) -> None:
+        from toonstudio.animation.rig import LIMIT_DEG
+        if self._rig is None or not self.current():
+            return
+        old = self._rig.joint(self.current()).limits_deg
+        limits = []
+        for k in range(3):
+            if self.lock[k].isChecked():
+                limits.append([0.0, 0.0])
+            elif old[k][0] == old[k][1] == 0 and self.lo[k].value() == self.hi[k].value() == 0:
+                limits.append([-LIMIT_DEG, LIMIT_DEG])       # unlocked: the default limits again
+            else:
+                limits.append([self.lo[k].value(), self.hi[k].value()])
+        self._send("limits_deg", limits)
+
+    def _send(self, field: str, value) -> None:
+        if self._rig is not None and self.current():
+            self.jointEdited.emit(self.current(), field, value)
 
 
 class KeyframeDialog(QDialog):

@@ -20,8 +20,8 @@ from scipy.spatial.transform import Rotation
 
 from toonstudio.animation.frames import animate
 from toonstudio.animation.register import load_keyframe, register
-from toonstudio.animation.rig import (REST, Pose, Rig, RigError, Skin, keyframe_entry, part_transforms,
-                                      posed_model, rig_and_poses, with_pose)
+from toonstudio.animation.rig import (REST, Pose, Rig, RigError, Skin, check_pose, edited_rig, keyframe_entry,
+                                      part_transforms, posed_model, rig_and_poses, with_pose)
 from toonstudio.io.project import PART_NAME
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui.auto_align import BackgroundJob, progress_dialog
@@ -88,7 +88,9 @@ class PoseTools:
         panel.poseChosen.connect(self.choose_pose)
         panel.registerRequested.connect(self.register_keyframe_dialog)
         panel.playToggled.connect(self.play)
+        panel.joint_editor.jointEdited.connect(self.edit_joint)
         self.doc.changed.connect(self._refresh_poses)
+        self.resultShown.connect(lambda _: self._refresh_rig())
         self.doc.changed.connect(lambda _: self.stop_playing())      # its frames are of the project before
 
     # ---- the rig and the poses -------------------------------------------------------------
@@ -110,7 +112,43 @@ class PoseTools:
         if self.pose_name not in names:
             self.pose_name = "rest"
         self.animation_panel.set_poses(names, self.pose_name)
+        self._refresh_rig()
         self._refresh_orbit()
+
+    def _refresh_rig(self, part: str | None = None) -> None:
+        """The joint editor shows the project's rig (as built, while the project has none)."""
+        try:
+            rig = self.rig_and_poses()[0]
+        except RigError:
+            rig = None
+        self.animation_panel.joint_editor.set_rig(rig, part)
+
+    def edit_joint(self, part: str, what: str, value) -> bool:
+        """One undo step setting the joint of `part`'s `what` ("pivot", "parent" or "limits_deg") to
+        `value`, checked as the project reader checks a rig (a parent that would make a cycle, limits
+        out of order, a key pose outside the new limits are refused, saying why). Returns whether
+        the rig changed."""
+        self.stop_playing()
+        labels = {"pivot": "Move the pivot of", "parent": "Re-parent", "limits_deg": "Set the limits of"}
+        try:
+            rig, poses = self.rig_and_poses()
+            new = edited_rig(rig, part, **{what: value})
+            new.check_model(self.result.model)
+            for name, pose in poses.items():
+                check_pose(new, pose, f"poses.{name}")
+        except RigError as exc:
+            self._status(f"Cannot change the joint of {part}: {for_artist(str(exc))}", 10000)
+            self._refresh_rig(part)                    # the fields back as the rig is
+            return False
+        if what == "limits_deg":
+            old = rig.joint(part).limits_deg
+            locked = [k for k in range(3) if new.joint(part).limits_deg[k] == (0.0, 0.0) != old[k]]
+            if locked:
+                labels[what] = f"Lock {'xyz'[locked[0]]} of"
+        p = self.doc.project
+        changed = self.doc.edit(replace(p, extra={**p.extra, "rig": new.to_dict()}), f"{labels[what]} joint {part}")
+        self._refresh_rig(part)
+        return changed
 
     def choose_pose(self, name: str) -> None:
         """Show key pose `name` on the Model tab."""
@@ -171,6 +209,7 @@ class PoseTools:
             self._status("Drag a limb or the head: " + ("the root part moves them all"
                                                         if part else "there is no part there"))
             return
+        self.animation_panel.joint_editor.set_rig(rig, part)     # the dragged part's joint to edit
         name = self.pose_name if self.pose_name != "rest" else _free_name(poses, "pose")
         pose = turned(rig, poses.get(name, REST), part, camera, start, end)
         p = self.doc.project
