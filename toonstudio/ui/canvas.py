@@ -4,8 +4,9 @@ handles, the model's apparent contours, the mirror plane's line and the strokes 
 mirrored copies) drawn on top.
 
 Coordinates are the project's continuous pixel coordinates: pixel (c, r) covers [c, c+1) x [r, r+1).
-The widget maps them with one transform (zoom, offset). Wheel zooms at the cursor, middle-drag or
-space + drag pans, `fit()` frames the whole image. Mouse and pen (QTabletEvent) go through the same
+The widget maps them with one transform (zoom, offset, and a horizontal flip while `mirrored`: the
+display only, the project is untouched). Wheel or Ctrl + trackpad scroll and a trackpad pinch zoom
+at the cursor; trackpad scroll, middle-drag or space + drag pan; `fit()` frames the whole image. Mouse and pen (QTabletEvent) go through the same
 press / move / release code. Zoomed in, a sharper picture of the visible region (`set_detail`, made
 at the display's resolution) is drawn over the frame's picture, which is shown scaled meanwhile.
 """
@@ -14,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from PySide6.QtCore import QPointF, QRectF, QSize, Qt, Signal
+from PySide6.QtCore import QEvent, QPointF, QRectF, QSize, Qt, Signal
 from PySide6.QtGui import (QColor, QImage, QPainter, QPainterPath, QPalette, QPen, QPolygonF,
                            QTransform)
 from PySide6.QtWidgets import QSizePolicy, QWidget
@@ -103,6 +104,7 @@ class Canvas(QWidget):
         self.tool = "calibrate"
         self.zoom = 1.0
         self.offset = QPointF(0, 0)
+        self.mirrored = False
         self._fitted = True
         self._space = False
         self._pan_from: QPointF | None = None
@@ -157,7 +159,7 @@ class Canvas(QWidget):
     def visible_rect(self) -> QRectF:
         """The part of the image frame the widget shows, in image pixels."""
         a, b = self.to_image(QPointF(0, 0)), self.to_image(QPointF(self.width(), self.height()))
-        return QRectF(a, b).intersected(QRectF(0, 0, *self._frame))
+        return QRectF(a, b).normalized().intersected(QRectF(0, 0, *self._frame))
 
     def set_overlay(self, image: QImage | None, transform: QTransform | None = None, opacity: float = 0.35) -> None:
         self._overlay = None if image is None or image.isNull() else (image, transform or QTransform(), opacity)
@@ -224,13 +226,24 @@ class Canvas(QWidget):
 
     # ---- view transform --------------------------------------------------------------------
     def transform(self) -> QTransform:
-        return QTransform(self.zoom, 0, 0, self.zoom, self.offset.x(), self.offset.y())
+        t = QTransform(self.zoom, 0, 0, self.zoom, self.offset.x(), self.offset.y())
+        return t * QTransform(-1, 0, 0, 1, self.width(), 0) if self.mirrored else t
+
+    def _flip(self, p: QPointF) -> QPointF:
+        """A widget position mirrored about the widget's middle while `mirrored` (its own inverse)."""
+        return QPointF(self.width() - p.x(), p.y()) if self.mirrored else p
 
     def to_image(self, p: QPointF) -> QPointF:
+        p = self._flip(p)
         return QPointF((p.x() - self.offset.x()) / self.zoom, (p.y() - self.offset.y()) / self.zoom)
 
     def to_widget(self, p: QPointF) -> QPointF:
-        return QPointF(p.x() * self.zoom + self.offset.x(), p.y() * self.zoom + self.offset.y())
+        return self._flip(QPointF(p.x() * self.zoom + self.offset.x(), p.y() * self.zoom + self.offset.y()))
+
+    def set_mirrored(self, on: bool) -> None:
+        self.mirrored = on
+        self.update()
+        self.viewChanged.emit()
 
     def fit(self) -> None:
         w, h = self._frame
@@ -245,6 +258,7 @@ class Canvas(QWidget):
     def zoom_at(self, widget_pos: QPointF, factor: float) -> None:
         anchor = self.to_image(widget_pos)
         self.zoom = float(np.clip(self.zoom * factor, 0.05, 40.0))
+        widget_pos = self._flip(widget_pos)
         self.offset = QPointF(widget_pos.x() - anchor.x() * self.zoom, widget_pos.y() - anchor.y() * self.zoom)
         self._fitted = False
         self.update()
@@ -252,7 +266,7 @@ class Canvas(QWidget):
 
     def pan(self, dx: float, dy: float) -> None:
         """Move the image by (dx, dy) widget pixels."""
-        self.offset = self.offset + QPointF(dx, dy)
+        self.offset = self.offset + QPointF(-dx if self.mirrored else dx, dy)
         self._fitted = False
         self.update()
         self.viewChanged.emit()
@@ -265,10 +279,19 @@ class Canvas(QWidget):
         super().resizeEvent(event)
 
     def wheelEvent(self, event) -> None:  # noqa: N802
-        dy = event.angleDelta().y()
-        if dy:
+        pixels = event.pixelDelta()
+        if not pixels.isNull() and not event.modifiers() & Qt.KeyboardModifier.ControlModifier:
+            self.pan(pixels.x(), pixels.y())              # two fingers on a trackpad
+        elif dy := event.angleDelta().y():
             self.zoom_at(event.position(), 2.0 ** (dy / 480.0))
         event.accept()
+
+    def event(self, event) -> bool:
+        if event.type() == QEvent.Type.NativeGesture and \
+                event.gestureType() == Qt.NativeGestureType.ZoomNativeGesture:     # a trackpad pinch
+            self.zoom_at(event.position(), 1.0 + event.value())
+            return True
+        return super().event(event)
 
     # ---- painting --------------------------------------------------------------------------
     def paintEvent(self, event) -> None:  # noqa: N802

@@ -34,6 +34,7 @@ from toonstudio.ui.file_actions import FileActions
 from toonstudio.ui.render_jobs import ViewRender, available_modes
 from toonstudio.ui.render_service import RenderService
 from toonstudio.ui.scheduling import DETAIL_MS, RESULTS, RebuildAndRender
+from toonstudio.ui.shortcuts_dialog import ShortcutsDialog
 from toonstudio.ui.stroke_tools import StrokeTools
 from toonstudio.ui.strokes_panel import StrokesPanel
 from toonstudio.ui.views import ViewsAndTabs
@@ -175,6 +176,10 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         sb.addPermanentWidget(self.error_label)     # no stretch: it would leave messages no room
         sb.addPermanentWidget(self.stage_label)
         sb.addPermanentWidget(self.progress)
+        self.cursor_label = QLabel("")          # where the pointer is, in the view's pixels
+        self.cursor_label.setObjectName("cursorLabel")
+        self.cursor_label.setMinimumWidth(self.cursor_label.fontMetrics().horizontalAdvance("x 0000, y 0000 px"))
+        sb.addPermanentWidget(self.cursor_label)
 
     def _action(self, text, slot, shortcut=None, tip=None, checkable=False, name=None) -> QAction:
         a = QAction(text, self)
@@ -237,6 +242,11 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.act_fit = self._action("&Fit to Window", self.canvas.fit, "F", "Show the whole image")
         self.act_zoom_in = self._action("Zoom &In", lambda: self._zoom(1.25), K.ZoomIn)
         self.act_zoom_out = self._action("Zoom &Out", lambda: self._zoom(0.8), K.ZoomOut)
+        self.act_actual = self._action(self.tr("&Actual Pixels (100 %)"), lambda: self._zoom(1.0 / self.canvas.zoom),
+                                       "Ctrl+1", self.tr("One drawing pixel to one screen pixel"))
+        self.act_mirror = self._action(self.tr("&Mirror Canvas"), self.canvas.set_mirrored, "M",
+                                       self.tr("Flip the display left to right to check the drawing; "
+                                               "the project is not changed"), checkable=True)
         self.act_model = self._action("&Model View", self.show_model_view, "0", "The reprojected model")
         self.act_prev = self._action("Previous Angle", lambda: self.step_angle(-1), "Left",
                                      "Turn the reprojected view back (Shift: previous input view)")
@@ -244,7 +254,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
                                      "Turn the reprojected view on (Shift: next input view)")
         self.act_prev_view = self._action("Previous Input Angle", lambda: self.jump_angle(-1), "Shift+Left")
         self.act_next_view = self._action("Next Input Angle", lambda: self.jump_angle(1), "Shift+Right")
-        for a in (self.act_fit, self.act_zoom_in, self.act_zoom_out, None, self.act_model,
+        for a in (self.act_fit, self.act_zoom_in, self.act_zoom_out, self.act_actual, self.act_mirror, None, self.act_model,
                   self.act_prev, self.act_next, self.act_prev_view, self.act_next_view):
             v.addSeparator() if a is None else v.addAction(a)
         panels = v.addMenu("&Panels")
@@ -307,7 +317,10 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.act_sample = self._action("Open &Sample Project", self.open_sample, None,
                                        "Open the bundled turn-around of Bruno the bear")
         self.act_about = self._action("&About toonstudio", self.about)
+        self.act_shortcuts = self._action(self.tr("&Keyboard Shortcuts"), self.show_shortcuts, None,
+                                          self.tr("Every action's keys"))
         h.addAction(self.act_sample)
+        h.addAction(self.act_shortcuts)
         h.addAction(self.act_about)
         self._refresh_recent_menu()
 
@@ -326,6 +339,8 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.canvas.handleDragged.connect(self._handle_dragged)
         self.canvas.handleCancelled.connect(lambda which, serial: self.doc.discard((which, self.current_view, serial)))
         self.canvas.strokeDrawn.connect(self._stroke_drawn)
+        self.canvas.hovered.connect(lambda x, y: self.cursor_label.setText(
+            self.tr("x {x}, y {y} px").format(x=math.floor(x), y=math.floor(y))))
         self.canvas.viewChanged.connect(lambda: self._detail_timer.start(DETAIL_MS) if self.showing_model else None)
         self.viewbar.tabChosen.connect(self._tab_chosen)
         self.viewbar.angleChosen.connect(self.set_model_angle)
@@ -447,6 +462,10 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         return self._request("export", job)
 
     # ---- help ------------------------------------------------------------------------------
+    def show_shortcuts(self) -> None:
+        self.shortcuts_window = ShortcutsDialog(self)
+        self.shortcuts_window.open()
+
     def about(self) -> None:
         from toonstudio import __version__
         box = QMessageBox(QMessageBox.Icon.Information, "About toonstudio",

@@ -1,0 +1,97 @@
+"""Issue 14 item 6 with real events: the cursor readout, 100 % zoom, the mirrored canvas,
+Help > Keyboard Shortcuts, trackpad pinch and scroll, and the translation hooks."""
+import math
+
+import numpy as np
+from PySide6.QtCore import QCoreApplication, QPoint, QPointF, Qt
+from PySide6.QtGui import QAction, QKeySequence, QNativeGestureEvent, QPointingDevice, QWheelEvent
+from PySide6.QtWidgets import QApplication
+
+from tests.ui.conftest import wait_settled
+from tests.ui.test_consistency_ui import rgb
+
+
+def test_the_status_bar_reads_the_cursor_position_in_view_pixels(window, qtbot):
+    w = window
+    qtbot.mouseMove(w.canvas, QPoint(150, 120))
+    ip = w.canvas.to_image(QPointF(150, 120))
+    qtbot.waitUntil(lambda: w.cursor_label.text() == f"x {math.floor(ip.x())}, y {math.floor(ip.y())} px")
+
+
+def test_ctrl_1_zooms_to_100_percent(window, qtbot):
+    w = window
+    w.canvas.zoom_at(QPointF(100, 100), 2.7)
+    qtbot.keyClick(w.canvas, Qt.Key.Key_1, Qt.KeyboardModifier.ControlModifier)
+    assert w.canvas.zoom == 1.0
+
+
+def test_mirror_canvas_flips_the_display_and_leaves_the_project_alone(opened, qtbot):
+    w = opened
+    before = rgb(w.canvas.grab().toImage())
+    project = w.doc.project
+    w.act_mirror.trigger()
+    wait_settled(qtbot, w)
+    after = rgb(w.canvas.grab().toImage())
+    assert w.canvas.mirrored and w.doc.project is project and not w.doc.dirty
+    body = slice(40, before.shape[0] - 40)                # leave out the hints at the edges
+    same = np.abs(after[body].astype(int) - before[body, ::-1].astype(int)).max(axis=-1) <= 8
+    assert same.mean() > 0.98
+    assert not np.array_equal(after[body], before[body])
+    p = QPointF(123.0, 45.0)
+    assert w.canvas.to_image(w.canvas.to_widget(p)) == p
+    assert w.canvas.to_widget(QPointF(10, 0)).x() > w.canvas.to_widget(QPointF(100, 0)).x()
+
+
+def test_keyboard_shortcuts_lists_every_action_that_has_keys(window, qtbot):
+    w = window
+    w.act_shortcuts.trigger()
+    table = w.shortcuts_window.table
+    rows = {(table.item(r, 0).text(), table.item(r, 1).text()) for r in range(table.rowCount())}
+    assert ("Actual Pixels (100 %)", QKeySequence("Ctrl+1").toString(QKeySequence.SequenceFormat.NativeText)) in rows
+    assert ("Mirror Canvas", "M") in rows
+    keyed = [a for a in w.findChildren(QAction) if not a.shortcut().isEmpty()]
+    assert len(keyed) >= 25 and len(rows) == len(keyed)
+    assert {a.shortcut().toString(QKeySequence.SequenceFormat.NativeText) for a in keyed} <= \
+        {keys.split(", ")[0] for _, keys in rows}
+
+
+def _wheel(canvas, pixels, angle, modifiers=Qt.KeyboardModifier.NoModifier):
+    pos = QPointF(200, 150)
+    event = QWheelEvent(pos, canvas.mapToGlobal(pos), pixels, angle, Qt.MouseButton.NoButton, modifiers,
+                        Qt.ScrollPhase.ScrollUpdate, False)
+    QApplication.sendEvent(canvas, event)
+
+
+def test_trackpad_scroll_pans_ctrl_scroll_and_pinch_zoom(window, qtbot):
+    c = window.canvas
+    zoom, offset = c.zoom, QPointF(c.offset)
+    _wheel(c, QPoint(12, -30), QPoint(12, -30))
+    assert c.zoom == zoom and c.offset == offset + QPointF(12, -30)
+    _wheel(c, QPoint(0, 60), QPoint(0, 120), Qt.KeyboardModifier.ControlModifier)
+    assert c.zoom > zoom
+    zoom = c.zoom
+    pinch = QNativeGestureEvent(Qt.NativeGestureType.ZoomNativeGesture, QPointingDevice.primaryPointingDevice(), 2,
+                                QPointF(200, 150), QPointF(200, 150), c.mapToGlobal(QPointF(200, 150)), 0.5,
+                                QPointF(0, 0))
+    QApplication.sendEvent(c, pinch)
+    assert math.isclose(c.zoom, zoom * 1.5)
+
+
+def test_new_strings_go_through_the_translator(make_window, qtbot):
+    from PySide6.QtCore import QTranslator
+
+    class Marking(QTranslator):
+        def translate(self, context, source, disambiguation=None, n=-1):
+            return f"«{source}»"
+
+        def isEmpty(self):  # noqa: N802
+            return False
+
+    marking = Marking()
+    QCoreApplication.installTranslator(marking)
+    try:
+        w = make_window()
+    finally:
+        QCoreApplication.removeTranslator(marking)
+    assert w.act_mirror.text() == "«&Mirror Canvas»"
+    assert w.act_shortcuts.text() == "«&Keyboard Shortcuts»"
