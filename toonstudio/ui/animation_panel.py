@@ -7,7 +7,7 @@ from __future__ import annotations
 from PySide6.QtCore import QItemSelectionModel, Signal
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox,
                                QFileDialog, QFormLayout, QFrame, QGridLayout, QHBoxLayout, QLabel, QLineEdit,
-                               QListView, QListWidget, QListWidgetItem, QPushButton, QScrollArea, QVBoxLayout,
+                               QListView, QListWidget, QListWidgetItem, QPushButton, QScrollArea, QSizePolicy, QVBoxLayout,
                                QWidget)
 
 AXES = "xyz"
@@ -56,6 +56,8 @@ class AnimationPanel(QWidget):
         rig.setWidgetResizable(True)
         rig.setFrameShape(QFrame.Shape.NoFrame)
         rig.setMinimumWidth(40)
+        # its width follows the window, not the editor's: the side panels keep theirs
+        rig.setSizePolicy(QSizePolicy.Policy.Ignored, rig.sizePolicy().verticalPolicy())
         rig.setFixedHeight(self.joint_editor.sizeHint().height() + rig.horizontalScrollBar().sizeHint().height())
         lay.addWidget(rig, 2)
 
