@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
 import time
-from datetime import date
 from pathlib import Path
 
-from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, cpu_name, load_note,
-                    replace_section, run, toonbench)
+from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, load_note,
+                    measured_line, replace_section, run, toonbench)
 
 
 
@@ -77,15 +75,12 @@ def main() -> None:
         for m, s, j, l, h, d, t, sec, ok in rows)
     print(table)
     if not a.no_write:
-        cpu = cpu_name()
         doc = REPO / "docs" / "accuracy.md"
         replace_section(doc, busy_heading("## Reconstruction from silhouettes", a.busy), (
             "\nMade by `python benchmarks/accuracy_bench.py`. Each case has 8 input views (0, 45, ... 315 degrees)\n"
             "and 8 held-out angles; IoU is against the true silhouettes in view 0's frame. The targets:\n"
             "held-out IoU at least the exact visual hull's minus 0.01; input-angle IoU at least 0.99\n"
-            "(0.985 for line art).\n\n"
-            f"Measured {date.today().isoformat()} on {cpu} ({platform.machine()}, 2 cores shared; load average "
-            f"{load} at the end{', the other core kept busy' if a.busy else ''}).\n\n" + table),
+            "(0.985 for line art).\n\n" + measured_line(load, a.busy) + "\n\n" + table),
             ACCURACY_TITLE)
         print(f"wrote {doc}")
 

@@ -5,6 +5,7 @@ Each benchmark writes its results into docs/*.md, into its own "## " section onl
 from __future__ import annotations
 
 import contextlib
+from datetime import date
 import os
 import platform
 import re
@@ -74,6 +75,12 @@ def load_note() -> str:
     return ", ".join(f"{x:.1f}" for x in os.getloadavg())
 
 ACCURACY_TITLE = "# Accuracy on the shared benchmark"
+
+
+def measured_line(load: str, busy: bool) -> str:
+    """The docs' "Measured <date> on <CPU> ..." sentence, with the load average at the end of the run."""
+    return (f"Measured {date.today().isoformat()} on {cpu_name()} ({platform.machine()}, 2 cores shared; load "
+            f"average {load} at the end{', the other core kept busy' if busy else ''}).")
 
 
 def cpu_name() -> str:

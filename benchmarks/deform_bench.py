@@ -19,16 +19,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
 import time
-from datetime import date
 from pathlib import Path
 
 import numpy as np
 
-from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, cpu_name, load_note,
-                    replace_section, run, toonbench)
+from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, load_note,
+                    measured_line, replace_section, run, toonbench)
 
 
 
@@ -287,8 +285,7 @@ def main() -> None:
             print(k, v)
         rows = [] if a.skip_accuracy else accuracy(a.meshes.split(","), a.angle, Path(a.cases))
         load = load_note()
-    when = (f"Measured {date.today().isoformat()} on {cpu_name()} ({platform.machine()}, 2 cores shared; load "
-            f"average {load} at the end{', the other core kept busy' if a.busy else ''}).")
+    when = measured_line(load, a.busy)
     if not a.skip_accuracy:
         table = ("| mesh | angle | hull IoU there | with the outline stroke | worst loss at the other held-out "
                  "angles | held-out mean: hull / stroke / --correct | input angles: hull / stroke / --correct "

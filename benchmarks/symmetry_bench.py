@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
 import time
-from datetime import date
 from pathlib import Path
 
-from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, cpu_name, load_note,
-                    replace_section, run, toonbench)
+from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, load_note,
+                    measured_line, replace_section, run, toonbench)
 
 
 def case(root: Path, mesh: str, angles: str | None = None) -> Path:
@@ -104,9 +102,7 @@ def main() -> None:
             "(0, 45, 90) with and without `--symmetry` (spot's plane faces 0, cow's 90), against 8 drawings\n"
             "without; then `--symmetry auto` on the 8 drawings as drawn and with every angle turned by 30\n"
             "degrees, and on the bunny, which is not symmetric.\n\n"
-            f"Measured {date.today().isoformat()} on {cpu_name()} ({platform.machine()}, 2 cores shared; load "
-            f"average {load} at the end{', the other core kept busy' if a.busy else ''}).\n\n"
-            + table + "\n" + found), ACCURACY_TITLE)
+            + measured_line(load, a.busy) + "\n\n" + table + "\n" + found), ACCURACY_TITLE)
         print(f"wrote {doc}")
 
 
