@@ -95,3 +95,39 @@ def test_new_strings_go_through_the_translator(make_window, qtbot):
         QCoreApplication.removeTranslator(marking)
     assert w.act_mirror.text() == "«&Mirror Canvas»"
     assert w.act_shortcuts.text() == "«&Keyboard Shortcuts»"
+
+
+def test_rotate_canvas_turns_the_display_and_strokes_and_handles_land_where_drawn(window, qtbot):
+    c = window.canvas
+    c.set_calibration(256.0, 400.0, 100.0)
+    before = c.to_widget(QPointF(100, 0)) - c.to_widget(QPointF(0, 0))
+    window.act_rotate_right.trigger()
+    window.act_rotate_right.trigger()
+    assert c.rotation == 30.0
+    d = c.to_widget(QPointF(100, 0)) - c.to_widget(QPointF(0, 0))
+    assert math.isclose(math.degrees(math.atan2(d.y(), d.x())), 30.0, abs_tol=1e-6)
+    assert math.isclose(math.hypot(d.x(), d.y()), before.x(), rel_tol=1e-9)
+    p = QPointF(123.0, 45.0)
+    q = c.to_image(c.to_widget(p))
+    assert abs(q.x() - p.x()) < 1e-9 and abs(q.y() - p.y()) < 1e-9
+    moves = []
+    c.handleDragged.connect(lambda which, value, serial: moves.append((which, value)))
+    qtbot.mousePress(c, Qt.MouseButton.LeftButton, pos=c.to_widget(QPointF(256.0, 250.0)).toPoint())
+    qtbot.mouseMove(c, c.to_widget(QPointF(270.0, 250.0)).toPoint())
+    qtbot.mouseRelease(c, Qt.MouseButton.LeftButton, pos=c.to_widget(QPointF(270.0, 250.0)).toPoint())
+    assert moves and moves[-1][0] == "axis" and abs(moves[-1][1] - 270.0) < 2.0
+    drawn = []
+    c.strokeDrawn.connect(lambda kind, points: drawn.append(points))
+    c.set_tool("contour")
+    pts = [QPointF(200 + 10 * k, 300 + 5 * k) for k in range(6)]
+    qtbot.mousePress(c, Qt.MouseButton.LeftButton, pos=c.to_widget(pts[0]).toPoint())
+    for pt in pts[1:]:
+        qtbot.mouseMove(c, c.to_widget(pt).toPoint())
+    qtbot.mouseRelease(c, Qt.MouseButton.LeftButton, pos=c.to_widget(pts[-1]).toPoint())
+    assert drawn and all(abs(x - pt.x()) < 2 and abs(y - pt.y()) < 2 for (x, y), pt in zip(drawn[0], pts))
+    w0 = c.to_widget(p)
+    c.pan(30, 0)                          # the image moves the way the hand does, on screen
+    moved = c.to_widget(p) - w0
+    assert abs(moved.x() - 30) < 1e-6 and abs(moved.y()) < 1e-6
+    window.act_rotate_reset.trigger()
+    assert c.rotation == 0.0

@@ -4,10 +4,11 @@ handles, the model's apparent contours, the mirror plane's line and the strokes 
 mirrored copies) drawn on top.
 
 Coordinates are the project's continuous pixel coordinates: pixel (c, r) covers [c, c+1) x [r, r+1).
-The widget maps them with one transform (zoom, offset, and a horizontal flip while `mirrored`: the
-display only, the project is untouched). Wheel or Ctrl + trackpad scroll and a trackpad pinch zoom
-at the cursor; trackpad scroll, middle-drag or space + drag pan; `fit()` frames the whole image. Mouse and pen (QTabletEvent) go through the same
-press / move / release code. Zoomed in, a sharper picture of the visible region (`set_detail`, made
+The widget maps them with one transform (zoom, offset, then a horizontal flip while `mirrored` and
+a turn by `rotation` degrees about the widget's centre: the display only, the project is untouched).
+Wheel or Ctrl + trackpad scroll and a trackpad pinch zoom at the cursor; trackpad scroll,
+middle-drag or space + drag pan; `fit()` frames the whole image. Mouse and pen (QTabletEvent) go
+through the same press / move / release code. Zoomed in, a sharper picture of the visible region (`set_detail`, made
 at the display's resolution) is drawn over the frame's picture, which is shown scaled meanwhile.
 """
 from __future__ import annotations
@@ -105,6 +106,7 @@ class Canvas(QWidget):
         self.zoom = 1.0
         self.offset = QPointF(0, 0)
         self.mirrored = False
+        self.rotation = 0.0                     # display degrees, clockwise
         self._fitted = True
         self._space = False
         self._pan_from: QPointF | None = None
@@ -158,8 +160,8 @@ class Canvas(QWidget):
 
     def visible_rect(self) -> QRectF:
         """The part of the image frame the widget shows, in image pixels."""
-        a, b = self.to_image(QPointF(0, 0)), self.to_image(QPointF(self.width(), self.height()))
-        return QRectF(a, b).normalized().intersected(QRectF(0, 0, *self._frame))
+        seen = self.transform().inverted()[0].mapRect(QRectF(self.rect()))
+        return seen.intersected(QRectF(0, 0, *self._frame))
 
     def set_overlay(self, image: QImage | None, transform: QTransform | None = None, opacity: float = 0.35) -> None:
         self._overlay = None if image is None or image.isNull() else (image, transform or QTransform(), opacity)
@@ -226,24 +228,41 @@ class Canvas(QWidget):
 
     # ---- view transform --------------------------------------------------------------------
     def transform(self) -> QTransform:
-        t = QTransform(self.zoom, 0, 0, self.zoom, self.offset.x(), self.offset.y())
-        return t * QTransform(-1, 0, 0, 1, self.width(), 0) if self.mirrored else t
+        return QTransform(self.zoom, 0, 0, self.zoom, self.offset.x(), self.offset.y()) * self._display()
 
-    def _flip(self, p: QPointF) -> QPointF:
-        """A widget position mirrored about the widget's middle while `mirrored` (its own inverse)."""
-        return QPointF(self.width() - p.x(), p.y()) if self.mirrored else p
+    def _display(self) -> QTransform:
+        """The display-only part of the transform: the mirror about the widget's middle, then the
+        rotation about the widget's centre (widget pixels before -> after)."""
+        t = QTransform(-1, 0, 0, 1, self.width(), 0) if self.mirrored else QTransform()
+        if self.rotation:
+            cx, cy = self.width() / 2, self.height() / 2
+            t = t * QTransform().translate(cx, cy).rotate(self.rotation).translate(-cx, -cy)
+        return t
+
+    def _undisplay(self, p: QPointF) -> QPointF:
+        """A widget position before the mirror and the rotation."""
+        return self._display().inverted()[0].map(p)
 
     def to_image(self, p: QPointF) -> QPointF:
-        p = self._flip(p)
+        p = self._undisplay(p)
         return QPointF((p.x() - self.offset.x()) / self.zoom, (p.y() - self.offset.y()) / self.zoom)
 
     def to_widget(self, p: QPointF) -> QPointF:
-        return self._flip(QPointF(p.x() * self.zoom + self.offset.x(), p.y() * self.zoom + self.offset.y()))
+        return self._display().map(QPointF(p.x() * self.zoom + self.offset.x(), p.y() * self.zoom + self.offset.y()))
 
     def set_mirrored(self, on: bool) -> None:
         self.mirrored = on
         self.update()
         self.viewChanged.emit()
+
+    def set_rotation(self, degrees: float) -> None:
+        """Turn the display by `degrees` clockwise about the widget's centre (the project is untouched)."""
+        self.rotation = float(degrees) % 360.0
+        self.update()
+        self.viewChanged.emit()
+
+    def rotate_by(self, degrees: float) -> None:
+        self.set_rotation(self.rotation + degrees)
 
     def fit(self) -> None:
         w, h = self._frame
@@ -258,7 +277,7 @@ class Canvas(QWidget):
     def zoom_at(self, widget_pos: QPointF, factor: float) -> None:
         anchor = self.to_image(widget_pos)
         self.zoom = float(np.clip(self.zoom * factor, 0.05, 40.0))
-        widget_pos = self._flip(widget_pos)
+        widget_pos = self._undisplay(widget_pos)
         self.offset = QPointF(widget_pos.x() - anchor.x() * self.zoom, widget_pos.y() - anchor.y() * self.zoom)
         self._fitted = False
         self.update()
@@ -266,7 +285,7 @@ class Canvas(QWidget):
 
     def pan(self, dx: float, dy: float) -> None:
         """Move the image by (dx, dy) widget pixels."""
-        self.offset = self.offset + QPointF(-dx if self.mirrored else dx, dy)
+        self.offset = self.offset + self._undisplay(QPointF(dx, dy)) - self._undisplay(QPointF(0, 0))
         self._fitted = False
         self.update()
         self.viewChanged.emit()
@@ -451,17 +470,15 @@ class Canvas(QWidget):
         if self._calibration is None or self.tool != "calibrate":
             return None
         axis, base, height = self._calibration
-        x, y = widget_pos.x(), widget_pos.y()
-        wa, wb = self.to_widget(QPointF(axis, base)), None
-        if height is not None:
-            wb = self.to_widget(QPointF(axis, height))
-            if abs(x - wb.x()) <= HANDLE_TOLERANCE + 3 and abs(y - wb.y()) <= HANDLE_TOLERANCE + 3:
-                return "height"
-        if abs(y - wa.y()) <= HANDLE_TOLERANCE:
+        ip = self.to_image(widget_pos)       # image pixels x zoom = screen pixels at any mirror or rotation
+        dx, dy = abs(ip.x() - axis) * self.zoom, None if height is None else abs(ip.y() - height) * self.zoom
+        if dy is not None and dx <= HANDLE_TOLERANCE + 3 and dy <= HANDLE_TOLERANCE + 3:
+            return "height"
+        if abs(ip.y() - base) * self.zoom <= HANDLE_TOLERANCE:
             return "baseline"
-        if abs(x - wa.x()) <= HANDLE_TOLERANCE:
+        if dx <= HANDLE_TOLERANCE:
             return "axis"
-        if wb is not None and abs(y - wb.y()) <= HANDLE_TOLERANCE:
+        if dy is not None and dy <= HANDLE_TOLERANCE:
             return "height"
         return None
 

@@ -41,6 +41,8 @@ from toonstudio.ui.views import ViewsAndTabs
 from toonstudio.ui.widgets import OrbitPreview
 from toonstudio.ui.worker import RebuildWorker
 
+ROTATE_STEP = 15.0          # degrees a Rotate Canvas step turns the display
+
 
 class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRender, CalibrationEdits, QMainWindow):
     #: a rebuild's result is now on screen (the Reconstruction)
@@ -247,6 +249,14 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.act_mirror = self._action(self.tr("&Mirror Canvas"), self.canvas.set_mirrored, "M",
                                        self.tr("Flip the display left to right to check the drawing; "
                                                "the project is not changed"), checkable=True)
+        self.act_rotate_left = self._action(
+            self.tr("Rotate Canvas &Left"), lambda: self.canvas.rotate_by(-ROTATE_STEP), "Ctrl+[",
+            self.tr("Turn the display 15° anticlockwise; the project is not changed"))
+        self.act_rotate_right = self._action(
+            self.tr("Rotate Canvas &Right"), lambda: self.canvas.rotate_by(ROTATE_STEP), "Ctrl+]",
+            self.tr("Turn the display 15° clockwise; the project is not changed"))
+        self.act_rotate_reset = self._action(self.tr("Reset Canvas Rotation"), lambda: self.canvas.set_rotation(0.0),
+                                             "Ctrl+\\", self.tr("Show the drawing upright again"))
         self.act_model = self._action("&Model View", self.show_model_view, "0", "The reprojected model")
         self.act_prev = self._action("Previous Angle", lambda: self.step_angle(-1), "Left",
                                      "Turn the reprojected view back (Shift: previous input view)")
@@ -254,7 +264,8 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
                                      "Turn the reprojected view on (Shift: next input view)")
         self.act_prev_view = self._action("Previous Input Angle", lambda: self.jump_angle(-1), "Shift+Left")
         self.act_next_view = self._action("Next Input Angle", lambda: self.jump_angle(1), "Shift+Right")
-        for a in (self.act_fit, self.act_zoom_in, self.act_zoom_out, self.act_actual, self.act_mirror, None, self.act_model,
+        for a in (self.act_fit, self.act_zoom_in, self.act_zoom_out, self.act_actual, self.act_mirror,
+                  self.act_rotate_left, self.act_rotate_right, self.act_rotate_reset, None, self.act_model,
                   self.act_prev, self.act_next, self.act_prev_view, self.act_next_view):
             v.addSeparator() if a is None else v.addAction(a)
         panels = v.addMenu("&Panels")
