@@ -5,7 +5,7 @@ import math
 import numpy as np
 from PySide6.QtCore import QCoreApplication, QPoint, QPointF, Qt
 from PySide6.QtGui import QAction, QKeySequence, QNativeGestureEvent, QPointingDevice, QWheelEvent
-from PySide6.QtWidgets import QApplication
+from PySide6.QtWidgets import QApplication, QDialogButtonBox
 
 from tests.ui.conftest import wait_settled
 from tests.ui.test_consistency_ui import rgb
@@ -131,3 +131,31 @@ def test_rotate_canvas_turns_the_display_and_strokes_and_handles_land_where_draw
     assert abs(moved.x() - 30) < 1e-6 and abs(moved.y()) < 1e-6
     window.act_rotate_reset.trigger()
     assert c.rotation == 0.0
+
+
+def test_preferences_are_stored_in_the_settings_and_applied_at_once(make_window, qtbot):
+    from PySide6.QtGui import QPalette
+
+    from toonstudio.ui.app import apply_palette
+    from toonstudio.ui.render_jobs import available_modes
+    w = make_window()
+    mode = available_modes()[-1]
+    w.act_preferences.trigger()
+    dlg = w.preferences_dialog
+    dlg.autosave.setValue(5)
+    dlg.theme.setCurrentIndex(dlg.theme.findData("dark"))
+    dlg.mode.setCurrentText(mode)
+    dlg.opacity.setValue(60)
+    try:
+        qtbot.mouseClick(dlg.findChild(QDialogButtonBox).button(QDialogButtonBox.StandardButton.Ok),
+                         Qt.MouseButton.LeftButton)
+        assert w.autosave.timer.interval() == 5 * 60_000
+        assert QApplication.instance().palette().color(QPalette.ColorRole.Window).lightness() < 80
+        assert w.mode == mode and w.viewbar.mode.currentText() == mode
+        assert w.viewbar.opacity.value() == 60 and w.overlay[1] == 0.6
+        assert int(w.settings.value("preferences/autosave_minutes")) == 5
+        again = make_window()                               # a later window starts with them
+        assert again.autosave.timer.interval() == 5 * 60_000 and again.mode == mode
+        assert again.viewbar.opacity.value() == 60
+    finally:
+        apply_palette(QApplication.instance(), "system")

@@ -75,10 +75,14 @@ def color_scheme(app) -> str:
     return "dark" if app.styleHints().colorScheme() == Qt.ColorScheme.Dark else "light"
 
 
-def apply_palette(app) -> str:
+def apply_palette(app, theme: str | None = None) -> str:
     """Follow the system's light or dark scheme (Fusion, with an explicit dark palette, so it is
-    dark on every platform that reports a dark scheme)."""
-    scheme = color_scheme(app)
+    dark on every platform that reports a dark scheme), or the Preferences' theme: `theme`
+    ('light', 'dark' or 'system') is kept for the next calls."""
+    if theme is not None:
+        app.setProperty("toonstudio_theme", theme)
+    chosen = app.property("toonstudio_theme")
+    scheme = chosen if chosen in ("dark", "light") else color_scheme(app)
     app.setPalette(dark_palette() if scheme == "dark" else app.style().standardPalette())
     return scheme
 

@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (QDockWidget, QLabel, QMainWindow, QMenu, QMessage
 
 from toonstudio import pipeline
 from toonstudio.render.model_views import camera_for
+from toonstudio.ui import preferences
 from toonstudio.ui.animation_panel import AnimationPanel
 from toonstudio.ui.autosave import Autosave
 from toonstudio.ui.canvas import Canvas
@@ -124,6 +125,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
                              Qt.Orientation.Horizontal)
         self._update_title()
         self._project_changed(None)
+        preferences.apply(self, preferences.stored(self.settings))
 
     # ---- construction ----------------------------------------------------------------------
     def _build_widgets(self) -> None:
@@ -237,7 +239,10 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.addAction(self.act_redo)
         self.act_delete = self._action("&Delete Stroke", self.delete_selected_strokes, K.Delete,
                                        "Delete the selected strokes")
-        for a in (self.act_undo, self.act_redo, None, self.act_delete):
+        self.act_preferences = self._action(self.tr("&Preferences…"), self.show_preferences, K.Preferences,
+                                            self.tr("Autosave interval, theme, default render mode, onion-skin opacity"))
+        self.act_preferences.setMenuRole(QAction.MenuRole.PreferencesRole)
+        for a in (self.act_undo, self.act_redo, None, self.act_delete, None, self.act_preferences):
             e.addSeparator() if a is None else e.addAction(a)
 
         v = mb.addMenu("&View")
@@ -473,6 +478,10 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         return self._request("export", job)
 
     # ---- help ------------------------------------------------------------------------------
+    def show_preferences(self) -> None:
+        self.preferences_dialog = preferences.PreferencesDialog(self)
+        self.preferences_dialog.open()
+
     def show_shortcuts(self) -> None:
         self.shortcuts_window = ShortcutsDialog(self)
         self.shortcuts_window.open()
