@@ -159,3 +159,62 @@ def test_preferences_are_stored_in_the_settings_and_applied_at_once(make_window,
         assert again.viewbar.opacity.value() == 60
     finally:
         apply_palette(QApplication.instance(), "system")
+
+
+def _pen(canvas, kind, pos, pressure, buttons, pointer=QPointingDevice.PointerType.Pen):
+    from PySide6.QtGui import QInputDevice, QTabletEvent
+    device = QPointingDevice("test pen", 7, QInputDevice.DeviceType.Stylus, pointer,
+                             QInputDevice.Capability.Position | QInputDevice.Capability.Pressure, 1, 2)
+    ev = QTabletEvent(kind, device, pos, canvas.mapToGlobal(pos), pressure, 0.0, 0.0, 0.0, 0.0, 0.0,
+                      Qt.KeyboardModifier.NoModifier, Qt.MouseButton.LeftButton, buttons)
+    QApplication.sendEvent(canvas, ev)
+    _pen.device = device            # Qt keeps a pointer to it: keep it alive
+    return ev
+
+
+def test_pen_pressure_is_kept_per_point_and_the_eraser_end_erases_a_stroke(opened, qtbot):
+    from PySide6.QtGui import QTabletEvent
+
+    from tests.ui.conftest import undo
+    from toonstudio.refinement.strokes import strokes_of
+    w = opened
+    w.set_model_angle(45.0)
+    w.set_tool("contour")
+    c = w.canvas
+    pts = [c.to_widget(QPointF(300 + k, 200 + 4 * k)) for k in range(8)]
+    pressures = [0.2 + 0.1 * k for k in range(8)]
+    T = QTabletEvent.Type
+    _pen(c, T.TabletPress, pts[0], pressures[0], Qt.MouseButton.LeftButton)
+    for p, f in zip(pts[1:], pressures[1:]):
+        _pen(c, T.TabletMove, p, f, Qt.MouseButton.LeftButton)
+    _pen(c, T.TabletRelease, pts[-1], 0.0, Qt.MouseButton.NoButton)
+    s = w.doc.project.extra["strokes"][0]
+    assert len(s["pressure"]) == len(s["points"]) == 8
+    assert np.allclose(s["pressure"], pressures, atol=1e-3)
+    assert np.allclose(strokes_of(w.doc.project)[0].extra["pressure"], pressures, atol=1e-3)
+    wait_settled(qtbot, w)
+
+    eraser = QPointingDevice.PointerType.Eraser
+    away = c.to_widget(QPointF(100, 450))
+    _pen(c, T.TabletPress, away, 0.5, Qt.MouseButton.LeftButton, eraser)   # on empty paper: nothing
+    _pen(c, T.TabletRelease, away, 0.0, Qt.MouseButton.NoButton, eraser)
+    assert len(w.doc.project.extra["strokes"]) == 1
+    on = c.to_widget(QPointF(303.5, 214.0))
+    _pen(c, T.TabletPress, on, 0.5, Qt.MouseButton.LeftButton, eraser)
+    _pen(c, T.TabletRelease, on, 0.0, Qt.MouseButton.NoButton, eraser)
+    assert w.doc.project.extra.get("strokes", []) == []
+    undo(qtbot, w)
+    assert [x["id"] for x in w.doc.project.extra["strokes"]] == [s["id"]]
+
+
+def test_a_mouse_stroke_has_no_pressure(opened, qtbot):
+    w = opened
+    w.set_model_angle(45.0)
+    w.set_tool("contour")
+    c = w.canvas
+    pts = [c.to_widget(QPointF(300 + k, 200 + 4 * k)).toPoint() for k in range(8)]
+    qtbot.mousePress(c, Qt.MouseButton.LeftButton, pos=pts[0])
+    for p in pts[1:]:
+        qtbot.mouseMove(c, p)
+    qtbot.mouseRelease(c, Qt.MouseButton.LeftButton, pos=pts[-1])
+    assert "pressure" not in w.doc.project.extra["strokes"][0]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from PySide6.QtCore import QEvent, QPointF, QRectF, QSize, Qt, Signal
-from PySide6.QtGui import (QColor, QImage, QPainter, QPainterPath, QPalette, QPen, QPolygonF,
+from PySide6.QtGui import (QColor, QImage, QPainter, QPainterPath, QPalette, QPen, QPointingDevice, QPolygonF,
                            QTransform)
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
@@ -75,6 +75,8 @@ class Canvas(QWidget):
     strokeDrawn = Signal(str, object)
     #: a rectangle in image pixels (the model-sheet cutter)
     rectDrawn = Signal(QRectF)
+    #: the pen's eraser end touched (or dragged over) this image position
+    erased = Signal(float, float)
     #: image position under the cursor
     hovered = Signal(float, float)
     #: the view transform changed (zoom, pan, fit, resize)
@@ -113,6 +115,11 @@ class Canvas(QWidget):
         self._drag: tuple[str, float, int] | None = None   # handle, grab offset, serial
         self._drag_serial = 0
         self._live: list[QPointF] = []                      # stroke in progress (image coordinates)
+        self._pressure: float | None = None                 # the pen's, during a tablet event
+        self._live_pressure: list[float | None] = []        # per point of the stroke in progress
+        #: the last contour or curve stroke's pen pressure per point (0..1), None if drawn with a mouse
+        self.stroke_pressure: list[float] | None = None
+        self._erasing = False
         self._point_from: QPointF | None = None
         self._rect_from: QPointF | None = None
 
@@ -509,7 +516,7 @@ class Canvas(QWidget):
             self._drag = (which, self._handle_value(which) - self._coordinate(which, ip), self._drag_serial)
             return True
         if self.tool in ("contour", "curve"):
-            self._live = [ip]
+            self._live, self._live_pressure = [ip], [self._pressure]
         elif self.tool in ("point", "pose"):
             self._point_from, self._live = ip, [ip]
         elif self.tool == "rect":
@@ -536,6 +543,7 @@ class Canvas(QWidget):
                 last = self._live[-1]
                 if (abs(ip.x() - last.x()) + abs(ip.y() - last.y())) * self.zoom >= 1.0:
                     self._live.append(ip)
+                    self._live_pressure.append(self._pressure)
             self.update()
             return
         if self.tool == "calibrate":
@@ -564,8 +572,11 @@ class Canvas(QWidget):
         if self.tool in ("contour", "curve"):
             if (abs(ip.x() - self._live[-1].x()) + abs(ip.y() - self._live[-1].y())) > 1e-9:
                 self._live.append(ip)
+                self._live_pressure.append(self._pressure)
             points = [[round(q.x(), 2), round(q.y(), 2)] for q in self._live]
-            self._live = []
+            pressure = self._live_pressure
+            self.stroke_pressure = None if None in pressure else [round(float(v), 3) for v in pressure]
+            self._live, self._live_pressure = [], []
             self.update()
             if len(points) >= 2:
                 self.strokeDrawn.emit(self.tool, points)
@@ -604,13 +615,44 @@ class Canvas(QWidget):
 
     def tabletEvent(self, event) -> None:  # noqa: N802
         t = event.type()
+        if event.pointerType() == QPointingDevice.PointerType.Eraser:     # the pen turned over
+            if t == event.Type.TabletPress:
+                self._erasing = True
+            elif t == event.Type.TabletRelease:
+                self._erasing = False
+            if self._erasing:
+                ip = self.to_image(event.position())
+                self.erased.emit(ip.x(), ip.y())
+            event.accept()
+            return
+        self._pressure = event.pressure()
         if t == event.Type.TabletPress:
             self._press(event.position(), event.button(), event.modifiers())
         elif t == event.Type.TabletMove:
             self._move(event.position())
         elif t == event.Type.TabletRelease:
             self._release(event.position(), event.button())
+        self._pressure = None
         event.accept()          # no synthesized mouse events: the pen is handled once
+
+    def stroke_at(self, image_pos: QPointF, tolerance: float = HANDLE_TOLERANCE) -> str | None:
+        """The id of the nearest stroke drawn in this frame (not a mirrored or reprojected copy)
+        within `tolerance` screen pixels of an image position, if any."""
+        best, best_d = None, tolerance / self.zoom
+        q = np.array([image_pos.x(), image_pos.y()])
+        for s in self._strokes:
+            if s.mirrored or s.reprojected or s.id == "pending" or not s.points:
+                continue
+            pts = np.asarray(s.points, dtype=float).reshape(-1, 2)
+            a, b = pts[:-1], pts[1:]
+            if len(pts) == 1:
+                a = b = pts
+            ab = b - a
+            t = np.clip(((q - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-12), 0.0, 1.0)
+            d = float(np.hypot(*(a + t[:, None] * ab - q).T).min())
+            if d <= best_d:
+                best, best_d = s.id, d
+        return best
 
     def keyPressEvent(self, event) -> None:  # noqa: N802
         if event.key() == Qt.Key.Key_Space and not event.isAutoRepeat():

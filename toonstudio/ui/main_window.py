@@ -355,6 +355,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.canvas.handleDragged.connect(self._handle_dragged)
         self.canvas.handleCancelled.connect(lambda which, serial: self.doc.discard((which, self.current_view, serial)))
         self.canvas.strokeDrawn.connect(self._stroke_drawn)
+        self.canvas.erased.connect(self._erase_at)
         self.canvas.hovered.connect(lambda x, y: self.cursor_label.setText(
             self.tr("x {x}, y {y} px").format(x=math.floor(x), y=math.floor(y))))
         self.canvas.viewChanged.connect(lambda: self._detail_timer.start(DETAIL_MS) if self.showing_model else None)

@@ -2,6 +2,8 @@
 the canvas become undoable edits of the project's stroke list, and the stroke list's actions."""
 from __future__ import annotations
 
+from PySide6.QtCore import QPointF
+
 from toonstudio.ui import strokes as stroke_data
 
 
@@ -32,6 +34,9 @@ class StrokeTools:
         if kind == "contour":
             stroke = {"id": sid, "kind": "contour", "angle_deg": angle, "frame_of_view": frame,
                       "points": payload, "enabled": True}
+            pressure = self.canvas.stroke_pressure
+            if pressure is not None and len(pressure) == len(payload):
+                stroke["pressure"] = pressure        # the pen's, per point (kept in the stroke's extra)
         else:
             a, b = payload
             stroke = {"id": sid, "kind": "point", "angle_deg": angle, "frame_of_view": frame,
@@ -119,6 +124,12 @@ class StrokeTools:
                 else:
                     self.set_model_angle(angle)
                 return
+
+    def _erase_at(self, x: float, y: float) -> None:
+        """The pen's eraser end over the canvas: the stroke under it is deleted (one undo step)."""
+        sid = self.canvas.stroke_at(QPointF(x, y))
+        if sid is not None:
+            self.delete_strokes([sid])
 
     def delete_selected_strokes(self) -> None:
         self.delete_strokes(self.strokes_panel.selected_ids())
