@@ -108,3 +108,20 @@ def type_value(qtbot, spin, text):
 
 def undo(qtbot, w):
     qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+
+
+def send_pen(canvas, kind, pos, buttons, pressure: float = 0.6, pointer=None):
+    """Send a QTabletEvent of `kind` at widget position `pos` from a stylus (its pen end, or
+    `pointer`, e.g. QPointingDevice.PointerType.Eraser); returns the event (its isAccepted())."""
+    from PySide6.QtGui import QInputDevice, QPointingDevice, QTabletEvent
+    from PySide6.QtWidgets import QApplication
+
+    device = QPointingDevice("test pen", 7, QInputDevice.DeviceType.Stylus,
+                             pointer or QPointingDevice.PointerType.Pen,
+                             QInputDevice.Capability.Position | QInputDevice.Capability.Pressure, 1, 2)
+    ev = QTabletEvent(kind, device, pos, canvas.mapToGlobal(pos), pressure, 0.0, 0.0, 0.0, 0.0, 0.0,
+                      Qt.KeyboardModifier.NoModifier, Qt.MouseButton.LeftButton, buttons)
+    QApplication.sendEvent(canvas, ev)
+    send_pen.device = device            # Qt keeps a pointer to it: keep it alive
+    return ev
+

@@ -7,7 +7,7 @@ from PySide6.QtCore import QCoreApplication, QPoint, QPointF, Qt
 from PySide6.QtGui import QAction, QKeySequence, QNativeGestureEvent, QPointingDevice, QWheelEvent
 from PySide6.QtWidgets import QApplication, QDialogButtonBox
 
-from tests.ui.conftest import wait_settled
+from tests.ui.conftest import send_pen, wait_settled
 from tests.ui.test_consistency_ui import rgb
 
 
@@ -161,17 +161,6 @@ def test_preferences_are_stored_in_the_settings_and_applied_at_once(make_window,
         apply_palette(QApplication.instance(), "system")
 
 
-def _pen(canvas, kind, pos, pressure, buttons, pointer=QPointingDevice.PointerType.Pen):
-    from PySide6.QtGui import QInputDevice, QTabletEvent
-    device = QPointingDevice("test pen", 7, QInputDevice.DeviceType.Stylus, pointer,
-                             QInputDevice.Capability.Position | QInputDevice.Capability.Pressure, 1, 2)
-    ev = QTabletEvent(kind, device, pos, canvas.mapToGlobal(pos), pressure, 0.0, 0.0, 0.0, 0.0, 0.0,
-                      Qt.KeyboardModifier.NoModifier, Qt.MouseButton.LeftButton, buttons)
-    QApplication.sendEvent(canvas, ev)
-    _pen.device = device            # Qt keeps a pointer to it: keep it alive
-    return ev
-
-
 def test_pen_pressure_is_kept_per_point_and_the_eraser_end_erases_a_stroke(opened, qtbot):
     from PySide6.QtGui import QTabletEvent
 
@@ -184,10 +173,10 @@ def test_pen_pressure_is_kept_per_point_and_the_eraser_end_erases_a_stroke(opene
     pts = [c.to_widget(QPointF(300 + k, 200 + 4 * k)) for k in range(8)]
     pressures = [0.2 + 0.1 * k for k in range(8)]
     T = QTabletEvent.Type
-    _pen(c, T.TabletPress, pts[0], pressures[0], Qt.MouseButton.LeftButton)
+    send_pen(c, T.TabletPress, pts[0], Qt.MouseButton.LeftButton, pressures[0])
     for p, f in zip(pts[1:], pressures[1:]):
-        _pen(c, T.TabletMove, p, f, Qt.MouseButton.LeftButton)
-    _pen(c, T.TabletRelease, pts[-1], 0.0, Qt.MouseButton.NoButton)
+        send_pen(c, T.TabletMove, p, Qt.MouseButton.LeftButton, f)
+    send_pen(c, T.TabletRelease, pts[-1], Qt.MouseButton.NoButton, 0.0)
     s = w.doc.project.extra["strokes"][0]
     assert len(s["pressure"]) == len(s["points"]) == 8
     assert np.allclose(s["pressure"], pressures, atol=1e-3)
@@ -196,12 +185,12 @@ def test_pen_pressure_is_kept_per_point_and_the_eraser_end_erases_a_stroke(opene
 
     eraser = QPointingDevice.PointerType.Eraser
     away = c.to_widget(QPointF(100, 450))
-    _pen(c, T.TabletPress, away, 0.5, Qt.MouseButton.LeftButton, eraser)   # on empty paper: nothing
-    _pen(c, T.TabletRelease, away, 0.0, Qt.MouseButton.NoButton, eraser)
+    send_pen(c, T.TabletPress, away, Qt.MouseButton.LeftButton, 0.5, eraser)   # on empty paper: nothing
+    send_pen(c, T.TabletRelease, away, Qt.MouseButton.NoButton, 0.0, eraser)
     assert len(w.doc.project.extra["strokes"]) == 1
     on = c.to_widget(QPointF(303.5, 214.0))
-    _pen(c, T.TabletPress, on, 0.5, Qt.MouseButton.LeftButton, eraser)
-    _pen(c, T.TabletRelease, on, 0.0, Qt.MouseButton.NoButton, eraser)
+    send_pen(c, T.TabletPress, on, Qt.MouseButton.LeftButton, 0.5, eraser)
+    send_pen(c, T.TabletRelease, on, Qt.MouseButton.NoButton, 0.0, eraser)
     assert w.doc.project.extra.get("strokes", []) == []
     undo(qtbot, w)
     assert [x["id"] for x in w.doc.project.extra["strokes"]] == [s["id"]]

@@ -6,20 +6,12 @@ import sys
 import cv2
 import pytest
 from PySide6.QtCore import QPointF, Qt
-from PySide6.QtGui import QKeySequence, QPalette, QPointingDevice, QTabletEvent
-from PySide6.QtWidgets import QApplication
+from PySide6.QtGui import QKeySequence, QPalette, QTabletEvent
 
+from tests.ui.conftest import send_pen
 from toonstudio.resources import sample_project
 from toonstudio.ui import app as ui_app
 from toonstudio.ui.autosave import INTERVAL_MS, interval_ms
-
-
-def _tablet(canvas, kind, pos: QPointF, buttons):
-    device = QPointingDevice.primaryPointingDevice()
-    ev = QTabletEvent(kind, device, pos, canvas.mapToGlobal(pos), 0.6, 0.0, 0.0, 0.0, 0.0, 0.0,
-                      Qt.KeyboardModifier.NoModifier, Qt.MouseButton.LeftButton, buttons)
-    QApplication.sendEvent(canvas, ev)
-    return ev
 
 
 def test_a_pen_draws_a_contour_stroke(opened, qtbot):
@@ -28,11 +20,11 @@ def test_a_pen_draws_a_contour_stroke(opened, qtbot):
     w.set_tool("contour")
     c = w.canvas
     pts = [c.to_widget(QPointF(300 + k, 200 + 4 * k)) for k in range(8)]
-    ev = _tablet(c, QTabletEvent.Type.TabletPress, pts[0], Qt.MouseButton.LeftButton)
+    ev = send_pen(c, QTabletEvent.Type.TabletPress, pts[0], Qt.MouseButton.LeftButton)
     assert ev.isAccepted(), "the pen is handled once (no synthesized mouse events)"
     for p in pts[1:]:
-        _tablet(c, QTabletEvent.Type.TabletMove, p, Qt.MouseButton.LeftButton)
-    _tablet(c, QTabletEvent.Type.TabletRelease, pts[-1], Qt.MouseButton.NoButton)
+        send_pen(c, QTabletEvent.Type.TabletMove, p, Qt.MouseButton.LeftButton)
+    send_pen(c, QTabletEvent.Type.TabletRelease, pts[-1], Qt.MouseButton.NoButton)
     s = w.doc.project.extra["strokes"][0]
     assert s["kind"] == "contour" and s["angle_deg"] == 45.0 and len(s["points"]) == 8
     assert abs(s["points"][-1][1] - 228) < 0.5
