@@ -23,7 +23,7 @@ from toonstudio.refinement.deform import MINIMAL, Energy, closest_points, move_p
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.mirror import mirrored_angle, reflected, symmetrize
 from toonstudio.core.model import Model
-from toonstudio.refinement.stroke_curve import StrokeCurve
+from toonstudio.refinement.stroke_curve import StrokeCurve, StrokeWeights
 from toonstudio.refinement.strokes import (ContourStroke, CurveStroke, Point3DStroke, PointStroke,
                                      RefineSettings, Stroke, gesture_problem)
 
@@ -353,9 +353,14 @@ def _drawings(stroke: Stroke) -> tuple:
 
 
 def _contour_target(model, stroke: ContourStroke) -> ContourTarget:
+    """The stroke in its view; its matches weighed by the pen's pressure where it has one (a
+    mouse stroke, without, weighs 1 everywhere as before)."""
     frame, w, h = _frame(model, stroke.frame_of_view, stroke.angle_deg)
+    pressure = stroke.extra.get("pressure")
+    weights = StrokeWeights(stroke.points, pressure, stroke.is_closed) \
+        if pressure is not None and len(pressure) == len(stroke.points) else None
     return ContourTarget(frame, w, h, StrokeCurve(stroke.points, closed=stroke.is_closed),
-                         stroke.capture_px, stroke.id)
+                         stroke.capture_px, stroke.id, weights)
 
 
 def _fill_contour_report(rep: StrokeReport, o) -> None:

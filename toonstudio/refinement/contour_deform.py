@@ -54,7 +54,7 @@ from toonstudio.core.contours import ACCEPT, ContourGrid
 from toonstudio.refinement.deform import Energy, SurfaceDeformer
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
-from toonstudio.refinement.stroke_curve import StrokeCurve, row_crossing
+from toonstudio.refinement.stroke_curve import StrokeCurve, StrokeWeights, row_crossing
 from toonstudio.nurbs.arrays import bounds
 
 __all__ = ["ContourTarget", "ContourOutcome", "ContourSettings", "deform_to_contours",
@@ -97,7 +97,9 @@ class ContourSettings:
 @dataclass(frozen=True)
 class ContourTarget:
     """A contour stroke ready to apply: the view (frame at the stroke's angle, image size) and the
-    fitted stroke curve."""
+    fitted stroke curve. `weights` (the pen's pressure per drawn point, or None: all 1) scale the
+    equations of each match by the weight of the stroke where it is pulled to, so that a part of
+    the stroke drawn lightly pulls the outline less than one drawn firmly."""
 
     frame: ViewFrame
     width: int
@@ -105,6 +107,7 @@ class ContourTarget:
     curve: StrokeCurve
     capture_px: float | None = None
     label: str = ""
+    weights: StrokeWeights | None = None
 
     def inside(self, points) -> np.ndarray:
         """For a closed stroke: which points (k, 2) lie inside it."""
@@ -398,7 +401,8 @@ class ModelContours:
         stick out once p is there: each is moved to c too (one equation, the column). Pulling
         outwards, the neighbours lie inside and get none. Without them, pulling a hull corner in
         leaves a dent whose sides become the new outline, and the next round dents those.
-        Returns (part, u, v, wanted column change) per companion.
+        Returns (part, u, v, wanted column change, index into `roots` of its generator point) per
+        companion.
         """
         e = frame.direction
         out = []
@@ -421,10 +425,10 @@ class ModelContours:
             a, b = np.nonzero(run)
             if a.size == 0:
                 continue
-            out.append((np.full(a.size, i), g.us[ii[a, b]], g.vs[sec[a]], c[a] - qc[a, b]))
+            out.append((np.full(a.size, i), g.us[ii[a, b]], g.vs[sec[a]], c[a] - qc[a, b], np.flatnonzero(mine)[a]))
         if not out:
-            return np.empty(0, int), np.empty(0), np.empty(0), np.empty(0)
-        return tuple(np.concatenate([o[k] for o in out]) for k in range(4))
+            return np.empty(0, int), np.empty(0), np.empty(0), np.empty(0), np.empty(0, int)
+        return tuple(np.concatenate([o[k] for o in out]) for k in range(5))
 
 
 # ------------------------------------------------------------------ matching
@@ -440,6 +444,7 @@ class _Matches:
     rows: np.ndarray           # (k,) 2: column and row equations; 1: column only (companions)
     distance: np.ndarray       # (k_roots,) distance of the matched generator points to the stroke
     roots: int
+    weight: np.ndarray | None = None   # (k,) the stroke's weight where each is pulled to; None: all 1
 
 
 def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: ContourSettings) -> _Matches:
@@ -454,12 +459,16 @@ def _match(state: "ModelContours", pts: dict, target: ContourTarget, st: Contour
         row_mode, dist = np.concatenate([row_mode, np.ones(hs.size, bool)]), np.concatenate([dist, np.abs(hdelta[:, 0])])
     parts, us, vs, deltas, rows = [pts["part"][sel]], [pts["u"][sel]], [pts["v"][sel]], [delta], \
         [np.full(sel.size, 2)]
+    weight = None if target.weights is None else [target.weights.at(pts["proj"][sel] + delta)]
     if st.companions and row_mode.any():
-        cp, cu, cv, cd = state.companions(target.frame, pts, sel[row_mode], col[row_mode], st.companions)
+        cp, cu, cv, cd, of = state.companions(target.frame, pts, sel[row_mode], col[row_mode], st.companions)
         parts.append(cp), us.append(cu), vs.append(cv), rows.append(np.ones(cp.size, int))
         deltas.append(np.column_stack([cd, np.zeros(cd.size)]))
+        if weight is not None:                        # a companion goes where its generator point goes
+            weight.append(weight[0][row_mode][of])
     return _Matches(np.concatenate(parts).astype(int), np.concatenate(us), np.concatenate(vs),
-                    np.concatenate(deltas), np.concatenate(rows), dist, int(sel.size))
+                    np.concatenate(deltas), np.concatenate(rows), dist, int(sel.size),
+                    None if weight is None else np.concatenate(weight))
 
 
 def _hidden_run_ends(pts: dict, target: ContourTarget, capture: float):
@@ -617,7 +626,8 @@ def _round(state: "ModelContours", targets, st: ContourSettings, hold=()):
 
 def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, weights=None) -> None:
     """One minimal-displacement solve per part over every stroke's equations (equation rows of
-    stroke k scaled by weights[k]: held outlines count less than the strokes)."""
+    stroke k scaled by weights[k]: held outlines count less than the strokes; and each match's
+    by its stroke's weight there, the pen's pressure, when it has one)."""
     per_part: dict[int, list] = {}
     weights = weights if weights is not None else [1.0] * len(targets)
     for t, mt, w in zip(targets, matches, weights):
@@ -629,17 +639,22 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, 
         for i in np.unique(mt.part):
             sel = mt.part == i
             per_part.setdefault(int(i), []).append((mt.u[sel], mt.v[sel], w * mt.delta[sel], mt.rows[sel],
-                                                    c_col, c_row))
+                                                    c_col, c_row, None if mt.weight is None else mt.weight[sel]))
     for i, items in per_part.items():
         u, v, point, dirs, rhs = [], [], [], [], []
         base = 0
-        for uu, vv, dd, rr, c_col, c_row in items:
+        for uu, vv, dd, rr, c_col, c_row, pw in items:
             k = uu.size
             u.append(uu), v.append(vv)
             cw = np.where(rr == 1, st.companion_weight, 1.0)             # companions weigh less
+            if pw is not None:
+                cw = cw * pw
             point.append(base + np.arange(k)), dirs.append(cw[:, None] * c_col[None]), rhs.append(cw * dd[:, 0])
             two = np.flatnonzero(rr == 2)
-            point.append(base + two), dirs.append(np.repeat(c_row[None], two.size, 0)), rhs.append(dd[two, 1])
+            if pw is None:
+                point.append(base + two), dirs.append(np.repeat(c_row[None], two.size, 0)), rhs.append(dd[two, 1])
+            else:
+                point.append(base + two), dirs.append(pw[two, None] * c_row[None]), rhs.append(pw[two] * dd[two, 1])
             base += k
         deformer = state.deformer(i)
         sol = deformer.solve(np.concatenate(u), np.concatenate(v), np.concatenate(point),

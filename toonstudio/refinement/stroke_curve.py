@@ -22,7 +22,7 @@ from toonstudio.nurbs import NurbsCurve
 from toonstudio.nurbs import knots as kn
 from toonstudio.nurbs.basis import basis_matrix
 
-__all__ = ["StrokeCurve", "Match", "row_crossing"]
+__all__ = ["StrokeCurve", "StrokeWeights", "Match", "row_crossing"]
 
 
 @dataclass(frozen=True)
@@ -186,6 +186,36 @@ class StrokeCurve:
         if not self.closed:
             at_end = (s <= 1e-9) | (s >= 1 - 1e-9)
         return Match(s, foot, dist, tang, at_end)
+
+
+class StrokeWeights:
+    """A weight per drawn point of a stroke (a pen's pressure), as a function of image position.
+
+    The polyline is resampled at 0.5 px with the weights interpolated linearly along its length;
+    `at(p)` is the weight of the resampled point nearest p. Weights are clipped to [floor, 1], so
+    that a point drawn at no pressure at all (the pen's last event often has none) still counts
+    a little.
+    """
+
+    def __init__(self, points, weights, closed: bool = False, floor: float = 0.1):
+        P = np.asarray(points, float).reshape(-1, 2)
+        w = np.clip(np.asarray(weights, float).ravel(), floor, 1.0)
+        if len(w) != len(P) or len(P) < 2:
+            raise ValueError("one weight per stroke point, and at least 2 points")
+        if closed:
+            P, w = np.vstack([P, P[:1]]), np.concatenate([w, w[:1]])
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+        s = np.linspace(0.0, cum[-1], max(int(np.ceil(2 * cum[-1])), 1) + 1)
+        self.samples = np.column_stack([np.interp(s, cum, P[:, 0]), np.interp(s, cum, P[:, 1])])
+        self.weights = np.interp(s, cum, w)
+        self._tree = cKDTree(self.samples)
+
+    def at(self, points) -> np.ndarray:
+        """Weights (k,) at image points (k, 2): those of the nearest resampled stroke points."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        if len(p) == 0:
+            return np.zeros(0)
+        return self.weights[self._tree.query(p)[1]]
 
 
 def row_crossing(curve: NurbsCurve, s0, rows, closed: bool, iterations: int = 6):

@@ -10,8 +10,9 @@ Four kinds, all drawn in 2D except the last (docs/project-format.md):
 Every stroke has "enabled" (default true) and may have "mirror" (default true; false: with
 symmetry on, the stroke is applied to its own side only; kept in `extra`). Points are continuous
 pixel coordinates in the frame (axis_x, baseline_y, scale) of view `frame_of_view`, seen at
-`angle_deg`. Optional fields: a contour's "closed" (default: whether its ends meet) and
-"capture_px"; a curve's "n_ctrl". Fields toonstudio does not know are kept in `extra` and
+`angle_deg`. Optional fields: a contour's "closed" (default: whether its ends meet),
+"capture_px" and "pressure" (the pen's, 0 to 1 per point: a point drawn lightly pulls the model
+less; kept in `extra`); a curve's "n_ctrl". Fields toonstudio does not know are kept in `extra` and
 written back.
 
 This module is light (numpy only): io/project.py and the pipeline import it at start-up. The
@@ -217,6 +218,14 @@ class _Reader:
             self.fail(where, f"needs at least {minimum} points, got {len(pts)}")
         return pts
 
+    def pressure(self, where, value, n: int) -> None:
+        """A pen's pressure per point: n numbers from 0 to 1, one for each point."""
+        if not isinstance(value, list) or len(value) != n:
+            self.fail(where, f"expected a list of {n} numbers from 0 to 1 (one per point), got {value!r:.40}")
+        for k, v in enumerate(value):
+            if not 0.0 <= self.number(f"{where}[{k}]", v) <= 1.0:
+                self.fail(f"{where}[{k}]", f"expected a number from 0 to 1, got {v!r}")
+
     def view(self, where, value) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(where, f"expected a view index, got {value!r}")
@@ -263,9 +272,12 @@ def _parse_one(r: _Reader, i: int, raw, seen: dict) -> Stroke:
     if kind == "contour":
         closed = raw.get("closed")
         cap = raw.get("capture_px")
-        return ContourStroke(sid, r.number(f"{w}.angle_deg", raw["angle_deg"]),
-                             r.view(f"{w}.frame_of_view", raw.get("frame_of_view", 0)),
-                             r.points(f"{w}.points", raw["points"]),
+        angle, view, points = (r.number(f"{w}.angle_deg", raw["angle_deg"]),
+                               r.view(f"{w}.frame_of_view", raw.get("frame_of_view", 0)),
+                               r.points(f"{w}.points", raw["points"]))
+        if "pressure" in raw:                 # kept in extra: refinement/apply.py weighs the points by it
+            r.pressure(f"{w}.pressure", raw["pressure"], len(points))
+        return ContourStroke(sid, angle, view, points,
                              None if closed is None else r.flag(f"{w}.closed", closed),
                              None if cap is None else r.number(f"{w}.capture_px", cap, positive=True),
                              enabled, extra)
