@@ -110,16 +110,20 @@ def undo(qtbot, w):
     qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
 
 
-def send_pen(canvas, kind, pos, buttons, pressure: float = 0.6, pointer=None):
+def send_pen(canvas, kind, pos, buttons, pressure: float = 0.6, pointer=None, tilt=None):
     """Send a QTabletEvent of `kind` at widget position `pos` from a stylus (its pen end, or
-    `pointer`, e.g. QPointingDevice.PointerType.Eraser); returns the event (its isAccepted())."""
+    `pointer`, e.g. QPointingDevice.PointerType.Eraser); with `tilt` (x, y degrees) from a stylus
+    that reports its tilt. Returns the event (its isAccepted())."""
     from PySide6.QtGui import QInputDevice, QPointingDevice, QTabletEvent
     from PySide6.QtWidgets import QApplication
 
-    device = QPointingDevice("test pen", 7, QInputDevice.DeviceType.Stylus,
-                             pointer or QPointingDevice.PointerType.Pen,
-                             QInputDevice.Capability.Position | QInputDevice.Capability.Pressure, 1, 2)
-    ev = QTabletEvent(kind, device, pos, canvas.mapToGlobal(pos), pressure, 0.0, 0.0, 0.0, 0.0, 0.0,
+    caps = QInputDevice.Capability.Position | QInputDevice.Capability.Pressure
+    if tilt is not None:
+        caps |= QInputDevice.Capability.XTilt | QInputDevice.Capability.YTilt
+    device = QPointingDevice("test pen", 7 if tilt is None else 8, QInputDevice.DeviceType.Stylus,
+                             pointer or QPointingDevice.PointerType.Pen, caps, 1, 2)
+    x_tilt, y_tilt = tilt if tilt is not None else (0.0, 0.0)
+    ev = QTabletEvent(kind, device, pos, canvas.mapToGlobal(pos), pressure, float(x_tilt), float(y_tilt), 0.0, 0.0, 0.0,
                       Qt.KeyboardModifier.NoModifier, Qt.MouseButton.LeftButton, buttons)
     QApplication.sendEvent(canvas, ev)
     send_pen.device = device            # Qt keeps a pointer to it: keep it alive

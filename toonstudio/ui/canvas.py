@@ -8,7 +8,9 @@ The widget maps them with one transform (zoom, offset, then a horizontal flip wh
 a turn by `rotation` degrees about the widget's centre: the display only, the project is untouched).
 Wheel or Ctrl + trackpad scroll and a trackpad pinch zoom at the cursor; trackpad scroll,
 middle-drag or space + drag pan; `fit()` frames the whole image. Mouse and pen (QTabletEvent) go
-through the same press / move / release code. Zoomed in, a sharper picture of the visible region (`set_detail`, made
+through the same press / move / release code; a pen's pressure and tilt are kept per point of a
+contour or curve stroke, and with `stabiliser` > 0 the drawn line is smoothed as it is drawn
+(`_stabilised`). Zoomed in, a sharper picture of the visible region (`set_detail`, made
 at the display's resolution) is drawn over the frame's picture, which is shown scaled meanwhile.
 """
 from __future__ import annotations
@@ -17,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from PySide6.QtCore import QEvent, QPointF, QRectF, QSize, Qt, Signal
-from PySide6.QtGui import (QColor, QImage, QPainter, QPainterPath, QPalette, QPen, QPointingDevice, QPolygonF,
-                           QTransform)
+from PySide6.QtGui import (QColor, QImage, QInputDevice, QPainter, QPainterPath, QPalette, QPen, QPointingDevice,
+                           QPolygonF, QTransform)
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
 TOOLS = ("calibrate", "contour", "curve", "point", "pose", "rect")
@@ -36,6 +38,8 @@ STALE_COLOR = QColor(190, 40, 40)             # the banner over a model a failed
 SILHOUETTE_COLOR = QColor(40, 140, 255, 90)   # the silhouette the model is built from
 DISAGREEMENT_COLOR = QColor(230, 20, 20, 150)  # what the other views carve away from a drawing
 HANDLE_TOLERANCE = 7.0      # screen pixels
+#: the stabiliser's strongest setting: the drawn point is the mean of this many + 1 input positions
+MAX_STABILISER = 20
 
 
 @dataclass(frozen=True)
@@ -119,6 +123,13 @@ class Canvas(QWidget):
         self._live_pressure: list[float | None] = []        # per point of the stroke in progress
         #: the last contour or curve stroke's pen pressure per point (0..1), None if drawn with a mouse
         self.stroke_pressure: list[float] | None = None
+        self._tilt: tuple[float, float] | None = None       # the pen's (x, y) tilt, degrees, if it has any
+        self._live_tilt: list[tuple[float, float] | None] = []
+        #: the last contour or curve stroke's pen tilt per point ([x, y] degrees), None without
+        self.stroke_tilt: list[list[float]] | None = None
+        #: how many earlier input positions each drawn point is averaged with (0: off)
+        self.stabiliser = 0
+        self._raw: list[QPointF] = []                       # the input positions of the stroke in progress
         self._erasing = False
         self._point_from: QPointF | None = None
         self._rect_from: QPointF | None = None
@@ -516,7 +527,7 @@ class Canvas(QWidget):
             self._drag = (which, self._handle_value(which) - self._coordinate(which, ip), self._drag_serial)
             return True
         if self.tool in ("contour", "curve"):
-            self._live, self._live_pressure = [ip], [self._pressure]
+            self._live, self._live_pressure, self._live_tilt, self._raw = [ip], [self._pressure], [self._tilt], [ip]
         elif self.tool in ("point", "pose"):
             self._point_from, self._live = ip, [ip]
         elif self.tool == "rect":
@@ -540,10 +551,12 @@ class Canvas(QWidget):
             if self.tool in ("point", "pose", "rect"):
                 self._live = [self._live[0], ip]
             else:
-                last = self._live[-1]
+                last = self._raw[-1]
                 if (abs(ip.x() - last.x()) + abs(ip.y() - last.y())) * self.zoom >= 1.0:
-                    self._live.append(ip)
+                    self._raw.append(ip)
+                    self._live.append(self._stabilised())
                     self._live_pressure.append(self._pressure)
+                    self._live_tilt.append(self._tilt)
             self.update()
             return
         if self.tool == "calibrate":
@@ -570,13 +583,17 @@ class Canvas(QWidget):
             return
         ip = self.to_image(pos)
         if self.tool in ("contour", "curve"):
+            if self.stabiliser > 0:
+                self._catch_up(ip)
             if (abs(ip.x() - self._live[-1].x()) + abs(ip.y() - self._live[-1].y())) > 1e-9:
                 self._live.append(ip)
                 self._live_pressure.append(self._pressure)
+                self._live_tilt.append(self._tilt)
             points = [[round(q.x(), 2), round(q.y(), 2)] for q in self._live]
-            pressure = self._live_pressure
+            pressure, tilt = self._live_pressure, self._live_tilt
             self.stroke_pressure = None if None in pressure else [round(float(v), 3) for v in pressure]
-            self._live, self._live_pressure = [], []
+            self.stroke_tilt = None if None in tilt else [[round(float(x), 2), round(float(y), 2)] for x, y in tilt]
+            self._live, self._live_pressure, self._live_tilt, self._raw = [], [], [], []
             self.update()
             if len(points) >= 2:
                 self.strokeDrawn.emit(self.tool, points)
@@ -594,6 +611,30 @@ class Canvas(QWidget):
             self.update()
             if r.width() * self.zoom >= 4 and r.height() * self.zoom >= 4:
                 self.rectDrawn.emit(r)
+
+    def _stabilised(self) -> QPointF:
+        """The point to draw for the newest input position: the mean of it and the `stabiliser`
+        positions before it (Krita's weighted smoothing, with equal weights), so that the line
+        lags a little behind the pen and the hand's jitter averages out."""
+        n = min(int(self.stabiliser), MAX_STABILISER)
+        if n <= 0:
+            return self._raw[-1]
+        window = self._raw[-(n + 1):]
+        return QPointF(sum(q.x() for q in window) / len(window), sum(q.y() for q in window) / len(window))
+
+    def _catch_up(self, end: QPointF) -> None:
+        """On release at `end`, the stabilised line catches up with the pen: the mean of ever
+        fewer of the last input positions, down to `end` itself (each with the pressure and tilt
+        of the last point drawn)."""
+        last = self._raw[-1]
+        if (abs(end.x() - last.x()) + abs(end.y() - last.y())) > 1e-9:
+            self._raw.append(end)
+        n = min(int(self.stabiliser), MAX_STABILISER, len(self._raw) - 1)
+        for k in range(n, 0, -1):
+            window = self._raw[-k:]
+            self._live.append(QPointF(sum(q.x() for q in window) / k, sum(q.y() for q in window) / k))
+            self._live_pressure.append(self._live_pressure[-1])
+            self._live_tilt.append(self._live_tilt[-1])
 
     def cancel_live(self) -> None:
         """Drop the stroke in progress; a handle drag ends with handleCancelled (Esc)."""
@@ -626,13 +667,16 @@ class Canvas(QWidget):
             event.accept()
             return
         self._pressure = event.pressure()
+        device = event.pointingDevice()
+        has_tilt = device is not None and bool(device.capabilities() & QInputDevice.Capability.XTilt)
+        self._tilt = (event.xTilt(), event.yTilt()) if has_tilt else None
         if t == event.Type.TabletPress:
             self._press(event.position(), event.button(), event.modifiers())
         elif t == event.Type.TabletMove:
             self._move(event.position())
         elif t == event.Type.TabletRelease:
             self._release(event.position(), event.button())
-        self._pressure = None
+        self._pressure = self._tilt = None
         event.accept()          # no synthesized mouse events: the pen is handled once
 
     def stroke_at(self, image_pos: QPointF, tolerance: float = HANDLE_TOLERANCE) -> str | None:

@@ -240,7 +240,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.act_delete = self._action("&Delete Stroke", self.delete_selected_strokes, K.Delete,
                                        "Delete the selected strokes")
         self.act_preferences = self._action(self.tr("&Preferences…"), self.show_preferences, K.Preferences,
-                                            self.tr("Autosave interval, theme, default render mode, onion-skin opacity"))
+                                            self.tr("Autosave interval, theme, default render mode, onion-skin opacity, stroke stabiliser"))
         self.act_preferences.setMenuRole(QAction.MenuRole.PreferencesRole)
         for a in (self.act_undo, self.act_redo, None, self.act_delete, None, self.act_preferences):
             e.addSeparator() if a is None else e.addAction(a)

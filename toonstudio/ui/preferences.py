@@ -1,5 +1,5 @@
-"""Edit > Preferences: the autosave interval, the theme, the default render mode and the onion
-skin's opacity, kept in the app's QSettings under `preferences/` and applied at once (and to
+"""Edit > Preferences: the autosave interval, the theme, the default render mode, the onion
+skin's opacity and the stroke stabiliser, kept in the app's QSettings under `preferences/` and applied at once (and to
 every window made later)."""
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ from PySide6.QtCore import QCoreApplication
 from PySide6.QtWidgets import QApplication, QComboBox, QDialog, QDialogButtonBox, QFormLayout, QSpinBox
 
 from toonstudio.ui.app import apply_palette
+from toonstudio.ui.canvas import MAX_STABILISER
 from toonstudio.ui.render_jobs import available_modes
 
 THEMES = ("system", "light", "dark")
-DEFAULTS = {"autosave_minutes": 2, "theme": "system", "render_mode": None, "onion_opacity": 35}
+DEFAULTS = {"autosave_minutes": 2, "theme": "system", "render_mode": None, "onion_opacity": 35, "stabiliser": 0}
 
 
 def _tr(text: str) -> str:
@@ -32,7 +33,8 @@ def current(window) -> dict:
     autosave = window.autosave
     return {"autosave_minutes": max(1, round(autosave.interval / 60_000)) if autosave else DEFAULTS["autosave_minutes"],
             "theme": QApplication.instance().property("toonstudio_theme") or "system",
-            "render_mode": window.mode, "onion_opacity": window.viewbar.opacity.value()}
+            "render_mode": window.mode, "onion_opacity": window.viewbar.opacity.value(),
+            "stabiliser": window.canvas.stabiliser}
 
 
 def apply(window, prefs: dict) -> None:
@@ -46,6 +48,8 @@ def apply(window, prefs: dict) -> None:
         window.set_mode(prefs["render_mode"])
     if "onion_opacity" in prefs:
         window.viewbar.opacity.setValue(int(prefs["onion_opacity"]))
+    if "stabiliser" in prefs:
+        window.canvas.stabiliser = min(max(int(prefs["stabiliser"]), 0), MAX_STABILISER)
 
 
 def save(settings, prefs: dict) -> None:
@@ -73,11 +77,17 @@ class PreferencesDialog(QDialog):
         self.mode.setToolTip(_tr("How the reprojected model is drawn when the app starts"))
         self.opacity = QSpinBox(minimum=5, maximum=95, value=prefs["onion_opacity"], suffix=" %")
         self.opacity.setToolTip(_tr("Opacity of the drawing overlaid on the model (the onion skin)"))
+        self.stabiliser = QSpinBox(minimum=0, maximum=MAX_STABILISER, value=prefs["stabiliser"])
+        self.stabiliser.setSpecialValueText(_tr("Off"))
+        self.stabiliser.setToolTip(_tr("Smooth the pen's line while drawing: each point is the mean of this many "
+                                       "earlier positions and its own (the line lags behind the pen and catches up "
+                                       "when it lifts)"))
         form = QFormLayout(self)
         form.addRow(_tr("Autosave every"), self.autosave)
         form.addRow(_tr("Theme"), self.theme)
         form.addRow(_tr("Default render mode"), self.mode)
         form.addRow(_tr("Onion-skin opacity"), self.opacity)
+        form.addRow(_tr("Stroke stabiliser"), self.stabiliser)
         buttons = QDialogButtonBox(QDialogButtonBox.StandardButton.Ok | QDialogButtonBox.StandardButton.Cancel)
         buttons.accepted.connect(self.accept)
         buttons.rejected.connect(self.reject)
@@ -85,7 +95,8 @@ class PreferencesDialog(QDialog):
 
     def values(self) -> dict:
         return {"autosave_minutes": self.autosave.value(), "theme": self.theme.currentData(),
-                "render_mode": self.mode.currentText(), "onion_opacity": self.opacity.value()}
+                "render_mode": self.mode.currentText(), "onion_opacity": self.opacity.value(),
+                "stabiliser": self.stabiliser.value()}
 
     def accept(self) -> None:
         prefs = self.values()

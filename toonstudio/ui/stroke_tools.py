@@ -37,6 +37,9 @@ class StrokeTools:
             pressure = self.canvas.stroke_pressure
             if pressure is not None and len(pressure) == len(payload):
                 stroke["pressure"] = pressure        # the pen's, per point (kept in the stroke's extra)
+            tilt = self.canvas.stroke_tilt
+            if tilt is not None and len(tilt) == len(payload):
+                stroke["tilt"] = tilt                # the pen's [x, y] tilt in degrees, per point (extra too)
         else:
             a, b = payload
             stroke = {"id": sid, "kind": "point", "angle_deg": angle, "frame_of_view": frame,
