@@ -36,6 +36,7 @@ from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import ModelRaster, iou
 from toonstudio.reconstruction.build import ReconstructionSettings, reconstruct_parts
 from toonstudio.reconstruction.silhouette import silhouette_mask
+from toonstudio.reconstruction.part_edits import LoftGrid, apply_part_edits, part_edits_of
 from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds, calibrate_frames, propose_angles
 from toonstudio.reconstruction.consistency import consistency_report, unexplained_total, view_consistency
 from toonstudio.reconstruction.symmetry import detect_front_angle, with_mirrored_views
@@ -270,12 +271,21 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     base_key = (tuple(frames), tuple(hashes), tuple(m.shape for m in silhouettes), settings)
     parts, part_timings = _base_parts(base_key, silhouettes, frames, settings, stage, part_drawings)
     timings.update(part_timings)
+    edits = part_edits_of(project)              # the artist's renames, merges and splits, in order
+    edited = []
+    if edits:
+        t = time.perf_counter()
+        parts, edited = apply_part_edits(parts, edits, LoftGrid.of(settings, frames[0].scale))
+        timings["part_edits"] = time.perf_counter() - t
+    edit_warnings = [e["warning"] for e in edited if "warning" in e]
 
     stage("report", 0.0)
     views = tuple(ModelView(f, m.shape[1], m.shape[0], v.image, h)
                   for f, m, v, h in zip(frames, silhouettes, project.views, hashes))
     provenance = {"toonstudio": __version__, "settings": asdict(settings),
                   "inputs": [{"image": v.image, "sha256": h} for v, h in zip(project.views, hashes)]}
+    if edits:                                   # also keys the refined models (_refine's root)
+        provenance["part_edits"] = [e.to_dict() for e in edits]
     model = Model(project.name, tuple(parts), views, provenance)
     model, refined = _refine(model, base_key, project, request, silhouettes, stage, report_progress,
                              cancelled, timings)
@@ -287,9 +297,11 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         "parts": len(parts),
         "surfaces": len(parts),
         "control_points": model.control_point_count,
-        "warnings": [],             # problems with the model as a whole, shown by the GUI
-        "notes": opposite_view_notes(frames) + refined.get("warnings", []),
+        "warnings": list(edit_warnings),   # problems with the model as a whole, shown by the GUI
+        "notes": opposite_view_notes(frames) + edit_warnings + refined.get("warnings", []),
     }
+    if edited:
+        report["part_edits"] = edited
     if symmetry:
         report["symmetry"] = symmetry
         if symmetry["source"] == "auto":

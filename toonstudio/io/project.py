@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
@@ -18,11 +17,11 @@ from toonstudio.core.atomic import write_text_atomic
 from toonstudio.core.errors import ProjectError
 from toonstudio.core.files import FileReadError, describe_unusable, read_bytes_limited
 from toonstudio.reconstruction.build import ReconstructionSettings, SettingsError
+from toonstudio.reconstruction.part_edits import PART_NAME, parse_part_edits
 
 FORMAT = "toonstudio-project"
 VERSION = 1
 
-PART_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 _VIEW_FIELDS = ("image", "angle_deg", "axis_x", "baseline_y", "scale", "parts")
 _PROJECT_FIELDS = ("format", "version", "name", "views")
 
@@ -224,6 +223,8 @@ def parse_project(data, path: str | os.PathLike = "<project>", folder: Path | No
         from toonstudio.refinement.strokes import parse_strokes, refine_settings_from
         parse_strokes(data.get("strokes"), path, len(views))
         refine_settings_from(data.get("settings"), path)
+    if "part_edits" in data:                     # renames, merges, splits (reconstruction/part_edits.py)
+        parse_part_edits(data["part_edits"], path)
     extra = {k: v for k, v in data.items() if k not in _PROJECT_FIELDS}
     return Project(name=name, views=views, folder=folder, extra=extra)
 
