@@ -103,3 +103,35 @@ def test_the_stabiliser_is_a_preference(make_window, qtbot):
                      Qt.MouseButton.LeftButton)
     assert w.canvas.stabiliser == 8 and int(w.settings.value("preferences/stabiliser")) == 8
     assert make_window().canvas.stabiliser == 8                     # a later window starts with it
+
+
+def test_the_onion_skin_names_its_drawing_and_can_be_chosen(opened, qtbot, tmp_path):
+    from tests.ui.test_consistency_ui import rgb
+    w = opened
+    bar = w.viewbar
+    assert not bar.onion_label.isVisible()                         # no onion skin yet
+    w.show_model_view()
+    w.set_model_angle(40.0)
+    bar.overlay.setChecked(True)
+    wait_settled(qtbot, w)
+    assert bar.onion.currentText() == "Nearest view" and w.onion_drawing == 1
+    assert bar.onion_label.isVisible() and bar.onion_label.text() == "Onion: view 2 (45°) view_01.png"
+    assert w.canvas._overlay[0] is w._drawing(1)
+    nearest = rgb(w.canvas.grab().toImage())
+
+    bar.onion.setCurrentIndex(bar.onion.findData(4))               # the back view, 180 degrees
+    qtbot.wait(30)
+    assert bar.onion.currentText() == "view 5 (180°) view_04.png"
+    assert w.onion_drawing == 4 and w.canvas._overlay[0] is w._drawing(4)
+    assert bar.onion_label.text() == "Onion: view 5 (180°) view_04.png"
+    chosen = rgb(w.canvas.grab().toImage())
+    assert np.abs(chosen.astype(int) - nearest.astype(int)).max(axis=-1).__gt__(30).mean() > 0.005
+    w.set_model_angle(90.0)                                        # it stays when the angle turns
+    wait_settled(qtbot, w)
+    assert w.onion_drawing == 4
+    w.grab().save(str(tmp_path / "onion.png"))
+
+    bar.onion.setCurrentIndex(0)                                   # back to the nearest
+    assert w.onion_drawing == 2 and bar.onion_label.text() == "Onion: view 3 (90°) view_02.png"
+    bar.overlay.setChecked(False)
+    assert w.onion_drawing is None and not bar.onion_label.isVisible() and w.canvas._overlay is None

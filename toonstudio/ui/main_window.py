@@ -86,6 +86,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.show_disagreement = True
         self.align_job = self.align_dialog = None      # Auto-align while it runs (ui/calibration_edits.py)
         self.overlay = (False, 0.35)
+        self.onion_drawing: int | None = None          # the view whose drawing the onion skin shows
         self.hidden_strokes: set[str] = set()
         self.selected_strokes: set[str] = set()
         self.pending_curve: list[dict] = []
@@ -363,6 +364,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.viewbar.angleChosen.connect(self.set_model_angle)
         self.viewbar.modeChosen.connect(self.set_mode)
         self.viewbar.overlayChanged.connect(self._overlay_changed)
+        self.viewbar.onionChosen.connect(lambda _: self._refresh_overlay())
         self.calibration.fieldEdited.connect(self._field_edited)
         self.calibration.settingEdited.connect(self._setting_edited)
         self.calibration.displayToggled.connect(self._display_toggled)

@@ -1,8 +1,10 @@
 """The side panel for one view's calibration (and the project's gap, robust hull and mirror
 symmetry) and the
-bar under the canvas (views, angle, mode; a warning badge on the tab of a view the others
-disagree with)."""
+bar under the canvas (views, angle, mode, the onion skin's drawing; a warning badge on the tab
+of a view the others disagree with)."""
 from __future__ import annotations
+
+from pathlib import PurePath
 
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QIcon, QValidator
@@ -27,6 +29,12 @@ def nearest_angle(angle: float, angles) -> tuple[int, float]:
 def snap(angle: float, angles, within: float = SNAP_DEG) -> float:
     i, d = nearest_angle(angle, angles)
     return float(angles[i]) % 360.0 if i >= 0 and d <= within else angle % 360.0
+
+
+def onion_name(index: int, view) -> str:
+    """A view as the onion skin names it: 'view 3 (45°) v3.png' (index 0-based, shown from 1;
+    the drawing's file name, without its folder)."""
+    return f"view {index + 1} ({view.angle_deg % 360:g}°) {PurePath(str(view.image)).name}"
 
 
 class ValueSpin(QDoubleSpinBox):
@@ -273,6 +281,8 @@ class ViewBar(QWidget):
     angleChosen = Signal(float)
     modeChosen = Signal(str)
     overlayChanged = Signal(bool, float)
+    #: the onion skin's drawing: a view index, or -1 for the view nearest the angle
+    onionChosen = Signal(int)
 
     def __init__(self, modes, parent=None):
         super().__init__(parent)
@@ -293,7 +303,17 @@ class ViewBar(QWidget):
         self.mode.addItems(list(modes))
         self.mode.setToolTip("How the reprojected view is drawn")
         self.overlay = QCheckBox("Drawing")
-        self.overlay.setToolTip("Overlay the nearest input drawing, semi-transparent")
+        self.overlay.setToolTip("Overlay an input drawing on the model, semi-transparent (the onion skin)")
+        self.onion = QComboBox()
+        self.onion.setObjectName("onionCombo")
+        self.onion.addItem("Nearest view", -1)
+        self.onion.setToolTip("Which drawing the onion skin shows: the view nearest the angle, or one view")
+        self.onion.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        self.onion.setMinimumContentsLength(12)        # compact; its list shows the names whole
+        self.onion_label = QLabel("")
+        self.onion_label.setObjectName("onionLabel")
+        self.onion_label.setToolTip("The drawing the onion skin shows")
+        self.onion_label.hide()
         self.opacity = QSlider(Qt.Orientation.Horizontal)
         self.opacity.setRange(5, 95)
         self.opacity.setValue(35)
@@ -308,6 +328,8 @@ class ViewBar(QWidget):
         bottom.addWidget(QLabel("Angle"))
         bottom.addWidget(self.slider, 1)
         bottom.addWidget(self.angle_label)
+        bottom.addWidget(self.onion_label)
+        bottom.addWidget(self.onion)
         # how the model is drawn: the main window puts these in its toolbar
         self.display_controls = QWidget()
         row = QHBoxLayout(self.display_controls)
@@ -329,6 +351,17 @@ class ViewBar(QWidget):
         self.mode.currentTextChanged.connect(self.modeChosen)
         self.overlay.toggled.connect(lambda on: self.overlayChanged.emit(on, self.opacity.value() / 100))
         self.opacity.valueChanged.connect(lambda v: self.overlayChanged.emit(self.overlay.isChecked(), v / 100))
+        self.onion.currentIndexChanged.connect(lambda _: self.onionChosen.emit(self.onion_view))
+
+    @property
+    def onion_view(self) -> int:
+        """The view the onion skin is to show, or -1: the one nearest the angle."""
+        data = self.onion.currentData()
+        return -1 if data is None else int(data)
+
+    def set_onion_label(self, text: str) -> None:
+        self.onion_label.setText(text)
+        self.onion_label.setVisible(bool(text))
 
     @property
     def angle(self) -> float:
@@ -352,6 +385,18 @@ class ViewBar(QWidget):
         self._tips = [f"{v.image} (key {i + 1})" if i < 8 else v.image for i, v in enumerate(views)] + \
             ["The reprojected model (0)"]
         self._show_warnings()
+        chosen = self.onion_view
+        self.onion.blockSignals(True)
+        try:
+            while self.onion.count() > 1:
+                self.onion.removeItem(1)
+            for i, v in enumerate(views):
+                self.onion.addItem(f"{onion_name(i, v)}", i)
+            self.onion.setCurrentIndex(chosen + 1 if 0 <= chosen < len(views) else 0)
+        finally:
+            self.onion.blockSignals(False)
+        if self.onion_view != chosen:                  # the view chosen went: back to the nearest
+            self.onionChosen.emit(self.onion_view)
 
     def set_warnings(self, warnings: dict[int, str]) -> None:
         """A warning badge on the tabs of the views given (0-based), the warning in the tooltip."""

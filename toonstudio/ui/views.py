@@ -16,7 +16,7 @@ from toonstudio.render.model_views import camera_for
 from toonstudio.ui import strokes as stroke_data
 from toonstudio.ui import symmetry
 from toonstudio.ui.canvas import DISAGREEMENT_COLOR, SILHOUETTE_COLOR, CanvasStroke
-from toonstudio.ui.panels import nearest_angle, snap
+from toonstudio.ui.panels import nearest_angle, onion_name, snap
 from toonstudio.ui.qimages import rgb_of, tinted_mask, to_qimage
 from toonstudio.ui.scheduling import for_artist
 
@@ -125,7 +125,7 @@ class ViewsAndTabs:
             c.set_calibration(None)
             c.set_contours([])
             c.set_strokes([])
-            c.set_overlay(None)
+            self._refresh_overlay()
             c.set_layers([])
             return
         model = self.shown_model()
@@ -145,7 +145,7 @@ class ViewsAndTabs:
             v = p.views[i]
             image = self._drawing(i)
             c.set_picture(image)
-            c.set_overlay(None)
+            self._refresh_overlay()
             c.set_message("" if image is not None else f"Cannot show {v.image}")
             height = None
             if self.reference_height:
@@ -213,16 +213,30 @@ class ViewsAndTabs:
         c = None if self.showing_model else self._consistency_of(self.current_view)
         self.calibration.show_disagreement(c.fraction if c is not None and c.unexplained.any() else None)
 
+    def onion_view(self) -> int | None:
+        """The input view whose drawing the onion skin shows at the model's angle: the one chosen
+        in the view bar, or the one nearest the angle (None: none, e.g. the nearest model view is
+        a mirror image, which has no drawing of its own)."""
+        model = self.result.model if self.result else None
+        p = self.doc.project
+        if model is None or p is None:
+            return None
+        chosen = self.viewbar.onion_view
+        if 0 <= chosen < min(len(p.views), len(model.views)):
+            return chosen
+        j, _ = nearest_angle(self.model_angle, [v.frame.angle_deg for v in model.views])
+        return j if 0 <= j < len(p.views) else None
+
     def _refresh_overlay(self) -> None:
         model = self.result.model if self.result else None
         on, opacity = self.overlay
-        if not (self.showing_model and on and model is not None):
+        j = self.onion_view() if self.showing_model and on and model is not None else None
+        self.onion_drawing = j
+        if j is None:
+            self.viewbar.set_onion_label("")
             self.canvas.set_overlay(None)
             return
-        j, _ = nearest_angle(self.model_angle, [v.frame.angle_deg for v in model.views])
-        if j < 0 or j >= len(self.doc.project.views):
-            self.canvas.set_overlay(None)
-            return
+        self.viewbar.set_onion_label(f"Onion: {onion_name(j, self.doc.project.views[j])}")
         image = self._drawing(j)
         f0, fj = model.views[0].frame, model.views[j].frame
         k = f0.scale / fj.scale       # view j's pixels -> view 0's frame (the model view's frame)
