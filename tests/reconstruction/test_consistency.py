@@ -116,6 +116,37 @@ def test_the_vote_keeps_what_one_drawing_left_out():
     assert plain < consistent - 0.02 and voted > consistent - 0.01, (plain, voted, consistent)
 
 
+# a figure on two legs whose gap shows in the profiles (90 and 270 degrees) only
+LEGGED = [((0.0, 0.0, 0.95), (0.35, 0.7, 0.4)), ((0.1, 0.75, 1.5), (0.2, 0.2, 0.25)),
+          ((0.0, -0.45, 0.35), (0.15, 0.15, 0.35)), ((0.0, 0.45, 0.35), (0.15, 0.15, 0.35))]
+
+
+def test_the_vote_does_not_let_an_odd_view_fill_its_opposite(monkeypatch):
+    """View 2 (a profile) is drawn in another pose: no head, and something hanging between the
+    legs. Its opposite, view 6, sees along the same lines and alone still carves the gap between
+    the legs: a vote of every left-out view (keep what one view alone leaves out) fills it, and
+    view 6 loses 0.02 of IoU. Only the left-out set whose kept views agree votes: every view but
+    the odd one matches its drawing as in the consistent case."""
+    from toonstudio.reconstruction import hull as hull_module
+    from toonstudio.reconstruction.build import slice_heights
+
+    frames = frames_at(ANGLES)
+    true = draw(frames, LEGGED)
+    sils = list(true)
+    sils[2] = draw([frames[2]], [LEGGED[0], ((0.0, 0.0, 0.35), (0.12, 0.35, 0.2))] + LEGGED[2:])[0]
+
+    def ious(drawn):
+        hull = hull_module.voted_hull(drawn, frames, slice_heights(frames[0], SIZE, 1.0), 1)
+        masks = [hull_module.hull_mask(hull, f, f.angle_deg, SIZE, SIZE) > 0 for f in frames]
+        return [float((m & s).sum() / (m | s).sum()) for m, s in zip(masks, true)]
+
+    consistent, voted = ious(true), ious(sils)
+    assert all(v > c - 0.01 for i, (v, c) in enumerate(zip(voted, consistent)) if i != 2), (voted, consistent)
+    monkeypatch.setattr(hull_module, "VOTE_MARGIN", np.inf)       # every left-out view votes
+    per_point = ious(sils)
+    assert per_point[6] < consistent[6] - 0.015, (per_point, consistent)
+
+
 def test_the_tolerance_forgives_an_axis_a_few_pixels_off():
     """View 1's axis 3 px off carves a band off the other drawings; a 3 px tolerance (every view's
     rows widened) keeps them whole, at the price of a model as much wider in every view."""

@@ -537,18 +537,50 @@ def hull_mask(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height
     return out
 
 
+#: a left-out set whose kept views disagree by more than this share of their drawings beyond the
+#: set that agrees best is not part of the vote (`voted_hull`)
+VOTE_MARGIN = 0.005
+#: the band (px) along the outlines that rounding leaves unexplained, not counted as disagreement
+_VOTE_BAND_PX = 2
+
+
+def _disagreement(hull: Hull, silhouettes, frames) -> float:
+    """The share of these views' drawn pixels (H_i, W_i) bool that the hull leaves out, less bands
+    under _VOTE_BAND_PX wide along the outlines (as `consistency._unexplained` counts them)."""
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _VOTE_BAND_PX + 1, 2 * _VOTE_BAND_PX + 1))
+    gone = drawn = 0
+    for s, f in zip(silhouettes, frames):
+        seen = hull_mask(hull, f, f.angle_deg, s.shape[1], s.shape[0]) > 0
+        gone += int(cv2.morphologyEx((s & ~seen).astype(np.uint8), cv2.MORPH_OPEN, kernel).sum())
+        drawn += int(s.sum())
+    return gone / max(drawn, 1)
+
+
 def voted_hull(silhouettes, frames, heights, k: int, subpixel_sigma: float = 0.0) -> Hull:
     """The points that all but at most k views contain (a hull that tolerates k drawings that
     disagree), as slices of convex polygons: the union of the hulls of the views less each k of
-    them, with each slice's overlapping polygons replaced by their convex hull (the union of
-    overlapping convex cells is not convex; its convex hull may keep a little more).
+    them that the kept views agree on, with each slice's overlapping polygons replaced by their
+    convex hull (the union of overlapping convex cells is not convex; its convex hull may keep a
+    little more).
+
+    Which left-out sets vote. A per-point vote (every set of k) keeps what any one view alone
+    leaves out. A view and its opposite, 180 degrees away, see along the same lines: where one of
+    them is drawn in another pose the pair disagree, and each alone carves what the other covers.
+    The vote keeps the odd view's missing part (right) but also fills what only its opposite
+    carves, the gap between a profile's legs (wrong), and nothing in the two drawings tells which
+    is which. The other views do: leaving out the odd view, the rest agree (their hull explains
+    their drawings), while any set that keeps it carves the others. So a left-out set votes only
+    when its kept views disagree (`_disagreement`: drawn pixels their hull leaves out) by at most
+    VOTE_MARGIN more than the set that agrees best, a consensus over the views (as RANSAC keeps the
+    hypothesis most data agree with). Drawings that agree let every set vote, as before; one odd
+    view leaves only the hull without it; two odd ones (with k = 1) let both sets vote.
 
     heights: (S,) the slices' heights, shared by all the hulls. k = 0 is `compute_hull`.
     """
     if k <= 0:
         return compute_hull(silhouettes, frames, heights=heights, subpixel_sigma=subpixel_sigma)
     views = range(len(silhouettes))
-    pieces = [[] for _ in heights]
+    parts = []
     for left_out in itertools.combinations(views, k):
         keep = [i for i in views if i not in left_out]
         try:
@@ -556,16 +588,21 @@ def voted_hull(silhouettes, frames, heights, k: int, subpixel_sigma: float = 0.0
                                 heights=heights, subpixel_sigma=subpixel_sigma)
         except HullError:
             continue
-        for s, polys in enumerate(part.slices):
-            pieces[s] += polys
+        parts.append((_disagreement(part, [silhouettes[i] for i in keep], [frames[i] for i in keep]), part))
+    if not parts:
+        raise HullError("the visual hull is empty even with all but %d views voting" % k)
+    best = min(d for d, _ in parts)
+    pieces = [[] for _ in heights]
+    for d, part in parts:
+        if d <= best + VOTE_MARGIN:
+            for s, polys in enumerate(part.slices):
+                pieces[s] += polys
     V, sid = [], []
     for s, polys in enumerate(pieces):
         for group in _overlapping_groups(polys):
             points = np.concatenate(group)
             V.append(points[ConvexHull(points).vertices])           # counter-clockwise in 2D
             sid.append(s)
-    if not V:
-        raise HullError("the visual hull is empty even with all but %d views voting" % k)
     return packed_hull(heights, [[v for v, s2 in zip(V, sid) if s2 == s] for s in range(len(pieces))])
 
 
