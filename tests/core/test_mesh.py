@@ -54,6 +54,21 @@ def test_grid_meshes_are_closed_as_the_weld_finds_them_and_light_only_when_asked
     assert fresh.normals.shape == fresh.vertices.shape and not fresh.normals.flags.writeable
 
 
+def test_lit_normals_turn_each_normal_to_its_faces_side():
+    """Normals reversed at some vertices (as a reconstruction's near its caps) come back outward;
+    the others are left as they are."""
+    from toonstudio.core.mesh import Mesh
+    from toonstudio.render.primitives import uv_sphere
+
+    s = uv_sphere(n_lat=24, n_lon=48)
+    flip = np.random.default_rng(1).random(len(s.vertices)) < 0.2
+    mixed = Mesh("mixed", s.vertices, np.where(flip[:, None], -s.normals, s.normals), s.triangles)
+    assert mixed.closed_outward and mixed.normal_sign == 0
+    np.testing.assert_array_equal(mixed.lit_normals, s.normals)
+    np.testing.assert_array_equal(Mesh("in", s.vertices, -s.normals, s.triangles).lit_normals, s.normals)
+    assert not mixed.lit_normals.flags.writeable
+
+
 def test_a_mesh_cannot_be_changed_after_it_is_made():
     import pytest
 

@@ -97,6 +97,21 @@ def test_double_sided_lighting_is_winding_independent(renderer):
         assert np.abs(img - ref).max() <= 2, m.name
 
 
+def test_closed_meshes_with_some_normals_reversed_light_as_outward_ones(renderer):
+    """A closed mesh whose normals point inward at some vertices (a reconstruction's near its
+    caps) is lit one-sided with Mesh.lit_normals: per vertex in the default frame, as the
+    outward-normal mesh is."""
+    cam = ViewCamera(160, 160, 80, 150, 60.0, 40.0, 10.0)
+    s = uv_sphere(radius=RADIUS, center=CENTER, n_lat=24, n_lon=48)
+    flip = np.random.default_rng(2).random(len(s.vertices)) < 0.15
+    mixed = Mesh("mixed", s.vertices, np.where(flip[:, None], -s.normals, s.normals), s.triangles)
+    assert mixed.normal_sign == 0
+    for msaa in (4, 0):
+        ref = renderer.render_shaded([s], cam, colors=[PALETTE[0]], msaa=msaa).astype(int)
+        img = renderer.render_shaded([mixed], cam, colors=[PALETTE[0]], msaa=msaa).astype(int)
+        assert np.abs(img - ref).max() <= 1, msaa
+
+
 def test_no_holes_or_speckles(renderer):
     """Interior of a shaded sphere is smooth: no background-coloured or outlier pixels."""
     cam = ViewCamera(300, 300, 150, 280, 120.0, 25.0, 15.0)

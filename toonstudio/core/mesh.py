@@ -78,6 +78,20 @@ class Mesh:
         return 1 if a >= 0.99 else (-1 if a <= 0.01 else 0)
 
     @cached_property
+    def lit_normals(self) -> np.ndarray:
+        """(N, 3) float32 read-only: the normals, each turned to the side of the faces around its
+        vertex (their area-weighted normal, by winding) where it points the other way. For one-sided
+        lighting of a closed, outward-wound mesh (front faces only): what a per-pixel side test
+        would do, per vertex. A reconstruction's shading normals point against their faces at
+        5 to 15 % of the vertices of most of spot's parts (near the caps), so `normal_sign` is 0
+        there; with these normals those parts are lit per vertex too (issue 19.5)."""
+        n = self.normals
+        flip = np.einsum("ij,ij->i", _vertex_face_normals(self), n.astype(np.float64)) < 0
+        out = np.where(flip[:, None], -n, n).astype(np.float32)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
     def closed_outward(self) -> bool:
         """True if the surface (vertices welded by position, or watertight as built) is closed,
         consistently wound and encloses positive volume, i.e. CCW seen from outside. Back faces
@@ -115,16 +129,23 @@ def _weld(vertices: np.ndarray) -> np.ndarray:
     return ids
 
 
+def _vertex_face_normals(mesh) -> np.ndarray:
+    """(N, 3) float64: the sum of the (area-weighted, by winding) normals of each vertex's faces."""
+    v = mesh.vertices.astype(np.float64)
+    t = mesh.triangles.astype(np.int64)
+    if len(t) == 0:
+        return np.zeros_like(v)
+    fn = cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    idx = t.reshape(-1)
+    return np.stack([np.bincount(idx, np.repeat(fn[:, c], 3), minlength=len(v)) for c in range(3)], 1)
+
+
 def normal_agreement(mesh) -> float:
     """Share (0..1) of vertex normals on the same side as the area-weighted normals of the faces
     around them: 1 when the given normals follow the winding, 0 when they are all reversed."""
     if len(mesh.triangles) == 0:
         return 1.0
-    v = mesh.vertices.astype(np.float64)
-    t = mesh.triangles.astype(np.int64)
-    fn = cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
-    idx = t.reshape(-1)
-    acc = np.stack([np.bincount(idx, np.repeat(fn[:, c], 3), minlength=len(v)) for c in range(3)], 1)
+    acc = _vertex_face_normals(mesh)
     used = np.linalg.norm(acc, axis=1) > 0
     if not used.any():
         return 1.0

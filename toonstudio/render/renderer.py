@@ -47,15 +47,14 @@ uniform vec4 color;
 uniform int part_id;
 uniform int tones;             // 0: smooth Lambert + ambient + rim; 2 or 3: flat toon tones
 uniform bool tone_aa;          // tones' edges anti-aliased in the shader (a pass of one sample a pixel)
-uniform bool two_sided;        // false for closed, outward-wound meshes drawn with culling
-uniform float normal_sign;     // their normals' orientation: +1 outward, -1 reversed
+uniform bool two_sided;        // false for closed, outward-wound meshes drawn with culling (lit_normals)
 in vec3 v_pos;
 in vec3 v_normal;
 in float v_depth;
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out vec2 f_geometry;    // view depth (world units), part id + 1: as _GEOMETRY_FRAGMENT's
 void main() {
-    vec3 n = normal_sign * normalize(v_normal);
+    vec3 n = normalize(v_normal);
     if (two_sided) {
         // Double-sided and winding-independent: flip the given normal if it points away
         // from the viewer relative to the triangle's own plane (robust at silhouettes).
@@ -87,16 +86,15 @@ uniform mat4 mvp;
 uniform mat3 to_view;
 uniform vec3 light;
 uniform vec4 color;
-uniform float normal_sign;
 in vec3 in_pos;
 in vec3 in_normal;
 out vec3 v_rgb;
 void main() {
-    // the shaded colour pass for closed meshes with consistent normals: the same Lambert,
+    // the shaded colour pass for closed, outward-wound meshes (lit_normals): the same Lambert,
     // ambient and rim terms per vertex (the meshes' chords are a few pixels, and supersampling
     // averages four samples per pixel), so the fragment stage only writes a colour
     gl_Position = mvp * vec4(in_pos, 1.0);
-    vec3 n = normal_sign * normalize(to_view * in_normal);
+    vec3 n = normalize(to_view * in_normal);         // Mesh.lit_normals: on their faces' side
     float lambert = max(dot(n, light), 0.0);
     float rim = pow(1.0 - clamp(n.z, 0.0, 1.0), 3.0);
     v_rgb = clamp(color.rgb * (0.35 + 0.65 * lambert) + 0.25 * rim, 0.0, 1.0);
@@ -184,19 +182,6 @@ void main() {
 """
 
 
-_DOWNSAMPLE_FRAGMENT = """
-#version 330
-uniform sampler2D src;         // 2x the output size, LINEAR: a fetch at a 2x2 block's centre is its mean
-out vec4 f_color;
-void main() { f_color = texture(src, gl_FragCoord.xy / vec2(textureSize(src, 0) / 2)); }
-"""
-
-
-_FULLSCREEN_VERTEX = """
-#version 330
-void main() { gl_Position = vec4(vec2(gl_VertexID & 1, gl_VertexID >> 1) * 4.0 - 1.0, 0.0, 1.0); }
-"""
-
 def light_direction(camera: ViewCamera) -> np.ndarray:
     """(3,) world-space unit vector toward the key light used for `camera`."""
     b = camera.basis
@@ -259,9 +244,7 @@ class Renderer:
             self._mask_prog = self.ctx.program(vertex_shader=_MASK_VERTEX, fragment_shader=_MASK_FRAGMENT)
             self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
             self._stroke_prog = self.ctx.program(vertex_shader=_STROKE_VERTEX, fragment_shader=_STROKE_FRAGMENT)
-            self._down_prog = self.ctx.program(vertex_shader=_FULLSCREEN_VERTEX, fragment_shader=_DOWNSAMPLE_FRAGMENT)
             self._gouraud_prog = self.ctx.program(vertex_shader=_GOURAUD_VERTEX, fragment_shader=_GOURAUD_FRAGMENT)
-            self._down_vao = self.ctx.vertex_array(self._down_prog, [])
         #: how render_shaded anti-aliases with 4 samples: "ssaa" (2x2 supersampling) on llvmpipe,
         #: whose MSAA triangle setup costs twice the single-sampled one, else "msaa"
         self.aa_method = "ssaa" if "llvmpipe" in self.info.get("GL_RENDERER", "").lower() else "msaa"
@@ -317,8 +300,9 @@ class Renderer:
         if prog.glo not in vaos:
             content = [(bufs[0], "3f", "in_pos")]
             if prog is self._prog or prog is self._gouraud_prog:     # lit: the normals too
-                if len(bufs) == 2:            # uploaded (and computed, see Mesh) when first lit
-                    bufs.append(self.ctx.buffer(mesh.normals))
+                if len(bufs) == 2:            # uploaded (and computed, see Mesh) when first lit; a
+                    # closed, outward-wound mesh is lit one-sided, its normals on their faces' side
+                    bufs.append(self.ctx.buffer(mesh.lit_normals if mesh.closed_outward else mesh.normals))
                 content.append((bufs[2], "3f", "in_normal"))
             vaos[prog.glo] = self.ctx.vertex_array(prog, content, bufs[1], index_element_size=4)
         return vaos[prog.glo]
@@ -334,12 +318,7 @@ class Renderer:
             fbo = self.ctx.framebuffer([rb((w, h), 1)])
         elif kind == "geometry":      # view depth, part id + 1 (float32: ids are exact below 2^24)
             fbo = self.ctx.framebuffer([rb((w, h), 2, dtype="f4")], self.ctx.depth_renderbuffer((w, h)))
-        elif kind == "ssaa":          # colour texture (LINEAR, for the 2x2 box downsample) + depth
-            tex = self.ctx.texture((w, h), 4)
-            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-            tex.repeat_x = tex.repeat_y = False
-            fbo = self.ctx.framebuffer([tex], self.ctx.depth_renderbuffer((w, h)))
-        elif kind in ("msaa", "color"):
+        elif kind in ("msaa", "color", "ssaa"):     # "ssaa": 2x the frame, box-filtered on the CPU
             fbo = self.ctx.framebuffer([rb((w, h), 4, samples=samples)],
                                        self.ctx.depth_renderbuffer((w, h), samples=samples))
         else:  # "gbuffer" textures: colour; geometry (view depth, part id + 1) as "geometry"'s
@@ -361,7 +340,7 @@ class Renderer:
               tone_aa=False):
         """Draw meshes into fbo, its colour cleared to RGBA background (a G-buffer's geometry to
         zeros: part id 0 = background). colour_only: fbo has one colour attachment, so closed
-        meshes with consistent normals may be lit per vertex. fill_only: meshes drawn after the
+        outward-wound meshes may be lit per vertex. fill_only: meshes drawn after the
         others into the colour only (colors covers both), not into the G-buffer's geometry.
         tone_aa: the tones' edges anti-aliased by the shader."""
         meshes, fill_only = list(meshes), list(fill_only)
@@ -399,38 +378,36 @@ class Renderer:
             if len(m.triangles) == 0:
                 continue
             # culling hidden back faces halves llvmpipe's (expensive, MSAA) triangle setup; the
-            # front faces of a closed outward mesh with consistent normals need no per-pixel flip
-            (self.ctx.enable if m.closed_outward else self.ctx.disable)(moderngl.CULL_FACE)
-            one_sided = m.closed_outward and m.normal_sign != 0
+            # front faces of a closed outward mesh, lit with its lit_normals, need no per-pixel flip
+            one_sided = m.closed_outward
+            (self.ctx.enable if one_sided else self.ctx.disable)(moderngl.CULL_FACE)
             if fast and one_sided:
-                q["color"].value, q["normal_sign"].value = c, float(m.normal_sign)
+                q["color"].value = c
                 self._vao(m, q).render(moderngl.TRIANGLES)
                 continue
             p["color"].value, p["part_id"].value = c, i
             p["two_sided"].value = not one_sided
-            p["normal_sign"].value = float(m.normal_sign if one_sided else 1)
             self._vao(m, p).render(moderngl.TRIANGLES)
         if gbuffer:
             fbo.color_mask = (on, on)
 
     def _supersampled(self, meshes, camera, colors, bg, tones) -> np.ndarray:
         """render_shaded's 2x2 supersampled frame (H, W, 4) uint8 (inside `with self.ctx`): drawn
-        at twice the size into a LINEAR texture and box-filtered by one fullscreen pass (a fetch at
-        the centre of each 2x2 block is their mean). Only the rectangle of the meshes' projected
-        bounding spheres is cleared, drawn, filtered and read back (a scissor; about half of a
-        1280x720 frame of spot); the rest of the frame is the background."""
+        at twice the size and box-filtered (the mean of each 2x2 block). Only the rectangle of the
+        meshes' projected bounding spheres is cleared, drawn, read back and filtered (a scissor;
+        about half of a 1280x720 frame of spot); the rest of the frame is the background. The
+        filter runs on the CPU (`cv2.resize`, INTER_AREA: 1.5 ms for spot's rectangle at
+        1280x720, and the 2x readback 1.8 ms); a fullscreen LINEAR-fetch pass on llvmpipe took
+        7 to 20 ms plus its readback (issue 19.5)."""
         w, h = camera.width, camera.height
         x0, y0, x1, y1 = _screen_box(meshes, camera, 2) or (0, 0, 0, 0)
-        big, color = self._fbo("ssaa", 2 * w, 2 * h), self._fbo("color", w, h)
-        with _scissor(big, (2 * x0, 2 * y0, 2 * x1, 2 * y1)), _scissor(color, (x0, y0, x1, y1)):
+        big = self._fbo("ssaa", 2 * w, 2 * h)
+        with _scissor(big, (2 * x0, 2 * y0, 2 * x1, 2 * y1)):
             self._draw(big, meshes, camera, colors, bg, tones=tones, colour_only=True)
-            color.use()
-            self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-            big.color_attachments[0].use(location=0)
-            self._down_prog["src"].value = 0
-            self._down_vao.render(moderngl.TRIANGLES, vertices=3)
+            samples = _read_box(big, 0, (2 * x0, 2 * y0, 2 * x1, 2 * y1), 4, "f1", np.uint8)
         image = _filled(h, w, bg)
-        image[y0:y1, x0:x1] = _read_box(color, 0, (x0, y0, x1, y1), 4, "f1", np.uint8)
+        if x1 > x0 and y1 > y0:
+            image[y0:y1, x0:x1] = cv2.resize(samples, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
         return image
 
     # ---- public API -------------------------------------------------------------------------
@@ -572,7 +549,7 @@ class Renderer:
         max_samples); with 4 or more, `aa_method` "ssaa" draws at 2x2 the size and box-filters
         (4 samples, also shaded per sample: on llvmpipe this costs less than 4x MSAA, whose
         triangle setup is per sample), "msaa" uses a multisampled framebuffer. Anti-aliased
-        frames light closed meshes with consistent normals per vertex (Gouraud: the model's
+        frames light closed, outward-wound meshes per vertex (Gouraud: the model's
         chords are a few pixels), the rest and msaa=0 frames per pixel.
         return_part_ids adds (H,W) int32 mesh index (-1 = background); return_depth adds (H,W)
         float32 view depth in world units (inf = background); both sampled at pixel centres (by
