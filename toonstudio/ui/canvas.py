@@ -294,7 +294,8 @@ class Canvas(QWidget):
 
     def zoom_at(self, widget_pos: QPointF, factor: float) -> None:
         anchor = self.to_image(widget_pos)
-        self.zoom = float(np.clip(self.zoom * factor, 0.05, 40.0))
+        zoom = float(np.clip(self.zoom * factor, 0.05, 40.0))
+        self.zoom = 1.0 if abs(zoom - 1.0) < 1e-9 else zoom     # Actual Pixels is 100 % exactly, not 0.9999999999999999
         widget_pos = self._undisplay(widget_pos)
         self.offset = QPointF(widget_pos.x() - anchor.x() * self.zoom, widget_pos.y() - anchor.y() * self.zoom)
         self._fitted = False
