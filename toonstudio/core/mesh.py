@@ -70,6 +70,15 @@ class Mesh:
         return c, float(np.sqrt(((v - c) ** 2).sum(1).max()))
 
     @cached_property
+    def box_corners(self) -> np.ndarray:
+        """(8, 3) float64: the corners of the vertices' axis-aligned bounding box (zeros if none)."""
+        if len(self.vertices) == 0:
+            return np.zeros((8, 3))
+        lo, hi = bounds(self.vertices.astype(np.float64))
+        pick = (np.arange(8)[:, None] >> np.arange(3)) & 1
+        return np.where(pick == 1, hi, lo)
+
+    @cached_property
     def normal_sign(self) -> int:
         """+1 if the vertex normals follow the winding (99 % agree), -1 if they are reversed,
         0 if they are mixed. With closed_outward, a renderer culling back faces may then light

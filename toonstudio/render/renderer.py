@@ -190,20 +190,24 @@ def light_direction(camera: ViewCamera) -> np.ndarray:
 
 def _screen_box(meshes, camera: ViewCamera, margin: float, align: int = 1):
     """(x0, y0, x1, y1) ints: the pixel rectangle (columns x0..x1-1, rows y0..y1-1, clipped to
-    the frame) holding the projected bounding spheres of the meshes with triangles, grown by
-    margin px, its corner rounded down and far side up to multiples of align; None if no mesh
-    has triangles."""
-    spheres = [m.bounding_sphere for m in meshes if len(m.triangles)]
-    if not spheres:
+    the frame) holding the meshes with triangles, each bounded by both its projected bounding
+    sphere and its projected bounding box (`Mesh.box_corners`; for spot's parts at 1280x720 the
+    rectangle is then 50 to 75 % of the spheres'), grown by margin px, its corner rounded down
+    and far side up to multiples of align; None if no mesh has triangles."""
+    live = [m for m in meshes if len(m.triangles)]
+    if not live:
         return None
-    c = camera.project(np.array([sc for sc, _ in spheres]))
-    r = np.array([rad for _, rad in spheres]) * camera.scale + margin
+    c = camera.project(np.array([m.bounding_sphere[0] for m in live]))
+    r = np.array([m.bounding_sphere[1] for m in live])[:, None] * camera.scale + margin
+    corners = camera.project(np.concatenate([m.box_corners for m in live])).reshape(len(live), 8, 2)
+    lo = np.maximum(c - r, corners.min(1) - margin).min(0)
+    hi = np.minimum(c + r, corners.max(1) + margin).max(0)
     a = max(1, int(align))
     w, h = camera.width, camera.height
-    x0 = int(np.clip(np.floor((c[:, 0] - r).min() / a) * a, 0, w))
-    y0 = int(np.clip(np.floor((c[:, 1] - r).min() / a) * a, 0, h))
-    x1 = int(np.clip(np.ceil((c[:, 0] + r).max() / a) * a, x0, w))
-    y1 = int(np.clip(np.ceil((c[:, 1] + r).max() / a) * a, y0, h))
+    x0 = int(np.clip(np.floor(lo[0] / a) * a, 0, w))
+    y0 = int(np.clip(np.floor(lo[1] / a) * a, 0, h))
+    x1 = int(np.clip(np.ceil(hi[0] / a) * a, x0, w))
+    y1 = int(np.clip(np.ceil(hi[1] / a) * a, y0, h))
     return x0, y0, x1, y1
 
 
