@@ -110,8 +110,8 @@ def test_a_split_makes_two_parts_that_meet_at_the_height_and_keep_the_surface(ba
     dz = base[1].dz
     for piece, zs in ((lower, [whole.z_range[0] + dz, 0.8, 1.1 - dz / 2]), (upper, [1.1 + dz / 2, 1.3])):
         zs = np.array(zs)
-        gap = np.abs(sections_at(piece, zs, dz) - sections_at(whole, zs, dz)).max()
-        assert gap < 0.003, gap           # world units: 0.2 px of view 0, the sections are the part's
+        gap = np.abs(sections_at(piece, zs) - sections_at(whole, zs)).max()
+        assert gap < 1e-9, gap            # the part's own surface, cut exactly
         top = piece.surface.evaluate_grid(np.linspace(0, 1, 7, endpoint=False), np.array([0.0, 1.0]))[..., 2]
         assert np.allclose(top, piece.z_range, atol=1e-9)     # closed by poles at the ends: at 1.1 both meet
     # the legs touch the lower piece, the two pieces each other
@@ -125,8 +125,10 @@ def test_a_merge_of_a_split_gives_the_part_back(base):
     assert [r["status"] for r in report] == ["applied", "applied"]
     merged, whole = by_name(parts)[BODY + "_lower"], by_name(base[0])[BODY]
     assert len(parts) == 3 and merged.z_range == pytest.approx(whole.z_range)
-    zs = np.linspace(whole.z_range[0] + base[1].dz, whole.z_range[1] - base[1].dz, 9)
-    assert np.abs(sections_at(merged, zs, base[1].dz) - sections_at(whole, zs, base[1].dz)).max() < 0.003
+    zs = np.linspace(whole.z_range[0] + base[1].dz, whole.z_range[1] - base[1].dz, 41)
+    far = np.abs(zs - 1.1) >= base[1].dz / 2          # the same surface but for the slice at the joint
+    assert np.abs(sections_at(merged, zs[far]) - sections_at(whole, zs[far])).max() < 1e-9
+    assert np.abs(sections_at(merged, [1.1]) - sections_at(whole, [1.1])).max() < 0.2 / SCALE   # 0.2 px
 
 
 def test_a_merge_joins_a_leg_and_the_body_into_one_part(base):
@@ -137,7 +139,7 @@ def test_a_merge_joins_a_leg_and_the_body_into_one_part(base):
     assert merged.z_range == pytest.approx((leg.z_range[0], body.z_range[1]))
     dz = base[1].dz
     for part, z in ((leg, 0.2), (body, 1.2)):
-        assert np.abs(sections_at(merged, np.array([z]), dz) - sections_at(part, np.array([z]), dz)).max() < 0.003
+        assert np.abs(sections_at(merged, [z]) - sections_at(part, [z])).max() < 1e-9
     right = parts.index(by_name(parts)[RIGHT])
     assert merged.below == (right,) and parts[right].above == (parts.index(merged),)   # the other leg still touches it
 

@@ -8,16 +8,17 @@ an earlier rename, goes by its new name), so the app appends one edit per action
 reads as what the artist did. An edit whose part the model no longer has (the drawings changed)
 is skipped with a warning naming the field, never an error.
 
-A part is one surface lofted through horizontal sections (`build.capped_loft`), so its sections
-are its iso-v curves: the control points of S(u, v0) are sum_j N_j(v0) P_ij (NURBS Book §4.4,
-the iso-curve of a tensor-product surface), and v is proportional to z between the pole caps.
-- split at height h: the sections below h - cap and above h + cap are lofted again as two parts,
-  each closed by its own pole cap at h (cap: half a slice), so they meet at the plane z = h as
-  the reconstruction's own parts meet.
-- merge a with b: the sections of both, one part above the other, lofted as one surface (a
-  straight piece joins them where they step, `build.abrupt_steps`). Parts that share heights
-  (an ear beside a head, a limb beside the body) are not one stack of sections, so they are not
-  merged (a warning says so).
+A part is one surface lofted through horizontal sections and closed by pole caps
+(`build.capped_loft`): cubic in v, z linear in v over its z_range, each cap the first or last
+Bezier piece in v. So the edits keep the surfaces exactly and join them as the loft does:
+- split at height h: the surface is cut by knot insertion (NURBS Book §5.3: v(h - cap) and
+  v(h + cap) made degree-fold knots, where it falls into exact pieces), and each piece is closed
+  at h by a cap [section, section, centroid, centroid] of half a slice, so the two parts meet at
+  the plane z = h as the reconstruction's own parts meet.
+- merge a with b, one above the other: a without its top cap, a straight piece from its top
+  section to b's bottom section (as the loft joins sections that step), and b without its bottom
+  cap: one surface. Parts that share heights (an ear beside a head, a limb beside the body) are
+  not one stack of sections, so they are left apart (a warning says so).
 - rename: the part's name; its colour is its name's (`core.model.part_color`).
 """
 from __future__ import annotations
@@ -120,27 +121,22 @@ def part_edits_of(project) -> tuple[PartEdit, ...]:
 
 @dataclass(frozen=True)
 class LoftGrid:
-    """How the parts were lofted (`build.build_parts`): slice spacing `dz` (world units), control
-    rows per section, and the step (world units) over which sections join by a straight piece."""
+    """How the parts were sliced (`build.build_parts`): the slice spacing `dz`, world units. A
+    part's pole caps reach half a slice beyond its end sections."""
 
     dz: float
-    rows_per_ring: float
-    jump: float
 
     @classmethod
     def of(cls, settings, scale: float) -> "LoftGrid":
         """From ReconstructionSettings and view 0's scale (pixels per world unit)."""
-        from toonstudio.reconstruction.build import JUMP_PX
-        return cls(settings.slice_step_px / scale, settings.slice_step_px / settings.row_spacing_px, JUMP_PX / scale)
+        return cls(settings.slice_step_px / scale)
 
 
-def _body_heights(part: Part, dz: float) -> tuple[np.ndarray, float, float]:
-    """The part's section heights between its caps, about `dz` apart, and its v at both ends."""
-    kv = np.asarray(part.surface.knots_v)
-    v_a, v_b = float(kv[4]), float(kv[-5])          # the caps are the first and last Bezier pieces
-    za, zb = (float(z) for z in _iso_rings(part, np.array([v_a, v_b]))[..., 2].mean(axis=1))
-    k = max(2, int(round((zb - za) / dz)) + 1)
-    return np.linspace(za, zb, k), v_a, v_b
+def v_of(part: Part, z) -> np.ndarray:
+    """The v of height z on the part: z runs linearly in v over its z_range (`build.capped_loft`
+    spaces every piece's rows evenly in v and z alike)."""
+    lo, hi = part.z_range
+    return (np.asarray(z, float) - lo) / (hi - lo)
 
 
 def _iso_rings(part: Part, vs: np.ndarray) -> np.ndarray:
@@ -152,18 +148,41 @@ def _iso_rings(part: Part, vs: np.ndarray) -> np.ndarray:
     return num / np.einsum("mj,ij->mi", bv, w)[..., None]
 
 
-def sections_at(part: Part, zs: np.ndarray, dz: float) -> np.ndarray:
-    """The part's sections (len(zs), nu, 2) at heights zs between its caps."""
-    heights, v_a, v_b = _body_heights(part, dz)
-    dense = np.linspace(v_a, v_b, 4 * len(heights) + 1)
-    z_of_v = _iso_rings(part, dense)[..., 2].mean(axis=1)
-    vs = np.interp(zs, z_of_v, dense) if z_of_v[-1] > z_of_v[0] else np.full(len(zs), v_a)
-    return _iso_rings(part, vs)[..., :2]
+def sections_at(part: Part, zs) -> np.ndarray:
+    """The part's sections' control points (len(zs), nu, 2) at heights zs."""
+    return _iso_rings(part, np.clip(v_of(part, zs), 0.0, 1.0))[..., :2]
 
 
-def _loft(rings: np.ndarray, zs: np.ndarray, like: Part, grid: LoftGrid):
-    from toonstudio.reconstruction.build import capped_loft
-    return capped_loft(rings, zs, grid.dz / 2, np.asarray(like.surface.knots_u), grid.rows_per_ring, grid.jump)
+def _cut(part: Part, v: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The part's control net and knots in v below and above `v`, exactly (NURBS Book §5.3:
+    `v` inserted until it is a degree-fold knot, where the surface falls into two whose nets share
+    the control row at v). Returns (net below, its knots up to v, net above, its knots after v)."""
+    s, p = part.surface, part.surface.degree_v
+    kv = np.asarray(s.knots_v)
+    have = int(np.isclose(kv, v, rtol=0, atol=1e-12).sum())
+    if have < p:
+        s = s.insert_knot_v(v, p - have)
+        kv = np.asarray(s.knots_v)
+    r = int(np.flatnonzero(np.isclose(kv, v, rtol=0, atol=1e-12))[-1])
+    net = s.control_points
+    return net[:, :r - p + 1], kv[:r + 1], net[:, r - p:], kv[r + 1:]
+
+
+def _rows(a: np.ndarray, b: np.ndarray, xy: Sequence[np.ndarray]) -> np.ndarray:
+    """Rows (nu, 2, 3) between control rows a and b (nu, 3) at a third and two thirds of the way
+    up, z even (so v stays proportional to z), with the given xy (nu, 2) each."""
+    return np.stack([np.concatenate([x, np.full((len(x), 1), a[0, 2] + f * (b[0, 2] - a[0, 2]))], 1)
+                     for f, x in zip((1 / 3, 2 / 3), xy)], axis=1)
+
+
+def _pole(row: np.ndarray, z: float) -> np.ndarray:
+    return np.concatenate([np.broadcast_to(row[:, :2].mean(0), (len(row), 2)), np.full((len(row), 1), z)], 1)
+
+
+def _surface(like: Part, net: np.ndarray, knots_v: np.ndarray):
+    from toonstudio.nurbs import NurbsSurface
+    s = like.surface
+    return NurbsSurface(s.degree_u, s.degree_v, s.knots_u, knots_v, net, periodic_u=s.periodic_u)
 
 
 @dataclass(eq=False)
@@ -230,25 +249,32 @@ def _swap(nodes: list[_Node], old: _Node, below_new: _Node | None, above_new: _N
 
 
 def _split(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | None:
+    """The part cut exactly at h - cap and h + cap (`_cut`), each piece closed at h by a cubic
+    Bezier cap [section, section, centroid, centroid] as `build.capped_loft` closes a part."""
     node = by_name[e.part]
     taken = [n for n in e.names if n in by_name and n != e.part]
     if taken:
         return f"{where}.names: the model already has a part {taken[0]!r}; the split is skipped"
     part, cap = node.part, grid.dz / 2
-    heights, _, _ = _body_heights(part, grid.dz)
-    lo, hi = heights[0] + cap, heights[-1] - cap
-    if not lo <= e.height <= hi:
+    lo, hi = part.z_range
+    if not lo + grid.dz <= e.height <= hi - grid.dz:
         return (f"{where}.height: {e.height:g} is outside part {e.part!r}, which can be split between "
-                f"{lo:.4g} and {hi:.4g}; the split is skipped")
+                f"{lo + grid.dz:.4g} and {hi - grid.dz:.4g}; the split is skipped")
     if part.surface.rational:
         return f"{where}: part {e.part!r} is rational (a refined surface); the split is skipped"
-    z_low = np.r_[heights[heights < e.height - cap - grid.dz / 2], e.height - cap]
-    z_high = np.r_[e.height + cap, heights[heights > e.height + cap + grid.dz / 2]]
-    pieces = []
-    for zs, name in ((z_low, e.names[0]), (z_high, e.names[1])):
-        surface = _loft(sections_at(part, zs, grid.dz), zs, part, grid)
-        pieces.append(_Node(Part(name, surface, (float(zs[0] - cap), float(zs[-1] + cap))), [], []))
-    lower, upper = pieces
+    h = e.height
+    below, knots_below, _, _ = _cut(part, float(v_of(part, h - cap)))
+    _, _, above, knots_above = _cut(part, float(v_of(part, h + cap)))
+    end, top = below[:, -1], _pole(below[:, -1], h)
+    net = np.concatenate([below, _rows(end, top, (end[:, :2], top[:, :2])), top[:, None]], 1)
+    # v of the lower piece: z from lo to h; of the upper: z from h to hi
+    knots = np.r_[knots_below * (hi - lo) / (h - lo), [1.0] * 4]
+    lower = _Node(Part(e.names[0], _surface(part, net, knots), (lo, h)), [], [])
+    start, bottom = above[:, 0], _pole(above[:, 0], h)
+    net = np.concatenate([bottom[:, None], _rows(bottom, start, (bottom[:, :2], start[:, :2])), above], 1)
+    first = cap / (hi - h)
+    knots = np.r_[[0.0] * 4, [first] * 3, (lo - h + knots_above * (hi - lo)) / (hi - h)]
+    upper = _Node(Part(e.names[1], _surface(part, net, knots), (h, hi)), [], [])
     lower.below, lower.above = list(node.below), [upper]
     upper.below, upper.above = [lower], list(node.above)
     _swap(nodes, node, lower, upper)
@@ -258,26 +284,30 @@ def _split(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | Non
 
 
 def _merge(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | None:
+    """The lower part without its top cap, a straight piece from its top section to the upper
+    part's bottom section, and the upper part without its bottom cap: one surface, the two
+    parts' own elsewhere (each cap is the first or last Bezier piece in v, `build.capped_loft`)."""
     if e.with_ not in by_name:
         return f"{where}.with: the model has no part {e.with_!r} (it has {_listed(nodes)}); the edit is skipped"
     first, second = by_name[e.part], by_name[e.with_]
     a, b = sorted((first, second), key=lambda n: n.part.z_range[0])
-    if a.part.z_range[1] > b.part.z_range[0] + grid.dz:
-        return (f"{where}: parts {e.part!r} and {e.with_!r} share heights ({a.part.name} z {a.part.z_range[0]:.4g} to "
-                f"{a.part.z_range[1]:.4g}, {b.part.name} {b.part.z_range[0]:.4g} to {b.part.z_range[1]:.4g}): "
+    pa, pb = a.part, b.part
+    if pa.z_range[1] > pb.z_range[0] + grid.dz / 2:
+        return (f"{where}: parts {e.part!r} and {e.with_!r} share heights ({pa.name} z {pa.z_range[0]:.4g} to "
+                f"{pa.z_range[1]:.4g}, {pb.name} {pb.z_range[0]:.4g} to {pb.z_range[1]:.4g}): "
                 "only a part above another merges into one surface; the merge is skipped")
-    if any(n.part.surface.rational for n in (a, b)) or \
-            a.part.surface.control_points.shape[0] != b.part.surface.control_points.shape[0]:
+    sa, sb = pa.surface, pb.surface
+    if sa.rational or sb.rational or sa.shape[0] != sb.shape[0] or sa.degree_v != 3 or sb.degree_v != 3 \
+            or not np.array_equal(sa.knots_u, sb.knots_u):
         return f"{where}: parts {e.part!r} and {e.with_!r} have different sections; the merge is skipped"
-    za, _, _ = _body_heights(a.part, grid.dz)
-    zb, _, _ = _body_heights(b.part, grid.dz)
-    zb = zb[zb > za[-1] + grid.dz / 2]
-    zs = np.r_[za, zb]
-    rings = np.concatenate([sections_at(a.part, za, grid.dz), sections_at(b.part, zb, grid.dz)]) if len(zb) \
-        else sections_at(a.part, za, grid.dz)
-    cap = grid.dz / 2
-    merged = _Node(Part(e.part, _loft(rings, zs, first.part, grid), (float(zs[0] - cap), float(zs[-1] + cap))),
-                   [], [])
+    body_a, body_b = sa.control_points[:, :-3], sb.control_points[:, 3:]
+    end, start = body_a[:, -1], body_b[:, 0]
+    lo, hi = pa.z_range[0], pb.z_range[1]
+    ka = (pa.z_range[0] - lo + np.asarray(sa.knots_v)[:-4] * (pa.z_range[1] - pa.z_range[0])) / (hi - lo)
+    kb = (pb.z_range[0] - lo + np.asarray(sb.knots_v)[4:] * (pb.z_range[1] - pb.z_range[0])) / (hi - lo)
+    net = np.concatenate([body_a, _rows(end, start, (end[:, :2] + (start[:, :2] - end[:, :2]) / 3,
+                                                     end[:, :2] + 2 * (start[:, :2] - end[:, :2]) / 3)), body_b], 1)
+    merged = _Node(Part(e.part, _surface(first.part, net, np.r_[ka, kb]), (lo, hi)), [], [])
     pair = (a, b)
     merged.below = [m for m in dict.fromkeys(a.below + b.below) if all(m is not p for p in pair)]
     merged.above = [m for m in dict.fromkeys(a.above + b.above) if all(m is not p for p in pair)]
@@ -287,6 +317,6 @@ def _merge(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | Non
     nodes[k] = merged
     nodes.remove(second)
     for n in nodes:                                 # a link to both became two links to the merged part
-        n.below[:] = list({id(m): m for m in n.below}.values())
-        n.above[:] = list({id(m): m for m in n.above}.values())
+        n.below[:] = list(dict.fromkeys(n.below))
+        n.above[:] = list(dict.fromkeys(n.above))
     return None

@@ -1,7 +1,8 @@
 """The main window: canvas, panels, menus, and the wiring of edits -> rebuild -> render. Its
 concerns are mixins, a module each: the views and tabs (ui/views.py), rebuild and render
 scheduling (ui/scheduling.py), calibration edits (ui/calibration_edits.py), files
-(ui/file_actions.py), stroke tools (ui/stroke_tools.py) and key poses (ui/pose_tools.py).
+(ui/file_actions.py), stroke tools (ui/stroke_tools.py), part edits (ui/part_tools.py) and key
+poses (ui/pose_tools.py).
 
 Data flow. Every edit goes through `Document.edit` (an undo command) and ends in
 `_project_changed`, which updates the widgets at once and schedules a rebuild (debounced). The
@@ -29,6 +30,8 @@ from toonstudio.ui.autosave import Autosave
 from toonstudio.ui.canvas import Canvas
 from toonstudio.ui.document import Document
 from toonstudio.ui.panels import CalibrationPanel, ViewBar
+from toonstudio.ui.part_tools import PartTools
+from toonstudio.ui.parts_panel import PartsPanel
 from toonstudio.ui.pose_tools import PoseTools
 from toonstudio.ui.calibration_edits import CalibrationEdits
 from toonstudio.ui.file_actions import FileActions
@@ -45,7 +48,7 @@ from toonstudio.ui.worker import RebuildWorker
 ROTATE_STEP = 15.0          # degrees a Rotate Canvas step turns the display
 
 
-class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRender, CalibrationEdits, QMainWindow):
+class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, ViewsAndTabs, RebuildAndRender, CalibrationEdits, QMainWindow):
     #: a rebuild's result is now on screen (the Reconstruction)
     resultShown = Signal(object)
     #: a rebuild failed; the message
@@ -114,6 +117,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self._build_actions()
         self._connect()
         self._setup_poses()
+        self._setup_parts()
         self.autosave = Autosave(self.doc, self.data_dir) if autosave else None
         if self.autosave is not None:
             self.autosave.failed.connect(self._autosave_failed)
@@ -144,11 +148,13 @@ class MainWindow(FileActions, StrokeTools, PoseTools, ViewsAndTabs, RebuildAndRe
         self.calibration = CalibrationPanel()
         self.orbit = OrbitPreview()
         self.strokes_panel = StrokesPanel()
+        self.parts_panel = PartsPanel()
         self.animation_panel = AnimationPanel()
         for title, name, widget, area in (
                 ("View", "calibrationDock", self.calibration, Qt.DockWidgetArea.LeftDockWidgetArea),
                 ("Model", "orbitDock", self.orbit, Qt.DockWidgetArea.RightDockWidgetArea),
                 ("Strokes", "strokesDock", self.strokes_panel, Qt.DockWidgetArea.RightDockWidgetArea),
+                ("Parts", "partsDock", self.parts_panel, Qt.DockWidgetArea.RightDockWidgetArea),
                 ("Animation", "animationDock", self.animation_panel, Qt.DockWidgetArea.BottomDockWidgetArea)):
             dock = QDockWidget(title, self)
             dock.setObjectName(name)
