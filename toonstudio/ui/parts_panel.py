@@ -1,13 +1,13 @@
 """The parts list: every part of the model shown, with its colour and heights. A part is renamed
-in place (double-click, F2 or Rename), merged with another (Merge With…) or split at a height
-(Split at Height…); the window makes each an edit of the project's `part_edits` (ui/part_tools.py),
+in place (double-click, F2 or Rename), merged with another (Merge…) or split at a height
+(Split…); the window makes each an edit of the project's `part_edits` (ui/part_tools.py),
 one undo step. Edits the model could not take (their part is gone) are named under it in orange,
 with the reasons in the tooltip."""
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtGui import QColor, QIcon, QPainter, QPixmap
-from PySide6.QtWidgets import (QAbstractItemView, QHBoxLayout, QHeaderView, QInputDialog, QLabel, QPushButton,
+from PySide6.QtWidgets import (QAbstractItemView, QGridLayout, QHeaderView, QInputDialog, QLabel, QPushButton,
                                QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
 from toonstudio.core.model import part_color
@@ -52,19 +52,20 @@ class PartsPanel(QWidget):
         self.tree.header().setSectionResizeMode(QHeaderView.ResizeMode.ResizeToContents)
         self.rename_button = QPushButton("Rename", self)
         self.rename_button.setToolTip("Rename the selected part (F2); one undo step")
-        self.merge_button = QPushButton("Merge With…", self)
-        self.merge_button.setToolTip("Make the selected part and one above or below it one part; one undo step")
-        self.split_button = QPushButton("Split at Height…", self)
-        self.split_button.setToolTip("Cut the selected part in two at a height; one undo step")
+        self.merge_button = QPushButton("Merge…", self)
+        self.merge_button.setToolTip("Merge with…: make the selected part and one above or below it one part; one undo step")
+        self.split_button = QPushButton("Split…", self)
+        self.split_button.setToolTip("Split at height…: cut the selected part in two at a height; one undo step")
         self.warnings = QLabel("", self)
         self.warnings.setObjectName("partEditWarnings")
         self.warnings.setWordWrap(True)
         self.warnings.setStyleSheet(f"color: {WARNING_COLOR.name()};")
         self.warnings.hide()
-        buttons = QHBoxLayout()
-        for b in (self.rename_button, self.merge_button, self.split_button):
-            buttons.addWidget(b)
-        buttons.addStretch(1)
+        buttons = QGridLayout()             # two rows: the panel as narrow as the stroke list at 900 x 600
+        buttons.addWidget(self.rename_button, 0, 0)
+        buttons.addWidget(self.merge_button, 0, 1)
+        buttons.addWidget(self.split_button, 1, 0)
+        buttons.setColumnStretch(2, 1)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(self.tree)
