@@ -9,6 +9,7 @@ from PySide6.QtWidgets import QApplication, QLineEdit
 from tests.reconstruction.test_part_edits import BODY, LEFT, RIGHT, write_project
 from tests.ui.conftest import undo, wait_settled
 from toonstudio.core.model import part_color
+from toonstudio.ui.part_tools import with_part_edit
 from toonstudio.ui.parts_panel import COL_NAME
 
 
@@ -102,3 +103,18 @@ def test_an_edit_whose_part_is_gone_is_listed_as_a_warning(window, tmp_path, qtb
     assert label.isVisibleTo(w.parts_panel) and label.text().startswith("Not applied: part_edits[0] (rename part_h30)")
     assert label.toolTip().startswith("part_edits[0].part: the model has no part 'part_h30'")
     assert "part_edits[0].part" in w.error_label.text()          # among the report's warnings
+
+
+def test_a_rename_renames_the_part_in_the_rig_and_the_poses_too(tmp_path):
+    from toonstudio.io.project import load_project
+    project = load_project(write_project(tmp_path))
+    rig = {"root": BODY, "joints": [{"part": LEFT, "parent": BODY, "pivot": [0, 0, 0.6]},
+                                    {"part": RIGHT, "parent": BODY, "pivot": [0, 0, 0.6]}]}
+    poses = {"kick": {"rotations_deg": {LEFT: [10, 0, 0]}, "translation": [0, 0, 0]}}
+    project = project.__class__(project.name, project.views, project.folder,
+                                dict(project.extra, rig=rig, poses=poses))
+    body = with_part_edit(project, {"op": "rename", "part": BODY, "to": "torso"}).extra
+    assert body["rig"]["root"] == "torso" and [j["parent"] for j in body["rig"]["joints"]] == ["torso"] * 2
+    leg = with_part_edit(project, {"op": "rename", "part": LEFT, "to": "leg"}).extra
+    assert leg["rig"]["joints"][0]["part"] == "leg" and leg["poses"]["kick"]["rotations_deg"] == {"leg": [10, 0, 0]}
+    assert leg["part_edits"] == [{"op": "rename", "part": LEFT, "to": "leg"}] and project.extra["rig"] == rig

@@ -9,9 +9,35 @@ from toonstudio.reconstruction.part_edits import FIELD
 
 
 def with_part_edit(project, edit: dict):
-    """The project with `edit` appended to its part_edits."""
-    edits = list(project.extra.get(FIELD, [])) + [edit]
-    return replace(project, extra=dict(project.extra, **{FIELD: edits}))
+    """The project with `edit` appended to its part_edits; a rename also renames the part where
+    the rig and the key poses name it (`rig.root`, `rig.joints[i].part` and `.parent`,
+    `poses.NAME.rotations_deg`), so they still fit the model."""
+    extra = dict(project.extra, **{FIELD: list(project.extra.get(FIELD, [])) + [edit]})
+    if edit["op"] == "rename":
+        extra = renamed_in_rig(extra, edit["part"], edit["to"])
+    return replace(project, extra=extra)
+
+
+def renamed_in_rig(extra: dict, old: str, new: str) -> dict:
+    """A project's `extra` with part `old` called `new` in its rig and poses (left as they are
+    where they are not shaped as docs/project-format.md says: their checks report that)."""
+    out = dict(extra)
+    rig = extra.get("rig")
+    if isinstance(rig, dict):
+        rig = dict(rig)
+        if rig.get("root") == old:
+            rig["root"] = new
+        if isinstance(rig.get("joints"), list):
+            rig["joints"] = [{**j, **{k: new for k in ("part", "parent") if j.get(k) == old}}
+                             if isinstance(j, dict) else j for j in rig["joints"]]
+        out["rig"] = rig
+    poses = extra.get("poses")
+    if isinstance(poses, dict):
+        out["poses"] = {name: {**pose, "rotations_deg": {new if k == old else k: v
+                                                          for k, v in pose["rotations_deg"].items()}}
+                        if isinstance(pose, dict) and isinstance(pose.get("rotations_deg"), dict) else pose
+                        for name, pose in poses.items()}
+    return out
 
 
 class PartTools:
