@@ -6,6 +6,7 @@ from PySide6.QtCore import QPointF, Qt
 from PySide6.QtGui import QColor
 
 from tests.ui.conftest import type_value, undo, wait_settled
+from toonstudio.ui import scheduling
 from toonstudio.ui.scheduling import for_artist
 from toonstudio.ui.strokes_panel import COL_RESIDUAL, WARNING_COLOR
 
@@ -55,8 +56,8 @@ def test_a_failed_rebuild_dims_the_old_model_under_a_banner_until_one_succeeds(o
     assert w.canvas.stale is None and w.error is None
 
 
-def test_the_canvas_says_rebuilding_until_the_new_full_frame_is_on_screen(opened, qtbot):
-    w = opened
+def frames_after_an_axis_edit(qtbot, w) -> list[tuple[bool, bool, bool]]:
+    """(draft, canvas rebuilding, progress bar shown) for each canvas frame after view 2's axis moves."""
     w.show_model_view()
     wait_settled(qtbot, w)
     seen = []
@@ -67,8 +68,23 @@ def test_the_canvas_says_rebuilding_until_the_new_full_frame_is_on_screen(opened
     assert w.canvas.rebuilding
     qtbot.waitUntil(lambda: any(not draft for draft, _, _ in seen), timeout=60_000)
     wait_settled(qtbot, w)
+    w.canvasRendered.disconnect()
+    return seen
+
+
+def test_the_canvas_says_rebuilding_until_the_new_full_frame_is_on_screen(opened, qtbot, monkeypatch):
+    monkeypatch.setattr(scheduling, "DRAFT_FROM_PX", 0)          # every frame drafted first
+    w = opened
+    seen = frames_after_an_axis_edit(qtbot, w)
+    assert any(draft for draft, _, _ in seen), seen
     assert all(busy and bar for draft, busy, bar in seen if draft), seen    # a draft is not the frame yet
     assert not w.canvas.rebuilding and not w.progress.isVisible()
+
+
+def test_a_frame_of_the_samples_size_comes_sharp_without_a_draft(opened, qtbot):
+    """A draft before a small frame only delays it (issue 14.7: pen-up to the full frame)."""
+    seen = frames_after_an_axis_edit(qtbot, opened)
+    assert [draft for draft, _, _ in seen] == [False], seen
 
 
 def test_angles_typed_wrap_and_esc_or_a_click_elsewhere_drop_a_half_typed_value(opened, qtbot):

@@ -2,7 +2,7 @@
 result is shown only if it is still the newest, and is cached by snapshot, so undo brings back the
 previous model itself. The model is shown as soon as it is made; the report's per-view IoU
 follows (`_report_done`). Renders go to `RenderService`, the one thread with a GL context: the
-canvas frame (a half-resolution draft first), the zoomed-in detail, the orbit preview, exports.
+canvas frame (a large one with a half-resolution draft first), the zoomed-in detail, the orbit preview, exports.
 The canvas says when its model is stale (a failed rebuild) or on its way. A mixin of MainWindow."""
 from __future__ import annotations
 
@@ -26,6 +26,9 @@ MAX_DETAIL_PX = 4096        # a side
 DETAIL_MARGIN = 0.1         # of the visible region, on each side
 DETAIL_FROM = 1.5           # display pixels per frame pixel from which the view is rendered again
 CACHE_SIZE = 12
+#: canvas frames of more pixels than this show a half-resolution draft first (`ViewRender.drafted`);
+#: below it the draft costs more time than it saves: the full frame is sharp 0.1 s sooner without it
+DRAFT_FROM_PX = 1_000_000
 
 #: Rebuild results by snapshot (`snapshot_key`), shared by the application's windows: undo, or
 #: a second window on the same files, gets the very model it had, without a rebuild.
@@ -217,8 +220,10 @@ class RebuildAndRender:
             return
         model = self.shown_model()           # on the Model tab, posed (ui/pose_tools.py)
         if self.showing_model:
-            job = ViewRender(model, camera_for(model, self.model_angle, 0), self.mode,   # a player's
-                             contours=self._want_contours(), draft=self._play_frame is None)   # frame: sharp at once
+            cam = camera_for(model, self.model_angle, 0)
+            # a half-resolution draft first only where the full frame takes long; a player's frame: sharp at once
+            job = ViewRender(model, cam, self.mode, contours=self._want_contours(),
+                             draft=self._play_frame is None and cam.width * cam.height > DRAFT_FROM_PX)
         elif self.current_view < len(model.views) and self._want_contours():
             cam = camera_for(model, model.views[self.current_view].frame.angle_deg, self.current_view)
             job = ViewRender(model, cam, "mask", contours=True, image=False)
