@@ -137,7 +137,6 @@ def test_a_merge_joins_a_leg_and_the_body_into_one_part(base):
     assert sorted(p.name for p in parts) == sorted([BODY, RIGHT])
     merged, leg, body = by_name(parts)[BODY], by_name(base[0])[LEFT], by_name(base[0])[BODY]
     assert merged.z_range == pytest.approx((leg.z_range[0], body.z_range[1]))
-    dz = base[1].dz
     for part, z in ((leg, 0.2), (body, 1.2)):
         assert np.abs(sections_at(merged, [z]) - sections_at(part, [z])).max() < 1e-9
     right = parts.index(by_name(parts)[RIGHT])

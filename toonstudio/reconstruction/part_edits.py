@@ -260,8 +260,8 @@ def _split(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | Non
     if not lo + grid.dz <= e.height <= hi - grid.dz:
         return (f"{where}.height: {e.height:g} is outside part {e.part!r}, which can be split between "
                 f"{lo + grid.dz:.4g} and {hi - grid.dz:.4g}; the split is skipped")
-    if part.surface.rational:
-        return f"{where}: part {e.part!r} is rational (a refined surface); the split is skipped"
+    if part.surface.rational or part.surface.degree_v != 3:
+        return f"{where}: part {e.part!r} is not a cubic loft as reconstructed; the split is skipped"
     h = e.height
     below, knots_below, _, _ = _cut(part, float(v_of(part, h - cap)))
     _, _, above, knots_above = _cut(part, float(v_of(part, h + cap)))
