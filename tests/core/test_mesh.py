@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from toonstudio.core.mesh import adaptive_grid, part_mesh
+from toonstudio.core.mesh import MESH_MAX_CHORD_PX, adaptive_grid, part_mesh
 from toonstudio.core.model import Part
 from toonstudio.reconstruction.build import JUMP_PX, capped_loft
 from toonstudio.nurbs import knots
@@ -24,7 +24,7 @@ def rippled_cylinder(seed=0):
 def test_positions_are_the_surface_and_normals_lose_the_ripple():
     s = rippled_cylinder()
     mesh = part_mesh(Part("cyl", s, (0.0, 2.0)), SCALE)
-    us, vs = adaptive_grid(s, SCALE)
+    us, vs = adaptive_grid(s, SCALE, max_chord_px=MESH_MAX_CHORD_PX)        # part_mesh's grid
     grid = s.evaluate_grid(us, vs)
     keep = np.ones(grid.shape[:2], bool)
     keep[1:, 0] = keep[1:, -1] = False                             # each pole is one vertex

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from render_shapes import nurbs_sphere, one_part_model
 
-from toonstudio.core.mesh import MESH_TOL_PX, MeshCache, model_meshes, part_mesh, tessellation_level
+from toonstudio.core.mesh import MESH_MAX_CHORD_PX, MESH_TOL_PX, MeshCache, model_meshes, part_mesh, tessellation_level
 from toonstudio.render.lines import Stroke, boundary_dots, boundary_polylines
 from toonstudio.render.model_views import camera_for
 from toonstudio.render.svg import lines_svg, path_data, read_svg_paths, simplify
@@ -125,11 +125,11 @@ def test_tessellation_follows_pixel_size_and_is_cached():
     model = one_part_model([s])
     small, big = part_mesh(model.parts[0], 20), part_mesh(model.parts[0], 200)
     assert len(big.triangles) > 5 * len(small.triangles)
-    # at the requested size, edges are at most 12 px long and their midpoints about MESH_TOL_PX off
+    # at the requested size, edges are at most MESH_MAX_CHORD_PX long and their midpoints about MESH_TOL_PX off
     for m, px in ((small, 20), (big, 200)):
         v = m.vertices[m.triangles].astype(float)                      # (T, 3, 3)
         edges = np.roll(v, -1, axis=1) - v
-        assert np.linalg.norm(edges, axis=2).max() * px <= 12 * np.sqrt(2) + 0.5   # quad diagonals
+        assert np.linalg.norm(edges, axis=2).max() * px <= MESH_MAX_CHORD_PX * np.sqrt(2) + 0.5   # quad diagonals
         mid = 0.5 * (v + np.roll(v, -1, axis=1)) - (0, 0, 1)
         assert (1 - np.linalg.norm(mid, axis=2)).max() * px <= 2 * MESH_TOL_PX + 0.05   # diagonals: 2 tol
     cache = MeshCache()

@@ -326,14 +326,21 @@ def _grid_mesh(surface, us, vs, name: str) -> Mesh:
 #: diagonal up to twice that: tests/core/test_mesh.py). 0.25 px is a quarter of an anti-aliased
 #: edge's ramp and a third of the triangles of 0.1 px (spot at 1280 x 720: 164k -> 95k).
 MESH_TOL_PX = 0.25
+#: The longest chord (px) of a render mesh: only where the surface stays within MESH_TOL_PX of a
+#: chord that long (a radius of 288 px or more along the grid line), whose normals then turn by at
+#: most 8 MESH_TOL_PX / 24 = 0.083 rad along it, so per-vertex lighting and interpolated normals
+#: are as good there. 24 rather than 12 px (issue 19.5): spot at 1280 x 720 93k -> 63k triangles,
+#: every pass draws a third fewer; the images change only at the visual hull's thin ledges.
+MESH_MAX_CHORD_PX = 24.0
 
 
-def part_mesh(part, px_per_unit: float, tol_px: float = MESH_TOL_PX, max_chord_px: float = 12.0) -> Mesh:
+def part_mesh(part, px_per_unit: float, tol_px: float = MESH_TOL_PX,
+              max_chord_px: float = MESH_MAX_CHORD_PX) -> Mesh:
     """Tessellate a model part for a render at px_per_unit pixels per world unit.
 
     Sample parameters are placed by `adaptive_params` on a 129 x 65 preview grid of the
     surface, around (u) and along (v): chords at most tol_px (MESH_TOL_PX) off the surface and at
-    most max_chord_px long, so round parts get dense rings where they curve and the flat caps
+    most max_chord_px (MESH_MAX_CHORD_PX) long, so round parts get dense rings where they curve and the flat caps
     and sides that a visual hull leaves get few. The normals shade without the slices' ripple
     (`_shading_normals`).
     Surfaces that are not closed in u with an open v (the model's parts are) use a uniform grid.
