@@ -4,9 +4,16 @@ A hand-made turn-around has approximate angles (the paper's Tootuff: guesses of 
 and axes marked by hand; every error makes the views carve away part of each other's drawings
 (`consistency`). Holding view 0's frame fixed, each other view's frame is moved by coordinate
 descent on the drawn pixels the hull leaves out (`consistency.unexplained_total`), with steps that
-halve from coarse to fine, on images shrunk at first and at full size at the end. A view 180
-degrees from one already placed is its mirror image, which pins its axis directly: it starts
-there (`_mirrored_axis`).
+halve from coarse to fine, on images shrunk at first (`_LEVEL_HEIGHTS`) and at full size at the
+end. A view 180 degrees from one already placed is its mirror image, which pins its axis
+directly: it starts there (`_mirrored_axis`).
+
+Some moves barely change the misfit: a profile's angle, and view 0's own (all the others turned
+together), for a left-right symmetric figure, whose outline is the same at t + d and t - d; a
+mirrored pair's axes moved together. There the misfit is an even valley, flat and noisy at the
+bottom, and descent stops anywhere in it: a last scan takes each to the middle of its valley's
+walls (`_middle_of_flat`). Each trial moves one view (and its partner): the hull of the others is
+kept and clipped by the moved views alone (`_Misfit`).
 """
 from __future__ import annotations
 
@@ -19,7 +26,8 @@ import numpy as np
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.consistency import unexplained_total
-from toonstudio.reconstruction.hull import compute_hull
+from toonstudio.reconstruction.hull import (Hull, _box_half_size, _clip_by_view, _runs, _view_order, compute_hull,
+                                              drawn_inside)
 
 __all__ = ["CalibrationBounds", "calibrate_frames", "propose_angles", "PARAMETERS"]
 
@@ -31,8 +39,12 @@ _FIRST = {"angle_deg": 4.0, "axis_x": 8.0, "baseline_y": 4.0, "scale": 0.04}
 _LAST = {"angle_deg": 0.125, "axis_x": 0.25, "baseline_y": 0.25, "scale": 0.00125}
 #: the images are shrunk to about this height while the steps are over a few pixels
 _COARSE_HEIGHT = 256
+#: the height (rows) the images are shrunk to at each step size, the last for the rest
+_LEVEL_HEIGHTS = (256, 256, 256, 384, 384, 100000)
 #: the final scan of each angle for the middle of a flat misfit (`_middle_of_flat`)
-FLAT_SPAN_DEG, FLAT_STEP_DEG, FLAT_SHARE = 3.0, 0.25, 0.05
+FLAT_SPAN_DEG, FLAT_STEP_DEG, FLAT_LEVELS = 5.0, 0.5, (0.2, 0.35, 0.5, 0.7)
+#: the final scans, in turn: (field, span each side, step)
+_VALLEYS = (("angle_deg", FLAT_SPAN_DEG, FLAT_STEP_DEG), ("axis_x", 4.0, 0.5))
 #: sweeps over the views at one step size, at most (until one makes nothing better)
 _SWEEPS = 3
 
@@ -105,9 +117,61 @@ def _partners(frames: list[ViewFrame]) -> dict[int, int]:
     return out
 
 
+class _Misfit:
+    """`unexplained_total` of these silhouettes (H_i, W_i) bool under frames, quicker, for
+    frames that differ from the last ones in a few views (`moved`) only.
+
+    The hull is clipped view by view (hull.compute_hull), in any order: the polygons clipped by
+    every view that did not move are kept, and each trial clips them by the moved views alone.
+    The drawn pixels the hull covers are counted from each row's running count of drawn pixels
+    (hull.drawn_inside) rather than drawn. Slices are at every row centre of view 0 (never moved).
+    """
+
+    def __init__(self, silhouettes: list[np.ndarray]):
+        self.silhouettes = silhouettes
+        self.runs = [_runs(s) for s in silhouettes]
+        self.prefix = []
+        for s in silhouettes:
+            pre = np.zeros((s.shape[0], s.shape[1] + 1), np.int64)
+            np.cumsum(s, axis=1, out=pre[:, 1:])
+            self.prefix.append(pre)
+        self.drawn = max(int(sum(p[:, -1].sum() for p in self.prefix)), 1)
+        self.kept = None          # (moved views, the other views' frames, polygons clipped by them)
+
+    def __call__(self, frames: list[ViewFrame], moved: frozenset = frozenset()) -> float:
+        z = frames[0].height_of_row(np.arange(self.silhouettes[0].shape[0]) + 0.0)
+        rows = [np.where((r := f.row_of_height(z)) < 0, -1, np.where(r < run.height, r, -1))
+                for f, run in zip(frames, self.runs)]
+        others = tuple(f if k not in moved else None for k, f in enumerate(frames))
+        if self.kept is None or self.kept[0] != moved or self.kept[1] != others:
+            big = _box_half_size(self.silhouettes, frames)
+            box = np.array([[-big, -big], [big, -big], [big, big], [-big, big]])
+            sid = np.arange(len(z))
+            V, n = np.broadcast_to(box, (len(z), 4, 2)).copy(), np.full(len(z), 4, np.int64)
+            for k in _view_order(frames):
+                if k not in moved and len(n):
+                    V, n, sid = _clip_by_view(V, n, sid, self.runs[k], frames[k], rows[k], self._min_area(frames))
+            self.kept = (moved, others, (V, n, sid))
+        V, n, sid = self.kept[2]
+        for k in sorted(moved):
+            if len(n):
+                V, n, sid = _clip_by_view(V, n, sid, self.runs[k], frames[k], rows[k], self._min_area(frames))
+        if not len(n):
+            return 1.0
+        o = np.argsort(sid, kind="stable")
+        hull = Hull(heights=z, slices=[], verts=V[o], counts=n[o], slice_of=sid[o])
+        covered = sum(drawn_inside(hull, f, pre) for f, pre in zip(frames, self.prefix))
+        return 1.0 - covered / self.drawn
+
+    @staticmethod
+    def _min_area(frames):
+        return 1e-10 / max(f.scale for f in frames) ** 2
+
+
 def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], only: tuple[str, ...] = tuple(PARAMETERS),
                      bounds: CalibrationBounds = CalibrationBounds(),
-                     progress: Callable[[float], None] | None = None) -> tuple[list[ViewFrame], float, float]:
+                     progress: Callable[[float], None] | None = None,
+                     valleys: bool = True) -> tuple[list[ViewFrame], float, float]:
     """Frames that make the views agree best, view 0's kept: (frames, unexplained share before, after).
 
     silhouettes: (H_i, W_i) bool; only: which of PARAMETERS to move. progress(fraction) is called
@@ -131,18 +195,22 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
                     fr[i] = replace(fr[i], axis_x=axis)
         return fr
 
+    def moving(i: int) -> frozenset:
+        """View i and the views that follow it (its mirror partners)."""
+        return frozenset([i] + [k for k, j in partners.items() if j == i])
+
     before = unexplained_total(silhouettes, list(frames))
     current = coupled(frames)
     levels = int(math.ceil(math.log2(_FIRST["angle_deg"] / _LAST["angle_deg"]))) + 1
-    coarse = min(1.0, _COARSE_HEIGHT / max(s.shape[0] for s in silhouettes))
+    tallest = max(s.shape[0] for s in silhouettes)
     for level in range(levels):
         if progress is not None:
-            progress(level / levels)
-        factor = coarse if level < levels - 2 else 1.0
-        sils, _ = _shrunk(silhouettes, current, factor)
+            progress(0.8 * level / levels)
+        factor = min(1.0, _LEVEL_HEIGHTS[min(level, len(_LEVEL_HEIGHTS) - 1)] / tallest)
+        misfit = _Misfit(_shrunk(silhouettes, current, factor)[0])
 
-        def cost(fr: list[ViewFrame]) -> float:
-            return unexplained_total(sils, _shrunk([], fr, factor)[1])
+        def cost(fr: list[ViewFrame], moved=frozenset()) -> float:
+            return misfit(_shrunk([], fr, factor)[1], moved)
 
         best = cost(current)
         for _ in range(_SWEEPS):
@@ -157,14 +225,18 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
                         if not _within(trial[i], start[i], bounds):
                             continue
                         trial = coupled(trial)
-                        value = cost(trial)
+                        value = cost(trial, moving(i))
                         if value < best:
                             best, current, improved = value, trial, True
                             break
             if not improved:
                 break
-    if "angle_deg" in fields:
-        current = _middle_of_flat(silhouettes, current, start, bounds, coupled, partners)
+    if progress is not None:
+        progress(0.8)
+    misfit = _Misfit(silhouettes)
+    for name, span, step in _VALLEYS if valleys else ():
+        if name in fields:
+            current = _middle_of_flat(misfit, current, start, bounds, coupled, partners, moving, name, span, step)
     if progress is not None:
         progress(1.0)
     if "axis_x" in fields:
@@ -173,25 +245,81 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     return (current, before, after) if after < before else (list(frames), before, before)
 
 
-def _middle_of_flat(silhouettes, frames, start, bounds, coupled, partners) -> list[ViewFrame]:
-    """Each searched angle moved to the middle of the angles within FLAT_SHARE of its least
-    misfit (a scan of FLAT_SPAN_DEG each side). A view along a left-right symmetric figure's
-    axis (its profile) sees the same outline, mirrored, at t + d and t - d: the misfit is even
-    about the true angle and flat near it, and descent stops anywhere on the flat."""
-    offsets = np.arange(-FLAT_SPAN_DEG, FLAT_SPAN_DEG + 1e-9, FLAT_STEP_DEG)
+def _middle_of_flat(misfit, frames, start, bounds, coupled, partners, moving, name="angle_deg",
+                    span=FLAT_SPAN_DEG, step=FLAT_STEP_DEG) -> list[ViewFrame]:
+    """Each searched angle (or other field `name`) moved to the middle of its misfit's valley
+    (`_valley_middle`), scanned `span` each side in steps of `step`, and further on a side that
+    has not risen half as much as the other (up to twice, by half the span).
+
+    A view along a left-right symmetric figure's axis (its profile) sees the same outline,
+    mirrored, at t + d and t - d: the misfit is even about the true angle and flat near it, and
+    descent stops anywhere on the flat. Its walls are steep and placed well: their midpoints are
+    the valley's centre. A mirrored pair's axes, moved together, have such a flat too: the
+    pair's strips, shifted across the hull, carve the other views only where it is thin."""
     current = list(frames)
-    for i in range(1, len(current)):
+    pinned = moving(0)                              # view 0 and its mirror partners
+    for i in range(0 if name == "angle_deg" else 1, len(current)):
         if i in partners:
             continue
-        trials = []
-        for d in offsets:
-            trial = current[:i] + [replace(current[i], angle_deg=current[i].angle_deg + d)] + current[i + 1:]
-            trials.append(unexplained_total(silhouettes, coupled(trial)) if _within(trial[i], start[i], bounds) else np.inf)
-        trials = np.array(trials)
-        flat = offsets[trials <= trials.min() * (1 + FLAT_SHARE) + 1e-12]
-        middle = float((flat.min() + flat.max()) / 2)
-        current = coupled(current[:i] + [replace(current[i], angle_deg=current[i].angle_deg + middle)] + current[i + 1:])
+        # i = 0: every view but view 0's pair turned together, as if view 0 were turned back
+        views = [k for k in range(len(current)) if k not in pinned] if i == 0 else [i]
+        moved = frozenset(views) | frozenset().union(*(moving(k) for k in views))
+
+        def shifted(fr: list[ViewFrame], d: float) -> list[ViewFrame]:
+            return [replace(f, **{name: getattr(f, name) + d}) if k in views else f for k, f in enumerate(fr)]
+
+        seen: dict[int, float] = {}
+
+        def at(k: int) -> float:
+            if k not in seen:
+                trial = shifted(current, k * step)
+                inside = all(_within(trial[j], start[j], bounds) for j in views)
+                seen[k] = misfit(coupled(trial), moved) if inside else np.nan
+            return seen[k]
+
+        lo, hi = -int(round(span / step)), int(round(span / step))
+        for _ in range(2):
+            ks = np.arange(lo, hi + 1)
+            y = np.array([at(k) for k in ks])
+            left, right = y[np.isfinite(y)][[0, -1]] - np.nanmin(y)
+            if right < 0.5 * left and np.isfinite(y[-1]):
+                hi += int(round(span / step / 2))
+            elif left < 0.5 * right and np.isfinite(y[0]):
+                lo -= int(round(span / step / 2))
+            else:
+                break
+        ks = np.arange(lo, hi + 1)
+        middle = _valley_middle(ks * step, np.array([at(k) for k in ks]))
+        if middle is not None:
+            current = coupled(shifted(current, middle))
     return current
+
+
+def _valley_middle(x: np.ndarray, y: np.ndarray) -> float | None:
+    """The middle of the valley of samples y (N,) at x (N,) increasing (NaN: out of bounds; the
+    finite run round the least is used): the median over FLAT_LEVELS, shares of the way from the
+    least sample up to the lower end, of the midpoint of the valley's outer walls at that level
+    (where the samples first drop to it from the left and last rise from it to the right, linear
+    between samples). Walls, not the least sample's neighbours: noise and the dip either side
+    of a profile leave bumps inside. None when fewer than 3 samples."""
+    least = int(np.nanargmin(y)) if np.isfinite(y).any() else 0
+    bad = ~np.isfinite(y)
+    first = max([j + 1 for j in range(least) if bad[j]], default=0)
+    last = min([j for j in range(least, len(y)) if bad[j]], default=len(y)) - 1
+    x, y = x[first:last + 1], y[first:last + 1]
+    if len(y) < 3:
+        return None
+    middles = []
+    for q in FLAT_LEVELS:
+        level = y.min() + q * (min(y[0], y[-1]) - y.min())
+        below = np.flatnonzero(y <= level)
+        j, k = below[0], below[-1]
+        if j == 0 or k == len(y) - 1:
+            continue
+        left = x[j - 1] + (x[j] - x[j - 1]) * (y[j - 1] - level) / (y[j - 1] - y[j])
+        right = x[k] + (x[k + 1] - x[k]) * (level - y[k]) / (y[k + 1] - y[k])
+        middles.append((left + right) / 2)
+    return float(np.median(middles)) if middles else None
 
 
 def _centred(silhouettes: list[np.ndarray], frames: list[ViewFrame]) -> list[ViewFrame]:
@@ -244,7 +372,8 @@ def propose_angles(silhouettes: list[np.ndarray], frames: list[ViewFrame],
         guess = [replace(f, angle_deg=j * step) for j, f in enumerate(small)]
         report = None if progress is None else (lambda f, k=k: progress((k + f) / len(spacings)))
         fitted, _, after = calibrate_frames(sils, guess, ("angles", "axes"),
-                                            CalibrationBounds(angle_deg=step / 2, axis_px=20 * factor), report)
+                                            CalibrationBounds(angle_deg=step / 2, axis_px=20 * factor), report,
+                                            valleys=False)
         if best is None or after < best[1]:
             best = ([round(2 * f.angle_deg) / 2 % 360.0 for f in fitted], after)
     return best

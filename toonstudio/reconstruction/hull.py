@@ -34,7 +34,7 @@ from scipy.spatial import ConvexHull
 from toonstudio.core.frame import ViewFrame
 
 __all__ = ["Hull", "HullError", "ViewFrame", "compute_hull", "hull_mask", "silhouette_runs",
-           "polygon_area"]
+           "polygon_area", "drawn_inside"]
 
 
 class HullError(ValueError):
@@ -342,54 +342,59 @@ def compute_hull(silhouettes, frames, heights=None, subpixel_sigma: float = 0.0)
     n = np.full(P, 4, np.int64)
     min_area = 1e-10 / max(f.scale for f in frames) ** 2
 
-    order = _view_order(frames)
-    for vi in order:
+    for vi in _view_order(frames):
         if len(n) == 0:
             break
-        r, f = runs[vi], frames[vi]
-        e = f.direction
-        stride = r.width + 4
-        k0, k1 = r.key0(stride), r.key1(stride)
-        prow = rows[vi][sid]
-        proj = V[:, :, 0] * e[0] + V[:, :, 1] * e[1]  # padding repeats vertex 0: min/max unaffected
-        cmin = f.axis_x + f.scale * proj.min(axis=1)
-        cmax = f.axis_x + f.scale * proj.max(axis=1)
-        lim_lo, lim_hi = -1.0, r.width + 1.0
-        qlo = prow * float(stride) + np.clip(cmin, lim_lo, lim_hi)
-        qhi = prow * float(stride) + np.clip(cmax, lim_lo, lim_hi)
-        i0 = np.searchsorted(k1, qlo, side="right")  # first run ending after the interval starts
-        i1 = np.searchsorted(k0, qhi, side="left")   # first run starting at/after it ends
-        cnt = np.maximum(i1 - i0, 0)
-        total = int(cnt.sum())
-        if total == 0:
-            V, n, sid = V[:0], n[:0], sid[:0]
-            break
-        rep = np.repeat(np.arange(len(n)), cnt)
-        first = np.cumsum(cnt) - cnt
-        run = i0[rep] + (np.arange(total) - first[rep])
-        c0, c1 = r.c0[run], r.c1[run]
-        Vr, nr, sr = V[rep], n[rep], sid[rep]
-        # clip only where the strip edge cuts the polygon's interval
-        lo_cut = c0 > cmin[rep]
-        hi_cut = c1 < cmax[rep]
-        u0 = (c0 - f.axis_x) / f.scale
-        u1 = (c1 - f.axis_x) / f.scale
-        Vr, nr = _clip_subset(Vr, nr, lo_cut, -e, -u0)
-        Vr, nr = _clip_subset(Vr, nr, hi_cut, e, u1)
-        keep = nr >= 3
-        if keep.any():
-            cut = lo_cut | hi_cut
-            area_ok = np.ones(len(nr), bool)
-            idx = np.nonzero(cut & keep)[0]
-            if len(idx):
-                area_ok[idx] = _areas(Vr[idx]) > min_area
-            keep &= area_ok
-        V, n, sid = _compact(Vr, nr, sr, keep)
+        V, n, sid = _clip_by_view(V, n, sid, runs[vi], frames[vi], rows[vi], min_area)
 
     if len(n) == 0:
         raise HullError("the visual hull is empty: the views' silhouettes do not intersect "
                         "(check the views' angles, axis_x, baseline_y and scale)")
     return _pack(z, V, n, sid)
+
+
+def _clip_by_view(V, n, sid, r: _Runs, f: ViewFrame, rows: np.ndarray, min_area: float):
+    """The polygons (V (P, K, 2), n (P,), sid (P,): slice) clipped by one view's strips: each
+    replaced by its clips against the strips of the runs its projection interval overlaps in the
+    view's row for its slice (rows (S,): that row, -1 for none), less those cut to under min_area
+    (world units squared). Returns (V, n, sid) compacted."""
+    e = f.direction
+    stride = r.width + 4
+    k0, k1 = r.key0(stride), r.key1(stride)
+    prow = rows[sid]
+    proj = V[:, :, 0] * e[0] + V[:, :, 1] * e[1]  # padding repeats vertex 0: min/max unaffected
+    cmin = f.axis_x + f.scale * proj.min(axis=1)
+    cmax = f.axis_x + f.scale * proj.max(axis=1)
+    lim_lo, lim_hi = -1.0, r.width + 1.0
+    qlo = prow * float(stride) + np.clip(cmin, lim_lo, lim_hi)
+    qhi = prow * float(stride) + np.clip(cmax, lim_lo, lim_hi)
+    i0 = np.searchsorted(k1, qlo, side="right")  # first run ending after the interval starts
+    i1 = np.searchsorted(k0, qhi, side="left")   # first run starting at/after it ends
+    cnt = np.where(prow >= 0, np.maximum(i1 - i0, 0), 0)
+    total = int(cnt.sum())
+    if total == 0:
+        return V[:0], n[:0], sid[:0]
+    rep = np.repeat(np.arange(len(n)), cnt)
+    first = np.cumsum(cnt) - cnt
+    run = i0[rep] + (np.arange(total) - first[rep])
+    c0, c1 = r.c0[run], r.c1[run]
+    Vr, nr, sr = V[rep], n[rep], sid[rep]
+    # clip only where the strip edge cuts the polygon's interval
+    lo_cut = c0 > cmin[rep]
+    hi_cut = c1 < cmax[rep]
+    u0 = (c0 - f.axis_x) / f.scale
+    u1 = (c1 - f.axis_x) / f.scale
+    Vr, nr = _clip_subset(Vr, nr, lo_cut, -e, -u0)
+    Vr, nr = _clip_subset(Vr, nr, hi_cut, e, u1)
+    keep = nr >= 3
+    if keep.any():
+        cut = lo_cut | hi_cut
+        area_ok = np.ones(len(nr), bool)
+        idx = np.nonzero(cut & keep)[0]
+        if len(idx):
+            area_ok[idx] = _areas(Vr[idx]) > min_area
+        keep &= area_ok
+    return _compact(Vr, nr, sr, keep)
 
 
 def _box_half_size(silhouettes, frames) -> float:
@@ -485,9 +490,47 @@ def hull_mask(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height
     """
     width, height = int(width), int(height)
     out = np.zeros((height, width), np.uint8)
-    hz = np.asarray(hull.heights, float)
-    if hull.verts is None or len(hull.counts) == 0 or len(hz) == 0 or width <= 0 or height <= 0:
+    if width <= 0 or height <= 0:
         return out
+    rr, a, b = _row_intervals(hull, frame, angle_deg, width, height)
+    # every pixel of every interval, as flat indices (overlaps are simply written twice)
+    length = b - a + 1
+    first_px = rr * width + a
+    off = np.cumsum(length) - length
+    idx = np.arange(int(length.sum())) + np.repeat(first_px - off, length)
+    out.reshape(-1)[idx] = 255
+    return out
+
+
+def drawn_inside(hull: Hull, frame: ViewFrame, prefix: np.ndarray) -> int:
+    """How many drawn pixels `hull_mask(hull, frame, frame.angle_deg, W, H)` covers, without
+    drawing it: prefix (H, W + 1) int, each row's running count of drawn pixels (0 first). The
+    polygons' column intervals are merged row by row (sorted by start, a running maximum of the
+    ends) and each merged interval counts prefix[r, b + 1] - prefix[r, a]."""
+    height, width = prefix.shape[0], prefix.shape[1] - 1
+    rr, a, b = _row_intervals(hull, frame, frame.angle_deg, width, height)
+    if len(rr) == 0:
+        return 0
+    stride = width + 2
+    o = np.lexsort((a, rr))
+    rr, a, b = rr[o], a[o], b[o]
+    reach = np.maximum.accumulate(rr * stride + b) - rr * stride   # the furthest end so far in the row
+    new = np.ones(len(rr), bool)
+    new[1:] = (rr[1:] != rr[:-1]) | (a[1:] > reach[:-1] + 1)
+    start = np.flatnonzero(new)
+    stop = np.append(start[1:], len(rr)) - 1
+    rows = rr[start]
+    return int((prefix[rows, reach[stop] + 1] - prefix[rows, a[start]]).sum())
+
+
+def _row_intervals(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height: int):
+    """The hull's pixel intervals seen at angle_deg in `frame`'s pixels (as `hull_mask` fills
+    them): rows (N,), first and last columns (N,), inclusive, within the image, one a polygon
+    of the row's slice."""
+    empty = np.zeros(0, np.int64)
+    hz = np.asarray(hull.heights, float)
+    if hull.verts is None or len(hull.counts) == 0 or len(hz) == 0:
+        return empty, empty, empty
     V, sid = hull.verts, hull.slice_of
     t = math.radians(angle_deg)
     e = np.array([math.cos(t), math.sin(t)])
@@ -511,7 +554,7 @@ def hull_mask(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height
     ok = np.abs(zr - hs[near]) <= tol * (1 + 1e-9)
     rows = np.nonzero(ok)[0]
     if len(rows) == 0:
-        return out
+        return empty, empty, empty
     slice_of_row = order[near[rows]]
 
     # polygons of each slice: sid is sorted in the packed hull
@@ -521,20 +564,13 @@ def hull_mask(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height
     cnt = stop[slice_of_row] - start[slice_of_row]
     total = int(cnt.sum())
     if total == 0:
-        return out
+        return empty, empty, empty
     rr = np.repeat(rows, cnt)
     first = np.cumsum(cnt) - cnt
     poly = np.repeat(start[slice_of_row], cnt) + (np.arange(total) - np.repeat(first, cnt))
     a, b = np.maximum(lo[poly], 0), np.minimum(hi[poly], width - 1)
     good = b >= a
-    rr, a, b = rr[good], a[good], b[good]
-    # every pixel of every interval, as flat indices (overlaps are simply written twice)
-    length = b - a + 1
-    first_px = rr * width + a
-    off = np.cumsum(length) - length
-    idx = np.arange(int(length.sum())) + np.repeat(first_px - off, length)
-    out.reshape(-1)[idx] = 255
-    return out
+    return rr[good], a[good], b[good]
 
 
 #: a left-out set whose kept views disagree by more than this share of their drawings beyond the
