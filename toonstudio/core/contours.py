@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toonstudio.nurbs.arrays import cross
+from toonstudio.nurbs.arrays import cross, nonzero2
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
 __all__ = ["ContourPoints", "ContourCurve", "ContourGrid", "contour_points", "contour_curves", "default_sections",
@@ -549,8 +549,8 @@ class ContourGrid:
         hcross = pos != pos[nxt]
         if not surface.periodic_u:
             hcross[-1] = False
-        hj, hi = np.nonzero(hcross.T)                    # section crossings sorted by section, u
-        vi, vj = np.nonzero(pos[:, :-1] != pos[:, 1:])   # constant-u crossings
+        hj, hi = nonzero2(hcross.T)                    # section crossings sorted by section, u
+        vi, vj = nonzero2(pos[:, :-1] != pos[:, 1:])   # constant-u crossings
         nh = hi.size
         if nh + vi.size == 0:
             return []
@@ -597,7 +597,7 @@ class ContourGrid:
         cell[prev[vi[ok]], vj[ok]] = True
         if not surface.periodic_u:
             cell[-1] = False
-        I, J = np.nonzero(cell)
+        I, J = nonzero2(cell)
         I1 = nxt[I]
         edges = np.stack([hid[I, J], vid[I1, J], hid[I, J + 1], vid[I, J]], -1).astype(np.int64)
         count = (edges >= 0).sum(1)

@@ -39,3 +39,10 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
     np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
     return out
+
+
+def nonzero2(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.nonzero`` of a 2-D mask, the same (rows, cols) in the same (row-major) order: numpy 2.4's
+    2-D nonzero takes 1.1 ms on a 560 x 630 mask with 2,000 set, flatnonzero and divmod 0.1 ms."""
+    rows, cols = np.divmod(np.flatnonzero(mask), mask.shape[1])
+    return rows, cols

@@ -46,7 +46,7 @@ import numpy as np
 
 from toonstudio.core.contours import ContourGrid, default_sections, sample_params_u
 from toonstudio.core.mesh import SurfaceToken, adaptive_grid, surface_extent
-from toonstudio.nurbs.arrays import span
+from toonstudio.nurbs.arrays import nonzero2, span
 from toonstudio.render.camera import ViewCamera
 
 
@@ -431,9 +431,12 @@ def _boundary_cracks(ids, depth, tol, px_per_unit=None, crease_deg=0.0):
     with np.errstate(invalid="ignore"):
         for dy, dx in ((1, 0), (0, 1)):
             h, w = ids.shape[0] - dy, ids.shape[1] - dx
-            a, c = ids[:h, :w], ids[dy:, dx:]
-            za, zc = depth[:h, :w], depth[dy:, dx:]
-            r, q = np.nonzero((a != c) & (a >= 0) & (c >= 0) & (np.abs(za - zc) <= tol))
+            # the pairs whose ids differ (a few percent of the figure's pixels), then the tests on
+            # those only: the same pairs in the same order as testing every pixel
+            r, q = nonzero2(ids[:h, :w] != ids[dy:, dx:])
+            a, c = ids[r, q], ids[r + dy, q + dx]
+            near = (a >= 0) & (c >= 0) & (np.abs(depth[r, q] - depth[r + dy, q + dx]) <= tol)
+            r, q = r[near], q[near]
             if creases:                   # a pixel further out on either side: a cap's rim rounds off
                 na = _depth_normals(ids, depth, px_per_unit, np.maximum(r - dy, 0), np.maximum(q - dx, 0))
                 nc = _depth_normals(ids, depth, px_per_unit, np.minimum(r + 2 * dy, h), np.minimum(q + 2 * dx, w))
@@ -449,17 +452,20 @@ def boundary_dots(ids: np.ndarray, depth: np.ndarray, tol: float, min_px: float,
     between the pixel centres of every crack, without boundary pieces spanning less than min_px
     (creases: see `_boundary_cracks`)."""
     cracks = _boundary_cracks(ids, depth, tol, px_per_unit, crease_deg)
-    mask = np.zeros(ids.shape, np.uint8)
-    for (r, q), _ in cracks:
-        mask[r, q] = 1
-    if not mask.any():
+    rows = np.concatenate([r for (r, _), _ in cracks])
+    cols = np.concatenate([q for (_, q), _ in cracks])
+    if rows.size == 0:
         return np.zeros((0, 2))
+    # the pieces labelled on the cracks' own rectangle only (their components are the same)
+    r0, c0 = rows.min(), cols.min()
+    mask = np.zeros((rows.max() - r0 + 1, cols.max() - c0 + 1), np.uint8)
+    mask[rows - r0, cols - c0] = 1
     n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     big = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_px     # extent
     big[0] = False
     pts = []
     for (r, q), (r2, q2) in cracks:
-        keep = big[lab[r, q]]
+        keep = big[lab[r - r0, q - c0]]
         pts.append(np.stack([(q[keep] + q2[keep]) / 2 + 0.5, (r[keep] + r2[keep]) / 2 + 0.5], 1))
     return np.concatenate(pts)
 
