@@ -123,3 +123,26 @@ def test_fill_only_meshes_are_in_the_tones_not_in_the_buffers(renderer):
     assert only.sum() > 500 and (ids >= 0).sum() > 5000
     assert np.array_equal(tones[~only], toon([big], red)[0][~only])          # the rest is big's
     assert np.all(tones[only][:, 3] > 0)                                     # small is painted
+
+
+def test_tones_of_closed_meshes_lit_per_vertex_match_the_per_pixel_ones(renderer):
+    """Closed meshes get their tones from n . l per vertex, thresholded per pixel; a mesh of
+    mixed winding (not closed as wound) is lit per pixel. The tones agree but for pixels on a
+    tone edge, which moves by a fraction of a pixel."""
+    from toonstudio.render.mesh import Mesh
+
+    cam = ViewCamera(200, 200, 100, 190, 80.0, 30.0, 10.0)
+    s = uv_sphere(n_lat=48, n_lon=96, center=(0, 0, 1))
+    tri = s.triangles.copy()
+    flip = np.random.default_rng(0).random(len(tri)) < 0.5
+    tri[flip] = tri[flip][:, ::-1]
+    mixed = Mesh("mixed", s.vertices, s.normals, tri)
+    assert s.closed_outward and not mixed.closed_outward
+    for msaa in (0, 4):
+        vertex = renderer.render_shaded([s], cam, colors=[(0.9, 0.6, 0.4)], msaa=msaa, tones=3).astype(int)
+        pixel = renderer.render_shaded([mixed], cam, colors=[(0.9, 0.6, 0.4)], msaa=msaa, tones=3).astype(int)
+        off = np.abs(vertex - pixel).max(-1) > 8
+        edges = cv2.dilate((cv2.Laplacian(lum(pixel.astype(np.uint8)), cv2.CV_64F) != 0).astype(np.uint8),
+                           np.ones((3, 3), np.uint8)) > 0
+        assert off.sum() < 0.01 * (pixel[..., :3] < 250).any(-1).sum()
+        assert not (off & ~edges).any()

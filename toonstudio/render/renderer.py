@@ -109,6 +109,49 @@ out vec4 f_color;
 void main() { f_color = vec4(v_rgb, color.a); }
 """
 
+_TOON_VERTEX = """
+#version 330
+uniform mat4 mvp;
+uniform mat3 to_view;
+uniform vec3 view_dir;
+uniform vec3 light;
+in vec3 in_pos;
+in vec3 in_normal;
+out float v_lambert;
+out float v_depth;
+void main() {
+    // the toon tones of closed, outward-wound meshes (lit_normals): n . l per vertex, thresholded
+    // per pixel. The chords stay within MESH_TOL_PX of the surface, so n . l is off its per-pixel
+    // value by about theta^2 / 8 for a chord turning by theta, and a tone edge moves by a fraction
+    // of a pixel; the fragment stage interpolates two values instead of a normal and a position
+    // (the G-buffer pass at 1280x720 for spot: 26 -> 19 ms)
+    gl_Position = mvp * vec4(in_pos, 1.0);
+    v_lambert = dot(normalize(to_view * in_normal), light);
+    v_depth = dot(view_dir, in_pos);
+}
+"""
+
+_TOON_FRAGMENT = """
+#version 330
+uniform vec4 color;
+uniform int part_id;
+uniform int tones;             // 2 or 3, as _FRAGMENT's
+uniform bool tone_aa;
+in float v_lambert;
+in float v_depth;
+layout(location = 0) out vec4 f_color;
+layout(location = 1) out vec2 f_geometry;
+void main() {
+    float lambert = max(v_lambert, 0.0);
+    float px = tone_aa ? max(fwidth(lambert), 1e-6) : 1e-6;
+    vec3 rgb = mix(color.rgb * 0.6, color.rgb, clamp(0.5 + (lambert - 0.3) / px, 0.0, 1.0));
+    if (tones >= 3)
+        rgb = mix(rgb, mix(color.rgb, vec3(1.0), 0.4), clamp(0.5 + (lambert - 0.93) / px, 0.0, 1.0));
+    f_color = vec4(clamp(rgb, 0.0, 1.0), color.a);
+    f_geometry = vec2(v_depth, float(part_id + 1));
+}
+"""
+
 _MASK_VERTEX = """
 #version 330
 uniform mat4 mvp;
@@ -249,6 +292,7 @@ class Renderer:
             self._geo_prog = self.ctx.program(vertex_shader=_GEOMETRY_VERTEX, fragment_shader=_GEOMETRY_FRAGMENT)
             self._stroke_prog = self.ctx.program(vertex_shader=_STROKE_VERTEX, fragment_shader=_STROKE_FRAGMENT)
             self._gouraud_prog = self.ctx.program(vertex_shader=_GOURAUD_VERTEX, fragment_shader=_GOURAUD_FRAGMENT)
+            self._toon_prog = self.ctx.program(vertex_shader=_TOON_VERTEX, fragment_shader=_TOON_FRAGMENT)
         #: how render_shaded anti-aliases with 4 samples: "ssaa" (2x2 supersampling) on llvmpipe,
         #: whose MSAA triangle setup costs twice the single-sampled one, else "msaa"
         self.aa_method = "ssaa" if "llvmpipe" in self.info.get("GL_RENDERER", "").lower() else "msaa"
@@ -303,7 +347,7 @@ class Renderer:
         _, bufs, vaos = entry
         if prog.glo not in vaos:
             content = [(bufs[0], "3f", "in_pos")]
-            if prog is self._prog or prog is self._gouraud_prog:     # lit: the normals too
+            if prog in (self._prog, self._gouraud_prog, self._toon_prog):     # lit: the normals too
                 if len(bufs) == 2:            # uploaded (and computed, see Mesh) when first lit; a
                     # closed, outward-wound mesh is lit one-sided, its normals on their faces' side
                     bufs.append(self.ctx.buffer(mesh.lit_normals if mesh.closed_outward else mesh.normals))
@@ -370,12 +414,15 @@ class Renderer:
         p["light"].value = tuple(LIGHT_VIEW)
         p["tones"].value = tones
         p["tone_aa"].value = tone_aa
-        fast = colour_only and tones == 0
+        fast = (colour_only and tones == 0) or tones > 0     # closed meshes: per vertex
         if fast:
-            q = self._gouraud_prog
+            q = self._gouraud_prog if tones == 0 else self._toon_prog
             q["mvp"].write(mvp.T.astype("f4").tobytes())
             q["to_view"].write(to_view.T.astype("f4").tobytes())
             q["light"].value = tuple(LIGHT_VIEW)
+            if tones > 0:
+                q["view_dir"].value = tuple(float(x) for x in camera.view_direction)
+                q["tones"].value, q["tone_aa"].value = tones, tone_aa
         for i, (m, c) in enumerate(zip(meshes + fill_only, _part_colors(meshes + fill_only, colors))):
             if i == len(meshes) and gbuffer:
                 fbo.color_mask = (on, off)
@@ -387,6 +434,8 @@ class Renderer:
             (self.ctx.enable if one_sided else self.ctx.disable)(moderngl.CULL_FACE)
             if fast and one_sided:
                 q["color"].value = c
+                if tones > 0:
+                    q["part_id"].value = i
                 self._vao(m, q).render(moderngl.TRIANGLES)
                 continue
             p["color"].value, p["part_id"].value = c, i
