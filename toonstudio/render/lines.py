@@ -48,6 +48,7 @@ from toonstudio.core.contours import ContourGrid, default_sections, sample_param
 from toonstudio.core.mesh import SurfaceToken, adaptive_grid, surface_extent
 from toonstudio.nurbs.arrays import nonzero2, span
 from toonstudio.render.camera import ViewCamera
+from toonstudio.render.renderer import _filled, stroke_box
 
 
 @dataclass(frozen=True)
@@ -597,8 +598,10 @@ def draw_lines(renderer, model, meshes, camera: ViewCamera, style: LineStyle = L
         boundaries = [(b + origin) / k for b in boundary_polylines(dots)]
         dots = (dots + origin) / k
         segs.append(np.hstack([dots, dots]))
-    ink = renderer.render_strokes(np.concatenate(segs), camera.width, camera.height, style.line_width)
-    image = _compose(ink, style.color, background if tones is None else tones)
+    segs = np.concatenate(segs)
+    ink = renderer.render_strokes(segs, camera.width, camera.height, style.line_width)
+    image = _compose(ink, style.color, background if tones is None else tones,
+                     stroke_box(segs, style.line_width, camera.width, camera.height))
     coverage = None
     if k == 1:              # the ID buffer's coverage, plus the fragments it left out: the mask
         fragments = [meshes[i] for i in np.flatnonzero(fragment)]
@@ -619,17 +622,20 @@ def _unit_rgba(c) -> np.ndarray:
     return np.r_[c, np.ones(4 - len(c), np.float32)] if len(c) < 4 else c
 
 
-def _compose(ink: np.ndarray, color, background) -> np.ndarray:
+def _compose(ink: np.ndarray, color, background, box=None) -> np.ndarray:
     """(H, W) uint8 ink coverage -> (H, W, 4) uint8 RGBA over the background: None (transparent),
     an RGBA colour, or an (H, W, 4) uint8 straight-alpha image (the toon mode's tones), which
     the ink goes over (Porter-Duff) on its inked pixels only (a few percent of the frame), in
-    place: the image is returned."""
+    place: the image is returned. box (x0, y0, x1, y1): the ink is 0 outside it (`stroke_box`),
+    so an opaque background is filled there and the ink composited inside only."""
     c = (_unit_rgba(color)[:3] * 255).round().astype(np.uint8)
     h, w = ink.shape
+    x0, y0, x1, y1 = (0, 0, w, h) if box is None else box
     if isinstance(background, np.ndarray) and background.ndim == 3:
         out = background
         flat = out.reshape(-1, 4)
-        inked = np.flatnonzero(ink)
+        rows, cols = nonzero2(ink[y0:y1, x0:x1])
+        inked = (rows + y0) * w + cols + x0
         a = ink.ravel()[inked].astype(np.float32)[:, None] / 255
         under = flat[inked].astype(np.float32)
         ab = under[:, 3:] / 255
@@ -644,11 +650,12 @@ def _compose(ink: np.ndarray, color, background) -> np.ndarray:
         return out
     bg = _unit_rgba(background)
     if bg[3] >= 1:                                   # opaque: lerp in uint8 with cv2 (fast)
-        a = ink.astype(np.float32) * np.float32(1 / 255)
-        for ch in range(3):
-            out[..., ch] = cv2.convertScaleAbs(a, alpha=float(c[ch]) - 255 * float(bg[ch]),
-                                               beta=255 * float(bg[ch]))
-        out[..., 3] = 255
+        out = _filled(h, w, bg)
+        if x1 > x0 and y1 > y0:
+            a = ink[y0:y1, x0:x1].astype(np.float32) * np.float32(1 / 255)
+            for ch in range(3):
+                out[y0:y1, x0:x1, ch] = cv2.convertScaleAbs(a, alpha=float(c[ch]) - 255 * float(bg[ch]),
+                                                            beta=255 * float(bg[ch]))
         return out
     a = ink.astype(np.float32)[..., None] / 255
     alpha = bg[3] * (1 - a) + a

@@ -491,12 +491,7 @@ class Renderer:
         self._check_thread()
         seg = np.ascontiguousarray(np.asarray(segments, dtype=np.float32).reshape(-1, 4))
         w, h = int(width), int(height)
-        box = (0, 0, 0, 0)                     # the strokes' rectangle: only it is cleared, drawn and read
-        if len(seg):
-            ends, reach = seg.reshape(-1, 2), float(line_width) / 2 + 2.0
-            lo, hi = np.floor(ends.min(0) - reach), np.ceil(ends.max(0) + reach)
-            box = (int(np.clip(lo[0], 0, w)), int(np.clip(lo[1], 0, h)), int(np.clip(hi[0], 0, w)),
-                   int(np.clip(hi[1], 0, h)))
+        box = stroke_box(seg, line_width, w, h)   # the strokes' rectangle: only it is cleared, drawn and read
         with self.ctx, _scissor(self._fbo("ink", w, h), box) as fbo:
             fbo.use()
             fbo.clear(0.0, 0.0, 0.0, 0.0)
@@ -645,6 +640,19 @@ class Renderer:
         if return_depth:
             out.append(depth)
         return tuple(out)
+
+
+def stroke_box(segments, line_width: float, width: int, height: int) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1): the pixel rectangle `Renderer.render_strokes` draws segments (S, 4) into,
+    clipped to the frame (width, height); ink is 0 outside it. (0, 0, 0, 0) for no segments."""
+    seg = np.asarray(segments, dtype=np.float32).reshape(-1, 4)
+    if not len(seg):
+        return 0, 0, 0, 0
+    ends, reach = seg.reshape(-1, 2), float(line_width) / 2 + 2.0
+    lo, hi = np.floor(ends.min(0) - reach), np.ceil(ends.max(0) + reach)
+    w, h = int(width), int(height)
+    return (int(np.clip(lo[0], 0, w)), int(np.clip(lo[1], 0, h)), int(np.clip(hi[0], 0, w)),
+            int(np.clip(hi[1], 0, h)))
 
 
 @contextlib.contextmanager
