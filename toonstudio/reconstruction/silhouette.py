@@ -21,7 +21,7 @@ import math
 import cv2
 import numpy as np
 
-__all__ = ["SilhouetteError", "silhouette_mask", "ink_mask", "disk", "gap_radius"]
+__all__ = ["SilhouetteError", "silhouette_mask", "ink_mask", "paper_outside", "disk", "gap_radius"]
 
 INK_THRESHOLD = 128
 ALPHA_THRESHOLD = 128
@@ -119,6 +119,13 @@ def _outside(ink: np.ndarray, gap_px: int) -> np.ndarray:
         thin[0] = False
         out |= thin[lab].astype(np.uint8)
     return out[pad:pad + h, pad:pad + w].astype(bool)
+
+
+def paper_outside(ink: np.ndarray, gap_px: float = 2) -> np.ndarray:
+    """The paper around the figure, (H, W) bool: the pixels the silhouette rule's flood fill
+    reaches from the image border through non-ink pixels of `ink` (H, W) bool, gaps up to
+    gap_px blocked. Its complement is the figure with its outline stroke whole (unpeeled)."""
+    return _outside(np.asarray(ink, bool), float(gap_px))
 
 
 def _perimeter(mask: np.ndarray) -> float:

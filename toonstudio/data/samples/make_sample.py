@@ -101,6 +101,16 @@ def _fronts(origins, d):
     return np.stack(out)
 
 
+def front_parts(angle_deg, axis_x, baseline_y, scale, size=SIZE) -> np.ndarray:
+    """The part nearest the viewer at each pixel centre: (size, size) int, an index into
+    ELLIPSOIDS, -1 off the figure."""
+    cols, rows = np.meshgrid(np.arange(size) + 0.5, np.arange(size) + 0.5)
+    fronts = _fronts(*_pixel_rays(np.stack([cols, rows], -1), angle_deg, axis_x, baseline_y, scale))
+    label = np.argmin(fronts, axis=0)
+    label[~np.isfinite(fronts.min(axis=0))] = -1
+    return label
+
+
 #: visible pieces of a part smaller than this (pixels) get no line of their own (slivers at tangencies)
 MIN_PIECE_PX = 40
 
@@ -119,12 +129,8 @@ def _part_boundaries(mask, angle_deg, axis_x, baseline_y, scale) -> np.ndarray:
     """The boundaries of the front-most-part map inside the silhouette, (H, W) bool: where two
     parts' visible surfaces cross (the chin over the neck, the legs under the body) or one passes
     in front of the other. Visible pieces under MIN_PIECE_PX join the part around them."""
-    size = mask.shape[0]
-    cols, rows = np.meshgrid(np.arange(size) + 0.5, np.arange(size) + 0.5)
-    origins, d = _pixel_rays(np.stack([cols, rows], -1), angle_deg, axis_x, baseline_y, scale)
-    fronts = _fronts(origins, d)
-    label = np.argmin(fronts, axis=0)
-    label[(mask == 0) | ~np.isfinite(fronts.min(axis=0))] = -1
+    label = front_parts(angle_deg, axis_x, baseline_y, scale, mask.shape[0])
+    label[mask == 0] = -1
     holes = _holes(mask)
     if holes.any():                             # paper closed in goes to the nearest part
         from scipy import ndimage
