@@ -419,6 +419,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from toonstudio.cli_animation import add_commands as add_animation_commands
     add_animation_commands(command)             # pose, inbetween (issue 16)
+    from toonstudio.cli_regions import add_commands as add_region_commands
+    add_region_commands(command)                # regions (issue 12.4)
 
     demo = command("demo", "reconstruct the bundled sample and write a contact sheet")
     demo.add_argument("--out", default="toonstudio-demo", help="output folder (default ./toonstudio-demo)")

@@ -199,7 +199,7 @@ def test_on_the_sample_every_visible_arm_and_leg_is_a_counted_region(sample):
             assert cand.counted, (v, what, cand)
             region = regions.mask(best)
             assert (region & visible).sum() > 0.95 * region.sum(), (v, what)   # the part's own pixels
-            drawn = silhouette_mask(part_drawing(regions, [best]))           # and most of them
+            drawn = silhouette_mask(part_drawing(regions, [best], complete=False))   # and most of them
             assert iou(drawn, visible) > 0.8, (v, what, iou(drawn, visible))
         assert seen >= 2, v                                 # an arm and a leg at least, in every view
 

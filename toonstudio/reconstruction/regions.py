@@ -40,7 +40,7 @@ from toonstudio.reconstruction.silhouette import (
     ALPHA_THRESHOLD, INK_THRESHOLD, _perimeter, disk, gap_radius, paper_outside)
 
 __all__ = ["RegionKind", "Region", "ViewRegions", "Candidate", "RegionMatch", "find_regions",
-           "match_regions", "part_drawing", "MIN_AREA_FRACTION", "SEPARATE_FRACTION", "SUPPORT_IOU", "MATCH_MIN"]
+           "match_regions", "track_members", "part_drawing", "MIN_AREA_FRACTION", "SEPARATE_FRACTION", "SUPPORT_IOU", "MATCH_MIN"]
 
 #: regions smaller than this share of the figure's area are slivers (where a line meets the
 #: outline at a shallow angle), not candidates
@@ -56,6 +56,10 @@ SUPPORT_IOU = 0.6
 MATCH_MIN = 0.3
 #: the lateral miss is weighed by this over the figure's height
 LATERAL_WEIGHT = 2.0
+#: assigning a region across the views takes its track's members at least this share of the
+#: largest one's area: a smaller one is the part partly hidden (the far arm behind the body),
+#: and a part drawing of it would carve the part
+TRACK_SHARE = 0.7
 #: a region is a part's when at least this share of it lies in the part's drawing
 ASSIGNED_SHARE = 0.5
 
@@ -198,7 +202,7 @@ def find_regions(image: NDArray, gap_px: float = 2, min_area_fraction: float = M
 
 
 def part_drawing(regions: ViewRegions, indices: Sequence[int],
-                 add_to: NDArray[np.bool_] | None = None) -> NDArray[np.uint8]:
+                 add_to: NDArray[np.bool_] | None = None, complete: bool = True) -> NDArray[np.uint8]:
     """A part's drawing made of regions: (H, W) uint8, the part filled black on white, which the
     silhouette rule reads back as exactly that figure (a filled figure, its holes filled).
 
@@ -206,7 +210,11 @@ def part_drawing(regions: ViewRegions, indices: Sequence[int],
     boundary is the centre line of the lines that bound it, and two parts made of neighbouring
     regions meet on the line between them; along the outline it is then peeled to the outline's
     centre line as the silhouette rule peels it (distance to the paper outside over half the
-    outline width). add_to: (H, W) bool, the part's silhouette so far (its drawing in the view,
+    outline width). A part drawing is the part drawn whole, but a region is only what the view
+    shows of it: where a part in front hides some of it (the body behind an arm), `complete`
+    gives it the rest of each region's convex hull that lies inside the figure. Too much there
+    costs little (the other views carve it away); a hole would carve the part in every view.
+    add_to: (H, W) bool, the part's silhouette so far (its drawing in the view,
     to add the regions to), or None.
     """
     labels = regions.labels
@@ -215,7 +223,15 @@ def part_drawing(regions: ViewRegions, indices: Sequence[int],
     mine = np.isin(owner, np.asarray(list(indices), np.int32)) & (dist <= regions.outline_width_px)
     out_dist = cv2.distanceTransform(np.pad(regions.figure, 1).astype(np.uint8), cv2.DIST_L2,
                                      cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
-    grown = mine & (out_dist > 0.5 * regions.outline_width_px)
+    inside = out_dist > 0.5 * regions.outline_width_px
+    grown = mine & inside
+    if complete:
+        hull = np.zeros(grown.shape, np.uint8)
+        for k in indices:                       # each region's own hull: not across the gaps between them
+            piece = (grown & (owner == k)).astype(np.uint8)
+            if piece.any():
+                cv2.fillConvexPoly(hull, cv2.convexHull(cv2.findNonZero(piece)), 1)
+        grown |= (hull > 0) & inside
     if add_to is not None:
         grown |= add_to
     out = np.full(grown.shape, 255, np.uint8)
@@ -351,3 +367,17 @@ def match_regions(views: Sequence[ViewRegions], frames: Sequence[ViewFrame],
                                    "name": c["assigned"] or (names[c["track"]] if c.get("track") is not None else None)})
                       for c in row) for row in raw)
     return RegionMatch(out, tuple(tuple((m["view"], m["region"]) for m in t) for t in tracks), tuple(names))
+
+
+def track_members(match: RegionMatch, view: int, region: int, min_share: float = TRACK_SHARE) -> list[tuple[int, int]]:
+    """What one click on region `region` of view `view` assigns when it goes to every view: the
+    region, and the members of its track in the other views whose area is at least min_share of
+    the largest member's (a smaller one shows the part partly hidden). (view, region) pairs,
+    the clicked one first; just it when it is in no track."""
+    track = match.candidate(view, region).track
+    if track is None:
+        return [(view, region)]
+    members = match.tracks[track]
+    largest = max(match.candidate(v, r).area_px for v, r in members)
+    return [(view, region)] + [(v, r) for v, r in members if (v, r) != (view, region)
+                               and v != view and match.candidate(v, r).area_px >= min_share * largest]
