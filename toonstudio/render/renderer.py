@@ -225,6 +225,10 @@ void main() {
 """
 
 
+#: render_shaded's supersampled framebuffer is the figure's rectangle rounded up to this many pixels
+SSAA_TILE_PX = 256
+
+
 def light_direction(camera: ViewCamera) -> np.ndarray:
     """(3,) world-space unit vector toward the key light used for `camera`."""
     b = camera.basis
@@ -447,20 +451,31 @@ class Renderer:
     def _supersampled(self, meshes, camera, colors, bg, tones) -> np.ndarray:
         """render_shaded's 2x2 supersampled frame (H, W, 4) uint8 (inside `with self.ctx`): drawn
         at twice the size and box-filtered (the mean of each 2x2 block). Only the rectangle of the
-        meshes' projected bounding spheres is cleared, drawn, read back and filtered (a scissor;
-        about half of a 1280x720 frame of spot); the rest of the frame is the background. The
-        filter runs on the CPU (`cv2.resize`, INTER_AREA: 1.5 ms for spot's rectangle at
+        meshes' projected bounds is drawn, read back and filtered (about a third of a 1280x720
+        frame of spot); the rest of the frame is the background. It is drawn into a framebuffer
+        of its own size (rounded up to SSAA_TILE_PX, so a turntable reuses it), through a viewport
+        offset to put it there, and cleared whole: llvmpipe clears a scissored rectangle pixel by
+        pixel (9 ms for 1264 x 1120 against 2.8 ms for a framebuffer of that size, issue 19.5).
+        The filter runs on the CPU (`cv2.resize`, INTER_AREA: 1.5 ms for spot's rectangle at
         1280x720, and the 2x readback 1.8 ms); a fullscreen LINEAR-fetch pass on llvmpipe took
-        7 to 20 ms plus its readback (issue 19.5)."""
+        7 to 20 ms plus its readback."""
         w, h = camera.width, camera.height
         x0, y0, x1, y1 = _screen_box(meshes, camera, 2) or (0, 0, 0, 0)
-        big = self._fbo("ssaa", 2 * w, 2 * h)
-        with _scissor(big, (2 * x0, 2 * y0, 2 * x1, 2 * y1)):
-            self._draw(big, meshes, camera, colors, bg, tones=tones, colour_only=True)
-            samples = _read_box(big, 0, (2 * x0, 2 * y0, 2 * x1, 2 * y1), 4, "f1", np.uint8)
         image = _filled(h, w, bg)
-        if x1 > x0 and y1 > y0:
-            image[y0:y1, x0:x1] = cv2.resize(samples, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
+        bw, bh = 2 * (x1 - x0), 2 * (y1 - y0)
+        if bw == 0 or bh == 0:
+            return image
+        t = SSAA_TILE_PX
+        big = self._fbo("ssaa", -(-bw // t) * t, -(-bh // t) * t)
+        # the frame's GL rectangle (2 x0, 2 (h - y1)) .. is the framebuffer's (0, 0) ..
+        big.viewport = (-2 * x0, -2 * (h - y1), 2 * w, 2 * h)
+        try:
+            self._draw(big, meshes, camera, colors, bg, tones=tones, colour_only=True)
+        finally:
+            big.viewport = (0, 0, *big.size)
+        fh = big.size[1]
+        samples = _read_box(big, 0, (0, fh - bh, bw, fh), 4, "f1", np.uint8)
+        image[y0:y1, x0:x1] = cv2.resize(samples, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
         return image
 
     # ---- public API -------------------------------------------------------------------------
