@@ -26,8 +26,8 @@ import numpy as np
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.consistency import unexplained_total
-from toonstudio.reconstruction.hull import (Hull, _box_half_size, _clip_by_view, _runs, _view_order, compute_hull,
-                                              drawn_inside)
+from toonstudio.reconstruction.hull import (_box_half_size, _clip_by_view, _rows_to_slices, _runs, _view_order,
+                                              compute_hull)
 
 __all__ = ["CalibrationBounds", "calibrate_frames", "propose_angles", "PARAMETERS"]
 
@@ -42,9 +42,9 @@ _COARSE_HEIGHT = 256
 #: the height (rows) the images are shrunk to at each step size, the last for the rest
 _LEVEL_HEIGHTS = (256, 256, 256, 384, 384, 100000)
 #: the final scan of each angle for the middle of a flat misfit (`_middle_of_flat`)
-FLAT_SPAN_DEG, FLAT_STEP_DEG, FLAT_LEVELS = 5.0, 0.5, (0.2, 0.35, 0.5, 0.7)
+FLAT_SPAN_DEG, FLAT_STEP_DEG, FLAT_LEVELS = 5.0, 1.0, (0.2, 0.35, 0.5, 0.7)
 #: the final scans, in turn: (field, span each side, step)
-_VALLEYS = (("angle_deg", FLAT_SPAN_DEG, FLAT_STEP_DEG), ("axis_x", 4.0, 0.5))
+_VALLEYS = (("angle_deg", FLAT_SPAN_DEG, FLAT_STEP_DEG), ("axis_x", 4.0, 1.0)) * 2
 #: sweeps over the views at one step size, at most (until one makes nothing better)
 _SWEEPS = 3
 
@@ -124,19 +124,25 @@ class _Misfit:
     The hull is clipped view by view (hull.compute_hull), in any order: the polygons clipped by
     every view that did not move are kept, and each trial clips them by the moved views alone.
     The drawn pixels the hull covers are counted from each row's running count of drawn pixels
-    (hull.drawn_inside) rather than drawn. Slices are at every row centre of view 0 (never moved).
+    rather than drawn (as hull.drawn_inside, every view at once). Slices are at every row centre
+    of view 0 (never moved).
     """
 
     def __init__(self, silhouettes: list[np.ndarray]):
         self.silhouettes = silhouettes
         self.runs = [_runs(s) for s in silhouettes]
-        self.prefix = []
-        for s in silhouettes:
-            pre = np.zeros((s.shape[0], s.shape[1] + 1), np.int64)
-            np.cumsum(s, axis=1, out=pre[:, 1:])
-            self.prefix.append(pre)
-        self.drawn = max(int(sum(p[:, -1].sum() for p in self.prefix)), 1)
+        self.widths = np.array([s.shape[1] for s in silhouettes])
+        self.first_row = np.cumsum([0] + [s.shape[0] for s in silhouettes])    # of each view in `prefix`
+        # every view's rows, one after the other, each row's running count of drawn pixels
+        # (0 first), padded on the right with the row's total
+        self.prefix = np.zeros((self.first_row[-1], int(self.widths.max()) + 1), np.int64)
+        for k, sil in enumerate(silhouettes):
+            rows = self.prefix[self.first_row[k]:self.first_row[k + 1]]
+            np.cumsum(sil, axis=1, out=rows[:, 1:sil.shape[1] + 1])
+            rows[:, sil.shape[1] + 1:] = rows[:, sil.shape[1], None]
+        self.drawn = max(int(self.prefix[:, -1].sum()), 1)
         self.kept = None          # (moved views, the other views' frames, polygons clipped by them)
+        self.row_maps = {}        # (view, baseline_y, scale) -> each slice's first row and row count
 
     def __call__(self, frames: list[ViewFrame], moved: frozenset = frozenset()) -> float:
         z = frames[0].height_of_row(np.arange(self.silhouettes[0].shape[0]) + 0.0)
@@ -158,10 +164,51 @@ class _Misfit:
                 V, n, sid = _clip_by_view(V, n, sid, self.runs[k], frames[k], rows[k], self._min_area(frames))
         if not len(n):
             return 1.0
-        o = np.argsort(sid, kind="stable")
-        hull = Hull(heights=z, slices=[], verts=V[o], counts=n[o], slice_of=sid[o])
-        covered = sum(drawn_inside(hull, f, pre) for f, pre in zip(frames, self.prefix))
-        return 1.0 - covered / self.drawn
+        return 1.0 - self._covered(V, sid, frames, z) / self.drawn
+
+    def _row_map(self, k: int, frame: ViewFrame, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """View k's rows that show each slice (as hull_mask picks them: the slice nearest a row's
+        centre height): (S,) first row and (S,) how many, consecutive."""
+        key = (k, frame.baseline_y, frame.scale)
+        if key not in self.row_maps:
+            rows, slices = _rows_to_slices(z, frame, self.silhouettes[k].shape[0])
+            count = np.bincount(slices, minlength=len(z))
+            first = np.zeros(len(z), np.int64)
+            if len(rows):
+                np.minimum.at(first := np.full(len(z), rows.max() + 1, np.int64), slices, rows)
+            self.row_maps[key] = (first, count)
+        return self.row_maps[key]
+
+    def _covered(self, V: np.ndarray, sid: np.ndarray, frames: list[ViewFrame], z: np.ndarray) -> int:
+        """The drawn pixels, over every view, that the polygons V (P, K, 2) of slices sid (P,)
+        cover: `hull.drawn_inside` of each view, in one batch."""
+        t = np.radians([f.angle_deg for f in frames])
+        u = V @ np.stack([np.cos(t), np.sin(t)])                                   # (P, K, m)
+        axis = np.array([f.axis_x for f in frames])
+        scale = np.array([f.scale for f in frames])
+        eps = 1e-7
+        lo = np.ceil(axis + scale * u.min(axis=1) - 0.5 - eps).astype(np.int64)    # (P, m)
+        hi = np.floor(axis + scale * u.max(axis=1) - 0.5 + eps).astype(np.int64)
+        maps = [self._row_map(k, f, z) for k, f in enumerate(frames)]
+        first = np.stack([m[0][sid] for m in maps], axis=1) + self.first_row[:-1]  # (P, m): rows in `prefix`
+        count = np.stack([m[1][sid] for m in maps], axis=1)
+        lo, hi = np.maximum(lo, 0), np.minimum(hi, self.widths - 1)
+        count = np.where(hi >= lo, count, 0).ravel()
+        total = int(count.sum())
+        if total == 0:
+            return 0
+        pick = np.repeat(np.arange(len(count)), count)
+        row = first.ravel()[pick] + (np.arange(total) - np.repeat(np.cumsum(count) - count, count))
+        a, b = lo.ravel()[pick], hi.ravel()[pick]
+        stride = self.prefix.shape[1] + 2
+        o = np.lexsort((a, row))
+        row, a, b = row[o], a[o], b[o]
+        reach = np.maximum.accumulate(row * stride + b) - row * stride             # the furthest end so far in the row
+        new = np.ones(total, bool)
+        new[1:] = (row[1:] != row[:-1]) | (a[1:] > reach[:-1] + 1)
+        start = np.flatnonzero(new)
+        stop = np.append(start[1:], total) - 1
+        return int((self.prefix[row[start], reach[stop] + 1] - self.prefix[row[start], a[start]]).sum())
 
     @staticmethod
     def _min_area(frames):
@@ -212,37 +259,47 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
         def cost(fr: list[ViewFrame], moved=frozenset()) -> float:
             return misfit(_shrunk([], fr, factor)[1], moved)
 
-        best = cost(current)
-        for _ in range(_SWEEPS):
-            improved = False
-            for i in range(1, len(current)):
-                for name in fields:
-                    if name in ("axis_x", "angle_deg") and i in partners:
-                        continue
-                    step = _FIRST[name] / 2 ** level
-                    for sign in (1.0, -1.0):
-                        trial = current[:i] + [_moved(current[i], name, sign * step)] + current[i + 1:]
-                        if not _within(trial[i], start[i], bounds):
-                            continue
-                        trial = coupled(trial)
-                        value = cost(trial, moving(i))
-                        if value < best:
-                            best, current, improved = value, trial, True
-                            break
-            if not improved:
-                break
+        current = _descend(current, cost, fields, {k: v / 2 ** level for k, v in _FIRST.items()}, start, bounds,
+                           coupled, partners, moving)
     if progress is not None:
         progress(0.8)
     misfit = _Misfit(silhouettes)
     for name, span, step in _VALLEYS if valleys else ():
         if name in fields:
             current = _middle_of_flat(misfit, current, start, bounds, coupled, partners, moving, name, span, step)
+    if valleys:                                     # the other fields follow what the valleys moved
+        rest = [f for f in fields if f not in {name for name, _, _ in _VALLEYS}]
+        current = _descend(current, misfit, rest, _LAST, start, bounds, coupled, partners, moving)
     if progress is not None:
         progress(1.0)
     if "axis_x" in fields:
         current = _centred(silhouettes, current)
     after = unexplained_total(silhouettes, current)
     return (current, before, after) if after < before else (list(frames), before, before)
+
+
+def _descend(current, cost, fields, steps, start, bounds, coupled, partners, moving) -> list[ViewFrame]:
+    """Coordinate descent at one step size (steps: by field): each view's each field moved a
+    step either way while that lowers cost(frames, moved views), in up to _SWEEPS sweeps."""
+    best = cost(current)
+    for _ in range(_SWEEPS):
+        improved = False
+        for i in range(1, len(current)):
+            for name in fields:
+                if name in ("axis_x", "angle_deg") and i in partners:
+                    continue
+                for sign in (1.0, -1.0):
+                    trial = current[:i] + [_moved(current[i], name, sign * steps[name])] + current[i + 1:]
+                    if not _within(trial[i], start[i], bounds):
+                        continue
+                    trial = coupled(trial)
+                    value = cost(trial, moving(i))
+                    if value < best:
+                        best, current, improved = value, trial, True
+                        break
+        if not improved:
+            break
+    return current
 
 
 def _middle_of_flat(misfit, frames, start, bounds, coupled, partners, moving, name="angle_deg",

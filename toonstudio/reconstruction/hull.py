@@ -523,6 +523,26 @@ def drawn_inside(hull: Hull, frame: ViewFrame, prefix: np.ndarray) -> int:
     return int((prefix[rows, reach[stop] + 1] - prefix[rows, a[start]]).sum())
 
 
+def _rows_to_slices(hz: np.ndarray, frame: ViewFrame, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of an image `height` rows tall in `frame` that show a slice of heights hz (S,),
+    the one nearest each row's centre height (none when that is more than half a slice spacing
+    away): (rows (N,), their slices (N,))."""
+    order = np.argsort(hz)
+    hs = hz[order]
+    zr = frame.height_of_row(np.arange(height))
+    j = np.clip(np.searchsorted(hs, zr), 1, max(len(hs) - 1, 1))
+    if len(hs) == 1:
+        near = np.zeros(height, np.int64)
+        tol = 0.5 / frame.scale
+    else:
+        left, right = hs[j - 1], hs[j]
+        near = np.where(np.abs(zr - left) <= np.abs(zr - right), j - 1, j)
+        tol = 0.5 * float(np.median(np.diff(hs)))
+    ok = np.abs(zr - hs[near]) <= tol * (1 + 1e-9)
+    rows = np.nonzero(ok)[0]
+    return rows, order[near[rows]]
+
+
 def _row_intervals(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, height: int):
     """The hull's pixel intervals seen at angle_deg in `frame`'s pixels (as `hull_mask` fills
     them): rows (N,), first and last columns (N,), inclusive, within the image, one a polygon
@@ -539,23 +559,9 @@ def _row_intervals(hull: Hull, frame: ViewFrame, angle_deg: float, width: int, h
     lo = np.ceil(frame.axis_x + frame.scale * u.min(axis=1) - 0.5 - eps).astype(np.int64)
     hi = np.floor(frame.axis_x + frame.scale * u.max(axis=1) - 0.5 + eps).astype(np.int64)
 
-    # rows -> nearest slice
-    order = np.argsort(hz)
-    hs = hz[order]
-    zr = frame.height_of_row(np.arange(height))
-    j = np.clip(np.searchsorted(hs, zr), 1, max(len(hs) - 1, 1))
-    if len(hs) == 1:
-        near = np.zeros(height, np.int64)
-        tol = 0.5 / frame.scale
-    else:
-        left, right = hs[j - 1], hs[j]
-        near = np.where(np.abs(zr - left) <= np.abs(zr - right), j - 1, j)
-        tol = 0.5 * float(np.median(np.diff(hs)))
-    ok = np.abs(zr - hs[near]) <= tol * (1 + 1e-9)
-    rows = np.nonzero(ok)[0]
+    rows, slice_of_row = _rows_to_slices(hz, frame, height)
     if len(rows) == 0:
         return empty, empty, empty
-    slice_of_row = order[near[rows]]
 
     # polygons of each slice: sid is sorted in the packed hull
     S = len(hz)
