@@ -23,7 +23,7 @@ from PySide6.QtGui import (QColor, QImage, QInputDevice, QPainter, QPainterPath,
                            QPolygonF, QTransform)
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
-TOOLS = ("calibrate", "contour", "curve", "point", "pose", "rect")
+TOOLS = ("calibrate", "contour", "curve", "point", "pose", "rect", "regions")
 
 AXIS_COLOR = QColor(220, 50, 50)
 BASELINE_COLOR = QColor(40, 160, 70)
@@ -81,6 +81,8 @@ class Canvas(QWidget):
     rectDrawn = Signal(QRectF)
     #: the pen's eraser end touched (or dragged over) this image position
     erased = Signal(float, float)
+    #: the Regions tool clicked this image position; the keyboard modifiers (int)
+    picked = Signal(float, float, int)
     #: image position under the cursor
     hovered = Signal(float, float)
     #: the view transform changed (zoom, pan, fit, resize)
@@ -526,6 +528,9 @@ class Canvas(QWidget):
                 return True
             self._drag_serial += 1
             self._drag = (which, self._handle_value(which) - self._coordinate(which, ip), self._drag_serial)
+            return True
+        if self.tool == "regions":
+            self.picked.emit(ip.x(), ip.y(), int(modifiers.value if hasattr(modifiers, "value") else modifiers))
             return True
         if self.tool in ("contour", "curve"):
             self._live, self._live_pressure, self._live_tilt, self._raw = [ip], [self._pressure], [self._tilt], [ip]

@@ -26,14 +26,16 @@ NOT_MODEL = ("rig", "poses")
 
 def snapshot_key(project: Project) -> str:
     """A key that changes whenever the pipeline's input does: the document (less NOT_MODEL) plus
-    each image's identity on disk (a drawing edited outside toonstudio gets a new key)."""
+    each image's identity on disk, the part drawings' too (a drawing edited outside toonstudio
+    gets a new key)."""
     stats = []
-    for i in range(len(project.views)):
-        try:
-            st = project.image_path(i).stat()
-            stats.append([st.st_mtime_ns, st.st_size])
-        except OSError:
-            stats.append(None)
+    for i, view in enumerate(project.views):
+        for part in (None, *view.parts):        # a part drawing rewritten in place (the Regions tool) too
+            try:
+                st = project.image_path(i, part).stat()
+                stats.append([st.st_mtime_ns, st.st_size])
+            except OSError:
+                stats.append(None)
     doc = {k: v for k, v in project.to_dict().items() if k not in NOT_MODEL}
     return json.dumps([str(project.folder), doc, stats], sort_keys=True, default=str)
 

@@ -31,6 +31,7 @@ from toonstudio.ui.canvas import Canvas
 from toonstudio.ui.document import Document
 from toonstudio.ui.panels import CalibrationPanel, ViewBar
 from toonstudio.ui.part_tools import PartTools
+from toonstudio.ui.region_tools import RegionTools
 from toonstudio.ui.parts_panel import PartsPanel
 from toonstudio.ui.pose_tools import PoseTools
 from toonstudio.ui.calibration_edits import CalibrationEdits
@@ -48,7 +49,7 @@ from toonstudio.ui.worker import RebuildWorker
 ROTATE_STEP = 15.0          # degrees a Rotate Canvas step turns the display
 
 
-class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, ViewsAndTabs, RebuildAndRender, CalibrationEdits, QMainWindow):
+class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, ViewsAndTabs, RebuildAndRender, CalibrationEdits, QMainWindow):
     #: a rebuild's result is now on screen (the Reconstruction)
     resultShown = Signal(object)
     #: a rebuild failed; the message
@@ -118,6 +119,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, ViewsAndTabs, R
         self._connect()
         self._setup_poses()
         self._setup_parts()
+        self._setup_regions()
         self.autosave = Autosave(self.doc, self.data_dir) if autosave else None
         if self.autosave is not None:
             self.autosave.failed.connect(self._autosave_failed)
@@ -299,13 +301,23 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, ViewsAndTabs, R
                 ("curve", "Multiview C&urve", "U", "Draw one curve in two or more views, then press Enter"),
                 ("point", "&Point Stroke", "P", "Drag a surface point from where it is to where it should be"),
                 ("pose", "Pose by &Dragging", "O", "On the Model tab, drag a part to turn it about its joint; "
-                                                   "one undo step a drag")):
+                                                   "one undo step a drag"),
+                ("regions", "&Regions", "R", "On a view's tab, the regions the lines close inside the outline; "
+                                             "click one to make it a part (Shift+click: another part); "
+                                             "one undo step a click")):
             a = self._action(text, None, key, tip, checkable=True, name=f"tool_{tool}")
             a.triggered.connect(lambda _=False, name=tool: self.set_tool(name))
             self.tool_group.addAction(a)
             t.addAction(a)
             self.tool_actions[tool] = a
         self.tool_actions["calibrate"].setChecked(True)
+        self.act_regions_across = self._action("Regions in &All Views", None, None,
+                                               "A click of the Regions tool also assigns the region's matches "
+                                               "in the other views (where they show the part whole)",
+                                               checkable=True, name="regionsAcross")
+        self.act_regions_across.setChecked(True)
+        self.act_regions_across.toggled.connect(lambda on: setattr(self, "regions_across", on))
+        t.addAction(self.act_regions_across)
         t.addSeparator()
         self.act_align = self._action("&Auto-align Views", self.auto_align, None,
                                       "Move every view's angle, axis, baseline and scale (view 1's stay) "

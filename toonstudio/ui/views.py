@@ -152,7 +152,8 @@ class ViewsAndTabs:
                 height = v.baseline_y - v.scale * self.reference_height
             c.set_calibration(v.axis_x, v.baseline_y, height)
             layers = [self._silhouette_layer(i) if self.show_silhouette else None,
-                      self._disagreement_layer(i) if self.show_disagreement else None]
+                      self._disagreement_layer(i) if self.show_disagreement else None,
+                      self._regions_layer(i) if self.canvas.tool == "regions" else None]
             c.set_layers([layer for layer in layers if layer is not None])
         c.set_strokes(self._canvas_strokes())
         c.set_plane(self._plane_lines())
