@@ -35,8 +35,10 @@ def _cmd_regions(args) -> int:
             for done in steps:
                 write_part_drawing(project, done.image, done.png)
                 project = done.project
-                wrote.append(project.folder / done.image)
-                print(f"part {part}: {done.image}")
+                if done.png is not None:
+                    wrote.append(project.folder / done.image)
+                print(f"part {part}: {done.image}" if done.png is not None else
+                      f"part {part}: {done.image} dropped (the part is partly hidden in that view)")
             views, match = project_regions(project)   # the names the next --assign sees
         if assignments:
             save_project(project, args.project)

@@ -34,7 +34,7 @@ def test_clicks_on_regions_make_parts_in_every_view_and_undo_takes_them_back(win
 
     def ask(parent, title, label, items, current, editable):
         asked.append(list(items))
-        return (["arm_left", "leg_left"][len(asked) - 1], True)
+        return (["arm_left", "legs"][len(asked) - 1], True)
 
     monkeypatch.setattr(QInputDialog, "getItem", staticmethod(ask))
     steps = w.doc.undo_stack.count()
@@ -63,14 +63,26 @@ def test_clicks_on_regions_make_parts_in_every_view_and_undo_takes_them_back(win
     assert both.sum() > 1.8 * part.sum()
     _, at = _centre(w, 0, 0.17, 0.4)
     qtbot.mouseClick(w.canvas, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ShiftModifier, at)
-    assert len(asked) == 2 and "leg_left" in w.doc.project.views[0].parts
-    assert asked[1][0] == "arm_left" or "arm_left" in asked[1]          # the parts so far are offered
+    assert len(asked) == 2 and "legs" in w.doc.project.views[0].parts
+    assert "arm_left" in asked[1]                                        # the parts so far are offered
+    _, at = _centre(w, 0, -0.17, 0.4)
+    qtbot.mouseClick(w.canvas, Qt.MouseButton.LeftButton, pos=at)       # the other leg, to the same part
+    assert len(asked) == 2 and w.doc.undo_stack.count() == steps + 4
     wait_settled(qtbot, w)
-    assert {"arm_left", "leg_left"} <= {pt.name for pt in w.result.model.parts}
+    assert {"arm_left", "legs"} <= {pt.name.replace("_1", "").replace("_2", "") for pt in w.result.model.parts}
 
-    undo(qtbot, w)                                     # the leg goes: its entries and its files
-    assert all("leg_left" not in v.parts for v in w.doc.project.views)
-    assert not (folder / "views" / "v0_leg_left.png").exists()
+    assert w.assign_rest("body")               # the rest of the figure, in every view
+    assert all("body" in v.parts for v in w.doc.project.views)
+    wait_settled(qtbot, w)
+    assert {"arm_left", "legs"} <= {pt.name.replace("_1", "").replace("_2", "") for pt in w.result.model.parts}
+    assert min(v["iou"] for v in w.result.report["views"]) > 0.98     # the whole figure again
+
+    undo(qtbot, w)
+    assert all("body" not in v.parts for v in w.doc.project.views)
+    undo(qtbot, w)
+    undo(qtbot, w)                                     # the legs go: their entries and their files
+    assert all("legs" not in v.parts for v in w.doc.project.views)
+    assert not (folder / "views" / "v0_legs.png").exists()
     undo(qtbot, w)                                     # the second arm leaves the drawing as it was
     again = silhouette_mask(load_image(folder / w.doc.project.views[0].parts["arm_left"]))
     assert np.array_equal(again, part)

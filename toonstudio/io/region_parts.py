@@ -59,12 +59,13 @@ def part_image_name(index: int, part: str) -> str:
 @dataclass(frozen=True)
 class Assignment:
     """The result of assigning regions: the project naming the drawing, the drawing's path
-    (relative to the project's folder, as in the view's `parts`), its PNG bytes, and the file's
-    bytes before (None when there was no file)."""
+    (relative to the project's folder, as in the view's `parts`), its PNG bytes (None: the
+    drawing is dropped from the view and its file goes), and the file's bytes before (None when
+    there was no file)."""
 
     project: Project
     image: str
-    png: bytes
+    png: bytes | None
     previous_png: bytes | None
 
 
@@ -106,19 +107,37 @@ def assign_across(project: Project, views: Sequence[ViewRegions], match: RegionM
                   regions: Sequence[int], part: str) -> list[Assignment]:
     """`regions` of view `index` and their matches in the other views (track_members: those not
     partly hidden) to `part`, one Assignment per view in the order made, each on the project of the
-    one before (the last one's project names them all)."""
+    one before (the last one's project names them all).
+
+    A view that matches a region only with a smaller one (the part partly hidden there) draws
+    none of it; and if the part has a drawing there already (an earlier click), that drawing is
+    dropped from the view (an Assignment whose png is None: the file goes): it would lack the
+    hidden piece and carve it away, where without it the whole figure bounds the part."""
     first = assign_regions(project, index, regions, part, found=views[index] if 0 <= index < len(views) else None)
     by_view: dict[int, list[int]] = {}
+    hidden: set[int] = set()
     for r in regions:
-        for v, k in track_members(match, index, r):
+        kept = track_members(match, index, r)
+        for v, k in kept:
             by_view.setdefault(v, [])
             if k not in by_view[v]:
                 by_view[v].append(k)
+        hidden |= {v for v, _ in track_members(match, index, r, min_share=0.0)} - {v for v, _ in kept}
     done, project = [first], first.project
     for v, ks in by_view.items():
         if v == index:
             continue
         a = assign_regions(project, v, ks, part, found=views[v])
+        done.append(a)
+        project = a.project
+    for v in sorted(hidden - set(by_view)):
+        image = project.views[v].parts.get(part)
+        if image is None:
+            continue
+        target = project.folder / image
+        parts = {n: i for n, i in project.views[v].parts.items() if n != part}
+        a = Assignment(project.with_view(v, parts=parts), image, None,
+                       target.read_bytes() if target.is_file() else None)
         done.append(a)
         project = a.project
     return done
@@ -136,9 +155,11 @@ def write_part_drawing(project: Project, image: str, png: bytes | None) -> None:
 
 
 def unassigned_regions(match: RegionMatch, index: int) -> list[int]:
-    """The regions of view `index` that no part drawing of the view covers (ornaments too: the
-    rest of the figure, to give to one part such as the body)."""
-    return [c.region for c in match.views[index] if c.assigned is None]
+    """The regions of view `index` that are no part's (ornaments too): the rest of the figure, to
+    give to one part such as the body. Left out: those a part drawing of the view covers, and
+    those matched to a part of other views (its name offered): the part partly hidden, which
+    --across leaves undrawn in this view, so that the whole figure bounds it."""
+    return [c.region for c in match.views[index] if c.assigned is None and c.name is None]
 
 
 _ASSIGN = re.compile(r"(\d+):(rest|\d+(?:,\d+)*)=(.+)")

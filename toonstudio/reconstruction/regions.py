@@ -60,6 +60,9 @@ LATERAL_WEIGHT = 2.0
 #: largest one's area: a smaller one is the part partly hidden (the far arm behind the body),
 #: and a part drawing of it would carve the part
 TRACK_SHARE = 0.7
+#: a track with no region of its own in a view shares the region another track took there when
+#: it scores within this of that track
+SHARE_TOLERANCE = 0.1
 #: a region is a part's when at least this share of it lies in the part's drawing
 ASSIGNED_SHARE = 0.5
 
@@ -263,7 +266,7 @@ class Candidate:
 @dataclass(frozen=True)
 class RegionMatch:
     """views: per view, its candidates in region order. tracks: per track, its (view, region)
-    members; track_names: per track, the part its members are assigned to (the most frequent), or None."""
+    members (a region shared by two tracks in both); track_names: per track, the part its members are assigned to (the most frequent), or None."""
 
     views: tuple[tuple[Candidate, ...], ...]
     tracks: tuple[tuple[tuple[int, int], ...], ...]
@@ -289,6 +292,16 @@ def _predict_lateral(members: list[tuple[float, float]], angle_deg: float) -> fl
     return float(xy[0] * math.cos(t) + xy[1] * math.sin(t))
 
 
+def _track_score(track: list[dict], c: dict, frames: Sequence[ViewFrame], view: int, fig_height: float) -> float:
+    """How well region `c` of `view` continues `track`: the IoU of its heights with the track's
+    mean heights, less LATERAL_WEIGHT times its miss of the track's predicted lateral place over
+    the figure's height."""
+    lo = float(np.mean([m["heights"][0] for m in track]))
+    hi = float(np.mean([m["heights"][1] for m in track]))
+    pred = _predict_lateral([(frames[m["view"]].angle_deg, m["lateral"]) for m in track], frames[view].angle_deg)
+    return _height_iou(c["heights"], (lo, hi)) - LATERAL_WEIGHT * abs(c["lateral"] - pred) / fig_height
+
+
 def match_regions(views: Sequence[ViewRegions], frames: Sequence[ViewFrame],
                   parts: Sequence[Mapping[str, NDArray[np.bool_]]] | None = None) -> RegionMatch:
     """Each view's candidates, matched across the views.
@@ -299,7 +312,10 @@ def match_regions(views: Sequence[ViewRegions], frames: Sequence[ViewFrame],
     its heights (IoU >= SUPPORT_IOU). Counted regions assigned to a part join that part's track;
     the others are matched view by view to the tracks so far (Hungarian assignment, at most one
     region of a view a track) on score = height IoU - LATERAL_WEIGHT |lateral - predicted| /
-    figure height, at least MATCH_MIN, or start a track.
+    figure height, at least MATCH_MIN, or start a track. A track left without a region in a view
+    shares the one its best score went to when it scores within SHARE_TOLERANCE of the track that
+    took it (the near arm in profile stands for the far one it hides): tracks may then hold a
+    region that is another track's (Candidate.track names the one it went to).
     """
     parts = list(parts) if parts is not None else [{} for _ in views]
     fig_height = max((float(np.ptp(np.nonzero(v.figure.any(axis=1))[0])) / f.scale
@@ -342,11 +358,7 @@ def match_regions(views: Sequence[ViewRegions], frames: Sequence[ViewFrame],
         score = np.full((len(free), len(open_tracks)), -np.inf)
         for i, c in enumerate(free):
             for j, k in enumerate(open_tracks):
-                t = tracks[k]
-                lo = float(np.mean([m["heights"][0] for m in t]))
-                hi = float(np.mean([m["heights"][1] for m in t]))
-                pred = _predict_lateral([(frames[m["view"]].angle_deg, m["lateral"]) for m in t], frames[vi].angle_deg)
-                score[i, j] = _height_iou(c["heights"], (lo, hi)) - LATERAL_WEIGHT * abs(c["lateral"] - pred) / fig_height
+                score[i, j] = _track_score(tracks[k], c, frames, vi, fig_height)
         taken = set()
         if score.size:
             rows, cols = linear_sum_assignment(-np.where(np.isfinite(score), score, -1e9))
@@ -357,13 +369,34 @@ def match_regions(views: Sequence[ViewRegions], frames: Sequence[ViewFrame],
         for i, c in enumerate(free):
             if i not in taken:
                 tracks.append([c])
+    # a track with no region in a view whose best one there went to a track it scores as well as:
+    # one region stands for both (the near arm in profile hides the far one, which would be
+    # drawn in the same place), so both tracks take it, shared
+    owner = {(m["view"], m["region"]): k for k, t in enumerate(tracks) for m in t}
+    shared = []
+    for vi, row in enumerate(raw):
+        for k, t in enumerate(tracks):
+            if len(t) < 2 or any(m["view"] == vi for m in t):
+                continue
+            best = max(((_track_score(t, c, frames, vi, fig_height), c) for c in row
+                        if (vi, c["region"]) in owner), key=lambda sc: sc[0], default=None)
+            if best is None or best[0] < MATCH_MIN:
+                continue
+            other = tracks[owner[(vi, best[1]["region"])]]
+            rest = [m for m in other if m is not best[1]]
+            theirs = _track_score(rest, best[1], frames, vi, fig_height) if rest else best[0]
+            if best[0] >= theirs - SHARE_TOLERANCE:
+                shared.append((k, {**best[1], "shared": True}))
+    for k, m in shared:
+        tracks[k].append(m)
     names = []
     for k, t in enumerate(tracks):
-        assigned = [m["assigned"] for m in t if m["assigned"] is not None]
+        assigned = [m["assigned"] for m in t if m["assigned"] is not None and not m.get("shared")]
         names.append(max(set(assigned), key=assigned.count) if assigned else None)
         for m in t:
-            m["track"] = k
-    out = tuple(tuple(Candidate(**{**c, "track": c.get("track"),
+            if not m.get("shared"):
+                m["track"] = k
+    out = tuple(tuple(Candidate(**{**{f: v for f, v in c.items() if f != "shared"}, "track": c.get("track"),
                                    "name": c["assigned"] or (names[c["track"]] if c.get("track") is not None else None)})
                       for c in row) for row in raw)
     return RegionMatch(out, tuple(tuple((m["view"], m["region"]) for m in t) for t in tracks), tuple(names))

@@ -318,6 +318,11 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self.act_regions_across.setChecked(True)
         self.act_regions_across.toggled.connect(lambda on: setattr(self, "regions_across", on))
         t.addAction(self.act_regions_across)
+        self.act_regions_rest = self._action("Assign the Rest to a &Part…", lambda: self.assign_rest(), None,
+                                             "Every view's regions that have no part yet become one part (the "
+                                             "body); a figure with part drawings is made of its parts alone",
+                                             name="regionsRest")
+        t.addAction(self.act_regions_rest)
         t.addSeparator()
         self.act_align = self._action("&Auto-align Views", self.auto_align, None,
                                       "Move every view's angle, axis, baseline and scale (view 1's stay) "

@@ -3,7 +3,9 @@ regions the line art closes inside the outline (part candidates in their track's
 a part drawing already covers in the part's colour; ornaments are left untinted), and a click on
 a candidate assigns it to a part. The part's name is asked once (the matched part offered) and
 later clicks add to it; Shift+click asks again. With "Regions in All Views" on, a click also
-assigns the region's matches in the other views. Each click is one undo step that writes the
+assigns the region's matches in the other views. Tools > Assign the Rest to a Part… gives every
+view's regions that have no part yet to one part (the body), since a figure with part drawings
+is made of its parts alone. Each click is one undo step that writes the
 part drawings beside the project atomically (io/region_parts.py, as `toonstudio regions
 --assign` does) and names them in the views' `parts`; undo puts the files and the entries back.
 """
@@ -16,7 +18,8 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QInputDialog
 
 from toonstudio.core.model import part_color
-from toonstudio.io.region_parts import assign_across, assign_regions, project_regions, write_part_drawing
+from toonstudio.io.region_parts import (
+    assign_across, assign_regions, project_regions, unassigned_regions, write_part_drawing)
 from toonstudio.reconstruction.part_edits import PART_NAME
 from toonstudio.ui.commands import ProjectCommand
 from toonstudio.ui.qimages import to_qimage
@@ -25,7 +28,7 @@ from toonstudio.ui.qimages import to_qimage
 CANDIDATE_ALPHA, ASSIGNED_ALPHA = 90, 150
 #: candidates without a part take these colours, by track
 TRACK_COLORS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-                (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
+                (140, 86, 75), (227, 119, 194), (255, 187, 120), (188, 189, 34), (23, 190, 207)]
 
 
 class AssignRegionsCommand(ProjectCommand):
@@ -158,9 +161,48 @@ class RegionTools:
         except (OSError, ValueError) as exc:
             self._status(f"Regions: {exc}", 8000)
             return False
+        where = f"{len(steps)} views" if len(steps) > 1 else f"view {view + 1}"
+        if not self._push_assignments(p, steps, f"Assign region {region} of view {view + 1} to {part} ({where})"):
+            return False
+        self._status(f"Regions: added to part {part} in {where}; click more to add to it, Shift+click for another part")
+        return True
+
+    def assign_rest(self, part: str | None = None) -> bool:
+        """Every view's regions that no part has yet (the rest of the figure, its ornaments too) to
+        `part` (asked when None): one undo step. Returns whether it was done."""
+        p = self.doc.project
+        found = self.project_regions() if p is not None else None
+        if found is None:
+            return False
+        if self.doc.path is None:
+            self._status("Regions: save the project first; the part drawings are written beside it", 8000)
+            return False
+        part = part or self._ask_part_name("body")
+        if part is None:
+            return False
+        views, match = found
+        steps = []
+        try:
+            for v in range(len(views)):
+                ks = unassigned_regions(match, v)
+                if ks:
+                    steps.append(assign_regions(steps[-1].project if steps else p, v, ks, part, found=views[v]))
+        except (OSError, ValueError) as exc:
+            self._status(f"Regions: {exc}", 8000)
+            return False
+        if not steps:
+            self._status("Regions: every region has a part already")
+            return False
+        if not self._push_assignments(p, steps, f"Assign the rest to {part} ({len(steps)} views)"):
+            return False
+        self._status(f"Regions: the rest of the figure is part {part} in {len(steps)} views")
+        return True
+
+    def _push_assignments(self, p, steps, text: str) -> bool:
+        """Write the steps' part drawings, then push them as one undo step (nothing pushed, and
+        the files as they were, when a write fails)."""
         files = [(s.image, s.png, s.previous_png) for s in steps]
         after = steps[-1].project
-        where = f"{len(steps)} views" if len(steps) > 1 else f"view {view + 1}"
         written = []
         try:                                    # written before the undo step, so a failure leaves none
             for image, png, old in files:
@@ -171,9 +213,7 @@ class RegionTools:
                 write_part_drawing(p, image, old)
             self._status(f"Regions: cannot write the part drawing: {exc}", 8000)
             return False
-        self.doc.undo_stack.push(AssignRegionsCommand(self.doc, p, after, files,
-                                                      f"Assign region {region} of view {view + 1} to {part} ({where})"))
-        self._status(f"Regions: added to part {part} in {where}; click more to add to it, Shift+click for another part")
+        self.doc.undo_stack.push(AssignRegionsCommand(self.doc, p, after, files, text))
         self._refresh_canvas()
         self._schedule_rebuild(0)
         return True
