@@ -123,7 +123,7 @@ def test_an_enclosed_ring_that_separates_the_figure_counts_and_a_pupil_does_not(
     assert region_of(regions, (209, 70)).kind is RegionKind.ENCLOSED       # the eye's white
 
 
-def _view(angle, x_of_arms, inside=False):
+def _view(angle, x_of_arms):
     """A figure seen at `angle`: body, and arms at world x = +-x_of_arms (u = x cos t)."""
     t = np.radians(angle)
     arms = [ellipse(200 + 100 * x * np.cos(t), 200, 20, 70) for x in (-x_of_arms, x_of_arms)]
