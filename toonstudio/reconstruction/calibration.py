@@ -354,11 +354,13 @@ def _middle_of_flat(misfit, frames, start, bounds, coupled, partners, moving, na
 
 def _valley_middle(x: np.ndarray, y: np.ndarray) -> float | None:
     """The middle of the valley of samples y (N,) at x (N,) increasing (NaN: out of bounds; the
-    finite run round the least is used): the median over FLAT_LEVELS, shares of the way from the
-    least sample up to the lower end, of the midpoint of the valley's outer walls at that level
-    (where the samples first drop to it from the left and last rise from it to the right, linear
-    between samples). Walls, not the least sample's neighbours: noise and the dip either side
-    of a profile leave bumps inside. None when fewer than 3 samples."""
+    finite run round the least is used): the median over levels of the midpoint of the valley's
+    outer walls at that level (where the samples first drop to it from the left and last rise
+    from it to the right, linear between samples). Walls, not the least sample's neighbours:
+    noise and the dip either side of a profile leave bumps inside. The levels are FLAT_LEVELS
+    shares above the least sample of the least itself (the rounding of drawings that agree: the
+    noise's scale) or of the rise to the lower end, whichever is less: just above the noise on a
+    sharp valley's walls, and below both ends on a shallow one. None when fewer than 3 samples."""
     least = int(np.nanargmin(y)) if np.isfinite(y).any() else 0
     bad = ~np.isfinite(y)
     first = max([j + 1 for j in range(least) if bad[j]], default=0)
@@ -368,7 +370,7 @@ def _valley_middle(x: np.ndarray, y: np.ndarray) -> float | None:
         return None
     middles = []
     for q in FLAT_LEVELS:
-        level = y.min() + q * (min(y[0], y[-1]) - y.min())
+        level = y.min() + q * min(y.min(), min(y[0], y[-1]) - y.min())
         below = np.flatnonzero(y <= level)
         j, k = below[0], below[-1]
         if j == 0 or k == len(y) - 1:
