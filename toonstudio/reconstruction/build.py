@@ -16,6 +16,7 @@ from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, drop_ghosts, track_parts
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import known_directions, support_sections
+from toonstudio.reconstruction.side_limbs import body_drawings, find_tubes, unknown_sides, with_tubes
 from toonstudio.core.mirror import aligned, rotated_parts, symmetrize
 from toonstudio.reconstruction.symmetry import with_mirrored_views
 from toonstudio.nurbs import NurbsSurface, fit_closed_curves_uniform, knots, loft
@@ -37,7 +38,8 @@ class ReconstructionSettings:
     symmetry: float | str | None = None   # the mirror plane's front angle (degrees), "auto", or None: off
     hull_tolerance_px: int = 0     # robust hull: every view's silhouette rows widened by this much each side
     hull_vote: int = 0             # robust hull: keep what all views but this many contain (0 to 2)
-    limbs: str = "auto"            # "auto": limbs held out sideways are found and built apart (limbs.py); "off"
+    limbs: str = "auto"            # "auto": limbs held out sideways (limbs.py) or beside the body (side_limbs.py)
+                                   # are found and built apart; "off"
 
     #: the range each setting must lie in (finite, inclusive); beyond these a reconstruction would
     #: run out of memory or time rather than fail, so they are refused up front
@@ -121,7 +123,8 @@ def slice_heights(frame: ViewFrame, image_height: int, step_px: float) -> np.nda
     return frame.height_of_row(rows)
 
 
-def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: ReconstructionSettings) -> np.ndarray:
+def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: ReconstructionSettings,
+                 unknown: np.ndarray | None = None) -> np.ndarray:
     """Closed cubic section curves (paper §2, Fig. 4) for hull slice components.
 
     polygons: convex (k, 2) CCW outlines; directions: the outward normals (M,) the views see
@@ -134,8 +137,37 @@ def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: R
     """
     V = padded_polygons(polygons)
     counts = np.array([len(p) for p in polygons])
-    loops = support_sections(V, counts, directions, settings.section_samples)
+    loops = support_sections(V, counts, directions, settings.section_samples, unknown)
     return fit_closed_curves_uniform(loops, settings.section_ctrl, 3, settings.smoothing)
+
+
+def _tracked(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
+             stage: Callable[[str, float], None], timings: dict, limb: bool):
+    """The visual hull of silhouettes (H_i, W_i) bool, its slices' components (noise left out)
+    and the parts over them; the stages' seconds added to `timings`."""
+    stage("visual hull", 0.0)
+    t = time.perf_counter()
+    step = settings.slice_step_px
+    heights = slice_heights(frames[0], silhouettes[0].shape[0], step)
+    hull = voted_hull(widened(silhouettes, settings.hull_tolerance_px), frames, heights, settings.hull_vote,
+                      settings.subpixel_sigma)
+    if limb:                                        # a limb found in the drawings (limbs.py)
+        hull = round_across(hull, LIMB_MIN_HALF_PX / frames[0].scale)
+    timings["hull"] = timings.get("hull", 0.0) + time.perf_counter() - t
+
+    stage("parts", 0.0)
+    t = time.perf_counter()
+    min_area = settings.min_area_px / frames[0].scale ** 2
+    slices = [[p for p in comps if polygon_area(p) >= min_area] for comps in hull.slices]
+    if not any(slices):
+        raise HullError("the visual hull has no slice larger than the noise threshold")
+    dz = step / frames[0].scale
+    height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
+              - next(s for s, comps in enumerate(slices) if comps)) * dz
+    tracks = drop_ghosts(absorb_slivers(track_parts(slices), slices, dz, SLIVER * height), slices,
+                         np.array([f.direction for f in frames]), GHOST_GAP_PX / frames[0].scale)
+    timings["parts"] = timings.get("parts", 0.0) + time.perf_counter() - t
+    return hull, slices, tracks
 
 
 def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
@@ -154,34 +186,29 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
         silhouettes, frames = with_mirrored_views(silhouettes, frames, front)
         frames = [replace(f, angle_deg=(f.angle_deg - aligned(front)) % 360.0) for f in frames]
     timings = {}
-    stage("visual hull", 0.0)
-    t = time.perf_counter()
+    hull, slices, tracks = _tracked(silhouettes, frames, settings, stage, timings, limb)
+    dz = settings.slice_step_px / frames[0].scale
+    directions = known_directions([f.angle_deg for f in frames])
+    tubes, hidden = [], None
+    if settings.limbs == "auto" and not limb:
+        tubes = find_tubes(slices, tracks, dz)     # limbs beside the body (side_limbs.py)
+        if tubes:
+            body, hidden = body_drawings(silhouettes, frames, hull.heights, tubes)
+            hull, slices, tracks = _tracked(body, frames, settings, stage, timings, False)
+    body_tracks = len(tracks)
+    tracks, slices = with_tubes(tracks, slices, tubes)
     step = settings.slice_step_px
-    heights = slice_heights(frames[0], silhouettes[0].shape[0], step)
-    hull = voted_hull(widened(silhouettes, settings.hull_tolerance_px), frames, heights, settings.hull_vote,
-                      settings.subpixel_sigma)
-    if limb:                                        # a limb found in the drawings (limbs.py)
-        hull = round_across(hull, LIMB_MIN_HALF_PX / frames[0].scale)
-    timings["hull"] = time.perf_counter() - t
-
-    stage("parts", 0.0)
-    t = time.perf_counter()
-    min_area = settings.min_area_px / frames[0].scale ** 2
-    slices = [[p for p in comps if polygon_area(p) >= min_area] for comps in hull.slices]
-    if not any(slices):
-        raise HullError("the visual hull has no slice larger than the noise threshold")
-    dz = step / frames[0].scale
-    height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
-              - next(s for s, comps in enumerate(slices) if comps)) * dz
-    tracks = drop_ghosts(absorb_slivers(track_parts(slices), slices, dz, SLIVER * height), slices,
-                         np.array([f.direction for f in frames]), GHOST_GAP_PX / frames[0].scale)
-    timings["parts"] = time.perf_counter() - t
 
     stage("sections", 0.0)
     t = time.perf_counter()
     flat = sorted({sk for track in tracks for sk in track.members})
-    directions = known_directions([f.angle_deg for f in frames])
-    ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings)
+    unknown = None
+    if hidden is not None:
+        on_body = {sk for track in tracks[:body_tracks] for sk in track.members}
+        unknown = unknown_sides([slices[s][k] for s, k in flat], [s for s, _ in flat], hull.heights, frames,
+                                hidden, directions, silhouettes)
+        unknown[[sk not in on_body for sk in flat]] = False
+    ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings, unknown)
     index = {sk: i for i, sk in enumerate(flat)}
     timings["sections"] = time.perf_counter() - t
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import Hull, HullError, compute_hull, hull_mask, packed_hull
+from toonstudio.reconstruction.polyline import cut_convex
 
 __all__ = ["limb_drawings", "round_across", "LIMB_RADIUS"]
 
@@ -151,7 +152,7 @@ def round_across(hull: Hull, min_half: float, bins: int = 64) -> Hull:
         out = []
         for p in polys:
             for normal, bound in ((across, offset + half), (-across, half - offset)):
-                p = _cut(p, normal, bound)
+                p = cut_convex(p, normal, bound)
                 if p is None:
                     break
             if p is not None:
@@ -159,18 +160,3 @@ def round_across(hull: Hull, min_half: float, bins: int = 64) -> Hull:
         slices.append(out)
     return packed_hull(hull.heights, slices)
 
-
-def _cut(poly: np.ndarray, normal: np.ndarray, bound: float) -> np.ndarray | None:
-    """A convex counter-clockwise polygon (k, 2) cut to normal . x <= bound; None when too little is left."""
-    inside = poly @ normal <= bound
-    if inside.all():
-        return poly
-    out = []
-    for k in range(len(poly)):
-        a, b = poly[k], poly[(k + 1) % len(poly)]
-        if inside[k]:
-            out.append(a)
-        if inside[k] != inside[(k + 1) % len(poly)]:
-            fa, fb = a @ normal - bound, b @ normal - bound
-            out.append(a + (b - a) * fa / (fa - fb))
-    return np.array(out) if len(out) >= 3 else None

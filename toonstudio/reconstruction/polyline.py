@@ -19,3 +19,29 @@ def padded_polygons(polys: list[np.ndarray], k: int | None = None) -> np.ndarray
     for i, p in enumerate(polys):
         out[i, :len(p)], out[i, len(p):] = p, p[0]
     return out
+
+
+def cut_convex(poly: np.ndarray, normal: np.ndarray, bound: float) -> np.ndarray | None:
+    """A convex counter-clockwise polygon (k, 2) cut to normal . x <= bound; None when too little is left."""
+    inside = poly @ normal <= bound
+    if inside.all():
+        return poly
+    out = []
+    for k in range(len(poly)):
+        a, b = poly[k], poly[(k + 1) % len(poly)]
+        if inside[k]:
+            out.append(a)
+        if inside[k] != inside[(k + 1) % len(poly)]:
+            fa, fb = a @ normal - bound, b @ normal - bound
+            out.append(a + (b - a) * fa / (fa - fb))
+    return np.array(out) if len(out) >= 3 else None
+
+
+def clip_convex(poly: np.ndarray, window: np.ndarray) -> np.ndarray | None:
+    """A convex CCW polygon (k, 2) cut to a convex CCW polygon `window` (m, 2); None when nothing is left."""
+    for p, q in zip(window, np.roll(window, -1, axis=0)):
+        normal = np.array([q[1] - p[1], p[0] - q[0]])        # outward for a CCW edge
+        poly = cut_convex(poly, normal, float(normal @ p))
+        if poly is None:
+            return None
+    return poly

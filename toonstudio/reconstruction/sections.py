@@ -124,18 +124,23 @@ def _support_and_edges(V: np.ndarray, counts: np.ndarray, centre: np.ndarray,
     return top[:, 0], top[:, 0] - top[:, 1] <= 1e-9 * size
 
 
-def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, samples: int) -> np.ndarray:
+def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, samples: int,
+                     unknown: np.ndarray | None = None) -> np.ndarray:
     """Smooth convex boundaries (P, samples, 2) of convex polygons, counter-clockwise from the
     point with outward normal +x, sampled evenly in half arc length, half normal (`_even_out`).
 
     V: (P, K, 2) counter-clockwise polygons padded with their first vertex; counts (P,) their
-    vertex counts; directions: the known normals (M,) from `known_directions`.
+    vertex counts; directions: the known normals (M,) from `known_directions`; unknown (P, M)
+    bool: normals along which a polygon's edge is no drawn outline (a limb hides it), interpolated
+    across like its corners.
     """
     phi = 2 * math.pi * np.arange(samples) / samples
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
     known = np.stack([np.cos(directions), np.sin(directions)], 1)
     centre, h_poly = _centres(V, counts, known, e)                                      # (P, 2), (P, N)
     h_known, edge = _support_and_edges(V, counts, centre, known)                         # (P, M)
+    if unknown is not None:
+        edge = edge & ~unknown
     # h^2 is interpolated: for an ellipse about its centre it is a trigonometric quadratic,
     # which the spline follows closely; h itself ripples at an elongated section's ends. Only
     # the normals where the polygon has an edge are drawn outlines: where another view's strip

@@ -1,0 +1,116 @@
+"""Limbs beside the body (reconstruction.side_limbs): figures of an ellipsoid body with capsule
+arms that hang along it, drawn exactly (an ellipsoid's shadow is an ellipse, a capsule's a
+stadium), in 8 views."""
+import numpy as np
+
+from tests.reconstruction.test_reconstruct import ellipsoid_silhouette
+from toonstudio.core.frame import ViewFrame
+from toonstudio.reconstruction.build import ReconstructionSettings, reconstruct_parts
+from toonstudio.reconstruction.side_limbs import _blend, rounded
+
+SIZE = 384
+ANGLES = [0, 45, 90, 135, 180, 225, 270, 315]
+BODY = ((0.0, 0.0, 1.0), (0.34, 0.26, 0.45))
+HEAD = ((0.0, 0.0, 1.68), (0.25, 0.24, 0.25))
+LEGS = [((x, 0.0, 0.36), (0.1, 0.1, 0.34)) for x in (0.15, -0.15)]
+#: capsules (top, bottom, radius): arms that touch the waist halfway down, or the shoulders at their top
+ELBOWS = [((s * 0.37, 0.0, 1.30), (s * 0.45, 0.0, 0.70), 0.085) for s in (1, -1)]
+SHOULDERS = [((s * 0.30, 0.0, 1.30), (s * 0.46, 0.0, 0.75), 0.075) for s in (1, -1)]
+
+
+def capsule_silhouette(frame, top, bottom, radius, size=SIZE):
+    """Exact silhouette of a capsule: the points within `radius` of its axis's projection."""
+    e = frame.direction
+    a, b = (np.array([frame.axis_x + frame.scale * (p[0] * e[0] + p[1] * e[1]), frame.baseline_y - frame.scale * p[2]])
+            for p in (top, bottom))
+    c = np.arange(size) + 0.5
+    q = np.stack(np.meshgrid(c, c), axis=-1) - a
+    d = b - a
+    t = np.clip((q @ d) / (d @ d), 0.0, 1.0)
+    return np.linalg.norm(q - t[..., None] * d, axis=-1) <= frame.scale * radius
+
+
+def figure(arms):
+    frames = [ViewFrame(a, SIZE / 2, 0.95 * SIZE, 150.0) for a in ANGLES]
+    sils = [np.any([ellipsoid_silhouette(f, c, ax, SIZE) for c, ax in (BODY, HEAD, *LEGS)]
+                   + [capsule_silhouette(f, *arm) for arm in arms], axis=0) for f in frames]
+    return frames, sils
+
+
+def build(frames, sils, **settings):
+    return reconstruct_parts(sils, frames, ReconstructionSettings(**settings), lambda *a: None)[0]
+
+
+def surface_points(part, n=400):
+    s = part.surface
+    us = np.linspace(*s.domain_u, n, endpoint=False)
+    return s.evaluate_grid(us, np.linspace(*s.domain_v, n)).reshape(-1, 3)
+
+
+def section(parts, z, near=(0.0, 0.0), dz=0.01):
+    """The surface points (k, 2) at height z of the part whose points there lie nearest `near`."""
+    best = None
+    for p in parts:
+        pts = surface_points(p)
+        at = pts[np.abs(pts[:, 2] - z) < dz, :2]
+        if len(at) and (best is None or np.linalg.norm(at.mean(0) - near) < np.linalg.norm(best.mean(0) - near)):
+            best = at
+    return best
+
+
+def arms_of(parts):
+    return [p for p in parts if abs(surface_points(p, 60)[:, 0].mean()) > 0.3]
+
+
+def test_arms_touching_the_waist_are_one_tube_each_and_the_body_is_round():
+    frames, sils = figure(ELBOWS)
+    parts = build(frames, sils)
+    arms = arms_of(parts)
+    assert len(arms) == 2, [p.name for p in parts]
+    for arm in arms:
+        pts = surface_points(arm)
+        x, y, z = np.ptp(pts, axis=0)
+        assert z > 0.85 * (1.30 - 0.70 + 2 * 0.085), z          # one part across where it touches
+        assert z > 3 * max(x, y) and y < 2.6 * 0.085, (x, y, z)   # a tube, not a slab as deep as the body
+    body = section(parts, 1.0)
+    a, b = BODY[1][:2]
+    diagonal = np.array([1.0, 1.0]) / np.sqrt(2)
+    ellipse = np.hypot(a * diagonal[0], b * diagonal[1])          # the ellipse's support along it
+    # where an arm hides the body's side in a view the side is a guess: within 12 % here
+    assert abs(np.ptp(body[:, 0]) - 2 * a) < 0.12 * 2 * a and abs(np.ptp(body[:, 1]) - 2 * b) < 0.12 * 2 * b
+    assert (body @ diagonal).max() < 1.06 * ellipse, (body @ diagonal).max() / ellipse
+    # without: the three-quarter views push the body's corners out to the arms
+    boxy = section(build(frames, sils, limbs="off"), 1.0)
+    assert (boxy @ diagonal).max() > 1.15 * ellipse
+
+
+def test_arms_that_meet_the_shoulders_go_on_up_into_them_and_leave_no_cape():
+    frames, sils = figure(SHOULDERS)
+    parts = build(frames, sils)
+    arms = arms_of(parts)
+    assert len(arms) == 2, [p.name for p in parts]
+    for arm in arms:
+        top = surface_points(arm)[:, 2].max()
+        assert top > 1.25, top                                    # up to the shoulder, past the armpit
+    true_width = 2 * BODY[1][0] * np.sqrt(1 - ((1.2 - 1.0) / BODY[1][2]) ** 2)
+    chest = section(parts, 1.2)
+    assert np.ptp(chest[:, 0]) < 1.1 * true_width, (np.ptp(chest[:, 0]), true_width)
+    cape = section(build(frames, sils, limbs="off"), 1.2)
+    assert np.ptp(cape[:, 0]) > 1.25 * true_width                 # without: one shelf from arm to arm
+
+
+def test_a_figure_without_arms_beside_it_is_built_as_before():
+    frames, sils = figure([])
+    with_limbs, without = build(frames, sils), build(frames, sils, limbs="off")
+    assert [p.name for p in with_limbs] == [p.name for p in without]
+    for p, q in zip(with_limbs, without):
+        assert np.array_equal(p.surface.control_points, q.surface.control_points)
+
+
+def test_a_slab_is_cut_round_and_a_blend_is_the_minkowski_combination():
+    slab = np.array([[-0.1, -0.5], [0.1, -0.5], [0.1, 0.5], [-0.1, 0.5]])
+    r = rounded(slab)
+    assert np.isclose(np.ptp(r[:, 0]), 0.2) and np.isclose(np.ptp(r[:, 1]), 0.2)
+    square = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    mixed = _blend(square, 3 * square + 10.0, 0.25)                # (0.75 + 0.75) square, moved by 2.5
+    assert np.allclose(mixed.min(0), 2.5 - 1.5, atol=1e-9) and np.allclose(mixed.max(0), 2.5 + 1.5, atol=1e-9)
