@@ -67,6 +67,7 @@ def stroke_project(case: Path, strokes: list[dict], work: Path) -> Path:
     doc["strokes"] = strokes
     for v in doc["views"]:                       # images stay where the case keeps them
         v["image"] = str((case / v["image"]).resolve())
+        v["parts"] = {name: str((case / image).resolve()) for name, image in v.get("parts", {}).items()}
     doc.setdefault("settings", {})["allow_outside_images"] = True
     work.mkdir(parents=True, exist_ok=True)
     path = work / "project.json"
