@@ -224,7 +224,9 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     silhouettes: (H_i, W_i) bool; only: which of PARAMETERS to move. progress(fraction) is called
     as the steps shrink (it may raise to cancel). A view about 180 degrees from an earlier one whose
     silhouette is its mirror image takes its angle (plus 180) and its axis (`_mirrored_axis`) from
-    it: only the earlier one's are searched.
+    it: only the earlier one's are searched. valleys: after the descent, the flat misfits'
+    valleys are scanned for their middles (`_middle_of_flat`); off for a first guess
+    (`propose_angles`), whose spacing the scans could jump.
     """
     fields = [f for name in only for f in PARAMETERS[name]]
     start = list(frames)
