@@ -266,7 +266,9 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     if progress is not None:
         progress(0.8)
     misfit = _Misfit(silhouettes)
-    for name, span, step in _VALLEYS if valleys else ():
+    for k, (name, span, step) in enumerate(_VALLEYS if valleys else ()):
+        if progress is not None:
+            progress(0.8 + 0.2 * k / len(_VALLEYS))
         if name in fields:
             current = _middle_of_flat(misfit, current, start, bounds, coupled, partners, moving, name, span, step)
     if valleys:                                     # the other fields follow what the valleys moved
