@@ -28,9 +28,10 @@ def test_drawn_inside_counts_what_the_mask_covers():
 
 def test_the_kept_hull_gives_the_whole_misfit():
     """A trial that moves a view (and its opposite) clips the kept hull of the others: the same
-    misfit as the hull of all views drawn in every view, move after move."""
+    misfit as the hull of all views drawn in every view, move after move, drawings of any size."""
     true = frames_at(ANGLES)
     sils = draw(true)
+    sils[3] = np.pad(sils[3], ((0, 17), (0, 29)))           # a drawing of another size
     misfit = _Misfit(sils)
     frames = list(true)
     rng = np.random.default_rng(2)
