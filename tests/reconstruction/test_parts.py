@@ -2,7 +2,8 @@ import numpy as np
 
 from scipy.spatial import ConvexHull
 
-from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, convex_overlap, drop_ghosts, track_parts
+from toonstudio.reconstruction.parts import (PartTrack, absorb_slivers, convex_overlap, drop_ghosts, overlapped,
+                                             track_parts)
 
 
 def square(cx, cy, h=1.0):
@@ -29,6 +30,20 @@ def test_two_legs_merge_into_a_torso_then_an_arm_splits_off():
     assert members[3] == ((4, 1), (5, 1))  # the arm starts a part of its own
     assert parts[2].below == (0, 1) and parts[0].above == (2,) and parts[1].above == (2,)
     assert parts[3].below == ()
+
+
+def test_legs_go_on_into_the_torso_they_meet_and_the_torso_not_into_the_legs():
+    legs = [square(-2, 0), square(2, 0)]
+    torso = [square(0, 0, 3)]
+    slices = [legs] * 4 + [torso] * 6
+    parts = track_parts(slices)
+    carried, out = overlapped(parts, slices, 3)
+    for leg in carried[:2]:
+        assert [s for s, _ in leg.members] == list(range(7))     # three slices into the torso
+        for s, k in leg.members[4:]:
+            assert np.allclose(out[s][k], slices[0][leg.members[0][1]])   # its end section, inside the torso
+    assert carried[2].members == parts[2].members                # a leg's section is under half the torso's
+    assert [len(comps) for comps in out] == [2] * 4 + [3] * 3 + [1] * 3
 
 
 def test_a_split_ends_the_part_and_starts_two():

@@ -16,7 +16,7 @@ from toonstudio.ui.pose_tools import part_at
 
 from tests.ui.conftest import MODEL_TIMEOUT_MS, _open, undo, wait_settled
 
-ARM = "part_h07_left"          # the sample's left arm: a joint on the torso (the rig's root)
+ARM = "part_h08_left"          # the sample's left arm: a joint on the torso (the rig's root)
 
 
 def _keyframe(w, tmp_path, rotation=(0.0, -40.0, 0.0)) -> str:

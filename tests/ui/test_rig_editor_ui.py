@@ -13,7 +13,7 @@ from toonstudio.ui.pose_tools import turned
 
 from tests.ui.conftest import type_value, undo
 
-ARM = "part_h07_left"          # the sample's left arm: a joint on the torso (the rig's root)
+ARM = "part_h08_left"          # the sample's left arm: a joint on the torso (the rig's root)
 
 
 def _editor(w, part=ARM):

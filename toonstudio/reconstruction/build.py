@@ -13,7 +13,8 @@ from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.hull import HullError, voted_hull
 from toonstudio.reconstruction.limbs import limb_drawings, round_across
 from toonstudio.core.model import Part
-from toonstudio.reconstruction.parts import PartTrack, absorb_slivers, drop_ghosts, track_parts
+from toonstudio.reconstruction.parts import (PartTrack, absorb_slivers, drop_ghosts, join_slices, overlapped,
+                                             track_parts)
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import known_directions, support_sections
 from toonstudio.reconstruction.side_limbs import body_drawings, find_tubes, unknown_sides, with_tubes
@@ -197,6 +198,12 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
             hull, slices, tracks = _tracked(body, frames, settings, stage, timings, False)
     body_tracks = len(tracks)
     tracks, slices = with_tubes(tracks, slices, tubes)
+    # names say left and back in the character's frame: world x and y, or with a mirror plane
+    # its normal e_front (-y there) and its back direction (+x there); they are the parts' own
+    # places, before the parts go on into their neighbours
+    to_character = np.eye(2) if front is None else np.array([[0.0, -1.0], [1.0, 0.0]])
+    names = part_names(tracks, slices, hull.heights, silhouettes[0].shape[0] / frames[0].scale, to_character)
+    tracks, slices = overlapped(tracks, slices, join_slices(settings.slice_step_px))
     step = settings.slice_step_px
 
     stage("sections", 0.0)
@@ -217,10 +224,6 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     knots_u = knots.periodic_uniform(settings.section_ctrl, 3)
     jump = JUMP_PX / frames[0].scale
     parts = []
-    # names say left and back in the character's frame: world x and y, or with a mirror plane
-    # its normal e_front (-y there) and its back direction (+x there)
-    to_character = np.eye(2) if front is None else np.array([[0.0, -1.0], [1.0, 0.0]])
-    names = part_names(tracks, slices, hull.heights, silhouettes[0].shape[0] / frames[0].scale, to_character)
     for n, track in enumerate(tracks):
         stage("surfaces", n / len(tracks))
         zs = np.array([hull.heights[s] for s, _ in track.members])

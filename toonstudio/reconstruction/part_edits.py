@@ -31,6 +31,7 @@ import numpy as np
 
 from toonstudio.core.errors import ProjectError
 from toonstudio.core.model import Part
+from toonstudio.reconstruction.parts import join_slices
 
 #: a part's name: letters, digits, _ and -
 PART_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
@@ -125,11 +126,12 @@ class LoftGrid:
     part's pole caps reach half a slice beyond its end sections."""
 
     dz: float
+    join: int = 0        # slices a part goes on into the one it meets (`parts.overlapped`)
 
     @classmethod
     def of(cls, settings, scale: float) -> "LoftGrid":
         """From ReconstructionSettings and view 0's scale (pixels per world unit)."""
-        return cls(settings.slice_step_px / scale)
+        return cls(settings.slice_step_px / scale, join_slices(settings.slice_step_px))
 
 
 def v_of(part: Part, z) -> np.ndarray:
@@ -292,7 +294,9 @@ def _merge(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | Non
     first, second = by_name[e.part], by_name[e.with_]
     a, b = sorted((first, second), key=lambda n: n.part.z_range[0])
     pa, pb = a.part, b.part
-    if pa.z_range[1] > pb.z_range[0] + grid.dz / 2:
+    # a part goes on a few slices into the one it meets (`parts.overlapped`): it is cut back there
+    into = b in a.above and pb.z_range[0] < pa.z_range[1] <= pb.z_range[0] + grid.dz * (grid.join + 1)
+    if pa.z_range[1] > pb.z_range[0] + grid.dz / 2 and not into:
         return (f"{where}: parts {e.part!r} and {e.with_!r} share heights ({pa.name} z {pa.z_range[0]:.4g} to "
                 f"{pa.z_range[1]:.4g}, {pb.name} {pb.z_range[0]:.4g} to {pb.z_range[1]:.4g}): "
                 "only a part above another merges into one surface; the merge is skipped")
@@ -300,10 +304,14 @@ def _merge(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | Non
     if sa.rational or sb.rational or sa.shape[0] != sb.shape[0] or sa.degree_v != 3 or sb.degree_v != 3 \
             or not np.array_equal(sa.knots_u, sb.knots_u):
         return f"{where}: parts {e.part!r} and {e.with_!r} have different sections; the merge is skipped"
-    body_a, body_b = sa.control_points[:, :-3], sb.control_points[:, 3:]
+    if into:
+        body_a, knots_a, _, _ = _cut(pa, float(v_of(pa, pb.z_range[0])))
+    else:
+        body_a, knots_a = sa.control_points[:, :-3], np.asarray(sa.knots_v)[:-4]
+    body_b = sb.control_points[:, 3:]
     end, start = body_a[:, -1], body_b[:, 0]
     lo, hi = pa.z_range[0], pb.z_range[1]
-    ka = (pa.z_range[0] - lo + np.asarray(sa.knots_v)[:-4] * (pa.z_range[1] - pa.z_range[0])) / (hi - lo)
+    ka = (pa.z_range[0] - lo + knots_a * (pa.z_range[1] - pa.z_range[0])) / (hi - lo)
     kb = (pb.z_range[0] - lo + np.asarray(sb.knots_v)[4:] * (pb.z_range[1] - pb.z_range[0])) / (hi - lo)
     net = np.concatenate([body_a, _rows(end, start, (end[:, :2] + (start[:, :2] - end[:, :2]) / 3,
                                                      end[:, :2] + 2 * (start[:, :2] - end[:, :2]) / 3)), body_b], 1)

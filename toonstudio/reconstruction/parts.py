@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
+from toonstudio.reconstruction.polyline import clip_convex, padded_polygons, polygon_area
 
 
 @dataclass(frozen=True)
@@ -310,3 +310,38 @@ def drop_ghosts(tracks: list[PartTrack], slices: list[list[np.ndarray]], view_di
         return tuple(sorted(out - {number[i]}))
 
     return [PartTrack(tracks[i].members, links(i, "below"), links(i, "above")) for i in keep]
+
+
+#: parts go on this far (view 0 px) into the parts they meet at their ends (`overlapped`)
+JOIN_PX = 6.0
+
+
+def join_slices(step_px: float) -> int:
+    """How many slices `step_px` apart a part goes on into the one it meets (JOIN_PX)."""
+    return max(1, round(JOIN_PX / step_px))
+
+
+def overlapped(tracks: list[PartTrack], slices: list[list[np.ndarray]],
+               reach: int) -> tuple[list[PartTrack], list[list[np.ndarray]]]:
+    """Parts that go on up to `reach` slices into the parts they touch at their ends: each end
+    section carried on, cut to the neighbour's component there (while half of it is left), so
+    that where a leg meets the hips their caps lie inside each other and no seam shows.
+
+    Returns the tracks and the slices with the carried sections added as components."""
+    out = [list(comps) for comps in slices]
+    at = [dict(t.members) for t in tracks]
+    carried = []
+    for t in tracks:
+        members = list(t.members)
+        for (end, k), step, links in ((t.members[-1], 1, t.above), (t.members[0], -1, t.below)):
+            section = slices[end][k]
+            for j in range(1, reach + 1):
+                s = end + step * j
+                window = next((slices[s][at[d][s]] for d in links if s in at[d]), None)
+                cut = None if window is None else clip_convex(section, window)
+                if cut is None or polygon_area(cut) < 0.5 * polygon_area(section):
+                    break
+                out[s].append(cut)
+                members.append((s, len(out[s]) - 1))
+        carried.append(PartTrack(tuple(sorted(members)), t.below, t.above))
+    return carried, out

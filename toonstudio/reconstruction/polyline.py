@@ -33,7 +33,7 @@ def cut_convex(poly: np.ndarray, normal: np.ndarray, bound: float) -> np.ndarray
             out.append(a)
         if inside[k] != inside[(k + 1) % len(poly)]:
             fa, fb = a @ normal - bound, b @ normal - bound
-            out.append(a + (b - a) * fa / (fa - fb))
+            out.append(a + (b - a) * (fa / (fa - fb) if fa != fb else 0.0))
     return np.array(out) if len(out) >= 3 else None
 
 
