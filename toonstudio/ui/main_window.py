@@ -166,6 +166,9 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
                              QDockWidget.DockWidgetFeature.DockWidgetClosable)
             self.addDockWidget(area, dock)
             self.docks.append(dock)
+        strokes, parts = (next(d for d in self.docks if d.objectName() == n) for n in ("strokesDock", "partsDock"))
+        self.tabifyDockWidget(strokes, parts)     # tabs, so the side panels fit a small window's height
+        strokes.raise_()
         for corner, area in ((Qt.Corner.BottomLeftCorner, Qt.DockWidgetArea.LeftDockWidgetArea),
                              (Qt.Corner.BottomRightCorner, Qt.DockWidgetArea.RightDockWidgetArea)):
             self.setCorner(corner, area)          # the timeline under the canvas only: the side panels keep their height
