@@ -119,6 +119,37 @@ def test_remembered_curves_are_a_fresh_grids():
     assert refined[0] is not first[0]
 
 
+def test_a_moved_grid_is_a_fresh_grid_where_the_net_did_not_move():
+    """ContourGrid.moved re-evaluates only the sections whose v basis spans a control column that
+    moved; their samples and the extreme roots of every section are a fresh grid's bit for bit
+    (the contour solver keeps the roots of the sections marked unmoved)."""
+    from toonstudio.nurbs import NurbsSurface
+
+    s = cubic_blob(1, n_u=24, n_v=16)
+    vs = np.linspace(0.002, 0.998, 40)
+    grid = ContourGrid(s, vs, per_span=3)
+    dirs = np.array([unit((1.0, 0.2, 0.1)), unit((-0.3, 1.0, 0.0))])
+    grid.extreme_points(dirs, 1e-3)                       # the samples and section nets made
+    pts = s.control_points.copy()
+    pts[5:9, 6:8] += 0.05                                 # two control columns, partly
+    moved = NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v, pts, None, s.periodic_u, s.periodic_v)
+    after, fresh = grid.moved(moved), ContourGrid(moved, vs, per_span=3)
+    assert 0 < after.moved_sections.sum() < vs.size / 2
+    spans = after.moved_sections
+    assert np.array_equal(after.S, fresh.S)
+    assert not np.array_equal(after.S[:, spans], grid.S[:, spans])
+    assert np.array_equal(after.S[:, ~spans], grid.S[:, ~spans])
+    for subset in (None, np.flatnonzero(spans), np.flatnonzero(~spans)[::3]):
+        for a, b in zip(after.extreme_points(dirs, 1e-3, subset), fresh.extreme_points(dirs, 1e-3, subset)):
+            for x, y in ((a.u, b.u), (a.xyz, b.xyz), (a.normal, b.normal), (a.residual, b.residual),
+                         (a.section, b.section)):
+                assert np.array_equal(x, y)
+    # the unmoved sections' roots are the old grid's too
+    old, new = grid.extreme_points(dirs, 1e-3, np.flatnonzero(~spans)), after.extreme_points(dirs, 1e-3, np.flatnonzero(~spans))
+    for a, b in zip(old, new):
+        assert np.array_equal(a.u, b.u) and np.array_equal(a.xyz, b.xyz)
+
+
 def test_unrefined_curves_are_close_to_the_rim():
     s = cubic_blob(1)
     d = unit((0.3, 1.0, -0.2))

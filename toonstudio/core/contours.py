@@ -36,8 +36,11 @@ R flat_tol^2 / 2 of the outline for a radius of curvature R.
 `ContourGrid.extreme_points` is the search the apparent-contour strokes (refinement/contour_deform.py)
 use: several view directions at once, and on every section only the two roots next to the
 section's extreme samples across the view (a section projects onto its image row as the interval
-between them, so no other root can be on the outline). `ContourGrid.moved` re-samples the same
-grid on a surface whose control points moved, as a deformation makes them.
+between them, so no other root can be on the outline); it works on each section's own nets,
+centred on that section, so that a section's roots depend on its own control columns only.
+`ContourGrid.moved` re-samples the same grid on a surface whose control points moved, as a
+deformation makes them: only the sections whose v basis spans a moved column, the others kept bit
+for bit (`moved_sections` says which), so the solver keeps their roots too.
 
 Pure numpy: no GL, no Qt. Shapes: (k,) for k points, (k, 3) for 3-D points.
 """
@@ -161,6 +164,10 @@ class _Evaluator:
         self.us, self.vs = us, vs
         self._q = self._r = self._bu = None
 
+    def offset(self, j):
+        """What to add to a centred point of line(s) j: the origin the net was centred on."""
+        return self.origin
+
     def _basis(self, direction, t, order):
         s = self.s
         kv = (s.knots_u, s.knots_v)[direction]
@@ -225,6 +232,86 @@ class _Evaluator:
         return _rational(a, au, av, None, auv, avv)
 
 
+class _SectionNets:
+    """Every section's own homogeneous nets Q0[j] = sum_r N_r(v_j) Pw_r and Q1[j] (with N_r'),
+    over the p+1 control columns r its v basis spans, centred on the box centre of those
+    columns' points (a section near a pole is small and far from the part's middle: centred on
+    itself it keeps its digits). A section's nets then depend on its own columns only, so a grid
+    whose control points moved elsewhere keeps them bit for bit (`ContourGrid.moved`); they are
+    made when first asked for. q (2, Nv, nu, 4), origin (Nv, 3), made (Nv,) bool."""
+
+    def __init__(self, surface, vs, columns, basis):
+        self.s, self.columns, self.basis = surface, columns, basis       # (Nv, p+1), (2, Nv, p+1)
+        nu = surface.shape[0]
+        self.q = np.zeros((2, vs.size, nu, 4))
+        self.origin = np.zeros((vs.size, 3))
+        self.made = np.zeros(vs.size, bool)
+
+    def carried(self, surface, keep) -> "_SectionNets":
+        """The same sections on `surface` (control points moved under the others: `keep` (Nv,)
+        marks the sections whose columns did not move)."""
+        new = _SectionNets.__new__(_SectionNets)
+        new.s, new.columns, new.basis = surface, self.columns, self.basis
+        new.q, new.origin = self.q.copy(), self.origin.copy()
+        new.made = self.made & keep
+        return new
+
+    def ensure(self, sections: np.ndarray) -> None:
+        todo = sections[~self.made[sections]]
+        if todo.size == 0:
+            return
+        pts, w = self.s.control_points, self.s.weights
+        (nu, nv, _), k = pts.shape, todo.size
+        cols = self.columns[todo]                                       # (k, p+1)
+        # the box of the section's columns, per coordinate: exact (min and max have no order)
+        o = np.column_stack([0.5 * (pts[..., c].min(0)[cols].min(1) + pts[..., c].max(0)[cols].max(1))
+                             for c in range(3)])                        # (k, 3)
+        # flat rows (a column's nu points after another), so that every product runs along them
+        P = np.ascontiguousarray(pts.transpose(1, 0, 2)).reshape(nv, nu * 3)
+        O = np.tile(o, nu)                                              # (k, nu * 3)
+        W = np.ascontiguousarray(w.T) if self.s.rational else None
+        q3 = np.zeros((2, k, nu * 3))
+        qw = np.zeros((2, k, nu))
+        for r in range(cols.shape[1]):                                  # a fixed order of terms
+            term = P[cols[:, r]] - O                                    # (k, nu * 3)
+            wr = W[cols[:, r]] if W is not None else np.ones((k, nu))
+            if W is not None:
+                term *= np.repeat(wr, 3, axis=1)
+            for d in range(2):
+                b = self.basis[d][todo, r][:, None]
+                q3[d] += b * term
+                qw[d] += b * wr
+        for d in range(2):
+            self.q[d][todo, :, :3] = q3[d].reshape(k, nu, 3)
+            self.q[d][todo, :, 3] = qw[d]
+        self.origin[todo] = o
+        self.made[todo] = True
+
+
+class _SectionEvaluator(_Evaluator):
+    """An _Evaluator along the sections `rows` (indices into the grid's vs; line j is rows[j])
+    on their own nets (_SectionNets): derivatives and points are centred per section (`offset`)."""
+
+    def __init__(self, surface, us, vs, nets: _SectionNets, rows: np.ndarray):
+        self.s, self.us, self.vs, self.rows = surface, us, vs, rows
+        nets.ensure(rows)
+        self.nets, self._q = nets, nets.q
+        self.origin = None
+        self._r = self._bu = None
+
+    def offset(self, j):
+        return self.nets.origin[self.rows[j]]
+
+    def along_u(self, j, t):
+        return super().along_u(self.rows[j], t)
+
+    def at_samples_u(self, j, i):
+        return super().at_samples_u(self.rows[j], i)
+
+    def along_v(self, i, t):
+        raise NotImplementedError("a section evaluator has the sections' nets only")
+
+
 def _rational(a, au, av, auu, auv, avv) -> dict:
     """Cartesian derivatives from homogeneous ones (NURBS Book eq. 4.20), each (m, 3)."""
     w = a[:, 3:]
@@ -270,7 +357,7 @@ def _newton(ev: _Evaluator, along: int, line, lo, hi, d, level: float = 0.0, tol
         di = d[idx]
         f = np.einsum("ij,ij->i", c, di) + level * cl
         df = np.einsum("ij,ij->i", dc, di) + level * np.einsum("ij,ij->i", n, dc)
-        return f, df, n, cl, der["S"] + ev.origin
+        return f, df, n, cl, der["S"] + ev.offset(line[idx])
 
     if k == 0:
         return t, nrm, pts, res
@@ -359,8 +446,12 @@ class ContourGrid:
         self._poles = None
         self._ev = None
         self._section_evs: dict = {}             # evaluators on subsets of the sections
+        self._section_nets: _SectionNets | None = None
         self._curves: dict = {}                  # the last CURVES_KEPT `curves` results
         self._nxt, self._hi_u = _next_u(surface, self.us)
+        #: after `moved`: (Nv,) bool, the sections whose samples (and nets) may differ from the
+        #: grid this one was moved from; None for a new grid
+        self.moved_sections: np.ndarray | None = None
 
     def moved(self, surface) -> "ContourGrid":
         """This grid's samples (us, vs) on `surface`, the same surface with moved control points
@@ -373,7 +464,44 @@ class ContourGrid:
                 and np.array_equal(surface.knots_v, old.knots_v))
         if not same:
             raise ValueError("ContourGrid.moved: the surface's knots, degrees or net shape differ")
-        return ContourGrid(surface, self.vs, us=self.us, outward=self._outward)
+        new = ContourGrid(surface, self.vs, us=self.us, outward=self._outward)
+        # Only the sections whose v basis spans a control column that moved change: the others
+        # keep their samples and nets, which are what a new grid would compute, bit for bit
+        # (a column of evaluate_grid, and a section's own nets, depend on those columns only).
+        moved = np.any(surface.control_points != old.control_points, axis=(0, 2))
+        if surface.rational or old.rational:
+            moved |= np.any(surface.weights != old.weights, axis=0)
+        changed = moved[self._columns()].any(axis=1)
+        new.moved_sections = changed
+        new._section_columns = self._section_columns
+        if self._S is not None and not changed.all():
+            S = self._S.copy()
+            if changed.any():
+                S[:, changed] = surface.evaluate_grid_columns(self.us, self.vs, np.flatnonzero(changed))
+            new._S = S
+        if self._section_nets is not None and not changed.all():
+            new._section_nets = self._section_nets.carried(surface, ~changed)
+        return new
+
+    _section_columns = None
+
+    def _columns(self) -> np.ndarray:
+        """(Nv, p+1): the control columns each section's v basis spans."""
+        if self._section_columns is None:
+            self._section_columns = self._v_basis()[1]
+        return self._section_columns
+
+    def _v_basis(self):
+        ev = _Evaluator.__new__(_Evaluator)
+        ev.s = self.surface
+        return ev._basis(1, self.vs, 1)
+
+    def _section_evaluator(self, rows: np.ndarray) -> _SectionEvaluator:
+        if self._section_nets is None:
+            basis, cols = self._v_basis()
+            self._section_columns = cols
+            self._section_nets = _SectionNets(self.surface, self.vs, cols, basis)
+        return _SectionEvaluator(self.surface, self.us, self.vs, self._section_nets, rows)
 
     @property
     def outward(self) -> float:
@@ -456,7 +584,7 @@ class ContourGrid:
         key = cols.tobytes()
         ev = self._section_evs.get(key)
         if ev is None:
-            ev = self._section_evs[key] = _Evaluator(surface, us, self.vs[cols])
+            ev = self._section_evs[key] = self._section_evaluator(cols)
         der = ev.at_samples_u(np.repeat(jj, 5), ii.ravel())
         c = cross(der["Su"], der["Sv"])
         length = np.linalg.norm(c, axis=1, keepdims=True)

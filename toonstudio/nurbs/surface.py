@@ -170,6 +170,15 @@ class NurbsSurface:
         h = self._grid(self.basis(0, us, sparse=True)[0], self.basis(1, vs, sparse=True)[0])
         return h[..., :3] / h[..., 3:] if self._rational else h
 
+    def evaluate_grid_columns(self, us, vs, columns) -> np.ndarray:
+        """Columns ``columns`` (k,) of ``evaluate_grid(us, vs)``, (len(us), k, 3), bit for bit:
+        the same cached basis matrices, their rows taken, and the same products (each output
+        row of a sparse product is summed on its own), so a grid whose control points moved
+        only under some sections can re-evaluate just those."""
+        bv = self.basis(1, vs, sparse=True)[0][np.asarray(columns, np.int64)]
+        h = self._grid(self.basis(0, us, sparse=True)[0], bv)
+        return h[..., :3] / h[..., 3:] if self._rational else h
+
     def derivatives_grid(self, us, vs, order: int = 1) -> dict[str, np.ndarray]:
         """Rational partial derivatives on the grid (A4.4 with matrix products).
 

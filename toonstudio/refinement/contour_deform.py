@@ -186,6 +186,12 @@ class _Generator:
         order = np.lexsort((u, section))
         return _Generator(found, u[order], v[order], section[order], xyz[order], normal[order])
 
+    def without(self, sections: np.ndarray) -> "_Generator":
+        """The roots of the sections not marked in `sections` (Nv,) bool: those that moved."""
+        keep = ~sections[self.section]
+        return _Generator(self.found & ~sections, self.u[keep], self.v[keep], self.section[keep],
+                          self.xyz[keep], self.normal[keep])
+
     def rows(self, sections: np.ndarray) -> np.ndarray:
         """Indices of the roots on `sections` (all found), in order."""
         if sections.size == self.found.size:
@@ -221,10 +227,13 @@ class ModelContours:
         return self._heights[i]
 
     def set_surface(self, i: int, surface) -> None:
-        """Part i's surface is now `surface` (its control points moved)."""
+        """Part i's surface is now `surface` (its control points moved). The generator roots of
+        the sections under which nothing moved are kept: a section's roots depend on its own
+        samples and nets only, which `ContourGrid.moved` keeps bit for bit."""
         self.grids[i] = self.grids[i].moved(surface)
+        moved = self.grids[i].moved_sections
         self._deformers[i] = None
-        self._generators[i] = {}
+        self._generators[i] = {} if moved.all() else {k: g.without(moved) for k, g in self._generators[i].items()}
         self._bounds[i] = self._bounds_of(self.grids[i])
         self._heights[i] = None
         self._runs[i] = {}
