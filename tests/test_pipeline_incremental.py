@@ -100,13 +100,13 @@ def test_the_contour_solver_state_carried_between_runs_changes_nothing_but_the_w
     # a and b apart on the outline: b searches parts that a searched and did not move
     a, b = parse_strokes([contour_stroke(model, "a", 22.5, 0.5), contour_stroke(model, "b", 22.5, 0.25)])
     searched = []
-    extreme_points = contours.ContourGrid.extreme_points
+    extremes = contours.ContourGrid._extremes             # each grid's share of a search
 
-    def counting(self, view_dirs, flat_tol=0.0, sections=None, tol=contours.TOL):
+    def counting(self, view_dirs, sections=None):
         searched.append(self.vs.size if sections is None else len(sections))
-        return extreme_points(self, view_dirs, flat_tol, sections, tol)
+        return extremes(self, view_dirs, sections)
 
-    monkeypatch.setattr(contours.ContourGrid, "extreme_points", counting)
+    monkeypatch.setattr(contours.ContourGrid, "_extremes", counting)
     first = apply_strokes(model, [a], conflicts=False)
     assert first.contours is not None
     for start in (first.model, model):            # the next stroke, and a stroke after an undo

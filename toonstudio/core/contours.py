@@ -54,6 +54,7 @@ from toonstudio.nurbs.arrays import cross, nonzero2
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
 __all__ = ["ContourPoints", "ContourCurve", "ContourGrid", "contour_points", "contour_curves", "default_sections",
+           "extreme_points_many",
            "sample_params_u", "outward_sign", "ACCEPT"]
 
 #: Newton stops when |n . d| (or |n . d + flat_tol|) is below this.
@@ -312,6 +313,26 @@ class _SectionEvaluator(_Evaluator):
         raise NotImplementedError("a section evaluator has the sections' nets only")
 
 
+class _StackedEvaluator(_Evaluator):
+    """Section evaluators of grids with the same u basis, one after the other: line j is the
+    j-th of all their sections (their nets copied into one array)."""
+
+    def __init__(self, evs):
+        first = evs[0]
+        self.s, self.us = first.s, first.us
+        self.vs = np.concatenate([e.vs for e in evs])
+        self._q = np.concatenate([e.nets.q[:, e.rows] for e in evs], axis=1)
+        self.origins = np.concatenate([e.nets.origin[e.rows] for e in evs])
+        self.origin = None
+        self._r = self._bu = None
+
+    def offset(self, j):
+        return self.origins[j]
+
+    def along_v(self, i, t):
+        raise NotImplementedError("a section evaluator has the sections' nets only")
+
+
 def _rational(a, au, av, auu, auv, avv) -> dict:
     """Cartesian derivatives from homogeneous ones (NURBS Book eq. 4.20), each (m, 3)."""
     w = a[:, 3:]
@@ -559,7 +580,13 @@ class ContourGrid:
         is refined by safeguarded Newton until |n . d| <= tol; without one (an edge-on stretch)
         the extreme sample itself is returned, its residual |g| telling it apart. Returns one
         ContourPoints per view, at most 2 per section, sorted by section then u.
+        `extreme_points_many` does several grids in one Newton solve, with the same results.
         """
+        return extreme_points_many([self], [view_dirs], [sections], flat_tol, tol)[0]
+
+    def _extremes(self, view_dirs, sections) -> dict:
+        """extreme_points' first step on this grid: each section's extreme samples across each
+        view (mins, then maxes), their 5 samples' indices and unwrapped u, the evaluator."""
         ds = np.atleast_2d(np.asarray(view_dirs, float))
         ds = ds / np.linalg.norm(ds, axis=1, keepdims=True)
         surface, us = self.surface, self.us
@@ -570,10 +597,8 @@ class ContourGrid:
         x = np.moveaxis(S @ across.T, -1, 0)                       # (V, Nu, Ns) across each view
         period = surface.domain_u[1] - surface.domain_u[0]
         kv, jv = (a.ravel() for a in np.meshgrid(np.arange(nview), np.arange(ns), indexing="ij"))
-        kk = np.concatenate([kv, kv])
-        jj = np.concatenate([jv, jv])
-        i0 = np.concatenate([np.argmin(x, axis=1).ravel(), np.argmax(x, axis=1).ravel()])   # (2 V Ns,)
-        ii = i0[:, None] + np.arange(-2, 3)                        # the extreme's 5 samples
+        i0 = np.stack([np.argmin(x, axis=1).ravel(), np.argmax(x, axis=1).ravel()])   # (2, V Ns)
+        ii = i0[..., None] + np.arange(-2, 3)                      # the extreme's 5 samples
         if surface.periodic_u:
             uw = us[ii % nu] + period * np.floor_divide(ii, nu)
             ii = ii % nu
@@ -585,37 +610,7 @@ class ContourGrid:
         ev = self._section_evs.get(key)
         if ev is None:
             ev = self._section_evs[key] = self._section_evaluator(cols)
-        der = ev.at_samples_u(np.repeat(jj, 5), ii.ravel())
-        c = cross(der["Su"], der["Sv"])
-        length = np.linalg.norm(c, axis=1, keepdims=True)
-        n5 = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0).reshape(-1, 5, 3)
-        g5 = np.einsum("mic,mc->mi", n5, ds[kk])
-        sg = np.where(g5 > flat_tol, 1, np.where(g5 < -flat_tol, -1, 0))
-        rank = np.where(sg[:, :-1] * sg[:, 1:] < 0, np.abs(np.arange(4) - 1.5), np.inf)
-        k = np.argmin(rank, axis=1)                                # the sign change nearest the extreme
-        has = np.isfinite(rank.min(axis=1))
-        rows = np.arange(k.size)
-        a, b, ga, gb = uw[rows, k], uw[rows, k + 1], g5[rows, k], g5[rows, k + 1]
-        # the min and max coincide for a degenerate (point-like) section: keep one
-        start = np.round(np.where(has, a, us[i0]), 12)
-        half = start.size // 2
-        first = np.concatenate([np.arange(half), half + np.flatnonzero(start[half:] != start[:half])])
-        kk, jj, i0, has, a, b, ga, gb = (z[first] for z in (kk, jj, i0, has, a, b, ga, gb))
-        u = us[i0].copy()
-        xyz, nrm = S[i0, jj] + 0.0, n5[first, 2].copy()
-        res = np.abs(np.einsum("ij,ij->i", nrm, ds[kk]))
-        todo = np.flatnonzero(has)
-        if todo.size:
-            t, n_t, x_t, r_t = _newton(ev, 0, jj[todo], a[todo], b[todo], ds[kk[todo]], tol=tol,
-                                       ends=(ga[todo], gb[todo]))
-            u[todo], nrm[todo], xyz[todo], res[todo] = _wrap_u(surface, t), n_t, x_t, r_t
-        out = []
-        for view in range(nview):
-            sel = np.flatnonzero(kk == view)
-            sel = sel[np.lexsort((u[sel], jj[sel]))]
-            out.append(ContourPoints(u[sel], self.vs[cols[jj[sel]]], xyz[sel], nrm[sel], res[sel],
-                                     cols[jj[sel]], self.vs))
-        return out
+        return {"ds": ds, "cols": cols, "S": S, "kk": kv, "jj": jv, "i0": i0, "ii": ii, "uw": uw, "ev": ev}
 
     def g(self, view_dir) -> np.ndarray:
         """n . d on the grid, (Nu, Nv)."""
@@ -765,6 +760,86 @@ class ContourGrid:
             node_r = np.concatenate([node_r, [e[4] for e in extra]])
         return [ContourCurve(node_u[c], node_v[c], node_x[c], node_n[c], node_r[c], closed)
                 for c, closed in _chains(segs, node_u.size)]
+
+
+def extreme_points_many(grids, view_dirs, sections, flat_tol: float = 0.0,
+                        tol: float = TOL) -> list[list[ContourPoints]]:
+    """ContourGrid.extreme_points of several grids: grids (G,), view_dirs and sections one per
+    grid (as extreme_points takes them). Grids with the same u samples and u basis (a model's
+    parts share their u knots) are searched in one Newton solve: a Newton step costs about the
+    same for 5 roots as for 500, and each root is refined on its own section's nets, so every
+    grid's points are those of its own extreme_points, bit for bit. Returns, per grid, its list
+    of ContourPoints (one per view)."""
+    out: list = [None] * len(grids)
+    groups: dict = {}
+    for g, grid in enumerate(grids):
+        s = grid.surface
+        key = (grid.us.tobytes(), np.asarray(s.knots_u).tobytes(), s.degree_u, s.periodic_u, s.shape[0],
+               s.domain_u)
+        groups.setdefault(key, []).append(g)
+    for members in groups.values():
+        found = _extremes_of([grids[g]._extremes(view_dirs[g], sections[g]) for g in members],
+                             [grids[g] for g in members], flat_tol, tol)
+        for g, points in zip(members, found):
+            out[g] = points
+    return out
+
+
+def _extremes_of(setups, grids, flat_tol: float, tol: float):
+    """extreme_points' search on grids sharing their u samples and basis (`_extremes` setups):
+    the extremes of all grids and views as rows of one array (mins first, then maxes, so that
+    a section's two extremes are half the rows apart), one stacked evaluator."""
+    surface, us = grids[0].surface, grids[0].us
+    ev = setups[0]["ev"] if len(setups) == 1 else _StackedEvaluator([st["ev"] for st in setups])
+    offsets = np.cumsum([0] + [st["cols"].size for st in setups])
+    # per row: grid, view, section (local and stacked)
+    half = [np.concatenate([np.full(st["kk"].size, g) for g, st in enumerate(setups)])]
+    gid = np.concatenate(half * 2)
+    kk = np.concatenate([st["kk"] for st in setups] * 2)
+    jl = np.concatenate([st["jj"] for st in setups] * 2)
+    jj = jl + offsets[gid]
+    D = np.concatenate([st["ds"][st["kk"]] for st in setups] * 2)          # (rows, 3) the view
+    i0 = np.concatenate([st["i0"][h] for h in range(2) for st in setups])
+    ii = np.concatenate([st["ii"][h] for h in range(2) for st in setups])
+    uw = np.concatenate([st["uw"][h] for h in range(2) for st in setups])
+    der = ev.at_samples_u(np.repeat(jj, 5), ii.ravel())
+    c = cross(der["Su"], der["Sv"])
+    length = np.linalg.norm(c, axis=1, keepdims=True)
+    n5 = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0).reshape(-1, 5, 3)
+    g5 = np.einsum("mic,mc->mi", n5, D)
+    sg = np.where(g5 > flat_tol, 1, np.where(g5 < -flat_tol, -1, 0))
+    rank = np.where(sg[:, :-1] * sg[:, 1:] < 0, np.abs(np.arange(4) - 1.5), np.inf)
+    k = np.argmin(rank, axis=1)                                # the sign change nearest the extreme
+    has = np.isfinite(rank.min(axis=1))
+    rows = np.arange(k.size)
+    a, b, ga, gb = uw[rows, k], uw[rows, k + 1], g5[rows, k], g5[rows, k + 1]
+    # the min and max coincide for a degenerate (point-like) section: keep one
+    start = np.round(np.where(has, a, us[i0]), 12)
+    n_half = start.size // 2
+    first = np.concatenate([np.arange(n_half), n_half + np.flatnonzero(start[n_half:] != start[:n_half])])
+    gid, kk, jl, jj, D, i0, has, a, b, ga, gb = (z[first] for z in (gid, kk, jl, jj, D, i0, has, a, b, ga, gb))
+    u = us[i0].copy()
+    xyz = np.empty((u.size, 3))
+    for g, st in enumerate(setups):
+        mine = gid == g
+        xyz[mine] = st["S"][i0[mine], jl[mine]]
+    nrm = n5[first, 2].copy()
+    res = np.abs(np.einsum("ij,ij->i", nrm, D))
+    todo = np.flatnonzero(has)
+    if todo.size:
+        t, n_t, x_t, r_t = _newton(ev, 0, jj[todo], a[todo], b[todo], D[todo], tol=tol,
+                                   ends=(ga[todo], gb[todo]))
+        u[todo], nrm[todo], xyz[todo], res[todo] = _wrap_u(surface, t), n_t, x_t, r_t
+    out = []
+    for g, (st, grid) in enumerate(zip(setups, grids)):
+        cols, mine = st["cols"], []
+        for view in range(len(st["ds"])):
+            sel = np.flatnonzero((gid == g) & (kk == view))
+            sel = sel[np.lexsort((u[sel], jl[sel]))]
+            mine.append(ContourPoints(u[sel], grid.vs[cols[jl[sel]]], xyz[sel], nrm[sel], res[sel],
+                                      cols[jl[sel]], grid.vs))
+        out.append(mine)
+    return out
 
 
 def contour_points(surface, view_dir, vs=None, per_span: int = 4, flat_tol: float = 0.0) -> ContourPoints:

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from toonstudio.core.contours import ACCEPT, ContourGrid
+from toonstudio.core.contours import ACCEPT, ContourGrid, extreme_points_many
 from toonstudio.refinement.deform import Energy, SurfaceDeformer
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model
@@ -318,6 +318,8 @@ class ModelContours:
         # apart (a front and a back drawing) share it, so it is found once for both.
         keys = [round(f.angle_deg % 180.0, 9) % 180.0 for f, _, _ in views]
         per_view = [{k: [] for k in ("part", "u", "v", "section", "xyz", "normal")} for _ in views]
+        searches, found_by = [], []                       # the parts' searches, done in one below
+        wanted_by: dict = {}
         for i, grid in enumerate(self.grids):
             if parts is not None and i not in parts:
                 continue
@@ -341,10 +343,18 @@ class ModelContours:
             if missing:
                 union = np.unique(np.concatenate(list(missing.values())))
                 dirs = np.array([ViewFrame(key, 0.0, 0.0, 1.0).view_dir for key in missing])
-                points = grid.extreme_points(dirs, st.flat_tol, None if union.size == every.size else union,
-                                             tol=ACCEPT)
-                for key, cp in zip(missing, points):
-                    cache[key] = cache.get(key, _Generator.empty(every.size)).merged(cp, grid.outward)
+                searches.append((grid, dirs, None if union.size == every.size else union))
+                found_by.append((i, list(missing)))
+            wanted_by[i] = wanted
+        # every part's generator in one Newton solve (the parts share their u basis)
+        results = extreme_points_many([g for g, _, _ in searches], [d for _, d, _ in searches],
+                                      [c for _, _, c in searches], st.flat_tol, ACCEPT)
+        for (i, missing), points in zip(found_by, results):
+            cache, grid = self._generators[i], self.grids[i]
+            for key, cp in zip(missing, points):
+                cache[key] = cache.get(key, _Generator.empty(grid.vs.size)).merged(cp, grid.outward)
+        for i, wanted in wanted_by.items():
+            cache = self._generators[i]
             for k, out in enumerate(per_view):
                 if wanted[k] is None:
                     continue
