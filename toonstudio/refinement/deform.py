@@ -218,7 +218,8 @@ class SurfaceDeformer:
         if not np.all(np.isfinite(disp)):                                # never hand out NaN
             warnings.append("the constraint system was degenerate; nothing was moved")
             return Solution(zero, -rhs, 0, warnings)
-        return Solution(disp, residual, int(np.count_nonzero(np.abs(disp).sum(-1))), warnings)
+        moved = (disp[..., 0] != 0) | (disp[..., 1] != 0) | (disp[..., 2] != 0)
+        return Solution(disp, residual, int(np.count_nonzero(moved)), warnings)
 
     def _min_norm_classes(self, A, winv, directions, rhs, classes, damping) -> np.ndarray:
         """Minimal displacement when the constraint directions fall into mutually orthogonal
@@ -267,18 +268,30 @@ class SurfaceDeformer:
             blocks = [(np.arange(E), J, sp.block_diag([M, M, M], format="csr"))]
         else:
             labels, dirs = classes
-            blocks = [(eqs, (A[eqs] * np.linalg.norm(c)).tocsr(), M)
-                      for eqs, c in ((np.flatnonzero(labels == a), c) for a, c in enumerate(dirs))]
+            rows = [A[np.flatnonzero(labels == a)] for a in range(len(dirs))]
+            scales = [float(np.linalg.norm(c)) for c in dirs]
+            blocks = [(np.flatnonzero(labels == a), (Aa * n).tocsr(), M) for a, (Aa, n) in enumerate(zip(rows, scales))]
         blocks = [(eqs, B, B.T.tocsr(), Mb) for eqs, B, Mb in blocks]
         lam = energy.damping * max(sum(float((B.data ** 2).sum()) for _, B, _, _ in blocks) / E, 1e-300)
-        factors: dict[bytes, object] = {}
+        # Blocks with the same B share a factorisation (a 3D point's x, y and z), and so do blocks
+        # whose A rows are the same and whose scales |c_a| differ by rounding only (a view's image
+        # right and down on the same points: |c| = scale (e_x, e_y, 0) is scale to 1e-16): the
+        # factorisation only starts _refined, which iterates against each block's own B.
+        factors: dict[bytes, list] = {}
         lus = []
-        for _, B, Bt, Mb in blocks:
-            key = B.indptr.tobytes() + B.indices.tobytes() + B.data.tobytes()
-            if key not in factors:
-                factors[key] = spla.splu((Mb + (Bt @ B) / lam).tocsc(), permc_spec="MMD_AT_PLUS_A",
-                                         diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-            lus.append(factors[key])
+        for a, (_, B, Bt, Mb) in enumerate(blocks):
+            if classes is None:
+                key, scale = B.indptr.tobytes() + B.indices.tobytes() + B.data.tobytes(), 1.0
+            else:
+                Aa, scale = rows[a], scales[a]
+                key = Aa.indptr.tobytes() + Aa.indices.tobytes() + Aa.data.tobytes()
+            same = next((lu for s, lu in factors.get(key, ()) if abs(s - scale) <= 1e-12 * s), None)
+            if same is None:
+                K = (Mb + (Bt @ B) / lam).tocsc()
+                same = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                 options={"SymmetricMode": True})
+                factors.setdefault(key, []).append((scale, same))
+            lus.append(same)
         ends = np.cumsum([Mb.shape[0] for _, _, _, Mb in blocks])
 
         def split(x):
@@ -312,8 +325,7 @@ class SurfaceDeformer:
         u and in v, so the energy does not depend on how finely each direction is sampled."""
         nu, nv = self.shape
         pts = self.surface.control_points
-        hu = float(np.linalg.norm(np.diff(pts, axis=0), axis=-1).mean()) or 1.0
-        hv = float(np.linalg.norm(np.diff(pts, axis=1), axis=-1).mean()) or 1.0
+        hu, hv = (float(_norms(np.diff(pts, axis=a)).mean()) or 1.0 for a in (0, 1))
         # the operators' squared scales, h = sqrt(hu hv): (h/hu)^2 and (h/hv)^2 for the membrane;
         # (h/hu)^4, 2 (h^2 / (hu hv))^2 and (h/hv)^4 for the thin plate's uu, uv and vv terms
         weights = (hv / hu, hu / hv) if kind == "membrane" else ((hv / hu) ** 2, 2.0, (hu / hv) ** 2)
@@ -347,6 +359,12 @@ class SurfaceDeformer:
         return NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v,
                             s.control_points + displacement, s.weights if s.rational else None,
                             s.periodic_u, s.periodic_v)
+
+
+def _norms(x: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(x, axis=-1) for (..., 3) x, bit for bit (the same sum, x0^2 + x1^2 then
+    + x2^2), coordinate by coordinate: numpy reduces a length-3 last axis slowly."""
+    return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
 
 
 def _factor(G: sp.csc_matrix, damping: float):
@@ -393,10 +411,25 @@ def _coordinate_groups(directions: np.ndarray):
 
 def _orthogonal_classes(directions: np.ndarray):
     """(labels (E,), class directions (k, 3)) when the distinct directions are mutually
-    orthogonal (k <= 3), else None."""
-    dirs, labels = np.unique(np.round(directions, 12), axis=0, return_inverse=True)
-    if len(dirs) > 3:
+    orthogonal (k <= 3), else None. The distinct rows (to 12 decimals) in np.unique's order
+    (lexicographic), found one at a time: there are at most 4 to look for."""
+    r = np.round(directions, 12)
+    labels = np.full(len(r), -1)
+    found = []
+    while len(found) <= 3:
+        rest = np.flatnonzero(labels < 0)
+        if rest.size == 0:
+            break
+        x = r[rest[0]]
+        same = rest[(r[rest, 0] == x[0]) & (r[rest, 1] == x[1]) & (r[rest, 2] == x[2])]
+        labels[same] = len(found)
+        found.append(x)
+    if len(found) > 3:
         return None
+    order = sorted(range(len(found)), key=lambda k: tuple(found[k]))
+    rank = np.empty(len(found), np.int64)
+    rank[order] = np.arange(len(found))
+    dirs, labels = np.array([found[k] for k in order]).reshape(-1, 3), rank[labels]
     gram = dirs @ dirs.T
     off = gram - np.diag(np.diag(gram))
     if np.any(np.abs(off) > 1e-12 * np.max(np.diag(gram))) or np.any(np.diag(gram) <= 0):
