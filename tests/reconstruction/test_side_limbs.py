@@ -58,15 +58,17 @@ def section(parts, z, near=(0.0, 0.0), dz=0.01):
     return best
 
 
-def arms_of(parts):
-    return [p for p in parts if abs(surface_points(p, 60)[:, 0].mean()) > 0.3]
+def built_with_two_arms(arms):
+    """(frames, silhouettes, parts) of the figure with these arms; its parts hold one part an arm."""
+    frames, sils = figure(arms)
+    parts = build(frames, sils)
+    found = [p for p in parts if abs(surface_points(p, 60)[:, 0].mean()) > 0.3]
+    assert len(found) == 2, [p.name for p in parts]
+    return frames, sils, parts, found
 
 
 def test_arms_touching_the_waist_are_one_tube_each_and_the_body_is_round():
-    frames, sils = figure(ELBOWS)
-    parts = build(frames, sils)
-    arms = arms_of(parts)
-    assert len(arms) == 2, [p.name for p in parts]
+    frames, sils, parts, arms = built_with_two_arms(ELBOWS)
     for arm in arms:
         pts = surface_points(arm)
         x, y, z = np.ptp(pts, axis=0)
@@ -85,10 +87,7 @@ def test_arms_touching_the_waist_are_one_tube_each_and_the_body_is_round():
 
 
 def test_arms_that_meet_the_shoulders_go_on_up_into_them_and_leave_no_cape():
-    frames, sils = figure(SHOULDERS)
-    parts = build(frames, sils)
-    arms = arms_of(parts)
-    assert len(arms) == 2, [p.name for p in parts]
+    frames, sils, parts, arms = built_with_two_arms(SHOULDERS)
     for arm in arms:
         top = surface_points(arm)[:, 2].max()
         assert top > 1.25, top                                    # up to the shoulder, past the armpit

@@ -107,6 +107,14 @@ def _blend(a: np.ndarray, b: np.ndarray, f: float) -> np.ndarray:
     return a[0] + b[0] + np.concatenate([np.zeros((1, 2)), np.cumsum(edges[:-1], axis=0)])
 
 
+def _blended(a: np.ndarray, b: np.ndarray, f: float, window: np.ndarray | None) -> np.ndarray:
+    """`_blend` of a and b cut to the convex `window` (the hull's component there), or uncut where
+    it misses it."""
+    blend = _blend(a, b, f)
+    inside = None if window is None else clip_convex(blend, window)
+    return blend if inside is None else inside
+
+
 def find_tubes(slices: list[list[np.ndarray]], tracks: list[PartTrack], dz: float) -> list[Tube]:
     """The limbs among the parts, as tubes.
 
@@ -154,9 +162,8 @@ def find_tubes(slices: list[list[np.ndarray]], tracks: list[PartTrack], dz: floa
             b = min(more)
             sections.update(more)
             for s in range(e + 1, b):                        # across the run along the body
-                blend = _blend(sections[e], sections[b], (s - e) / (b - e))
-                inside = clip_convex(blend, slices[s][at[d][s]]) if s in at[d] else None
-                sections[s] = blend if inside is None else inside
+                sections[s] = _blended(sections[e], sections[b], (s - e) / (b - e),
+                                       slices[s][at[d][s]] if s in at[d] else None)
             ends.pop((mate, -1), None)
             ends.pop((i, 1), None)
         for step, who in ((1, mate if mate is not None else i), (-1, i)):
@@ -212,9 +219,7 @@ def _blend_runs(sections: dict, members, slices) -> None:
         above = min((o for o in own if o > s), default=None)
         if below is None or above is None:
             continue
-        blend = _blend(sections[below], sections[above], (s - below) / (above - below))
-        inside = clip_convex(blend, slices[s][k])
-        sections[s] = blend if inside is None else inside
+        sections[s] = _blended(sections[below], sections[above], (s - below) / (above - below), slices[s][k])
 
 
 def _extend(sections: dict, e: int, step: int, body: dict, slices, width: float, dz: float) -> None:
