@@ -23,13 +23,29 @@ def _centre(w, view, lateral, z):
     return cand, w.canvas.to_widget(QPointF(xs[k] + 0.5, ys[k] + 0.5)).toPoint()
 
 
+def test_the_regions_are_found_without_stalling_the_ui_thread(window, sample_copy, qtbot):
+    """#14.7: finding the regions takes 0.25 to 0.75 s; the canvas is drawn at once without them,
+    and again with them when they are found."""
+    import time
+    w = window
+    assert w.open_project(sample_copy)
+    wait_settled(qtbot, w)
+    w.show_input_view(0)
+    t = time.perf_counter()
+    w.set_tool("regions")
+    assert time.perf_counter() - t < 0.2
+    assert not w.canvas._layers                                        # not yet
+    qtbot.waitUntil(lambda: any(not layer.isNull() for layer in w.canvas._layers), timeout=30_000)
+
+
 def test_clicks_on_regions_make_parts_in_every_view_and_undo_takes_them_back(window, sample_copy, qtbot, monkeypatch):
     w = window
     assert w.open_project(sample_copy)
     wait_settled(qtbot, w)
     w.show_input_view(0)
     w.set_tool("regions")
-    assert any(not layer.isNull() for layer in w.canvas._layers)       # the tinted regions
+    tinted = lambda: any(not layer.isNull() for layer in w.canvas._layers)     # noqa: E731
+    qtbot.waitUntil(tinted, timeout=30_000)                            # found in the background
     asked = []
 
     def ask(parent, title, label, items, current, editable):

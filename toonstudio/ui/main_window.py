@@ -60,6 +60,8 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
     detailRendered = Signal(object)
     #: an export finished (the path)
     exported = Signal(object)
+    #: the drawings' key and their regions (or the error), found in a background thread (region_tools.py)
+    regionsFound = Signal(str, object)
 
     def __init__(self, settings: QSettings, data_dir: Path, autosave: bool = True,
                  remember_geometry: bool = True):

@@ -12,6 +12,7 @@ part drawings beside the project atomically (io/region_parts.py, as `toonstudio 
 from __future__ import annotations
 
 import json
+import threading
 
 import numpy as np
 from PySide6.QtCore import Qt
@@ -58,7 +59,9 @@ class RegionTools:
         self.regions_across = True
         self._regions_cache: tuple[str, tuple] | None = None
         self._regions_layer_cache: tuple | None = None
+        self._regions_finding: str | None = None      # the drawings' key being looked at in the background
         self.canvas.picked.connect(self._region_picked)
+        self.regionsFound.connect(self._regions_found)
 
     def _regions_key(self, project) -> str:
         stats = []
@@ -71,24 +74,52 @@ class RegionTools:
                     stats.append(None)
         return json.dumps([str(project.folder), [v.to_dict() for v in project.views], stats], default=str)
 
-    def project_regions(self):
+    def project_regions(self, wait: bool = True):
         """(views' ViewRegions, RegionMatch) of the project as it is, made once per change of its
-        drawings; None when a drawing cannot be read (the rebuild says why)."""
+        drawings; None when a drawing cannot be read (the rebuild says why). Without `wait`, a
+        change of the drawings is looked at in a background thread (0.25 to 0.75 s for the
+        sample: the UI thread must not stall) and None is returned until it is done; the canvas
+        is then drawn again (`_regions_found`)."""
         p = self.doc.project
         if p is None:
             return None
         key = self._regions_key(p)
-        if self._regions_cache is None or self._regions_cache[0] != key:
-            try:
-                self._regions_cache = (key, project_regions(p))
-            except (OSError, ValueError) as exc:
-                self._status(f"Regions: {exc}", 8000)
-                return None
+        if self._regions_cache is not None and self._regions_cache[0] == key:
+            return self._regions_cache[1]
+        if not wait:
+            if self._regions_finding != key:
+                self._regions_finding = key
+                threading.Thread(target=self._find_regions, args=(key, p), daemon=True).start()
+            return None
+        try:
+            self._regions_cache = (key, project_regions(p))
+        except (OSError, ValueError) as exc:
+            self._status(f"Regions: {exc}", 8000)
+            return None
         return self._regions_cache[1]
 
+    def _find_regions(self, key: str, project) -> None:
+        """In a background thread: the regions of `project` (a snapshot), handed to the UI thread."""
+        try:
+            found = project_regions(project)
+        except (OSError, ValueError) as exc:
+            found = exc
+        self.regionsFound.emit(key, found)
+
+    def _regions_found(self, key: str, found) -> None:
+        if key != self._regions_finding:
+            return                                       # the drawings changed since: stale
+        self._regions_finding = None
+        if isinstance(found, Exception):
+            self._status(f"Regions: {found}", 8000)
+            return
+        self._regions_cache = (key, found)
+        if self.canvas.tool == "regions":
+            self._refresh_canvas()
+
     def _regions_layer(self, i: int):
-        """View i's regions, tinted (a QImage), or None."""
-        found = self.project_regions()
+        """View i's regions, tinted (a QImage), or None (also while they are being found)."""
+        found = self.project_regions(wait=False)
         if found is None or i >= len(found[0]):
             return None
         views, match = found
@@ -112,8 +143,10 @@ class RegionTools:
         if p is None or self.showing_model:
             self._status("Regions: click a region on an input view's tab")
             return
-        found = self.project_regions()
+        found = self.project_regions(wait=False)
         if found is None:
+            if self._regions_finding is not None:
+                self._status("Regions: finding the regions in the drawings…")
             return
         views, match = found
         i = self.current_view
