@@ -104,7 +104,10 @@ class RegionTools:
             found = project_regions(project)
         except (OSError, ValueError) as exc:
             found = exc
-        self.regionsFound.emit(key, found)
+        try:
+            self.regionsFound.emit(key, found)
+        except RuntimeError:                 # the window was closed meanwhile: nothing to show it in
+            pass
 
     def _regions_found(self, key: str, found) -> None:
         if key != self._regions_finding:
