@@ -272,10 +272,10 @@ class _SectionNets:
         O = np.tile(o, nu)                                              # (k, nu * 3)
         W = np.ascontiguousarray(w.T) if self.s.rational else None
         q3 = np.zeros((2, k, nu * 3))
-        qw = np.zeros((2, k, nu))
+        qw = np.zeros((2, k, nu if W is not None else 1))             # unit weights: one a section
         for r in range(cols.shape[1]):                                  # a fixed order of terms
             term = P[cols[:, r]] - O                                    # (k, nu * 3)
-            wr = W[cols[:, r]] if W is not None else np.ones((k, nu))
+            wr = W[cols[:, r]] if W is not None else 1.0
             if W is not None:
                 term *= np.repeat(wr, 3, axis=1)
             for d in range(2):
@@ -489,9 +489,12 @@ class ContourGrid:
         # Only the sections whose v basis spans a control column that moved change: the others
         # keep their samples and nets, which are what a new grid would compute, bit for bit
         # (a column of evaluate_grid, and a section's own nets, depend on those columns only).
-        moved = np.any(surface.control_points != old.control_points, axis=(0, 2))
+        nu, nv = surface.shape
+        # which control columns moved: reduced along the rows of 2-D views (numpy 2.4 reduces
+        # over several axes, or along a short last one, 15 times slower)
+        moved = (surface.control_points != old.control_points).reshape(nu, nv * 3).any(0).reshape(nv, 3).any(1)
         if surface.rational or old.rational:
-            moved |= np.any(surface.weights != old.weights, axis=0)
+            moved |= (surface.weights != old.weights).any(0)
         changed = moved[self._columns()].any(axis=1)
         new.moved_sections = changed
         new._section_columns = self._section_columns
