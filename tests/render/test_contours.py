@@ -145,7 +145,8 @@ def test_a_moved_grid_is_a_fresh_grid_where_the_net_did_not_move():
                          (a.section, b.section)):
                 assert np.array_equal(x, y)
     # the unmoved sections' roots are the old grid's too
-    old, new = grid.extreme_points(dirs, 1e-3, np.flatnonzero(~spans)), after.extreme_points(dirs, 1e-3, np.flatnonzero(~spans))
+    kept = np.flatnonzero(~spans)
+    old, new = grid.extreme_points(dirs, 1e-3, kept), after.extreme_points(dirs, 1e-3, kept)
     for a, b in zip(old, new):
         assert np.array_equal(a.u, b.u) and np.array_equal(a.xyz, b.xyz)
 
