@@ -257,12 +257,12 @@ def write_pen_up(results: list[dict]) -> None:
         view has and nothing showed before ({", ".join(f"{a:g}" for a in UNSEEN)} degrees), the model is
         turned there, then a contour stroke is drawn 6 px outside its outline; the time is from the
         mouse release to the full-resolution frame of the model rebuilt with the stroke on the canvas
-        (what the artist waits for; the half-resolution draft comes before it), then the stroke is
-        undone. Pipeline and render: medians of the rebuild in the worker and of the canvas frame's
-        render. UI gap: the longest the UI thread did not run its 2 ms timer. The bench's
-        stroke runs above said about 160 ms because they time the first, half-resolution draft,
-        at 22.5 degrees, an angle already shown and solved, on a quiet core; the wait is mostly the
-        rebuild (the stroke solve), which the other core's load doubles.
+        (what the artist waits for; frames up to 1 MP, as here, come without a half-resolution draft
+        first), then the stroke is undone. Pipeline and render: medians of the rebuild in the worker
+        and of the canvas frame's render. UI gap: the longest the UI thread did not run its 2 ms
+        timer. The bench's stroke runs above time the first frame at 22.5 degrees, an angle already
+        shown and solved; the wait is mostly the rebuild (the stroke solve), which the other core's
+        load doubles.
 
         | case | cores | load | median | 90th percentile | worst | pipeline | render | UI gap |
         | --- | --- | --- | --- | --- | --- | --- | --- | --- |
