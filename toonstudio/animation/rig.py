@@ -322,7 +322,8 @@ def build_rig(model: Model, contact_tol: float | None = None) -> Rig:
     pts = [_samples(p.surface) for p in model.parts]
     allpts = np.concatenate(pts)
     tol = contact_tol or 0.02 * float(np.ptp(allpts[:, 2]))
-    trees = [cKDTree(p) for p in pts]
+    trees: dict[int, cKDTree] = {}
+    lo, hi = np.array([p.min(axis=0) for p in pts]), np.array([p.max(axis=0) for p in pts])
     listed = {tuple(sorted((i, j))) for i, p in enumerate(model.parts) for j in (*p.below, *p.above)
               if 0 <= j < len(model.parts) and j != i}
     contacts = {}                                  # (i, j) -> (strength, pivot, radius)
@@ -330,7 +331,12 @@ def build_rig(model: Model, contact_tol: float | None = None) -> Rig:
         for j in range(i + 1, len(pts)):
             if (i, j) in listed:
                 close, strength = _listed_junction(pts[i], pts[j], tol), 1e9
+            elif np.any(lo[i] > hi[j] + tol) or np.any(lo[j] > hi[i] + tol):
+                continue                           # boxes farther apart than tol: no sample is near
             else:
+                for k in (i, j):
+                    if k not in trees:
+                        trees[k] = cKDTree(pts[k])
                 near_i = np.isfinite(trees[j].query(pts[i], distance_upper_bound=tol)[0])
                 near_j = np.isfinite(trees[i].query(pts[j], distance_upper_bound=tol)[0])
                 close = np.concatenate([pts[i][near_i], pts[j][near_j]])
