@@ -129,3 +129,17 @@ def send_pen(canvas, kind, pos, buttons, pressure: float = 0.6, pointer=None, ti
     send_pen.device = device            # Qt keeps a pointer to it: keep it alive
     return ev
 
+
+def pen_stroke(canvas, points, pressures=None, tilts=None):
+    """A stroke of the pen through widget positions `points`: press, moves, release (at pressure
+    0), with the pen's pressure and tilt per point (default 0.6, no tilt). Returns the press event."""
+    from PySide6.QtGui import QTabletEvent
+    T = QTabletEvent.Type
+    pressures = pressures or [0.6] * len(points)
+    tilts = tilts or [None] * len(points)
+    press = send_pen(canvas, T.TabletPress, points[0], Qt.MouseButton.LeftButton, pressures[0], tilt=tilts[0])
+    for p, f, t in zip(points[1:], pressures[1:], tilts[1:]):
+        send_pen(canvas, T.TabletMove, p, Qt.MouseButton.LeftButton, f, tilt=t)
+    send_pen(canvas, T.TabletRelease, points[-1], Qt.MouseButton.NoButton, 0.0, tilt=tilts[-1])
+    return press
+

@@ -7,7 +7,7 @@ from PySide6.QtCore import QCoreApplication, QPoint, QPointF, Qt
 from PySide6.QtGui import QAction, QKeySequence, QNativeGestureEvent, QPointingDevice, QWheelEvent
 from PySide6.QtWidgets import QApplication, QDialogButtonBox
 
-from tests.ui.conftest import send_pen, wait_settled
+from tests.ui.conftest import pen_stroke, send_pen, wait_settled
 from tests.ui.test_consistency_ui import rgb
 
 
@@ -173,10 +173,7 @@ def test_pen_pressure_is_kept_per_point_and_the_eraser_end_erases_a_stroke(opene
     pts = [c.to_widget(QPointF(300 + k, 200 + 4 * k)) for k in range(8)]
     pressures = [0.2 + 0.1 * k for k in range(8)]
     T = QTabletEvent.Type
-    send_pen(c, T.TabletPress, pts[0], Qt.MouseButton.LeftButton, pressures[0])
-    for p, f in zip(pts[1:], pressures[1:]):
-        send_pen(c, T.TabletMove, p, Qt.MouseButton.LeftButton, f)
-    send_pen(c, T.TabletRelease, pts[-1], Qt.MouseButton.NoButton, 0.0)
+    pen_stroke(c, pts, pressures)
     s = w.doc.project.extra["strokes"][0]
     assert len(s["pressure"]) == len(s["points"]) == 8
     assert np.allclose(s["pressure"], pressures, atol=1e-3)

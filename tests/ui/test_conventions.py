@@ -5,10 +5,10 @@ import sys
 
 import cv2
 import pytest
-from PySide6.QtCore import QPointF, Qt
-from PySide6.QtGui import QKeySequence, QPalette, QTabletEvent
+from PySide6.QtCore import QPointF
+from PySide6.QtGui import QKeySequence, QPalette
 
-from tests.ui.conftest import send_pen
+from tests.ui.conftest import pen_stroke
 from toonstudio.resources import sample_project
 from toonstudio.ui import app as ui_app
 from toonstudio.ui.autosave import INTERVAL_MS, interval_ms
@@ -20,11 +20,8 @@ def test_a_pen_draws_a_contour_stroke(opened, qtbot):
     w.set_tool("contour")
     c = w.canvas
     pts = [c.to_widget(QPointF(300 + k, 200 + 4 * k)) for k in range(8)]
-    ev = send_pen(c, QTabletEvent.Type.TabletPress, pts[0], Qt.MouseButton.LeftButton)
+    ev = pen_stroke(c, pts)
     assert ev.isAccepted(), "the pen is handled once (no synthesized mouse events)"
-    for p in pts[1:]:
-        send_pen(c, QTabletEvent.Type.TabletMove, p, Qt.MouseButton.LeftButton)
-    send_pen(c, QTabletEvent.Type.TabletRelease, pts[-1], Qt.MouseButton.NoButton)
     s = w.doc.project.extra["strokes"][0]
     assert s["kind"] == "contour" and s["angle_deg"] == 45.0 and len(s["points"]) == 8
     assert abs(s["points"][-1][1] - 228) < 0.5

@@ -2,13 +2,10 @@
 stabiliser (Preferences), and the onion skin that names the drawing it shows and lets it be chosen."""
 import numpy as np
 from PySide6.QtCore import QPointF, Qt
-from PySide6.QtGui import QTabletEvent
 
-from tests.ui.conftest import send_pen, wait_settled
+from tests.ui.conftest import pen_stroke, wait_settled
 from toonstudio.io.project import load_project
 from toonstudio.refinement.strokes import strokes_of
-
-T = QTabletEvent.Type
 
 
 def _pen_stroke(canvas, image_points, pressures=None, tilts=None, mouse=False, qtbot=None):
@@ -19,13 +16,7 @@ def _pen_stroke(canvas, image_points, pressures=None, tilts=None, mouse=False, q
             qtbot.mouseMove(canvas, p.toPoint())
         qtbot.mouseRelease(canvas, Qt.MouseButton.LeftButton, pos=pts[-1].toPoint())
         return
-    n = len(pts)
-    pressures = pressures or [0.6] * n
-    tilts = tilts or [None] * n
-    send_pen(canvas, T.TabletPress, pts[0], Qt.MouseButton.LeftButton, pressures[0], tilt=tilts[0])
-    for p, f, t in zip(pts[1:], pressures[1:], tilts[1:]):
-        send_pen(canvas, T.TabletMove, p, Qt.MouseButton.LeftButton, f, tilt=t)
-    send_pen(canvas, T.TabletRelease, pts[-1], Qt.MouseButton.NoButton, 0.0, tilt=tilts[-1])
+    pen_stroke(canvas, pts, pressures, tilts)
 
 
 def test_pen_tilt_is_kept_per_point_and_saved_with_the_project(opened_private, qtbot, tmp_path):

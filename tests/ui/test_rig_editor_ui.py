@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
-from toonstudio.animation.rig import Pose, Rig, RigError, edited_rig, part_transforms
+from toonstudio.animation.rig import Pose, Rig, RigError, edited_rig
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui.pose_tools import turned
 
