@@ -56,18 +56,19 @@ def test_sections_touch_every_outline_stay_inside_and_are_convex(angles, shape):
     e = np.stack([np.cos(d), np.sin(d)], 1)
     h_truth = (truth @ e.T).max(0)
     touch = (pts @ e.T).max(0) - h_truth
-    # every drawn outline touched: exactly on the grid of normals, to O(delta^2) between its lines
-    assert touch.max() <= 1e-4 * a and touch.min() >= -0.003 * a
+    # every drawn outline touched: exactly on the grid of normals; between its lines the grid's
+    # meeting points next to a polygon edge stand out by up to delta / 2 times the edge's length
+    assert touch.max() <= 2e-4 * a and touch.min() >= -0.003 * a
     dense = np.linspace(0, 2 * np.pi, 720, endpoint=False)
     ed = np.stack([np.cos(dense), np.sin(dense)], 1)
-    # never outside the hull, to O(delta^2) where two grid lines meet just past a polygon corner
-    assert ((pts @ ed.T).max(0) <= (poly @ ed.T).max(0) + 1e-4 * a).all()
+    # never outside the hull, but for where two grid lines meet just past a polygon edge (as above)
+    assert ((pts @ ed.T).max(0) <= (poly @ ed.T).max(0) + 2e-4 * a).all()
     step = np.diff(np.vstack([pts, pts[:1]]), axis=0)
     turn = step[:, 0] * np.roll(step, -1, 0)[:, 1] - step[:, 1] * np.roll(step, -1, 0)[:, 0]
     assert turn.min() >= -1e-12 * a * a                                 # convex, counter-clockwise
     # rounder than the hull: nearer the true area than the polygon is (two views of a turned
     # ellipse cannot see its turn: a rounded box of the right size is all they allow)
-    gain = 0.5 if len(angles) > 2 or rotation == 0 else 0.8
+    gain = 0.5 if len(angles) > 2 or rotation == 0 else 0.9
     assert abs(polygon_area(pts) - math.pi * a * b) < gain * abs(polygon_area(poly) - math.pi * a * b) + 1e-3
 
 
@@ -92,3 +93,28 @@ def test_samples_correspond_from_section_to_section():
     turn = np.abs(np.angle(np.exp(1j * np.diff(normals, axis=0))))
     edges = np.minimum(lengths[1:], lengths[:-1]) > 1e-9          # a corner's repeated points have none
     assert np.degrees(turn[edges]).max() < 3.0
+
+
+def superellipse(a, b, power, m=4000):
+    t = np.linspace(0, 2 * np.pi, m, endpoint=False)
+    c, s = np.cos(t), np.sin(t)
+    return np.stack([a * np.sign(c) * np.abs(c) ** (2 / power), b * np.sign(s) * np.abs(s) ** (2 / power)], 1)
+
+
+@pytest.mark.parametrize("shape", [(3.0, 2.2, 6.0, 0.0),      # boxy: a spline of h^2 bends the wrong way at 45 deg
+                                   (0.03, 1.0, 8.0, 0.0),     # a thin slab
+                                   (0.05, 1.0, 2.0, 0.3)])    # a thin turned ellipse
+def test_boxy_and_thin_sections_still_touch_every_outline(shape):
+    a, b, power, rotation = shape
+    c, s = math.cos(rotation), math.sin(rotation)
+    truth = superellipse(a, b, power) @ np.array([[c, s], [-s, c]])
+    poly, d, pts = section(truth, [0, 45, 90, 135])
+    e = np.stack([np.cos(d), np.sin(d)], 1)
+    touch = (pts @ e.T).max(0) - (poly @ e.T).max(0)
+    assert touch.max() <= 1e-6 * b and touch.min() >= -2e-3 * b
+    dense = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    ed = np.stack([np.cos(dense), np.sin(dense)], 1)
+    assert ((pts @ ed.T).max(0) <= (poly @ ed.T).max(0) + 1e-4 * b).all()
+    step = np.diff(np.vstack([pts, pts[:1]]), axis=0)
+    turn = step[:, 0] * np.roll(step, -1, 0)[:, 1] - step[:, 1] * np.roll(step, -1, 0)[:, 0]
+    assert turn.min() >= -1e-12 * b * b

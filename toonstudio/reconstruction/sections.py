@@ -11,10 +11,11 @@ so the result does not depend on where the origin is), capped by the polygon's o
 (never outside the hull), and made convex on a fine grid of directions (the discrete Wulff
 shape: a line x . e_j = h_j that the neighbouring lines cut off is lowered onto their meeting
 point). The boundary is the envelope of the support lines, x(phi) = h e + h' e', sampled as the
-meeting points of neighbouring grid lines. The drawn outlines are touched (but where the spline
-of a thin section is not convex there, and the Wulff shape cuts them in a little), the corners in
-between are round, and samples are spaced half by arc length and half by normal, so that like
-samples of neighbouring sections sit at like normals and the sections loft without a twist.
+meeting points of neighbouring grid lines. The drawn outlines are touched (where the spline of
+a thin or boxy section bends the wrong way there and the Wulff shape cuts one off, the shape is
+joined to a disc that touches it, `_touching`), the corners in between are round, and samples
+are spaced half by arc length and half by normal, so that like samples of neighbouring sections
+sit at like normals and the sections loft without a twist.
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ import numpy as np
 __all__ = ["known_directions", "periodic_spline_matrix", "support_sections"]
 
 _CONVEX_PASSES = 30   # lowering passes; a cap kink needs a few, a long overshoot is settled exactly
+_TOUCH_RAMP = 2e-3             # a drawn edge missed by this share of the section's size is joined wholly, less in part
 
 
 def known_directions(angles_deg) -> np.ndarray:
@@ -155,7 +157,8 @@ def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, 
     pinned = np.zeros(h.shape, bool)
     on_grid = np.rint(directions / (2 * math.pi) * samples).astype(int) % samples
     pinned[:, on_grid] = edge
-    return _even_out(_convex(h, h_poly, pinned)) + centre[:, None, :]
+    loops = _touching(_convex(h, h_poly, pinned), V - centre[:, None, :], counts, known, h_known, edge)
+    return _even_out(loops) + centre[:, None, :]
 
 
 def _even_out(loops: np.ndarray) -> np.ndarray:
@@ -217,12 +220,91 @@ def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
     b = (a + 1) % N
     for row in rows:                                  # a long overshoot the passes left: exactly
         a[row], b[row] = _active_lines(h[row], e)
+    return _meeting_points(h, e, a, b)
+
+
+def _meeting_points(h: np.ndarray, e: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Points (P, N, 2) where lines e_a . x = h_a and e_b . x = h_b meet: h (P, N) support values
+    on the directions e (N, 2); a, b (P, N) the two lines of each point."""
     rows = np.arange(len(h))[:, None]
     ha, hb, ea, eb = h[rows, a], h[rows, b], e[a], e[b]
     det = ea[..., 0] * eb[..., 1] - ea[..., 1] * eb[..., 0]
     x = (ha * eb[..., 1] - hb * ea[..., 1]) / det
     y = (hb * ea[..., 0] - ha * eb[..., 0]) / det
     return np.stack([x, y], 2)
+
+
+def _touching(loops: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.ndarray,
+              h_known: np.ndarray, pinned: np.ndarray) -> np.ndarray:
+    """Loops (P, N, 2) that touch every pinned outline: where a loop of `_convex` falls short of a
+    drawn edge (the spline of an elongated or boxy section bends the wrong way there, and the Wulff
+    shape cuts the edge's line off), it is joined to the largest disc inside its polygon tangent to
+    that edge: the convex hull of both (support max(h_loop, c . e + r)), so the outline is touched
+    and the boundary stays smooth (C1: bitangents between round pieces). A miss under _TOUCH_RAMP
+    of the section's size joins the loop to its Minkowski mix with the disc, (1 - s) loop + s disc
+    with s the miss over that share (support h_loop + s max(0, h_disc - h_loop)), so that the loops
+    of neighbouring heights, one just touching and one just not, stay alike. (Smaller discs, which
+    would change less, were tried and leave creases: tight bends at the touch.)
+
+    loops, polygons V (P, K, 2) with counts (P,) vertices: about the same centre, loop point k at
+    normal (k + 1/2) 2 pi / N; known (M, 2) normals, h_known (P, M) the polygons' support there,
+    pinned (P, M) bool the drawn edges.
+    """
+    miss = np.where(pinned, h_known - (loops @ known.T).max(axis=1), 0.0)
+    share = np.clip(miss / (_TOUCH_RAMP * np.abs(h_known).max(axis=1, keepdims=True)), 0.0, 1.0)
+    rows = np.flatnonzero(share.any(axis=1))
+    if not len(rows):
+        return loops
+    N = loops.shape[1]
+    phi = 2 * math.pi * np.arange(N) / N
+    e = np.stack([np.cos(phi), np.sin(phi)], 1)
+    centres, radii = _tangent_discs(V[rows], counts[rows], known, h_known[rows])
+    # the loop's support along normal k is at one of the points on line k's ends, k - 1 and k
+    mine = loops[rows]
+    h = np.maximum((mine * e).sum(axis=2), (np.roll(mine, 1, axis=1) * e).sum(axis=2))   # (R, N)
+    rise = np.maximum(centres @ e.T + radii[:, :, None] - h[:, None, :], 0.0)            # (R, M, N)
+    h = h + (share[rows][:, :, None] * rise).max(axis=1)
+    a = np.broadcast_to(np.arange(N), h.shape)
+    out = loops.copy()
+    out[rows] = _meeting_points(h, e, a, (a + 1) % N)
+    return out
+
+
+def _tangent_discs(V: np.ndarray, counts: np.ndarray, known: np.ndarray, h_known: np.ndarray,
+                   tries: int = 17) -> tuple[np.ndarray, np.ndarray]:
+    """The largest discs inside convex CCW polygons V (P, K, 2) with counts (P,) vertices that are
+    tangent to their edges x . e_j = h_j along each normal of known (M, 2) (h_known (P, M)):
+    centres (P, M, 2) and radii (P, M).
+
+    A disc tangent at p has centre p - r e_j and lies inside every edge k (outward normal n_k,
+    offset c_k) while r (1 - n_k . e_j) <= c_k - p . n_k; p is tried at `tries` points along the edge.
+    """
+    K = V.shape[1]
+    k = np.arange(K)
+    valid = k[None, :] < counts[:, None]
+    following = np.where(k[None, :] + 1 < counts[:, None], k[None, :] + 1, 0)
+    d = np.take_along_axis(V, following[:, :, None], axis=1) - V                    # (P, K, 2) edges
+    length = np.linalg.norm(d, axis=2)
+    valid &= length > 1e-12 * np.abs(V).max()
+    n = np.stack([d[..., 1], -d[..., 0]], 2) / np.maximum(length, 1e-300)[:, :, None]
+    c = (n * V).sum(axis=2)                                                          # (P, K)
+    scale = np.abs(h_known).max(axis=1)[:, None, None]
+    on = valid[:, :, None] & (np.einsum("pkd,md->pkm", V, known) >= h_known[:, None, :] - 1e-9 * scale)
+    t = np.stack([-known[:, 1], known[:, 0]], 1)                                    # (M, 2) along each edge
+    along = np.einsum("pkd,md->pkm", V, t)
+    lo = np.where(on, along, np.inf).min(axis=1)                                     # (P, M)
+    hi = np.where(on, along, -np.inf).max(axis=1)
+    hi = np.where(np.isfinite(hi), hi, lo)
+    at = lo[..., None] + (hi - lo)[..., None] * np.linspace(0.0, 1.0, tries)         # (P, M, T)
+    p = h_known[..., None, None] * known[None, :, None, :] + at[..., None] * t[None, :, None, :]   # (P, M, T, 2)
+    room = c[:, None, None, :] - np.einsum("pmtd,pkd->pmtk", p, n)                   # (P, M, T, K)
+    slope = 1.0 - np.einsum("md,pkd->pmk", known, n)[:, :, None, :]
+    tilted = valid[:, None, None, :] & (slope > 1e-9)
+    r = np.maximum(np.where(tilted, room / np.where(tilted, slope, 1.0), np.inf).min(axis=3), 0.0)   # (P, M, T)
+    best = r.argmax(axis=2)
+    radius = np.take_along_axis(r, best[..., None], axis=2)[..., 0]
+    touch = np.take_along_axis(p, best[..., None, None].repeat(2, axis=3), axis=2)[:, :, 0]
+    return touch - radius[..., None] * known[None], radius
 
 
 def _neighbours(a: np.ndarray) -> np.ndarray:
