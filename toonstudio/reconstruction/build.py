@@ -84,7 +84,7 @@ SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of
 GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for gaps this narrow is a ghost
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
-EDGE_FULL_PX = 1.0  # a hull polygon's edge this long (view 0 px) is a drawn outline; a shorter one counts less
+EDGE_FULL_PX = 2.0  # a hull polygon's edge this long (view 0 px) is a drawn outline; a shorter one counts less
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
 
 
