@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
-from toonstudio.reconstruction.sections import (known_directions, periodic_spline_energy, periodic_spline_matrix,
-                                                support_sections)
+from toonstudio.reconstruction.sections import known_directions, periodic_spline_matrix, support_sections
 
 
 def strip_polygon(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -46,14 +45,6 @@ def test_the_periodic_spline_interpolates_and_is_exact_for_constants():
     assert np.allclose(S.sum(1), 1.0, atol=1e-12)           # a constant is reproduced
     smooth = S[len(knots):] @ y                                # and a smooth one closely
     assert np.abs(smooth - (np.cos(2 * at) + 0.3 * np.sin(at))).max() < 0.15
-
-
-def test_the_bending_energy_of_a_periodic_spline():
-    knots = np.radians(np.arange(0, 360, 15))
-    E = periodic_spline_energy(knots)
-    assert np.allclose(E @ np.ones(len(knots)), 0.0, atol=1e-9)            # a constant does not bend
-    y = np.cos(2 * knots)                                                   # y'' = -4 cos 2 phi
-    assert y @ E @ y == pytest.approx(16 * np.pi, rel=0.01)
 
 
 @pytest.mark.parametrize("angles", [[0, 45, 90, 135], [0, 90], [0, 55, 90, 125], [0, 30, 60, 90, 120, 150]])
@@ -127,26 +118,3 @@ def test_boxy_and_thin_sections_still_touch_every_outline(shape):
     step = np.diff(np.vstack([pts, pts[:1]]), axis=0)
     turn = step[:, 0] * np.roll(step, -1, 0)[:, 1] - step[:, 1] * np.roll(step, -1, 0)[:, 0]
     assert turn.min() >= -1e-12 * b * b
-
-
-def test_a_section_changes_little_as_an_edge_grows_from_nothing():
-    """From one height to the next a hull polygon's corner may be cut by a new, very short edge:
-    held as firmly as a long outline, it would pull the section out to the corner at once (a
-    ledge in the surface); held as firmly as it is long (edge_full), the section changes with it."""
-    d = known_directions([0, 45, 90, 135])
-
-    def cut_square(length):
-        cut = 1.0 - length / math.sqrt(8)
-        square = [[-1, -1], [1, -1], [1, cut], [cut, 1], [-1, 1]]
-        return np.array(square if length else square[:2] + [[1, 1]] + square[4:], float)
-
-    def loop(length, edge_full):
-        poly = cut_square(length)
-        return support_sections(padded_polygons([poly]), np.array([len(poly)]), d, 400,
-                                edge_full=edge_full)[0]
-
-    jump_held = np.abs(loop(1e-3, 0.0) - loop(0.0, 0.0)).max()
-    jump_graded = np.abs(loop(1e-3, 0.1) - loop(0.0, 0.1)).max()
-    assert jump_held > 0.05 and jump_graded < 0.005
-    touch = (loop(0.2, 0.1) @ np.array([math.sqrt(0.5)] * 2)).max()      # a long edge is touched
-    assert touch == pytest.approx(cut_square(0.2)[2] @ np.array([math.sqrt(0.5)] * 2), abs=1e-6)

@@ -84,7 +84,6 @@ SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of
 GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for gaps this narrow is a ghost
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
-EDGE_FULL_PX = 2.0  # a hull polygon's edge this long (view 0 px) is a drawn outline; a shorter one counts less
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
 
 
@@ -126,7 +125,7 @@ def slice_heights(frame: ViewFrame, image_height: int, step_px: float) -> np.nda
 
 
 def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: ReconstructionSettings,
-                 unknown: np.ndarray | None = None, edge_full: float = 0.0) -> np.ndarray:
+                 unknown: np.ndarray | None = None) -> np.ndarray:
     """Closed cubic section curves (paper §2, Fig. 4) for hull slice components.
 
     polygons: convex (k, 2) CCW outlines; directions: the outward normals (M,) the views see
@@ -135,12 +134,11 @@ def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: R
     by outward normal, and fitted by a periodic uniform cubic curve (`NurbsCurve.closed_uniform`),
     all in one product.
     Returns the control points (P, section_ctrl, 2); control point i of neighbouring sections sits
-    at about the same normal, so sections loft as they are (NURBS Book §10.3). unknown and
-    edge_full: as support_sections'.
+    at about the same normal, so sections loft as they are (NURBS Book §10.3).
     """
     V = padded_polygons(polygons)
     counts = np.array([len(p) for p in polygons])
-    loops = support_sections(V, counts, directions, settings.section_samples, unknown, edge_full)
+    loops = support_sections(V, counts, directions, settings.section_samples, unknown)
     return fit_closed_curves_uniform(loops, settings.section_ctrl, 3, settings.smoothing)
 
 
@@ -217,8 +215,7 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
         unknown = unknown_sides([slices[s][k] for s, k in flat], [s for s, _ in flat], hull.heights, frames,
                                 hidden, directions, silhouettes)
         unknown[[sk not in on_body for sk in flat]] = False
-    ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings, unknown,
-                        EDGE_FULL_PX / frames[0].scale)
+    ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings, unknown)
     index = {sk: i for i, sk in enumerate(flat)}
     timings["sections"] = time.perf_counter() - t
 

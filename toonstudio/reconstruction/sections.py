@@ -24,10 +24,9 @@ import math
 import cv2
 import numpy as np
 
-__all__ = ["known_directions", "periodic_spline_energy", "periodic_spline_matrix", "support_sections"]
+__all__ = ["known_directions", "periodic_spline_matrix", "support_sections"]
 
 _CONVEX_PASSES = 30   # lowering passes; a cap kink needs a few, a long overshoot is settled exactly
-_FIRM = 1e8                    # the weight of a value held wholly
 _TOUCH_RAMP = 2e-3             # a drawn edge missed by this share of the section's size is joined wholly, less in part
 
 
@@ -45,40 +44,6 @@ def known_directions(angles_deg) -> np.ndarray:
     return phis[keep]
 
 
-def _second_derivatives(x: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
-    """The knot spacings h (M,) (h_i = x_{i+1} - x_i, cyclic) and the (M, M) matrix Mm that gives
-    the periodic cubic interpolating spline's second derivatives at the knots x (M,): m = Mm @ y."""
-    M = len(x)
-    h = np.diff(np.r_[x, x[0] + period])
-    i = np.arange(M)
-    prev = (i - 1) % M
-    A = np.zeros((M, M))
-    np.add.at(A, (i, i), 2 * (h[prev] + h))
-    np.add.at(A, (i, prev), h[prev])
-    np.add.at(A, (i, (i + 1) % M), h)
-    B = np.zeros((M, M))
-    np.add.at(B, (i, (i + 1) % M), 6 / h)
-    np.add.at(B, (i, i), -6 / h - 6 / h[prev])
-    np.add.at(B, (i, prev), 6 / h[prev])
-    return h, np.linalg.solve(A, B)
-
-
-def periodic_spline_energy(knots: np.ndarray, period: float = 2 * math.pi) -> np.ndarray:
-    """(M, M) matrix E: y^T E y is the bending energy, the integral of the squared second
-    derivative, of the periodic cubic spline through (knots, y) (M >= 3). On segment i the second
-    derivative runs linearly from m_i to m_{i+1}, so its square integrates to
-    h_i (m_i^2 + m_i m_{i+1} + m_{i+1}^2) / 3."""
-    h, Mm = _second_derivatives(np.asarray(knots, float), period)
-    M = len(h)
-    i = np.arange(M)
-    Q = np.zeros((M, M))
-    np.add.at(Q, (i, i), h / 3)
-    np.add.at(Q, ((i + 1) % M, (i + 1) % M), h / 3)
-    np.add.at(Q, (i, (i + 1) % M), h / 6)
-    np.add.at(Q, ((i + 1) % M, i), h / 6)
-    return Mm.T @ Q @ Mm
-
-
 def periodic_spline_matrix(knots: np.ndarray, at: np.ndarray, period: float = 2 * math.pi) -> np.ndarray:
     """(len(at), M) matrix S: S @ y is the periodic cubic interpolating spline through (knots, y)
     evaluated at `at`.
@@ -93,7 +58,18 @@ def periodic_spline_matrix(knots: np.ndarray, at: np.ndarray, period: float = 2 
     M = len(x)
     if M == 1:
         return np.ones((len(at), 1))
-    h, Mm = _second_derivatives(x, period)
+    h = np.diff(np.r_[x, x[0] + period])                     # h_i = x_{i+1} - x_i, cyclic
+    i = np.arange(M)
+    prev = (i - 1) % M
+    A = np.zeros((M, M))
+    np.add.at(A, (i, i), 2 * (h[prev] + h))
+    np.add.at(A, (i, prev), h[prev])
+    np.add.at(A, (i, (i + 1) % M), h)
+    B = np.zeros((M, M))
+    np.add.at(B, (i, (i + 1) % M), 6 / h)
+    np.add.at(B, (i, i), -6 / h - 6 / h[prev])
+    np.add.at(B, (i, prev), 6 / h[prev])
+    Mm = np.linalg.solve(A, B)                                # (M, M): m = Mm @ y
     q = np.mod(np.asarray(at, float) - x[0], period) + x[0]
     j = np.clip(np.searchsorted(x, q, side="right") - 1, 0, M - 1)
     hj = h[j]
@@ -137,72 +113,50 @@ def _centres(V: np.ndarray, counts: np.ndarray, known: np.ndarray, e: np.ndarray
     return centre, support
 
 
-def _edge_lengths(V: np.ndarray, counts: np.ndarray, centre: np.ndarray,
-                  e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _support_and_edges(V: np.ndarray, counts: np.ndarray, centre: np.ndarray,
+                       e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Support values (P, D) along e (D, 2) of padded polygons V (P, K, 2) with counts (P,)
-    vertices about `centre` (P, 2), and the lengths (P, D) of their edges there: 0 where the
-    support is a lone corner, not two highest vertices that tie (to 1e-9 of its size)."""
-    Vc = V - centre[:, None, :]
-    proj = np.einsum("pkd,md->pkm", Vc, e)                                               # (P, K, D)
+    vertices, and whether each has an edge there (P, D) bool: its two highest vertices tie (to
+    1e-9 of its size), not a lone corner."""
+    x, y = V[:, :, 0] - centre[:, :1], V[:, :, 1] - centre[:, 1:]
+    proj = x[:, :, None] * e[None, None, :, 0] + y[:, :, None] * e[None, None, :, 1]     # (P, K, D)
     proj[np.arange(V.shape[1])[None, :] >= counts[:, None]] = -np.inf                   # not the padding
-    two = np.argpartition(-proj, 1, axis=1)[:, :2]                                       # (P, 2, D)
-    top = np.take_along_axis(proj, two, axis=1)
-    size = top.max(axis=(1, 2))[:, None]
-    first = np.take_along_axis(Vc, two[:, 0, :, None].repeat(2, axis=2), axis=1)        # (P, D, 2)
-    second = np.take_along_axis(Vc, two[:, 1, :, None].repeat(2, axis=2), axis=1)
-    tie = np.abs(top[:, 0] - top[:, 1]) <= 1e-9 * size
-    return top.max(axis=1), np.where(tie, np.linalg.norm(first - second, axis=2), 0.0)
-
-
-def _interpolated(values: np.ndarray, weight: np.ndarray, directions: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """Periodic cubic splines (P, len(at)) through values (P, M) at the known directions (M,),
-    each value held as firmly as its weight (P, M) in [0, 1] says: 1 interpolates it, 0 leaves it
-    to the others (the spline through them), and in between it is a penalised fit,
-    min sum_j W_j (y_j - v_j)^2 + bending energy, W = (w / (1 - w))^2 times the energy's mean
-    diagonal, so that the spline changes smoothly as a polygon's edge grows from nothing. A row
-    of weights 0 interpolates all."""
-    S = periodic_spline_matrix(directions, at)
-    M = len(directions)
-    if M < 3:
-        return values @ S.T
-    weight = np.where(weight.any(axis=1, keepdims=True), weight, 1.0)
-    E = periodic_spline_energy(directions)
-    firm = np.where(weight < 1, np.trace(E) / M * (weight / np.maximum(1.0 - weight, 1e-12)) ** 2, _FIRM)
-    A = E[None] + firm[:, :, None] * np.eye(M)[None]
-    y = np.linalg.solve(A, (firm * values)[..., None])[..., 0]
-    return y @ S.T
+    top = -np.partition(-proj, 1, axis=1)[:, :2]                                        # (P, 2, D)
+    size = top[:, 0].max(axis=1, keepdims=True)
+    return top[:, 0], top[:, 0] - top[:, 1] <= 1e-9 * size
 
 
 def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, samples: int,
-                     unknown: np.ndarray | None = None, edge_full: float = 0.0) -> np.ndarray:
+                     unknown: np.ndarray | None = None) -> np.ndarray:
     """Smooth convex boundaries (P, samples, 2) of convex polygons, counter-clockwise from the
     point with outward normal +x, sampled evenly in half arc length, half normal (`_even_out`).
 
     V: (P, K, 2) counter-clockwise polygons padded with their first vertex; counts (P,) their
     vertex counts; directions: the known normals (M,) from `known_directions`; unknown (P, M)
     bool: normals along which a polygon's edge is no drawn outline (a limb hides it), interpolated
-    across like its corners; edge_full: an edge this long (world units) or longer is a drawn
-    outline, a shorter one is held the less firmly the shorter it is.
+    across like its corners.
     """
     phi = 2 * math.pi * np.arange(samples) / samples
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
     known = np.stack([np.cos(directions), np.sin(directions)], 1)
     centre, h_poly = _centres(V, counts, known, e)                                      # (P, 2), (P, N)
-    h_known, length = _edge_lengths(V, counts, centre, known)                            # (P, M)
+    h_known, edge = _support_and_edges(V, counts, centre, known)                         # (P, M)
     if unknown is not None:
-        length = np.where(unknown, 0.0, length)
+        edge = edge & ~unknown
     # h^2 is interpolated: for an ellipse about its centre it is a trigonometric quadratic,
     # which the spline follows closely; h itself ripples at an elongated section's ends. Only
     # the normals where the polygon has an edge are drawn outlines: where another view's strip
     # cut a view's strip away, its support is a corner of the hull, and pinning it would keep it.
-    # An edge is held the more firmly the longer it is, up to edge_full, so that a section does
-    # not jump between one height where an edge has just appeared and the next where it has not.
-    edge = np.clip(length / edge_full, 0.0, 1.0) if edge_full > 0 else (length > 0).astype(float)
-    spline = np.sqrt(np.maximum(_interpolated(h_known ** 2, edge, directions, phi), 0.0))
+    spline = np.empty_like(h_poly)
+    for mask in np.unique(edge, axis=0):
+        rows = np.flatnonzero((edge == mask).all(axis=1))
+        use = mask if mask.any() else np.ones_like(mask)
+        S = periodic_spline_matrix(directions[use], phi)
+        spline[rows] = np.sqrt(np.maximum(h_known[rows][:, use] ** 2 @ S.T, 0.0))
     h = np.maximum(np.minimum(spline, h_poly), 1e-3 * h_poly)
     pinned = np.zeros(h.shape, bool)
     on_grid = np.rint(directions / (2 * math.pi) * samples).astype(int) % samples
-    pinned[:, on_grid] = edge >= 1
+    pinned[:, on_grid] = edge
     loops = _touching(_convex(h, h_poly, pinned), V - centre[:, None, :], counts, known, h_known, edge)
     return _even_out(loops) + centre[:, None, :]
 
@@ -294,10 +248,10 @@ def _touching(loops: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.nd
 
     loops, polygons V (P, K, 2) with counts (P,) vertices: about the same centre, loop point k at
     normal (k + 1/2) 2 pi / N; known (M, 2) normals, h_known (P, M) the polygons' support there,
-    pinned (P, M) in [0, 1]: how firmly each is a drawn edge (the disc is mixed in by as much).
+    pinned (P, M) bool the drawn edges.
     """
-    miss = h_known - (loops @ known.T).max(axis=1)
-    share = pinned * np.clip(miss / (_TOUCH_RAMP * np.abs(h_known).max(axis=1, keepdims=True)), 0.0, 1.0)
+    miss = np.where(pinned, h_known - (loops @ known.T).max(axis=1), 0.0)
+    share = np.clip(miss / (_TOUCH_RAMP * np.abs(h_known).max(axis=1, keepdims=True)), 0.0, 1.0)
     rows = np.flatnonzero(share.any(axis=1))
     if not len(rows):
         return loops
