@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from toonstudio.core.frame import ViewFrame
 
@@ -639,6 +638,8 @@ def voted_hull(silhouettes, frames, heights, k: int, subpixel_sigma: float = 0.0
         if d <= best + VOTE_MARGIN:
             for s, polys in enumerate(part.slices):
                 pieces[s] += polys
+    from scipy.spatial import ConvexHull          # here: scipy.spatial costs 0.3-0.5 s of start-up
+
     V, sid = [], []
     for s, polys in enumerate(pieces):
         for group in _overlapping_groups(polys):
