@@ -199,12 +199,16 @@ def absorb_slivers(tracks: list[PartTrack], slices: list[list[np.ndarray]], dz: 
     above = [set(t.above) for t in tracks]
     alive = set(range(len(tracks)))
 
+    known: dict[int, tuple[float, float]] = {}          # sides of the parts, until their members change
+
     def sides(i: int) -> tuple[float, float]:
         """(smallest, largest) side of the part's bounding box."""
-        points = np.concatenate([slices[s][k] for s, k in members[i]])
-        box = (float(np.ptp(points[:, 0])), float(np.ptp(points[:, 1])),
-               (members[i][-1][0] - members[i][0][0] + 1) * dz)
-        return min(box), max(box)
+        if i not in known:
+            points = np.concatenate([slices[s][k] for s, k in members[i]])
+            box = (float(np.ptp(points[:, 0])), float(np.ptp(points[:, 1])),
+                   (members[i][-1][0] - members[i][0][0] + 1) * dz)
+            known[i] = min(box), max(box)
+        return known[i]
 
     def replace(old: int, new: int | None) -> None:
         for links in below + above:
@@ -230,6 +234,7 @@ def absorb_slivers(tracks: list[PartTrack], slices: list[list[np.ndarray]], dz: 
         if ends:
             j = ends[0]
             members[j] = sorted(members[j] + members[i])
+            known.pop(j, None)
             below[j], above[j] = below[j] | below[i], above[j] | above[i]
             replace(i, j)
             kept.discard(j)          # grown, it may be no sliver now, or joinable
@@ -272,17 +277,19 @@ def drop_ghosts(tracks: list[PartTrack], slices: list[list[np.ndarray]], view_di
     by_slice: dict[int, set[tuple[int, int]]] = {}
     for sk in users:
         by_slice.setdefault(sk[0], set()).add(sk)
-    proj = {sk: (slices[sk[0]][sk[1]] @ view_dirs.T) for sk in users}          # (k, D) each
+    extent = {}                                             # each section's (lo, hi) (D,) in every view
+    for sk in users:
+        proj = slices[sk[0]][sk[1]] @ view_dirs.T                                # (k, D)
+        extent[sk] = (proj.min(axis=0).tolist(), proj.max(axis=0).tolist())
 
     def needed(i: int) -> bool:
         for s, k in tracks[i].members:
             if users[(s, k)] - {i}:
                 continue                                   # shared with a part that stays
-            others = [proj[o] for o in by_slice[s] if o != (s, k) and users[o]]
-            p = proj[(s, k)]
+            others = [extent[o] for o in by_slice[s] if o != (s, k) and users[o]]
+            lo, hi = extent[(s, k)]
             for d in range(len(view_dirs)):
-                spans = [(q[:, d].min(), q[:, d].max()) for q in others]
-                if not _covered(p[:, d].min(), p[:, d].max(), spans, tol):
+                if not _covered(lo[d], hi[d], [(a[d], b[d]) for a, b in others], tol):
                     return True
         return False
 
