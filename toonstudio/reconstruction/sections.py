@@ -195,20 +195,29 @@ def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
     """
     N = h.shape[1]
     delta = 2 * math.pi / N
+    two_cos = 2 * math.cos(delta)
     h, rows = h.copy(), np.arange(len(h))          # the passes go on only where a line is cut off
+    # the rows' values, updated in place and taken out again when fewer rows go on
+    hr, cr, pr, free, tol = h.copy(), cap, pinned, ~pinned, 1e-9 * cap
     for _ in range(_CONVEX_PASSES):
-        hr, cr, pr = h[rows], cap[rows], pinned[rows]
         pair = _neighbours(hr)
-        deficit = 2 * math.cos(delta) * hr - pair
-        over = deficit > 1e-9 * cr
+        deficit = np.multiply(hr, two_cos)
+        deficit -= pair
+        over = deficit > tol
         busy = over.any(axis=1)
         if not busy.any():
+            h[rows] = hr
             rows = rows[:0]
             break
         lift = np.where(over & pr, deficit / 2, 0.0)
-        hr = np.where(over & ~pr, pair / (2 * math.cos(delta)), hr)
-        h[rows] = np.minimum(hr + _neighbours(lift), cr)
-        rows = rows[busy]
+        np.divide(pair, two_cos, out=hr, where=over & free)
+        hr += _neighbours(lift)
+        np.minimum(hr, cr, out=hr)
+        if not busy.all():
+            h[rows] = hr
+            rows, hr, cr, pr, free, tol = rows[busy], hr[busy], cr[busy], pr[busy], free[busy], tol[busy]
+    else:
+        h[rows] = hr
     phi = delta * np.arange(N)
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
     # the meeting point of lines a and b: e_a . x = h_a, e_b . x = h_b; sample j takes the
