@@ -54,9 +54,11 @@ class ModelRaster:
             rows = np.nonzero((z_rows > zs[0]) & (z_rows < zs[-1]))[0]
             if not len(rows):
                 continue
-            cols = frame.axis_x + frame.scale * (x * np.cos(t) + y * np.sin(t))
-            lo = np.interp(z_rows[rows], zs, cols.min(0))
-            hi = np.interp(z_rows[rows], zs, cols.max(0))
+            # the columns' extremes per sampled slice: the extremes of the projection, mapped
+            # to columns after (the same numbers: rounding keeps the order, and scale > 0)
+            across = x * np.cos(t) + y * np.sin(t)
+            lo = np.interp(z_rows[rows], zs, frame.axis_x + frame.scale * across.min(0))
+            hi = np.interp(z_rows[rows], zs, frame.axis_x + frame.scale * across.max(0))
             inside[rows] |= (centres >= lo[:, None]) & (centres <= hi[:, None])
         return inside.astype(np.uint8) * 255
 
