@@ -555,9 +555,9 @@ def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS
 def consistency_png(silhouette: np.ndarray, unexplained: np.ndarray) -> bytes:
     """A view's consistency image, PNG: its silhouette in grey on white, the pixels the other
     views carve away in red."""
-    img = np.full(silhouette.shape + (3,), 255, np.uint8)
-    img[silhouette] = 190
-    img[unexplained] = (0, 0, 255)
+    grey = np.where(silhouette, np.uint8(190), np.uint8(255))
+    blue_green = np.where(unexplained, np.uint8(0), grey)
+    img = cv2.merge((blue_green, blue_green, np.where(unexplained, np.uint8(255), grey)))    # BGR
     return cv2.imencode(".png", img)[1].tobytes()
 
 

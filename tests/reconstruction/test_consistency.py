@@ -176,3 +176,16 @@ def test_angles_are_proposed_for_drawings_that_came_without_them(tmp_path, cli):
     run = cli("calibrate", str(path), "--propose-angles", "--write")
     saved = [v["angle_deg"] for v in json.loads(path.read_text())["views"]]
     assert run.returncode == 0 and max(abs(s - a) for s, a in zip(saved, angles)) <= 6.0, saved
+
+
+def test_the_consistency_image_is_the_silhouette_in_grey_with_the_unexplained_pixels_red():
+    from toonstudio.pipeline import consistency_png
+
+    rng = np.random.default_rng(5)
+    sil = rng.random((40, 30)) < 0.6
+    unexplained = sil & (rng.random((40, 30)) < 0.2)
+    img = cv2.imdecode(np.frombuffer(consistency_png(sil, unexplained), np.uint8), cv2.IMREAD_UNCHANGED)
+    assert img.shape == (40, 30, 3)
+    np.testing.assert_array_equal(img[~sil], np.full(((~sil).sum(), 3), 255))
+    np.testing.assert_array_equal(img[sil & ~unexplained], np.full(((sil & ~unexplained).sum(), 3), 190))
+    np.testing.assert_array_equal(img[unexplained], np.tile([0, 0, 255], (unexplained.sum(), 1)))     # BGR red
