@@ -28,11 +28,11 @@ def toonbench(*args) -> str:
     return run(sys.executable, BENCH / "toonbench.py", *args)
 
 
-def make_spot_case(root: Path, style: str) -> Path:
-    """The spot case with model-sheet jitter in this style, made once under root."""
-    case = root / f"spot-{style}"
+def make_spot_case(root: Path, style: str, jitter: bool = True) -> Path:
+    """The spot case in this style, with model-sheet jitter or without, made once under root."""
+    case = root / f"spot-{style}{'' if jitter else '-exact'}"
     if not (case / "case.json").is_file():
-        toonbench("make-case", BENCH / "meshes" / MESHES["spot"], case, "--style", style, "--jitter")
+        toonbench("make-case", BENCH / "meshes" / MESHES["spot"], case, "--style", style, *(["--jitter"] if jitter else []))
     return case
 
 @contextlib.contextmanager
