@@ -36,15 +36,16 @@ CASES = (("fill", False), ("lines", True))       # spot fill as /tmp/acc/spot-fi
 
 def one_run(tree: Path, env: dict, case: Path, out: Path) -> tuple[float, float, float, dict]:
     """(wall s, CPU s, peak MB, report.json) of one reconstruct of `case` by the code in `tree`."""
-    t = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "toonstudio", "reconstruct", case / "project.json", "--out", out],
-                            env=dict(env, PYTHONPATH=str(tree)), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t
-    err = proc.stderr.read().decode()
-    proc.stderr.close()
-    if status != 0:
-        raise RuntimeError(f"reconstruct {case} failed ({status}): {err}")
+    with tempfile.TemporaryFile() as err:
+        t = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "toonstudio", "reconstruct", case / "project.json", "--out", out],
+                                env=dict(env, PYTHONPATH=str(tree)), cwd=out.parent,   # not the checkout: `-m`
+                                stdout=subprocess.DEVNULL, stderr=err)                 # puts the current folder first
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        if status != 0:
+            err.seek(0)
+            raise RuntimeError(f"reconstruct {case} failed ({status}): {err.read().decode()}")
     return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, json.loads((out / "report.json").read_text())
 
 
