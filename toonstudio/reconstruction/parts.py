@@ -64,8 +64,8 @@ def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
     out = [np.zeros((len(slices[s - 1]), len(slices[s])), bool) for s in range(1, len(slices))]
     if not flat:
         return out
-    lo = np.array([p.min(0) for p in flat])
-    hi = np.array([p.max(0) for p in flat])
+    padded = padded_polygons(flat, max(len(p) for p in flat))       # the padding repeats a vertex:
+    lo, hi = padded.min(axis=1), padded.max(axis=1)                     # the same boxes
     pairs = []
     for s in range(1, len(slices)):
         a, b = np.arange(first[s - 1], first[s]), np.arange(first[s], first[s + 1])
@@ -76,7 +76,6 @@ def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
     if not pairs:
         return out
     pairs = np.concatenate(pairs)
-    padded = padded_polygons(flat, max(len(p) for p in flat))
     hit = _convex_overlaps(padded[pairs[:, 1]], padded[pairs[:, 2]])
     for (s, i, j) in pairs[hit]:
         out[s - 1][i - first[s - 1], j - first[s]] = True
