@@ -67,7 +67,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
-        trees = {"this": REPO}
+        head = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"], check=True, capture_output=True,
+                              text=True).stdout.strip()
+        edited = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "--untracked-files=no", "toonstudio"],
+                                check=True, capture_output=True, text=True).stdout.strip()
+        trees = {head + (" + edits" if edited else ""): REPO}
         if a.against:
             rev = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", a.against], check=True,
                                  capture_output=True, text=True).stdout.strip()
@@ -75,7 +79,7 @@ def main() -> None:
             tree.mkdir()
             archive = subprocess.run(["git", "-C", REPO, "archive", rev], check=True, capture_output=True).stdout
             subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
-            trees = {rev: tree, "this": REPO}
+            trees = {rev: tree, **trees}
         for style, jitter in CASES:
             case = make_spot_case(Path(tmp), style, jitter)
             for tree in trees.values():                 # the bytecode cache, and the files in the page cache
@@ -83,8 +87,8 @@ def main() -> None:
             runs = {name: [] for name in trees}
             with busy(a.busy):
                 for _ in range(a.repeats):
-                    for name, tree in trees.items():
-                        runs[name].append(one_run(tree, env, case, Path(tmp) / f"out-{name}"))
+                    for k, (name, tree) in enumerate(trees.items()):
+                        runs[name].append(one_run(tree, env, case, Path(tmp) / f"out-{k}"))
                 load = load_note()
             label = f"spot {style}{', jitter' if jitter else ''}"
             for name in trees:
@@ -97,7 +101,7 @@ def main() -> None:
         stage_names = list(dict.fromkeys(k for row in rows for k in row[2]["stages"]))
         table = ("| case | code | wall median (min) | CPU | peak memory | load | " + " | ".join(stage_names) + " |\n"
                  + "|---" * (6 + len(stage_names)) + "|\n"
-                 + "".join(f"| {label}, 8 x 768^2 | {'this commit' if name == 'this' else name} | {s['wall']:.2f} s "
+                 + "".join(f"| {label}, 8 x 768^2 | {name} | {s['wall']:.2f} s "
                            f"({s['wall_min']:.2f}) | {s['cpu']:.2f} s | {s['peak']:.0f} MB | {load} | "
                            + " | ".join(f"{s['stages'][k]:.3f}" if k in s["stages"] else "-" for k in stage_names) + " |\n"
                            for label, name, s, load in rows))
