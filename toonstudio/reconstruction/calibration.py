@@ -12,8 +12,13 @@ Some moves barely change the misfit: a profile's angle, and view 0's own (all th
 together), for a left-right symmetric figure, whose outline is the same at t + d and t - d; a
 mirrored pair's axes moved together. There the misfit is an even valley, flat and noisy at the
 bottom, and descent stops anywhere in it: a last scan takes each to the middle of its valley's
-walls (`_middle_of_flat`). Each trial moves one view (and its partner): the hull of the others is
-kept and clipped by the moved views alone (`_Misfit`).
+walls (`_middle_of_flat`). Those valleys are even only when everything else is right: all the
+views turned together turn about the world's vertical axis, which moves the figure sideways in
+view 0 unless the axis passes through the figure's middle (so the frames are centred, `_centred`,
+before each round of angle scans), and an axis, a baseline or a scale found while the turn was
+off moves the turn's valley too (cow: half a pixel on one view's axis, 0.2 degrees). The scans
+are repeated in rounds (`_VALLEYS`), each from the last one's frames. Each trial moves one view
+(and its partner): the hull of the others is kept and clipped by the moved views alone (`_Misfit`).
 """
 from __future__ import annotations
 
@@ -43,8 +48,9 @@ _COARSE_HEIGHT = 256
 _LEVEL_HEIGHTS = (256, 256, 256, 384, 384, 100000)
 #: the final scan of each angle for the middle of a flat misfit (`_middle_of_flat`)
 FLAT_SPAN_DEG, FLAT_STEP_DEG, FLAT_LEVELS = 5.0, 1.0, (0.2, 0.35, 0.5, 0.7)
-#: the final scans, in turn: (field, span each side, step)
-_VALLEYS = (("angle_deg", FLAT_SPAN_DEG, FLAT_STEP_DEG), ("axis_x", 4.0, 1.0)) * 2
+#: the final scans, in turn: (field, span each side, step); three rounds (with two, cow's turn of
+#: all the views stayed up to 0.4 degrees off, docs/accuracy.md)
+_VALLEYS = (("angle_deg", FLAT_SPAN_DEG, FLAT_STEP_DEG), ("axis_x", 4.0, 1.0)) * 3
 #: sweeps over the views at one step size, at most (until one makes nothing better)
 _SWEEPS = 3
 
@@ -269,6 +275,8 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     for k, (name, span, step) in enumerate(_VALLEYS if valleys else ()):
         if progress is not None:
             progress(0.8 + 0.2 * k / len(_VALLEYS))
+        if name == "angle_deg" and "axis_x" in fields:  # turn all the views about the figure's middle
+            current = _centred(silhouettes, current)
         if name in fields:
             current = _middle_of_flat(misfit, current, start, bounds, coupled, partners, moving, name, span, step)
     if valleys:                                     # the other fields follow what the valleys moved
