@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.reconstruction.calibration import _Misfit, _middle_of_flat, _valley_middle, CalibrationBounds
+from toonstudio.reconstruction.calibration import _Misfit, _middle_of_flat, _valley_middle, CalibrationBounds, calibrate_frames
 from toonstudio.reconstruction.consistency import unexplained_total
 from toonstudio.reconstruction.hull import compute_hull, drawn_inside, hull_mask
 from tests.reconstruction.test_consistency import ANGLES, draw, frames_at
@@ -84,3 +84,24 @@ def test_flat_misfits_are_centred_view_by_view_and_all_together():
     fitted = _middle_of_flat(misfit, stopped, start, CalibrationBounds(), lambda fr: list(fr), {}, lambda i: frozenset([i]))
     assert fitted[0] == start[0]
     assert max(abs(f.angle_deg - t) for f, t in zip(fitted, true)) < 0.1, [f.angle_deg for f in fitted]
+
+
+# left-right symmetric about y = 0, so that view 0 (looking along y) is its profile: a body, a head
+# and four legs; turning every other view together barely changes the misfit (an even valley)
+FOUR_LEGS = [((0.0, 0.0, 1.2), (0.8, 0.3, 0.35)), ((0.85, 0.0, 1.45), (0.22, 0.14, 0.2))] + [
+    ((x, y, 0.45), (0.07, 0.06, 0.45)) for x in (-0.55, 0.55) for y in (-0.22, 0.22)]
+
+
+def test_a_profile_in_view_0_and_the_axis_off_the_middle_still_give_the_angles_back():
+    """Every view but view 0's pair turned 2 degrees, the world's axis 9 px along view 0's line of
+    sight from the figure's middle (which moves no hull) and each axis off by up to 3 px: the
+    turn's valley is even only about the figure's middle, and every angle comes back within 0.3
+    degree (with the scans about the world's axis and two rounds, 0.78)."""
+    true = frames_at(ANGLES)
+    sils = draw(true, FOUR_LEGS)
+    rng = np.random.default_rng(5)
+    given = [f if k % 4 == 0 else replace(f, angle_deg=f.angle_deg + 2.0, axis_x=f.axis_x + 9.0 * np.sin(np.radians(f.angle_deg))
+                                          + rng.uniform(-3, 3)) for k, f in enumerate(true)]
+    fitted, before, after = calibrate_frames(sils, given, ("angles", "axes"))
+    assert after < before
+    assert max(abs(f.angle_deg - t.angle_deg) for f, t in zip(fitted, true)) < 0.3, [f.angle_deg for f in fitted]
