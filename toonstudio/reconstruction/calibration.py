@@ -22,6 +22,7 @@ are repeated in rounds (`_VALLEYS`), each from the last one's frames. Each trial
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 from typing import Callable
@@ -281,7 +282,7 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
             current = _middle_of_flat(misfit, current, start, bounds, coupled, partners, moving, name, span, step)
     if valleys:                                     # the other fields follow what the valleys moved
         rest = [f for f in fields if f not in {name for name, _, _ in _VALLEYS}]
-        current = _descend(current, misfit, rest, _LAST, start, bounds, coupled, partners, moving)
+        current = _descend(current, misfit, rest, _LAST, start, bounds, coupled, partners, moving, pairs=True)
     if progress is not None:
         progress(1.0)
     if "axis_x" in fields:
@@ -290,9 +291,14 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     return (current, before, after) if after < before else (list(frames), before, before)
 
 
-def _descend(current, cost, fields, steps, start, bounds, coupled, partners, moving) -> list[ViewFrame]:
+def _descend(current, cost, fields, steps, start, bounds, coupled, partners, moving, pairs=False) -> list[ViewFrame]:
     """Coordinate descent at one step size (steps: by field): each view's each field moved a
-    step either way while that lowers cost(frames, moved views), in up to _SWEEPS sweeps."""
+    step either way while that lowers cost(frames, moved views), in up to _SWEEPS sweeps.
+
+    pairs: a view's baseline and scale are also moved together with its mirror partners'. A view
+    and its mirror image show the same heights, so moving one alone carves the other; on jittered
+    line art the pair can sit a row off together (cow: the true frames' misfit lower, but no
+    single move down to it)."""
     best = cost(current)
     for _ in range(_SWEEPS):
         improved = False
@@ -300,9 +306,12 @@ def _descend(current, cost, fields, steps, start, bounds, coupled, partners, mov
             for name in fields:
                 if name in ("axis_x", "angle_deg") and i in partners:
                     continue
-                for sign in (1.0, -1.0):
-                    trial = current[:i] + [_moved(current[i], name, sign * steps[name])] + current[i + 1:]
-                    if not _within(trial[i], start[i], bounds):
+                together = sorted(moving(i)) if pairs and name in ("baseline_y", "scale") else [i]
+                for views, sign in itertools.product([[i]] + ([together] if len(together) > 1 else []), (1.0, -1.0)):
+                    trial = list(current)
+                    for k in views:
+                        trial[k] = _moved(trial[k], name, sign * steps[name])
+                    if not all(_within(trial[k], start[k], bounds) for k in views):
                         continue
                     trial = coupled(trial)
                     value = cost(trial, moving(i))
