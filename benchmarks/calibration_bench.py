@@ -10,15 +10,22 @@ rear raised by 30 degrees in view 2 (`--odd-view`, the raised mesh made here wit
 view's input IoU with `hull_vote` 0 and 1 against the consistent case's.
 
     python benchmarks/calibration_bench.py [--meshes spot,cow] [--styles fill,lines] [--seeds 7,11,23]
-                                           [--cases DIR] [--no-odd] [--busy] [--no-write]
+                                           [--cases DIR] [--no-odd] [--busy] [--no-write] [--before DIR]
 
 --busy keeps the other core spinning meanwhile (common.busy); the docs get a section of its own.
+--before DIR: a checkout of the code before a change (`git archive COMMIT | tar -x -C DIR`); each case is
+also calibrated (and its calibrated frames scored) with that code, just before this code, so that
+before and after come from the same run and the same load; the table shows both. Times are the
+command's wall and CPU (user + system) seconds.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -71,24 +78,74 @@ def errors(views: list[dict], true: list[dict]) -> tuple[float, float]:
     return angle, axis
 
 
-def calibration_row(case: Path, work: Path) -> dict:
+@contextlib.contextmanager
+def code_of(checkout: Path | None):
+    """While in the block, the commands run (`python -m toonstudio`) import toonstudio from
+    `checkout` (None: as this process would)."""
+    old = os.environ.get("PYTHONPATH")
+    if checkout is not None:
+        os.environ["PYTHONPATH"] = str(checkout)
+    try:
+        yield
+    finally:
+        if checkout is not None:
+            os.environ.pop("PYTHONPATH") if old is None else os.environ.update(PYTHONPATH=old)
+
+
+def calibrated(case: Path, work: Path, checkout: Path | None = None, name: str = "calibrated") -> dict:
+    """`calibrate --write` (of `checkout`'s code) on a copy of the case's project, timed, and the
+    calibrated frames scored: {seconds, cpu (user + system s), carved, err, calibrated (input IoU)}."""
+    c = json.loads((case / "case.json").read_text())
+    cal = with_views(case, f"project_{name}.json", json.loads((case / "project.json").read_text())["views"])
+    with code_of(checkout):
+        cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t = time.perf_counter()
+        out = run(sys.executable, "-m", "toonstudio", "calibrate", cal, "--write")
+        seconds = time.perf_counter() - t
+        now = resource.getrusage(resource.RUSAGE_CHILDREN)
+        carved = [line for line in out.splitlines() if line.startswith("drawn pixels")]
+        iou = float(np.mean(list(input_ious(case, cal, work / case.name / name).values())))
+    return {"seconds": seconds, "cpu": now.ru_utime + now.ru_stime - cpu.ru_utime - cpu.ru_stime,
+            "carved": carved[-1].split(": ", 1)[-1] if carved else "",
+            "err": errors(json.loads(cal.read_text())["views"], c["true_views"]), "calibrated": iou}
+
+
+def calibration_row(case: Path, work: Path, before: Path | None = None) -> dict:
+    """The case's row: its given and true frames scored, calibrated by this code (and first by
+    `before`'s, under "before", when given)."""
     c = json.loads((case / "case.json").read_text())
     given = json.loads((case / "project.json").read_text())["views"]
-    cal = with_views(case, "project_calibrated.json", given)
-    t = time.perf_counter()
-    out = run(sys.executable, "-m", "toonstudio", "calibrate", cal, "--write")
-    seconds = time.perf_counter() - t
-    carved = [line for line in out.splitlines() if line.startswith("drawn pixels")]
-    calibrated = json.loads(cal.read_text())["views"]
+    row = {"case": case.name, "given_err": errors(given, c["true_views"])}
+    if before is not None:
+        row["before"] = calibrated(case, work, before, "calibrated_before")
+    row.update(calibrated(case, work))
     true = with_views(case, "project_true.json", c["true_views"])
-    row = {"case": case.name, "seconds": seconds, "carved": carved[-1].split(": ", 1)[-1] if carved else "",
-           "given_err": errors(given, c["true_views"]), "err": errors(calibrated, c["true_views"])}
-    for name, project in (("given", case / "project.json"), ("calibrated", cal), ("true", true)):
+    for name, project in (("given", case / "project.json"), ("true", true)):
         row[name] = float(np.mean(list(input_ious(case, project, work / case.name / name).values())))
-    row["ok"] = (row["err"][0] <= ANGLE_DEG and row["err"][1] <= AXIS_PX and row["calibrated"] >= row["true"] - IOU_GAP
-                 and seconds <= SECONDS)
+    for r in [row] + ([row["before"]] if before is not None else []):
+        r["ok"] = (r["err"][0] <= ANGLE_DEG and r["err"][1] <= AXIS_PX and r["calibrated"] >= row["true"] - IOU_GAP
+                   and r["seconds"] <= SECONDS)
     print(row, flush=True)
     return row
+
+
+def calibration_table(rows: list[dict]) -> str:
+    """The rows as a markdown table; with "before" rows, each calibrated value as before -> now."""
+    cells = {"err": lambda x: f"**{x['err'][0]:.2f}°** / **{x['err'][1]:.2f} px**",
+             "carved": lambda x: x["carved"],
+             "iou": lambda x: f"{x['calibrated']:.4f}",
+             "time": lambda x: f"{x['seconds']:.1f} ({x['cpu']:.1f})",
+             "ok": lambda x: "ok" if x["ok"] else "FAIL"}
+
+    def cell(r: dict, name: str) -> str:
+        return f"{cells[name](r['before'])} -> {cells[name](r)}" if "before" in r else cells[name](r)
+
+    return ("| case | errors given: angle / axis | after calibrate | carved away before -> after "
+            "| input IoU: given / calibrated / true frames | calibrate s (CPU s) | target |\n"
+            "|---|---|---|---|---|---|---|\n" + "".join(
+                f"| {r['case']} | {r['given_err'][0]:.2f}° / {r['given_err'][1]:.2f} px | {cell(r, 'err')} "
+                f"| {cell(r, 'carved')} | {r['given']:.4f} / {cell(r, 'iou')} / {r['true']:.4f} | {cell(r, 'time')} "
+                f"| {cell(r, 'ok')} |\n" for r in rows))
 
 
 def raised_rear(path: Path, degrees: float = 30.0) -> Path:
@@ -137,20 +194,21 @@ def main() -> None:
     p.add_argument("--cases", default="/tmp/toonstudio-calibration", help="where cases are made and kept")
     p.add_argument("--no-odd", action="store_true", help="leave out the odd-view (robust hull) cases")
     p.add_argument("--no-write", action="store_true", help="print only; leave docs/accuracy.md alone")
+    p.add_argument("--before", type=Path, help="a checkout of the code before a change, run alternately with this one")
+    p.add_argument("--before-label", help="what --before is, for the docs (its folder's name)")
     add_busy_option(p)
     a = p.parse_args()
     root = Path(a.cases)
     work = root / "work"
     with busy(a.busy):
-        rows = [calibration_row(perturbed_case(root, mesh, style, a.angles, a.axis, int(seed)), work)
+        rows = [calibration_row(perturbed_case(root, mesh, style, a.angles, a.axis, int(seed)), work, a.before)
                 for seed in a.seeds.split(",") for mesh in a.meshes.split(",") for style in a.styles.split(",")]
         load = load_note()
     odd = [] if a.no_odd else odd_view_rows(root, work)
-    table = ("| case | errors given: angle / axis | after calibrate | carved away before -> after "
-             "| input IoU: given / calibrated / true frames | calibrate s | target |\n|---|---|---|---|---|---|---|\n" + "".join(
-                 f"| {r['case']} | {r['given_err'][0]:.2f}° / {r['given_err'][1]:.2f} px | **{r['err'][0]:.2f}°** / "
-                 f"**{r['err'][1]:.2f} px** | {r['carved']} | {r['given']:.4f} / {r['calibrated']:.4f} / {r['true']:.4f} "
-                 f"| {r['seconds']:.1f} | {'ok' if r['ok'] else 'FAIL'} |\n" for r in rows))
+    table = calibration_table(rows)
+    before = "" if a.before is None else (
+        f"Each calibrated value is before -> after: before is {a.before_label or a.before.name}, run just before "
+        "the code\nmeasured, case by case.\n\n")
     robust = ""
     if odd:
         base = odd[0][2]
@@ -168,7 +226,7 @@ def main() -> None:
             f"command. The targets: every angle within {ANGLE_DEG:g}\ndegree and every axis within {AXIS_PX:g} px, "
             f"the input IoU within {IOU_GAP:g} of the true frames', at most {SECONDS:g} s.\n"
             "Line art is drawn with model-sheet jitter.\n\n"
-            + measured_line(load, a.busy) + "\n\n" + table
+            + measured_line(load, a.busy) + "\n\n" + before + table
             + ("\nThe robust hull, spot with its rear raised by 30 degrees in view 2 (measured after the "
                "calibration,\nwithout the other core kept busy): the input IoU of every view against the true "
                "silhouettes\n(view 2's of the pose the others show).\n" + robust if robust else "")),
