@@ -81,14 +81,17 @@ def errors(views: list[dict], true: list[dict]) -> tuple[float, float]:
 @contextlib.contextmanager
 def code_of(checkout: Path | None):
     """While in the block, the commands run (`python -m toonstudio`) import toonstudio from
-    `checkout` (None: as this process would)."""
-    old = os.environ.get("PYTHONPATH")
+    `checkout` (None: as this process would): it is their PYTHONPATH and, since `-m` puts the
+    working folder first, the working folder (paths given to them must be absolute)."""
+    old, cwd = os.environ.get("PYTHONPATH"), os.getcwd()
     if checkout is not None:
         os.environ["PYTHONPATH"] = str(checkout)
+        os.chdir(checkout)
     try:
         yield
     finally:
         if checkout is not None:
+            os.chdir(cwd)
             os.environ.pop("PYTHONPATH") if old is None else os.environ.update(PYTHONPATH=old)
 
 
@@ -138,7 +141,11 @@ def calibration_table(rows: list[dict]) -> str:
              "ok": lambda x: "ok" if x["ok"] else "FAIL"}
 
     def cell(r: dict, name: str) -> str:
-        return f"{cells[name](r['before'])} -> {cells[name](r)}" if "before" in r else cells[name](r)
+        if "before" not in r:
+            return cells[name](r)
+        if name == "carved":                    # the given frames' share is the same
+            return f"{r['carved']} (before: {r['before']['carved'].split(' -> ')[-1]})"
+        return f"{cells[name](r['before'])} -> {cells[name](r)}"
 
     return ("| case | errors given: angle / axis | after calibrate | carved away before -> after "
             "| input IoU: given / calibrated / true frames | calibrate s (CPU s) | target |\n"
@@ -194,11 +201,12 @@ def main() -> None:
     p.add_argument("--cases", default="/tmp/toonstudio-calibration", help="where cases are made and kept")
     p.add_argument("--no-odd", action="store_true", help="leave out the odd-view (robust hull) cases")
     p.add_argument("--no-write", action="store_true", help="print only; leave docs/accuracy.md alone")
-    p.add_argument("--before", type=Path, help="a checkout of the code before a change, run alternately with this one")
+    p.add_argument("--before", type=lambda d: Path(d).resolve(),
+                   help="a checkout of the code before a change, run alternately with this one")
     p.add_argument("--before-label", help="what --before is, for the docs (its folder's name)")
     add_busy_option(p)
     a = p.parse_args()
-    root = Path(a.cases)
+    root = Path(a.cases).resolve()
     work = root / "work"
     with busy(a.busy):
         rows = [calibration_row(perturbed_case(root, mesh, style, a.angles, a.axis, int(seed)), work, a.before)
@@ -207,8 +215,8 @@ def main() -> None:
     odd = [] if a.no_odd else odd_view_rows(root, work)
     table = calibration_table(rows)
     before = "" if a.before is None else (
-        f"Each calibrated value is before -> after: before is {a.before_label or a.before.name}, run just before "
-        "the code\nmeasured, case by case.\n\n")
+        f"Each calibrated value is before -> after: before is {a.before_label or a.before.name},\n"
+        "run just before the code measured, case by case.\n\n")
     robust = ""
     if odd:
         base = odd[0][2]
