@@ -13,10 +13,10 @@ view's input IoU with `hull_vote` 0 and 1 against the consistent case's.
                                            [--cases DIR] [--no-odd] [--busy] [--no-write] [--before DIR]
 
 --busy keeps the other core spinning meanwhile (common.busy); the docs get a section of its own.
---before DIR: a checkout of the code before a change (`git archive COMMIT | tar -x -C DIR`); each case is
-also calibrated (and its calibrated frames scored) with that code, just before this code, so that
-before and after come from the same run and the same load; the table shows both. Times are the
-command's wall and CPU (user + system) seconds.
+--before DIR: a checkout of the code before a change (`git archive COMMIT | tar -x -C DIR`); each
+case is also calibrated (and its calibrated frames scored) with that code, just before this code,
+so that before and after come from the same run and the same load; the table shows both. Times
+are the command's wall and CPU (user + system) seconds.
 """
 from __future__ import annotations
 
@@ -92,7 +92,10 @@ def code_of(checkout: Path | None):
     finally:
         if checkout is not None:
             os.chdir(cwd)
-            os.environ.pop("PYTHONPATH") if old is None else os.environ.update(PYTHONPATH=old)
+            if old is None:
+                del os.environ["PYTHONPATH"]
+            else:
+                os.environ["PYTHONPATH"] = old
 
 
 def calibrated(case: Path, work: Path, checkout: Path | None = None, name: str = "calibrated") -> dict:

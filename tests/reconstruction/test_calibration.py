@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.reconstruction.calibration import _Misfit, _middle_of_flat, _valley_middle, CalibrationBounds, calibrate_frames
+from toonstudio.reconstruction.calibration import (_descend, _Misfit, _middle_of_flat, _valley_middle, CalibrationBounds,
+                                                   calibrate_frames)
 from toonstudio.reconstruction.consistency import unexplained_total
 from toonstudio.reconstruction.hull import compute_hull, drawn_inside, hull_mask
 from tests.reconstruction.test_consistency import ANGLES, draw, frames_at
@@ -105,3 +106,21 @@ def test_a_profile_in_view_0_and_the_axis_off_the_middle_still_give_the_angles_b
     fitted, before, after = calibrate_frames(sils, given, ("angles", "axes"))
     assert after < before
     assert max(abs(f.angle_deg - t.angle_deg) for f, t in zip(fitted, true)) < 0.3, [f.angle_deg for f in fitted]
+
+
+def test_a_mirrored_pair_s_baselines_move_together_where_one_alone_would_carve_the_other():
+    """A misfit that rises steeply with the difference of a view's and its mirror partner's
+    baselines and falls with their mean towards 0.5 px lower: every single step goes up, so only
+    moving the pair together gets there."""
+    frames = [ViewFrame(a, 100.0, 200.0, 50.0) for a in (0.0, 90.0, 270.0)]
+
+    def misfit(fr, moved=frozenset()):
+        b1, b2 = fr[1].baseline_y - 200.0, fr[2].baseline_y - 200.0
+        return 10 * abs(b1 - b2) + abs(b1 + b2 - 1.0)
+
+    def descend(pairs):
+        return _descend(frames, misfit, ["baseline_y"], {"baseline_y": 0.25}, frames, CalibrationBounds(),
+                        lambda fr: list(fr), {2: 1}, lambda i: frozenset([i, 2]) if i == 1 else frozenset([i]), pairs)
+
+    assert [f.baseline_y for f in descend(True)] == [200.0, 200.5, 200.5]
+    assert [f.baseline_y for f in descend(False)] == [200.0, 200.0, 200.0]
