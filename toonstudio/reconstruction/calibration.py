@@ -12,11 +12,17 @@ Some moves barely change the misfit: a profile's angle, and view 0's own (all th
 together), for a left-right symmetric figure, whose outline is the same at t + d and t - d; a
 mirrored pair's axes moved together. There the misfit is an even valley, flat and noisy at the
 bottom, and descent stops anywhere in it: a last scan takes each to the middle of its valley's
-walls (`_middle_of_flat`). Each trial moves one view (and its partner): the hull of the others is
-kept and clipped by the moved views alone (`_Misfit`).
+walls (`_middle_of_flat`). Those valleys are even only when everything else is right: all the
+views turned together turn about the world's vertical axis, which moves the figure sideways in
+view 0 unless the axis passes through the figure's middle (so the frames are centred, `_centred`,
+before each round of angle scans), and an axis, a baseline or a scale found while the turn was
+off moves the turn's valley too (cow: half a pixel on one view's axis, 0.2 degrees). The scans
+are repeated in rounds (`_VALLEYS`), each from the last one's frames. Each trial moves one view
+(and its partner): the hull of the others is kept and clipped by the moved views alone (`_Misfit`).
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 from typing import Callable
@@ -43,8 +49,9 @@ _COARSE_HEIGHT = 256
 _LEVEL_HEIGHTS = (256, 256, 256, 384, 384, 100000)
 #: the final scan of each angle for the middle of a flat misfit (`_middle_of_flat`)
 FLAT_SPAN_DEG, FLAT_STEP_DEG, FLAT_LEVELS = 5.0, 1.0, (0.2, 0.35, 0.5, 0.7)
-#: the final scans, in turn: (field, span each side, step)
-_VALLEYS = (("angle_deg", FLAT_SPAN_DEG, FLAT_STEP_DEG), ("axis_x", 4.0, 1.0)) * 2
+#: the final scans, in turn: (field, span each side, step); three rounds (with two, cow's turn of
+#: all the views stayed up to 0.4 degrees off, docs/accuracy.md)
+_VALLEYS = (("angle_deg", FLAT_SPAN_DEG, FLAT_STEP_DEG), ("axis_x", 4.0, 1.0)) * 3
 #: sweeps over the views at one step size, at most (until one makes nothing better)
 _SWEEPS = 3
 
@@ -269,11 +276,13 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     for k, (name, span, step) in enumerate(_VALLEYS if valleys else ()):
         if progress is not None:
             progress(0.8 + 0.2 * k / len(_VALLEYS))
+        if name == "angle_deg" and "axis_x" in fields:  # turn all the views about the figure's middle
+            current = _centred(silhouettes, current)
         if name in fields:
             current = _middle_of_flat(misfit, current, start, bounds, coupled, partners, moving, name, span, step)
     if valleys:                                     # the other fields follow what the valleys moved
         rest = [f for f in fields if f not in {name for name, _, _ in _VALLEYS}]
-        current = _descend(current, misfit, rest, _LAST, start, bounds, coupled, partners, moving)
+        current = _descend(current, misfit, rest, _LAST, start, bounds, coupled, partners, moving, pairs=True)
     if progress is not None:
         progress(1.0)
     if "axis_x" in fields:
@@ -282,9 +291,14 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     return (current, before, after) if after < before else (list(frames), before, before)
 
 
-def _descend(current, cost, fields, steps, start, bounds, coupled, partners, moving) -> list[ViewFrame]:
+def _descend(current, cost, fields, steps, start, bounds, coupled, partners, moving, pairs=False) -> list[ViewFrame]:
     """Coordinate descent at one step size (steps: by field): each view's each field moved a
-    step either way while that lowers cost(frames, moved views), in up to _SWEEPS sweeps."""
+    step either way while that lowers cost(frames, moved views), in up to _SWEEPS sweeps.
+
+    pairs: a view's baseline and scale are also moved together with its mirror partners'. A view
+    and its mirror image show the same heights, so moving one alone carves the other; on jittered
+    line art the pair can sit a row off together (cow: the true frames' misfit lower, but no
+    single move down to it)."""
     best = cost(current)
     for _ in range(_SWEEPS):
         improved = False
@@ -292,9 +306,12 @@ def _descend(current, cost, fields, steps, start, bounds, coupled, partners, mov
             for name in fields:
                 if name in ("axis_x", "angle_deg") and i in partners:
                     continue
-                for sign in (1.0, -1.0):
-                    trial = current[:i] + [_moved(current[i], name, sign * steps[name])] + current[i + 1:]
-                    if not _within(trial[i], start[i], bounds):
+                together = sorted(moving(i)) if pairs and name in ("baseline_y", "scale") else [i]
+                for views, sign in itertools.product([[i]] + ([together] if len(together) > 1 else []), (1.0, -1.0)):
+                    trial = list(current)
+                    for k in views:
+                        trial[k] = _moved(trial[k], name, sign * steps[name])
+                    if not all(_within(trial[k], start[k], bounds) for k in views):
                         continue
                     trial = coupled(trial)
                     value = cost(trial, moving(i))
