@@ -269,3 +269,28 @@ def test_closest_points_converge_in_a_few_newton_steps():
     d = s.derivatives(u, v, 1)
     assert np.abs(((pts - xyz) * d["Su"]).sum(1)).max() < 1e-9
     assert np.abs(((pts - xyz) * d["Sv"]).sum(1)).max() < 1e-9
+
+
+def test_a_membrane_block_without_right_hand_side_is_not_factorised(monkeypatch):
+    """A view's columns pulled (with column-only companions, so the two blocks differ) while its
+    rows are held: the rows' block has phi = 0 and needs no factorisation; the columns are met and
+    nothing moves along z or the view direction."""
+    import toonstudio.refinement.deform as deform
+
+    s = cylinder()
+    t = np.radians(20)
+    right, down = np.array([np.cos(t), np.sin(t), 0.0]), np.array([0.0, 0.0, -1.0])
+    u, v = np.array([0.1, 0.1, 0.12, 0.11]), np.array([0.5, 0.55, 0.6, 0.45])
+    point_of_eq = [0, 0, 1, 1, 2, 3]                                      # 2 and 3: companions
+    directions = [right, down, right, down, right, right]
+    rhs = np.array([0.05, 0.0, 0.04, 0.0, 0.045, 0.03])
+    factorised = []
+    splu = deform.spla.splu
+    monkeypatch.setattr(deform.spla, "splu", lambda K, **kw: factorised.append(K.shape) or splu(K, **kw))
+    sol = SurfaceDeformer(s).solve(u, v, point_of_eq, directions, rhs, Energy("membrane", alpha=10.0, ring=4))
+    assert len(factorised) == 1
+    assert np.abs(sol.residual).max() < 1e-10
+    depth = np.array([-np.sin(t), np.cos(t), 0.0])
+    assert np.abs(sol.displacement[..., 2]).max() == 0.0
+    assert np.abs(sol.displacement @ depth).max() < 1e-12
+    assert sol.moved > 16

@@ -279,7 +279,12 @@ class SurfaceDeformer:
         # factorisation only starts _refined, which iterates against each block's own B.
         factors: dict[bytes, list] = {}
         lus = []
-        for a, (_, B, Bt, Mb) in enumerate(blocks):
+        for a, (eqs, B, Bt, Mb) in enumerate(blocks):
+            if not rhs[eqs].any():
+                # a block with no right-hand side (a view's rows where every match is along its
+                # row) has phi = 0 and y = 0, and so do its refinement steps: no factorisation
+                lus.append(None)
+                continue
             if classes is None:
                 key, scale = B.indptr.tobytes() + B.indices.tobytes() + B.data.tobytes(), 1.0
             else:
@@ -301,8 +306,11 @@ class SurfaceDeformer:
             f, g = split(b)
             phi, y = [], np.empty(E)
             for (eqs, B, Bt, _), lu, fb in zip(blocks, lus, f):
-                p = lu.solve(fb + Bt @ g[eqs] / lam)
-                y[eqs] = (B @ p - g[eqs]) / lam
+                if lu is None:                        # f and g are zero there (see above)
+                    p, y[eqs] = np.zeros_like(fb), 0.0
+                else:
+                    p = lu.solve(fb + Bt @ g[eqs] / lam)
+                    y[eqs] = (B @ p - g[eqs]) / lam
                 phi.append(p)
             return np.concatenate(phi + [y])
 
