@@ -66,7 +66,10 @@ class ContourSettings:
     """How contour strokes are matched and solved.
 
     capture_px: generator points farther than this from a stroke are not matched.
-    max_iterations: match-and-solve rounds at most; they stop when the residual stops falling.
+    max_iterations: match-and-solve rounds at most; they stop when the residual stops falling,
+      or when the rounds' falls shrink so that the next one is expected to be under 3 %.
+    settle_px: a part whose matches all want to move less than this (px) is not solved in a
+      round (its outline is already there); a round with no such part left ends the rounds.
     energy: the solves' energy; its damping (0.1 of the mean diagonal) keeps nearby generator
       points with slightly inconsistent targets from making the net ring.
     sections_per_row: contour sections per control row of a part.
@@ -83,6 +86,7 @@ class ContourSettings:
 
     capture_px: float = 32.0
     max_iterations: int = 8
+    settle_px: float = 0.5
     sections_per_row: int = 1
     samples_per_span: int = 3
     flat_tol: float = 1e-3
@@ -643,11 +647,14 @@ def _round(state: "ModelContours", targets, st: ContourSettings, hold=()):
     return out, held
 
 
-def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, weights=None) -> None:
+def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, weights=None) -> int:
     """One minimal-displacement solve per part over every stroke's equations (equation rows of
     stroke k scaled by weights[k]: held outlines count less than the strokes; and each match's
-    by its stroke's weight there, the pen's pressure, when it has one)."""
+    by its stroke's weight there, the pen's pressure, when it has one). A part whose matches all
+    want to move by less than st.settle_px (its column and, for a generator point, its row) is
+    left as it is. Returns how many parts were solved."""
     per_part: dict[int, list] = {}
+    need: dict[int, float] = {}                   # per part: the largest move any match wants, px
     weights = weights if weights is not None else [1.0] * len(targets)
     for t, mt, w in zip(targets, matches, weights):
         if mt.part.size == 0:
@@ -655,11 +662,17 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, 
         e = t.frame.direction
         c_col = w * t.frame.scale * np.array([e[0], e[1], 0.0])
         c_row = w * np.array([0.0, 0.0, -t.frame.scale])
+        want = np.maximum(np.abs(mt.delta[:, 0]), np.where(mt.rows == 2, np.abs(mt.delta[:, 1]), 0.0))
         for i in np.unique(mt.part):
             sel = mt.part == i
+            need[int(i)] = max(need.get(int(i), 0.0), float(want[sel].max()))
             per_part.setdefault(int(i), []).append((mt.u[sel], mt.v[sel], w * mt.delta[sel], mt.rows[sel],
                                                     c_col, c_row, None if mt.weight is None else mt.weight[sel]))
+    solved = 0
     for i, items in per_part.items():
+        if need[i] < st.settle_px:
+            continue
+        solved += 1
         u, v, point, dirs, rhs = [], [], [], [], []
         base = 0
         for uu, vv, dd, rr, c_col, c_row, pw in items:
@@ -679,6 +692,17 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, 
         sol = deformer.solve(np.concatenate(u), np.concatenate(v), np.concatenate(point),
                              np.concatenate(dirs), np.concatenate(rhs), st.energy)
         state.set_surface(i, deformer.apply(sol.displacement))
+    return solved
+
+
+def _next_fall_small(scores: list) -> bool:
+    """Whether the rounds' scores so far (s_0, ..., s_k) fall geometrically towards a limit so
+    that the next fall, (s_k-1 - s_k) times the ratio of the last two falls, is under 3 % of s_k.
+    The first fall (from the drawn misfit) is not one of them: it is much larger than the rest."""
+    if len(scores) < 4:
+        return False
+    before, last = scores[-3] - scores[-2], scores[-2] - scores[-1]
+    return 0.0 < last < before and last * last / before < 0.03 * scores[-1]
 
 
 def deform_to_contours(model: Model, targets, settings: ContourSettings | None = None,
@@ -689,9 +713,12 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
     Each round matches every stroke (generator points on the outline within the capture radius;
     along a steep stroke the target is the stroke's crossing with the point's image row, along a
     flat one the nearest stroke point, by Newton on the tangent), adds the companions of inward
-    pulls, and solves. Rounds stop when the residual (RMS, over the stroke's samples and the
-    matched points, of their distance to the outline resp. the stroke) no longer falls by 3 %;
-    the best round is kept. `state` (a ModelContours of `model`) can be passed in to reuse its
+    pulls, and solves the parts whose matches want to move by st.settle_px or more. Rounds stop
+    when the residual (RMS, over the stroke's samples and the matched points, of their distance
+    to the outline resp. the stroke) no longer falls by 3 %, or when its falls shrink so that
+    the next one, the last one times the last two's ratio, would be under 3 % (they shrink
+    geometrically as the outline settles), or when no part is left to solve; the best round is
+    kept. `state` (a ModelContours of `model`) can be passed in to reuse its
     section grids; it is left at the returned model.
 
     The last `hold` targets are held outlines (the other input views while an artist's stroke is
@@ -721,19 +748,22 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
     total = lambda r: float(np.mean([m for _, m, _ in r]))                     # noqa: E731
     best = (total(first), saved, first)
     iterations = 0
+    scores = [best[0]]
     for it in range(st.max_iterations):
         if cancelled is not None and cancelled():
             break
-        _solve_round(state, targets + held[:len(current_held)],
-                     [mt for mt, _, _ in current] + current_held, st,
-                     [1.0] * len(targets) + [hold_weight] * len(current_held))
+        if not _solve_round(state, targets + held[:len(current_held)],
+                            [mt for mt, _, _ in current] + current_held, st,
+                            [1.0] * len(targets) + [hold_weight] * len(current_held)):
+            break
         iterations = it + 1
         current, current_held = _round(state, targets, st, held)
         score = total(current)
+        scores.append(score)
         improved = score < best[0] * 0.97
         if score < best[0]:
             best = (score, state.surfaces(), current)
-        if not improved or score <= 0.05:
+        if not improved or score <= 0.05 or _next_fall_small(scores):
             break
     _, surfaces, final = best
     for i, s in enumerate(surfaces):
