@@ -34,6 +34,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
@@ -140,24 +141,19 @@ class SurfaceDeformer:
         return keys
 
     def _region(self, nodes: np.ndarray, ring: int) -> np.ndarray:
-        """Flat control indices of `nodes` grown by `ring` in u (wrapping if periodic) and v."""
+        """Flat control indices of `nodes` grown by `ring` in u (wrapping if periodic) and v: a
+        dilation of the net's mask by a (2 ring + 1)-square, periodic u padded by its wrap."""
         nu, nv = self.shape
-        mask = np.zeros((nu, nv), bool)
-        mask.ravel()[nodes] = True
+        mask = np.zeros((nu, nv), np.uint8)
+        mask.ravel()[nodes] = 1
         if ring <= 0:
             return np.flatnonzero(mask)
-        grown = mask.copy()
-        for k in range(1, ring + 1):
-            if self.surface.periodic_u:
-                grown |= np.roll(mask, k, 0) | np.roll(mask, -k, 0)
-            else:
-                grown[k:] |= mask[:-k]
-                grown[:-k] |= mask[k:]
-        mask = grown.copy()
-        for k in range(1, ring + 1):
-            mask[:, k:] |= grown[:, :-k]
-            mask[:, :-k] |= grown[:, k:]
-        return np.flatnonzero(mask)
+        pad = min(ring, nu - 1) if self.surface.periodic_u else 0      # shifts past nu - 1 repeat
+        if pad:
+            mask = np.concatenate([mask[nu - pad:], mask, mask[:pad]])
+        grown = cv2.dilate(mask, np.ones((2 * ring + 1, 2 * ring + 1), np.uint8),
+                           borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        return np.flatnonzero(grown[pad:pad + nu])
 
     # ----------------------------------------------------------------- solve
     def solve(self, u, v, point_of_eq, directions, rhs, energy: Energy = MINIMAL) -> Solution:
