@@ -294,3 +294,26 @@ def test_a_membrane_block_without_right_hand_side_is_not_factorised(monkeypatch)
     assert np.abs(sol.displacement[..., 2]).max() == 0.0
     assert np.abs(sol.displacement @ depth).max() < 1e-12
     assert sol.moved > 16
+
+
+def test_equations_asking_for_no_move_do_not_widen_their_blocks_region():
+    """Columns pulled near v = 0.4 with their rows held there (rhs 0), and one row pulled at
+    v = 0.5: the rows' block is solved over the ring around that pull only (z moves nowhere else),
+    the held rows in it hold the net, and every equation is met. A block whose equations all ask
+    for no move is not solved: phi = 0."""
+    s = cylinder(nu=40, nv=60)
+    t = np.radians(20)
+    right, down = np.array([np.cos(t), np.sin(t), 0.0]), np.array([0.0, 0.0, -1.0])
+    energy = Energy("membrane", alpha=10.0, ring=3)
+    d = SurfaceDeformer(s)
+    u, v = np.array([0.1, 0.1, 0.11, 0.1]), np.array([0.4, 0.42, 0.38, 0.5])
+    point_of_eq = np.array([0, 1, 2, 0, 1, 2, 3])
+    directions = np.array([right] * 3 + [down] * 4)
+    rhs = np.array([0.05, 0.04, 0.045, 0.0, 0.0, 0.0, 0.03])
+    sol = d.solve(u, v, point_of_eq, directions, rhs, energy)
+    assert np.abs(sol.residual).max() < 1e-10
+    columns = d.rows([0.1], [0.5])[0][0] % s.shape[1]                # the row pull's control columns
+    moved = np.flatnonzero(np.any(sol.displacement[..., 2] != 0, axis=0))
+    assert moved.min() >= columns.min() - 3 and moved.max() <= columns.max() + 3
+    held = d.solve(u[:3], v[:3], point_of_eq[:6], directions[:6], rhs[:6], energy)
+    assert not np.any(held.displacement[..., 2]) and np.abs(held.residual).max() < 1e-10

@@ -187,7 +187,7 @@ class SurfaceDeformer:
         classes = _orthogonal_classes(directions)
         groups = _coordinate_groups(directions) if energy.kind == "minimal" and classes is None else None
         if energy.kind != "minimal":
-            d = self._smooth(A, directions, classes, keys, counts, nodes, rhs, energy)
+            d = self._smooth(A, directions, classes, keys, counts, nodes, rhs, energy, idx)
         elif classes is not None:
             d = self._min_norm_classes(A, winv, directions, rhs, classes, energy.damping)
         elif groups is not None:
@@ -244,7 +244,7 @@ class SurfaceDeformer:
         solve, apply = _factor(G, damping)
         return winv * (J.T @ _refined(solve, apply, rhs))
 
-    def _smooth(self, A, directions, classes, keys, counts, nodes, rhs, energy: Energy) -> np.ndarray:
+    def _smooth(self, A, directions, classes, keys, counts, nodes, rhs, energy: Energy, idx) -> np.ndarray:
         """The smooth energies' displacement (coordinate-major, (3N,)): the damped KKT system
 
             [[M3, J^T], [J, -lam I]] [d; y] = [0; r],   M3 = I_3 (x) (W + alpha Q),
@@ -256,36 +256,55 @@ class SurfaceDeformer:
         Each block is solved by eliminating its multipliers: y = (B phi - g) / lam turns
         [[M, B^T], [B, -lam I]] [phi; y] = [f; g] into (M + B^T B / lam) phi = f + B^T g / lam, an
         N x N symmetric positive definite system in place of the (3N + E)-square indefinite one.
-        Blocks with the same B (a 3D point's x, y and z) share one factorisation."""
-        E = rhs.size
+        Blocks with the same B (a 3D point's x, y and z) share one factorisation.
+
+        A class's equations that ask for no move (rhs 0: a view's rows where a match is along its
+        row) do not widen its region: the block's unknowns are the nodes that its other equations
+        touch (idx (E, K): the equations' control indices), grown by the ring, where M's principal
+        submatrix is the energy with the rest held at zero. Its no-move equations hold the net in
+        that region and drop out where they touch none of it; a block with no move asked has
+        phi = 0. (A view's rows are then solved near the few flat matches that move them.)"""
+        E, N = rhs.size, keys.size
         M = sp.diags(counts) + energy.alpha * self._energy_matrix(energy.kind, nodes, keys)
         if classes is None:
             J = sp.hstack([A.multiply(directions[:, c:c + 1]) for c in range(3)], format="csr")
-            blocks = [(np.arange(E), J, sp.block_diag([M, M, M], format="csr"))]
+            lam = energy.damping * max(float((J.data ** 2).sum()) / E, 1e-300)
+            blocks = [(np.arange(E), J, sp.block_diag([M, M, M], format="csr"), None)]
         else:
             labels, dirs = classes
-            rows = [A[np.flatnonzero(labels == a)] for a in range(len(dirs))]
             scales = [float(np.linalg.norm(c)) for c in dirs]
-            blocks = [(np.flatnonzero(labels == a), (Aa * n).tocsr(), M) for a, (Aa, n) in enumerate(zip(rows, scales))]
-        blocks = [(eqs, B, B.T.tocsr(), Mb) for eqs, B, Mb in blocks]
-        lam = energy.damping * max(sum(float((B.data ** 2).sum()) for _, B, _, _ in blocks) / E, 1e-300)
+            eqs_of = [np.flatnonzero(labels == a) for a in range(len(dirs))]
+            rows = [A[eqs] for eqs in eqs_of]
+            Bs = [(Aa * n).tocsr() for Aa, n in zip(rows, scales)]
+            lam = energy.damping * max(sum(float((B.data ** 2).sum()) for B in Bs) / E, 1e-300)
+            blocks = []
+            for a, eqs in enumerate(eqs_of):
+                B, Ma, pos = Bs[a], M, None
+                g = rhs[eqs] != 0
+                if not g.all():
+                    sub = self._unknowns(self._region(np.unique(idx[eqs][g]), energy.ring))[0] if g.any() else keys[:0]
+                    if sub.size < N:
+                        pos = np.searchsorted(keys, sub)
+                        Aa = rows[a][:, pos].tocsr()
+                        keep = np.flatnonzero(np.diff(Aa.indptr) > 0)
+                        eqs, rows[a], B, Ma = eqs[keep], Aa[keep], B[:, pos].tocsr()[keep], M.tocsr()[pos][:, pos]
+                blocks.append((eqs, B, Ma, pos))
+        # (an equation a block dropped asks for no move: its multiplier stays 0 in solve and apply)
+        blocks = [(eqs, B, B.T.tocsr(), Mb, pos) for eqs, B, Mb, pos in blocks]
         # Blocks with the same B share a factorisation (a 3D point's x, y and z), and so do blocks
         # whose A rows are the same and whose scales |c_a| differ by rounding only (a view's image
         # right and down on the same points: |c| = scale (e_x, e_y, 0) is scale to 1e-16): the
         # factorisation only starts _refined, which iterates against each block's own B.
         factors: dict[bytes, list] = {}
         lus = []
-        for a, (eqs, B, Bt, Mb) in enumerate(blocks):
+        for a, (eqs, B, Bt, Mb, pos) in enumerate(blocks):
             if not rhs[eqs].any():
                 # a block with no right-hand side (a view's rows where every match is along its
                 # row) has phi = 0 and y = 0, and so do its refinement steps: no factorisation
                 lus.append(None)
                 continue
-            if classes is None:
-                key, scale = B.indptr.tobytes() + B.indices.tobytes() + B.data.tobytes(), 1.0
-            else:
-                Aa, scale = rows[a], scales[a]
-                key = Aa.indptr.tobytes() + Aa.indices.tobytes() + Aa.data.tobytes()
+            Aa, scale = (B, 1.0) if classes is None else (rows[a], scales[a])
+            key = (b"" if pos is None else pos.tobytes()) + Aa.indptr.tobytes() + Aa.indices.tobytes() + Aa.data.tobytes()
             same = next((lu for s, lu in factors.get(key, ()) if abs(s - scale) <= 1e-12 * s), None)
             if same is None:
                 K = (Mb + (Bt @ B) / lam).tocsc()
@@ -293,17 +312,17 @@ class SurfaceDeformer:
                                  options={"SymmetricMode": True})
                 factors.setdefault(key, []).append((scale, same))
             lus.append(same)
-        ends = np.cumsum([Mb.shape[0] for _, _, _, Mb in blocks])
+        ends = np.cumsum([Mb.shape[0] for _, _, _, Mb, _ in blocks])
 
         def split(x):
             return np.split(x[:ends[-1]], ends[:-1]), x[ends[-1]:]
 
         def solve(b):                                 # the damped system, block by block
             f, g = split(b)
-            phi, y = [], np.empty(E)
-            for (eqs, B, Bt, _), lu, fb in zip(blocks, lus, f):
+            phi, y = [], np.zeros(E)
+            for (eqs, B, Bt, _, _), lu, fb in zip(blocks, lus, f):
                 if lu is None:                        # f and g are zero there (see above)
-                    p, y[eqs] = np.zeros_like(fb), 0.0
+                    p = np.zeros_like(fb)
                 else:
                     p = lu.solve(fb + Bt @ g[eqs] / lam)
                     y[eqs] = (B @ p - g[eqs]) / lam
@@ -312,8 +331,8 @@ class SurfaceDeformer:
 
         def apply(x):                                 # the undamped system
             phi, y = split(x)
-            top, bottom = [], np.empty(E)
-            for (eqs, B, Bt, Mb), p in zip(blocks, phi):
+            top, bottom = [], np.zeros(E)
+            for (eqs, B, Bt, Mb, _), p in zip(blocks, phi):
                 top.append(Mb @ p + Bt @ y[eqs])
                 bottom[eqs] = B @ p
             return np.concatenate(top + [bottom])
@@ -321,7 +340,14 @@ class SurfaceDeformer:
         phi, _ = split(_refined(solve, apply, np.concatenate([np.zeros(ends[-1]), rhs])))
         if classes is None:
             return phi[0]
-        return sum(np.outer(c / np.linalg.norm(c), p) for c, p in zip(classes[1], phi)).ravel()
+        whole = []
+        for (_, _, _, _, pos), p in zip(blocks, phi):
+            if pos is not None:                       # a block's own region, in the whole one
+                full = np.zeros(N)
+                full[pos] = p
+                p = full
+            whole.append(p)
+        return sum(np.outer(c / np.linalg.norm(c), p) for c, p in zip(classes[1], whole)).ravel()
 
     def _energy_matrix(self, kind: str, nodes: np.ndarray, keys: np.ndarray) -> sp.csr_matrix:
         """Q (N, N) over the unknowns: D^T D of difference operators on the whole net, with the
