@@ -1,30 +1,26 @@
 """When the contour strokes' match-and-solve rounds stop, and which parts a round solves
 (ContourSettings.settle_px, contour_deform._next_fall_small)."""
+from dataclasses import replace
+
 import numpy as np
 
-from toonstudio.core.frame import ViewFrame
-from toonstudio.core.model import Model, ModelView, Part
+from tests.refinement.test_deform_contour import AXIS, SCALE, SIZE, cylinder_model
+from toonstudio.core.model import Model, Part
 from toonstudio.nurbs import NurbsSurface
-from toonstudio.nurbs import knots as kn
 from toonstudio.refinement.contour_deform import ContourSettings, ContourTarget, _next_fall_small, deform_to_contours
 from toonstudio.refinement.stroke_curve import StrokeCurve
 
-SIZE, SCALE, AXIS, BASE = 256, 80.0, 128.0, 236.0
-
-
-def cylinder(x0, radius=0.5, z0=0.2, z1=2.4, nu=100, rows=60):
-    """A closed cylinder around (x0, 0): periodic u, pole rows at both ends."""
-    th = np.arange(nu) / nu * 2 * np.pi
-    z = np.concatenate([[z0], np.linspace(z0 + 0.02, z1 - 0.02, rows - 2), [z1]])
-    r = np.full(rows, radius)
-    r[0] = r[-1] = 0.0
-    P = np.stack([x0 + np.cos(th)[:, None] * r, np.sin(th)[:, None] * r, np.broadcast_to(z, (nu, rows))], -1)
-    return NurbsSurface(3, 3, kn.periodic_uniform(nu, 3), kn.clamped_uniform(rows, 3), P, periodic_u=True)
-
 
 def two_cylinders() -> Model:
-    view = ModelView(ViewFrame(0.0, AXIS, BASE, SCALE), SIZE, SIZE)
-    return Model("two", (Part("right", cylinder(0.7), (0.2, 2.4)), Part("left", cylinder(-0.7), (0.2, 2.4))), (view,))
+    """The test cylinder (radius 0.5) twice, 0.7 to the right and to the left of the axis."""
+    one = cylinder_model(radius=0.5, rows=60)
+    s = one.parts[0].surface
+
+    def moved(dx):
+        return NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v, s.control_points + [dx, 0.0, 0.0],
+                            None, s.periodic_u, s.periodic_v)
+    return replace(one, parts=(Part("right", moved(0.7), one.parts[0].z_range),
+                               Part("left", moved(-0.7), one.parts[0].z_range)))
 
 
 def outline_column(surface, side: float) -> float:
