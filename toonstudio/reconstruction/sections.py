@@ -259,12 +259,15 @@ def _touching(loops: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.nd
     normal (k + 1/2) 2 pi / N; known (M, 2) normals, h_known (P, M) the polygons' support there,
     pinned (P, M) bool the drawn edges.
     """
-    miss = np.where(pinned, h_known - (loops @ known.T).max(axis=1), 0.0)
+    # the loop's support along a known normal is at the point of the grid's lines about it
+    N = loops.shape[1]
+    at = np.floor(np.mod(np.arctan2(known[:, 1], known[:, 0]), 2 * math.pi) / (2 * math.pi) * N).astype(int)
+    near = loops[:, (at[:, None] + np.arange(-1, 2)[None, :]) % N]                       # (P, M, 3, 2)
+    miss = np.where(pinned, h_known - np.einsum("pmkd,md->pmk", near, known).max(axis=2), 0.0)
     share = np.clip(miss / (_TOUCH_RAMP * np.abs(h_known).max(axis=1, keepdims=True)), 0.0, 1.0)
     rows = np.flatnonzero(share.any(axis=1))
     if not len(rows):
         return loops
-    N = loops.shape[1]
     phi = 2 * math.pi * np.arange(N) / N
     e = np.stack([np.cos(phi), np.sin(phi)], 1)
     centres, radii = _tangent_discs(V[rows], counts[rows], known, h_known[rows])
@@ -273,9 +276,11 @@ def _touching(loops: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.nd
     h = np.maximum((mine * e).sum(axis=2), (np.roll(mine, 1, axis=1) * e).sum(axis=2))   # (R, N)
     rise = np.maximum(centres @ e.T + radii[:, :, None] - h[:, None, :], 0.0)            # (R, M, N)
     h = h + (share[rows][:, :, None] * rise).max(axis=1)
-    a = np.broadcast_to(np.arange(N), h.shape)
+    # the meeting points of lines k and k + 1: x = (h_k e_{k+1} - h_{k+1} e_k) x z / sin(delta)
+    following = np.roll(h, -1, axis=1)
+    ef = np.roll(e, -1, axis=0)
     out = loops.copy()
-    out[rows] = _meeting_points(h, e, a, (a + 1) % N)
+    out[rows] = np.stack([h * ef[:, 1] - following * e[:, 1], following * e[:, 0] - h * ef[:, 0]], 2) / math.sin(2 * math.pi / N)
     return out
 
 
