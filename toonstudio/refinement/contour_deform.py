@@ -276,7 +276,7 @@ class ModelContours:
         (k,)), window coordinates; remembered while the part's surface stays (a solve's rounds
         see the same window, and most parts do not move)."""
         g, w = self.grids[i], c1w - c0w
-        e = np.array([frame.direction[0], frame.direction[1], 0.0])
+        e = frame.direction
         centres = np.arange(r0w, r1w) + 0.5
         rows = frame.baseline_y - frame.scale * self._height(i)            # (Nv,) per section
         order = np.argsort(rows, kind="stable")
@@ -287,7 +287,10 @@ class ModelContours:
         r = np.flatnonzero((centres >= rows[a]) & (centres <= rows[b - 1]))
         if r.size == 0:
             return (np.zeros(0, int),) * 3
-        cols = frame.axis_x + frame.scale * (g.S[:, order[a:b]] @ e)         # (Nu, b - a)
+        # x e_x + y e_y on the two planes: a product with a length-3 vector on a gathered copy of
+        # the grid costs numpy 2.4 five times as much (and this runs for every part a round moves)
+        sections = order[a:b]
+        cols = frame.axis_x + frame.scale * (g.S[:, sections, 0] * e[0] + g.S[:, sections, 1] * e[1])   # (Nu, b - a)
         L = np.interp(centres[r], rows[a:b], cols.min(0))
         H = np.interp(centres[r], rows[a:b], cols.max(0))
         c0 = np.clip(np.ceil(L - 0.5) - c0w, 0, w).astype(int)          # first centre >= L
