@@ -157,7 +157,7 @@ def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, 
     pinned = np.zeros(h.shape, bool)
     on_grid = np.rint(directions / (2 * math.pi) * samples).astype(int) % samples
     pinned[:, on_grid] = edge
-    loops = _touching(_convex(h, h_poly, pinned), V - centre[:, None, :], counts, known, h_known, edge)
+    loops = _touching(_convex(h, h_poly, pinned), e, V - centre[:, None, :], counts, known, h_known, edge)
     return _even_out(loops) + centre[:, None, :]
 
 
@@ -243,7 +243,7 @@ def _meeting_points(h: np.ndarray, e: np.ndarray, a: np.ndarray, b: np.ndarray) 
     return np.stack([x, y], 2)
 
 
-def _touching(loops: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.ndarray,
+def _touching(loops: np.ndarray, e: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.ndarray,
               h_known: np.ndarray, pinned: np.ndarray) -> np.ndarray:
     """Loops (P, N, 2) that touch every pinned outline: where a loop of `_convex` falls short of a
     drawn edge (the spline of an elongated or boxy section bends the wrong way there, and the Wulff
@@ -256,7 +256,7 @@ def _touching(loops: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.nd
     would change less, were tried and leave creases: tight bends at the touch.)
 
     loops, polygons V (P, K, 2) with counts (P,) vertices: about the same centre, loop point k at
-    normal (k + 1/2) 2 pi / N; known (M, 2) normals, h_known (P, M) the polygons' support there,
+    normal (k + 1/2) 2 pi / N, e (N, 2) the grid's normals; known (M, 2) normals, h_known (P, M) the polygons' support there,
     pinned (P, M) bool the drawn edges.
     """
     # the loop's support along a known normal is at the point of the grid's lines about it
@@ -268,8 +268,6 @@ def _touching(loops: np.ndarray, V: np.ndarray, counts: np.ndarray, known: np.nd
     rows = np.flatnonzero(share.any(axis=1))
     if not len(rows):
         return loops
-    phi = 2 * math.pi * np.arange(N) / N
-    e = np.stack([np.cos(phi), np.sin(phi)], 1)
     centres, radii = _tangent_discs(V[rows], counts[rows], known, h_known[rows])
     # the loop's support along normal k is at one of the points on line k's ends, k - 1 and k
     mine = loops[rows]
