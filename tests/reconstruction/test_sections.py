@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
-from toonstudio.reconstruction.sections import known_directions, periodic_spline_matrix, support_sections
+from toonstudio.reconstruction.sections import grazing_edges, known_directions, periodic_spline_matrix, support_sections
 
 
 def strip_polygon(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -118,3 +118,26 @@ def test_boxy_and_thin_sections_still_touch_every_outline(shape):
     step = np.diff(np.vstack([pts, pts[:1]]), axis=0)
     turn = step[:, 0] * np.roll(step, -1, 0)[:, 1] - step[:, 1] * np.roll(step, -1, 0)[:, 0]
     assert turn.min() >= -1e-12 * b * b
+
+
+def test_an_edge_that_grazes_another_components_outline_is_not_held():
+    """A chest's box corner cut by a 0.7-unit edge on the 45-degree line that a chin beside it
+    draws with a 4.2-unit edge: the chest's edge is left free, the chin's is held; alone, or
+    beside a component with no longer edge there, the short edge is held."""
+    d = known_directions([0, 45, 90, 135])
+    diagonal = int(np.argmin(np.abs(d - math.pi / 4)))
+    square = np.array([[-10.0, -10.0], [10.0, -10.0], [10.0, 9.5], [9.5, 10.0], [-10.0, 10.0]])
+    chin = np.array([[12.0, 4.5], [15.0, 4.5], [12.0, 7.5]])          # its long edge on x + y = 19.5
+    free = grazing_edges([square, chin], [0, 0], d, short=2.0)
+    assert free[0, diagonal] and not free[1].any() and free[0].sum() == 1
+    assert not grazing_edges([square, chin], [0, 1], d, short=2.0).any()        # other slices
+    assert not grazing_edges([square, chin], [0, 0], d, short=0.5).any()        # not short enough
+    twin = square + [0.0, -30.0]                                                 # off that line
+    assert not grazing_edges([square, twin], [0, 0], d, short=2.0)[:, diagonal].any()
+    # the freed edge lets the section round the corner instead of reaching into it
+    V, counts = padded_polygons([square]), np.array([len(square)])
+    held = support_sections(V, counts, d, 400)[0]
+    rounded = support_sections(V, counts, d, 400, free[:1])[0]
+    e = np.array([1.0, 1.0]) / math.sqrt(2)
+    assert (held @ e).max() == pytest.approx(19.5 / math.sqrt(2), abs=1e-6)
+    assert (rounded @ e).max() < 19.5 / math.sqrt(2) - 0.5

@@ -16,7 +16,7 @@ from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import (PartTrack, absorb_slivers, drop_ghosts, join_slices, overlapped,
                                              track_parts)
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
-from toonstudio.reconstruction.sections import known_directions, support_sections
+from toonstudio.reconstruction.sections import grazing_edges, known_directions, support_sections
 from toonstudio.reconstruction.side_limbs import body_drawings, find_tubes, unknown_sides, with_tubes
 from toonstudio.core.mirror import aligned, rotated_parts, symmetrize
 from toonstudio.reconstruction.symmetry import with_mirrored_views
@@ -85,6 +85,7 @@ GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
+GRAZING_PX = 12.0  # a component's edge shorter than this on another's outline only grazes it (`grazing_edges`)
 
 
 def symmetry_setting(value) -> float | str | None:
@@ -209,12 +210,13 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     stage("sections", 0.0)
     t = time.perf_counter()
     flat = sorted({sk for track in tracks for sk in track.members})
-    unknown = None
+    unknown = grazing_edges([slices[s][k] for s, k in flat], [s for s, _ in flat], directions,
+                            GRAZING_PX / frames[0].scale)
     if hidden is not None:
-        on_body = {sk for track in tracks[:body_tracks] for sk in track.members}
-        unknown = unknown_sides([slices[s][k] for s, k in flat], [s for s, _ in flat], hull.heights, frames,
-                                hidden, directions, silhouettes)
-        unknown[[sk not in on_body for sk in flat]] = False
+        body_members = {sk for track in tracks[:body_tracks] for sk in track.members}
+        on_body = np.array([sk in body_members for sk in flat])
+        unknown |= unknown_sides([slices[s][k] for s, k in flat], [s for s, _ in flat], hull.heights, frames,
+                                 hidden, directions, silhouettes) & on_body[:, None]
     ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings, unknown)
     index = {sk: i for i, sk in enumerate(flat)}
     timings["sections"] = time.perf_counter() - t

@@ -24,7 +24,7 @@ import math
 import cv2
 import numpy as np
 
-__all__ = ["known_directions", "periodic_spline_matrix", "support_sections"]
+__all__ = ["known_directions", "periodic_spline_matrix", "grazing_edges", "support_sections"]
 
 _CONVEX_PASSES = 30   # lowering passes; a cap kink needs a few, a long overshoot is settled exactly
 _TOUCH_RAMP = 2e-3             # a drawn edge missed by this share of the section's size is joined wholly, less in part
@@ -82,6 +82,44 @@ def periodic_spline_matrix(knots: np.ndarray, at: np.ndarray, period: float = 2 
     np.add.at(S, (rows, nxt), b)
     S += ((a ** 3 - a) * hj ** 2 / 6)[:, None] * Mm[j] + ((b ** 3 - b) * hj ** 2 / 6)[:, None] * Mm[nxt]
     return S
+
+
+def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: np.ndarray,
+                  short: float, ratio: float = 0.5) -> np.ndarray:
+    """Which polygons' edges (P, M) bool along the known normals (M,) only graze an outline that
+    another component of the same slice draws: shorter than `short` (world units) and than
+    `ratio` times that component's edge on the same line.
+
+    polygons: convex (k, 2) CCW slice components; slice_of (P,) their slices. A view's run end at
+    a slice is one line x . e_j = c, and every component that reaches it has an edge there. Where
+    a chin overhangs a chest in a three-quarter view, the chest's box corner just grazes the line
+    that the chin draws, for a few rows: that short edge says nothing of the chest (the chin makes
+    the outline), and holding the chest's section out to it makes boxy sections at those heights
+    between round ones, ledges across the body. Such edges are left to be interpolated across,
+    like corners (`support_sections`' `unknown`); the outline is still drawn by the other."""
+    known = np.stack([np.cos(directions), np.sin(directions)], 1)
+    across = np.stack([-known[:, 1], known[:, 0]], 1)
+    out = np.zeros((len(polygons), len(directions)), bool)
+    slice_of = np.asarray(slice_of)
+    for s in np.unique(slice_of):
+        members = np.flatnonzero(slice_of == s)
+        if members.size < 2:
+            continue
+        polys = [np.asarray(polygons[p], float) for p in members]
+        size = max(float(np.abs(q).max()) for q in polys)
+        lines, lengths = [], []
+        for q in polys:
+            proj = q @ known.T                                                       # (k, M)
+            top = proj.max(axis=0)
+            on = proj >= top - 1e-9 * size                                            # the edge's vertices
+            side = q @ across.T
+            lengths.append(np.where(on, side, -np.inf).max(0) - np.where(on, side, np.inf).min(0))
+            lines.append(top)
+        lines, lengths = np.array(lines), np.array(lengths)                          # (m, M) each
+        same = np.abs(lines[:, None, :] - lines[None, :, :]) <= 1e-6 * size           # (m, m, M)
+        longest = np.where(same, lengths[None, :, :], 0.0).max(axis=1)               # (m, M)
+        out[members] = (lengths < short) & (lengths < ratio * longest)
+    return out
 
 
 def _support(V: np.ndarray, centre: np.ndarray, e: np.ndarray) -> np.ndarray:
