@@ -8,6 +8,7 @@ from toonstudio.reconstruction.hull import HullError, compute_hull, hull_mask
 from toonstudio.core.model import Model, ModelView
 from toonstudio.reconstruction.raster import iou, model_mask, part_height_table
 from toonstudio.reconstruction.build import (ReconstructionSettings, abrupt_steps, build_parts, capped_loft, fit_sections,
+                                             shape_steps,
                                          slice_heights)
 from toonstudio.reconstruction.sections import known_directions
 from toonstudio.nurbs import NurbsCurve, knots
@@ -222,6 +223,23 @@ def test_part_names_follow_the_parts_and_survive_a_new_part_elsewhere():
     assert before == ["part_h05_right", "part_h05_left", "part_h12"]    # 240 px = 3 units high
     assert after[0] == "part_h01_front" and after[1:] == before
     assert [part_color(n) for n in after[1:]] == [part_color(n) for n in before]
+
+
+def test_sections_step_by_their_shapes_not_by_their_samples():
+    """A ring whose samples slid 3 places along it, the same circle, does not step; one grown by 5
+    steps by 5 (to the control polygon's chord error); the loft is cut at the growth only."""
+    n = 100
+    phi = 2 * np.pi * np.arange(n) / n
+    circle = 50.0 * np.stack([np.cos(phi), np.sin(phi)], 1)
+    slid, grown = np.roll(circle, 3, axis=0), circle * 55.0 / 50.0
+    steps = shape_steps(np.stack([circle, slid, grown]), 4.0, 8)
+    assert np.abs(circle - slid).max() > 9.0 and steps[0] < 1e-9
+    assert steps[1] == pytest.approx(5.0, abs=0.03)
+    # the samples slide 5 places (16 px) at one height, the ring grows at another
+    rings = np.stack([circle] * 6 + [np.roll(circle, 5, axis=0)] * 6 + [grown] * 6)
+    surface = capped_loft(rings, np.arange(len(rings), dtype=float), 0.5, knots.periodic_uniform(n, 3), 1.0, 4.0)
+    triple = np.count_nonzero(np.diff(surface.knots_v) == 0)
+    assert triple == 2 * 3 + 2 * 2 + 2 * 2          # the ends, the caps' joins, one straight piece's
 
 
 def test_only_abrupt_steps_break_the_loft():

@@ -85,6 +85,7 @@ GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
+SLIDE_WINDOW = 6  # a section's samples may slide this many places along it from one to the next (`shape_steps`)
 GRAZING_PX = 12.0  # a component's edge shorter than this on another's outline only grazes it (`grazing_edges`)
 
 
@@ -323,6 +324,38 @@ def abrupt_steps(steps: np.ndarray, jump: float) -> np.ndarray:
     return (steps > jump) & ((steps > ABRUPT * beside) | (steps > ABRUPT * jump))
 
 
+def shape_steps(rings: np.ndarray, jump: float, window: int = SLIDE_WINDOW) -> np.ndarray:
+    """How far each section moves to the next (K - 1,), as a shape, for `abrupt_steps`: the
+    largest distance from a control point of one ring to the other's closed control polygon (its
+    segments within `window` places of the point's own), both ways. rings (K, n, 2).
+
+    Not how far like control points move: along a long flat side a section's samples slide with
+    the rest of its loop (a rounder corner elsewhere changes the arc length), by 50 px between rows
+    that hardly differ, and a loft broken there leaves a crease all round the part. A shape moves
+    no farther than its control points, so only steps whose points move over `jump`, and their
+    neighbours (abrupt_steps compares with those), are measured; the others keep the points' move."""
+    K, n, _ = rings.shape
+    steps = np.abs(np.diff(rings, axis=0)).max(axis=(1, 2))
+    over = steps > jump
+    todo = np.flatnonzero(over | np.r_[over[1:], False] | np.r_[False, over[:-1]])
+    if todo.size == 0:
+        return steps
+    near = (np.arange(n)[:, None] + np.arange(-window, window + 1)) % n                  # (n, w)
+    x, y = rings[..., 0], rings[..., 1]
+    dx, dy = np.roll(x, -1, axis=1) - x, np.roll(y, -1, axis=1) - y                       # segments
+    dd = np.maximum(dx * dx + dy * dy, 1e-300)
+
+    def one_way(a, b):            # from rings b's points to rings a's polygons, (len(a),)
+        px, py, gx, gy, g2 = (v[a][:, near] for v in (x, y, dx, dy, dd))                  # (k, n, w)
+        X, Y = x[b][:, :, None] - px, y[b][:, :, None] - py
+        t = np.clip((X * gx + Y * gy) / g2, 0.0, 1.0)
+        X -= t * gx
+        Y -= t * gy
+        return np.sqrt((X * X + Y * Y).min(-1).max(-1))
+    steps[todo] = np.maximum(one_way(todo, todo + 1), one_way(todo + 1, todo))
+    return steps
+
+
 def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarray, rows_per_ring: float,
                 jump: float) -> NurbsSurface:
     """A part's surface: its sections lofted (NURBS Book §10.3) and closed by pole caps `cap`
@@ -331,8 +364,8 @@ def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarr
     rings: (K, n, 2) aligned section control points at heights zs (K,), increasing. The surface
     is cubic in v and made of pieces joined C0 (triple knots): runs of at least 4 sections are
     interpolated (approximated with rows_per_ring control rows a section when that is below 1);
-    where consecutive sections step abruptly (`abrupt_steps`: a control point moves farther than
-    `jump`, and thrice as far as in the steps beside or than `jump`), and within runs too short to
+    where consecutive sections step abruptly (`abrupt_steps` of `shape_steps`: a section moves
+    farther than `jump`, and thrice as far as in the steps beside or than `jump`), and within runs too short to
     interpolate, sections are joined by straight segments, since an
     interpolant through such a step rings past both sections. Each cap is a cubic Bezier segment
     with control rows [end section, end section, centroid, centroid]: it narrows to its pole
@@ -357,7 +390,7 @@ def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarr
 
     bottom, top = pole(rings[0], lo), pole(rings[-1], hi)
     pieces = [straight(bottom, pts[0], np.stack([bottom[:, :2]] * 2 + [rings[0]] * 2))]
-    steps = np.abs(np.diff(rings, axis=0)).max(axis=(1, 2)) if len(rings) > 1 else np.zeros(0)
+    steps = shape_steps(rings, jump) if len(rings) > 1 else np.zeros(0)
     cuts = np.r_[0, np.flatnonzero(abrupt_steps(steps, jump)) + 1, len(rings)]
     for a, b in zip(cuts[:-1], cuts[1:]):
         if a:
