@@ -24,6 +24,8 @@ import math
 import cv2
 import numpy as np
 
+from toonstudio.reconstruction.polyline import padded_polygons
+
 __all__ = ["known_directions", "periodic_spline_matrix", "grazing_edges", "support_sections"]
 
 _CONVEX_PASSES = 30   # lowering passes; a cap kink needs a few, a long overshoot is settled exactly
@@ -97,28 +99,31 @@ def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: n
     the outline), and holding the chest's section out to it makes boxy sections at those heights
     between round ones, ledges across the body. Such edges are left to be interpolated across,
     like corners (`support_sections`' `unknown`); the outline is still drawn by the other."""
+    M = len(directions)
+    out = np.zeros((len(polygons), M), bool)
+    slice_of = np.asarray(slice_of)
+    _, of_slice, count = np.unique(slice_of, return_inverse=True, return_counts=True)
+    shared = np.flatnonzero(count[of_slice.ravel()] > 1)                               # in a slice with others
+    if shared.size == 0:
+        return out
+    shared = shared[np.argsort(slice_of[shared], kind="stable")]
+    V = padded_polygons([polygons[p] for p in shared])                                 # (Q, K, 2)
     known = np.stack([np.cos(directions), np.sin(directions)], 1)
     across = np.stack([-known[:, 1], known[:, 0]], 1)
-    out = np.zeros((len(polygons), len(directions)), bool)
-    slice_of = np.asarray(slice_of)
-    for s in np.unique(slice_of):
-        members = np.flatnonzero(slice_of == s)
-        if members.size < 2:
-            continue
-        polys = [np.asarray(polygons[p], float) for p in members]
-        size = max(float(np.abs(q).max()) for q in polys)
-        lines, lengths = [], []
-        for q in polys:
-            proj = q @ known.T                                                       # (k, M)
-            top = proj.max(axis=0)
-            on = proj >= top - 1e-9 * size                                            # the edge's vertices
-            side = q @ across.T
-            lengths.append(np.where(on, side, -np.inf).max(0) - np.where(on, side, np.inf).min(0))
-            lines.append(top)
-        lines, lengths = np.array(lines), np.array(lengths)                          # (m, M) each
-        same = np.abs(lines[:, None, :] - lines[None, :, :]) <= 1e-6 * size           # (m, m, M)
-        longest = np.where(same, lengths[None, :, :], 0.0).max(axis=1)               # (m, M)
-        out[members] = (lengths < short) & (lengths < ratio * longest)
+    size = float(np.abs(V).max())
+    proj, side = V @ known.T, V @ across.T                                             # (Q, K, M)
+    top = proj.max(axis=1)                                                             # the lines, (Q, M)
+    on = proj >= top[:, None, :] - 1e-9 * size                                         # the edges' vertices
+    length = np.where(on, side, -np.inf).max(1) - np.where(on, side, np.inf).min(1)     # (Q, M)
+    # the components of a slice side by side: (slices, most components a slice has, M)
+    group = np.unique(slice_of[shared], return_inverse=True)[1].ravel()
+    rank = np.arange(shared.size) - np.searchsorted(group, group)
+    lines = np.full((group.max() + 1, rank.max() + 1, M), np.nan)
+    lengths = np.zeros(lines.shape)
+    lines[group, rank], lengths[group, rank] = top, length
+    same = np.abs(lines[:, :, None] - lines[:, None, :]) <= 1e-6 * size                 # NaN: never
+    longest = np.where(same, lengths[:, None], 0.0).max(axis=2)[group, rank]            # (Q, M)
+    out[shared] = (length < short) & (length < ratio * longest)
     return out
 
 
