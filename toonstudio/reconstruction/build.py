@@ -84,7 +84,7 @@ SLIVER = 0.025  # a part whose smallest bounding-box side is under this share of
 GHOST_GAP_PX = 0.25  # a part whose every view is covered by other parts but for gaps this narrow is a ghost
 ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (`abrupt_steps`)
 LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
-JUMP_PX = 4.0   # sections farther apart than this (view 0 px, any control point) join by a straight piece
+JUMP_PX = 4.0   # sections farther apart than this (view 0 px, as shapes) join by a straight piece
 SLIDE_WINDOW = 6  # a section's samples may slide this many places along it from one to the next (`shape_steps`)
 GRAZING_PX = 12.0  # a component's edge shorter than this on another's outline only grazes it (`grazing_edges`)
 
@@ -365,8 +365,8 @@ def capped_loft(rings: np.ndarray, zs: np.ndarray, cap: float, knots_u: np.ndarr
     is cubic in v and made of pieces joined C0 (triple knots): runs of at least 4 sections are
     interpolated (approximated with rows_per_ring control rows a section when that is below 1);
     where consecutive sections step abruptly (`abrupt_steps` of `shape_steps`: a section moves
-    farther than `jump`, and thrice as far as in the steps beside or than `jump`), and within runs too short to
-    interpolate, sections are joined by straight segments, since an
+    farther than `jump`, and thrice as far as in the steps beside or than `jump`), and within
+    runs too short to interpolate, sections are joined by straight segments, since an
     interpolant through such a step rings past both sections. Each cap is a cubic Bezier segment
     with control rows [end section, end section, centroid, centroid]: it narrows to its pole
     without bulging past the end section (convex hull property), which an interpolated pole does
