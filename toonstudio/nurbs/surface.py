@@ -188,6 +188,9 @@ class NurbsSurface:
         if not 0 <= order <= 2:
             raise ValueError("order must be 0, 1 or 2")
         bu, bv = self.basis(0, us, order, sparse=True), self.basis(1, vs, order, sparse=True)
+        if not self._rational:          # the products are the derivatives: no table to fill (a body's
+            return {name: self._grid(bu[k], bv[l])      # contour grid: 24 MB zeroed and copied)
+                    for (k, l), name in _NAMES.items() if k + l <= order}
         c = self._net_shape[2]
         table = np.zeros((order + 1, order + 1, bu[0].shape[0], bv[0].shape[0], c))
         for k in range(order + 1):
