@@ -11,7 +11,7 @@ from toonstudio.animation.rig import Pose, Rig, RigError, edited_rig
 from toonstudio.render.model_views import camera_for
 from toonstudio.ui.pose_tools import turned
 
-from tests.ui.conftest import type_value, undo
+from tests.ui.conftest import type_value, undo, wait_settled
 
 ARM = "part_h08_left"          # the sample's left arm: a joint on the torso (the rig's root)
 
@@ -129,3 +129,19 @@ def test_a_limit_a_key_pose_breaks_is_refused(opened, qtbot):
     assert w.doc.undo_stack.count() == steps and "rig" not in w.doc.project.extra
     assert "poses.wave" in w.statusBar().currentMessage()
     assert not editor.lock[1].isChecked(), "the box shows the limits kept"
+
+
+def test_the_rig_follows_a_rebuild_after_its_frame(opened, qtbot, monkeypatch):
+    """A rebuilt model's canvas frame comes first, the joint editor's rig (25 to 50 ms of the UI
+    thread for spot) after it: the rig does not take the cores from the render the artist waits for."""
+    w = opened
+    events = []
+    w.canvasRendered.connect(lambda out: events.append(("frame", out.model)))
+    refresh = w._refresh_rig
+    monkeypatch.setattr(w, "_refresh_rig", lambda *a: (events.append(("rig", w.result.model)), refresh(*a)))
+    w._edit_view(2, "axis_x", w.doc.project.views[2].axis_x + 0.75)
+    wait_settled(qtbot, w)
+    new = w.result.model
+    assert ("frame", new) in events and ("rig", new) in events
+    assert events.index(("frame", new)) < events.index(("rig", new))
+    assert _editor(w).isEnabled()

@@ -105,6 +105,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self._canvas_job: ViewRender | None = None
         self._detail_job: ViewRender | None = None     # the last asked for
         self._frames: OrderedDict = OrderedDict()      # _frame_key(job) -> its RenderedView (QImage)
+        self._after_frame_work: dict = {}              # name -> UI work waiting for the frame (_after_frame)
         self._shown_gen = -1                           # the worker generation of the model shown
         self._detail_pending = False
         self._centre: tuple = (None, None, None)       # model, front angle, its centre line (ui/symmetry.py)

@@ -90,7 +90,7 @@ class PoseTools:
         panel.playToggled.connect(self.play)
         panel.joint_editor.jointEdited.connect(self.edit_joint)
         self.doc.changed.connect(self._refresh_poses)
-        self.resultShown.connect(lambda _: self._refresh_rig())
+        self.resultShown.connect(lambda _: self._after_frame("rig", self._refresh_rig))   # 25-50 ms for spot
         self.doc.changed.connect(lambda _: self.stop_playing())      # its frames are of the project before
 
     # ---- the rig and the poses -------------------------------------------------------------

@@ -173,6 +173,20 @@ class RebuildAndRender:
         return self.result is not None and job is not None and job.model is self.shown_model() and \
             (self._last_canvas is None or self._last_canvas.model is not job.model)
 
+    def _after_frame(self, name: str, work) -> None:
+        """Run work() once the model shown has its full canvas frame (at once when none is due),
+        only the newest under each name: UI refreshes that can wait (the joint editor's rig) leave
+        the cores to the render the artist waits for after a stroke."""
+        if self._frame_due():
+            self._after_frame_work[name] = work
+        else:
+            work()
+
+    def _run_after_frame(self) -> None:
+        work, self._after_frame_work = self._after_frame_work, {}
+        for w in work.values():
+            w()
+
     def _show_model_state(self) -> None:
         """The canvas's marks: stale (dimmed, with the error) while the project's model failed,
         rebuilding from an edit until its full frame is on screen; the progress bar likewise."""
@@ -230,6 +244,7 @@ class RebuildAndRender:
         else:
             self._canvas_job = None
             self.canvas.set_contours([])
+            self._run_after_frame()
             return
         last = self._canvas_job
         if last is not None and last.model is model and (last.camera, last.mode, last.contours, last.image) == \
@@ -336,6 +351,7 @@ class RebuildAndRender:
         self.canvas.set_contours(out.contours if self._want_contours() else [])
         self.canvasRendered.emit(out)
         self._request_detail()
+        self._run_after_frame()
 
     def _show_draft(self, out) -> None:
         """A first frame of a new model at half the resolution, shown scaled until the full one."""
@@ -352,6 +368,7 @@ class RebuildAndRender:
             self._canvas_job = None            # ask again next time
             self.worker.model_shown(self._shown_gen)
             self._show_model_state()
+            self._run_after_frame()
         if slot == "detail":
             self._detail_job, self._detail_pending = None, False
         if slot == "export":
