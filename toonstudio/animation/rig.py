@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 
 from toonstudio.core.model import Model
 from toonstudio.nurbs import NurbsSurface
+from toonstudio.nurbs.arrays import bounds
 
 from . import quat
 
@@ -298,10 +299,10 @@ def _samples(surface) -> np.ndarray:
     return surface.evaluate_grid(us, np.linspace(v0, v1, _SAMPLES)).reshape(-1, 3)
 
 
-def _listed_junction(pts_a: np.ndarray, pts_b: np.ndarray, tol: float) -> np.ndarray:
-    """The samples of the smaller of two parts that the hull's part graph lists as touching, in
-    the band 2 tol deep at its end facing the other (its top when it is the lower one)."""
-    small, big = (pts_a, pts_b) if np.prod(np.ptp(pts_a, 0)) <= np.prod(np.ptp(pts_b, 0)) else (pts_b, pts_a)
+def _listed_junction(small: np.ndarray, big: np.ndarray, tol: float) -> np.ndarray:
+    """The samples of `small`, the smaller (by bounding box) of two parts that the hull's part
+    graph lists as touching, in the band 2 tol deep at its end facing `big` (its top when it is
+    the lower one)."""
     z = small[:, 2]
     if z.mean() < big[:, 2].mean():
         return small[z >= z.max() - 2 * tol]
@@ -323,14 +324,16 @@ def build_rig(model: Model, contact_tol: float | None = None) -> Rig:
     allpts = np.concatenate(pts)
     tol = contact_tol or 0.02 * float(np.ptp(allpts[:, 2]))
     trees: dict[int, cKDTree] = {}
-    lo, hi = np.array([p.min(axis=0) for p in pts]), np.array([p.max(axis=0) for p in pts])
+    lo, hi = (np.array(b) for b in zip(*(bounds(p) for p in pts)))     # numpy reduces (n, 3) slowly
+    volume = [float(np.prod(h - l)) for l, h in zip(lo, hi)]              # of the bounding boxes
     listed = {tuple(sorted((i, j))) for i, p in enumerate(model.parts) for j in (*p.below, *p.above)
               if 0 <= j < len(model.parts) and j != i}
     contacts = {}                                  # (i, j) -> (strength, pivot, radius)
     for i in range(len(pts)):
         for j in range(i + 1, len(pts)):
             if (i, j) in listed:
-                close, strength = _listed_junction(pts[i], pts[j], tol), 1e9
+                small, big = (i, j) if volume[i] <= volume[j] else (j, i)
+                close, strength = _listed_junction(pts[small], pts[big], tol), 1e9
             elif np.any(lo[i] > hi[j] + tol) or np.any(lo[j] > hi[i] + tol):
                 continue                           # boxes farther apart than tol: no sample is near
             else:
@@ -345,7 +348,6 @@ def build_rig(model: Model, contact_tol: float | None = None) -> Rig:
                 centre = close.mean(axis=0)
                 radius = max(float(np.sqrt(((close - centre) ** 2).sum(1).mean())), tol)
                 contacts[i, j] = contacts[j, i] = (strength, centre, radius)
-    volume = [float(np.prod(np.ptp(p, axis=0))) for p in pts]
     root = int(np.argmax(volume))
     placed, joints = {root}, []
     while len(placed) < len(pts):                  # Prim: the strongest contact out of the tree
