@@ -132,16 +132,19 @@ def test_a_limit_a_key_pose_breaks_is_refused(opened, qtbot):
 
 
 def test_the_rig_follows_a_rebuild_after_its_frame(opened, qtbot, monkeypatch):
-    """A rebuilt model's canvas frame comes first, the joint editor's rig (25 to 50 ms of the UI
-    thread for spot) after it: the rig does not take the cores from the render the artist waits for."""
+    """A rebuilt model's canvas frame comes first, and is painted, the joint editor's rig (25 to
+    50 ms of the UI thread for spot) after it: the rig does not take the cores from the render the
+    artist waits for, nor hold back the frame's paint."""
     w = opened
     events = []
     w.canvasRendered.connect(lambda out: events.append(("frame", out.model)))
+    w.canvas.painted.connect(lambda: events.append(("paint", None)))
     refresh = w._refresh_rig
     monkeypatch.setattr(w, "_refresh_rig", lambda *a: (events.append(("rig", w.result.model)), refresh(*a)))
     w._edit_view(2, "axis_x", w.doc.project.views[2].axis_x + 0.75)
     wait_settled(qtbot, w)
     new = w.result.model
     assert ("frame", new) in events and ("rig", new) in events
-    assert events.index(("frame", new)) < events.index(("rig", new))
+    frame, rig = events.index(("frame", new)), events.index(("rig", new))
+    assert frame < rig and any(e[0] == "paint" for e in events[frame:rig])
     assert _editor(w).isEnabled()

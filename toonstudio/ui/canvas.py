@@ -87,6 +87,8 @@ class Canvas(QWidget):
     hovered = Signal(float, float)
     #: the view transform changed (zoom, pan, fit, resize)
     viewChanged = Signal()
+    #: a paint ended (MainWindow runs the UI work that waits for a new frame to be on screen)
+    painted = Signal()
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -381,6 +383,7 @@ class Canvas(QWidget):
             self._label(p, "Rebuilding…", Qt.AlignmentFlag.AlignTop | Qt.AlignmentFlag.AlignRight,
                         pal.color(QPalette.ColorRole.Window), pal.color(QPalette.ColorRole.WindowText))
         p.end()
+        self.painted.emit()
 
     def _label(self, p: QPainter, text: str, where, background: QColor, color: QColor) -> None:
         """Text on a box of its own at the canvas's edge (`where`): legible over the white paper

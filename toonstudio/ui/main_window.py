@@ -389,6 +389,8 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self.canvas.hovered.connect(lambda x, y: self.cursor_label.setText(
             self.tr("x {x}, y {y} px").format(x=math.floor(x), y=math.floor(y))))
         self.canvas.viewChanged.connect(lambda: self._detail_timer.start(DETAIL_MS) if self.showing_model else None)
+        # queued: after the paint that put a new frame on screen (its flush included)
+        self.canvas.painted.connect(self._run_after_frame, Qt.ConnectionType.QueuedConnection)
         self.viewbar.tabChosen.connect(self._tab_chosen)
         self.viewbar.angleChosen.connect(self.set_model_angle)
         self.viewbar.modeChosen.connect(self.set_mode)

@@ -11,7 +11,7 @@ import re
 from collections import OrderedDict
 from dataclasses import replace
 
-from PySide6.QtCore import QRectF
+from PySide6.QtCore import QRectF, QTimer
 
 from toonstudio import pipeline
 from toonstudio.render.model_views import camera_for
@@ -20,6 +20,7 @@ from toonstudio.ui.qimages import to_qimage
 from toonstudio.ui.render_jobs import MIN_HOLE_FRACTION, OrbitRender, ViewRender, detail_camera, detail_rect
 
 DEBOUNCE_MS = 150
+AFTER_FRAME_MS = 100        # the latest a new frame's waiting UI work runs when no paint comes first
 FRAMES_KEPT = 8             # canvas frames remembered: undo shows the earlier model's frame at once
 DETAIL_MS = 120             # zoom or pan pause before the zoomed-in view is rendered sharp
 MAX_DETAIL_PX = 4096        # a side
@@ -174,15 +175,18 @@ class RebuildAndRender:
             (self._last_canvas is None or self._last_canvas.model is not job.model)
 
     def _after_frame(self, name: str, work) -> None:
-        """Run work() once the model shown has its full canvas frame (at once when none is due),
-        only the newest under each name: UI refreshes that can wait (the joint editor's rig) leave
-        the cores to the render the artist waits for after a stroke."""
+        """Run work() once the model shown has its full canvas frame on screen (the canvas's next
+        paint after it, queued; at once when no frame is due), only the newest under each name: UI
+        refreshes that can wait (the joint editor's rig) leave the cores to the render the artist
+        waits for after a stroke, and do not hold back the frame's paint."""
         if self._frame_due():
             self._after_frame_work[name] = work
         else:
             work()
 
     def _run_after_frame(self) -> None:
+        if not self._after_frame_work or self._frame_due():
+            return
         work, self._after_frame_work = self._after_frame_work, {}
         for w in work.values():
             w()
@@ -351,7 +355,7 @@ class RebuildAndRender:
         self.canvas.set_contours(out.contours if self._want_contours() else [])
         self.canvasRendered.emit(out)
         self._request_detail()
-        self._run_after_frame()
+        QTimer.singleShot(AFTER_FRAME_MS, self._run_after_frame)   # if no paint comes (canvas.painted)
 
     def _show_draft(self, out) -> None:
         """A first frame of a new model at half the resolution, shown scaled until the full one."""
