@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toonstudio.nurbs.arrays import cross, nonzero2
+from toonstudio.nurbs.arrays import cross, nonzero2, norms
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
 __all__ = ["ContourPoints", "ContourCurve", "ContourGrid", "contour_points", "contour_curves", "default_sections",
@@ -548,8 +548,8 @@ class ContourGrid:
         if self._N is None:
             der = self.surface.derivatives_grid(self.us, self.vs, 1)
             c = cross(der["Su"], der["Sv"])
-            length = np.linalg.norm(c, axis=-1, keepdims=True)
-            self._N = np.where(length > 0, c / np.where(length > 0, length, 1.0), 0.0)
+            length = norms(c)[..., None]
+            self._N = np.divide(c, length, out=np.zeros_like(c), where=length > 0)
         return self._N
 
     @property

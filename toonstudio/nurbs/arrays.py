@@ -30,6 +30,12 @@ def span(points) -> float:
     return float((hi - lo).max())
 
 
+def norms(x: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(x, axis=-1) for (..., 3) x, bit for bit (the same sum, x0^2 + x1^2 then
+    + x2^2), coordinate by coordinate: numpy reduces a length-3 last axis slowly."""
+    return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (length 3) of broadcastable float arrays: np.cross's values."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))

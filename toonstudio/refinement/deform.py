@@ -43,6 +43,7 @@ from scipy.spatial import cKDTree
 
 from toonstudio.refinement.strokes import ENERGIES
 from toonstudio.nurbs import NurbsSurface
+from toonstudio.nurbs.arrays import norms
 from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
 __all__ = ["Energy", "Solution", "SurfaceDeformer", "move_points", "closest_points",
@@ -355,7 +356,7 @@ class SurfaceDeformer:
         u and in v, so the energy does not depend on how finely each direction is sampled."""
         nu, nv = self.shape
         pts = self.surface.control_points
-        hu, hv = (float(_norms(np.diff(pts, axis=a)).mean()) or 1.0 for a in (0, 1))
+        hu, hv = (float(norms(np.diff(pts, axis=a)).mean()) or 1.0 for a in (0, 1))
         # the operators' squared scales, h = sqrt(hu hv): (h/hu)^2 and (h/hv)^2 for the membrane;
         # (h/hu)^4, 2 (h^2 / (hu hv))^2 and (h/hv)^4 for the thin plate's uu, uv and vv terms
         weights = (hv / hu, hu / hv) if kind == "membrane" else ((hv / hu) ** 2, 2.0, (hu / hv) ** 2)
@@ -389,12 +390,6 @@ class SurfaceDeformer:
         return NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v,
                             s.control_points + displacement, s.weights if s.rational else None,
                             s.periodic_u, s.periodic_v)
-
-
-def _norms(x: np.ndarray) -> np.ndarray:
-    """np.linalg.norm(x, axis=-1) for (..., 3) x, bit for bit (the same sum, x0^2 + x1^2 then
-    + x2^2), coordinate by coordinate: numpy reduces a length-3 last axis slowly."""
-    return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
 
 
 def _factor(G: sp.csc_matrix, damping: float):
