@@ -8,6 +8,7 @@ from toonstudio.refinement.contour_deform import ContourSettings, ContourTarget,
 from toonstudio.core.frame import ViewFrame
 from toonstudio.core.model import Model, ModelView, Part
 from toonstudio.refinement.stroke_curve import StrokeCurve
+from toonstudio.refinement import apply as apply_module
 from toonstudio.refinement.apply import apply_strokes
 from toonstudio.refinement.strokes import ContourStroke, Point3DStroke
 from toonstudio.nurbs import NurbsSurface
@@ -186,6 +187,31 @@ def test_conflicting_strokes_converge_with_a_warning():
     assert any("conflicts" in w for w in result.warnings)
     for r in result.reports:
         assert r.residual_px is not None and np.isfinite(r.residual_px)
+
+
+def test_a_contour_stroke_is_fitted_once_for_its_solve_and_the_conflict_check(monkeypatch):
+    """The conflict check measures every stroke again on the final model: with the fit it
+    already has, not a second one (nor a third for the next run over the same strokes)."""
+    fits = []
+
+    class CountedFit(StrokeCurve):
+        def __init__(self, points, closed=False):
+            fits.append(len(points))
+            super().__init__(points, closed=closed)
+
+    monkeypatch.setattr(apply_module, "StrokeCurve", CountedFit)
+    apply_module._stroke_curve.cache_clear()
+    model = cylinder_model()
+    out, _ = bulge(model, 0.0, 8.0)
+    inward, _ = bulge(model, 0.0, -8.0)
+    strokes = [ContourStroke("out", 0.0, 0, tuple(map(tuple, out))),
+               ContourStroke("in", 0.0, 0, tuple(map(tuple, inward)))]
+    first = apply_strokes(model, strokes)
+    assert any("conflicts" in w for w in first.reports[0].warnings)    # the check measured them
+    again = apply_strokes(model, strokes)
+    assert len(fits) == 2
+    assert [r.residual_px for r in again.reports] == [r.residual_px for r in first.reports]
+    apply_module._stroke_curve.cache_clear()                 # no counted fits for later tests
 
 
 def test_conflicting_strokes_solved_together_compromise(mask_renderer):

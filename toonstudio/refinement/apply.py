@@ -9,6 +9,7 @@ view's silhouette outline, as contour strokes solved together.
 """
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
@@ -352,6 +353,14 @@ def _drawings(stroke: Stroke) -> tuple:
     return (stroke,) if isinstance(stroke, ContourStroke) else stroke.drawings if isinstance(stroke, CurveStroke) else ()
 
 
+@functools.lru_cache(maxsize=64)
+def _stroke_curve(points: tuple, closed: bool) -> StrokeCurve:
+    """A drawn line's fitted curve, fitted once: the conflict check measures every stroke again,
+    a mirrored stroke is the same line, and the GUI's runs see the earlier strokes again (the
+    arcs' 20 fits cost 35 ms). A StrokeCurve is not changed once made, but for its own caches."""
+    return StrokeCurve(points, closed=closed)
+
+
 def _contour_target(model, stroke: ContourStroke) -> ContourTarget:
     """The stroke in its view; its matches weighed by the pen's pressure where it has one (a
     mouse stroke, without, weighs 1 everywhere as before)."""
@@ -359,7 +368,7 @@ def _contour_target(model, stroke: ContourStroke) -> ContourTarget:
     pressure = stroke.extra.get("pressure")
     weights = StrokeWeights(stroke.points, pressure, stroke.is_closed) \
         if pressure is not None and len(pressure) == len(stroke.points) else None
-    return ContourTarget(frame, w, h, StrokeCurve(stroke.points, closed=stroke.is_closed),
+    return ContourTarget(frame, w, h, _stroke_curve(stroke.points, stroke.is_closed),
                          stroke.capture_px, stroke.id, weights)
 
 
