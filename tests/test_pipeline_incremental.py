@@ -119,3 +119,29 @@ def test_the_contour_solver_state_carried_between_runs_changes_nothing_but_the_w
         assert max_control_point_difference(fresh.model, start) > 0.01, "stroke b moved the model"
         assert sum(searched) < fresh_work, (sum(searched), fresh_work)
         first = carried
+
+
+def test_the_conflict_check_measures_on_the_refinements_solver_state(bruno, monkeypatch):
+    """complete_report's conflict check starts from the contour solver state that the strokes'
+    solve left (its grids and generators), not from a new one, and finds what a new one finds."""
+    from toonstudio.refinement import apply
+    from toonstudio.refinement.strokes import parse_strokes
+
+    project, model = bruno
+    strokes = [contour_stroke(model, "k1", 67.5, 0.2), contour_stroke(model, "k2", 67.5, 0.5)]
+    made = []
+
+    class Counted(apply.ModelContours):
+        def __init__(self, *args, **kwargs):
+            made.append(1)
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(apply, "ModelContours", Counted)
+    pipeline._REFINED_CACHE.clear()
+    pipeline._CONTOURS.clear()
+    full = pipeline.run(pipeline.RebuildRequest(with_strokes(project, strokes), project.settings))
+    assert len(made) == 1, "the strokes' solve made one; the conflict check made none"
+    fresh = apply.stroke_conflicts(full.model, parse_strokes(strokes), full.report["strokes"], full.refine)
+    assert len(made) == 2
+    assert [r.get("final_residual_px") for r in full.report["strokes"]] == \
+        [next((round(c.final_px, 4) for c in fresh if c.id == s["id"]), None) for s in strokes]

@@ -127,6 +127,7 @@ class Reconstruction:
     curves: dict = field(default_factory=dict)    # curve strokes' 3D curves (refinement.curve3d.Curve3D) by id
     strokes: tuple = ()                           # the strokes (refinement.strokes) the model was refined by
     refine: RefineSettings | None = None          # and their settings, for complete_report's conflict check
+    contours_key: tuple | None = None             # where the refinement left its contour solver state (_CONTOURS)
     consistency: tuple = ()                       # per view, what the other views carve away (complete_report)
 
 
@@ -310,7 +311,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         if key in refined:
             report[key] = refined[key]
     result = Reconstruction(model, report, tuple(silhouettes), refined.get("curves", {}),
-                            refined.get("stroke_list", ()), refined.get("refine"))
+                            refined.get("stroke_list", ()), refined.get("refine"), refined.get("contours_key"))
     return complete_report(result, cancelled) if request.report else result
 
 
@@ -385,8 +386,12 @@ def _add_conflicts(result: Reconstruction, report: dict) -> None:
     warning and its final_residual_px, and the warning goes into the notes (once)."""
     from toonstudio.refinement.apply import stroke_conflicts
 
+    # the refinement's contour solver state, taken out while in use: its grids and generators of
+    # the parts the last solve left alone are not made and searched again
+    state = _take_contours(result.contours_key)
     found = {c.id: c for c in stroke_conflicts(result.model, result.strokes, report["strokes"],
-                                               result.refine, result.curves)}
+                                               result.refine, result.curves, state)}
+    _keep_contours(result.contours_key, state)
     new = [c.message for c in found.values() if c.message not in report["notes"]]
     report["notes"] = report["notes"] + new
     report["strokes"] = [r if r["id"] not in found or found[r["id"]].message in r["warnings"] else
@@ -506,7 +511,7 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
         timings["strokes"] = time.perf_counter() - t
     stage("report", 0.0)
     out: dict = {"warnings": list(done.warnings), "curves": done.curves, "stroke_list": strokes,
-                 "refine": refine}
+                 "refine": refine, "contours_key": root}
     if done.correction is not None:
         out["correction"] = done.correction
     if strokes:
