@@ -275,11 +275,10 @@ class SurfaceDeformer:
             scales = [float(np.linalg.norm(c)) for c in dirs]
             eqs_of = [np.flatnonzero(labels == a) for a in range(len(dirs))]
             rows = [A[eqs] for eqs in eqs_of]
-            Bs = [(Aa * n).tocsr() for Aa, n in zip(rows, scales)]
-            lam = energy.damping * max(sum(float((B.data ** 2).sum()) for B in Bs) / E, 1e-300)
+            lam = energy.damping * max(sum(float(((Aa.data * n) ** 2).sum()) for Aa, n in zip(rows, scales)) / E, 1e-300)
             blocks = []
             for a, eqs in enumerate(eqs_of):
-                B, Ma, pos = Bs[a], M, None
+                Ma, pos = M, None
                 g = rhs[eqs] != 0
                 if not g.all():
                     sub = self._unknowns(self._region(np.unique(idx[eqs][g]), energy.ring))[0] if g.any() else keys[:0]
@@ -287,8 +286,8 @@ class SurfaceDeformer:
                         pos = np.searchsorted(keys, sub)
                         Aa = rows[a][:, pos].tocsr()
                         keep = np.flatnonzero(np.diff(Aa.indptr) > 0)
-                        eqs, rows[a], B, Ma = eqs[keep], Aa[keep], B[:, pos].tocsr()[keep], M.tocsr()[pos][:, pos]
-                blocks.append((eqs, B, Ma, pos))
+                        eqs, rows[a], Ma = eqs[keep], Aa[keep], M[pos][:, pos]
+                blocks.append((eqs, rows[a] * scales[a], Ma, pos))          # B_a = |c_a| A_a
         # (an equation a block dropped asks for no move: its multiplier stays 0 in solve and apply)
         blocks = [(eqs, B, B.T.tocsr(), Mb, pos) for eqs, B, Mb, pos in blocks]
         # Blocks with the same B share a factorisation (a 3D point's x, y and z), and so do blocks
