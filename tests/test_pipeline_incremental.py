@@ -145,3 +145,17 @@ def test_the_conflict_check_measures_on_the_refinements_solver_state(bruno, monk
     assert len(made) == 2
     assert [r.get("final_residual_px") for r in full.report["strokes"]] == \
         [next((round(c.final_px, 4) for c in fresh if c.id == s["id"]), None) for s in strokes]
+
+
+def test_the_remembered_models_key_a_stroke_by_all_it_says(bruno):
+    """Strokes key the remembered models exactly: the same stroke parsed again has the same key;
+    one point moved by a rounding, or another pen pressure, another key."""
+    from toonstudio.refinement.strokes import parse_strokes
+
+    _, model = bruno
+    raw = contour_stroke(model, "s", 22.5, 0.2)
+    nudged = dict(raw, points=[[x + 1e-9 * (k == 3), y] for k, (x, y) in enumerate(raw["points"])])
+    pressed = dict(raw, pressure=[0.5] * len(raw["points"]))
+    a, b, c, d = (parse_strokes([s])[0] for s in (raw, dict(raw, id="t"), nudged, pressed))
+    assert pipeline._stroke_key(a) == pipeline._stroke_key(parse_strokes([raw])[0])
+    assert len({pipeline._stroke_key(s) for s in (a, b, c, d)}) == 4

@@ -263,9 +263,10 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         part_drawings[name] = [m for m, _ in masks]
         hashes += [h for _, h in masks]
     timings["silhouettes"] = time.perf_counter() - t0
-    check_point_drags(strokes_of(project), silhouettes)
+    strokes = strokes_of(project)                # parsed once a run (the arcs' 8000 points: 20 ms)
+    check_point_drags(strokes, silhouettes)
     if request.budget:
-        check_budget(work_estimate(settings, silhouettes[0].shape[0], strokes_of(project)))
+        check_budget(work_estimate(settings, silhouettes[0].shape[0], strokes))
 
     frames = frames_of(project)
     settings, symmetry = resolve_symmetry(settings, silhouettes, frames)
@@ -288,7 +289,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
     if edits:                                   # also keys the refined models (_refine's root)
         provenance["part_edits"] = [e.to_dict() for e in edits]
     model = Model(project.name, tuple(parts), views, provenance)
-    model, refined = _refine(model, base_key, project, request, silhouettes, stage, report_progress,
+    model, refined = _refine(model, base_key, project, strokes, request, silhouettes, stage, report_progress,
                              cancelled, timings)
     report = {
         "toonstudio": __version__,
@@ -461,7 +462,16 @@ def _keep_contours(root, state) -> None:
             _CONTOURS.popitem(last=False)
 
 
-def _refine(model, base_key, project, request, silhouettes, stage, progress, cancelled, timings):
+def _stroke_key(stroke) -> tuple:
+    """A stroke, exactly, as a key of the remembered models: its fields as JSON, but its drawn
+    points as their float64 bytes (as text they cost 1 us a number: 20 ms for the arcs' 8000
+    points, at every run)."""
+    d = stroke.to_dict()
+    lines = [d.pop("points")] if "points" in d else [x.pop("points") for x in d.get("drawings", ())]
+    return (json.dumps(d, sort_keys=True),) + tuple(np.array(p, float).tobytes() for p in lines)
+
+
+def _refine(model, base_key, project, strokes, request, silhouettes, stage, progress, cancelled, timings):
     """The refinement stage: the model correction (if set), then the enabled strokes in order.
 
     Every refined model is remembered under (its inputs, the strokes so far). An interactive
@@ -470,7 +480,6 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     earlier ones made, so this is the model a full run makes. The conflict check (a later stroke
     undoing an earlier one) is complete_report's, on the final model over the whole stroke list,
     so the GUI and the CLI warn alike; remembered reports stay as their strokes were solved."""
-    strokes = strokes_of(project)
     refine = request.refine or refine_settings_of(project)
     symmetry = base_key[3].symmetry                 # the resolved reconstruction settings'
     if symmetry is not None:
@@ -480,7 +489,7 @@ def _refine(model, base_key, project, request, silhouettes, stage, progress, can
     from toonstudio.refinement.apply import apply_strokes, correct_model   # the solvers need scipy (0.5 s)
 
     root = (base_key, refine, model.name, model.views, json.dumps(model.provenance, sort_keys=True))
-    ids = [json.dumps(s.to_dict(), sort_keys=True) for s in strokes]
+    ids = [_stroke_key(s) for s in strokes]
     done, k = None, 0
     if not request.report:
         k = next((n for n in range(len(strokes), -1, -1) if _refined_get((root, tuple(ids[:n])))), 0)
