@@ -61,11 +61,15 @@ def test_strokes_already_met_leave_the_model_as_it_is():
     assert outcome.iterations >= 1 and out.parts[0].surface is not model.parts[0].surface
 
 
-def test_rounds_stop_when_the_next_fall_is_expected_under_three_percent():
-    # falls after the first: 0.3 then 0.1, next about 0.1 * 0.1 / 0.3 = 0.033 > 3 % of 0.8
+def test_rounds_stop_when_the_next_fall_is_expected_under_four_percent():
+    # falls after the first: 0.3 then 0.1, next about 0.1 * 0.1 / 0.3 = 0.033 > 4 % of 0.8
     assert not _next_fall_small([5.0, 1.2, 0.9, 0.8])
-    # 0.3 then 0.05: next about 0.008 < 3 % of 0.85
+    # 0.3 then 0.05: next about 0.008 < 4 % of 0.85
     assert _next_fall_small([5.0, 1.2, 0.9, 0.85])
+    # spot's whole outline: 0.095 then 0.047, next about 0.023, 3.2 % of 0.723; the round after
+    # that made it worse
+    assert _next_fall_small([3.883, 1.120, 0.865, 0.770, 0.723])
+    assert not _next_fall_small([3.883, 1.120, 0.865, 0.770])
     # the first fall (from the drawn misfit) does not count: two rounds are not enough to tell
     assert not _next_fall_small([5.0, 1.0, 0.97])
     # falls that do not shrink, or a rise, say nothing

@@ -67,7 +67,7 @@ class ContourSettings:
 
     capture_px: generator points farther than this from a stroke are not matched.
     max_iterations: match-and-solve rounds at most; they stop when the residual stops falling,
-      or when the rounds' falls shrink so that the next one is expected to be under 3 %.
+      or when the rounds' falls shrink so that the next one is expected to be under NEXT_FALL.
     settle_px: a part whose matches all want to move less than this (px) is not solved in a
       round (its outline is already there); a round with no such part left ends the rounds.
     energy: the solves' energy; its damping (0.1 of the mean diagonal) keeps nearby generator
@@ -698,14 +698,21 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, 
     return solved
 
 
+#: the rounds stop when the next fall is expected under this share of the residual. Near the limit
+#: the falls shrink faster than geometrically: on spot's whole outline a round expected to gain
+#: 3.2 % made the residual worse, and was solved and matched only to be thrown away.
+NEXT_FALL = 0.04
+
+
 def _next_fall_small(scores: list) -> bool:
     """Whether the rounds' scores so far (s_0, ..., s_k) fall geometrically towards a limit so
-    that the next fall, (s_k-1 - s_k) times the ratio of the last two falls, is under 3 % of s_k.
-    The first fall (from the drawn misfit) is not one of them: it is much larger than the rest."""
+    that the next fall, (s_k-1 - s_k) times the ratio of the last two falls, is under NEXT_FALL
+    of s_k. The first fall (from the drawn misfit) is not one of them: it is much larger than the
+    rest."""
     if len(scores) < 4:
         return False
     before, last = scores[-3] - scores[-2], scores[-2] - scores[-1]
-    return 0.0 < last < before and last * last / before < 0.03 * scores[-1]
+    return 0.0 < last < before and last * last / before < NEXT_FALL * scores[-1]
 
 
 def deform_to_contours(model: Model, targets, settings: ContourSettings | None = None,
@@ -719,7 +726,7 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
     pulls, and solves the parts whose matches want to move by st.settle_px or more. Rounds stop
     when the residual (RMS, over the stroke's samples and the matched points, of their distance
     to the outline resp. the stroke) no longer falls by 3 %, or when its falls shrink so that
-    the next one, the last one times the last two's ratio, would be under 3 % (they shrink
+    the next one, the last one times the last two's ratio, would be under NEXT_FALL (they shrink
     geometrically as the outline settles), or when no part is left to solve; the best round is
     kept. `state` (a ModelContours of `model`) can be passed in to reuse its
     section grids; it is left at the returned model.
