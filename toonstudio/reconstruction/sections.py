@@ -116,7 +116,7 @@ def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: n
     on = proj >= top[:, None, :] - 1e-9 * size                                         # the edges' vertices
     length = np.where(on, side, -np.inf).max(1) - np.where(on, side, np.inf).min(1)     # (Q, M)
     # the components of a slice side by side: (slices, most components a slice has, M)
-    group = np.unique(slice_of[shared], return_inverse=True)[1].ravel()
+    group = np.r_[0, np.cumsum(np.diff(slice_of[shared]) != 0)]                      # shared is by slice
     rank = np.arange(shared.size) - np.searchsorted(group, group)
     lines = np.full((group.max() + 1, rank.max() + 1, M), np.nan)
     lengths = np.zeros(lines.shape)
