@@ -95,15 +95,52 @@ def test_a_draft_takes_the_finer_mesh_a_part_already_has():
     assert cache.part_mesh(moved, SCALE / 2) is coarse
 
 
-@pytest.mark.parametrize("shape, axis, sigma", [((40, 60, 3), 1, 3.0), ((40, 5, 3), 1, 3.0), ((9, 30), 0, 1.3)])
-def test_gaussian_filter1d_is_scipys_bit_for_bit(shape, axis, sigma):
-    """The shading normals' numpy smoothing equals scipy.ndimage's, "nearest" edges included (issue 19.2)."""
-    from scipy.ndimage import gaussian_filter1d as scipy_gaussian
-    from toonstudio.core.mesh import gaussian_filter1d
+def lofted(radius_at, seed=0):
+    """A part lofted as a reconstruction is (one section a pixel, control rows every 3, pole
+    caps) from sections of radius radius_at(z) (K,) -> (K,) over z in (-1, 1), each off by up to
+    0.3 px as the slices of a visual hull are."""
+    n, step = 48, 1 / SCALE
+    th = 2 * np.pi * np.arange(n) / n
+    zs = np.arange(-1 + step / 2, 1, step)
+    r = radius_at(zs) + np.random.default_rng(seed).uniform(-0.3, 0.3, len(zs)) / SCALE
+    rings = r[:, None, None] * np.stack([np.cos(th), np.sin(th)], 1)[None]
+    return capped_loft(rings, zs, step / 2, knots.periodic_uniform(n, 3), 1 / 3, JUMP_PX / SCALE)
 
-    x = np.random.default_rng(4).normal(size=shape) * 50
-    np.testing.assert_array_equal(gaussian_filter1d(x, sigma, axis), scipy_gaussian(x, sigma, axis=axis, mode="nearest"))
 
+def test_a_lofted_ball_is_shaded_with_a_ball_s_normals_up_to_its_poles():
+    """The shading smooths the ripple without bending a dome: beyond 30 degrees of latitude the
+    normals stay within 2.8 degrees of the sphere's on average (3.6 when the rows' Gaussian took
+    the caps' rows and repeated the ends), within 10 everywhere."""
+    ball = lofted(lambda z: np.sqrt(np.maximum(1 - z * z, 0.0)))
+    mesh = part_mesh(Part("ball", ball, (-1.0, 1.0)), SCALE)
+    v, n = mesh.vertices.astype(float), mesh.normals.astype(float)
+    off = np.degrees(np.arccos(np.clip((n * v).sum(1) / np.linalg.norm(v, axis=1), -1, 1)))
+    high = np.abs(v[:, 2]) >= 0.5
+    assert off[high].mean() < 2.8 and off.max() < 10.0, (off[high].mean(), off.max())
+
+
+def test_normals_turn_across_a_ledge_without_a_crease():
+    """Where the loft breaks at a step of the hull (a straight ledge between two pieces), the
+    raw normals turn by some 100 degrees from one grid row to the next; the shading normals turn
+    by at most 30 degrees a row and 6 degrees a pixel, and away from the ledge a side stays
+    vertical."""
+    from toonstudio.core.mesh import _shading_normals, c0_joins
+
+    stepped = lofted(lambda z: np.where(z < 0.0, 1.0, 1.15))
+    rows, _ = c0_joins(stepped.knots_v, 3)
+    assert len(rows) == 4                                          # two caps and the ledge's two joins
+    us, vs = adaptive_grid(stepped, SCALE, max_chord_px=MESH_MAX_CHORD_PX)
+    z = stepped.evaluate_grid(us, vs)[0, :, 2]
+    ledge = (z[:-1] > -0.2) & (z[1:] < 0.2)
+
+    def turns(n):                                                  # between grid rows (nu, nv - 1), degrees
+        return np.degrees(np.arccos(np.clip((n[:, 1:] * n[:, :-1]).sum(-1), -1, 1)))
+    assert turns(stepped.normals_grid(us, vs))[:, ledge].max() > 80.0
+    shade = _shading_normals(stepped, us, vs)
+    turn = turns(shade)[:, ledge]
+    assert turn.max() < 30.0 and (turn / np.maximum(np.diff(z)[ledge] * SCALE, 1.0)).max() < 6.0
+    side = (np.abs(z) > 0.3) & (np.abs(z) < 0.8)
+    assert np.median(np.abs(shade[:, side, 2])) < 0.01
 
 
 def sphere_zone(radius=1.0, n=64, half_deg=70.0):

@@ -10,7 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from toonstudio.nurbs import NurbsSurface
-from toonstudio.nurbs.arrays import bounds, cross, extent, span
+from toonstudio.nurbs.arrays import bounds, cross, extent, norms, span
 
 
 class Mesh:
@@ -255,41 +255,104 @@ def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per
     return np.interp(targets, cum, t)
 
 
-def gaussian_filter1d(x: np.ndarray, sigma: float, axis: int = -1) -> np.ndarray:
-    """``scipy.ndimage.gaussian_filter1d(x, sigma, axis, mode="nearest")``, bit for bit, in numpy.
-
-    Same kernel (radius ``int(4 sigma + 0.5)``, normalised samples of exp(-x²/2σ²)), edges
-    repeated, and the same sums in the same order as scipy's symmetric correlate1d
-    (``x[i] w0 + sum_{j=r..1} (x[i-j] + x[i+j]) w_j``, scipy/ndimage/src/ni_filters.c), so
-    that the shading normals need no scipy.ndimage (0.25-0.38 s of import, issue 19.2).
-    """
-    radius = int(4.0 * sigma + 0.5)
-    w = np.exp(-0.5 / (sigma * sigma) * np.arange(-radius, radius + 1) ** 2)
-    w = (w / w.sum())[radius:]
-    x = np.moveaxis(np.asarray(x, dtype=float), axis, 0)
-    n = x.shape[0]
-    pad = np.concatenate([np.repeat(x[:1], radius, 0), x, np.repeat(x[-1:], radius, 0)])
-    out = x * w[0]
-    for j in range(radius, 0, -1):
-        out = out + (pad[radius - j:radius - j + n] + pad[radius + j:radius + j + n]) * w[j]
-    return np.moveaxis(out, 0, axis)
+#: shading normals: the control rows' smoothing within a C0 piece, and across the joins between
+#: pieces, in rows, and how many rows from a join the broader smoothing reaches
+PIECE_SIGMA_ROWS, JOIN_SIGMA_ROWS, JOIN_REACH_ROWS = 3.0, 4.0, 4.0
 
 
-def _shading_normals(surface, us, vs, sigma_rows: float = 3.0) -> np.ndarray:
+def c0_joins(knots: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """The C0 joins of a clamped B-spline: the control rows (k,) it passes through at its inner
+    knots of multiplicity `degree`, increasing, and those knots' values (k,)."""
+    values, first, counts = np.unique(np.asarray(knots), return_index=True, return_counts=True)
+    inner = (counts >= degree) & (values > values[0]) & (values < values[-1])
+    return first[inner] - 1, values[inner]
+
+
+def _along_v(rows: np.ndarray, sigma_rows: float) -> np.ndarray:
+    """Control rows (nu, k, 3) smoothed along v by a Gaussian of sigma_rows, past the ends
+    continued by point reflection about them (an end keeps its slope, where repeating the end
+    row would stand it straight).
+
+    The Gaussian runs over half the row index and half the arc length in median row spacings:
+    the slices' ripple is per row, but rows even in z lie far apart near a dome's top, where a
+    Gaussian in rows bends it flat (a lofted ball: 2.1 degrees off beyond 30 degrees of latitude,
+    3.6 with a Gaussian in rows and repeated ends)."""
+    nu, k, _ = rows.shape
+    if k < 2:
+        return rows
+    gaps = norms(np.diff(rows, axis=1)).mean(axis=0)                 # (k - 1,)
+    where = 0.5 * (np.arange(k) + np.r_[0.0, np.cumsum(gaps)] / (float(np.median(gaps)) or 1.0))
+    r = min(k - 1, int(8 * sigma_rows) + 1)          # rows within 4 sigma: where grows >= 1/2 a row
+    padded = np.pad(rows, ((0, 0), (r, r), (0, 0)), mode="reflect", reflect_type="odd")
+    around = np.pad(where, r, mode="reflect", reflect_type="odd")
+    weight = np.exp(-0.5 * ((where[:, None] - around[None, :]) / sigma_rows) ** 2)   # (k, k + 2r)
+    weight /= weight.sum(axis=1, keepdims=True)
+    return (weight @ padded.transpose(1, 0, 2).reshape(k + 2 * r, -1)).reshape(k, nu, 3).transpose(1, 0, 2)
+
+
+def _shading_rows(surface) -> tuple[np.ndarray, list[bool], np.ndarray]:
+    """The control rows (nu, nv, 3) that `_shading_normals` takes normals from, whether each
+    v-end (first, last) is a pole cap, and the v values of the C0 joins (k,)."""
+    rows = surface.control_points
+    nv = rows.shape[1]
+    joins, join_v = c0_joins(surface.knots_v, surface.degree_v)
+    ends = np.r_[0, joins, nv - 1]
+    smooth = rows.copy()
+    for a, b in zip(ends[:-1], ends[1:]):
+        if b - a > surface.degree_v:                  # a piece of more than one Bezier span
+            smooth[:, a:b + 1] = _along_v(rows[:, a:b + 1], PIECE_SIGMA_ROWS)
+    # the body between the caps: a first or last piece that ends in a pole is a cap
+    size = extent(rows) or 1.0
+    capped = [joins.size > 0 and span(rows[:, j]) <= 1e-9 * size for j in (0, -1)]
+    lo, hi = joins[0] if capped[0] else 0, joins[-1] if capped[1] else nv - 1
+    inner = joins[(joins > lo) & (joins < hi)]
+    if inner.size:
+        across = _along_v(rows[:, lo:hi + 1], JOIN_SIGMA_ROWS)
+        near = np.abs(np.arange(lo, hi + 1)[:, None] - inner[None, :]).min(axis=1)
+        weight = np.exp(-0.5 * (near / JOIN_REACH_ROWS) ** 2)[None, :, None]
+        smooth[:, lo:hi + 1] += weight * (across - smooth[:, lo:hi + 1])
+    return smooth, capped, join_v
+
+
+def _shading_normals(surface, us, vs) -> np.ndarray:
     """(len(us), len(vs), 3) unit normals for shading the grid us x vs.
 
     A reconstructed part interpolates one section a slice (a control row each): the slices'
     sub-pixel differences ripple the surface over a few rows, and its sampled normals band the
     shading horizontally. On a surface with many v spans the normals are taken from a copy whose
-    control rows are smoothed along v (Gaussian, sigma_rows rows): the bands fade while the
-    positions, and so the silhouette and the contours, stay the surface's own.
+    control rows are smoothed along v (`_along_v`), so the bands fade while the positions, and
+    so the silhouette and the contours, stay the surface's own (`_shading_rows`):
+    - within each C0 piece by PIECE_SIGMA_ROWS, so the smoothing does not carry one piece's
+      slope into the next, nor the pole caps' rows (a cap is one Bezier piece half a slice tall,
+      whose rows collapse to the pole) into the part's end, which tilts a whole end's normals;
+    - near the joins between pieces (a loft broken where the hull steps, joined by a straight
+      ledge) by JOIN_SIGMA_ROWS across them, fading out over JOIN_REACH_ROWS rows (a Gaussian
+      weight), so the normals turn across a ledge without a crease; the caps stay out of it.
+    A cap starts straight up from its end section (a rim half a slice tall), so the end
+    section's row takes the normal of the part's side, with which a dome turns up to its pole;
+    a pole takes the mean of the normals of the grid row round it.
     """
-    if len(np.unique(np.asarray(surface.knots_v))) < 17:
+    if len(np.unique(np.asarray(surface.knots_v))) < 17 or len(vs) < 3:
         return surface.normals_grid(us, vs)
-    smooth = NurbsSurface(surface.degree_u, surface.degree_v, surface.knots_u, surface.knots_v,
-                          gaussian_filter1d(surface.control_points, sigma_rows, axis=1),
-                          surface.weights, surface.periodic_u, surface.periodic_v)
-    return smooth.normals_grid(us, vs)
+    rows, capped, join_v = _shading_rows(surface)
+    shading = NurbsSurface(surface.degree_u, surface.degree_v, surface.knots_u, surface.knots_v, rows,
+                           surface.weights, surface.periodic_u, surface.periodic_v)
+    us, vs = np.asarray(us, dtype=float), np.asarray(vs, dtype=float).copy()
+    knots_v = np.asarray(surface.knots_v)
+    poles = []
+    for is_cap, join, end, pole, inward in zip(capped, join_v[[0, -1]] if join_v.size else (),
+                                               knots_v[[0, -1]], (0, len(vs) - 1), (1.0, -1.0)):
+        if is_cap:
+            vs[vs == join] += inward * 1e-9         # the end section's row, from the side's piece
+            if vs[pole] == end:
+                poles.append(pole)
+    rest = np.setdiff1d(np.arange(len(vs)), poles)
+    out = np.empty((len(us), len(vs), 3))
+    out[:, rest] = shading.normals_grid(us, vs[rest])
+    for pole in poles:
+        mean = out[:, 1 if pole == 0 else -2].sum(axis=0)
+        out[:, pole] = mean / (np.linalg.norm(mean) or 1.0)
+    return out
 
 
 def _grid_mesh(surface, us, vs, name: str) -> Mesh:
