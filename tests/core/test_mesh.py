@@ -109,8 +109,8 @@ def lofted(radius_at, seed=0):
 
 def test_a_lofted_ball_is_shaded_with_a_ball_s_normals_up_to_its_poles():
     """The shading smooths the ripple without bending a dome: beyond 30 degrees of latitude the
-    normals stay within 2.8 degrees of the sphere's on average (3.6 when the rows' Gaussian took
-    the caps' rows and repeated the ends), within 10 everywhere."""
+    normals stay within 2.8 degrees of the sphere's on average (2.0; 3.4 when one Gaussian in rows
+    smoothed the whole net, caps included), within 10 everywhere."""
     ball = lofted(lambda z: np.sqrt(np.maximum(1 - z * z, 0.0)))
     mesh = part_mesh(Part("ball", ball, (-1.0, 1.0)), SCALE)
     v, n = mesh.vertices.astype(float), mesh.normals.astype(float)

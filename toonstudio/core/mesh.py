@@ -275,8 +275,8 @@ def _along_v(rows: np.ndarray, sigma_rows: float) -> np.ndarray:
 
     The Gaussian runs over half the row index and half the arc length in median row spacings:
     the slices' ripple is per row, but rows even in z lie far apart near a dome's top, where a
-    Gaussian in rows bends it flat (a lofted ball: 2.1 degrees off beyond 30 degrees of latitude,
-    3.6 with a Gaussian in rows and repeated ends)."""
+    Gaussian in rows bends it flat (a lofted ball: 2.0 degrees off beyond 30 degrees of latitude,
+    3.4 with a Gaussian in rows over the whole net)."""
     nu, k, _ = rows.shape
     if k < 2:
         return rows
