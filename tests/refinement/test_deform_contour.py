@@ -350,3 +350,51 @@ def test_remembered_mask_runs_follow_a_moved_part():
         if w is not None and w[0] >= 190:                    # beside the cylinder: only the ball
             assert np.array_equal(got, old)
     assert not np.array_equal(state.mask(f, SIZE, SIZE, windows[1]), before[1])
+
+
+def test_nearest_stroke_samples_are_exactly_the_k_d_trees():
+    """StrokeCurve's nearest-sample search (NearestSample, numpy) finds what scipy's k-d tree
+    finds, distance and index, bit for bit: near the stroke, far from it, for short strokes
+    (fewer samples than one run) and long ones."""
+    from scipy.spatial import cKDTree
+
+    from toonstudio.refinement.stroke_curve import NearestSample
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 31, 32, 33, 500, 4000):
+        samples = np.cumsum(rng.normal(scale=0.5, size=(n, 2)), axis=0)
+        for spread in (0.3, 5.0, 80.0):
+            points = samples[rng.integers(n, size=400)] + rng.normal(scale=spread, size=(400, 2))
+            distance, index = NearestSample(samples).query(points)
+            want_distance, want_index = cKDTree(samples).query(points)
+            assert np.array_equal(index, want_index) and np.array_equal(distance, want_distance), (n, spread)
+    assert NearestSample(samples).query(np.zeros((0, 2)))[1].shape == (0,)
+
+
+@pytest.mark.slow
+def test_a_contour_stroke_needs_no_scipy_spatial():
+    """A contour stroke's solve imports no scipy.spatial (0.1 s of a cold run's start-up): one
+    fresh interpreter reconstructs the sample and pushes its right outline out."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "import numpy as np\n"
+            "from toonstudio import pipeline\n"
+            "from toonstudio.io.project import load_project\n"
+            "from toonstudio.resources import sample_project\n"
+            "from toonstudio.refinement.apply import apply_strokes\n"
+            "from toonstudio.refinement.contour_deform import ModelContours\n"
+            "from toonstudio.refinement.strokes import ContourStroke, RefineSettings\n"
+            "project = load_project(sample_project())\n"
+            "model = pipeline.run(pipeline.RebuildRequest(project, project.settings)).model\n"
+            "view = model.views[0]\n"
+            "mask = ModelContours(model).mask(view.frame, view.width, view.height)\n"
+            "rows = np.arange(150, 231)\n"
+            "cols = [np.flatnonzero(mask[r])[-1] + 4.0 for r in rows]\n"
+            "stroke = ContourStroke('b', 0.0, 0, tuple(zip(cols, (rows + 0.5).tolist())))\n"
+            "result = apply_strokes(model, [stroke], RefineSettings(hold_views=False))\n"
+            "assert result.reports[0].status == 'applied', result.reports[0]\n"
+            "print('scipy.spatial' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
+    assert out.stdout.split() == ["False"], out.stdout

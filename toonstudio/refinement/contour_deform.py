@@ -526,10 +526,12 @@ def _match_visible(pts: dict, target: ContourTarget, st: ContourSettings, captur
     (k, 2), whether matched along the row (k,), target column (k,), distance to the stroke (k,))."""
     proj = pts["proj"]
     vis = np.flatnonzero(pts["visible"])
-    near = vis[target.curve.distance(proj[vis]) <= capture + 1.0] if vis.size else vis
+    dist, sample = target.curve.nearest(proj[vis])
+    close = dist <= capture + 1.0
+    near = vis[close]
     if near.size == 0:
         return near, np.zeros((0, 2)), np.zeros(0, bool), np.zeros(0), np.zeros(0)
-    m = target.curve.match(proj[near])
+    m = target.curve.match(proj[near], nearest=sample[close])
     n_out = pts["img_normal"][near]
     ok = (m.distance <= capture) & ~m.at_end
     # Along a steep stroke the target is the stroke's crossing with the point's own image row, so

@@ -40,7 +40,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.nurbs import NurbsCurve, basis_matrices, fit_open_curve
@@ -113,6 +112,8 @@ class SurfacePrior:
             self._points, self._normals = P[outer], np.vstack(nrm)[outer]
             self._owner = np.concatenate(owner)[outer]
             self.empty = not outer.any()
+            from scipy.spatial import cKDTree      # here: contour strokes do not need scipy.spatial
+
             self._tree = cKDTree(self._points)
 
     def near(self, points, radius: float) -> np.ndarray:

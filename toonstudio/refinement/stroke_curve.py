@@ -3,7 +3,7 @@
 A stroke arrives as a polyline in pixels. It is resampled at 1 px, fitted by least squares with a
 cubic B-spline of one control point per `spacing_px` (clamped with its ends held for an open
 stroke, periodic for a closed one; a tiny bending penalty keeps sparse strokes well posed), and
-sampled at 0.5 px for a k-d tree. A point p is matched to the stroke by Newton on the tangent
+sampled at 0.5 px for the nearest-sample search (`NearestSample`). A point p is matched to the stroke by Newton on the tangent
 condition f(s) = (C(s) - p) . C'(s) = 0, f'(s) = |C'|^2 + (C - p) . C'' (eqs. 15 to 17), started at
 the nearest sample. The fit uses sparse normal equations, so a long outline (thousands of pixels)
 costs milliseconds.
@@ -16,13 +16,68 @@ import cv2
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.spatial import cKDTree
 
 from toonstudio.nurbs import NurbsCurve
 from toonstudio.nurbs import knots as kn
 from toonstudio.nurbs.basis import basis_matrix
 
-__all__ = ["StrokeCurve", "StrokeWeights", "Match", "row_crossing"]
+__all__ = ["StrokeCurve", "StrokeWeights", "Match", "NearestSample", "row_crossing"]
+
+
+class NearestSample:
+    """Exact nearest neighbours among a stroke's samples (n, 2), in the samples' own order cut
+    into runs of BLOCK: a run lies within its radius of its middle sample, so a point's distance
+    to the run is at least its distance to the middle less the radius. A point is measured
+    against the runs of the NEAR smallest such bounds; when a further run's bound is not beyond
+    the best distance found, against every sample. (Neither cKDTree, which costs the contour
+    path scipy.spatial's import, 0.1 s, nor a distance matrix over all samples, which costs a
+    whole outline's 650 matched points 5 ms a query.)"""
+
+    BLOCK = 32
+    NEAR = 3
+
+    def __init__(self, samples: np.ndarray):
+        self.samples = np.asarray(samples, float).reshape(-1, 2)
+        n, b = len(self.samples), self.BLOCK
+        starts = np.arange(0, n, b)
+        self._middle = np.minimum(starts + b // 2, n - 1)
+        self._members = np.minimum(starts[:, None] + np.arange(b), n - 1)       # the last run repeats its end
+        self._x, self._y = self.samples[:, 0].copy(), self.samples[:, 1].copy()
+        spread = _squared_distances(self._x[self._members], self._y[self._members], self.samples[self._middle])
+        self._radius = np.sqrt(spread).max(1) + 1e-9                    # and the bounds' rounding
+
+    def query(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(distance (k,), index (k,)) of the nearest sample to each point (k, 2); of equally near
+        samples, the first."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        if len(p) == 0:
+            return np.zeros(0), np.zeros(0, np.int64)
+        rows = np.arange(len(p))
+        mid = self._middle
+        bound = np.sqrt(_squared_distances(self._x[mid][None], self._y[mid][None], p)) - self._radius  # (k, runs)
+        near = min(self.NEAR, bound.shape[1])
+        if near < bound.shape[1]:              # the NEAR lowest bounds first, the next one at [near]
+            order = np.argpartition(bound, near, axis=1)
+        else:
+            order = np.broadcast_to(np.arange(near), bound.shape)
+        cand = np.sort(self._members[order[:, :near]].reshape(len(p), -1), axis=1)        # (k, near * BLOCK)
+        d2 = _squared_distances(self._x[cand], self._y[cand], p)
+        pick = np.argmin(d2, axis=1)
+        index, dist = cand[rows, pick], np.sqrt(d2[rows, pick])
+        if near < bound.shape[1]:
+            unsure = np.flatnonzero(bound[rows, order[:, near]] <= dist)
+            for chunk in np.array_split(unsure, unsure.size // 256 + 1) if unsure.size else ():
+                d2 = _squared_distances(self._x[None], self._y[None], p[chunk])
+                index[chunk] = np.argmin(d2, axis=1)
+                dist[chunk] = np.sqrt(d2[np.arange(chunk.size), index[chunk]])
+        return dist, index
+
+
+def _squared_distances(x: np.ndarray, y: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """|(x, y) - p|^2 (k, m) for coordinates x, y (k or 1, m) and points p (k, 2): per
+    coordinate (numpy 2.4 reduces a length-2 last axis ten times slower)."""
+    dx, dy = x - points[:, :1], y - points[:, 1:]
+    return dx * dx + dy * dy
 
 
 @dataclass(frozen=True)
@@ -89,7 +144,7 @@ class StrokeCurve:
         m = max(int(np.ceil(2 * self.length)), 8)
         self._grid = np.linspace(0.0, 1.0, m, endpoint=not closed)
         self.samples = self.curve.evaluate(self._grid)
-        self._tree = cKDTree(self.samples)
+        self._nearest = NearestSample(self.samples)
         self._inside = None
         self._rows = None
 
@@ -154,15 +209,20 @@ class StrokeCurve:
 
     def distance(self, points) -> np.ndarray:
         """Distance (k,) px from each point to the sampled stroke (within 0.5 px spacing)."""
-        return self._tree.query(np.asarray(points, float).reshape(-1, 2))[0]
+        return self._nearest.query(points)[0]
 
-    def match(self, points, iterations: int = 4) -> Match:
-        """Closest stroke points to `points` (k, 2) by Newton on the tangent (eqs. 15 to 17)."""
+    def nearest(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(distance (k,), index (k,)) of the nearest stroke sample to each point (k, 2)."""
+        return self._nearest.query(points)
+
+    def match(self, points, iterations: int = 4, nearest: np.ndarray | None = None) -> Match:
+        """Closest stroke points to `points` (k, 2) by Newton on the tangent (eqs. 15 to 17),
+        started at the nearest samples (`nearest` (k,): their indices, when already known)."""
         p = np.asarray(points, float).reshape(-1, 2)
         if len(p) == 0:
             e = np.empty(0)
             return Match(e, np.empty((0, 2)), e, np.empty((0, 2)), np.empty(0, bool))
-        _, i = self._tree.query(p)
+        i = self._nearest.query(p)[1] if nearest is None else nearest
         s = self._grid[i].copy()
         h = 1.0 / len(self._grid)
         for _ in range(iterations):
@@ -208,14 +268,14 @@ class StrokeWeights:
         s = np.linspace(0.0, cum[-1], max(int(np.ceil(2 * cum[-1])), 1) + 1)
         self.samples = np.column_stack([np.interp(s, cum, P[:, 0]), np.interp(s, cum, P[:, 1])])
         self.weights = np.interp(s, cum, w)
-        self._tree = cKDTree(self.samples)
+        self._nearest = NearestSample(self.samples)
 
     def at(self, points) -> np.ndarray:
         """Weights (k,) at image points (k, 2): those of the nearest resampled stroke points."""
         p = np.asarray(points, float).reshape(-1, 2)
         if len(p) == 0:
             return np.zeros(0)
-        return self.weights[self._tree.query(p)[1]]
+        return self.weights[self._nearest.query(p)[1]]
 
 
 def row_crossing(curve: NurbsCurve, s0, rows, closed: bool, iterations: int = 6):
