@@ -130,7 +130,7 @@ class SurfaceDeformer:
     def _unknowns(self, nodes: np.ndarray):
         """Unknowns for flat control indices: sorted keys (N,) and how many nodes each stands for."""
         nu, nv = self.shape
-        uniq = np.unique(self._key_of(nodes))
+        uniq = _sorted_unique(self._key_of(nodes), nu * nv + nv)
         return uniq, np.where(uniq >= nu * nv, nu, 1).astype(float)
 
     def _key_of(self, nodes: np.ndarray) -> np.ndarray:
@@ -174,7 +174,7 @@ class SurfaceDeformer:
         idx, vals = self.rows(u, v)
         idx, vals = idx[point_of_eq], vals[point_of_eq]                 # (E, K)
         erow, enode, evals = np.repeat(np.arange(E), idx.shape[1]), idx.ravel(), vals.ravel()
-        touched = np.unique(enode)
+        touched = _sorted_unique(enode, nu * nv)
         nodes = touched if energy.kind == "minimal" else self._region(touched, energy.ring)
         keys, counts = self._unknowns(nodes)
         N = keys.size
@@ -265,7 +265,7 @@ class SurfaceDeformer:
         that region and drop out where they touch none of it; a block with no move asked has
         phi = 0. (A view's rows are then solved near the few flat matches that move them.)"""
         E, N = rhs.size, keys.size
-        M = sp.diags(counts) + energy.alpha * self._energy_matrix(energy.kind, nodes, keys)
+        M = _diagonal_plus(counts, energy.alpha, self._energy_matrix(energy.kind, nodes, keys))
         if classes is None:
             J = sp.hstack([A.multiply(directions[:, c:c + 1]) for c in range(3)], format="csr")
             lam = energy.damping * max(float((J.data ** 2).sum()) / E, 1e-300)
@@ -281,7 +281,8 @@ class SurfaceDeformer:
                 Ma, pos = M, None
                 g = rhs[eqs] != 0
                 if not g.all():
-                    sub = self._unknowns(self._region(np.unique(idx[eqs][g]), energy.ring))[0] if g.any() else keys[:0]
+                    moving = _sorted_unique(idx[eqs][g].ravel(), self.shape[0] * self.shape[1])
+                    sub = self._unknowns(self._region(moving, energy.ring))[0] if g.any() else keys[:0]
                     if sub.size < N:
                         pos = np.searchsorted(keys, sub)
                         Aa = rows[a][:, pos].tocsr()
@@ -400,6 +401,27 @@ def _factor(G: sp.csc_matrix, damping: float):
         return (lambda b: sla.cho_solve(factor, b, check_finite=False)), (lambda x: Gd @ x)
     lu = spla.splu((G + lam * sp.identity(E, format="csc")).tocsc(), permc_spec="MMD_AT_PLUS_A")
     return lu.solve, (lambda x: G @ x)
+
+
+def _sorted_unique(values: np.ndarray, size: int) -> np.ndarray:
+    """np.unique of non-negative ints (k,) below `size`, by marking them (no sort)."""
+    present = np.zeros(size, bool)
+    present[values] = True
+    return np.flatnonzero(present)
+
+
+def _diagonal_plus(diagonal: np.ndarray, alpha: float, Q: sp.csr_matrix) -> sp.csr_matrix:
+    """diag(diagonal) + alpha Q for Q (N, N) in canonical CSR with every diagonal entry stored:
+    scipy's sum of the two (the same sums, explicit zeros dropped), without its conversions
+    (a dia matrix to CSR, a scaled copy, a merge: 0.6 ms a solve); Q is overwritten."""
+    rows = np.repeat(np.arange(Q.shape[0]), np.diff(Q.indptr))
+    on = np.flatnonzero(Q.indices == rows)
+    if on.size != Q.shape[0]:
+        return sp.diags(diagonal) + alpha * Q
+    Q.data *= alpha
+    Q.data[on] += diagonal
+    Q.eliminate_zeros()
+    return Q
 
 
 def _refined(solve, apply, rhs: np.ndarray) -> np.ndarray:
