@@ -526,6 +526,11 @@ def _match_visible(pts: dict, target: ContourTarget, st: ContourSettings, captur
     (k, 2), whether matched along the row (k,), target column (k,), distance to the stroke (k,))."""
     proj = pts["proj"]
     vis = np.flatnonzero(pts["visible"])
+    # only points in the stroke's box grown by the reach (and a rounding margin) can be that near
+    lo, hi = target.curve.box
+    reach = capture + 1.0 + 1e-6
+    x, y = proj[vis, 0], proj[vis, 1]
+    vis = vis[(x >= lo[0] - reach) & (x <= hi[0] + reach) & (y >= lo[1] - reach) & (y <= hi[1] + reach)]
     dist, sample = target.curve.nearest(proj[vis])
     close = dist <= capture + 1.0
     near = vis[close]

@@ -101,7 +101,8 @@ def _resample(points: np.ndarray, closed: bool, step: float = 1.0) -> np.ndarray
 
 
 class StrokeCurve:
-    """A fitted stroke: `curve` (2D NURBS in pixels), `closed`, `length` (px)."""
+    """A fitted stroke: `curve` (2D NURBS in pixels), `closed`, `length` (px), `samples` (m, 2)
+    every 0.5 px or less, and `box` = (their min (2,), their max (2,))."""
 
     def __init__(self, points, closed: bool = False, spacing_px: float = 3.0, smoothing: float = 1e-4):
         P = np.asarray(points, float).reshape(-1, 2)
@@ -145,6 +146,7 @@ class StrokeCurve:
         self._grid = np.linspace(0.0, 1.0, m, endpoint=not closed)
         self.samples = self.curve.evaluate(self._grid)
         self._nearest = NearestSample(self.samples)
+        self.box = (self.samples.min(0), self.samples.max(0))      # the samples' bounding box, px
         self._inside = None
         self._rows = None
 
