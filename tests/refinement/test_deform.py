@@ -187,6 +187,29 @@ def test_energy_matrix_is_the_quadratic_form_of_the_discrete_energy(kind, period
     assert x @ Q @ x == pytest.approx(reference_energy(s, twist, kind), rel=1e-10)
 
 
+@pytest.mark.parametrize("kind", ["membrane", "thin_plate"])
+def test_the_smooth_solves_m_is_scipys_sum_bit_for_bit(kind):
+    """M = diag(counts) + alpha Q summed in place (deform._diagonal_plus) has the arrays of
+    scipy's sum, explicit zeros dropped alike; a Q without a stored diagonal entry takes scipy's
+    sum itself."""
+    import scipy.sparse as sp
+
+    from toonstudio.refinement.deform import _diagonal_plus
+
+    P = cylinder(nu=12, nv=9, height=3.0, pole=True).control_points
+    s = NurbsSurface(3, 3, kn.periodic_uniform(12, 3), kn.clamped_uniform(9, 3), P, periodic_u=True)
+    deformer = SurfaceDeformer(s)
+    rng = np.random.default_rng(2)
+    for nodes in (np.arange(12 * 9), np.flatnonzero(rng.random(12 * 9) < 0.4)):
+        keys, counts = deformer._unknowns(nodes)
+        want = sp.diags(counts) + 10.0 * deformer._energy_matrix(kind, nodes, keys)
+        got = _diagonal_plus(counts, 10.0, deformer._energy_matrix(kind, nodes, keys))
+        for a in ("indptr", "indices", "data"):
+            assert np.array_equal(getattr(got, a), getattr(want, a)), a
+    Q = sp.csr_matrix(np.array([[2.0, 1.0], [1.0, 0.0]]))           # no stored (1, 1) entry
+    assert np.array_equal(_diagonal_plus(np.ones(2), 3.0, Q).toarray(), [[7.0, 3.0], [3.0, 1.0]])
+
+
 def test_energy_checks_its_settings_and_solve_its_constraints():
     Energy("thin_plate", alpha=0.5, ring=0, damping=1e-12)                 # all allowed
     for bad in (dict(alpha=-1.0), dict(ring=-1), dict(damping=0.0)):
