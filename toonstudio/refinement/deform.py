@@ -569,7 +569,7 @@ def closest_points(surface: NurbsSurface, points, iterations: int = 12):
     does not descend is halved. A point is done once its step is below 1e-13 of the domain (Newton
     converges quadratically: 4 or 5 steps), or once no step descends.
     """
-    from scipy.spatial import cKDTree      # here: contour strokes do not need scipy.spatial (0.1 s of import)
+    from scipy.spatial import cKDTree      # here: contour strokes do not need scipy.spatial (70 ms of import)
 
     P = np.asarray(points, float).reshape(-1, 3)
     us, vs = _param_grid(surface)

@@ -3,10 +3,10 @@
 A stroke arrives as a polyline in pixels. It is resampled at 1 px, fitted by least squares with a
 cubic B-spline of one control point per `spacing_px` (clamped with its ends held for an open
 stroke, periodic for a closed one; a tiny bending penalty keeps sparse strokes well posed), and
-sampled at 0.5 px for the nearest-sample search (`NearestSample`). A point p is matched to the stroke by Newton on the tangent
-condition f(s) = (C(s) - p) . C'(s) = 0, f'(s) = |C'|^2 + (C - p) . C'' (eqs. 15 to 17), started at
-the nearest sample. The fit uses sparse normal equations, so a long outline (thousands of pixels)
-costs milliseconds.
+sampled at 0.5 px for the nearest-sample search (`NearestSample`). A point p is matched to the
+stroke by Newton on the tangent condition f(s) = (C(s) - p) . C'(s) = 0,
+f'(s) = |C'|^2 + (C - p) . C'' (eqs. 15 to 17), started at the nearest sample. The fit uses
+sparse normal equations, so a long outline (thousands of pixels) costs milliseconds.
 """
 from __future__ import annotations
 
@@ -29,9 +29,9 @@ class NearestSample:
     into runs of BLOCK: a run lies within its radius of its middle sample, so a point's distance
     to the run is at least its distance to the middle less the radius. A point is measured
     against the runs of the NEAR smallest such bounds; when a further run's bound is not beyond
-    the best distance found, against every sample. (Neither cKDTree, which costs the contour
-    path scipy.spatial's import, 0.1 s, nor a distance matrix over all samples, which costs a
-    whole outline's 650 matched points 5 ms a query.)"""
+    the best distance found, against every sample. (Not cKDTree: it costs the contour path
+    scipy.spatial's import, about 70 ms of CPU; nor a distance matrix over all samples: 3 million
+    entries for a whole outline's 650 matched points.)"""
 
     BLOCK = 32
     NEAR = 3
@@ -209,12 +209,9 @@ class StrokeCurve:
             col[use[ok]], par[use[ok]] = c[ok], s[ok]
         return col, par
 
-    def distance(self, points) -> np.ndarray:
-        """Distance (k,) px from each point to the sampled stroke (within 0.5 px spacing)."""
-        return self._nearest.query(points)[0]
-
     def nearest(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """(distance (k,), index (k,)) of the nearest stroke sample to each point (k, 2)."""
+        """(distance (k,) px, index (k,)) of the nearest stroke sample to each point (k, 2): the
+        distance to the stroke within the samples' 0.5 px spacing."""
         return self._nearest.query(points)
 
     def match(self, points, iterations: int = 4, nearest: np.ndarray | None = None) -> Match:
