@@ -355,14 +355,18 @@ def test_remembered_mask_runs_follow_a_moved_part():
 def test_nearest_stroke_samples_are_exactly_the_k_d_trees():
     """StrokeCurve's nearest-sample search (NearestSample, numpy) finds what scipy's k-d tree
     finds, distance and index, bit for bit: near the stroke, far from it, for short strokes
-    (fewer samples than one run) and long ones."""
+    (fewer samples than one run), long ones, and a closed loop that crosses itself (points near
+    its seam and between its branches)."""
     from scipy.spatial import cKDTree
 
     from toonstudio.refinement.stroke_curve import NearestSample
 
     rng = np.random.default_rng(3)
-    for n in (1, 2, 31, 32, 33, 500, 4000):
-        samples = np.cumsum(rng.normal(scale=0.5, size=(n, 2)), axis=0)
+    t = np.linspace(0.0, 2 * np.pi, 3000, endpoint=False)
+    loop = 300.0 + 200.0 * np.column_stack([np.cos(t), np.sin(3 * t) + 0.1 * np.cos(t)])   # closed, crossing itself
+    walks = [np.cumsum(rng.normal(scale=0.5, size=(n, 2)), axis=0) for n in (1, 2, 31, 32, 33, 96, 97, 500, 4000)]
+    for samples in walks + [loop]:
+        n = len(samples)
         for spread in (0.3, 5.0, 80.0):
             points = samples[rng.integers(n, size=400)] + rng.normal(scale=spread, size=(400, 2))
             distance, index = NearestSample(samples).query(points)

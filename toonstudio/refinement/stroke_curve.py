@@ -28,10 +28,12 @@ class NearestSample:
     """Exact nearest neighbours among a stroke's samples (n, 2), in the samples' own order cut
     into runs of BLOCK: a run lies within its radius of its middle sample, so a point's distance
     to the run is at least its distance to the middle less the radius. A point is measured
-    against the runs of the NEAR smallest such bounds; when a further run's bound is not beyond
-    the best distance found, against every sample. (Not cKDTree: it costs the contour path
-    scipy.spatial's import, about 70 ms of CPU; nor a distance matrix over all samples: 3 million
-    entries for a whole outline's 650 matched points.)"""
+    against the run of the lowest such bound and its neighbours (NEAR runs in all), and against
+    every sample when another run's bound is not beyond the best distance found. The bounds are
+    float32 (a 0.01 px margin in the radii covers their rounding: a bound never exceeds the true
+    distance), the distances float64. (Not cKDTree: it costs the contour path scipy.spatial's
+    import, about 70 ms of CPU; nor a distance matrix over all samples: 3 million entries for a
+    whole outline's 650 matched points.)"""
 
     BLOCK = 32
     NEAR = 3
@@ -40,32 +42,36 @@ class NearestSample:
         self.samples = np.asarray(samples, float).reshape(-1, 2)
         n, b = len(self.samples), self.BLOCK
         starts = np.arange(0, n, b)
-        self._middle = np.minimum(starts + b // 2, n - 1)
+        middle = np.minimum(starts + b // 2, n - 1)
         self._members = np.minimum(starts[:, None] + np.arange(b), n - 1)       # the last run repeats its end
         self._x, self._y = self.samples[:, 0].copy(), self.samples[:, 1].copy()
-        spread = _squared_distances(self._x[self._members], self._y[self._members], self.samples[self._middle])
-        self._radius = np.sqrt(spread).max(1) + 1e-9                    # and the bounds' rounding
+        spread = _squared_distances(self._x[self._members], self._y[self._members], self.samples[middle])
+        self._radius = (np.sqrt(spread).max(1) + 0.01).astype(np.float32)
+        self._middle = self.samples[middle].astype(np.float32)
 
     def query(self, points) -> tuple[np.ndarray, np.ndarray]:
         """(distance (k,), index (k,)) of the nearest sample to each point (k, 2); of equally near
         samples, the first."""
         p = np.asarray(points, float).reshape(-1, 2)
-        if len(p) == 0:
+        k, runs = len(p), len(self._members)
+        if k == 0:
             return np.zeros(0), np.zeros(0, np.int64)
-        rows = np.arange(len(p))
-        mid = self._middle
-        bound = np.sqrt(_squared_distances(self._x[mid][None], self._y[mid][None], p)) - self._radius  # (k, runs)
-        near = min(self.NEAR, bound.shape[1])
-        if near < bound.shape[1]:              # the NEAR lowest bounds first, the next one at [near]
-            order = np.argpartition(bound, near, axis=1)
+        rows = np.arange(k)
+        bound = _squared_distances(self._middle[:, 0][None], self._middle[:, 1][None], p.astype(np.float32))
+        np.sqrt(bound, out=bound)
+        bound -= self._radius                                            # (k, runs)
+        if runs > self.NEAR:                   # the lowest bound's run and its neighbours
+            first = np.clip(np.argmin(bound, axis=1) - self.NEAR // 2, 0, runs - self.NEAR)
+            near = first[:, None] + np.arange(self.NEAR)
         else:
-            order = np.broadcast_to(np.arange(near), bound.shape)
-        cand = np.sort(self._members[order[:, :near]].reshape(len(p), -1), axis=1)        # (k, near * BLOCK)
+            near = np.broadcast_to(np.arange(runs), (k, runs))
+        cand = self._members[near].reshape(k, -1)                        # consecutive runs: sorted
         d2 = _squared_distances(self._x[cand], self._y[cand], p)
         pick = np.argmin(d2, axis=1)
         index, dist = cand[rows, pick], np.sqrt(d2[rows, pick])
-        if near < bound.shape[1]:
-            unsure = np.flatnonzero(bound[rows, order[:, near]] <= dist)
+        if runs > self.NEAR:
+            bound[rows[:, None], near] = np.inf
+            unsure = np.flatnonzero(bound.min(axis=1) <= dist)
             for chunk in np.array_split(unsure, unsure.size // 256 + 1) if unsure.size else ():
                 d2 = _squared_distances(self._x[None], self._y[None], p[chunk])
                 index[chunk] = np.argmin(d2, axis=1)
@@ -74,10 +80,15 @@ class NearestSample:
 
 
 def _squared_distances(x: np.ndarray, y: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """|(x, y) - p|^2 (k, m) for coordinates x, y (k or 1, m) and points p (k, 2): per
-    coordinate (numpy 2.4 reduces a length-2 last axis ten times slower)."""
-    dx, dy = x - points[:, :1], y - points[:, 1:]
-    return dx * dx + dy * dy
+    """|(x, y) - p|^2 (k, m) for coordinates x, y (k or 1, m) and points p (k, 2), in their
+    dtype: per coordinate and in place (numpy 2.4 reduces a length-2 last axis ten times slower,
+    and a new array for every step costs as much as the arithmetic)."""
+    d2 = x - points[:, :1]
+    d2 *= d2
+    dy = y - points[:, 1:]
+    dy *= dy
+    d2 += dy
+    return d2
 
 
 @dataclass(frozen=True)
