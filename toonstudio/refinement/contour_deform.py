@@ -269,7 +269,7 @@ class ModelContours:
             r, c0, c1 = runs
             acc[r, c0] += 1                             # one entry a row: no repeated indices
             acc[r, c1] -= 1
-        return np.cumsum(acc, axis=1)[:, :w] > 0
+        return np.cumsum(acc, axis=1, out=acc)[:, :w] > 0
 
     def _mask_runs(self, i: int, frame: ViewFrame, c0w: int, r0w: int, c1w: int, r1w: int):
         """Part i's runs in the mask's window: (rows (k,), first column (k,), one past the last
@@ -288,9 +288,15 @@ class ModelContours:
         if r.size == 0:
             return (np.zeros(0, int),) * 3
         # x e_x + y e_y on the two planes: a product with a length-3 vector on a gathered copy of
-        # the grid costs numpy 2.4 five times as much (and this runs for every part a round moves)
+        # the grid costs numpy 2.4 five times as much (and this runs for every part a round moves);
+        # in place: a new array a step costs as much as the step
         sections = order[a:b]
-        cols = frame.axis_x + frame.scale * (g.S[:, sections, 0] * e[0] + g.S[:, sections, 1] * e[1])   # (Nu, b - a)
+        cols = g.S[:, sections, 0] * e[0]                                  # (Nu, b - a)
+        y = g.S[:, sections, 1]
+        y *= e[1]
+        cols += y
+        cols *= frame.scale
+        cols += frame.axis_x
         L = np.interp(centres[r], rows[a:b], cols.min(0))
         H = np.interp(centres[r], rows[a:b], cols.max(0))
         c0 = np.clip(np.ceil(L - 0.5) - c0w, 0, w).astype(int)          # first centre >= L
