@@ -281,8 +281,10 @@ class SurfaceDeformer:
                 Ma, pos = M, None
                 g = rhs[eqs] != 0
                 if not g.all():
-                    moving = _sorted_unique(idx[eqs][g].ravel(), self.shape[0] * self.shape[1])
-                    sub = self._unknowns(self._region(moving, energy.ring))[0] if g.any() else keys[:0]
+                    sub = keys[:0]
+                    if g.any():
+                        moving = _sorted_unique(idx[eqs][g].ravel(), self.shape[0] * self.shape[1])
+                        sub = self._unknowns(self._region(moving, energy.ring))[0]
                     if sub.size < N:
                         pos = np.searchsorted(keys, sub)
                         Aa = rows[a][:, pos].tocsr()
