@@ -269,7 +269,7 @@ class ModelContours:
             r, c0, c1 = runs
             acc[r, c0] += 1                             # one entry a row: no repeated indices
             acc[r, c1] -= 1
-        return np.cumsum(acc, axis=1)[:, :w] > 0
+        return np.cumsum(acc, axis=1, out=acc)[:, :w] > 0
 
     def _mask_runs(self, i: int, frame: ViewFrame, c0w: int, r0w: int, c1w: int, r1w: int):
         """Part i's runs in the mask's window: (rows (k,), first column (k,), one past the last
@@ -288,9 +288,15 @@ class ModelContours:
         if r.size == 0:
             return (np.zeros(0, int),) * 3
         # x e_x + y e_y on the two planes: a product with a length-3 vector on a gathered copy of
-        # the grid costs numpy 2.4 five times as much (and this runs for every part a round moves)
+        # the grid costs numpy 2.4 five times as much (and this runs for every part a round moves);
+        # in place: a new array a step costs as much as the step
         sections = order[a:b]
-        cols = frame.axis_x + frame.scale * (g.S[:, sections, 0] * e[0] + g.S[:, sections, 1] * e[1])   # (Nu, b - a)
+        cols = g.S[:, sections, 0] * e[0]                                  # (Nu, b - a)
+        y = g.S[:, sections, 1]
+        y *= e[1]
+        cols += y
+        cols *= frame.scale
+        cols += frame.axis_x
         L = np.interp(centres[r], rows[a:b], cols.min(0))
         H = np.interp(centres[r], rows[a:b], cols.max(0))
         c0 = np.clip(np.ceil(L - 0.5) - c0w, 0, w).astype(int)          # first centre >= L
@@ -526,10 +532,17 @@ def _match_visible(pts: dict, target: ContourTarget, st: ContourSettings, captur
     (k, 2), whether matched along the row (k,), target column (k,), distance to the stroke (k,))."""
     proj = pts["proj"]
     vis = np.flatnonzero(pts["visible"])
-    near = vis[target.curve.distance(proj[vis]) <= capture + 1.0] if vis.size else vis
+    # only points in the stroke's box grown by the reach (and a rounding margin) can be that near
+    lo, hi = target.curve.box
+    reach = capture + 1.0 + 1e-6
+    x, y = proj[vis, 0], proj[vis, 1]
+    vis = vis[(x >= lo[0] - reach) & (x <= hi[0] + reach) & (y >= lo[1] - reach) & (y <= hi[1] + reach)]
+    dist, sample = target.curve.nearest(proj[vis])
+    close = dist <= capture + 1.0
+    near = vis[close]
     if near.size == 0:
         return near, np.zeros((0, 2)), np.zeros(0, bool), np.zeros(0), np.zeros(0)
-    m = target.curve.match(proj[near])
+    m = target.curve.match(proj[near], nearest=sample[close])
     n_out = pts["img_normal"][near]
     ok = (m.distance <= capture) & ~m.at_end
     # Along a steep stroke the target is the stroke's crossing with the point's own image row, so

@@ -3,10 +3,10 @@
 A stroke arrives as a polyline in pixels. It is resampled at 1 px, fitted by least squares with a
 cubic B-spline of one control point per `spacing_px` (clamped with its ends held for an open
 stroke, periodic for a closed one; a tiny bending penalty keeps sparse strokes well posed), and
-sampled at 0.5 px for a k-d tree. A point p is matched to the stroke by Newton on the tangent
-condition f(s) = (C(s) - p) . C'(s) = 0, f'(s) = |C'|^2 + (C - p) . C'' (eqs. 15 to 17), started at
-the nearest sample. The fit uses sparse normal equations, so a long outline (thousands of pixels)
-costs milliseconds.
+sampled at 0.5 px for the nearest-sample search (`NearestSample`). A point p is matched to the
+stroke by Newton on the tangent condition f(s) = (C(s) - p) . C'(s) = 0,
+f'(s) = |C'|^2 + (C - p) . C'' (eqs. 15 to 17), started at the nearest sample. The fit uses
+sparse normal equations, so a long outline (thousands of pixels) costs milliseconds.
 """
 from __future__ import annotations
 
@@ -16,13 +16,79 @@ import cv2
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.spatial import cKDTree
 
 from toonstudio.nurbs import NurbsCurve
 from toonstudio.nurbs import knots as kn
 from toonstudio.nurbs.basis import basis_matrix
 
-__all__ = ["StrokeCurve", "StrokeWeights", "Match", "row_crossing"]
+__all__ = ["StrokeCurve", "StrokeWeights", "Match", "NearestSample", "row_crossing"]
+
+
+class NearestSample:
+    """Exact nearest neighbours among a stroke's samples (n, 2), in the samples' own order cut
+    into runs of BLOCK: a run lies within its radius of its middle sample, so a point's distance
+    to the run is at least its distance to the middle less the radius. A point is measured
+    against the run of the lowest such bound and its neighbours (NEAR runs in all), and against
+    every sample when another run's bound is not beyond the best distance found. The bounds are
+    float32 (a 0.01 px margin in the radii covers their rounding: a bound never exceeds the true
+    distance), the distances float64. (Not cKDTree: it costs the contour path scipy.spatial's
+    import, about 70 ms of CPU; nor a distance matrix over all samples: 3 million entries for a
+    whole outline's 650 matched points.)"""
+
+    BLOCK = 32
+    NEAR = 3
+
+    def __init__(self, samples: np.ndarray):
+        self.samples = np.asarray(samples, float).reshape(-1, 2)
+        n, b = len(self.samples), self.BLOCK
+        starts = np.arange(0, n, b)
+        middle = np.minimum(starts + b // 2, n - 1)
+        self._members = np.minimum(starts[:, None] + np.arange(b), n - 1)       # the last run repeats its end
+        self._x, self._y = self.samples[:, 0].copy(), self.samples[:, 1].copy()
+        spread = _squared_distances(self._x[self._members], self._y[self._members], self.samples[middle])
+        self._radius = (np.sqrt(spread).max(1) + 0.01).astype(np.float32)
+        self._middle = self.samples[middle].astype(np.float32)
+
+    def query(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(distance (k,), index (k,)) of the nearest sample to each point (k, 2); of equally near
+        samples, the first."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        k, runs = len(p), len(self._members)
+        if k == 0:
+            return np.zeros(0), np.zeros(0, np.int64)
+        rows = np.arange(k)
+        bound = _squared_distances(self._middle[:, 0][None], self._middle[:, 1][None], p.astype(np.float32))
+        np.sqrt(bound, out=bound)
+        bound -= self._radius                                            # (k, runs)
+        if runs > self.NEAR:                   # the lowest bound's run and its neighbours
+            first = np.clip(np.argmin(bound, axis=1) - self.NEAR // 2, 0, runs - self.NEAR)
+            near = first[:, None] + np.arange(self.NEAR)
+        else:
+            near = np.broadcast_to(np.arange(runs), (k, runs))
+        cand = self._members[near].reshape(k, -1)                        # consecutive runs: sorted
+        d2 = _squared_distances(self._x[cand], self._y[cand], p)
+        pick = np.argmin(d2, axis=1)
+        index, dist = cand[rows, pick], np.sqrt(d2[rows, pick])
+        if runs > self.NEAR:
+            bound[rows[:, None], near] = np.inf
+            unsure = np.flatnonzero(bound.min(axis=1) <= dist)
+            for chunk in np.array_split(unsure, unsure.size // 256 + 1) if unsure.size else ():
+                d2 = _squared_distances(self._x[None], self._y[None], p[chunk])
+                index[chunk] = np.argmin(d2, axis=1)
+                dist[chunk] = np.sqrt(d2[np.arange(chunk.size), index[chunk]])
+        return dist, index
+
+
+def _squared_distances(x: np.ndarray, y: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """|(x, y) - p|^2 (k, m) for coordinates x, y (k or 1, m) and points p (k, 2), in their
+    dtype: per coordinate and in place (numpy 2.4 reduces a length-2 last axis ten times slower,
+    and a new array for every step costs as much as the arithmetic)."""
+    d2 = x - points[:, :1]
+    d2 *= d2
+    dy = y - points[:, 1:]
+    dy *= dy
+    d2 += dy
+    return d2
 
 
 @dataclass(frozen=True)
@@ -46,7 +112,8 @@ def _resample(points: np.ndarray, closed: bool, step: float = 1.0) -> np.ndarray
 
 
 class StrokeCurve:
-    """A fitted stroke: `curve` (2D NURBS in pixels), `closed`, `length` (px)."""
+    """A fitted stroke: `curve` (2D NURBS in pixels), `closed`, `length` (px), `samples` (m, 2)
+    every 0.5 px or less, and `box` = (their min (2,), their max (2,))."""
 
     def __init__(self, points, closed: bool = False, spacing_px: float = 3.0, smoothing: float = 1e-4):
         P = np.asarray(points, float).reshape(-1, 2)
@@ -89,7 +156,8 @@ class StrokeCurve:
         m = max(int(np.ceil(2 * self.length)), 8)
         self._grid = np.linspace(0.0, 1.0, m, endpoint=not closed)
         self.samples = self.curve.evaluate(self._grid)
-        self._tree = cKDTree(self.samples)
+        self._nearest = NearestSample(self.samples)
+        self.box = (self.samples.min(0), self.samples.max(0))      # the samples' bounding box, px
         self._inside = None
         self._rows = None
 
@@ -152,17 +220,19 @@ class StrokeCurve:
             col[use[ok]], par[use[ok]] = c[ok], s[ok]
         return col, par
 
-    def distance(self, points) -> np.ndarray:
-        """Distance (k,) px from each point to the sampled stroke (within 0.5 px spacing)."""
-        return self._tree.query(np.asarray(points, float).reshape(-1, 2))[0]
+    def nearest(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(distance (k,) px, index (k,)) of the nearest stroke sample to each point (k, 2): the
+        distance to the stroke within the samples' 0.5 px spacing."""
+        return self._nearest.query(points)
 
-    def match(self, points, iterations: int = 4) -> Match:
-        """Closest stroke points to `points` (k, 2) by Newton on the tangent (eqs. 15 to 17)."""
+    def match(self, points, iterations: int = 4, nearest: np.ndarray | None = None) -> Match:
+        """Closest stroke points to `points` (k, 2) by Newton on the tangent (eqs. 15 to 17),
+        started at the nearest samples (`nearest` (k,): their indices, when already known)."""
         p = np.asarray(points, float).reshape(-1, 2)
         if len(p) == 0:
             e = np.empty(0)
             return Match(e, np.empty((0, 2)), e, np.empty((0, 2)), np.empty(0, bool))
-        _, i = self._tree.query(p)
+        i = self._nearest.query(p)[1] if nearest is None else nearest
         s = self._grid[i].copy()
         h = 1.0 / len(self._grid)
         for _ in range(iterations):
@@ -208,14 +278,14 @@ class StrokeWeights:
         s = np.linspace(0.0, cum[-1], max(int(np.ceil(2 * cum[-1])), 1) + 1)
         self.samples = np.column_stack([np.interp(s, cum, P[:, 0]), np.interp(s, cum, P[:, 1])])
         self.weights = np.interp(s, cum, w)
-        self._tree = cKDTree(self.samples)
+        self._nearest = NearestSample(self.samples)
 
     def at(self, points) -> np.ndarray:
         """Weights (k,) at image points (k, 2): those of the nearest resampled stroke points."""
         p = np.asarray(points, float).reshape(-1, 2)
         if len(p) == 0:
             return np.zeros(0)
-        return self.weights[self._tree.query(p)[1]]
+        return self.weights[self._nearest.query(p)[1]]
 
 
 def row_crossing(curve: NurbsCurve, s0, rows, closed: bool, iterations: int = 6):
