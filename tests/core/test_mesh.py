@@ -124,10 +124,10 @@ def test_normals_turn_across_a_ledge_without_a_crease():
     raw normals turn by some 100 degrees from one grid row to the next; the shading normals turn
     by at most 30 degrees a row and 6 degrees a pixel, and away from the ledge a side stays
     vertical."""
-    from toonstudio.core.mesh import _shading_normals, c0_joins
+    from toonstudio.core.mesh import _shading_normals
 
     stepped = lofted(lambda z: np.where(z < 0.0, 1.0, 1.15))
-    rows, _ = c0_joins(stepped.knots_v, 3)
+    rows, _ = knots.c0_joins(stepped.knots_v, 3)
     assert len(rows) == 4                                          # two caps and the ledge's two joins
     us, vs = adaptive_grid(stepped, SCALE, max_chord_px=MESH_MAX_CHORD_PX)
     z = stepped.evaluate_grid(us, vs)[0, :, 2]

@@ -9,7 +9,7 @@ from functools import cached_property
 
 import numpy as np
 
-from toonstudio.nurbs import NurbsSurface
+from toonstudio.nurbs import NurbsSurface, knots
 from toonstudio.nurbs.arrays import bounds, cross, extent, norms, span
 
 
@@ -260,14 +260,6 @@ def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per
 PIECE_SIGMA_ROWS, JOIN_SIGMA_ROWS, JOIN_REACH_ROWS = 3.0, 4.0, 4.0
 
 
-def c0_joins(knots: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
-    """The C0 joins of a clamped B-spline: the control rows (k,) it passes through at its inner
-    knots of multiplicity `degree`, increasing, and those knots' values (k,)."""
-    values, first, counts = np.unique(np.asarray(knots), return_index=True, return_counts=True)
-    inner = (counts >= degree) & (values > values[0]) & (values < values[-1])
-    return first[inner] - 1, values[inner]
-
-
 def _along_v(rows: np.ndarray, sigma_rows: float) -> np.ndarray:
     """Control rows (nu, k, 3) smoothed along v by a Gaussian of sigma_rows, past the ends
     continued by point reflection about them (an end keeps its slope, where repeating the end
@@ -295,7 +287,7 @@ def _shading_rows(surface) -> tuple[np.ndarray, list[bool], np.ndarray]:
     v-end (first, last) is a pole cap, and the v values of the C0 joins (k,)."""
     rows = surface.control_points
     nv = rows.shape[1]
-    joins, join_v = c0_joins(surface.knots_v, surface.degree_v)
+    joins, join_v = knots.c0_joins(surface.knots_v, surface.degree_v)
     ends = np.r_[0, joins, nv - 1]
     smooth = rows.copy()
     for a, b in zip(ends[:-1], ends[1:]):

@@ -23,6 +23,7 @@ __all__ = [
     "periodic_extend",
     "domain",
     "validate",
+    "c0_joins",
 ]
 
 
@@ -135,6 +136,14 @@ def validate(knots, degree: int, n_ctrl: int, periodic: bool = False) -> np.ndar
     elif np.unique(k[degree + 1:-degree - 1], return_counts=True)[1].max(initial=0) > degree:
         raise ValueError(f"interior knot multiplicity exceeds degree = {degree}")
     return k
+
+
+def c0_joins(knots: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """The C0 joins of a clamped B-spline: the control rows (k,) it passes through at its inner
+    knots of multiplicity `degree`, increasing, and those knots' values (k,)."""
+    values, first, counts = np.unique(np.asarray(knots), return_index=True, return_counts=True)
+    inner = (counts >= degree) & (values > values[0]) & (values < values[-1])
+    return first[inner] - 1, values[inner]
 
 
 def _check_counts(n_ctrl: int, degree: int) -> None:

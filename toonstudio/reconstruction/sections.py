@@ -86,6 +86,12 @@ def periodic_spline_matrix(knots: np.ndarray, at: np.ndarray, period: float = 2 
     return S
 
 
+def unit_normals(angles) -> np.ndarray:
+    """The unit vectors (M, 2) e(phi) = (cos phi, sin phi) at angles (M,) radians."""
+    angles = np.asarray(angles, float)
+    return np.stack([np.cos(angles), np.sin(angles)], 1)
+
+
 def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: np.ndarray,
                   short: float, ratio: float = 0.5) -> np.ndarray:
     """Which polygons' edges (P, M) bool along the known normals (M,) only graze an outline that
@@ -108,7 +114,7 @@ def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: n
         return out
     shared = shared[np.argsort(slice_of[shared], kind="stable")]
     V = padded_polygons([polygons[p] for p in shared])                                 # (Q, K, 2)
-    known = np.stack([np.cos(directions), np.sin(directions)], 1)
+    known = unit_normals(directions)
     across = np.stack([-known[:, 1], known[:, 0]], 1)
     size = float(np.abs(V).max())
     proj, side = V @ known.T, V @ across.T                                             # (Q, K, M)
@@ -180,8 +186,8 @@ def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, 
     across like its corners.
     """
     phi = 2 * math.pi * np.arange(samples) / samples
-    e = np.stack([np.cos(phi), np.sin(phi)], 1)
-    known = np.stack([np.cos(directions), np.sin(directions)], 1)
+    e = unit_normals(phi)
+    known = unit_normals(directions)
     centre, h_poly = _centres(V, counts, known, e)                                      # (P, 2), (P, N)
     h_known, edge = _support_and_edges(V, counts, centre, known)                         # (P, M)
     if unknown is not None:
@@ -264,8 +270,7 @@ def _convex(h: np.ndarray, cap: np.ndarray, pinned: np.ndarray) -> np.ndarray:
             rows, hr, cr, pr, free, tol = rows[busy], hr[busy], cr[busy], pr[busy], free[busy], tol[busy]
     else:
         h[rows] = hr
-    phi = delta * np.arange(N)
-    e = np.stack([np.cos(phi), np.sin(phi)], 1)
+    e = unit_normals(delta * np.arange(N))
     # the meeting point of lines a and b: e_a . x = h_a, e_b . x = h_b; sample j takes the
     # lines on either side of its normal that are not cut off (for most rows j and j + 1)
     a = np.broadcast_to(np.arange(N), h.shape).copy()
