@@ -148,3 +148,15 @@ def test_the_rig_follows_a_rebuild_after_its_frame(opened, qtbot, monkeypatch):
     frame, rig = events.index(("frame", new)), events.index(("rig", new))
     assert frame < rig and any(e[0] == "paint" for e in events[frame:rig])
     assert _editor(w).isEnabled()
+
+
+def test_the_joint_editor_fits_under_the_canvas_of_a_1280_by_800_window(opened, qtbot):
+    w = opened
+    w.resize(1280, 800)
+    qtbot.waitUntil(lambda: w.width() == 1280)
+    qtbot.wait(50)                                 # the docks' layouts settle
+    scroll = w.animation_panel.findChild(object, "jointEditorScroll")
+    assert scroll.horizontalScrollBar().maximum() == 0, "nothing to scroll to"
+    editor = w.animation_panel.joint_editor
+    for spin in (*editor.pivot, *editor.lo, *editor.hi):
+        assert spin.visibleRegion().boundingRect().size() == spin.size(), spin.objectName()

@@ -59,7 +59,7 @@ class AnimationPanel(QWidget):
         # its width follows the window, not the editor's: the side panels keep theirs
         rig.setSizePolicy(QSizePolicy.Policy.Ignored, rig.sizePolicy().verticalPolicy())
         rig.setFixedHeight(self.joint_editor.sizeHint().height() + rig.horizontalScrollBar().sizeHint().height())
-        lay.addWidget(rig, 2)
+        lay.addWidget(rig, 4)
 
     def set_poses(self, names: list[str], current: str) -> None:
         """The timeline's keys (rest first), `current` selected (a selection of several is kept)."""
@@ -117,36 +117,43 @@ class JointEditor(QWidget):
             spin.valueChanged.connect(lambda _: self._send("pivot", [s.value() for s in self.pivot]))
         self.lock, self.lo, self.hi = [], [], []
         for a in AXES:
-            box = QCheckBox(f"Lock {a}")
+            box = QCheckBox()
             box.setObjectName(f"rigLock{a.upper()}")
+            box.setAccessibleName(f"Lock {a}")
             box.setToolTip(f"Lock the turn about {a}: limits [0, 0]")
             box.toggled.connect(self._limits_changed)
             self.lock.append(box)
             for side, lst in (("Min", self.lo), ("Max", self.hi)):
-                spin = self._spin(-180.0, 180.0, 1, 5.0, f"rig{side}{a.upper()}", f"{side}imum turn about {a}, degrees")
+                spin = self._spin(-180.0, 180.0, 1, 5.0, f"rig{side}{a.upper()}", f"{side}imum turn about {a}, degrees",
+                                  widest="-180.0°")
                 spin.setSuffix("°")
                 spin.valueChanged.connect(self._limits_changed)
                 lst.append(spin)
+        # a table of the axes beside the joint and its parent: narrow enough for the dock under
+        # the canvas of a 1280-pixel window
         grid = QGridLayout(self)
         grid.setContentsMargins(0, 0, 0, 0)
         grid.setHorizontalSpacing(4)
         grid.setVerticalSpacing(2)
-        grid.addWidget(QLabel("Joint"), 0, 0)
-        grid.addWidget(self.joint, 0, 1)
-        grid.addWidget(QLabel("Parent"), 1, 0)
-        grid.addWidget(self.parent_part, 1, 1)
-        for k, a in enumerate(AXES):             # row 0: the pivot's x, y, z; row 1: each axis's lock, min, max
-            col = 2 + 3 * k
-            grid.addWidget(QLabel(f"Pivot {a}"), 0, col)
-            grid.addWidget(self.pivot[k], 0, col + 1, 1, 2)
-            grid.addWidget(self.lock[k], 1, col)
-            grid.addWidget(self.lo[k], 1, col + 1)
-            grid.addWidget(self.hi[k], 1, col + 2)
-        grid.setColumnStretch(2 + 3 * len(AXES), 1)     # packed to the left
+        grid.addWidget(QLabel("Joint"), 1, 0)
+        grid.addWidget(self.joint, 1, 1)
+        grid.addWidget(QLabel("Parent"), 2, 0)
+        grid.addWidget(self.parent_part, 2, 1)
+        grid.setColumnMinimumWidth(2, 8)
+        for col, title in enumerate(("Pivot", "Lock", "Min", "Max"), start=4):
+            grid.addWidget(QLabel(title), 0, col)
+        for k, a in enumerate(AXES):
+            grid.addWidget(QLabel(a), 1 + k, 3)
+            for col, widget in enumerate((self.pivot[k], self.lock[k], self.lo[k], self.hi[k]), start=4):
+                grid.addWidget(widget, 1 + k, col)
+        for combo in (self.joint, self.parent_part):   # part names in the room left, up to a long one's
+            combo.setMaximumWidth(combo.fontMetrics().horizontalAdvance("part_h10_right_front") + 40)
+        grid.setColumnStretch(1, 10)                 # the combo boxes take the room first,
+        grid.setColumnStretch(8, 1)                  # and on a wide window the rest is packed to the left
         self.setEnabled(False)
 
     @staticmethod
-    def _spin(lo, hi, decimals, step, name, tip) -> QDoubleSpinBox:
+    def _spin(lo, hi, decimals, step, name, tip, widest="-1500.000") -> QDoubleSpinBox:
         spin = QDoubleSpinBox()
         spin.setObjectName(name)
         spin.setRange(lo, hi)
@@ -154,7 +161,7 @@ class JointEditor(QWidget):
         spin.setSingleStep(step)
         spin.setKeyboardTracking(False)           # a typed number is one change, on Enter
         spin.setToolTip(tip)
-        spin.setMaximumWidth(spin.fontMetrics().horizontalAdvance("-1500.000") + 28)
+        spin.setMaximumWidth(spin.fontMetrics().horizontalAdvance(widest) + 28)
         return spin
 
     def set_rig(self, rig, current: str | None = None) -> None:
