@@ -242,17 +242,18 @@ def test_blas_runs_one_thread_unless_the_user_chose():
 
 
 @pytest.mark.slow
-def test_a_reconstruction_imports_no_scipy_but_the_sparse_products(tmp_path):
-    """A cold `reconstruct` loads only the scipy it uses (issue 19.2): scipy.sparse, for the
-    surfaces' grid products; no scipy.spatial (the hull's ConvexHull is the vote's, 0.3-0.5 s
-    of start-up), scipy.ndimage or scipy.linalg. One fresh interpreter reconstructs the sample."""
+def test_a_reconstruction_imports_no_scipy(tmp_path):
+    """A cold `reconstruct` loads no scipy (issue 19.2): the surfaces' grid products are summed in
+    numpy until scipy.sparse is loaded (nurbs.basis.GATHER_LIMIT), and there is no scipy.spatial
+    (the hull's ConvexHull is the vote's, 0.3-0.5 s of start-up), scipy.ndimage or scipy.linalg.
+    One fresh interpreter reconstructs the sample."""
     code = ("import sys\n"
             "from toonstudio.cli import main\n"
             f"assert main(['reconstruct', {str(SAMPLE / 'project.json')!r}, '--out', {str(tmp_path / 'out')!r}, '--quiet']) == 0\n"
             "print(' '.join(sorted({m.split('.')[1] for m in sys.modules if m.startswith('scipy.')})))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
     public = {name for name in out.stdout.split() if not name.startswith("_")}
-    assert public <= {"sparse", "version"}, public
+    assert public <= {"version"}, public
 
 
 def test_a_second_run_into_the_same_out_is_refused_at_once_and_leftovers_go(sample_copy, cli, tmp_path):

@@ -107,6 +107,31 @@ def test_periodic_basis_matrix_wraps_columns():
     np.testing.assert_allclose(Bs.toarray(), B)
 
 
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("m, width", [(41, 12), (2000, 300)])
+def test_banded_products_are_scipy_csr_products_bit_for_bit(periodic, m, width):
+    """The grids' basis products (BandedBasis, issue 19.2) give scipy's CSR product's bits whether
+    numpy sums them (a cold command before scipy.sparse is loaded) or scipy does, for every
+    derivative, a period's wrapped columns and taken rows included."""
+    import scipy.sparse as sp
+
+    from toonstudio.nurbs.basis import _gathered, basis_matrices
+
+    n, p = 9, 3
+    U = kn.periodic_uniform(n, p) if periodic else kn.clamped_uniform(n, p)
+    u = np.random.default_rng(m).random(m)
+    x = np.random.default_rng(1).normal(size=(n, width))
+    for B in basis_matrices(U, p, u, n, 2, periodic, sparse=True):
+        m_, k = B.values.shape
+        csr = sp.csr_matrix((B.values.ravel(), B.columns.ravel(), np.arange(0, m_ * k + 1, k)), shape=B.shape)
+        for rows in (slice(None), np.arange(m)[::-3]):
+            want = (csr[rows] @ x).tobytes()
+            assert _gathered(B.values[rows], B.columns[rows], x).tobytes() == want
+            assert (B[rows] @ x).tobytes() == want
+        assert _gathered(B.values, B.columns, x[:, 0]).tobytes() == (csr @ x[:, 0]).tobytes()
+        np.testing.assert_array_equal(B.toarray(), csr.toarray())
+
+
 def test_basis_funs_is_the_zeroth_derivative_row():
     from toonstudio.nurbs.basis import basis_funs
 

@@ -63,7 +63,7 @@ def skinned_part(part, weights: np.ndarray, px_per_unit: float):
                      * normals[tris[:, 0]], axis=1)
     if np.mean(outward > 0) < 0.5:
         tris = tris[:, ::-1]                                        # counter-clockwise seen from outside
-    basis = sparse.kron(s.basis(0, us, sparse=True)[0], s.basis(1, vs, sparse=True)[0], format="csr")
+    basis = sparse.kron(s.basis(0, us, sparse=True)[0].tocsr(), s.basis(1, vs, sparse=True)[0].tocsr(), format="csr")
     w = s.weights.reshape(-1, 1)
     vw = (basis @ (weights * w)) / (basis @ w)
     return vertices, normals, tris, vw

@@ -168,7 +168,7 @@ def _patches(part, skin_part, scale: float) -> list[_Patch]:
 
     s = part.surface
     us, vs = adaptive_grid(s, scale, tol_px=0.5)
-    bu, bv = s.basis(0, us, sparse=True)[0], s.basis(1, vs, sparse=True)[0]
+    bu, bv = s.basis(0, us, sparse=True)[0].tocsr(), s.basis(1, vs, sparse=True)[0].tocsr()
     nu, nv = len(us), len(vs)
     i0, j0 = np.meshgrid(np.arange(nu), np.arange(nv - 1), indexing="ij")
     ids = np.arange(nu * nv).reshape(nu, nv)

@@ -184,7 +184,7 @@ class _Evaluator:
         """(2, N, n_other, 4): the net contracted with the basis (and its derivative) of the
         fixed direction at every section (direction 1: vs) or u sample (direction 0: us)."""
         params = self.vs if direction == 1 else self.us
-        b = self.s.basis(direction, params, 1, sparse=True)                  # 2 x CSR (N, n)
+        b = self.s.basis(direction, params, 1, sparse=True)                  # 2 x banded (N, n)
         nu, nv, _ = self.pw.shape
         if direction == 1:
             net = self.pw.transpose(1, 0, 2).reshape(nv, nu * 4)

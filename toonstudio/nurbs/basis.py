@@ -7,11 +7,21 @@ for the clamped and periodic conventions), a degree ``p`` and parameters
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from .knots import domain
 
-__all__ = ["find_span", "basis_funs", "ders_basis_funs", "basis_matrices", "basis_matrix", "prepare_params"]
+__all__ = ["find_span", "basis_funs", "ders_basis_funs", "basis_matrices", "basis_matrix", "prepare_params",
+           "BandedBasis"]
+
+#: Products ``B @ X`` go to scipy's CSR product, except those of up to this many entries while
+#: scipy.sparse is not loaded yet: they are summed in numpy (3 to 6 times slower, at most about 6
+#: ms), so a command that needs no other sparse algebra, like a cold reconstruct, does not pay its
+#: import (0.2 s: it loads numpy.f2py and numpy.testing). Both add the same terms in the same
+#: order, so which one runs never changes a bit.
+GATHER_LIMIT = 1 << 19
 
 
 def prepare_params(knots: np.ndarray, degree: int, u, periodic: bool) -> np.ndarray:
@@ -102,7 +112,7 @@ def basis_matrices(knots, degree: int, params, n_ctrl: int, order: int = 0,
     are wrapped (periodic) or clamped into the domain.
 
     Returns a dense array (order+1, m, n_ctrl), or a list of ``order + 1``
-    ``scipy.sparse.csr_matrix`` when ``sparse=True``.
+    :class:`BandedBasis` when ``sparse=True``.
     """
     knots = np.asarray(knots, dtype=float)
     u = prepare_params(knots, degree, params, periodic)
@@ -112,10 +122,8 @@ def basis_matrices(knots, degree: int, params, n_ctrl: int, order: int = 0,
     cols = span[:, None] - degree + np.arange(degree + 1)
     if periodic:
         cols %= n_ctrl
-    if sparse:          # CSR built directly, p+1 entries per row (unsorted where a period wraps)
-        import scipy.sparse as sp  # here, not at the top: it costs 0.3 s of start-up
-        indptr = np.arange(0, cols.size + 1, degree + 1)
-        return [sp.csr_matrix((v.ravel(), cols.ravel(), indptr), shape=(u.size, n_ctrl)) for v in vals]
+    if sparse:
+        return [BandedBasis(v, cols, n_ctrl) for v in vals]
     out = np.zeros((order + 1, u.size, n_ctrl))
     out[:, np.arange(u.size)[:, None], cols] = vals
     return out
@@ -130,3 +138,53 @@ def basis_matrix(knots, degree: int, params, n_ctrl: int, deriv: int = 0,
     wrapped onto the unique control points).  See :func:`basis_matrices`.
     """
     return basis_matrices(knots, degree, params, n_ctrl, deriv, periodic, sparse)[deriv]
+
+
+class BandedBasis:
+    """A basis matrix (m, n) kept as its p + 1 non-zeros a row: ``values`` (m, p+1) in columns
+    ``columns`` (m, p+1), in order but for where a period wraps.
+
+    ``B @ X`` (X dense, (n,) or (n, k)) adds each row's terms in that order to zero, which is what
+    scipy's CSR product does: by ``tocsr()``'s product, or `_gathered` (GATHER_LIMIT), with the same
+    bits either way. ``B[rows]`` takes rows.
+    """
+
+    def __init__(self, values: np.ndarray, columns: np.ndarray, n: int):
+        self.values, self.columns, self.shape = values, columns, (values.shape[0], n)
+        self._csr = None
+
+    def __getitem__(self, rows) -> "BandedBasis":
+        return BandedBasis(self.values[rows], self.columns[rows], self.shape[1])
+
+    def __matmul__(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if "scipy.sparse" in sys.modules or self.shape[0] * (x.size // max(len(x), 1)) > GATHER_LIMIT:
+            return self.tocsr() @ x
+        return _gathered(self.values, self.columns, x)
+
+    def tocsr(self):
+        """The matrix as a ``scipy.sparse.csr_matrix`` (made once)."""
+        if self._csr is None:
+            import scipy.sparse as sp      # here, not at the top: see GATHER_LIMIT
+            m, k = self.values.shape
+            self._csr = sp.csr_matrix((self.values.ravel(), self.columns.ravel(), np.arange(0, m * k + 1, k)),
+                                      shape=self.shape)
+        return self._csr
+
+    def toarray(self) -> np.ndarray:
+        out = np.zeros(self.shape)
+        np.add.at(out, (np.arange(self.shape[0])[:, None], self.columns), self.values)
+        return out
+
+
+def _gathered(values: np.ndarray, columns: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """sum_k values[:, k] * x[columns[:, k]] -> (m, ...), added to zero term by term in k's order
+    (as scipy's CSR product adds a row's entries): values, columns (m, p+1); x (n,) or (n, w)."""
+    m = len(values)
+    out = np.zeros((m,) + x.shape[1:])
+    term = np.empty_like(out)
+    for k in range(values.shape[1]):
+        np.take(x, columns[:, k], axis=0, out=term)
+        term *= values[:, k].reshape((m,) + (1,) * (x.ndim - 1))
+        out += term
+    return out

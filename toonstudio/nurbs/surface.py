@@ -125,7 +125,7 @@ class NurbsSurface:
         """Cached basis matrices of direction 0 (u) or 1 (v) for ``params`` (m,).
 
         Dense: read-only array (order+1, m, n).  ``sparse=True``: tuple of
-        ``order + 1`` CSR matrices (what the grid products use).  The cache is
+        ``order + 1`` :class:`~toonstudio.nurbs.basis.BandedBasis` (what the grid products use).  The cache is
         shared by all surfaces and keyed on the knots and the parameter bytes, so
         it survives control point updates, and the parts of a model, which share
         their knots around, share their bases too.
@@ -151,7 +151,7 @@ class NurbsSurface:
         return mats
 
     def _grid(self, bu, bv) -> np.ndarray:
-        """``Bu @ net @ Bv^T`` -> (mu, mv, c) for sparse ``bu`` (mu, nu), ``bv`` (mv, nv).
+        """``Bu @ net @ Bv^T`` -> (mu, mv, c) for banded ``bu`` (mu, nu), ``bv`` (mv, nv).
 
         The net is pre-transposed to (nv, nu*c), so the v-product comes first
         and the u-product writes the (mu, mv, c) result without a final copy.
