@@ -84,6 +84,8 @@ def serve(conn) -> None:
         os.nice(4)              # the UI process comes first when the cores are busy
     except OSError:
         pass
+    import scipy.sparse  # noqa: F401  (a long-lived process: its grid products are CSR's, nurbs.basis.GATHER_LIMIT)
+
     from toonstudio.ui.render_jobs import RenderContext
     context = RenderContext()
     models: OrderedDict = OrderedDict()
