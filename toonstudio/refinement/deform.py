@@ -36,7 +36,6 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -47,8 +46,6 @@ from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
 
 __all__ = ["Energy", "Solution", "SurfaceDeformer", "move_points", "closest_points",
            "min_norm_single_point", "MINIMAL"]
-
-_DENSE_LIMIT = 0            # dense Cholesky up to this many equations (threaded BLAS stalls when the cores are shared; sparse LU does not)
 
 
 @dataclass(frozen=True)
@@ -396,12 +393,8 @@ class SurfaceDeformer:
 def _factor(G: sp.csc_matrix, damping: float):
     """(solve, apply) for the damped system G + lambda I, lambda = damping * mean diag(G)."""
     lam = damping * max(float(G.diagonal().mean()), 1e-300)
-    E = G.shape[0]
-    if E <= _DENSE_LIMIT and G.nnz > 0.1 * E * E:     # dense enough for LAPACK
-        Gd = G.toarray()
-        factor = sla.cho_factor(Gd + lam * np.eye(E), check_finite=False)
-        return (lambda b: sla.cho_solve(factor, b, check_finite=False)), (lambda x: Gd @ x)
-    lu = spla.splu((G + lam * sp.identity(E, format="csc")).tocsc(), permc_spec="MMD_AT_PLUS_A")
+    # sparse LU even where G is dense: a dense Cholesky's threaded BLAS stalls when the cores are shared
+    lu = spla.splu((G + lam * sp.identity(G.shape[0], format="csc")).tocsc(), permc_spec="MMD_AT_PLUS_A")
     return lu.solve, (lambda x: G @ x)
 
 
