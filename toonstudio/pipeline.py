@@ -32,7 +32,7 @@ from toonstudio.core.files import describe_unusable
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.images import ImageError, decode_image, read_image_bytes
 from toonstudio.core.mesh import model_meshes
-from toonstudio.core.model import Model, ModelView
+from toonstudio.core.model import Model, ModelView, part_colors
 from toonstudio.reconstruction.raster import ModelRaster, iou
 from toonstudio.reconstruction.build import ReconstructionSettings, reconstruct_parts
 from toonstudio.reconstruction.silhouette import silhouette_mask
@@ -590,8 +590,9 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
     # measure the surface's (coarser, normals.py measured the triangles: spot 16.5 -> 16.9 deg)
     # and quick to write and open (spot: a 1.7 MB OBJ).
     meshes = model_meshes(result.model, result.model.views[0].frame.scale / 3)
-    contents = {"model.glb": glb_bytes(meshes), "model.obj": obj_text(meshes, up="z", mtllib="model.mtl").encode(),
-                "model.mtl": mtl_text(meshes).encode(),
+    colours = part_colors(result.model.parts)
+    contents = {"model.glb": glb_bytes(meshes, colours), "model.obj": obj_text(meshes, up="z", mtllib="model.mtl").encode(),
+                "model.mtl": mtl_text(meshes, colours).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model)}
     for c in result.consistency:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from toonstudio.core.frame import ViewFrame
-from toonstudio.core.model import Model, ModelView, Part, part_color
+from toonstudio.core.model import Model, ModelView, Part, part_colors
 from toonstudio.io.export import ExportOptions, export_meshes, export_model
 from toonstudio.io.gltf import srgb_to_linear
 from toonstudio.nurbs import NurbsSurface
@@ -66,7 +66,7 @@ def test_3dm_reads_back_as_the_same_surfaces_named_coloured_on_a_layer(model, tm
         assert srf.IsRational == part.surface.rational
         theirs = np.array([[(p := srf.PointAt(u, v)).X, p.Y, p.Z] for u, v in zip(us, vs)])
         assert np.abs(theirs - part.surface.evaluate(us, vs)).max() < 1e-9
-        assert obj.Attributes.ObjectColor[:3] == tuple(round(255 * c) for c in part_color(part.name))
+        assert obj.Attributes.ObjectColor[:3] == tuple(round(255 * c) for c in part_colors(model.parts)[part.name])
         assert doc.Layers[obj.Attributes.LayerIndex].Name == "tester"
 
 
@@ -142,7 +142,7 @@ def test_glb_is_valid_gltf_with_coloured_materials_named_nodes_and_a_y_up_root(m
     assert [doc["nodes"][i]["name"] for i in root["children"]] == [p.name for p in model.parts]
     for mesh, part in zip(doc["meshes"], model.parts):
         material = doc["materials"][mesh["primitives"][0]["material"]]
-        expected = [srgb_to_linear(c) for c in part_color(part.name)] + [1.0]
+        expected = [srgb_to_linear(c) for c in part_colors(model.parts)[part.name]] + [1.0]
         assert material["pbrMetallicRoughness"]["baseColorFactor"] == pytest.approx(expected, abs=1e-6)
     scene = trimesh.load(path)
     assert sorted(scene.geometry) == sorted(p.name for p in model.parts)
@@ -173,7 +173,7 @@ def test_obj_has_its_materials_and_stands_y_up_unless_asked_for_z(model, tmp_pat
     scene = trimesh.load(tmp_path / "m.obj", group_material=False, split_object=True)
     meshes = export_meshes(model)
     colours = {tuple(np.round(np.asarray(g.visual.material.diffuse[:3]) / 255, 2)) for g in scene.geometry.values()}
-    assert colours == {tuple(np.round(part_color(p.name), 2)) for p in model.parts}
+    assert colours == {tuple(np.round(c, 2)) for c in part_colors(model.parts).values()}
     merged = trimesh.load(tmp_path / "m.obj", force="mesh", process=False)
     assert len(merged.faces) == sum(len(m.triangles) for m in meshes)
     world = np.concatenate([m.vertices for m in meshes])

@@ -208,21 +208,23 @@ def test_tessellation_has_a_row_at_every_joint():
 def test_part_names_follow_the_parts_and_survive_a_new_part_elsewhere():
     """Legs and torso are named by where they are; a ball added at their feet (a new part, the
     first to start) leaves their names, and so their colours, as they were."""
-    from toonstudio.render.renderer import part_color
+    from toonstudio.core.model import part_colors
 
     frames = [ViewFrame(a, SIZE / 2, 0.95 * SIZE, SCALE) for a in (0, 45, 90, 135)]
     blobs = [((-0.6, 0, 0.8), (0.3, 0.3, 0.6)), ((0.6, 0, 0.8), (0.3, 0.3, 0.6)),
              ((0.0, 0.0, 1.8), (0.95, 0.4, 0.6))]
     ball = ((0.0, -0.7, 0.15), (0.12, 0.12, 0.12))
 
-    def names(shapes):
+    def parts(shapes):
         sils = [np.any([ellipsoid_silhouette(f, c, a) for c, a in shapes], axis=0) for f in frames]
-        return [p.name for p in build(frames, sils).parts]
+        return build(frames, sils).parts
 
-    before, after = names(blobs), names([ball] + blobs)
+    old, new = parts(blobs), parts([ball] + blobs)
+    before, after = [p.name for p in old], [p.name for p in new]
     assert before == ["part_h05_right", "part_h05_left", "part_h12"]    # 240 px = 3 units high
     assert after[0] == "part_h01_front" and after[1:] == before
-    assert [part_color(n) for n in after[1:]] == [part_color(n) for n in before]
+    colours = part_colors(new)
+    assert [colours[n] for n in before] == list(part_colors(old).values())
 
 
 def test_sections_step_by_their_shapes_not_by_their_samples():

@@ -21,7 +21,7 @@ import numpy as np
 
 from toonstudio import __version__
 from toonstudio.core.mesh import adaptive_grid
-from toonstudio.core.model import Model, part_color
+from toonstudio.core.model import Model, part_colors
 
 from . import quat
 from .inbetween import interpolate
@@ -127,6 +127,7 @@ def animation_glb(model: Model, rig: Rig, keys, times: np.ndarray, fps: float = 
     skins = [{"joints": list(range(len(order))), "skeleton": 0,
               "inverseBindMatrices": add(ibm.transpose(0, 2, 1).reshape(-1, 16).astype(np.float32), _FLOAT, "MAT4")}]
     meshes, materials, roots = [], [], [0]
+    colours = part_colors(model.parts)
     for part in model.parts:
         ps = skin.parts[part.name]
         v, n, t, w = skinned_part(part, ps.weights, scale)
@@ -137,7 +138,7 @@ def animation_glb(model: Model, rig: Rig, keys, times: np.ndarray, fps: float = 
                                "WEIGHTS_0": add(weights, _FLOAT, "VEC4", _ARRAY_BUFFER)},
                 "indices": add(t.astype(np.uint32).reshape(-1), _UINT, "SCALAR", _ELEMENT_ARRAY_BUFFER),
                 "mode": 4, "material": len(materials)}
-        rgb = part_color(part.name)
+        rgb = colours[part.name]
         materials.append({"name": part.name, "pbrMetallicRoughness": {
             "baseColorFactor": [*(round(_linear(float(c)), 6) for c in rgb), 1.0],
             "metallicFactor": 0.0, "roughnessFactor": 0.7}})

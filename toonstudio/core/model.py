@@ -14,12 +14,44 @@ from toonstudio.nurbs import NurbsSurface
 #: renders and the exported materials share them.
 PALETTE = [(0.95, 0.75, 0.55), (0.45, 0.65, 0.90), (0.90, 0.45, 0.45), (0.55, 0.80, 0.50),
            (0.85, 0.70, 0.95), (0.95, 0.85, 0.40), (0.50, 0.80, 0.80), (0.80, 0.60, 0.45)]
+#: Pairs of palette colours that look alike side by side (`part_colors`): the two skin tones, 15
+#: apart in CIELAB; the next closest pairs are 29 to 31 apart (blue and lavender, red and brown)
+ALIKE = frozenset({(0, 7), (7, 0)})
 
 
 def part_color(name: str) -> tuple[float, float, float]:
     """The palette colour of a part: its name's CRC-32, so a part keeps its colour across
     rebuilds for as long as it keeps its name, whatever other parts come and go."""
-    return PALETTE[zlib.crc32(name.encode("utf-8")) % len(PALETTE)]
+    return PALETTE[_hashed(name)]
+
+
+def _hashed(name: str) -> int:
+    return zlib.crc32(name.encode("utf-8")) % len(PALETTE)
+
+
+def part_colors(parts) -> dict[str, tuple[float, float, float]]:
+    """{name: colour} for a model's parts: each its name's colour (`part_color`) unless a part
+    it touches (its `below` and `above`, either way) already has that colour or one like it
+    (ALIKE), then the next in the palette that is like none of theirs. Taller parts choose first
+    (then by name), so a small part that touches the body changes colour rather than the body.
+    Two parts that touch never look like one, and a part keeps its colour across rebuilds while
+    it keeps its name and its neighbours theirs."""
+    parts = list(parts)
+    touching: list[set[int]] = [set() for _ in parts]
+    for i, p in enumerate(parts):
+        for j in (*p.below, *p.above):
+            if 0 <= j < len(parts) and j != i:
+                touching[i].add(j)
+                touching[j].add(i)
+    chosen: dict[int, int] = {}
+    taller_first = sorted(range(len(parts)), key=lambda i: (parts[i].z_range[0] - parts[i].z_range[1], parts[i].name))
+    for i in taller_first:
+        taken = {chosen[j] for j in touching[i] if j in chosen}
+        own = _hashed(parts[i].name)
+        free = [c for c in ((own + k) % len(PALETTE) for k in range(len(PALETTE)))
+                if c not in taken and all((c, t) not in ALIKE for t in taken)]
+        chosen[i] = free[0] if free else own
+    return {p.name: PALETTE[chosen[i]] for i, p in enumerate(parts)}
 
 
 @dataclass(frozen=True)

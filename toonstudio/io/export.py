@@ -104,15 +104,18 @@ def _encoded(model: Model, fmt: str, path: Path, options: ExportOptions) -> dict
     if fmt == "json":
         from toonstudio.io.model_json import model_json
         return {path: model_json(model)}
+    from toonstudio.core.model import part_colors
+
     meshes = export_meshes(model, options.tolerance, options.segments)
     up = options.up or DEFAULT_UP[fmt]
     if fmt == "glb":
         from toonstudio.io.gltf import glb_bytes
-        return {path: glb_bytes(meshes)}
+        return {path: glb_bytes(meshes, part_colors(model.parts))}
     if fmt == "obj":
         from toonstudio.io.obj import mtl_path, mtl_text, obj_text
         mtl = mtl_path(path)
-        return {mtl: mtl_text(meshes).encode(), path: obj_text(meshes, up, mtl.name).encode()}
+        return {mtl: mtl_text(meshes, part_colors(model.parts)).encode(),
+                path: obj_text(meshes, up, mtl.name).encode()}
     from toonstudio.io.stl import stl_files
     return stl_files(path, meshes, model.name, up, options.split)
 

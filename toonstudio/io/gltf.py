@@ -37,9 +37,10 @@ def material(name: str, rgb) -> dict:
         "metallicFactor": 0.0, "roughnessFactor": 0.7}}
 
 
-def glb_bytes(meshes) -> bytes:
+def glb_bytes(meshes, colors: dict | None = None) -> bytes:
     """The .glb file for meshes (each with .name, .vertices (N,3), .normals (N,3), .triangles (T,3)),
-    each in its part's colour (`part_color` of its name)."""
+    each in its part's colour: colors {name: RGB 0..1} (a model's `part_colors`), else `part_color`
+    of its name."""
     blob = bytearray()
     views, accessors, gl_meshes, nodes, materials = [], [], [], [], []
 
@@ -62,7 +63,7 @@ def glb_bytes(meshes) -> bytes:
                                "NORMAL": add(n, _ARRAY_BUFFER, _FLOAT, "VEC3")},
                 "indices": add(t, _ELEMENT_ARRAY_BUFFER, _UINT, "SCALAR"), "mode": 4,
                 "material": len(materials)}
-        materials.append(material(mesh.name, part_color(mesh.name)))
+        materials.append(material(mesh.name, (colors or {}).get(mesh.name) or part_color(mesh.name)))
         gl_meshes.append({"name": mesh.name, "primitives": [prim]})
         nodes.append({"name": mesh.name, "mesh": len(gl_meshes) - 1})
     # glTF is y-up; toonstudio is z-up: a root node turns the model (-90 degrees about x).

@@ -53,11 +53,12 @@ def obj_text(meshes, up: str = "y", mtllib: str | None = None) -> str:
     return out.getvalue()
 
 
-def mtl_text(meshes) -> str:
-    """The material library: one diffuse material per mesh, in its part's colour."""
+def mtl_text(meshes, colors: dict | None = None) -> str:
+    """The material library: one diffuse material per mesh, in its part's colour (colors {name:
+    RGB 0..1}, a model's `part_colors`, else `part_color` of its name)."""
     out = ["# toonstudio materials\n"]
     for mesh in meshes:
-        r, g, b = part_color(mesh.name)
+        r, g, b = (colors or {}).get(mesh.name) or part_color(mesh.name)
         out.append(f"newmtl {mesh.name}\nKa 0 0 0\nKd {r:.4f} {g:.4f} {b:.4f}\nKs 0 0 0\nd 1\nillum 1\n")
     return "".join(out)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import rhino3dm
 
-from toonstudio.core.model import Model, part_color
+from toonstudio.core.model import Model, part_colors
 from toonstudio.io.scratch import bytes_written_by
 
 #: the 3dm archive version written: Rhino 7 and later open it
@@ -48,11 +48,12 @@ def model_3dm(model: Model) -> bytes:
     layer = rhino3dm.Layer()
     layer.Name = model.name or "toonstudio"
     layer_index = doc.Layers.Add(layer)
+    colours = part_colors(model.parts)
     for part in model.parts:
         attributes = rhino3dm.ObjectAttributes()
         attributes.Name = part.name
         attributes.LayerIndex = layer_index
-        attributes.ObjectColor = tuple(round(255 * c) for c in part_color(part.name)) + (255,)
+        attributes.ObjectColor = tuple(round(255 * c) for c in colours[part.name]) + (255,)
         attributes.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
         doc.Objects.AddSurface(on_surface(part.surface), attributes)
     return bytes_written_by(lambda path: doc.Write(path, ARCHIVE_VERSION), ".3dm")

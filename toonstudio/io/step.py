@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from toonstudio.core.model import Model, part_color
+from toonstudio.core.model import Model, part_colors
 from toonstudio.io.scratch import bytes_written_by
 
 INSTALL_HINT = "pip install 'toonstudio[cad]'"
@@ -101,10 +101,11 @@ def _document(model: Model):
     doc = TDocStd_Document(TCollection_ExtendedString("XmlXCAF"))
     shapes = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     colours = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+    part_colours = part_colors(model.parts)
     for part in model.parts:
         label = shapes.AddShape(part_shape(part.surface), False)
         TDataStd_Name.Set_s(label, TCollection_ExtendedString(part.name))
-        colours.SetColor(label, Quantity_Color(*part_color(part.name), Quantity_TOC_RGB), XCAFDoc_ColorSurf)
+        colours.SetColor(label, Quantity_Color(*part_colours[part.name], Quantity_TOC_RGB), XCAFDoc_ColorSurf)
     return doc
 
 

@@ -5,6 +5,7 @@ import cv2
 import numpy as np
 
 from toonstudio.core.mesh import MESH_CACHE, MeshCache, model_meshes
+from toonstudio.core.model import part_colors
 from toonstudio.render.camera import ViewCamera
 from toonstudio.render.lines import ContourCache, LineDrawing, LineStyle, draw_lines
 from toonstudio.render.renderer import Renderer
@@ -80,7 +81,7 @@ class ModelRenderer:
         if mode == "mask":
             return self.renderer.render_mask(meshes, camera)
         if mode == "shaded":
-            return self.renderer.render_shaded(meshes, camera, background=background)
+            return self.renderer.render_shaded(meshes, camera, part_colors(model.parts), background=background)
         # toon: flat tones under the lines mode's drawing, so that both modes draw the same lines;
         # one pass gives the tones and the drawing's hidden-line buffers
         return self.render_lines(model, camera, reuse_px=reuse_px, fill=(TOON_COLOR, background)).image

@@ -10,7 +10,7 @@ from PySide6.QtGui import QColor, QIcon, QPainter, QPixmap
 from PySide6.QtWidgets import (QAbstractItemView, QGridLayout, QHeaderView, QInputDialog, QLabel, QPushButton,
                                QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
-from toonstudio.core.model import part_color
+from toonstudio.core.model import part_colors
 from toonstudio.reconstruction.part_edits import PART_NAME
 
 WARNING_COLOR = QColor(230, 120, 0)
@@ -89,10 +89,11 @@ class PartsPanel(QWidget):
         self._updating = True
         try:
             self.tree.clear()
+            colours = part_colors(self._parts)
             for part in self._parts:
                 lo, hi = part.z_range
                 item = QTreeWidgetItem([part.name, f"{lo:.2f} to {hi:.2f}"])
-                item.setIcon(COL_NAME, swatch(part_color(part.name)))
+                item.setIcon(COL_NAME, swatch(colours[part.name]))
                 item.setData(COL_NAME, Qt.ItemDataRole.UserRole, part.name)
                 item.setFlags(item.flags() | Qt.ItemFlag.ItemIsEditable)
                 item.setTextAlignment(COL_HEIGHTS, Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter)

@@ -18,7 +18,7 @@ import numpy as np
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QInputDialog
 
-from toonstudio.core.model import part_color
+from toonstudio.core.model import part_color, part_colors
 from toonstudio.io.region_parts import (
     assign_across, assign_regions, project_regions, unassigned_regions, write_part_drawing)
 from toonstudio.reconstruction.part_edits import PART_NAME
@@ -126,14 +126,15 @@ class RegionTools:
         if found is None or i >= len(found[0]):
             return None
         views, match = found
-        key = (id(views[i]), id(match))
+        colours = part_colors(self.result.model.parts) if self.result is not None else {}   # the model's
+        key = (id(views[i]), id(match), tuple(colours.items()))
         if self._regions_layer_cache is not None and self._regions_layer_cache[0] == key:
             return self._regions_layer_cache[1]
         regions = views[i]
         lut = np.zeros((len(regions.regions) + 1, 4), np.uint8)      # index -1 (ink, paper) last
         for c in match.views[i]:
             if c.assigned is not None:
-                rgb = tuple(int(255 * v) for v in part_color(c.assigned))
+                rgb = tuple(int(255 * v) for v in colours.get(c.assigned) or part_color(c.assigned))
                 lut[c.region] = (*rgb, ASSIGNED_ALPHA)
             elif c.counted:
                 lut[c.region] = (*TRACK_COLORS[(c.track or 0) % len(TRACK_COLORS)], CANDIDATE_ALPHA)
