@@ -3,7 +3,7 @@
 The format is small enough to write directly: a JSON chunk describing buffer views and accessors,
 and one binary chunk with float32 positions and normals and uint32 indices per part. Each part's
 material is a dielectric PBR one (metallic 0, roughness 0.7) in the part's colour
-(`core.model.part_color`, sRGB), which glTF's baseColorFactor takes in linear light (glTF 2.0
+(`core.model.part_colors`, sRGB), which glTF's baseColorFactor takes in linear light (glTF 2.0
 specification, 3.9.2 "Metallic-Roughness Material"): it is converted with the sRGB transfer
 function (IEC 61966-2-1).
 """
@@ -15,7 +15,6 @@ import struct
 import numpy as np
 
 from toonstudio import __version__
-from toonstudio.core.model import part_color
 
 _FLOAT, _UINT = 5126, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
@@ -37,10 +36,9 @@ def material(name: str, rgb) -> dict:
         "metallicFactor": 0.0, "roughnessFactor": 0.7}}
 
 
-def glb_bytes(meshes, colors: dict | None = None) -> bytes:
+def glb_bytes(meshes, colors: dict) -> bytes:
     """The .glb file for meshes (each with .name, .vertices (N,3), .normals (N,3), .triangles (T,3)),
-    each in its part's colour: colors {name: RGB 0..1} (a model's `part_colors`), else `part_color`
-    of its name."""
+    each in its part's colour: colors {name: RGB 0..1} (the model's `part_colors`)."""
     blob = bytearray()
     views, accessors, gl_meshes, nodes, materials = [], [], [], [], []
 
@@ -63,7 +61,7 @@ def glb_bytes(meshes, colors: dict | None = None) -> bytes:
                                "NORMAL": add(n, _ARRAY_BUFFER, _FLOAT, "VEC3")},
                 "indices": add(t, _ELEMENT_ARRAY_BUFFER, _UINT, "SCALAR"), "mode": 4,
                 "material": len(materials)}
-        materials.append(material(mesh.name, (colors or {}).get(mesh.name) or part_color(mesh.name)))
+        materials.append(material(mesh.name, colors[mesh.name]))
         gl_meshes.append({"name": mesh.name, "primitives": [prim]})
         nodes.append({"name": mesh.name, "mesh": len(gl_meshes) - 1})
     # glTF is y-up; toonstudio is z-up: a root node turns the model (-90 degrees about x).

@@ -2,7 +2,7 @@
 
 Blender, Maya and most OBJ readers take y as up, so by default the model is turned from
 toonstudio's z-up world to y-up, (x, y, z) -> (x, z, -y), as the glTF root node does; `up="z"`
-keeps world coordinates. Each part uses a material of its own colour (`core.model.part_color`)
+keeps world coordinates. Each part uses a material of its own colour (`core.model.part_colors`)
 from the .mtl file written beside the .obj (Paul Bourke's MTL description: Kd diffuse colour,
 illum 1, no specular).
 """
@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from toonstudio.core.model import part_color
 
 UP_AXES = ("y", "z")
 
@@ -53,12 +52,12 @@ def obj_text(meshes, up: str = "y", mtllib: str | None = None) -> str:
     return out.getvalue()
 
 
-def mtl_text(meshes, colors: dict | None = None) -> str:
+def mtl_text(meshes, colors: dict) -> str:
     """The material library: one diffuse material per mesh, in its part's colour (colors {name:
-    RGB 0..1}, a model's `part_colors`, else `part_color` of its name)."""
+    RGB 0..1}: the model's `part_colors`)."""
     out = ["# toonstudio materials\n"]
     for mesh in meshes:
-        r, g, b = (colors or {}).get(mesh.name) or part_color(mesh.name)
+        r, g, b = colors[mesh.name]
         out.append(f"newmtl {mesh.name}\nKa 0 0 0\nKd {r:.4f} {g:.4f} {b:.4f}\nKs 0 0 0\nd 1\nillum 1\n")
     return "".join(out)
 
