@@ -31,13 +31,18 @@ def _hashed(name: str) -> int:
 
 def part_colors(parts) -> dict[str, tuple[float, float, float]]:
     """{name: colour} for a model's parts: each its name's colour (`part_color`) unless a part
-    it touches (its `below` and `above`, either way) already has that colour or one like it
-    (ALIKE), then the next in the palette that is like none of theirs. Taller parts choose first
-    (then by name), so a small part that touches the body changes colour rather than the body.
-    Two parts that touch never look like one, and a part keeps its colour across rebuilds while
-    it keeps its name and its neighbours theirs."""
+    it touches already has that colour or one like it (ALIKE), then the next in the palette that
+    is like none of theirs. Parts touch when one lists the other in `below` or `above` (either
+    way), or when their control nets' bounding boxes overlap (a limb beside the body, which the
+    segmentation does not link). Taller parts choose first (then by name), so a small part that
+    touches the body changes colour rather than the body. Two parts that touch never look like
+    one, and a part keeps its colour across rebuilds while it keeps its name and its neighbours
+    theirs."""
     parts = list(parts)
-    touching: list[set[int]] = [set() for _ in parts]
+    nets = [p.surface.control_points.reshape(-1, 3) for p in parts]
+    lo, hi = np.array([n.min(axis=0) for n in nets]).reshape(-1, 3), np.array([n.max(axis=0) for n in nets]).reshape(-1, 3)
+    overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+    touching: list[set[int]] = [set(np.flatnonzero(row)) - {i} for i, row in enumerate(overlap)]
     for i, p in enumerate(parts):
         for j in (*p.below, *p.above):
             if 0 <= j < len(parts) and j != i:
