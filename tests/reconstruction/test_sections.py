@@ -128,12 +128,12 @@ def test_an_edge_that_grazes_another_components_outline_is_not_held():
     diagonal = int(np.argmin(np.abs(d - math.pi / 4)))
     square = np.array([[-10.0, -10.0], [10.0, -10.0], [10.0, 9.5], [9.5, 10.0], [-10.0, 10.0]])
     chin = np.array([[12.0, 4.5], [15.0, 4.5], [12.0, 7.5]])          # its long edge on x + y = 19.5
-    free = grazing_edges([square, chin], [0, 0], d, short=2.0)
+    free = grazing_edges([square, chin], [0, 0], d)
     assert free[0, diagonal] and not free[1].any() and free[0].sum() == 1
-    assert not grazing_edges([square, chin], [0, 1], d, short=2.0).any()        # other slices
-    assert not grazing_edges([square, chin], [0, 0], d, short=0.5).any()        # not short enough
+    assert not grazing_edges([square, chin], [0, 1], d).any()                   # other slices
+    assert not grazing_edges([square, chin], [0, 0], d, ratio=0.1).any()        # not short enough
     twin = square + [0.0, -30.0]                                                 # off that line
-    assert not grazing_edges([square, twin], [0, 0], d, short=2.0)[:, diagonal].any()
+    assert not grazing_edges([square, twin], [0, 0], d)[:, diagonal].any()
     # the freed edge lets the section round the corner instead of reaching into it
     V, counts = padded_polygons([square]), np.array([len(square)])
     held = support_sections(V, counts, d, 400)[0]

@@ -14,7 +14,7 @@ from toonstudio.reconstruction.hull import HullError, voted_hull
 from toonstudio.reconstruction.limbs import limb_drawings, round_across
 from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import (PartTrack, absorb_slivers, drop_ghosts, join_slices, overlapped,
-                                             track_parts)
+                                             split_bands, track_parts)
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import grazing_edges, known_directions, support_sections
 from toonstudio.reconstruction.side_limbs import body_drawings, find_tubes, unknown_sides, with_tubes
@@ -86,7 +86,6 @@ ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (
 LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, as shapes) join by a straight piece
 SLIDE_WINDOW = 6  # a section's samples may slide this many places along it from one to the next (`shape_steps`)
-GRAZING_PX = 12.0  # a component's edge shorter than this on another's outline only grazes it (`grazing_edges`)
 
 
 def symmetry_setting(value) -> float | str | None:
@@ -164,13 +163,17 @@ def _tracked(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: R
     slices = [[p for p in comps if polygon_area(p) >= min_area] for comps in hull.slices]
     if not any(slices):
         raise HullError("the visual hull has no slice larger than the noise threshold")
-    dz = step / frames[0].scale
-    height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
-              - next(s for s, comps in enumerate(slices) if comps)) * dz
-    tracks = drop_ghosts(absorb_slivers(track_parts(slices), slices, dz, SLIVER * height), slices,
-                         np.array([f.direction for f in frames]), GHOST_GAP_PX / frames[0].scale)
+    tracks = _tracks_of(slices, frames, step / frames[0].scale)
     timings["parts"] = timings.get("parts", 0.0) + time.perf_counter() - t
     return hull, slices, tracks
+
+
+def _tracks_of(slices: list[list[np.ndarray]], frames: list[ViewFrame], dz: float) -> list[PartTrack]:
+    """The parts over slices' components (slice spacing dz), slivers absorbed, ghosts dropped."""
+    height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
+              - next(s for s, comps in enumerate(slices) if comps)) * dz
+    return drop_ghosts(absorb_slivers(track_parts(slices), slices, dz, SLIVER * height), slices,
+                       np.array([f.direction for f in frames]), GHOST_GAP_PX / frames[0].scale)
 
 
 def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
@@ -198,6 +201,10 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
         if tubes:
             body, hidden = body_drawings(silhouettes, frames, hull.heights, tubes)
             hull, slices, tracks = _tracked(body, frames, settings, stage, timings, False)
+    # bands where the body's pieces merge and part again, once the limbs beside it are apart
+    banded = split_bands(slices, dz)
+    if banded is not slices:
+        slices, tracks = banded, _tracks_of(banded, frames, dz)
     body_tracks = len(tracks)
     tracks, slices = with_tubes(tracks, slices, tubes)
     # names say left and back in the character's frame: world x and y, or with a mirror plane
@@ -211,8 +218,7 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     stage("sections", 0.0)
     t = time.perf_counter()
     flat = sorted({sk for track in tracks for sk in track.members})
-    unknown = grazing_edges([slices[s][k] for s, k in flat], [s for s, _ in flat], directions,
-                            GRAZING_PX / frames[0].scale)
+    unknown = grazing_edges([slices[s][k] for s, k in flat], [s for s, _ in flat], directions)
     if hidden is not None:
         body_members = {sk for track in tracks[:body_tracks] for sk in track.members}
         on_body = np.array([sk in body_members for sk in flat])

@@ -9,11 +9,12 @@ that meet are recorded as neighbours.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from toonstudio.reconstruction.polyline import clip_convex, padded_polygons, polygon_area
+from toonstudio.reconstruction.polyline import clip_convex, cut_convex, padded_polygons, polygon_area
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,129 @@ def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
     for (s, i, j) in pairs[hit]:
         out[s - 1][i - first[s - 1], j - first[s]] = True
     return out
+
+
+#: a piece that merges into a component and leaves it again (`split_bands`) holds at least this
+#: share of the merged component's area, and is back within BAND_LENGTH times its size (the
+#: square root of its area) as a piece of an area within a factor BAND_ALIKE of its own
+BAND_SHARE, BAND_LENGTH, BAND_ALIKE = 0.1, 2.0, 2.0
+#: the lines that separate it from the rest below and above the band turn by at most 10 degrees
+BAND_TURN = math.cos(math.radians(10))
+
+
+def _separating_line(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """(n (2,), c): a line n . x = c between disjoint convex CCW polygons a (k, 2) and b (m, 2),
+    a on its n . x <= c side, halfway across the widest gap between them along an edge normal
+    of either (there is one: separating axes); None when they overlap."""
+    edges = np.concatenate([np.roll(a, -1, axis=0) - a, np.roll(b, -1, axis=0) - b])
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    length = np.linalg.norm(normals, axis=1)
+    normals = normals[length > 0] / length[length > 0, None]
+    pa, pb = a @ normals.T, b @ normals.T
+    gap_ab, gap_ba = pb.min(0) - pa.max(0), pa.min(0) - pb.max(0)     # b beyond a along +n / -n
+    gap = np.maximum(gap_ab, gap_ba)
+    k = int(np.argmax(gap))
+    if gap[k] <= 0:
+        return None
+    if gap_ab[k] >= gap_ba[k]:
+        return normals[k], float(pa[:, k].max() + gap[k] / 2)
+    return -normals[k], float(-pa[:, k].min() + gap[k] / 2)
+
+
+def split_bands(slices: list[list[np.ndarray]], dz: float) -> list[list[np.ndarray]]:
+    """The slices with every band cut apart: where a piece B (an ear) merges into a bigger
+    component (the head's) and a piece like it leaves again a little higher up (BAND_SHARE,
+    BAND_LENGTH, BAND_ALIKE), no view separated them in between, and the hull's one convex
+    component there stands for both. It is cut into B's cell and the rest along the line that
+    separates B from the rest below the band, turned and moved towards the line that separates
+    them above it (BAND_TURN). The cells cover the component, so every drawing is drawn as
+    before, and the parts go on through the band: not a head that swallows an ear for a while,
+    with a ledge where it does.
+
+    slices: each slice's components, convex CCW polygons (k, 2), bottom to top; dz: their spacing.
+    Returns new lists (the cells after each slice's other components), or `slices` itself when
+    there is no band."""
+    overlaps = _slice_overlaps(slices)
+    areas = [np.array([polygon_area(p) for p in comps]) for comps in slices]
+    lines: dict[tuple[int, int], list[tuple[np.ndarray, float, float]]] = {}
+    for s in range(1, len(slices)):
+        for c in np.flatnonzero(overlaps[s - 1].sum(axis=0) >= 2):
+            preds = np.flatnonzero(overlaps[s - 1][:, c])
+            big = preds[np.argmax(areas[s - 1][preds])]
+            for b in preds[(preds != big) & (areas[s - 1][preds] >= BAND_SHARE * areas[s][c])]:
+                _band(slices, overlaps, areas, s, int(c), slices[s - 1][big], slices[s - 1][b], dz, lines)
+    if not lines:
+        return slices
+    out = [list(comps) for comps in slices]
+    for (s, c), found in lines.items():
+        rest, cells = slices[s][c], []
+        for i, (n, d, gap) in enumerate(found):      # B's cell: n . x >= d + gap, and on the rest's
+            cell = cut_convex(slices[s][c], -n, -d - gap)                # side of the others' lines
+            for j, (m, e, w) in enumerate(found):
+                cell = cell if j == i or cell is None else cut_convex(cell, m, e - w)
+            if cell is not None and rest is not None:
+                cells.append(cell)
+                rest = cut_convex(rest, n, d - gap)
+        # crossing lines (two pieces' cells that would overlap) leave the component whole; the
+        # gaps' strips are all that the cells may leave out
+        if rest is not None and cells and polygon_area(rest) + sum(polygon_area(p) for p in cells) \
+                + sum(2 * gap for *_, gap in found) * _diameter(slices[s][c]) >= (1 - 1e-6) * areas[s][c]:
+            out[s][c] = rest
+            out[s] += cells
+    return out
+
+
+def _diameter(poly: np.ndarray) -> float:
+    """The largest coordinate extent of a polygon (k, 2)."""
+    return float(np.ptp(poly, axis=0).max())
+
+
+def _band(slices, overlaps, areas, s, c, below_big, below_piece, dz, lines) -> None:
+    """Follow the component c that `below_piece` merged into at slice s (with `below_big`) up to
+    where a piece like it leaves again; record the band's cutting lines in `lines`
+    ({(slice, component): [(n, d, gap)]}: the piece's cell on the n . x >= d + gap side, the
+    rest's on the n . x <= d - gap side)."""
+    start = _separating_line(below_big, below_piece)
+    if start is None:
+        return
+    area = polygon_area(below_piece)
+    limit = BAND_LENGTH * np.sqrt(area)
+    chain, t, k = [], s, c
+    while True:
+        chain.append((t, k))
+        if t + 1 >= len(slices):
+            return
+        succ = np.flatnonzero(overlaps[t][k])
+        if succ.size == 0:
+            return
+        if succ.size >= 2:
+            big = succ[np.argmax(areas[t + 1][succ])]
+            back = [j for j in succ if j != big and convex_overlap(slices[t + 1][j], below_piece)
+                    and 1 / BAND_ALIKE <= areas[t + 1][j] / area <= BAND_ALIKE]
+            if back:
+                end = _separating_line(slices[t + 1][big], slices[t + 1][back[0]])
+                break
+            k = int(big)
+        else:
+            k = int(succ[0])
+        t += 1
+        if (t - s) * dz > limit:
+            return
+    if end is None:
+        return
+    (n0, c0), (n1, c1) = start, end
+    if n0 @ n1 < BAND_TURN:
+        return
+    # the cells of consecutive slices keep apart by a gap a little over the line's move a slice,
+    # else the rest of one would overlap the piece's cell of the next and the piece would seem to
+    # merge into it again
+    reach = max(_diameter(slices[u][k]) for u, k in chain)
+    gap = 0.6 * (abs(c1 - c0) + reach * float(np.linalg.norm(n1 - n0))) / (len(chain) + 1) + 1e-9 * reach
+    for i, (u, k) in enumerate(chain):
+        f = (i + 1) / (len(chain) + 1)
+        n = (1 - f) * n0 + f * n1
+        norm = float(np.linalg.norm(n))
+        lines.setdefault((u, k), []).append((n / norm, ((1 - f) * c0 + f * c1) / norm, gap))
 
 
 FORK_AREA = 0.6      # branches whose second largest has this fraction of the largest's area fork

@@ -93,10 +93,10 @@ def unit_normals(angles) -> np.ndarray:
 
 
 def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: np.ndarray,
-                  short: float, ratio: float = 0.5) -> np.ndarray:
+                  ratio: float = 0.5) -> np.ndarray:
     """Which polygons' edges (P, M) bool along the known normals (M,) only graze an outline that
-    another component of the same slice draws: shorter than `short` (world units) and than
-    `ratio` times that component's edge on the same line.
+    another component of the same slice draws: shorter than `ratio` times that component's edge
+    on the same line.
 
     polygons: convex (k, 2) CCW slice components; slice_of (P,) their slices. A view's run end at
     a slice is one line x . e_j = c, and every component that reaches it has an edge there. Where
@@ -104,7 +104,9 @@ def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: n
     that the chin draws, for a few rows: that short edge says nothing of the chest (the chin makes
     the outline), and holding the chest's section out to it makes boxy sections at those heights
     between round ones, ledges across the body. Such edges are left to be interpolated across,
-    like corners (`support_sections`' `unknown`); the outline is still drawn by the other."""
+    like corners (`support_sections`' `unknown`); the outline is still drawn by the other. So
+    is an ear's edge on the line that the head beside it draws in a profile, which no view
+    separates from the head: held, it would make the ear as deep as the head."""
     M = len(directions)
     out = np.zeros((len(polygons), M), bool)
     slice_of = np.asarray(slice_of)
@@ -129,7 +131,7 @@ def grazing_edges(polygons: list[np.ndarray], slice_of: list[int], directions: n
     lines[group, rank], lengths[group, rank] = top, length
     same = np.abs(lines[:, :, None] - lines[:, None, :]) <= 1e-6 * size                 # NaN: never
     longest = np.where(same, lengths[:, None], 0.0).max(axis=2)[group, rank]            # (Q, M)
-    out[shared] = (length < short) & (length < ratio * longest)
+    out[shared] = length < ratio * longest
     return out
 
 
