@@ -86,6 +86,7 @@ ABRUPT = 3.0    # a step this many times its neighbours' is a step of the hull (
 LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each side of its axis (view 0 px)
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, as shapes) join by a straight piece
 SLIDE_WINDOW = 6  # a section's samples may slide this many places along it from one to the next (`shape_steps`)
+BAND_OVERLAP_PX = 4.0  # a band's cells reach this far (view 0 px) past the cut between them (`split_bands`)
 
 
 def symmetry_setting(value) -> float | str | None:
@@ -163,16 +164,17 @@ def _tracked(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: R
     slices = [[p for p in comps if polygon_area(p) >= min_area] for comps in hull.slices]
     if not any(slices):
         raise HullError("the visual hull has no slice larger than the noise threshold")
-    tracks = _tracks_of(slices, frames, step / frames[0].scale)
+    tracks = _tracks_of(slices, (), frames, step / frames[0].scale)
     timings["parts"] = timings.get("parts", 0.0) + time.perf_counter() - t
     return hull, slices, tracks
 
 
-def _tracks_of(slices: list[list[np.ndarray]], frames: list[ViewFrame], dz: float) -> list[PartTrack]:
-    """The parts over slices' components (slice spacing dz), slivers absorbed, ghosts dropped."""
+def _tracks_of(slices: list[list[np.ndarray]], apart, frames: list[ViewFrame], dz: float) -> list[PartTrack]:
+    """The parts over slices' components (slice spacing dz; `apart` as track_parts takes it),
+    slivers absorbed, ghosts dropped."""
     height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
               - next(s for s, comps in enumerate(slices) if comps)) * dz
-    return drop_ghosts(absorb_slivers(track_parts(slices), slices, dz, SLIVER * height), slices,
+    return drop_ghosts(absorb_slivers(track_parts(slices, apart), slices, dz, SLIVER * height), slices,
                        np.array([f.direction for f in frames]), GHOST_GAP_PX / frames[0].scale)
 
 
@@ -202,9 +204,9 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
             body, hidden = body_drawings(silhouettes, frames, hull.heights, tubes)
             hull, slices, tracks = _tracked(body, frames, settings, stage, timings, False)
     # bands where the body's pieces merge and part again, once the limbs beside it are apart
-    banded = split_bands(slices, dz)
-    if banded is not slices:
-        slices, tracks = banded, _tracks_of(banded, frames, dz)
+    banded, apart = split_bands(slices, dz, BAND_OVERLAP_PX / frames[0].scale)
+    if apart:
+        slices, tracks = banded, _tracks_of(banded, apart, frames, dz)
     body_tracks = len(tracks)
     tracks, slices = with_tubes(tracks, slices, tubes)
     # names say left and back in the character's frame: world x and y, or with a mirror plane

@@ -110,100 +110,102 @@ def _separating_line(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float] |
     return -normals[k], float(-pa[:, k].min() + gap[k] / 2)
 
 
-def split_bands(slices: list[list[np.ndarray]], dz: float) -> list[list[np.ndarray]]:
+def split_bands(slices: list[list[np.ndarray]], dz: float,
+                overlap: float) -> tuple[list[list[np.ndarray]], set]:
     """The slices with every band cut apart: where a piece B (an ear) merges into a bigger
     component (the head's) and a piece like it leaves again a little higher up (BAND_SHARE,
     BAND_LENGTH, BAND_ALIKE), no view separated them in between, and the hull's one convex
     component there stands for both. It is cut into B's cell and the rest along the line that
     separates B from the rest below the band, turned and moved towards the line that separates
-    them above it (BAND_TURN). The cells cover the component, so every drawing is drawn as
-    before, and the parts go on through the band: not a head that swallows an ear for a while,
-    with a ledge where it does.
+    them above it (BAND_TURN), each cell reaching `overlap` past it: the cells cover the
+    component, so every drawing is drawn as before, and where their sections round off along the
+    cut they still meet. The parts go on through the band: not a head that swallows an ear for a
+    while, with a ledge where it does.
 
-    slices: each slice's components, convex CCW polygons (k, 2), bottom to top; dz: their spacing.
-    Returns new lists (the cells after each slice's other components), or `slices` itself when
-    there is no band."""
+    slices: each slice's components, convex CCW polygons (k, 2), bottom to top; dz: their
+    spacing; overlap: world units. Returns new lists (the cells after each slice's other
+    components; `slices` itself when there is no band) and the pairs ((s, i), (s + 1, j)) of
+    components on either side of a band's cut, which overlap along the moving line but do not go
+    on into each other (`track_parts`' `apart`)."""
     overlaps = _slice_overlaps(slices)
     areas = [np.array([polygon_area(p) for p in comps]) for comps in slices]
-    lines: dict[tuple[int, int], list[tuple[np.ndarray, float, float]]] = {}
+    bands = []
     for s in range(1, len(slices)):
         for c in np.flatnonzero(overlaps[s - 1].sum(axis=0) >= 2):
             preds = np.flatnonzero(overlaps[s - 1][:, c])
             big = preds[np.argmax(areas[s - 1][preds])]
             for b in preds[(preds != big) & (areas[s - 1][preds] >= BAND_SHARE * areas[s][c])]:
-                _band(slices, overlaps, areas, s, int(c), slices[s - 1][big], slices[s - 1][b], dz, lines)
-    if not lines:
-        return slices
+                band = _band(slices, overlaps, areas, s, int(c), int(big), int(b), dz)
+                if band is not None:
+                    bands.append(band)
+    if not bands:
+        return slices, set()
+    lines: dict[tuple[int, int], list[tuple[int, np.ndarray, float]]] = {}
+    for i, band in enumerate(bands):
+        for u, k, n, d in band["cuts"]:
+            lines.setdefault((u, k), []).append((i, n, d))
     out = [list(comps) for comps in slices]
+    side: list[dict[tuple[int, int], bool]] = [dict(band["ends"]) for band in bands]   # on B's side?
     for (s, c), found in lines.items():
         rest, cells = slices[s][c], []
-        for i, (n, d, gap) in enumerate(found):      # B's cell: n . x >= d + gap, and on the rest's
-            cell = cut_convex(slices[s][c], -n, -d - gap)                # side of the others' lines
-            for j, (m, e, w) in enumerate(found):
-                cell = cell if j == i or cell is None else cut_convex(cell, m, e - w)
+        for i, n, d in found:                 # B's cell: n . x >= d - overlap, and on the rest's
+            cell = cut_convex(slices[s][c], -n, overlap - d)          # side of the others' lines
+            for j, m, e in found:
+                cell = cell if j == i or cell is None else cut_convex(cell, m, e + overlap)
             if cell is not None and rest is not None:
-                cells.append(cell)
-                rest = cut_convex(rest, n, d - gap)
-        # crossing lines (two pieces' cells that would overlap) leave the component whole; the
-        # gaps' strips are all that the cells may leave out
-        if rest is not None and cells and polygon_area(rest) + sum(polygon_area(p) for p in cells) \
-                + sum(2 * gap for *_, gap in found) * _diameter(slices[s][c]) >= (1 - 1e-6) * areas[s][c]:
-            out[s][c] = rest
-            out[s] += cells
-    return out
+                cells.append((i, cell))
+                rest = cut_convex(rest, n, d + overlap)
+        # crossing lines (two pieces' cells that would overlap) leave the component whole
+        if rest is None or not cells or \
+                polygon_area(rest) + sum(polygon_area(p) for _, p in cells) < (1 - 1e-6) * areas[s][c]:
+            continue
+        out[s][c] = rest
+        for i, _, _ in found:
+            side[i][s, c] = False
+        for i, cell in cells:
+            for j, _, _ in found:
+                side[j][s, len(out[s])] = i == j
+            out[s].append(cell)
+    apart = {(a, b) for sides in side for a in sides for b in sides
+             if b[0] == a[0] + 1 and sides[a] != sides[b]}
+    return out, apart
 
 
-def _diameter(poly: np.ndarray) -> float:
-    """The largest coordinate extent of a polygon (k, 2)."""
-    return float(np.ptp(poly, axis=0).max())
-
-
-def _band(slices, overlaps, areas, s, c, below_big, below_piece, dz, lines) -> None:
-    """Follow the component c that `below_piece` merged into at slice s (with `below_big`) up to
-    where a piece like it leaves again; record the band's cutting lines in `lines`
-    ({(slice, component): [(n, d, gap)]}: the piece's cell on the n . x >= d + gap side, the
-    rest's on the n . x <= d - gap side)."""
-    start = _separating_line(below_big, below_piece)
+def _band(slices, overlaps, areas, s, c, big, piece, dz) -> dict | None:
+    """The band of the piece (index `piece` at slice s - 1) that merged into component c at
+    slice s with the component `big`, followed up to where a piece like it leaves again:
+    {"cuts": [(slice, component, n, d)], the piece's cell on the n . x >= d side of each;
+    "ends": {(slice, component): on the piece's side?} for the pieces below and above}, or None."""
+    below_piece = slices[s - 1][piece]
+    start = _separating_line(slices[s - 1][big], below_piece)
     if start is None:
-        return
-    area = polygon_area(below_piece)
-    limit = BAND_LENGTH * np.sqrt(area)
+        return None
+    area = areas[s - 1][piece]
+    limit = BAND_LENGTH * np.sqrt(area) / dz                      # slices
     chain, t, k = [], s, c
     while True:
         chain.append((t, k))
-        if t + 1 >= len(slices):
-            return
-        succ = np.flatnonzero(overlaps[t][k])
-        if succ.size == 0:
-            return
-        if succ.size >= 2:
-            big = succ[np.argmax(areas[t + 1][succ])]
-            back = [j for j in succ if j != big and convex_overlap(slices[t + 1][j], below_piece)
-                    and 1 / BAND_ALIKE <= areas[t + 1][j] / area <= BAND_ALIKE]
-            if back:
-                end = _separating_line(slices[t + 1][big], slices[t + 1][back[0]])
-                break
-            k = int(big)
-        else:
-            k = int(succ[0])
-        t += 1
-        if (t - s) * dz > limit:
-            return
-    if end is None:
-        return
+        succ = np.flatnonzero(overlaps[t][k]) if t + 1 < len(slices) else []
+        if len(succ) == 0 or t - s > limit:
+            return None
+        top = succ[np.argmax(areas[t + 1][succ])]
+        back = [j for j in succ if j != top and convex_overlap(slices[t + 1][j], below_piece)
+                and 1 / BAND_ALIKE <= areas[t + 1][j] / area <= BAND_ALIKE]
+        if back:
+            break
+        k, t = int(top), t + 1
+    end = _separating_line(slices[t + 1][top], slices[t + 1][back[0]])
+    if end is None or start[0] @ end[0] < BAND_TURN:
+        return None
     (n0, c0), (n1, c1) = start, end
-    if n0 @ n1 < BAND_TURN:
-        return
-    # the cells of consecutive slices keep apart by a gap a little over the line's move a slice,
-    # else the rest of one would overlap the piece's cell of the next and the piece would seem to
-    # merge into it again
-    reach = max(_diameter(slices[u][k]) for u, k in chain)
-    gap = 0.6 * (abs(c1 - c0) + reach * float(np.linalg.norm(n1 - n0))) / (len(chain) + 1) + 1e-9 * reach
+    cuts = []
     for i, (u, k) in enumerate(chain):
         f = (i + 1) / (len(chain) + 1)
         n = (1 - f) * n0 + f * n1
         norm = float(np.linalg.norm(n))
-        lines.setdefault((u, k), []).append((n / norm, ((1 - f) * c0 + f * c1) / norm, gap))
+        cuts.append((u, k, n / norm, ((1 - f) * c0 + f * c1) / norm))
+    ends = {(s - 1, big): False, (s - 1, piece): True, (t + 1, int(top)): False, (t + 1, int(back[0])): True}
+    return {"cuts": cuts, "ends": ends}
 
 
 FORK_AREA = 0.6      # branches whose second largest has this fraction of the largest's area fork
@@ -224,11 +226,13 @@ def _continues(overlap: np.ndarray, area_lo: np.ndarray, area_up: np.ndarray, j:
             and not _forks(area_lo[preds]) and not _forks(area_up[succs]))
 
 
-def track_parts(slices: list[list[np.ndarray]]) -> list[PartTrack]:
+def track_parts(slices: list[list[np.ndarray]], apart=()) -> list[PartTrack]:
     """Split slice components into parts.
 
-    slices: for each slice, bottom to top, its components as convex CCW polygons (k, 2).
-    Returns the parts ordered by where they start (lowest first).
+    slices: for each slice, bottom to top, its components as convex CCW polygons (k, 2); apart:
+    pairs ((s, i), (s + 1, j)) of components that touch but are not to go on into each other (the
+    two sides of a band's cut, `split_bands`). Returns the parts ordered by where they start
+    (lowest first).
 
     The dominant component goes on through merges and splits: the smaller component that joins
     it ends its part (its cap lies inside the dominant one), the one that leaves begins a part.
@@ -244,6 +248,8 @@ def track_parts(slices: list[list[np.ndarray]]) -> list[PartTrack]:
     part_of_prev: list[int] = []
     area_prev = np.zeros(0)
     overlaps = [np.zeros((0, len(slices[0])), bool)] + _slice_overlaps(slices) if slices else []
+    for (s, i), (_, j) in apart:
+        overlaps[s + 1][i, j] = False
     for s, comps in enumerate(slices):
         overlap = overlaps[s]
         area = np.array([polygon_area(p) for p in comps])
