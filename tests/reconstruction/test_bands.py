@@ -44,7 +44,7 @@ def test_each_ear_is_one_part_through_the_band_and_the_head_stays_round(banded):
 
 
 def test_without_the_cut_the_head_swallows_the_ears_in_the_band(monkeypatch):
-    monkeypatch.setattr(build_module, "split_bands", lambda slices, dz, overlap: (slices, set()))
+    monkeypatch.setattr(build_module, "split_bands", lambda slices, overlaps, dz, overlap: (slices, overlaps))
     _, _, parts = head_and_ears()
     bar = section(parts, 1.0)
     assert np.ptp(bar[:, 0]) > 1.5 * 2 * HEAD[1][0], np.ptp(bar[:, 0])

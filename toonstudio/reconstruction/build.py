@@ -14,7 +14,7 @@ from toonstudio.reconstruction.hull import HullError, voted_hull
 from toonstudio.reconstruction.limbs import limb_drawings, round_across
 from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import (PartTrack, absorb_slivers, drop_ghosts, join_slices, overlapped,
-                                             split_bands, track_parts)
+                                             slice_overlaps, split_bands, track_parts)
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import grazing_edges, known_directions, support_sections
 from toonstudio.reconstruction.side_limbs import body_drawings, find_tubes, unknown_sides, with_tubes
@@ -146,8 +146,9 @@ def fit_sections(polygons: list[np.ndarray], directions: np.ndarray, settings: R
 
 def _tracked(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: ReconstructionSettings,
              stage: Callable[[str, float], None], timings: dict, limb: bool):
-    """The visual hull of silhouettes (H_i, W_i) bool, its slices' components (noise left out)
-    and the parts over them; the stages' seconds added to `timings`."""
+    """The visual hull of silhouettes (H_i, W_i) bool, its slices' components (noise left out),
+    their overlaps (`slice_overlaps`) and the parts over them; the stages' seconds added to
+    `timings`."""
     stage("visual hull", 0.0)
     t = time.perf_counter()
     step = settings.slice_step_px
@@ -164,17 +165,19 @@ def _tracked(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings: R
     slices = [[p for p in comps if polygon_area(p) >= min_area] for comps in hull.slices]
     if not any(slices):
         raise HullError("the visual hull has no slice larger than the noise threshold")
-    tracks = _tracks_of(slices, (), frames, step / frames[0].scale)
+    overlaps = slice_overlaps(slices)
+    tracks = _tracks_of(slices, overlaps, frames, step / frames[0].scale)
     timings["parts"] = timings.get("parts", 0.0) + time.perf_counter() - t
-    return hull, slices, tracks
+    return hull, slices, overlaps, tracks
 
 
-def _tracks_of(slices: list[list[np.ndarray]], apart, frames: list[ViewFrame], dz: float) -> list[PartTrack]:
-    """The parts over slices' components (slice spacing dz; `apart` as track_parts takes it),
-    slivers absorbed, ghosts dropped."""
+def _tracks_of(slices: list[list[np.ndarray]], overlaps: list[np.ndarray], frames: list[ViewFrame],
+               dz: float) -> list[PartTrack]:
+    """The parts over slices' components (their overlaps as track_parts takes them; slice
+    spacing dz), slivers absorbed, ghosts dropped."""
     height = (len(slices) - next(s for s, comps in enumerate(slices[::-1]) if comps)
               - next(s for s, comps in enumerate(slices) if comps)) * dz
-    return drop_ghosts(absorb_slivers(track_parts(slices, apart), slices, dz, SLIVER * height), slices,
+    return drop_ghosts(absorb_slivers(track_parts(slices, overlaps), slices, dz, SLIVER * height), slices,
                        np.array([f.direction for f in frames]), GHOST_GAP_PX / frames[0].scale)
 
 
@@ -194,7 +197,7 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
         silhouettes, frames = with_mirrored_views(silhouettes, frames, front)
         frames = [replace(f, angle_deg=(f.angle_deg - aligned(front)) % 360.0) for f in frames]
     timings = {}
-    hull, slices, tracks = _tracked(silhouettes, frames, settings, stage, timings, limb)
+    hull, slices, overlaps, tracks = _tracked(silhouettes, frames, settings, stage, timings, limb)
     dz = settings.slice_step_px / frames[0].scale
     directions = known_directions([f.angle_deg for f in frames])
     tubes, hidden = [], None
@@ -202,11 +205,11 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
         tubes = find_tubes(slices, tracks, dz)     # limbs beside the body (side_limbs.py)
         if tubes:
             body, hidden = body_drawings(silhouettes, frames, hull.heights, tubes)
-            hull, slices, tracks = _tracked(body, frames, settings, stage, timings, False)
+            hull, slices, overlaps, tracks = _tracked(body, frames, settings, stage, timings, False)
     # bands where the body's pieces merge and part again, once the limbs beside it are apart
-    banded, apart = split_bands(slices, dz, BAND_OVERLAP_PX / frames[0].scale)
-    if apart:
-        slices, tracks = banded, _tracks_of(banded, apart, frames, dz)
+    banded, overlaps = split_bands(slices, overlaps, dz, BAND_OVERLAP_PX / frames[0].scale)
+    if banded is not slices:
+        slices, tracks = banded, _tracks_of(banded, overlaps, frames, dz)
     body_tracks = len(tracks)
     tracks, slices = with_tubes(tracks, slices, tubes)
     # names say left and back in the character's frame: world x and y, or with a mirror plane

@@ -54,7 +54,7 @@ def convex_overlap(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(_convex_overlaps(padded_polygons([a], k), padded_polygons([b], k))[0])
 
 
-def _slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
+def slice_overlaps(slices: list[list[np.ndarray]]) -> list[np.ndarray]:
     """For each slice s > 0, the (len(slices[s-1]), len(slices[s])) bool matrix of overlaps.
 
     Boxes pick the candidate pairs of every consecutive slice pair; one batched separating-axis
@@ -110,8 +110,8 @@ def _separating_line(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float] |
     return -normals[k], float(-pa[:, k].min() + gap[k] / 2)
 
 
-def split_bands(slices: list[list[np.ndarray]], dz: float,
-                overlap: float) -> tuple[list[list[np.ndarray]], set]:
+def split_bands(slices: list[list[np.ndarray]], overlaps: list[np.ndarray], dz: float,
+                overlap: float) -> tuple[list[list[np.ndarray]], list[np.ndarray]]:
     """The slices with every band cut apart: where a piece B (an ear) merges into a bigger
     component (the head's) and a piece like it leaves again a little higher up (BAND_SHARE,
     BAND_LENGTH, BAND_ALIKE), no view separated them in between, and the hull's one convex
@@ -122,24 +122,27 @@ def split_bands(slices: list[list[np.ndarray]], dz: float,
     cut they still meet. The parts go on through the band: not a head that swallows an ear for a
     while, with a ledge where it does.
 
-    slices: each slice's components, convex CCW polygons (k, 2), bottom to top; dz: their
-    spacing; overlap: world units. Returns new lists (the cells after each slice's other
-    components; `slices` itself when there is no band) and the pairs ((s, i), (s + 1, j)) of
-    components on either side of a band's cut, which overlap along the moving line but do not go
-    on into each other (`track_parts`' `apart`)."""
-    overlaps = _slice_overlaps(slices)
+    slices: each slice's components, convex CCW polygons (k, 2), bottom to top; overlaps: theirs
+    (`slice_overlaps`); dz: their spacing; overlap: world units. Returns new lists (the cells
+    after each slice's other components) and their overlaps, in which the components on either
+    side of a band's cut, which overlap along the moving line, do not go on into each other; or
+    the inputs themselves when there is no band."""
     areas = [np.array([polygon_area(p) for p in comps]) for comps in slices]
+    # each component's successors: how many, and the largest (-1: none)
+    succs = [o.sum(axis=1).tolist() for o in overlaps]
+    largest = [np.where(o.any(axis=1), np.argmax(np.where(o, a[None, :], -1.0), axis=1), -1).tolist()
+               if o.size else [-1] * o.shape[0] for o, a in zip(overlaps, areas[1:])]
     bands = []
     for s in range(1, len(slices)):
         for c in np.flatnonzero(overlaps[s - 1].sum(axis=0) >= 2):
             preds = np.flatnonzero(overlaps[s - 1][:, c])
             big = preds[np.argmax(areas[s - 1][preds])]
             for b in preds[(preds != big) & (areas[s - 1][preds] >= BAND_SHARE * areas[s][c])]:
-                band = _band(slices, overlaps, areas, s, int(c), int(big), int(b), dz)
+                band = _band(slices, overlaps, (areas, succs, largest), s, int(c), int(big), int(b), dz)
                 if band is not None:
                     bands.append(band)
     if not bands:
-        return slices, set()
+        return slices, overlaps
     lines: dict[tuple[int, int], list[tuple[int, np.ndarray, float]]] = {}
     for i, band in enumerate(bands):
         for u, k, n, d in band["cuts"]:
@@ -166,16 +169,20 @@ def split_bands(slices: list[list[np.ndarray]], dz: float,
             for j, _, _ in found:
                 side[j][s, len(out[s])] = i == j
             out[s].append(cell)
-    apart = {(a, b) for sides in side for a in sides for b in sides
-             if b[0] == a[0] + 1 and sides[a] != sides[b]}
-    return out, apart
+    cut = slice_overlaps(out)
+    for sides in side:
+        for a, b in ((a, b) for a in sides for b in sides if b[0] == a[0] + 1 and sides[a] != sides[b]):
+            cut[a[0]][a[1], b[1]] = False
+    return out, cut
 
 
-def _band(slices, overlaps, areas, s, c, big, piece, dz) -> dict | None:
+def _band(slices, overlaps, counts, s, c, big, piece, dz) -> dict | None:
     """The band of the piece (index `piece` at slice s - 1) that merged into component c at
-    slice s with the component `big`, followed up to where a piece like it leaves again:
+    slice s with the component `big`, followed up to where a piece like it leaves again
+    (counts: the components' areas, how many successors each has and its largest one):
     {"cuts": [(slice, component, n, d)], the piece's cell on the n . x >= d side of each;
     "ends": {(slice, component): on the piece's side?} for the pieces below and above}, or None."""
+    areas, succs, largest = counts
     below_piece = slices[s - 1][piece]
     start = _separating_line(slices[s - 1][big], below_piece)
     if start is None:
@@ -185,15 +192,16 @@ def _band(slices, overlaps, areas, s, c, big, piece, dz) -> dict | None:
     chain, t, k = [], s, c
     while True:
         chain.append((t, k))
-        succ = np.flatnonzero(overlaps[t][k]) if t + 1 < len(slices) else []
-        if len(succ) == 0 or t - s > limit:
+        if t + 1 >= len(slices) or succs[t][k] == 0 or t - s > limit:
             return None
-        top = succ[np.argmax(areas[t + 1][succ])]
-        back = [j for j in succ if j != top and convex_overlap(slices[t + 1][j], below_piece)
-                and 1 / BAND_ALIKE <= areas[t + 1][j] / area <= BAND_ALIKE]
-        if back:
-            break
-        k, t = int(top), t + 1
+        top = largest[t][k]
+        if succs[t][k] >= 2:
+            back = [j for j in np.flatnonzero(overlaps[t][k]) if j != top and
+                    convex_overlap(slices[t + 1][j], below_piece) and
+                    1 / BAND_ALIKE <= areas[t + 1][j] / area <= BAND_ALIKE]
+            if back:
+                break
+        k, t = top, t + 1
     end = _separating_line(slices[t + 1][top], slices[t + 1][back[0]])
     if end is None or start[0] @ end[0] < BAND_TURN:
         return None
@@ -226,13 +234,13 @@ def _continues(overlap: np.ndarray, area_lo: np.ndarray, area_up: np.ndarray, j:
             and not _forks(area_lo[preds]) and not _forks(area_up[succs]))
 
 
-def track_parts(slices: list[list[np.ndarray]], apart=()) -> list[PartTrack]:
+def track_parts(slices: list[list[np.ndarray]], overlaps: list[np.ndarray] | None = None) -> list[PartTrack]:
     """Split slice components into parts.
 
-    slices: for each slice, bottom to top, its components as convex CCW polygons (k, 2); apart:
-    pairs ((s, i), (s + 1, j)) of components that touch but are not to go on into each other (the
-    two sides of a band's cut, `split_bands`). Returns the parts ordered by where they start
-    (lowest first).
+    slices: for each slice, bottom to top, its components as convex CCW polygons (k, 2);
+    overlaps: `slice_overlaps(slices)`, or with the pairs that are not to go on into each other
+    (the two sides of a band's cut, `split_bands`) False. Returns the parts ordered by where they
+    start (lowest first).
 
     The dominant component goes on through merges and splits: the smaller component that joins
     it ends its part (its cap lies inside the dominant one), the one that leaves begins a part.
@@ -247,9 +255,9 @@ def track_parts(slices: list[list[np.ndarray]], apart=()) -> list[PartTrack]:
     above: list[set[int]] = []
     part_of_prev: list[int] = []
     area_prev = np.zeros(0)
-    overlaps = [np.zeros((0, len(slices[0])), bool)] + _slice_overlaps(slices) if slices else []
-    for (s, i), (_, j) in apart:
-        overlaps[s + 1][i, j] = False
+    if overlaps is None:
+        overlaps = slice_overlaps(slices)
+    overlaps = [np.zeros((0, len(slices[0])), bool)] + list(overlaps) if slices else []
     for s, comps in enumerate(slices):
         overlap = overlaps[s]
         area = np.array([polygon_area(p) for p in comps])
