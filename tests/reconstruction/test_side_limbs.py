@@ -6,7 +6,7 @@ import numpy as np
 from tests.reconstruction.test_reconstruct import ellipsoid_silhouette
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.build import ReconstructionSettings, reconstruct_parts
-from toonstudio.reconstruction.side_limbs import _blend, rounded
+from toonstudio.reconstruction.side_limbs import _blend, _rows_kept, rounded
 
 SIZE = 384
 ANGLES = [0, 45, 90, 135, 180, 225, 270, 315]
@@ -113,3 +113,21 @@ def test_a_slab_is_cut_round_and_a_blend_is_the_minkowski_combination():
     square = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
     mixed = _blend(square, 3 * square + 10.0, 0.25)                # (0.75 + 0.75) square, moved by 2.5
     assert np.allclose(mixed.min(0), 2.5 - 1.5, atol=1e-9) and np.allclose(mixed.max(0), 2.5 + 1.5, atol=1e-9)
+
+
+def test_rows_that_the_limbs_take_whole_are_given_back_to_the_body():
+    """A view that sees the limbs across the whole body over a few rows (an arm and its hand in
+    front of the waist, 5 views at uneven angles) would leave the body's drawing with no row
+    there, and the body with a hole through it: those rows get the silhouette between the body's
+    ends above and below."""
+    sil = np.zeros((20, 20), bool)
+    sil[2:18, 5:15] = True
+    sil[9:11, :] = True                                   # a limb across the body and beyond it
+    sil[18, 2:4] = True                                   # a limb's tip below the body
+    body = sil.copy()
+    body[9:11] = False
+    body[18] = False
+    kept = _rows_kept(body, sil)
+    expected = body.copy()
+    expected[9:11, 5:15] = True
+    assert np.array_equal(kept, expected)                 # the tip below the body stays out

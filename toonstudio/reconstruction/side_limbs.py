@@ -299,6 +299,28 @@ def _sides(body: np.ndarray, sil: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out, hidden
 
 
+def _rows_kept(body: np.ndarray, sil: np.ndarray) -> np.ndarray:
+    """The body's drawing (H, W) bool with the rows that the limbs took whole given back: between
+    rows that show the body, a row with ink but none of the body's (a view that sees the limbs
+    across the whole body there) gets the silhouette between the body's ends interpolated from
+    the rows above and below, so the body has no hole at that height."""
+    shown = np.flatnonzero(body.any(axis=1))
+    if shown.size < 2:
+        return body
+    lost = np.flatnonzero(sil.any(axis=1) & ~body.any(axis=1))
+    lost = lost[(lost > shown[0]) & (lost < shown[-1])]
+    if lost.size == 0:
+        return body
+    out = body.copy()
+    first = np.argmax(body[shown], axis=1)
+    last = body.shape[1] - 1 - np.argmax(body[shown, ::-1], axis=1)
+    lo = np.floor(np.interp(lost, shown, first)).astype(int)
+    hi = np.ceil(np.interp(lost, shown, last)).astype(int)
+    cols = np.arange(body.shape[1])
+    out[lost] = sil[lost] & (cols[None, :] >= lo[:, None]) & (cols[None, :] <= hi[:, None])
+    return out
+
+
 def body_drawings(silhouettes: list[np.ndarray], frames: list[ViewFrame], heights: np.ndarray,
                   tubes) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The silhouettes (H_i, W_i) bool without what the tubes explain, and per view the rows
@@ -317,7 +339,7 @@ def body_drawings(silhouettes: list[np.ndarray], frames: list[ViewFrame], height
         last = sil.shape[1] - 1 - np.argmax(rest[:, ::-1], axis=1)
         cols = np.arange(sil.shape[1])
         inside = (cols[None, :] >= first[:, None]) & (cols[None, :] <= last[:, None])
-        drawing, h = _sides(rest | (limbs & inside), sil)
+        drawing, h = _sides(_rows_kept(rest | (limbs & inside), sil), sil)
         drawings.append(drawing)
         hidden.append(h)
     return drawings, hidden
