@@ -717,6 +717,19 @@ def _solve_round(state: "ModelContours", targets, matches, st: ContourSettings, 
 NEXT_FALL = 0.04
 
 
+#: once the residual is under SETTLED_PX, a round that takes off less than SLOW_FALL of it ends the
+#: rounds: the outline is met to within a pixel, and further rounds polish tenths of one (spot's
+#: whole outline at 22.5 degrees: 1.11 -> 0.85 px, then three more rounds to 0.72 px for +0.0009 IoU
+#: at its angle, at 0.2 s of CPU a round)
+SETTLED_PX, SLOW_FALL = 1.0, 0.5
+
+
+def _settled(scores: list) -> bool:
+    """Whether the last round left the residual under SETTLED_PX while taking off less than
+    SLOW_FALL of what the round before had left."""
+    return len(scores) >= 2 and scores[-1] < SETTLED_PX and scores[-2] - scores[-1] < SLOW_FALL * scores[-2]
+
+
 def _next_fall_small(scores: list) -> bool:
     """Whether the rounds' scores so far (s_0, ..., s_k) fall geometrically towards a limit so
     that the next fall, (s_k-1 - s_k) times the ratio of the last two falls, is under NEXT_FALL
@@ -786,7 +799,7 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
         improved = score < best[0] * 0.97
         if score < best[0]:
             best = (score, state.surfaces(), current)
-        if not improved or score <= 0.05 or _next_fall_small(scores):
+        if not improved or score <= 0.05 or _settled(scores) or _next_fall_small(scores):
             break
     _, surfaces, final = best
     for i, s in enumerate(surfaces):
