@@ -40,7 +40,8 @@ def part_colors(parts) -> dict[str, tuple[float, float, float]]:
     theirs."""
     parts = list(parts)
     nets = [p.surface.control_points.reshape(-1, 3) for p in parts]
-    lo, hi = np.array([n.min(axis=0) for n in nets]).reshape(-1, 3), np.array([n.max(axis=0) for n in nets]).reshape(-1, 3)
+    lo = np.array([n.min(axis=0) for n in nets]).reshape(-1, 3)
+    hi = np.array([n.max(axis=0) for n in nets]).reshape(-1, 3)
     overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
     touching: list[set[int]] = [set(np.flatnonzero(row)) - {i} for i, row in enumerate(overlap)]
     for i, p in enumerate(parts):

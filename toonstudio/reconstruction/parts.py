@@ -171,8 +171,14 @@ def split_bands(slices: list[list[np.ndarray]], overlaps: list[np.ndarray], dz: 
             out[s].append(cell)
     cut = slice_overlaps(out)
     for sides in side:
-        for a, b in ((a, b) for a in sides for b in sides if b[0] == a[0] + 1 and sides[a] != sides[b]):
-            cut[a[0]][a[1], b[1]] = False
+        by_slice: dict[int, list[tuple[int, bool]]] = {}
+        for (u, k), on in sides.items():
+            by_slice.setdefault(u, []).append((k, on))
+        for u, here in by_slice.items():
+            for k, on in here:
+                for j, other in by_slice.get(u + 1, ()):
+                    if on != other:
+                        cut[u][k, j] = False
     return out, cut
 
 
