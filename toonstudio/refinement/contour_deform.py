@@ -754,8 +754,9 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
     to the outline resp. the stroke) no longer falls by 3 %, or when its falls shrink so that
     the next one, the last one times the last two's ratio, would be under NEXT_FALL (they shrink
     geometrically as the outline settles), or once it is under a pixel and a round took off less
-    than half of it (`_settled`), or when no part is left to solve; the best round is kept. `state` (a ModelContours of `model`) can be passed in to reuse its
-    section grids; it is left at the returned model.
+    than half of it (`_settled`), or when no part is left to solve; the best round is kept.
+    `state` (a ModelContours of `model`) can be passed in to reuse its section grids; it is left
+    at the returned model.
 
     The last `hold` targets are held outlines (the other input views while an artist's stroke is
     applied): they are matched only on the parts the strokes move, their equations weigh
