@@ -591,7 +591,8 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
     # and quick to write and open (spot: a 1.7 MB OBJ).
     meshes = model_meshes(result.model, result.model.views[0].frame.scale / 3)
     colours = part_colors(result.model.parts)
-    contents = {"model.glb": glb_bytes(meshes, colours), "model.obj": obj_text(meshes, up="z", mtllib="model.mtl").encode(),
+    contents = {"model.glb": glb_bytes(meshes, colours),
+                "model.obj": obj_text(meshes, up="z", mtllib="model.mtl").encode(),
                 "model.mtl": mtl_text(meshes, colours).encode(),
                 "report.json": (json.dumps(result.report, indent=2) + "\n").encode(),
                 "model.json": model_json(result.model)}

@@ -39,9 +39,11 @@ def part_colors(parts) -> dict[str, tuple[float, float, float]]:
     one, and a part keeps its colour across rebuilds while it keeps its name and its neighbours
     theirs."""
     parts = list(parts)
-    nets = [p.surface.control_points.reshape(-1, 3) for p in parts]
-    lo = np.array([n.min(axis=0) for n in nets]).reshape(-1, 3)
-    hi = np.array([n.max(axis=0) for n in nets]).reshape(-1, 3)
+    # coordinate-major copies: numpy 2.4 reduces a length-3 last axis 15 times slower (cow: 8 -> 0.5
+    # ms a call, and the shaded renders call this every frame)
+    nets = [p.surface.control_points.reshape(-1, 3).T.copy() for p in parts]
+    lo = np.array([n.min(axis=1) for n in nets]).reshape(-1, 3)
+    hi = np.array([n.max(axis=1) for n in nets]).reshape(-1, 3)
     overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
     touching: list[set[int]] = [set(np.flatnonzero(row)) - {i} for i, row in enumerate(overlap)]
     for i, p in enumerate(parts):
