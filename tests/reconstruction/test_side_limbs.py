@@ -16,6 +16,8 @@ LEGS = [((x, 0.0, 0.36), (0.1, 0.1, 0.34)) for x in (0.15, -0.15)]
 #: capsules (top, bottom, radius): arms that touch the waist halfway down, or the shoulders at their top
 ELBOWS = [((s * 0.37, 0.0, 1.30), (s * 0.45, 0.0, 0.70), 0.085) for s in (1, -1)]
 SHOULDERS = [((s * 0.30, 0.0, 1.30), (s * 0.46, 0.0, 0.75), 0.075) for s in (1, -1)]
+#: arms held out from the waist, at 45 degrees, their tops inside the body: their axes lead across the chest
+HELD_OUT = [((s * 0.26, 0.0, 1.12), (s * 0.60, 0.0, 0.78), 0.07) for s in (1, -1)]
 
 
 def capsule_silhouette(frame, top, bottom, radius, size=SIZE):
@@ -96,6 +98,18 @@ def test_arms_that_meet_the_shoulders_go_on_up_into_them_and_leave_no_cape():
     assert np.ptp(chest[:, 0]) < 1.1 * true_width, (np.ptp(chest[:, 0]), true_width)
     cape = section(build(frames, sils, limbs="off"), 1.2)
     assert np.ptp(cape[:, 0]) > 1.25 * true_width                 # without: one shelf from arm to arm
+
+
+def test_arms_whose_axes_lead_into_the_chest_are_not_carried_across_it():
+    """Past its end a limb goes on only beside the body: these arms end where they go into it."""
+    frames, sils = figure(HELD_OUT)
+    arms = [p for p in build(frames, sils) if 0.68 < surface_points(p, 60)[:, 2].min() < 0.74]
+    assert len(arms) == 2
+    for arm in arms:
+        pts = surface_points(arm)
+        # the capsule's top is at z 1.19, x 0.19 from the middle; carried on along its axis for
+        # three widths, the arm crossed the chest to the middle, up to z 1.45
+        assert pts[:, 2].max() < 1.25 and np.abs(pts[:, 0]).min() > 0.08, (pts[:, 2].max(), np.abs(pts[:, 0]).min())
 
 
 def test_a_figure_without_arms_beside_it_is_built_as_before():

@@ -37,6 +37,14 @@ def cut_convex(poly: np.ndarray, normal: np.ndarray, bound: float) -> np.ndarray
     return np.array(out) if len(out) >= 3 else None
 
 
+def depth_inside(poly: np.ndarray, window: np.ndarray) -> float:
+    """How deep inside the convex CCW polygon `window` (m, 2) the polygon `poly` (k, 2) lies: the
+    least distance of its vertices to the window's edges' lines (negative when one is outside)."""
+    edges = np.roll(window, -1, axis=0) - window
+    outward = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
+    return float(((window * outward).sum(axis=1)[None, :] - poly @ outward.T).min())
+
+
 def clip_convex(poly: np.ndarray, window: np.ndarray) -> np.ndarray | None:
     """A convex CCW polygon (k, 2) cut to a convex CCW polygon `window` (m, 2); None when nothing is left."""
     for p, q in zip(window, np.roll(window, -1, axis=0)):

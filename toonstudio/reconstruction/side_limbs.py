@@ -13,7 +13,8 @@ A part much thinner than one it runs along or ends in beside it (`find_tubes`) i
 limb. Its own sections are cut round where a bigger component bounds their depth (`rounded`);
 across a run along the body, or between a piece that goes into the body and one that comes out
 again, its sections are Minkowski combinations of those on either side (`_blend`); past an end
-it goes on as its end section moved along its axis while that stays in the hull. The body is
+it goes on as its end section moved along its axis while that stays in the hull, beside the
+body's outline (not across the chest, where no drawing shows it). The body is
 then rebuilt from the drawings without what the limbs explain (`body_drawings`): a limb's
 projection taken out where it is a row's outermost ink, the body's side where a limb hides it
 drawn in between the rows that show it, or, over a long stretch, left to the silhouette and not
@@ -28,7 +29,7 @@ import numpy as np
 
 from toonstudio.core.frame import ViewFrame
 from toonstudio.reconstruction.parts import PartTrack
-from toonstudio.reconstruction.polyline import clip_convex, cut_convex, polygon_area
+from toonstudio.reconstruction.polyline import clip_convex, cut_convex, depth_inside, polygon_area
 
 __all__ = ["Tube", "find_tubes", "body_drawings", "unknown_sides", "with_tubes"]
 
@@ -41,6 +42,11 @@ PAST = 1.0
 #: past its end it goes on while its moved end section keeps this share of its area in the hull,
 #: for at most REACH of its widths
 KEEP, REACH = 0.5, 3.0
+#: and while that section stays beside the body: within this share of its width of the outline
+#: of the body's slice component. An arm hanging at the side goes on up into the shoulder (the
+#: sample's reach the outline within 0.015 of their widths); one whose axis leads into the chest
+#: (a hand held out from the waist) is not carried across it, where no drawing shows it
+SIDE = 0.05
 #: a section longer than this many times its width is cut round, when a bigger component of its
 #: slice is at least about as long (DEPTH_SHARE of it) along that axis
 FLAT, DEPTH_SHARE = 1.2, 0.7
@@ -225,12 +231,16 @@ def _blend_runs(sections: dict, members, slices) -> None:
 def _extend(sections: dict, e: int, step: int, body: dict, slices, width: float, dz: float) -> None:
     """A limb carried on past its end slice e (direction step) into the body's components
     ({slice: component index}) as its end section moved along its axis, while that keeps KEEP of
-    its area in the hull, for at most REACH widths (in place)."""
+    its area in the hull and comes within SIDE of its width of the component's outline, for at
+    most REACH widths (in place)."""
     slope = _slope(sections, [o for o in sorted(sections) if abs(o - e) < 8])
     last, area = sections[e], polygon_area(sections[e])
     s = e + step
     while s in body and abs(s - e) * dz <= REACH * width:
-        moved = clip_convex(last + slope * (s - e), slices[s][body[s]])
+        shifted, component = last + slope * (s - e), slices[s][body[s]]
+        if depth_inside(shifted, component) > SIDE * width:
+            break                                     # into the body, away from its side
+        moved = clip_convex(shifted, component)
         if moved is None or polygon_area(moved) < KEEP * area:
             break
         sections[s] = moved
