@@ -37,13 +37,15 @@ def test_legs_go_on_into_the_torso_they_meet_and_the_torso_not_into_the_legs():
     torso = [square(0, 0, 3)]
     slices = [legs] * 4 + [torso] * 6
     parts = track_parts(slices)
-    carried, out = overlapped(parts, slices, 3)
+    carried, out, sources = overlapped(parts, slices, 3)
     for leg in carried[:2]:
         assert [s for s, _ in leg.members] == list(range(7))     # three slices into the torso
         for s, k in leg.members[4:]:
             assert np.allclose(out[s][k], slices[0][leg.members[0][1]])   # its end section, inside the torso
+            assert sources[s, k] == leg.members[3]                         # carried from there
     assert carried[2].members == parts[2].members                # a leg's section is under half the torso's
     assert [len(comps) for comps in out] == [2] * 4 + [3] * 3 + [1] * 3
+    assert len(sources) == 6
 
 
 def test_a_split_ends_the_part_and_starts_two():

@@ -112,6 +112,22 @@ def test_arms_whose_axes_lead_into_the_chest_are_not_carried_across_it():
         assert pts[:, 2].max() < 1.25 and np.abs(pts[:, 0]).min() > 0.08, (pts[:, 2].max(), np.abs(pts[:, 0]).min())
 
 
+def test_hands_on_the_chest_that_the_profile_hides_are_not_as_deep_as_the_chest():
+    """Front and profile only: the profile sees the hands inside the chest's outline, so the hull
+    makes each as deep as the chest. A hand's own sections' depth is no drawn outline
+    (`grazing_edges`), nor is that of the sections it goes on with into the chest
+    (`parts.overlapped`): held, those made it a slab as deep as the chest."""
+    frames = [ViewFrame(a, SIZE / 2, 0.95 * SIZE, 150.0) for a in (0, 90)]
+    hands = [((s * 0.33, 0.0, 1.2), (0.04, 0.04, 0.064)) for s in (1, -1)]
+    sils = [np.any([ellipsoid_silhouette(f, c, ax, SIZE) for c, ax in (BODY, HEAD, *LEGS, *hands)], axis=0)
+            for f in frames]
+    found = [p for p in build(frames, sils) if abs(abs(surface_points(p, 60)[:, 0].mean()) - 0.33) < 0.02]
+    assert len(found) == 2
+    for hand in found:
+        x, y, _ = np.ptp(surface_points(hand), axis=0)
+        assert y < 1.5 * x < 0.15, (x, y)                   # as deep as wide; pinned, 0.44 (the chest's)
+
+
 def test_a_figure_without_arms_beside_it_is_built_as_before():
     frames, sils = figure([])
     with_limbs, without = build(frames, sils), build(frames, sils, limbs="off")

@@ -217,20 +217,24 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     # places, before the parts go on into their neighbours
     to_character = np.eye(2) if front is None else np.array([[0.0, -1.0], [1.0, 0.0]])
     names = part_names(tracks, slices, hull.heights, silhouettes[0].shape[0] / frames[0].scale, to_character)
-    tracks, slices = overlapped(tracks, slices, join_slices(settings.slice_step_px))
+    tracks, slices, carried_from = overlapped(tracks, slices, join_slices(settings.slice_step_px))
     step = settings.slice_step_px
 
     stage("sections", 0.0)
     t = time.perf_counter()
     flat = sorted({sk for track in tracks for sk in track.members})
+    index = {sk: i for i, sk in enumerate(flat)}
     unknown = grazing_edges([slices[s][k] for s, k in flat], [s for s, _ in flat], directions)
+    # a section carried into a neighbour is no drawing: where its end section's edge is no drawn
+    # outline, neither is its own (a hand's, as deep as the body beside it, stays unpinned)
+    for sk, source in carried_from.items():
+        unknown[index[sk]] |= unknown[index[source]]
     if hidden is not None:
         body_members = {sk for track in tracks[:body_tracks] for sk in track.members}
         on_body = np.array([sk in body_members for sk in flat])
         unknown |= unknown_sides([slices[s][k] for s, k in flat], [s for s, _ in flat], hull.heights, frames,
                                  hidden, directions, silhouettes) & on_body[:, None]
     ctrl = fit_sections([slices[s][k] for s, k in flat], directions, settings, unknown)
-    index = {sk: i for i, sk in enumerate(flat)}
     timings["sections"] = time.perf_counter() - t
 
     stage("surfaces", 0.0)

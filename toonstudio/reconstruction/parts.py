@@ -472,15 +472,16 @@ def join_slices(step_px: float) -> int:
 
 
 def overlapped(tracks: list[PartTrack], slices: list[list[np.ndarray]],
-               reach: int) -> tuple[list[PartTrack], list[list[np.ndarray]]]:
+               reach: int) -> tuple[list[PartTrack], list[list[np.ndarray]], dict]:
     """Parts that go on up to `reach` slices into the parts they touch at their ends: each end
     section carried on, cut to the neighbour's component there (while half of it is left), so
     that where a leg meets the hips their caps lie inside each other and no seam shows.
 
-    Returns the tracks and the slices with the carried sections added as components."""
+    Returns the tracks, the slices with the carried sections added as components, and which end
+    section each was carried from ({(slice, component): (slice, component)})."""
     out = [list(comps) for comps in slices]
     at = [dict(t.members) for t in tracks]
-    carried = []
+    carried, sources = [], {}
     for t in tracks:
         members = list(t.members)
         for (end, k), step, links in ((t.members[-1], 1, t.above), (t.members[0], -1, t.below)):
@@ -493,5 +494,6 @@ def overlapped(tracks: list[PartTrack], slices: list[list[np.ndarray]],
                     break
                 out[s].append(cut)
                 members.append((s, len(out[s]) - 1))
+                sources[members[-1]] = (end, k)
         carried.append(PartTrack(tuple(sorted(members)), t.below, t.above))
-    return carried, out
+    return carried, out, sources
