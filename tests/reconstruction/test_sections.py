@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
+from toonstudio.reconstruction.polyline import depth_inside, padded_polygons, polygon_area
 from toonstudio.reconstruction.sections import grazing_edges, known_directions, periodic_spline_matrix, support_sections
 
 
@@ -141,3 +141,12 @@ def test_an_edge_that_grazes_another_components_outline_is_not_held():
     e = np.array([1.0, 1.0]) / math.sqrt(2)
     assert (held @ e).max() == pytest.approx(19.5 / math.sqrt(2), abs=1e-6)
     assert (rounded @ e).max() < 19.5 / math.sqrt(2) - 0.5
+
+
+def test_depth_inside_is_the_least_distance_of_a_vertex_to_the_windows_edges():
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    inside = np.array([[0.5, 0.5], [1.2, 0.7], [1.0, 1.6]])
+    assert depth_inside(inside, square) == pytest.approx(0.4)          # (1.0, 1.6): 0.4 under the top
+    assert depth_inside(inside + [1.3, 0.0], square) == pytest.approx(-0.5)   # (2.5, 0.7): 0.5 past the right
+    repeated = np.insert(square, 1, square[1], axis=0)                  # a vertex twice: no edge there
+    assert depth_inside(inside, repeated) == pytest.approx(0.4)

@@ -41,8 +41,10 @@ def depth_inside(poly: np.ndarray, window: np.ndarray) -> float:
     """How deep inside the convex CCW polygon `window` (m, 2) the polygon `poly` (k, 2) lies: the
     least distance of its vertices to the window's edges' lines (negative when one is outside)."""
     edges = np.roll(window, -1, axis=0) - window
-    outward = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
-    return float(((window * outward).sum(axis=1)[None, :] - poly @ outward.T).min())
+    length = np.linalg.norm(edges, axis=1)
+    keep = length > 0                                         # a repeated vertex has no edge
+    outward = np.column_stack([edges[keep, 1], -edges[keep, 0]]) / length[keep, None]
+    return float(((window[keep] * outward).sum(axis=1)[None, :] - poly @ outward.T).min())
 
 
 def clip_convex(poly: np.ndarray, window: np.ndarray) -> np.ndarray | None:
