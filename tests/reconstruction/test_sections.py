@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from toonstudio.reconstruction.polyline import depth_inside, padded_polygons, polygon_area
-from toonstudio.reconstruction.sections import grazing_edges, known_directions, periodic_spline_matrix, support_sections
+from toonstudio.reconstruction.sections import (grazing_edges, known_directions, periodic_spline_matrix,
+                                               steady_free_edges, support_sections)
 
 
 def strip_polygon(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -150,3 +151,15 @@ def test_depth_inside_is_the_least_distance_of_a_vertex_to_the_windows_edges():
     assert depth_inside(inside + [1.3, 0.0], square) == pytest.approx(-0.5)   # (2.5, 0.7): 0.5 past the right
     repeated = np.insert(square, 1, square[1], axis=0)                  # a vertex twice: no edge there
     assert depth_inside(inside, repeated) == pytest.approx(0.4)
+
+
+def test_an_edge_held_for_a_few_slices_between_free_ones_is_freed_and_nothing_else_changes():
+    free = np.zeros((30, 2), bool)
+    free[0:10, 0] = free[16:30, 0] = True        # held over 6 slices between free ones: freed
+    free[0:2, 1] = free[28:30, 1] = True         # held over 12 slices, twice: drawn edges, kept
+    free[14:16, 1] = True                        # free for 2 slices between them: kept
+    order = list(range(29, -1, -1))              # a part's rows, bottom to top (here reversed)
+    out = steady_free_edges(free, [order], 8)
+    assert out[:, 0].all()
+    assert np.array_equal(out[:, 1], free[:, 1])
+    assert np.array_equal(steady_free_edges(free, [order], 6)[:, 0], free[:, 0])   # 6 is not under 6

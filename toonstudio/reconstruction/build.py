@@ -16,7 +16,7 @@ from toonstudio.core.model import Part
 from toonstudio.reconstruction.parts import (PartTrack, absorb_slivers, drop_ghosts, join_slices, overlapped,
                                              slice_overlaps, split_bands, track_parts)
 from toonstudio.reconstruction.polyline import padded_polygons, polygon_area
-from toonstudio.reconstruction.sections import grazing_edges, known_directions, support_sections
+from toonstudio.reconstruction.sections import grazing_edges, known_directions, steady_free_edges, support_sections
 from toonstudio.reconstruction.side_limbs import body_drawings, find_tubes, unknown_sides, with_tubes
 from toonstudio.core.mirror import aligned, rotated_parts, symmetrize
 from toonstudio.reconstruction.symmetry import with_mirrored_views
@@ -87,6 +87,7 @@ LIMB_MIN_HALF_PX = 1.5  # a limb's round sections are at least this wide each si
 JUMP_PX = 4.0   # sections farther apart than this (view 0 px, as shapes) join by a straight piece
 SLIDE_WINDOW = 6  # a section's samples may slide this many places along it from one to the next (`shape_steps`)
 BAND_OVERLAP_PX = 4.0  # a band's cells reach this far (view 0 px) past the cut between them (`split_bands`)
+FLICKER_PX = 8.0  # a part's edge held for fewer rows than this between rows where it is free is freed (`steady_free_edges`)
 
 
 def symmetry_setting(value) -> float | str | None:
@@ -229,6 +230,8 @@ def build_parts(silhouettes: list[np.ndarray], frames: list[ViewFrame], settings
     # outline, neither is its own (a hand's, as deep as the body beside it, stays unpinned)
     for sk, source in carried_from.items():
         unknown[index[sk]] |= unknown[index[source]]
+    unknown = steady_free_edges(unknown, [[index[sk] for sk in t.members] for t in tracks],
+                                max(1, round(FLICKER_PX / step)))
     if hidden is not None:
         body_members = {sk for track in tracks[:body_tracks] for sk in track.members}
         on_body = np.array([sk in body_members for sk in flat])

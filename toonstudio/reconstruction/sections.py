@@ -26,7 +26,7 @@ import numpy as np
 
 from toonstudio.reconstruction.polyline import padded_polygons
 
-__all__ = ["known_directions", "periodic_spline_matrix", "grazing_edges", "support_sections"]
+__all__ = ["known_directions", "periodic_spline_matrix", "grazing_edges", "steady_free_edges", "support_sections"]
 
 _CONVEX_PASSES = 30   # lowering passes; a cap kink needs a few, a long overshoot is settled exactly
 _TOUCH_RAMP = 2e-3             # a drawn edge missed by this share of the section's size is joined wholly, less in part
@@ -175,6 +175,27 @@ def _support_and_edges(V: np.ndarray, counts: np.ndarray, centre: np.ndarray,
     top = -np.partition(-proj, 1, axis=1)[:, :2]                                        # (P, 2, D)
     size = top[:, 0].max(axis=1, keepdims=True)
     return top[:, 0], top[:, 0] - top[:, 1] <= 1e-9 * size
+
+
+def steady_free_edges(free: np.ndarray, parts: list[list[int]], shortest: int) -> np.ndarray:
+    """The flags free (P, M) (`grazing_edges`) with each run of held edges along a part shorter
+    than `shortest` slices, between slices where the edge is free, freed too.
+
+    parts: each part's rows into free, bottom to top. Whether an edge grazes is decided slice by
+    slice, and where another component of the slice changes (a band's cut ends beside an ear) an
+    ear's edge can count as drawn for a few slices between many where it does not: held there,
+    those sections reach out as deep as the head, a blade across the ear. A short run of free
+    edges between held ones stays (a chin's shadow on a chest for a few rows)."""
+    out = free.copy()
+    for rows in parts:
+        rows = np.asarray(rows)
+        for m in range(free.shape[1]):
+            col = free[rows, m]
+            cuts = np.flatnonzero(col[1:] != col[:-1]) + 1
+            for a, b in zip(cuts[:-1], cuts[1:]):              # the runs with a run on either side
+                if not col[a] and b - a < shortest:
+                    out[rows[a:b], m] = True
+    return out
 
 
 def support_sections(V: np.ndarray, counts: np.ndarray, directions: np.ndarray, samples: int,
