@@ -19,7 +19,8 @@ Bezier piece in v. So the edits keep the surfaces exactly and join them as the l
   section to b's bottom section (as the loft joins sections that step), and b without its bottom
   cap: one surface. Parts that share heights (an ear beside a head, a limb beside the body) are
   not one stack of sections, so they are left apart (a warning says so).
-- rename: the part's name; its colour is its name's (`core.model.part_color`).
+- rename: the part's name; its colour follows the name (`core.model.part_colors`: the name's
+  own colour unless a part it touches already has one like it).
 """
 from __future__ import annotations
 
