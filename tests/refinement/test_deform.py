@@ -308,8 +308,8 @@ def test_a_membrane_block_without_right_hand_side_is_not_factorised(monkeypatch)
     directions = [right, down, right, down, right, right]
     rhs = np.array([0.05, 0.0, 0.04, 0.0, 0.045, 0.03])
     factorised = []
-    splu = deform.spla.splu
-    monkeypatch.setattr(deform.spla, "splu", lambda K, **kw: factorised.append(K.shape) or splu(K, **kw))
+    factor = deform.BandedCholesky.__init__
+    monkeypatch.setattr(deform.BandedCholesky, "__init__", lambda self, K: factorised.append(K.shape) or factor(self, K))
     sol = SurfaceDeformer(s).solve(u, v, point_of_eq, directions, rhs, Energy("membrane", alpha=10.0, ring=4))
     assert len(factorised) == 1
     assert np.abs(sol.residual).max() < 1e-10
@@ -340,3 +340,28 @@ def test_equations_asking_for_no_move_do_not_widen_their_blocks_region():
     assert moved.min() >= columns.min() - 3 and moved.max() <= columns.max() + 3
     held = d.solve(u[:3], v[:3], point_of_eq[:6], directions[:6], rhs[:6], energy)
     assert not np.any(held.displacement[..., 2]) and np.abs(held.residual).max() < 1e-10
+
+
+def test_the_banded_cholesky_solves_a_control_net_system_as_a_dense_solve_does():
+    """A thin-plate energy on a periodic 40 x 15 net plus random basis-row constraints, the shape
+    of the smooth solves' systems: the banded factorisation (in its reverse Cuthill-McKee order)
+    solves it as numpy's dense solve does; a matrix that is not positive definite is refused."""
+    import scipy.sparse as sp
+    from toonstudio.refinement.deform import BandedCholesky
+
+    rng = np.random.default_rng(3)
+    nu, nv = 40, 15
+    du = sp.diags([1.0, -2.0, 1.0], [-1, 0, 1], shape=(nu, nu)).tolil()
+    du[0, nu - 1] = du[nu - 1, 0] = 1.0                                  # periodic in u
+    dv = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(nv - 2, nv))
+    D = sp.vstack([sp.kron(du.tocsr(), sp.identity(nv)), sp.kron(sp.identity(nu), dv)])
+    rows = rng.integers(0, nu - 3, 60)[:, None] * nv + rng.integers(0, nv - 3, 60)[:, None]
+    cols = (rows + (np.arange(4)[:, None] * nv + np.arange(4)[None, :]).ravel()[None, :]).ravel()
+    B = sp.csr_matrix((rng.random(cols.size), (np.repeat(np.arange(60), 16), cols)), shape=(60, nu * nv))
+    K = (sp.identity(nu * nv) + 10.0 * (D.T @ D) + 1e3 * (B.T @ B)).tocsr()
+    b = rng.normal(size=nu * nv)
+    x = BandedCholesky(K).solve(b)
+    dense = np.linalg.solve(K.toarray(), b)
+    assert np.abs(x - dense).max() < 1e-9 * np.abs(dense).max()
+    with pytest.raises(ValueError, match="positive definite"):
+        BandedCholesky((K - sp.diags(np.r_[1e9, np.zeros(nu * nv - 1)])).tocsr())    # K[0, 0] < 0

@@ -38,6 +38,8 @@ import cv2
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg.lapack import dpbtrf, dpbtrs
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from toonstudio.refinement.strokes import ENERGIES
 from toonstudio.nurbs import NurbsSurface
@@ -295,22 +297,20 @@ class SurfaceDeformer:
         # right and down on the same points: |c| = scale (e_x, e_y, 0) is scale to 1e-16): the
         # factorisation only starts _refined, which iterates against each block's own B.
         factors: dict[bytes, list] = {}
-        lus = []
+        cholesky = []                                 # per block, None where it needs none
         for a, (eqs, B, Bt, Mb, pos) in enumerate(blocks):
             if not rhs[eqs].any():
                 # a block with no right-hand side (a view's rows where every match is along its
                 # row) has phi = 0 and y = 0, and so do its refinement steps: no factorisation
-                lus.append(None)
+                cholesky.append(None)
                 continue
             Aa, scale = (B, 1.0) if classes is None else (rows[a], scales[a])
             key = (b"" if pos is None else pos.tobytes()) + Aa.indptr.tobytes() + Aa.indices.tobytes() + Aa.data.tobytes()
-            same = next((lu for s, lu in factors.get(key, ()) if abs(s - scale) <= 1e-12 * s), None)
+            same = next((f for s, f in factors.get(key, ()) if abs(s - scale) <= 1e-12 * s), None)
             if same is None:
-                K = (Mb + (Bt @ B) / lam).tocsc()
-                same = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                 options={"SymmetricMode": True})
+                same = BandedCholesky((Mb + (Bt @ B) / lam).tocsr())
                 factors.setdefault(key, []).append((scale, same))
-            lus.append(same)
+            cholesky.append(same)
         ends = np.cumsum([Mb.shape[0] for _, _, _, Mb, _ in blocks])
 
         def split(x):
@@ -319,11 +319,11 @@ class SurfaceDeformer:
         def solve(b):                                 # the damped system, block by block
             f, g = split(b)
             phi, y = [], np.zeros(E)
-            for (eqs, B, Bt, _, _), lu, fb in zip(blocks, lus, f):
-                if lu is None:                        # f and g are zero there (see above)
+            for (eqs, B, Bt, _, _), factor, fb in zip(blocks, cholesky, f):
+                if factor is None:                    # f and g are zero there (see above)
                     p = np.zeros_like(fb)
                 else:
-                    p = lu.solve(fb + Bt @ g[eqs] / lam)
+                    p = factor.solve(fb + Bt @ g[eqs] / lam)
                     y[eqs] = (B @ p - g[eqs]) / lam
                 phi.append(p)
             return np.concatenate(phi + [y])
@@ -388,6 +388,34 @@ class SurfaceDeformer:
         return NurbsSurface(s.degree_u, s.degree_v, s.knots_u, s.knots_v,
                             s.control_points + displacement, s.weights if s.rational else None,
                             s.periodic_u, s.periodic_v)
+
+
+class BandedCholesky:
+    """K = L L^T for a sparse symmetric positive definite K (n, n) in CSR, and solves with it:
+    LAPACK's banded Cholesky (dpbtrf) in the reverse Cuthill-McKee order of K's graph. The
+    smooth energies' systems are a control net's region with couplings a few nodes apart, so
+    that order makes them narrow bands (spot's body, 8530 unknowns: 146 wide), and the banded
+    factorisation takes half the time of SuperLU's sparse LU on them."""
+
+    def __init__(self, K: sp.csr_matrix):
+        n = K.shape[0]
+        K.sum_duplicates()
+        self.order = reverse_cuthill_mckee(K, symmetric_mode=True)
+        where = np.empty(n, np.int64)
+        where[self.order] = np.arange(n)
+        rows = where[np.repeat(np.arange(n), np.diff(K.indptr))]
+        cols = where[K.indices]
+        low = rows >= cols
+        band = np.zeros((int((rows - cols).max(initial=0)) + 1, n))
+        band[(rows - cols)[low], cols[low]] = K.data[low]          # band[i - j, j] = K[i, j]
+        self.factor, info = dpbtrf(band, lower=1, overwrite_ab=1)
+        if info != 0:
+            raise ValueError("the smooth energy's system is not positive definite")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b)
+        x[self.order] = dpbtrs(self.factor, b[self.order], lower=1)[0]
+        return x
 
 
 def _factor(G: sp.csc_matrix, damping: float):
