@@ -308,8 +308,8 @@ def test_a_membrane_block_without_right_hand_side_is_not_factorised(monkeypatch)
     directions = [right, down, right, down, right, right]
     rhs = np.array([0.05, 0.0, 0.04, 0.0, 0.045, 0.03])
     factorised = []
-    factor = deform.BandedCholesky.__init__
-    monkeypatch.setattr(deform.BandedCholesky, "__init__", lambda self, K: factorised.append(K.shape) or factor(self, K))
+    factor = deform._cholesky
+    monkeypatch.setattr(deform, "_cholesky", lambda K: factorised.append(K.shape) or factor(K))
     sol = SurfaceDeformer(s).solve(u, v, point_of_eq, directions, rhs, Energy("membrane", alpha=10.0, ring=4))
     assert len(factorised) == 1
     assert np.abs(sol.residual).max() < 1e-10
@@ -342,12 +342,13 @@ def test_equations_asking_for_no_move_do_not_widen_their_blocks_region():
     assert not np.any(held.displacement[..., 2]) and np.abs(held.residual).max() < 1e-10
 
 
-def test_the_banded_cholesky_solves_a_control_net_system_as_a_dense_solve_does():
+def test_the_smooth_systems_factorisation_solves_a_control_net_system_as_a_dense_solve_does(monkeypatch):
     """A thin-plate energy on a periodic 40 x 15 net plus random basis-row constraints, the shape
-    of the smooth solves' systems: the banded factorisation (in its reverse Cuthill-McKee order)
-    solves it as numpy's dense solve does; a matrix that is not positive definite is refused."""
+    of the smooth solves' systems: factorised as a band (reverse Cuthill-McKee order), or by
+    SuperLU when the band would hold more than BAND_MAX entries, it solves it as numpy's dense
+    solve does; a matrix that is not positive definite is refused."""
     import scipy.sparse as sp
-    from toonstudio.refinement.deform import BandedCholesky
+    import toonstudio.refinement.deform as deform
 
     rng = np.random.default_rng(3)
     nu, nv = 40, 15
@@ -360,8 +361,13 @@ def test_the_banded_cholesky_solves_a_control_net_system_as_a_dense_solve_does()
     B = sp.csr_matrix((rng.random(cols.size), (np.repeat(np.arange(60), 16), cols)), shape=(60, nu * nv))
     K = (sp.identity(nu * nv) + 10.0 * (D.T @ D) + 1e3 * (B.T @ B)).tocsr()
     b = rng.normal(size=nu * nv)
-    x = BandedCholesky(K).solve(b)
     dense = np.linalg.solve(K.toarray(), b)
-    assert np.abs(x - dense).max() < 1e-9 * np.abs(dense).max()
+    banded = deform._cholesky(K.copy())
+    assert isinstance(banded, deform.BandedCholesky) and banded.factor.shape[0] < nu * nv // 4   # narrow
+    assert np.abs(banded.solve(b) - dense).max() < 1e-9 * np.abs(dense).max()
     with pytest.raises(ValueError, match="positive definite"):
-        BandedCholesky((K - sp.diags(np.r_[1e9, np.zeros(nu * nv - 1)])).tocsr())    # K[0, 0] < 0
+        deform._cholesky((K - sp.diags(np.r_[1e9, np.zeros(nu * nv - 1)])).tocsr())     # K[0, 0] < 0
+    monkeypatch.setattr(deform, "BAND_MAX", 10 * nu * nv)
+    sparse = deform._cholesky(K.copy())
+    assert not isinstance(sparse, deform.BandedCholesky)
+    assert np.abs(sparse.solve(b) - dense).max() < 1e-9 * np.abs(dense).max()

@@ -308,7 +308,7 @@ class SurfaceDeformer:
             key = (b"" if pos is None else pos.tobytes()) + Aa.indptr.tobytes() + Aa.indices.tobytes() + Aa.data.tobytes()
             same = next((f for s, f in factors.get(key, ()) if abs(s - scale) <= 1e-12 * s), None)
             if same is None:
-                same = BandedCholesky((Mb + (Bt @ B) / lam).tocsr())
+                same = _cholesky((Mb + (Bt @ B) / lam).tocsr())
                 factors.setdefault(key, []).append((scale, same))
             cholesky.append(same)
         ends = np.cumsum([Mb.shape[0] for _, _, _, Mb, _ in blocks])
@@ -390,24 +390,41 @@ class SurfaceDeformer:
                             s.periodic_u, s.periodic_v)
 
 
-class BandedCholesky:
-    """K = L L^T for a sparse symmetric positive definite K (n, n) in CSR, and solves with it:
-    LAPACK's banded Cholesky (dpbtrf) in the reverse Cuthill-McKee order of K's graph. The
-    smooth energies' systems are a control net's region with couplings a few nodes apart, so
-    that order makes them narrow bands (spot's body, 8530 unknowns: 146 wide), and the banded
-    factorisation takes half the time of SuperLU's sparse LU on them."""
+#: the most entries a banded factor may hold (32 MB): a wider system goes to SuperLU's sparse LU
+BAND_MAX = 1 << 22
 
-    def __init__(self, K: sp.csr_matrix):
-        n = K.shape[0]
-        K.sum_duplicates()
-        self.order = reverse_cuthill_mckee(K, symmetric_mode=True)
-        where = np.empty(n, np.int64)
-        where[self.order] = np.arange(n)
-        rows = where[np.repeat(np.arange(n), np.diff(K.indptr))]
-        cols = where[K.indices]
-        low = rows >= cols
-        band = np.zeros((int((rows - cols).max(initial=0)) + 1, n))
-        band[(rows - cols)[low], cols[low]] = K.data[low]          # band[i - j, j] = K[i, j]
+
+def _cholesky(K: sp.csr_matrix):
+    """A factorisation of the symmetric positive definite K (n, n), CSR, with .solve(b): LAPACK's
+    banded Cholesky (BandedCholesky) in the reverse Cuthill-McKee order of K's graph where that
+    band holds at most BAND_MAX entries, else SuperLU's sparse LU. A scalar system of the smooth
+    energies is a control net's region whose nodes couple to those a few apart, so that order makes
+    it a narrow band (spot's body, 8530 unknowns: 146 wide), factorised in half SuperLU's time. The
+    3N systems of views that are not orthogonal couple each node's three coordinates: three times
+    the unknowns in a band three times as wide (spot's body: 305), where SuperLU takes 0.6 of the
+    time and 100 MB less."""
+    n = K.shape[0]
+    K.sum_duplicates()
+    order = reverse_cuthill_mckee(K, symmetric_mode=True)
+    where = np.empty(n, np.int64)
+    where[order] = np.arange(n)
+    rows = where[np.repeat(np.arange(n), np.diff(K.indptr))]
+    cols = where[K.indices]
+    low = rows >= cols
+    width = int((rows - cols).max(initial=0))
+    if (width + 1) * n > BAND_MAX:
+        return spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    band = np.zeros((width + 1, n))
+    band[(rows - cols)[low], cols[low]] = K.data[low]              # band[i - j, j] = K[i, j]
+    return BandedCholesky(band, order)
+
+
+class BandedCholesky:
+    """The Cholesky factor of a banded symmetric positive definite matrix (LAPACK dpbtrf), given
+    in lower band storage (width + 1, n) of its unknowns in the order `order` (n,)."""
+
+    def __init__(self, band: np.ndarray, order: np.ndarray):
+        self.order = order
         self.factor, info = dpbtrf(band, lower=1, overwrite_ab=1)
         if info != 0:
             raise ValueError("the smooth energy's system is not positive definite")
