@@ -18,9 +18,20 @@ BENCH = REPO.parent / "shared" / "bench"
 MESHES = {"spot": "spot.obj", "cheburashka": "cheburashka.obj", "cow": "cow.obj", "bunny": "stanford-bunny.obj"}
 
 
-def run(*args) -> str:
-    """Run a command (arguments of any type), fail on a non-zero exit, return its stdout."""
-    return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True).stdout
+def run(*args, env: dict | None = None) -> str:
+    """Run a command (arguments of any type; in `env`, else this environment), fail on a non-zero
+    exit, return its stdout."""
+    return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True, env=env).stdout
+
+
+def bytecode_cache_env(cache: Path) -> dict:
+    """This environment for a timed `python -m toonstudio` child, with a bytecode cache under `cache`
+    as an installed package has one: without it (PYTHONDONTWRITEBYTECODE, set on these machines) every
+    cold run compiles each toonstudio module it imports, 0.25-0.3 s. The first run fills the cache;
+    time the ones after it."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(cache)
+    return env
 
 
 def toonbench(*args) -> str:

@@ -9,7 +9,8 @@ reconstruct` with the strokes in the project file; then `--correct`. Every model
 Speed (written to its own section of docs/performance.md): a 200-point (600-row) and a 200-row
 point-constraint solve on a 100 x 200 control net, a full contour stroke (match, solve, iterate) and
 a multiview-curve stroke on the demo model, the model correction of an 8-view case, and what one
-whole-outline contour stroke and 20 arcs of outlines add to a cold `toonstudio reconstruct` of spot.
+whole-outline contour stroke and 20 arcs of outlines add to a cold `toonstudio reconstruct` of spot
+(with a bytecode cache, as an installed package has: common.bytecode_cache_env).
 
     python benchmarks/deform_bench.py [--meshes spot,cow] [--angle 22.5] [--cases DIR] [--busy] [--no-write]
 
@@ -25,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, load_note,
-                    measured_line, replace_section, run, toonbench)
+from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, bytecode_cache_env,
+                    load_note, measured_line, replace_section, run, toonbench)
 
 
 
@@ -37,9 +38,9 @@ def score(case: Path, model_dir: Path, angles) -> dict:
     return json.loads(toonbench("score", case, renders))
 
 
-def reconstruct(project: Path, out: Path, *flags) -> float:
+def reconstruct(project: Path, out: Path, *flags, env: dict | None = None) -> float:
     t = time.perf_counter()
-    run(sys.executable, "-m", "toonstudio", "reconstruct", project, "--out", out, *flags)
+    run(sys.executable, "-m", "toonstudio", "reconstruct", project, "--out", out, *flags, env=env)
     return time.perf_counter() - t
 
 
@@ -216,10 +217,13 @@ def speed(root: Path) -> dict:
                 "one outline": stroke_project(case, outline_strokes(case, 22.5), work / "one"),
                 "20 arcs": stroke_project(case, [s for a in ARC_ANGLES for s in outline_strokes(case, a, 5)],
                                           work / "arcs")}
+    env = bytecode_cache_env(root / "pycache")
+    for path in projects.values():                  # fills the bytecode cache
+        reconstruct(path, path.parent / "model", env=env)
     walls: dict[str, list] = {k: [] for k in projects}
     for _ in range(5):
         for k, path in projects.items():
-            walls[k].append(reconstruct(path, path.parent / "model"))
+            walls[k].append(reconstruct(path, path.parent / "model", env=env))
     none = float(np.median(walls["none"]))
     out["cold reconstruct of spot"] = none
     for k in ("one outline", "20 arcs"):

@@ -28,7 +28,8 @@ import time
 from datetime import date
 from pathlib import Path
 
-from common import REPO, add_busy_option, busy, busy_heading, cpu_name, load_note, make_spot_case, replace_section
+from common import (REPO, add_busy_option, busy, busy_heading, bytecode_cache_env, cpu_name, load_note, make_spot_case,
+                    replace_section)
 
 SECTION = "## Reconstruction (`toonstudio reconstruct`)"
 CASES = (("fill", False), ("lines", True))       # spot fill as /tmp/acc/spot-fill (issue 19), lines with jitter
@@ -65,8 +66,7 @@ def main() -> None:
     a = p.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-        env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
+        env = bytecode_cache_env(Path(tmp) / "pycache")
         head = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"], check=True, capture_output=True,
                               text=True).stdout.strip()
         edited = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "--untracked-files=no", "toonstudio"],
