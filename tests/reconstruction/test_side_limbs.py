@@ -2,6 +2,7 @@
 arms that hang along it, drawn exactly (an ellipsoid's shadow is an ellipse, a capsule's a
 stadium), in 8 views."""
 import numpy as np
+import pytest
 
 from tests.reconstruction.test_reconstruct import ellipsoid_silhouette
 from toonstudio.core.frame import ViewFrame
@@ -28,7 +29,7 @@ def capsule_silhouette(frame, top, bottom, radius, size=SIZE):
     c = np.arange(size) + 0.5
     q = np.stack(np.meshgrid(c, c), axis=-1) - a
     d = b - a
-    t = np.clip((q @ d) / (d @ d), 0.0, 1.0)
+    t = np.clip((q @ d) / max(d @ d, 1e-12), 0.0, 1.0)          # an axis seen end-on projects to a point
     return np.linalg.norm(q - t[..., None] * d, axis=-1) <= frame.scale * radius
 
 
@@ -134,6 +135,23 @@ def test_a_figure_without_arms_beside_it_is_built_as_before():
     assert [p.name for p in with_limbs] == [p.name for p in without]
     for p, q in zip(with_limbs, without):
         assert np.array_equal(p.surface.control_points, q.surface.control_points)
+
+
+def test_legs_standing_apart_are_no_limbs_beside_the_body_and_both_are_built():
+    # capsule legs apart under the body and arms held out level: the hull leaves slivers between
+    # the legs that the torso's track runs down through, and no leg ends beside the body there;
+    # taking a leg out of the drawings as a limb took the other, behind it in the profiles, too
+    frames = [ViewFrame(a, SIZE / 2, 0.95 * SIZE, 150.0) for a in ANGLES]
+    arms = [((s * 0.28, 0.0, 1.25), (s * 1.03, 0.0, 1.25), 0.09) for s in (1, -1)]
+    legs = [((x, 0.0, 0.6), (x, 0.0, 0.1), 0.1) for x in (0.15, -0.15)]
+    sils = [np.any([ellipsoid_silhouette(f, (0.0, 0.0, 1.0), (0.35, 0.25, 0.5), SIZE),
+                    ellipsoid_silhouette(f, (0.0, 0.0, 1.72), (0.25, 0.25, 0.25), SIZE)]
+                   + [capsule_silhouette(f, *c) for c in arms + legs], axis=0) for f in frames]
+    parts = build(frames, sils)
+    for x in (0.15, -0.15):
+        at = section(parts, 0.3, near=(x, 0.0))
+        assert at is not None and np.linalg.norm(at.mean(0) - (x, 0.0)) < 0.03, [p.name for p in parts]
+        assert np.ptp(at[:, 0]) == pytest.approx(0.2, abs=0.03)
 
 
 def test_a_slab_is_cut_round_and_a_blend_is_the_minkowski_combination():

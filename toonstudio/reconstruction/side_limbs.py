@@ -146,8 +146,10 @@ def find_tubes(slices: list[list[np.ndarray]], tracks: list[PartTrack], dz: floa
         along = any(users[sk] - {i} & thin for sk in inner)      # a run along a part, own slices either side
         for (e, k), step, links in ((t.members[-1], 1, t.above), (t.members[0], -1, t.below)):
             for d in set(links) & thin:
-                reach = [(s - e) * step * dz for s in at[d]]
-                if at[d].get(e, k) != k and max(reach) >= PAST * width[i] and -min(reach) >= PAST * width[i]:
+                # only where the part is as wide as the limb: a hull's slivers between two legs
+                # carry a torso's track down beside them, and no leg ends beside such a sliver
+                reach = [(s - e) * step * dz for s, c in at[d].items() if _width(slices[s][c]) >= width[i]]
+                if at[d].get(e, k) != k and reach and max(reach) >= PAST * width[i] and -min(reach) >= PAST * width[i]:
                     ends[i, step] = (e, d)        # beside it before its end, and it goes on past
                     break
         if len(own[i]) * dz >= LIMB_LENGTH * width[i] and (along or (i, 1) in ends or (i, -1) in ends):
