@@ -9,12 +9,14 @@ capsules) and a copy with its right arm raised by --raise-deg about the view axi
 `--odd-view 2=POSED` (the posed mesh at 0 and 90 degrees in the rest mesh's frame); reconstructs
 the rest model; registers view 0's keyframe (and, with --both, both); measures the posed model's
 masks (GL render of model.json) against both keyframes, the arm's direction, the time; then 25
-in-between line frames at 1024 x 1024 and the glTF. Prints one JSON object.
+in-between line frames at 1024 x 1024 and the glTF. Prints one JSON object. --busy keeps the
+other core spinning while the pose and in-between commands run (common.busy), as another program would.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import resource
 import shutil
 import subprocess
 import sys
@@ -22,6 +24,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from common import add_busy_option, busy, load_note
 
 ROOT = Path(__file__).resolve().parents[1]
 TOONBENCH = ROOT.parent / "shared" / "bench" / "toonbench.py"
@@ -61,12 +65,19 @@ def run(*cmd) -> dict:
     return json.loads(out.stdout) if "--json" in cmd else {}
 
 
+def children_cpu() -> float:
+    """User + system seconds of the finished child processes so far."""
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("out")
     ap.add_argument("--raise-deg", type=float, default=40.0)
     ap.add_argument("--forward-deg", type=float, default=0.0)
     ap.add_argument("--both", action="store_true", help="register the 0 and 90 degree keyframes together")
+    add_busy_option(ap)
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -83,9 +94,17 @@ def main() -> None:
     keys = ["--keyframe", out / "case" / "key_0.png", "--angle", "0"]
     if a.both:
         keys += ["--keyframe", out / "case" / "key_90.png", "--angle", "90"]
-    c0 = time.process_time()
-    pose = run("-m", "toonstudio", "--json", "pose", project, *keys, "--name", "raise", "--model",
-               out / "rest_model" / "model.json", "--out", out / "posed_model")
+    with busy(a.busy):
+        c0 = children_cpu()
+        pose = run("-m", "toonstudio", "--json", "pose", project, *keys, "--name", "raise", "--model",
+                   out / "rest_model" / "model.json", "--out", out / "posed_model")
+        pose_cpu = children_cpu() - c0
+        t = time.perf_counter()
+        ib = run("-m", "toonstudio", "--json", "inbetween", project, "--from", "rest", "--to", "raise", "--frames",
+                 "25", "--size", "1024x1024", "--video", "none", "--model", out / "rest_model" / "model.json",
+                 "--out", out / "frames", "--gltf", out / "frames" / "raise.glb")
+        inbetween_wall = time.perf_counter() - t
+        load = load_note()
     run("-m", "toonstudio", "render", out / "posed_model" / "model.json", "--angles", "0,90", "--mode", "mask",
         "--out", out / "posed_masks")
     from scipy.spatial.transform import Rotation
@@ -104,10 +123,6 @@ def main() -> None:
     arm = max(rest.parts, key=lambda p: p.surface.control_points[..., 0].mean())      # the +x arm
     found = Rotation.from_euler("xyz", pose["rotations_deg"].get(arm.name, [0, 0, 0]), degrees=True).apply([1, 0, 0])
     true = Rotation.from_euler("zy", [-a.forward_deg, -a.raise_deg], degrees=True).apply([1, 0, 0])
-    t = time.perf_counter()
-    ib = run("-m", "toonstudio", "--json", "inbetween", project, "--from", "rest", "--to", "raise", "--frames", "25",
-             "--size", "1024x1024", "--video", "none", "--model", out / "rest_model" / "model.json",
-             "--out", out / "frames", "--gltf", out / "frames" / "raise.glb")
     print(json.dumps({
         "raise_deg": a.raise_deg, "forward_deg": a.forward_deg, "keyframes": 2 if a.both else 1,
         "registration_s": round(pose["seconds"], 2), "registration_iou": [round(i, 4) for i in pose["ious"]],
@@ -115,7 +130,8 @@ def main() -> None:
         "arm_direction_error_deg": round(float(np.degrees(np.arccos(np.clip(found @ true, -1, 1)))), 2),
         "arm_elevation_deg": round(float(np.degrees(np.arcsin(found[2]))), 2),
         "inbetween_25_lines_1024_s": round(ib["seconds"], 2), "largest_step_ratio": round(ib["largest_step_ratio"], 3),
-        "inbetween_command_s": round(time.perf_counter() - t, 2), "pose_process_cpu_s": round(time.process_time() - c0, 2),
+        "inbetween_command_s": round(inbetween_wall, 2), "pose_process_cpu_s": round(pose_cpu, 2),
+        "busy": a.busy, "load": load,
     }, indent=1))
 
 
