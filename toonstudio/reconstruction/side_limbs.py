@@ -135,7 +135,8 @@ def find_tubes(slices: list[list[np.ndarray]], tracks: list[PartTrack], dz: floa
             users.setdefault(sk, set()).add(i)
     shared = {sk for sk, u in users.items() if len(u) > 1}
     own = [[sk for sk in t.members if sk not in shared] for t in tracks]
-    width = [float(np.median([_width(slices[s][k]) for s, k in o])) if o else 0.0 for o in own]
+    widths = {(s, k): _width(slices[s][k]) for s, k in users}
+    width = [float(np.median([widths[sk] for sk in o])) if o else 0.0 for o in own]
     at = [dict(t.members) for t in tracks]
     limbs, ends = [], {}
     for i, t in enumerate(tracks):
@@ -148,7 +149,7 @@ def find_tubes(slices: list[list[np.ndarray]], tracks: list[PartTrack], dz: floa
             for d in set(links) & thin:
                 # only where the part is as wide as the limb: a hull's slivers between two legs
                 # carry a torso's track down beside them, and no leg ends beside such a sliver
-                reach = [(s - e) * step * dz for s, c in at[d].items() if _width(slices[s][c]) >= width[i]]
+                reach = [(s - e) * step * dz for s, c in at[d].items() if widths[s, c] >= width[i]]
                 if at[d].get(e, k) != k and reach and max(reach) >= PAST * width[i] and -min(reach) >= PAST * width[i]:
                     ends[i, step] = (e, d)        # beside it before its end, and it goes on past
                     break
