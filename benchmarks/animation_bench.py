@@ -1,6 +1,6 @@
 """Issue 16's must-shows: registration of a posed benchmark character, in-betweens, glTF, speed.
 
-    python benchmarks/animation_bench.py OUT [--raise-deg 40] [--forward-deg 0]
+    python benchmarks/animation_bench.py OUT [--raise-deg 40] [--forward-deg 0] [--both] [--busy]
 
 Makes an arms-out figure of primitives with trimesh (body and head ellipsoids, arm and leg
 capsules) and a copy with its right arm raised by --raise-deg about the view axis (and swung
