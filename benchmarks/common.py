@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import toonstudio  # noqa: F401 - before numpy: one BLAS thread, as the app runs (limit_blas_threads)
+
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO.parent / "shared" / "bench"
 MESHES = {"spot": "spot.obj", "cheburashka": "cheburashka.obj", "cow": "cow.obj", "bunny": "stanford-bunny.obj"}

@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+import toonstudio  # noqa: F401 - before numpy: one BLAS thread, as the app runs (limit_blas_threads)
 import numpy as np
 
 from common import (ACCURACY_TITLE, BENCH, MESHES, REPO, add_busy_option, busy, busy_heading, bytecode_cache_env,

@@ -19,6 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import toonstudio  # noqa: F401 - before numpy: one BLAS thread, as the app runs (limit_blas_threads)
 import numpy as np
 
 from common import BENCH, REPO, add_busy_option, busy, load_note

@@ -18,6 +18,7 @@ import os
 import time
 from pathlib import Path
 
+import toonstudio  # noqa: F401 - before numpy: one BLAS thread, as the app runs (limit_blas_threads)
 import numpy as np
 from scipy.interpolate import BSpline, NdBSpline
 

@@ -2,11 +2,10 @@ import os
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
-from toonstudio.cli import limit_blas_threads  # noqa: E402 - no numpy yet
-
-# The tests run as `toonstudio` runs: one BLAS thread (issue 19.1), set before numpy loads. With
-# the other core busy, threaded OpenBLAS spun up to 1.7 s on the section-fit operator tests.
-limit_blas_threads()
+# The tests run as `toonstudio` runs: importing it keeps BLAS to one thread (issue 19.1), before
+# numpy loads. With the other core busy, threaded OpenBLAS spun up to 1.7 s on the section-fit
+# operator tests.
+import toonstudio  # noqa: E402,F401 - no numpy yet
 
 
 import importlib.util
@@ -78,8 +77,6 @@ def cli(capsys, monkeypatch):
     import subprocess
 
     from toonstudio import cli as module
-
-    monkeypatch.setattr(module, "limit_blas_threads", lambda: None)       # leave this process's env alone
 
     def run(*args):
         capsys.readouterr()

@@ -226,19 +226,32 @@ def test_a_path_the_terminal_cannot_show_does_not_fail_the_run(reconstructed, tm
 
 
 def test_blas_runs_one_thread_unless_the_user_chose():
-    """The CLI keeps BLAS single-threaded for its small matrices (issue 19.1), set before numpy
-    loads: one fresh interpreter tries each environment in turn."""
+    """Importing toonstudio keeps BLAS single-threaded for its small matrices (issue 19.1), before
+    numpy loads, so the app, the CLI and scripts using the library run alike: fresh interpreters
+    import it under each environment; the last one asks OpenBLAS itself after a stroke's solver
+    (scipy's LAPACK) has loaded."""
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")}
     code = ("import os, sys\n"
-            "from toonstudio.cli import BLAS_THREAD_VARIABLES, limit_blas_threads\n"
-            "for given in ({}, {'OPENBLAS_NUM_THREADS': '2'}, {'OMP_NUM_THREADS': '3'}):\n"
-            "    for k in BLAS_THREAD_VARIABLES: os.environ.pop(k, None)\n"
-            "    os.environ.update(given)\n"
-            "    limit_blas_threads()\n"
-            "    print(os.environ.get('OPENBLAS_NUM_THREADS'), os.environ.get('MKL_NUM_THREADS'))\n"
+            "import toonstudio\n"
+            "print(os.environ.get('OPENBLAS_NUM_THREADS'), os.environ.get('MKL_NUM_THREADS'))\n"
             "assert 'numpy' not in sys.modules\n")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    assert out.stdout.split("\n")[:3] == ["1 1", "2 None", "None None"]
+    for given, want in (({}, "1 1"), ({"OPENBLAS_NUM_THREADS": "2"}, "2 None"), ({"OMP_NUM_THREADS": "3"}, "None None")):
+        out = subprocess.run([sys.executable, "-c", code], env={**env, **given}, capture_output=True, text=True, check=True)
+        assert out.stdout.strip() == want
+    # numpy's OpenBLAS and scipy's (which the stroke solvers' banded Cholesky runs on), asked
+    probe = ("import ctypes, toonstudio, numpy, toonstudio.refinement.deform\n"
+             "for path in sorted({l.split()[-1] for l in open('/proc/self/maps') if 'openblas' in l.lower()}):\n"
+             "    lib = ctypes.CDLL(path)\n"
+             "    for name in ('openblas_get_num_threads', 'scipy_openblas_get_num_threads',\n"
+             "                 'scipy_openblas_get_num_threads64_'):\n"
+             "        if hasattr(lib, name): print(getattr(lib, name)())\n")
+    if not os.path.exists("/proc/self/maps"):         # where the loaded libraries are listed
+        pytest.skip("no /proc/self/maps to find the BLAS libraries in")
+    threads = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
+                             check=True).stdout.split()
+    if not threads:
+        pytest.skip("numpy and scipy run on a BLAS other than OpenBLAS here")
+    assert set(threads) == {"1"}
 
 
 @pytest.mark.slow

@@ -438,24 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
-
-
-def limit_blas_threads() -> None:
-    """One BLAS thread unless the user set a BLAS_THREAD_VARIABLES variable (issue 19.1).
-
-    toonstudio's matrices are small (a 500 x 100 section fit, banded lofts); threaded OpenBLAS
-    gains nothing on them and spins for up to a second when another program holds the other core.
-    A BLAS library reads these when it is loaded, so this runs before any command imports numpy
-    (it also covers scipy's own OpenBLAS, loaded later); in a process that already loaded numpy
-    it changes nothing.
-    """
-    if not any(name in os.environ for name in BLAS_THREAD_VARIABLES):
-        os.environ.update(OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")   # not OMP: opencv's threads stay
-
-
 def main(argv: list[str] | None = None) -> int:
-    limit_blas_threads()
     for stream in (sys.stdout, sys.stderr):     # a path the terminal cannot show must not fail the run
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")
