@@ -49,7 +49,7 @@ def test_a_failed_rebuild_dims_the_old_model_under_a_banner_until_one_succeeds(o
     assert w.canvas.stale == w.error and "view" in failed.args[0]
     assert w.error_label.text().startswith("Rebuild failed: ")        # reads forwards
     shot = w.canvas.grab().toImage()
-    banner = QColor(shot.pixel(shot.width() // 2, 10))
+    banner = QColor(shot.pixel(shot.width() // 2, 6))      # the banner's top margin: no glyph of its text
     assert banner.red() > 150 and banner.green() < 80                 # ...under the red banner
     undo(qtbot, w)
     wait_settled(qtbot, w)
