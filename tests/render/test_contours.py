@@ -151,6 +151,21 @@ def test_a_moved_grid_is_a_fresh_grid_where_the_net_did_not_move():
         assert np.array_equal(a.u, b.u) and np.array_equal(a.xyz, b.xyz)
 
 
+def test_a_run_of_sections_finds_the_roots_it_finds_among_others():
+    """A contiguous run of sections is searched on a view of the grid, any other set on a gathered
+    copy: the run's roots are the same, bit for bit, either way."""
+    s = cubic_blob(1)
+    grid = ContourGrid(s, np.linspace(0.002, 0.998, 60), per_span=3)
+    dirs = np.array([unit((1.0, 0.2, 0.1)), unit((-0.3, 1.0, 0.0))])
+    run = np.arange(20, 35)
+    for a, b in zip(grid.extreme_points(dirs, 1e-3, run), grid.extreme_points(dirs, 1e-3, np.r_[run, 50])):
+        mine = np.isin(b.section, run)
+        assert a.u.size == mine.sum() > 0
+        for x, y in ((a.u, b.u), (a.xyz, b.xyz), (a.normal, b.normal), (a.residual, b.residual),
+                     (a.section, b.section)):
+            assert np.array_equal(x, y[mine])
+
+
 def test_unrefined_curves_are_close_to_the_rim():
     s = cubic_blob(1)
     d = unit((0.3, 1.0, -0.2))

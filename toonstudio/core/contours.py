@@ -594,7 +594,10 @@ class ContourGrid:
         ds = ds / np.linalg.norm(ds, axis=1, keepdims=True)
         surface, us = self.surface, self.us
         cols = np.arange(self.vs.size) if sections is None else np.asarray(sections, np.int64)
-        S = self.S[:, cols]
+        # a run of sections (what a solve moves) as a view of the grid: gathered, the copy costs
+        # twice what the product below does
+        run = cols.size > 0 and bool(np.all(np.diff(cols) == 1))
+        S = self.S[:, cols[0]:cols[-1] + 1] if run else self.S[:, cols]
         nu, ns, nview = us.size, cols.size, len(ds)
         across = np.column_stack([ds[:, 1], -ds[:, 0], np.zeros(nview)])
         x = np.moveaxis(S @ across.T, -1, 0)                       # (V, Nu, Ns) across each view
