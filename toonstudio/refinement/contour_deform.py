@@ -570,7 +570,7 @@ def _match_visible(pts: dict, target: ContourTarget, st: ContourSettings, captur
     if rest.size:
         # the crossing next to the nearest point: for a stroke at least asin(steep) off the
         # horizontal it lies within distance / steep of the point
-        s, c, crossed = row_crossing(target.curve.curve, m.s[rest], proj[near[rest], 1], target.curve.closed)
+        s, c, crossed = row_crossing(target.curve.pieces, m.s[rest], proj[near[rest], 1], target.curve.closed)
         ds = np.abs(s - m.s[rest])
         if target.curve.closed:
             ds = np.minimum(ds, 1.0 - ds)

@@ -6,7 +6,9 @@ stroke, periodic for a closed one; a tiny bending penalty keeps sparse strokes w
 sampled at 0.5 px for the nearest-sample search (`NearestSample`). A point p is matched to the
 stroke by Newton on the tangent condition f(s) = (C(s) - p) . C'(s) = 0,
 f'(s) = |C'|^2 + (C - p) . C'' (eqs. 15 to 17), started at the nearest sample. The fit uses
-sparse normal equations, so a long outline (thousands of pixels) costs milliseconds.
+sparse normal equations, so a long outline (thousands of pixels) costs milliseconds; the Newton
+steps evaluate the curve in its power-basis form (`nurbs.power.PowerPieces`), which every round of a
+contour stroke repeats for hundreds of points.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ import scipy.sparse.linalg as spla
 from toonstudio.nurbs import NurbsCurve
 from toonstudio.nurbs import knots as kn
 from toonstudio.nurbs.basis import basis_matrix
+from toonstudio.nurbs.power import PowerPieces
 
 __all__ = ["StrokeCurve", "StrokeWeights", "Match", "NearestSample", "row_crossing"]
 
@@ -153,6 +156,7 @@ class StrokeCurve:
             r = rhs[inner] - A[inner][:, [0, n - 1]] @ ends
             ctrl = np.vstack([ends[:1], spla.splu(Ai).solve(r), ends[1:]])
         self.curve = NurbsCurve(3, knots, ctrl, periodic=closed)
+        self.pieces = PowerPieces(self.curve)        # the same curve for the matches' Newton steps
         m = max(int(np.ceil(2 * self.length)), 8)
         self._grid = np.linspace(0.0, 1.0, m, endpoint=not closed)
         self.samples = self.curve.evaluate(self._grid)
@@ -214,7 +218,7 @@ class StrokeCurve:
             seeds[better], best[better] = cand[better], gap[better]
         use = np.flatnonzero(seeds >= 0)
         if use.size:
-            s, c, ok = row_crossing(self.curve, self._grid[seeds[use]], p[use, 1], self.closed, 3)
+            s, c, ok = row_crossing(self.pieces, self._grid[seeds[use]], p[use, 1], self.closed, 3)
             gap = direction[use] * (c - p[use, 0])
             ok &= (gap >= -0.5) & (gap <= limit)
             col[use[ok]], par[use[ok]] = c[ok], s[ok]
@@ -236,21 +240,21 @@ class StrokeCurve:
         s = self._grid[i].copy()
         h = 1.0 / len(self._grid)
         for _ in range(iterations):
-            d = self.curve.derivatives(s, 2)
+            d = self.pieces.derivatives(s, 2)
             diff = d[0] - p
             f = (diff * d[1]).sum(1)
             df = (d[1] ** 2).sum(1) + (diff * d[2]).sum(1)
             step = np.where(df > 0, -f / np.where(df > 0, df, 1.0), 0.0)
             s = s + np.clip(step, -4 * h, 4 * h)
             s = np.mod(s, 1.0) if self.closed else np.clip(s, 0.0, 1.0)
-        d = self.curve.derivatives(s, 1)
+        d = self.pieces.derivatives(s, 1)
         foot = d[0]
         dist = np.linalg.norm(foot - p, axis=1)
         base = np.linalg.norm(self.samples[i] - p, axis=1)
         worse = dist > base                     # Newton strayed: keep the sample
         if worse.any():
             s[worse], foot[worse], dist[worse] = self._grid[i[worse]], self.samples[i[worse]], base[worse]
-            d[1][worse] = self.curve.derivatives(s[worse], 1)[1]
+            d[1][worse] = self.pieces.derivatives(s[worse], 1)[1]
         tang = d[1] / np.maximum(np.linalg.norm(d[1], axis=1, keepdims=True), 1e-300)
         at_end = np.zeros(len(p), bool)
         if not self.closed:
@@ -288,7 +292,7 @@ class StrokeWeights:
         return self.weights[self._nearest.query(p)[1]]
 
 
-def row_crossing(curve: NurbsCurve, s0, rows, closed: bool, iterations: int = 6):
+def row_crossing(curve: NurbsCurve | PowerPieces, s0, rows, closed: bool, iterations: int = 6):
     """Where the stroke crosses image rows `rows` (k,) near parameters s0 (k,): Newton on
     C_row(s) = row. Returns (s (k,), column (k,), ok (k,) converged within the domain)."""
     s = np.asarray(s0, float).copy()
