@@ -44,3 +44,25 @@ def test_a_rational_curve_has_no_power_pieces():
     curve = NurbsCurve(3, kn.clamped_uniform(8, 3), np.random.default_rng(0).random((8, 2)), weights=w)
     with pytest.raises(ValueError, match="non-rational"):
         PowerPieces(curve)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_the_power_basis_is_the_basis(periodic):
+    from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
+    from toonstudio.nurbs.power import power_basis
+
+    rng = np.random.default_rng(3 + periodic)
+    p, n = 3, 30
+    if periodic:
+        knots = kn.periodic_uniform(n, p)
+    else:                                     # uneven spans and a double interior knot
+        inner = np.sort(np.concatenate([rng.random(n - p - 2), [0.5]]))
+        knots = np.concatenate([np.zeros(p + 1), np.sort(np.r_[inner, 0.5])[: n - p - 1], np.ones(p + 1)])
+    n_funcs = n + p if periodic else n
+    u = np.concatenate([rng.uniform(-0.2, 1.2, 500), knots])
+    t = prepare_params(knots, p, u, periodic)
+    span = find_span(knots, p, t, n_funcs)
+    want, got = ders_basis_funs(knots, p, span, t, 2), power_basis(knots, p, n_funcs).ders(span, t, 2)
+    scale = np.abs(want).max(axis=(1, 2), keepdims=True)
+    assert np.all(np.abs(got - want) <= 1e-11 * scale)
+    assert np.allclose(got[0].sum(axis=1), 1.0, atol=1e-13)          # a partition of unity

@@ -14,7 +14,7 @@ square root:
 Derivatives are the rational surface derivatives of the NURBS Book (eq. 4.20 on the homogeneous
 derivatives of §3.4 / A3.6), evaluated from the section curves' control points (the net
 contracted with the v basis at each section), so each Newton step costs one u basis evaluation
-(A2.3) per point. Convergence is tested on the unit normal: |n . d| <= 1e-9 (TOL = 1e-13 in
+per point (the basis functions' power form on each span, §6.6, by Horner's rule: nurbs.power). Convergence is tested on the unit normal: |n . d| <= 1e-9 (TOL = 1e-13 in
 practice).
 
 `contour_curves` chains the generator into polylines with marching squares on the grid
@@ -51,7 +51,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from toonstudio.nurbs.arrays import cross, nonzero2, norms
-from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
+from toonstudio.nurbs.basis import find_span, prepare_params
+from toonstudio.nurbs.power import power_basis
 
 __all__ = ["ContourPoints", "ContourCurve", "ContourGrid", "contour_points", "contour_curves", "default_sections",
            "extreme_points_many",
@@ -178,7 +179,8 @@ class _Evaluator:
         t = prepare_params(kv, p, t, per)
         span = find_span(kv, p, t, n + p if per else n)
         cols = span[:, None] - p + np.arange(p + 1)
-        return ders_basis_funs(kv, p, span, t, order), (cols % n if per else cols)
+        # in power form (the Newton steps ask for hundreds of points at a time, on shared knots)
+        return power_basis(kv, p, n + p if per else n).ders(span, t, order), (cols % n if per else cols)
 
     def _nets(self, direction):
         """(2, N, n_other, 4): the net contracted with the basis (and its derivative) of the

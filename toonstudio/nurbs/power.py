@@ -1,10 +1,11 @@
-"""The piecewise power-basis form of a non-rational B-spline curve, for evaluating it many times.
+"""Piecewise power-basis forms, for evaluating B-splines many times: of a non-rational curve
+(`PowerPieces`), and of a knot vector's basis functions (`power_basis`).
 
-Each knot span of a B-spline curve of degree p is a polynomial; in powers of (u - u_i) from the
-span's start u_i its coefficients are the curve's derivatives there over k! (NURBS Book §6.6, the
-conversion from B-spline to piecewise power basis form by derivatives). A point and its
-derivatives then cost a span search and Horner's rule (A1.1), in place of the basis functions'
-recurrence (A2.3): on a cubic, about a fifth of the time, with the same values to rounding.
+On each knot span a B-spline of degree p is a polynomial; in powers of (u - u_i) from the span's
+start u_i its coefficients are its derivatives there over k! (NURBS Book §6.6, the conversion from
+B-spline to piecewise power basis form by derivatives). A value and its derivatives then cost a
+span search and Horner's rule (A1.1), in place of the basis functions' recurrence (A2.3): on a
+cubic, about a fifth of the time, with the same values to rounding.
 """
 from __future__ import annotations
 
@@ -12,9 +13,28 @@ from math import factorial
 
 import numpy as np
 
-from .basis import prepare_params
+from .basis import ders_basis_funs, prepare_params
 
-__all__ = ["PowerPieces"]
+__all__ = ["PowerPieces", "PowerBasis", "power_basis"]
+
+
+def _falling(p: int) -> np.ndarray:
+    """(p+1, p+1): [k, j] = k! / (k - j)!, what the j-th derivative multiplies u^k's coefficient by."""
+    return np.array([[factorial(a) // factorial(a - j) if j <= a else 0 for j in range(p + 1)]
+                     for a in range(p + 1)], float)
+
+
+def _horner(c: np.ndarray, x: np.ndarray, order: int, falling: np.ndarray) -> np.ndarray:
+    """Derivatives 0..order of polynomials sum_k c[..., k, :] x^k: c (m, p+1, d) coefficients in
+    powers of x (m, 1); returns (order+1, m, d)."""
+    p = c.shape[1] - 1
+    out = np.zeros((order + 1, c.shape[0], c.shape[2]))
+    for j in range(min(order, p) + 1):
+        acc = c[:, p] * falling[p, j]
+        for k in range(p - 1, j - 1, -1):
+            acc = acc * x + c[:, k] * falling[k, j]
+        out[j] = acc
+    return out
 
 
 class PowerPieces:
@@ -35,25 +55,48 @@ class PowerPieces:
         p = self.degree
         ders = curve.derivatives(self.starts, p)                        # (p+1, S, d): C^(k)(u_i)
         self.coef = np.stack([ders[j] / factorial(j) for j in range(p + 1)], axis=1)
-        #: falling[k, j] = k! / (k - j)!: what the j-th derivative multiplies coefficient k by
-        self._falling = np.array([[factorial(a) // factorial(a - j) if j <= a else 0 for j in range(p + 1)]
-                                  for a in range(p + 1)], float)
+        self._falling = _falling(p)
 
     def derivatives(self, u, order: int = 1) -> np.ndarray:
         """[C, C', ...] up to `order` at parameters u (m,): shape (order+1, m, d)."""
         p = self.degree
         t = prepare_params(self.knots, p, u, self.periodic)
         s = np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, self.starts.size - 1)
-        x = (t - self.starts[s])[:, None]
-        c = self.coef[s]                                                # (m, p+1, d)
-        out = np.zeros((order + 1, t.size, c.shape[2]))
-        for j in range(min(order, p) + 1):                              # Horner (A1.1) on the j-th derivative
-            acc = c[:, p] * self._falling[p, j]
-            for k in range(p - 1, j - 1, -1):
-                acc = acc * x + c[:, k] * self._falling[k, j]
-            out[j] = acc
-        return out
+        return _horner(self.coef[s], (t - self.starts[s])[:, None], order, self._falling)
 
     def evaluate(self, u) -> np.ndarray:
         """Points C(u), (m, d)."""
         return self.derivatives(u, 0)[0]
+
+
+class PowerBasis:
+    """The non-zero basis functions of a knot vector (degree p, n_funcs functions) on each of its
+    spans, in powers of (u - U[span]): `ders` gives what `basis.ders_basis_funs` gives."""
+
+    def __init__(self, knots: np.ndarray, degree: int, n_funcs: int):
+        self.knots, self.degree = np.asarray(knots, float), degree
+        spans = np.arange(degree, n_funcs)                             # every span find_span gives
+        full = np.flatnonzero(self.knots[spans + 1] > self.knots[spans])  # it never gives an empty one
+        d = ders_basis_funs(self.knots, degree, spans[full], self.knots[spans[full]], degree)
+        self.coef = np.zeros((spans.size, degree + 1, degree + 1))     # (span - p, power, function)
+        self.coef[full] = np.stack([d[j] / factorial(j) for j in range(degree + 1)], axis=1)
+        self._falling = _falling(degree)
+
+    def ders(self, span: np.ndarray, u: np.ndarray, order: int) -> np.ndarray:
+        """(order+1, m, p+1): the functions N_{span-p .. span} and their derivatives at u (m,),
+        spans (m,) from `basis.find_span`."""
+        return _horner(self.coef[span - self.degree], (u - self.knots[span])[:, None], order, self._falling)
+
+
+_BASES: dict = {}
+
+
+def power_basis(knots: np.ndarray, degree: int, n_funcs: int) -> PowerBasis:
+    """The PowerBasis of a knot vector, made once (a model's parts share their u knots)."""
+    key = (np.asarray(knots, float).tobytes(), degree, n_funcs)
+    hit = _BASES.get(key)
+    if hit is None:
+        if len(_BASES) >= 64:
+            _BASES.clear()
+        hit = _BASES[key] = PowerBasis(knots, degree, n_funcs)
+    return hit

@@ -44,7 +44,8 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 from toonstudio.refinement.strokes import ENERGIES
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs.arrays import norms
-from toonstudio.nurbs.basis import ders_basis_funs, find_span, prepare_params
+from toonstudio.nurbs.basis import find_span, prepare_params
+from toonstudio.nurbs.power import power_basis
 
 __all__ = ["Energy", "Solution", "SurfaceDeformer", "move_points", "closest_points",
            "min_norm_single_point", "MINIMAL"]
@@ -113,7 +114,7 @@ class SurfaceDeformer:
             per = (s.periodic_u, s.periodic_v)[d]
             t = prepare_params(knots, p, t, per)
             span = find_span(knots, p, t, n + p if per else n)
-            vals = ders_basis_funs(knots, p, span, t, 0)[0]
+            vals = power_basis(knots, p, n + p if per else n).ders(span, t, 0)[0]
             out.append(((span[:, None] - p + np.arange(p + 1)) % n, vals))
         (iu, bu), (iv, bv) = out
         if iu.shape[0] != iv.shape[0]:
