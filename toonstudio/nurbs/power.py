@@ -18,22 +18,29 @@ from .basis import ders_basis_funs, prepare_params
 __all__ = ["PowerPieces", "PowerBasis", "power_basis"]
 
 
-def _falling(p: int) -> np.ndarray:
-    """(p+1, p+1): [k, j] = k! / (k - j)!, what the j-th derivative multiplies u^k's coefficient by."""
-    return np.array([[factorial(a) // factorial(a - j) if j <= a else 0 for j in range(p + 1)]
-                     for a in range(p + 1)], float)
+def _derivative_table(coef: np.ndarray) -> np.ndarray:
+    """Power coefficients (S, p+1, d) -> (S, p+1, p+1, d): [s, j, k] = the coefficient of x^k in the
+    j-th derivative, coef[s, k + j] (k + j)! / k! (zero past degree p - j)."""
+    p = coef.shape[1] - 1
+    table = np.zeros(coef.shape[:1] + (p + 1,) + coef.shape[1:])
+    for j in range(p + 1):
+        for k in range(p + 1 - j):
+            table[:, j, k] = coef[:, k + j] * (factorial(k + j) // factorial(k))
+    return table
 
 
-def _horner(c: np.ndarray, x: np.ndarray, order: int, falling: np.ndarray) -> np.ndarray:
-    """Derivatives 0..order of polynomials sum_k c[..., k, :] x^k: c (m, p+1, d) coefficients in
-    powers of x (m, 1); returns (order+1, m, d)."""
-    p = c.shape[1] - 1
-    out = np.zeros((order + 1, c.shape[0], c.shape[2]))
-    for j in range(min(order, p) + 1):
-        acc = c[:, p] * falling[p, j]
-        for k in range(p - 1, j - 1, -1):
-            acc = acc * x + c[:, k] * falling[k, j]
-        out[j] = acc
+def _horner(table: np.ndarray, rows: np.ndarray, x: np.ndarray, order: int) -> np.ndarray:
+    """Derivatives 0..order (order+1, m, d) at x (m,) of the polynomials in rows `rows` (m,) of a
+    `_derivative_table`, all orders in one Horner pass (A1.1)."""
+    p = table.shape[2] - 1
+    j = min(order, p) + 1
+    t = table[rows, :j]                                                 # (m, j, p+1, d)
+    x = x[:, None, None]
+    acc = t[:, :, p]
+    for k in range(p - 1, -1, -1):
+        acc = acc * x + t[:, :, k]
+    out = np.zeros((order + 1,) + acc.shape[:1] + acc.shape[2:])
+    out[:j] = acc.transpose(1, 0, 2)
     return out
 
 
@@ -55,14 +62,14 @@ class PowerPieces:
         p = self.degree
         ders = curve.derivatives(self.starts, p)                        # (p+1, S, d): C^(k)(u_i)
         self.coef = np.stack([ders[j] / factorial(j) for j in range(p + 1)], axis=1)
-        self._falling = _falling(p)
+        self._table = _derivative_table(self.coef)
 
     def derivatives(self, u, order: int = 1) -> np.ndarray:
         """[C, C', ...] up to `order` at parameters u (m,): shape (order+1, m, d)."""
         p = self.degree
         t = prepare_params(self.knots, p, u, self.periodic)
         s = np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, self.starts.size - 1)
-        return _horner(self.coef[s], (t - self.starts[s])[:, None], order, self._falling)
+        return _horner(self._table, s, t - self.starts[s], order)
 
     def evaluate(self, u) -> np.ndarray:
         """Points C(u), (m, d)."""
@@ -80,12 +87,12 @@ class PowerBasis:
         d = ders_basis_funs(self.knots, degree, spans[full], self.knots[spans[full]], degree)
         self.coef = np.zeros((spans.size, degree + 1, degree + 1))     # (span - p, power, function)
         self.coef[full] = np.stack([d[j] / factorial(j) for j in range(degree + 1)], axis=1)
-        self._falling = _falling(degree)
+        self._table = _derivative_table(self.coef)
 
     def ders(self, span: np.ndarray, u: np.ndarray, order: int) -> np.ndarray:
         """(order+1, m, p+1): the functions N_{span-p .. span} and their derivatives at u (m,),
         spans (m,) from `basis.find_span`."""
-        return _horner(self.coef[span - self.degree], (u - self.knots[span])[:, None], order, self._falling)
+        return _horner(self._table, span - self.degree, u - self.knots[span], order)
 
 
 _BASES: dict = {}
