@@ -249,7 +249,15 @@ FIG12 = ("A contour stroke drawn outside the silhouette pulls the nearest outlin
          "outside the front outline pulls the outline onto it (residual {residual_px:.2f} px after {iterations}\n"
          "rounds); `test_a_stroke_outside_the_silhouette_pulls_the_outline_out_to_it` checks on GL renders\n"
          "that the outline is within 1.5 px of the stroke there, and moves by 1 px at most at 90 degrees.\n\n"
-         "![front before with the stroke, front after, 90 degrees before and after](fig12_contour_stroke.png)\n")
+         "![front before with the stroke, front after, 90 degrees before and after](fig12_contour_stroke.png)\n\n"
+         "The ear has a notch at its upper end (a crease in the outline and the tone, where the stroke's\n"
+         "matches begin): it came with the contour strokes' membrane energy (30f43a7, issue 14.1; the\n"
+         "figure before it was smooth, with residual 0.49 px against 0.52 px), whose displacement bends\n"
+         "sharply at the edge of what a stroke pulls. A thin-plate energy instead (alpha 2 to 30) takes the\n"
+         "notch away and keeps the sample's stroke after an 11 px axis move smooth (roughness 4.8 to 16 px\n"
+         "against membrane's 10.3; under 12 from alpha 6), but a lightly drawn part of a stroke then pulls (alpha 4 to 10)\n"
+         "0.89 to 0.93 as far as a firm one (membrane: 0.80; tests/refinement/test_stroke_pressure.py asks\n"
+         "under 0.85): not mended yet.\n")
 
 
 CURVE_NOTE = ("\nThe curve stroke took 797 to 827 ms (best of 5, 2 runs alternating with the new code, 2026-12-14)\n"
