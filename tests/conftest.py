@@ -70,7 +70,7 @@ def spot_cases(tmp_path_factory, toonbench):
 
 
 @pytest.fixture
-def cli(capsys, monkeypatch):
+def cli(capsys):
     """The command run in this process (`cli.main`, as `python -m toonstudio` calls it): for the
     runs that stop at a check, where a new interpreter would only add its start-up. Returns
     (returncode, stdout, stderr) like subprocess.run."""

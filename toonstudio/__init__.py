@@ -15,9 +15,10 @@ def limit_blas_threads() -> None:
 
     toonstudio's matrices are small (a 500 x 100 section fit, banded lofts, the strokes' banded
     Cholesky); threaded OpenBLAS gains nothing on them and spins for up to a second when another
-    program holds the other core (a stroke's solve in the app: 0.09 to 0.2 s, and up to 0.85 s so). A
-    BLAS library reads these variables when it is loaded: they cover numpy's if it loads after
-    this, and scipy's, which only the solvers load; a BLAS already loaded keeps its threads.
+    program holds the other core (a stroke's solve in the app: 0.09 to 0.2 s on one thread, up to
+    0.85 s on two). A BLAS library reads these variables when it is loaded: they cover numpy's if it
+    loads after this, and scipy's, which only the solvers load; a BLAS already loaded keeps its
+    threads.
     """
     if not any(name in os.environ for name in BLAS_THREAD_VARIABLES):
         os.environ.update(OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")   # not OMP: opencv's threads stay

@@ -14,8 +14,8 @@ square root:
 Derivatives are the rational surface derivatives of the NURBS Book (eq. 4.20 on the homogeneous
 derivatives of §3.4 / A3.6), evaluated from the section curves' control points (the net
 contracted with the v basis at each section), so each Newton step costs one u basis evaluation
-per point (the basis functions' power form on each span, §6.6, by Horner's rule: nurbs.power). Convergence is tested on the unit normal: |n . d| <= 1e-9 (TOL = 1e-13 in
-practice).
+per point (the basis functions' power form on each span, §6.6, by Horner's rule: nurbs.power).
+Convergence is tested on the unit normal: |n . d| <= 1e-9 (TOL = 1e-13 in practice).
 
 `contour_curves` chains the generator into polylines with marching squares on the grid
 (u samples x sections) of the sign of g: a cell between two sections connects the roots on its

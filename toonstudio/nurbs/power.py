@@ -5,7 +5,8 @@ On each knot span a B-spline of degree p is a polynomial; in powers of (u - u_i)
 start u_i its coefficients are its derivatives there over k! (NURBS Book §6.6, the conversion from
 B-spline to piecewise power basis form by derivatives). A value and its derivatives then cost a
 span search and Horner's rule (A1.1), in place of the basis functions' recurrence (A2.3): on a
-cubic, about a fifth of the time, with the same values to rounding.
+cubic, a quarter (a curve's points) to a half (basis functions) of the time, the same values to
+rounding.
 """
 from __future__ import annotations
 
@@ -85,9 +86,9 @@ class PowerBasis:
         spans = np.arange(degree, n_funcs)                             # every span find_span gives
         full = np.flatnonzero(self.knots[spans + 1] > self.knots[spans])  # it never gives an empty one
         d = ders_basis_funs(self.knots, degree, spans[full], self.knots[spans[full]], degree)
-        self.coef = np.zeros((spans.size, degree + 1, degree + 1))     # (span - p, power, function)
-        self.coef[full] = np.stack([d[j] / factorial(j) for j in range(degree + 1)], axis=1)
-        self._table = _derivative_table(self.coef)
+        coef = np.zeros((spans.size, degree + 1, degree + 1))          # (span - p, power, function)
+        coef[full] = np.stack([d[j] / factorial(j) for j in range(degree + 1)], axis=1)
+        self._table = _derivative_table(coef)
 
     def ders(self, span: np.ndarray, u: np.ndarray, order: int) -> np.ndarray:
         """(order+1, m, p+1): the functions N_{span-p .. span} and their derivatives at u (m,),
@@ -95,7 +96,7 @@ class PowerBasis:
         return _horner(self._table, span - self.degree, u - self.knots[span], order)
 
 
-_BASES: dict = {}
+_BASES: dict = {}       # by knot vector; threads may race on it: at worst a basis is made twice
 
 
 def power_basis(knots: np.ndarray, degree: int, n_funcs: int) -> PowerBasis:
