@@ -151,6 +151,22 @@ def test_a_moved_grid_is_a_fresh_grid_where_the_net_did_not_move():
         assert np.array_equal(a.u, b.u) and np.array_equal(a.xyz, b.xyz)
 
 
+@pytest.mark.parametrize("d", [(1.0, 0.2, 0.0), (-0.3, 1.0, 0.0), (0.7, -0.7, 0.0)])
+def test_the_extreme_roots_of_a_rational_sphere_are_on_its_great_circle(d):
+    """extreme_points works on each section's own (homogeneous) nets: on the exact rational
+    sphere its roots, for the views' horizontal directions, are surface points on the rim
+    x . d = 0."""
+    d = unit(d)
+    centre = np.array([0.5, -0.25, 1.0])
+    s = nurbs_sphere(2.0, tuple(centre))
+    cp = ContourGrid(s, np.linspace(0.002, 0.998, 41), per_span=3).extreme_points(d[None], 1e-3)[0]
+    assert len(cp) >= 2 * 41 - 4                       # two a section, but where a pole's rows meet
+    assert cp.residual.max() <= 1e-9
+    assert np.allclose(cp.xyz, s.evaluate(cp.u, cp.v), rtol=0, atol=1e-12)
+    assert independent_residual(s, cp.u, cp.v, d).max() <= 1e-9
+    assert np.abs((cp.xyz - centre) @ d).max() <= 2e-9
+
+
 def test_a_run_of_sections_finds_the_roots_it_finds_among_others():
     """A contiguous run of sections is searched on a view of the grid, any other set on a gathered
     copy: the run's roots are the same, bit for bit, either way."""
