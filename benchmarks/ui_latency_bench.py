@@ -22,7 +22,7 @@ mouse events (QTest):
   percentile. Target: median <= 300 ms, 90th percentile <= 600 ms.
 
     python benchmarks/ui_latency_bench.py [--repeats 6] [--strokes 9] [--sequence 6] [--case both|spot|bruno] [--busy]
-    python benchmarks/ui_latency_bench.py --pen-up [--case both|spot|bruno]
+    python benchmarks/ui_latency_bench.py --pen-up [--case both|spot|bruno] [--whole-outline]
 
 With both cases it writes the "## Desktop app" section of docs/performance.md (--no-docs: not); --busy
 keeps the other core spinning meanwhile (common.busy) and writes a section of its own.
@@ -135,9 +135,9 @@ def bench_axis(w, repeats: int) -> list[dict]:
     return out
 
 
-def stroke_points(w, k: int, n: int, phase: float = 0.0):
+def stroke_points(w, k: int, n: int, phase: float = 0.0, whole: bool = False):
     """Widget points of a stroke 6 px outside the longest apparent contour, at the k-th of n places
-    (shifted by phase of a place)."""
+    (shifted by phase of a place): a twelfth of it, or all of it (`whole`)."""
     import numpy as np
     from PySide6.QtCore import QPointF
     contours = sorted(w.canvas.contours, key=len, reverse=True)
@@ -146,7 +146,7 @@ def stroke_points(w, k: int, n: int, phase: float = 0.0):
     c = np.asarray(contours[0], float)
     m = len(c)
     start = (int((k + phase) * m / max(n, 1)) + m // 7) % m
-    seg = c[[(start + j) % m for j in range(0, max(8, m // 12), max(1, m // 240))]]
+    seg = c[[(start + j) % m for j in range(0, m if whole else max(8, m // 12), max(1, m // 240))]]
     outward = seg - c.mean(0)
     outward /= np.linalg.norm(outward, axis=1, keepdims=True) + 1e-9
     return [w.canvas.to_widget(QPointF(*p)) for p in seg + 6.0 * outward]
@@ -214,9 +214,10 @@ def bench_undo(w, n: int) -> list[dict]:
 UNSEEN = (17.0, 61.0, 113.0, 157.0, 203.0, 251.0, 299.0, 331.0)
 
 
-def bench_pen_up(w, angles=UNSEEN) -> list[dict]:
+def bench_pen_up(w, angles=UNSEEN, whole: bool = False) -> list[dict]:
     """At each angle, new to the canvas and to the stroke solver: turn there, then one contour
-    stroke; pen-up to the full frame (until_shown's sharp_ms), then undo."""
+    stroke (along a twelfth of the outline, or all of it: `whole`); pen-up to the full frame
+    (until_shown's sharp_ms), then undo."""
     from PySide6.QtCore import Qt
     from PySide6.QtTest import QTest
     w.set_tool("contour")
@@ -224,7 +225,7 @@ def bench_pen_up(w, angles=UNSEEN) -> list[dict]:
     for k, angle in enumerate(angles):
         w.set_model_angle(angle)
         wait_for(lambda: settled(w) and bool(w.canvas.contours))
-        points = stroke_points(w, k, len(angles))
+        points = stroke_points(w, k, len(angles), whole=whole)
 
         def draw():
             mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
@@ -474,6 +475,8 @@ def main() -> None:
     p.add_argument("--json", help="write the raw numbers here")
     p.add_argument("--pen-up", action="store_true",
                    help="pen-up to full frame at unseen angles, quiet and busy, into docs/performance.md")
+    p.add_argument("--whole-outline", action="store_true",
+                   help="with --pen-up: each stroke along the whole outline (printed only, not into the docs)")
     add_busy_option(p)
     a = p.parse_args()
 
@@ -505,7 +508,7 @@ def main() -> None:
                             or w.result is None:
                         raise SystemExit(f"{case}: no model: {w.error}")
                     load = os.getloadavg()[0]
-                    rows = bench_pen_up(w)
+                    rows = bench_pen_up(w, whole=a.whole_outline)
                     sharp = [x["sharp_ms"] for x in rows]
                     print(f"{case.name} {'busy' if on else 'quiet'}: pen-up -> full frame (ms):",
                           " ".join(f"{x:.0f}" for x in sharp), f"median {med(sharp):.0f}, p90 {pct(sharp, 0.9):.0f}",
@@ -517,7 +520,7 @@ def main() -> None:
                     w.close()
         if a.json:
             Path(a.json).write_text(json.dumps(results, indent=1))
-        if not a.no_docs:
+        if not (a.no_docs or a.whole_outline):
             write_pen_up(results)
         return
     results = []
