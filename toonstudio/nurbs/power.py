@@ -19,6 +19,11 @@ from .basis import ders_basis_funs, prepare_params
 __all__ = ["PowerPieces", "PowerBasis", "power_basis"]
 
 
+def _power_coefficients(ders: np.ndarray) -> np.ndarray:
+    """Derivatives (p+1, S, d) at the spans' starts -> power coefficients (S, p+1, d): C^(k) / k!."""
+    return np.stack([ders[k] / factorial(k) for k in range(len(ders))], axis=1)
+
+
 def _derivative_table(coef: np.ndarray) -> np.ndarray:
     """Power coefficients (S, p+1, d) -> (S, p+1, p+1, d): [s, j, k] = the coefficient of x^k in the
     j-th derivative, coef[s, k + j] (k + j)! / k! (zero past degree p - j)."""
@@ -62,7 +67,7 @@ class PowerPieces:
         self.starts = np.unique(k[(k >= u0) & (k < u1)])
         p = self.degree
         ders = curve.derivatives(self.starts, p)                        # (p+1, S, d): C^(k)(u_i)
-        self.coef = np.stack([ders[j] / factorial(j) for j in range(p + 1)], axis=1)
+        self.coef = _power_coefficients(ders)
         self._table = _derivative_table(self.coef)
 
     def derivatives(self, u, order: int = 1) -> np.ndarray:
@@ -87,7 +92,7 @@ class PowerBasis:
         full = np.flatnonzero(self.knots[spans + 1] > self.knots[spans])  # it never gives an empty one
         d = ders_basis_funs(self.knots, degree, spans[full], self.knots[spans[full]], degree)
         coef = np.zeros((spans.size, degree + 1, degree + 1))          # (span - p, power, function)
-        coef[full] = np.stack([d[j] / factorial(j) for j in range(degree + 1)], axis=1)
+        coef[full] = _power_coefficients(d)
         self._table = _derivative_table(coef)
 
     def ders(self, span: np.ndarray, u: np.ndarray, order: int) -> np.ndarray:
