@@ -177,10 +177,11 @@ class _Evaluator:
         n = s.shape[direction]
         per = (s.periodic_u, s.periodic_v)[direction]
         t = prepare_params(kv, p, t, per)
-        span = find_span(kv, p, t, n + p if per else n)
+        n_funcs = n + p if per else n
+        span = find_span(kv, p, t, n_funcs)
         cols = span[:, None] - p + np.arange(p + 1)
         # in power form (the Newton steps ask for hundreds of points at a time, on shared knots)
-        return power_basis(kv, p, n + p if per else n).ders(span, t, order), (cols % n if per else cols)
+        return power_basis(kv, p, n_funcs).ders(span, t, order), (cols % n if per else cols)
 
     def _nets(self, direction):
         """(2, N, n_other, 4): the net contracted with the basis (and its derivative) of the

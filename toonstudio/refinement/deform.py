@@ -113,8 +113,9 @@ class SurfaceDeformer:
             n = (nu, nv)[d]
             per = (s.periodic_u, s.periodic_v)[d]
             t = prepare_params(knots, p, t, per)
-            span = find_span(knots, p, t, n + p if per else n)
-            vals = power_basis(knots, p, n + p if per else n).ders(span, t, 0)[0]
+            n_funcs = n + p if per else n
+            span = find_span(knots, p, t, n_funcs)
+            vals = power_basis(knots, p, n_funcs).ders(span, t, 0)[0]
             out.append(((span[:, None] - p + np.arange(p + 1)) % n, vals))
         (iu, bu), (iv, bv) = out
         if iu.shape[0] != iv.shape[0]:
