@@ -524,18 +524,23 @@ def _orthogonal_classes(directions: np.ndarray):
     return labels.ravel(), dirs
 
 
-@functools.lru_cache(maxsize=8)
+#: nets a stroke solve may meet: every part's (a cache smaller than the parts cycles and always misses)
+GRAMS_KEPT = 64
+
+
+@functools.lru_cache(maxsize=GRAMS_KEPT)
 def _difference_grams(kind: str, nu: int, nv: int, periodic_u: bool, periodic_v: bool) -> tuple:
     """The energy's difference operators on an nu x nv net, unscaled: D = kron(A_u, A_v) for u and
     v (membrane) or uu, uv and vv (thin plate), so D^T D = kron(A_u^T A_u, A_v^T A_v). Each factor
     as padded rows: (columns (n, k), values (n, k)), zero-valued where a row has fewer than k."""
     def padded(A):
         G = (A.T @ A).tocsr()
-        k = int(np.diff(G.indptr).max())
+        counts = np.diff(G.indptr)
+        k = int(counts.max())
+        slot = np.arange(G.nnz) - np.repeat(G.indptr[:-1], counts)      # each entry's place in its row
+        row = np.repeat(np.arange(G.shape[0]), counts)
         cols, vals = np.zeros((G.shape[0], k), np.int64), np.zeros((G.shape[0], k))
-        for i in range(G.shape[0]):
-            a, b = G.indptr[i], G.indptr[i + 1]
-            cols[i, :b - a], vals[i, :b - a] = G.indices[a:b], G.data[a:b]
+        cols[row, slot], vals[row, slot] = G.indices, G.data
         return cols, vals
     Du, Dv = _difference(nu, periodic_u), _difference(nv, periodic_v)
     Iu, Iv = sp.identity(nu, format="csr"), sp.identity(nv, format="csr")
