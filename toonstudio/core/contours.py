@@ -547,12 +547,16 @@ class ContourGrid:
 
     @property
     def N(self) -> np.ndarray:
-        """Unit normals Su x Sv / |Su x Sv| on the grid (Nu, Nv, 3), zero where degenerate."""
+        """Unit normals Su x Sv / |Su x Sv| on the grid (Nu, Nv, 3), zero where degenerate. The
+        derivatives come with the points: S is kept from them when not found yet (the same
+        products on the same bases as evaluate_grid's, bit for bit)."""
         if self._N is None:
             der = self.surface.derivatives_grid(self.us, self.vs, 1)
+            if self._S is None:
+                self._S = der["S"]
             c = cross(der["Su"], der["Sv"])
-            length = norms(c)[..., None]
-            self._N = np.divide(c, length, out=np.zeros_like(c), where=length > 0)
+            c /= np.maximum(norms(c), np.finfo(float).tiny)[..., None]   # c is 0 where its norm is
+            self._N = c
         return self._N
 
     @property

@@ -156,10 +156,16 @@ class NurbsSurface:
         The net is pre-transposed to (nv, nu*c), so the v-product comes first
         and the u-product writes the (mu, mv, c) result without a final copy.
         """
+        return self._u_product(bu, self._v_product(bv))
+
+    def _v_product(self, bv) -> np.ndarray:
+        """``net @ Bv^T`` laid out (nu, mv*c) for `_u_product`."""
         nu, nv, c = self._net_shape
         t = (bv @ self._net_vt).reshape(-1, nu, c)                       # (mv, nu, c)
-        t = np.ascontiguousarray(t.transpose(1, 0, 2)).reshape(nu, -1)   # (nu, mv*c)
-        return (bu @ t).reshape(bu.shape[0], -1, c)
+        return np.ascontiguousarray(t.transpose(1, 0, 2)).reshape(nu, -1)
+
+    def _u_product(self, bu, t) -> np.ndarray:
+        return (bu @ t).reshape(bu.shape[0], -1, self._net_shape[2])
 
     # -------------------------------------------------------------- evaluation
     def evaluate_grid(self, us, vs) -> np.ndarray:
@@ -188,14 +194,15 @@ class NurbsSurface:
         if not 0 <= order <= 2:
             raise ValueError("order must be 0, 1 or 2")
         bu, bv = self.basis(0, us, order, sparse=True), self.basis(1, vs, order, sparse=True)
+        along_v = [self._v_product(b) for b in bv]         # each v-product serves every u order
         if not self._rational:          # the products are the derivatives: no table to fill (a body's
-            return {name: self._grid(bu[k], bv[l])      # contour grid: 24 MB zeroed and copied)
+            return {name: self._u_product(bu[k], along_v[l])   # contour grid: 24 MB zeroed and copied)
                     for (k, l), name in _NAMES.items() if k + l <= order}
         c = self._net_shape[2]
         table = np.zeros((order + 1, order + 1, bu[0].shape[0], bv[0].shape[0], c))
         for k in range(order + 1):
             for l in range(order + 1 - k):
-                table[k, l] = self._grid(bu[k], bv[l])
+                table[k, l] = self._u_product(bu[k], along_v[l])
         return self._named(table, order)
 
     def _named(self, table: np.ndarray, order: int) -> dict[str, np.ndarray]:

@@ -174,7 +174,7 @@ class ContourCache:
 
     @staticmethod
     def _size(g: ContourGrid) -> int:
-        return g.S.nbytes + g.N.nbytes
+        return g.N.nbytes + g.S.nbytes          # N first: it finds S on the way
 
     @staticmethod
     def _level(px_per_unit: float) -> int:
