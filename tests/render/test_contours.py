@@ -151,6 +151,21 @@ def test_a_moved_grid_is_a_fresh_grid_where_the_net_did_not_move():
         assert np.array_equal(a.u, b.u) and np.array_equal(a.xyz, b.xyz)
 
 
+def test_a_grid_asked_for_normals_first_has_the_points_of_one_asked_for_points_first():
+    """N finds S on the way (the derivatives' products on the same bases): the same samples, bit
+    for bit, whichever a caller asks for first; the normals are unit or zero, as Su x Sv."""
+    s = cubic_blob(2, n_u=24, n_v=16)
+    vs, us = np.linspace(0.002, 0.998, 33), np.linspace(0.0, 1.0, 50, endpoint=False)
+    points_first, normals_first = ContourGrid(s, vs, us=us), ContourGrid(s, vs, us=us)
+    S = points_first.S
+    N = normals_first.N
+    assert np.array_equal(normals_first.S, S) and np.array_equal(points_first.N, N)
+    assert np.array_equal(S, s.evaluate_grid(us, vs))
+    der = s.derivatives_grid(us, vs, 1)
+    c = np.cross(der["Su"], der["Sv"])
+    np.testing.assert_allclose(N, c / np.linalg.norm(c, axis=-1, keepdims=True), atol=1e-15)
+
+
 @pytest.mark.parametrize("d", [(1.0, 0.2, 0.0), (-0.3, 1.0, 0.0), (0.7, -0.7, 0.0)])
 def test_the_extreme_roots_of_a_rational_sphere_are_on_its_great_circle(d):
     """extreme_points works on each section's own (homogeneous) nets: on the exact rational
