@@ -14,7 +14,8 @@ whole-outline contour stroke and 20 arcs of outlines add to a cold `toonstudio r
 
     python benchmarks/deform_bench.py [--meshes spot,cow] [--angle 22.5] [--cases DIR] [--busy] [--no-write]
 
---busy keeps the other core spinning meanwhile (common.busy); its docs sections are their own.
+--busy keeps the other core spinning meanwhile (common.busy) and writes a performance section of its
+own (the accuracy section stays the quiet run's: the IoUs do not depend on the load).
 """
 from __future__ import annotations
 
@@ -311,7 +312,7 @@ def main() -> None:
                       f"{r['correct_train']:.4f} | {r['stroke_s']:.2f} | {r['correct_s']:.2f} |\n")
         print(table)
     if not a.no_write:
-        if not a.skip_accuracy:
+        if not (a.skip_accuracy or a.busy):      # IoUs do not depend on the load: one section, the quiet run's
             fig = figure12(REPO / "docs" / "fig12_contour_stroke.png")
             body = (
                 "Made by `python benchmarks/deform_bench.py`. Each case (toonbench, `--style fill`, 8 input views)\n"
@@ -347,7 +348,7 @@ def main() -> None:
                      + ", ".join(f"{r['correct_s']:.2f} s ({r['mesh']})" for r in rows) + ".\n")
         replace_section(REPO / "docs" / "performance.md", busy_heading("## Refinement strokes", a.busy), perf,
                         "# Performance")
-        print("wrote docs/accuracy.md and docs/performance.md sections")
+        print("wrote the docs' sections")
 
 
 if __name__ == "__main__":
