@@ -16,13 +16,14 @@ mouse events (QTest):
 
 * pen-up to full frame (--pen-up): what the artist waits for. At each of UNSEEN angles (none
   an input angle, none shown before), the model is turned there and drawn, then a contour stroke
-  is drawn just outside its outline: the time from the mouse release to the full-resolution frame
-  of the model rebuilt with that stroke on the canvas (not the half-resolution draft before it),
-  then undone. Quiet, and again with the other core busy (common.busy); median and 90th
-  percentile. Target: median <= 300 ms, 90th percentile <= 600 ms.
+  is drawn just outside its outline, along a twelfth of it and, in a window of its own, along all
+  of it: the time from the mouse release to the full-resolution frame of the model rebuilt with
+  that stroke on the canvas (not the half-resolution draft before it), then undone. Quiet, and
+  again with the other core busy (common.busy); median and 90th percentile. Target: median <=
+  300 ms, 90th percentile <= 600 ms.
 
     python benchmarks/ui_latency_bench.py [--repeats 6] [--strokes 9] [--sequence 6] [--case both|spot|bruno] [--busy]
-    python benchmarks/ui_latency_bench.py --pen-up [--case both|spot|bruno] [--whole-outline]
+    python benchmarks/ui_latency_bench.py --pen-up [--case both|spot|bruno]
 
 With both cases it writes the "## Desktop app" section of docs/performance.md (--no-docs: not); --busy
 keeps the other core spinning meanwhile (common.busy) and writes a section of its own.
@@ -30,6 +31,7 @@ keeps the other core spinning meanwhile (common.busy) and writes a section of it
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -135,31 +137,52 @@ def bench_axis(w, repeats: int) -> list[dict]:
     return out
 
 
+#: how far outside the model's outline the benchmark's contour strokes are drawn (px of the frame)
+STROKE_OFFSET_PX = 6
+
+
 def stroke_points(w, k: int, n: int, phase: float = 0.0, whole: bool = False):
-    """Widget points of a stroke 6 px outside the longest apparent contour, at the k-th of n places
-    (shifted by phase of a place): a twelfth of it, or all of it (`whole`)."""
+    """Widget points of a stroke STROKE_OFFSET_PX outside the longest apparent contour (on the
+    outline of the region it bounds grown by that many pixels: no loops where the outline turns
+    inward), at the k-th of n places (shifted by phase of a place): a twelfth of it, or all of it
+    (`whole`)."""
+    import cv2
     import numpy as np
     from PySide6.QtCore import QPointF
     contours = sorted(w.canvas.contours, key=len, reverse=True)
     if not contours:
         raise RuntimeError("no apparent contours on the canvas")
     c = np.asarray(contours[0], float)
-    m = len(c)
+    r = STROKE_OFFSET_PX
+    origin = np.floor(c.min(0)) - 2 * r
+    size = tuple(int(v) for v in np.ceil(c.max(0) - origin) + 2 * r)
+    inside = cv2.fillPoly(np.zeros(size[::-1], np.uint8), [np.round(c - origin - 0.5).astype(np.int32)], 1)
+    grown = cv2.dilate(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    found, _ = cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    ring = max(found, key=len)[:, 0, :].astype(float) + origin + 0.5
+    m = len(ring)
     start = (int((k + phase) * m / max(n, 1)) + m // 7) % m
-    seg = c[[(start + j) % m for j in range(0, m if whole else max(8, m // 12), max(1, m // 240))]]
-    outward = seg - c.mean(0)
-    outward /= np.linalg.norm(outward, axis=1, keepdims=True) + 1e-9
-    return [w.canvas.to_widget(QPointF(*p)) for p in seg + 6.0 * outward]
+    pick = [(start + j) % m for j in range(0, m if whole else max(8, m // 12), max(1, m // 240))]
+    return [w.canvas.to_widget(QPointF(*p)) for p in ring[pick]]
 
 
-def until_shown(w, act, timeout_s: float = 60) -> dict:
+def strokes_in(result) -> int:
+    return len(result.report.get("strokes", ())) if result is not None else 0
+
+
+def until_shown(w, act, timeout_s: float = 60, new_stroke: bool = False) -> dict:
     """Run act() (an edit); the time until the canvas shows a model other than the one before
-    (a first frame, maybe a half-resolution draft), and until the full-resolution one."""
+    (a first frame, maybe a half-resolution draft), and until the full-resolution one. With
+    new_stroke, only a model with more strokes than the one before counts (not the one before
+    coming back with its report completed)."""
     before = w.result
+
+    def counts() -> bool:
+        return w.result is not before and (not new_stroke or strokes_in(w.result) > strokes_in(before))
     shown, sharp = [], []
-    w.canvasRendered.connect(lambda out, b=before: (shown.append(time.perf_counter()),
-                                                    None if getattr(out, 'draft', False) else sharp.append(shown[-1]))
-                             if w.result is not b else None)
+    w.canvasRendered.connect(lambda out: (shown.append(time.perf_counter()),
+                                          None if getattr(out, 'draft', False) else sharp.append(shown[-1]))
+                             if counts() else None)
     probe = Probe()
     probe.start()
     t0 = act()
@@ -173,6 +196,7 @@ def until_shown(w, act, timeout_s: float = 60) -> dict:
             "render_ms": 1000 * w.renderer.last_seconds.get("canvas", float("nan")),
             "stages_s": dict(r.report.get("timings_s", {})) if r is not None else {},
             "reused": r.report.get("strokes_reused", 0) if r is not None else 0,
+            "stroke_status": (r.report.get("strokes") or [{}])[-1].get("status") if r is not None else None,
             "worst_gap_ms": 1000 * max(gaps), "error": w.error}
 
 
@@ -191,7 +215,7 @@ def bench_strokes(w, n: int, keep: bool = False) -> list[dict]:
         def draw():
             mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
             return time.perf_counter()
-        out.append(until_shown(w, draw))
+        out.append(until_shown(w, draw, new_stroke=True))
         if not keep:
             QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
             wait_for(lambda: settled(w) and bool(w.canvas.contours))
@@ -230,7 +254,7 @@ def bench_pen_up(w, angles=UNSEEN, whole: bool = False) -> list[dict]:
         def draw():
             mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
             return time.perf_counter()
-        out.append(dict(until_shown(w, draw), angle=angle))
+        out.append(dict(until_shown(w, draw, new_stroke=True), angle=angle))
         QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
         wait_for(lambda: settled(w) and bool(w.canvas.contours))
     return out
@@ -247,7 +271,8 @@ def write_pen_up(results: list[dict]) -> None:
     rows = []
     for r in results:
         sharp = [x["sharp_ms"] for x in r["rows"]]
-        rows.append(f"| {r['case']} ({r['views']} views) | {'other core busy' if r['busy'] else 'quiet'} | "
+        refused = f" ({r['skipped']} of {len(UNSEEN)} skipped by the app, left out)" if r.get("skipped") else ""
+        rows.append(f"| {r['case']} ({r['views']} views) | {r['stroke']}{refused} | {'other core busy' if r['busy'] else 'quiet'} | "
                     f"{r['load'][0]:.1f} | {_s(med(sharp))} | {_s(pct(sharp, 0.9))} | {_s(max(sharp))} | "
                     f"{_s(med([x['pipeline_ms'] for x in r['rows']]))} | "
                     f"{_s(med([x['render_ms'] for x in r['rows']]))} | {max(x['worst_gap_ms'] for x in r['rows']):.0f} ms |")
@@ -256,7 +281,8 @@ def write_pen_up(results: list[dict]) -> None:
         {os.cpu_count()} cores shared with other sessions (load: the 1-minute load average when the run
         began). The app offscreen with real mouse events: at each of {len(UNSEEN)} angles that no input
         view has and nothing showed before ({", ".join(f"{a:g}" for a in UNSEEN)} degrees), the model is
-        turned there, then a contour stroke is drawn 6 px outside its outline; the time is from the
+        turned there, then a contour stroke is drawn {STROKE_OFFSET_PX} px outside its outline (on the outline of
+        the figure grown by that much: along a twelfth of it, or in a window of its own along all of it); the time is from the
         mouse release to the full-resolution frame of the model rebuilt with the stroke on the canvas
         (what the artist waits for; frames up to 1 MP, as here, come without a half-resolution draft
         first), then the stroke is undone. Pipeline and render: medians of the rebuild in the worker
@@ -265,8 +291,8 @@ def write_pen_up(results: list[dict]) -> None:
         shown and solved; the wait is mostly the rebuild (the stroke solve), which the other core's
         load doubles.
 
-        | case | cores | load | median | 90th percentile | worst | pipeline | render | UI gap |
-        | --- | --- | --- | --- | --- | --- | --- | --- | --- |
+        | case | stroke | cores | load | median | 90th percentile | worst | pipeline | render | UI gap |
+        | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |
         """) + "\n".join(rows) + "\n"
     replace_section(REPO / "docs" / "performance.md", "## Desktop app: pen-up to full frame", body,
                     "# Performance")
@@ -475,8 +501,6 @@ def main() -> None:
     p.add_argument("--json", help="write the raw numbers here")
     p.add_argument("--pen-up", action="store_true",
                    help="pen-up to full frame at unseen angles, quiet and busy, into docs/performance.md")
-    p.add_argument("--whole-outline", action="store_true",
-                   help="with --pen-up: each stroke along the whole outline (printed only, not into the docs)")
     add_busy_option(p)
     a = p.parse_args()
 
@@ -495,12 +519,15 @@ def main() -> None:
     from toonstudio.ui.app import application, create_window
     application()
     if a.pen_up:
+        from toonstudio import pipeline
         from toonstudio.ui.scheduling import RESULTS
         results = []
         for on in (False, True):
             with busy(on):
-                for case in cases:
-                    RESULTS.clear()             # the quiet run's models would come back at once
+                for case, whole in itertools.product(cases, (False, True)):
+                    # the runs before would give back their models, and their solver state at these angles
+                    for cache in (RESULTS, pipeline._REFINED_CACHE, pipeline._CONTOURS):
+                        cache.clear()
                     w = create_window(autosave=False, remember_geometry=False)
                     w.resize(1280, 820)
                     w.show()
@@ -508,19 +535,26 @@ def main() -> None:
                             or w.result is None:
                         raise SystemExit(f"{case}: no model: {w.error}")
                     load = os.getloadavg()[0]
-                    rows = bench_pen_up(w, whole=a.whole_outline)
+                    rows = bench_pen_up(w, whole=whole)
+                    stroke = "the whole outline" if whole else "a twelfth of the outline"
+                    skipped = [x["angle"] for x in rows if x["stroke_status"] == "skipped"]
+                    if skipped:                 # the app skipped the stroke (e.g. a scribble): no solve to time
+                        print(f"{case.name}, {stroke}: the app skipped the strokes at {skipped} degrees; left out")
+                        rows = [x for x in rows if x["stroke_status"] != "skipped"]
                     sharp = [x["sharp_ms"] for x in rows]
-                    print(f"{case.name} {'busy' if on else 'quiet'}: pen-up -> full frame (ms):",
+                    print(f"{case.name}, {stroke}, {'busy' if on else 'quiet'}: pen-up -> full frame (ms):",
                           " ".join(f"{x:.0f}" for x in sharp), f"median {med(sharp):.0f}, p90 {pct(sharp, 0.9):.0f}",
                           "; pipeline:", " ".join(f"{x['pipeline_ms']:.0f}" for x in rows),
-                          "; render:", " ".join(f"{x['render_ms']:.0f}" for x in rows))
+                          "; render:", " ".join(f"{x['render_ms']:.0f}" for x in rows),
+                          "; stroke solve:", " ".join(f"{1000 * x['stages_s'].get('strokes', 0):.0f}" for x in rows),
+                          "; reused:", " ".join(str(x["reused"]) for x in rows))
                     results.append({"case": case.name, "views": len(w.doc.project.views), "busy": on,
-                                    "load": [load], "rows": rows})
+                                    "stroke": stroke, "skipped": len(skipped), "load": [load], "rows": rows})
                     w._close_confirmed = True
                     w.close()
         if a.json:
             Path(a.json).write_text(json.dumps(results, indent=1))
-        if not (a.no_docs or a.whole_outline):
+        if not a.no_docs:
             write_pen_up(results)
         return
     results = []
