@@ -22,6 +22,19 @@ def test_a_twitch_and_a_scribble_are_not_outlines_and_an_outline_is():
     assert gesture_problem(points) is None
 
 
+def test_the_outline_of_a_figure_with_limbs_is_not_a_scribble_and_a_zigzag_is():
+    """A closed outline with many limbs is over 4 times as long as it is wide (as the sample's is at
+    some angles), but it goes round its convex hull about twice; a zigzag hatch many times."""
+    th = np.linspace(0, 2 * np.pi, 2000)
+    r = 100 * (1 - 0.8 * np.abs(np.sin(4 * th)) ** 0.5)                # a star of 8 arms
+    star = np.column_stack([200 + r * np.cos(th), 200 + r * np.sin(th)])
+    length = np.linalg.norm(np.diff(star, axis=0), axis=1).sum()
+    assert length > 4.5 * np.linalg.norm(star.max(0) - star.min(0))
+    assert gesture_problem(star) is None
+    zigzag = [[0.0 if i % 2 else 30.0, 2.5 * i] for i in range(13)]   # 12 lines over 30 px
+    assert "scribble" in gesture_problem(zigzag)
+
+
 def test_a_twitch_on_the_outline_is_skipped_and_leaves_the_model_alone():
     model = cylinder_model()
     points, edge = bulge(model, 0.0)

@@ -39,24 +39,35 @@ ENERGIES = ("minimal", "membrane", "thin_plate")     # the kinds of refinement/d
 
 #: a drawn line shorter than this (its extent, px) is a twitch of the pen, not a constraint
 MIN_EXTENT_PX = 6.0
-#: a line this many times longer than its extent goes back and forth over itself: a scribble
-#: (a closed outline is about 2.2 times its extent, a zigzag hatch 5 or more)
-SCRIBBLE_RATIO = 4.0
+#: a line SCRIBBLE_RATIO times longer than its extent, and HULL_RATIO times longer than the outline
+#: of its convex hull, goes back and forth over itself: a scribble. A closed outline is about 2.2
+#: times its extent, but one of a figure with limbs 3.6 to 4.6 times (the sample at 4 of 8 angles,
+#: a star of 8 arms), and it goes round its hull less than 2.2 times (the sample 1.65, the star
+#: 2.1); a scribble back and forth over 30 px goes round it 18 times, a zigzag of 10 lines 2.75.
+SCRIBBLE_RATIO, HULL_RATIO = 4.0, 2.5
 
 
 def gesture_problem(points) -> str | None:
     """Why a drawn line (points (k, 2), px) cannot be meant as an outline, or None: shorter than
     MIN_EXTENT_PX across (the diagonal of its bounding box), or a scribble (its length over
-    SCRIBBLE_RATIO times that)."""
+    SCRIBBLE_RATIO times that and over HULL_RATIO times its convex hull's outline)."""
     p = np.asarray(points, float).reshape(-1, 2)
     extent = float(np.linalg.norm(p.max(0) - p.min(0))) if len(p) else 0.0
     if extent < MIN_EXTENT_PX:
         return f"it is {extent:.1f} px across (less than {MIN_EXTENT_PX:g}): a twitch of the pen"
     length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-    if length > SCRIBBLE_RATIO * extent:
+    if length > SCRIBBLE_RATIO * extent and length > HULL_RATIO * _hull_perimeter(p):
         return (f"it is {length:.0f} px long over {extent:.0f} px across: a scribble, not an outline "
                 "(draw the outline once)")
     return None
+
+
+def _hull_perimeter(points: np.ndarray) -> float:
+    """The length of the outline of the convex hull of points (k, 2)."""
+    import cv2      # only here: the module is imported at start-up with numpy alone (see above)
+
+    hull = cv2.convexHull(points.astype(np.float32).reshape(-1, 1, 2))
+    return float(cv2.arcLength(hull, True))
 
 
 class StrokeError(ProjectError):
