@@ -66,3 +66,19 @@ def test_the_power_basis_is_the_basis(periodic):
     scale = np.abs(want).max(axis=(1, 2), keepdims=True)
     assert np.all(np.abs(got - want) <= 1e-11 * scale)
     assert np.allclose(got[0].sum(axis=1), 1.0, atol=1e-13)          # a partition of unity
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_the_local_basis_weighs_the_columns_of_the_basis_matrices(periodic):
+    from toonstudio.nurbs.basis import basis_matrices
+    from toonstudio.nurbs.power import local_basis
+
+    p, n = 3, 12
+    knots = kn.periodic_uniform(n, p) if periodic else kn.clamped_uniform(n, p)
+    u = np.random.default_rng(5).uniform(-0.3, 1.3, 200)      # wrapped or clamped like the matrices'
+    vals, cols = local_basis(knots, p, n, periodic, u, 1)
+    dense = np.zeros((2, u.size, n))
+    for k in range(2):
+        np.add.at(dense[k], (np.arange(u.size)[:, None], cols), vals[k])
+    want = basis_matrices(knots, p, u, n, 1, periodic)
+    assert np.all(np.abs(dense - want) <= 1e-11 * np.abs(want).max(axis=(1, 2), keepdims=True))

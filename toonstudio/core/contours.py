@@ -51,8 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toonstudio.nurbs.arrays import cross, nonzero2, norms
-from toonstudio.nurbs.basis import find_span, prepare_params
-from toonstudio.nurbs.power import power_basis
+from toonstudio.nurbs.power import local_basis
 
 __all__ = ["ContourPoints", "ContourCurve", "ContourGrid", "contour_points", "contour_curves", "default_sections",
            "extreme_points_many",
@@ -172,16 +171,9 @@ class _Evaluator:
 
     def _basis(self, direction, t, order):
         s = self.s
-        kv = (s.knots_u, s.knots_v)[direction]
-        p = (s.degree_u, s.degree_v)[direction]
-        n = s.shape[direction]
-        per = (s.periodic_u, s.periodic_v)[direction]
-        t = prepare_params(kv, p, t, per)
-        n_funcs = n + p if per else n
-        span = find_span(kv, p, t, n_funcs)
-        cols = span[:, None] - p + np.arange(p + 1)
         # in power form (the Newton steps ask for hundreds of points at a time, on shared knots)
-        return power_basis(kv, p, n_funcs).ders(span, t, order), (cols % n if per else cols)
+        return local_basis((s.knots_u, s.knots_v)[direction], (s.degree_u, s.degree_v)[direction],
+                           s.shape[direction], (s.periodic_u, s.periodic_v)[direction], t, order)
 
     def _nets(self, direction):
         """(2, N, n_other, 4): the net contracted with the basis (and its derivative) of the

@@ -14,9 +14,9 @@ from math import factorial
 
 import numpy as np
 
-from .basis import ders_basis_funs, prepare_params
+from .basis import ders_basis_funs, find_span, prepare_params
 
-__all__ = ["PowerPieces", "PowerBasis", "power_basis"]
+__all__ = ["PowerPieces", "PowerBasis", "power_basis", "local_basis"]
 
 
 def _power_coefficients(ders: np.ndarray) -> np.ndarray:
@@ -113,3 +113,14 @@ def power_basis(knots: np.ndarray, degree: int, n_funcs: int) -> PowerBasis:
             _BASES.clear()
         hit = _BASES[key] = PowerBasis(knots, degree, n_funcs)
     return hit
+
+
+def local_basis(knots: np.ndarray, degree: int, n_ctrl: int, periodic: bool, params, order: int = 0):
+    """The non-zero basis functions at params (m,), wrapped (periodic) or clamped into the domain,
+    in power form: (values (order+1, m, p+1) and their derivatives, the control indices they
+    weigh (m, p+1), periodic ones wrapped onto the n_ctrl unique points)."""
+    t = prepare_params(knots, degree, params, periodic)
+    n_funcs = n_ctrl + degree if periodic else n_ctrl
+    span = find_span(knots, degree, t, n_funcs)
+    cols = (span[:, None] - degree + np.arange(degree + 1)) % n_ctrl
+    return power_basis(knots, degree, n_funcs).ders(span, t, order), cols

@@ -44,8 +44,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 from toonstudio.refinement.strokes import ENERGIES
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs.arrays import norms
-from toonstudio.nurbs.basis import find_span, prepare_params
-from toonstudio.nurbs.power import power_basis
+from toonstudio.nurbs.power import local_basis
 
 __all__ = ["Energy", "Solution", "SurfaceDeformer", "move_points", "closest_points",
            "min_norm_single_point", "MINIMAL"]
@@ -108,15 +107,9 @@ class SurfaceDeformer:
         nu, nv = self.shape
         out = []
         for d, t in enumerate((u, v)):
-            knots = (s.knots_u, s.knots_v)[d]
-            p = (s.degree_u, s.degree_v)[d]
-            n = (nu, nv)[d]
-            per = (s.periodic_u, s.periodic_v)[d]
-            t = prepare_params(knots, p, t, per)
-            n_funcs = n + p if per else n
-            span = find_span(knots, p, t, n_funcs)
-            vals = power_basis(knots, p, n_funcs).ders(span, t, 0)[0]
-            out.append(((span[:, None] - p + np.arange(p + 1)) % n, vals))
+            vals, cols = local_basis((s.knots_u, s.knots_v)[d], (s.degree_u, s.degree_v)[d], (nu, nv)[d],
+                                     (s.periodic_u, s.periodic_v)[d], t)
+            out.append((cols, vals[0]))
         (iu, bu), (iv, bv) = out
         if iu.shape[0] != iv.shape[0]:
             raise ValueError("u and v must have the same length")
