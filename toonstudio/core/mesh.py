@@ -10,7 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from toonstudio.nurbs import NurbsSurface, knots
-from toonstudio.nurbs.arrays import bounds, cross, extent, norms, span
+from toonstudio.nurbs.arrays import bounds, cross, dots, extent, norms, span
 
 
 class Mesh:
@@ -240,9 +240,9 @@ def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per
     seg = np.diff(p, axis=0) * px_per_unit                               # (k, m, 3)
     length = norms(seg)
     unit = seg / np.maximum(length, 1e-12)[..., None]
-    turn = np.arccos(np.clip(_dots(unit[1:], unit[:-1]), -1, 1))        # at inner vertices (k-1, m)
+    turn = np.arccos(np.clip(dots(unit[1:], unit[:-1]), -1, 1))        # at inner vertices (k-1, m)
     if closed:
-        wrap = np.arccos(np.clip(_dots(unit[0], unit[-1]), -1, 1))[None]
+        wrap = np.arccos(np.clip(dots(unit[0], unit[-1]), -1, 1))[None]
         turn_at = np.concatenate([wrap, turn, wrap])                    # at every vertex (k+1, m)
     else:                                   # an end turns as the vertex next to it (a cap's rim)
         ends = turn[[0, -1]] if len(turn) else np.zeros((2, turn.shape[1]))
@@ -253,11 +253,6 @@ def adaptive_params(points: np.ndarray, params: np.ndarray, closed: bool, px_per
     n = int(np.clip(np.ceil(cum[-1]), 8 if closed else 4, max_count))
     targets = cum[-1] * np.arange(n + (0 if closed else 1)) / n
     return np.interp(targets, cum, t)
-
-
-def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(a * b).sum(-1) for (..., 3) arrays, bit for bit, coordinate by coordinate (see `norms`)."""
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 #: shading normals: the control rows' smoothing within a C0 piece, and across the joins between

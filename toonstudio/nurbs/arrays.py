@@ -36,6 +36,12 @@ def norms(x: np.ndarray) -> np.ndarray:
     return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
 
 
+def dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(a * b).sum(-1) for broadcastable (..., 3) a and b, bit for bit, coordinate by coordinate
+    (as `norms`)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (length 3) of broadcastable float arrays: np.cross's values."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
