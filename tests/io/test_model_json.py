@@ -37,10 +37,10 @@ def test_round_trip_is_exact(saved):
         assert (p.below, p.above, p.z_range) == (q.below, q.above, q.z_range)
 
 
-def _far(points):
-    """The control points with one moved to x = 1e300: finite, but a render of it overflows."""
+def _far(points, x=1e300):
+    """The control points with one moved to x (1e300: finite, but a render of it overflows)."""
     points = [list(row) for row in points]
-    points[0][0] = [1e300, *points[0][0][1:]]
+    points[0][0] = [x, *points[0][0][1:]]
     return points
 
 
@@ -52,14 +52,23 @@ def _far(points):
     (lambda d: d["parts"][0].update(below=[999]), "parts[0].below: part indices are 0 to"),
     (lambda d: d.update(views=[]), "views: expected a non-empty list"),
     (lambda d: d.update(version=0), "version: 0 is not a version"),
-    (lambda d: d["parts"][1]["surface"].update(periodic_u="no"), "parts[1]: periodic_u: expected true or false"),
+    (lambda d: d["parts"][1]["surface"].update(periodic_u="no"), "parts[1]: surface.periodic_u: expected true or false"),
+    (lambda d: d["parts"][1].update(surface=None), "parts[1]: surface: expected an object, got NoneType"),
+    (lambda d: d["parts"][1]["surface"].update(degree_v="3"), "parts[1]: surface.degree_v: expected a whole number"),
+    (lambda d: d["parts"][1]["surface"].update(degree_v=2.5), "parts[1]: surface.degree_v: expected a whole number"),
+    (lambda d: d["parts"][1]["surface"]["control_points"][0].pop(), "parts[1]: surface.control_points: expected a regular"),
+    (lambda d: d["parts"][1]["surface"].update(knots_u="x"), "parts[1]: surface.knots_u: expected a regular"),
+    (lambda d: d["parts"][0].update(above="x"), "parts[0]: above: expected a list of part indices"),
+    (lambda d: d["parts"][0].update(z_range=[1]), "parts[0]: z_range: expected [low, high]"),
+    (lambda d: d.update(provenance="x"), "provenance: expected an object"),
     (lambda d: d["views"][0].update(axis_x=1e300), "views[0].axis_x: 1e+300 is out of range"),    # #17.6
     (lambda d: d["parts"][1]["surface"].update(control_points=_far(d["parts"][1]["surface"]["control_points"])),
      "parts[1].surface: a coordinate of 1e+300 is out of range"),                               # #17.5
+    (lambda d: d["parts"][1]["surface"].update(control_points=_far(d["parts"][1]["surface"]["control_points"], 9e6)),
+     "parts[1].surface: a coordinate of 9e+06 is out of range"),       # a 70 s, 1.9 GB render
 ])
 def test_a_damaged_file_names_the_field(saved_doc, tmp_path, edit, where):
-    doc = dict(saved_doc, views=[dict(v) for v in saved_doc["views"]],
-               parts=[dict(p, surface=dict(p["surface"])) for p in saved_doc["parts"]])   # what edits touch
+    doc = orjson.loads(orjson.dumps(saved_doc))                    # edits must not touch the shared one
     edit(doc)
     bad = tmp_path / "model.json"
     bad.write_bytes(orjson.dumps(doc))
@@ -93,3 +102,11 @@ def test_numpy_arrays_write_the_bytes_tolist_wrote_and_every_float_reads_back(sa
     back = Part.from_dict(orjson.loads(data)["parts"][-1]).surface
     for a, b in ((odd.control_points, back.control_points), (odd.knots_v, back.knots_v), (odd.weights, back.weights)):
         assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
+
+
+def test_nan_in_the_text_is_named_as_not_json(saved, tmp_path):
+    _, path = saved
+    bad = tmp_path / "nan.json"
+    bad.write_bytes(path.read_bytes().replace(b'"z_range":[', b'"z_range":[NaN,', 1))
+    with pytest.raises(ModelFileError, match=r"nan.json: cannot read a model: .*\(NaN and Infinity are not numbers in JSON\)"):
+        load_model(bad)

@@ -1,6 +1,7 @@
 """The reconstructed character: one NURBS surface per part, plus the frames of the input views."""
 from __future__ import annotations
 
+import re
 import zlib
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -82,9 +83,30 @@ class Part:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "Part":
-        return cls(str(d["name"]), NurbsSurface.from_dict(d["surface"]),
-                   (float(d["z_range"][0]), float(d["z_range"][1])),
-                   tuple(int(i) for i in d.get("below", ())), tuple(int(i) for i in d.get("above", ())))
+        """The part of a `to_dict` document; ValueError or TypeError naming the bad field."""
+        surface = d["surface"]
+        try:
+            surface = NurbsSurface.from_dict(surface)
+        except KeyError as exc:
+            raise KeyError(f"surface.{exc.args[0]}") from None
+        except (TypeError, ValueError) as exc:                    # surface.degree_u: ..., surface: ...
+            raise type(exc)(f"surface{'.' if re.match(r'[a-z_]+: ', str(exc)) else ': '}{exc}") from None
+        z = d["z_range"]
+        if not (isinstance(z, list) and len(z) == 2 and all(_is_number(t) for t in z)):
+            raise ValueError(f"z_range: expected [low, high], got {z!r}")
+        return cls(str(d["name"]), surface, (float(z[0]), float(z[1])), _indices(d, "below"), _indices(d, "above"))
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _indices(d: Mapping, key: str) -> tuple[int, ...]:
+    """d[key] (missing: none) as part indices, or a ValueError naming the key."""
+    value = d.get(key, [])
+    if not (isinstance(value, list) and all(isinstance(i, int) and not isinstance(i, bool) for i in value)):
+        raise ValueError(f"{key}: expected a list of part indices, got {value!r}")
+    return tuple(value)
 
 
 @dataclass(frozen=True)

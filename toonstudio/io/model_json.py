@@ -15,6 +15,8 @@ from toonstudio.io.project import MAX_VALUE, number_problem
 
 FORMAT = "toonstudio-model"
 VERSION = 1
+#: how far a model may reach from the origin, in its largest view's extent (width / scale)
+MAX_REACH = 100.0
 #: the largest model file read (a spot model of 150k control points is about 10 MB)
 MAX_MODEL_BYTES = 1 << 30
 
@@ -41,7 +43,7 @@ def load_model(path: str | os.PathLike) -> Model:
     except FileReadError as exc:
         raise ModelFileError(f"{path}: {exc.reason}") from None
     except orjson.JSONDecodeError as exc:
-        raise ModelFileError(f"{path}: cannot read a model: {exc}") from None
+        raise ModelFileError(f"{path}: cannot read a model: {exc}{_nan_hint(exc)}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ModelFileError(f"{path}: format: not a toonstudio model (expected {FORMAT!r})")
     version = data.get("version")
@@ -61,16 +63,27 @@ def load_model(path: str | os.PathLike) -> Model:
             if problem:
                 raise ModelFileError(f"{path}: views[{k}].{key}: {problem}")
     parts = tuple(_item(path, f"parts[{k}]", Part.from_dict, p) for k, p in enumerate(data["parts"]))
-    for k, part in enumerate(parts):              # finite, but far enough out to overflow a render
+    # finite, but so far out that a render or an export tessellates it into gigabytes
+    most = min(MAX_VALUE, MAX_REACH * max(max(v.width, v.height) / v.frame.scale for v in views))
+    for k, part in enumerate(parts):
         reach = max(float(np.abs(part.surface.control_points).max()), *map(abs, part.z_range))
-        if reach > MAX_VALUE:
+        if reach > most:
             raise ModelFileError(f"{path}: parts[{k}].surface: a coordinate of {reach:g} is out of range "
-                                 f"(-{MAX_VALUE:g} to {MAX_VALUE:g} world units)")
+                                 f"(-{most:g} to {most:g} world units: {MAX_REACH:g} times the views' extent)")
     for k, part in enumerate(parts):
         for key in ("below", "above"):
             if any(not 0 <= i < len(parts) for i in getattr(part, key)):
                 raise ModelFileError(f"{path}: parts[{k}].{key}: part indices are 0 to {len(parts) - 1}")
-    return Model(str(data.get("name", "")), parts, views, dict(data.get("provenance") or {}))
+    provenance = data.get("provenance") or {}
+    if not isinstance(provenance, dict):
+        raise ModelFileError(f"{path}: provenance: expected an object, got {type(provenance).__name__}")
+    return Model(str(data.get("name", "")), parts, views, provenance)
+
+
+def _nan_hint(exc: orjson.JSONDecodeError) -> str:
+    """Where the text fails at NaN or Infinity (Python's json writes them), say that JSON has none."""
+    at = exc.doc[exc.pos:exc.pos + 9] if isinstance(exc.doc, str) else ""
+    return " (NaN and Infinity are not numbers in JSON)" if at.lstrip("-").startswith(("NaN", "Infinity")) else ""
 
 
 def _item(path: Path, where: str, parse, raw):

@@ -398,19 +398,35 @@ class NurbsSurface:
 
     @classmethod
     def from_dict(cls, data: dict) -> "NurbsSurface":
+        """The surface of a `to_dict` document; ValueError or TypeError naming the bad field."""
+        if not isinstance(data, dict):
+            raise TypeError(f"expected an object, got {type(data).__name__}")
         if data.get("schema") != SCHEMA or data.get("version") != 1:
             raise ValueError(f"not a {SCHEMA} version 1 document")
         for key in ("periodic_u", "periodic_v"):
             if not isinstance(data[key], bool):
                 raise ValueError(f"{key}: expected true or false, got {data[key]!r}")
-        return cls(data["degree_u"], data["degree_v"], data["knots_u"], data["knots_v"],
-                   data["control_points"], data["weights"], data["periodic_u"], data["periodic_v"])
+        for key in ("degree_u", "degree_v"):
+            if isinstance(data[key], bool) or not isinstance(data[key], int):
+                raise ValueError(f"{key}: expected a whole number, got {data[key]!r}")
+        arrays = {key: _numbers(data, key) for key in ("knots_u", "knots_v", "control_points")}
+        weights = None if data["weights"] is None else _numbers(data, "weights")
+        return cls(data["degree_u"], data["degree_v"], arrays["knots_u"], arrays["knots_v"],
+                   arrays["control_points"], weights, data["periodic_u"], data["periodic_v"])
 
     def __repr__(self) -> str:
         nu, nv = self.shape
         per = "".join(d for d, flag in zip("uv", self._periodic) if flag) or "none"
         return (f"NurbsSurface(degrees={self._degrees}, net={nu}x{nv}, periodic={per}, "
                 f"rational={self._rational})")
+
+
+def _numbers(data: dict, key: str) -> np.ndarray:
+    """data[key] as a float array, or a ValueError naming the key (ragged lists, text, objects)."""
+    try:
+        return np.asarray(data[key], dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{key}: expected a regular array of numbers") from None
 
 
 def _normalize(v: np.ndarray):
