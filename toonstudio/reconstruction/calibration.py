@@ -235,6 +235,8 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     valleys are scanned for their middles (`_middle_of_flat`); off for a first guess
     (`propose_angles`), whose spacing the scans could jump.
     """
+    given = list(frames)
+    frames = [replace(f, angle_deg=f.angle_deg % 360.0) for f in given]      # -90 and 270 alike
     fields = [f for name in only for f in PARAMETERS[name]]
     start = list(frames)
     middles = [_row_middles(s) for s in silhouettes]
@@ -243,7 +245,7 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     def coupled(fr: list[ViewFrame]) -> list[ViewFrame]:
         fr = list(fr)
         for i, j in partners.items():
-            if "angle_deg" in fields and abs(((fr[j].angle_deg + 180.0 - start[i].angle_deg + 180.0) % 360.0) - 180.0) <= bounds.angle_deg:
+            if "angle_deg" in fields and abs(_turn(fr[j].angle_deg + 180.0 - start[i].angle_deg)) <= bounds.angle_deg:
                 fr[i] = replace(fr[i], angle_deg=(fr[j].angle_deg + 180.0) % 360.0)
             if "axis_x" in fields:
                 axis = _mirrored_axis(middles[i], fr[i], middles[j], fr[j])
@@ -288,7 +290,11 @@ def calibrate_frames(silhouettes: list[np.ndarray], frames: list[ViewFrame], onl
     if "axis_x" in fields:
         current = _centred(silhouettes, current)
     after = unexplained_total(silhouettes, current)
-    return (current, before, after) if after < before else (list(frames), before, before)
+    if not after < before:
+        return given, before, before
+    # each angle on its view's own turn: -90 moved by 0.5 degrees is -89.5, not 270.5
+    return [replace(c, angle_deg=g.angle_deg + _turn(c.angle_deg - f.angle_deg))
+            for c, g, f in zip(current, given, frames)], before, after
 
 
 def _descend(current, cost, fields, steps, start, bounds, coupled, partners, moving, pairs=False) -> list[ViewFrame]:
@@ -359,6 +365,8 @@ def _middle_of_flat(misfit, frames, start, bounds, coupled, partners, moving, na
         for _ in range(2):
             ks = np.arange(lo, hi + 1)
             y = np.array([at(k) for k in ks])
+            if not np.isfinite(y).any():            # nowhere within the bounds (--max-angle 0)
+                break
             left, right = y[np.isfinite(y)][[0, -1]] - np.nanmin(y)
             if right < 0.5 * left and np.isfinite(y[-1]):
                 hi += int(round(span / step / 2))
@@ -423,8 +431,13 @@ def _moved(frame: ViewFrame, name: str, step: float) -> ViewFrame:
     return replace(frame, **{name: getattr(frame, name) + step})
 
 
+def _turn(degrees: float) -> float:
+    """An angle difference brought into [-180, 180)."""
+    return (degrees + 180.0) % 360.0 - 180.0
+
+
 def _within(frame: ViewFrame, start: ViewFrame, bounds: CalibrationBounds) -> bool:
-    return (abs(frame.angle_deg - start.angle_deg) <= bounds.angle_deg
+    return (abs(_turn(frame.angle_deg - start.angle_deg)) <= bounds.angle_deg
             and abs(frame.axis_x - start.axis_x) <= bounds.axis_px
             and abs(frame.baseline_y - start.baseline_y) <= bounds.axis_px
             and abs(frame.scale / start.scale - 1.0) <= bounds.scale_share)
