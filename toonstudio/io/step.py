@@ -14,6 +14,8 @@ and IGES carry.
 """
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 
 from toonstudio.core.model import Model, part_colors
@@ -30,10 +32,17 @@ class CadUnavailable(RuntimeError):
 
 
 def occt_available() -> bool:
+    """Whether Open CASCADE loads. Its one extension module (OCP.OCP, about a second to initialise)
+    is imported with SIGINT held back: pybind11 turns an interrupt during the initialisation into
+    ImportError("initialization failed"), which would read as "not installed"; held, Ctrl-C
+    arrives once the import is over, as KeyboardInterrupt."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         import OCP.Geom  # noqa: F401
     except ImportError:
         return False
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
     return True
 
 
