@@ -68,6 +68,16 @@ def test_assign_writes_the_part_drawing_and_names_it_in_the_view(project):
     assert mirrored["assigned"] is None and mirrored["name"] == "arm_left"      # offered by the match
 
 
+def test_a_new_part_drawing_does_not_replace_a_file_the_project_does_not_name(project):
+    mine = project.parent / "views" / "v0_arm_left.png"
+    mine.write_bytes(b"the artist's own file")
+    _, before = regions_json(project)
+    arm = _region_at(before, 0, 0.45, 1.0)["region"]
+    assert regions_json(project, "--assign", f"0:{arm}=arm_left")[0] == 0
+    assert load_project(project).views[0].parts == {"arm_left": "views/v0_arm_left-2.png"}
+    assert mine.read_bytes() == b"the artist's own file"
+
+
 def test_a_few_clicks_make_the_arms_and_legs_parts_in_every_view(project):
     _, before = regions_json(project)
     clicks = {"arm_left": (0.45, 1.0), "arm_right": (-0.45, 1.0), "leg_left": (0.17, 0.4), "leg_right": (-0.17, 0.4)}

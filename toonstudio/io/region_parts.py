@@ -56,6 +56,17 @@ def part_image_name(index: int, part: str) -> str:
     return f"views/v{index}_{part}.png"
 
 
+def _free_name(folder: Path, image: str) -> str:
+    """`image`, or where a file the project does not name is already there, image-2, -3...: a new
+    part drawing never replaces a file it did not make."""
+    stem, suffix = image[:-len(Path(image).suffix)], Path(image).suffix
+    k = 1
+    while (folder / image).exists():
+        k += 1
+        image = f"{stem}-{k}{suffix}"
+    return image
+
+
 @dataclass(frozen=True)
 class Assignment:
     """The result of assigning regions: the project naming the drawing, the drawing's path
@@ -91,7 +102,7 @@ def assign_regions(project: Project, index: int, regions: Sequence[int], part: s
         so_far = silhouette_mask(load_image(project.image_path(index, part)), gap)
         if Path(image).suffix.lower() != ".png":     # a painted .kra or .psd stays as it is
             image = None
-    image = image or part_image_name(index, part)
+    image = image or _free_name(project.folder, part_image_name(index, part))
     target = project.folder / image
     previous = target.read_bytes() if target.is_file() else None
     drawing = part_drawing(found, list(regions), so_far)
