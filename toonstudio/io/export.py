@@ -33,6 +33,9 @@ MESH_FORMATS = ("glb", "obj", "stl")
 #: the up axis each mesh format is written with by default (glTF is y-up by its specification)
 DEFAULT_UP = {"glb": "y", "obj": "y", "stl": "z"}
 MAX_SEGMENTS = 4096
+#: the most vertices an export with --segments makes, all parts together (a part's tessellation
+#: peaks at about 360 bytes a vertex: 8 million, 3 GB at most)
+MAX_SAMPLES = 1 << 23
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,11 @@ def export_meshes(model: Model, tolerance: float | None = None,
     from toonstudio.core.mesh import MESH_TOL_PX, Mesh, part_mesh
 
     if segments is not None:
+        samples = segments[0] * segments[1] * len(model.parts)
+        if samples > MAX_SAMPLES:
+            raise ValueError(f"--segments: {segments[0]},{segments[1]} on {len(model.parts)} parts is "
+                             f"{samples / 1e6:.0f} million vertices, over the {MAX_SAMPLES / 1e6:.0f} million an "
+                             "export makes; use fewer")
         return [Mesh(p.name, *p.surface.tessellate(*segments)[:3]) for p in model.parts]
     if tolerance is None:
         tolerance = MESH_TOL_PX / model.views[0].frame.scale
@@ -125,9 +133,12 @@ def export_model(model: Model, fmt: str, path: str | os.PathLike,
     """Write model as fmt (a FORMATS key) to path; returns the files written. FileExistsError
     if one exists and not options.force; the NURBS formats' own errors (CadUnavailable)."""
     options.check_for(fmt)
-    files = _encoded(model, fmt, Path(path), options)
+    path = Path(path)
+    if not path.parent.is_dir():                   # name the file asked for, not its .mtl
+        raise FileNotFoundError(f"cannot write {path.name}: the folder {path.parent} does not exist")
+    files = _encoded(model, fmt, path, options)
     if not options.force:
-        for target in files:
+        for target in sorted(files, key=lambda t: t != path):
             if target.exists():
                 raise FileExistsError(f"{target} already exists (--force replaces it)")
     for target, data in files.items():

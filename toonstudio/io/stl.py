@@ -43,5 +43,14 @@ def stl_files(path: str | os.PathLike, meshes, name: str, up: str = "z", split: 
     """The STL files to write: {path: one merged solid}, or with split one file per part."""
     if not split:
         return {Path(path): stl_bytes(meshes, name, up)}
-    return {part_stl_path(path, m.name): stl_bytes([m], f"{name} {m.name}", up) for m in meshes}
+    files: dict[Path, bytes] = {}
+    owner: dict[Path, str] = {}
+    for m in meshes:
+        target = part_stl_path(path, m.name)
+        if target in owner:
+            raise ValueError(f"split: parts {owner[target]!r} and {m.name!r} would both be written to "
+                             f"{target.name}; give them names of their own")
+        owner[target] = m.name
+        files[target] = stl_bytes([m], f"{name} {m.name}", up)
+    return files
 
