@@ -72,3 +72,13 @@ def test_a_point_stroke_dragged_off_the_picture_is_refused():
     with pytest.raises(pipeline.ViewError, match=r"strokes: far: drags the surface 1000000 px, farther than the "
                                                  r"diagonal of views\[0\] \(724 px\)"):
         pipeline.run(pipeline.RebuildRequest(project))
+
+
+def test_a_3d_point_stroke_moved_off_the_picture_is_refused():
+    """A 3D move of 1e6 world units is 2e8 px in views[0] (200 px a unit): refused like a 2D drag,
+    where it reconstructed into a 163 MB OBJ."""
+    stroke = {"id": "far3d", "kind": "point3d", "source": [0.1, 0.0, 1.2], "target": [1e6, 0.0, 0.0]}
+    project = replace(SAMPLE, extra={**SAMPLE.extra, "strokes": [stroke]})
+    with pytest.raises(pipeline.ViewError, match=r"strokes: far3d: drags the surface 199999980 px, farther than the "
+                                                 r"diagonal of views\[0\] \(724 px\)"):
+        pipeline.run(pipeline.RebuildRequest(project))

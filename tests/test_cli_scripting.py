@@ -87,3 +87,34 @@ def test_a_closed_pipe_ends_the_command_quietly():
                          stderr=subprocess.PIPE, text=True, timeout=120)
     os.close(write)
     assert run.returncode == 141 and run.stderr == "", run.stderr
+
+
+@pytest.mark.parametrize("args, error", [
+    (("render", "MODEL", "--size", "-5x5"), "argument --size: expected one argument"),
+    (("render", "MODEL"), "the following arguments are required: --out"),
+    (("bogus",), "argument COMMAND: invalid choice: 'bogus'"),
+])
+def test_json_gives_its_object_for_usage_errors_too(model_path, args, error, capsys):
+    from toonstudio.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--json", *[str(model_path) if a == "MODEL" else a for a in args]])
+    doc = json.loads(capsys.readouterr().out)
+    assert stop.value.code == doc["status"] == 2 and doc["error"].startswith(error)
+    assert doc["command"] == (None if args[0] == "bogus" else args[0])
+
+
+def test_export_names_the_file_asked_for_and_refuses_parts_that_share_a_file(model_path, tmp_path, cli):
+    run = cli("export", model_path, "--out", tmp_path / "nowhere" / "m.obj")
+    assert run.returncode == 1 and "cannot write m.obj: the folder" in run.stderr     # not its .mtl
+    run = cli("export", model_path, "--out", tmp_path / "m.obj")
+    run = cli("export", model_path, "--out", tmp_path / "m.obj")
+    assert run.returncode == 1 and f"{tmp_path / 'm.obj'} already exists" in run.stderr
+    run = cli("export", model_path, "--out", tmp_path / "big.stl", "--segments", "4096,4096")
+    assert run.returncode == 2 and "34 million vertices, over the 8 million" in run.stderr
+    doc = json.loads(model_path.read_text())
+    doc["parts"][1]["name"] = "body"
+    model_path.write_text(json.dumps(doc))
+    run = cli("export", model_path, "--out", tmp_path / "s.stl", "--split")
+    assert run.returncode == 1 and "parts 'body' and 'body' would both be written to s-body.stl" in run.stderr
+    assert not list(tmp_path.glob("s*.stl"))

@@ -59,6 +59,10 @@ def _cmd_calibrate(args) -> int:
     from toonstudio.reconstruction.calibration import PARAMETERS, CalibrationBounds
 
     only = tuple(PARAMETERS) if args.only == "all" else (args.only,)
+    for option, value, most in (("--max-angle", args.max_angle, 90.0), ("--max-axis", args.max_axis, 1000.0),
+                                ("--max-scale", args.max_scale, 0.9)):
+        if not 0 <= value <= most:                  # NaN too
+            raise ValueError(f"{option}: {value:g} is out of range (0 to {most:g})")
     bounds = CalibrationBounds(args.max_angle, args.max_axis, args.max_scale)
     project = load_project(args.project)
     try:
@@ -186,8 +190,8 @@ def _parse_size(text: str | None, least: tuple[int, int] = (8, 8)):
 
 def _cmd_render(args) -> int:
     from dataclasses import replace
-    from pathlib import Path
 
+    from toonstudio.core.atomic import make_folder
     from toonstudio.io.model_json import load_model
     from toonstudio.render.images import write_png
     from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet, sheet_angles
@@ -224,8 +228,7 @@ def _cmd_render(args) -> int:
     renderer = ModelRenderer()
     if args.line_width is not None:
         renderer.line_style = replace(renderer.line_style, line_width=float(args.line_width))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_folder(args.out)
     suffix = f"_e{angle_label(args.elevation)}" if args.elevation else ""
     tiles = []
     inputs = {round(v.frame.angle_deg % 360, 3) for v in model.views}
@@ -320,10 +323,23 @@ def _cmd_gui(args) -> int:
                zoom=args.zoom)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, whose usage errors also print --json's object: a run given --json has
+    one JSON object on stdout, whatever happens (`json_requested`, set by main)."""
+
+    json_requested = False
+
+    def error(self, message):
+        if self.json_requested:
+            command = self.prog.split(" ", 1)[1] if " " in self.prog else None
+            print(json.dumps({"command": command, "status": 2, "error": message}))
+        super().error(message)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from toonstudio.io.export import FORMATS    # loads no numpy: --help and --version stay quick
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="toonstudio",
         description="Turn-around drawings in, an editable NURBS character out.")
     parser.add_argument("--version", action="version", version=f"toonstudio {__version__}")
@@ -443,6 +459,7 @@ def main(argv: list[str] | None = None) -> int:
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")
     parser = build_parser()
+    _Parser.json_requested = "--json" in (sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     if not getattr(args, "run", None):  # plain `toonstudio` opens the desktop app
         args = parser.parse_args([*(["--debug"] if args.debug else []), "gui"])

@@ -46,6 +46,7 @@ def _rig_and_poses(path, project, model, build: bool = False):
 def _cmd_pose(args) -> int:
     from toonstudio.animation.register import RegistrationSettings, load_keyframe, register
     from toonstudio.animation.rig import keyframe_entry, with_pose
+    from toonstudio.core.atomic import make_folder
     from toonstudio.io.model_json import save_model
     from toonstudio.io.project import PART_NAME, load_project, save_project
 
@@ -81,7 +82,7 @@ def _cmd_pose(args) -> int:
     pose = replace(result.pose, extra={"keyframes": keyframes})
     posed = pose_model(model, rig, pose, args.blend)
     posed = replace(posed, provenance={**dict(model.provenance), "pose": args.name})
-    Path(args.out).mkdir(parents=True, exist_ok=True)
+    make_folder(args.out)
     save_model(posed, Path(args.out) / "model.json")
     save_project(replace(project, extra=with_pose(project.extra, rig, args.name, pose)), args.project)
     seconds = time.perf_counter() - start
@@ -110,9 +111,15 @@ def _cmd_inbetween(args) -> int:
         raise ValueError(f"--ease: choose one of {', '.join(EASES)}, not {args.ease!r}")
     if not 1 <= args.fps <= 240:
         raise ValueError(f"--fps: {args.fps:g} is out of range (1 to 240)")
+    if args.seconds is not None and not 0 < args.seconds <= 3600 / args.fps:        # NaN too
+        raise ValueError(f"--seconds: {args.seconds:g} is out of range (up to 3600 frames at --fps {args.fps:g})")
     frames = args.frames if args.frames is not None else int(round(args.seconds * args.fps)) + 1
     if not 2 <= frames <= 3600:
         raise ValueError(f"--frames: from 2 to 3600 frames, got {frames}")
+    if not -3600 <= args.angle <= 3600:
+        raise ValueError(f"--angle: {args.angle:g} is out of range (-3600 to 3600 degrees)")
+    if args.gltf:                                   # before the frames are drawn
+        _check_new_file(args.gltf, args.force, "--gltf")
     project = load_project(args.project)
     model = _model_of(args, project)
     rig, poses = _rig_and_poses(args.project, project, model)
@@ -157,6 +164,18 @@ def _cmd_inbetween(args) -> int:
     return 0
 
 
+def _check_new_file(path: str, force: bool, option: str) -> None:
+    """Raise for an output file that cannot be written, or exists without `force`."""
+    from toonstudio.core.atomic import check_replaceable
+
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise FileNotFoundError(f"{option}: cannot write {target.name}: the folder {target.parent} does not exist")
+    check_replaceable(target)
+    if target.exists() and not force:
+        raise FileExistsError(f"{option}: {target} already exists (--force replaces it)")
+
+
 def add_commands(command) -> None:
     """The `pose` and `inbetween` subcommands, on cli.build_parser's `command(name, help)`."""
     pose = command("pose", "register keyframe drawings: find the pose of the model that matches them, and "
@@ -192,6 +211,7 @@ def add_commands(command) -> None:
     ib.add_argument("--svg", action="store_true", help="lines mode: also an SVG a frame")
     ib.add_argument("--video", default="gif", choices=list(VIDEOS), help="the preview: gif (default), mp4 or none")
     ib.add_argument("--gltf", metavar="FILE", help="also write the animation as a skinned glTF (.glb)")
+    ib.add_argument("--force", action="store_true", help="replace the --gltf file if it exists")
     ib.add_argument("--model", help="the rest model (DIR/model.json; default: reconstruct the project)")
     ib.add_argument("--out", required=True, help="output folder for the frames")
     ib.set_defaults(run=_cmd_inbetween)

@@ -94,16 +94,19 @@ def check_budget(estimates: list[tuple[str, float, float]]) -> None:
                       "--no-budget to go ahead")
 
 
-def check_point_drags(strokes, silhouettes) -> None:
-    """Raise ViewError for a point stroke dragged farther than its view's diagonal: the surface
+def check_point_drags(strokes, silhouettes, scale: float) -> None:
+    """Raise ViewError for a point stroke dragged farther than its view's diagonal, or a 3D point
+    stroke moved farther than that of views[0] (scale: its pixels per world unit): the surface
     would be pulled off the picture (a drag of 1e6 px wrote a 166 MB OBJ)."""
     for s in strokes:
-        if getattr(s, "kind", "") == "point" and s.enabled:
-            h, w = silhouettes[s.frame_of_view].shape
-            drag, diagonal = math.dist(s.from_, s.to), math.hypot(w, h)
-            if drag > diagonal:
+        kind = getattr(s, "kind", "")
+        if kind in ("point", "point3d") and s.enabled:
+            view = s.frame_of_view if kind == "point" else 0
+            h, w = silhouettes[view].shape
+            drag = math.dist(s.from_, s.to) if kind == "point" else math.dist(s.source, s.target) * scale
+            if drag > math.hypot(w, h):
                 raise ViewError(f"strokes: {s.id}: drags the surface {drag:.0f} px, farther than the diagonal of "
-                                f"views[{s.frame_of_view}] ({diagonal:.0f} px)")
+                                f"views[{view}] ({math.hypot(w, h):.0f} px)")
 
 
 @dataclass(frozen=True)
@@ -264,7 +267,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         hashes += [h for _, h in masks]
     timings["silhouettes"] = time.perf_counter() - t0
     strokes = strokes_of(project)                # parsed once a run (the arcs' 8000 points: 20 ms)
-    check_point_drags(strokes, silhouettes)
+    check_point_drags(strokes, silhouettes, project.views[0].scale)
     if request.budget:
         check_budget(work_estimate(settings, silhouettes[0].shape[0], strokes))
 
@@ -533,6 +536,14 @@ def _refine(model, base_key, project, strokes, request, silhouettes, stage, prog
 CALIBRATED = ("angle_deg", "axis_x", "baseline_y", "scale")
 
 
+#: the share of the drawn pixels a calibration must explain more before it moves any view. Below
+#: it the drawings already agree to their pixels' rounding, and the misfit is flat: spot drawn
+#: exactly at -40, 0 and 40 degrees has 0.001 % unexplained, and moving views 1 and 2 by 7 to 10 px
+#: explained it, but the held-out IoU fell from 0.941 to 0.916. (The sample's calibration explains
+#: 0.06 % more.)
+MIN_CALIBRATION_GAIN = 1e-4
+
+
 def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS),
                       bounds: CalibrationBounds = CalibrationBounds(),
                       progress: Callable[[float], None] | None = None, propose: bool = False) -> tuple[Project, dict]:
@@ -543,6 +554,9 @@ def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS
     ones given are not read), for drawings that come without them."""
     if len(project.views) < 2:
         raise ViewError(f"views: at least 2 views are needed, the project has {len(project.views)}")
+    history = project.extra.get("calibration_history", [])
+    if not isinstance(history, list):
+        raise ViewError(f"calibration_history: expected a list, got {type(history).__name__}")
     silhouettes = [view_silhouette(project, i, project.settings.gap_px)[0] for i in range(len(project.views))]
     frames = frames_of(project)
     if propose:
@@ -552,6 +566,8 @@ def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS
     else:
         check_views(project)
         new, before, after = calibrate_frames(silhouettes, frames, only, bounds, progress)
+        if before - after < MIN_CALIBRATION_GAIN:   # they agree already: a flat misfit's moves are arbitrary
+            new, after = frames, before
     rows, out = [], project
     for i, (v, old_f, new_f) in enumerate(zip(project.views, frames, new)):
         old_values = {k: getattr(old_f, k) for k in CALIBRATED}
@@ -560,7 +576,7 @@ def calibrate_project(project: Project, only: tuple[str, ...] = tuple(PARAMETERS
                       for k in CALIBRATED}                                 # 0.01 deg or px is far below the error
         rows.append({"view": i, "image": v.image, "old": old_values, "new": new_values})
         out = out.with_view(i, **new_values)
-    history = list(project.extra.get("calibration_history", [])) + [
+    history = history + [
         {"views": [dict(r["old"], view=r["view"]) for r in rows], "unexplained": round(before, 5)}]
     out = replace(out, extra=dict(out.extra, calibration_history=history))
     return out, {"views": rows, "unexplained_before": round(before, 5), "unexplained_after": round(after, 5)}
@@ -598,4 +614,4 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
                 "model.json": model_json(result.model)}
     for c in result.consistency:
         contents[f"consistency_{c.view}.png"] = consistency_png(result.silhouettes[c.view], c.unexplained)
-    return out.write(contents)
+    return out.write(contents, owned=("consistency_*.png",))

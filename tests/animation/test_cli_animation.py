@@ -65,3 +65,20 @@ def test_bad_options_and_missing_poses_are_named(project, capsys):
     assert main(["inbetween", p, "--from", "rest", "--to", "rest", "--frames", "3", "--model", model,
                  "--out", str(project / "f")]) == 1
     assert "rig.joints[0].parent" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, status, error", [
+    (("--seconds", "inf"), 2, "--seconds: inf is out of range"),
+    (("--seconds", "nan"), 2, "--seconds: nan is out of range"),
+    (("--frames", "3", "--angle", "nan"), 2, "--angle: nan is out of range"),
+    (("--frames", "3", "--gltf", "NOWHERE/a.glb"), 1, "--gltf: cannot write a.glb: the folder"),
+    (("--frames", "3", "--gltf", "EXISTING"), 1, "already exists (--force replaces it)"),
+])
+def test_inbetween_checks_its_options_before_it_draws(project, capsys, args, status, error):
+    (project / "old.glb").write_bytes(b"mine")
+    args = [{"NOWHERE/a.glb": str(project / "nowhere" / "a.glb"), "EXISTING": str(project / "old.glb")}.get(a, a)
+            for a in args]
+    assert main(["inbetween", str(project / "project.json"), "--from", "rest", "--to", "rest", *args,
+                 "--model", str(project / "model.json"), "--out", str(project / "f")]) == status
+    assert error in capsys.readouterr().err
+    assert not (project / "f").exists() and (project / "old.glb").read_bytes() == b"mine"

@@ -2,13 +2,14 @@
 import errno
 import os
 import signal
+import stat
 import subprocess
 import sys
 import textwrap
 
 import pytest
 
-from toonstudio.core.atomic import OutputFolder, write_bytes_atomic, write_text_atomic
+from toonstudio.core.atomic import OutputFolder, make_folder, write_bytes_atomic, write_text_atomic
 
 
 def test_a_missing_folder_is_named_and_nothing_is_left_behind(tmp_path):
@@ -152,3 +153,30 @@ def test_a_kill_at_any_rename_or_fsync_leaves_one_whole_set(tmp_path, swap):
             break
         k += 1
     assert k > 6 and seen == {"old", "new"}
+
+
+def test_a_pipe_or_a_folder_is_not_replaced_by_a_file(tmp_path):
+    """Renaming over /dev/null made it a file (as root); a pipe stands for it here."""
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(OSError, match="it is a device, pipe or socket, not a file"):
+        write_bytes_atomic(fifo, b"x")
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(IsADirectoryError, match="folder: it is a folder"):
+        write_bytes_atomic(tmp_path / "folder", b"x")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "pipe"]        # no temporaries
+
+
+def test_owned_files_of_an_earlier_set_go_and_a_file_in_the_way_is_named(tmp_path):
+    out = tmp_path / "out"
+    with OutputFolder(out) as folder:
+        folder.write({"model.json": b"1", "consistency_0.png": b"a", "consistency_8.png": b"b"})
+    (out / "notes.txt").write_text("mine")
+    with OutputFolder(out) as folder:
+        folder.write({"model.json": b"2", "consistency_0.png": b"c"}, owned=("consistency_*.png",))
+    assert sorted(p.name for p in out.iterdir()) == ["consistency_0.png", "model.json", "notes.txt"]
+    (tmp_path / "afile").write_text("")
+    for make in (make_folder, lambda f: OutputFolder(f).__enter__()):
+        with pytest.raises(OSError, match=f"cannot write {tmp_path}/afile/sub: {tmp_path}/afile is a file, not a folder"):
+            make(tmp_path / "afile" / "sub")

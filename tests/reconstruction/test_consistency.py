@@ -67,6 +67,23 @@ def test_axes_off_are_warned_about_and_calibration_puts_them_back():
     assert axis_err <= 1.5, [round(f.axis_x - t.axis_x, 2) for f, t in zip(fixed, true)]
 
 
+def test_an_angle_past_360_or_below_0_calibrates_as_its_turn_does():
+    """-45 is 315: calibration (which threw an IndexError on it) moves it as it moves 315, and
+    keeps it on its own turn (near -45, not near 315)."""
+    true = frames_at(ANGLES)
+    sils = draw(true)
+    rng = np.random.default_rng(3)
+    given = [true[0]] + [replace(f, axis_x=f.axis_x + rng.uniform(-8, 8)) for f in true[1:]]
+    fixed, before, after = calibrate_frames(sils, given, ("angles", "axes"))
+    turned = [replace(f, angle_deg=f.angle_deg - 360.0) if f.angle_deg > 180 else f for f in given]
+    turned[3] = replace(turned[3], angle_deg=turned[3].angle_deg + 720.0)
+    again, before2, after2 = calibrate_frames(sils, turned, ("angles", "axes"))
+    assert (before2, after2) == (before, after) and after < 0.5 * before
+    for f, g, t in zip(fixed, again, turned):
+        assert abs(g.angle_deg - t.angle_deg) < 20 and abs((g.angle_deg - f.angle_deg) % 360.0) < 1e-9
+        assert g.axis_x == f.axis_x
+
+
 def write_project(folder, angles, angle_off=(), axis_off=()):
     """A project of the figure's drawings at `angles`, with (view, offset) errors in its frames."""
     true = frames_at(angles)
@@ -82,9 +99,12 @@ def write_project(folder, angles, angle_off=(), axis_off=()):
 
 def test_reconstruct_prints_a_warning_for_a_view_the_others_carve(tmp_path, cli):
     path, _, _ = write_project(tmp_path, ANGLES, axis_off=[(1, 10.0)])
+    (tmp_path / "model").mkdir()
+    (tmp_path / "model" / "consistency_9.png").write_bytes(b"a view an earlier project had")
     run = cli("reconstruct", str(path), "--out", str(tmp_path / "model"))
     assert run.returncode == 0 and "warning: views[" in run.stdout and "carve away" in run.stdout
     assert (tmp_path / "model" / "consistency_1.png").is_file()
+    assert not (tmp_path / "model" / "consistency_9.png").exists()
 
 
 def test_calibrate_writes_the_project_and_keeps_the_old_values(tmp_path, cli):
@@ -95,6 +115,34 @@ def test_calibrate_writes_the_project_and_keeps_the_old_values(tmp_path, cli):
     saved = json.loads(path.read_text())
     assert run.returncode == 0 and saved["calibration_history"][0]["views"][1]["axis_x"] == views[1]["axis_x"]
     assert abs(saved["views"][1]["axis_x"] - true[1].axis_x) < abs(views[1]["axis_x"] - true[1].axis_x)
+
+
+def test_calibrate_leaves_drawings_that_agree_as_they_are(tmp_path, cli):
+    """Three views that agree but for a 3 px bulge on 40 rows of one: the misfit is all but flat
+    (2e-5 of the drawn pixels), and moving a view 2 px to explain it would only lose accuracy."""
+    path, _, views = write_project(tmp_path, [-40, 0, 40])
+    drawn = cv2.imread(str(tmp_path / "v1.png"), cv2.IMREAD_GRAYSCALE) < 128
+    bulge = cv2.dilate(drawn.astype(np.uint8), np.ones((1, 7), np.uint8)).astype(bool)
+    bulge[:100] = bulge[140:] = False
+    cv2.imwrite(str(tmp_path / "v1.png"), np.where(drawn | bulge, 0, 255).astype(np.uint8))
+    run = cli("--json", "calibrate", str(path), "--write")
+    doc = json.loads(run.stdout)
+    assert run.returncode == 0 and doc["unexplained_after"] == doc["unexplained_before"] > 0
+    assert [v["new"] for v in doc["views"]] == [v["old"] for v in doc["views"]]
+    assert json.loads(path.read_text())["views"] == views
+
+
+def test_calibrate_refuses_bad_bounds_and_a_history_that_is_not_a_list(tmp_path, cli):
+    path, _, _ = write_project(tmp_path, ANGLES[:4], axis_off=[(1, 6.0)])
+    for option, value in (("--max-angle", "nan"), ("--max-axis", "-1"), ("--max-scale", "0.95")):
+        run = cli("calibrate", str(path), option, value)
+        assert run.returncode == 2 and f"{option}: {value} is out of range" in run.stderr, run.stderr
+    doc = json.loads(path.read_text())
+    path.write_text(json.dumps(dict(doc, calibration_history={"a": 1})))
+    before = path.read_text()
+    run = cli("calibrate", str(path), "--write")
+    assert run.returncode == 1 and f"{path}: calibration_history: expected a list, got dict" in run.stderr
+    assert path.read_text() == before
 
 
 def _other_views_iou(frames, sils, skip, **settings):

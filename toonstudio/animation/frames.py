@@ -7,12 +7,11 @@ folder and renamed into place together.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
-from toonstudio.core.atomic import staged_files
+from toonstudio.core.atomic import make_folder, staged_files
 from toonstudio.core.model import Model
 
 from .inbetween import frame_times, interpolate
@@ -62,8 +61,7 @@ def render_frames(renderer, animation: Animation, out_dir, mode: str = "lines", 
         raise ValueError(f"--mode: choose one of {', '.join(MODES)}, not {mode!r}")
     if svg and mode != "lines":
         raise ValueError("--svg: SVG contours come with --mode lines")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_folder(out_dir)
     n = len(animation.models)
     digits = max(3, len(str(n - 1)))
     images, paths, svgs, tiles = [], [], [], []

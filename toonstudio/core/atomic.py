@@ -11,8 +11,10 @@ from __future__ import annotations
 import ctypes
 import errno
 import fcntl
+import fnmatch
 import os
 import shutil
+import stat
 import tempfile
 import uuid
 from contextlib import contextmanager
@@ -31,6 +33,24 @@ def _fsync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+def make_folder(folder: str | os.PathLike) -> Path:
+    """An output folder, made with its parents where missing; an error names it and says why."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _folder_error(folder, exc) from None
+    return folder
+
+
+def _folder_error(folder: Path, exc: OSError) -> OSError:
+    """An error making or writing `folder`, naming it (and a file in the way) in place of the path
+    the system call saw (a parent, a lock file)."""
+    blocking = next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
+    reason = f"{blocking} is a file, not a folder" if blocking else exc.strerror
+    return OSError(exc.errno, f"cannot write {folder}: {reason}")
+
+
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     """Write `data` to a temporary file beside `path`, flush it to disk, then rename it over
     `path`. An error names the file and the folder, never the temporary file."""
@@ -38,6 +58,7 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     folder, name = path.parent, path.name
     if not folder.is_dir():              # name the folder, not a temporary file
         raise FileNotFoundError(f"cannot write {name}: the folder {folder} does not exist")
+    check_replaceable(path)
     tmp = None
     try:
         try:
@@ -54,6 +75,19 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def check_replaceable(path: Path) -> None:
+    """Raise for a `path` that exists and is not a regular file: renaming over it would replace a
+    device (/dev/null), a pipe or a socket with a file, and cannot replace a folder."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(f"cannot write {path}: it is a folder")
+    if not stat.S_ISREG(mode):
+        raise OSError(f"cannot write {path}: it is a device, pipe or socket, not a file")
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
@@ -131,10 +165,14 @@ class OutputFolder:
         if self.folder.exists() and not self.folder.is_dir():
             raise NotADirectoryError(f"{self.folder} is a file, not a folder")
         if Path.cwd().is_relative_to(self.folder):
-            raise OSError(f"{self.folder} is the current folder, and it is replaced as a whole: "
+            where = "is" if Path.cwd() == self.folder else "holds"
+            raise OSError(f"{self.folder} {where} the current folder, and it is replaced as a whole: "
                           "write into another folder")
-        self.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self._sibling("lock"), os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        try:
+            self.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self._sibling("lock"), os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except OSError as exc:                  # name the folder asked for, not a lock file
+            raise _folder_error(self.folder, exc) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -165,12 +203,16 @@ class OutputFolder:
             for tmp in self.folder.glob(".*.tmp"):    # an older toonstudio's temporaries
                 tmp.unlink(missing_ok=True)
 
-    def write(self, contents: dict[str, bytes]) -> dict[str, Path]:
+    def write(self, contents: dict[str, bytes], owned: tuple[str, ...] = ()) -> dict[str, Path]:
         """Replace the folder's set by `contents` ({file name: bytes}), all or nothing: an error
-        or a kill leaves the old set. Returns {name: path}. Errors name the file and the folder."""
+        or a kill leaves the old set. Files matching an `owned` pattern (fnmatch) belong to the
+        set too: those not in it go (an earlier run's consistency image of a view it no longer
+        has). Returns {name: path}. Errors name the file and the folder."""
         if self._lock is None:
             raise RuntimeError("OutputFolder.write outside its `with` block")
-        kept = [p for p in self.folder.iterdir() if p.name not in contents] if self.folder.is_dir() else []
+        kept = [p for p in self.folder.iterdir()
+                if p.name not in contents and not any(fnmatch.fnmatchcase(p.name, o) for o in owned)] \
+            if self.folder.is_dir() else []
         inner = [p.name for p in kept if p.is_dir() and not p.is_symlink()]
         if inner:
             raise IsADirectoryError(f"{self.folder} holds a folder ({inner[0]}/); it is replaced as a whole, "

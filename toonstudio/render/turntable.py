@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toonstudio.core.atomic import staged_files
+from toonstudio.core.atomic import check_replaceable, make_folder, staged_files
 from toonstudio.render.images import write_png
 from toonstudio.render.model_views import camera_for
 
@@ -50,6 +50,7 @@ def write_video(path, frames: list[np.ndarray], fps: float = 12.0) -> None:
     import imageio.v3 as iio
 
     path = Path(path)
+    check_replaceable(path)
     ext = path.suffix.lower()
     rgb = np.stack([_rgb_over_white(f) for f in frames])
     tmp = path.with_name(f".{path.stem}.tmp{ext}")
@@ -103,8 +104,7 @@ def render_turntable(renderer, model, n: int, out_dir, mode: str = "shaded", fra
     angles = turntable_angles(n, start_deg)
     first = camera_for(model, angles[0], frame_of_view, size, elevation_deg)
     check_turntable(len(angles), first.width, first.height, video, budget)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_folder(out_dir)
     frames, paths = [], []
     digits = max(3, len(str(len(angles) - 1)))
     video_path = None
