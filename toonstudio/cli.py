@@ -191,7 +191,7 @@ def _parse_size(text: str | None, least: tuple[int, int] = (8, 8)):
 def _cmd_render(args) -> int:
     from dataclasses import replace
 
-    from toonstudio.core.atomic import make_folder
+    from toonstudio.core.atomic import make_folder, staged_files
     from toonstudio.io.model_json import load_model
     from toonstudio.render.images import write_png
     from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet, sheet_angles
@@ -230,29 +230,30 @@ def _cmd_render(args) -> int:
         renderer.line_style = replace(renderer.line_style, line_width=float(args.line_width))
     out = make_folder(args.out)
     suffix = f"_e{angle_label(args.elevation)}" if args.elevation else ""
-    tiles = []
+    tiles, written = [], []
     inputs = {round(v.frame.angle_deg % 360, 3) for v in model.views}
-    for a, camera in zip(angles, cameras):
-        stem = f"{args.mode}_{angle_label(a)}{suffix}"
-        if args.mode == "lines":
-            drawing = renderer.render_lines(model, camera, transparent=args.transparent)
-            image = drawing.image
-            if args.svg:
-                from toonstudio.render.svg import write_svg
-                svg = out / f"{stem}.svg"
-                write_svg(svg, drawing, [p.name for p in model.parts],
-                          title=f"{model.name} at {angle_label(a)} deg")
-                _wrote(args, svg)
-        else:
-            image = renderer.render(model, camera, args.mode, args.transparent)
-        path = out / f"{stem}.png"
-        write_png(path, image)
-        _wrote(args, path)
-        tiles.append((f"{angle_label(a)} deg", image, round(float(a) % 360, 3) in inputs))
-    if args.contact_sheet and tiles:
-        sheet = out / f"{args.mode}_contact_sheet{suffix}.png"
-        write_png(sheet, contact_sheet(tiles, columns=min(4, len(tiles))))
-        _wrote(args, sheet)
+    with staged_files(out, f"{args.mode}_render") as stage:         # every angle's image, or none
+        for a, camera in zip(angles, cameras):
+            stem = f"{args.mode}_{angle_label(a)}{suffix}"
+            if args.mode == "lines":
+                drawing = renderer.render_lines(model, camera, transparent=args.transparent)
+                image = drawing.image
+                if args.svg:
+                    from toonstudio.render.svg import write_svg
+                    write_svg(stage / f"{stem}.svg", drawing, [p.name for p in model.parts],
+                              title=f"{model.name} at {angle_label(a)} deg")
+                    written.append(f"{stem}.svg")
+            else:
+                image = renderer.render(model, camera, args.mode, args.transparent)
+            write_png(stage / f"{stem}.png", image)
+            written.append(f"{stem}.png")
+            tiles.append((f"{angle_label(a)} deg", image, round(float(a) % 360, 3) in inputs))
+        if args.contact_sheet and tiles:
+            sheet = f"{args.mode}_contact_sheet{suffix}.png"
+            write_png(stage / sheet, contact_sheet(tiles, columns=min(4, len(tiles))))
+            written.append(sheet)
+    for name in written:
+        _wrote(args, out / name)
     if args.turntable is not None:
         from toonstudio.render.turntable import render_turntable
 

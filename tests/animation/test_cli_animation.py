@@ -53,6 +53,10 @@ def test_bad_options_and_missing_poses_are_named(project, capsys):
     assert main(["pose", p, "--keyframe", str(project / "nope.png"), "--angle", "0", "--name", "x",
                  "--model", model, "--out", str(project / "o")]) == 1
     assert "--keyframe: no such drawing" in capsys.readouterr().err
+    cv2.imwrite(str(project / "white.png"), np.full((SIZE, SIZE), 255, np.uint8))
+    assert main(["pose", p, "--keyframe", str(project / "white.png"), "--angle", "0", "--name", "x",
+                 "--model", model, "--out", str(project / "o")]) == 1
+    assert f"{project / 'white.png'}: empty silhouette" in capsys.readouterr().err
     assert main(["pose", p, "--keyframe", str(project / "key.png"), "--angle", "400", "--name", "x",
                  "--model", model, "--out", str(project / "o")]) == 2
     assert "--angle: 400 is out of range" in capsys.readouterr().err

@@ -43,3 +43,19 @@ def test_a_killed_runs_staged_frames_go_at_the_next_run(tmp_path):
 def test_turntable_0_is_about_the_frame_count(tmp_path, cli):
     run = cli("render", tmp_path / "model.json", "--turntable", "0", "--out", tmp_path / "r")
     assert run.returncode == 2 and "--turntable: the number of frames" in run.stderr and "--angles" not in run.stderr
+
+
+def test_renders_at_several_angles_are_written_all_or_none(tmp_path, cli, monkeypatch):
+    """A failure (or Ctrl-C) at the third angle of `render --angles` leaves none of its images."""
+    from toonstudio.io.model_json import save_model
+    from toonstudio.render import model_views
+
+    save_model(MODEL, tmp_path / "model.json")
+    failing = FailingRenderer(fail_at=3)
+    monkeypatch.setattr(model_views.ModelRenderer, "render", lambda self, *a: failing.render(*a))
+    run = cli("render", tmp_path / "model.json", "--angles", "0,30,60,90", "--mode", "shaded", "--out", tmp_path / "r")
+    assert run.returncode == 1 and "GPU" in run.stderr and "wrote" not in run.stdout
+    assert list((tmp_path / "r").iterdir()) == []
+    failing.fail_at = 0
+    run = cli("render", tmp_path / "model.json", "--angles", "0,30", "--mode", "shaded", "--out", tmp_path / "r")
+    assert run.returncode == 0 and sorted(p.name for p in (tmp_path / "r").iterdir()) == ["shaded_0.0.png", "shaded_30.0.png"]

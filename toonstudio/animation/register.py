@@ -71,9 +71,12 @@ def load_keyframe(path, view: ModelView, angle_deg: float, gap_px: int, part_nam
     silhouettes of its layers named after the model's parts (`part_names`). ValueError when its
     size is not the view's."""
     from toonstudio.reconstruction.images import load_image, load_layers
-    from toonstudio.reconstruction.silhouette import silhouette_mask
+    from toonstudio.reconstruction.silhouette import SilhouetteError, silhouette_mask
 
-    sil = silhouette_mask(load_image(path), int(gap_px))
+    try:
+        sil = silhouette_mask(load_image(path), int(gap_px))
+    except SilhouetteError as exc:
+        raise SilhouetteError(f"{path}: {exc}") from None
     if sil.shape != (view.height, view.width):
         raise ValueError(f"{path}: the keyframe is {sil.shape[1]}x{sil.shape[0]}, the view's frame "
                          f"{view.width}x{view.height}: draw it in that view's frame")
