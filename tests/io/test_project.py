@@ -67,6 +67,15 @@ def test_validation_errors_name_file_and_field(tmp_path, mutate, field):
     assert str(path) in str(err.value) and f"{field}:" in str(err.value)
 
 
+def test_a_huge_whole_number_is_told_by_its_size_not_cut_to_16_digits(tmp_path):
+    path = write_case(tmp_path)
+    doc = json.loads(path.read_text())
+    doc["views"][1]["scale"] = 10 ** 400
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ProjectError, match=r"views\[1\]\.scale: a number of 401 digits is out of range"):
+        load_project(path)
+
+
 def test_odd_files_and_paths_name_the_file(tmp_path):
     path = tmp_path / "project.json"
     path.write_text("[" * 100_000 + "]" * 100_000)

@@ -103,7 +103,8 @@ def number_problem(value, positive: bool = False) -> str | None:
     if isinstance(value, float) and not math.isfinite(value):
         return f"expected a finite number, got {value!r}"
     if abs(value) > MAX_VALUE:                  # before float(): a huge int would overflow
-        return f"{value!r:.16} is out of range (-{MAX_VALUE:g} to {MAX_VALUE:g})"
+        shown = repr(value) if len(repr(value)) <= 16 else f"a number of {len(str(abs(value)))} digits"
+        return f"{shown} is out of range (-{MAX_VALUE:g} to {MAX_VALUE:g})"
     if positive and value <= 0:
         return f"must be greater than 0, got {value!r}"
     return None
