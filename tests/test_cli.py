@@ -289,3 +289,16 @@ def test_a_second_run_into_the_same_out_is_refused_at_once_and_leftovers_go(samp
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["model.glb", "model.json", "model.mtl", "model.obj", "report.json"] + [f"consistency_{i}.png" for i in range(views)])
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "bruno", "out"]
+
+
+def test_the_summary_escapes_control_characters_in_names(capsys):
+    """A project named with a newline and an ESC sequence must not drive the terminal."""
+    from types import SimpleNamespace
+
+    from toonstudio.cli import _print_summary
+
+    report = {"project": "Bru\nno\x1b[31m", "parts": 1, "control_points": 4, "total_s": 0.1, "strokes": [],
+              "views": [{"view": 0, "angle_deg": 0.0, "iou": 0.99, "image": "v\x07.png"}], "notes": [], "warnings": []}
+    _print_summary(SimpleNamespace(result={}, quiet=False, json=False), SimpleNamespace(report=report), {})
+    out = capsys.readouterr().out
+    assert out.startswith("Bru\\nno\\x1b[31m: 1 parts") and "v\\x07.png" in out and "\x1b" not in out

@@ -99,14 +99,19 @@ def _wrote(args, path) -> None:
     args.result.setdefault("files", []).append(str(path))
 
 
+def _printable(text: str) -> str:
+    """text with its control characters escaped (a name's newline or ESC must not drive the terminal)."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def _print_summary(args, result, paths) -> None:
     r = result.report
     args.result["report"] = r
-    print(f"{r['project']}: {r['parts']} parts, {r['control_points']} control points, "
+    print(f"{_printable(r['project'])}: {r['parts']} parts, {r['control_points']} control points, "
           f"{r['total_s']:.2f} s")
     print("view  angle  IoU      image")
     for v in r["views"]:
-        print(f"{v['view']:<4}  {v['angle_deg']:5g}  {v['iou']:.4f}   {v['image']}")
+        print(f"{v['view']:<4}  {v['angle_deg']:5g}  {v['iou']:.4f}   {_printable(v['image'])}")
     for s in r.get("strokes", []):
         res = "-" if s["residual_px"] is None else f"{s['residual_px']:.2f} px"
         print(f"stroke {s['id']} ({s['kind']}): {s['status']}, residual {res}")
