@@ -102,7 +102,7 @@ def test_the_setting_takes_the_project_forms_and_names_bad_ones():
     assert ReconstructionSettings.from_mapping({"symmetry": "auto"}).symmetry == "auto"
     assert ReconstructionSettings.from_mapping({"symmetry": "off"}).symmetry is None
     assert ReconstructionSettings().symmetry is None
-    for bad in ("left", {"front": 3}, float("nan"), True):
+    for bad in ("left", {"front": 3}, float("nan"), True, 1e300, {"front_angle_deg": -400}):
         with pytest.raises(SettingsError) as err:
             ReconstructionSettings.from_mapping({"symmetry": bad})
         assert err.value.field == "symmetry"

@@ -101,6 +101,8 @@ def symmetry_setting(value) -> float | str | None:
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise SettingsError("symmetry", f'expected "auto", "off" or {{"front_angle_deg": A}}, got {value!r}')
+    if not -360 <= value <= 360:
+        raise SettingsError("symmetry", f"a front angle of {value:g} degrees is out of range (-360 to 360)")
     return float(value)
 
 
