@@ -302,3 +302,15 @@ def test_the_summary_escapes_control_characters_in_names(capsys):
     _print_summary(SimpleNamespace(result={}, quiet=False, json=False), SimpleNamespace(report=report), {})
     out = capsys.readouterr().out
     assert out.startswith("Bru\\nno\\x1b[31m: 1 parts") and "v\\x07.png" in out and "\x1b" not in out
+
+
+def test_the_demos_contact_sheet_is_written_with_its_set_or_nothing_is(tmp_path, cli, monkeypatch):
+    """A failure (or Ctrl-C) while the sheet renders used to leave the model's set without it."""
+    from toonstudio.render import model_views
+
+    def fails(*args):
+        raise RuntimeError("the GPU went away")
+
+    monkeypatch.setattr(model_views.ModelRenderer, "render", fails)
+    run = cli("demo", "--out", tmp_path / "demo")
+    assert run.returncode == 1 and "GPU" in run.stderr and not (tmp_path / "demo").exists()

@@ -122,9 +122,10 @@ def _print_summary(args, result, paths) -> None:
 
 
 def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None, budget: bool = True,
-                 symmetry: str | None = None):
+                 symmetry: str | None = None, more=None):
     """Reconstruct into out_dir, which is locked from before the run until its set is written.
-    symmetry: --symmetry's text (auto, off or a front angle), over the project's setting."""
+    symmetry: --symmetry's text (auto, off or a front angle), over the project's setting.
+    more(result) -> {name: bytes}: files written with the set (the demo's contact sheet)."""
     from dataclasses import replace
 
     from toonstudio import pipeline
@@ -148,7 +149,7 @@ def _reconstruct(project_path: str, out_dir: str, correct: bool | None = None, b
                                   _progress)
         except (pipeline.ViewError, pipeline.BudgetError, HullError) as exc:  # about the project as a whole: name its file
             raise type(exc)(f"{project_path}: {exc}") from None
-        paths = pipeline.save_reconstruction(result, out)
+        paths = pipeline.save_reconstruction(result, out, more(result) if more else {})
     return result, paths
 
 
@@ -273,25 +274,21 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from pathlib import Path
-
-    from toonstudio.render.images import write_png
+    from toonstudio.render.images import png_bytes
     from toonstudio.render.model_views import ModelRenderer, angle_label, camera_for, contact_sheet
     from toonstudio.resources import sample_project
 
-    result, paths = _reconstruct(str(sample_project()), args.out)
+    def sheet(result) -> dict[str, bytes]:          # written with the model's set, or not at all
+        model = result.model
+        inputs = {round(v.frame.angle_deg % 360, 3) for v in model.views}
+        renderer = ModelRenderer()
+        tiles = [(f"{angle_label(a)} deg", renderer.render(model, camera_for(model, a), "shaded"),
+                  round(float(a), 3) in inputs) for a in range(0, 360, 45)]
+        return {"contact_sheet.png": png_bytes(contact_sheet(tiles))}
+
+    result, paths = _reconstruct(str(sample_project()), args.out, more=sheet)
     _print_summary(args, result, paths)
-    model = result.model
-    inputs = {round(v.frame.angle_deg % 360, 3) for v in model.views}
-    renderer = ModelRenderer()
-    tiles = []
-    for a in range(0, 360, 45):
-        image = renderer.render(model, camera_for(model, a), "shaded")
-        tiles.append((f"{angle_label(a)} deg", image, round(float(a), 3) in inputs))
-    sheet = Path(args.out) / "contact_sheet.png"
-    write_png(sheet, contact_sheet(tiles))
-    _wrote(args, sheet)
-    print(f"Open {paths['model.glb']} in any 3D viewer, or look at {sheet}.")
+    print(f"Open {paths['model.glb']} in any 3D viewer, or look at {paths['contact_sheet.png']}.")
     return 0
 
 

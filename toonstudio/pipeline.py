@@ -592,9 +592,11 @@ def consistency_png(silhouette: np.ndarray, unexplained: np.ndarray) -> bytes:
     return cv2.imencode(".png", img, [cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE])[1].tobytes()
 
 
-def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, Path]:
-    """Write model.json, model.glb, model.obj (and its model.mtl), report.json and each view's
-    consistency_<view>.png into `out`, an entered OutputFolder (core.atomic).
+def save_reconstruction(result: Reconstruction, out: OutputFolder,
+                        more: dict[str, bytes] | None = None) -> dict[str, Path]:
+    """Write model.json, model.glb, model.obj (and its model.mtl), report.json, each view's
+    consistency_<view>.png and `more` ({name: bytes}) into `out`, an entered OutputFolder
+    (core.atomic).
 
     Everything is encoded before the first write, and the files are swapped in as one set: an
     error or a kill leaves the old set as it was, never half a model or files of two runs.
@@ -614,4 +616,4 @@ def save_reconstruction(result: Reconstruction, out: OutputFolder) -> dict[str, 
                 "model.json": model_json(result.model)}
     for c in result.consistency:
         contents[f"consistency_{c.view}.png"] = consistency_png(result.silhouettes[c.view], c.unexplained)
-    return out.write(contents, owned=("consistency_*.png",))
+    return out.write({**contents, **(more or {})}, owned=("consistency_*.png",))

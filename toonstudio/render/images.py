@@ -8,10 +8,12 @@ from toonstudio.core.atomic import write_bytes_atomic
 
 
 def write_png(path, array) -> None:
-    """Write (H,W) gray, (H,W,3) RGB or (H,W,4) RGBA uint8/uint16 (bool -> 0/255) as PNG.
+    """Write `png_bytes(array)` to path, atomically: beside the target, then renamed over it."""
+    write_bytes_atomic(path, png_bytes(array))
 
-    Atomic: encoded in memory, then written beside the target and renamed over it.
-    """
+
+def png_bytes(array) -> bytes:
+    """The PNG file of (H,W) gray, (H,W,3) RGB or (H,W,4) RGBA uint8/uint16 (bool -> 0/255)."""
     a = np.asarray(array)
     if a.dtype == bool:
         a = a.astype(np.uint8) * 255
@@ -21,5 +23,5 @@ def write_png(path, array) -> None:
         a = cv2.cvtColor(a, cv2.COLOR_RGB2BGR if a.shape[2] == 3 else cv2.COLOR_RGBA2BGRA)
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(a))
     if not ok:
-        raise OSError(f"PNG encoding failed for {path}")
-    write_bytes_atomic(path, buf.tobytes())
+        raise OSError("PNG encoding failed")
+    return buf.tobytes()
