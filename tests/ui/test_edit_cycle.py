@@ -199,3 +199,28 @@ def test_undo_after_save_as_points_at_the_copied_drawings(qapp, sample_copy, tmp
     doc.undo_stack.redo()
     on_disk(doc.project)
     assert doc.project.views[1].axis_x == v.axis_x + 5 and not doc.dirty
+
+
+def test_save_as_copies_the_part_drawings_and_the_history_finds_them(qapp, sample_copy, tmp_path):
+    """A part drawing (the Regions tool's views/v0_arm.png) goes with Save As like the views' own:
+    the saved project reopens, and undo and redo find it once the old folder is gone."""
+    import shutil
+
+    from toonstudio.ui.document import Document
+
+    doc = Document()
+    doc.open(sample_copy)
+    old_folder = doc.project.folder
+    shutil.copyfile(doc.project.image_path(0), old_folder / "views" / "v0_arm.png")
+    assert doc.edit(doc.project.with_view(0, parts={"arm": "views/v0_arm.png"}), "Assign")
+    assert doc.edit(doc.project.with_view(1, axis_x=doc.project.views[1].axis_x + 5), "Move axis")
+    target = tmp_path / "elsewhere" / "bear.json"
+    target.parent.mkdir()
+    doc.save(target)
+    shutil.rmtree(old_folder)
+    new_folder = target.parent.resolve()
+    assert load_project(target).image_path(0, "arm").is_file()
+    for step in (doc.undo_stack.undo, doc.undo_stack.redo):
+        step()
+        assert doc.project.views[0].parts == {"arm": "views/v0_arm.png"}
+        assert doc.project.image_path(0, "arm") == new_folder / "views" / "v0_arm.png"

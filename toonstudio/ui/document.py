@@ -129,15 +129,18 @@ class Document(QObject):
 
     def _rebase(self, old: Project, new: Project) -> None:
         """After Save As moved the drawings, point every snapshot in the history at the copies."""
-        mapping = {str(old.image_path(i)): (new.views[i].image) for i in range(len(old.views))}
+        mapping = {}
+        for i, (was, now) in enumerate(zip(old.views, new.views)):
+            mapping[str(old.image_path(i))] = now.image
+            mapping.update({str(old.image_path(i, name)): now.parts[name] for name in was.parts})
 
         def moved(p: Project) -> Project:
-            views = []
-            for i, v in enumerate(p.views):
-                key = str(p.image_path(i))
-                views.append(replace(v, image=mapping[key]) if key in mapping else
-                             replace(v, image=str(p.image_path(i))))
-            return replace(p, views=tuple(views), folder=new.folder)
+            def path(i: int, part: str | None = None) -> str:
+                key = str(p.image_path(i, part))
+                return mapping.get(key, key)
+            views = tuple(replace(v, image=path(i), parts={name: path(i, name) for name in v.parts})
+                          for i, v in enumerate(p.views))
+            return replace(p, views=views, folder=new.folder)
 
         for i in range(self.undo_stack.count()):
             cmd = self.undo_stack.command(i)

@@ -139,15 +139,14 @@ def _copy_atomic(src: Path, dst: Path) -> None:
 
 
 def portable_copy(project: Project, target) -> Project:
-    """The project as saved at `target`: drawings outside target's folder are copied into
-    `views/` there (same-named different files get a numbered name), paths become relative."""
+    """The project as saved at `target`: drawings (the views' and their parts') outside target's
+    folder are copied into `views/` there (same-named different files get a numbered name),
+    paths become relative."""
     folder = Path(target).resolve().parent
-    views = []
-    for i, v in enumerate(project.views):
-        src = project.image_path(i)
+
+    def portable(src: Path) -> str:
         if src.is_relative_to(folder):
-            views.append(replace(v, image=src.relative_to(folder).as_posix()))
-            continue
+            return src.relative_to(folder).as_posix()
         dest_dir = folder / "views"
         dest_dir.mkdir(parents=True, exist_ok=True)
         stem, suffix, n = src.stem, src.suffix, 1
@@ -157,5 +156,9 @@ def portable_copy(project: Project, target) -> Project:
             dest = dest_dir / f"{stem}_{n}{suffix}"
         if not dest.exists():
             _copy_atomic(src, dest)
-        views.append(replace(v, image=dest.relative_to(folder).as_posix()))
-    return replace(project, views=tuple(views), folder=folder)
+        return dest.relative_to(folder).as_posix()
+
+    views = tuple(replace(v, image=portable(project.image_path(i)),
+                          parts={name: portable(project.image_path(i, name)) for name in v.parts})
+                  for i, v in enumerate(project.views))
+    return replace(project, views=views, folder=folder)
