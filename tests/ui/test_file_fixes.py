@@ -5,7 +5,7 @@ from dataclasses import replace
 
 from PySide6.QtCore import QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDragEnterEvent, QDropEvent
-from PySide6.QtWidgets import QApplication, QDialogButtonBox
+from PySide6.QtWidgets import QApplication, QDialogButtonBox, QMessageBox
 
 from tests.ui.conftest import wait_settled
 from tests.ui.test_edit_cycle import canvas_point, drag
@@ -53,6 +53,12 @@ def test_parallel_views_show_the_no_depth_error(window, qtbot, tmp_path):
     wait_settled(qtbot, window)
     assert window.result is None, "refused (#17.5)"
     assert "no depth" in window.error_label.text() and window.error_label.isVisible()
+    dialog = window.error_dialog                                # just opened: said in a dialog too
+    assert dialog.isVisible() and dialog.windowTitle() == "No model can be made from this project"
+    assert "no depth" in dialog.text()
+    dialog.button(QMessageBox.StandardButton.Ok).click()
+    with qtbot.waitActive(window):                              # offscreen Qt gives the focus back only when asked
+        window.activateWindow()
     window.grab().save(str(tmp_path / "flat.png"))
     qtbot.keyClick(window.canvas, Qt.Key.Key_2)                 # view 2 to 90 degrees: the warning goes
     window.calibration.angle.setFocus()
@@ -139,3 +145,16 @@ def test_a_project_dropped_with_a_drawing_is_refused(opened, qtbot, shared_sampl
     assert w.doc.project is before
     w.error_dialog.done(0)
     assert _send_drop(w, [shared_sample]), "a project alone is still taken"
+
+
+def test_a_project_with_a_corrupt_drawing_says_so_in_a_dialog_once(window, qtbot, sample_copy):
+    (sample_copy.parent / "views" / "view_02.png").write_bytes(b"not a png at all")
+    assert window.open_project(sample_copy)
+    wait_settled(qtbot, window)
+    dialog = window.error_dialog
+    assert window.result is None and dialog.isVisible() and "view_02.png" in dialog.text()
+    dialog.close()
+    window.error_dialog = None
+    window._edit_view(1, "axis_x", window.doc.project.views[1].axis_x + 1)     # a later failure: the status bar
+    wait_settled(qtbot, window)
+    assert window.error_dialog is None and "view_02.png" in window.error_label.text()

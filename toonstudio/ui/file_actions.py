@@ -127,6 +127,7 @@ class FileActions:
             if not Path(path).exists():
                 self._forget_recent(Path(path).resolve())
             return False
+        self._opened_unbuilt = True
         self._new_session_state()
         self._add_recent(Path(path).resolve())
         self._status(f"Opened {path}")

@@ -43,6 +43,11 @@ STAGES = {"silhouettes": (0, 8), "visual hull": (8, 14), "parts": (14, 18), "sec
 class RebuildAndRender:
     """MainWindow's rebuilds (worker generations, the result cache) and renders (tickets, frames)."""
 
+    #: a project was just opened and no model of it has been shown yet: if its first rebuild
+    #: fails (a corrupt drawing, views that do not intersect), say so in a dialog, not only in
+    #: the status bar
+    _opened_unbuilt = False
+
     # ---- rebuild ---------------------------------------------------------------------------
     def _remember(self, key: str, result) -> None:
         self._cache[key] = result
@@ -110,6 +115,7 @@ class RebuildAndRender:
             return                                  # stale: a newer edit is on its way
         self._show_result(result, key, seconds)
         self._shown_gen = gen
+        self._opened_unbuilt = False
         if self._canvas_job is None or self._canvas_job.model is not self.shown_model():
             self.worker.model_shown(gen)            # no render to wait for
 
@@ -157,6 +163,9 @@ class RebuildAndRender:
         if self.showing_model and self.result is None:
             self.canvas.set_message(message)
         self._show_model_state()
+        if self._opened_unbuilt:
+            self._opened_unbuilt = False
+            self.show_error("No model can be made from this project", message)
         self.rebuildFailed.emit(message)
 
     def _rebuild_cancelled(self, gen: int) -> None:
