@@ -158,3 +158,28 @@ def test_a_project_with_a_corrupt_drawing_says_so_in_a_dialog_once(window, qtbot
     window._edit_view(1, "axis_x", window.doc.project.views[1].axis_x + 1)     # a later failure: the status bar
     wait_settled(qtbot, window)
     assert window.error_dialog is None and "view_02.png" in window.error_label.text()
+
+
+def test_export_refuses_a_model_older_than_the_project(opened, qtbot):
+    """After an edit, until its model is shown (or when it failed), the model on screen is an
+    earlier edit's: exporting it would write the wrong character without a word."""
+    w = opened
+    axis = w.doc.project.views[2].axis_x
+    w._edit_view(2, "axis_x", axis + 3)                    # its rebuild has not even started
+    w.export_window = None
+    w.export_dialog()
+    assert w.export_window is None and w.error_dialog.windowTitle() == "The model is out of date"
+    assert "still being built" in w.error_dialog.text()
+    w.error_dialog.close()
+    wait_settled(qtbot, w)
+    w._edit_view(2, "axis_x", 5000.0)                      # a rebuild that fails
+    wait_settled(qtbot, w)
+    assert w.error is not None and w.result is not None
+    assert w.export("json", "/nonexistent/never.json") == 0
+    assert "could not be made" in w.error_dialog.text()
+    w.error_dialog.close()
+    w.doc.undo_stack.undo()
+    wait_settled(qtbot, w)
+    w.export_dialog()
+    assert w.export_window is not None and w.export_window.isVisible()
+    w.export_window.close()

@@ -28,7 +28,7 @@ from toonstudio.ui import preferences
 from toonstudio.ui.animation_panel import AnimationPanel
 from toonstudio.ui.autosave import Autosave
 from toonstudio.ui.canvas import Canvas
-from toonstudio.ui.document import Document
+from toonstudio.ui.document import Document, snapshot_key
 from toonstudio.ui.panels import CalibrationPanel, ViewBar
 from toonstudio.ui.part_tools import PartTools
 from toonstudio.ui.region_tools import RegionTools
@@ -478,9 +478,21 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self._project_changed(self.doc.project)
 
     # ---- export ----------------------------------------------------------------------------
-    def export_dialog(self) -> None:
+    def _export_refused(self) -> bool:
+        """Whether there is no model of the project as it is now to export (said in a dialog):
+        none yet, its rebuild still running, or failed (the model shown is of an earlier edit)."""
         if self.result is None:
             self.show_error("Nothing to export", self.error or "The model is not built yet.")
+        elif self._result_key != snapshot_key(self.doc.project):
+            self.show_error("The model is out of date", f"The last edit's model could not be made: {self.error}"
+                            if self.error else "The model of the last edit is still being built: export once "
+                            "it is shown (the status bar says when).")
+        else:
+            return False
+        return True
+
+    def export_dialog(self) -> None:
+        if self._export_refused():
             return
         from toonstudio.ui.export_dialog import ExportDialog
         dlg = ExportDialog(self, available_modes(), self.mode,
@@ -502,6 +514,8 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         mesh formats, None for the defaults; a model file is replaced (the dialog asked)."""
         from toonstudio.io.export import ExportOptions
         from toonstudio.ui.render_jobs import Export
+        if self._export_refused():
+            return 0
         model = self.result.model
         tolerance_px, up = mesh
         options = ExportOptions(None if tolerance_px is None else tolerance_px / model.views[0].frame.scale,
