@@ -3,6 +3,8 @@ recent files, drops of projects and drawings together."""
 import hashlib
 from dataclasses import replace
 
+import pytest
+
 from PySide6.QtCore import QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDragEnterEvent, QDropEvent
 from PySide6.QtWidgets import QApplication, QDialogButtonBox, QMessageBox
@@ -91,6 +93,7 @@ def test_the_export_dialog_stays_open_on_a_missing_folder(opened, qtbot, tmp_pat
     w = opened
     qtbot.keyClick(w.canvas, Qt.Key.Key_E, Qt.KeyboardModifier.ControlModifier)
     dlg = w.export_window
+    dlg.kind.setCurrentIndex(dlg.kind.findData("png"))
     dlg.path.clear()
     qtbot.keyClicks(dlg.path, str(tmp_path / "gone" / "v.png"))
     export = dlg.findChild(QDialogButtonBox).button(QDialogButtonBox.StandardButton.Ok)
@@ -105,6 +108,29 @@ def test_the_export_dialog_stays_open_on_a_missing_folder(opened, qtbot, tmp_pat
     with qtbot.waitSignal(w.exported, timeout=60_000):
         qtbot.mouseClick(export, Qt.MouseButton.LeftButton)
     assert not dlg.isVisible() and (tmp_path / "v.png").is_file()
+
+
+@pytest.mark.parametrize("kind, name, said", [
+    ("glb", "adir", "it is a folder"),
+    ("obj", "adir.obj", "it is a folder"),
+    ("turntable", "spin", "spin: this export is written as .gif or .mp4"),
+    ("stl", "model.glb", "model.glb: this export is written as .stl"),
+    ("png", "~nosuchuser/v.png", "~nosuchuser: there is no such home folder"),
+])
+def test_the_export_dialog_refuses_what_it_cannot_write_while_open(opened, qtbot, tmp_path, kind, name, said):
+    w = opened
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "adir.obj").mkdir()
+    w.export_dialog()
+    dlg = w.export_window
+    dlg.kind.setCurrentIndex(dlg.kind.findData(kind))
+    dlg.path.setText(name if name.startswith("~") else str(tmp_path / name))
+    export = dlg.findChild(QDialogButtonBox).button(QDialogButtonBox.StandardButton.Ok)
+    with qtbot.assertNotEmitted(dlg.exportChosen):
+        for _ in range(2):                                      # not even when pressed again
+            qtbot.mouseClick(export, Qt.MouseButton.LeftButton)
+    assert dlg.isVisible() and said in dlg.problem.text()
+    dlg.close()
 
 
 def test_a_missing_recent_file_leaves_open_recent(window, qtbot, sample_copy, tmp_path):

@@ -8,6 +8,7 @@ from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox, QFileDialog,
                                QFormLayout, QHBoxLayout, QLabel, QLineEdit, QPushButton, QSpinBox)
 
+from toonstudio.core.atomic import check_replaceable
 from toonstudio.io.export import DEFAULT_UP, MESH_FORMATS
 
 #: kind -> (label, file suffix, uses a render mode)
@@ -24,6 +25,10 @@ KINDS = {
     "turntable": ("Turntable, animation (.gif)", ".gif", True),
     "contact_sheet": ("Contact sheet, 8 angles (.png)", ".png", True),
 }
+
+
+#: the file suffixes a kind is written under, where there is more than its own
+SUFFIXES = {"turntable": (".gif", ".mp4"), "iges": (".igs", ".iges"), "step": (".step", ".stp")}
 
 
 class ExportDialog(QDialog):
@@ -110,20 +115,34 @@ class ExportDialog(QDialog):
             self.path.setText(path)
 
     def _accept(self) -> None:
-        """Export, unless the file's folder does not exist, or the file does and this is the first
-        press: then say so and stay open (a second press replaces the file)."""
+        """Export, unless the file cannot be written (its folder missing, a folder or a device in
+        its place, a suffix its kind is not written under), or exists and this is the first press:
+        then say so and stay open (a second press replaces the file)."""
         text = self.path.text().strip()
         if not text:
             return
-        path = Path(text).expanduser()
+        key = self.kind.currentData()
+        try:
+            path = Path(text).expanduser()
+        except RuntimeError:                        # ~name of no user here
+            self._say(f"{text.split('/')[0]}: there is no such home folder")
+            return
+        allowed = SUFFIXES.get(key, (KINDS[key][1],))
         if not path.parent.is_dir():
             self._say(f"The folder {path.parent} does not exist")
+            return
+        try:
+            check_replaceable(path)
+        except OSError as exc:
+            self._say(str(exc))
+            return
+        if path.suffix.lower() not in allowed:
+            self._say(f"{path.name}: this export is written as {' or '.join(allowed)}")
             return
         if path.exists() and self._confirmed != str(path):
             self._confirmed = str(path)
             self._say(f"{path.name} exists: press Export again to replace it")
             return
-        key = self.kind.currentData()
         mesh = (self.tolerance.value() if key in MESH_FORMATS else None,
                 self.up.currentText() if key in ("obj", "stl") else None)
         self.exportChosen.emit(key, str(path), self.mode.currentText(), self.transparent.isChecked(),
