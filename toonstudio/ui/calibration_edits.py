@@ -70,11 +70,12 @@ class CalibrationEdits:
             if scale > 1e-3:
                 self._edit_view(i, "scale", scale, key)
 
-    def _setting_edited(self, name: str, value) -> None:
-        """The panel's project settings; a run of edits of one setting is one undo step."""
+    def _setting_edited(self, name: str, value, edit_number: int) -> None:
+        """The panel's project settings; one edit of a field (its arrow steps, or a typed value)
+        is one undo step."""
         p = self.doc.project
         if p is not None:
-            self.doc.edit(with_setting(p, name, value), f"Change {SETTING_NAMES[name]}", (name,))
+            self.doc.edit(with_setting(p, name, value), f"Change {SETTING_NAMES[name]}", (name, edit_number))
 
     def _symmetry_edited(self, value, edit_number: int) -> None:
         p = self.doc.project

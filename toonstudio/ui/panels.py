@@ -52,6 +52,17 @@ class ValueSpin(QDoubleSpinBox):
         self.revert()
         super().focusOutEvent(event)
 
+    #: True while an arrow step (key, wheel, button) changes the value: steps and a typed value
+    #: are separate undo steps
+    stepping = False
+
+    def stepBy(self, steps: int) -> None:  # noqa: N802
+        self.stepping = True
+        try:
+            super().stepBy(steps)
+        finally:
+            self.stepping = False
+
     def revert(self) -> None:
         """Show the value again (the typed text is dropped)."""
         self.lineEdit().setText(self.textFromValue(self.value()) + self.suffix())
@@ -92,7 +103,27 @@ def _spin(minimum, maximum, decimals, step, suffix, tip, kind=ValueSpin) -> QDou
     return s
 
 
-class SymmetryControl(QWidget):
+class EditNumbers:
+    """Numbers a panel's edits for undo: the changes that carry one number merge into one undo
+    step. An edit ends with Enter or leaving the field (`_next_edit`, on editingFinished)."""
+
+    _edit_number, _last_change = 0, None
+
+    def _next_edit(self) -> None:
+        self._edit_number, self._last_change = self._edit_number + 1, None
+
+    def _edit_of(self, name: str, spin) -> int:
+        """The number of the edit a change belongs to, which one undo step holds: a new one when
+        the field, or the way it changes (arrow steps, a typed value), is not the last change's.
+        A choice (spin None) is an edit of its own."""
+        change = (name, spin is not None and spin.stepping)
+        if change != self._last_change or spin is None:
+            self._next_edit()
+            self._last_change = change
+        return self._edit_number
+
+
+class SymmetryControl(QWidget, EditNumbers):
     """The project's mirror symmetry (settings.symmetry): off, auto (the plane found from the
     drawings) or a plane facing a front angle; below it, what the last rebuild used."""
 
@@ -124,16 +155,12 @@ class SymmetryControl(QWidget):
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addLayout(row)
         layout.addWidget(self.status)
-        self._edit_number = 0
         self.choice.activated.connect(self._chosen)
         self.angle.valueChanged.connect(lambda value: self.edited.emit(float(value), self._edit_number))
         self.angle.editingFinished.connect(self._next_edit)
 
-    def _next_edit(self) -> None:
-        self._edit_number += 1
-
     def _chosen(self, index: int) -> None:
-        self._next_edit()
+        self._next_edit()                           # Facing and the angle typed after it: one step
         value = self.choice.itemData(index)
         self.edited.emit(float(self.angle.value()) if value == "angle" else value, self._edit_number)
 
@@ -153,12 +180,13 @@ class SymmetryControl(QWidget):
         self.status.setText(text)
 
 
-class CalibrationPanel(QWidget):
+class CalibrationPanel(QWidget, EditNumbers):
     #: field ('angle_deg', 'axis_x', 'baseline_y', 'scale'), value, and the number of the edit: one
     #: typed value (Enter or leaving the field ends it), or a run of arrow steps, is one undo step
     fieldEdited = Signal(str, float, int)
-    #: a project setting ('gap_px', 'hull_tolerance_px', 'hull_vote') and its new value
-    settingEdited = Signal(str, object)
+    #: a project setting ('gap_px', 'hull_tolerance_px', 'hull_vote'), its new value and the
+    #: number of the edit, as for fieldEdited
+    settingEdited = Signal(str, object, int)
     #: what the canvas shows ('silhouette', 'contours', 'disagreement'), on
     displayToggled = Signal(str, bool)
 
@@ -222,20 +250,20 @@ class CalibrationPanel(QWidget):
         layout.addWidget(self.symmetry)
         layout.addStretch(1)
 
-        self._edit_number = 0
         for name, spin in (("angle_deg", self.angle), ("axis_x", self.axis), ("baseline_y", self.baseline),
                            ("scale", self.scale)):
-            spin.valueChanged.connect(lambda value, n=name: self.fieldEdited.emit(n, float(value), self._edit_number))
+            spin.valueChanged.connect(lambda value, n=name, s=spin: self.fieldEdited.emit(
+                n, float(value), self._edit_of(n, s)))
             spin.editingFinished.connect(self._next_edit)
-        self.gap.valueChanged.connect(lambda v: self.settingEdited.emit("gap_px", float(v)))
-        self.tolerance.valueChanged.connect(lambda v: self.settingEdited.emit("hull_tolerance_px", round(v)))
-        self.vote.activated.connect(lambda i: self.settingEdited.emit("hull_vote", self.vote.itemData(i)))
+        for name, spin, cast in (("gap_px", self.gap, float), ("hull_tolerance_px", self.tolerance, round)):
+            spin.valueChanged.connect(lambda value, n=name, s=spin, c=cast: self.settingEdited.emit(
+                n, c(value), self._edit_of(n, s)))
+            spin.editingFinished.connect(self._next_edit)
+        self.vote.activated.connect(lambda i: self.settingEdited.emit("hull_vote", self.vote.itemData(i),
+                                                                      self._edit_of("hull_vote", None)))
         for name, box in (("silhouette", self.silhouette), ("contours", self.contours),
                           ("disagreement", self.disagreement)):
             box.toggled.connect(lambda on, n=name: self.displayToggled.emit(n, on))
-
-    def _next_edit(self) -> None:
-        self._edit_number += 1
 
     def show_view(self, index: int, view, settings, enabled: bool = True,
                   model_angle: float | None = None) -> None:
