@@ -224,3 +224,20 @@ def test_save_as_copies_the_part_drawings_and_the_history_finds_them(qapp, sampl
         step()
         assert doc.project.views[0].parts == {"arm": "views/v0_arm.png"}
         assert doc.project.image_path(0, "arm") == new_folder / "views" / "v0_arm.png"
+
+
+def test_an_axis_drag_back_to_where_it_began_is_no_edit(opened, qtbot):
+    w = opened
+    qtbot.keyClick(w.canvas, Qt.Key.Key_2)
+    v = w.doc.project.views[1]
+    start = canvas_point(w, v.axis_x, 250)
+    qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=start)
+    moved = []
+    for dx in (10, 20, 10, 0):                             # out and back again
+        qtbot.mouseMove(w.canvas, start + QPoint(dx, 0))
+        qtbot.wait(5)
+        moved.append(w.doc.project.views[1].axis_x - v.axis_x)
+    assert moved[1] > 0 and moved[-1] == 0, moved         # the handle was held
+    qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=start)
+    assert w.doc.project.views[1].axis_x == v.axis_x
+    assert w.doc.undo_stack.count() == 0 and not w.doc.dirty
