@@ -241,3 +241,16 @@ def test_an_axis_drag_back_to_where_it_began_is_no_edit(opened, qtbot):
     qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=start)
     assert w.doc.project.views[1].axis_x == v.axis_x
     assert w.doc.undo_stack.count() == 0 and not w.doc.dirty
+
+
+def test_the_model_tab_offers_no_view_to_remove_or_replace(opened, qtbot):
+    """Remove View on the Model tab removed view 1 unasked (it is the view behind the tab)."""
+    w = opened
+    views = w.doc.project.views
+    qtbot.keyClick(w.canvas, Qt.Key.Key_0)                  # the Model tab
+    assert w.showing_model and not w.act_remove.isEnabled() and not w.act_replace.isEnabled()
+    w.act_remove.trigger()
+    w.remove_view()
+    assert w.doc.project.views == views and w.doc.undo_stack.count() == 0
+    qtbot.keyClick(w.canvas, Qt.Key.Key_2)
+    assert w.act_remove.isEnabled() and w.act_replace.isEnabled()

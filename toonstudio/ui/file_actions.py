@@ -250,7 +250,7 @@ class FileActions:
 
     def replace_drawing(self, path) -> bool:
         p = self.doc.project
-        if p is None or not self._check_drawing(path):
+        if p is None or self.showing_model or not self._check_drawing(path):
             return False
         self.doc.edit(p.with_view(self.current_view, image=str(Path(path).resolve())),
                       f"Replace drawing of view {self.current_view + 1}")
@@ -258,7 +258,7 @@ class FileActions:
 
     def remove_view(self) -> None:
         p = self.doc.project
-        if p is None or len(p.views) <= 1:
+        if p is None or len(p.views) <= 1 or self.showing_model:     # the Model tab shows no view
             return
         views = list(p.views)
         del views[self.current_view]

@@ -418,9 +418,11 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self.setWindowTitle(f"{name}[*] — toonstudio")
         self.setWindowModified(self.doc.dirty)
         has = p is not None
-        for a in (self.act_save, self.act_save_as, self.act_add, self.act_replace, self.act_export):
+        for a in (self.act_save, self.act_save_as, self.act_add, self.act_export):
             a.setEnabled(has)
-        self.act_remove.setEnabled(has and len(p.views) > 1)       # a project keeps one view at least
+        # the current view's: not on the Model tab, which shows none; a project keeps one view at least
+        self.act_replace.setEnabled(has and not self.showing_model)
+        self.act_remove.setEnabled(has and len(p.views) > 1 and not self.showing_model)
         for a in (self.act_align, self.act_propose):
             a.setEnabled(has and len(p.views) > 1 and self.align_job is None)
 

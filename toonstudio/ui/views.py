@@ -301,6 +301,7 @@ class ViewsAndTabs:
         self.canvas.set_frame(*self._view_size(index))
         self._refresh_calibration()
         self._refresh_canvas()
+        self._update_title()                        # the view's own actions come back
 
     def _view_size(self, index: int) -> tuple[int, int]:
         image = self._drawing(index)
@@ -315,6 +316,7 @@ class ViewsAndTabs:
         self.viewbar.set_angle(self.model_angle, emit=False)
         self._refresh_calibration()
         self._refresh_canvas()
+        self._update_title()                        # no view: Remove View and Replace Drawing off
 
     def set_model_angle(self, angle: float) -> None:
         self.model_angle = float(angle) % 360.0
