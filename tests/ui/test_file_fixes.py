@@ -191,7 +191,8 @@ def test_export_refuses_a_model_older_than_the_project(opened, qtbot):
     earlier edit's: exporting it would write the wrong character without a word."""
     w = opened
     axis = w.doc.project.views[2].axis_x
-    w._edit_view(2, "axis_x", axis + 3)                    # its rebuild has not even started
+    w._edit_view(2, "axis_x", axis + 2.71)                 # its rebuild has not even started (a value
+    assert w.rebuilding                                    # no other test's model has: not cached)
     w.export_window = None
     w.export_dialog()
     assert w.export_window is None and w.error_dialog.windowTitle() == "The model is out of date"

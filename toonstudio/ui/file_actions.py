@@ -120,14 +120,15 @@ class FileActions:
 
     def open_project(self, path) -> bool:
         """Open a project file. On error: a dialog, and the current project stays as it was."""
+        self._opened_unbuilt = True                 # before: a cached model is shown at once
         try:
             self.doc.open(path)
         except (ProjectError, OSError, ValueError) as exc:
+            self._opened_unbuilt = False
             self.show_error("Cannot open project", str(exc))
             if not Path(path).exists():
                 self._forget_recent(Path(path).resolve())
             return False
-        self._opened_unbuilt = True
         self._new_session_state()
         self._add_recent(Path(path).resolve())
         self._status(f"Opened {path}")

@@ -115,7 +115,6 @@ class RebuildAndRender:
             return                                  # stale: a newer edit is on its way
         self._show_result(result, key, seconds)
         self._shown_gen = gen
-        self._opened_unbuilt = False
         if self._canvas_job is None or self._canvas_job.model is not self.shown_model():
             self.worker.model_shown(gen)            # no render to wait for
 
@@ -220,6 +219,7 @@ class RebuildAndRender:
         first = self.result is None
         self.last_rebuild_seconds = seconds
         self.result, self._result_key, self.error = result, key, None
+        self._opened_unbuilt = False                # (a cached model too: no rebuild ran)
         self._take_report(result)
         self._show_warnings(result)
         self._announce_stroke_warnings(result.report)
