@@ -70,8 +70,9 @@ def test_rename_split_merge_and_undo_through_the_parts_panel(window, tmp_path, q
     panel.select("torso_lower")
     qtbot.mouseClick(panel.merge_button, Qt.MouseButton.LeftButton)
     dlg = panel.dialog
-    assert dlg.objectName() == "mergeDialog" and dlg.comboBoxItems() == [LEFT, RIGHT, "torso_upper"] or \
-        dlg.comboBoxItems() == [RIGHT, LEFT, "torso_upper"]                   # the parts it touches
+    assert dlg.objectName() == "mergeDialog" and dlg.comboBoxItems() == [RIGHT, LEFT, "torso_upper"]  # touching first
+    # a leg cannot merge with the other, beside it at the same heights: not offered (the merge was refused)
+    assert panel.merge_candidates(RIGHT) == ["torso_lower", "torso_upper"]
     dlg.setTextValue("torso_upper")
     dlg.accept()
     settle(qtbot, w, ["torso_lower", LEFT, RIGHT])

@@ -286,6 +286,26 @@ def _split(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | Non
     return None
 
 
+def reaches_into(lower: Part, upper: Part, touching: bool, grid: LoftGrid) -> bool:
+    """Whether `lower` goes on a few slices into `upper`, the part it meets (touching: upper is
+    among lower's `above`; `parts.overlapped`): a merge cuts it back there."""
+    return touching and upper.z_range[0] < lower.z_range[1] <= upper.z_range[0] + grid.dz * (grid.join + 1)
+
+
+def merge_problem(lower: Part, upper: Part, touching: bool, grid: LoftGrid) -> str | None:
+    """Why two parts (lower starting below upper) cannot merge into one surface, or None: they
+    share heights (an ear beside a head), or their sections differ."""
+    if lower.z_range[1] > upper.z_range[0] + grid.dz / 2 and not reaches_into(lower, upper, touching, grid):
+        return (f"share heights ({lower.name} z {lower.z_range[0]:.4g} to {lower.z_range[1]:.4g}, {upper.name} "
+                f"{upper.z_range[0]:.4g} to {upper.z_range[1]:.4g}): only a part above another merges into one "
+                "surface")
+    sa, sb = lower.surface, upper.surface
+    if sa.rational or sb.rational or sa.shape[0] != sb.shape[0] or sa.degree_v != 3 or sb.degree_v != 3 \
+            or not np.array_equal(sa.knots_u, sb.knots_u):
+        return "have different sections"
+    return None
+
+
 def _merge(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | None:
     """The lower part without its top cap, a straight piece from its top section to the upper
     part's bottom section, and the upper part without its bottom cap: one surface, the two
@@ -295,17 +315,11 @@ def _merge(nodes, by_name, e: PartEdit, where: str, grid: LoftGrid) -> str | Non
     first, second = by_name[e.part], by_name[e.with_]
     a, b = sorted((first, second), key=lambda n: n.part.z_range[0])
     pa, pb = a.part, b.part
-    # a part goes on a few slices into the one it meets (`parts.overlapped`): it is cut back there
-    into = b in a.above and pb.z_range[0] < pa.z_range[1] <= pb.z_range[0] + grid.dz * (grid.join + 1)
-    if pa.z_range[1] > pb.z_range[0] + grid.dz / 2 and not into:
-        return (f"{where}: parts {e.part!r} and {e.with_!r} share heights ({pa.name} z {pa.z_range[0]:.4g} to "
-                f"{pa.z_range[1]:.4g}, {pb.name} {pb.z_range[0]:.4g} to {pb.z_range[1]:.4g}): "
-                "only a part above another merges into one surface; the merge is skipped")
+    problem = merge_problem(pa, pb, b in a.above, grid)
+    if problem:
+        return f"{where}: parts {e.part!r} and {e.with_!r} {problem}; the merge is skipped"
     sa, sb = pa.surface, pb.surface
-    if sa.rational or sb.rational or sa.shape[0] != sb.shape[0] or sa.degree_v != 3 or sb.degree_v != 3 \
-            or not np.array_equal(sa.knots_u, sb.knots_u):
-        return f"{where}: parts {e.part!r} and {e.with_!r} have different sections; the merge is skipped"
-    if into:
+    if reaches_into(pa, pb, b in a.above, grid):
         body_a, knots_a, _, _ = _cut(pa, float(v_of(pa, pb.z_range[0])))
     else:
         body_a, knots_a = sa.control_points[:, :-3], np.asarray(sa.knots_v)[:-4]

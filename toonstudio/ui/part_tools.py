@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from toonstudio.reconstruction.part_edits import FIELD
+from toonstudio.reconstruction.part_edits import FIELD, LoftGrid
 
 
 def with_part_edit(project, edit: dict):
@@ -53,8 +53,11 @@ class PartTools:
 
     def _refresh_parts(self, result=None) -> None:
         result = result if result is not None else self.result
-        self.parts_panel.set_parts(result.model.parts if result is not None else [],
-                                   result.report if result is not None else None)
+        if result is None:
+            self.parts_panel.set_parts([])
+            return
+        grid = LoftGrid.of(self.doc.project.settings, result.model.views[0].frame.scale)
+        self.parts_panel.set_parts(result.model.parts, result.report, grid)
 
     def _part_edit(self, edit: dict, text: str) -> bool:
         p = self.doc.project

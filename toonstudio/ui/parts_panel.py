@@ -11,7 +11,7 @@ from PySide6.QtWidgets import (QAbstractItemView, QGridLayout, QHeaderView, QInp
                                QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
 from toonstudio.core.model import part_colors
-from toonstudio.reconstruction.part_edits import PART_NAME
+from toonstudio.reconstruction.part_edits import PART_NAME, merge_problem
 
 WARNING_COLOR = QColor(230, 120, 0)
 COL_NAME, COL_HEIGHTS = range(2)
@@ -73,6 +73,7 @@ class PartsPanel(QWidget):
         layout.addLayout(buttons)
         self.dialog: QInputDialog | None = None      # the open Merge or Split dialog
         self._parts: list = []
+        self._grid = None
         self._updating = False
         self.tree.itemChanged.connect(self._item_changed)
         self.tree.itemSelectionChanged.connect(self._update_actions)
@@ -82,10 +83,11 @@ class PartsPanel(QWidget):
         self._update_actions()
 
     # ---- showing -----------------------------------------------------------------------------
-    def set_parts(self, parts, report: dict | None = None) -> None:
-        """Show a model's parts (core.model.Part) and the report's skipped part edits."""
+    def set_parts(self, parts, report: dict | None = None, grid=None) -> None:
+        """Show a model's parts (core.model.Part) and the report's skipped part edits; grid: how
+        they were sliced (part_edits.LoftGrid), which says which pairs can merge."""
         selected = self.selected_name()
-        self._parts = list(parts)
+        self._parts, self._grid = list(parts), grid
         self._updating = True
         try:
             self.tree.clear()
@@ -128,7 +130,7 @@ class PartsPanel(QWidget):
     def _update_actions(self) -> None:
         one = self.selected_name() is not None
         self.rename_button.setEnabled(one)
-        self.merge_button.setEnabled(one and len(self._parts) > 1)
+        self.merge_button.setEnabled(one and bool(self.merge_candidates(self.selected_name())))
         self.split_button.setEnabled(one)
 
     # ---- rename ------------------------------------------------------------------------------
@@ -158,16 +160,24 @@ class PartsPanel(QWidget):
 
     # ---- merge and split ---------------------------------------------------------------------
     def merge_candidates(self, name: str) -> list[str]:
-        """The other parts, those that touch this one first (the ones a merge can join)."""
+        """The parts this one can merge with (part_edits.merge_problem: one above the other, with
+        the same sections), those that touch it first."""
         part = self._part(name)
-        if part is None:
+        if part is None or self._grid is None:
             return []
-        touching = [self._parts[i].name for i in (*part.below, *part.above) if 0 <= i < len(self._parts)]
-        return list(dict.fromkeys(touching + [n for n in self.names() if n != name]))
+
+        def joins(i: int) -> bool:
+            lower, upper = sorted((self._parts.index(part), i), key=lambda k: self._parts[k].z_range[0])
+            return merge_problem(self._parts[lower], self._parts[upper], upper in self._parts[lower].above,
+                                 self._grid) is None
+
+        others = [i for i, p in enumerate(self._parts) if p is not part and joins(i)]
+        touching = [i for i in others if i in (*part.below, *part.above)]
+        return [self._parts[i].name for i in dict.fromkeys(touching + others)]
 
     def merge_dialog(self) -> QInputDialog | None:
         name = self.selected_name()
-        if name is None:
+        if name is None or not self.merge_candidates(name):
             return None
         dlg = QInputDialog(self)
         dlg.setObjectName("mergeDialog")
