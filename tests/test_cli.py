@@ -314,3 +314,14 @@ def test_the_demos_contact_sheet_is_written_with_its_set_or_nothing_is(tmp_path,
     monkeypatch.setattr(model_views.ModelRenderer, "render", fails)
     run = cli("demo", "--out", tmp_path / "demo")
     assert run.returncode == 1 and "GPU" in run.stderr and not (tmp_path / "demo").exists()
+
+
+def test_a_project_file_alone_opens_the_app():
+    """`toonstudio PROJECT.json`, as the README (and a file manager's Open With) has it."""
+    from toonstudio.cli import _opening_a_project, build_parser
+
+    parser = build_parser()
+    assert _opening_a_project(parser, ["bear.json"]) == ["gui", "bear.json"]
+    assert _opening_a_project(parser, ["--debug", "bear.JSON"]) == ["--debug", "gui", "bear.JSON"]
+    for argv in (["info", "bear.json"], ["notes.txt"], [], ["--version"]):
+        assert _opening_a_project(parser, argv) == argv

@@ -351,6 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     for flag, text in flags.items():
         parser.add_argument(flag, action="store_true", help=text)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.commands = sub.choices                   # {name: its parser}, filled in below
     # the flags after the command too (SUPPRESS: a command's default must not undo the global flag)
     common = argparse.ArgumentParser(add_help=False)
     for flag, text in flags.items():
@@ -457,12 +458,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _opening_a_project(parser, argv: list[str]) -> list[str]:
+    """`toonstudio PROJECT.json` is `toonstudio gui PROJECT.json` (a file manager's Open With)."""
+    first = next((k for k, a in enumerate(argv) if not a.startswith("-")), None)
+    if first is not None and argv[first] not in parser.commands and argv[first].lower().endswith(".json"):
+        return [*argv[:first], "gui", *argv[first:]]
+    return argv
+
+
 def main(argv: list[str] | None = None) -> int:
     for stream in (sys.stdout, sys.stderr):     # a path the terminal cannot show must not fail the run
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")
     parser = build_parser()
-    _Parser.json_requested = "--json" in (sys.argv[1:] if argv is None else argv)
+    argv = _opening_a_project(parser, sys.argv[1:] if argv is None else list(argv))
+    _Parser.json_requested = "--json" in argv
     args = parser.parse_args(argv)
     if not getattr(args, "run", None):  # plain `toonstudio` opens the desktop app
         args = parser.parse_args([*(["--debug"] if args.debug else []), "gui"])

@@ -178,5 +178,17 @@ def test_owned_files_of_an_earlier_set_go_and_a_file_in_the_way_is_named(tmp_pat
     assert sorted(p.name for p in out.iterdir()) == ["consistency_0.png", "model.json", "notes.txt"]
     (tmp_path / "afile").write_text("")
     for make in (make_folder, lambda f: OutputFolder(f).__enter__()):
-        with pytest.raises(OSError, match=f"cannot write {tmp_path}/afile/sub: {tmp_path}/afile is a file, not a folder"):
+        with pytest.raises(OSError) as err:
             make(tmp_path / "afile" / "sub")
+        assert str(err.value) == f"cannot write {tmp_path}/afile/sub: {tmp_path}/afile is a file, not a folder"
+        assert err.value.errno in (errno.EEXIST, errno.ENOTDIR)           # the system call's own
+
+
+def test_the_current_folder_is_refused_however_it_is_written(tmp_path, monkeypatch):
+    """`--out ../here` from inside `here` replaced the folder the shell stood in."""
+    (tmp_path / "here").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
+    for given, said in (("../here", "is the current folder"), ("..", "holds the current folder"), (".", "is")):
+        with pytest.raises(OSError, match=said):
+            OutputFolder(given).__enter__()
+    assert (tmp_path / "here").is_dir() and list(tmp_path.iterdir()) == [tmp_path / "here"]

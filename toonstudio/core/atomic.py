@@ -48,7 +48,14 @@ def _folder_error(folder: Path, exc: OSError) -> OSError:
     the system call saw (a parent, a lock file)."""
     blocking = next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
     reason = f"{blocking} is a file, not a folder" if blocking else exc.strerror
-    return OSError(exc.errno, f"cannot write {folder}: {reason}")
+    return _error(exc.errno, f"cannot write {folder}: {reason}")
+
+
+def _error(code: int | None, message: str) -> OSError:
+    """OSError(message) with its errno set: the message is read without "[Errno 17]" before it."""
+    error = OSError(message)
+    error.errno = code
+    return error
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
@@ -69,7 +76,7 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
                 fh.flush()
                 os.fsync(fh.fileno())
         except OSError as exc:
-            raise OSError(exc.errno, f"cannot write {name} in {folder}: {exc.strerror}") from None
+            raise _error(exc.errno, f"cannot write {name} in {folder}: {exc.strerror}") from None
         os.replace(tmp, path)
     except BaseException:
         if tmp is not None:
@@ -154,7 +161,7 @@ class OutputFolder:
     """
 
     def __init__(self, folder: str | os.PathLike):
-        self.folder = Path(folder).absolute()
+        self.folder = Path(os.path.abspath(folder))        # "..": `--out ../here` is here
         self.parent = self.folder.parent
         self._lock: int | None = None
 
@@ -164,8 +171,9 @@ class OutputFolder:
     def __enter__(self) -> "OutputFolder":
         if self.folder.exists() and not self.folder.is_dir():
             raise NotADirectoryError(f"{self.folder} is a file, not a folder")
-        if Path.cwd().is_relative_to(self.folder):
-            where = "is" if Path.cwd() == self.folder else "holds"
+        cwd, folder = Path.cwd().resolve(), self.folder.resolve()
+        if cwd.is_relative_to(folder):
+            where = "is" if cwd == folder else "holds"
             raise OSError(f"{self.folder} {where} the current folder, and it is replaced as a whole: "
                           "write into another folder")
         try:
@@ -228,7 +236,7 @@ class OutputFolder:
                         fh.flush()
                         os.fsync(fh.fileno())
                 except OSError as exc:
-                    raise OSError(exc.errno, f"cannot write {name} in {self.folder}: {exc.strerror}") from None
+                    raise _error(exc.errno, f"cannot write {name} in {self.folder}: {exc.strerror}") from None
             for p in kept:
                 if p.is_symlink():
                     os.symlink(os.readlink(p), staged / p.name)
