@@ -103,6 +103,9 @@ def test_a_few_clicks_make_the_arms_and_legs_parts_in_every_view(project):
     assert all("body" in v.parts for v in p.views)
     ornaments = [r for r in result["regions"] if not r["candidate"]]
     assert all(r["assigned"] == "body" for r in ornaments)     # the belly button went with the rest
+    status, result = regions_json(project, "--across", "--assign", "0:rest=hat")    # nothing left: said
+    assert status == 1 and "no region of any view is left without a part" in result["error"]
+    assert load_project(project) == p
 
 
 def test_bad_assignments_are_named(project):
@@ -112,5 +115,6 @@ def test_bad_assignments_are_named(project):
         assert main(["regions", str(project), "--assign", "0:99=arm"]) == 1
         assert main(["regions", str(project), "--assign", "0:1=no good"]) == 1
         assert main(["regions", str(project), "--assign", "9:1=arm"]) == 1
+        assert main(["regions", str(project), "--across"]) == 2             # --across without --assign
     assert "parts" not in json.loads(project.read_text())["views"][0]
     assert np.all([not (project.parent / "views" / f"v0_{n}.png").exists() for n in ("arm", "no good")])

@@ -170,8 +170,8 @@ def _cmd_reconstruct(args) -> int:
 
 def _parse_angles(text: str) -> list[float]:
     try:
-        angles = [float(a) for a in text.split(",") if a.strip()]
-    except ValueError:
+        angles = [float(a) for a in text.split(",")] if text.strip() else []
+    except ValueError:                              # text, or an empty place: 0,,90
         raise ValueError(f"--angles: expected numbers separated by commas, got {text!r}") from None
     if not angles:
         raise ValueError("--angles: give at least one angle")

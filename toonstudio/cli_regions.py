@@ -14,6 +14,8 @@ def _cmd_regions(args) -> int:
     from toonstudio.reconstruction.images import ImageError
 
     assignments = [parse_assignment(a) for a in args.assign or []]
+    if args.across and not assignments:
+        raise ValueError("--across: it goes with --assign (the regions to assign across the views)")
     project = load_project(args.project)
     try:
         pipeline.check_views(project)
@@ -24,6 +26,9 @@ def _cmd_regions(args) -> int:
                 if not 0 <= view < len(views):
                     raise ValueError(f"no view {view} (the project has views 0 to {len(views) - 1})")
                 rest = {v: unassigned_regions(match, v) for v in (range(len(views)) if args.across else [view])}
+                if not any(rest.values()):
+                    where = "any view" if args.across else f"view {view}"
+                    raise ValueError(f"--assign {view}:rest={part}: no region of {where} is left without a part")
                 steps = []
                 for v, ks in rest.items():
                     if ks:

@@ -194,6 +194,7 @@ def test_cli_render_lines_svg_sheet_turntable(sample_model_path, tmp_path, cli):
     (("--turntable", "3600", "--size", "8192x8192"), "GB for the gif"),      # refused before it renders
     (("--angles", "nan"), "--angles: nan is out of range"),
     (("--angles", "0,inf"), "--angles: inf is out of range"),
+    (("--angles", "0,,90"), "--angles: expected numbers separated by commas, got '0,,90'"),   # was 0 and 90
     (("--angles", "0,0.04", "--mode", "mask"), "would both be written as mask_0.0.png"),
     ((), "--angles"),
 ])
