@@ -30,6 +30,13 @@ def _cmd_info(args) -> int:
     project = load_project(args.project)
     refine_settings_of(project)
     strokes = strokes_of(project)
+    if "rig" in project.extra or "poses" in project.extra:
+        from toonstudio.animation.rig import RigError, stored_rig_and_poses
+        from toonstudio.core.errors import ProjectError
+        try:
+            stored_rig_and_poses(project.extra)
+        except RigError as exc:
+            raise ProjectError(args.project, exc.where, exc.reason) from None
     masks = []
     try:                                        # about the project as a whole: name its file
         pipeline.check_views(project)

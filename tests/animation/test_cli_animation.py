@@ -69,6 +69,8 @@ def test_bad_options_and_missing_poses_are_named(project, capsys):
     assert main(["inbetween", p, "--from", "rest", "--to", "rest", "--frames", "3", "--model", model,
                  "--out", str(project / "f")]) == 1
     assert "rig.joints[0].parent" in capsys.readouterr().err
+    assert main(["info", p]) == 1                     # info reads the rig too (it said all was well)
+    assert "rig.joints[0].parent" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args, status, error", [

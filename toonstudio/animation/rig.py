@@ -197,16 +197,26 @@ def poses_from_dict(d, where: str = "poses") -> dict[str, Pose]:
 def rig_and_poses(extra: Mapping, model: Model, build: bool = False) -> tuple[Rig, dict[str, Pose]]:
     """A project's rig (its `extra["rig"]`, checked against the model; built from the model when
     there is none and `build`) and key poses, each checked against the rig. RigError names the field."""
-    if "rig" in extra:
-        rig = Rig.from_dict(extra["rig"])
+    rig, poses = stored_rig_and_poses(extra)
+    if rig is not None:
         rig.check_model(model)
     elif build:
         rig = build_rig(model)
+        for name, pose in poses.items():
+            check_pose(rig, pose, f"poses.{name}")
     else:
         raise RigError("rig", "the project has no rig yet: register a key pose first (toonstudio pose)")
+    return rig, poses
+
+
+def stored_rig_and_poses(extra: Mapping) -> tuple[Rig | None, dict[str, Pose]]:
+    """A project's rig (None when it has none) and key poses as stored, each pose checked against
+    the rig: all that can be checked without a model. RigError names the field."""
+    rig = Rig.from_dict(extra["rig"]) if "rig" in extra else None
     poses = poses_from_dict(extra.get("poses"))
-    for name, pose in poses.items():
-        check_pose(rig, pose, f"poses.{name}")
+    if rig is not None:
+        for name, pose in poses.items():
+            check_pose(rig, pose, f"poses.{name}")
     return rig, poses
 
 
