@@ -204,3 +204,16 @@ def test_a_mouse_stroke_has_no_pressure(opened, qtbot):
         qtbot.mouseMove(c, p)
     qtbot.mouseRelease(c, Qt.MouseButton.LeftButton, pos=pts[-1])
     assert "pressure" not in w.doc.project.extra["strokes"][0]
+
+
+def test_preferences_edited_by_hand_out_of_range_or_unreadable_do_not_stop_the_app(make_window):
+    """`autosave_minutes=abc` in the settings file aborted the app at start (exit 134)."""
+    w = make_window()
+    for key, value in (("autosave_minutes", "abc"), ("onion_opacity", "3.5"), ("stabiliser", "100000000")):
+        w.settings.setValue(f"preferences/{key}", value)
+    w.settings.sync()
+    again = make_window()
+    assert again.autosave.timer.interval() == 2 * 60_000                    # unreadable: the default
+    assert again.viewbar.opacity.value() == 5                               # brought into its range
+    from toonstudio.ui.canvas import MAX_STABILISER
+    assert again.canvas.stabiliser == MAX_STABILISER

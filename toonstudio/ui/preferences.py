@@ -18,13 +18,28 @@ def _tr(text: str) -> str:
     return QCoreApplication.translate("PreferencesDialog", text)
 
 
+#: the whole-number preferences' ranges, as the dialog offers them
+RANGES = {"autosave_minutes": (1, 120), "onion_opacity": (5, 95), "stabiliser": (0, MAX_STABILISER)}
+
+
 def stored(settings) -> dict:
-    """The preferences saved in `settings` (only those set: the others keep the app's defaults)."""
+    """The preferences saved in `settings` (only those set and readable: the others keep the
+    app's defaults; a number out of its range is brought into it). A hand-edited "abc" must not
+    keep the app from starting."""
     prefs = {}
     for key, default in DEFAULTS.items():
         value = settings.value(f"preferences/{key}")
-        if value is not None:
-            prefs[key] = int(value) if isinstance(default, int) else str(value)
+        if value is None:
+            continue
+        if key in RANGES:
+            try:
+                number = int(float(value))
+            except (TypeError, ValueError, OverflowError):
+                continue
+            lo, hi = RANGES[key]
+            prefs[key] = min(max(number, lo), hi)
+        else:
+            prefs[key] = str(value)
     return prefs
 
 
@@ -49,7 +64,7 @@ def apply(window, prefs: dict) -> None:
     if "onion_opacity" in prefs:
         window.viewbar.opacity.setValue(int(prefs["onion_opacity"]))
     if "stabiliser" in prefs:
-        window.canvas.stabiliser = min(max(int(prefs["stabiliser"]), 0), MAX_STABILISER)
+        window.canvas.stabiliser = int(prefs["stabiliser"])
 
 
 def save(settings, prefs: dict) -> None:
@@ -65,7 +80,8 @@ class PreferencesDialog(QDialog):
         self.setObjectName("preferencesDialog")
         self.setWindowTitle(_tr("Preferences"))
         prefs = current(window)
-        self.autosave = QSpinBox(minimum=1, maximum=120, value=prefs["autosave_minutes"], suffix=_tr(" min"))
+        self.autosave = QSpinBox(minimum=RANGES["autosave_minutes"][0], maximum=RANGES["autosave_minutes"][1],
+                                 value=prefs["autosave_minutes"], suffix=_tr(" min"))
         self.autosave.setToolTip(_tr("How often unsaved work is written to the recovery file"))
         self.theme = QComboBox()
         for name, text in zip(THEMES, (_tr("System"), _tr("Light"), _tr("Dark"))):
@@ -75,9 +91,11 @@ class PreferencesDialog(QDialog):
         self.mode.addItems(list(available_modes()))
         self.mode.setCurrentText(prefs["render_mode"])
         self.mode.setToolTip(_tr("How the reprojected model is drawn when the app starts"))
-        self.opacity = QSpinBox(minimum=5, maximum=95, value=prefs["onion_opacity"], suffix=" %")
+        self.opacity = QSpinBox(minimum=RANGES["onion_opacity"][0], maximum=RANGES["onion_opacity"][1],
+                                value=prefs["onion_opacity"], suffix=" %")
         self.opacity.setToolTip(_tr("Opacity of the drawing overlaid on the model (the onion skin)"))
-        self.stabiliser = QSpinBox(minimum=0, maximum=MAX_STABILISER, value=prefs["stabiliser"])
+        self.stabiliser = QSpinBox(minimum=RANGES["stabiliser"][0], maximum=RANGES["stabiliser"][1],
+                                   value=prefs["stabiliser"])
         self.stabiliser.setSpecialValueText(_tr("Off"))
         self.stabiliser.setToolTip(_tr("Smooth the pen's line while drawing: each point is the mean of this many "
                                        "earlier positions and its own (the line lags behind the pen and catches up "
