@@ -224,3 +224,14 @@ def test_propose_angles_is_one_undo_step(window, sample_copy, qtbot):
     assert w.doc.undo_stack.count() == steps + 1 and w.doc.undo_stack.undoText() == "Propose angles"
     w.doc.undo_stack.undo()
     assert [v.to_dict() for v in w.doc.project.views] == [v.to_dict() for v in before.views]
+
+
+def test_proposed_angles_that_fit_worse_than_the_given_ones_are_not_applied(window, sample_copy, qtbot):
+    """The sample as it is (6 views, angles that agree): the angles proposed from the drawings alone
+    carve away more of them (6.25 % against 0.16 %), and they were applied as an undo step."""
+    w = _open(window, sample_copy, qtbot)
+    before, steps = w.doc.project, w.doc.undo_stack.count()
+    w.act_propose.trigger()
+    qtbot.waitUntil(lambda: w.align_job is None, timeout=ALIGN_TIMEOUT_MS)
+    assert w.doc.project is before and w.doc.undo_stack.count() == steps
+    assert w.error_dialog.windowTitle() == "Propose Angles not applied" and "fit the drawings worse" in w.error_dialog.text()

@@ -125,6 +125,13 @@ class CalibrationEdits:
                             f"run {title} again.")
         elif not moved:
             self._status(f"{title}: the views already agree as well as it can make them", 8000)
+        elif change["unexplained_after"] > change["unexplained_before"]:
+            # proposed from the drawings alone: where the angles given fit better, they stay
+            angles = ", ".join(f"{r['new']['angle_deg']:g}°" for r in change["views"])
+            self.show_error(f"{title} not applied", f"The angles proposed ({angles}) fit the drawings worse than "
+                            f"the ones the views have: the other views would carve away "
+                            f"{100 * change['unexplained_after']:.2f} % of the drawings, where they carve "
+                            f"{100 * change['unexplained_before']:.2f} % now. The views are as they were.")
         else:
             self.doc.edit(project, "Propose angles" if title == "Propose Angles" else "Auto-align views")
             done = "Proposed angles for" if title == "Propose Angles" else "Auto-aligned"
