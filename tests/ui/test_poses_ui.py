@@ -153,3 +153,20 @@ def test_the_player_shows_frames_that_change_over_time(opened, qtbot):
     assert w.shown_model() is paused
     w.choose_pose("rest")
     assert w.shown_model() is w.result.model
+
+
+def test_the_player_pauses_on_an_input_view_and_strokes_wait_for_the_rest_pose(opened, qtbot):
+    """A stroke drawn over a key pose was checked against the rest model (and skipped as far from
+    any outline); the player went on playing behind a drawing."""
+    w = opened
+    _with_poses(w, {"wave": Pose({ARM: (0.0, -90.0, 0.0)}).to_dict()})
+    w.choose_pose("wave")
+    wait_settled(qtbot, w)
+    steps = w.doc.undo_stack.count()
+    w._add_stroke({"id": "s9", "kind": "point", "angle_deg": w.model_angle, "frame_of_view": 0,
+                   "from": [250.0, 200.0], "to": [255.0, 200.0], "enabled": True})
+    assert w.doc.undo_stack.count() == steps and "strokes shape the rest pose" in w.statusBar().currentMessage()
+    qtbot.mouseClick(w.animation_panel.play_button, Qt.MouseButton.LeftButton)
+    assert w._play_timer.isActive()
+    qtbot.keyClick(w.canvas, Qt.Key.Key_2)
+    assert not w._play_timer.isActive() and w.animation_panel.play_button.text() == "Play"

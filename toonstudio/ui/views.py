@@ -296,6 +296,8 @@ class ViewsAndTabs:
         p = self.doc.project
         if p is None or not 0 <= index < len(p.views):
             return
+        if self._play_timer.isActive():              # the player plays on the Model tab only
+            self.play(False)
         self.current_view, self.showing_model = index, False
         self.viewbar.set_tab(index)
         self.canvas.set_frame(*self._view_size(index))
