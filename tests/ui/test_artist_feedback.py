@@ -34,6 +34,11 @@ def test_a_twitch_is_skipped_and_said_so_in_the_list_and_the_status_bar(opened, 
     assert item.foreground(COL_RESIDUAL).color() == WARNING_COLOR and "twitch" in item.toolTip(0)
     assert "twitch" in w.statusBar().currentMessage()
     assert all(a.surface is b.surface for a, b in zip(w.result.model.parts, model.parts))   # not moved
+    draw(qtbot, w, [(f.axis_x - 70.0, 320.0), (f.axis_x - 71.0, 320.5), (f.axis_x - 71.5, 321.0)])
+    qtbot.waitUntil(lambda: len(w.result.report.get("strokes", [])) == 2, timeout=60_000)
+    wait_settled(qtbot, w)
+    newest = w.result.report["strokes"][-1]["id"]
+    assert w.statusBar().currentMessage().startswith(f"Stroke {newest}")       # the one just drawn
 
 
 def test_a_failed_rebuild_dims_the_old_model_under_a_banner_until_one_succeeds(opened_private, qtbot):

@@ -137,8 +137,9 @@ class RebuildAndRender:
             self.stage_label.setText(f"{self._summary()} ({self.last_rebuild_seconds or 0:.2f} s)")
 
     def _announce_stroke_warnings(self, report: dict) -> None:
-        """Strokes skipped or flagged: the first warning in the status bar (all in the list)."""
-        warned = [w for e in report.get("strokes", []) for w in e.get("warnings", [])]
+        """Strokes skipped or flagged: the newest stroke's first warning in the status bar (the one
+        just drawn, most likely; all are in the list)."""
+        warned = [w for e in reversed(report.get("strokes", [])) for w in e.get("warnings", [])]
         if warned:
             more = f" (and {len(warned) - 1} more in the stroke list)" if len(warned) > 1 else ""
             self._status(f"Stroke {warned[0]}{more}", 15000)
