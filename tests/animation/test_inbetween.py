@@ -133,3 +133,23 @@ def test_the_gltf_carries_the_rig_and_plays_the_poses(tmp_path):
                          env={**os.environ, "NODE_PATH": str(VALIDATOR)})
     issues = json.loads(run.stdout)
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"]
+
+
+def test_frames_are_posed_when_first_asked_for_and_kept():
+    """The app's player asks for a frame a tick: posing them all first held its window (up to a
+    second). Each frame is still the model posed at its eased time."""
+    from toonstudio.animation.rig import Skin, posed_model
+
+    model = figure()
+    rig = build_rig(model)
+    animation = animate(model, rig, [REST, WAVE, UP], 9)
+    frames = animation.models
+    assert len(frames) == 9 and frames._made == {}
+    fourth = frames[4]
+    assert frames[4] is fourth and frames[-5] is fourth and list(frames._made) == [4]
+    rotations, shift = interpolate(rig, [REST, WAVE, UP], animation.times)[4]
+    want = posed_model(model, Skin(model, rig).posed_points(part_transforms(rig, Pose({}, tuple(shift)), rotations), "dq"))
+    for a, b in zip(fourth.parts, want.parts):
+        np.testing.assert_array_equal(a.surface.control_points, b.surface.control_points)
+    with pytest.raises(IndexError):
+        frames[9]

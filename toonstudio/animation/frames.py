@@ -6,8 +6,9 @@ folder and renamed into place together.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 
@@ -25,22 +26,41 @@ MAX_FRAMES = 3600
 class Animation:
     """The in-betweens of some key poses: the posed models, one a frame."""
 
-    models: tuple[Model, ...]
+    models: Sequence[Model]
     times: np.ndarray                    # the eased time of each frame, 0 to 1
+
+
+class PosedFrames(Sequence):
+    """The frames' posed models, each made when first asked for and kept: the app's player asks
+    for one a tick (about 9 ms for the sample) where making them all first held the window up to a
+    second."""
+
+    def __init__(self, model: Model, skin: Skin, transforms: list, blend: str):
+        self._model, self._skin, self._transforms, self._blend = model, skin, transforms, blend
+        self._made: dict[int, Model] = {}
+
+    def __len__(self) -> int:
+        return len(self._transforms)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        k = range(len(self))[k]                      # negative indices; IndexError past the end
+        if k not in self._made:
+            self._made[k] = posed_model(self._model, self._skin.posed_points(self._transforms[k], self._blend))
+        return self._made[k]
 
 
 def animate(model: Model, rig: Rig, keys: Sequence[Pose], frames: int, ease: str = "in-out",
             blend: str = "dq") -> Animation:
-    """The posed models of `frames` in-betweens from keys[0] to keys[-1] through the others."""
+    """The posed models of `frames` in-betweens from keys[0] to keys[-1] through the others
+    (PosedFrames: each posed when first used)."""
     if not 2 <= frames <= MAX_FRAMES:
         raise ValueError(f"--frames: from 2 to {MAX_FRAMES}, got {frames}")
     times = frame_times(frames, ease)
-    skin = Skin(model, rig)
-    models = []
-    for rotations, shift in interpolate(rig, keys, times):
-        T = part_transforms(rig, Pose({}, tuple(shift)), rotations)
-        models.append(posed_model(model, skin.posed_points(T, blend)))
-    return Animation(tuple(models), times)
+    transforms = [part_transforms(rig, Pose({}, tuple(shift)), rotations)
+                  for rotations, shift in interpolate(rig, keys, times)]
+    return Animation(PosedFrames(model, Skin(model, rig), transforms, blend), times)
 
 
 def render_frames(renderer, animation: Animation, out_dir, mode: str = "lines", angle_deg: float = 0.0,

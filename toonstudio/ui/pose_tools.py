@@ -81,6 +81,7 @@ class PoseTools:
         self._orbit_model = None                     # the key pose's model the orbit preview was asked for
         self._playing = None                         # (key names, Animation, start time) once played
         self._play_frame = None                      # the player's frame shown, or None
+        self._play_k = 0                             # and its number
         self._play_timer = QTimer(self)
         self._play_timer.setInterval(round(1000 / FPS))
         self._play_timer.timeout.connect(self._next_frame)
@@ -297,7 +298,7 @@ class PoseTools:
             return
         if self._playing is not None and self._playing[0] == names and self._play_frame is not None:
             animation = self._playing[1]                # resume where it paused
-            k = next((i for i, m in enumerate(animation.models) if m is self._play_frame), 0)
+            k = self._play_k
         else:
             animation, k = animate(self.result.model, rig, [poses[n] for n in names],
                                    SEGMENT_FRAMES * (len(names) - 1) + 1), 0
@@ -316,7 +317,7 @@ class PoseTools:
         _, animation, start = self._playing
         k = int((time.monotonic() - start) * FPS) % len(animation.models)
         if animation.models[k] is not self._play_frame:
-            self._play_frame = animation.models[k]
+            self._play_frame, self._play_k = animation.models[k], k
             self._refresh_canvas()
 
     def stop_playing(self) -> None:
