@@ -254,3 +254,13 @@ def test_the_model_tab_offers_no_view_to_remove_or_replace(opened, qtbot):
     assert w.doc.project.views == views and w.doc.undo_stack.count() == 0
     qtbot.keyClick(w.canvas, Qt.Key.Key_2)
     assert w.act_remove.isEnabled() and w.act_replace.isEnabled()
+
+
+def test_with_no_project_the_tools_and_the_player_are_off(window, qtbot, shared_sample):
+    """They answered a click with "nothing to ..." messages; now they wait for a project."""
+    w = window
+    off = [*w.tool_actions.values(), w.act_regions_rest, w.act_finish_curve, w.act_delete,
+           w.animation_panel.register_button, w.animation_panel.play_button]
+    assert not any(a.isEnabled() for a in off)
+    assert w.open_project(shared_sample)
+    assert all(a.isEnabled() for a in off)

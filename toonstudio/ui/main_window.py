@@ -418,8 +418,11 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self.setWindowTitle(f"{name}[*] — toonstudio")
         self.setWindowModified(self.doc.dirty)
         has = p is not None
-        for a in (self.act_save, self.act_save_as, self.act_add, self.act_export):
-            a.setEnabled(has)
+        for a in (self.act_save, self.act_save_as, self.act_add, self.act_export, *self.tool_actions.values(),
+                  self.act_regions_rest, self.act_finish_curve, self.act_delete):
+            a.setEnabled(has)                       # nothing to draw on or act upon without a project
+        for button in (self.animation_panel.register_button, self.animation_panel.play_button):
+            button.setEnabled(has)
         # the current view's: not on the Model tab, which shows none; a project keeps one view at least
         self.act_replace.setEnabled(has and not self.showing_model)
         self.act_remove.setEnabled(has and len(p.views) > 1 and not self.showing_model)
