@@ -105,3 +105,25 @@ def test_clicks_on_regions_make_parts_in_every_view_and_undo_takes_them_back(win
     undo(qtbot, w)
     assert all(not v.parts for v in w.doc.project.views)
     assert not (folder / "views" / "v0_arm_left.png").exists()
+
+
+def test_a_click_made_while_the_regions_are_found_counts_once_they_are(window, sample_copy, qtbot, monkeypatch):
+    """The second of two quick clicks only said "finding the regions…" and was lost."""
+    from toonstudio.io.region_parts import project_regions
+
+    w = window
+    assert w.open_project(sample_copy)
+    wait_settled(qtbot, w)
+    w.show_input_view(0)
+    views, match = project_regions(w.doc.project)                     # where to click, found apart
+    cand = min((c for c in match.views[0] if c.heights[0] <= 1.0 <= c.heights[1] and c.counted),
+               key=lambda c: abs(c.lateral - 0.45))
+    ys, xs = np.nonzero(views[0].mask(cand.region))
+    at = w.canvas.to_widget(QPointF(xs[len(xs) // 2] + 0.5, ys[len(ys) // 2] + 0.5)).toPoint()
+    monkeypatch.setattr(QInputDialog, "getItem", staticmethod(lambda *a: ("arm_left", True)))
+    steps = w.doc.undo_stack.count()
+    w.set_tool("regions")
+    qtbot.mouseClick(w.canvas, Qt.MouseButton.LeftButton, pos=at)      # before they are found
+    assert w.doc.undo_stack.count() == steps and "the click counts" in w.statusBar().currentMessage()
+    qtbot.waitUntil(lambda: w.doc.undo_stack.count() == steps + 1, timeout=30_000)
+    assert "arm_left" in w.doc.project.views[0].parts

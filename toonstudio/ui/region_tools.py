@@ -60,6 +60,7 @@ class RegionTools:
         self._regions_cache: tuple[str, tuple] | None = None
         self._regions_layer_cache: tuple | None = None
         self._regions_finding: str | None = None      # the drawings' key being looked at in the background
+        self._waiting_click = None                    # (key, view, x, y, modifiers): a click made meanwhile
         self.canvas.picked.connect(self._region_picked)
         self.regionsFound.connect(self._regions_found)
 
@@ -119,6 +120,9 @@ class RegionTools:
         self._regions_cache = (key, found)
         if self.canvas.tool == "regions":
             self._refresh_canvas()
+        click, self._waiting_click = self._waiting_click, None
+        if click is not None and click[0] == key and click[1] == self.current_view and self.canvas.tool == "regions":
+            self._region_picked(*click[2:])             # the click made while they were being found
 
     def _regions_layer(self, i: int):
         """View i's regions, tinted (a QImage), or None (also while they are being found)."""
@@ -149,8 +153,9 @@ class RegionTools:
             return
         found = self.project_regions(wait=False)
         if found is None:
-            if self._regions_finding is not None:
-                self._status("Regions: finding the regions in the drawings…")
+            if self._regions_finding is not None:     # applied once they are found
+                self._waiting_click = (self._regions_finding, self.current_view, x, y, modifiers)
+                self._status("Regions: finding the regions in the drawings… (the click counts once they are found)")
             return
         views, match = found
         i = self.current_view
