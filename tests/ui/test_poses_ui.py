@@ -170,3 +170,14 @@ def test_the_player_pauses_on_an_input_view_and_strokes_wait_for_the_rest_pose(o
     assert w._play_timer.isActive()
     qtbot.keyClick(w.canvas, Qt.Key.Key_2)
     assert not w._play_timer.isActive() and w.animation_panel.play_button.text() == "Play"
+
+
+def test_redoing_a_new_key_pose_shows_it_again(opened, qtbot):
+    """Redo brought a pose back into the project but left rest chosen: it looked like nothing."""
+    w = opened
+    _with_poses(w, {"wave": Pose({ARM: (0.0, -90.0, 0.0)}).to_dict()})
+    assert w.pose_name == "wave"                           # made by an edit: shown
+    w.doc.undo_stack.undo()
+    assert w.pose_name == "rest"
+    w.doc.undo_stack.redo()
+    assert w.pose_name == "wave" and w.animation_panel.selected_names() == ["wave"]

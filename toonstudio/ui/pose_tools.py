@@ -75,6 +75,7 @@ class PoseTools:
     def _setup_poses(self) -> None:
         """State and wiring (after the widgets and actions are made)."""
         self.pose_name = "rest"
+        self._poses_seen = (None, ["rest"])         # (the project's file, its pose names) last shown
         self.register_job = self.register_dialog = None
         self._rigged = (None, None, None)            # (model, project's rig and poses as JSON, (rig, poses))
         self._posed = (None, None)                   # ((model, rig, pose) JSON key, the posed model)
@@ -110,7 +111,13 @@ class PoseTools:
 
     def _refresh_poses(self, project=None) -> None:
         names = ["rest", *((self.doc.project.extra.get("poses") or {}) if self.doc.project else {})]
-        if self.pose_name not in names:
+        seen, self._poses_seen = self._poses_seen, (self.doc.path, names)
+        added = [n for n in names if n not in seen[1]] if seen[0] == self.doc.path else []
+        if len(added) == 1:                         # an edit (or its redo) made it: show it
+            self.pose_name = added[0]
+            if self.showing_model:
+                self._refresh_canvas()
+        elif self.pose_name not in names:
             self.pose_name = "rest"
         self.animation_panel.set_poses(names, self.pose_name)
         self._refresh_rig()
