@@ -48,7 +48,7 @@ class StrokeTools:
 
     def _add_stroke(self, stroke: dict) -> None:
         p = self.doc.project
-        if self.showing_model and self.shown_model() is not self.result.model:
+        if self.showing_model and self.result is not None and self.shown_model() is not self.result.model:
             # a key pose (or the player's frame) is shown, and strokes shape the rest model
             self._status(f"Stroke not added: strokes shape the rest pose; choose rest on the timeline "
                          f"to draw on the model (the canvas shows {self.pose_name!r})", 10000)
