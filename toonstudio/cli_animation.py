@@ -119,7 +119,7 @@ def _cmd_inbetween(args) -> int:
     if not -3600 <= args.angle <= 3600:
         raise ValueError(f"--angle: {args.angle:g} is out of range (-3600 to 3600 degrees)")
     if args.gltf:                                   # before the frames are drawn
-        _check_new_file(args.gltf, args.force, "--gltf")
+        _check_new_file(args.gltf, args.force, "--gltf", made=args.out)
     project = load_project(args.project)
     model = _model_of(args, project)
     rig, poses = _rig_and_poses(args.project, project, model)
@@ -164,12 +164,13 @@ def _cmd_inbetween(args) -> int:
     return 0
 
 
-def _check_new_file(path: str, force: bool, option: str) -> None:
-    """Raise for an output file that cannot be written, or exists without `force`."""
+def _check_new_file(path: str, force: bool, option: str, made: str) -> None:
+    """Raise for an output file that cannot be written, or exists without `force`; its folder
+    may be `made`, the one the run makes."""
     from toonstudio.core.atomic import check_replaceable
 
     target = Path(path)
-    if not target.parent.is_dir():
+    if not target.parent.is_dir() and target.parent.resolve() != Path(made).resolve():
         raise FileNotFoundError(f"{option}: cannot write {target.name}: the folder {target.parent} does not exist")
     check_replaceable(target)
     if target.exists() and not force:

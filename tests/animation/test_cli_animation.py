@@ -39,12 +39,12 @@ def test_pose_stores_the_key_and_inbetween_draws_and_exports_it(project, capsys)
     assert abs(stored["poses"]["raise"]["rotations_deg"]["arm_right"][1] + 45) < 5
     assert main(["--json", "inbetween", p, "--from", "rest", "--to", "raise", "--frames", "5", "--svg",
                  "--model", str(project / "model.json"), "--out", str(project / "frames"),
-                 "--gltf", str(project / "raise.glb")]) == 0
+                 "--gltf", str(project / "frames" / "raise.glb")]) == 0      # in the folder it makes
     out = json.loads(capsys.readouterr().out)
     assert out["largest_step_ratio"] <= 2.0
     names = {f.name for f in (project / "frames").iterdir()}
     assert {"lines_000.png", "lines_004.png", "lines_000.svg", "lines.gif", "lines_contact_sheet.png"} <= names
-    assert (project / "raise.glb").stat().st_size > 1000
+    assert (project / "frames" / "raise.glb").stat().st_size > 1000
 
 
 def test_bad_options_and_missing_poses_are_named(project, capsys):

@@ -38,7 +38,7 @@ def _write(folder, contents):
 
 
 def _files(folder):
-    return {p.name: p.read_bytes() for p in folder.iterdir()}
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
 
 
 def test_a_set_of_files_is_written_all_or_none(tmp_path, monkeypatch):
@@ -63,16 +63,29 @@ def test_a_set_of_files_is_written_all_or_none(tmp_path, monkeypatch):
     assert _files(out) == NEW
 
 
-def test_files_that_are_not_in_the_set_are_kept_and_a_folder_inside_is_refused(tmp_path):
+def test_files_and_folders_that_are_not_in_the_set_are_kept_with_the_folders_mode(tmp_path):
+    """A render into DIR/renders, then DIR reconstructed again: refused (it "held a folder"). The
+    folder's mode stays (a private 2770 became 755)."""
     out = tmp_path / "out"
     _write(out, OLD)
     (out / "mask_0.0.png").write_bytes(b"a render")
     _write(out, NEW)
     assert _files(out) == {**NEW, "mask_0.0.png": b"a render"}
-    (out / "renders").mkdir()
-    with pytest.raises(IsADirectoryError, match="holds a folder \\(renders/\\)"):
-        _write(out, OLD)
-    assert (out / "model.json").read_bytes() == NEW["model.json"]
+    (out / "renders" / "deep").mkdir(parents=True)
+    (out / "renders" / "deep" / "r.png").write_bytes(b"deep")
+    os.chmod(out, 0o2770)
+    _write(out, OLD)
+    assert _files(out) == {**OLD, "mask_0.0.png": b"a render"}
+    assert (out / "renders" / "deep" / "r.png").read_bytes() == b"deep"
+    assert stat.S_IMODE(os.stat(out).st_mode) == 0o2770
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
+
+
+def test_a_linked_output_folder_is_written_through_its_link(tmp_path):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to("real")
+    _write(tmp_path / "link", OLD)
+    assert (tmp_path / "link").is_symlink() and _files(tmp_path / "real") == OLD
 
 
 def test_a_second_writer_is_refused_while_the_first_holds_the_folder(tmp_path):
@@ -135,6 +148,8 @@ def test_a_kill_at_any_rename_or_fsync_leaves_one_whole_set(tmp_path, swap):
         results = []
         for when in ("before", "after"):
             _write(out, old)
+            (out / "renders").mkdir(exist_ok=True)     # a folder in it, moved across at each write
+            (out / "renders" / "r.png").write_bytes(b"render")
             run = subprocess.run([sys.executable, "-c", KILLED, str(out), str(k), when, swap],
                                  capture_output=True, text=True, timeout=60)
             if run.returncode == 0:
@@ -147,6 +162,7 @@ def test_a_kill_at_any_rename_or_fsync_leaves_one_whole_set(tmp_path, swap):
                 pass
             found = _files(out)
             assert found in (old, new), f"killed {when} call {k}"
+            assert (out / "renders" / "r.png").read_bytes() == b"render", f"killed {when} call {k}"
             assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
             seen.add("new" if found == new else "old")
         if results == ["done", "done"]:

@@ -155,13 +155,15 @@ class OutputFolder:
     (`fcntl.flock` on `.<name>.lock` beside the folder; a second writer gets an error at once) and
     removes what a killed writer left; `write` stages the set in `.<name>.new-*`, fsyncs it and
     swaps it in. Files in the folder that are not in the set (renders, notes) are kept: they are
-    hard-linked into the new folder. A folder inside it is refused: it could not be carried over
-    atomically. Where the exchange is not supported, the old folder is renamed aside first, and
-    a run killed between the two renames has its old set put back by the next one.
+    hard-linked into the new folder, and folders in it (a render's) are renamed into it just
+    before the swap (a kill in between: the next run moves them back). The new folder keeps the
+    old one's mode and group. Where the exchange is not supported, the old folder is renamed
+    aside first, and a run killed between the two renames has its old set put back by the next
+    one. A symbolic link is followed: the set goes into the folder it names.
     """
 
     def __init__(self, folder: str | os.PathLike):
-        self.folder = Path(os.path.abspath(folder))        # "..": `--out ../here` is here
+        self.folder = Path(os.path.realpath(folder))       # `--out ../here` is here; a link, its folder
         self.parent = self.folder.parent
         self._lock: int | None = None
 
@@ -206,6 +208,9 @@ class OutputFolder:
             else:
                 os.rename(old, self.folder)
         for new in self.parent.glob(f".{self.folder.name}.new-*"):
+            for inner in (p for p in new.iterdir() if p.is_dir() and not p.is_symlink()):
+                if self.folder.is_dir() and not (self.folder / inner.name).exists():
+                    os.rename(inner, self.folder / inner.name)     # moved in, then the kill: back home
             shutil.rmtree(new, ignore_errors=True)
         if self.folder.is_dir():
             for tmp in self.folder.glob(".*.tmp"):    # an older toonstudio's temporaries
@@ -221,13 +226,11 @@ class OutputFolder:
         kept = [p for p in self.folder.iterdir()
                 if p.name not in contents and not any(fnmatch.fnmatchcase(p.name, o) for o in owned)] \
             if self.folder.is_dir() else []
-        inner = [p.name for p in kept if p.is_dir() and not p.is_symlink()]
-        if inner:
-            raise IsADirectoryError(f"{self.folder} holds a folder ({inner[0]}/); it is replaced as a whole, "
-                                    "so write into a folder of its own")
+        inner = [p for p in kept if p.is_dir() and not p.is_symlink()]   # renders/: moved across
         staged = Path(tempfile.mkdtemp(dir=self.parent, prefix=f".{self.folder.name}.new-"))
+        moved, swapped = [], False
         try:
-            os.chmod(staged, 0o777 & ~_UMASK)
+            self._same_mode(staged)
             for name, data in contents.items():
                 try:
                     with open(staged / name, "xb") as fh:
@@ -240,14 +243,34 @@ class OutputFolder:
             for p in kept:
                 if p.is_symlink():
                     os.symlink(os.readlink(p), staged / p.name)
-                else:
+                elif p not in inner:
                     os.link(p, staged / p.name)
             _fsync_folder(staged)
+            for p in inner:                           # a kill from here to the swap: _clean moves them back
+                os.rename(p, staged / p.name)
+                moved.append(p)
             self._swap(staged)
+            swapped = True
             _fsync_folder(self.parent)
         finally:
+            if not swapped:
+                for p in moved:
+                    os.rename(staged / p.name, p)
             shutil.rmtree(staged, ignore_errors=True)     # the old set, after the swap
         return {name: self.folder / name for name in contents}
+
+    def _same_mode(self, staged: Path) -> None:
+        """The staged folder gets the folder's mode and group (a private 2770 stays so), or for a
+        new folder the umask's."""
+        if not self.folder.is_dir():
+            os.chmod(staged, 0o777 & ~_UMASK)
+            return
+        st = os.stat(self.folder)
+        try:
+            os.chown(staged, -1, st.st_gid)
+        except OSError:
+            pass                                      # not a group of ours: the mode still holds
+        os.chmod(staged, stat.S_IMODE(st.st_mode))
 
     def _swap(self, staged: Path) -> None:
         if not self.folder.exists():
