@@ -102,7 +102,7 @@ def _cmd_pose(args) -> int:
 def _cmd_inbetween(args) -> int:
     import numpy as np
 
-    from toonstudio.animation.frames import animate, render_frames
+    from toonstudio.animation.frames import animate, check_frame_options, render_frames
     from toonstudio.animation.inbetween import EASES
     from toonstudio.io.project import load_project
     from toonstudio.render.model_views import ModelRenderer
@@ -118,6 +118,7 @@ def _cmd_inbetween(args) -> int:
         raise ValueError(f"--frames: from 2 to 3600 frames, got {frames}")
     if not -3600 <= args.angle <= 3600:
         raise ValueError(f"--angle: {args.angle:g} is out of range (-3600 to 3600 degrees)")
+    check_frame_options(args.mode, args.svg)        # before the model is made
     if args.gltf:                                   # before the frames are drawn
         _check_new_file(args.gltf, args.force, "--gltf", made=args.out)
     project = load_project(args.project)

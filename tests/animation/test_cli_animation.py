@@ -77,6 +77,7 @@ def test_bad_options_and_missing_poses_are_named(project, capsys):
     (("--seconds", "inf"), 2, "--seconds: inf is out of range"),
     (("--seconds", "nan"), 2, "--seconds: nan is out of range"),
     (("--frames", "3", "--angle", "nan"), 2, "--angle: nan is out of range"),
+    (("--frames", "3", "--svg", "--mode", "toon"), 2, "--svg: SVG contours come with --mode lines"),
     (("--frames", "3", "--gltf", "NOWHERE/a.glb"), 1, "--gltf: cannot write a.glb: the folder"),
     (("--frames", "3", "--gltf", "EXISTING"), 1, "already exists (--force replaces it)"),
 ])

@@ -63,6 +63,14 @@ def animate(model: Model, rig: Rig, keys: Sequence[Pose], frames: int, ease: str
     return Animation(PosedFrames(model, Skin(model, rig), transforms, blend), times)
 
 
+def check_frame_options(mode: str, svg: bool) -> None:
+    """ValueError naming the option, for a mode render_frames does not draw or SVGs not in lines."""
+    if mode not in MODES:
+        raise ValueError(f"--mode: choose one of {', '.join(MODES)}, not {mode!r}")
+    if svg and mode != "lines":
+        raise ValueError("--svg: SVG contours come with --mode lines")
+
+
 def render_frames(renderer, animation: Animation, out_dir, mode: str = "lines", angle_deg: float = 0.0,
                   frame_of_view: int = 0, size=None, svg: bool = False, video: str = "gif", fps: float = 25.0,
                   sheet_columns: int = 5, progress: Callable[[float], None] | None = None,
@@ -77,10 +85,7 @@ def render_frames(renderer, animation: Animation, out_dir, mode: str = "lines", 
     from toonstudio.render.model_views import camera_for, contact_sheet
     from toonstudio.render.turntable import write_video
 
-    if mode not in MODES:
-        raise ValueError(f"--mode: choose one of {', '.join(MODES)}, not {mode!r}")
-    if svg and mode != "lines":
-        raise ValueError("--svg: SVG contours come with --mode lines")
+    check_frame_options(mode, svg)
     out = make_folder(out_dir)
     n = len(animation.models)
     digits = max(3, len(str(n - 1)))
