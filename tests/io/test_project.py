@@ -159,3 +159,14 @@ def test_links_and_dots_that_stay_inside_are_fine_and_the_setting_is_a_boolean(t
     path = write_case(tmp_path, settings={"allow_outside_images": "yes"})
     with pytest.raises(ProjectError, match="settings.allow_outside_images: expected true or false, got 'yes'"):
         load_project(path)
+
+
+def test_a_saved_project_keeps_its_fields_order(tmp_path):
+    """Saving (calibrate --write, the app) moved the fields the project does not parse, such as
+    "license", to the top of the file."""
+    path = write_case(tmp_path)
+    doc = json.loads(path.read_text())
+    doc["license"] = "CC0-1.0"
+    path.write_text(json.dumps(doc))
+    save_project(load_project(path), tmp_path / "again.json")
+    assert list(json.loads((tmp_path / "again.json").read_text())) == ["format", "version", "name", "views", "license"]

@@ -83,10 +83,10 @@ class Project:
         return ReconstructionSettings.from_mapping(self.extra.get("settings", {}))
 
     def to_dict(self) -> dict:
-        d = dict(self.extra)
-        d.update(format=FORMAT, version=VERSION, name=self.name,
-                 views=[v.to_dict() for v in self.views])
-        return d
+        """The file's fields first, then what else it holds in the order read (a saved file keeps
+        its layout: calibrate --write moved "license" to the top)."""
+        known = {"format": FORMAT, "version": VERSION, "name": self.name, "views": [v.to_dict() for v in self.views]}
+        return {**known, **{k: v for k, v in self.extra.items() if k not in known}}
 
 
 #: the largest angle, pixel coordinate or scale a view may give: beyond it is a typing slip, and
