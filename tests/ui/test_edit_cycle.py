@@ -257,10 +257,16 @@ def test_the_model_tab_offers_no_view_to_remove_or_replace(opened, qtbot):
 
 
 def test_with_no_project_the_tools_and_the_player_are_off(window, qtbot, shared_sample):
-    """They answered a click with "nothing to ..." messages; now they wait for a project."""
+    """They answered a click with "nothing to ..." messages; now they wait for a project, and
+    Delete Stroke and Finish Curve for a stroke selected and a curve's drawings pending."""
     w = window
-    off = [*w.tool_actions.values(), w.act_regions_rest, w.act_finish_curve, w.act_delete,
-           w.animation_panel.register_button, w.animation_panel.play_button]
-    assert not any(a.isEnabled() for a in off)
+    off = [*w.tool_actions.values(), w.act_regions_rest, w.animation_panel.register_button,
+           w.animation_panel.play_button]
+    assert not any(a.isEnabled() for a in [*off, w.act_finish_curve, w.act_delete])
     assert w.open_project(shared_sample)
     assert all(a.isEnabled() for a in off)
+    assert not w.act_delete.isEnabled() and not w.act_finish_curve.isEnabled()
+    w._stroke_selection(["s1"])
+    assert w.act_delete.isEnabled()
+    w._stroke_selection([])
+    assert not w.act_delete.isEnabled()

@@ -419,8 +419,9 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self.setWindowModified(self.doc.dirty)
         has = p is not None
         for a in (self.act_save, self.act_save_as, self.act_add, self.act_export, *self.tool_actions.values(),
-                  self.act_regions_rest, self.act_finish_curve, self.act_delete):
+                  self.act_regions_rest):
             a.setEnabled(has)                       # nothing to draw on or act upon without a project
+        self._update_stroke_actions()
         for button in (self.animation_panel.register_button, self.animation_panel.play_button):
             button.setEnabled(has)
         # the current view's: not on the Model tab, which shows none; a project keeps one view at least

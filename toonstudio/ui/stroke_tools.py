@@ -27,7 +27,7 @@ class StrokeTools:
             self._status(f"Multiview curve: drawn in {n} view{'s' if n > 1 else ''}. "
                          + ("Press Enter to finish, or draw it in another view." if n > 1 else
                             "Draw the same curve in another view, then press Enter."), 0)
-            self.canvas.set_strokes(self._canvas_strokes())
+            self._show_strokes()
             return
         strokes = stroke_data.get_strokes(p)
         sid = stroke_data.next_id(strokes)
@@ -88,7 +88,7 @@ class StrokeTools:
         if self.pending_curve:
             self.pending_curve = []
             self.statusBar().clearMessage()
-            self.canvas.set_strokes(self._canvas_strokes())
+            self._show_strokes()
 
     def _stroke_enabled(self, sid: str, on: bool) -> None:
         p = self.doc.project
@@ -113,13 +113,24 @@ class StrokeTools:
                       f"Apply {names} to one side only" if one_side else f"Mirror {names}")
         self._schedule_rebuild(0)
 
+    def _show_strokes(self) -> None:
+        """The canvas's strokes and pending curve as they are now, and the actions they enable."""
+        self.canvas.set_strokes(self._canvas_strokes())
+        self._update_stroke_actions()
+
+    def _update_stroke_actions(self) -> None:
+        """Delete Stroke with strokes selected, Finish Curve with a curve's drawings pending."""
+        has = self.doc.project is not None
+        self.act_delete.setEnabled(has and bool(self.selected_strokes))
+        self.act_finish_curve.setEnabled(has and bool(self.pending_curve))
+
     def _stroke_visibility(self, sid: str, shown: bool) -> None:
         (self.hidden_strokes.discard if shown else self.hidden_strokes.add)(sid)
-        self.canvas.set_strokes(self._canvas_strokes())
+        self._show_strokes()
 
     def _stroke_selection(self, ids) -> None:
         self.selected_strokes = set(ids)
-        self.canvas.set_strokes(self._canvas_strokes())
+        self._show_strokes()
 
     def _stroke_activated(self, sid: str) -> None:
         for s in stroke_data.get_strokes(self.doc.project):
