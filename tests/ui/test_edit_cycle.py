@@ -258,14 +258,16 @@ def test_the_model_tab_offers_no_view_to_remove_or_replace(opened, qtbot):
 
 def test_with_no_project_the_tools_and_the_player_are_off(window, qtbot, shared_sample):
     """They answered a click with "nothing to ..." messages; now they wait for a project, and
-    Delete Stroke and Finish Curve for a stroke selected and a curve's drawings pending."""
+    Delete Stroke, Finish Curve and Play for a stroke selected, a curve's drawings pending and a
+    key pose other than rest (tests/ui/test_poses_ui.py plays one)."""
     w = window
-    off = [*w.tool_actions.values(), w.act_regions_rest, w.animation_panel.register_button,
-           w.animation_panel.play_button]
-    assert not any(a.isEnabled() for a in [*off, w.act_finish_curve, w.act_delete])
+    off = [*w.tool_actions.values(), w.act_regions_rest, w.animation_panel.register_button]
+    play = w.animation_panel.play_button
+    assert not any(a.isEnabled() for a in [*off, w.act_finish_curve, w.act_delete, play])
     assert w.open_project(shared_sample)
     assert all(a.isEnabled() for a in off)
     assert not w.act_delete.isEnabled() and not w.act_finish_curve.isEnabled()
+    assert not play.isEnabled(), "rest alone is nothing to play"
     w._stroke_selection(["s1"])
     assert w.act_delete.isEnabled()
     w._stroke_selection([])

@@ -33,6 +33,8 @@ class AnimationPanel(QWidget):
         self.timeline.setFixedHeight(self.timeline.fontMetrics().height() * 3)
         self.timeline.setMinimumWidth(40)            # under the canvas only: a small window still fits
         self.timeline.itemClicked.connect(lambda item: self.poseChosen.emit(item.text()))
+        self.timeline.itemSelectionChanged.connect(self._update_buttons)
+        self._project_open = False
         self.register_button = QPushButton("Register…")
         self.register_button.setObjectName("registerKeyframe")
         self.register_button.setToolTip("Find the pose that matches a drawing of the character; one undo step")
@@ -89,6 +91,18 @@ class AnimationPanel(QWidget):
         self.play_button.setChecked(on)
         self.play_button.setText("Pause" if on else "Play")
         self.play_button.blockSignals(False)
+        self._update_buttons()
+
+    def set_project_open(self, on: bool) -> None:
+        self._project_open = on
+        self._update_buttons()
+
+    def _update_buttons(self) -> None:
+        """Register with a project open; Play when the keys selected make an animation (rest alone
+        does not), and Pause while it plays."""
+        playable = self.selected_names() not in ([], ["rest"])
+        self.register_button.setEnabled(self._project_open)
+        self.play_button.setEnabled(self._project_open and (playable or self.play_button.isChecked()))
 
 
 class JointEditor(QWidget):

@@ -422,8 +422,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
                   self.act_regions_rest):
             a.setEnabled(has)                       # nothing to draw on or act upon without a project
         self._update_stroke_actions()
-        for button in (self.animation_panel.register_button, self.animation_panel.play_button):
-            button.setEnabled(has)
+        self.animation_panel.set_project_open(has)
         # the current view's: not on the Model tab, which shows none; a project keeps one view at least
         self.act_replace.setEnabled(has and not self.showing_model)
         self.act_remove.setEnabled(has and len(p.views) > 1 and not self.showing_model)
