@@ -104,9 +104,10 @@ def check_point_drags(strokes, silhouettes, scale: float) -> None:
             view = s.frame_of_view if kind == "point" else 0
             h, w = silhouettes[view].shape
             drag = math.dist(s.from_, s.to) if kind == "point" else math.dist(s.source, s.target) * scale
-            if drag > math.hypot(w, h):
+            diagonal = math.hypot(w, h)
+            if drag > diagonal:
                 raise ViewError(f"strokes: {s.id}: drags the surface {drag:.0f} px, farther than the diagonal of "
-                                f"views[{view}] ({math.hypot(w, h):.0f} px)")
+                                f"views[{view}] ({diagonal:.0f} px)")
 
 
 @dataclass(frozen=True)

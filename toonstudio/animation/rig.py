@@ -201,9 +201,7 @@ def rig_and_poses(extra: Mapping, model: Model, build: bool = False) -> tuple[Ri
     if rig is not None:
         rig.check_model(model)
     elif build:
-        rig = build_rig(model)
-        for name, pose in poses.items():
-            check_pose(rig, pose, f"poses.{name}")
+        rig = _checked(build_rig(model), poses)
     else:
         raise RigError("rig", "the project has no rig yet: register a key pose first (toonstudio pose)")
     return rig, poses
@@ -212,12 +210,15 @@ def rig_and_poses(extra: Mapping, model: Model, build: bool = False) -> tuple[Ri
 def stored_rig_and_poses(extra: Mapping) -> tuple[Rig | None, dict[str, Pose]]:
     """A project's rig (None when it has none) and key poses as stored, each pose checked against
     the rig: all that can be checked without a model. RigError names the field."""
-    rig = Rig.from_dict(extra["rig"]) if "rig" in extra else None
     poses = poses_from_dict(extra.get("poses"))
-    if rig is not None:
-        for name, pose in poses.items():
-            check_pose(rig, pose, f"poses.{name}")
-    return rig, poses
+    return (_checked(Rig.from_dict(extra["rig"]), poses) if "rig" in extra else None), poses
+
+
+def _checked(rig: Rig, poses: Mapping[str, Pose]) -> Rig:
+    """`rig`, once every key pose is checked against it (RigError naming the pose)."""
+    for name, pose in poses.items():
+        check_pose(rig, pose, f"poses.{name}")
+    return rig
 
 
 def with_pose(extra: Mapping, rig: Rig, name: str, pose: Pose) -> dict:
