@@ -172,17 +172,23 @@ def strokes_in(result) -> int:
 
 def until_shown(w, act, timeout_s: float = 60, new_stroke: bool = False) -> dict:
     """Run act() (an edit); the time until the canvas shows a model other than the one before
-    (a first frame, maybe a half-resolution draft), and until the full-resolution one. With
-    new_stroke, only a model with more strokes than the one before counts (not the one before
-    coming back with its report completed)."""
+    (a first frame: a first look at a model still being refined, or a half-resolution draft),
+    and until the full-resolution frame of the rebuilt model. With new_stroke, only a model with
+    more strokes than the one before counts as rebuilt (not the one before coming back with its
+    report completed)."""
     before = w.result
 
-    def counts() -> bool:
-        return w.result is not before and (not new_stroke or strokes_in(w.result) > strokes_in(before))
+    def rebuilt(out) -> bool:
+        r = w.result
+        return r is not before and out.model is r.model and (not new_stroke or strokes_in(r) > strokes_in(before))
     shown, sharp = [], []
-    w.canvasRendered.connect(lambda out: (shown.append(time.perf_counter()),
-                                          None if getattr(out, 'draft', False) else sharp.append(shown[-1]))
-                             if counts() else None)
+
+    def rendered(out) -> None:
+        if before is None or out.model is not before.model:
+            shown.append(time.perf_counter())
+            if rebuilt(out) and not out.draft:
+                sharp.append(shown[-1])
+    w.canvasRendered.connect(rendered)
     probe = Probe()
     probe.start()
     t0 = act()
@@ -270,10 +276,11 @@ def write_pen_up(results: list[dict]) -> None:
     """The "## Desktop app: pen-up to full frame" section of docs/performance.md."""
     rows = []
     for r in results:
-        sharp = [x["sharp_ms"] for x in r["rows"]]
+        sharp, first = [x["sharp_ms"] for x in r["rows"]], [x["to_view_ms"] for x in r["rows"]]
         refused = f" ({r['skipped']} of {len(UNSEEN)} skipped by the app, left out)" if r.get("skipped") else ""
         rows.append(f"| {r['case']} ({r['views']} views) | {r['stroke']}{refused} | {'other core busy' if r['busy'] else 'quiet'} | "
-                    f"{r['load'][0]:.1f} | {_s(med(sharp))} | {_s(pct(sharp, 0.9))} | {_s(max(sharp))} | "
+                    f"{r['load'][0]:.1f} | {_s(med(first))} / {_s(pct(first, 0.9))} | "
+                    f"{_s(med(sharp))} | {_s(pct(sharp, 0.9))} | {_s(max(sharp))} | "
                     f"{_s(med([x['pipeline_ms'] for x in r['rows']]))} | "
                     f"{_s(med([x['render_ms'] for x in r['rows']]))} | {max(x['worst_gap_ms'] for x in r['rows']):.0f} ms |")
     body = textwrap.dedent(f"""\
@@ -282,17 +289,20 @@ def write_pen_up(results: list[dict]) -> None:
         began). The app offscreen with real mouse events: at each of {len(UNSEEN)} angles that no input
         view has and nothing showed before ({", ".join(f"{a:g}" for a in UNSEEN)} degrees), the model is
         turned there, then a contour stroke is drawn {STROKE_OFFSET_PX} px outside its outline (on the outline of
-        the figure grown by that much: along a twelfth of it, or in a window of its own along all of it); the time is from the
-        mouse release to the full-resolution frame of the model rebuilt with the stroke on the canvas
-        (what the artist waits for; frames up to 1 MP, as here, come without a half-resolution draft
-        first), then the stroke is undone. Pipeline and render: medians of the rebuild in the worker
-        and of the canvas frame's render. UI gap: the longest the UI thread did not run its 2 ms
-        timer. The bench's stroke runs above time the first frame at 22.5 degrees, an angle already
-        shown and solved; the wait is mostly the rebuild (the stroke solve), which the other core's
-        load doubles.
+        the figure grown by that much: along a twelfth of it, or in a window of its own along all of it), then
+        undone. First frame: from the mouse release to the canvas's first frame with the stroke
+        (median / 90th percentile): a stroke still solving after `PREVIEW_AFTER_S` (0.08 s) shows
+        the model of its next solve round at half the resolution while its last rounds run (the
+        whole outline; a twelfth of it is solved sooner). Full frame: to the full-resolution frame
+        of the model rebuilt with the stroke (frames up to 1 MP, as here, come without a
+        half-resolution draft of it first). Pipeline and render: medians of the rebuild in the
+        worker and of its canvas frame's render. UI gap: the longest the UI thread did not run its
+        2 ms timer. The bench's stroke runs above time the first frame at 22.5 degrees, an angle
+        already shown and solved; the wait is mostly the rebuild (the stroke solve), which the
+        other core's load doubles.
 
-        | case | stroke | cores | load | median | 90th percentile | worst | pipeline | render | UI gap |
-        | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |
+        | case | stroke | cores | load | first frame | full frame: median | 90th percentile | worst | pipeline | render | UI gap |
+        | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |
         """) + "\n".join(rows) + "\n"
     replace_section(REPO / "docs" / "performance.md", "## Desktop app: pen-up to full frame", body,
                     "# Performance")
@@ -541,9 +551,11 @@ def main() -> None:
                     if skipped:                 # the app skipped the stroke (e.g. a scribble): no solve to time
                         print(f"{case.name}, {stroke}: the app skipped the strokes at {skipped} degrees; left out")
                         rows = [x for x in rows if x["stroke_status"] != "skipped"]
-                    sharp = [x["sharp_ms"] for x in rows]
-                    print(f"{case.name}, {stroke}, {'busy' if on else 'quiet'}: pen-up -> full frame (ms):",
-                          " ".join(f"{x:.0f}" for x in sharp), f"median {med(sharp):.0f}, p90 {pct(sharp, 0.9):.0f}",
+                    sharp, first = [x["sharp_ms"] for x in rows], [x["to_view_ms"] for x in rows]
+                    print(f"{case.name}, {stroke}, {'busy' if on else 'quiet'}: pen-up -> first frame (ms):",
+                          " ".join(f"{x:.0f}" for x in first), f"median {med(first):.0f}, p90 {pct(first, 0.9):.0f}",
+                          "; full frame:", " ".join(f"{x:.0f}" for x in sharp),
+                          f"median {med(sharp):.0f}, p90 {pct(sharp, 0.9):.0f}",
                           "; pipeline:", " ".join(f"{x['pipeline_ms']:.0f}" for x in rows),
                           "; render:", " ".join(f"{x['render_ms']:.0f}" for x in rows),
                           "; stroke solve:", " ".join(f"{1000 * x['stages_s'].get('strokes', 0):.0f}" for x in rows),

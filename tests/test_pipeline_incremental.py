@@ -159,3 +159,24 @@ def test_the_remembered_models_key_a_stroke_by_all_it_says(bruno):
     a, b, c, d = (parse_strokes([s])[0] for s in (raw, dict(raw, id="t"), nudged, pressed))
     assert pipeline._stroke_key(a) == pipeline._stroke_key(parse_strokes([raw])[0])
     assert len({pipeline._stroke_key(s) for s in (a, b, c, d)}) == 4
+
+
+def test_the_newest_strokes_solve_rounds_are_handed_out_on_the_earlier_strokes_model(bruno):
+    """run(preview=...) hands out the model after each solve round of the stroke it solves (the
+    app's first look): the parts that stroke leaves alone are the earlier strokes' own. A run
+    that solves nothing hands out nothing."""
+    project, model = bruno
+    strokes = [contour_stroke(model, "p1", 60.0, 0.1), contour_stroke(model, "p2", 60.0, 0.5)]
+    pipeline._REFINED_CACHE.clear()
+    first = pipeline.run(pipeline.RebuildRequest(with_strokes(project, strokes[:1]), project.settings, report=False))
+    request = pipeline.RebuildRequest(with_strokes(project, strokes), project.settings, report=False)
+    seen = []
+    second = pipeline.run(request, preview=seen.append)
+    assert second.report["strokes_reused"] == 1
+    assert len(seen) == second.report["strokes"][-1]["iterations"] >= 1
+    kept = [i for i, (a, b) in enumerate(zip(first.model.parts, second.model.parts)) if a.surface is b.surface]
+    assert kept and len(kept) < len(first.model.parts)
+    assert all(seen[0].parts[i].surface is first.model.parts[i].surface for i in kept)
+    assert max_control_point_difference(seen[0], first.model) > 0.01, "the round moved the parts it solved"
+    again = []
+    assert pipeline.run(request, preview=again.append).model is second.model and again == []

@@ -8,7 +8,8 @@ For the GUI's interactive rebuilds two things are remembered between runs: the b
 (hull, sections, parts) of the last inputs, and the refined models of the last stroke lists, so a
 stroke added to the end is the only one solved (`RebuildRequest.report=False` also leaves the
 per-view IoU and the strokes' conflict check to `complete_report`, run after the model is on
-screen).
+screen). `run(request, preview=...)` also hands out the model after each solve round of the last
+stroke, for a first look while a large stroke's later rounds run.
 """
 from __future__ import annotations
 
@@ -241,8 +242,11 @@ def resolve_symmetry(settings: ReconstructionSettings, silhouettes, frames) -> t
 
 
 def run(request: RebuildRequest, progress: Progress | None = None,
-        cancelled: Callable[[], bool] | None = None) -> Reconstruction:
-    """Reconstruct the project's character. Raises ViewError, HullError or Cancelled."""
+        cancelled: Callable[[], bool] | None = None,
+        preview: Callable[[Model], None] | None = None) -> Reconstruction:
+    """Reconstruct the project's character. Raises ViewError, HullError or Cancelled.
+    preview(model): called after each solve round of the last stroke, when it is a contour
+    stroke that this run solves (apply_strokes' preview)."""
     project, settings = request.project, request.settings
     report_progress = progress or (lambda stage, fraction: None)
     timings: dict[str, float] = {}
@@ -294,7 +298,7 @@ def run(request: RebuildRequest, progress: Progress | None = None,
         provenance["part_edits"] = [e.to_dict() for e in edits]
     model = Model(project.name, tuple(parts), views, provenance)
     model, refined = _refine(model, base_key, project, strokes, request, silhouettes, stage, report_progress,
-                             cancelled, timings)
+                             cancelled, timings, preview)
     report = {
         "toonstudio": __version__,
         "project": project.name,
@@ -475,7 +479,8 @@ def _stroke_key(stroke) -> tuple:
     return (json.dumps(d, sort_keys=True),) + tuple(np.array(p, float).tobytes() for p in lines)
 
 
-def _refine(model, base_key, project, strokes, request, silhouettes, stage, progress, cancelled, timings):
+def _refine(model, base_key, project, strokes, request, silhouettes, stage, progress, cancelled, timings,
+            preview=None):
     """The refinement stage: the model correction (if set), then the enabled strokes in order.
 
     Every refined model is remembered under (its inputs, the strokes so far). An interactive
@@ -513,7 +518,7 @@ def _refine(model, base_key, project, strokes, request, silhouettes, stage, prog
         # the solver's grids and generators of the parts that the last run's strokes and these
         # leave alone are not searched again
         applied = apply_strokes(done.model, strokes[k:], refine, silhouettes, progress, cancelled,
-                                conflicts=False, contours=_take_contours(root))
+                                conflicts=False, contours=_take_contours(root), preview=preview)
         if cancelled is not None and cancelled():
             raise Cancelled()                 # the strokes after the last one it solved are missing
         _keep_contours(root, applied.contours)

@@ -10,7 +10,7 @@ from toonstudio.core.model import Model, ModelView, Part
 from toonstudio.refinement.stroke_curve import StrokeCurve
 from toonstudio.refinement import apply as apply_module
 from toonstudio.refinement.apply import apply_strokes
-from toonstudio.refinement.strokes import ContourStroke, Point3DStroke
+from toonstudio.refinement.strokes import ContourStroke, Point3DStroke, PointStroke
 from toonstudio.nurbs import NurbsSurface
 from toonstudio.nurbs import knots as kn
 
@@ -123,6 +123,29 @@ def test_a_stroke_outside_the_silhouette_pulls_the_outline_out_to_it(mask_render
     for r in np.flatnonzero(b90.any(1)):
         c0, c1 = np.flatnonzero(b90[r]), np.flatnonzero(a90[r])
         assert abs(c0[0] - c1[0]) <= 1 and abs(c0[-1] - c1[-1]) <= 1
+
+
+def test_each_solve_round_hands_out_its_model_on_the_way_to_the_stroke(mask_renderer):
+    """apply_strokes' preview, the GUI's first look at a large stroke: the model after each solve
+    round of the last stroke. A 30 px ear takes three rounds; each model's outline is nearer the
+    stroke than the one before, and the last is the model returned. With a point stroke last,
+    none is handed out."""
+    model = ball_model()
+    before0 = mask_renderer(model, 0.0)
+    points = ear_stroke(before0, height_px=30.0)
+    ear = ContourStroke("ear", 0.0, 0, tuple(map(tuple, points)))
+    seen = []
+    result = apply_strokes(model, [ear], preview=seen.append)
+    assert len(seen) == result.reports[0].details["iterations"] == 3
+    rows = np.arange(62, 119)
+    want = np.interp(rows + 0.5, points[:, 1], points[:, 0])
+    off = [np.abs(right_edge(mask_renderer(m, 0.0), rows) - want).max() for m in [model] + seen]
+    assert off[0] > 29.0 and all(a > b for a, b in zip(off, off[1:])), off
+    assert off[1] < off[0] / 2                                   # the first round: most of the way
+    assert np.array_equal(seen[-1].parts[0].surface.control_points, result.model.parts[0].surface.control_points)
+    late = []
+    apply_strokes(model, [ear, PointStroke("p", 0.0, 0, (200.0, 120.0), (205.0, 120.0))], preview=late.append)
+    assert late == []
 
 
 def test_closed_strokes_open_the_gap_between_overlapping_parts(mask_renderer):

@@ -124,14 +124,14 @@ def test_rebuilds_run_off_the_ui_thread_report_progress_and_drop_stale_results(m
     seen_threads, shown = [], []
     real_run = pipeline.run
 
-    def spy(request, progress=None, cancelled=None):
+    def spy(request, progress=None, cancelled=None, preview=None):
         seen_threads.append(threading.get_ident())
         t_end = time.perf_counter() + 0.4      # slower than the edits come, on any machine
         while time.perf_counter() < t_end:
             if cancelled is not None and cancelled():
                 raise pipeline.Cancelled()
             time.sleep(0.01)
-        return real_run(request, progress, cancelled)
+        return real_run(request, progress, cancelled, preview)
 
     monkeypatch.setattr(pipeline, "run", spy)
     w = make_window()

@@ -66,6 +66,68 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
     assert w.result.model is before_model and w.strokes_panel.tree.topLevelItemCount() == 0
 
 
+def draw(qtbot, w, points) -> None:
+    pts = [w.canvas.to_widget(QPointF(*p)).toPoint() for p in points]
+    qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=pts[0])
+    for p in pts[1:]:
+        qtbot.mouseMove(w.canvas, p)
+    qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=pts[-1])
+
+
+def test_a_long_stroke_solve_shows_a_first_look_then_its_model(opened, qtbot, monkeypatch):
+    """A stroke still solving after PREVIEW_AFTER_S (none here) shows the model of its first solve
+    round, at half the resolution and marked as on its way, then the rebuilt model's full frame.
+    Undone while its first look is up, the canvas goes back to the model before it. (The solve's
+    later rounds wait here until the first look is on the canvas.)"""
+    import threading
+    from toonstudio.ui import worker
+    monkeypatch.setattr(worker, "PREVIEW_AFTER_S", 0.0)
+    w = opened
+    gate = threading.Event()
+    solve = w.worker._run
+
+    def held(request, progress, cancelled, preview):
+        def first_look(model):
+            preview(model)
+            gate.wait(30)
+        return solve(request, progress, cancelled, first_look)
+    monkeypatch.setattr(w.worker, "_run", held)
+    w.set_model_angle(30.0)
+    w.set_tool("contour")
+    wait_settled(qtbot, w)
+    before_model, before = w.result.model, [np.asarray(c) for c in w.canvas.contours]
+    frames = []
+    w.canvasRendered.connect(lambda out: frames.append((out, w.result.model, w.canvas.rebuilding)))
+    target = outline_side(before, 260, 330) + [12.0, 0.0]
+    draw(qtbot, w, target)
+    qtbot.waitUntil(lambda: bool(frames), timeout=60_000)
+    first, model_then, rebuilding = frames[0]
+    assert first.model is not before_model and model_then is before_model and rebuilding, \
+        "a first look at a model still being refined, marked as on its way"
+    full_width = w._canvas_job.camera.width
+    assert first.camera.width == full_width // 2
+    d = [np.median(distance_to_polylines(target, c)) for c in (before, [np.asarray(c) for c in w.canvas.contours])]
+    assert d[1] < 0.5 * d[0], d                                 # the first round: most of the way there
+    gate.set()
+    qtbot.waitUntil(lambda: w.result.model is not before_model, timeout=60_000)
+    wait_settled(qtbot, w)
+    last = frames[-1][0]
+    assert last.model is w.result.model is not first.model and last.camera.width == full_width
+    assert not w.canvas.rebuilding
+    after, picture = [np.asarray(c) for c in w.canvas.contours], w.canvas._picture
+
+    gate.clear()
+    frames.clear()
+    draw(qtbot, w, outline_side(after, 340, 400) + [10.0, 0.0])
+    qtbot.waitUntil(lambda: bool(frames), timeout=60_000)       # its first look
+    assert frames[0][0].model is not w.result.model and w.canvas._picture is not picture
+    qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.canvas._picture is picture and all(np.array_equal(a, b) for a, b in zip(w.canvas.contours, after))
+    gate.set()
+    wait_settled(qtbot, w)
+    assert w.canvas._picture is picture and frames[-1][0].model is w.result.model
+
+
 def test_a_multiview_curve_becomes_a_3d_curve_shown_in_every_view(opened, qtbot):
     w = opened
     w.set_tool("curve")

@@ -15,7 +15,7 @@ class FakePipeline:
         self.started = []
         self.thread_ids = set()
 
-    def __call__(self, request, progress, cancelled):
+    def __call__(self, request, progress, cancelled, preview=None):
         self.started.append(request)
         self.thread_ids.add(threading.get_ident())
         t_end = time.perf_counter() + self.seconds
@@ -114,7 +114,7 @@ def test_the_report_step_follows_the_model_and_a_superseded_one_is_dropped(qtbot
             time.sleep(0.01)
         return result + " with report"
 
-    w = RebuildWorker(run_pipeline=lambda r, p, c: fake(r.name, p, c), complete_report=slow_report)
+    w = RebuildWorker(run_pipeline=lambda r, p, c, _: fake(r.name, p, c), complete_report=slow_report)
     models, reports, cancelled = [], [], []
     w.succeeded.connect(lambda gen, result, s: models.append((gen, result)))
     w.reported.connect(lambda gen, result: reports.append((gen, result)))
@@ -135,5 +135,35 @@ def test_the_report_step_follows_the_model_and_a_superseded_one_is_dropped(qtbot
         assert reports == [(g2, "result of two with report")]
         assert g1 in cancelled
         assert models == [(g1, "result of one"), (g2, "result of two")]
+    finally:
+        w.stop()
+
+
+def test_a_job_still_solving_after_preview_after_s_hands_out_one_first_look(qtbot):
+    """The model of a solve round is handed out once the job has run PREVIEW_AFTER_S, and only
+    once; a job done sooner hands out none."""
+    from toonstudio.ui import worker
+
+    def rounds(request, progress, cancelled, preview):
+        for k in range(request):                    # solve rounds of half the wait each
+            time.sleep(worker.PREVIEW_AFTER_S / 2)
+            preview(f"round {k + 1}")
+        return f"{request} rounds"
+
+    w = RebuildWorker(run_pipeline=rounds)
+    events = []
+    w.previewed.connect(lambda gen, model: events.append(("preview", gen, model)))
+    w.succeeded.connect(lambda gen, result, s: events.append(("model", gen, result)))
+    w.start()
+    try:
+        g = w.submit(6)
+        qtbot.waitUntil(lambda: any(e[0] == "model" for e in events), timeout=5000)
+        assert [e[0] for e in events] == ["preview", "model"] and events[0][1] == g
+        assert events[0][2] in ("round 2", "round 3"), "the first round past PREVIEW_AFTER_S"
+        events.clear()
+        g = w.submit(1)
+        qtbot.waitUntil(lambda: bool(events), timeout=5000)
+        qtbot.wait(50)
+        assert events == [("model", g, "1 rounds")]
     finally:
         w.stop()

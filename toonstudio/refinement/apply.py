@@ -441,7 +441,8 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
                   silhouettes: Sequence[np.ndarray] | None = None,
                   progress: Callable[[str, float], None] | None = None,
                   cancelled: Callable[[], bool] | None = None, conflicts: bool = True,
-                  contours: ModelContours | None = None) -> Applied:
+                  contours: ModelContours | None = None,
+                  preview: Callable[[Model], None] | None = None) -> Applied:
     """Apply the enabled strokes in order. Pure: the model is not modified, a new one is returned.
 
     silhouettes (the input views' masks, optional) let contour strokes hold the other views'
@@ -453,6 +454,8 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
     contours: the Applied.contours of an earlier call on a model with the same parts (used only if
     made with these settings): its grids and generators of the parts whose surfaces are the
     model's are reused. It is changed: do not share it between calls running at the same time.
+    preview(model), if given, is called after each solve round of the last stroke when that is a
+    contour stroke, with the whole model as the round left it (deform_to_contours' on_round).
     """
     st = settings or RefineSettings()
     energy = Energy(st.energy, damping=SMOOTH_DAMPING if st.energy != "minimal" else MINIMAL.damping)
@@ -487,7 +490,8 @@ def apply_strokes(model: Model, strokes: Sequence[Stroke], settings: RefineSetti
                     group += view_outline_targets(model, silhouettes, 16.0, [stroke.angle_deg])
                 state = state or ModelContours(model, contour_settings(st))
                 model, outs = deform_to_contours(model, group, contour_settings(st), state=state,
-                                                 cancelled=cancelled, hold=len(group) - own)
+                                                 cancelled=cancelled, hold=len(group) - own,
+                                                 on_round=preview if n == len(strokes) - 1 else None)
                 _fill_contour_report(rep, outs[0])
             else:
                 for one in [stroke] + ([mirrored_stroke(stroke, st.mirror_front_deg)] if mirror else []):

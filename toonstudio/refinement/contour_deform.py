@@ -45,7 +45,7 @@ the solve moves the control points.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -743,7 +743,7 @@ def _next_fall_small(scores: list) -> bool:
 
 def deform_to_contours(model: Model, targets, settings: ContourSettings | None = None,
                        state: "ModelContours | None" = None, cancelled=None, hold: int = 0,
-                       hold_weight: float = 0.5):
+                       hold_weight: float = 0.5, on_round=None):
     """Apply contour strokes (a ContourTarget, or a list solved together). Returns (model, outcomes).
 
     Each round matches every stroke (generator points on the outline within the capture radius;
@@ -761,9 +761,11 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
     The last `hold` targets are held outlines (the other input views while an artist's stroke is
     applied): they are matched only on the parts the strokes move, their equations weigh
     `hold_weight`, they do not decide when to stop, and their outcomes are not reported.
-    """
-    from dataclasses import replace
 
+    on_round(model), if given, is called after each solve round with the model as that round left
+    it (not yet matched again, so maybe not the one returned): a first look for the GUI while a
+    large stroke's later rounds run.
+    """
     st = settings or ContourSettings()
     targets = list(targets) if isinstance(targets, (list, tuple)) else [targets]
     held = targets[len(targets) - hold:] if hold else []
@@ -794,6 +796,8 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
                             [1.0] * len(targets) + [hold_weight] * len(current_held)):
             break
         iterations = it + 1
+        if on_round is not None:
+            on_round(_with_surfaces(model, state.surfaces()))
         current, current_held = _round(state, targets, st, held)
         score = total(current)
         scores.append(score)
@@ -816,6 +820,10 @@ def deform_to_contours(model: Model, targets, settings: ContourSettings | None =
             o.status = "skipped"
             o.warnings.append(f"no apparent contour within {t.capture_px or st.capture_px:g} px of the "
                               f"stroke at {t.frame.angle_deg:g} degrees; it was skipped")
-    parts = tuple(replace(p, surface=s) if s is not p.surface else p
-                  for p, s in zip(model.parts, state.surfaces()))
-    return replace(model, parts=parts), outcomes
+    return _with_surfaces(model, state.surfaces()), outcomes
+
+
+def _with_surfaces(model: Model, surfaces) -> Model:
+    """`model` with its parts' surfaces replaced by `surfaces` (one a part)."""
+    return replace(model, parts=tuple(replace(p, surface=s) if s is not p.surface else p
+                                      for p, s in zip(model.parts, surfaces)))

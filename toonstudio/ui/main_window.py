@@ -378,6 +378,7 @@ class MainWindow(FileActions, StrokeTools, PoseTools, PartTools, RegionTools, Vi
         self.worker.progressed.connect(self._rebuild_progress)
         self.worker.succeeded.connect(self._rebuild_done)
         self.worker.reported.connect(self._report_done)
+        self.worker.previewed.connect(self._rebuild_previewed)
         self.worker.failed.connect(self._rebuild_failed)
         self.worker.cancelled.connect(self._rebuild_cancelled)
         self.renderer.done.connect(self._render_done)

@@ -3,7 +3,9 @@ result is shown only if it is still the newest, and is cached by snapshot, so un
 previous model itself. The model is shown as soon as it is made; the report's per-view IoU
 follows (`_report_done`). Renders go to `RenderService`, the one thread with a GL context: the
 canvas frame (a large one with a half-resolution draft first), the zoomed-in detail, the orbit preview, exports.
-The canvas says when its model is stale (a failed rebuild) or on its way. A mixin of MainWindow."""
+The canvas says when its model is stale (a failed rebuild) or on its way; a model still being refined
+(a large stroke's first solve rounds, `_rebuild_previewed`) is shown like a draft meanwhile. A mixin
+of MainWindow."""
 from __future__ import annotations
 
 import math
@@ -47,6 +49,9 @@ class RebuildAndRender:
     #: fails (a corrupt drawing, views that do not intersect), say so in a dialog, not only in
     #: the status bar
     _opened_unbuilt = False
+    #: (generation, ViewRender) of a model still being refined, asked for or on the canvas until
+    #: its rebuild's own frame
+    _preview: tuple | None = None
 
     # ---- rebuild ---------------------------------------------------------------------------
     def _remember(self, key: str, result) -> None:
@@ -118,6 +123,17 @@ class RebuildAndRender:
         if self._canvas_job is None or self._canvas_job.model is not self.shown_model():
             self.worker.model_shown(gen)            # no render to wait for
 
+    def _rebuild_previewed(self, gen: int, model) -> None:
+        """The model of a rebuild still running (a stroke's solve round): its frame in place of the
+        canvas's, shown like a draft (still marked as on its way) until the rebuild's own. Only
+        where the canvas shows the model at rest, as the stroke was drawn on it."""
+        job = self._canvas_job
+        if not self.worker.is_current(gen) or not self.showing_model or self.result is None \
+                or job is None or job.model is not self.result.model or self.shown_model() is not job.model:
+            return
+        self._preview = (gen, replace(job.drafted(), model=model))
+        self._request("canvas", self._preview[1])
+
     def _report_done(self, gen: int, result) -> None:
         """The report of a model already shown (or cached): swap it in without a new render."""
         key = self._reporting.pop(gen, None)
@@ -149,9 +165,16 @@ class RebuildAndRender:
         self.error_label.setText(warning)
         self.error_label.setToolTip(warning)
 
+    def _drop_preview(self, gen: int) -> None:
+        """The rebuild `gen` ended without its model: if it showed a first look (or asked for one),
+        the canvas goes back to the model it has."""
+        if self._preview is not None and self._preview[0] == gen:
+            self._request_canvas()
+
     def _rebuild_failed(self, gen: int, message: str, own: bool = False) -> None:
         self._jobs.pop(gen, None)
         self._reporting.pop(gen, None)
+        self._drop_preview(gen)
         if not own and not self.worker.is_current(gen):
             return
         self.error = message = for_artist(message)
@@ -171,6 +194,7 @@ class RebuildAndRender:
     def _rebuild_cancelled(self, gen: int) -> None:
         self._jobs.pop(gen, None)
         self._reporting.pop(gen, None)
+        self._drop_preview(gen)
 
     def _idle(self) -> None:
         if self.error is None:
@@ -243,9 +267,11 @@ class RebuildAndRender:
 
     def _request_canvas(self) -> None:
         """Ask for the canvas's render, unless exactly that one was asked for last (a drag that
-        moves only a handle must not re-render an unchanged model)."""
+        moves only a handle must not re-render an unchanged model) and no first look of a model
+        still being refined has taken the canvas since."""
         if self.result is None:
             return
+        previewing, self._preview = self._preview is not None, None
         model = self.shown_model()           # on the Model tab, posed (ui/pose_tools.py)
         if self.showing_model:
             cam = camera_for(model, self.model_angle, 0)
@@ -262,7 +288,7 @@ class RebuildAndRender:
             return
         last = self._canvas_job
         if last is not None and last.model is model and (last.camera, last.mode, last.contours, last.image) == \
-                (job.camera, job.mode, job.contours, job.image):
+                (job.camera, job.mode, job.contours, job.image) and not previewing:
             return
         if last is not None and (last.camera, last.image) != (job.camera, job.image):
             self.canvas.set_contours([])       # another frame: the old outline would be misplaced
@@ -323,12 +349,15 @@ class RebuildAndRender:
         if not self.renderer.is_current(slot, ticket):
             return
         if slot == "canvas":
-            job = self._canvas_job
+            job, preview = self._canvas_job, self._preview
+            if preview is not None and out.model is preview[1].model:
+                if self.worker.is_current(preview[0]) and out.camera == preview[1].camera:
+                    self._show_draft(_with_qimage(out))
+                return
             if self.result is None or out.model is not self.shown_model() or job is None \
                     or out.model is not job.model or out.camera not in (job.camera, job.drafted().camera):
                 return                                  # not what the canvas asked for last
-            if out.image is not None:
-                out = replace(out, image=to_qimage(out.image))
+            out = _with_qimage(out)
             if out.draft:
                 self._show_draft(out)
                 return
@@ -399,6 +428,11 @@ def for_artist(message: str) -> str:
     of the project file is "view 4's axis_x")."""
     return re.sub(r"views\[(\d+)\](\.(\w+))?", lambda m: f"view {int(m[1]) + 1}" + (f"'s {m[3]}" if m[3] else ""),
                   message)
+
+def _with_qimage(out):
+    """A canvas frame (RenderedView) with its picture as a QImage."""
+    return out if out.image is None else replace(out, image=to_qimage(out.image))
+
 
 def _frame_key(job: ViewRender) -> tuple:
     """What a canvas frame depends on (the model by identity: the frame remembered holds it)."""

@@ -9,7 +9,9 @@ A request with `report=False` (the app's) is answered in two steps: `succeeded` 
 soon as it is made, then, still in this thread and still cancellable, `reported` with the same
 model and the report's per-view IoU (`pipeline.complete_report`). The second step waits until the
 GUI says the model is on screen (`model_shown`, at most REPORT_WAIT_S), so that it does not take
-the cores from the render of the first frame.
+the cores from the render of the first frame. A job still solving a large stroke once it has run
+PREVIEW_AFTER_S hands out its model after the stroke's next solve round (`previewed`, once), for a
+first look while the rest of its rounds run.
 """
 from __future__ import annotations
 
@@ -27,6 +29,11 @@ from toonstudio import pipeline
 BACKGROUND_NICE = int(os.environ.get("TOONSTUDIO_WORKER_NICE", 8))
 #: the longest the report step waits for the model to be on screen
 REPORT_WAIT_S = 3.0
+#: how long a job runs before a stroke's solve round is shown while the next ones run. A stroke
+#: along spot's whole outline takes 0.1 to 0.2 s to its first round's model, then two more rounds
+#: of 0.1 s each; one along a twelfth of it is done in about 0.07 s, before a first look's frame
+#: would be.
+PREVIEW_AFTER_S = 0.08
 
 
 def lower_priority(nice: int = BACKGROUND_NICE) -> None:
@@ -58,6 +65,8 @@ class RebuildWorker(QThread):
     failed = Signal(int, str)
     #: generation, the Reconstruction of `succeeded` with its report completed
     reported = Signal(int, object)
+    #: generation, a Model still being refined (pipeline.run's preview); its `succeeded` follows
+    previewed = Signal(int, object)
     #: generation (a superseded job stopped early)
     cancelled = Signal(int)
 
@@ -147,9 +156,17 @@ class RebuildWorker(QThread):
         def progress(stage: str, fraction: float) -> None:
             self.progressed.emit(generation, stage, float(fraction))
 
+        previewed = False
+
+        def preview(model) -> None:
+            nonlocal previewed
+            if not previewed and not stale() and time.perf_counter() - t0 >= PREVIEW_AFTER_S:
+                previewed = True
+                self.previewed.emit(generation, model)
+
         t0 = time.perf_counter()
         try:
-            result = self._run(request, progress, stale)
+            result = self._run(request, progress, stale, preview)
         except pipeline.Cancelled:
             self.cancelled.emit(generation)
             return
