@@ -95,15 +95,20 @@ def settled(w) -> bool:
     return (w.result is not None or w.error is not None) and not w.rebuilding and w.renderer.idle()
 
 
-def mouse_drag(widget, points, button=None):
+def mouse_drag(widget, points, button=None) -> float:
+    """Drag through widget points at 60 Hz; returns the perf_counter time of the release (the
+    drag returns a poll or two later)."""
     from PySide6.QtCore import QPoint, Qt
     from PySide6.QtTest import QTest
     button = button or Qt.MouseButton.LeftButton
     pts = [QPoint(round(x), round(y)) for x, y in points]
+    released = []
     steps = [lambda: QTest.mousePress(widget, button, Qt.KeyboardModifier.NoModifier, pts[0])]
     steps += [lambda p=p: QTest.mouseMove(widget, p) for p in pts[1:]]
-    steps += [lambda: QTest.mouseRelease(widget, button, Qt.KeyboardModifier.NoModifier, pts[-1])]
+    steps += [lambda: (released.append(time.perf_counter()),
+                       QTest.mouseRelease(widget, button, Qt.KeyboardModifier.NoModifier, pts[-1]))]
     play(steps)
+    return released[0]
 
 
 def bench_axis(w, repeats: int) -> list[dict]:
@@ -124,8 +129,7 @@ def bench_axis(w, repeats: int) -> list[dict]:
                                  if w.result is not b else None)
         probe.start()
         t0 = time.perf_counter()
-        mouse_drag(w.canvas, path)
-        t_release = time.perf_counter()
+        t_release = mouse_drag(w.canvas, path)
         wait_for(lambda: w.result is not before and bool(shown) and settled(w))
         gaps = probe.stop()
         w.canvasRendered.disconnect()
@@ -219,8 +223,7 @@ def bench_strokes(w, n: int, keep: bool = False) -> list[dict]:
         points = stroke_points(w, k, n, 0.5 if keep else 0.0)     # not the strokes measured alone
 
         def draw():
-            mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
-            return time.perf_counter()
+            return mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
         out.append(until_shown(w, draw, new_stroke=True))
         if not keep:
             QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
@@ -258,8 +261,7 @@ def bench_pen_up(w, angles=UNSEEN, whole: bool = False) -> list[dict]:
         points = stroke_points(w, k, len(angles), whole=whole)
 
         def draw():
-            mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
-            return time.perf_counter()
+            return mouse_drag(w.canvas, [(p.x(), p.y()) for p in points])
         out.append(dict(until_shown(w, draw, new_stroke=True), angle=angle))
         QTest.keyClick(w.canvas, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
         wait_for(lambda: settled(w) and bool(w.canvas.contours))

@@ -117,6 +117,7 @@ class RebuildAndRender:
             self._reporting = {g: k for g, k in self._reporting.items() if g >= gen - 4}
             self._reporting[gen] = key
         if not self.worker.is_current(gen) or key is None:
+            self._drop_preview(gen)
             return                                  # stale: a newer edit is on its way
         self._show_result(result, key, seconds)
         self._shown_gen = gen
@@ -166,8 +167,8 @@ class RebuildAndRender:
         self.error_label.setToolTip(warning)
 
     def _drop_preview(self, gen: int) -> None:
-        """The rebuild `gen` ended without its model: if it showed a first look (or asked for one),
-        the canvas goes back to the model it has."""
+        """The rebuild `gen` ended without its model shown (failed, cancelled, or superseded): if
+        it showed a first look (or asked for one), the canvas goes back to the model it has."""
         if self._preview is not None and self._preview[0] == gen:
             self._request_canvas()
 
