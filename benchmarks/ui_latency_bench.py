@@ -82,13 +82,16 @@ def wait_for(condition, timeout_s: float = 60.0) -> bool:
 
 
 def play(steps, interval_ms: int = 16) -> None:
-    """Run callables one per interval inside the event loop (a 60 Hz mouse)."""
-    from PySide6.QtCore import QTimer
-    done = []
-    for k, step in enumerate(steps):
-        QTimer.singleShot(k * interval_ms, step)
-    QTimer.singleShot(len(steps) * interval_ms, lambda: done.append(True))
-    wait_for(lambda: bool(done))
+    """Run callables one per interval inside the event loop, in order (a 60 Hz mouse). One
+    precise repeating timer: single shots, coarse by default, may fire up to 5 % of their delay
+    early or late, and so out of order along a stroke of some seconds."""
+    from PySide6.QtCore import Qt, QTimer
+    pending = list(reversed(steps))
+    timer = QTimer()
+    timer.setTimerType(Qt.TimerType.PreciseTimer)
+    timer.timeout.connect(lambda: pending.pop()() if pending else timer.stop())
+    timer.start(interval_ms)
+    wait_for(lambda: not timer.isActive())
 
 
 def settled(w) -> bool:
