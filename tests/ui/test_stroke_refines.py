@@ -108,9 +108,14 @@ def test_a_long_stroke_solve_shows_a_first_look_then_its_model(opened, qtbot, mo
     assert first.camera.width == full_width // 2
     d = [np.median(distance_to_polylines(target, c)) for c in (before, [np.asarray(c) for c in w.canvas.contours])]
     assert d[1] < 0.5 * d[0], d                                 # the first round: most of the way there
+    c = w.canvas
+    c.zoom_at(c.to_widget(QPointF(256, 200)), 5.0 / c.zoom)
+    assert w._detail_job is None, "no sharp region of the model before over its first look"
     gate.set()
     qtbot.waitUntil(lambda: w.result.model is not before_model, timeout=60_000)
     wait_settled(qtbot, w)
+    assert w._detail_job.model is w.result.model
+    c.fit()
     last = frames[-1][0]
     assert last.model is w.result.model is not first.model and last.camera.width == full_width
     assert not w.canvas.rebuilding

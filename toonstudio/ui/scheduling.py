@@ -308,10 +308,10 @@ class RebuildAndRender:
         so zooming within a step reuses the tessellation, and a region already shown at this
         density is not rendered again."""
         c, last = self.canvas, self._last_canvas
-        if (not self.showing_model or self.result is None or last is None or last.image is None
+        if (not self.showing_model or self.result is None or last is None or last.image is None or self._preview
                 or last.model is not self.shown_model() or last.camera.angle_deg != self.model_angle
                 or last.mode != self.mode):
-            return
+            return                      # (over a first look: the old model's region would show through it)
         density = c.zoom * c.devicePixelRatioF()
         visible = c.visible_rect()
         if density < DETAIL_FROM or visible.isEmpty():
@@ -370,7 +370,8 @@ class RebuildAndRender:
             self._detail_pending = False
             job, last = self._detail_job, self._last_canvas
             if job is None or out.camera != job.camera or out.model is not job.model or last is None \
-                    or last.model is not out.model or not self.showing_model or out.mode != self.mode:
+                    or last.model is not out.model or not self.showing_model or out.mode != self.mode \
+                    or self._preview:
                 return
             x0, y0, w, _ = detail_rect(last.camera, out.camera)
             k = w / out.camera.width                    # frame pixels per detail pixel
