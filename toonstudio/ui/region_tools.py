@@ -107,8 +107,8 @@ class RegionTools:
             found = exc
         try:
             self.regionsFound.emit(key, found)
-        except RuntimeError:                 # the window was closed meanwhile: nothing to show it in
-            pass
+        except (RuntimeError, TypeError):    # the window was closed meanwhile: nothing to show it in
+            pass                             # (seen as a TypeError, in a test, while the window was destroyed)
 
     def _regions_found(self, key: str, found) -> None:
         if key != self._regions_finding:
