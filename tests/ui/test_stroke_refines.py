@@ -32,6 +32,15 @@ def outline_side(contours, row_lo, row_hi):
     return np.array([[band[np.abs(band[:, 1] - r) < 3][:, 0].max(), r] for r in rows])
 
 
+def draw(qtbot, w, points) -> None:
+    """A mouse stroke on the canvas through frame points (k, 2)."""
+    pts = [w.canvas.to_widget(QPointF(*p)).toPoint() for p in points]
+    qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=pts[0])
+    for p in pts[1:]:
+        qtbot.mouseMove(w.canvas, p)
+    qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=pts[-1])
+
+
 def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(opened, qtbot):
     w = opened
     w.set_model_angle(22.5)
@@ -43,11 +52,7 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
     target = flank + [10.0, 0.0]                       # 10 px outside the outline
     d0 = distance_to_polylines(target, before)
     assert d0.min() > 6
-    pts = [w.canvas.to_widget(QPointF(*p)).toPoint() for p in target]
-    qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=pts[0])
-    for p in pts[1:]:
-        qtbot.mouseMove(w.canvas, p)
-    qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=pts[-1])
+    draw(qtbot, w, target)
     assert w.doc.project.extra.get("strokes") or getattr(w.doc.project, "strokes", None)
     qtbot.waitUntil(lambda: w.result.model is not before_model, timeout=60_000)
     wait_settled(qtbot, w)
@@ -64,14 +69,6 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
     assert all(np.array_equal(a, b) for a, b in zip(w.canvas.contours, before))
     wait_settled(qtbot, w)
     assert w.result.model is before_model and w.strokes_panel.tree.topLevelItemCount() == 0
-
-
-def draw(qtbot, w, points) -> None:
-    pts = [w.canvas.to_widget(QPointF(*p)).toPoint() for p in points]
-    qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=pts[0])
-    for p in pts[1:]:
-        qtbot.mouseMove(w.canvas, p)
-    qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=pts[-1])
 
 
 def test_a_long_stroke_solve_shows_a_first_look_then_its_model(opened, qtbot, monkeypatch):
@@ -140,11 +137,7 @@ def test_a_multiview_curve_becomes_a_3d_curve_shown_in_every_view(opened, qtbot)
         qtbot.keyClick(w.canvas, key)
         v = w.doc.project.views[w.current_view]
         xs = np.linspace(v.axis_x - 40, v.axis_x + 40, 12)
-        pts = [w.canvas.to_widget(QPointF(x, y)).toPoint() for x in xs]
-        qtbot.mousePress(w.canvas, Qt.MouseButton.LeftButton, pos=pts[0])
-        for p in pts[1:]:
-            qtbot.mouseMove(w.canvas, p)
-        qtbot.mouseRelease(w.canvas, Qt.MouseButton.LeftButton, pos=pts[-1])
+        draw(qtbot, w, [(x, y) for x in xs])
     qtbot.keyClick(w.canvas, Qt.Key.Key_Return)
     stroke = w.doc.project.extra["strokes"][-1]
     assert stroke["kind"] == "curve" and len(stroke["drawings"]) == 2
