@@ -74,8 +74,9 @@ def test_a_contour_stroke_in_a_reprojected_view_pulls_the_outline_toward_it(open
 def test_a_long_stroke_solve_shows_a_first_look_then_its_model(opened, qtbot, monkeypatch):
     """A stroke still solving after PREVIEW_AFTER_S (none here) shows the model of its first solve
     round, at half the resolution and marked as on its way, then the rebuilt model's full frame.
-    Undone while its first look is up, the canvas goes back to the model before it. (The solve's
-    later rounds wait here until the first look is on the canvas.)"""
+    A stroke drawn on over a first look leaves it up until the next one's. Undone while its
+    first look is up, the canvas goes back to the model before it. (The solve's later rounds wait
+    here until the first look is on the canvas.)"""
     import threading
     from toonstudio.ui import worker
     monkeypatch.setattr(worker, "PREVIEW_AFTER_S", 0.0)
@@ -118,9 +119,25 @@ def test_a_long_stroke_solve_shows_a_first_look_then_its_model(opened, qtbot, mo
     assert not w.canvas.rebuilding
     after, picture = [np.asarray(c) for c in w.canvas.contours], w.canvas._picture
 
+    # a stroke drawn on over a first look: that first look stands until the next one's
     gate.clear()
     frames.clear()
+    rest = w.result.model
+    draw(qtbot, w, outline_side(after, 250, 300) + [10.0, 0.0])
+    qtbot.waitUntil(lambda: bool(frames), timeout=60_000)
+    look, gen = w.canvas._picture, w.worker.generation
     draw(qtbot, w, outline_side(after, 340, 400) + [10.0, 0.0])
+    qtbot.waitUntil(lambda: not w._debounce.isActive() and w.worker.generation > gen, timeout=10_000)
+    assert w.canvas._picture is look, "the first look stays while the next stroke is drawn"
+    gate.set()
+    wait_settled(qtbot, w)
+    assert len(w.result.report["strokes"]) == 3 and not w.canvas.rebuilding
+    assert all(out.model is not rest for out, _, _ in frames), "never the model before both strokes again"
+    after, picture = [np.asarray(c) for c in w.canvas.contours], w.canvas._picture
+
+    gate.clear()
+    frames.clear()
+    draw(qtbot, w, outline_side(after, 200, 240) + [10.0, 0.0])
     qtbot.waitUntil(lambda: bool(frames), timeout=60_000)       # its first look
     assert frames[0][0].model is not w.result.model and w.canvas._picture is not picture
     qtbot.keyClick(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)

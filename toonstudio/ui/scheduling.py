@@ -8,6 +8,7 @@ The canvas says when its model is stale (a failed rebuild) or on its way; a mode
 of MainWindow."""
 from __future__ import annotations
 
+import json
 import math
 import re
 from collections import OrderedDict
@@ -49,8 +50,8 @@ class RebuildAndRender:
     #: fails (a corrupt drawing, views that do not intersect), say so in a dialog, not only in
     #: the status bar
     _opened_unbuilt = False
-    #: (generation, ViewRender) of a model still being refined, asked for or on the canvas until
-    #: its rebuild's own frame
+    #: (generation, ViewRender, snapshot key) of a model still being refined, asked for or on the
+    #: canvas until its rebuild's own frame
     _preview: tuple | None = None
 
     # ---- rebuild ---------------------------------------------------------------------------
@@ -132,7 +133,7 @@ class RebuildAndRender:
         if not self.worker.is_current(gen) or not self.showing_model or self.result is None \
                 or job is None or job.model is not self.result.model or self.shown_model() is not job.model:
             return
-        self._preview = (gen, replace(job.drafted(), model=model))
+        self._preview = (gen, replace(job.drafted(), model=model), self._jobs.get(gen))
         self._request("canvas", self._preview[1])
 
     def _report_done(self, gen: int, result) -> None:
@@ -168,9 +169,30 @@ class RebuildAndRender:
 
     def _drop_preview(self, gen: int) -> None:
         """The rebuild `gen` ended without its model shown (failed, cancelled, or superseded): if
-        it showed a first look (or asked for one), the canvas goes back to the model it has."""
-        if self._preview is not None and self._preview[0] == gen:
-            self._request_canvas()
+        it showed a first look (or asked for one), the canvas goes back to the model it has;
+        unless a newer rebuild of what the first look was made for, or of that with strokes drawn
+        on since, has superseded it: the first look then stands until that one's."""
+        if self._preview is None or self._preview[0] != gen:
+            return
+        newest = self.worker.generation
+        if newest != gen and self._keeps_preview():
+            self._preview = (newest, *self._preview[1:])
+            return
+        self._request_canvas(keep_preview=False)
+
+    def _keeps_preview(self) -> bool:
+        """Whether the first look on the canvas still stands: the canvas would show the same model
+        (the rebuild's has not come), from the same angle and in the same mode, and the project is
+        the one the first look was made for, or that with strokes drawn on since (`strokes_added`)."""
+        p, job = self._preview, self._canvas_job
+        if p is None or p[2] is None or job is None or self.doc.project is None or not self.showing_model:
+            return False
+        first = p[1]
+        if job.model is not self.shown_model() or first.camera.angle_deg != self.model_angle \
+                or (first.mode, first.contours) != (self.mode, self._want_contours()):
+            return False
+        key = snapshot_key(self.doc.project)
+        return key == p[2] or strokes_added(p[2], key)
 
     def _rebuild_failed(self, gen: int, message: str, own: bool = False) -> None:
         self._jobs.pop(gen, None)
@@ -266,11 +288,12 @@ class RebuildAndRender:
         self._tickets[slot] = ticket
         return ticket
 
-    def _request_canvas(self) -> None:
+    def _request_canvas(self, keep_preview: bool = True) -> None:
         """Ask for the canvas's render, unless exactly that one was asked for last (a drag that
         moves only a handle must not re-render an unchanged model) and no first look of a model
-        still being refined has taken the canvas since."""
-        if self.result is None:
+        still being refined has taken the canvas since, or a first look that still stands is on
+        it (`_keeps_preview`; unless keep_preview is False)."""
+        if self.result is None or (keep_preview and self._keeps_preview()):
             return
         previewing, self._preview = self._preview is not None, None
         model = self.shown_model()           # on the Model tab, posed (ui/pose_tools.py)
@@ -423,6 +446,15 @@ class RebuildAndRender:
             self.error_label.setText(f"Render failed: {message}")
             self.orbit.message = "Rendering is unavailable"
             self.orbit.update()
+
+
+def strokes_added(earlier: str, later: str) -> bool:
+    """Whether the snapshot key `later` is `earlier` with strokes appended to its own, all else
+    the same (snapshot_key's JSON: [folder, document, image stats])."""
+    (folder, doc, stats), (folder2, doc2, stats2) = json.loads(earlier), json.loads(later)
+    strokes, strokes2 = doc.pop("strokes", []), doc2.pop("strokes", [])
+    return (folder, doc, stats) == (folder2, doc2, stats2) and len(strokes2) > len(strokes) \
+        and strokes2[:len(strokes)] == strokes
 
 
 def for_artist(message: str) -> str:

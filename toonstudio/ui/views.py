@@ -136,7 +136,8 @@ class ViewsAndTabs:
             if v0 is not None:
                 c.set_frame(v0.width, v0.height)
             if self._last_canvas is not None and getattr(self._last_canvas, "model", None) is model \
-                    and self._last_canvas.camera.angle_deg == self.model_angle and self._last_canvas.mode == self.mode:
+                    and self._last_canvas.camera.angle_deg == self.model_angle and self._last_canvas.mode == self.mode \
+                    and not self._keeps_preview():
                 c.set_picture(self._last_canvas.image)
             self._refresh_overlay()
             c.set_message("" if model else (self.error or "Building the model…"))
