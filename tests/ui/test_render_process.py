@@ -82,7 +82,8 @@ def test_a_model_with_new_parts_gets_a_half_resolution_frame_first(opened):
 
 def test_a_lines_draft_is_the_full_drawing_at_half_the_resolution(opened):
     """The draft's hidden-line buffers are not supersampled (LineStyle would take 2x at half the
-    size: the full frame's buffer size); its ink still follows the full drawing's within 1 px."""
+    size: the full frame's buffer size); its ink still follows the full drawing's within 1 px, and
+    its lines are half as wide: scaled up to the frame, as wide as the full drawing's."""
     import cv2
 
     m0 = opened.result.model
@@ -93,7 +94,8 @@ def test_a_lines_draft_is_the_full_drawing_at_half_the_resolution(opened):
     local = InProcessBackend()
     try:
         draft, full = local.run("canvas", job.drafted()), local.run("canvas", job)
-        assert local.context.model_renderer().line_style.supersample is None      # put back
+        style = local.context.model_renderer().line_style
+        assert style.supersample is None and style.line_width == 2.0      # put back
     finally:
         local.close()
     h, w = draft.image.shape[:2]
@@ -103,3 +105,5 @@ def test_a_lines_draft_is_the_full_drawing_at_half_the_resolution(opened):
     assert ink_draft.sum() > 500
     assert (ink_draft & near(ink_full)).sum() / ink_draft.sum() > 0.9
     assert (ink_full & near(ink_draft)).sum() / ink_full.sum() > 0.9
+    ink = lambda image: (255 - image[..., 0].astype(float)).sum() / 255                   # noqa: E731
+    assert 0.8 < 4 * ink(draft.image) / ink(full.image) < 1.25, "scaled up: as much ink as the full frame"

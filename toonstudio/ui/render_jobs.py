@@ -135,27 +135,31 @@ class ViewRender:
     supersample: int | None = None
     #: parts tessellated (and contours sampled) for this finer scale keep those (ModelRenderer.render)
     reuse_px: float | None = None
+    #: the lines' width and shortest piece (output pixels), as a share of LineStyle's
+    line_scale: float = 1.0
 
     def drafted(self) -> "ViewRender":
         """This view at half the resolution: a quarter of the pixels, and the lines' hidden-line
         buffers not supersampled (LineStyle would take 2x at this size: the full frame's buffer
-        size). New parts are tessellated and their contours sampled half as finely; the others keep
-        the full frame's (a first stroke after a rebuild would tessellate all of them again)."""
+        size), and lines half as wide and as short (shown scaled up, they are the full frame's). New
+        parts are tessellated and their contours sampled half as finely; the others keep the full
+        frame's (a first stroke after a rebuild would tessellate all of them again)."""
         c = self.camera
         w = max(1, c.width // 2)
         k = w / c.width
         h = max(1, round(c.height * k))
         return replace(self, camera=ViewCamera(w, h, c.axis_x * k, c.baseline_y * k, c.scale * k,
                                                c.angle_deg, c.elevation_deg), draft=False, supersample=1,
-                       reuse_px=self.reuse_px or c.scale)
+                       reuse_px=self.reuse_px or c.scale, line_scale=k)
 
     def __call__(self, ctx) -> RenderedView:
         t0 = time.perf_counter()
         mr = ctx.model_renderer(self.model)
         model = parts_in_frame(self.model, self.camera) if self.cull and self.mode in CULLED_MODES else self.model
         style = mr.line_style
-        if self.supersample is not None:
-            mr.line_style = replace(style, supersample=self.supersample)
+        mr.line_style = replace(style, supersample=style.supersample if self.supersample is None else self.supersample,
+                                line_width=style.line_width * self.line_scale,
+                                min_stroke_px=style.min_stroke_px * self.line_scale)
         mask = None
         try:
             if self.image and self.mode == "lines":
