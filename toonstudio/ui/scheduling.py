@@ -13,6 +13,7 @@ import math
 import re
 from collections import OrderedDict
 from dataclasses import replace
+from typing import NamedTuple
 
 from PySide6.QtCore import QRectF, QTimer
 
@@ -50,9 +51,9 @@ class RebuildAndRender:
     #: fails (a corrupt drawing, views that do not intersect), say so in a dialog, not only in
     #: the status bar
     _opened_unbuilt = False
-    #: (generation, ViewRender, snapshot key) of a model still being refined, asked for or on the
-    #: canvas until its rebuild's own frame
-    _preview: tuple | None = None
+    #: the first look of a model still being refined, asked for or on the canvas until its
+    #: rebuild's own frame
+    _preview: "FirstLook | None" = None
 
     # ---- rebuild ---------------------------------------------------------------------------
     def _remember(self, key: str, result) -> None:
@@ -133,8 +134,8 @@ class RebuildAndRender:
         if not self.worker.is_current(gen) or not self.showing_model or self.result is None \
                 or job is None or job.model is not self.result.model or self.shown_model() is not job.model:
             return
-        self._preview = (gen, replace(job.drafted(), model=model), self._jobs.get(gen))
-        self._request("canvas", self._preview[1])
+        self._preview = FirstLook(gen, replace(job.drafted(), model=model), self._jobs.get(gen), self.result)
+        self._request("canvas", self._preview.job)
 
     def _report_done(self, gen: int, result) -> None:
         """The report of a model already shown (or cached): swap it in without a new render."""
@@ -172,27 +173,26 @@ class RebuildAndRender:
         it showed a first look (or asked for one), the canvas goes back to the model it has;
         unless a newer rebuild of what the first look was made for, or of that with strokes drawn
         on since, has superseded it: the first look then stands until that one's."""
-        if self._preview is None or self._preview[0] != gen:
+        if self._preview is None or self._preview.generation != gen:
             return
         newest = self.worker.generation
         if newest != gen and self._keeps_preview():
-            self._preview = (newest, *self._preview[1:])
+            self._preview = self._preview._replace(generation=newest)
             return
         self._request_canvas(keep_preview=False)
 
     def _keeps_preview(self) -> bool:
-        """Whether the first look on the canvas still stands: the canvas would show the same model
-        (the rebuild's has not come), from the same angle and in the same mode, and the project is
-        the one the first look was made for, or that with strokes drawn on since (`strokes_added`)."""
+        """Whether the first look on the canvas still stands: no model has been shown since it was
+        made, the canvas would show it from the same angle and in the same mode, and the project
+        is the one it was made for, or that with strokes drawn on since (`strokes_added`)."""
         p, job = self._preview, self._canvas_job
-        if p is None or p[2] is None or job is None or self.doc.project is None or not self.showing_model:
+        if p is None or p.key is None or p.over is not self.result or job is None or self.doc.project is None \
+                or not self.showing_model or job.model is not self.shown_model():
             return False
-        first = p[1]
-        if job.model is not self.shown_model() or first.camera.angle_deg != self.model_angle \
-                or (first.mode, first.contours) != (self.mode, self._want_contours()):
+        if p.job.camera.angle_deg != self.model_angle or (p.job.mode, p.job.contours) != (self.mode, self._want_contours()):
             return False
         key = snapshot_key(self.doc.project)
-        return key == p[2] or strokes_added(p[2], key)
+        return key == p.key or strokes_added(p.key, key)
 
     def _rebuild_failed(self, gen: int, message: str, own: bool = False) -> None:
         self._jobs.pop(gen, None)
@@ -374,8 +374,8 @@ class RebuildAndRender:
             return
         if slot == "canvas":
             job, preview = self._canvas_job, self._preview
-            if preview is not None and out.model is preview[1].model:
-                if self.worker.is_current(preview[0]) and out.camera == preview[1].camera:
+            if preview is not None and out.model is preview.job.model:
+                if self.worker.is_current(preview.generation) and out.camera == preview.job.camera:
                     self._show_draft(_with_qimage(out))
                 return
             if self.result is None or out.model is not self.shown_model() or job is None \
@@ -446,6 +446,16 @@ class RebuildAndRender:
             self.error_label.setText(f"Render failed: {message}")
             self.orbit.message = "Rendering is unavailable"
             self.orbit.update()
+
+
+class FirstLook(NamedTuple):
+    """A rebuild's first look (`_rebuild_previewed`): its generation, the render of it, the
+    snapshot key it was made for, and the Reconstruction shown when it came."""
+
+    generation: int
+    job: ViewRender
+    key: str | None
+    over: object
 
 
 def strokes_added(earlier: str, later: str) -> bool:
