@@ -95,6 +95,23 @@ def test_every_mode_renders_and_the_nearest_drawing_overlays(opened, qtbot):
     assert abs(p.x() - f0.axis_x) < 1e-6 and abs(p.y() - f0.baseline_y) < 1e-6 and abs(transform.m11() - k) < 1e-12
 
 
+def test_a_frame_asked_for_and_then_not_wanted_is_not_kept(opened, qtbot):
+    """Lines, shaded and back to lines before the shaded frame comes: the lines frame is shown
+    from memory, and the shaded one, arriving late, is neither kept as the lines frame nor taken
+    for the canvas's (zoomed in, the view is rendered sharp again)."""
+    w = opened
+    w.set_model_angle(22.5)
+    w.set_mode("lines")
+    wait_settled(qtbot, w)
+    w.set_mode("shaded")
+    w.set_mode("lines")
+    wait_settled(qtbot, w)
+    assert all(key[2] == frame.mode for key, frame in w._frames.items())
+    assert w._last_canvas.mode == "lines"
+    with qtbot.waitSignal(w.detailRendered, timeout=30_000):
+        w.canvas.zoom_at(w.canvas.to_widget(QPointF(256, 200)), 4.0 / w.canvas.zoom)
+
+
 def test_dial_geometry_and_drag_sets_the_angle_in_one_undo_step(opened, qtbot):
     for a in (0.0, 45.0, 90.0, 200.0):
         assert abs(dial_angle(*dial_position(a, 50)) - a) < 1e-9

@@ -45,6 +45,14 @@ class RenderService(QThread):
             self._lock.notify()
             return self._ticket
 
+    def withdraw(self, slot: str) -> None:
+        """Forget what `slot` asked for: a queued job is dropped, a running one's result will not
+        be current (the slot is served otherwise, e.g. from frames already made)."""
+        with self._lock:
+            self._ticket += 1
+            self._pending.pop(slot, None)
+            self._latest[slot] = self._ticket
+
     def is_current(self, slot: str, ticket: int) -> bool:
         return self._latest.get(slot) == ticket
 

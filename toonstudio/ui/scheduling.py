@@ -320,6 +320,7 @@ class RebuildAndRender:
         known = self._frames.get(_frame_key(job))
         if known is not None and known.model is model:       # e.g. undo: that model's frame, at once
             self._frames.move_to_end(_frame_key(job))
+            self.renderer.withdraw("canvas")                  # a frame still on its way is not this one
             self._show_canvas(known)
             return
         self._request("canvas", job)
