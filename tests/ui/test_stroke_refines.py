@@ -181,3 +181,20 @@ def test_a_stroke_only_edit_reuses_the_base_reconstruction(shared_sample):
     assert len(untouched) >= len(base.model.parts) - 2, "the parts a stroke does not touch are the same objects"
     moved = p.with_view(1, axis_x=p.views[1].axis_x + 1)
     assert "hull" in pipeline.run(pipeline.RebuildRequest(moved, moved.settings)).report["timings_s"]
+
+
+def test_strokes_added_means_the_same_project_with_strokes_appended(shared_sample):
+    from toonstudio.io.project import load_project
+    from toonstudio.ui.document import snapshot_key, strokes_added
+    from toonstudio.ui.strokes import with_strokes
+
+    p = load_project(shared_sample)
+    s1, s2 = ({"id": f"s{k}", "kind": "point", "angle_deg": 0.0, "frame_of_view": 0, "from": [256, 200 + k],
+               "to": [258, 200 + k], "enabled": True} for k in (1, 2))
+    key = lambda strokes, project=p: snapshot_key(with_strokes(project, strokes))      # noqa: E731
+    assert strokes_added(key([]), key([s1])) and strokes_added(key([s1]), key([s1, s2]))
+    assert not strokes_added(key([s1]), key([s1])), "nothing added"
+    assert not strokes_added(key([s1, s2]), key([s1])) and not strokes_added(key([s1]), key([s2, s1]))
+    assert not strokes_added(key([s1]), key([{**s1, "enabled": False}, s2])), "an earlier stroke changed"
+    moved = p.with_view(1, axis_x=p.views[1].axis_x + 1)
+    assert not strokes_added(key([s1]), key([s1, s2], moved)), "another edit besides"

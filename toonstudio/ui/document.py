@@ -40,6 +40,15 @@ def snapshot_key(project: Project) -> str:
     return json.dumps([str(project.folder), doc, stats], sort_keys=True, default=str)
 
 
+def strokes_added(earlier: str, later: str) -> bool:
+    """Whether the snapshot key `later` is `earlier` with strokes appended to its own, all else
+    the same (snapshot_key's [folder, document, image stats])."""
+    (folder, doc, stats), (folder2, doc2, stats2) = json.loads(earlier), json.loads(later)
+    strokes, strokes2 = doc.pop("strokes", []), doc2.pop("strokes", [])
+    return (folder, doc, stats) == (folder2, doc2, stats2) and len(strokes2) > len(strokes) \
+        and strokes2[:len(strokes)] == strokes
+
+
 class Document(QObject):
     #: the new Project (or None)
     changed = Signal(object)

@@ -8,7 +8,6 @@ The canvas says when its model is stale (a failed rebuild) or on its way; a mode
 of MainWindow."""
 from __future__ import annotations
 
-import json
 import math
 import re
 from collections import OrderedDict
@@ -19,7 +18,7 @@ from PySide6.QtCore import QRectF, QTimer
 
 from toonstudio import pipeline
 from toonstudio.render.model_views import camera_for
-from toonstudio.ui.document import snapshot_key
+from toonstudio.ui.document import snapshot_key, strokes_added
 from toonstudio.ui.qimages import to_qimage
 from toonstudio.ui.render_jobs import MIN_HOLE_FRACTION, OrbitRender, ViewRender, detail_camera, detail_rect
 
@@ -457,15 +456,6 @@ class FirstLook(NamedTuple):
     job: ViewRender
     key: str | None
     over: object
-
-
-def strokes_added(earlier: str, later: str) -> bool:
-    """Whether the snapshot key `later` is `earlier` with strokes appended to its own, all else
-    the same (snapshot_key's JSON: [folder, document, image stats])."""
-    (folder, doc, stats), (folder2, doc2, stats2) = json.loads(earlier), json.loads(later)
-    strokes, strokes2 = doc.pop("strokes", []), doc2.pop("strokes", [])
-    return (folder, doc, stats) == (folder2, doc2, stats2) and len(strokes2) > len(strokes) \
-        and strokes2[:len(strokes)] == strokes
 
 
 def for_artist(message: str) -> str:
