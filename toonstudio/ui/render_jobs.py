@@ -157,7 +157,7 @@ class ViewRender:
         mr = ctx.model_renderer(self.model)
         model = parts_in_frame(self.model, self.camera) if self.cull and self.mode in CULLED_MODES else self.model
         style = mr.line_style
-        mr.line_style = replace(style, supersample=style.supersample if self.supersample is None else self.supersample,
+        mr.line_style = replace(style, supersample=self.supersample or style.supersample,
                                 line_width=style.line_width * self.line_scale,
                                 min_stroke_px=style.min_stroke_px * self.line_scale)
         mask = None
